@@ -1,0 +1,5 @@
+import sys
+
+from cageopt.cli import main
+
+sys.exit(main())

@@ -1,0 +1,83 @@
+"""Small validators shared by the core dataclasses and the problem loader.
+
+Each raises :class:`ProblemError` naming the field, so that the message can
+be shown to a user as is.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cageopt.errors import ProblemError
+
+FloatArray = NDArray[np.float64]
+
+
+def frozen_array(field: str, value: Any, shape: tuple[int | None, ...]) -> FloatArray:
+    """A finite float array of the given shape (``None`` = any length), copied
+    and made read-only."""
+    if isinstance(value, str | bytes | bool):
+        raise ProblemError(field, f"expected numbers, got {type(value).__name__}")
+    try:
+        array = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ProblemError(field, f"expected numbers, got {value!r}") from None
+    if _has_bool(value):
+        raise ProblemError(field, "expected numbers, got a boolean")
+    if array.ndim != len(shape) or any(
+        want is not None and got != want for got, want in zip(array.shape, shape, strict=True)
+    ):
+        want_text = "x".join("n" if s is None else str(s) for s in shape) or "scalar"
+        got_text = "x".join(str(s) for s in array.shape) or "scalar"
+        raise ProblemError(field, f"expected shape {want_text}, got {got_text}")
+    if not np.all(np.isfinite(array)):
+        raise ProblemError(field, "must be finite (no NaN or inf)")
+    array.setflags(write=False)
+    return array
+
+
+def _has_bool(value: Any) -> bool:
+    if isinstance(value, bool | np.bool_):
+        return True
+    if isinstance(value, list | tuple):
+        return any(_has_bool(v) for v in value)
+    return False
+
+
+def finite_float(field: str, value: Any) -> float:
+    """A finite float (ints accepted, booleans and strings refused)."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise ProblemError(field, f"expected a number, got {type(value).__name__}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ProblemError(field, "must be finite (no NaN or inf)")
+    return number
+
+
+def positive_float(field: str, value: Any) -> float:
+    """A finite float > 0."""
+    number = finite_float(field, value)
+    if number <= 0.0:
+        raise ProblemError(field, f"must be positive, got {number:g}")
+    return number
+
+
+def nonnegative_float(field: str, value: Any) -> float:
+    """A finite float >= 0."""
+    number = finite_float(field, value)
+    if number < 0.0:
+        raise ProblemError(field, f"must be >= 0, got {number:g}")
+    return number
+
+
+def integer(field: str, value: Any, minimum: int) -> int:
+    """An integer >= ``minimum`` (floats and booleans refused)."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise ProblemError(field, f"expected an integer, got {type(value).__name__}")
+    if value < minimum:
+        raise ProblemError(field, f"must be >= {minimum}, got {value}")
+    return int(value)

@@ -1,0 +1,101 @@
+"""Enclosure, which the paper's face-covering argument assumes but never checks.
+
+The conditions (11)–(17) cover the faces of a closed surface with C-obstacles;
+that proves a cage only when the object is *inside* the surface
+(conventions.md, "Enclosure"). Here, numerically:
+
+* sphere, disk — the winding number of the object's centre with respect to the
+  cage surface: the palm polygon, the trapezoids between adjacent fingers and
+  the fingertip polygon (sum of signed solid angles / 4π);
+* ring — the linking number of the closed hand loop (palm segment, both
+  fingers, the segment between the fingertips) with the ring's core curve
+  (the paper's "Hopf link"), by the Gauss integral evaluated exactly on
+  polylines.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cageopt._validate import FloatArray
+
+
+def cage_surface(joints: FloatArray) -> FloatArray:
+    """(T, 3, 3) triangles of the closed cage surface, consistently oriented
+    with outward normals when the fingers curl over the palm.
+
+    Args:
+        joints: (N, L+1, 3) joint positions of every finger [m] (N >= 3).
+    """
+    fingers, count, _ = joints.shape
+    nxt = np.roll(np.arange(fingers), -1)
+    triangles = []
+    palm_centre = joints[:, 0].mean(axis=0)
+    for i in range(fingers):
+        # Palm, seen from above clockwise: normal −z.
+        triangles.append((palm_centre, joints[nxt[i], 0], joints[i, 0]))
+        for j in range(count - 1):
+            p, q = joints[i, j], joints[nxt[i], j]
+            r, s = joints[nxt[i], j + 1], joints[i, j + 1]
+            triangles += [(p, q, r), (p, r, s)]
+    tip_centre = joints[:, -1].mean(axis=0)
+    for i in range(fingers):
+        triangles.append((tip_centre, joints[i, -1], joints[nxt[i], -1]))
+    return np.asarray(triangles, dtype=float)
+
+
+def winding_number(point: FloatArray, triangles: FloatArray) -> float:
+    """Winding number of a closed triangulated surface about ``point`` (3,):
+    the sum of the triangles' signed solid angles (Van Oosterom & Strackee)
+    over 4π; NaN when the point lies on the surface (where it is undefined)."""
+    a, b, c = (triangles[:, k] - point for k in range(3))
+    la, lb, lc = (np.linalg.norm(v, axis=1) for v in (a, b, c))
+    numerator = np.einsum("ij,ij->i", a, np.cross(b, c))
+    denominator = (
+        la * lb * lc
+        + np.einsum("ij,ij->i", a, b) * lc
+        + np.einsum("ij,ij->i", a, c) * lb
+        + np.einsum("ij,ij->i", b, c) * la
+    )
+    # In a triangle's plane and inside it: numerator 0, denominator < 0.
+    if np.any((np.abs(numerator) <= 1e-12 * la * lb * lc) & (denominator < 0.0)):
+        return float("nan")
+    # With outward normals (see cage_surface) a point inside gets +1.
+    return float(2.0 * np.arctan2(numerator, denominator).sum() / (4.0 * np.pi))
+
+
+def hand_loop(joints: FloatArray) -> FloatArray:
+    """(2(L+1), 3) vertices of the closed hand loop of a two-fingered hand:
+    finger 1 from base to tip, then finger 2 from tip to base; the closing
+    edges are the fingertip segment and the palm segment."""
+    if joints.shape[0] != 2:
+        raise ValueError("the hand loop is defined for two-fingered hands")
+    return np.concatenate([joints[0], joints[1][::-1]], axis=0)
+
+
+def linking_number(loop_a: FloatArray, loop_b: FloatArray) -> float:
+    """Gauss linking number of two closed polylines, (n, 3) and (m, 3)
+    (each closes from its last vertex to its first).
+
+    Exact for polylines: the sum over segment pairs of the signed solid angle
+    of the quadrilateral they span (Klenin & Langowski, 2000), over 4π.
+    """
+    a0, a1 = loop_a, np.roll(loop_a, -1, axis=0)
+    b0, b1 = loop_b, np.roll(loop_b, -1, axis=0)
+    p1, p2 = a0[:, None, :], a1[:, None, :]
+    p3, p4 = b0[None, :, :], b1[None, :, :]
+    r13, r14, r23, r24 = p3 - p1, p4 - p1, p3 - p2, p4 - p2
+
+    def unit(v: FloatArray) -> FloatArray:
+        norm = np.linalg.norm(v, axis=-1, keepdims=True)
+        return np.divide(v, norm, out=np.zeros_like(v), where=norm > 0)
+
+    n1, n2 = unit(np.cross(r13, r14)), unit(np.cross(r14, r24))
+    n3, n4 = unit(np.cross(r24, r23)), unit(np.cross(r23, r13))
+
+    def angle(u: FloatArray, v: FloatArray) -> FloatArray:
+        return np.arcsin(np.clip(np.einsum("...k,...k->...", u, v), -1.0, 1.0))
+
+    omega = angle(n1, n2) + angle(n2, n3) + angle(n3, n4) + angle(n4, n1)
+    sign = np.sign(np.einsum("...k,...k->...", np.cross(p4 - p3, p2 - p1), r13))
+    return float((omega * sign).sum() / (4.0 * np.pi))

@@ -1,0 +1,35 @@
+"""Exception taxonomy: one base class, a few subclasses.
+
+Non-convergence of a solver is *not* an exception (it is a status of the
+result); exceptions are for input that cannot be used and for misuse.
+"""
+
+from __future__ import annotations
+
+
+class CageoptError(Exception):
+    """Base class of every error raised by cageopt."""
+
+
+class ProblemError(CageoptError, ValueError):
+    """Bad input: a problem file, a dataclass field or a CLI argument.
+
+    The message is one line and names the offending field (dotted, as in the
+    problem file: ``hand.link_lengths``) and, when known, the file.
+    """
+
+    def __init__(self, field: str, message: str, source: str | None = None) -> None:
+        self.field = field
+        self.reason = message
+        self.source = source
+        where = f"{source}: " if source else ""
+        super().__init__(f"{where}{field}: {message}")
+
+    def in_file(self, source: str) -> ProblemError:
+        """The same error, attributed to ``source``."""
+        return ProblemError(self.field, self.reason, source)
+
+
+class UnsupportedProblemError(CageoptError):
+    """A valid problem that a particular algorithm cannot handle (e.g. an
+    object pose outside the family the optimiser parametrises)."""

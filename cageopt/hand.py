@@ -1,0 +1,146 @@
+"""The paper's symmetric multifingered hand and its forward kinematics.
+
+Frames and kinematics follow ``conventions.md`` (the paper's eqs. 9–10): N
+fingers at the vertices of a regular N-gon palm (N = 2: a palm segment), all
+fingers sharing the joint vector θ̄ = (θ_1 … θ_L). Finger i moves in the
+half-plane spanned by ``u_i = (cos φ_i, sin φ_i, 0)`` and ``e_z``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from types import ModuleType
+from typing import Any, Protocol
+
+import numpy as np
+
+from cageopt._validate import FloatArray, frozen_array, integer, positive_float
+from cageopt.errors import ProblemError
+
+
+class HandGeometry(Protocol):
+    """What the condition code needs of a hand: numbers for checking, or
+    CasADi parameters for the optimiser (``cageopt.nlp`` builds those)."""
+
+    @property
+    def fingers(self) -> int: ...
+    @property
+    def link_lengths(self) -> Any: ...  # a sequence of L lengths [m]
+    @property
+    def palm_radius(self) -> Any: ...
+    @property
+    def finger_radius(self) -> Any: ...
+
+
+def finger_profile(
+    theta: Any, geometry: HandGeometry, xp: ModuleType | Any = np
+) -> tuple[list[Any], list[Any]]:
+    """One finger's profile (ρ_j, z_j), j = 1 … L+1, in its own half-plane.
+
+    ``ρ_j`` [m] is the signed distance of joint j from the palm axis (along
+    ``u_i``), ``z_j`` [m] its height; ``p_1`` is the finger base, ``p_{L+1}``
+    the fingertip. With ψ_j = θ_1 + … + θ_j (conventions.md):
+    ``ρ_{j+1} = ρ_j + l_j cos ψ_j`` and ``z_{j+1} = z_j + l_j sin ψ_j``.
+
+    Written once for both backends: ``xp`` is ``numpy`` for numbers or
+    ``casadi`` for expressions (only ``xp.cos`` and ``xp.sin`` are used).
+    """
+    rho: list[Any] = [geometry.palm_radius]
+    z: list[Any] = [0.0]
+    psi: Any = 0.0
+    for theta_j, length in zip(theta, geometry.link_lengths, strict=True):
+        psi = psi + theta_j
+        rho.append(rho[-1] + length * xp.cos(psi))
+        z.append(z[-1] + length * xp.sin(psi))
+    return rho, z
+
+
+@dataclass(frozen=True)
+class Hand:
+    """A symmetric hand (numbers).
+
+    Attributes:
+        fingers: N, number of fingers (>= 2).
+        link_lengths: (L,) link lengths l_1 … l_L [m].
+        palm_radius: R_p, distance of every finger base from the palm centre
+            [m] (N-gon circumradius; half the palm length for N = 2).
+        finger_radius: radius of the capsule finger bodies [m].
+        joint_limits: (L, 2) lower/upper joint limits [rad].
+    """
+
+    fingers: int
+    link_lengths: FloatArray
+    palm_radius: float
+    finger_radius: float
+    joint_limits: FloatArray
+
+    def __post_init__(self) -> None:
+        integer("hand.fingers", self.fingers, minimum=2)
+        lengths = frozen_array("hand.link_lengths", self.link_lengths, (None,))
+        if lengths.size == 0:
+            raise ProblemError("hand.link_lengths", "needs at least one link")
+        if np.any(lengths <= 0.0):
+            raise ProblemError("hand.link_lengths", "every link length must be positive")
+        object.__setattr__(self, "link_lengths", lengths)
+        radius = positive_float("hand.palm_radius", self.palm_radius)
+        object.__setattr__(self, "palm_radius", radius)
+        object.__setattr__(
+            self, "finger_radius", positive_float("hand.finger_radius", self.finger_radius)
+        )
+        limits = frozen_array("hand.joint_limits", self.joint_limits, (lengths.size, 2))
+        bad = np.flatnonzero(limits[:, 0] > limits[:, 1])
+        if bad.size:
+            raise ProblemError(
+                "hand.joint_limits", f"joint {bad[0] + 1}: lower limit exceeds upper limit"
+            )
+        object.__setattr__(self, "joint_limits", limits)
+
+    @staticmethod
+    def palm_radius_from_side(fingers: int, side: float) -> float:
+        """Circumradius [m] of a regular N-gon with the given side [m] (N >= 3)."""
+        return side / (2.0 * math.sin(math.pi / fingers))
+
+    @property
+    def links(self) -> int:
+        """L, the number of links (= joints) per finger."""
+        return int(self.link_lengths.size)
+
+    @property
+    def base_angles(self) -> FloatArray:
+        """(N,) angles φ_i = 2π(i-1)/N of the finger half-planes [rad]."""
+        return 2.0 * np.pi * np.arange(self.fingers) / self.fingers
+
+    @property
+    def finger_directions(self) -> FloatArray:
+        """(N, 3) unit vectors u_i of the finger half-planes."""
+        phi = self.base_angles
+        return np.stack([np.cos(phi), np.sin(phi), np.zeros_like(phi)], axis=1)
+
+    @property
+    def palm_vertices(self) -> FloatArray:
+        """(N, 3) finger bases b_i = R_p u_i [m]: the palm polygon (segment for N = 2)."""
+        return self.palm_radius * self.finger_directions
+
+    def check_theta(self, theta: Any, field: str = "theta") -> FloatArray:
+        """θ̄ as a read-only (L,) array, or a ProblemError naming ``field``."""
+        return frozen_array(field, theta, (self.links,))
+
+    def within_limits(self, theta: FloatArray, tol: float = 1e-9) -> bool:
+        """Whether θ̄ respects every joint limit (with a tolerance [rad])."""
+        lo, hi = self.joint_limits[:, 0], self.joint_limits[:, 1]
+        return bool(np.all(theta >= lo - tol) and np.all(theta <= hi + tol))
+
+    def profile(self, theta: Any) -> tuple[FloatArray, FloatArray]:
+        """(ρ, z), each (L+1,) [m]: one finger's joint profile at θ̄."""
+        rho, z = finger_profile(np.asarray(theta, dtype=float), self, np)
+        return np.array(rho, dtype=float), np.array(z, dtype=float)
+
+    def joint_positions(self, theta: Any) -> FloatArray:
+        """(N, L+1, 3) positions of every finger's joints in the palm frame [m].
+
+        ``[i, 0]`` is the base b_i, ``[i, L]`` the fingertip of finger i+1.
+        """
+        rho, z = self.profile(theta)
+        u = self.finger_directions
+        return rho[None, :, None] * u[:, None, :] + z[None, :, None] * np.array([0.0, 0.0, 1.0])

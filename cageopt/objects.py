@@ -1,0 +1,175 @@
+"""Objects to cage and their poses in the palm frame (conventions.md).
+
+* :class:`Sphere` — its origin is its centre.
+* :class:`Disk` — zero thickness; origin at the centre, normal along local z.
+* :class:`SweptCircleRing` — a circle of diameter ``tube_diameter`` swept along
+  a closed core curve (the paper's "ring-like object", Sec. IV.D);
+  :class:`Torus` is the one with a circular core in the local x–y plane.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from cageopt._validate import FloatArray, frozen_array, positive_float
+from cageopt.errors import ProblemError
+
+IDENTITY_QUATERNION = (1.0, 0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Pose of an object in the palm frame P.
+
+    Attributes:
+        position: (3,) origin of the object frame [m].
+        quaternion: (4,) unit quaternion [w, x, y, z], P ← object.
+    """
+
+    position: FloatArray
+    quaternion: FloatArray = field(default_factory=lambda: np.array(IDENTITY_QUATERNION))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "position", frozen_array("object.position", self.position, (3,)))
+        q = np.array(frozen_array("object.quaternion", self.quaternion, (4,)))
+        norm = float(np.linalg.norm(q))
+        if abs(norm - 1.0) > 1e-3:
+            raise ProblemError("object.quaternion", f"must be a unit quaternion, norm is {norm:g}")
+        q /= norm
+        q.setflags(write=False)
+        object.__setattr__(self, "quaternion", q)
+
+    @property
+    def rotation(self) -> FloatArray:
+        """(3, 3) rotation matrix P ← object."""
+        return np.asarray(Rotation.from_quat(self.quaternion, scalar_first=True).as_matrix())
+
+    def apply(self, points: FloatArray) -> FloatArray:
+        """(n, 3) points of the object frame expressed in the palm frame [m]."""
+        return np.asarray(points) @ self.rotation.T + self.position
+
+    def to_json(self) -> dict[str, list[float]]:
+        return {"position": [float(v) for v in self.position],
+                "quaternion": [float(v) for v in self.quaternion]}
+
+
+class CageObject(ABC):
+    """Common interface of the objects the paper's conditions apply to."""
+
+    shape: ClassVar[str]
+
+    @property
+    @abstractmethod
+    def size(self) -> float:
+        """The defining size the margin is measured on [m] (radius, or tube radius)."""
+
+    @abstractmethod
+    def to_json(self) -> dict[str, object]:
+        """The object's defining fields, as in a problem file."""
+
+
+@dataclass(frozen=True)
+class Sphere(CageObject):
+    """A sphere of ``radius`` [m]."""
+
+    radius: float
+    shape: ClassVar[str] = "sphere"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "radius", positive_float("object.radius", self.radius))
+
+    @property
+    def size(self) -> float:
+        return self.radius
+
+    def to_json(self) -> dict[str, object]:
+        return {"shape": self.shape, "radius": self.radius}
+
+
+@dataclass(frozen=True)
+class Disk(CageObject):
+    """A disk of zero thickness and ``radius`` [m], normal along local z."""
+
+    radius: float
+    shape: ClassVar[str] = "disk"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "radius", positive_float("object.radius", self.radius))
+
+    @property
+    def size(self) -> float:
+        return self.radius
+
+    def to_json(self) -> dict[str, object]:
+        return {"shape": self.shape, "radius": self.radius}
+
+
+class SweptCircleRing(CageObject):
+    """A ring-like object: a circle of diameter ``tube_diameter`` [m] swept
+    along a closed core curve, perpendicular to it (paper, Sec. IV.D).
+
+    Subclasses give the core curve; everything else (the caging condition
+    (18), the linking number, the collision bodies) works from it.
+    """
+
+    shape: ClassVar[str] = "ring"
+
+    @property
+    @abstractmethod
+    def tube_diameter(self) -> float:
+        """d_ring [m]."""
+
+    @abstractmethod
+    def core_polyline(self, segments: int) -> tuple[FloatArray, float]:
+        """``(points, deviation)``: (segments, 3) vertices of a closed polyline
+        (last joins first) along the core, in the object frame [m], and a bound
+        on the distance from any core point to the polyline [m]."""
+
+    @property
+    def size(self) -> float:
+        return 0.5 * self.tube_diameter
+
+
+@dataclass(frozen=True)
+class Torus(SweptCircleRing):
+    """A torus given by its outer and inner diameters [m]; its core circle of
+    radius (outer + inner)/4 lies in the local x–y plane (axis = local z)."""
+
+    outer_diameter: float
+    inner_diameter: float
+
+    def __post_init__(self) -> None:
+        outer = positive_float("object.outer_diameter", self.outer_diameter)
+        inner = positive_float("object.inner_diameter", self.inner_diameter)
+        if inner >= outer:
+            raise ProblemError("object.inner_diameter", "must be smaller than outer_diameter")
+        object.__setattr__(self, "outer_diameter", outer)
+        object.__setattr__(self, "inner_diameter", inner)
+
+    @property
+    def core_radius(self) -> float:
+        """Radius of the core circle [m]."""
+        return 0.25 * (self.outer_diameter + self.inner_diameter)
+
+    @property
+    def tube_diameter(self) -> float:
+        return 0.5 * (self.outer_diameter - self.inner_diameter)
+
+    def core_polyline(self, segments: int) -> tuple[FloatArray, float]:
+        angles = 2.0 * np.pi * np.arange(segments) / segments
+        points = self.core_radius * np.stack(
+            [np.cos(angles), np.sin(angles), np.zeros(segments)], axis=1
+        )
+        # Sagitta of one chord: the farthest the arc gets from its chord.
+        deviation = self.core_radius * (1.0 - math.cos(math.pi / segments))
+        return points, deviation
+
+    def to_json(self) -> dict[str, object]:
+        return {"shape": self.shape, "outer_diameter": self.outer_diameter,
+                "inner_diameter": self.inner_diameter}

@@ -1,0 +1,208 @@
+"""Caging problems and their TOML files (conventions.md, "Problem files").
+
+A file has ``[hand]``, ``[object]`` and ``[start]`` tables, and optionally
+``[options]``. Every key is checked: a misspelt or missing key, a wrong type,
+a non-positive length, an impossible finger count for the shape, NaN or inf,
+or inverted joint limits is a :class:`ProblemError` naming the field and file.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cageopt._validate import FloatArray, frozen_array, nonnegative_float, positive_float
+from cageopt.errors import ProblemError
+from cageopt.hand import Hand
+from cageopt.objects import IDENTITY_QUATERNION, CageObject, Disk, Pose, Sphere, Torus
+
+_HAND_KEYS = {"fingers", "link_lengths", "palm_side", "palm_circumradius", "palm_length",
+              "finger_radius", "joint_limits"}
+_OBJECT_KEYS = {
+    "sphere": {"shape", "radius", "position", "quaternion"},
+    "disk": {"shape", "radius", "position", "quaternion"},
+    "ring": {"shape", "outer_diameter", "inner_diameter", "position", "quaternion"},
+}
+_TABLES = {"hand", "object", "start", "options"}
+_OPTION_KEYS = {"clearance_min"}
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A hand, an object and a start configuration.
+
+    Attributes:
+        hand: the symmetric hand.
+        object: the object to cage.
+        start_theta: (L,) the open-hand configuration planners start from [rad].
+        position: (3,) fixed object position in the palm frame [m], or None
+            (the optimiser places the object).
+        quaternion: (4,) fixed object orientation [w, x, y, z], or None
+            (identity: disk parallel to the palm, ring lying flat).
+        clearance_min: smallest distance the optimiser keeps between object and
+            hand [m].
+        name: a label, by default the file's stem.
+    """
+
+    hand: Hand
+    object: CageObject
+    start_theta: FloatArray
+    position: FloatArray | None = None
+    quaternion: FloatArray | None = None
+    clearance_min: float = 0.0
+    name: str = field(default="problem")
+
+    def __post_init__(self) -> None:
+        shape = self.object.shape
+        if shape in ("sphere", "disk") and self.hand.fingers < 3:
+            raise ProblemError("hand.fingers", f"caging a {shape} needs N >= 3 fingers")
+        if shape == "ring" and self.hand.fingers != 2:
+            raise ProblemError("hand.fingers", "caging a ring needs N = 2 fingers")
+        start = self.hand.check_theta(self.start_theta, "start.theta")
+        if not self.hand.within_limits(start):
+            raise ProblemError("start.theta", "outside the joint limits")
+        object.__setattr__(self, "start_theta", start)
+        if self.position is not None:
+            object.__setattr__(self, "position",
+                               frozen_array("object.position", self.position, (3,)))
+        if self.quaternion is not None:
+            pose = Pose(np.zeros(3), self.quaternion)  # validates and normalises
+            object.__setattr__(self, "quaternion", pose.quaternion)
+        object.__setattr__(self, "clearance_min",
+                           nonnegative_float("options.clearance_min", self.clearance_min))
+
+    @property
+    def orientation(self) -> FloatArray:
+        """(4,) the object's orientation [w, x, y, z] (identity unless fixed)."""
+        if self.quaternion is not None:
+            return self.quaternion
+        return np.array(IDENTITY_QUATERNION)
+
+    @property
+    def fixed_pose(self) -> Pose | None:
+        """The object pose the problem fixes, or None when the position is free."""
+        if self.position is None:
+            return None
+        return Pose(self.position, self.orientation)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The problem as a plain dict in the file's layout (round-trips)."""
+        hand = self.hand
+        if hand.fingers == 2:
+            palm = {"palm_length": 2.0 * hand.palm_radius}
+        else:
+            palm = {"palm_side": 2.0 * hand.palm_radius * math.sin(math.pi / hand.fingers)}
+        obj = dict(self.object.to_json())
+        if self.position is not None:
+            obj["position"] = self.position.tolist()
+        if self.quaternion is not None:
+            obj["quaternion"] = self.quaternion.tolist()
+        return {
+            "hand": {"fingers": hand.fingers, "link_lengths": hand.link_lengths.tolist(), **palm,
+                     "finger_radius": hand.finger_radius,
+                     "joint_limits": hand.joint_limits.tolist()},
+            "object": obj,
+            "start": {"theta": self.start_theta.tolist()},
+            "options": {"clearance_min": self.clearance_min},
+        }
+
+
+def load_problem(path: str | Path) -> Problem:
+    """Read and validate a problem file; errors name the field and the file."""
+    path = Path(path)
+    source = str(path)
+    try:
+        with path.open("rb") as handle:
+            data = tomllib.load(handle)
+    except FileNotFoundError:
+        raise ProblemError("problem", "file not found", source) from None
+    except (OSError, tomllib.TOMLDecodeError) as error:
+        raise ProblemError("problem", f"cannot read TOML ({error})", source) from None
+    try:
+        return problem_from_dict(data, name=path.stem)
+    except ProblemError as error:
+        raise error.in_file(source) from None
+
+
+def problem_from_dict(data: Mapping[str, Any], name: str = "problem") -> Problem:
+    """Build and validate a problem from the file's layout as a dict."""
+    _check_keys("", data, _TABLES, required={"hand", "object", "start"})
+    hand = _hand(_table(data, "hand"))
+    obj_table = _table(data, "object")
+    shape = obj_table.get("shape")
+    if shape not in _OBJECT_KEYS:
+        raise ProblemError("object.shape", f"expected one of sphere, disk, ring; got {shape!r}")
+    obj = _object(shape, obj_table)
+    start = _table(data, "start")
+    _check_keys("start", start, {"theta"}, required={"theta"})
+    options = _table(data, "options") if "options" in data else {}
+    _check_keys("options", options, _OPTION_KEYS, required=set())
+    return Problem(
+        hand=hand,
+        object=obj,
+        start_theta=frozen_array("start.theta", start["theta"], (hand.links,)),
+        position=obj_table.get("position"),
+        quaternion=obj_table.get("quaternion"),
+        clearance_min=options.get("clearance_min", 0.0),
+        name=name,
+    )
+
+
+def _table(data: Mapping[str, Any], key: str) -> Mapping[str, Any]:
+    value = data[key]
+    if not isinstance(value, Mapping):
+        raise ProblemError(key, "expected a table")
+    return value
+
+
+def _check_keys(prefix: str, table: Mapping[str, Any], allowed: set[str], required: set[str]
+                ) -> None:
+    dotted = (lambda key: f"{prefix}.{key}") if prefix else (lambda key: key)
+    for key in table:
+        if key not in allowed:
+            close = difflib.get_close_matches(key, sorted(allowed), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ProblemError(dotted(key), f"unknown key{hint}")
+    for key in sorted(required):
+        if key not in table:
+            raise ProblemError(dotted(key), "missing")
+
+
+def _hand(table: Mapping[str, Any]) -> Hand:
+    _check_keys("hand", table, _HAND_KEYS,
+                required={"fingers", "link_lengths", "finger_radius", "joint_limits"})
+    fingers = table["fingers"]
+    palm_keys = [k for k in ("palm_side", "palm_circumradius", "palm_length") if k in table]
+    if len(palm_keys) != 1:
+        raise ProblemError("hand.palm_side",
+                           "give exactly one of palm_side, palm_circumradius, palm_length")
+    key = palm_keys[0]
+    size = positive_float(f"hand.{key}", table[key])
+    if key == "palm_side":
+        if not isinstance(fingers, int) or isinstance(fingers, bool) or fingers < 3:
+            raise ProblemError("hand.palm_side", "is for N >= 3; use palm_length for N = 2")
+        palm_radius = Hand.palm_radius_from_side(fingers, size)
+    elif key == "palm_length":
+        if fingers != 2:
+            raise ProblemError("hand.palm_length", "is for N = 2; use palm_side for N >= 3")
+        palm_radius = 0.5 * size
+    else:
+        palm_radius = size
+    return Hand(fingers=fingers, link_lengths=table["link_lengths"], palm_radius=palm_radius,
+                finger_radius=table["finger_radius"], joint_limits=table["joint_limits"])
+
+
+def _object(shape: str, table: Mapping[str, Any]) -> CageObject:
+    allowed = _OBJECT_KEYS[shape]
+    if shape == "ring":
+        _check_keys("object", table, allowed, required={"outer_diameter", "inner_diameter"})
+        return Torus(table["outer_diameter"], table["inner_diameter"])
+    _check_keys("object", table, allowed, required={"radius"})
+    return Sphere(table["radius"]) if shape == "sphere" else Disk(table["radius"])
