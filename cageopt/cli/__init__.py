@@ -8,15 +8,16 @@ found no cage, 2 bad input (one line on stderr naming the field, no traceback).
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from collections.abc import Sequence
 
-from cageopt.cli import check
 from cageopt.errors import CageoptError
 
 EXIT_OK, EXIT_NO_CAGE, EXIT_BAD_INPUT = 0, 1, 2
 
-_COMMANDS = (check,)
+#: Subcommand modules of ``cageopt.cli``, in the order ``--help`` lists them.
+_COMMANDS = ("check", "solve", "plan", "verify", "sweep", "plot", "render")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -30,8 +31,14 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="cageopt", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for command in _COMMANDS:
-        command.add_parser(commands)
+    for name in _COMMANDS:
+        try:
+            module = importlib.import_module(f"cageopt.cli.{name}")
+        except ModuleNotFoundError as error:  # TODO(integration): remove once all exist
+            if error.name != f"cageopt.cli.{name}":
+                raise
+            continue
+        module.add_parser(commands)
     return parser
 
 

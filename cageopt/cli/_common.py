@@ -68,14 +68,14 @@ def pose_from_args(args: argparse.Namespace, problem: Problem) -> Pose | None:
         raise ProblemError(flag, error.reason) from None
 
 
-def _clean(value: Any) -> Any:
+def clean(value: Any) -> Any:
     """JSON-safe: numpy to Python, non-finite floats to None."""
     if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
+        return {k: clean(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_clean(v) for v in value]
+        return [clean(v) for v in value]
     if isinstance(value, np.ndarray):
-        return _clean(value.tolist())
+        return clean(value.tolist())
     if isinstance(value, np.generic):
         value = value.item()
     if isinstance(value, float) and not math.isfinite(value):
@@ -85,9 +85,20 @@ def _clean(value: Any) -> Any:
 
 def print_json(payload: dict[str, Any]) -> None:
     """Exactly one JSON object on stdout."""
-    json.dump(_clean(payload), sys.stdout, allow_nan=False)
+    json.dump(clean(payload), sys.stdout, allow_nan=False)
     sys.stdout.write("\n")
 
 
 def fmt(value: float, digits: int = 6) -> str:
     return "—" if not math.isfinite(value) else f"{value:.{digits}f}"
+
+
+def progress_printer(unit: str) -> Any:
+    """A ``progress(done, total)`` callback drawing one updating line on stderr."""
+
+    def show(done: int, total: int) -> None:
+        end = "\n" if done == total else ""
+        sys.stderr.write(f"\r  {done}/{total} {unit}{end}")
+        sys.stderr.flush()
+
+    return show

@@ -1,0 +1,429 @@
+"""The max-margin caging NLP for one structure (shape, N, L).
+
+Decision variables ``x = [θ̄ (L), t, placement, separation variables]``:
+
+* ``t`` [m] — the caging margin (conventions.md), maximised;
+* placement — sphere/disk: the centre's height h on the palm axis; ring: the
+  centre (c_x, c_z) of its core circle in the hand plane y = 0 (the core's
+  plane is perpendicular to the hand plane, the crossing direction e is a
+  parameter). A problem that fixes the position fixes these through bounds.
+* separation variables — for every (hand body, object part) pair a unit
+  normal (and an offset) of a separating line in the finger plane. Distance
+  between convex sets ≥ D ⇔ some unit n separates them by D, so each
+  clearance constraint is *exact* and smooth (no point–segment clamping).
+
+Constraints (all ``g ≥ 0``, smooth; no max/abs/min):
+
+* every branch of every paper condition: ``bound − branch − t ≥ 0`` for the
+  size thresholds (eqs. 11, 12, 14, 16, 17, 18), ``bound − branch ≥ 0`` for (15);
+* enclosure — sphere/disk: the finger profile is star-shaped about the
+  centre (every cage face has a non-negative solid angle seen from it, so the
+  winding number is ≥ 1); ring: the hand loop is star-shaped about the inner
+  crossing of the core with the hand plane and the outer crossing lies beyond
+  every loop vertex along e (linking number ±1);
+* clearance — object to every hand body ≥ ``clearance`` (a parameter that
+  includes the certification tolerance);
+* self-collision — joints 2 … L at radial distance ≥ r_f / sin(π/N) (then no
+  two fingers' capsules overlap except where fingertips meet), fingertip at
+  ρ ≥ 0, joints above the palm by r_f, and non-adjacent links of one finger
+  separated by 2 r_f;
+* joint limits as bounds.
+
+For the sphere, the conditions use |ρ_j|; the program passes ρ_j and adds
+ρ_j ≥ 0 (implied by the self-collision constraints), where the two agree.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from enum import Enum
+from functools import cache
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from cageopt._validate import FloatArray
+from cageopt.conditions import Profile, paper_conditions
+from cageopt.hand import finger_profile
+
+#: Strictness margin for inequalities that must hold strictly when certified [m].
+STRICT = 1e-5
+
+#: Constraint families (besides the paper's conditions) that can be relaxed to
+#: find which one makes a problem infeasible.
+RELAXABLE = ("enclosure", "clearance", "self_collision")
+
+
+class SolverStatus(Enum):
+    """Outcome of one NLP solve, independent of the solver used."""
+
+    OPTIMAL = "optimal"
+    OPTIMAL_INACCURATE = "optimal_inaccurate"
+    INFEASIBLE = "infeasible"
+    ITERATION_LIMIT = "iteration_limit"
+    ERROR = "error"
+
+    @property
+    def converged(self) -> bool:
+        return self in (SolverStatus.OPTIMAL, SolverStatus.OPTIMAL_INACCURATE)
+
+
+#: IPOPT's ``return_status`` strings → :class:`SolverStatus` (explicit, total:
+#: anything unlisted is an error).
+IPOPT_STATUS: dict[str, SolverStatus] = {
+    "Solve_Succeeded": SolverStatus.OPTIMAL,
+    "Solved_To_Acceptable_Level": SolverStatus.OPTIMAL_INACCURATE,
+    "Feasible_Point_Found": SolverStatus.OPTIMAL_INACCURATE,
+    "Infeasible_Problem_Detected": SolverStatus.INFEASIBLE,
+    "Maximum_Iterations_Exceeded": SolverStatus.ITERATION_LIMIT,
+    "Maximum_CpuTime_Exceeded": SolverStatus.ITERATION_LIMIT,
+    "Maximum_WallTime_Exceeded": SolverStatus.ITERATION_LIMIT,
+    "Search_Direction_Becomes_Too_Small": SolverStatus.ERROR,
+    "Diverging_Iterates": SolverStatus.ERROR,
+    "Restoration_Failed": SolverStatus.ERROR,
+    "Error_In_Step_Computation": SolverStatus.ERROR,
+    "Invalid_Number_Detected": SolverStatus.ERROR,
+    "Not_Enough_Degrees_Of_Freedom": SolverStatus.ERROR,
+    "Invalid_Problem_Definition": SolverStatus.ERROR,
+    "User_Requested_Stop": SolverStatus.ERROR,
+}
+
+_IPOPT_OPTIONS: dict[str, Any] = {
+    "ipopt.print_level": 0,
+    "ipopt.sb": "yes",
+    "print_time": 0,
+    "ipopt.max_iter": 200,
+    "ipopt.tol": 1e-9,
+    "ipopt.acceptable_tol": 1e-6,
+    "ipopt.constr_viol_tol": 1e-9,
+    "ipopt.bound_relax_factor": 0.0,
+    "ipopt.mu_strategy": "adaptive",
+}
+
+
+@dataclass(frozen=True)
+class ProgramParameters:
+    """The numbers one solve needs (the geometry of one design).
+
+    Attributes:
+        link_lengths: (L,) [m].
+        palm_radius: R_p [m].
+        finger_radius: r_f [m].
+        size: object's defining size [m] (radius, or ring tube radius).
+        clearance: smallest object–hand distance to keep [m].
+        ring_core_radius: radius of a ring's core circle [m] (0 otherwise).
+        ring_direction: (2,) unit crossing direction e in the hand's (x, z) plane.
+        relax: (3,) slack given to the :data:`RELAXABLE` families [m] (0: none).
+    """
+
+    link_lengths: FloatArray
+    palm_radius: float
+    finger_radius: float
+    size: float
+    clearance: float
+    ring_core_radius: float = 0.0
+    ring_direction: FloatArray = field(default_factory=lambda: np.array([0.0, 1.0]))
+    relax: FloatArray = field(default_factory=lambda: np.zeros(len(RELAXABLE)))
+
+    def vector(self, polish: bool = False) -> FloatArray:
+        """The CasADi parameter vector; ``polish`` switches the objective from
+        the margin to the extra clearance."""
+        return np.concatenate([
+            self.link_lengths,
+            [self.palm_radius, self.finger_radius, self.size, self.clearance,
+             self.ring_core_radius],
+            self.ring_direction,
+            self.relax,
+            [0.0, 1.0] if polish else [1.0, 0.0],
+        ])
+
+
+@dataclass(frozen=True)
+class SolveOutcome:
+    """One IPOPT solve.
+
+    Attributes:
+        status: normalised solver status; ``ipopt_status`` is IPOPT's own word.
+        iterations: IPOPT iterations.
+        time_s: wall time of the solve [s].
+        theta: (L,) joint angles [rad].
+        margin: the optimal t [m] (the certificate recomputes it).
+        placement: (1,) height h [m] (sphere, disk) or (2,) core centre (c_x, c_z) [m] (ring).
+    """
+
+    status: SolverStatus
+    ipopt_status: str
+    iterations: int
+    time_s: float
+    theta: FloatArray
+    margin: float
+    placement: FloatArray
+    x: FloatArray
+
+
+@dataclass(frozen=True)
+class _SymbolicHand:
+    fingers: int
+    link_lengths: Sequence[Any]
+    palm_radius: Any
+    finger_radius: Any
+
+
+class _Constraints:
+    """Collects ``expr ≥ 0`` rows, their family and name."""
+
+    def __init__(self) -> None:
+        self.rows: list[Any] = []
+        self.family: list[str] = []
+        self.name: list[str] = []
+
+    def geq(self, expression: Any, family: str, name: str) -> None:
+        self.rows.append(expression)
+        self.family.append(family)
+        self.name.append(name)
+
+
+def _dot(a: Sequence[Any], b: Sequence[Any]) -> Any:
+    return a[0] * b[0] + a[1] * b[1]
+
+
+def _sub(a: Sequence[Any], b: Sequence[Any]) -> tuple[Any, Any]:
+    return (a[0] - b[0], a[1] - b[1])
+
+
+def _unit_guess(v: Sequence[Any]) -> list[Any]:
+    norm = ca.sqrt(v[0] ** 2 + v[1] ** 2) + 1e-12
+    return [v[0] / norm, v[1] / norm]
+
+
+class CageProgram:
+    """The NLP of one structure, built once; :meth:`solve` with new numbers."""
+
+    def __init__(self, shape: str, fingers: int, links: int) -> None:
+        self.shape, self.fingers, self.links = shape, fingers, links
+        p_lengths = ca.SX.sym("l", links)
+        palm_radius, finger_radius = ca.SX.sym("R_p"), ca.SX.sym("r_f")
+        size, clearance, core_radius = ca.SX.sym("size"), ca.SX.sym("c"), ca.SX.sym("R_core")
+        direction, relax = ca.SX.sym("e", 2), ca.SX.sym("relax", len(RELAXABLE))
+        weights = ca.SX.sym("w", 2)
+        params = ca.vertcat(p_lengths, palm_radius, finger_radius, size, clearance, core_radius,
+                            direction, relax, weights)
+        slack = dict(zip(RELAXABLE, ca.vertsplit(relax), strict=True))
+        geometry = _SymbolicHand(fingers, ca.vertsplit(p_lengths), palm_radius, finger_radius)
+
+        theta, margin = ca.SX.sym("theta", links), ca.SX.sym("t")
+        # Extra clearance beyond the required one [m]: fixed at 0 while the
+        # margin is maximised, then maximised itself with the margin held
+        # (the "polish" stage), which picks the most robust of the max-margin
+        # configurations.
+        extra = ca.SX.sym("s")
+        placement = ca.SX.sym("place", 2 if shape == "ring" else 1)
+        rho, z = finger_profile(ca.vertsplit(theta), geometry, ca)
+        joints = list(zip(rho, z, strict=True))
+        cons = _Constraints()
+        separation: list[Any] = []
+        guesses: list[Any] = []
+
+        def new_separator(name: str, with_offset: bool, guess: list[Any]) -> list[Any]:
+            n = ca.SX.sym(name, 3 if with_offset else 2)
+            separation.append(n)
+            guesses.extend(guess)
+            cons.geq(1.0 - n[0] ** 2 - n[1] ** 2, "separation", f"{name}_unit")
+            return ca.vertsplit(n)
+
+        def keep_apart(name: str, family: str, bodies: Sequence[Sequence[Any]],
+                       others: Sequence[Sequence[Any]], gap: Any) -> None:
+            """Convex hulls of ``bodies`` and ``others`` (2-D points) at least ``gap`` apart."""
+            if family == "clearance":
+                gap = gap + extra
+            mid_a = [sum(p[k] for p in bodies) / len(bodies) for k in range(2)]
+            mid_b = [sum(p[k] for p in others) / len(others) for k in range(2)]
+            n_guess = _unit_guess(_sub(mid_a, mid_b))
+            if len(others) == 1:  # a point: the line through it
+                n = new_separator(name, False, n_guess)
+                for k, p in enumerate(bodies):
+                    cons.geq(_dot(n, _sub(p, others[0])) - gap + slack[family], family,
+                             f"{name}_{k}")
+                return
+            offset_guess = ca.mmax(ca.vertcat(*[_dot(n_guess, q) for q in others]))
+            n0, n1, beta = new_separator(name, True, [*n_guess, offset_guess])
+            for k, p in enumerate(bodies):
+                cons.geq(n0 * p[0] + n1 * p[1] - beta - gap + slack[family], family,
+                         f"{name}_a{k}")
+            for k, q in enumerate(others):
+                cons.geq(beta - n0 * q[0] - n1 * q[1], family, f"{name}_b{k}")
+
+        # The paper's sufficient conditions, each branch one smooth inequality.
+        profile = Profile(rho, z, rho)  # radial = ρ, constrained ≥ 0 below
+        for condition in paper_conditions(shape, profile, geometry, size, ca):
+            for k, branch in enumerate(condition.branches):
+                row = condition.bound - branch - (margin if condition.in_margin else 0.0)
+                cons.geq(row, "condition", f"{condition.name}_{k}")
+
+        # Self-collision (and the sphere's ρ ≥ 0 domain).
+        apart = finger_radius / math.sin(math.pi / fingers) + STRICT
+        for j in range(1, links):
+            cons.geq(rho[j] - apart + slack["self_collision"], "self_collision", f"rho{j + 1}")
+        cons.geq(rho[links], "self_collision", "rho_tip")
+        for j in range(1, links + 1):
+            cons.geq(z[j] - finger_radius - STRICT + slack["self_collision"], "self_collision",
+                     f"z{j + 1}")
+        for j in range(links):
+            for k in range(j + 2, links):
+                keep_apart(f"self_{j + 1}_{k + 1}", "self_collision",
+                           [joints[j], joints[j + 1]], [joints[k], joints[k + 1]],
+                           2.0 * finger_radius + STRICT)
+
+        links_2d = [(joints[j], joints[j + 1]) for j in range(links)]
+        if shape == "ring":
+                self._ring(cons, keep_apart, joints, links_2d, placement, geometry, size, clearance,
+                       core_radius, direction, slack)
+        else:
+            self._axis_object(cons, keep_apart, rho, z, links_2d, placement[0], geometry, size,
+                              clearance, extra, slack, shape)
+
+        x = ca.vertcat(theta, margin, extra, placement, *separation)
+        g = ca.vertcat(*cons.rows)
+        self.families = tuple(cons.family)
+        self.row_names = tuple(cons.name)
+        self._n_place = placement.numel()
+        self._n_sep = sum(s.numel() for s in separation)
+        objective = -(weights[0] * margin + weights[1] * extra)
+        self._solver = ca.nlpsol(f"cage_{shape}_{fingers}_{links}", "ipopt",
+                                 {"x": x, "p": params, "f": objective, "g": g}, _IPOPT_OPTIONS)
+        self._guess = ca.Function("guess", [theta, placement, params], [ca.vertcat(*guesses)])
+        self._rows = ca.Function("rows", [x, params], [g])
+
+    @staticmethod
+    def _axis_object(cons: _Constraints, keep_apart: Any, rho: list[Any], z: list[Any],
+                     links_2d: list[Any], height: Any, geometry: _SymbolicHand, size: Any,
+                     clearance: Any, extra: Any, slack: dict[str, Any], shape: str) -> None:
+        """Sphere or disk centred on the palm axis at ``height``."""
+        links = len(links_2d)
+        # Enclosure: every trapezoid's plane has the centre on its inner side,
+        # i.e. the profile turns counter-clockwise about (0, h); tip cap above it.
+        for j in range(links):
+            turn = rho[j] * (z[j + 1] - height) - rho[j + 1] * (z[j] - height)
+            cons.geq(turn / geometry.link_lengths[j] + slack["enclosure"], "enclosure",
+                     f"star{j + 1}")
+        cons.geq(z[links] - height + slack["enclosure"], "enclosure", "tip_above")
+        if shape == "sphere":
+            parts: list[tuple[Any, Any]] = [(0.0, height)]
+            gap = size + geometry.finger_radius + clearance
+            cons.geq(height - size - clearance - extra + slack["clearance"], "clearance", "palm")
+        else:  # the disk's diameter in the finger plane holds its points nearest the finger
+            parts = [(-size, height), (size, height)]
+            gap = geometry.finger_radius + clearance
+            cons.geq(height - clearance - extra + slack["clearance"], "clearance", "palm")
+        for j, (a, b) in enumerate(links_2d):
+            keep_apart(f"obj_link{j + 1}", "clearance", [a, b], parts, gap)
+
+    @staticmethod
+    def _ring(cons: _Constraints, keep_apart: Any, joints: list[Any], links_2d: list[Any],
+              centre: Any, geometry: _SymbolicHand, tube_radius: Any, clearance: Any,
+              core_radius: Any, direction: Any, slack: dict[str, Any]) -> None:
+        """A ring whose core circle crosses the hand plane at c ∓ R e."""
+        e = (direction[0], direction[1])
+        c = (centre[0], centre[1])
+        inner = (c[0] - core_radius * e[0], c[1] - core_radius * e[1])
+        outer = (c[0] + core_radius * e[0], c[1] + core_radius * e[1])
+        right = joints
+        left = [(-p[0], p[1]) for p in joints]
+        loop = right + left[::-1]  # counter-clockwise in (x, z); closes along the palm
+        scale = geometry.link_lengths[0]
+        for k in range(len(loop)):
+            a, b = _sub(loop[k], inner), _sub(loop[(k + 1) % len(loop)], inner)
+            cons.geq((a[0] * b[1] - a[1] * b[0]) / scale + slack["enclosure"], "enclosure",
+                     f"loop{k}")
+        for k, v in enumerate(loop):
+            cons.geq(_dot(e, _sub(outer, v)) + slack["enclosure"], "enclosure", f"beyond{k}")
+        segments = [("right", s) for s in links_2d] + [
+            ("left", ((-a[0], a[1]), (-b[0], b[1]))) for a, b in links_2d]
+        for label, crossing in (("in", inner), ("out", outer)):
+            for k, (side, (a, b)) in enumerate(segments):
+                keep_apart(f"{label}_{side}{k % len(links_2d) + 1}", "clearance", [a, b],
+                           [crossing], tube_radius + geometry.finger_radius + clearance)
+            keep_apart(f"{label}_palm", "clearance", [left[0], right[0]], [crossing],
+                       tube_radius + clearance)
+
+    @property
+    def placement_size(self) -> int:
+        """Number of placement variables (1: height; 2: ring centre)."""
+        return self._n_place
+
+    def solve(
+        self,
+        parameters: ProgramParameters,
+        theta0: FloatArray,
+        placement0: FloatArray,
+        theta_bounds: tuple[FloatArray, FloatArray],
+        placement_bounds: tuple[FloatArray, FloatArray],
+    ) -> SolveOutcome:
+        """Maximise the margin from one initial guess; never raises on
+        non-convergence (the status says what happened)."""
+        p = parameters.vector()
+        separation0 = np.asarray(self._guess(theta0, placement0, p)).ravel()
+        x0 = np.concatenate([theta0, [0.0, 0.0], placement0, separation0])
+        lbx, ubx = self._bounds(theta_bounds, placement_bounds, margin_floor=-np.inf,
+                                extra_cap=0.0)
+        return self._run(x0, p, lbx, ubx)
+
+    def polish(
+        self,
+        parameters: ProgramParameters,
+        outcome: SolveOutcome,
+        theta_bounds: tuple[FloatArray, FloatArray],
+        placement_bounds: tuple[FloatArray, FloatArray],
+        margin_tolerance: float = 1e-7,
+    ) -> SolveOutcome:
+        """From a max-margin solution, maximise the clearance while keeping the
+        margin within ``margin_tolerance`` [m] of it."""
+        lbx, ubx = self._bounds(theta_bounds, placement_bounds,
+                                margin_floor=outcome.margin - margin_tolerance, extra_cap=np.inf)
+        x0 = np.array(outcome.x)
+        x0[self.links + 1] = 0.0
+        return self._run(x0, parameters.vector(polish=True), lbx, ubx)
+
+    def _bounds(self, theta_bounds: tuple[FloatArray, FloatArray],
+                placement_bounds: tuple[FloatArray, FloatArray], margin_floor: float,
+                extra_cap: float) -> tuple[FloatArray, FloatArray]:
+        inf = np.full(self._n_sep, np.inf)
+        lbx = np.concatenate([theta_bounds[0], [margin_floor, 0.0], placement_bounds[0], -inf])
+        ubx = np.concatenate([theta_bounds[1], [np.inf, extra_cap], placement_bounds[1], inf])
+        return lbx, ubx
+
+    def _run(self, x0: FloatArray, p: FloatArray, lbx: FloatArray, ubx: FloatArray
+             ) -> SolveOutcome:
+        links = self.links
+        started = time.perf_counter()
+        try:
+            solution = self._solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)
+            stats = self._solver.stats()
+            word = str(stats.get("return_status", "unknown"))
+            iterations = int(stats.get("iter_count", 0))
+            x = np.asarray(solution["x"]).ravel()
+        except RuntimeError as error:  # CasADi raises on evaluation failures
+            word, iterations, x = f"exception: {error}".splitlines()[0], 0, x0
+        elapsed = time.perf_counter() - started
+        start = links + 2
+        return SolveOutcome(
+            status=IPOPT_STATUS.get(word, SolverStatus.ERROR), ipopt_status=word,
+            iterations=iterations, time_s=elapsed, theta=x[:links].copy(),
+            margin=float(x[links]), placement=x[start:start + self._n_place].copy(), x=x,
+        )
+
+    def violated_families(self, outcome: SolveOutcome, parameters: ProgramParameters,
+                          tol: float = 1e-7) -> list[str]:
+        """Constraint families with a row below −tol at the outcome's point."""
+        rows = np.asarray(self._rows(outcome.x, parameters.vector())).ravel()
+        return sorted({f for f, value in zip(self.families, rows, strict=True) if value < -tol})
+
+
+@cache
+def cage_program(shape: str, fingers: int, links: int) -> CageProgram:
+    """The program for one structure, built on first use and cached."""
+    return CageProgram(shape, fingers, links)

@@ -1,0 +1,288 @@
+"""Max-margin cage synthesis: multi-start IPOPT, polish, independent certificate.
+
+``synthesize(problem)`` solves the program of :mod:`cageopt.nlp` from several
+deterministic starts, takes the best converged ones in order of margin,
+polishes the best (most clearance at that margin) and reports a cage only
+when :func:`cageopt.certify` — which recomputes every requirement with numpy
+and python-fcl — accepts it. When no cage is found it says why: the paper's
+conditions cannot hold (the object is too small for the hand), or one
+constraint family makes the program infeasible (found by relaxing each).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from enum import Enum
+from typing import Any
+
+import numpy as np
+
+from cageopt._validate import FloatArray
+from cageopt.certificate import Certificate, certify
+from cageopt.errors import ProblemError
+from cageopt.formulation import Formulation, formulate
+from cageopt.nlp import CageProgram, SolveOutcome, SolverStatus, cage_program
+from cageopt.nlp.program import RELAXABLE
+from cageopt.objects import Pose
+from cageopt.problem import Problem
+
+#: A margin at or below this is no margin [m].
+MARGIN_FLOOR = 1e-9
+_RELAXED = 10.0  # [m]: slack that disables a constraint family
+
+
+class Status(Enum):
+    """Outcome of a synthesis (cvxpy-style taxonomy)."""
+
+    CAGED = "caged"  #: a certified cage; the best margin found
+    NO_CAGE = "no_cage"  #: no cage exists under the constraints (see ``blocking``)
+    NOT_CERTIFIED = "not_certified"  #: the solver found candidates; certify refused all
+    SOLVER_FAILED = "solver_failed"  #: no start converged
+
+    @property
+    def exit_code(self) -> int:
+        return 0 if self is Status.CAGED else 1
+
+
+@dataclass(frozen=True)
+class StartRecord:
+    """Statistics of one start.
+
+    Attributes:
+        index: start number (0: midpoint of the joint limits; ``warm``: -1).
+        status / ipopt_status: normalised and raw solver outcome.
+        iterations: IPOPT iterations; time_s: solve time [s].
+        margin: the solver's margin t [m] (certified or not).
+        certified: True/False when certify was asked, None otherwise.
+    """
+
+    index: int
+    status: SolverStatus
+    ipopt_status: str
+    iterations: int
+    time_s: float
+    margin: float
+    certified: bool | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        return {"index": self.index, "status": self.status.value,
+                "ipopt_status": self.ipopt_status, "iterations": self.iterations,
+                "time_s": self.time_s, "margin": self.margin, "certified": self.certified}
+
+
+@dataclass(frozen=True)
+class SynthesisResult:
+    """What :func:`synthesize` found.
+
+    Attributes:
+        status: see :class:`Status`.
+        theta: (L,) the cage configuration [rad] (best candidate otherwise, or None).
+        object_pose: the object's pose (or None).
+        margin: certified caging margin [m] (NaN without a candidate).
+        clearance: certified object–hand clearance [m] (NaN without a candidate).
+        certificate: the certificate of ``theta`` (None without a candidate).
+        binding: constraints active at the optimum (conditions at the margin,
+            joint limits at a bound, the clearance when it is the required one).
+        blocking: for NO_CAGE, the constraint family that rules cages out.
+        starts: per-start statistics; polish: the polish solve, when run.
+        time_s: total wall time, certificates included [s].
+    """
+
+    status: Status
+    theta: FloatArray | None
+    object_pose: Pose | None
+    margin: float
+    clearance: float
+    certificate: Certificate | None
+    binding: tuple[str, ...]
+    blocking: str | None
+    starts: tuple[StartRecord, ...]
+    polish: StartRecord | None
+    time_s: float
+
+    @property
+    def caged(self) -> bool:
+        return self.status is Status.CAGED
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON object of conventions.md plus the synthesis fields."""
+        payload: dict[str, Any] = self.certificate.to_json() if self.certificate else {
+            "caged": False, "theta": None, "margin": None, "clearance": None,
+            "object_pose": None, "conditions": {}, "enclosure": None}
+        payload.update({
+            "caged": self.caged,
+            "status": self.status.value,
+            "binding": list(self.binding),
+            "blocking": self.blocking,
+            "starts": [s.to_json() for s in self.starts],
+            "polish": self.polish.to_json() if self.polish else None,
+            "time_s": self.time_s,
+        })
+        return payload
+
+
+def synthesize(
+    problem: Problem,
+    *,
+    starts: int = 8,
+    seed: int = 0,
+    polish: bool = True,
+    warm_start: tuple[FloatArray, Pose] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> SynthesisResult:
+    """The certified max-margin cage of ``problem``.
+
+    Args:
+        problem: hand, object and (optionally) the object's fixed pose.
+        starts: number of multi-starts (start 0 is the joint-limit midpoint,
+            the others uniform in the joint limits from ``seed``).
+        seed: seed of the random starts; the same seed gives the same answer.
+        polish: after maximising the margin, maximise the clearance with the
+            margin held (a more robust cage at the same margin).
+        warm_start: (θ̄ [rad], pose) of a neighbouring design, tried first.
+        progress: called as ``progress(done, total)`` after every start.
+    """
+    if starts < 1:
+        raise ProblemError("starts", f"must be >= 1, got {starts}")
+    started = time.perf_counter()
+    formulation = formulate(problem)
+    program = cage_program(problem.object.shape, problem.hand.fingers, problem.hand.links)
+    guesses = _initial_guesses(formulation, starts, seed, warm_start)
+
+    outcomes: list[tuple[int, SolveOutcome]] = []
+    for done, (index, theta0, place0) in enumerate(guesses, start=1):
+        outcomes.append((index, program.solve(formulation.parameters, theta0, place0,
+                                              formulation.theta_bounds,
+                                              formulation.placement_bounds)))
+        if progress is not None:
+            progress(done, len(guesses))
+
+    certified: dict[int, bool] = {}
+    polish_record: StartRecord | None = None
+    best: tuple[SolveOutcome, Certificate] | None = None  # (solution, its certificate)
+    candidates = sorted((o for o in outcomes if o[1].status.converged), key=lambda o: -o[1].margin)
+    for index, outcome in candidates:
+        if outcome.margin <= MARGIN_FLOOR:
+            break
+        tried = outcome
+        if polish and best is None:
+            polished = program.polish(formulation.parameters, outcome, formulation.theta_bounds,
+                                      formulation.placement_bounds)
+            polish_record = _record(-2, polished)
+            if polished.status.converged:
+                tried = polished
+        certificate = _certify(problem, formulation, tried)
+        if not certificate.caged and tried is not outcome:
+            tried, certificate = outcome, _certify(problem, formulation, outcome)
+        certified[index] = certificate.caged
+        if certificate.caged:
+            best = (tried, certificate)
+            break
+
+    records = tuple(_record(i, o, certified.get(i)) for i, o in outcomes)
+    if best is not None:
+        certificate = best[1]
+        return _result(Status.CAGED, certificate, formulation, records, polish_record, started,
+                       blocking=None)
+
+    converged = [o for _, o in candidates]
+    if any(o.margin > MARGIN_FLOOR for o in converged):
+        top = converged[0]
+        return _result(Status.NOT_CERTIFIED, _certify(problem, formulation, top), formulation,
+                       records, polish_record, started, blocking=None)
+    if converged:  # every optimum has t ≤ 0: the conditions cannot hold
+        top = converged[0]
+        certificate = _certify(problem, formulation, top)
+        return _result(Status.NO_CAGE, certificate, formulation, records, None, started,
+                       blocking=f"sufficient conditions ({certificate.binding}): the object is "
+                       "too small for this hand")
+    if any(o.status is SolverStatus.INFEASIBLE for _, o in outcomes):
+        blocking = _blocking_family(program, formulation, guesses)
+        return _result(Status.NO_CAGE, None, formulation, records, None, started,
+                       blocking=blocking)
+    return _result(Status.SOLVER_FAILED, None, formulation, records, None, started, blocking=None)
+
+
+def _initial_guesses(formulation: Formulation, starts: int, seed: int,
+                     warm_start: tuple[FloatArray, Pose] | None
+                     ) -> list[tuple[int, FloatArray, FloatArray]]:
+    lower, upper = formulation.theta_bounds
+    rng = np.random.default_rng(seed)
+    guesses = [(0, 0.5 * (lower + upper), formulation.placement_guess)]
+    for index in range(1, starts):
+        guesses.append((index, rng.uniform(lower, upper), formulation.placement_guess))
+    if warm_start is not None:
+        theta, pose = warm_start
+        place = np.clip(formulation.placement_of(pose), *formulation.placement_bounds)
+        guesses.insert(0, (-1, np.clip(np.asarray(theta, float), lower, upper), place))
+    return guesses
+
+
+def _certify(problem: Problem, formulation: Formulation, outcome: SolveOutcome) -> Certificate:
+    theta = np.clip(outcome.theta, *formulation.theta_bounds)  # IPOPT may overshoot by 1e-12
+    return certify(problem, theta, formulation.pose(outcome.placement))
+
+
+def _record(index: int, outcome: SolveOutcome, certified: bool | None = None) -> StartRecord:
+    return StartRecord(index, outcome.status, outcome.ipopt_status, outcome.iterations,
+                       outcome.time_s, outcome.margin, certified)
+
+
+def _binding(certificate: Certificate, formulation: Formulation, tol: float = 1e-6
+             ) -> tuple[str, ...]:
+    names = [name for name, value in certificate.conditions.items()
+             if name != "eq7" and abs(value - certificate.margin) <= tol]
+    lower, upper = formulation.theta_bounds
+    for j, value in enumerate(certificate.theta):
+        if value <= lower[j] + tol:
+            names.append(f"theta{j + 1}_lower")
+        elif value >= upper[j] - tol:
+            names.append(f"theta{j + 1}_upper")
+    required = formulation.parameters.clearance
+    if certificate.clearance <= required + 1e-4:
+        names.append("clearance")
+    return tuple(names)
+
+
+def _result(status: Status, certificate: Certificate | None, formulation: Formulation,
+            records: tuple[StartRecord, ...], polish: StartRecord | None, started: float,
+            blocking: str | None) -> SynthesisResult:
+    return SynthesisResult(
+        status=status,
+        theta=None if certificate is None else certificate.theta,
+        object_pose=None if certificate is None else certificate.object_pose,
+        margin=float("nan") if certificate is None else certificate.margin,
+        clearance=float("nan") if certificate is None else certificate.clearance,
+        certificate=certificate,
+        binding=() if certificate is None else _binding(certificate, formulation),
+        blocking=blocking, starts=records, polish=polish,
+        time_s=time.perf_counter() - started,
+    )
+
+
+def _blocking_family(program: CageProgram, formulation: Formulation,
+                     guesses: list[tuple[int, FloatArray, FloatArray]]) -> str:
+    """The first constraint family whose relaxation makes the program feasible."""
+    base = formulation.parameters
+    trials: list[tuple[str, Any]] = []
+    for k, family in enumerate(RELAXABLE):
+        relax = np.zeros(len(RELAXABLE))
+        relax[k] = _RELAXED
+        trials.append((family, replace(base, relax=relax)))
+    for family, parameters in trials:
+        for _, theta0, place0 in guesses[:3]:
+            outcome = program.solve(parameters, theta0, place0, formulation.theta_bounds,
+                                    formulation.placement_bounds)
+            if outcome.status.converged:
+                return family
+    wide = (np.full_like(formulation.theta_bounds[0], -np.pi),
+            np.full_like(formulation.theta_bounds[1], np.pi))
+    for _, theta0, place0 in guesses[:3]:
+        if program.solve(base, theta0, place0, wide, formulation.placement_bounds
+                         ).status.converged:
+            return "joint_limits"
+    if formulation.placement_fixed:
+        return "object placement (fixed by the problem)"
+    return "several constraint families together"
