@@ -28,6 +28,8 @@ def frozen_array(field: str, value: Any, shape: tuple[int | None, ...]) -> Float
         raise ProblemError(field, f"expected numbers, got {value!r}") from None
     if _has_bool(value):
         raise ProblemError(field, "expected numbers, got a boolean")
+    if _has_text(value):  # np.array(["0.1"], dtype=float) would silently parse it
+        raise ProblemError(field, "expected numbers, got a string")
     if array.ndim != len(shape) or any(
         want is not None and got != want for got, want in zip(array.shape, shape, strict=True)
     ):
@@ -45,6 +47,14 @@ def _has_bool(value: Any) -> bool:
         return True
     if isinstance(value, list | tuple):
         return any(_has_bool(v) for v in value)
+    return False
+
+
+def _has_text(value: Any) -> bool:
+    if isinstance(value, str | bytes | np.str_ | np.bytes_):
+        return True
+    if isinstance(value, list | tuple):
+        return any(_has_text(v) for v in value)
     return False
 
 

@@ -16,7 +16,7 @@ from scipy.optimize import minimize_scalar
 from cageopt._validate import FloatArray
 from cageopt.collision import clearance
 from cageopt.enclosure import cage_surface, hand_loop, linking_number, winding_number
-from cageopt.objects import Pose, SweptCircleRing
+from cageopt.objects import Pose, SweptCircleRing, Torus
 from cageopt.problem import Problem
 
 _SCAN = 48
@@ -53,7 +53,10 @@ def place_object(problem: Problem, joints: FloatArray) -> Pose:
     top = float(joints[..., 2].max()) + 2.0 * problem.object.size
     if isinstance(problem.object, SweptCircleRing):
         top += 2.0 * problem.object.size + problem.object.tube_diameter * 2.0
-    heights = np.linspace(0.0, max(top, 1e-3), _SCAN)
+    # A ring's lowest start puts its core's inner crossing on the palm plane, so
+    # that it is not hung around the (segment) palm from below.
+    bottom = problem.object.core_radius if isinstance(problem.object, Torus) else 0.0
+    heights = np.linspace(bottom, max(top, bottom + 1e-3), _SCAN)
 
     def pose_at(height: float) -> Pose:
         return Pose(np.array([0.0, 0.0, height]), quaternion)

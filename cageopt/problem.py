@@ -18,7 +18,13 @@ from typing import Any
 
 import numpy as np
 
-from cageopt._validate import FloatArray, frozen_array, nonnegative_float, positive_float
+from cageopt._validate import (
+    FloatArray,
+    frozen_array,
+    integer,
+    nonnegative_float,
+    positive_float,
+)
 from cageopt.errors import ProblemError
 from cageopt.hand import Hand
 from cageopt.objects import IDENTITY_QUATERNION, CageObject, Disk, Pose, Sphere, Torus
@@ -136,6 +142,10 @@ def problem_from_dict(data: Mapping[str, Any], name: str = "problem") -> Problem
     _check_keys("", data, _TABLES, required={"hand", "object", "start"})
     hand = _hand(_table(data, "hand"))
     obj_table = _table(data, "object")
+    if "shape" not in obj_table:
+        # Without a shape, name a misspelt key (e.g. "shap") before "missing shape".
+        _check_keys("object", obj_table, set().union(*_OBJECT_KEYS.values()),
+                    required={"shape"})
     shape = obj_table.get("shape")
     if shape not in _OBJECT_KEYS:
         raise ProblemError("object.shape", f"expected one of sphere, disk, ring; got {shape!r}")
@@ -178,7 +188,8 @@ def _check_keys(prefix: str, table: Mapping[str, Any], allowed: set[str], requir
 def _hand(table: Mapping[str, Any]) -> Hand:
     _check_keys("hand", table, _HAND_KEYS,
                 required={"fingers", "link_lengths", "finger_radius", "joint_limits"})
-    fingers = table["fingers"]
+    # Checked first so that a bad N is named as such, not as a bad palm size.
+    fingers = integer("hand.fingers", table["fingers"], minimum=2)
     palm_keys = [k for k in ("palm_side", "palm_circumradius", "palm_length") if k in table]
     if len(palm_keys) != 1:
         raise ProblemError("hand.palm_side",
@@ -186,7 +197,7 @@ def _hand(table: Mapping[str, Any]) -> Hand:
     key = palm_keys[0]
     size = positive_float(f"hand.{key}", table[key])
     if key == "palm_side":
-        if not isinstance(fingers, int) or isinstance(fingers, bool) or fingers < 3:
+        if fingers < 3:
             raise ProblemError("hand.palm_side", "is for N >= 3; use palm_length for N = 2")
         palm_radius = Hand.palm_radius_from_side(fingers, size)
     elif key == "palm_length":

@@ -193,11 +193,13 @@ def synthesize(
         return _result(Status.NOT_CERTIFIED, _certify(problem, formulation, top), formulation,
                        records, polish_record, started, blocking=None)
     if converged:  # every optimum has t ≤ 0: the conditions cannot hold
-        top = converged[0]
-        certificate = _certify(problem, formulation, top)
+        certificate = _certify(problem, formulation, converged[0])
+        limits = [name for name in _binding(certificate, formulation) if name.startswith("theta")]
+        why = (f"within the joint limits ({', '.join(limits)} binding)" if limits
+               else "the object is too small for this hand")
         return _result(Status.NO_CAGE, certificate, formulation, records, None, started,
-                       blocking=f"sufficient conditions ({certificate.binding}): the object is "
-                       "too small for this hand")
+                       blocking=f"sufficient conditions ({certificate.binding}, best margin "
+                       f"{certificate.margin:.4g} m): {why}")
     if any(o.status is SolverStatus.INFEASIBLE for _, o in outcomes):
         blocking = _blocking_family(program, formulation, guesses)
         return _result(Status.NO_CAGE, None, formulation, records, None, started,

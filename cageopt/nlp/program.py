@@ -25,7 +25,8 @@ Constraints (all ``g ≥ 0``, smooth; no max/abs/min):
   includes the certification tolerance);
 * self-collision — joints 2 … L at radial distance ≥ r_f / sin(π/N) (then no
   two fingers' capsules overlap except where fingertips meet), fingertip at
-  ρ ≥ 0, joints above the palm by r_f, and non-adjacent links of one finger
+  ρ ≥ −r_f (all tips then touch when they cross the axis; ρ ≥ 0 for the
+  sphere), joints above the palm by r_f, and non-adjacent links of one finger
   separated by 2 r_f;
 * joint limits as bounds.
 
@@ -47,7 +48,7 @@ import casadi as ca
 import numpy as np
 
 from cageopt._validate import FloatArray
-from cageopt.conditions import Profile, paper_conditions
+from cageopt.conditions import NEEDS_NONNEGATIVE_RADIAL, Profile, paper_conditions
 from cageopt.hand import finger_profile
 
 #: Strictness margin for inequalities that must hold strictly when certified [m].
@@ -268,7 +269,13 @@ class CageProgram:
         apart = finger_radius / math.sin(math.pi / fingers) + STRICT
         for j in range(1, links):
             cons.geq(rho[j] - apart + slack["self_collision"], "self_collision", f"rho{j + 1}")
-        cons.geq(rho[links], "self_collision", "rho_tip")
+        # Fingertips may cross the axis while all of them still touch (|ρ| ≤ r_f):
+        # then every pair of last links meets only where tips meet. The sphere's
+        # conditions use |ρ|, so there the tip stays on its own side.
+        if shape in NEEDS_NONNEGATIVE_RADIAL:
+            cons.geq(rho[links], "self_collision", "rho_tip")
+        else:
+            cons.geq(rho[links] + finger_radius - STRICT, "self_collision", "rho_tip")
         for j in range(1, links + 1):
             cons.geq(z[j] - finger_radius - STRICT + slack["self_collision"], "self_collision",
                      f"z{j + 1}")

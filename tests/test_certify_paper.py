@@ -1,0 +1,324 @@
+"""The issue's "Must show": the paper's three configurations are certified
+caged, with margins and clearances computed here by hand; the enclosure
+counterexample, the open hand, penetration and joint limits are refused.
+
+Every expected number is computed in this file from the paper's formulas and
+plain 2-D geometry in a finger's plane, never read back from the code.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from cageopt import Hand, Pose, Problem, certify, load_problem
+from cageopt.enclosure import cage_surface, linking_number, winding_number
+
+PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
+SPHERE_THETA = [1.063, 0.994, 0.402]
+DISK_THETA = [0.991, 1.240, 1.276]
+RING_THETA = [0.914, 1.069, 0.669]
+RING_QUATERNION = [0.7071068, 0.0, 0.7071068, 0.0]
+COUNTEREXAMPLE_THETA = [2.928, 0.361, 2.29]
+FINGER_RADIUS = 0.01
+
+
+def problem(name: str) -> Problem:
+    return load_problem(PROBLEMS / f"paper_{name}.toml")
+
+
+def pose(position: list[float], quaternion: list[float] | None = None) -> Pose:
+    return Pose(np.array(position, float), np.array(quaternion or [1.0, 0.0, 0.0, 0.0]))
+
+
+# --- hand computations ------------------------------------------------------------------
+
+def profile(palm_radius: float, lengths: list[float], theta: list[float]) -> np.ndarray:
+    """(L+1,) joints of one finger as complex numbers ρ + i z (conventions.md)."""
+    steps = np.array(lengths) * np.exp(1j * np.cumsum(theta))
+    return palm_radius + np.concatenate([[0.0], np.cumsum(steps)])
+
+
+def joints_3d(fingers: int, chain: np.ndarray) -> np.ndarray:
+    """(N, L+1, 3) joints: finger i is the profile in the plane of u_i and e_z."""
+    phi = 2 * np.pi * np.arange(fingers) / fingers
+    u = np.stack([np.cos(phi), np.sin(phi), np.zeros(fingers)], axis=1)
+    return chain.real[None, :, None] * u[:, None, :] + chain.imag[None, :, None] * np.array(
+        [0.0, 0.0, 1.0])
+
+
+def point_segment(p: complex, a: complex, b: complex) -> float:
+    """Distance from p to the segment a–b in the plane."""
+    ab = b - a
+    t = min(max(((p - a) * ab.conjugate()).real / abs(ab) ** 2, 0.0), 1.0)
+    return abs(p - (a + t * ab))
+
+
+def segment_segment(a: complex, b: complex, c: complex, d: complex) -> float:
+    """Distance between two non-crossing segments in the plane."""
+    def side(p: complex, q: complex, r: complex) -> float:
+        return ((q - p).conjugate() * (r - p)).imag
+
+    crossing = side(a, b, c) * side(a, b, d) < 0 and side(c, d, a) * side(c, d, b) < 0
+    assert not crossing
+    return min(point_segment(a, c, d), point_segment(b, c, d), point_segment(c, a, b),
+               point_segment(d, a, b))
+
+
+def sphere_thresholds(chain: np.ndarray, lengths: list[float], fingers: int, radius: float
+                      ) -> dict[str, float]:
+    """Smallest sphere radius for which each of (11), (12), (14) holds [m]."""
+    d = 2.0 * np.abs(chain.real) * math.sin(math.pi / fingers)
+
+    def leg_sine(j: int) -> float:  # 0-based link j
+        return math.sqrt(1.0 - ((d[j] - d[j + 1]) / (2.0 * lengths[j])) ** 2)
+
+    out = {}
+    for j in range(1, len(lengths)):  # eq. (11), j = 2 … L
+        out[f"eq11_j{j + 1}"] = leg_sine(j) * max(d[j], d[j + 1]) / 2.0
+
+    # Eq. (12) with d'_1(r) of (13): the smallest r where r/s_1 > max(d'_1, d_2)/2, by
+    # bisection (the left side grows with r, d'_1 shrinks).
+    def holds(r: float) -> bool:
+        d1p = (lengths[0] - r) / lengths[0] * abs(d[0] - d[1]) + min(d[0], d[1])
+        return r / leg_sine(0) > max(d1p, d[1]) / 2.0
+
+    lo, hi = 0.0, lengths[0]
+    assert holds(hi)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if holds(mid) else (mid, hi)
+    out["eq12"] = hi
+    out["eq14"] = abs(chain[-1].real)  # r_c
+    return out
+
+
+def sphere_clearance(chain: np.ndarray, height: float, radius: float) -> float:
+    """A sphere centred on the palm axis at ``height``: the centre lies in every
+    finger's plane, so distances are 2-D; the palm is below the centre."""
+    centre = complex(0.0, height)
+    links = min(point_segment(centre, a, b) for a, b in itertools.pairwise(chain))
+    return min(height - radius, links - radius - FINGER_RADIUS)
+
+
+# --- the paper's configurations are caged ------------------------------------------------
+
+def test_sphere_caged_with_hand_margin_and_clearance() -> None:
+    prob = problem("sphere")
+    chain = profile(0.1412 / math.sqrt(2.0), [0.1] * 3, SPHERE_THETA)
+    thresholds = sphere_thresholds(chain, [0.1] * 3, 4, 0.1)
+    assert max(thresholds, key=thresholds.__getitem__) == "eq11_j2"  # eq. (11), j = 2 binds
+    margin = 0.1 - max(thresholds.values())
+    assert margin == pytest.approx(0.00091, abs=1e-5)
+
+    cert = certify(prob, SPHERE_THETA, pose([0.0, 0.0, 0.11]))
+    assert cert.caged, cert.failures
+    assert not cert.pose_chosen
+    assert cert.margin == pytest.approx(margin, abs=1e-9)
+    assert cert.binding == "eq11_j2"
+    for name, threshold in thresholds.items():
+        assert cert.conditions[name] == pytest.approx(0.1 - threshold, abs=1e-9), name
+    assert cert.clearance == pytest.approx(sphere_clearance(chain, 0.11, 0.1), abs=1e-7)
+    assert cert.clearance > 0 and cert.conditions["eq7"] == cert.clearance
+    assert cert.enclosure == pytest.approx(1.0)
+
+
+def test_disk_caged_with_hand_margin_and_clearance() -> None:
+    prob = problem("disk")
+    palm_radius = 0.113 / math.sqrt(2.0)
+    chain = profile(palm_radius, [0.08] * 3, DISK_THETA)
+    joints = joints_3d(4, chain)
+    links = 3
+    # (16): joint j and k ≠ j of one finger; (17): joint j of finger i and k of i+1,
+    # with the paper's ranges j = 1 … L, k = 1 … L+1.
+    same = [np.linalg.norm(joints[0, j] - joints[0, k])
+            for j in range(links) for k in range(links + 1) if k != j]
+    adjacent = [np.linalg.norm(joints[0, j] - joints[1, k])
+                for j in range(links) for k in range(links + 1)]
+    margin = 0.1 - max(same + adjacent) / 2.0
+    assert margin == pytest.approx(0.0125, abs=1e-4)
+    # Thick-finger (15): adjacent tips within two finger radii.
+    eq15 = FINGER_RADIUS - abs(chain[-1].real) * math.sin(math.pi / 4)
+    assert eq15 > 0
+
+    cert = certify(prob, DISK_THETA, pose([0.0, 0.0, 0.066]))
+    assert cert.caged, cert.failures
+    assert cert.margin == pytest.approx(margin, abs=1e-9)
+    assert cert.conditions["eq15"] == pytest.approx(eq15, abs=1e-12)
+    # The disk's trace in a finger's plane is the segment ρ ∈ [−r, r] at its height, and
+    # the disk point nearest to any point of that plane lies on it: 2-D distances.
+    trace = (complex(-0.1, 0.066), complex(0.1, 0.066))
+    fingers = min(segment_segment(a, b, *trace)
+                  for a, b in itertools.pairwise(chain))
+    expected = min(0.066, fingers - FINGER_RADIUS)
+    assert cert.clearance == pytest.approx(expected, abs=1e-6)
+    assert cert.enclosure == pytest.approx(1.0)
+
+
+def test_ring_caged_with_hand_margin_and_clearance() -> None:
+    prob = problem("ring")
+    chain = profile(0.1, [0.1] * 3, RING_THETA)
+    gap = 2.0 * abs(chain[-1].real)  # the two tips mirror each other about the axis
+    assert gap == pytest.approx(0.0655, abs=1e-3)
+    margin = (0.1 - gap) / 2.0
+    assert margin == pytest.approx(0.0173, abs=1e-4)
+
+    cert = certify(prob, RING_THETA, pose([0.0, 0.0, 0.2], RING_QUATERNION))
+    assert cert.caged, cert.failures
+    assert cert.margin == pytest.approx(margin, abs=1e-9)
+    assert abs(cert.enclosure) == pytest.approx(1.0)  # Hopf link
+    # Upright ring: its core circle (radius 0.1, centre height 0.2) lies in the y–z plane
+    # and meets the fingers' x–z plane at heights 0.1 and 0.3. A point of that plane is
+    # nearest the circle at whichever of the two it is nearer.
+    crossings = (complex(0.0, 0.1), complex(0.0, 0.3))
+    segments = [*itertools.pairwise(chain)]
+    fingers = min(point_segment(p, a, b) for p in crossings for a, b in segments)
+    palm = min(point_segment(p, complex(-0.1, 0.0), complex(0.1, 0.0)) for p in crossings)
+    expected = min(fingers - FINGER_RADIUS, palm) - 0.05
+    # The fcl ring is a chain of capsules along 96 chords, inflated by their sagitta s so
+    # that it contains the ring: chord points lie up to s inside the core circle, so the
+    # distance is a lower bound at most 2 s below the truth.
+    sagitta = 0.1 * (1.0 - math.cos(math.pi / 96))
+    assert expected - 2.0 * sagitta - 1e-7 <= cert.clearance <= expected + 1e-7
+
+
+@pytest.mark.parametrize(("name", "theta"), [("sphere", SPHERE_THETA), ("disk", DISK_THETA),
+                                             ("ring", RING_THETA)])
+def test_paper_configurations_caged_with_automatic_placement(name: str,
+                                                             theta: list[float]) -> None:
+    cert = certify(problem(name), theta)
+    assert cert.caged, cert.failures
+    assert cert.pose_chosen
+    assert cert.clearance > 0
+
+
+# --- refusals ------------------------------------------------------------------------------
+
+def widened(prob: Problem, limits: list[list[float]]) -> Problem:
+    return dataclasses.replace(prob, hand=dataclasses.replace(
+        prob.hand, joint_limits=np.array(limits)))
+
+
+def test_enclosure_counterexample() -> None:
+    prob = widened(problem("sphere"), [[0.0, math.pi]] * 3)
+    chain = profile(0.1412 / math.sqrt(2.0), [0.1] * 3, COUNTEREXAMPLE_THETA)
+    thresholds = sphere_thresholds(chain, [0.1] * 3, 4, 0.1)
+    assert all(t < 0.1 for t in thresholds.values())  # (11), (12), (14) all hold
+    expected_clearance = sphere_clearance(chain, 0.15, 0.1)
+    assert expected_clearance > 0  # and the sphere is clear of the hand
+
+    cert = certify(prob, COUNTEREXAMPLE_THETA, pose([0.0, 0.0, 0.15]))
+    for name in ("eq11_j2", "eq11_j3", "eq12", "eq14"):
+        assert cert.conditions[name] >= 0, name
+    assert cert.clearance == pytest.approx(expected_clearance, abs=1e-7)
+    assert not cert.caged
+    assert "enclosure" in cert.failures
+    assert "eq7" not in cert.failures and "joint_limits" not in cert.failures
+    assert cert.enclosure == pytest.approx(0.0, abs=1e-6)
+
+
+@pytest.mark.parametrize("name", ["sphere", "disk", "ring"])
+def test_open_hand_not_caged(name: str) -> None:
+    cert = certify(problem(name), [0.0, 0.0, 0.0])
+    assert not cert.caged
+    assert cert.failures
+
+
+def test_open_hand_sphere_fails_eq14() -> None:
+    cert = certify(problem("sphere"), [0.0, 0.0, 0.0], pose([0.0, 0.0, 0.11]))
+    assert not cert.caged
+    # r_c = R_p + 3 l = 0.3998 > r: eq. (14) fails by that much.
+    assert "eq14" in cert.failures
+    assert cert.conditions["eq14"] == pytest.approx(0.1 - (0.1412 / math.sqrt(2) + 0.3))
+
+
+def test_finger_penetrating_object_names_eq7() -> None:
+    chain = profile(0.1412 / math.sqrt(2.0), [0.1] * 3, SPHERE_THETA)
+    expected = sphere_clearance(chain, 0.125, 0.1)
+    assert expected < 0  # the fingertips dig into the sphere
+    cert = certify(problem("sphere"), SPHERE_THETA, pose([0.0, 0.0, 0.125]))
+    assert not cert.caged
+    assert cert.failures == ("eq7",)
+    assert cert.clearance == pytest.approx(expected, abs=1e-6)
+    assert cert.clearance_body.startswith("finger")
+
+
+def test_joint_limit_violation_named() -> None:
+    prob = widened(problem("sphere"), [[0.0, 1.0], [0.0, 1.5708], [0.0, 1.5708]])
+    cert = certify(prob, SPHERE_THETA, pose([0.0, 0.0, 0.11]))  # θ_1 = 1.063 > 1.0
+    assert not cert.caged
+    assert cert.failures == ("joint_limits",)
+    assert "joint_limits" in certify(problem("sphere"), COUNTEREXAMPLE_THETA,
+                                     pose([0.0, 0.0, 0.15])).failures
+
+
+def test_ring_far_away_not_linked() -> None:
+    cert = certify(problem("ring"), RING_THETA, pose([0.0, 0.0, 1.0], RING_QUATERNION))
+    assert cert.enclosure == pytest.approx(0.0, abs=1e-6)
+    assert not cert.caged
+    assert "enclosure" in cert.failures
+
+
+# --- enclosure numbers on constructed geometry ----------------------------------------------
+
+def square_loop(centre: list[float], axis: int, size: float) -> np.ndarray:
+    """A closed square of side 2·size around ``centre``, normal to coordinate ``axis``."""
+    a, b = [k for k in range(3) if k != axis]
+    corners = []
+    for s, t in ((1, 1), (-1, 1), (-1, -1), (1, -1)):
+        point = np.array(centre, float)
+        point[a] += s * size
+        point[b] += t * size
+        corners.append(point)
+    return np.array(corners)
+
+
+def test_linking_number_of_constructed_loops() -> None:
+    first = square_loop([0.0, 0.0, 0.0], 2, 1.0)
+    linked = square_loop([1.0, 0.0, 0.0], 1, 0.5)  # passes through the first square once
+    apart = square_loop([3.0, 0.0, 0.0], 1, 0.5)
+    assert abs(linking_number(first, linked)) == pytest.approx(1.0, abs=1e-9)
+    assert linking_number(first, linked) == pytest.approx(-linking_number(first, linked[::-1]))
+    assert linking_number(first, apart) == pytest.approx(0.0, abs=1e-9)
+
+
+def box_hand(links: int) -> tuple[np.ndarray, float, float]:
+    """Four vertical fingers (θ_1 = π/2): the cage surface is the square prism
+    |x| + |y| ≤ R_p, 0 ≤ z ≤ h; with a second link folded flat inward to the axis
+    the top is closed by the links themselves (degenerate tip polygon)."""
+    palm, height = 0.1, 0.2
+    if links == 1:
+        hand = Hand(4, np.array([height]), palm, FINGER_RADIUS, np.array([[0.0, 3.2]]))
+        theta = [math.pi / 2]
+    else:
+        hand = Hand(4, np.array([height, palm]), palm, FINGER_RADIUS,
+                    np.array([[0.0, 3.2], [0.0, 3.2]]))
+        theta = [math.pi / 2, math.pi / 2]
+    return cage_surface(hand.joint_positions(theta)), palm, height
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.sampled_from([1, 2]), st.floats(-0.2, 0.2), st.floats(-0.2, 0.2),
+       st.floats(-0.1, 0.3))
+def test_winding_number_inside_and_outside(links: int, x: float, y: float, z: float) -> None:
+    triangles, palm, height = box_hand(links)
+    faces = (palm - abs(x) - abs(y), z, height - z)  # all > 0 exactly inside the prism
+    assume(min(abs(f) for f in faces) > 1e-3)  # off the surface's planes
+    number = winding_number(np.array([x, y, z]), triangles)
+    expected = 1.0 if min(faces) > 0 else 0.0
+    assert number == pytest.approx(expected, abs=1e-9)
+
+
+def test_winding_number_paper_sphere_hand() -> None:
+    hand = problem("sphere").hand
+    triangles = cage_surface(hand.joint_positions(SPHERE_THETA))
+    assert winding_number(np.array([0.0, 0.0, 0.11]), triangles) == pytest.approx(1.0)
+    for outside in ([0.0, 0.0, 0.5], [0.3, 0.0, 0.1], [0.0, 0.0, -0.05]):
+        assert winding_number(np.array(outside), triangles) == pytest.approx(0.0, abs=1e-9)
