@@ -85,7 +85,8 @@ class SynthesisResult:
         certificate: the certificate of ``theta`` (None without a candidate).
         binding: constraints active at the optimum (conditions at the margin,
             joint limits at a bound, the clearance when it is the required one).
-        blocking: for NO_CAGE, the constraint family that rules cages out.
+        blocking: for NO_CAGE, the constraint family that rules cages out; for
+            SOLVER_FAILED, the family whose relaxation lets the solver converge.
         starts: per-start statistics; polish: the polish solve, when run.
         time_s: total wall time, certificates included [s].
     """
@@ -204,7 +205,11 @@ def synthesize(
         blocking = _blocking_family(program, formulation, guesses)
         return _result(Status.NO_CAGE, None, formulation, records, None, started,
                        blocking=blocking)
-    return _result(Status.SOLVER_FAILED, None, formulation, records, None, started, blocking=None)
+    # No start converged: not a proof of infeasibility, but say which family,
+    # once relaxed, lets the program converge.
+    hint = _blocking_family(program, formulation, guesses)
+    return _result(Status.SOLVER_FAILED, None, formulation, records, None, started,
+                   blocking=f"likely {hint} (the program converges once it is relaxed)")
 
 
 def _initial_guesses(formulation: Formulation, starts: int, seed: int,
