@@ -89,6 +89,8 @@ class SynthesisResult:
             SOLVER_FAILED, the family whose relaxation lets the solver converge.
         starts: per-start statistics; polish: the polish solve, when run.
         time_s: total wall time, certificates included [s].
+        interrupted: True when Ctrl-C stopped the starts early (the result is
+            then built from the starts that finished).
     """
 
     status: Status
@@ -102,6 +104,7 @@ class SynthesisResult:
     starts: tuple[StartRecord, ...]
     polish: StartRecord | None
     time_s: float
+    interrupted: bool = False
 
     @property
     def caged(self) -> bool:
@@ -120,6 +123,7 @@ class SynthesisResult:
             "starts": [s.to_json() for s in self.starts],
             "polish": self.polish.to_json() if self.polish else None,
             "time_s": self.time_s,
+            "interrupted": self.interrupted,
         })
         return payload
 
@@ -153,12 +157,18 @@ def synthesize(
     guesses = _initial_guesses(formulation, starts, seed, warm_start)
 
     outcomes: list[tuple[int, SolveOutcome]] = []
-    for done, (index, theta0, place0) in enumerate(guesses, start=1):
-        outcomes.append((index, program.solve(formulation.parameters, theta0, place0,
-                                              formulation.theta_bounds,
-                                              formulation.placement_bounds)))
-        if progress is not None:
-            progress(done, len(guesses))
+    interrupted = False
+    try:
+        for done, (index, theta0, place0) in enumerate(guesses, start=1):
+            outcomes.append((index, program.solve(formulation.parameters, theta0, place0,
+                                                  formulation.theta_bounds,
+                                                  formulation.placement_bounds)))
+            if progress is not None:
+                progress(done, len(guesses))
+    except KeyboardInterrupt:  # keep what the finished starts found
+        interrupted = True
+    guesses = guesses[:max(len(outcomes), 1)]
+    clock = (started, interrupted)
 
     certified: dict[int, bool] = {}
     polish_record: StartRecord | None = None
@@ -185,30 +195,30 @@ def synthesize(
     records = tuple(_record(i, o, certified.get(i)) for i, o in outcomes)
     if best is not None:
         certificate = best[1]
-        return _result(Status.CAGED, certificate, formulation, records, polish_record, started,
+        return _result(Status.CAGED, certificate, formulation, records, polish_record, clock,
                        blocking=None)
 
     converged = [o for _, o in candidates]
     if any(o.margin > MARGIN_FLOOR for o in converged):
         top = converged[0]
         return _result(Status.NOT_CERTIFIED, _certify(problem, formulation, top), formulation,
-                       records, polish_record, started, blocking=None)
+                       records, polish_record, clock, blocking=None)
     if converged:  # every optimum has t ≤ 0: the conditions cannot hold
         certificate = _certify(problem, formulation, converged[0])
         limits = [name for name in _binding(certificate, formulation) if name.startswith("theta")]
         why = (f"within the joint limits ({', '.join(limits)} binding)" if limits
                else "the object is too small for this hand")
-        return _result(Status.NO_CAGE, certificate, formulation, records, None, started,
+        return _result(Status.NO_CAGE, certificate, formulation, records, None, clock,
                        blocking=f"sufficient conditions ({certificate.binding}, best margin "
                        f"{certificate.margin:.4g} m): {why}")
     if any(o.status is SolverStatus.INFEASIBLE for _, o in outcomes):
         blocking = _blocking_family(program, formulation, guesses)
-        return _result(Status.NO_CAGE, None, formulation, records, None, started,
+        return _result(Status.NO_CAGE, None, formulation, records, None, clock,
                        blocking=blocking)
     # No start converged: not a proof of infeasibility, but say which family,
     # once relaxed, lets the program converge.
     hint = _blocking_family(program, formulation, guesses)
-    return _result(Status.SOLVER_FAILED, None, formulation, records, None, started,
+    return _result(Status.SOLVER_FAILED, None, formulation, records, None, clock,
                    blocking=f"likely {hint} (the program converges once it is relaxed)")
 
 
@@ -254,8 +264,9 @@ def _binding(certificate: Certificate, formulation: Formulation, tol: float = 1e
 
 
 def _result(status: Status, certificate: Certificate | None, formulation: Formulation,
-            records: tuple[StartRecord, ...], polish: StartRecord | None, started: float,
-            blocking: str | None) -> SynthesisResult:
+            records: tuple[StartRecord, ...], polish: StartRecord | None,
+            clock: tuple[float, bool], blocking: str | None) -> SynthesisResult:
+    started, interrupted = clock
     return SynthesisResult(
         status=status,
         theta=None if certificate is None else certificate.theta,
@@ -265,7 +276,7 @@ def _result(status: Status, certificate: Certificate | None, formulation: Formul
         certificate=certificate,
         binding=() if certificate is None else _binding(certificate, formulation),
         blocking=blocking, starts=records, polish=polish,
-        time_s=time.perf_counter() - started,
+        time_s=time.perf_counter() - started, interrupted=interrupted,
     )
 
 

@@ -168,3 +168,15 @@ def test_result_pose_is_on_the_palm_axis(solved):
     pose: Pose = solved["disk"].object_pose
     assert pose.position[0] == 0.0 and pose.position[1] == 0.0
     assert pose.position[2] > 0.0
+
+
+def test_interrupted_synthesis_keeps_the_finished_starts():
+    def stop_after_two(done, total):
+        if done == 2:
+            raise KeyboardInterrupt
+
+    result = synthesize(paper("sphere"), starts=6, progress=stop_after_two)
+    assert result.interrupted
+    assert len(result.starts) == 2
+    assert result.status is Status.CAGED  # both finished starts reach the optimum
+    assert certify(paper("sphere"), result.theta, result.object_pose).caged

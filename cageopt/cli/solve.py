@@ -45,6 +45,10 @@ def run(args: argparse.Namespace) -> int:
         _common.print_json(payload)
     else:
         print(render_result(problem, result))
+    if result.interrupted:
+        print("cageopt: interrupted; the result is from the starts that finished",
+              file=sys.stderr)
+        return 130
     return result.status.exit_code
 
 
