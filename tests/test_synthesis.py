@@ -152,7 +152,7 @@ def test_clearance_min_is_kept():
 
 def test_off_axis_fixed_sphere_is_refused_clearly():
     problem = variant("sphere", lambda d: d["object"].update(position=[0.01, 0.0, 0.15]))
-    with pytest.raises(UnsupportedProblemError, match="object.position"):
+    with pytest.raises(UnsupportedProblemError, match=r"object\.position"):
         synthesize(problem)
 
 
