@@ -75,11 +75,10 @@ class CageObject(ABC):
 
 
 @dataclass(frozen=True)
-class Sphere(CageObject):
-    """A sphere of ``radius`` [m]."""
+class _RoundObject(CageObject):
+    """An object whose defining size is one ``radius`` [m]."""
 
     radius: float
-    shape: ClassVar[str] = "sphere"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "radius", positive_float("object.radius", self.radius))
@@ -93,21 +92,17 @@ class Sphere(CageObject):
 
 
 @dataclass(frozen=True)
-class Disk(CageObject):
+class Sphere(_RoundObject):
+    """A sphere of ``radius`` [m]."""
+
+    shape: ClassVar[str] = "sphere"
+
+
+@dataclass(frozen=True)
+class Disk(_RoundObject):
     """A disk of zero thickness and ``radius`` [m], normal along local z."""
 
-    radius: float
     shape: ClassVar[str] = "disk"
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "radius", positive_float("object.radius", self.radius))
-
-    @property
-    def size(self) -> float:
-        return self.radius
-
-    def to_json(self) -> dict[str, object]:
-        return {"shape": self.shape, "radius": self.radius}
 
 
 class SweptCircleRing(CageObject):
