@@ -1,0 +1,124 @@
+"""``plan(problem, method=...)``: a caging configuration and a collision-free
+joint-space path to it from ``start.theta``.
+
+* ``"rrt"`` — the paper's RRT (:mod:`cageopt.planners.rrt`), the baseline.
+* ``"optimise"`` — the max-margin cage of :func:`cageopt.synthesis.synthesize`,
+  then an approach path from the open hand with the object at the pose the
+  optimiser chose: the straight joint-space segment when it is free,
+  otherwise RRT-Connect (:mod:`cageopt.planners.connect`). Every edge of the
+  returned path is proven collision-free with the exact bodies
+  (:func:`cageopt.planners.motion.certified_segment`), down to the optimum's
+  own small clearance.
+
+As in the paper (Sec. V) a path is checked between hand and object only; the
+fingers' self-collision is checked at the final configuration (by certify).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from cageopt.errors import ProblemError
+from cageopt.objects import Pose
+from cageopt.planners.connect import rrt_connect
+from cageopt.planners.motion import (
+    EXACT,
+    certified_path,
+    certified_segment,
+    collider_for,
+    default_pose,
+    joints_batch,
+    motion_weights,
+    path_length,
+)
+from cageopt.planners.result import PlanResult, PlanStats, PlanStatus
+from cageopt.planners.rrt import Progress, RRTOptions, rrt
+from cageopt.problem import Problem
+
+METHODS = ("optimise", "rrt")
+
+
+def plan(problem: Problem, method: str = "optimise", seed: int = 0, *,
+         max_iterations: int = 20000, time_limit: float = 60.0, step_size: float = 0.1,
+         geometry: str = EXACT, object_pose: Pose | None = None, starts: int = 8,
+         progress: Progress | None = None) -> PlanResult:
+    """A certified cage of ``problem`` and a path to it from ``start.theta``.
+
+    Args:
+        method: ``"optimise"`` or ``"rrt"``.
+        seed: seed of the random samples (RRT, RRT-Connect, optimiser starts).
+        max_iterations, time_limit: budget of the RRT, or of RRT-Connect for
+            the approach path [s].
+        step_size: largest joint-space step of a tree edge [rad].
+        geometry: collision model of the RRT (``"exact"`` or ``"paper"``);
+            approach paths always use the exact bodies.
+        object_pose: the object's pose for the RRT (default: the problem's,
+            else :func:`~cageopt.planners.motion.default_pose`); ``optimise``
+            uses the pose the optimiser chose.
+        starts: optimiser multi-starts.
+        progress: RRT progress callback ``(iterations, nodes, elapsed)``.
+    """
+    if method == "rrt":
+        options = RRTOptions(max_iterations=max_iterations, time_limit=time_limit,
+                             step_size=step_size, geometry=geometry)
+        return rrt(problem, seed=seed, options=options, object_pose=object_pose,
+                   progress=progress)
+    if method != "optimise":
+        raise ProblemError("method", f"expected one of {', '.join(METHODS)}, got {method!r}")
+    RRTOptions(max_iterations=max_iterations, time_limit=time_limit, step_size=step_size)
+    return _optimise(problem, seed, max_iterations, time_limit, step_size, starts)
+
+
+def _optimise(problem: Problem, seed: int, max_iterations: int, time_limit: float,
+              step_size: float, starts: int) -> PlanResult:
+    from cageopt.synthesis import synthesize  # casadi loads only when it is needed
+
+    started = time.perf_counter()
+    synthesis = synthesize(problem, starts=starts, seed=seed)
+    synthesis_time = time.perf_counter() - started
+    start = np.asarray(problem.start_theta, dtype=float)
+    extra: dict[str, object] = {"synthesis_status": synthesis.status.value,
+                                "synthesis_time_s": synthesis_time, "seed": seed}
+    if not synthesis.caged or synthesis.theta is None or synthesis.object_pose is None:
+        stats = PlanStats(time_s=time.perf_counter() - started, extra=extra)
+        pose = synthesis.object_pose or default_pose(problem)
+        return PlanResult(PlanStatus.NO_CAGE, "optimise", start[None], synthesis.certificate,
+                          pose, stats, EXACT, synthesis)
+    goal, pose = np.asarray(synthesis.theta, dtype=float), synthesis.object_pose
+    hand = problem.hand
+    collider = collider_for(problem, pose, EXACT)
+    weights = motion_weights(hand)
+
+    def edge_free(a: np.ndarray, b: np.ndarray) -> bool:
+        return certified_segment(collider, hand, weights, a, b).free
+
+    def result(status: PlanStatus, path: np.ndarray, **more: object) -> PlanResult:
+        elapsed = time.perf_counter() - started
+        stats = PlanStats(collision_checks=collider.states, pair_queries=collider.pair_queries,
+                          time_s=elapsed, path_length=path_length(path),
+                          extra={**extra, "approach_time_s": elapsed - synthesis_time, **more})
+        if status is PlanStatus.CAGED:  # every edge was proven free; report the proof's numbers
+            verified = time.perf_counter()
+            check = certified_path(collider_for(problem, pose, EXACT), hand, path)
+            stats = replace(stats, path_certified=check.free,
+                            path_min_clearance=check.min_clearance,
+                            verify_time_s=time.perf_counter() - verified)
+        return PlanResult(status, "optimise", path, synthesis.certificate, pose, stats, EXACT,
+                          synthesis)
+
+    if collider.clearance(joints_batch(hand, start[None])[0]) <= 0.0:
+        return result(PlanStatus.START_IN_COLLISION, start[None])
+    if edge_free(start, goal):
+        return result(PlanStatus.CAGED, np.array([start, goal]), approach="straight")
+    lower, upper = hand.joint_limits[:, 0], hand.joint_limits[:, 1]
+    found = rrt_connect(start, goal, edge_free, lower, upper,
+                        rng=np.random.default_rng(seed), step_size=step_size,
+                        max_iterations=max_iterations, time_limit=time_limit)
+    more = {"approach": "rrt_connect", "connect_iterations": found.iterations,
+            "connect_nodes": found.nodes, "connect_edge_checks": found.edge_checks}
+    if found.path is None:
+        return result(PlanStatus.NO_PATH_WITHIN_BUDGET, start[None], **more)
+    return result(PlanStatus.CAGED, found.path, **more)
