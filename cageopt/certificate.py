@@ -24,6 +24,7 @@ from cageopt._validate import FloatArray
 from cageopt.collision import clearance as object_clearance
 from cageopt.collision import self_clearance
 from cageopt.conditions import Profile, paper_conditions
+from cageopt.errors import UnsupportedProblemError
 from cageopt.objects import Pose
 from cageopt.placement import encloses, enclosure_number, place_object
 from cageopt.problem import Problem
@@ -101,6 +102,10 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None) -> Ce
     axis (:func:`cageopt.placement.place_object`).
     """
     started = time.perf_counter()
+    if problem.object.shape not in ("sphere", "disk", "ring"):
+        raise UnsupportedProblemError(
+            f"object.shape: certify checks spheres, disks and rings, not {problem.object.shape!r} "
+            "(meshes: cageopt.composite.certify_composite)")
     hand = problem.hand
     theta = hand.check_theta(theta)
     joints = hand.joint_positions(theta)

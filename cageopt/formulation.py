@@ -65,6 +65,10 @@ class Formulation:
 def formulate(problem: Problem) -> Formulation:
     """The program's inputs for ``problem``, or UnsupportedProblemError."""
     hand, obj = problem.hand, problem.object
+    if obj.shape not in ("sphere", "disk", "ring"):
+        raise UnsupportedProblemError(
+            f"object.shape: the optimiser cages spheres, disks and rings, not {obj.shape!r} "
+            "(meshes go through a primitive: cageopt.composite.synthesize_composite)")
     reach = float(hand.palm_radius + hand.link_lengths.sum())
     rotation = Pose(np.zeros(3), problem.orientation).rotation
     fixed = problem.position

@@ -35,6 +35,9 @@ _OBJECT_KEYS = {
     "sphere": {"shape", "radius", "position", "quaternion"},
     "disk": {"shape", "radius", "position", "quaternion"},
     "ring": {"shape", "outer_diameter", "inner_diameter", "position", "quaternion"},
+    # A mesh file (relative to the problem file), caged through a primitive it
+    # contains (cageopt.meshes, cageopt.composite).
+    "mesh": {"shape", "path", "primitive", "position", "quaternion"},
 }
 _TABLES = {"hand", "object", "start", "options"}
 _OPTION_KEYS = {"clearance_min"}
@@ -132,13 +135,15 @@ def load_problem(path: str | Path) -> Problem:
     except (OSError, tomllib.TOMLDecodeError) as error:
         raise ProblemError("problem", f"cannot read TOML ({error})", source) from None
     try:
-        return problem_from_dict(data, name=path.stem)
+        return problem_from_dict(data, name=path.stem, base=path.parent)
     except ProblemError as error:
         raise error.in_file(source) from None
 
 
-def problem_from_dict(data: Mapping[str, Any], name: str = "problem") -> Problem:
-    """Build and validate a problem from the file's layout as a dict."""
+def problem_from_dict(data: Mapping[str, Any], name: str = "problem",
+                      base: str | Path | None = None) -> Problem:
+    """Build and validate a problem from the file's layout as a dict; a mesh
+    ``object.path`` is relative to ``base`` (the problem file's folder)."""
     _check_keys("", data, _TABLES, required={"hand", "object", "start"})
     hand = _hand(_table(data, "hand"))
     obj_table = _table(data, "object")
@@ -148,8 +153,9 @@ def problem_from_dict(data: Mapping[str, Any], name: str = "problem") -> Problem
                     required={"shape"})
     shape = obj_table.get("shape")
     if shape not in _OBJECT_KEYS:
-        raise ProblemError("object.shape", f"expected one of sphere, disk, ring; got {shape!r}")
-    obj = _object(shape, obj_table)
+        raise ProblemError("object.shape",
+                           f"expected one of sphere, disk, ring, mesh; got {shape!r}")
+    obj = _object(shape, obj_table, base)
     start = _table(data, "start")
     _check_keys("start", start, {"theta"}, required={"theta"})
     options = _table(data, "options") if "options" in data else {}
@@ -210,8 +216,14 @@ def _hand(table: Mapping[str, Any]) -> Hand:
                 finger_radius=table["finger_radius"], joint_limits=table["joint_limits"])
 
 
-def _object(shape: str, table: Mapping[str, Any]) -> CageObject:
+def _object(shape: str, table: Mapping[str, Any], base: str | Path | None = None
+            ) -> CageObject:
     allowed = _OBJECT_KEYS[shape]
+    if shape == "mesh":
+        from cageopt.meshes import mesh_object  # lazy: trimesh only for mesh problems
+
+        _check_keys("object", table, allowed, required={"path"})
+        return mesh_object(table["path"], table.get("primitive", "auto"), base)
     if shape == "ring":
         _check_keys("object", table, allowed, required={"outer_diameter", "inner_diameter"})
         return Torus(table["outer_diameter"], table["inner_diameter"])

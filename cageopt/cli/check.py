@@ -25,6 +25,15 @@ def run(args: argparse.Namespace) -> int:
     problem = _common.problem_from_args(args)
     theta = _common.theta_from_args(args, problem)
     pose = _common.pose_from_args(args, problem)
+    if problem.object.shape == "mesh":  # through a primitive it contains (cageopt.composite)
+        from cageopt.composite import certify_composite, render_composite_certificate
+
+        composite = certify_composite(problem, theta, pose)
+        if args.json:
+            _common.print_json(composite.to_json())
+        else:
+            print(render_composite_certificate(composite, problem.name))
+        return 0 if composite.caged else 1
     certificate = certify(problem, theta, pose)
     if args.json:
         _common.print_json(certificate.to_json())

@@ -35,8 +35,17 @@ def run(args: argparse.Namespace) -> int:
     if args.starts < 1:
         raise ProblemError("--starts", f"must be >= 1, got {args.starts}")
     show = _common.progress_printer("starts") if sys.stderr.isatty() and not args.json else None
-    result = synthesize(problem, starts=args.starts, seed=args.seed, polish=not args.no_polish,
-                        progress=show)
+    result: Any
+    if problem.object.shape == "mesh":  # through a primitive it contains (cageopt.composite)
+        from cageopt.composite import render_composite, synthesize_composite
+
+        result = synthesize_composite(problem, starts=args.starts, seed=args.seed,
+                                      polish=not args.no_polish, progress=show)
+        text = render_composite(problem, result)
+    else:
+        result = synthesize(problem, starts=args.starts, seed=args.seed,
+                            polish=not args.no_polish, progress=show)
+        text = render_result(problem, result)
     payload = result.to_json()
     if args.out:
         record = {**payload, "problem": problem.to_dict(), "problem_name": problem.name}
@@ -44,12 +53,12 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         _common.print_json(payload)
     else:
-        print(render_result(problem, result))
+        print(text)
     if result.interrupted:
         print("cageopt: interrupted; the result is from the starts that finished",
               file=sys.stderr)
         return 130
-    return result.status.exit_code
+    return int(result.status.exit_code)
 
 
 def render_result(problem: Problem, result: SynthesisResult) -> str:
