@@ -1,0 +1,87 @@
+"""The true escape radius of a sphere cage, bracketed with the sound voxel test.
+
+With the hand and the sphere's centre fixed, the free space only shrinks as the
+radius grows, so the radii that escape form an interval [0, r_e) and those that
+are caged lie above it. Each proof of the voxel test therefore moves one end of
+a bracket: ``lo`` is the largest radius proven to escape, ``hi`` the smallest
+proven caged, and r_e ∈ [lo, hi]. Radii the test leaves unknown (near r_e, at
+the finest resolution) narrow nothing; the search then bisects the gaps on
+either side of them. Set beside r* = r − margin of the paper's conditions, the
+bracket shows how conservative those are.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from cageopt._validate import FloatArray
+from cageopt.verify.geometry import HandShape
+from cageopt.verify.report import Verdict
+from cageopt.verify.sphere_voxels import clearances, voxel_verdict
+
+
+@dataclass(frozen=True)
+class Bracket:
+    """The escape radius bracket.
+
+    Attributes:
+        lo: largest radius proven to escape [m], or None.
+        hi: smallest radius proven caged [m], or None.
+        tests: every (radius [m], verdict) tried, in order.
+        interrupted: stopped by Ctrl-C (the bracket so far is kept).
+    """
+
+    lo: float | None
+    hi: float | None
+    tests: tuple[tuple[float, Verdict], ...]
+    interrupted: bool = False
+
+
+def escape_radius(shape: HandShape, centre: FloatArray, radius: float, verdict: Verdict, *,
+                  resolution: float, budget: int, tolerance: float | None = None,
+                  max_tests: int = 14, progress: Callable[[str], None] | None = None
+                  ) -> Bracket:
+    """Bracket the escape radius of a sphere centred at ``centre`` (3,) [m].
+
+    Args:
+        shape: the hand at the configuration.
+        radius: the sphere's radius [m], whose ``verdict`` is already known.
+        resolution, budget: of each voxel test (see :func:`voxel_verdict`).
+        tolerance: stop when the gaps left are below this [m] (default: the
+            resolution).
+        max_tests: the most voxel tests to run.
+    """
+    tolerance = resolution if tolerance is None else tolerance
+    # Beyond this radius the sphere at the centre touches the hand: no larger radius counts.
+    top = radius + float(clearances(shape, radius, np.asarray(centre, float)[None])[0])
+    tests: list[tuple[float, Verdict]] = [(radius, verdict)]
+    interrupted = False
+
+    def bounds() -> tuple[float | None, float | None, list[float]]:
+        lo = max((r for r, v in tests if v is Verdict.ESCAPES), default=None)
+        hi = min((r for r, v in tests if v is Verdict.CAGED), default=None)
+        unknown = sorted(r for r, v in tests if v is Verdict.UNKNOWN
+                         and (lo is None or r > lo) and (hi is None or r < hi))
+        return lo, hi, unknown
+
+    try:
+        while len(tests) <= max_tests:
+            lo, hi, unknown = bounds()
+            low, high = (lo or 0.0), (hi if hi is not None else top)
+            gaps = ([(low, unknown[0]), (unknown[-1], high)] if unknown else [(low, high)])
+            a, b = max(gaps, key=lambda gap: gap[1] - gap[0])
+            if b - a <= tolerance:
+                break
+            trial = 0.5 * (a + b)
+            result = voxel_verdict(shape, trial, centre, resolution=resolution, budget=budget,
+                                   want_path=False)
+            tests.append((trial, result.verdict))
+            if progress is not None:
+                progress(f"threshold: r = {trial:.5f} m -> {result.verdict.value}")
+    except KeyboardInterrupt:
+        interrupted = True
+    lo, hi, _ = bounds()
+    return Bracket(lo, hi, tuple(tests), interrupted)

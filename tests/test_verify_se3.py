@@ -1,0 +1,260 @@
+"""Issue 5, disk and ring: the SE(3) escape planner finds the escapes there
+are (re-checked here), never calls the absence of one a cage, and the ring's
+linking number agrees with a Gauss integral computed in this file.
+
+The geometry is this file's own: the hand from the paper's kinematics, point
+samples of the ring's core and the disk with their covering radii, and
+scipy's Slerp for the motion between poses — no fcl, no cageopt.verify.geometry.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation, Slerp
+
+from cageopt import Pose, Problem, load_problem
+from cageopt.verify import Method, Verdict, verify
+from cageopt.verify.geometry import HandShape
+from cageopt.verify.se3_escape import clearance_bound
+
+PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
+RING_THETA = [0.914, 1.069, 0.669]
+DISK_THETA = [0.991, 1.240, 1.276]
+UPRIGHT = [0.7071068, 0.0, 0.7071068, 0.0]
+FINGER_RADIUS = 0.01
+CORE_RADIUS, TUBE_RADIUS, DISK_RADIUS = 0.1, 0.05, 0.1
+
+
+def problem(name: str) -> Problem:
+    return load_problem(PROBLEMS / f"paper_{name}.toml")
+
+
+def hand_joints(fingers: int, palm_radius: float, link: float, theta: list[float]) -> np.ndarray:
+    """(N, L+1, 3) joints (conventions.md, eqs. 9–10)."""
+    phi = 2.0 * math.pi * np.arange(fingers) / fingers
+    u = np.stack([np.cos(phi), np.sin(phi), np.zeros(fingers)], axis=1)
+    psi = np.cumsum(theta)
+    rho = palm_radius + np.concatenate([[0.0], np.cumsum(link * np.cos(psi))])
+    z = np.concatenate([[0.0], np.cumsum(link * np.sin(psi))])
+    return rho[None, :, None] * u[:, None, :] + z[None, :, None] * np.array([0.0, 0.0, 1.0])
+
+
+def ring_joints(theta: list[float]) -> np.ndarray:
+    return hand_joints(2, 0.1, 0.1, theta)
+
+
+def disk_joints(theta: list[float]) -> np.ndarray:
+    return hand_joints(4, 0.113 / (2.0 * math.sin(math.pi / 4)), 0.08, theta)
+
+
+def point_segment(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    t = np.clip((points - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
+    return np.linalg.norm(points - (a + t[:, None] * (b - a)), axis=1)
+
+
+def links(joints: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    return [(f[j], f[j + 1]) for f in joints for j in range(len(f) - 1)]
+
+
+def ring_core(pose: Pose, count: int = 2000) -> tuple[np.ndarray, float]:
+    """Samples of the core circle (local x–y plane) and their covering radius."""
+    a = 2.0 * math.pi * np.arange(count) / count
+    local = CORE_RADIUS * np.stack([np.cos(a), np.sin(a), np.zeros(count)], axis=1)
+    return pose.apply(local), 2.0 * CORE_RADIUS * math.sin(math.pi / (2 * count))
+
+
+def ring_bounds(joints: np.ndarray, pose: Pose) -> tuple[float, float]:
+    """(lower, upper) bounds on the ring's clearance: tube around the core,
+    capsule links and the palm segment between the finger bases."""
+    core, cover = ring_core(pose)
+    near = min(float(point_segment(core, a, b).min()) - FINGER_RADIUS
+               for a, b in links(joints))
+    near = min(near, float(point_segment(core, joints[0, 0], joints[1, 0]).min()))
+    return near - cover - TUBE_RADIUS, near - TUBE_RADIUS
+
+
+def disk_samples(pose: Pose, spacing: float) -> tuple[np.ndarray, float]:
+    """Points of the disk on rings spaced ``spacing``; every disk point is within
+    ``spacing`` of one (radially within spacing/2, along the ring within spacing/2)."""
+    points = [np.zeros((1, 3))]
+    for radius in np.arange(spacing, DISK_RADIUS + 0.5 * spacing, spacing):
+        radius = min(radius, DISK_RADIUS)
+        count = max(8, math.ceil(2.0 * math.pi * radius / spacing))
+        a = 2.0 * math.pi * np.arange(count) / count
+        points.append(radius * np.stack([np.cos(a), np.sin(a), np.zeros(count)], axis=1))
+    return pose.apply(np.concatenate(points)), spacing
+
+
+def disk_lower_bound(joints: np.ndarray, pose: Pose) -> float:
+    """Lower bound on the disk's clearance: disk samples against the capsule links
+    and the square palm (each exact from a sample), less the samples' cover."""
+    spacing = 0.002
+    points, cover = disk_samples(pose, spacing)
+    near = min(float(point_segment(points, a, b).min()) - FINGER_RADIUS
+               for a, b in links(joints))
+    palm = joints[:, 0]
+    inside = np.ones(len(points), dtype=bool)
+    edges = []
+    for i in range(len(palm)):
+        a, b = palm[i], palm[(i + 1) % len(palm)]
+        inside &= ((b[0] - a[0]) * (points[:, 1] - a[1])
+                   - (b[1] - a[1]) * (points[:, 0] - a[0])) >= 0.0
+        edges.append(point_segment(points, a, b))
+    to_palm = np.where(inside, np.abs(points[:, 2]), np.min(edges, axis=0))
+    return min(near, float(to_palm.min())) - cover
+
+
+def assert_path_free(path: list[Pose], bound, rho: float, joints: np.ndarray) -> None:
+    """Each segment (linear position, slerp) cut into pieces of motion δ ≤ 1 mm:
+    lower bounds c_i + c_{i+1} > δ prove every piece free (every object point
+    moves at most |Δp| + ρ φ along it). The path ends outside the hand's ball."""
+    for a, b in itertools.pairwise(path):
+        rotations = Rotation.from_quat(np.array([a.quaternion, b.quaternion]),
+                                       scalar_first=True)
+        angle = float((rotations[0].inv() * rotations[1]).magnitude())
+        motion = float(np.linalg.norm(b.position - a.position)) + rho * angle
+        count = max(1, math.ceil(motion / 1e-3))
+        s = np.linspace(0.0, 1.0, count + 1)
+        turn = Slerp([0.0, 1.0], rotations)(s).as_quat(scalar_first=True)
+        poses = [Pose(a.position + si * (b.position - a.position), q)
+                 for si, q in zip(s, turn, strict=True)]
+        lower = np.array([bound(joints, p) for p in poses])
+        assert np.all(lower[:-1] + lower[1:] > motion / count), "path piece not proven free"
+    reach = float(np.linalg.norm(joints, axis=2).max()) + FINGER_RADIUS
+    assert np.linalg.norm(path[-1].position) > reach + rho
+
+
+def gauss_linking(loop_a: np.ndarray, loop_b: np.ndarray, per_a: int = 200, per_b: int = 4
+                  ) -> float:
+    """Gauss's double integral on two closed polylines by the midpoint rule
+    (resampled finely; accurate to well below 0.5 for curves far apart)."""
+    def resample(loop: np.ndarray, per_edge: int) -> tuple[np.ndarray, np.ndarray]:
+        a, b = loop, np.roll(loop, -1, axis=0)
+        t = (np.arange(per_edge) + 0.5) / per_edge
+        mid = (a[:, None] + t[None, :, None] * (b - a)[:, None]).reshape(-1, 3)
+        step = np.repeat((b - a) / per_edge, per_edge, axis=0)
+        return mid, step
+    pa, da = resample(loop_a, per_a)
+    pb, db = resample(loop_b, per_b)
+    r = pa[:, None, :] - pb[None, :, :]
+    integrand = np.einsum("ijk,ijk->ij", r, np.cross(da[:, None, :], db[None, :, :]))
+    return float((integrand / np.linalg.norm(r, axis=2) ** 3).sum() / (4.0 * math.pi))
+
+
+def test_ring_cage_is_linked_and_no_escape_is_found() -> None:
+    pose = Pose(np.array([0.0, 0.0, 0.2]), np.array(UPRIGHT))
+    report = verify(problem("ring"), RING_THETA, pose, budget=300, seed=0)
+    joints = ring_joints(RING_THETA)
+    loop = np.concatenate([joints[0], joints[1][::-1]])
+    core, _ = ring_core(pose, 512)
+    expected = round(gauss_linking(loop, core))
+    assert abs(expected) == 1
+    assert report.linking_number == expected
+    assert report.method is Method.SE3_RRT_CONNECT
+    assert report.verdict is Verdict.UNKNOWN  # no escape found, and never called a cage
+    assert report.escape_path == ()
+    assert report.stats["iterations"] == 300
+
+
+def test_optimiser_ring_cage_is_linked_and_no_escape_is_found() -> None:
+    synthesis = pytest.importorskip("cageopt.synthesis")
+    ring = problem("ring")
+    result = synthesis.synthesize(ring, starts=2, seed=0)
+    assert result.status is synthesis.Status.CAGED
+    report = verify(ring, result.theta, result.object_pose, budget=300, seed=0)
+    assert report.linking_number in (1, -1)
+    assert report.verdict is Verdict.UNKNOWN
+
+
+def test_disk_far_from_the_hand_escapes() -> None:
+    pose = Pose(np.array([0.0, 0.0, 0.5]))
+    report = verify(problem("disk"), DISK_THETA, pose, budget=100)
+    assert report.verdict is Verdict.ESCAPES
+    assert report.linking_number is None
+    np.testing.assert_allclose(report.escape_path[0].position, pose.position)
+    assert_path_free(list(report.escape_path), disk_lower_bound, DISK_RADIUS,
+                     disk_joints(DISK_THETA))
+
+
+def test_paper_disk_without_escape_is_unknown_not_caged() -> None:
+    report = verify(problem("disk"), DISK_THETA, budget=150)
+    assert report.verdict is Verdict.UNKNOWN
+    assert not report.caged
+
+
+def test_ring_slips_through_open_fingertips_although_linked() -> None:
+    """Linking alone is no cage: with the fingertips 0.107 m apart (> d_ring = 0.1
+    plus two finger radii) eq. (18) fails and the planner finds the way out."""
+    theta = [0.914, 1.069, 0.2]
+    joints = ring_joints(theta)
+    gap = float(np.linalg.norm(joints[0, -1] - joints[1, -1])) - 2.0 * FINGER_RADIUS
+    assert gap > 2.0 * TUBE_RADIUS
+    pose = Pose(np.array([0.0, 0.0, 0.18]), np.array(UPRIGHT))
+    report = verify(problem("ring"), theta, pose, budget=1500, seed=0)
+    assert report.linking_number in (1, -1)
+    assert report.verdict is Verdict.ESCAPES
+    np.testing.assert_allclose(report.escape_path[0].position, pose.position)
+    assert_path_free(list(report.escape_path), ring_bounds_lower,
+                     CORE_RADIUS + TUBE_RADIUS, joints)
+
+
+def ring_bounds_lower(joints: np.ndarray, pose: Pose) -> float:
+    return ring_bounds(joints, pose)[0]
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.floats(-0.15, 0.15), min_size=3, max_size=3),
+       st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(
+           lambda q: np.linalg.norm(q) > 0.1))
+def test_ring_clearance_bound_is_a_lower_bound(offset: list[float], q: list[float]) -> None:
+    """The re-check's ring bound never exceeds the clearance (its upper bound here)."""
+    ring = problem("ring")
+    pose = Pose(np.array([0.0, 0.0, 0.15]) + np.array(offset), np.array(q) / np.linalg.norm(q))
+    shape = HandShape.of(ring.hand, np.array(RING_THETA))
+    lower = clearance_bound(shape, ring.object, pose, 1e-4)
+    _, upper = ring_bounds(ring_joints(RING_THETA), pose)
+    assert lower <= upper + 1e-12
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.floats(-0.15, 0.15), min_size=3, max_size=3),
+       st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(
+           lambda q: np.linalg.norm(q) > 0.1))
+def test_disk_clearance_bound_is_a_lower_bound(offset: list[float], q: list[float]) -> None:
+    """The re-check's disk bound never exceeds the clearance of the disk's samples."""
+    disk = problem("disk")
+    pose = Pose(np.array([0.0, 0.0, 0.1]) + np.array(offset), np.array(q) / np.linalg.norm(q))
+    shape = HandShape.of(disk.hand, np.array(DISK_THETA))
+    lower = clearance_bound(shape, disk.object, pose, 1e-4)
+    upper = disk_lower_bound(disk_joints(DISK_THETA), pose) + 0.002  # samples, no cover
+    assert lower <= upper + 1e-12
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.floats(-0.15, 0.15), min_size=3, max_size=3),
+       st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(
+           lambda q: np.linalg.norm(q) > 0.1))
+def test_linking_number_matches_gauss_integral(offset: list[float], q: list[float]) -> None:
+    """Crossing count (cageopt.verify.linking) = Gauss's integral (this file),
+    for ring poses around the hand loop not too close to it."""
+    from cageopt.verify.linking import ring_linking_number
+
+    ring = problem("ring")
+    pose = Pose(np.array([0.0, 0.0, 0.12]) + np.array(offset),
+                np.array(q) / np.linalg.norm(q))
+    joints = ring_joints(RING_THETA)
+    loop = np.concatenate([joints[0], joints[1][::-1]])
+    core, _ = ring_core(pose, 256)
+    closest = min(float(point_segment(core, a, b).min())
+                  for a, b in zip(loop, np.roll(loop, -1, axis=0), strict=True))
+    if closest < 0.01:
+        return  # too close for the quadrature (and near the undefined case)
+    assert ring_linking_number(ring.hand, np.array(RING_THETA), ring.object, pose) == round(
+        gauss_linking(loop, core, 60, 2))
