@@ -142,15 +142,16 @@ def synthesize(
     Args:
         problem: hand, object and (optionally) the object's fixed pose.
         starts: number of multi-starts (start 0 is the joint-limit midpoint,
-            the others uniform in the joint limits from ``seed``).
+            the others uniform in the joint limits from ``seed``); may be 0
+            with a ``warm_start`` (then only the warm start is solved).
         seed: seed of the random starts; the same seed gives the same answer.
         polish: after maximising the margin, maximise the clearance with the
             margin held (a more robust cage at the same margin).
         warm_start: (θ̄ [rad], pose) of a neighbouring design, tried first.
         progress: called as ``progress(done, total)`` after every start.
     """
-    if starts < 1:
-        raise ProblemError("starts", f"must be >= 1, got {starts}")
+    if starts < (0 if warm_start is not None else 1):
+        raise ProblemError("starts", f"must be >= 1 (>= 0 with a warm start), got {starts}")
     started = time.perf_counter()
     formulation = formulate(problem)
     program = cage_program(problem.object.shape, problem.hand.fingers, problem.hand.links)
@@ -227,7 +228,7 @@ def _initial_guesses(formulation: Formulation, starts: int, seed: int,
                      ) -> list[tuple[int, FloatArray, FloatArray]]:
     lower, upper = formulation.theta_bounds
     rng = np.random.default_rng(seed)
-    guesses = [(0, 0.5 * (lower + upper), formulation.placement_guess)]
+    guesses = [(0, 0.5 * (lower + upper), formulation.placement_guess)] if starts else []
     for index in range(1, starts):
         guesses.append((index, rng.uniform(lower, upper), formulation.placement_guess))
     if warm_start is not None:

@@ -1,0 +1,273 @@
+"""Sweep throughput on the paper's sphere problem: 1 and 2 workers, pool and Dask.
+
+Measures, in one run and side by side, on one grid of designs around the
+paper's sphere problem (palm side × sphere radius, mostly caged):
+
+* designs/s and certified (caged) designs/s, end to end (pool or cluster
+  start-up included) for the local process pool and a local Dask cluster with
+  1 and 2 workers, and serial in-process; the same on an already running local
+  Dask cluster (``dask-client``); the 1 → 2 worker scaling;
+* the warm-start policy: every design of the sweep against a standalone
+  ``synthesize(starts=8)`` of it (status and margin);
+* where the time of one design goes: IPOPT solves, polish, certificate,
+  and the rest (formulation, sweep bookkeeping) for a cold and a warm design.
+
+Usage: ``python benchmarks/sweep_throughput.py [--size 16] [--repeats 2] [--skip-policy]``.
+Writes ``benchmarks/results/sweep_throughput.json`` and ``.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cageopt.problem import load_problem, problem_from_dict
+from cageopt.sweep import sweep
+from cageopt.synthesis import synthesize
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+PROBLEM = ROOT / "problems" / "paper_sphere.toml"
+TARGET = 100.0  # certified designs/s with 2 workers (issue 6)
+
+
+def grid(size: int) -> dict[str, Any]:
+    return {"hand.palm_side": np.linspace(0.10, 0.18, size),
+            "object.radius": np.linspace(0.08, 0.14, size)}
+
+
+def _import_cageopt() -> None:
+    import cageopt.sweep  # noqa: F401
+
+
+def run(executor: str, workers: int | None, size: int, out: Path | None = None,
+        polish: bool = True) -> dict[str, Any]:
+    """One timed sweep. ``dask-client``: a local cluster started (and its workers
+    importing cageopt) before the clock starts — a user's running cluster."""
+    if executor != "dask-client":
+        started = time.perf_counter()
+        frame = sweep(PROBLEM, grid(size), executor=executor, workers=workers,
+                      progress=False, out=out, polish=polish)
+        wall = time.perf_counter() - started
+    else:
+        from distributed import Client, LocalCluster
+
+        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                          dashboard_address=None) as cluster, Client(cluster) as client:
+            client.run(_import_cageopt)
+            started = time.perf_counter()
+            frame = sweep(PROBLEM, grid(size), executor=client, progress=False, out=out,
+                          polish=polish)
+            wall = time.perf_counter() - started
+    caged = int(frame["caged"].sum())
+    return {"executor": executor, "workers": workers or 1, "polish": polish,
+            "designs": len(frame),
+            "caged": caged, "errors": int((frame["status"] == "error").sum()),
+            "wall_s": wall, "designs_per_s": len(frame) / wall, "certified_per_s": caged / wall,
+            "design_time_s_sum": float(frame["time_s"].sum()),
+            "warm_fraction": float(frame["warm"].mean()),
+            "frame": frame}
+
+
+def policy(frame: Any) -> dict[str, Any]:
+    """The sweep's rows against a cold standalone synthesis of every design."""
+    base = load_problem(PROBLEM).to_dict()
+    mismatched, worst, standalone = [], 0.0, 0.0
+    for _, row in frame.iterrows():
+        data = {**base, "hand": {**base["hand"], "palm_side": float(row["hand.palm_side"])},
+                "object": {**base["object"], "radius": float(row["object.radius"])}}
+        started = time.perf_counter()
+        alone = synthesize(problem_from_dict(data), starts=8)
+        standalone += time.perf_counter() - started
+        gap = abs(alone.margin - row["margin"]) if alone.caged and row["caged"] else 0.0
+        worst = max(worst, gap)
+        if alone.status.value != row["status"] or gap > 1e-6:
+            mismatched.append({"palm_side": row["hand.palm_side"], "radius": row["object.radius"],
+                               "sweep": [row["status"], row["margin"]],
+                               "alone": [alone.status.value, alone.margin]})
+    return {"designs": len(frame), "mismatches": len(mismatched), "worst_margin_gap_m": worst,
+            "examples": mismatched[:5], "standalone_s": standalone,
+            "sweep_design_time_s": float(frame["time_s"].sum())}
+
+
+def profile(repeats: int = 30) -> dict[str, Any]:
+    """Median time split of a cold (starts=8) and a warm (starts=1 + warm) design,
+    the variants interleaved so that the neighbours' load hits all alike."""
+    problem = load_problem(PROBLEM)
+    data = problem.to_dict()
+    data["hand"]["palm_side"] = 0.13
+    neighbour = problem_from_dict(data)
+    synthesize(problem, starts=1)  # build the program outside the timing
+    warm_from = synthesize(problem, starts=8)
+    warm = (warm_from.theta, warm_from.object_pose)
+    calls = {"cold": lambda: synthesize(neighbour, starts=8),
+             "warm": lambda: synthesize(neighbour, starts=1, warm_start=warm),
+             "warm_no_polish": lambda: synthesize(neighbour, starts=1, polish=False,
+                                                  warm_start=warm)}
+    keys = ("total", "solves", "polish", "certify", "other", "warm_start_solve")
+    parts: dict[str, dict[str, list[float]]] = {n: {k: [] for k in keys} for n in calls}
+    solves_per: dict[str, int] = {}
+    for _ in range(repeats):
+        for name, call in calls.items():
+            result = call()
+            solves = sum(s.time_s for s in result.starts)
+            polish = result.polish.time_s if result.polish else 0.0
+            certify = result.certificate.time_s if result.certificate else 0.0
+            record = parts[name]
+            record["total"].append(result.time_s)
+            record["solves"].append(solves)
+            record["polish"].append(polish)
+            record["certify"].append(certify)
+            record["other"].append(result.time_s - solves - polish - certify)
+            # The warm start's own solve: what a warm design would cost if synthesize
+            # could skip the joint-limit-midpoint start (starts=0 with warm_start).
+            record["warm_start_solve"].append(sum(s.time_s for s in result.starts
+                                                  if s.index == -1))
+            solves_per[name] = len(result.starts) + (result.polish is not None)
+    split: dict[str, Any] = {}
+    for name in calls:
+        split[name] = {k: statistics.median(v) for k, v in parts[name].items()}
+        split[name]["ipopt_solves"] = solves_per[name]
+    return split
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", type=int, default=16, help="grid points per field")
+    parser.add_argument("--repeats", type=int, default=2, help="interleaved repeats (best of)")
+    parser.add_argument("--skip-policy", action="store_true")
+    args = parser.parse_args()
+    configs = (("serial", None, True), ("process", 1, True), ("process", 2, True),
+               ("dask", 1, True), ("dask", 2, True), ("dask-client", 1, True),
+               ("dask-client", 2, True), ("process", 2, False))
+    trials: dict[tuple[str, int | None, bool], list[dict[str, Any]]] = {c: [] for c in configs}
+    with tempfile.TemporaryDirectory() as scratch:
+        # Interleaved repeats, best of N: the machine is shared, so a slow run
+        # measures the neighbours, not the sweep.
+        for repeat in range(args.repeats):
+            for executor, workers, polish in configs:
+                load = os.getloadavg()[0]
+                result = run(executor, workers, args.size, polish=polish,
+                             out=Path(scratch) / f"{executor}{workers}{polish}{repeat}")
+                result["load_before"] = load
+                trials[(executor, workers, polish)].append(result)
+                print(f"[{repeat + 1}/{args.repeats}] {executor:8s} workers={result['workers']} "
+                      f"polish={polish}: {result['designs']} designs in {result['wall_s']:.1f} s "
+                      f"= {result['designs_per_s']:.1f} designs/s, "
+                      f"{result['certified_per_s']:.1f} certified/s (load {load:.1f})",
+                      flush=True)
+    runs = []
+    for config in configs:
+        best = min(trials[config], key=lambda r: r["wall_s"])
+        best["wall_s_all"] = [r["wall_s"] for r in trials[config]]
+        best["designs_per_s_median"] = statistics.median(
+            r["designs_per_s"] for r in trials[config])
+        runs.append(best)
+    by = {(r["executor"], r["workers"]): r for r in runs if r["polish"]}
+    reference = by[("process", 2)]["frame"]
+    same = all(np.allclose(r["frame"]["margin"], reference["margin"], atol=1e-9,
+                           equal_nan=True) for r in runs if r["polish"])
+    unpolished = next(r for r in runs if not r["polish"])
+    ratios = {
+        "pool_2_over_1": by[("process", 2)]["designs_per_s"] / by[("process", 1)]["designs_per_s"],
+        "dask_2_over_1": by[("dask", 2)]["designs_per_s"] / by[("dask", 1)]["designs_per_s"],
+        "dask_over_pool_2": by[("dask", 2)]["designs_per_s"]
+        / by[("process", 2)]["designs_per_s"],
+        "running_dask_2_over_1": by[("dask-client", 2)]["designs_per_s"]
+        / by[("dask-client", 1)]["designs_per_s"],
+        "running_dask_over_pool_2": by[("dask-client", 2)]["designs_per_s"]
+        / by[("process", 2)]["designs_per_s"],
+        "pool_2_over_serial": by[("process", 2)]["designs_per_s"]
+        / by[("serial", 1)]["designs_per_s"],
+        "certified_2_workers_over_target": by[("process", 2)]["certified_per_s"] / TARGET,
+        "no_polish_over_polish_pool_2": unpolished["designs_per_s"]
+        / by[("process", 2)]["designs_per_s"],
+    }
+    for key, value in ratios.items():
+        print(f"{key}: {value:.2f}")
+    split = profile()
+    for name, parts in split.items():
+        print(f"{name}: " + ", ".join(f"{k} {v * 1e3:.1f} ms" if k != "ipopt_solves"
+                                      else f"{v} solves" for k, v in parts.items()))
+    checked = None if args.skip_policy else policy(by[("serial", 1)]["frame"])
+    if checked:
+        print(f"policy: {checked['mismatches']} mismatches over {checked['designs']} designs, "
+              f"worst margin gap {checked['worst_margin_gap_m']:.2e} m")
+    payload = {
+        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
+                    "load_average_1min_at_end": os.getloadavg()[0]},
+        "grid": {k: [float(v[0]), float(v[-1]), len(v)] for k, v in grid(args.size).items()},
+        "runs": [{k: v for k, v in r.items() if k != "frame"} for r in runs],
+        "same_rows_all_executors": bool(same),
+        "ratios": ratios, "profile_one_design_s": split, "warm_policy": checked,
+        "target_certified_per_s_2_workers": TARGET,
+    }
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "sweep_throughput.json").write_text(json.dumps(payload, indent=2) + "\n")
+    (RESULTS / "sweep_throughput.md").write_text(markdown(payload))
+    print(f"wrote {RESULTS / 'sweep_throughput.json'} and .md")
+
+
+def markdown(payload: dict[str, Any]) -> str:
+    lines = ["# Sweep throughput (paper sphere problem)", "",
+             f"Grid: {payload['grid']} ([lo, hi, count]); machine: "
+             f"{payload['machine']['cpus']} CPUs (shared; 1-min load "
+             f"{payload['machine']['load_average_1min_at_end']:.1f} at the end). End to end: "
+             "pool / cluster start-up included; best of the interleaved repeats (median "
+             "designs/s alongside).", "",
+             "| executor | workers | polish | designs | caged | wall [s] | designs/s | "
+             "median designs/s | certified/s |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in payload["runs"]:
+        lines.append(f"| {r['executor']} | {r['workers']} | {r['polish']} | {r['designs']} | "
+                     f"{r['caged']} | {r['wall_s']:.1f} | {r['designs_per_s']:.1f} | "
+                     f"{r['designs_per_s_median']:.1f} | {r['certified_per_s']:.1f} |")
+    lines += ["", "| ratio | value |", "|---|---|"]
+    lines += [f"| {k} | {v:.2f} |" for k, v in payload["ratios"].items()]
+    lines += ["", f"Same rows from every executor: {payload['same_rows_all_executors']}.", "",
+              "Time of one design (median, ms):", "",
+              "| design | IPOPT solves | total | solves | of which the warm start | polish | "
+              "certify | other |", "|---|---|---|---|---|---|---|---|"]
+    for name, p in payload["profile_one_design_s"].items():
+        lines.append(f"| {name} | {p['ipopt_solves']} | {p['total'] * 1e3:.1f} | "
+                     f"{p['solves'] * 1e3:.1f} | {p['warm_start_solve'] * 1e3:.1f} | "
+                     f"{p['polish'] * 1e3:.1f} | {p['certify'] * 1e3:.1f} | "
+                     f"{p['other'] * 1e3:.1f} |")
+    warm, cold = payload["profile_one_design_s"]["warm"], payload["profile_one_design_s"]["cold"]
+    chunk = 32
+    per_design = warm["total"] + cold["total"] / chunk
+    midpoint = warm["solves"] - warm["warm_start_solve"]
+    lines += ["", f"Where the time goes: the target ({TARGET:.0f} certified designs/s with 2 "
+              f"workers) allows {2e3 / TARGET:.0f} ms per design per core. A warm design "
+              f"costs {warm['total'] * 1e3:.1f} ms (the warm start "
+              f"{warm['warm_start_solve'] * 1e3:.1f} ms, the joint-limit-midpoint start that "
+              f"`synthesize` always adds {midpoint * 1e3:.1f} ms, the polish "
+              f"{warm['polish'] * 1e3:.1f} ms, the certificate {warm['certify'] * 1e3:.1f} ms, "
+              f"the rest {warm['other'] * 1e3:.1f} ms), plus 1/{chunk} of a cold design "
+              f"({cold['total'] * 1e3:.0f} ms): {per_design * 1e3:.1f} ms, i.e. at most "
+              f"{2 / per_design:.0f} designs/s on 2 idle cores. Without the midpoint start "
+              f"(not possible through `synthesize` today) it would be "
+              f"{(per_design - midpoint) * 1e3:.1f} ms, {2 / (per_design - midpoint):.0f}/s.",
+              "", "Timings on this shared 2-core machine vary by ±30 % from run to run "
+              "(other sessions' load); the ratios are measured side by side."]
+    policy = payload["warm_policy"]
+    if policy:
+        lines += ["", f"Warm-start policy vs standalone `synthesize(starts=8)`: "
+                  f"{policy['mismatches']} mismatches over {policy['designs']} designs "
+                  f"(status, or margin > 1e-6 m); worst margin gap "
+                  f"{policy['worst_margin_gap_m']:.1e} m; design time "
+                  f"{policy['sweep_design_time_s']:.1f} s in the sweep vs "
+                  f"{policy['standalone_s']:.1f} s standalone."]
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    main()

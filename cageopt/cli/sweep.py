@@ -1,0 +1,133 @@
+"""``cageopt sweep PROBLEM --vary FIELD=lo:hi:count … --out DIR``: a design sweep.
+
+Every finished chunk of designs is written to ``DIR`` (Parquet part files) at
+once; rerunning the same command after an interruption computes only the
+designs still missing. Exit codes: 0 every design solved (caged or not),
+1 some designs are recorded as errors, 2 bad input, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+from cageopt.cli import _common
+from cageopt.errors import ProblemError
+
+
+def add_parser(commands: Any) -> None:
+    parser = commands.add_parser(
+        "sweep", help="synthesise cages over a grid of hand/object designs",
+        description="Vary numeric fields of a problem (dotted names as in the file), "
+        "synthesise the max-margin cage of every design, and store one row per design "
+        "in a Parquet directory. Rerun the same command to resume.")
+    _common.add_problem_argument(parser)
+    parser.add_argument("--vary", action="append", required=True, metavar="FIELD=VALUES",
+                        help="field and values: lo:hi:count (evenly spaced) or v1,v2,…; "
+                        "e.g. hand.palm_side=0.08:0.20:25, hand.link_lengths[0]=0.08,0.1; "
+                        "repeat for a grid")
+    parser.add_argument("--out", required=True, help="output directory (Parquet parts)")
+    parser.add_argument("--samples", type=int,
+                        help="K Latin-hypercube designs over the ranges instead of the full grid")
+    parser.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
+    parser.add_argument("--scheduler", help="address of a Dask scheduler (tcp://host:port)")
+    parser.add_argument("--executor", choices=("process", "serial", "dask"), default="process",
+                        help="local process pool (default), this process, or a local Dask "
+                        "cluster")
+    parser.add_argument("--starts", type=int, default=8,
+                        help="multi-starts of a cold design (default 8)")
+    parser.add_argument("--warm-starts", type=int, default=0,
+                        help="extra starts of a warm-started design besides the warm start "
+                        "(default 0; a warm design that is not certified is re-solved cold)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of starts and samples")
+    parser.add_argument("--chunk-size", type=int, default=32,
+                        help="designs per chunk / part file (default 32)")
+    parser.add_argument("--no-polish", action="store_true",
+                        help="skip maximising the clearance at the optimal margin")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    _common.add_json_argument(parser)
+    parser.set_defaults(run=run)
+
+
+def parse_vary(text: str) -> tuple[str, list[float]]:
+    """``FIELD=lo:hi:count`` or ``FIELD=v1,v2,…`` → (field, values)."""
+    if "=" not in text:
+        raise ProblemError("--vary", f"expected FIELD=VALUES, got {text!r}")
+    field, _, spec = (part.strip() for part in text.partition("="))
+    if not field:
+        raise ProblemError("--vary", f"no field name in {text!r}")
+    name = f"--vary {field}"
+    if not spec:
+        raise ProblemError(name, "no values (empty range)")
+    if ":" in spec:
+        parts = spec.split(":")
+        if len(parts) != 3:
+            raise ProblemError(name, f"expected lo:hi:count, got {spec!r}")
+        low, high = (_number(name, p) for p in parts[:2])
+        try:
+            count = int(parts[2])
+        except ValueError:
+            raise ProblemError(name, f"count must be an integer, got {parts[2]!r}") from None
+        if count < 1:
+            raise ProblemError(name, f"count must be >= 1 (empty range), got {count}")
+        return field, [float(v) for v in np.linspace(low, high, count)]
+    return field, [_number(name, part) for part in spec.split(",")]
+
+
+def _number(name: str, text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise ProblemError(name, f"expected a number, got {text.strip()!r}") from None
+    if not math.isfinite(value):
+        raise ProblemError(name, f"expected a finite number, got {text.strip()!r}")
+    return value
+
+
+def run(args: argparse.Namespace) -> int:
+    from cageopt.sweep import ERROR, sweep
+
+    grid: dict[str, list[float]] = {}
+    for text in args.vary:
+        field, values = parse_vary(text)
+        if field in grid:
+            raise ProblemError(f"--vary {field}", "given twice")
+        grid[field] = values
+    problem = _common.problem_from_args(args)
+    for flag, value in (("--samples", args.samples), ("--workers", args.workers)):
+        if value is not None and value < 1:
+            raise ProblemError(flag, f"must be >= 1, got {value}")
+    executor: str = f"dask://{args.scheduler}" if args.scheduler else args.executor
+    started = time.perf_counter()
+    try:
+        frame = sweep(problem, grid, samples=args.samples, executor=executor,
+                      workers=args.workers, out=args.out, starts=args.starts,
+                      warm_starts=args.warm_starts, seed=args.seed, polish=not args.no_polish,
+                      chunk_size=args.chunk_size,
+                      progress=sys.stderr.isatty() and not args.quiet)
+    except KeyboardInterrupt:
+        print(f"cageopt: finished designs are kept in {args.out}; rerun the same command "
+              "to resume", file=sys.stderr)
+        raise
+    counts = frame["status"].value_counts().to_dict()
+    summary = {"designs": len(frame), "caged": int(frame["caged"].sum()),
+               "no_cage": int(counts.get("no_cage", 0)),
+               "not_certified": int(counts.get("not_certified", 0)),
+               "solver_failed": int(counts.get("solver_failed", 0)),
+               "errors": int(counts.get(ERROR, 0)),
+               "computed": frame.attrs["computed"], "reused": frame.attrs["reused"],
+               "out": args.out, "time_s": time.perf_counter() - started}
+    if args.json:
+        _common.print_json(summary)
+    else:
+        print(f"{problem.name}: {summary['designs']} designs, {summary['caged']} caged, "
+              f"{summary['no_cage']} no cage, {summary['not_certified']} not certified, "
+              f"{summary['solver_failed']} solver failed, {summary['errors']} errors "
+              f"({summary['computed']} computed, {summary['reused']} reused, "
+              f"{summary['time_s']:.1f} s) -> {args.out}")
+    return 1 if summary["errors"] else 0

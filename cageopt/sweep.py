@@ -1,0 +1,452 @@
+"""Design sweeps: synthesise the max-margin cage of many hand/object designs.
+
+``sweep(problem, grid)`` varies numeric fields of a problem (see
+:mod:`cageopt.sweep_grid`), solves every design with :func:`synthesize` and
+returns one row per design (a pandas DataFrame). Designs are cut into chunks
+of neighbours of one structure (shape, N, L); a chunk is the unit of work,
+of retry and of storage (one Parquet part file, :mod:`cageopt.sweep_store`).
+
+Warm-start policy (measured in ``benchmarks/sweep_throughput.py``): the first
+design of a chunk is solved cold with ``starts`` multi-starts; each next one
+starts from the last certified cage of its chunk (its θ̄ and object pose) plus
+``warm_starts`` ordinary starts. A warm design that is not certified caged is
+solved again cold with ``starts``, so a warm start can never turn a cage into
+"no cage"; it can only miss a better local optimum that no start reaches.
+
+Execution: ``"serial"`` in this process; ``"process"`` (default) a local pool
+of ``workers`` processes (every core); ``"dask"`` a local Dask cluster;
+``"dask://ADDRESS"`` or a ``distributed.Client`` an existing Dask cluster. Each
+worker process builds the CasADi program of a structure once
+(:func:`cageopt.nlp.cage_program` caches it) and reuses it for every design.
+
+Nothing is lost: with ``out`` every finished chunk is written at once; a rerun
+with the same arguments computes only the designs missing (or recorded as
+errors) there. A failing design is retried ``retries`` times, a chunk whose
+worker died is rerun — alone, to tell the culprit from its neighbours — and
+what still fails is recorded as a row with status ``"error"``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import multiprocessing
+import os
+import signal
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable, Generator, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+from typing import Any
+
+from cageopt.errors import ProblemError
+from cageopt.problem import Problem, load_problem, problem_from_dict
+from cageopt.sweep_grid import Design, expand, neighbour_order
+from cageopt.sweep_store import RESULT_COLUMNS, SweepStore, read_sweep
+from cageopt.synthesis import Status, SynthesisResult, synthesize
+
+#: Start method of the local pool's workers (forkserver: fresh, thread-safe, fast).
+POOL_START_METHOD = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() \
+    else "spawn"
+ERROR = "error"  #: ``status`` of a design whose solve failed after its retries
+_MAX_TEXT = 500
+
+Task = dict[str, Any]
+Row = dict[str, Any]
+Progress = Callable[[int, int], None]
+
+
+def sweep(
+    problem: Problem | str | os.PathLike[str],
+    grid: Mapping[str, Any],
+    *,
+    samples: int | None = None,
+    executor: Any = "process",
+    workers: int | None = None,
+    out: str | os.PathLike[str] | None = None,
+    starts: int = 8,
+    warm_starts: int = 0,
+    seed: int = 0,
+    polish: bool = True,
+    chunk_size: int = 32,
+    retries: int = 2,
+    progress: bool | str | Progress | None = "auto",
+) -> Any:
+    """Synthesise every design of ``grid``; one row per design (pandas DataFrame).
+
+    Args:
+        problem: the base problem (or its TOML file).
+        grid: dotted field → sequence of values, e.g. ``{"hand.palm_side":
+            [0.10, 0.12], "object.radius": np.linspace(0.05, 0.15, 11)}``.
+        samples: None for the full product; K for K Latin-hypercube designs
+            over each field's range (min … max of its values).
+        executor: ``"serial"``, ``"process"``, ``"dask"``, ``"dask://ADDRESS"``
+            or a ``dask.distributed.Client``.
+        workers: processes of the local pool / local Dask cluster (default:
+            every core); ignored for an existing Dask cluster.
+        out: directory of Parquet part files; resumes what is already there.
+        starts: multi-starts of a cold design; warm_starts: ordinary starts
+            besides the warm start for the next designs of a chunk.
+        seed, polish: passed to :func:`synthesize`.
+        chunk_size: designs per chunk (unit of work and of storage).
+        retries: extra attempts of a failing design or a chunk whose worker died.
+        progress: ``"auto"`` (a bar when stderr is a terminal), True/False, or
+            ``progress(done, total)`` called after every chunk.
+
+    Returns:
+        DataFrame with the varied fields, ``status`` (a :class:`Status` value or
+        ``"error"``), ``caged``, ``margin`` [m], ``clearance`` [m], ``theta``
+        (list [rad]) and ``theta_1 … theta_L``, ``object_position`` [m],
+        ``object_quaternion``, ``binding``, ``reason`` (why no cage), ``error``,
+        ``time_s`` [s] and bookkeeping. ``attrs["computed"]`` counts the designs
+        solved by this call, ``attrs["reused"]`` those read back from ``out``.
+    """
+    import pandas as pd
+
+    if not isinstance(problem, Problem):
+        problem = load_problem(Path(problem))
+    for name, value, low in (("starts", starts, 1), ("warm_starts", warm_starts, 0),
+                             ("chunk_size", chunk_size, 1), ("retries", retries, 0)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise ProblemError(name, f"must be an integer >= {low}, got {value!r}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):
+        raise ProblemError("workers", f"must be an integer >= 1, got {workers!r}")
+    settings = {"starts": starts, "warm_starts": warm_starts, "seed": seed, "polish": polish}
+    runner = _runner(executor, workers, retries)  # checks the executor; starts nothing yet
+    designs = expand(problem, grid, settings, samples=samples, seed=seed)
+    varied = list(designs[0].values)
+    store = SweepStore(out) if out is not None else None
+    finished = store.finished() if store is not None else {}
+    missing = [d for d in designs if finished.get(d.key, ERROR) == ERROR]
+    if store is not None:
+        store.write_manifest({"problem": problem.to_dict(), "name": problem.name,
+                              "grid": {k: _plain(v) for k, v in grid.items()},
+                              "samples": samples, "settings": settings, "varied": varied,
+                              "designs": len(designs)})
+    tasks = _tasks(neighbour_order(missing), settings, chunk_size, retries)
+    by_key = {d.key: d for d in designs}
+    rows: list[Row] = []
+    bar = _progress(progress, len(designs), len(designs) - len(missing))
+    try:
+        with contextlib.closing(runner(tasks)) as results:
+            for task, chunk_rows in results:
+                full = [_with_design(row, by_key[row["key"]]) for row in chunk_rows]
+                if store is not None:
+                    store.write(full, varied, task["chunk"])
+                rows.extend(full)
+                bar(len(full), sum(bool(r["caged"]) for r in full))
+    finally:
+        bar(0, 0, close=True)
+    if store is not None:
+        frame = read_sweep(store.path)
+        frame = frame[frame["key"].isin(by_key)].copy()
+    else:
+        from cageopt.sweep_store import rows_table
+
+        frame = rows_table(rows, varied).to_pandas() if rows else pd.DataFrame(
+            columns=list(RESULT_COLUMNS))
+    frame["design"] = frame["key"].map(lambda k: by_key[k].index)
+    frame = frame.sort_values("design").reset_index(drop=True)
+    front = [c for c in varied if c in frame.columns]
+    frame = frame[front + [c for c in frame.columns if c not in front]]
+    frame.attrs.update(computed=len(rows), reused=len(designs) - len(missing),
+                       out=None if store is None else str(store.path))
+    return frame
+
+
+def _plain(value: Any) -> Any:
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _with_design(row: Row, design: Design) -> Row:
+    shape, fingers, links = design.structure
+    return {**row, "design": design.index, "shape": shape, "fingers": fingers,
+            "links": links, **design.values}
+
+
+def _tasks(ordered: Sequence[Design], settings: Mapping[str, Any], chunk_size: int,
+           retries: int) -> list[Task]:
+    """Chunks of consecutive designs of one structure, as plain (picklable) data."""
+    chunks: list[list[Design]] = []
+    for design in ordered:
+        if (not chunks or len(chunks[-1]) >= chunk_size
+                or chunks[-1][-1].structure != design.structure):
+            chunks.append([])
+        chunks[-1].append(design)
+    tasks = []
+    for chunk in chunks:
+        digest = hashlib.sha256("".join(d.key for d in chunk).encode()).hexdigest()[:12]
+        tasks.append({"chunk": digest, "settings": dict(settings), "retries": retries,
+                      "designs": [{"key": d.key, "problem": d.problem,
+                                   "name": f"design{d.index}"} for d in chunk]})
+    return tasks
+
+
+# --------------------------------------------------------------------------- worker side
+
+
+def solve_chunk(task: Task) -> list[Row]:
+    """Solve one chunk, warm-starting each design from the last cage (runs in a worker)."""
+    settings = task["settings"]
+    warm: tuple[Any, Any] | None = None
+    rows = []
+    for item in task["designs"]:
+        row, result = _solve_design(item["problem"], item["name"], warm, settings,
+                                    task.get("retries", 0))
+        rows.append({"key": item["key"], **row})
+        if result is not None and result.status is Status.CAGED:
+            warm = (result.theta, result.object_pose)
+    return rows
+
+
+def _solve_design(data: Mapping[str, Any], name: str, warm: tuple[Any, Any] | None,
+                  settings: Mapping[str, Any], retries: int
+                  ) -> tuple[Row, SynthesisResult | None]:
+    started = time.perf_counter()
+    common = {"seed": settings["seed"], "polish": settings["polish"]}
+    last_error = ""
+    for attempt in range(1, retries + 2):
+        try:
+            problem = problem_from_dict(data, name=name)
+            solves = 0
+            result = None
+            if warm is not None and attempt == 1:
+                result = synthesize(problem, starts=settings["warm_starts"], warm_start=warm,
+                                    **common)
+                solves += _solves(result)
+            if result is None or result.status is not Status.CAGED:
+                result = synthesize(problem, starts=settings["starts"], **common)
+                solves += _solves(result)
+        except Exception as error:  # recorded in the row, never raised out of a sweep
+            last_error = _one_line(f"{type(error).__name__}: {error}")
+            continue
+        return _result_row(result, warm is not None and attempt == 1, solves, attempt,
+                           time.perf_counter() - started), result
+    return _error_row(last_error, retries + 1, time.perf_counter() - started), None
+
+
+def _solves(result: SynthesisResult) -> int:
+    return len(result.starts) + (result.polish is not None)
+
+
+def _result_row(result: SynthesisResult, warm: bool, solves: int, attempts: int,
+                elapsed: float) -> Row:
+    pose = result.object_pose
+    return {
+        "status": result.status.value, "caged": result.caged,
+        "margin": float(result.margin), "clearance": float(result.clearance),
+        "theta": None if result.theta is None else [float(v) for v in result.theta],
+        "object_position": None if pose is None else [float(v) for v in pose.position],
+        "object_quaternion": None if pose is None else [float(v) for v in pose.quaternion],
+        "binding": ",".join(result.binding), "reason": _reason(result), "error": None,
+        "warm": warm, "solves": solves, "attempts": attempts, "time_s": elapsed,
+    }
+
+
+def _reason(result: SynthesisResult) -> str | None:
+    if result.status is Status.CAGED:
+        return None
+    if result.status is Status.NO_CAGE:
+        return result.blocking
+    if result.status is Status.NOT_CERTIFIED and result.certificate is not None:
+        return "certificate refused: " + ", ".join(result.certificate.failures)
+    words = Counter(s.ipopt_status for s in result.starts)
+    return "no start converged: " + ", ".join(f"{w} x{n}" for w, n in words.items())
+
+
+def _error_row(text: str, attempts: int, elapsed: float = 0.0) -> Row:
+    return {"status": ERROR, "caged": False, "margin": float("nan"),
+            "clearance": float("nan"), "theta": None, "object_position": None,
+            "object_quaternion": None, "binding": "", "reason": None, "error": text,
+            "warm": False, "solves": 0, "attempts": attempts, "time_s": elapsed}
+
+
+def _error_rows(task: Task, text: str, attempts: int) -> list[Row]:
+    return [{"key": item["key"], **_error_row(text, attempts)} for item in task["designs"]]
+
+
+def _one_line(text: str) -> str:
+    line = " ".join(text.split())
+    return line if len(line) <= _MAX_TEXT else line[: _MAX_TEXT - 1] + "…"
+
+
+def _ignore_interrupts() -> None:
+    """Pool workers leave Ctrl-C to the parent, which stops them."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+# --------------------------------------------------------------------------- executors
+
+Results = Generator[tuple[Task, list[Row]], None, None]
+Runner = Callable[[list[Task]], Results]
+
+
+def _runner(executor: Any, workers: int | None, retries: int) -> Runner:
+    if executor == "serial":
+        return lambda tasks: ((t, solve_chunk(t)) for t in tasks)
+    if executor == "process":
+        count = workers or os.cpu_count() or 1
+        return lambda tasks: _run_pool(tasks, count, retries)
+    if isinstance(executor, str) and (executor == "dask" or executor.startswith("dask://")):
+        address = executor[len("dask://"):] if executor != "dask" else None
+        return lambda tasks: _run_dask_owned(tasks, address, workers, retries)
+    if hasattr(executor, "submit") and hasattr(executor, "scheduler_info"):
+        return lambda tasks: _run_dask(tasks, executor, retries)
+    raise ProblemError("executor", f"expected 'serial', 'process', 'dask', 'dask://ADDRESS' "
+                       f"or a dask.distributed.Client, got {executor!r}")
+
+
+def _new_pool(workers: int) -> ProcessPoolExecutor:
+    context = multiprocessing.get_context(POOL_START_METHOD)
+    if POOL_START_METHOD == "forkserver":
+        context.set_forkserver_preload(["cageopt.sweep"])  # import once, fork per worker
+    return ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                               initializer=_ignore_interrupts)
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    # Chunks still running would otherwise finish first; Ctrl-C must be prompt.
+    # (shutdown forgets the processes, so take them first; Python 3.14 has
+    # ProcessPoolExecutor.terminate_workers for this.)
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        with contextlib.suppress(Exception):
+            process.terminate()
+
+
+def _run_pool(tasks: list[Task], workers: int, retries: int
+              ) -> Results:
+    """Chunks on a local process pool. A worker that dies breaks the pool and every
+    chunk in flight with it; those chunks are then rerun one at a time in a pool
+    of their own, ``retries`` times, so only the chunk that kills its worker ends
+    up recorded as an error."""
+    suspects: list[Task] = []
+    pending = list(tasks)
+    while pending:
+        pool = _new_pool(min(workers, len(pending)))
+        futures: dict[Future[list[Row]], Task] = {pool.submit(solve_chunk, t): t
+                                                  for t in pending}
+        pending = []
+        try:
+            waiting = set(futures)
+            while waiting:
+                done, waiting = wait(waiting, return_when=FIRST_COMPLETED)
+                for future in done:
+                    task = futures[future]
+                    try:
+                        yield task, future.result()
+                    except BrokenProcessPool:
+                        suspects.append(task)
+                    except Exception as error:  # not picklable, out of memory …
+                        task["_tries"] = task.get("_tries", 0) + 1
+                        if task["_tries"] <= retries:
+                            pending.append(task)
+                        else:
+                            text = _one_line(f"{type(error).__name__}: {error}")
+                            yield task, _error_rows(task, text, task["_tries"])
+        finally:
+            _stop_pool(pool)
+    for task in suspects:
+        yield task, _run_alone(task, retries)
+
+
+def _run_alone(task: Task, retries: int) -> list[Row]:
+    text = ""
+    for _ in range(retries + 1):
+        pool = _new_pool(1)
+        try:
+            return pool.submit(solve_chunk, task).result()
+        except Exception as error:
+            text = _one_line(f"worker died: {type(error).__name__}: {error}")
+        finally:
+            _stop_pool(pool)
+    return _error_rows(task, text, retries + 1)
+
+
+def _run_dask_owned(tasks: list[Task], address: str | None, workers: int | None,
+                    retries: int) -> Results:
+    """A Dask client on ``address``, or on a local cluster started (and stopped) here."""
+    from distributed import Client, LocalCluster
+
+    cluster = None
+    try:
+        if address is None:
+            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
+                                   threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+            client = Client(cluster)
+        else:
+            client = Client(address, timeout=10)
+    except OSError as error:
+        raise ProblemError("scheduler", f"cannot connect to {address} ({error})") from None
+    try:
+        yield from _run_dask(tasks, client, retries)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _run_dask(tasks: list[Task], client: Any, retries: int
+              ) -> Results:
+    """Chunks as Dask tasks; Dask reruns a chunk whose worker died and retries
+    one that raised ``retries`` times; what still fails becomes error rows."""
+    from distributed import as_completed
+
+    futures = {client.submit(solve_chunk, t, pure=False, retries=retries): t for t in tasks}
+    try:
+        for future in as_completed(list(futures)):
+            task = futures[future]
+            if future.status == "finished":
+                yield task, future.result()
+            else:
+                error = future.exception()
+                yield task, _error_rows(task, _one_line(f"{type(error).__name__}: {error}"),
+                                        retries + 1)
+    finally:
+        client.cancel([f for f in futures if not f.done()])
+
+
+# --------------------------------------------------------------------------- progress
+
+
+def _progress(progress: bool | str | Progress | None, total: int, initial: int
+              ) -> Callable[..., None]:
+    """``update(designs, caged, close=False)``: a tqdm bar, a callback, or nothing."""
+    if callable(progress):
+        done = [initial]
+
+        def call(designs: int, caged: int, close: bool = False) -> None:
+            if not close:
+                done[0] += designs
+                progress(done[0], total)
+
+        return call
+    enabled = sys.stderr.isatty() if progress == "auto" else bool(progress)
+    if not enabled:
+        return lambda designs, caged, close=False: None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, initial=initial, unit="design", desc="sweep", file=sys.stderr,
+               dynamic_ncols=True, smoothing=0.1)
+    caged_count = [0]
+
+    def update(designs: int, caged: int, close: bool = False) -> None:
+        if close:
+            bar.close()
+            return
+        caged_count[0] += caged
+        bar.set_postfix(caged=caged_count[0], refresh=False)
+        bar.update(designs)
+
+    return update
+
