@@ -32,13 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="cageopt", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in _COMMANDS:
-        try:
-            module = importlib.import_module(f"cageopt.cli.{name}")
-        except ModuleNotFoundError as error:  # TODO(integration): remove once all exist
-            if error.name != f"cageopt.cli.{name}":
-                raise
-            continue
-        module.add_parser(commands)
+        importlib.import_module(f"cageopt.cli.{name}").add_parser(commands)
     return parser
 
 
