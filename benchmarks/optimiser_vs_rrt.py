@@ -26,7 +26,16 @@ Reported per problem and method: success rate, median and IQR of the wall time
 to a *certified* cage (certify accepted it), margin of the cage [m], joint-space
 path length [rad]; the paper's own RRT times (3.2 GHz Pentium 4) next to them.
 
-Usage: ``python benchmarks/optimiser_vs_rrt.py [--quick] [--seeds 20] [--progress]``.
+A run is a success only when its final configuration is a certified cage *and*
+its path is proven collision-free with the exact bodies
+(``motion.certified_path``; record field ``path_certified``). Our RRT with the
+paper's polyhedra repairs a path that fails that proof (``planners.repair``),
+and its time includes proof and repair. OMPL's path is put through the same
+proof after the run (not timed). Runs whose cage is certified but whose path
+is not proven are counted separately ("cage, path unproven").
+
+Usage: ``python benchmarks/optimiser_vs_rrt.py [--quick] [--seeds 20] [--progress]``;
+``--from-json`` rewrites the .md and .png from the saved JSON (no runs).
 Writes ``benchmarks/results/optimiser_vs_rrt.{json,md,png}``. Ctrl-C writes
 what has been measured so far. OMPL and matplotlib are benchmark
 dependencies only (``pip install ompl matplotlib``).
@@ -51,6 +60,7 @@ from cageopt.planners import RRTOptions, default_pose, plan, rrt
 from cageopt.planners.goal import GoalCounters, caging_goal
 from cageopt.planners.motion import (
     EXACT,
+    certified_path,
     collider_for,
     edge_states,
     joints_batch,
@@ -84,19 +94,23 @@ def run_ours(problem: Problem, seed: int, geometry: str, pose: Pose | None = Non
     result = rrt(problem, seed=seed, object_pose=pose, options=RRTOptions(
         max_iterations=MAX_ITERATIONS, time_limit=TIME_LIMIT, step_size=STEP, geometry=geometry,
         min_margin=min_margin))
-    return _record(result.caged, result.stats.time_s,
-                   result.certificate.margin if result.certificate else None,
-                   result.stats.path_length, result.stats.iterations, result.stats.nodes,
-                   result.stats.collision_checks, result.stats.path_certified)
+    record = _record(result.goal_certified, result.stats.time_s,
+                     result.certificate.margin if result.certificate else None,
+                     result.stats.path_length, result.stats.iterations, result.stats.nodes,
+                     result.stats.collision_checks, result.stats.path_certified)
+    record["status"] = result.status.value
+    record["path_repaired"] = result.stats.extra.get("path_repaired")
+    return record
 
 
 def run_optimise(problem: Problem, seed: int) -> dict[str, Any]:
     result = plan(problem, "optimise", seed=seed, max_iterations=MAX_ITERATIONS,
                   time_limit=TIME_LIMIT, step_size=STEP)
-    record = _record(result.caged, result.stats.time_s,
+    record = _record(result.goal_certified, result.stats.time_s,
                      result.certificate.margin if result.certificate else None,
                      result.stats.path_length, result.stats.iterations, result.stats.nodes,
                      result.stats.collision_checks, result.stats.path_certified)
+    record["status"] = result.status.value
     record["approach"] = result.stats.extra.get("approach")
     record["synthesis_time_s"] = result.stats.extra.get("synthesis_time_s")
     record["object_pose"] = result.object_pose.to_json()
@@ -195,9 +209,11 @@ def run_ompl(problem: Problem, seed: int) -> dict[str, Any]:
         solution = definition.getSolutionPath()
         path = np.array([theta_of(solution.getState(k)) for k in range(solution.getStateCount())])
         assert np.allclose(path[-1], found["theta"]), "OMPL's path ends elsewhere"
+    certified = (certified_path(collider_for(problem, pose, EXACT), hand, path).free
+                 if path is not None else None)  # the same exact-body proof, not timed
     record = _record(caged, elapsed, found["certificate"].margin if caged else None,
                      path_length(path) if path is not None else None, motions[0],
-                     planner_nodes(planner), collider.states, None)
+                     planner_nodes(planner), collider.states, certified)
     record["goal_calls"] = dict(calls)
     return record
 
@@ -217,6 +233,8 @@ def planner_nodes(planner: Any) -> int | None:
 def _record(caged: bool, time_s: float, margin: float | None, length: float | None,
             iterations: int, nodes: int | None, checks: int, certified: bool | None
             ) -> dict[str, Any]:
+    """One run. ``caged``: the final configuration is a certified cage (the
+    path aside); ``path_certified``: the path is proven free, exact bodies."""
     return {"caged": caged, "time_s": time_s, "margin": margin if caged else None,
             "path_length": length if caged else None, "iterations": iterations,
             "nodes": nodes, "collision_checks": checks, "path_certified": certified}
@@ -224,8 +242,13 @@ def _record(caged: bool, time_s: float, margin: float | None, length: float | No
 
 # --------------------------------------------------------------------------------- summary
 
+def succeeded(run: dict[str, Any]) -> bool:
+    """A certified cage reached along a path proven free with the exact bodies."""
+    return bool(run["caged"]) and run.get("path_certified") is True
+
+
 def summarise(runs: list[dict[str, Any]]) -> dict[str, Any]:
-    wins = [r for r in runs if r["caged"]]
+    wins = [r for r in runs if succeeded(r)]
     times = np.array([r["time_s"] for r in wins])
     margins = np.array([r["margin"] for r in wins])
     lengths = np.array([r["path_length"] for r in wins])
@@ -234,6 +257,8 @@ def summarise(runs: list[dict[str, Any]]) -> dict[str, Any]:
         return float(np.percentile(values, p)) if len(values) else None
 
     return {"runs": len(runs), "successes": len(wins),
+            "cage_path_unproven": sum(bool(r["caged"]) and not succeeded(r) for r in runs),
+            "path_repaired": sum(bool(r.get("path_repaired")) for r in wins),
             "success_rate": len(wins) / len(runs) if runs else None,
             "time_median_s": q(times, 50), "time_q25_s": q(times, 25), "time_q75_s": q(times, 75),
             "margin_median": q(margins, 50), "margin_min": q(margins, 0),
@@ -269,20 +294,26 @@ def markdown(report: dict[str, Any]) -> str:
         "",
         f"{report['seeds']} seeds per problem and method; RRT budget {MAX_ITERATIONS} iterations "
         f"/ {TIME_LIMIT:.0f} s, step {STEP} rad, edge resolution r_f/2 with fingers inflated "
-        "by r_f/4 (exact bodies). Times are wall times to a certified cage (certify "
-        "accepted it) on this machine "
+        "by r_f/4 (exact bodies). A success is a certified cage (certify accepted it) "
+        "reached along a path proven collision-free with the exact bodies; \"unproven\" "
+        "counts runs whose cage is certified but whose path is not proven (the polyhedra's "
+        "runs count the paths repaired with the exact bodies, time included, in brackets). "
+        "Times are wall times to a success on this machine "
         f"({report['machine']}); the paper's times are its RRT on a 3.2 GHz Pentium 4 "
         "(averages, Sec. VI).",
         "",
-        "| problem | method | success | time median [s] | time IQR [s] | margin median [mm] "
+        "| problem | method | success | unproven | time median [s] | time IQR [s] "
+        "| margin median [mm] "
         "| margin range [mm] | path length median [rad] | paper RRT [s] |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, block in report["problems"].items():
         for method in METHODS:
             s = block["summary"][method]
             lines.append(
-                f"| {name} | {LABELS[method]} | {s['successes']}/{s['runs']} | "
+                f"| {name} | {LABELS[method]} | {s['successes']}/{s['runs']}"
+                + (f" ({s['path_repaired']} repaired)" if s.get("path_repaired") else "")
+                + f" | {s.get('cage_path_unproven', 0)} | "
                 f"{f(s['time_median_s'])} | {f(s['time_q25_s'])}–{f(s['time_q75_s'])} | "
                 f"{f(s['margin_median'], 2, 1e3)} | "
                 f"{f(s['margin_min'], 2, 1e3)}–{f(s['margin_max'], 2, 1e3)} | "
@@ -316,7 +347,7 @@ def plot(report: dict[str, Any], path: Path) -> None:
                "tab:green")
     for p, (name, block) in enumerate(report["problems"].items()):
         for m, method in enumerate(METHODS):
-            wins = [r for r in block["runs"][method] if r["caged"]]
+            wins = [r for r in block["runs"][method] if succeeded(r)]
             x = p + (m - (len(METHODS) - 1) / 2) * width
             for ax, key, scale in ((axes[0], "time_s", 1.0), (axes[1], "margin", 1e3)):
                 values = [r[key] * scale for r in wins]
@@ -348,7 +379,13 @@ def main() -> int:
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--ompl-seed", type=int, default=1, help="OMPL's process-wide seed")
     parser.add_argument("--progress", action="store_true")
+    parser.add_argument("--from-json", action="store_true",
+                        help="no runs: re-summarise the saved JSON, rewrite the .md and .png")
     args = parser.parse_args()
+    if args.from_json:
+        saved = json.loads((RESULTS / f"{NAME}.json").read_text())
+        write(saved)
+        return 0
     seeds = 3 if args.quick else args.seeds
     show = args.progress or sys.stderr.isatty()
 
@@ -402,17 +439,23 @@ def main() -> int:
         report["complete"] = True
     except KeyboardInterrupt:
         print("\ninterrupted: writing what was measured", file=sys.stderr)
+    write(report)
+    return 0
+
+
+def write(report: dict[str, Any]) -> None:
+    """Summaries and ratios from the runs; the JSON, and when complete the .md and .png."""
     for block in report["problems"].values():
         block["summary"] = {m: summarise(block["runs"][m]) for m in METHODS}
         block["ratios"] = ratios(block["summary"]) if all(
             block["summary"][m]["runs"] for m in METHODS) else {}
+    report["success_rule"] = "caged and path_certified (exact bodies)"
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / f"{NAME}.json").write_text(json.dumps(report, indent=1))
     if report["complete"]:
         (RESULTS / f"{NAME}.md").write_text(markdown(report))
         plot(report, RESULTS / f"{NAME}.png")
         print(markdown(report))
-    return 0
 
 
 if __name__ == "__main__":

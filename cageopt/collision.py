@@ -261,7 +261,7 @@ def _link_poses(joints: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray,
     return starts, ends, 0.5 * (starts + ends), quat
 
 
-def _segment_point_distances(starts: FloatArray, ends: FloatArray, points: FloatArray
+def segment_point_distances(starts: FloatArray, ends: FloatArray, points: FloatArray
                              ) -> FloatArray:
     """(M, K, P) distances from P points (P, 3) to M×K segments (M, K, 3) [m]."""
     axis = ends - starts
@@ -316,7 +316,7 @@ class HandObjectCollider:
         if joints.ndim == 3:
             joints = joints[None]
         starts, ends, centres, quats = _link_poses(joints)
-        gaps = _segment_point_distances(starts, ends, self._centres) - self._reach
+        gaps = segment_point_distances(starts, ends, self._centres) - self._reach
         return gaps, centres, quats
 
     def _place(self, k: int, centre: FloatArray, quat: FloatArray) -> fcl.CollisionObject:

@@ -35,6 +35,7 @@ from scipy.spatial.transform import Rotation
 from cageopt._validate import FloatArray
 from cageopt.certificate import Certificate, certify
 from cageopt.collision import MeshSurface
+from cageopt.enclosure import winding_numbers
 from cageopt.errors import ProblemError
 from cageopt.hand import Hand
 from cageopt.meshes import MeshObject
@@ -46,7 +47,6 @@ from cageopt.primitives import (
     inscribed_disk,
     inscribed_sphere,
     signed_distance,
-    winding_numbers,
 )
 from cageopt.problem import Problem
 from cageopt.synthesis import Status, SynthesisResult, synthesize
@@ -268,7 +268,7 @@ def certify_composite(problem: Problem, theta: Any, object_pose: Pose | None = N
     # One point of every body: the palm centre and each link's first joint.
     probes = np.vstack([np.zeros((1, 3)), joints[:, :-1].reshape(-1, 3)])
     local = (probes - pose.position) @ pose.rotation
-    outside = bool(np.all(winding_numbers(np.asarray(obj.mesh.triangles), local) < 0.5))
+    outside = bool(np.all(winding_numbers(local, np.asarray(obj.mesh.triangles)) < 0.5))
 
     failures = [f"primitive:{name}" for name in prim_cert.failures]
     if not containment >= 0.0:

@@ -47,21 +47,9 @@ def cage_surface(joints: FloatArray) -> FloatArray:
 def winding_number(point: FloatArray, triangles: FloatArray) -> float:
     """Winding number of a closed triangulated surface about ``point`` (3,):
     the sum of the triangles' signed solid angles (Van Oosterom & Strackee)
-    over 4π; NaN when the point lies on the surface (where it is undefined)."""
-    a, b, c = (triangles[:, k] - point for k in range(3))
-    la, lb, lc = (np.linalg.norm(v, axis=1) for v in (a, b, c))
-    numerator = np.einsum("ij,ij->i", a, np.cross(b, c))
-    denominator = (
-        la * lb * lc
-        + np.einsum("ij,ij->i", a, b) * lc
-        + np.einsum("ij,ij->i", a, c) * lb
-        + np.einsum("ij,ij->i", b, c) * la
-    )
-    # In a triangle's plane and inside it: numerator 0, denominator < 0.
-    if np.any((np.abs(numerator) <= 1e-12 * la * lb * lc) & (denominator < 0.0)):
-        return float("nan")
-    # With outward normals (see cage_surface) a point inside gets +1.
-    return float(2.0 * np.arctan2(numerator, denominator).sum() / (4.0 * np.pi))
+    over 4π; NaN when the point lies on the surface (where it is undefined).
+    With outward normals (see :func:`cage_surface`) a point inside gets +1."""
+    return float(winding_numbers(point, triangles)[0])
 
 
 def hand_loop(joints: FloatArray) -> FloatArray:
@@ -99,3 +87,31 @@ def linking_number(loop_a: FloatArray, loop_b: FloatArray) -> float:
     omega = angle(n1, n2) + angle(n2, n3) + angle(n3, n4) + angle(n4, n1)
     sign = np.sign(np.einsum("...k,...k->...", np.cross(p4 - p3, p2 - p1), r13))
     return float((omega * sign).sum() / (4.0 * np.pi))
+
+
+def winding_numbers(points: FloatArray, triangles: FloatArray, chunk: int = 64) -> FloatArray:
+    """(P,) winding numbers of (P, 3) points (or one (3,) point) with respect
+    to the closed (T, 3, 3) triangle surface: the triangles' signed solid
+    angles (Van Oosterom & Strackee) summed over 4π, vectorised over chunks of
+    ``chunk`` points. 1 inside an outward surface, 0 outside, NaN on the
+    surface (so ``> 0.5`` and ``< 0.5`` are both False there): a point in a
+    triangle's plane and inside it has numerator 0 and denominator < 0."""
+    points = np.atleast_2d(np.asarray(points, dtype=float))
+    # (3, T) coordinate rows of each corner: contiguous, for the per-chunk broadcasts.
+    corners = [np.ascontiguousarray(np.asarray(triangles, dtype=float)[:, k].T) for k in range(3)]
+    out = np.empty(len(points))
+    for start in range(0, len(points), chunk):
+        p = points[start:start + chunk, :, None]
+        (ax, ay, az), (bx, by, bz), (cx, cy, cz) = (
+            (d[:, 0], d[:, 1], d[:, 2]) for d in (corner[None] - p for corner in corners))
+        la = np.sqrt(ax * ax + ay * ay + az * az)
+        lb = np.sqrt(bx * bx + by * by + bz * bz)
+        lc = np.sqrt(cx * cx + cy * cy + cz * cz)
+        # Van Oosterom & Strackee, written out per component.
+        num = ax * (by * cz - bz * cy) + ay * (bz * cx - bx * cz) + az * (bx * cy - by * cx)
+        den = (la * lb * lc + (ax * bx + ay * by + az * bz) * lc
+               + (ax * cx + ay * cy + az * cz) * lb + (bx * cx + by * cy + bz * cz) * la)
+        number = np.arctan2(num, den).sum(axis=1) / (2.0 * np.pi)
+        on_surface = np.any((np.abs(num) <= 1e-12 * la * lb * lc) & (den < 0.0), axis=1)
+        out[start:start + chunk] = np.where(on_surface, np.nan, number)
+    return out

@@ -28,7 +28,8 @@ the largest primitive:
 
 Containment proofs use: a connected set that contains a point inside a closed
 surface and does not meet the surface lies inside it. "Inside" is a
-generalised winding number > 1/2 (exact for a closed mesh up to rounding).
+generalised winding number > 1/2 (exact for a closed mesh up to rounding;
+:func:`cageopt.enclosure.winding_numbers`, NaN — so not inside — on the surface).
 """
 
 from __future__ import annotations
@@ -42,7 +43,8 @@ from scipy.optimize import minimize
 from scipy.spatial.transform import Rotation
 
 from cageopt._validate import FloatArray
-from cageopt.collision import MeshSurface
+from cageopt.collision import MeshSurface, segment_point_distances
+from cageopt.enclosure import winding_numbers
 from cageopt.errors import ProblemError
 from cageopt.objects import CageObject, Disk, Pose, Sphere, Torus
 
@@ -77,30 +79,9 @@ class FittedPrimitive:
 # --- Exact geometry on the mesh ---------------------------------------------------------------
 
 
-def winding_numbers(triangles: FloatArray, points: FloatArray, chunk: int = 64) -> FloatArray:
-    """(P,) generalised winding numbers of (P, 3) points w.r.t. a closed
-    outward (T, 3, 3) triangle surface: 1 inside, 0 outside (Van Oosterom &
-    Strackee solid angles summed over 4π)."""
-    points = np.atleast_2d(np.asarray(points, dtype=float))
-    corners = [np.ascontiguousarray(np.asarray(triangles)[:, k].T) for k in range(3)]  # (3, T)
-    out = np.empty(len(points))
-    for start in range(0, len(points), chunk):
-        p = points[start:start + chunk, :, None]
-        (ax, ay, az), (bx, by, bz), (cx, cy, cz) = (
-            (d[:, 0], d[:, 1], d[:, 2]) for d in (corner[None] - p for corner in corners))
-        la = np.sqrt(ax * ax + ay * ay + az * az)
-        lb = np.sqrt(bx * bx + by * by + bz * bz)
-        lc = np.sqrt(cx * cx + cy * cy + cz * cz)
-        num = ax * (by * cz - bz * cy) + ay * (bz * cx - bx * cz) + az * (bx * cy - by * cx)
-        den = (la * lb * lc + (ax * bx + ay * by + az * bz) * lc
-               + (ax * cx + ay * cy + az * cz) * lb + (bx * cx + by * cy + bz * cz) * la)
-        out[start:start + chunk] = np.arctan2(num, den).sum(axis=1) / (2.0 * np.pi)
-    return out
-
-
 def inside(mesh: trimesh.Trimesh, points: FloatArray) -> Any:
     """(P,) bool: whether (P, 3) points lie inside the closed mesh."""
-    return winding_numbers(np.asarray(mesh.triangles), points) > 0.5
+    return winding_numbers(points, np.asarray(mesh.triangles)) > 0.5
 
 
 def surface_distance(mesh: trimesh.Trimesh, points: FloatArray) -> FloatArray:
@@ -126,7 +107,7 @@ class _Field:
 
     def inside(self, points: FloatArray) -> Any:
         """(P,) bool."""
-        return winding_numbers(self.triangles, points) > 0.5
+        return winding_numbers(points, self.triangles) > 0.5
 
     def signed(self, points: FloatArray) -> FloatArray:
         distance = self.surface.point_distances(points)
@@ -159,15 +140,20 @@ def section_segments(mesh: trimesh.Trimesh, origin: FloatArray, normal: FloatArr
 
 def point_segment_distance(points: FloatArray, segments: FloatArray) -> FloatArray:
     """(P,) smallest distance [m] from each of (P, 3) points to (k, 2, 3) segments."""
-    points = np.atleast_2d(points)
+    points = np.atleast_2d(np.asarray(points, dtype=float))
+    best = np.full(len(points), np.inf)
     if len(segments) == 0:
-        return np.full(len(points), np.inf)
+        return best
     a, b = segments[:, 0], segments[:, 1]
-    ab = b - a
-    length2 = np.maximum(np.einsum("kd,kd->k", ab, ab), 1e-300)
-    rel = points[:, None, :] - a[None]
-    t = np.clip(np.einsum("pkd,kd->pk", rel, ab) / length2, 0.0, 1.0)
-    return np.linalg.norm(rel - t[..., None] * ab[None], axis=2).min(axis=1)
+    # The shared helper divides by the squared length: zero-length pieces (a
+    # section through a vertex) are points, measured directly.
+    proper = np.einsum("kd,kd->k", b - a, b - a) > 0.0
+    if proper.any():
+        best = segment_point_distances(a[None, proper], b[None, proper], points)[0].min(axis=0)
+    if not proper.all():
+        gaps = np.linalg.norm(points[:, None, :] - a[None, ~proper], axis=2).min(axis=1)
+        best = np.minimum(best, gaps)
+    return best
 
 
 def _frame(normal: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:

@@ -21,7 +21,8 @@ worker process builds the CasADi program of a structure once
 
 Nothing is lost: with ``out`` every finished chunk is written at once; a rerun
 with the same arguments computes only the designs missing (or recorded as
-errors) there. A failing design is retried ``retries`` times, a chunk whose
+errors) there. A failing design is retried ``retries`` times (unless it raised
+a :class:`CageoptError`, which fails alike every time), a chunk whose
 worker died is rerun — alone, to tell the culprit from its neighbours — and
 what still fails is recorded as a row with status ``"error"``.
 """
@@ -34,6 +35,7 @@ import multiprocessing
 import os
 import signal
 import sys
+import threading
 import time
 from collections import Counter
 from collections.abc import Callable, Generator, Mapping, Sequence
@@ -42,15 +44,19 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any
 
-from cageopt.errors import ProblemError
+from cageopt.errors import CageoptError, ProblemError
+from cageopt.formulation import formulate
 from cageopt.problem import Problem, load_problem, problem_from_dict
 from cageopt.sweep_grid import Design, expand, neighbour_order
 from cageopt.sweep_store import RESULT_COLUMNS, SweepStore, read_sweep
 from cageopt.synthesis import Status, SynthesisResult, synthesize
 
-#: Start method of the local pool's workers (forkserver: fresh, thread-safe, fast).
-POOL_START_METHOD = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() \
-    else "spawn"
+#: Start method of the local pool's workers. "spawn" makes every worker a direct
+#: child of the sweep (no forkserver left behind when the sweep is killed), and
+#: each worker watches its parent (:func:`_init_worker`) and exits when it dies.
+POOL_START_METHOD = "spawn"
+#: How often a pool worker checks that the sweep process is still alive [s].
+WATCH_INTERVAL = 0.2
 ERROR = "error"  #: ``status`` of a design whose solve failed after its retries
 _MAX_TEXT = 500
 
@@ -117,7 +123,10 @@ def sweep(
         raise ProblemError("workers", f"must be an integer >= 1, got {workers!r}")
     settings = {"starts": starts, "warm_starts": warm_starts, "seed": seed, "polish": polish}
     runner = _runner(executor, workers, retries)  # checks the executor; starts nothing yet
-    designs = expand(problem, grid, settings, samples=samples, seed=seed)
+    # Every design must be one the optimiser handles (formulate raises
+    # UnsupportedProblemError for meshes, tilted disks …): refused here, not
+    # recorded as a column of error rows after solving nothing.
+    designs = expand(problem, grid, settings, samples=samples, seed=seed, check=_solvable)
     varied = list(designs[0].values)
     store = SweepStore(out) if out is not None else None
     finished = store.finished() if store is not None else {}
@@ -156,6 +165,11 @@ def sweep(
     frame.attrs.update(computed=len(rows), reused=len(designs) - len(missing),
                        out=None if store is None else str(store.path))
     return frame
+
+
+def _solvable(problem: Problem) -> None:
+    """UnsupportedProblemError unless :func:`synthesize` can solve ``problem``."""
+    formulate(problem)
 
 
 def _plain(value: Any) -> Any:
@@ -225,6 +239,9 @@ def _solve_design(data: Mapping[str, Any], name: str, warm: tuple[Any, Any] | No
             if result is None or result.status is not Status.CAGED:
                 result = synthesize(problem, starts=settings["starts"], **common)
                 solves += _solves(result)
+        except CageoptError as error:  # deterministic: another attempt fails alike
+            return _error_row(_one_line(f"{type(error).__name__}: {error}"), attempt,
+                              time.perf_counter() - started), None
         except Exception as error:  # recorded in the row, never raised out of a sweep
             last_error = _one_line(f"{type(error).__name__}: {error}")
             continue
@@ -278,9 +295,34 @@ def _one_line(text: str) -> str:
     return line if len(line) <= _MAX_TEXT else line[: _MAX_TEXT - 1] + "…"
 
 
-def _ignore_interrupts() -> None:
-    """Pool workers leave Ctrl-C to the parent, which stops them."""
+def _init_worker(sweep_pid: int) -> None:
+    """Set up a pool worker: Ctrl-C is left to the sweep process (which stops the
+    pool), and the worker exits as soon as the sweep process is gone — killed
+    with SIGKILL it cannot stop its pool, and orphaned workers would otherwise
+    finish (or hang in) their chunks for nothing."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid()
+    threading.Thread(target=_watch_sweep, args=(sweep_pid, parent), daemon=True,
+                     name="cageopt-sweep-watch").start()
+
+
+def _watch_sweep(sweep_pid: int, parent: int) -> None:
+    # A changed parent means ours died (we were re-parented); the sweep's PID
+    # is checked too for start methods whose parent is not the sweep itself.
+    while True:
+        time.sleep(WATCH_INTERVAL)
+        if os.getppid() != parent or not _alive(sweep_pid):
+            os._exit(70)  # no cleanup: the parent that would want the results is gone
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # exists, owned by someone else (PID reused): not ours
+        return False
+    return True
 
 
 # --------------------------------------------------------------------------- executors
@@ -306,10 +348,8 @@ def _runner(executor: Any, workers: int | None, retries: int) -> Runner:
 
 def _new_pool(workers: int) -> ProcessPoolExecutor:
     context = multiprocessing.get_context(POOL_START_METHOD)
-    if POOL_START_METHOD == "forkserver":
-        context.set_forkserver_preload(["cageopt.sweep"])  # import once, fork per worker
     return ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                               initializer=_ignore_interrupts)
+                               initializer=_init_worker, initargs=(os.getpid(),))
 
 
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
@@ -386,8 +426,9 @@ def _run_dask_owned(tasks: list[Task], address: str | None, workers: int | None,
             client = Client(cluster)
         else:
             client = Client(address, timeout=10)
-    except OSError as error:
-        raise ProblemError("scheduler", f"cannot connect to {address} ({error})") from None
+    except (OSError, ValueError, TypeError) as error:  # unreachable, malformed address …
+        reason = _one_line(f"{type(error).__name__}: {error}")
+        raise ProblemError("scheduler", f"cannot connect to {address!r} ({reason})") from None
     try:
         yield from _run_dask(tasks, client, retries)
     finally:

@@ -23,13 +23,13 @@ import itertools
 import json
 import math
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from cageopt.errors import ProblemError
+from cageopt.errors import CageoptError, ProblemError
 from cageopt.problem import Problem, problem_from_dict
 
 _FIELD = re.compile(r"^([a-z_]+)\.([a-z_]+)((?:\[\d+\])*)$")
@@ -229,14 +229,22 @@ def design_key(problem: Mapping[str, Any], settings: Mapping[str, Any]) -> str:
 
 
 def expand(problem: Problem, grid: Mapping[str, Any], settings: Mapping[str, Any], *,
-           samples: int | None = None, seed: int = 0) -> list[Design]:
-    """Every design of the sweep, validated, in sweep order (duplicates dropped)."""
+           samples: int | None = None, seed: int = 0,
+           check: Callable[[Problem], None] | None = None) -> list[Design]:
+    """Every design of the sweep, validated, in sweep order.
+
+    Fields that write the same entry of the problem (two palm keys; a list
+    field and one of its elements) are refused, and so are two grid points
+    that make the same problem (a repeated value, or samples of integer
+    fields): every design of a sweep is one row, labelled by its own values.
+    ``check(problem)`` is called on every design (e.g. "can the solver handle
+    it?"); its :class:`CageoptError` becomes a ProblemError naming the design.
+    """
     if not grid:
         raise ProblemError("grid", "no field to vary")
     base = problem.to_dict()
     fields = [parse_field(name, base) for name in grid]
-    if len({f.name for f in fields}) != len(fields):
-        raise ProblemError("grid", "a field is given twice")
+    _refuse_overlaps(fields)
     values = [check_values(f, grid[name]) for f, name in zip(fields, grid, strict=True)]
     if samples is None:
         points = _full_grid(values)
@@ -245,22 +253,56 @@ def expand(problem: Problem, grid: Mapping[str, Any], settings: Mapping[str, Any
             raise ProblemError("samples", f"must be an integer >= 1, got {samples!r}")
         points = _latin_hypercube(fields, values, samples, seed)
     designs: list[Design] = []
-    seen: set[str] = set()
+    seen: dict[str, dict[str, Any]] = {}
     for chosen, unit in points:
         data = apply(base, dict(zip(fields, chosen, strict=True)))
         named = {f.name: v for f, v in zip(fields, chosen, strict=True)}
         try:
             built = problem_from_dict(data, name=problem.name)
+            if check is not None:
+                check(built)
         except ProblemError as error:
-            shown = ", ".join(f"{k}={v}" for k, v in named.items())
-            raise ProblemError(error.field, f"{error.reason} (design {shown})") from None
+            raise ProblemError(error.field, f"{error.reason} (design {_shown(named)})") from None
+        except CageoptError as error:  # e.g. UnsupportedProblemError("object.shape: …")
+            field, _, reason = _one_line(str(error)).partition(": ")
+            if not reason or " " in field:
+                field, reason = "grid", _one_line(str(error))
+            raise ProblemError(field, f"{reason} (design {_shown(named)})") from None
         key = design_key(data, settings)
         if key in seen:
-            continue
-        seen.add(key)
+            hint = ("fewer samples than distinct designs of these fields"
+                    if samples is not None else "a value is repeated")
+            raise ProblemError("samples" if samples is not None else "grid",
+                               f"designs {_shown(seen[key])} and {_shown(named)} are the same "
+                               f"problem ({hint}); every design must be distinct")
+        seen[key] = named
         structure = (built.object.shape, built.hand.fingers, built.hand.links)
         designs.append(Design(len(designs), key, named, data, structure, unit))
     return designs
+
+
+def _refuse_overlaps(fields: Sequence[Field]) -> None:
+    """Two fields writing one entry would make one of them a false label."""
+    for k, field in enumerate(fields):
+        for other in fields[:k]:
+            if field.base == other.base and field.index == other.index:
+                raise ProblemError(field.name, f"given twice (also as {other.name})")
+            if field.table == other.table == "hand" and {field.key, other.key} <= set(
+                    _PALM_KEYS):
+                raise ProblemError(field.name, f"sizes the palm as {other.name} does; vary "
+                                   "only one of them")
+            short, long = sorted((field, other), key=lambda f: len(f.index))
+            if short.base == long.base and long.index[:len(short.index)] == short.index:
+                raise ProblemError(field.name, f"overlaps {other.name} ({long.name} is part "
+                                   f"of {short.name}); vary only one of them")
+
+
+def _shown(named: Mapping[str, Any]) -> str:
+    return ", ".join(f"{k}={v}" for k, v in named.items())
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
 
 
 def _full_grid(values: list[list[Any]]) -> list[tuple[tuple[Any, ...], tuple[float, ...]]]:

@@ -97,3 +97,28 @@ def test_bad_input_exits_2_with_one_line(args: tuple[str, ...], field: str,
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in err
     assert field in lines[0]
+
+
+def test_optimise_honours_a_given_position() -> None:
+    # Issue 4: --position was silently ignored by the default method.
+    result = run_plan(str(SPHERE), "--position", "0,0,0.13", "--json")
+    assert result.returncode == 0, result.stderr
+    payload = json.loads(result.stdout)
+    assert payload["method"] == "optimise"
+    assert np.allclose(payload["object_pose"]["position"], [0.0, 0.0, 0.13])
+    pose = Pose([0.0, 0.0, 0.13], [1.0, 0.0, 0.0, 0.0])
+    assert certify(load_problem(SPHERE), payload["theta"], pose).caged
+
+
+def test_paper_geometry_ring_is_caged_only_on_a_proven_path() -> None:
+    # Issue 4: seed 1 used to exit 0 / caged with a path 6.6 mm into the torus.
+    ring = PROBLEMS / "paper_ring.toml"
+    result = run_plan(str(ring), "--method", "rrt", "--geometry", "paper", "--seed", "1",
+                      "--max-iterations", "2000", "--json")
+    payload = json.loads(result.stdout)
+    assert payload["goal_certified"] is True
+    if payload["caged"]:
+        assert result.returncode == 0 and payload["status"] == "caged"
+        assert payload["stats"]["path_certified"] is True
+    else:
+        assert result.returncode == 1 and payload["status"] == "path_not_certified"

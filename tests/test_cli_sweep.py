@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
@@ -131,3 +134,96 @@ def test_sampled_sweep_and_its_scatter_plot(tmp_path: Path,
     assert main(["plot", str(out), "--x", "hand.palm_side", "--y", "object.radius", "-o",
                  str(picture)]) == 0
     assert picture.stat().st_size > 1000
+
+
+# --------------------------------------------------------------------------- review (issue 6)
+
+
+def test_sigkill_of_a_sweep_leaves_no_worker_behind(tmp_path: Path) -> None:
+    psutil = pytest.importorskip("psutil")
+    out = tmp_path / "s"
+    command = [sys.executable, "-m", "cageopt", "sweep", SPHERE, "--vary",
+               "object.radius=0.08:0.14:200", "--out", str(out), "--executor", "process",
+               "--workers", "2", "--chunk-size", "1", "--starts", "1", "--quiet"]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 15
+        workers: list[Any] = []
+        while time.monotonic() < deadline and process.poll() is None:
+            workers = psutil.Process(process.pid).children(recursive=True)
+            if len(workers) >= 3 and list(out.glob("part-*.parquet")):
+                break  # two workers and the resource tracker, and the workers are solving
+            time.sleep(0.05)
+        assert process.poll() is None and len(workers) >= 3, "the sweep did not start its pool"
+        # Everything the sweep started, down to grandchildren, taken before the kill.
+        started = psutil.Process(process.pid).children(recursive=True)
+    finally:
+        process.send_signal(signal.SIGKILL)
+        process.wait()
+
+    def running(child: Any) -> bool:
+        try:
+            return bool(child.is_running() and child.status() != psutil.STATUS_ZOMBIE)
+        except psutil.NoSuchProcess:
+            return False
+
+    deadline = time.monotonic() + 5
+    while any(running(c) for c in started) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    left = [(c.pid, c.cmdline()) for c in started if running(c)]
+    for child in started:  # never leave them to later tests
+        with contextlib.suppress(psutil.NoSuchProcess):
+            child.kill()
+    assert not left, f"still alive 5 s after the sweep was killed: {left}"
+
+
+def test_bad_scheduler_and_unsupported_shape_are_one_line_exit_2(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    line = one_error_line(capsys, main(["sweep", SPHERE, "--vary", "object.radius=0.1",
+                                        "--scheduler", "garbage", "--out",
+                                        str(tmp_path / "a"), "--quiet"]))
+    assert "scheduler" in line
+    line = one_error_line(capsys, main(["sweep", str(PROBLEMS / "mug.toml"), "--vary",
+                                        "hand.palm_length=0.2,0.22", "--out",
+                                        str(tmp_path / "b"), "--quiet"]))
+    assert "object.shape" in line
+    line = one_error_line(capsys, main(["sweep", SPHERE, "--vary", "hand.palm_side=0.12,0.14",
+                                        "--vary", "hand.palm_circumradius=0.09,0.1", "--out",
+                                        str(tmp_path / "c"), "--quiet"]))
+    assert "hand.palm_side" in line and "hand.palm_circumradius" in line
+    assert not list((tmp_path / "c").glob("part-*"))
+
+
+def sweep_rows(palms: list[float], radii: list[float]) -> Any:
+    """A stored-looking sweep over palm × radius (margin = palm + 10 radius, made up)."""
+    import pandas as pd
+
+    rows = [{"key": f"{p}-{r}", "design": i, "status": "caged", "caged": True,
+             "margin": p + 10 * r, "hand.palm_side": p, "object.radius": r}
+            for i, (r, p) in enumerate((r, p) for r in radii for p in palms)]
+    return pd.DataFrame(rows)
+
+
+def test_a_line_plot_of_two_varied_fields_draws_one_line_per_other_value() -> None:
+    pytest.importorskip("matplotlib")
+    from cageopt.viz import plot_sweep
+
+    palms, radii = [0.10, 0.12, 0.14], [0.08, 0.1]
+    figure = plot_sweep(sweep_rows(palms, radii), "hand.palm_side")
+    lines = [ln for ln in figure.axes[0].get_lines()  # not the zero line, not the legend key
+             if len(ln.get_xdata()) and not str(ln.get_label()).startswith(("_", "no cage"))]
+    assert len(lines) == len(radii)
+    for line, radius in zip(lines, radii, strict=True):
+        assert list(line.get_xdata()) == palms  # one monotone line, no sawtooth
+        np.testing.assert_allclose(line.get_ydata(), [p + 10 * radius for p in palms])
+        assert line.get_label() == f"object.radius={radius:.4g}"
+
+
+def test_plot_group_must_be_a_column(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                     ) -> None:
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "s.parquet"
+    sweep_rows([0.1, 0.12], [0.08]).to_parquet(out)
+    line = one_error_line(capsys, main(["plot", str(out), "--x", "hand.palm_side", "--group",
+                                        "nope", "-o", str(tmp_path / "p.png")]))
+    assert "--group" in line and "nope" in line

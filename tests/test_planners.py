@@ -213,11 +213,47 @@ def test_rrt_reaches_a_certified_cage_along_a_free_path(name: str) -> None:
     assert stats.path_certified is True and stats.certify_calls >= 1
 
 
-def test_rrt_with_the_papers_polyhedra_ends_in_a_certified_cage() -> None:
-    problem = paper("sphere")
+@pytest.mark.parametrize("name", NAMES)
+def test_rrt_with_the_papers_polyhedra_ends_in_a_certified_cage_along_a_free_path(
+        name: str) -> None:
+    # The polyhedra are inscribed (optimistic): the path must still be free for
+    # the exact bodies, judged here without fcl.
+    problem = paper(name)
     result = rrt(problem, seed=2, options=RRTOptions(max_iterations=2000, geometry="paper"))
     assert result.status is PlanStatus.CAGED and result.geometry == "paper"
     assert certify(problem, result.theta, result.object_pose).caged
+    assert np.array_equal(result.path[0], problem.start_theta)
+    assert result.stats.path_certified is True
+    assert_path_free(problem, result.object_pose, result.path)
+
+
+@pytest.mark.parametrize("seed", [1, 6])
+def test_paper_polyhedra_ring_never_reports_caged_on_an_unproven_path(seed: int) -> None:
+    # Issue 4: with seeds 1 and 6 the polyhedral ring's RRT path cuts through
+    # the true torus (−6.6 mm, −7.0 mm). Without repair that must be
+    # PATH_NOT_CERTIFIED (exit 1, caged false) with the goal still a cage;
+    # with repair, CAGED only along a path free for the exact bodies.
+    problem = paper("ring")
+    options = RRTOptions(max_iterations=2000, geometry="paper", repair=False)
+    raw = rrt(problem, seed=seed, options=options)
+    dense = resample(raw.path, 0.002)
+    assert not all(state_is_free(problem, raw.object_pose, theta) for theta in dense)
+    assert raw.status is PlanStatus.PATH_NOT_CERTIFIED and raw.status.exit_code == 1
+    assert not raw.caged and raw.goal_certified
+    assert raw.stats.path_certified is False
+    assert certify(problem, raw.theta, raw.object_pose).caged
+    payload = raw.to_json()
+    assert payload["caged"] is False and payload["goal_certified"] is True
+    assert payload["status"] == "path_not_certified"
+
+    fixed = rrt(problem, seed=seed, options=RRTOptions(max_iterations=2000, geometry="paper"))
+    assert fixed.status in (PlanStatus.CAGED, PlanStatus.PATH_NOT_CERTIFIED)
+    if fixed.caged:
+        assert fixed.stats.path_certified is True and fixed.stats.extra["path_repaired"]
+        assert np.array_equal(fixed.path[0], problem.start_theta)
+        assert np.array_equal(fixed.theta, raw.theta)  # the same cage, a new way there
+        assert_path_free(problem, fixed.object_pose, fixed.path)
+    assert fixed.status is PlanStatus.CAGED  # the repair is cheap here; it must succeed
 
 
 def test_rrt_is_reproducible() -> None:

@@ -17,7 +17,7 @@ import trimesh
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cageopt import meshes, primitives
+from cageopt import enclosure, meshes, primitives
 from cageopt.composite import synthesize_composite
 from cageopt.errors import ProblemError
 from cageopt.objects import Disk, Sphere, Torus
@@ -152,3 +152,39 @@ def test_mug_example_is_a_certified_composite_cage() -> None:
     assert not mug.contains(local).any()
     nearest = min(brute_distance(p, mug) for p in local)
     assert nearest > problem.hand.finger_radius
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.floats(-0.3, 0.3), min_size=3, max_size=3))
+def test_winding_numbers_of_a_box_match_its_inequalities(point: list[float]) -> None:
+    # Inside the 0.2 x 0.3 x 0.4 box exactly when |x_k| < extents_k / 2.
+    extents = np.array([0.2, 0.3, 0.4])
+    p = np.array(point)
+    margin = float(np.min(extents / 2 - np.abs(p)))
+    if abs(margin) < 1e-6:
+        return  # on the surface: tested below
+    triangles = np.asarray(meshes.cuboid(extents).triangles)
+    expected = 1.0 if margin > 0 else 0.0
+    assert enclosure.winding_numbers(p[None], triangles)[0] == pytest.approx(expected, abs=1e-9)
+    assert enclosure.winding_number(p, triangles) == pytest.approx(expected, abs=1e-9)
+
+
+def test_winding_numbers_are_nan_on_the_surface_so_neither_inside_nor_outside() -> None:
+    box = meshes.cuboid([0.2, 0.2, 0.2])
+    points = np.array([[0.1, 0.02, -0.03], [0.0, 0.0, 0.0], [0.5, 0.0, 0.0]])  # face, in, out
+    numbers = enclosure.winding_numbers(points, np.asarray(box.triangles), chunk=2)
+    assert np.isnan(numbers[0])
+    assert numbers[1:] == pytest.approx([1.0, 0.0], abs=1e-9)
+    assert primitives.inside(box, points).tolist() == [False, True, False]
+
+
+def test_point_segment_distance_by_hand() -> None:
+    # Segment from (0,0,0) to (1,0,0), and a zero-length one at (0,50,0).
+    segments = np.array([[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]],
+                         [[0.0, 50.0, 0.0], [0.0, 50.0, 0.0]]])
+    points = np.array([[0.5, 3.0, 4.0],    # above the middle: sqrt(3² + 4²)
+                       [-3.0, 0.0, 4.0],   # beyond the start: to (0,0,0)
+                       [0.0, 50.5, 0.0]])  # next to the degenerate piece
+    expected = [5.0, 5.0, 0.5]
+    assert primitives.point_segment_distance(points, segments) == pytest.approx(expected)
+    assert primitives.point_segment_distance(points, np.zeros((0, 2, 3))).tolist() == [np.inf] * 3

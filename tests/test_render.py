@@ -57,6 +57,7 @@ def test_render_mesh_result_from_solve(tmp_path: Path) -> None:
     png, glb = tmp_path / "mug.png", tmp_path / "mug.glb"
     run = cageopt("render", str(result), "-o", str(png), "--glb", str(glb), "--dpi", "60")
     assert run.returncode == 0, run.stderr
+    assert "CAGED (re-certified)" in run.stdout  # certify_composite ran again
     assert drawn_fraction(png) > 0.03
     scene = trimesh.load(glb)
     assert isinstance(scene, trimesh.Scene)
@@ -99,3 +100,81 @@ def test_render_json_without_problem_asks_for_one(tmp_path: Path) -> None:
     (tmp_path / "r.json").write_text(json.dumps({"theta": [1, 1, 1]}))
     run = cageopt("render", str(tmp_path / "r.json"), "-o", str(tmp_path / "x.png"))
     assert run.returncode == 2 and "--problem" in run.stderr
+
+
+def sphere_result(tmp_path: Path, **changes: object) -> Path:
+    """A result JSON of the paper's sphere cage (published as caged), the sphere 1 cm
+    above the palm (its radius is 0.1 m), with ``changes``."""
+    problem = load_problem(PROBLEMS / "paper_sphere.toml")
+    payload: dict[str, object] = {
+        "caged": True, "theta": [1.063, 0.994, 0.402], "margin": 0.01, "clearance": 0.01,
+        "object_pose": {"position": [0.0, 0.0, 0.11], "quaternion": [1.0, 0.0, 0.0, 0.0]},
+        "problem": problem.to_dict(), "problem_name": "paper_sphere"}
+    payload.update(changes)
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps({k: v for k, v in payload.items() if v != "DROP"}))
+    return path
+
+
+def bad_run(run: subprocess.CompletedProcess[str]) -> str:
+    assert run.returncode == 2, run.stderr
+    assert "Traceback" not in run.stderr
+    assert len(run.stderr.strip().splitlines()) == 1, run.stderr
+    return run.stderr
+
+
+@pytest.mark.parametrize(("changes", "needle"), [
+    ({"theta": [1.0, 1.0]}, "theta: expected shape 3"),
+    ({"theta": [1.0, "a", 1.0]}, "theta: expected numbers"),
+    ({"object_pose": "DROP"}, "object_pose: missing"),
+    ({"object_pose": {"position": [0.0, 0.0, 0.1]}}, "object_pose.quaternion: missing"),
+    ({"object_pose": {"position": [0, "x", 0], "quaternion": [1, 0, 0, 0]}},
+     "object_pose.position: expected numbers"),
+    ({"object_pose": {"position": [0, 0, 0.1], "quaternion": [2, 0, 0, 0]}},
+     "object_pose.quaternion: must be a unit quaternion"),
+    ({"path": [[0.1, 0.2]]}, "path: expected shape nx3"),
+    ({"problem": "DROP"}, "--problem"),
+])
+def test_render_bad_result_json_exits_2(tmp_path: Path, changes: dict[str, object],
+                                        needle: str) -> None:
+    run = cageopt("render", str(sphere_result(tmp_path, **changes)),
+                  "-o", str(tmp_path / "x.png"))
+    assert needle in bad_run(run)
+    assert not (tmp_path / "x.png").exists()
+
+
+@pytest.mark.parametrize(("flags", "needle"), [
+    (["-o", "x.jpgz"], "--out"),
+    (["-o", "x"], "--out"),
+    (["--gif", "a.txt"], "--gif"),
+    (["--glb", "scene.gltf"], "--glb"),
+])
+def test_render_bad_output_names_exit_2_before_any_work(tmp_path: Path, flags: list[str],
+                                                        needle: str) -> None:
+    # The source does not even exist: the output names are checked first.
+    args = [str(tmp_path / f) if not f.startswith("-") else f for f in flags]
+    run = cageopt("render", str(tmp_path / "nowhere.json"), *args)
+    message = bad_run(run)
+    assert needle in message and "expected a file ending in" in message
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_render_recertifies_instead_of_trusting_the_result(tmp_path: Path) -> None:
+    # At θ = 0 every link lies flat in the palm plane z = 0 (ψ_j = 0), so nothing
+    # is above the sphere and it escapes upwards: not a cage, whatever the file says.
+    lie = sphere_result(tmp_path, theta=[0.0, 0.0, 0.0], caged=True)
+    run = cageopt("render", str(lie), "-o", str(tmp_path / "lie.png"), "--dpi", "30")
+    assert run.returncode == 0, run.stderr
+    assert "not caged (re-certified)" in run.stdout and "claims caged = true" in run.stdout
+    # The paper's own cage (its Sec. VI.A) stays caged even when the file says otherwise.
+    modest = sphere_result(tmp_path, caged=False)
+    run = cageopt("render", str(modest), "-o", str(tmp_path / "cage.png"), "--dpi", "30")
+    assert run.returncode == 0, run.stderr
+    assert "CAGED (re-certified)" in run.stdout
+
+
+def test_scene_from_payload_takes_the_verdict_of_the_recheck(tmp_path: Path) -> None:
+    problem = load_problem(PROBLEMS / "paper_sphere.toml")
+    payload = json.loads(sphere_result(tmp_path, theta=[0.0, 0.0, 0.0]).read_text())
+    scene = render.scene_from_payload(payload, problem)
+    assert scene.caged is False and "not caged" in scene.notes

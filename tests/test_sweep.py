@@ -311,3 +311,110 @@ def test_progress_bar_shows_rate_and_eta(capsys: pytest.CaptureFixture[str]) -> 
     err = capsys.readouterr().err
     assert "2/2" in err and ("design/s" in err or "s/design" in err)
     assert "<" in err  # tqdm's elapsed<remaining
+
+
+# --------------------------------------------------------------------------- review (issue 6)
+
+
+@pytest.mark.parametrize(("grid", "second", "first"), [
+    ({"hand.palm_side": [0.12, 0.14], "hand.palm_circumradius": [0.09, 0.1]},
+     "hand.palm_circumradius", "hand.palm_side"),
+    ({"hand.palm_length": [0.2], "hand.palm_side": [0.12]}, "hand.palm_side",
+     "hand.palm_length"),
+    ({"hand.link_lengths": [0.09, 0.1], "hand.link_lengths[0]": [0.08]},
+     "hand.link_lengths[0]", "hand.link_lengths"),
+    ({"hand.joint_limits[0][1]": [1.2], "hand.joint_limits[0]": [[0.0, 1.4]]},
+     "hand.joint_limits[0]", "hand.joint_limits[0][1]"),
+])
+def test_fields_writing_one_entry_are_refused(grid: dict[str, Any], second: str,
+                                             first: str) -> None:
+    # Applied together one value would overwrite the other: rows labelled by a
+    # value the design does not have, and designs merged.
+    with pytest.raises(ProblemError) as raised:
+        designs(grid)
+    assert raised.value.field == second and first in raised.value.reason
+    assert "\n" not in str(raised.value)
+
+
+def test_every_grid_point_is_a_design_labelled_by_its_own_values() -> None:
+    grid = {"hand.palm_side": [0.12, 0.14], "hand.link_lengths[0]": [0.08, 0.09],
+            "hand.link_lengths[2]": [0.1, 0.11]}
+    made = designs(grid)
+    assert len(made) == 8 and len({d.key for d in made}) == 8
+    for design in made:
+        hand = design.problem["hand"]
+        assert hand["palm_side"] == design.values["hand.palm_side"]
+        assert hand["link_lengths"] == [design.values["hand.link_lengths[0]"], 0.1,
+                                        design.values["hand.link_lengths[2]"]]
+
+
+@pytest.mark.parametrize(("grid", "samples", "field"), [
+    ({"object.radius": [0.1, 0.11, 0.1]}, None, "grid"),  # a repeated value
+    ({"hand.link_lengths": [[0.09, 0.1, 0.1], [0.09, 0.1, 0.1]]}, None, "grid"),  # twice
+    ({"hand.fingers": [3, 4]}, 5, "samples"),  # 5 samples of 2 designs
+])
+def test_grid_points_making_one_problem_are_refused_not_dropped(
+        grid: dict[str, Any], samples: int | None, field: str) -> None:
+    with pytest.raises(ProblemError) as raised:
+        designs(grid, samples)
+    assert raised.value.field == field and "same problem" in raised.value.reason
+
+
+def test_designs_the_optimiser_cannot_solve_are_refused_up_front(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    def never(*args: Any, **kwargs: Any) -> Any:
+        raise AssertionError("nothing should be solved")
+
+    monkeypatch.setattr(sweep_module, "synthesize", never)
+    with pytest.raises(ProblemError) as raised:  # a mesh goes through its primitive
+        sweep(PROBLEMS / "mug.toml", {"hand.palm_length": [0.2, 0.22]}, executor="serial",
+              progress=False)
+    assert raised.value.field == "object.shape" and "synthesize_composite" in str(raised.value)
+    # One tilted disk among upright ones: refused, naming its design.
+    tilt = [math.cos(0.3), math.sin(0.3), 0.0, 0.0]  # 0.6 rad about x
+    with pytest.raises(ProblemError) as raised:
+        sweep(PROBLEMS / "paper_disk.toml", {"object.quaternion": [[1.0, 0, 0, 0], tilt]},
+              executor="serial", progress=False)
+    assert raised.value.field == "object.quaternion" and "design" in raised.value.reason
+
+
+def test_a_deterministic_error_is_recorded_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    from cageopt.errors import UnsupportedProblemError
+
+    calls = []
+    real = sweep_module.synthesize
+
+    def refusing(problem: Any, **kwargs: Any) -> Any:
+        if abs(problem.object.radius - 0.1) < 1e-12:
+            calls.append(1)
+            raise UnsupportedProblemError("object.radius: not this one")
+        return real(problem, **kwargs)
+
+    monkeypatch.setattr(sweep_module, "synthesize", refusing)
+    frame = sweep(load_problem(SPHERE), {"object.radius": [0.09, 0.1]}, executor="serial",
+                  retries=2, **FAST)
+    assert frame["status"].tolist() == ["caged", "error"]
+    assert frame.iloc[1]["attempts"] == 1 and len(calls) == 1
+    assert frame.iloc[1]["error"] == "UnsupportedProblemError: object.radius: not this one"
+
+
+@pytest.mark.parametrize("address", ["garbage", "tcp://"])
+def test_a_malformed_scheduler_address_is_a_problem_error(address: str) -> None:
+    with pytest.raises(ProblemError) as raised:
+        sweep(SPHERE, {"object.radius": [0.1]}, executor=f"dask://{address}", progress=False)
+    assert raised.value.field == "scheduler" and "\n" not in str(raised.value)
+
+
+def test_pool_workers_exit_when_the_sweep_process_is_gone() -> None:
+    # The watchdog alone (no pool): a process running _init_worker with a
+    # sweep PID that does not exist any more exits by itself within moments.
+    import subprocess
+    import sys
+
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    code = (f"import time, cageopt.sweep as s; s._init_worker({gone}); time.sleep(30); "
+            "print('still here')")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            timeout=25, check=False)
+    assert result.returncode == 70 and "still here" not in result.stdout

@@ -102,3 +102,14 @@ def progress_printer(unit: str) -> Any:
         sys.stderr.flush()
 
     return show
+
+
+def number(text: str, field: str) -> float:
+    """One finite number given on the command line (ProblemError naming ``field``)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise ProblemError(field, f"expected a number, got {text.strip()!r}") from None
+    if not math.isfinite(value):
+        raise ProblemError(field, f"expected a finite number, got {text.strip()!r}")
+    return value

@@ -11,7 +11,7 @@ from typing import Any
 from cageopt.cli import _common
 from cageopt.cli.check import render_certificate
 from cageopt.errors import ProblemError
-from cageopt.planners import GEOMETRIES, METHODS, PlanResult, plan
+from cageopt.planners import GEOMETRIES, METHODS, PlanResult, PlanStatus, plan
 from cageopt.problem import Problem
 
 _SHOWN = 12  # path states printed in the readable report
@@ -21,7 +21,9 @@ def add_parser(commands: Any) -> None:
     parser = commands.add_parser(
         "plan", help="plan a cage and a path to it",
         description="Plan a cage and a collision-free joint-space path to it from start.theta: "
-        "with the optimiser (max-margin cage, then an approach path) or with the paper's RRT.")
+        "with the optimiser (max-margin cage, then an approach path) or with the paper's RRT. "
+        "Exit 0 only for a certified cage reached by a path proven collision-free with the "
+        "exact bodies. --position/--quaternion fix the object's pose for both methods.")
     _common.add_problem_argument(parser)
     parser.add_argument("--method", choices=METHODS, default="optimise",
                         help="optimise (default) or rrt (the paper's planner)")
@@ -78,6 +80,9 @@ def render_plan(problem: Problem, result: PlanResult) -> str:
              f"(method {result.method}, {stats.time_s:.3f} s)"]
     if result.certificate is not None:
         lines.append(render_certificate(problem, result.certificate))
+    if result.status is PlanStatus.PATH_NOT_CERTIFIED:
+        lines.append("  the final configuration is a certified cage, but the path to it is not "
+                     "proven collision-free with the exact bodies")
     proof = {True: "proven collision-free", False: "NOT proven collision-free",
              None: "not verified"}[stats.path_certified]
     lines += [

@@ -42,16 +42,26 @@ def add_parser(commands: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cageopt.viz.render import export_glb, render_gif, render_png, scene_from_payload
+    from cageopt.viz.render import (
+        check_output,
+        export_glb,
+        image_formats,
+        render_gif,
+        render_png,
+        scene_from_payload,
+    )
 
+    # Every check before any work: a bad flag must not cost a certificate or a render.
+    check_output("--out", args.out, image_formats())
+    if args.glb is not None:
+        check_output("--glb", args.glb, ("glb",))
+    if args.gif is not None:
+        check_output("--gif", args.gif, ("gif",))
+    if args.dpi < 10:
+        raise ProblemError("--dpi", f"must be >= 10, got {args.dpi}")
     source = Path(args.source)
     if not source.is_file():
         raise ProblemError("RESULT_OR_PROBLEM", "file not found", str(source))
-    if args.dpi < 10:
-        raise ProblemError("--dpi", f"must be >= 10, got {args.dpi}")
-    for flag, name in (("--out", args.out), ("--glb", args.glb), ("--gif", args.gif)):
-        if name is not None and not Path(name).parent.resolve().is_dir():
-            raise ProblemError(flag, f"folder of {name!r} does not exist")
     payload: dict[str, Any] = {}
     if source.suffix.lower() == ".toml":
         problem = load_problem(source)
@@ -59,7 +69,11 @@ def run(args: argparse.Namespace) -> int:
         payload = _read_json(source)
         problem = _problem_of(payload, args.problem, source)
     theta = _common.theta_from_args(args, problem) if args.theta else None
-    scene = scene_from_payload(payload, problem, theta)
+    try:
+        # The result's theta, object_pose and path are validated, then certified again.
+        scene = scene_from_payload(payload, problem, theta)
+    except ProblemError as error:
+        raise error.in_file(str(source)) if payload else error from None
     render_png(scene, args.out, cobstacles=args.cobstacles, surface=args.surface, dpi=args.dpi)
     written = [args.out]
     if args.glb:
@@ -68,8 +82,18 @@ def run(args: argparse.Namespace) -> int:
     if args.gif:
         render_gif(scene, args.gif)
         written.append(args.gif)
-    print(f"{problem.name}: wrote {', '.join(written)}")
+    claims = payload if theta is None else {}  # with --theta the result is not what is drawn
+    print(f"{problem.name}: {_verdict(scene, claims)}; wrote {', '.join(written)}")
     return 0
+
+
+def _verdict(scene: Any, payload: dict[str, Any]) -> str:
+    """The re-checked verdict, and a word when the result file claimed otherwise."""
+    text = "CAGED (re-certified)" if scene.caged else "not caged (re-certified)"
+    claimed = payload.get("caged")
+    if isinstance(claimed, bool) and payload.get("theta") is not None and claimed != scene.caged:
+        text += f"; the result file claims caged = {str(claimed).lower()}"
+    return text
 
 
 def _read_json(source: Path) -> dict[str, Any]:

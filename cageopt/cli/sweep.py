@@ -9,7 +9,6 @@ designs still missing. Exit codes: 0 every design solved (caged or not),
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from typing import Any
@@ -68,7 +67,7 @@ def parse_vary(text: str) -> tuple[str, list[float]]:
         parts = spec.split(":")
         if len(parts) != 3:
             raise ProblemError(name, f"expected lo:hi:count, got {spec!r}")
-        low, high = (_number(name, p) for p in parts[:2])
+        low, high = (_common.number(p, name) for p in parts[:2])
         try:
             count = int(parts[2])
         except ValueError:
@@ -76,17 +75,7 @@ def parse_vary(text: str) -> tuple[str, list[float]]:
         if count < 1:
             raise ProblemError(name, f"count must be >= 1 (empty range), got {count}")
         return field, [float(v) for v in np.linspace(low, high, count)]
-    return field, [_number(name, part) for part in spec.split(",")]
-
-
-def _number(name: str, text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise ProblemError(name, f"expected a number, got {text.strip()!r}") from None
-    if not math.isfinite(value):
-        raise ProblemError(name, f"expected a finite number, got {text.strip()!r}")
-    return value
+    return field, [_common.number(part, name) for part in spec.split(",")]
 
 
 def run(args: argparse.Namespace) -> int:

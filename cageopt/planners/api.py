@@ -55,9 +55,11 @@ def plan(problem: Problem, method: str = "optimise", seed: int = 0, *,
         step_size: largest joint-space step of a tree edge [rad].
         geometry: collision model of the RRT (``"exact"`` or ``"paper"``);
             approach paths always use the exact bodies.
-        object_pose: the object's pose for the RRT (default: the problem's,
-            else :func:`~cageopt.planners.motion.default_pose`); ``optimise``
-            uses the pose the optimiser chose.
+        object_pose: the object's pose (default: the problem's fixed pose;
+            when the problem leaves it free, the RRT uses
+            :func:`~cageopt.planners.motion.default_pose` and ``optimise`` the
+            pose the optimiser chooses). For ``optimise`` a given pose becomes
+            the problem's fixed pose: the optimiser cages the object there.
         starts: optimiser multi-starts.
         progress: RRT progress callback ``(iterations, nodes, elapsed)``.
     """
@@ -69,6 +71,9 @@ def plan(problem: Problem, method: str = "optimise", seed: int = 0, *,
     if method != "optimise":
         raise ProblemError("method", f"expected one of {', '.join(METHODS)}, got {method!r}")
     RRTOptions(max_iterations=max_iterations, time_limit=time_limit, step_size=step_size)
+    if object_pose is not None:  # synthesize optimises the placement unless the problem fixes it
+        problem = replace(problem, position=object_pose.position,
+                          quaternion=object_pose.quaternion)
     return _optimise(problem, seed, max_iterations, time_limit, step_size, starts)
 
 

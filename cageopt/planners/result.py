@@ -21,6 +21,9 @@ class PlanStatus(Enum):
     START_IN_COLLISION = "start_in_collision"  #: start.theta touches the object
     NO_CAGE = "no_cage"  #: the optimiser found no certified cage (see ``synthesis``)
     NO_PATH_WITHIN_BUDGET = "no_path_within_budget"  #: a cage, but no approach path found
+    #: the final configuration is a certified cage, but the path to it is not
+    #: proven collision-free with the exact bodies (and could not be repaired)
+    PATH_NOT_CERTIFIED = "path_not_certified"
     INTERRUPTED = "interrupted"  #: stopped by Ctrl-C; the tree so far is in the stats
 
     @property
@@ -35,6 +38,7 @@ _EXIT_CODES = {
     PlanStatus.START_IN_COLLISION: 1,
     PlanStatus.NO_CAGE: 1,
     PlanStatus.NO_PATH_WITHIN_BUDGET: 1,
+    PlanStatus.PATH_NOT_CERTIFIED: 1,
     PlanStatus.INTERRUPTED: 130,
 }
 
@@ -52,10 +56,14 @@ class PlanStats:
         goal_checks: new nodes tested against the sufficient conditions;
             certify_calls: of those, the ones that reached :func:`certify`.
         time_s: wall time to the final certificate [s] (for ``optimise``,
-            synthesis plus approach path).
+            synthesis plus approach path; for the RRT with the paper's
+            geometry, including the exact-body proof and repair of the path,
+            without which it could not report a cage).
         path_length: joint-space length of the path [rad].
         path_certified: whether :func:`~cageopt.planners.motion.certified_path`
-            proves the path collision-free with the exact bodies (None: not run).
+            proves the (returned) path collision-free with the exact bodies
+            (None: not run). ``False`` means "not proven", not necessarily
+            "collides"; ``path_min_clearance`` < 0 means it does collide.
         path_min_clearance: smallest clearance seen along the path [m].
         verify_time_s: time of that proof [s] (not in ``time_s``).
         extra: method-specific numbers (e.g. the approach kind, synthesis time).
@@ -121,7 +129,14 @@ class PlanResult:
 
     @property
     def caged(self) -> bool:
+        """A certified cage *and* a path to it proven collision-free."""
         return self.status is PlanStatus.CAGED
+
+    @property
+    def goal_certified(self) -> bool:
+        """Whether the final configuration alone is a certified cage (also
+        true for PATH_NOT_CERTIFIED and NO_PATH_WITHIN_BUDGET)."""
+        return self.certificate is not None and self.certificate.caged
 
     @property
     def theta(self) -> FloatArray:
@@ -129,7 +144,8 @@ class PlanResult:
         return self.path[-1]
 
     def to_json(self) -> dict[str, Any]:
-        """conventions.md's keys, plus ``path``, ``stats``, ``status``, ``method``."""
+        """conventions.md's keys, plus ``path``, ``stats``, ``status``, ``method``
+        and ``goal_certified``; ``caged`` is :attr:`caged` (path included)."""
         if self.certificate is not None:
             payload = self.certificate.to_json()
         else:
@@ -138,6 +154,7 @@ class PlanResult:
                        "conditions": {}, "enclosure": None}
         payload.update({
             "caged": self.caged,
+            "goal_certified": self.goal_certified,
             "status": self.status.value,
             "method": self.method,
             "geometry": self.geometry,

@@ -14,6 +14,16 @@ Faithful to the paper's procedure:
    enclosure, and accepted by :func:`cageopt.certify`
    (:mod:`cageopt.planners.goal`).
 
+Then, beyond the paper: a cage is reported only with a path proven
+collision-free with the *exact* bodies (:func:`~cageopt.planners.motion.
+certified_path`). With the exact geometry the inflated edge checks already
+prove it; the paper's polyhedra are inscribed, hence optimistic, and their
+paths can cut through the true object (−6.6 mm on the ring), so a path that
+fails the proof is repaired with the exact bodies
+(:func:`~cageopt.planners.repair.repair_path`), or the run ends as
+PATH_NOT_CERTIFIED (the final configuration may still be a certified cage:
+``PlanResult.goal_certified``).
+
 The object stays fixed relative to the palm (:func:`~cageopt.planners.motion.
 default_pose` when the problem does not fix it). No goal bias: the paper knows
 no goal configuration. The run is seeded and bounded by an iteration and a
@@ -25,7 +35,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -45,6 +55,7 @@ from cageopt.planners.motion import (
     motion_weights,
     path_length,
 )
+from cageopt.planners.repair import repair_path
 from cageopt.planners.result import PlanResult, PlanStats, PlanStatus
 from cageopt.problem import Problem
 
@@ -67,8 +78,15 @@ class RRTOptions:
         inflate: added to the finger radius in edge checks [m]; None: half the
             resolution for ``exact`` (continuous freedom, see motion.py), 0 for
             ``paper`` (the paper's own bodies).
-        verify_path: prove the final path collision-free with the exact bodies
-            (reported in the stats, not timed in ``time_s``).
+        verify_path: with the exact geometry, re-prove the final path with
+            :func:`certified_path` (reported in the stats, not timed in
+            ``time_s``; the inflated edge checks already prove it). With the
+            paper's geometry the proof always runs (and is timed): no cage is
+            reported on an unproven path.
+        repair: re-plan, with the exact bodies, a path that fails the proof
+            (:func:`~cageopt.planners.repair.repair_path`, budget
+            ``max_iterations`` / ``time_limit`` again); False: report
+            PATH_NOT_CERTIFIED straight away.
         min_margin: accept only cages of at least this margin [m] (0: any
             cage, as in the paper); for "how long to a cage as good as X".
     """
@@ -80,6 +98,7 @@ class RRTOptions:
     geometry: str = EXACT
     inflate: float | None = None
     verify_path: bool = True
+    repair: bool = True
     min_margin: float = 0.0
 
     def __post_init__(self) -> None:
@@ -123,7 +142,8 @@ def rrt(problem: Problem, *, seed: int = 0, options: RRTOptions | None = None,
         progress: called every 200 iterations.
 
     Returns:
-        A :class:`PlanResult` with status CAGED, NO_CAGE_WITHIN_BUDGET,
+        A :class:`PlanResult` with status CAGED (certified cage, path proven
+        free with the exact bodies), PATH_NOT_CERTIFIED, NO_CAGE_WITHIN_BUDGET,
         START_IN_COLLISION or INTERRUPTED.
     """
     options = options or RRTOptions()
@@ -154,8 +174,10 @@ def rrt(problem: Problem, *, seed: int = 0, options: RRTOptions | None = None,
                           extra={"step_size": options.step_size, "resolution": resolution,
                                  "inflate": options.edge_inflation(hand.finger_radius),
                                  "seed": seed})
-        if status is PlanStatus.CAGED and options.verify_path:
-            stats = _with_verification(problem, pose, path, stats)
+        if status is PlanStatus.CAGED and (options.verify_path or options.geometry != EXACT):
+            status, path, stats = _prove_path(problem, pose, path, stats, options, rng)
+            if options.geometry != EXACT:  # the proof is part of finding a cage here
+                stats = replace(stats, time_s=time.perf_counter() - started)
         return PlanResult(status, "rrt", path, certificate, pose, stats,  # type: ignore[arg-type]
                           options.geometry)
 
@@ -204,15 +226,36 @@ def _branch(nodes: FloatArray, parents: np.ndarray, last: int) -> FloatArray:
     return np.array(branch[::-1])
 
 
-def _with_verification(problem: Problem, pose: Pose, path: FloatArray, stats: PlanStats
-                       ) -> PlanStats:
-    """``stats`` plus the exact-body proof of the path (motion.certified_path)."""
-    from dataclasses import replace
-
+def _prove_path(problem: Problem, pose: Pose, path: FloatArray, stats: PlanStats,
+                options: RRTOptions, rng: np.random.Generator
+                ) -> tuple[PlanStatus, FloatArray, PlanStats]:
+    """Prove ``path`` free with the exact bodies, else repair it, else give
+    up: (CAGED or PATH_NOT_CERTIFIED, the path, ``stats`` with the proof's
+    numbers)."""
     started = time.perf_counter()
     check = certified_path(collider_for(problem, pose, EXACT), problem.hand, path)
-    return replace(stats, path_certified=check.free, path_min_clearance=check.min_clearance,
-                   verify_time_s=time.perf_counter() - started)
+    extra = dict(stats.extra)
+    status, final = PlanStatus.CAGED, path
+    if not check.free:
+        extra.update(unrepaired_min_clearance=check.min_clearance, path_repaired=False)
+        status = PlanStatus.PATH_NOT_CERTIFIED
+        if options.repair:
+            fixed = repair_path(problem, pose, path, rng=rng, step_size=options.step_size,
+                                max_iterations=options.max_iterations,
+                                time_limit=options.time_limit)
+            extra.update(repair_dropped_states=fixed.dropped_states,
+                         repair_replanned_edges=fixed.replanned_edges,
+                         repair_iterations=fixed.iterations, repair_time_s=fixed.time_s)
+            if fixed.path is not None:
+                recheck = certified_path(collider_for(problem, pose, EXACT), problem.hand,
+                                         fixed.path)
+                if recheck.free:  # proven edge by edge already; checked once more as a whole
+                    status, final, check = PlanStatus.CAGED, fixed.path, recheck
+                    extra["path_repaired"] = True
+    return status, final, replace(stats, path_certified=check.free,
+                                  path_min_clearance=check.min_clearance,
+                                  path_length=path_length(final),
+                                  verify_time_s=time.perf_counter() - started, extra=extra)
 
 
 __all__ = ["PAPER", "Progress", "RRTOptions", "rrt"]

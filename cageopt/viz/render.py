@@ -25,8 +25,9 @@ from typing import Any
 import numpy as np
 import trimesh
 
-from cageopt._validate import FloatArray
+from cageopt._validate import FloatArray, frozen_array
 from cageopt.enclosure import cage_surface, hand_loop
+from cageopt.errors import ProblemError
 from cageopt.hand import Hand
 from cageopt.meshes import MeshObject
 from cageopt.objects import CageObject, Disk, Pose, Sphere, SweptCircleRing, Torus
@@ -65,6 +66,8 @@ class Scene:
             in the palm frame (or None).
         title: the heading; notes: lines under it (margin, clearance, verdict).
         path: (K, L) joint-space path for animations (or None).
+        caged: the verdict of the certificate computed for this scene (None
+            when none was).
     """
 
     hand: Hand
@@ -76,6 +79,7 @@ class Scene:
     notes: tuple[str, ...] = ()
     path: FloatArray | None = None
     extra: dict[str, Any] = field(default_factory=dict)
+    caged: bool | None = None
 
 
 # --- Geometry ---------------------------------------------------------------------------------
@@ -405,24 +409,81 @@ def scene_from_problem(problem: Any, theta: FloatArray | None = None,
 def scene_from_payload(payload: dict[str, Any], problem: Any,
                        theta: FloatArray | None = None) -> Scene:
     """A scene of a result JSON (``solve --out``, ``plan --json``…) for
-    ``problem``; with ``theta`` given, that configuration is certified instead."""
-    if theta is not None or payload.get("theta") is None:
+    ``problem``; with ``theta`` given, that configuration is drawn instead.
+
+    The result's own verdict (``caged``, ``margin``…) is not trusted: the
+    configuration is certified again (:func:`scene_from_problem`) and the
+    scene shows that verdict. Bad payloads raise ProblemError naming the field.
+    """
+    result_theta, pose, path = payload_configuration(payload, problem)
+    if theta is not None:
         scene = scene_from_problem(problem, theta)
     else:
-        pose = Pose(**{k: np.asarray(v, float) for k, v in payload["object_pose"].items()})
-        primitive = None
-        prim = payload.get("primitive")
-        if isinstance(prim, dict) and "pose" in prim:
-            prim_obj = primitive_from_json(prim)
-            prim_pose = Pose(**{k: np.asarray(v, float) for k, v in prim["pose"].items()})
-            primitive = (prim_obj, prim_pose)
-        scene = _scene(problem, np.asarray(payload["theta"], float), pose, primitive,
-                       bool(payload.get("caged")), payload.get("margin"),
-                       payload.get("clearance"))
-    path = payload.get("path")
-    if path:
-        scene = Scene(**{**scene.__dict__, "path": np.asarray(path, float)})
+        scene = scene_from_problem(problem, result_theta, pose)
+    if path is not None:
+        scene = Scene(**{**scene.__dict__, "path": path})
     return scene
+
+
+def payload_configuration(payload: dict[str, Any], problem: Any
+                          ) -> tuple[FloatArray | None, Pose | None, FloatArray | None]:
+    """θ̄ (L,) [rad], the object's pose and the joint-space path (K, L) [rad]
+    of a result JSON, each None when absent, validated against ``problem``.
+
+    A result with ``theta`` must give ``object_pose`` (``position`` (3,) [m],
+    ``quaternion`` (4,) [w, x, y, z]); ProblemError names the offending field.
+    """
+    hand = problem.hand
+    theta = payload.get("theta")
+    if theta is None:
+        result_theta, pose = None, None
+    else:
+        result_theta = hand.check_theta(theta, "theta")
+        pose = _payload_pose(payload.get("object_pose"), "object_pose")
+    path = payload.get("path")
+    if path is None or (isinstance(path, list) and not path):
+        return result_theta, pose, None
+    return result_theta, pose, frozen_array("path", path, (None, hand.links))
+
+
+def _payload_pose(table: Any, name: str) -> Pose:
+    if not isinstance(table, dict):
+        missing = "missing" if table is None else f"expected a table, got {type(table).__name__}"
+        raise ProblemError(name, f"{missing} (position and quaternion of the object)")
+    for key in ("position", "quaternion"):
+        if key not in table:
+            raise ProblemError(f"{name}.{key}", "missing")
+    try:
+        return Pose(frozen_array(f"{name}.position", table["position"], (3,)),
+                    frozen_array(f"{name}.quaternion", table["quaternion"], (4,)))
+    except ProblemError as error:
+        if error.field.startswith(name):
+            raise
+        raise ProblemError(f"{name}.{error.field.rsplit('.', 1)[-1]}", error.reason) from None
+
+
+def image_formats() -> tuple[str, ...]:
+    """File suffixes (without the dot) that :func:`render_png` can write: the
+    formats of matplotlib's own backends, less pgf (which needs LaTeX)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return tuple(sorted(set(FigureCanvasBase.get_supported_filetypes()) - {"pgf"}))
+
+
+def check_output(flag: str, name: str, formats: Sequence[str]) -> Path:
+    """``name`` as a path whose suffix is one of ``formats`` and whose folder
+    exists; ProblemError naming ``flag`` otherwise (before any work is done)."""
+    path = Path(name)
+    suffix = path.suffix.lower().lstrip(".")
+    if suffix not in formats:
+        got = f"{path.suffix!r}" if path.suffix else "no suffix"
+        raise ProblemError(flag, f"{name!r}: expected a file ending in "
+                           f"{', '.join('.' + f for f in formats)} (got {got})")
+    if path.is_dir():
+        raise ProblemError(flag, f"{name!r} is a folder")
+    if not path.parent.resolve().is_dir():
+        raise ProblemError(flag, f"folder of {name!r} does not exist")
+    return path
 
 
 def _scene(problem: Any, theta: FloatArray, pose: Pose,
@@ -442,16 +503,6 @@ def _scene(problem: Any, theta: FloatArray, pose: Pose,
              "CAGED (certified)" if caged else "not caged")
     return Scene(problem.hand, np.asarray(theta, float), problem.object, pose, primitive,
                  title=f"{problem.name}: {shape}, N = {problem.hand.fingers}", notes=notes,
-                 extra={"start_theta": np.asarray(problem.start_theta, float)})
+                 extra={"start_theta": np.asarray(problem.start_theta, float),
+                        "margin": margin, "clearance": clearance}, caged=bool(caged))
 
-
-def primitive_from_json(table: dict[str, Any]) -> CageObject:
-    """The Sphere, Disk or Torus of a JSON ``primitive`` table."""
-    shape = table.get("shape")
-    if shape == "sphere":
-        return Sphere(table["radius"])
-    if shape == "disk":
-        return Disk(table["radius"])
-    if shape == "ring":
-        return Torus(table["outer_diameter"], table["inner_diameter"])
-    raise ValueError(f"unknown primitive shape {shape!r}")

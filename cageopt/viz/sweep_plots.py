@@ -37,9 +37,12 @@ def plot_sweep(frame: Any, x: str, y: str | None = None, z: str = "margin", *,
         z: the column shown (``margin`` [m], ``clearance`` [m], ``theta_1`` [rad] …),
             only where the design is caged.
         boundary: heatmap only — also draw the smallest caged ``y`` at each ``x``.
-        group: line plot only — one line per value of these columns.
+        group: line plot only — one line per value of these columns. The
+            other varied fields that take several values are added to it, so
+            that a line never joins designs that differ in more than ``x``.
     """
-    for flag, column in (("--x", x), ("--y", y), ("--z", z)):
+    checked = [("--x", x), ("--y", y), ("--z", z), *(("--group", g) for g in group)]
+    for flag, column in checked:
         if column is not None and column not in frame.columns:
             shown = ", ".join(c for c in frame.columns if not c.startswith("_"))
             raise ProblemError(flag, f"no column {column!r} in the sweep; columns: {shown}")
@@ -51,7 +54,7 @@ def plot_sweep(frame: Any, x: str, y: str | None = None, z: str = "margin", *,
     figure = Figure(figsize=(6.4, 4.8), layout="constrained")
     axes = figure.add_subplot()
     if y is None:
-        _line(axes, frame, x, z, list(group))
+        _line(axes, frame, x, z, _line_groups(frame, x, group))
     elif _is_grid(frame, x, y):
         _heatmap(figure, axes, frame, x, y, z, boundary)
     else:
@@ -158,12 +161,36 @@ def _scatter(figure: Figure, axes: Any, frame: Any, x: str, y: str, z: str) -> N
     axes.set_ylabel(_label(y))
 
 
+def varied_fields(frame: Any) -> list[str]:
+    """The sweep's varied fields: its columns that are not results (nor θ_j)."""
+    from cageopt.sweep_store import RESULT_COLUMNS
+
+    return [c for c in frame.columns if c not in RESULT_COLUMNS
+            and not c.startswith(("theta_", "_"))]
+
+
+def _line_groups(frame: Any, x: str, group: Sequence[str]) -> list[str]:
+    """``group`` plus every other varied field with several values in ``frame``."""
+    chosen = list(dict.fromkeys(group))
+    for name in varied_fields(frame):
+        if name != x and name not in chosen and _hashable(frame[name]).nunique() > 1:
+            chosen.append(name)
+    return chosen
+
+
+def _hashable(column: Any) -> Any:
+    """List values (a varied ``hand.link_lengths``) as tuples, so they can be grouped."""
+    return column.map(lambda v: tuple(v) if isinstance(v, list | np.ndarray) else v)
+
+
 def _line(axes: Any, frame: Any, x: str, z: str, group: list[str]) -> None:
-    groups = frame.groupby(group) if group else [((), frame)]
+    keyed = frame.assign(**{f"_group{k}": _hashable(frame[g]) for k, g in enumerate(group)})
+    columns = [f"_group{k}" for k in range(len(group))]
+    groups = keyed.groupby(columns, sort=True, dropna=False) if group else [((), frame)]
     for values, rows in groups:
         rows = rows.sort_values(x)
-        label = ", ".join(f"{g}={_short(v)}" for g, v in zip(group, np.atleast_1d(values),
-                                                              strict=False)) or None
+        label = ", ".join(f"{g}={_short(v)}" for g, v in zip(group, _tuple(values),
+                                                              strict=True)) or None
         caged = rows["caged"].astype(bool)
         (line,) = axes.plot(rows[x], rows[z].where(caged), "o-", markersize=3, label=label)
         failed = rows[~caged]
@@ -178,5 +205,11 @@ def _line(axes: Any, frame: Any, x: str, z: str, group: list[str]) -> None:
     axes.set_ylabel(_label(z))
 
 
+def _tuple(values: Any) -> tuple[Any, ...]:
+    return values if isinstance(values, tuple) else (values,)
+
+
 def _short(value: Any) -> str:
+    if isinstance(value, tuple):
+        return "[" + ", ".join(_short(v) for v in value) + "]"
     return f"{value:.4g}" if isinstance(value, float) and math.isfinite(value) else str(value)
