@@ -56,6 +56,11 @@ def finger_profile(
     return rho, z
 
 
+#: Bounds on what a hand may be: sizes [m], finger and link counts.
+MIN_SIZE, MAX_SIZE = 1e-4, 1e2
+MAX_FINGERS, MAX_LINKS = 64, 16
+
+
 @dataclass(frozen=True)
 class Hand:
     """A symmetric hand (numbers).
@@ -76,18 +81,37 @@ class Hand:
     joint_limits: FloatArray
 
     def __post_init__(self) -> None:
-        integer("hand.fingers", self.fingers, minimum=2)
+        fingers = integer("hand.fingers", self.fingers, minimum=2)
+        if fingers > MAX_FINGERS:
+            raise ProblemError("hand.fingers", f"at most {MAX_FINGERS} fingers, got {fingers}")
         lengths = frozen_array("hand.link_lengths", self.link_lengths, (None,))
         if lengths.size == 0:
             raise ProblemError("hand.link_lengths", "needs at least one link")
+        if lengths.size > MAX_LINKS:
+            raise ProblemError("hand.link_lengths",
+                               f"at most {MAX_LINKS} links, got {lengths.size}")
         if np.any(lengths <= 0.0):
             raise ProblemError("hand.link_lengths", "every link length must be positive")
         object.__setattr__(self, "link_lengths", lengths)
         radius = positive_float("hand.palm_radius", self.palm_radius)
         object.__setattr__(self, "palm_radius", radius)
-        object.__setattr__(
-            self, "finger_radius", positive_float("hand.finger_radius", self.finger_radius)
-        )
+        finger_radius = positive_float("hand.finger_radius", self.finger_radius)
+        object.__setattr__(self, "finger_radius", finger_radius)
+        # Sizes far outside a hand's make the geometry degenerate (fcl hangs on
+        # links much shorter than their radius, and crashes on 1e300).
+        for field, value in (("hand.link_lengths", float(lengths.min())),
+                             ("hand.link_lengths", float(lengths.max())),
+                             ("hand.palm_radius", radius), ("hand.finger_radius", finger_radius)):
+            if not MIN_SIZE <= value <= MAX_SIZE:
+                raise ProblemError(field, f"{value:g} m is outside [{MIN_SIZE:g}, {MAX_SIZE:g}] m")
+        spacing = 2.0 * radius * math.sin(math.pi / fingers)
+        if spacing <= 2.0 * finger_radius:
+            raise ProblemError("hand.finger_radius",
+                               f"adjacent finger bases are {spacing:g} m apart, not more than two "
+                               "finger radii: the first links would always collide")
+        if float(lengths.min()) < 0.1 * finger_radius:
+            raise ProblemError("hand.link_lengths",
+                               "every link must be at least a tenth of the finger radius long")
         limits = frozen_array("hand.joint_limits", self.joint_limits, (lengths.size, 2))
         bad = np.flatnonzero(limits[:, 0] > limits[:, 1])
         if bad.size:

@@ -22,6 +22,17 @@ from cageopt.errors import ProblemError
 
 IDENTITY_QUATERNION = (1.0, 0.0, 0.0, 0.0)
 
+#: Object sizes accepted [m] (beyond them the geometry degenerates).
+MIN_OBJECT_SIZE, MAX_OBJECT_SIZE = 1e-5, 1e2
+
+
+def _object_size(field: str, value: object) -> float:
+    size = positive_float(field, value)
+    if not MIN_OBJECT_SIZE <= size <= MAX_OBJECT_SIZE:
+        raise ProblemError(field, f"{size:g} m is outside [{MIN_OBJECT_SIZE:g}, "
+                           f"{MAX_OBJECT_SIZE:g}] m")
+    return size
+
 
 @dataclass(frozen=True)
 class Pose:
@@ -81,7 +92,7 @@ class _RoundObject(CageObject):
     radius: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "radius", positive_float("object.radius", self.radius))
+        object.__setattr__(self, "radius", _object_size("object.radius", self.radius))
 
     @property
     def size(self) -> float:
@@ -140,8 +151,8 @@ class Torus(SweptCircleRing):
     inner_diameter: float
 
     def __post_init__(self) -> None:
-        outer = positive_float("object.outer_diameter", self.outer_diameter)
-        inner = positive_float("object.inner_diameter", self.inner_diameter)
+        outer = _object_size("object.outer_diameter", self.outer_diameter)
+        inner = _object_size("object.inner_diameter", self.inner_diameter)
         if inner >= outer:
             raise ProblemError("object.inner_diameter", "must be smaller than outer_diameter")
         object.__setattr__(self, "outer_diameter", outer)

@@ -152,7 +152,7 @@ def problem_from_dict(data: Mapping[str, Any], name: str = "problem",
         _check_keys("object", obj_table, set().union(*_OBJECT_KEYS.values()),
                     required={"shape"})
     shape = obj_table.get("shape")
-    if shape not in _OBJECT_KEYS:
+    if not isinstance(shape, str) or shape not in _OBJECT_KEYS:
         raise ProblemError("object.shape",
                            f"expected one of sphere, disk, ring, mesh; got {shape!r}")
     obj = _object(shape, obj_table, base)

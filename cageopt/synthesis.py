@@ -1,12 +1,13 @@
 """Max-margin cage synthesis: multi-start IPOPT, polish, independent certificate.
 
 ``synthesize(problem)`` solves the program of :mod:`cageopt.nlp` from several
-deterministic starts, takes the best converged ones in order of margin,
-polishes the best (most clearance at that margin) and reports a cage only
-when :func:`cageopt.certify` — which recomputes every requirement with numpy
-and python-fcl — accepts it. When no cage is found it says why: the paper's
-conditions cannot hold (the object is too small for the hand), or one
+deterministic starts, tries the converged ones in order of margin, polishes
+each one tried (most clearance at that margin) and reports a cage only when
+:func:`cageopt.certify` — which recomputes every requirement with numpy and
+exact or fcl distances — accepts it. When no cage is found it says why: the
+paper's conditions cannot hold (the object is too small for the hand), or one
 constraint family makes the program infeasible (found by relaxing each).
+IPOPT is local: "no cage" means none was found from these starts.
 """
 
 from __future__ import annotations
@@ -37,7 +38,10 @@ class Status(Enum):
     """Outcome of a synthesis (cvxpy-style taxonomy)."""
 
     CAGED = "caged"  #: a certified cage; the best margin found
-    NO_CAGE = "no_cage"  #: no cage exists under the constraints (see ``blocking``)
+    #: no cage found: every start converged to a margin ≤ 0, or IPOPT reported the
+    #: program infeasible (see ``blocking``). IPOPT is a local solver, so this is
+    #: strong evidence, not a proof that no cage exists.
+    NO_CAGE = "no_cage"
     NOT_CERTIFIED = "not_certified"  #: the solver found candidates; certify refused all
     SOLVER_FAILED = "solver_failed"  #: no start converged
 
@@ -179,7 +183,7 @@ def synthesize(
         if outcome.margin <= MARGIN_FLOOR:
             break
         tried = outcome
-        if polish and best is None:
+        if polish:  # each candidate tried is polished; the loop stops at the first cage
             polished = program.polish(formulation.parameters, outcome, formulation.theta_bounds,
                                       formulation.placement_bounds)
             polish_record = _record(-2, polished)

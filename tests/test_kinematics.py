@@ -40,7 +40,9 @@ def reference_joints(fingers: int, lengths: list[float], palm_radius: float,
 
 def make_hand(fingers: int, lengths: list[float], palm_radius: float) -> Hand:
     limits = [[-math.pi, math.pi]] * len(lengths)
-    return Hand(fingers, np.array(lengths), palm_radius, 0.01, np.array(limits))
+    # Thin fingers: the hand refuses bases closer than two finger radii.
+    finger_radius = min(0.01, 0.4 * palm_radius * math.sin(math.pi / fingers))
+    return Hand(fingers, np.array(lengths), palm_radius, finger_radius, np.array(limits))
 
 
 def radial_height(joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

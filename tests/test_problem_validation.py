@@ -399,7 +399,10 @@ def valid_problems(draw: st.DrawFn) -> dict[str, Any]:
     hand: dict[str, Any] = {"fingers": fingers,
                             "link_lengths": draw(st.lists(size, min_size=links,
                                                           max_size=links)),
-                            "finger_radius": draw(size), "joint_limits": limits}
+                            # thin enough for any palm and link drawn (the hand refuses
+                            # bases closer than two finger radii)
+                            "finger_radius": draw(st.floats(1e-4, 3e-4)),
+                            "joint_limits": limits}
     if shape == "ring":
         inner = draw(size)
         obj: dict[str, Any] = {"shape": "ring", "inner_diameter": inner,
@@ -459,3 +462,18 @@ def test_round_trip_paper_problems(name: str, tmp_path: Path) -> None:
     assert_same_problem(problem_from_dict(original.to_dict()), original)
     # And through a file written from the dict.
     assert_same_problem(load_dict(original.to_dict(), tmp_path), original)
+
+
+@pytest.mark.parametrize("edit,field", [
+    (lambda d: d["object"].update(radius=1e300), "object.radius"),
+    (lambda d: d["hand"].update(link_lengths=[1e-5] * 3), "hand.link_lengths"),
+    (lambda d: d["hand"].update(fingers=100000), "hand.fingers"),
+    (lambda d: d["hand"].update(palm_side=0.015), "hand.finger_radius"),  # bases 0.015 < 0.02
+    (lambda d: d["object"].update(shape=["sphere"]), "object.shape"),
+])
+def test_degenerate_sizes_and_types_are_refused(edit, field):
+    data = sphere_dict()
+    edit(data)
+    with pytest.raises(ProblemError) as error:
+        problem_from_dict(data)
+    assert error.value.field == field

@@ -23,8 +23,9 @@ Constraints (all ``g ≥ 0``, smooth; no max/abs/min):
   every loop vertex along e (linking number ±1);
 * clearance — object to every hand body ≥ ``clearance`` (a parameter that
   includes the certification tolerance);
-* self-collision — joints 2 … L at radial distance ≥ r_f / sin(π/N) (then no
-  two fingers' capsules overlap except where fingertips meet), fingertip at
+* self-collision — joints 2 … L at radial distance ≥ k_N r_f
+  (:func:`joint_radius_factor`: then no two fingers' capsules overlap except
+  last links whose tips touch), fingertip at
   ρ ≥ −r_f (all tips then touch when they cross the axis; ρ ≥ 0 for the
   sphere), joints above the palm by r_f, and non-adjacent links of one finger
   separated by 2 r_f;
@@ -266,7 +267,7 @@ class CageProgram:
                 cons.geq(row, "condition", f"{condition.name}_{k}")
 
         # Self-collision (and the sphere's ρ ≥ 0 domain).
-        apart = finger_radius / math.sin(math.pi / fingers) + STRICT
+        apart = joint_radius_factor(fingers) * finger_radius + STRICT
         for j in range(1, links):
             cons.geq(rho[j] - apart + slack["self_collision"], "self_collision", f"rho{j + 1}")
         # Fingertips may cross the axis while all of them still touch (|ρ| ≤ r_f):
@@ -287,7 +288,7 @@ class CageProgram:
 
         links_2d = [(joints[j], joints[j + 1]) for j in range(links)]
         if shape == "ring":
-                self._ring(cons, keep_apart, joints, links_2d, placement, geometry, size, clearance,
+            self._ring(cons, keep_apart, joints, links_2d, placement, geometry, size, clearance,
                        core_radius, direction, slack)
         else:
             self._axis_object(cons, keep_apart, rho, z, links_2d, placement[0], geometry, size,
@@ -428,6 +429,40 @@ class CageProgram:
         """Constraint families with a row below −tol at the outcome's point."""
         rows = np.asarray(self._rows(outcome.x, parameters.vector())).ravel()
         return sorted({f for f, value in zip(self.families, rows, strict=True) if value < -tol})
+
+
+@cache
+def joint_radius_factor(fingers: int) -> float:
+    """k_N such that joints 2 … L at radial distance ≥ k_N r_f keep every two
+    fingers' capsules apart, except last links whose tips touch.
+
+    Two links in the half-planes of fingers at angle φ = 2πm/N, at radial
+    distances ρ_a, ρ_b, are at least ``sqrt(ρ_a² + ρ_b² − 2 ρ_a ρ_b cos φ)``
+    apart (their horizontal separation). With both ≥ r_f / sin(π/N) that is
+    ≥ 2 r_f. A last link, though, reaches the tip, down to ρ_a = −r_f (tips
+    crossing the axis, all touching); k_N is the smallest joint radius (in r_f)
+    that keeps such a point 2 r_f from any other finger's non-last link. Found
+    numerically on a fine grid of ρ_a and refined by bisection.
+    """
+    half = 1.0 / math.sin(math.pi / fingers)
+    rho_a = np.linspace(-1.0, half, 4001)
+    cosines = np.cos(2.0 * math.pi * np.arange(1, fingers) / fingers)[:, None]
+
+    def clear(k: float) -> bool:
+        # Closest ρ_b ≥ k to each ρ_a along the other half-plane: max(k, ρ_a cos φ).
+        rho_b = np.maximum(k, rho_a[None, :] * cosines)
+        gap2 = rho_a ** 2 + rho_b ** 2 - 2.0 * rho_a * rho_b * cosines
+        return bool(gap2.min() >= 4.0)
+
+    low, high = half, max(half, 2.0)
+    while not clear(high):
+        high *= 2.0
+    if clear(low):
+        return low
+    for _ in range(60):
+        mid = 0.5 * (low + high)
+        low, high = (low, mid) if clear(mid) else (mid, high)
+    return high * (1.0 + 1e-6)
 
 
 @cache
