@@ -43,11 +43,8 @@ def add_parser(commands: Any) -> None:
 def _positive_float(text: str | None, field: str) -> float | None:
     if text is None:
         return None
-    try:
-        value = float(text)
-    except ValueError:
-        raise ProblemError(field, f"expected a number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0.0):
+    value = _common.number(text, field)
+    if value <= 0.0:
         raise ProblemError(field, f"must be a positive number, got {text!r}")
     return value
 
