@@ -1,0 +1,68 @@
+"""Collision geometry with python-fcl: the only package that imports fcl.
+
+* :mod:`~cageopt.collision.bodies` — hand and object bodies and the distances
+  the certificate uses (exact for swept spheres, fcl otherwise);
+* :mod:`~cageopt.collision.planning` — many hand configurations against one
+  fixed object (the planners);
+* :mod:`~cageopt.collision.escape` — boolean checks for the SE(3) escape planner;
+* :mod:`~cageopt.collision.mesh` — triangle meshes (complex objects).
+"""
+
+from cageopt.collision.bodies import (
+    CONTACT_TOL,
+    RING_SEGMENTS,
+    THIN,
+    Body,
+    SelfClearance,
+    SweptSphere,
+    capsule,
+    capsules,
+    clearance,
+    distance,
+    hand_bodies,
+    object_bodies,
+    pair_distances,
+    palm_body,
+    segment_distance,
+    segment_distances,
+    self_clearance,
+)
+from cageopt.collision.escape import collides, grown_object_body
+from cageopt.collision.mesh import MeshSurface
+from cageopt.collision.planning import (
+    HandObjectCollider,
+    ObjectPiece,
+    convex_piece,
+    exact_object_pieces,
+    mesh_piece,
+    segment_point_distances,
+)
+
+__all__ = [
+    "CONTACT_TOL",
+    "RING_SEGMENTS",
+    "THIN",
+    "Body",
+    "HandObjectCollider",
+    "MeshSurface",
+    "ObjectPiece",
+    "SelfClearance",
+    "SweptSphere",
+    "capsule",
+    "capsules",
+    "clearance",
+    "collides",
+    "convex_piece",
+    "distance",
+    "exact_object_pieces",
+    "grown_object_body",
+    "hand_bodies",
+    "mesh_piece",
+    "object_bodies",
+    "pair_distances",
+    "palm_body",
+    "segment_distance",
+    "segment_distances",
+    "segment_point_distances",
+    "self_clearance",
+]
