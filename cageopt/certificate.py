@@ -142,9 +142,3 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None) -> Ce
         conditions=residuals, enclosure=round(enclosure, 6) + 0.0, failures=tuple(failures),
         time_s=time.perf_counter() - started,
     )
-
-
-def positions_equal(a: Pose, b: Pose, tol: float = 1e-9) -> bool:
-    """Whether two poses coincide (within ``tol`` [m] and in quaternion terms)."""
-    same_rotation = abs(abs(float(np.dot(a.quaternion, b.quaternion))) - 1.0) < tol
-    return bool(np.allclose(a.position, b.position, atol=tol) and same_rotation)

@@ -86,7 +86,7 @@ def formulate(problem: Problem) -> Formulation:
         if direction[1] < 0 or (direction[1] == 0 and direction[0] < 0):
             direction = -direction
         # The fcl model of the ring contains it with up to twice the chords'
-        # deviation to spare (collision.py), so keep that much more clearance
+        # deviation to spare (cageopt.collision), so keep that much more clearance
         # for the certificate to agree.
         _, deviation = obj.core_polyline(RING_SEGMENTS)
         parameters = ProgramParameters(

@@ -203,7 +203,11 @@ def _unit_guess(v: Sequence[Any]) -> list[Any]:
 
 
 class CageProgram:
-    """The NLP of one structure, built once; :meth:`solve` with new numbers."""
+    """The NLP of one structure, built once; :meth:`solve` with new numbers.
+
+    ``families`` and ``row_names`` label every constraint row (``g ≥ 0``), for
+    inspecting a solve.
+    """
 
     def __init__(self, shape: str, fingers: int, links: int) -> None:
         self.shape, self.fingers, self.links = shape, fingers, links
@@ -304,7 +308,6 @@ class CageProgram:
         self._solver = ca.nlpsol(f"cage_{shape}_{fingers}_{links}", "ipopt",
                                  {"x": x, "p": params, "f": objective, "g": g}, _IPOPT_OPTIONS)
         self._guess = ca.Function("guess", [theta, placement, params], [ca.vertcat(*guesses)])
-        self._rows = ca.Function("rows", [x, params], [g])
 
     @staticmethod
     def _axis_object(cons: _Constraints, keep_apart: Any, rho: list[Any], z: list[Any],
@@ -357,11 +360,6 @@ class CageProgram:
                            [crossing], tube_radius + geometry.finger_radius + clearance)
             keep_apart(f"{label}_palm", "clearance", [left[0], right[0]], [crossing],
                        tube_radius + clearance)
-
-    @property
-    def placement_size(self) -> int:
-        """Number of placement variables (1: height; 2: ring centre)."""
-        return self._n_place
 
     def solve(
         self,
@@ -423,12 +421,6 @@ class CageProgram:
             iterations=iterations, time_s=elapsed, theta=x[:links].copy(),
             margin=float(x[links]), placement=x[start:start + self._n_place].copy(), x=x,
         )
-
-    def violated_families(self, outcome: SolveOutcome, parameters: ProgramParameters,
-                          tol: float = 1e-7) -> list[str]:
-        """Constraint families with a row below −tol at the outcome's point."""
-        rows = np.asarray(self._rows(outcome.x, parameters.vector())).ravel()
-        return sorted({f for f, value in zip(self.families, rows, strict=True) if value < -tol})
 
 
 @cache
