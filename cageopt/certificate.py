@@ -22,7 +22,7 @@ import numpy as np
 
 from cageopt._validate import FloatArray
 from cageopt.collision import clearance as object_clearance
-from cageopt.collision import self_clearance
+from cageopt.collision import hand_bodies, self_clearance
 from cageopt.conditions import Profile, paper_conditions
 from cageopt.errors import UnsupportedProblemError
 from cageopt.objects import Pose
@@ -120,10 +120,11 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None) -> Ce
     residuals = {c.name: c.residual() for c in conditions}
     margin, binding = min((residuals[c.name], c.name) for c in conditions if c.in_margin)
 
-    gap, body = object_clearance(hand, joints, problem.object, pose)
+    bodies = hand_bodies(hand, joints)  # built once, for both clearances
+    gap, body = object_clearance(hand, joints, problem.object, pose, bodies)
     residuals[COLLISION_FREE] = gap
     enclosure = enclosure_number(problem, joints, pose)
-    selfc = self_clearance(hand, joints)
+    selfc = self_clearance(hand, joints, bodies)
 
     failures = [name for name, value in residuals.items() if name != COLLISION_FREE and value < 0]
     if gap <= 0.0:

@@ -14,7 +14,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from cageopt._validate import FloatArray
-from cageopt.collision import clearance
+from cageopt.collision import clearance, hand_bodies
 from cageopt.enclosure import cage_surface, hand_loop, linking_number, winding_number
 from cageopt.objects import Pose, SweptCircleRing, Torus
 from cageopt.problem import Problem
@@ -61,18 +61,25 @@ def place_object(problem: Problem, joints: FloatArray) -> Pose:
     def pose_at(height: float) -> Pose:
         return Pose(np.array([0.0, 0.0, height]), quaternion)
 
+    bodies = hand_bodies(problem.hand, joints)  # the hand does not move: build once
+
     def is_enclosed(height: float) -> bool:
         return encloses(problem, enclosure_number(problem, joints, pose_at(height)))
 
+    def gap(height: float) -> float:
+        return clearance(problem.hand, joints, problem.object, pose_at(height), bodies)[0]
+
     # Only enclosed heights compete, unless there are none (then all do).
-    must_enclose = any(is_enclosed(h) for h in heights)
+    enclosed = [is_enclosed(h) for h in heights]
+    must_enclose = any(enclosed)
 
     def score(height: float) -> float:
         if must_enclose and not is_enclosed(height):
             return -np.inf
-        return clearance(problem.hand, joints, problem.object, pose_at(height))[0]
+        return gap(height)
 
-    scores = np.array([score(h) for h in heights])
+    scores = np.array([gap(h) if ok or not must_enclose else -np.inf
+                       for h, ok in zip(heights, enclosed, strict=True)])
     best = int(np.argmax(scores))
     lo, hi = heights[max(best - 1, 0)], heights[min(best + 1, _SCAN - 1)]
     refined = minimize_scalar(lambda h: -score(h), bounds=(lo, hi), method="bounded",

@@ -163,7 +163,10 @@ def hand_bodies(hand: Hand, joints: FloatArray) -> list[Body]:
     """Every hand body at the given (N, L+1, 3) joint positions [m]."""
     starts, ends = joints[:, :-1].reshape(-1, 3), joints[:, 1:].reshape(-1, 3)
     links = capsules(starts, ends, hand.finger_radius)
-    return [Body(-1, -1, palm_body(hand))] + [
+    # The two-fingered palm is a segment: a swept sphere (exact distances) too.
+    vertices = hand.palm_vertices
+    palm = SweptSphere(vertices[0], vertices[1], THIN) if hand.fingers == 2 else None
+    return [Body(-1, -1, palm_body(hand), palm)] + [
         Body(k // hand.links, k % hand.links, link,
              SweptSphere(starts[k], ends[k], hand.finger_radius))
         for k, link in enumerate(links)
@@ -206,11 +209,14 @@ def pair_distances(pairs: list[tuple[Body, Body]]) -> FloatArray:
     return out
 
 
-def clearance(hand: Hand, joints: FloatArray, obj: CageObject, pose: Pose) -> tuple[float, str]:
+def clearance(hand: Hand, joints: FloatArray, obj: CageObject, pose: Pose,
+              bodies: list[Body] | None = None) -> tuple[float, str]:
     """Smallest signed distance between the object and any hand body [m], and
-    the name of that body."""
+    the name of that body. ``bodies``: the hand's bodies at ``joints``, when the
+    caller already has them (:func:`hand_bodies`)."""
     pieces = object_bodies(obj, pose)
-    pairs = [(body, piece) for body in hand_bodies(hand, joints) for piece in pieces]
+    bodies = hand_bodies(hand, joints) if bodies is None else bodies
+    pairs = [(body, piece) for body in bodies for piece in pieces]
     gaps = pair_distances(pairs)
     best = int(np.argmin(gaps))
     return float(gaps[best]), pairs[best][0].name
@@ -250,10 +256,11 @@ def _checked_pairs(hand: Hand, bodies: list[Body], tips_touch: set[tuple[int, in
                 yield a, b
 
 
-def self_clearance(hand: Hand, joints: FloatArray) -> SelfClearance:
+def self_clearance(hand: Hand, joints: FloatArray, bodies: list[Body] | None = None
+                   ) -> SelfClearance:
     """Self-collision of the hand at (N, L+1, 3) joint positions [m]: fingers
     against fingers (non-adjacent links of one finger, any links of two
-    fingers) and fingers against the palm."""
+    fingers) and fingers against the palm. ``bodies`` as for :func:`clearance`."""
     tips = joints[:, -1]
     touching = 2.0 * hand.finger_radius + 1e-12
     tips_touch = {
@@ -262,7 +269,8 @@ def self_clearance(hand: Hand, joints: FloatArray) -> SelfClearance:
         for b in range(a + 1, hand.fingers)
         if np.linalg.norm(tips[a] - tips[b]) <= touching
     }
-    pairs = list(_checked_pairs(hand, hand_bodies(hand, joints), tips_touch))
+    bodies = hand_bodies(hand, joints) if bodies is None else bodies
+    pairs = list(_checked_pairs(hand, bodies, tips_touch))
     if not pairs:
         return SelfClearance(float("inf"), ("", ""), bool(tips_touch))
     gaps = pair_distances(pairs)
