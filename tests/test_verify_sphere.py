@@ -89,8 +89,27 @@ def assert_escape_path_free(bodies: Bodies, path: list[Pose], start: np.ndarray,
         count = max(1, math.ceil(np.linalg.norm(b - a) / 2e-4))
         points = a + np.linspace(0.0, 1.0, count + 1)[:, None] * (b - a)
         lower = bodies.clearance(points, radius)
-        step = np.linalg.norm(b - a) / count
-        assert np.all(lower[:-1] + lower[1:] > step), "a piece of the path is not proven free"
+        for k in range(count):
+            # Where the samples are too close to the hand for their spacing,
+            # bisect that sub-piece (the path may pass the hand by less than 2e-4).
+            assert proven_free(bodies, radius, points[k], points[k + 1], lower[k],
+                               lower[k + 1]), "a piece of the path is not proven free"
+
+
+def proven_free(bodies: Bodies, radius: float, a: np.ndarray, b: np.ndarray, clear_a: float,
+                clear_b: float, depth: int = 0) -> bool:
+    """Whether the straight piece a–b is collision-free: clearances c_a + c_b > |b − a|
+    prove it (1-Lipschitz); otherwise halve it, down to 2⁻³⁰ of its length."""
+    if clear_a <= 0.0 or clear_b <= 0.0:
+        return False
+    if clear_a + clear_b > np.linalg.norm(b - a):
+        return True
+    if depth >= 30:
+        return False
+    middle = 0.5 * (a + b)
+    clear_m = float(bodies.clearance(middle[None], radius)[0])
+    return (proven_free(bodies, radius, a, middle, clear_a, clear_m, depth + 1)
+            and proven_free(bodies, radius, middle, b, clear_m, clear_b, depth + 1))
 
 
 def assert_rays_blocked(bodies: Bodies, start: np.ndarray, radius: float,
