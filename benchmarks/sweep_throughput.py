@@ -6,13 +6,16 @@ paper's sphere problem (palm side × sphere radius, mostly caged):
 * designs/s and certified (caged) designs/s, end to end (pool or cluster
   start-up included) for the local process pool and a local Dask cluster with
   1 and 2 workers, and serial in-process; the same on an already running local
-  Dask cluster (``dask-client``); the 1 → 2 worker scaling;
+  Dask cluster (``dask-client``); the 1 → 2 worker scaling, end to end and in
+  the steady state (from the first finished chunk to the last, which leaves
+  out the start-up: worker processes booting, designs being checked);
+* the default solver (SQP, IPOPT as fallback) against IPOPT alone, 2 workers;
 * the warm-start policy: every design of the sweep against a standalone
   ``synthesize(starts=8)`` of it (status and margin);
-* where the time of one design goes: IPOPT solves, polish, certificate,
+* where the time of one design goes: NLP solves, polish, certificate,
   and the rest (formulation, sweep bookkeeping) for a cold and a warm design.
 
-Usage: ``python benchmarks/sweep_throughput.py [--size 16] [--repeats 2] [--skip-policy]``.
+Usage: ``python benchmarks/sweep_throughput.py [--size 48] [--repeats 2] [--skip-policy]``.
 Writes ``benchmarks/results/sweep_throughput.json`` and ``.md``.
 """
 
@@ -50,13 +53,18 @@ def _import_cageopt() -> None:
 
 
 def run(executor: str, workers: int | None, size: int, out: Path | None = None,
-        polish: bool = True) -> dict[str, Any]:
+        polish: bool = True, solver: str = "auto") -> dict[str, Any]:
     """One timed sweep. ``dask-client``: a local cluster started (and its workers
     importing cageopt) before the clock starts — a user's running cluster."""
+    stamps: list[tuple[float, int]] = []  # (time since start [s], designs done)
+    started = time.perf_counter()
+
+    def tick(done: int, total: int) -> None:
+        stamps.append((time.perf_counter() - started, done))
+
     if executor != "dask-client":
-        started = time.perf_counter()
         frame = sweep(PROBLEM, grid(size), executor=executor, workers=workers,
-                      progress=False, out=out, polish=polish)
+                      progress=tick, out=out, polish=polish, solver=solver)
         wall = time.perf_counter() - started
     else:
         from distributed import Client, LocalCluster
@@ -65,17 +73,47 @@ def run(executor: str, workers: int | None, size: int, out: Path | None = None,
                           dashboard_address=None) as cluster, Client(cluster) as client:
             client.run(_import_cageopt)
             started = time.perf_counter()
-            frame = sweep(PROBLEM, grid(size), executor=client, progress=False, out=out,
-                          polish=polish)
+            frame = sweep(PROBLEM, grid(size), executor=client, progress=tick, out=out,
+                          polish=polish, solver=solver)
             wall = time.perf_counter() - started
     caged = int(frame["caged"].sum())
+    (first, done_first), (last, done_last) = stamps[0], stamps[-1]
     return {"executor": executor, "workers": workers or 1, "polish": polish,
-            "designs": len(frame),
+            "solver": solver, "designs": len(frame),
+            "first_chunk_s": first,
+            "steady_designs_per_s": (done_last - done_first) / max(last - first, 1e-9),
             "caged": caged, "errors": int((frame["status"] == "error").sum()),
             "wall_s": wall, "designs_per_s": len(frame) / wall, "certified_per_s": caged / wall,
             "design_time_s_sum": float(frame["time_s"].sum()),
             "warm_fraction": float(frame["warm"].mean()),
             "frame": frame}
+
+
+def _synthesis_loop(seconds: float) -> int:
+    """Synthesise the paper's sphere for ``seconds``; how many times (a worker)."""
+    problem = load_problem(PROBLEM)
+    synthesize(problem)  # build the program before the clock
+    count, end = 0, time.perf_counter() + seconds
+    while time.perf_counter() < end:
+        synthesize(problem)
+        count += 1
+    return count
+
+
+def ceiling(seconds: float = 4.0) -> dict[str, Any]:
+    """The machine's own 1 → 2 process scaling on this work, with no sweep
+    machinery: one, then two independent processes synthesising for the same
+    time. A sweep cannot scale better than this."""
+    import multiprocessing
+
+    context = multiprocessing.get_context("spawn")
+    rates = {}
+    for processes in (1, 2):
+        with context.Pool(processes) as pool:
+            counts = pool.map(_synthesis_loop, [seconds] * processes)
+        rates[processes] = sum(counts) / seconds
+    return {"syntheses_per_s_1": rates[1], "syntheses_per_s_2": rates[2],
+            "two_over_one": rates[2] / rates[1]}
 
 
 def policy(frame: Any) -> dict[str, Any]:
@@ -100,8 +138,9 @@ def policy(frame: Any) -> dict[str, Any]:
 
 
 def profile(repeats: int = 30) -> dict[str, Any]:
-    """Median time split of a cold (starts=8) and a warm (starts=1 + warm) design,
-    the variants interleaved so that the neighbours' load hits all alike."""
+    """Median time split of a cold (starts=8) and a warm design (the warm start
+    alone, as the sweep does by default), the variants interleaved so that the
+    neighbours' load hits all alike."""
     problem = load_problem(PROBLEM)
     data = problem.to_dict()
     data["hand"]["palm_side"] = 0.13
@@ -110,8 +149,8 @@ def profile(repeats: int = 30) -> dict[str, Any]:
     warm_from = synthesize(problem, starts=8)
     warm = (warm_from.theta, warm_from.object_pose)
     calls = {"cold": lambda: synthesize(neighbour, starts=8),
-             "warm": lambda: synthesize(neighbour, starts=1, warm_start=warm),
-             "warm_no_polish": lambda: synthesize(neighbour, starts=1, polish=False,
+             "warm": lambda: synthesize(neighbour, starts=0, warm_start=warm),
+             "warm_no_polish": lambda: synthesize(neighbour, starts=0, polish=False,
                                                   warm_start=warm)}
     keys = ("total", "solves", "polish", "certify", "other", "warm_start_solve")
     parts: dict[str, dict[str, list[float]]] = {n: {k: [] for k in keys} for n in calls}
@@ -128,57 +167,66 @@ def profile(repeats: int = 30) -> dict[str, Any]:
             record["polish"].append(polish)
             record["certify"].append(certify)
             record["other"].append(result.time_s - solves - polish - certify)
-            # The warm start's own solve: what a warm design would cost if synthesize
-            # could skip the joint-limit-midpoint start (starts=0 with warm_start).
             record["warm_start_solve"].append(sum(s.time_s for s in result.starts
                                                   if s.index == -1))
             solves_per[name] = len(result.starts) + (result.polish is not None)
     split: dict[str, Any] = {}
     for name in calls:
         split[name] = {k: statistics.median(v) for k, v in parts[name].items()}
-        split[name]["ipopt_solves"] = solves_per[name]
+        split[name]["nlp_solves"] = solves_per[name]
     return split
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--size", type=int, default=16, help="grid points per field")
+    parser.add_argument("--size", type=int, default=48, help="grid points per field")
     parser.add_argument("--repeats", type=int, default=2, help="interleaved repeats (best of)")
     parser.add_argument("--skip-policy", action="store_true")
     args = parser.parse_args()
-    configs = (("serial", None, True), ("process", 1, True), ("process", 2, True),
-               ("dask", 1, True), ("dask", 2, True), ("dask-client", 1, True),
-               ("dask-client", 2, True), ("process", 2, False))
-    trials: dict[tuple[str, int | None, bool], list[dict[str, Any]]] = {c: [] for c in configs}
+    configs = (("serial", None, True, "auto"), ("process", 1, True, "auto"),
+               ("process", 2, True, "auto"), ("dask", 1, True, "auto"),
+               ("dask", 2, True, "auto"), ("dask-client", 1, True, "auto"),
+               ("dask-client", 2, True, "auto"), ("process", 2, False, "auto"),
+               ("process", 2, True, "ipopt"))
+    trials: dict[tuple[str, int | None, bool, str], list[dict[str, Any]]] = {
+        c: [] for c in configs}
     with tempfile.TemporaryDirectory() as scratch:
         # Interleaved repeats, best of N: the machine is shared, so a slow run
         # measures the neighbours, not the sweep.
         for repeat in range(args.repeats):
-            for executor, workers, polish in configs:
+            for executor, workers, polish, solver in configs:
                 load = os.getloadavg()[0]
-                result = run(executor, workers, args.size, polish=polish,
-                             out=Path(scratch) / f"{executor}{workers}{polish}{repeat}")
+                result = run(executor, workers, args.size, polish=polish, solver=solver,
+                             out=Path(scratch) / f"{executor}{workers}{polish}{solver}{repeat}")
                 result["load_before"] = load
-                trials[(executor, workers, polish)].append(result)
+                trials[(executor, workers, polish, solver)].append(result)
                 print(f"[{repeat + 1}/{args.repeats}] {executor:8s} workers={result['workers']} "
-                      f"polish={polish}: {result['designs']} designs in {result['wall_s']:.1f} s "
-                      f"= {result['designs_per_s']:.1f} designs/s, "
-                      f"{result['certified_per_s']:.1f} certified/s (load {load:.1f})",
-                      flush=True)
+                      f"polish={polish} solver={solver}: {result['designs']} designs in "
+                      f"{result['wall_s']:.1f} s = {result['designs_per_s']:.1f} designs/s, "
+                      f"{result['certified_per_s']:.1f} certified/s, steady "
+                      f"{result['steady_designs_per_s']:.1f}/s (load {load:.1f})", flush=True)
     runs = []
     for config in configs:
         best = min(trials[config], key=lambda r: r["wall_s"])
         best["wall_s_all"] = [r["wall_s"] for r in trials[config]]
         best["designs_per_s_median"] = statistics.median(
             r["designs_per_s"] for r in trials[config])
+        best["steady_designs_per_s_median"] = statistics.median(
+            r["steady_designs_per_s"] for r in trials[config])
         runs.append(best)
-    by = {(r["executor"], r["workers"]): r for r in runs if r["polish"]}
+    by = {(r["executor"], r["workers"]): r for r in runs
+          if r["polish"] and r["solver"] == "auto"}
     reference = by[("process", 2)]["frame"]
     same = all(np.allclose(r["frame"]["margin"], reference["margin"], atol=1e-9,
-                           equal_nan=True) for r in runs if r["polish"])
+                           equal_nan=True) for r in by.values())
     unpolished = next(r for r in runs if not r["polish"])
+    by_ipopt = next(r for r in runs if r["solver"] == "ipopt")
     ratios = {
         "pool_2_over_1": by[("process", 2)]["designs_per_s"] / by[("process", 1)]["designs_per_s"],
+        "pool_2_over_1_steady": by[("process", 2)]["steady_designs_per_s"]
+        / by[("process", 1)]["steady_designs_per_s"],
+        "running_dask_2_over_1_steady": by[("dask-client", 2)]["steady_designs_per_s"]
+        / by[("dask-client", 1)]["steady_designs_per_s"],
         "dask_2_over_1": by[("dask", 2)]["designs_per_s"] / by[("dask", 1)]["designs_per_s"],
         "dask_over_pool_2": by[("dask", 2)]["designs_per_s"]
         / by[("process", 2)]["designs_per_s"],
@@ -191,12 +239,16 @@ def main() -> None:
         "certified_2_workers_over_target": by[("process", 2)]["certified_per_s"] / TARGET,
         "no_polish_over_polish_pool_2": unpolished["designs_per_s"]
         / by[("process", 2)]["designs_per_s"],
+        "default_over_ipopt_alone_pool_2": by[("process", 2)]["designs_per_s"]
+        / by_ipopt["designs_per_s"],
     }
+    machine_scaling = ceiling()
+    ratios["machine_2_over_1_processes"] = machine_scaling["two_over_one"]
     for key, value in ratios.items():
         print(f"{key}: {value:.2f}")
     split = profile()
     for name, parts in split.items():
-        print(f"{name}: " + ", ".join(f"{k} {v * 1e3:.1f} ms" if k != "ipopt_solves"
+        print(f"{name}: " + ", ".join(f"{k} {v * 1e3:.1f} ms" if k != "nlp_solves"
                                       else f"{v} solves" for k, v in parts.items()))
     checked = None if args.skip_policy else policy(by[("serial", 1)]["frame"])
     if checked:
@@ -208,7 +260,8 @@ def main() -> None:
         "grid": {k: [float(v[0]), float(v[-1]), len(v)] for k, v in grid(args.size).items()},
         "runs": [{k: v for k, v in r.items() if k != "frame"} for r in runs],
         "same_rows_all_executors": bool(same),
-        "ratios": ratios, "profile_one_design_s": split, "warm_policy": checked,
+        "ratios": ratios, "machine_scaling": machine_scaling,
+        "profile_one_design_s": split, "warm_policy": checked,
         "target_certified_per_s_2_workers": TARGET,
     }
     RESULTS.mkdir(parents=True, exist_ok=True)
@@ -224,40 +277,36 @@ def markdown(payload: dict[str, Any]) -> str:
              f"{payload['machine']['load_average_1min_at_end']:.1f} at the end). End to end: "
              "pool / cluster start-up included; best of the interleaved repeats (median "
              "designs/s alongside).", "",
-             "| executor | workers | polish | designs | caged | wall [s] | designs/s | "
-             "median designs/s | certified/s |", "|---|---|---|---|---|---|---|---|---|"]
+             "| executor | workers | polish | solver | designs | caged | wall [s] | designs/s "
+             "| median designs/s | certified/s | first chunk [s] | steady designs/s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in payload["runs"]:
-        lines.append(f"| {r['executor']} | {r['workers']} | {r['polish']} | {r['designs']} | "
-                     f"{r['caged']} | {r['wall_s']:.1f} | {r['designs_per_s']:.1f} | "
-                     f"{r['designs_per_s_median']:.1f} | {r['certified_per_s']:.1f} |")
+        lines.append(f"| {r['executor']} | {r['workers']} | {r['polish']} | {r['solver']} | "
+                     f"{r['designs']} | {r['caged']} | {r['wall_s']:.1f} | "
+                     f"{r['designs_per_s']:.1f} | {r['designs_per_s_median']:.1f} | "
+                     f"{r['certified_per_s']:.1f} | {r['first_chunk_s']:.2f} | "
+                     f"{r['steady_designs_per_s']:.0f} |")
     lines += ["", "| ratio | value |", "|---|---|"]
     lines += [f"| {k} | {v:.2f} |" for k, v in payload["ratios"].items()]
     lines += ["", f"Same rows from every executor: {payload['same_rows_all_executors']}.", "",
               "Time of one design (median, ms):", "",
-              "| design | IPOPT solves | total | solves | of which the warm start | polish | "
+              "| design | NLP solves | total | solves | of which the warm start | polish | "
               "certify | other |", "|---|---|---|---|---|---|---|---|"]
     for name, p in payload["profile_one_design_s"].items():
-        lines.append(f"| {name} | {p['ipopt_solves']} | {p['total'] * 1e3:.1f} | "
+        lines.append(f"| {name} | {p['nlp_solves']} | {p['total'] * 1e3:.1f} | "
                      f"{p['solves'] * 1e3:.1f} | {p['warm_start_solve'] * 1e3:.1f} | "
                      f"{p['polish'] * 1e3:.1f} | {p['certify'] * 1e3:.1f} | "
                      f"{p['other'] * 1e3:.1f} |")
-    warm, cold = payload["profile_one_design_s"]["warm"], payload["profile_one_design_s"]["cold"]
-    chunk = 32
-    per_design = warm["total"] + cold["total"] / chunk
-    midpoint = warm["solves"] - warm["warm_start_solve"]
-    lines += ["", f"Where the time goes: the target ({TARGET:.0f} certified designs/s with 2 "
-              f"workers) allows {2e3 / TARGET:.0f} ms per design per core. A warm design "
-              f"costs {warm['total'] * 1e3:.1f} ms (the warm start "
-              f"{warm['warm_start_solve'] * 1e3:.1f} ms, the joint-limit-midpoint start that "
-              f"`synthesize` always adds {midpoint * 1e3:.1f} ms, the polish "
-              f"{warm['polish'] * 1e3:.1f} ms, the certificate {warm['certify'] * 1e3:.1f} ms, "
-              f"the rest {warm['other'] * 1e3:.1f} ms), plus 1/{chunk} of a cold design "
-              f"({cold['total'] * 1e3:.0f} ms): {per_design * 1e3:.1f} ms, i.e. at most "
-              f"{2 / per_design:.0f} designs/s on 2 idle cores. Without the midpoint start "
-              f"(not possible through `synthesize` today) it would be "
-              f"{(per_design - midpoint) * 1e3:.1f} ms, {2 / (per_design - midpoint):.0f}/s.",
-              "", "Timings on this shared 2-core machine vary by ±30 % from run to run "
-              "(other sessions' load); the ratios are measured side by side."]
+    ceiling_ = payload["machine_scaling"]
+    lines += ["", f"The machine's own scaling on this work (two independent processes "
+              f"synthesising the paper's sphere, no sweep): {ceiling_['syntheses_per_s_1']:.0f} "
+              f"→ {ceiling_['syntheses_per_s_2']:.0f} syntheses/s, "
+              f"{ceiling_['two_over_one']:.2f}× — a sweep cannot scale better than this."]
+    lines += ["", "Timings on this shared 2-core machine vary by ±30 % from run to run "
+              "(other sessions' load); the ratios are measured side by side. The steady "
+              "state runs from the first finished chunk to the last; before it, the workers "
+              "boot (about 0.5 s: Python, numpy, CasADi, fcl) while the sweep checks its "
+              "designs (about 0.3 ms each)."]
     policy = payload["warm_policy"]
     if policy:
         lines += ["", f"Warm-start policy vs standalone `synthesize(starts=8)`: "

@@ -2,8 +2,10 @@
 
 Measures, in one run and side by side:
 
-* the median wall time of one IPOPT solve (every start of every repetition);
-* the median wall time of a full synthesis (all starts, polish, certificate);
+* the median wall time of one NLP solve (every start of every repetition) and
+  of a full synthesis (all starts, polish, certificate), for the default
+  method (SQP with IPOPT as fallback) and, interleaved with it, for IPOPT
+  alone; their ratio;
 * the margin reached, next to the margin of the paper's own configuration;
 * a dense grid search over θ̄ and the placement: margins, enclosure and
   clearance screened with code written independently of the package (its own
@@ -20,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import platform
 import statistics
 import time
@@ -174,13 +177,18 @@ def main() -> None:
     for shape in ("sphere", "disk", "ring"):
         problem = load_problem(ROOT / "problems" / f"paper_{shape}.toml")
         synthesize(problem)  # build and warm the program once
-        synth_times, solve_times, results = [], [], []
-        for _ in range(args.repeats):
-            started = time.perf_counter()
-            result = synthesize(problem)
-            synth_times.append(time.perf_counter() - started)
-            solve_times += [s.time_s for s in result.starts]
-            results.append(result)
+        synth_times: dict[str, list[float]] = {"auto": [], "ipopt": []}
+        solve_times: dict[str, list[float]] = {"auto": [], "ipopt": []}
+        iterations: dict[str, list[int]] = {"auto": [], "ipopt": []}
+        results, ipopt_results = [], []
+        for _ in range(args.repeats):  # interleaved: both see the same machine load
+            for solver in ("auto", "ipopt"):
+                started = time.perf_counter()
+                result = synthesize(problem, solver=solver)
+                synth_times[solver].append(time.perf_counter() - started)
+                solve_times[solver] += [s.time_s for s in result.starts]
+                iterations[solver] += [s.iterations for s in result.starts]
+                (results if solver == "auto" else ipopt_results).append(result)
         result = results[-1]
         papers = certify(problem, PAPER_THETA[shape])
         row = {
@@ -190,13 +198,20 @@ def main() -> None:
             "paper_margin": papers.margin,
             "theta": [round(float(v), 4) for v in result.theta],
             "height_or_centre": [round(float(v), 4) for v in result.object_pose.position],
-            "solve_median_ms": 1e3 * statistics.median(solve_times),
-            "iterations_median": statistics.median(
-                [s.iterations for r in results for s in r.starts]),
-            "synthesis_median_ms": 1e3 * statistics.median(synth_times),
+            "solvers_used": sorted({s.solver for r in results for s in r.starts}),
+            "solve_median_ms": 1e3 * statistics.median(solve_times["auto"]),
+            "iterations_median": statistics.median(iterations["auto"]),
+            "synthesis_median_ms": 1e3 * statistics.median(synth_times["auto"]),
             "starts": len(result.starts),
             "starts_converged": sum(s.status.converged for s in result.starts),
+            "ipopt_margin": ipopt_results[-1].margin,
+            "ipopt_solve_median_ms": 1e3 * statistics.median(solve_times["ipopt"]),
+            "ipopt_iterations_median": statistics.median(iterations["ipopt"]),
+            "ipopt_synthesis_median_ms": 1e3 * statistics.median(synth_times["ipopt"]),
         }
+        row["synthesis_speedup_over_ipopt"] = (row["ipopt_synthesis_median_ms"]
+                                               / row["synthesis_median_ms"])
+        row["solve_speedup_over_ipopt"] = row["ipopt_solve_median_ms"] / row["solve_median_ms"]
         if shape == "ring":
             row.update(grid_margin=0.5 * problem.object.tube_diameter, grid_points=0,
                        grid_note="(18) bounds the margin by d_ring/2 (tips meeting)")
@@ -210,19 +225,25 @@ def main() -> None:
         row["optimiser_over_grid"] = row["margin"] / row["grid_margin"]
         rows.append(row)
         print(json.dumps(row), flush=True)
-    machine = f"{platform.machine()}, {platform.processor() or 'cpu'}, 2 cores"
+    machine = (f"{platform.machine()}, {os.cpu_count()} CPUs, Python "
+               f"{platform.python_version()}, 1-min load {os.getloadavg()[0]:.1f} at the end")
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "synthesis.json").write_text(json.dumps({"machine": machine, "rows": rows},
                                                        indent=2) + "\n")
-    lines = ["| problem | margin [m] | paper's config [m] | grid optimum [m] | optimiser/grid "
-             "| one solve (median) | full synthesis (median) | starts converged |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [f"Machine: {machine}; {args.repeats} interleaved repeats per method.", "",
+             "| problem | margin [m] | paper's config [m] | grid optimum [m] | optimiser/grid "
+             "| one solve (median) | full synthesis (median) | starts converged "
+             "| IPOPT alone: margin, solve, synthesis | speed-up solve, synthesis |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(
             f"| {r['problem']} | {r['margin']:.5f} | {r['paper_margin']:.5f} | "
             f"{r['grid_margin']:.5f} | {r['optimiser_over_grid']:.4f} | "
-            f"{r['solve_median_ms']:.1f} ms ({r['iterations_median']:.0f} it) | "
-            f"{r['synthesis_median_ms']:.0f} ms | {r['starts_converged']}/{r['starts']} |")
+            f"{r['solve_median_ms']:.2f} ms ({r['iterations_median']:.0f} it) | "
+            f"{r['synthesis_median_ms']:.1f} ms | {r['starts_converged']}/{r['starts']} | "
+            f"{r['ipopt_margin']:.5f}, {r['ipopt_solve_median_ms']:.2f} ms "
+            f"({r['ipopt_iterations_median']:.0f} it), {r['ipopt_synthesis_median_ms']:.1f} ms | "
+            f"{r['solve_speedup_over_ipopt']:.1f}×, {r['synthesis_speedup_over_ipopt']:.1f}× |")
     (RESULTS / "synthesis.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

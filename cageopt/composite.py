@@ -18,7 +18,8 @@ contains (2) along the same way without meeting the hand, which (1) excludes.
 :func:`synthesize_composite` maximises the primitive's margin with
 :func:`cageopt.synthesis.synthesize`, then checks the whole mesh; when the
 mesh touches the hand it re-solves with the required clearance grown by the
-estimated penetration plus :data:`GROW_MARGIN`, a few times.
+estimated penetration plus :data:`GROW_MARGIN`, then bisects the clearance
+between touching and mesh-free for the most margin.
 """
 
 from __future__ import annotations
@@ -55,6 +56,9 @@ from cageopt.synthesis import Status, SynthesisResult, synthesize
 MESH_TOL = 1e-5
 #: Added to the estimated penetration when the required clearance grows [m].
 GROW_MARGIN = 2e-3
+#: The clearance search stops when a mesh-free and a touching clearance are
+#: this close [m] (about as much margin as could still be gained).
+REFINE_TOL = 1e-3
 #: An object is "flat" (auto primitive: disk) when its thinnest extent is below
 #: this fraction of the middle one.
 FLAT_RATIO = 0.4
@@ -305,17 +309,20 @@ def penetration(problem: Problem, cert: CompositeCertificate, samples: int = 24)
 @dataclass(frozen=True)
 class Attempt:
     """One solve of the primitive problem: the required clearance [m], the
-    synthesis status, and the mesh clearance [m] at its answer (NaN without one)."""
+    synthesis status, the mesh clearance [m] and the primitive's margin [m] at
+    its answer (NaN without one), and whether the composite certificate holds."""
 
     clearance_min: float
     status: Status
     mesh_clearance: float
     caged: bool
+    margin: float = math.nan
 
     def to_json(self) -> dict[str, Any]:
         return {"clearance_min": self.clearance_min, "status": self.status.value,
                 "mesh_clearance": None if math.isnan(self.mesh_clearance)
-                else self.mesh_clearance, "caged": self.caged}
+                else self.mesh_clearance, "caged": self.caged,
+                "margin": None if math.isnan(self.margin) else self.margin}
 
 
 @dataclass(frozen=True)
@@ -365,16 +372,19 @@ class CompositeResult:
 
 def synthesize_composite(problem: Problem, *, starts: int = 8, seed: int = 0,
                          polish: bool = True, solves: int = 8,
-                         progress: Callable[[int, int], None] | None = None
-                         ) -> CompositeResult:
+                         progress: Callable[[int, int], None] | None = None,
+                         solver: str = "auto") -> CompositeResult:
     """The certified max-margin cage of a mesh problem, through its primitive
     (see the module docstring).
 
     While the mesh touches the hand the required clearance grows by the
     estimated penetration plus :data:`GROW_MARGIN` (never by less than the
-    step before); once the primitive has no cage at a clearance, the search
-    bisects between that one and the last colliding one. At most ``solves``
-    primitive syntheses (each with ``starts`` starts).
+    step before). Once a clearance gives a mesh-free cage, or no primitive
+    cage at all, the search bisects between it and the last clearance at which
+    the mesh touched, down to :data:`REFINE_TOL`: a smaller clearance that
+    still frees the mesh keeps more margin. The result is the mesh-free cage
+    of largest margin found. At most ``solves`` primitive syntheses (each with
+    ``starts`` starts and ``solver``, as in :func:`cageopt.synthesize`).
     """
     started = time.perf_counter()
     fitted = fit_primitive(problem)
@@ -382,15 +392,16 @@ def synthesize_composite(problem: Problem, *, starts: int = 8, seed: int = 0,
     required = problem.clearance_min
     attempts: list[Attempt] = []
     warm: tuple[FloatArray, Pose] | None = None
-    found: tuple[CompositeCertificate, SynthesisResult] | None = None  # last primitive cage
+    best: tuple[CompositeCertificate, SynthesisResult] | None = None  # mesh-free, most margin
+    touching: tuple[CompositeCertificate, SynthesisResult] | None = None  # last mesh contact
     lower: float | None = None  # the mesh touched the hand at this clearance
-    upper: float | None = None  # the primitive had no cage at this clearance
+    upper: float | None = None  # a mesh-free cage, or no primitive cage, at this clearance
     step = 0.0
     result: SynthesisResult | None = None
     for _ in range(max(solves, 1)):
         prim_problem = primitive_problem(problem, fitted, orientation, required)
         result = synthesize(prim_problem, starts=starts, seed=seed, polish=polish,
-                            warm_start=warm, progress=progress)
+                            warm_start=warm, progress=progress, solver=solver)
         if (result.status is not Status.CAGED or result.theta is None
                 or result.object_pose is None):
             attempts.append(Attempt(required, result.status, math.nan, False))
@@ -400,15 +411,26 @@ def synthesize_composite(problem: Problem, *, starts: int = 8, seed: int = 0,
         else:
             cert = certify_composite(problem, result.theta,
                                      mesh_pose(result.object_pose, fitted, orientation), fitted)
-            attempts.append(Attempt(required, result.status, cert.mesh_clearance, cert.caged))
-            found = (cert, result)
-            if cert.caged or result.interrupted:
-                break
-            lower = required
+            attempts.append(Attempt(required, result.status, cert.mesh_clearance, cert.caged,
+                                    cert.margin))
             warm = (result.theta, result.object_pose)
-            step = max(step, penetration(problem, cert) + GROW_MARGIN)
+            if cert.caged:
+                if best is None or cert.margin > best[0].margin:
+                    best = (cert, result)
+                if lower is None:
+                    break  # mesh-free at the problem's own clearance: nothing to refine
+                upper = required
+            else:
+                touching = (cert, result)
+                lower = required
+                step = max(step, penetration(problem, cert) + GROW_MARGIN)
+            if result.interrupted:
+                break
         assert lower is not None
+        if upper is not None and upper - lower <= REFINE_TOL:
+            break
         required = lower + step if upper is None else 0.5 * (lower + upper)
+    found = best if best is not None else touching
     assert result is not None
     final = None if found is None else found[0]
     if final is not None and final.caged:

@@ -31,37 +31,22 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
-import multiprocessing
 import os
-import signal
 import sys
-import threading
 import time
 from collections import Counter
-from collections.abc import Callable, Generator, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from cageopt.errors import CageoptError, ProblemError
 from cageopt.formulation import formulate
 from cageopt.problem import Problem, load_problem, problem_from_dict
+from cageopt.sweep_executors import ERROR, Row, Task, error_row, make_runner, one_line
 from cageopt.sweep_grid import Design, expand, neighbour_order
 from cageopt.sweep_store import RESULT_COLUMNS, SweepStore, read_sweep
-from cageopt.synthesis import Status, SynthesisResult, synthesize
+from cageopt.synthesis import SOLVERS, Status, SynthesisResult, synthesize
 
-#: Start method of the local pool's workers. "spawn" makes every worker a direct
-#: child of the sweep (no forkserver left behind when the sweep is killed), and
-#: each worker watches its parent (:func:`_init_worker`) and exits when it dies.
-POOL_START_METHOD = "spawn"
-#: How often a pool worker checks that the sweep process is still alive [s].
-WATCH_INTERVAL = 0.2
-ERROR = "error"  #: ``status`` of a design whose solve failed after its retries
-_MAX_TEXT = 500
-
-Task = dict[str, Any]
-Row = dict[str, Any]
 Progress = Callable[[int, int], None]
 
 
@@ -77,6 +62,7 @@ def sweep(
     warm_starts: int = 0,
     seed: int = 0,
     polish: bool = True,
+    solver: str = "auto",
     chunk_size: int = 32,
     retries: int = 2,
     progress: bool | str | Progress | None = "auto",
@@ -96,7 +82,7 @@ def sweep(
         out: directory of Parquet part files; resumes what is already there.
         starts: multi-starts of a cold design; warm_starts: ordinary starts
             besides the warm start for the next designs of a chunk.
-        seed, polish: passed to :func:`synthesize`.
+        seed, polish, solver: passed to :func:`synthesize`.
         chunk_size: designs per chunk (unit of work and of storage).
         retries: extra attempts of a failing design or a chunk whose worker died.
         progress: ``"auto"`` (a bar when stderr is a terminal), True/False, or
@@ -121,35 +107,42 @@ def sweep(
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                 or workers < 1):
         raise ProblemError("workers", f"must be an integer >= 1, got {workers!r}")
-    settings = {"starts": starts, "warm_starts": warm_starts, "seed": seed, "polish": polish}
-    runner = _runner(executor, workers, retries)  # checks the executor; starts nothing yet
-    # Every design must be one the optimiser handles (formulate raises
-    # UnsupportedProblemError for meshes, tilted disks …): refused here, not
-    # recorded as a column of error rows after solving nothing.
-    designs = expand(problem, grid, settings, samples=samples, seed=seed, check=_solvable)
-    varied = list(designs[0].values)
-    store = SweepStore(out) if out is not None else None
-    finished = store.finished() if store is not None else {}
-    missing = [d for d in designs if finished.get(d.key, ERROR) == ERROR]
-    if store is not None:
-        store.write_manifest({"problem": problem.to_dict(), "name": problem.name,
-                              "grid": {k: _plain(v) for k, v in grid.items()},
-                              "samples": samples, "settings": settings, "varied": varied,
-                              "designs": len(designs)})
-    tasks = _tasks(neighbour_order(missing), settings, chunk_size, retries)
-    by_key = {d.key: d for d in designs}
-    rows: list[Row] = []
-    bar = _progress(progress, len(designs), len(designs) - len(missing))
+    if solver not in SOLVERS:
+        raise ProblemError("solver", f"must be one of {', '.join(SOLVERS)}, got {solver!r}")
+    settings = {"starts": starts, "warm_starts": warm_starts, "seed": seed, "polish": polish,
+                "solver": solver}
+    runner = make_runner(executor, workers, retries, solve_chunk)  # checks the executor
+    runner.start()  # a local pool's workers boot while the designs are prepared
     try:
-        with contextlib.closing(runner(tasks)) as results:
-            for task, chunk_rows in results:
-                full = [_with_design(row, by_key[row["key"]]) for row in chunk_rows]
-                if store is not None:
-                    store.write(full, varied, task["chunk"])
-                rows.extend(full)
-                bar(len(full), sum(bool(r["caged"]) for r in full))
+        # Every design must be one the optimiser handles (formulate raises
+        # UnsupportedProblemError for meshes, tilted disks …): refused here, not
+        # recorded as a column of error rows after solving nothing.
+        designs = expand(problem, grid, settings, samples=samples, seed=seed, check=_solvable)
+        varied = list(designs[0].values)
+        store = SweepStore(out) if out is not None else None
+        finished = store.finished() if store is not None else {}
+        missing = [d for d in designs if finished.get(d.key, ERROR) == ERROR]
+        if store is not None:
+            store.write_manifest({"problem": problem.to_dict(), "name": problem.name,
+                                  "grid": {k: _plain(v) for k, v in grid.items()},
+                                  "samples": samples, "settings": settings, "varied": varied,
+                                  "designs": len(designs)})
+        tasks = _tasks(neighbour_order(missing), settings, chunk_size, retries)
+        by_key = {d.key: d for d in designs}
+        rows: list[Row] = []
+        bar = _progress(progress, len(designs), len(designs) - len(missing))
+        try:
+            with contextlib.closing(runner.run(tasks)) as results:
+                for task, chunk_rows in results:
+                    full = [_with_design(row, by_key[row["key"]]) for row in chunk_rows]
+                    if store is not None:
+                        store.write(full, varied, task["chunk"])
+                    rows.extend(full)
+                    bar(len(full), sum(bool(r["caged"]) for r in full))
+        finally:
+            bar(0, 0, close=True)
     finally:
-        bar(0, 0, close=True)
+        runner.close()
     if store is not None:
         frame = read_sweep(store.path)
         frame = frame[frame["key"].isin(by_key)].copy()
@@ -225,7 +218,8 @@ def _solve_design(data: Mapping[str, Any], name: str, warm: tuple[Any, Any] | No
                   settings: Mapping[str, Any], retries: int
                   ) -> tuple[Row, SynthesisResult | None]:
     started = time.perf_counter()
-    common = {"seed": settings["seed"], "polish": settings["polish"]}
+    common = {"seed": settings["seed"], "polish": settings["polish"],
+              "solver": settings["solver"]}
     last_error = ""
     for attempt in range(1, retries + 2):
         try:
@@ -240,14 +234,14 @@ def _solve_design(data: Mapping[str, Any], name: str, warm: tuple[Any, Any] | No
                 result = synthesize(problem, starts=settings["starts"], **common)
                 solves += _solves(result)
         except CageoptError as error:  # deterministic: another attempt fails alike
-            return _error_row(_one_line(f"{type(error).__name__}: {error}"), attempt,
+            return error_row(one_line(f"{type(error).__name__}: {error}"), attempt,
                               time.perf_counter() - started), None
         except Exception as error:  # recorded in the row, never raised out of a sweep
-            last_error = _one_line(f"{type(error).__name__}: {error}")
+            last_error = one_line(f"{type(error).__name__}: {error}")
             continue
         return _result_row(result, warm is not None and attempt == 1, solves, attempt,
                            time.perf_counter() - started), result
-    return _error_row(last_error, retries + 1, time.perf_counter() - started), None
+    return error_row(last_error, retries + 1, time.perf_counter() - started), None
 
 
 def _solves(result: SynthesisResult) -> int:
@@ -275,186 +269,8 @@ def _reason(result: SynthesisResult) -> str | None:
         return result.blocking
     if result.status is Status.NOT_CERTIFIED and result.certificate is not None:
         return "certificate refused: " + ", ".join(result.certificate.failures)
-    words = Counter(s.ipopt_status for s in result.starts)
+    words = Counter(f"{s.solver} {s.solver_status}" for s in result.starts)
     return "no start converged: " + ", ".join(f"{w} x{n}" for w, n in words.items())
-
-
-def _error_row(text: str, attempts: int, elapsed: float = 0.0) -> Row:
-    return {"status": ERROR, "caged": False, "margin": float("nan"),
-            "clearance": float("nan"), "theta": None, "object_position": None,
-            "object_quaternion": None, "binding": "", "reason": None, "error": text,
-            "warm": False, "solves": 0, "attempts": attempts, "time_s": elapsed}
-
-
-def _error_rows(task: Task, text: str, attempts: int) -> list[Row]:
-    return [{"key": item["key"], **_error_row(text, attempts)} for item in task["designs"]]
-
-
-def _one_line(text: str) -> str:
-    line = " ".join(text.split())
-    return line if len(line) <= _MAX_TEXT else line[: _MAX_TEXT - 1] + "…"
-
-
-def _init_worker(sweep_pid: int) -> None:
-    """Set up a pool worker: Ctrl-C is left to the sweep process (which stops the
-    pool), and the worker exits as soon as the sweep process is gone — killed
-    with SIGKILL it cannot stop its pool, and orphaned workers would otherwise
-    finish (or hang in) their chunks for nothing."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    parent = os.getppid()
-    threading.Thread(target=_watch_sweep, args=(sweep_pid, parent), daemon=True,
-                     name="cageopt-sweep-watch").start()
-
-
-def _watch_sweep(sweep_pid: int, parent: int) -> None:
-    # A changed parent means ours died (we were re-parented); the sweep's PID
-    # is checked too for start methods whose parent is not the sweep itself.
-    while True:
-        time.sleep(WATCH_INTERVAL)
-        if os.getppid() != parent or not _alive(sweep_pid):
-            os._exit(70)  # no cleanup: the parent that would want the results is gone
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # exists, owned by someone else (PID reused): not ours
-        return False
-    return True
-
-
-# --------------------------------------------------------------------------- executors
-
-Results = Generator[tuple[Task, list[Row]], None, None]
-Runner = Callable[[list[Task]], Results]
-
-
-def _runner(executor: Any, workers: int | None, retries: int) -> Runner:
-    if executor == "serial":
-        return lambda tasks: ((t, solve_chunk(t)) for t in tasks)
-    if executor == "process":
-        count = workers or os.cpu_count() or 1
-        return lambda tasks: _run_pool(tasks, count, retries)
-    if isinstance(executor, str) and (executor == "dask" or executor.startswith("dask://")):
-        address = executor[len("dask://"):] if executor != "dask" else None
-        return lambda tasks: _run_dask_owned(tasks, address, workers, retries)
-    if hasattr(executor, "submit") and hasattr(executor, "scheduler_info"):
-        return lambda tasks: _run_dask(tasks, executor, retries)
-    raise ProblemError("executor", f"expected 'serial', 'process', 'dask', 'dask://ADDRESS' "
-                       f"or a dask.distributed.Client, got {executor!r}")
-
-
-def _new_pool(workers: int) -> ProcessPoolExecutor:
-    context = multiprocessing.get_context(POOL_START_METHOD)
-    return ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                               initializer=_init_worker, initargs=(os.getpid(),))
-
-
-def _stop_pool(pool: ProcessPoolExecutor) -> None:
-    # Chunks still running would otherwise finish first; Ctrl-C must be prompt.
-    # (shutdown forgets the processes, so take them first; Python 3.14 has
-    # ProcessPoolExecutor.terminate_workers for this.)
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
-        with contextlib.suppress(Exception):
-            process.terminate()
-
-
-def _run_pool(tasks: list[Task], workers: int, retries: int
-              ) -> Results:
-    """Chunks on a local process pool. A worker that dies breaks the pool and every
-    chunk in flight with it; those chunks are then rerun one at a time in a pool
-    of their own, ``retries`` times, so only the chunk that kills its worker ends
-    up recorded as an error."""
-    suspects: list[Task] = []
-    pending = list(tasks)
-    while pending:
-        pool = _new_pool(min(workers, len(pending)))
-        futures: dict[Future[list[Row]], Task] = {pool.submit(solve_chunk, t): t
-                                                  for t in pending}
-        pending = []
-        try:
-            waiting = set(futures)
-            while waiting:
-                done, waiting = wait(waiting, return_when=FIRST_COMPLETED)
-                for future in done:
-                    task = futures[future]
-                    try:
-                        yield task, future.result()
-                    except BrokenProcessPool:
-                        suspects.append(task)
-                    except Exception as error:  # not picklable, out of memory …
-                        task["_tries"] = task.get("_tries", 0) + 1
-                        if task["_tries"] <= retries:
-                            pending.append(task)
-                        else:
-                            text = _one_line(f"{type(error).__name__}: {error}")
-                            yield task, _error_rows(task, text, task["_tries"])
-        finally:
-            _stop_pool(pool)
-    for task in suspects:
-        yield task, _run_alone(task, retries)
-
-
-def _run_alone(task: Task, retries: int) -> list[Row]:
-    text = ""
-    for _ in range(retries + 1):
-        pool = _new_pool(1)
-        try:
-            return pool.submit(solve_chunk, task).result()
-        except Exception as error:
-            text = _one_line(f"worker died: {type(error).__name__}: {error}")
-        finally:
-            _stop_pool(pool)
-    return _error_rows(task, text, retries + 1)
-
-
-def _run_dask_owned(tasks: list[Task], address: str | None, workers: int | None,
-                    retries: int) -> Results:
-    """A Dask client on ``address``, or on a local cluster started (and stopped) here."""
-    from distributed import Client, LocalCluster
-
-    cluster = None
-    try:
-        if address is None:
-            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
-                                   threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
-            client = Client(cluster)
-        else:
-            client = Client(address, timeout=10)
-    except (OSError, ValueError, TypeError) as error:  # unreachable, malformed address …
-        reason = _one_line(f"{type(error).__name__}: {error}")
-        raise ProblemError("scheduler", f"cannot connect to {address!r} ({reason})") from None
-    try:
-        yield from _run_dask(tasks, client, retries)
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-
-
-def _run_dask(tasks: list[Task], client: Any, retries: int
-              ) -> Results:
-    """Chunks as Dask tasks; Dask reruns a chunk whose worker died and retries
-    one that raised ``retries`` times; what still fails becomes error rows."""
-    from distributed import as_completed
-
-    futures = {client.submit(solve_chunk, t, pure=False, retries=retries): t for t in tasks}
-    try:
-        for future in as_completed(list(futures)):
-            task = futures[future]
-            if future.status == "finished":
-                yield task, future.result()
-            else:
-                error = future.exception()
-                yield task, _error_rows(task, _one_line(f"{type(error).__name__}: {error}"),
-                                        retries + 1)
-    finally:
-        client.cancel([f for f in futures if not f.done()])
 
 
 # --------------------------------------------------------------------------- progress

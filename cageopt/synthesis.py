@@ -1,13 +1,17 @@
-"""Max-margin cage synthesis: multi-start IPOPT, polish, independent certificate.
+"""Max-margin cage synthesis: multi-start SQP (IPOPT as fallback), polish,
+independent certificate.
 
 ``synthesize(problem)`` solves the program of :mod:`cageopt.nlp` from several
-deterministic starts, tries the converged ones in order of margin, polishes
-each one tried (most clearance at that margin) and reports a cage only when
-:func:`cageopt.certify` — which recomputes every requirement with numpy and
-exact or fcl distances — accepts it. When no cage is found it says why: the
-paper's conditions cannot hold (the object is too small for the hand), or one
-constraint family makes the program infeasible (found by relaxing each).
-IPOPT is local: "no cage" means none was found from these starts.
+deterministic starts with the fast SQP method; only when no start converges
+are the same starts solved again with IPOPT (more robust from poor starts).
+It tries the converged ones in order of margin, polishes each one tried (most
+clearance at that margin) and reports a cage only when :func:`cageopt.certify`
+— which recomputes every requirement with numpy and exact or fcl distances —
+accepts it. When no cage is found it says why: the paper's conditions cannot
+hold (the object is too small for the hand), or one constraint family makes
+the program infeasible (found by relaxing each, with IPOPT unless SQP alone
+was asked for).
+Both solvers are local: "no cage" means none was found from these starts.
 """
 
 from __future__ import annotations
@@ -28,6 +32,9 @@ from cageopt.nlp import CageProgram, SolveOutcome, SolverStatus, cage_program
 from cageopt.nlp.program import RELAXABLE
 from cageopt.objects import Pose
 from cageopt.problem import Problem
+
+#: ``synthesize``'s ``solver`` choices.
+SOLVERS = ("auto", "sqp", "ipopt")
 
 #: A margin at or below this is no margin [m].
 MARGIN_FLOOR = 1e-9
@@ -55,24 +62,27 @@ class StartRecord:
     """Statistics of one start.
 
     Attributes:
-        index: start number (0: midpoint of the joint limits; ``warm``: -1).
-        status / ipopt_status: normalised and raw solver outcome.
-        iterations: IPOPT iterations; time_s: solve time [s].
+        index: start number (0: midpoint of the joint limits; warm start: -1;
+            polish: -2).
+        solver: the method, ``"sqp"`` or ``"ipopt"``.
+        status / solver_status: normalised and raw solver outcome.
+        iterations: solver iterations; time_s: solve time [s].
         margin: the solver's margin t [m] (certified or not).
         certified: True/False when certify was asked, None otherwise.
     """
 
     index: int
+    solver: str
     status: SolverStatus
-    ipopt_status: str
+    solver_status: str
     iterations: int
     time_s: float
     margin: float
     certified: bool | None = None
 
     def to_json(self) -> dict[str, Any]:
-        return {"index": self.index, "status": self.status.value,
-                "ipopt_status": self.ipopt_status, "iterations": self.iterations,
+        return {"index": self.index, "solver": self.solver, "status": self.status.value,
+                "solver_status": self.solver_status, "iterations": self.iterations,
                 "time_s": self.time_s, "margin": self.margin, "certified": self.certified}
 
 
@@ -140,6 +150,7 @@ def synthesize(
     polish: bool = True,
     warm_start: tuple[FloatArray, Pose] | None = None,
     progress: Callable[[int, int], None] | None = None,
+    solver: str = "auto",
 ) -> SynthesisResult:
     """The certified max-margin cage of ``problem``.
 
@@ -153,29 +164,27 @@ def synthesize(
             margin held (a more robust cage at the same margin).
         warm_start: (θ̄ [rad], pose) of a neighbouring design, tried first.
         progress: called as ``progress(done, total)`` after every start.
+        solver: ``"auto"`` (SQP, and IPOPT when no SQP start converges),
+            ``"sqp"`` or ``"ipopt"`` (that method only).
     """
     if starts < (0 if warm_start is not None else 1):
         raise ProblemError("starts", f"must be >= 1 (>= 0 with a warm start), got {starts}")
+    if solver not in SOLVERS:
+        raise ProblemError("solver", f"must be one of {', '.join(SOLVERS)}, got {solver!r}")
+    methods = ("sqp", "ipopt") if solver == "auto" else (solver,)
     started = time.perf_counter()
     formulation = formulate(problem)
     program = cage_program(problem.object.shape, problem.hand.fingers, problem.hand.links)
     guesses = _initial_guesses(formulation, starts, seed, warm_start)
 
-    outcomes: list[tuple[int, SolveOutcome]] = []
-    interrupted = False
-    try:
-        for done, (index, theta0, place0) in enumerate(guesses, start=1):
-            outcomes.append((index, program.solve(formulation.parameters, theta0, place0,
-                                                  formulation.theta_bounds,
-                                                  formulation.placement_bounds)))
-            if progress is not None:
-                progress(done, len(guesses))
-    except KeyboardInterrupt:  # keep what the finished starts found
-        interrupted = True
+    outcomes, interrupted = _solve_starts(program, formulation, guesses, methods[0], progress)
+    if len(methods) > 1 and not interrupted and not any(o.status.converged for _, o in outcomes):
+        fallback, interrupted = _solve_starts(program, formulation, guesses, methods[1], progress)
+        outcomes += fallback
     guesses = guesses[:max(len(outcomes), 1)]
     clock = (started, interrupted)
 
-    certified: dict[int, bool] = {}
+    certified: dict[tuple[str, int], bool] = {}
     polish_record: StartRecord | None = None
     best: tuple[SolveOutcome, Certificate] | None = None  # (solution, its certificate)
     candidates = sorted((o for o in outcomes if o[1].status.converged), key=lambda o: -o[1].margin)
@@ -184,20 +193,19 @@ def synthesize(
             break
         tried = outcome
         if polish:  # each candidate tried is polished; the loop stops at the first cage
-            polished = program.polish(formulation.parameters, outcome, formulation.theta_bounds,
-                                      formulation.placement_bounds)
+            polished = _polish(program, formulation, outcome, methods)
             polish_record = _record(-2, polished)
             if polished.status.converged:
                 tried = polished
         certificate = _certify(problem, formulation, tried)
         if not certificate.caged and tried is not outcome:
             tried, certificate = outcome, _certify(problem, formulation, outcome)
-        certified[index] = certificate.caged
+        certified[outcome.solver, index] = certificate.caged
         if certificate.caged:
             best = (tried, certificate)
             break
 
-    records = tuple(_record(i, o, certified.get(i)) for i, o in outcomes)
+    records = tuple(_record(i, o, certified.get((o.solver, i))) for i, o in outcomes)
     if best is not None:
         certificate = best[1]
         return _result(Status.CAGED, certificate, formulation, records, polish_record, clock,
@@ -217,14 +225,45 @@ def synthesize(
                        blocking=f"sufficient conditions ({certificate.binding}, best margin "
                        f"{certificate.margin:.4g} m): {why}")
     if any(o.status is SolverStatus.INFEASIBLE for _, o in outcomes):
-        blocking = _blocking_family(program, formulation, guesses)
+        blocking = _blocking_family(program, formulation, guesses, methods[-1])
         return _result(Status.NO_CAGE, None, formulation, records, None, clock,
                        blocking=blocking)
     # No start converged: not a proof of infeasibility, but say which family,
     # once relaxed, lets the program converge.
-    hint = _blocking_family(program, formulation, guesses)
+    hint = _blocking_family(program, formulation, guesses, methods[-1])
     return _result(Status.SOLVER_FAILED, None, formulation, records, None, clock,
                    blocking=f"likely {hint} (the program converges once it is relaxed)")
+
+
+def _solve_starts(program: CageProgram, formulation: Formulation,
+                  guesses: list[tuple[int, FloatArray, FloatArray]], method: str,
+                  progress: Callable[[int, int], None] | None
+                  ) -> tuple[list[tuple[int, SolveOutcome]], bool]:
+    """Solve every start with ``method``; on Ctrl-C keep the finished ones
+    (the flag says so)."""
+    outcomes: list[tuple[int, SolveOutcome]] = []
+    try:
+        for done, (index, theta0, place0) in enumerate(guesses, start=1):
+            outcomes.append((index, program.solve(formulation.parameters, theta0, place0,
+                                                  formulation.theta_bounds,
+                                                  formulation.placement_bounds, method)))
+            if progress is not None:
+                progress(done, len(guesses))
+    except KeyboardInterrupt:
+        return outcomes, True
+    return outcomes, False
+
+
+def _polish(program: CageProgram, formulation: Formulation, outcome: SolveOutcome,
+            methods: tuple[str, ...]) -> SolveOutcome:
+    """The polish stage with each method in turn until one converges."""
+    polished = outcome
+    for method in methods:
+        polished = program.polish(formulation.parameters, outcome, formulation.theta_bounds,
+                                  formulation.placement_bounds, method)
+        if polished.status.converged:
+            break
+    return polished
 
 
 def _initial_guesses(formulation: Formulation, starts: int, seed: int,
@@ -248,8 +287,8 @@ def _certify(problem: Problem, formulation: Formulation, outcome: SolveOutcome) 
 
 
 def _record(index: int, outcome: SolveOutcome, certified: bool | None = None) -> StartRecord:
-    return StartRecord(index, outcome.status, outcome.ipopt_status, outcome.iterations,
-                       outcome.time_s, outcome.margin, certified)
+    return StartRecord(index, outcome.solver, outcome.status, outcome.solver_status,
+                       outcome.iterations, outcome.time_s, outcome.margin, certified)
 
 
 def _binding(certificate: Certificate, formulation: Formulation, tol: float = 1e-6
@@ -286,8 +325,9 @@ def _result(status: Status, certificate: Certificate | None, formulation: Formul
 
 
 def _blocking_family(program: CageProgram, formulation: Formulation,
-                     guesses: list[tuple[int, FloatArray, FloatArray]]) -> str:
-    """The first constraint family whose relaxation makes the program feasible."""
+                     guesses: list[tuple[int, FloatArray, FloatArray]], method: str) -> str:
+    """The first constraint family whose relaxation makes the program feasible
+    (solved with ``method``)."""
     base = formulation.parameters
     trials: list[tuple[str, Any]] = []
     for k, family in enumerate(RELAXABLE):
@@ -297,14 +337,14 @@ def _blocking_family(program: CageProgram, formulation: Formulation,
     for family, parameters in trials:
         for _, theta0, place0 in guesses[:3]:
             outcome = program.solve(parameters, theta0, place0, formulation.theta_bounds,
-                                    formulation.placement_bounds)
+                                    formulation.placement_bounds, method)
             if outcome.status.converged:
                 return family
     wide = (np.full_like(formulation.theta_bounds[0], -np.pi),
             np.full_like(formulation.theta_bounds[1], np.pi))
     for _, theta0, place0 in guesses[:3]:
-        if program.solve(base, theta0, place0, wide, formulation.placement_bounds
-                         ).status.converged:
+        if program.solve(base, theta0, place0, wide, formulation.placement_bounds,
+                         method).status.converged:
             return "joint_limits"
     if formulation.placement_fixed:
         return "object placement (fixed by the problem)"

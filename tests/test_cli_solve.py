@@ -26,6 +26,7 @@ def test_solve_json_and_out_file(tmp_path):
     assert payload["caged"] is True and payload["status"] == "caged"
     assert set(payload["object_pose"]) == {"position", "quaternion"}
     assert len(payload["starts"]) == 3
+    assert {start["solver"] for start in payload["starts"]} <= {"sqp", "ipopt"}
     # The result is certified: every condition residual holds, eq. (7) strictly.
     assert all(v >= 0 for k, v in payload["conditions"].items() if k != "eq7")
     assert payload["conditions"]["eq7"] > 0
@@ -52,7 +53,8 @@ def test_readable_report():
 
 
 def test_bad_input_is_one_line_exit_2(tmp_path):
-    for args in (["--starts", "0"], ["--starts", "x"], ["--seed", "1.5"]):
+    for args in (["--starts", "0"], ["--starts", "x"], ["--seed", "1.5"],
+                 ["--solver", "snopt"]):
         done = run(str(PROBLEMS / "paper_disk.toml"), *args)
         assert done.returncode == 2
         assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr
@@ -62,3 +64,12 @@ def test_bad_input_is_one_line_exit_2(tmp_path):
     done = run(str(off_axis))
     assert done.returncode == 2
     assert "object.position" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_solver_flag_selects_the_method():
+    done = run(str(PROBLEMS / "paper_sphere.toml"), "--starts", "2", "--solver", "ipopt",
+               "--json")
+    assert done.returncode == 0, done.stderr
+    payload = json.loads(done.stdout)
+    assert [start["solver"] for start in payload["starts"]] == ["ipopt", "ipopt"]
+    assert payload["polish"]["solver"] == "ipopt"

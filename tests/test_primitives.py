@@ -18,7 +18,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cageopt import enclosure, meshes, primitives
-from cageopt.composite import synthesize_composite
+from cageopt.composite import REFINE_TOL, certify_composite, synthesize_composite
 from cageopt.errors import ProblemError
 from cageopt.objects import Disk, Sphere, Torus
 from cageopt.problem import load_problem
@@ -152,6 +152,25 @@ def test_mug_example_is_a_certified_composite_cage() -> None:
     assert not mug.contains(local).any()
     nearest = min(brute_distance(p, mug) for p in local)
     assert nearest > problem.hand.finger_radius
+
+
+def test_composite_search_keeps_the_mesh_free_cage_of_most_margin() -> None:
+    """The ellipsoid touches the hand at the primitive's own optimum; the search
+    must end with a mesh-free cage whose clearance is within the refinement
+    tolerance of one that touched, and report the best margin it certified."""
+    problem = load_problem(PROBLEMS / "ellipsoid.toml")
+    result = synthesize_composite(problem)
+    assert result.status is Status.CAGED
+    free = [a for a in result.attempts if a.caged]
+    touched = [a for a in result.attempts if a.status is Status.CAGED and not a.caged]
+    assert free and touched and not result.attempts[0].caged
+    assert result.margin == max(a.margin for a in free)
+    tightest = min(a.clearance_min for a in free)
+    below = max(a.clearance_min for a in touched if a.clearance_min < tightest)
+    assert tightest - below <= REFINE_TOL + 1e-12
+    # The answer, re-checked from scratch: the composite certificate holds.
+    again = certify_composite(problem, result.theta, result.object_pose, result.fitted)
+    assert again.caged and again.margin == pytest.approx(result.margin, abs=1e-12)
 
 
 @settings(max_examples=25, deadline=None)

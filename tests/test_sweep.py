@@ -16,6 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import cageopt.sweep as sweep_module
+import cageopt.sweep_executors as sweep_executors
 from cageopt.errors import ProblemError
 from cageopt.problem import load_problem, problem_from_dict
 from cageopt.sweep import sweep
@@ -157,7 +158,7 @@ def test_a_killed_worker_is_rerun_and_a_repeated_killer_recorded(
             os._exit(4)  # every time
         return real(problem, **kwargs)
 
-    monkeypatch.setattr(sweep_module, "POOL_START_METHOD", "fork")
+    monkeypatch.setattr(sweep_executors, "POOL_START_METHOD", "fork")
     monkeypatch.setattr(sweep_module, "synthesize", killer)
     grid = {"object.radius": [0.08, 0.09, 0.1, 0.11, 0.12, 0.13]}
     frame = sweep(load_problem(SPHERE), grid, executor="process", workers=2, chunk_size=2,
@@ -413,7 +414,7 @@ def test_pool_workers_exit_when_the_sweep_process_is_gone() -> None:
 
     gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True, check=True).stdout.strip()
-    code = (f"import time, cageopt.sweep as s; s._init_worker({gone}); time.sleep(30); "
+    code = (f"import time, cageopt.sweep_executors as s; s._init_worker({gone}); time.sleep(30); "
             "print('still here')")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                             timeout=25, check=False)

@@ -37,6 +37,14 @@ def add_pose_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quaternion", help="object orientation w,x,y,z (P <- object)")
 
 
+def add_solver_argument(parser: argparse.ArgumentParser) -> None:
+    from cageopt.synthesis import SOLVERS
+
+    parser.add_argument("--solver", choices=SOLVERS, default="auto",
+                        help="NLP method: auto (SQP; IPOPT when no SQP start converges; "
+                        "the default), sqp or ipopt")
+
+
 def add_json_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 

@@ -18,11 +18,12 @@ from cageopt.synthesis import SynthesisResult, synthesize
 def add_parser(commands: Any) -> None:
     parser = commands.add_parser(
         "solve", help="synthesise the max-margin cage",
-        description="Maximise the caging margin with IPOPT from several starts; report the "
-        "best configuration that the independent certificate accepts.")
+        description="Maximise the caging margin from several starts (SQP, with IPOPT as "
+        "fallback); report the best configuration that the independent certificate accepts.")
     _common.add_problem_argument(parser)
     parser.add_argument("--starts", type=int, default=8, help="multi-starts (default 8)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random starts")
+    _common.add_solver_argument(parser)
     parser.add_argument("--no-polish", action="store_true",
                         help="skip maximising the clearance at the optimal margin")
     _common.add_json_argument(parser)
@@ -40,11 +41,12 @@ def run(args: argparse.Namespace) -> int:
         from cageopt.composite import render_composite, synthesize_composite
 
         result = synthesize_composite(problem, starts=args.starts, seed=args.seed,
-                                      polish=not args.no_polish, progress=show)
+                                      polish=not args.no_polish, progress=show,
+                                      solver=args.solver)
         text = render_composite(problem, result)
     else:
         result = synthesize(problem, starts=args.starts, seed=args.seed,
-                            polish=not args.no_polish, progress=show)
+                            polish=not args.no_polish, progress=show, solver=args.solver)
         text = render_result(problem, result)
     payload = result.to_json()
     if args.out:

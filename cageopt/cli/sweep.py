@@ -48,6 +48,7 @@ def add_parser(commands: Any) -> None:
                         help="designs per chunk / part file (default 32)")
     parser.add_argument("--no-polish", action="store_true",
                         help="skip maximising the clearance at the optimal margin")
+    _common.add_solver_argument(parser)
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     _common.add_json_argument(parser)
     parser.set_defaults(run=run)
@@ -97,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
         frame = sweep(problem, grid, samples=args.samples, executor=executor,
                       workers=args.workers, out=args.out, starts=args.starts,
                       warm_starts=args.warm_starts, seed=args.seed, polish=not args.no_polish,
-                      chunk_size=args.chunk_size,
+                      solver=args.solver, chunk_size=args.chunk_size,
                       progress=sys.stderr.isatty() and not args.quiet)
     except KeyboardInterrupt:
         print(f"cageopt: finished designs are kept in {args.out}; rerun the same command "

@@ -1,5 +1,5 @@
-"""The max-margin caging program (CasADi + IPOPT); the only package that
-imports casadi.
+"""The max-margin caging program (CasADi; solved by SQP + DAQP or IPOPT); the
+only package that imports casadi.
 
 :func:`cage_program` builds one program per structure (shape, N, L) with the
 geometry as CasADi parameters and caches it, so design sweeps solve the same

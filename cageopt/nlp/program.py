@@ -1,8 +1,22 @@
-"""The max-margin caging NLP for one structure (shape, N, L).
+"""The max-margin caging NLP for one structure (shape, N, L), and its two solvers.
 
-Decision variables ``x = [θ̄ (L), t, placement, separation variables]``:
+Two CasADi solvers share one program: ``"sqp"`` (CasADi's ``sqpmethod`` with
+an L-BFGS Hessian and the dense active-set QP solver DAQP; about 40 µs per
+iteration on these 15–40-variable programs) and ``"ipopt"`` (interior point;
+about 5–10× slower per solve, dominated by IPOPT's fixed cost per call and per
+iteration, but more robust from poor starts). :mod:`cageopt.synthesis` solves
+with SQP and falls back to IPOPT only when no SQP start converges.
+
+Decision variables ``x = [θ̄ (L), t, s, placement, elastic slacks, separation
+variables]``:
 
 * ``t`` [m] — the caging margin (conventions.md), maximised;
+* ``s`` [m] — extra clearance, 0 while the margin is maximised, then
+  maximised at the optimal margin (the polish stage);
+* elastic slacks [m] — one per :data:`RELAXABLE` family, added to its rows
+  and penalised by :data:`ELASTIC_PENALTY`: with SQP they keep every QP
+  feasible far from a cage (a converged point with a positive slack is a
+  local minimum of infeasibility, reported infeasible); IPOPT fixes them at 0;
 * placement — sphere/disk: the centre's height h on the palm axis; ring: the
   centre (c_x, c_z) of its core circle in the hand plane y = 0 (the core's
   plane is perpendicular to the hand plane, the crossing direction e is a
@@ -59,6 +73,18 @@ STRICT = 1e-5
 #: find which one makes a problem infeasible.
 RELAXABLE = ("enclosure", "clearance", "self_collision")
 
+#: Cost of one metre of elastic slack, against one metre of margin: well above
+#: the multipliers of these families at a max-margin cage (O(1)), so the
+#: penalty is exact there.
+ELASTIC_PENALTY = 100.0
+
+#: A converged solution with an elastic slack above this is infeasible [m].
+ELASTIC_TOL = 1e-9
+
+
+#: The solvers a program can be solved with (see the module docstring).
+METHODS = ("sqp", "ipopt")
+
 
 class SolverStatus(Enum):
     """Outcome of one NLP solve, independent of the solver used."""
@@ -92,6 +118,40 @@ IPOPT_STATUS: dict[str, SolverStatus] = {
     "Not_Enough_Degrees_Of_Freedom": SolverStatus.ERROR,
     "Invalid_Problem_Definition": SolverStatus.ERROR,
     "User_Requested_Stop": SolverStatus.ERROR,
+}
+
+#: sqpmethod's ``return_status`` strings → :class:`SolverStatus`. Only a met
+#: KKT tolerance counts as converged: "search direction too small" leaves the
+#: point unproven, so it counts as not converged.
+SQP_STATUS: dict[str, SolverStatus] = {
+    "Solve_Succeeded": SolverStatus.OPTIMAL,
+    "Maximum_Iterations_Exceeded": SolverStatus.ITERATION_LIMIT,
+    "Search_Direction_Becomes_Too_Small": SolverStatus.ERROR,
+    "Non_Regular_Sensitivities": SolverStatus.ERROR,
+    "Infeasible_Problem_Detected": SolverStatus.INFEASIBLE,
+    "User_Requested_Stop": SolverStatus.ERROR,
+}
+
+_STATUS_MAPS = {"sqp": SQP_STATUS, "ipopt": IPOPT_STATUS}
+
+# The elastic slacks keep every QP feasible. A QP that DAQP still fails on
+# (rare, at degenerate points) is not raised: CasADi would print its data on
+# every raise; its step is judged by the NLP's own residuals and at worst ends
+# in a non-converged status. DAQP's own feasibility tolerance (1e-6 by
+# default) would stall the SQP at 3e-7 infeasibility, short of ``tol_pr``.
+_SQP_OPTIONS: dict[str, Any] = {
+    "qpsol": "daqp",
+    "qpsol_options": {"error_on_fail": False, "daqp": {"primal_tol": 1e-12, "dual_tol": 1e-12}},
+    "hessian_approximation": "limited-memory",
+    "max_iter": 100,
+    "tol_pr": 1e-9,
+    "tol_du": 1e-6,
+    "print_header": False,
+    "print_iteration": False,
+    "print_status": False,
+    "print_time": 0,
+    "error_on_fail": False,
+    "show_eval_warnings": False,  # NaNs after a failed QP end in a non-converged status
 }
 
 _IPOPT_OPTIONS: dict[str, Any] = {
@@ -146,11 +206,12 @@ class ProgramParameters:
 
 @dataclass(frozen=True)
 class SolveOutcome:
-    """One IPOPT solve.
+    """One NLP solve.
 
     Attributes:
-        status: normalised solver status; ``ipopt_status`` is IPOPT's own word.
-        iterations: IPOPT iterations.
+        status: normalised solver status; ``solver_status`` is the solver's own word.
+        solver: the method used, one of :data:`METHODS`.
+        iterations: solver iterations.
         time_s: wall time of the solve [s].
         theta: (L,) joint angles [rad].
         margin: the optimal t [m] (the certificate recomputes it).
@@ -158,7 +219,8 @@ class SolveOutcome:
     """
 
     status: SolverStatus
-    ipopt_status: str
+    solver_status: str
+    solver: str
     iterations: int
     time_s: float
     theta: FloatArray
@@ -218,7 +280,11 @@ class CageProgram:
         weights = ca.SX.sym("w", 2)
         params = ca.vertcat(p_lengths, palm_radius, finger_radius, size, clearance, core_radius,
                             direction, relax, weights)
-        slack = dict(zip(RELAXABLE, ca.vertsplit(relax), strict=True))
+        # Elastic slacks, one per relaxable family: free (≥ 0, penalised) for
+        # SQP so that every linearisation is a feasible QP far from a cage,
+        # fixed at 0 for IPOPT. A solution with a positive slack is infeasible.
+        elastic = ca.SX.sym("elastic", len(RELAXABLE))
+        slack = dict(zip(RELAXABLE, ca.vertsplit(relax + elastic), strict=True))
         geometry = _SymbolicHand(fingers, ca.vertsplit(p_lengths), palm_radius, finger_radius)
 
         theta, margin = ca.SX.sym("theta", links), ca.SX.sym("t")
@@ -233,11 +299,13 @@ class CageProgram:
         cons = _Constraints()
         separation: list[Any] = []
         guesses: list[Any] = []
+        offsets: list[bool] = []  # per separation variable: an offset (else a normal)
 
         def new_separator(name: str, with_offset: bool, guess: list[Any]) -> list[Any]:
             n = ca.SX.sym(name, 3 if with_offset else 2)
             separation.append(n)
             guesses.extend(guess)
+            offsets.extend([False, False, True][:n.numel()])
             cons.geq(1.0 - n[0] ** 2 - n[1] ** 2, "separation", f"{name}_unit")
             return ca.vertsplit(n)
 
@@ -298,15 +366,17 @@ class CageProgram:
             self._axis_object(cons, keep_apart, rho, z, links_2d, placement[0], geometry, size,
                               clearance, extra, slack, shape)
 
-        x = ca.vertcat(theta, margin, extra, placement, *separation)
+        x = ca.vertcat(theta, margin, extra, placement, elastic, *separation)
         g = ca.vertcat(*cons.rows)
         self.families = tuple(cons.family)
         self.row_names = tuple(cons.name)
         self._n_place = placement.numel()
-        self._n_sep = sum(s.numel() for s in separation)
-        objective = -(weights[0] * margin + weights[1] * extra)
-        self._solver = ca.nlpsol(f"cage_{shape}_{fingers}_{links}", "ipopt",
-                                 {"x": x, "p": params, "f": objective, "g": g}, _IPOPT_OPTIONS)
+        self._offsets = np.array(offsets, dtype=bool)
+        objective = -(weights[0] * margin + weights[1] * extra) + ELASTIC_PENALTY * ca.sum1(elastic)
+        nlp = {"x": x, "p": params, "f": objective, "g": g}
+        name = f"cage_{shape}_{fingers}_{links}"
+        self._solvers = {"sqp": ca.nlpsol(f"{name}_sqp", "sqpmethod", nlp, _SQP_OPTIONS),
+                         "ipopt": ca.nlpsol(f"{name}_ipopt", "ipopt", nlp, _IPOPT_OPTIONS)}
         self._guess = ca.Function("guess", [theta, placement, params], [ca.vertcat(*guesses)])
 
     @staticmethod
@@ -368,15 +438,17 @@ class CageProgram:
         placement0: FloatArray,
         theta_bounds: tuple[FloatArray, FloatArray],
         placement_bounds: tuple[FloatArray, FloatArray],
+        method: str = "sqp",
     ) -> SolveOutcome:
-        """Maximise the margin from one initial guess; never raises on
-        non-convergence (the status says what happened)."""
+        """Maximise the margin from one initial guess with ``method`` (one of
+        :data:`METHODS`); never raises on non-convergence (the status says
+        what happened)."""
         p = parameters.vector()
         separation0 = np.asarray(self._guess(theta0, placement0, p)).ravel()
-        x0 = np.concatenate([theta0, [0.0, 0.0], placement0, separation0])
-        lbx, ubx = self._bounds(theta_bounds, placement_bounds, margin_floor=-np.inf,
-                                extra_cap=0.0)
-        return self._run(x0, p, lbx, ubx)
+        x0 = np.concatenate([theta0, [0.0, 0.0], placement0, np.zeros(len(RELAXABLE)),
+                             separation0])
+        lbx, ubx = self._bounds(parameters, theta_bounds, placement_bounds, None, method)
+        return self._run(method, x0, p, lbx, ubx)
 
     def polish(
         self,
@@ -384,41 +456,60 @@ class CageProgram:
         outcome: SolveOutcome,
         theta_bounds: tuple[FloatArray, FloatArray],
         placement_bounds: tuple[FloatArray, FloatArray],
+        method: str = "sqp",
         margin_tolerance: float = 1e-7,
     ) -> SolveOutcome:
         """From a max-margin solution, maximise the clearance while keeping the
         margin within ``margin_tolerance`` [m] of it."""
-        lbx, ubx = self._bounds(theta_bounds, placement_bounds,
-                                margin_floor=outcome.margin - margin_tolerance, extra_cap=np.inf)
+        lbx, ubx = self._bounds(parameters, theta_bounds, placement_bounds,
+                                outcome.margin - margin_tolerance, method)
         x0 = np.array(outcome.x)
         x0[self.links + 1] = 0.0
-        return self._run(x0, parameters.vector(polish=True), lbx, ubx)
+        return self._run(method, x0, parameters.vector(polish=True), lbx, ubx)
 
-    def _bounds(self, theta_bounds: tuple[FloatArray, FloatArray],
-                placement_bounds: tuple[FloatArray, FloatArray], margin_floor: float,
-                extra_cap: float) -> tuple[FloatArray, FloatArray]:
-        inf = np.full(self._n_sep, np.inf)
-        lbx = np.concatenate([theta_bounds[0], [margin_floor, 0.0], placement_bounds[0], -inf])
-        ubx = np.concatenate([theta_bounds[1], [np.inf, extra_cap], placement_bounds[1], inf])
+    def _bounds(self, parameters: ProgramParameters,
+                theta_bounds: tuple[FloatArray, FloatArray],
+                placement_bounds: tuple[FloatArray, FloatArray], polish: float | None,
+                method: str) -> tuple[FloatArray, FloatArray]:
+        """Variable bounds. Besides the joint limits and the placement, boxes
+        that no optimum reaches keep every QP of the SQP bounded: every branch
+        of every condition is a length within the hand, so t ≥ size − 2·reach is
+        always attainable and t ≤ size always holds (the boxes are at −4·reach
+        and 2·size); normals are unit vectors and offsets are projections of
+        points within reach. ``polish`` is the
+        margin floor of the polish stage (None: maximise the margin)."""
+        reach = (float(np.sum(parameters.link_lengths)) + parameters.palm_radius
+                 + parameters.size + parameters.ring_core_radius + parameters.clearance)
+        box = np.where(self._offsets, 4.0 * reach, 2.0)
+        margin_low, extra_high = (-4.0 * reach, 0.0) if polish is None else (polish, 4.0 * reach)
+        elastic = np.full(len(RELAXABLE), 4.0 * reach if method == "sqp" else 0.0)
+        lbx = np.concatenate([theta_bounds[0], [margin_low, 0.0], placement_bounds[0],
+                              np.zeros(len(RELAXABLE)), -box])
+        ubx = np.concatenate([theta_bounds[1], [2.0 * parameters.size, extra_high],
+                              placement_bounds[1], elastic, box])
         return lbx, ubx
 
-    def _run(self, x0: FloatArray, p: FloatArray, lbx: FloatArray, ubx: FloatArray
-             ) -> SolveOutcome:
-        links = self.links
+    def _run(self, method: str, x0: FloatArray, p: FloatArray, lbx: FloatArray,
+             ubx: FloatArray) -> SolveOutcome:
+        links, solver = self.links, self._solvers[method]
         started = time.perf_counter()
         try:
-            solution = self._solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)
-            stats = self._solver.stats()
+            solution = solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)
+            stats = solver.stats()
             word = str(stats.get("return_status", "unknown"))
             iterations = int(stats.get("iter_count", 0))
             x = np.asarray(solution["x"]).ravel()
-        except RuntimeError as error:  # CasADi raises on evaluation failures
+        except RuntimeError as error:  # CasADi raises on evaluation or QP failures
             word, iterations, x = f"exception: {error}".splitlines()[0], 0, x0
         elapsed = time.perf_counter() - started
         start = links + 2
+        status = _STATUS_MAPS[method].get(word, SolverStatus.ERROR)
+        elastic = x[start + self._n_place:start + self._n_place + len(RELAXABLE)]
+        if status.converged and elastic.max() > ELASTIC_TOL:  # a local minimum of infeasibility
+            status, word = SolverStatus.INFEASIBLE, f"{word} (elastic slack {elastic.max():.2g} m)"
         return SolveOutcome(
-            status=IPOPT_STATUS.get(word, SolverStatus.ERROR), ipopt_status=word,
-            iterations=iterations, time_s=elapsed, theta=x[:links].copy(),
+            status=status, solver_status=word,
+            solver=method, iterations=iterations, time_s=elapsed, theta=x[:links].copy(),
             margin=float(x[links]), placement=x[start:start + self._n_place].copy(), x=x,
         )
 

@@ -1,0 +1,136 @@
+"""The default solver (SQP, IPOPT as fallback) against IPOPT alone, over random designs.
+
+For each random design (sphere, disk and ring in turn; 2–4 links, 3–5 fingers
+for sphere and disk, random link lengths, palm, finger radius, object size and
+joint limits) both methods run ``synthesize`` with the same 8 starts, one
+after the other, so that both see the same machine load. Printed and written:
+status agreement, margins where both cage, how often the default fell back to
+IPOPT, and the median synthesis time of each with their ratio.
+
+Usage: ``python benchmarks/solver_comparison.py [--designs 90] [--seed 1]``.
+Writes ``benchmarks/results/solver_comparison.json`` and ``.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cageopt import load_problem, problem_from_dict
+from cageopt.errors import CageoptError
+from cageopt.synthesis import synthesize
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+SHAPES = ("sphere", "disk", "ring")
+SAME_MARGIN = 1e-6  # [m]
+
+
+def random_design(shape: str, rng: np.random.Generator) -> dict[str, Any]:
+    data = copy.deepcopy(load_problem(ROOT / "problems" / f"paper_{shape}.toml").to_dict())
+    hand = data["hand"]
+    links = int(rng.integers(2, 5))
+    hand["link_lengths"] = [float(v) for v in rng.uniform(0.05, 0.15, links)]
+    hand["joint_limits"] = [[0.0, float(rng.uniform(1.2, 2.0))] for _ in range(links)]
+    hand["finger_radius"] = float(rng.uniform(0.005, 0.02))
+    for key in ("palm_side", "palm_circumradius", "palm_length"):
+        hand.pop(key, None)
+    if shape == "ring":
+        hand["palm_length"] = float(rng.uniform(0.1, 0.3))
+    else:
+        hand["fingers"] = int(rng.integers(3, 6))
+        hand["palm_circumradius"] = float(rng.uniform(0.05, 0.15))
+        data["object"]["radius"] = float(rng.uniform(0.04, 0.16))
+    data["start"]["theta"] = [0.0] * links
+    return data
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--designs", type=int, default=90)
+    parser.add_argument("--seed", type=int, default=1)
+    args = parser.parse_args()
+    rng = np.random.default_rng(args.seed)
+    rows = []
+    for index in range(args.designs):
+        shape = SHAPES[index % len(SHAPES)]
+        try:
+            problem = problem_from_dict(random_design(shape, rng), name=f"design{index}")
+        except CageoptError as error:  # an invalid random draw (e.g. crowded palm)
+            print(f"{index:3d} {shape}: skipped ({error})")
+            continue
+        row: dict[str, Any] = {"design": index, "shape": shape}
+        for solver in ("auto", "ipopt"):
+            started = time.perf_counter()
+            result = synthesize(problem, solver=solver)
+            row[solver] = {"status": result.status.value, "margin": result.margin,
+                           "time_s": time.perf_counter() - started,
+                           "solvers": sorted({s.solver for s in result.starts})}
+        row["fell_back"] = "ipopt" in row["auto"]["solvers"]
+        rows.append(row)
+        a, b = row["auto"], row["ipopt"]
+        print(f"{index:3d} {shape:6s} default {a['status']:13s} {a['margin']:.6f} "
+              f"{1e3 * a['time_s']:6.1f} ms | ipopt {b['status']:13s} {b['margin']:.6f} "
+              f"{1e3 * b['time_s']:6.1f} ms{'  (fell back)' if row['fell_back'] else ''}",
+              flush=True)
+    both = [r for r in rows if r["auto"]["status"] == r["ipopt"]["status"] == "caged"]
+    gaps = [r["auto"]["margin"] - r["ipopt"]["margin"] for r in both]
+    auto_t = [r["auto"]["time_s"] for r in rows]
+    ipopt_t = [r["ipopt"]["time_s"] for r in rows]
+    summary = {
+        "designs": len(rows),
+        "status_agree": sum(r["auto"]["status"] == r["ipopt"]["status"] for r in rows),
+        "status_differ": [{"design": r["design"], "shape": r["shape"],
+                           "default": [r["auto"]["status"], r["auto"]["margin"]],
+                           "ipopt": [r["ipopt"]["status"], r["ipopt"]["margin"]]}
+                          for r in rows if r["auto"]["status"] != r["ipopt"]["status"]],
+        "both_caged": len(both),
+        "same_margin": sum(abs(g) <= SAME_MARGIN for g in gaps),
+        "default_better": sum(g > SAME_MARGIN for g in gaps),
+        "ipopt_better": sum(g < -SAME_MARGIN for g in gaps),
+        "largest_relative_gap": max((abs(r["auto"]["margin"] - r["ipopt"]["margin"])
+                                     / r["ipopt"]["margin"] for r in both), default=0.0),
+        "fell_back": sum(r["fell_back"] for r in rows),
+        "median_default_ms": 1e3 * statistics.median(auto_t),
+        "median_ipopt_ms": 1e3 * statistics.median(ipopt_t),
+        "median_ratio_ipopt_over_default": statistics.median(
+            b / a for a, b in zip(auto_t, ipopt_t, strict=True)),
+        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python "
+                   f"{platform.python_version()}, 1-min load {os.getloadavg()[0]:.1f} at the end",
+    }
+    print(json.dumps(summary, indent=2))
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "solver_comparison.json").write_text(
+        json.dumps({"summary": summary, "rows": rows}, indent=2) + "\n")
+    s = summary
+    lines = ["# Default solver (SQP, IPOPT fallback) vs IPOPT alone", "",
+             f"{s['designs']} random designs (seed {args.seed}); machine: {s['machine']}.", "",
+             "| measure | value |", "|---|---|",
+             f"| same status | {s['status_agree']} / {s['designs']} |",
+             f"| both caged | {s['both_caged']} |",
+             f"| same margin (≤ 1e-6 m) | {s['same_margin']} / {s['both_caged']} |",
+             f"| default better / IPOPT better | {s['default_better']} / {s['ipopt_better']} |",
+             f"| largest relative margin gap | {s['largest_relative_gap']:.1%} |",
+             f"| default fell back to IPOPT | {s['fell_back']} / {s['designs']} |",
+             f"| median synthesis: default, IPOPT | {s['median_default_ms']:.1f} ms, "
+             f"{s['median_ipopt_ms']:.1f} ms |",
+             f"| median per-design ratio IPOPT / default | "
+             f"{s['median_ratio_ipopt_over_default']:.2f} |", "",
+             "Designs whose status differs:", ""]
+    lines += [f"- design {d['design']} ({d['shape']}): default {d['default'][0]} "
+              f"({d['default'][1]:.4g} m), IPOPT {d['ipopt'][0]} ({d['ipopt'][1]:.4g} m)"
+              for d in s["status_differ"]] or ["- none"]
+    (RESULTS / "solver_comparison.md").write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()

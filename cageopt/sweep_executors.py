@@ -1,0 +1,284 @@
+"""Where a sweep's chunks run: this process, a local process pool, or Dask.
+
+:func:`make_runner` turns the ``executor`` argument of :func:`cageopt.sweep`
+into a :class:`Runner`. ``start`` begins the start-up — a local pool's workers
+boot and import cageopt while the sweep expands and checks its designs (about
+0.5 s each way on a 2-core machine, so overlapping them matters for small
+sweeps) — ``run`` yields ``(task, rows)`` as chunks finish and ``close`` stops
+whatever is still running.
+
+Failures: a pool worker that dies breaks the pool and every chunk in flight
+with it; those chunks are rerun one at a time in a pool of their own, so only
+the chunk that kills its worker ends up as error rows. Dask reruns a chunk
+whose worker died and retries one that raised. Pool workers ignore Ctrl-C
+(the sweep stops the pool) and exit as soon as the sweep process is gone.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import multiprocessing
+import os
+import signal
+import threading
+import time
+from collections.abc import Callable, Generator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
+
+from cageopt.errors import ProblemError
+
+#: Start method of the local pool's workers. "spawn" makes every worker a direct
+#: child of the sweep (no forkserver left behind when the sweep is killed), and
+#: each worker watches its parent (:func:`_init_worker`) and exits when it dies.
+POOL_START_METHOD = "spawn"
+#: How often a pool worker checks that the sweep process is still alive [s].
+WATCH_INTERVAL = 0.2
+ERROR = "error"  #: ``status`` of a design whose solve failed after its retries
+_MAX_TEXT = 500
+
+Task = dict[str, Any]
+Row = dict[str, Any]
+Work = Callable[[Task], list[Row]]  #: solves one chunk (a module-level function)
+Results = Generator[tuple[Task, list[Row]], None, None]
+
+
+class Runner:
+    """Runs chunks with ``work``; this base class runs them in this process."""
+
+    def __init__(self, work: Work) -> None:
+        self.work = work
+
+    def start(self) -> None:
+        """Begin the start-up in the background (nothing to do here)."""
+
+    def run(self, tasks: list[Task]) -> Results:
+        return ((task, self.work(task)) for task in tasks)
+
+    def close(self) -> None:
+        """Stop whatever :meth:`start` or :meth:`run` left running."""
+
+
+class PoolRunner(Runner):
+    """Chunks on a local pool of ``workers`` spawned processes."""
+
+    def __init__(self, work: Work, workers: int, retries: int) -> None:
+        super().__init__(work)
+        self.workers, self.retries = workers, retries
+        self._pool: ProcessPoolExecutor | None = None
+
+    def start(self) -> None:
+        self._pool = _new_pool(self.workers)
+        for _ in range(self.workers):  # one submit per process: each boots now
+            self._pool.submit(importlib.import_module, self.work.__module__)
+
+    def run(self, tasks: list[Task]) -> Results:
+        first, self._pool = self._pool, None
+        return _run_pool(self.work, tasks, self.workers, self.retries, first)
+
+    def close(self) -> None:
+        if self._pool is not None:
+            _stop_pool(self._pool)
+            self._pool = None
+
+
+class DaskRunner(Runner):
+    """Chunks as Dask tasks: on a ``Client``, a scheduler ``address``, or (both
+    None) a local cluster of ``workers`` processes started and stopped here."""
+
+    def __init__(self, work: Work, retries: int, client: Any = None,
+                 address: str | None = None, workers: int | None = None) -> None:
+        super().__init__(work)
+        self.retries, self.client, self.address, self.workers = retries, client, address, workers
+
+    def run(self, tasks: list[Task]) -> Results:
+        if self.client is not None:
+            return _run_dask(self.work, tasks, self.client, self.retries)
+        return _run_dask_owned(self.work, tasks, self.address, self.workers, self.retries)
+
+
+def make_runner(executor: Any, workers: int | None, retries: int, work: Work) -> Runner:
+    """The :class:`Runner` of ``executor`` (see :func:`cageopt.sweep`); starts nothing."""
+    if executor == "serial":
+        return Runner(work)
+    if executor == "process":
+        return PoolRunner(work, workers or os.cpu_count() or 1, retries)
+    if isinstance(executor, str) and (executor == "dask" or executor.startswith("dask://")):
+        address = executor[len("dask://"):] if executor != "dask" else None
+        return DaskRunner(work, retries, address=address, workers=workers)
+    if hasattr(executor, "submit") and hasattr(executor, "scheduler_info"):
+        return DaskRunner(work, retries, client=executor)
+    raise ProblemError("executor", f"expected 'serial', 'process', 'dask', 'dask://ADDRESS' "
+                       f"or a dask.distributed.Client, got {executor!r}")
+
+
+# --------------------------------------------------------------------------- rows
+
+
+def error_row(text: str, attempts: int, elapsed: float = 0.0) -> Row:
+    """The row of a design that failed ``attempts`` times with ``text``."""
+    return {"status": ERROR, "caged": False, "margin": float("nan"),
+            "clearance": float("nan"), "theta": None, "object_position": None,
+            "object_quaternion": None, "binding": "", "reason": None, "error": text,
+            "warm": False, "solves": 0, "attempts": attempts, "time_s": elapsed}
+
+
+def error_rows(task: Task, text: str, attempts: int) -> list[Row]:
+    return [{"key": item["key"], **error_row(text, attempts)} for item in task["designs"]]
+
+
+def one_line(text: str) -> str:
+    """``text`` on one line, at most ``_MAX_TEXT`` characters (for a row)."""
+    line = " ".join(text.split())
+    return line if len(line) <= _MAX_TEXT else line[: _MAX_TEXT - 1] + "…"
+
+
+# --------------------------------------------------------------------------- pool workers
+
+
+
+def _init_worker(sweep_pid: int) -> None:
+    """Set up a pool worker: Ctrl-C is left to the sweep process (which stops the
+    pool), and the worker exits as soon as the sweep process is gone — killed
+    with SIGKILL it cannot stop its pool, and orphaned workers would otherwise
+    finish (or hang in) their chunks for nothing."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid()
+    threading.Thread(target=_watch_sweep, args=(sweep_pid, parent), daemon=True,
+                     name="cageopt-sweep-watch").start()
+
+
+def _watch_sweep(sweep_pid: int, parent: int) -> None:
+    # A changed parent means ours died (we were re-parented); the sweep's PID
+    # is checked too for start methods whose parent is not the sweep itself.
+    while True:
+        time.sleep(WATCH_INTERVAL)
+        if os.getppid() != parent or not _alive(sweep_pid):
+            os._exit(70)  # no cleanup: the parent that would want the results is gone
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # exists, owned by someone else (PID reused): not ours
+        return False
+    return True
+
+
+# --------------------------------------------------------------------------- executors
+
+
+def _new_pool(workers: int) -> ProcessPoolExecutor:
+    context = multiprocessing.get_context(POOL_START_METHOD)
+    return ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                               initializer=_init_worker, initargs=(os.getpid(),))
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    # Chunks still running would otherwise finish first; Ctrl-C must be prompt.
+    # (shutdown forgets the processes, so take them first; Python 3.14 has
+    # ProcessPoolExecutor.terminate_workers for this.)
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        with contextlib.suppress(Exception):
+            process.terminate()
+
+
+def _run_pool(work: Work, tasks: list[Task], workers: int, retries: int,
+              first: ProcessPoolExecutor | None = None) -> Results:
+    """Chunks on a local process pool (``first``, when already started). A worker
+    that dies breaks the pool and every chunk in flight with it; those chunks
+    are then rerun one at a time in a pool of their own, ``retries`` times, so
+    only the chunk that kills its worker ends up recorded as an error."""
+    suspects: list[Task] = []
+    pending = list(tasks)
+    if not pending and first is not None:
+        _stop_pool(first)
+    while pending:
+        pool = first if first is not None else _new_pool(min(workers, len(pending)))
+        first = None
+        futures: dict[Future[list[Row]], Task] = {pool.submit(work, t): t for t in pending}
+        pending = []
+        try:
+            waiting = set(futures)
+            while waiting:
+                done, waiting = wait(waiting, return_when=FIRST_COMPLETED)
+                for future in done:
+                    task = futures[future]
+                    try:
+                        yield task, future.result()
+                    except BrokenProcessPool:
+                        suspects.append(task)
+                    except Exception as error:  # not picklable, out of memory …
+                        task["_tries"] = task.get("_tries", 0) + 1
+                        if task["_tries"] <= retries:
+                            pending.append(task)
+                        else:
+                            text = one_line(f"{type(error).__name__}: {error}")
+                            yield task, error_rows(task, text, task["_tries"])
+        finally:
+            _stop_pool(pool)
+    for task in suspects:
+        yield task, _run_alone(work, task, retries)
+
+
+def _run_alone(work: Work, task: Task, retries: int) -> list[Row]:
+    text = ""
+    for _ in range(retries + 1):
+        pool = _new_pool(1)
+        try:
+            return pool.submit(work, task).result()
+        except Exception as error:
+            text = one_line(f"worker died: {type(error).__name__}: {error}")
+        finally:
+            _stop_pool(pool)
+    return error_rows(task, text, retries + 1)
+
+
+def _run_dask_owned(work: Work, tasks: list[Task], address: str | None,
+                    workers: int | None, retries: int) -> Results:
+    """A Dask client on ``address``, or on a local cluster started (and stopped) here."""
+    from distributed import Client, LocalCluster
+
+    cluster = None
+    try:
+        if address is None:
+            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
+                                   threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+            client = Client(cluster)
+        else:
+            client = Client(address, timeout=10)
+    except (OSError, ValueError, TypeError) as error:  # unreachable, malformed address …
+        reason = one_line(f"{type(error).__name__}: {error}")
+        raise ProblemError("scheduler", f"cannot connect to {address!r} ({reason})") from None
+    try:
+        yield from _run_dask(work, tasks, client, retries)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _run_dask(work: Work, tasks: list[Task], client: Any, retries: int) -> Results:
+    """Chunks as Dask tasks; Dask reruns a chunk whose worker died and retries
+    one that raised ``retries`` times; what still fails becomes error rows."""
+    from distributed import as_completed
+
+    futures = {client.submit(work, t, pure=False, retries=retries): t for t in tasks}
+    try:
+        for future in as_completed(list(futures)):
+            task = futures[future]
+            if future.status == "finished":
+                yield task, future.result()
+            else:
+                error = future.exception()
+                yield task, error_rows(task, one_line(f"{type(error).__name__}: {error}"),
+                                       retries + 1)
+    finally:
+        client.cancel([f for f in futures if not f.done()])

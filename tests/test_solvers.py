@@ -1,0 +1,88 @@
+"""The two NLP methods (SQP and IPOPT) and the fallback between them.
+
+SQP and IPOPT are independent algorithms on the same program: on the paper's
+problems they must reach the same certified optimum. The fallback policy is
+tested by making SQP fail on purpose.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cageopt import ProblemError, certify, load_problem
+from cageopt.formulation import formulate
+from cageopt.nlp import CageProgram, SolverStatus, cage_program
+from cageopt.synthesis import Status, synthesize
+
+PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+
+
+def paper(shape: str):
+    return load_problem(PROBLEMS / f"paper_{shape}.toml")
+
+
+@pytest.mark.parametrize("shape", ["sphere", "disk", "ring"])
+def test_sqp_and_ipopt_reach_the_same_certified_optimum(shape):
+    problem = paper(shape)
+    by_sqp = synthesize(problem, solver="sqp")
+    by_ipopt = synthesize(problem, solver="ipopt")
+    assert by_sqp.status is Status.CAGED and by_ipopt.status is Status.CAGED
+    assert {s.solver for s in by_sqp.starts} == {"sqp"}
+    assert {s.solver for s in by_ipopt.starts} == {"ipopt"}
+    assert by_sqp.margin == pytest.approx(by_ipopt.margin, abs=1e-6)
+    for result in (by_sqp, by_ipopt):
+        assert certify(problem, result.theta, result.object_pose).caged
+
+
+def test_auto_falls_back_to_ipopt_when_no_sqp_start_converges(monkeypatch):
+    solve = CageProgram.solve
+
+    def sqp_always_fails(self, *args, **kwargs):
+        outcome = solve(self, *args, **kwargs)
+        if outcome.solver == "sqp":
+            return replace(outcome, status=SolverStatus.ERROR)
+        return outcome
+
+    monkeypatch.setattr(CageProgram, "solve", sqp_always_fails)
+    auto = synthesize(paper("sphere"), starts=2)
+    assert [(s.solver, s.index) for s in auto.starts] == [
+        ("sqp", 0), ("sqp", 1), ("ipopt", 0), ("ipopt", 1)]
+    assert auto.status is Status.CAGED
+    assert certify(paper("sphere"), auto.theta, auto.object_pose).caged
+    only_sqp = synthesize(paper("sphere"), starts=2, solver="sqp")
+    assert only_sqp.status is Status.SOLVER_FAILED
+    assert {s.solver for s in only_sqp.starts} == {"sqp"}
+
+
+def test_no_fallback_when_sqp_converges():
+    result = synthesize(paper("disk"))
+    assert {s.solver for s in result.starts} == {"sqp"}
+    assert any(s.status.converged for s in result.starts)
+
+
+def test_sqp_reports_an_unreachable_clearance_as_infeasible():
+    """With 0.5 m of required clearance no placement fits inside a hand of
+    0.3 m links: the elastic slack stays positive, and that is reported as
+    infeasibility, never as a converged margin."""
+    problem = paper("sphere")
+    formulation = formulate(problem)
+    parameters = replace(formulation.parameters, clearance=0.5)
+    program = cage_program("sphere", problem.hand.fingers, problem.hand.links)
+    lower, upper = formulation.theta_bounds
+    rng = np.random.default_rng(3)
+    for theta0 in [0.5 * (lower + upper), *rng.uniform(lower, upper, (4, len(lower)))]:
+        outcome = program.solve(parameters, theta0, formulation.placement_guess,
+                                formulation.theta_bounds, formulation.placement_bounds, "sqp")
+        assert outcome.status is SolverStatus.INFEASIBLE, outcome.solver_status
+    no_cage = synthesize(replace(problem, clearance_min=0.5))
+    assert no_cage.status is Status.NO_CAGE
+    assert "clearance" in no_cage.blocking
+
+
+def test_unknown_solver_names_the_field():
+    with pytest.raises(ProblemError, match="solver"):
+        synthesize(paper("sphere"), solver="snopt")
