@@ -73,6 +73,10 @@ def formulate(problem: Problem) -> Formulation:
     rotation = Pose(np.zeros(3), problem.orientation).rotation
     fixed = problem.position
     clearance = problem.clearance_min + STRICT
+    # Initial height above the palm: the object clear of it by two finger radii
+    # (scales with the hand; a fixed offset put small hands' guesses outside
+    # the placement box).
+    lift = obj.size + 2.0 * hand.finger_radius + clearance
     if obj.shape == "ring":
         if not isinstance(obj, Torus):
             raise UnsupportedProblemError(
@@ -93,7 +97,7 @@ def formulate(problem: Problem) -> Formulation:
             hand.link_lengths, hand.palm_radius, hand.finger_radius, obj.size,
             clearance + 2.0 * deviation, obj.core_radius, direction)
         box = reach + obj.core_radius + obj.size
-        guess = obj.core_radius * direction + np.array([0.0, obj.size + 0.02])
+        guess = obj.core_radius * direction + np.array([0.0, lift])
         if fixed is not None:
             if abs(fixed[1]) > _ON_PLANE:
                 raise UnsupportedProblemError(
@@ -109,7 +113,7 @@ def formulate(problem: Problem) -> Formulation:
                 "object.quaternion: the optimiser needs the disk parallel to the palm")
         parameters = ProgramParameters(
             hand.link_lengths, hand.palm_radius, hand.finger_radius, obj.size, clearance)
-        guess = np.array([obj.size + 0.02])
+        guess = np.array([lift])
         if fixed is not None:
             if math.hypot(fixed[0], fixed[1]) > _ON_PLANE:
                 raise UnsupportedProblemError(

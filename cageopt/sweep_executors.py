@@ -71,8 +71,9 @@ class PoolRunner(Runner):
 
     def start(self) -> None:
         self._pool = _new_pool(self.workers)
-        for _ in range(self.workers):  # one submit per process: each boots now
-            self._pool.submit(importlib.import_module, self.work.__module__)
+        with _children_ignore_sigint():
+            for _ in range(self.workers):  # one submit per process: each boots now
+                self._pool.submit(importlib.import_module, self.work.__module__)
 
     def run(self, tasks: list[Task]) -> Results:
         first, self._pool = self._pool, None
@@ -172,6 +173,23 @@ def _alive(pid: int) -> bool:
 # --------------------------------------------------------------------------- executors
 
 
+@contextlib.contextmanager
+def _children_ignore_sigint() -> Generator[None, None, None]:
+    """Processes spawned inside ignore Ctrl-C from their first instruction: an
+    ignored signal stays ignored across exec, and Python then installs no
+    KeyboardInterrupt handler (a worker still importing when Ctrl-C reaches the
+    process group would otherwise print a traceback). The sweep process itself
+    keeps its handler; only the main thread can change it."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _new_pool(workers: int) -> ProcessPoolExecutor:
     context = multiprocessing.get_context(POOL_START_METHOD)
     return ProcessPoolExecutor(max_workers=workers, mp_context=context,
@@ -202,7 +220,8 @@ def _run_pool(work: Work, tasks: list[Task], workers: int, retries: int,
     while pending:
         pool = first if first is not None else _new_pool(min(workers, len(pending)))
         first = None
-        futures: dict[Future[list[Row]], Task] = {pool.submit(work, t): t for t in pending}
+        with _children_ignore_sigint():
+            futures: dict[Future[list[Row]], Task] = {pool.submit(work, t): t for t in pending}
         pending = []
         try:
             waiting = set(futures)
@@ -232,7 +251,9 @@ def _run_alone(work: Work, task: Task, retries: int) -> list[Row]:
     for _ in range(retries + 1):
         pool = _new_pool(1)
         try:
-            return pool.submit(work, task).result()
+            with _children_ignore_sigint():
+                future = pool.submit(work, task)
+            return future.result()
         except Exception as error:
             text = one_line(f"worker died: {type(error).__name__}: {error}")
         finally:

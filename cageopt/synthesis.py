@@ -2,8 +2,9 @@
 independent certificate.
 
 ``synthesize(problem)`` solves the program of :mod:`cageopt.nlp` from several
-deterministic starts with the fast SQP method; only when no start converges
-are the same starts solved again with IPOPT (more robust from poor starts).
+deterministic starts with the fast SQP method; only when that yields no
+certified cage are the same starts solved again with IPOPT (more robust from
+poor starts, and its infeasibility report drives the "no cage" diagnosis).
 It tries the converged ones in order of margin, polishes each one tried (most
 clearance at that margin) and reports a cage only when :func:`cageopt.certify`
 — which recomputes every requirement with numpy and exact or fcl distances —
@@ -38,15 +39,15 @@ SOLVERS = ("auto", "sqp", "ipopt")
 
 #: A margin at or below this is no margin [m].
 MARGIN_FLOOR = 1e-9
-_RELAXED = 10.0  # [m]: slack that disables a constraint family
+_RELAXED = 10.0  # slack that disables a constraint family, in units of the hand's reach
 
 
 class Status(Enum):
     """Outcome of a synthesis (cvxpy-style taxonomy)."""
 
     CAGED = "caged"  #: a certified cage; the best margin found
-    #: no cage found: every start converged to a margin ≤ 0, or IPOPT reported the
-    #: program infeasible (see ``blocking``). IPOPT is a local solver, so this is
+    #: no cage found: every start converged to a margin ≤ 0, or a solver reported the
+    #: program infeasible (see ``blocking``). The solvers are local, so this is
     #: strong evidence, not a proof that no cage exists.
     NO_CAGE = "no_cage"
     NOT_CERTIFIED = "not_certified"  #: the solver found candidates; certify refused all
@@ -164,8 +165,8 @@ def synthesize(
             margin held (a more robust cage at the same margin).
         warm_start: (θ̄ [rad], pose) of a neighbouring design, tried first.
         progress: called as ``progress(done, total)`` after every start.
-        solver: ``"auto"`` (SQP, and IPOPT when no SQP start converges),
-            ``"sqp"`` or ``"ipopt"`` (that method only).
+        solver: ``"auto"`` (SQP, and IPOPT when SQP yields no certified
+            cage), ``"sqp"`` or ``"ipopt"`` (that method only).
     """
     if starts < (0 if warm_start is not None else 1):
         raise ProblemError("starts", f"must be >= 1 (>= 0 with a warm start), got {starts}")
@@ -177,33 +178,21 @@ def synthesize(
     program = cage_program(problem.object.shape, problem.hand.fingers, problem.hand.links)
     guesses = _initial_guesses(formulation, starts, seed, warm_start)
 
+    certified: dict[tuple[str, int], bool] = {}
     outcomes, interrupted = _solve_starts(program, formulation, guesses, methods[0], progress)
-    if len(methods) > 1 and not interrupted and not any(o.status.converged for _, o in outcomes):
+    best, polish_record = _first_cage(problem, formulation, program, outcomes, methods,
+                                      polish, certified)
+    if best is None and len(methods) > 1 and not interrupted:
+        # No certified cage from SQP: IPOPT from the same starts decides (it can
+        # find what SQP missed, and its infeasibility report drives the diagnosis).
         fallback, interrupted = _solve_starts(program, formulation, guesses, methods[1], progress)
         outcomes += fallback
+        best, fallback_polish = _first_cage(problem, formulation, program, fallback,
+                                            methods[1:], polish, certified)
+        polish_record = fallback_polish or polish_record
     guesses = guesses[:max(len(outcomes), 1)]
     clock = (started, interrupted)
-
-    certified: dict[tuple[str, int], bool] = {}
-    polish_record: StartRecord | None = None
-    best: tuple[SolveOutcome, Certificate] | None = None  # (solution, its certificate)
     candidates = sorted((o for o in outcomes if o[1].status.converged), key=lambda o: -o[1].margin)
-    for index, outcome in candidates:
-        if outcome.margin <= MARGIN_FLOOR:
-            break
-        tried = outcome
-        if polish:  # each candidate tried is polished; the loop stops at the first cage
-            polished = _polish(program, formulation, outcome, methods)
-            polish_record = _record(-2, polished)
-            if polished.status.converged:
-                tried = polished
-        certificate = _certify(problem, formulation, tried)
-        if not certificate.caged and tried is not outcome:
-            tried, certificate = outcome, _certify(problem, formulation, outcome)
-        certified[outcome.solver, index] = certificate.caged
-        if certificate.caged:
-            best = (tried, certificate)
-            break
 
     records = tuple(_record(i, o, certified.get((o.solver, i))) for i, o in outcomes)
     if best is not None:
@@ -252,6 +241,35 @@ def _solve_starts(program: CageProgram, formulation: Formulation,
     except KeyboardInterrupt:
         return outcomes, True
     return outcomes, False
+
+
+def _first_cage(problem: Problem, formulation: Formulation, program: CageProgram,
+                outcomes: list[tuple[int, SolveOutcome]], methods: tuple[str, ...], polish: bool,
+                certified: dict[tuple[str, int], bool]
+                ) -> tuple[tuple[SolveOutcome, Certificate] | None, StartRecord | None]:
+    """Try the converged ``outcomes`` with a positive margin, best first: polish
+    each (with ``methods``), certify it (the unpolished point too, if the
+    polished one fails) and stop at the first certified cage. Records every
+    verdict in ``certified``; returns (solution, certificate) or None, and the
+    last polish."""
+    polish_record: StartRecord | None = None
+    for index, outcome in sorted((o for o in outcomes if o[1].status.converged),
+                                 key=lambda o: -o[1].margin):
+        if outcome.margin <= MARGIN_FLOOR:
+            break
+        tried = outcome
+        if polish:
+            polished = _polish(program, formulation, outcome, methods)
+            polish_record = _record(-2, polished)
+            if polished.status.converged:
+                tried = polished
+        certificate = _certify(problem, formulation, tried)
+        if not certificate.caged and tried is not outcome:
+            tried, certificate = outcome, _certify(problem, formulation, outcome)
+        certified[outcome.solver, index] = certificate.caged
+        if certificate.caged:
+            return (tried, certificate), polish_record
+    return None, polish_record
 
 
 def _polish(program: CageProgram, formulation: Formulation, outcome: SolveOutcome,
@@ -332,7 +350,7 @@ def _blocking_family(program: CageProgram, formulation: Formulation,
     trials: list[tuple[str, Any]] = []
     for k, family in enumerate(RELAXABLE):
         relax = np.zeros(len(RELAXABLE))
-        relax[k] = _RELAXED
+        relax[k] = _RELAXED * (float(np.sum(base.link_lengths)) + base.palm_radius + base.size)
         trials.append((family, replace(base, relax=relax)))
     for family, parameters in trials:
         for _, theta0, place0 in guesses[:3]:

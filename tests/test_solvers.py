@@ -7,13 +7,14 @@ tested by making SQP fail on purpose.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from cageopt import ProblemError, certify, load_problem
+from cageopt import ProblemError, certify, load_problem, problem_from_dict
 from cageopt.formulation import formulate
 from cageopt.nlp import CageProgram, SolverStatus, cage_program
 from cageopt.synthesis import Status, synthesize
@@ -86,3 +87,44 @@ def test_sqp_reports_an_unreachable_clearance_as_infeasible():
 def test_unknown_solver_names_the_field():
     with pytest.raises(ProblemError, match="solver"):
         synthesize(paper("sphere"), solver="snopt")
+
+
+def scaled(problem, factor: float):
+    """The problem with every length multiplied by ``factor``."""
+    data = copy.deepcopy(problem.to_dict())
+    hand, obj = data["hand"], data["object"]
+    hand["link_lengths"] = [factor * v for v in hand["link_lengths"]]
+    hand["finger_radius"] *= factor
+    for key in ("palm_side", "palm_circumradius", "palm_length"):
+        if key in hand:
+            hand[key] *= factor
+    for key in ("radius", "outer_diameter", "inner_diameter"):
+        if key in obj:
+            obj[key] *= factor
+    return problem_from_dict(data, name=f"{problem.name}_x{factor}")
+
+
+@pytest.mark.parametrize("shape", ["disk", "ring"])
+def test_a_hundred_times_smaller_hand_cages_with_a_hundred_times_smaller_margin(shape):
+    """Caging is scale-free except for the fixed 1e-5 m certification
+    tolerance, so the scaled problem's margin is the full-size margin / 100,
+    up to that tolerance."""
+    full = synthesize(paper(shape))
+    small = synthesize(scaled(paper(shape), 0.01))
+    assert small.status is Status.CAGED, small.blocking
+    assert small.margin == pytest.approx(full.margin / 100, abs=2e-5)
+
+
+def test_auto_falls_back_when_sqp_candidates_fail_the_certificate():
+    """A disk design on which SQP's answers ended 5e-10 on the wrong side of
+    eq. (15) (its tolerance): the default must still report IPOPT's cage."""
+    data = copy.deepcopy(paper("disk").to_dict())
+    data["hand"]["finger_radius"] = 0.016
+    data["object"]["radius"] = 0.11818
+    problem = problem_from_dict(data, name="thick_fingers")
+    by_ipopt = synthesize(problem, solver="ipopt")
+    auto = synthesize(problem)
+    assert by_ipopt.status is Status.CAGED
+    assert auto.status is Status.CAGED
+    assert auto.margin == pytest.approx(by_ipopt.margin, abs=1e-6)
+    assert certify(problem, auto.theta, auto.object_pose).conditions["eq15"] >= 0.0

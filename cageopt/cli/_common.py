@@ -41,7 +41,7 @@ def add_solver_argument(parser: argparse.ArgumentParser) -> None:
     from cageopt.synthesis import SOLVERS
 
     parser.add_argument("--solver", choices=SOLVERS, default="auto",
-                        help="NLP method: auto (SQP; IPOPT when no SQP start converges; "
+                        help="NLP method: auto (SQP; IPOPT when SQP yields no certified cage; "
                         "the default), sqp or ipopt")
 
 

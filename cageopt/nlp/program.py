@@ -5,7 +5,7 @@ an L-BFGS Hessian and the dense active-set QP solver DAQP; about 40 µs per
 iteration on these 15–40-variable programs) and ``"ipopt"`` (interior point;
 about 5–10× slower per solve, dominated by IPOPT's fixed cost per call and per
 iteration, but more robust from poor starts). :mod:`cageopt.synthesis` solves
-with SQP and falls back to IPOPT only when no SQP start converges.
+with SQP and falls back to IPOPT only when SQP yields no certified cage.
 
 Decision variables ``x = [θ̄ (L), t, s, placement, elastic slacks, separation
 variables]``:
@@ -14,8 +14,8 @@ variables]``:
 * ``s`` [m] — extra clearance, 0 while the margin is maximised, then
   maximised at the optimal margin (the polish stage);
 * elastic slacks [m] — one per :data:`RELAXABLE` family, added to its rows
-  and penalised by :data:`ELASTIC_PENALTY`: with SQP they keep every QP
-  feasible far from a cage (a converged point with a positive slack is a
+  and penalised by :data:`ELASTIC_PENALTY`: with SQP they keep the QPs of
+  those families feasible far from a cage (a converged point with a positive slack is a
   local minimum of infeasibility, reported infeasible); IPOPT fixes them at 0;
 * placement — sphere/disk: the centre's height h on the palm axis; ring: the
   centre (c_x, c_z) of its core circle in the hand plane y = 0 (the core's
@@ -29,7 +29,7 @@ variables]``:
 Constraints (all ``g ≥ 0``, smooth; no max/abs/min):
 
 * every branch of every paper condition: ``bound − branch − t ≥ 0`` for the
-  size thresholds (eqs. 11, 12, 14, 16, 17, 18), ``bound − branch ≥ 0`` for (15);
+  size thresholds (eqs. 11, 12, 14, 16, 17, 18), ``bound − branch ≥ PAD`` for (15);
 * enclosure — sphere/disk: the finger profile is star-shaped about the
   centre (every cage face has a non-negative solid angle seen from it, so the
   winding number is ≥ 1); ring: the hand loop is star-shaped about the inner
@@ -68,6 +68,11 @@ from cageopt.hand import finger_profile
 
 #: Strictness margin for inequalities that must hold strictly when certified [m].
 STRICT = 1e-5
+
+#: Kept on the paper's conditions outside the margin (eq. 15's thick-finger
+#: form), which the certificate needs ≥ 0: SQP ends within ``tol_pr`` (1e-9) of
+#: its rows, possibly on the wrong side [m].
+PAD = 1e-8
 
 #: Constraint families (besides the paper's conditions) that can be relaxed to
 #: find which one makes a problem infeasible.
@@ -134,8 +139,8 @@ SQP_STATUS: dict[str, SolverStatus] = {
 
 _STATUS_MAPS = {"sqp": SQP_STATUS, "ipopt": IPOPT_STATUS}
 
-# The elastic slacks keep every QP feasible. A QP that DAQP still fails on
-# (rare, at degenerate points) is not raised: CasADi would print its data on
+# The elastic slacks keep the QPs of those families feasible. A QP that DAQP
+# still fails on (at degenerate points) is not raised: CasADi would print its data on
 # every raise; its step is judged by the NLP's own residuals and at worst ends
 # in a non-converged status. DAQP's own feasibility tolerance (1e-6 by
 # default) would stall the SQP at 3e-7 infeasibility, short of ``tol_pr``.
@@ -335,7 +340,7 @@ class CageProgram:
         profile = Profile(rho, z, rho)  # radial = ρ, constrained ≥ 0 below
         for condition in paper_conditions(shape, profile, geometry, size, ca):
             for k, branch in enumerate(condition.branches):
-                row = condition.bound - branch - (margin if condition.in_margin else 0.0)
+                row = condition.bound - branch - (margin if condition.in_margin else PAD)
                 cons.geq(row, "condition", f"{condition.name}_{k}")
 
         # Self-collision (and the sphere's ρ ≥ 0 domain).
