@@ -94,11 +94,7 @@ def run_ours(problem: Problem, seed: int, geometry: str, pose: Pose | None = Non
     result = rrt(problem, seed=seed, object_pose=pose, options=RRTOptions(
         max_iterations=MAX_ITERATIONS, time_limit=TIME_LIMIT, step_size=STEP, geometry=geometry,
         min_margin=min_margin))
-    record = _record(result.goal_certified, result.stats.time_s,
-                     result.certificate.margin if result.certificate else None,
-                     result.stats.path_length, result.stats.iterations, result.stats.nodes,
-                     result.stats.collision_checks, result.stats.path_certified)
-    record["status"] = result.status.value
+    record = _plan_record(result)
     record["path_repaired"] = result.stats.extra.get("path_repaired")
     return record
 
@@ -106,14 +102,21 @@ def run_ours(problem: Problem, seed: int, geometry: str, pose: Pose | None = Non
 def run_optimise(problem: Problem, seed: int) -> dict[str, Any]:
     result = plan(problem, "optimise", seed=seed, max_iterations=MAX_ITERATIONS,
                   time_limit=TIME_LIMIT, step_size=STEP)
-    record = _record(result.goal_certified, result.stats.time_s,
-                     result.certificate.margin if result.certificate else None,
-                     result.stats.path_length, result.stats.iterations, result.stats.nodes,
-                     result.stats.collision_checks, result.stats.path_certified)
-    record["status"] = result.status.value
+    record = _plan_record(result)
     record["approach"] = result.stats.extra.get("approach")
     record["synthesis_time_s"] = result.stats.extra.get("synthesis_time_s")
     record["object_pose"] = result.object_pose.to_json()
+    return record
+
+
+def _plan_record(result: Any) -> dict[str, Any]:
+    """The record of a ``PlanResult`` (our RRT, or the optimiser with its path)."""
+    stats = result.stats
+    record = _record(result.goal_certified, stats.time_s,
+                     result.certificate.margin if result.certificate else None,
+                     stats.path_length, stats.iterations, stats.nodes, stats.collision_checks,
+                     stats.path_certified)
+    record["status"] = result.status.value
     return record
 
 

@@ -76,11 +76,10 @@ class PoolRunner(Runner):
                 self._pool.submit(importlib.import_module, self.work.__module__)
 
     def run(self, tasks: list[Task]) -> Results:
-        first, self._pool = self._pool, None
-        return _run_pool(self.work, tasks, self.workers, self.retries, first)
+        return _run_pool(self.work, tasks, self.workers, self.retries, self._pool)
 
     def close(self) -> None:
-        if self._pool is not None:
+        if self._pool is not None:  # stopping it twice (after _run_pool) is harmless
             _stop_pool(self._pool)
             self._pool = None
 
@@ -215,8 +214,6 @@ def _run_pool(work: Work, tasks: list[Task], workers: int, retries: int,
     only the chunk that kills its worker ends up recorded as an error."""
     suspects: list[Task] = []
     pending = list(tasks)
-    if not pending and first is not None:
-        _stop_pool(first)
     while pending:
         pool = first if first is not None else _new_pool(min(workers, len(pending)))
         first = None

@@ -30,12 +30,12 @@ from cageopt.certificate import Certificate, certify
 from cageopt.errors import ProblemError
 from cageopt.formulation import Formulation, formulate
 from cageopt.nlp import CageProgram, SolveOutcome, SolverStatus, cage_program
-from cageopt.nlp.program import RELAXABLE
+from cageopt.nlp.program import METHODS, RELAXABLE
 from cageopt.objects import Pose
 from cageopt.problem import Problem
 
-#: ``synthesize``'s ``solver`` choices.
-SOLVERS = ("auto", "sqp", "ipopt")
+#: ``synthesize``'s ``solver`` choices: "auto" (SQP, then IPOPT) or one method.
+SOLVERS = ("auto", *METHODS)
 
 #: A margin at or below this is no margin [m].
 MARGIN_FLOOR = 1e-9
@@ -179,8 +179,9 @@ def synthesize(
     guesses = _initial_guesses(formulation, starts, seed, warm_start)
 
     certified: dict[tuple[str, int], bool] = {}
-    outcomes, interrupted = _solve_starts(program, formulation, guesses, methods[0], progress)
-    best, polish_record = _first_cage(problem, formulation, program, outcomes, methods,
+    first, interrupted = _solve_starts(program, formulation, guesses, methods[0], progress)
+    outcomes = list(first)
+    best, polish_record = _first_cage(problem, formulation, program, first, methods,
                                       polish, certified)
     if best is None and len(methods) > 1 and not interrupted:
         # No certified cage from SQP: IPOPT from the same starts decides (it can
@@ -190,9 +191,8 @@ def synthesize(
         best, fallback_polish = _first_cage(problem, formulation, program, fallback,
                                             methods[1:], polish, certified)
         polish_record = fallback_polish or polish_record
-    guesses = guesses[:max(len(outcomes), 1)]
+    guesses = guesses[:max(len(first), 1)]  # the starts that ran (all, unless Ctrl-C)
     clock = (started, interrupted)
-    candidates = sorted((o for o in outcomes if o[1].status.converged), key=lambda o: -o[1].margin)
 
     records = tuple(_record(i, o, certified.get((o.solver, i))) for i, o in outcomes)
     if best is not None:
@@ -200,7 +200,7 @@ def synthesize(
         return _result(Status.CAGED, certificate, formulation, records, polish_record, clock,
                        blocking=None)
 
-    converged = [o for _, o in candidates]
+    converged = sorted((o for _, o in outcomes if o.status.converged), key=lambda o: -o.margin)
     if any(o.margin > MARGIN_FLOOR for o in converged):
         top = converged[0]
         return _result(Status.NOT_CERTIFIED, _certify(problem, formulation, top), formulation,

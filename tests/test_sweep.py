@@ -122,17 +122,24 @@ def test_interrupted_sweep_resumes_with_only_the_missing_designs(
     assert solved == [] and again["margin"].equals(frame["margin"])
 
 
-def test_a_failing_design_is_retried_then_recorded(monkeypatch: pytest.MonkeyPatch) -> None:
-    calls = []
+def raise_at_radius_0_1(monkeypatch: pytest.MonkeyPatch, error: Exception) -> list[int]:
+    """Make the sweep's synthesize raise ``error`` for the r = 0.1 design; the
+    returned list grows by one per call that raised."""
+    calls: list[int] = []
     real = sweep_module.synthesize
 
-    def flaky(problem: Any, **kwargs: Any) -> Any:
+    def failing(problem: Any, **kwargs: Any) -> Any:
         if abs(problem.object.radius - 0.1) < 1e-12:
             calls.append(1)
-            raise RuntimeError("IPOPT exploded\nsecond line")
+            raise error
         return real(problem, **kwargs)
 
-    monkeypatch.setattr(sweep_module, "synthesize", flaky)
+    monkeypatch.setattr(sweep_module, "synthesize", failing)
+    return calls
+
+
+def test_a_failing_design_is_retried_then_recorded(monkeypatch: pytest.MonkeyPatch) -> None:
+    calls = raise_at_radius_0_1(monkeypatch, RuntimeError("IPOPT exploded\nsecond line"))
     grid = {"object.radius": [0.09, 0.1, 0.11]}
     frame = sweep(load_problem(SPHERE), grid, executor="serial", retries=2, **FAST)
     assert frame["object.radius"].tolist() == [0.09, 0.1, 0.11]
@@ -382,16 +389,7 @@ def test_designs_the_optimiser_cannot_solve_are_refused_up_front(
 def test_a_deterministic_error_is_recorded_once(monkeypatch: pytest.MonkeyPatch) -> None:
     from cageopt.errors import UnsupportedProblemError
 
-    calls = []
-    real = sweep_module.synthesize
-
-    def refusing(problem: Any, **kwargs: Any) -> Any:
-        if abs(problem.object.radius - 0.1) < 1e-12:
-            calls.append(1)
-            raise UnsupportedProblemError("object.radius: not this one")
-        return real(problem, **kwargs)
-
-    monkeypatch.setattr(sweep_module, "synthesize", refusing)
+    calls = raise_at_radius_0_1(monkeypatch, UnsupportedProblemError("object.radius: not this one"))
     frame = sweep(load_problem(SPHERE), {"object.radius": [0.09, 0.1]}, executor="serial",
                   retries=2, **FAST)
     assert frame["status"].tolist() == ["caged", "error"]

@@ -87,9 +87,6 @@ ELASTIC_PENALTY = 100.0
 ELASTIC_TOL = 1e-9
 
 
-#: The solvers a program can be solved with (see the module docstring).
-METHODS = ("sqp", "ipopt")
-
 
 class SolverStatus(Enum):
     """Outcome of one NLP solve, independent of the solver used."""
@@ -138,6 +135,9 @@ SQP_STATUS: dict[str, SolverStatus] = {
 }
 
 _STATUS_MAPS = {"sqp": SQP_STATUS, "ipopt": IPOPT_STATUS}
+
+#: The solvers a program can be solved with (see the module docstring).
+METHODS = tuple(_STATUS_MAPS)
 
 # The elastic slacks keep the QPs of those families feasible. A QP that DAQP
 # still fails on (at degenerate points) is not raised: CasADi would print its data on
