@@ -109,10 +109,11 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None) -> Ce
     hand = problem.hand
     theta = hand.check_theta(theta)
     joints = hand.joint_positions(theta)
+    bodies = hand_bodies(hand, joints)  # built once: placement and both clearances
     pose = object_pose or problem.fixed_pose
     chosen = pose is None
     if pose is None:
-        pose = place_object(problem, joints)
+        pose = place_object(problem, joints, bodies)
 
     conditions = paper_conditions(
         problem.object.shape, Profile.of(hand, theta), hand, problem.object.size
@@ -120,7 +121,6 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None) -> Ce
     residuals = {c.name: c.residual() for c in conditions}
     margin, binding = min((residuals[c.name], c.name) for c in conditions if c.in_margin)
 
-    bodies = hand_bodies(hand, joints)  # built once, for both clearances
     gap, body = object_clearance(hand, joints, problem.object, pose, bodies)
     residuals[COLLISION_FREE] = gap
     enclosure = enclosure_number(problem, joints, pose)

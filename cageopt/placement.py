@@ -10,26 +10,45 @@ scalar refinement.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from scipy.optimize import minimize_scalar
 
 from cageopt._validate import FloatArray
-from cageopt.collision import clearance, hand_bodies
-from cageopt.enclosure import cage_surface, hand_loop, linking_number, winding_number
+from cageopt.collision import Body, clearance, hand_bodies
+from cageopt.enclosure import (
+    cage_surface,
+    hand_loop,
+    linking_number,
+    winding_numbers,
+)
 from cageopt.objects import Pose, SweptCircleRing, Torus
 from cageopt.problem import Problem
 
 _SCAN = 48
 
 
+def _enclosure_counter(problem: Problem, joints: FloatArray, rotation: FloatArray
+                       ) -> Callable[[FloatArray], FloatArray]:
+    """``numbers(centres)``: the enclosure numbers of the object centred at (K, 3)
+    ``centres`` with (3, 3) ``rotation``, at (N, L+1, 3) joints — the winding
+    number of the cage surface about the centre (sphere, disk) or the linking
+    number of the hand loop with the ring's core. The surface (or the loop and
+    the rotated core) is built once for every centre asked."""
+    obj = problem.object
+    if isinstance(obj, SweptCircleRing):
+        loop = hand_loop(joints)
+        core = obj.core_polyline(256)[0] @ rotation.T
+        return lambda centres: np.array([linking_number(loop, core + c) for c in centres])
+    surface = cage_surface(joints)
+    return lambda centres: winding_numbers(centres, surface)
+
+
 def enclosure_number(problem: Problem, joints: FloatArray, pose: Pose) -> float:
     """Winding number of the object's centre (sphere, disk) or linking number of
     the hand loop with the ring's core, at (N, L+1, 3) joints and ``pose``."""
-    obj = problem.object
-    if isinstance(obj, SweptCircleRing):
-        core, _ = obj.core_polyline(256)
-        return linking_number(hand_loop(joints), pose.apply(core))
-    return winding_number(pose.position, cage_surface(joints))
+    return float(_enclosure_counter(problem, joints, pose.rotation)(pose.position[None])[0])
 
 
 def encloses(problem: Problem, number: float) -> bool:
@@ -46,9 +65,11 @@ def encloses(problem: Problem, number: float) -> bool:
     return nearest != 0
 
 
-def place_object(problem: Problem, joints: FloatArray) -> Pose:
+def place_object(problem: Problem, joints: FloatArray, bodies: list[Body] | None = None
+                 ) -> Pose:
     """The pose of largest clearance on the palm axis among enclosed ones
-    (the highest-clearance pose overall when none is enclosed)."""
+    (the highest-clearance pose overall when none is enclosed); ``bodies``:
+    the hand's, when the caller has them already."""
     quaternion = problem.orientation
     top = float(joints[..., 2].max()) + 2.0 * problem.object.size
     if isinstance(problem.object, SweptCircleRing):
@@ -61,16 +82,21 @@ def place_object(problem: Problem, joints: FloatArray) -> Pose:
     def pose_at(height: float) -> Pose:
         return Pose(np.array([0.0, 0.0, height]), quaternion)
 
-    bodies = hand_bodies(problem.hand, joints)  # the hand does not move: build once
+    if bodies is None:
+        bodies = hand_bodies(problem.hand, joints)  # the hand does not move: build once
+    count = _enclosure_counter(problem, joints, Pose(np.zeros(3), quaternion).rotation)
+
+    def numbers(heights: FloatArray) -> FloatArray:
+        return count(np.column_stack([np.zeros((len(heights), 2)), heights]))
 
     def is_enclosed(height: float) -> bool:
-        return encloses(problem, enclosure_number(problem, joints, pose_at(height)))
+        return encloses(problem, float(numbers(np.array([height]))[0]))
 
     def gap(height: float) -> float:
         return clearance(problem.hand, joints, problem.object, pose_at(height), bodies)[0]
 
     # Only enclosed heights compete, unless there are none (then all do).
-    enclosed = [is_enclosed(h) for h in heights]
+    enclosed = [encloses(problem, float(n)) for n in numbers(heights)]
     must_enclose = any(enclosed)
 
     def score(height: float) -> float:

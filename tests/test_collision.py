@@ -11,10 +11,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cageopt.collision import SweptSphere, segment_distance
+from cageopt.collision import Body, SweptSphere, pair_distances, segment_distances
 from cageopt.nlp.program import joint_radius_factor
 
 coords = st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3).map(np.array)
+
+
+def gap(a: SweptSphere, b: SweptSphere) -> float:
+    """Signed distance of two swept spheres as certify measures it (pair_distances)."""
+    return float(pair_distances([(Body(0, 0, None, a), Body(1, 0, None, b))])[0])
 
 
 def brute(p1, q1, p2, q2, n=601):
@@ -29,7 +34,7 @@ def brute(p1, q1, p2, q2, n=601):
 def test_segment_distance_is_the_minimum_over_both_segments(p1, q1, p2, q2, point):
     if point:
         q2 = p2.copy()
-    exact = segment_distance(p1, q1, p2, q2)
+    exact = float(segment_distances(p1[None], q1[None], p2[None], q2[None])[0])
     sampled = brute(p1, q1, p2, q2)
     # Sampling can only overestimate, by at most half a sample step of each segment.
     step = (np.linalg.norm(q1 - p1) + np.linalg.norm(q2 - p2)) / 600
@@ -44,15 +49,15 @@ def test_sphere_sunk_into_a_capsule_end_cap_is_penetration():
     link = SweptSphere(np.zeros(3), np.array([0.1, 0.0, 0.0]), 0.01)
     centre = np.array([-0.109 / math.sqrt(2), 0.109 / math.sqrt(2), 0.0])
     sphere = SweptSphere(centre, centre, 0.1)
-    assert sphere.distance_to(link) == pytest.approx(-0.001, abs=1e-12)
+    assert gap(sphere, link) == pytest.approx(-0.001, abs=1e-12)
 
 
 def test_capsules_overlapping_at_their_caps():
     a = SweptSphere(np.zeros(3), np.array([0.0, 0.0, 0.1]), 0.01)
     b = SweptSphere(np.array([0.015, 0.0, 0.1 + 0.005]), np.array([0.2, 0.0, 0.3]), 0.01)
     expected = math.hypot(0.015, 0.005) - 0.02  # cap centre to cap centre
-    assert a.distance_to(b) == pytest.approx(expected, abs=1e-12)
-    assert a.distance_to(b) < 0
+    assert gap(a, b) == pytest.approx(expected, abs=1e-12)
+    assert gap(a, b) < 0
 
 
 @pytest.mark.parametrize("fingers,expected", [

@@ -9,6 +9,7 @@ circle), with the sampling error subtracted.
 from __future__ import annotations
 
 import itertools
+import math
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +33,6 @@ from cageopt.planners.motion import (
     joints_batch,
     motion_bound,
     motion_weights,
-    resample,
 )
 from cageopt.problem import Problem, load_problem
 
@@ -40,6 +40,17 @@ PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 NAMES = ("sphere", "disk", "ring")
 #: Joint-space spacing of the dense resampling of a path [rad].
 SPACING = 0.01
+
+
+def resample(path: np.ndarray, spacing: float) -> np.ndarray:
+    """The (K, L) path with extra states so that no two consecutive ones are
+    more than ``spacing`` [rad] apart (every original state kept)."""
+    path = np.asarray(path, dtype=float)
+    out = [path[0]]
+    for a, b in itertools.pairwise(path):
+        pieces = max(1, math.ceil(float(np.linalg.norm(b - a)) / spacing))
+        out.extend(a + (k / pieces) * (b - a) for k in range(1, pieces + 1))
+    return np.array(out)
 
 
 def paper(name: str) -> Problem:

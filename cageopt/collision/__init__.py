@@ -23,7 +23,6 @@ from cageopt.collision.bodies import (
     object_bodies,
     pair_distances,
     palm_body,
-    segment_distance,
     segment_distances,
     self_clearance,
 )
@@ -34,7 +33,6 @@ from cageopt.collision.planning import (
     ObjectPiece,
     convex_piece,
     exact_object_pieces,
-    mesh_piece,
     segment_point_distances,
 )
 
@@ -57,11 +55,9 @@ __all__ = [
     "exact_object_pieces",
     "grown_object_body",
     "hand_bodies",
-    "mesh_piece",
     "object_bodies",
     "pair_distances",
     "palm_body",
-    "segment_distance",
     "segment_distances",
     "segment_point_distances",
     "self_clearance",

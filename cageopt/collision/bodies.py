@@ -73,6 +73,16 @@ def capsule(start: FloatArray, end: FloatArray, radius: float) -> fcl.CollisionO
 CONTACT_TOL = 1e-6
 
 
+def bvh_model(vertices: FloatArray, triangles: FloatArray) -> fcl.BVHModel:
+    """A triangle surface (``vertices`` (n, 3) [m], ``triangles`` (t, 3)
+    indices) as an fcl ``BVHModel`` (OBBRSS): a surface, not a solid."""
+    model = fcl.BVHModel()
+    model.beginModel(len(vertices), len(triangles))
+    model.addSubModel(np.asarray(vertices, dtype=float), np.asarray(triangles, dtype=np.int32))
+    model.endModel()
+    return model
+
+
 def distance(a: fcl.CollisionObject, b: fcl.CollisionObject) -> float:
     """Signed distance by fcl [m]: > 0 apart, ≤ 0 touching or penetrating
     (anything below :data:`CONTACT_TOL` is reported as 0, contact)."""
@@ -109,11 +119,6 @@ def segment_distances(p1: FloatArray, q1: FloatArray, p2: FloatArray, q2: FloatA
     return np.linalg.norm(gap, axis=1)
 
 
-def segment_distance(p1: FloatArray, q1: FloatArray, p2: FloatArray, q2: FloatArray) -> float:
-    """Exact distance [m] between the segments p1–q1 and p2–q2 ((3,) each)."""
-    return float(segment_distances(*(np.asarray(v, float)[None] for v in (p1, q1, p2, q2)))[0])
-
-
 @dataclass(frozen=True)
 class SweptSphere:
     """A body that is a segment ``start``–``end`` (3,) [m] grown by ``radius``
@@ -122,11 +127,6 @@ class SweptSphere:
     start: FloatArray
     end: FloatArray
     radius: float
-
-    def distance_to(self, other: SweptSphere) -> float:
-        """Exact signed distance [m] (negative: penetration depth along the segments)."""
-        gap = segment_distance(self.start, self.end, other.start, other.end)
-        return gap - self.radius - other.radius
 
 
 @dataclass(frozen=True)

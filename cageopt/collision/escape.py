@@ -6,7 +6,7 @@ import fcl
 import numpy as np
 
 from cageopt._validate import FloatArray
-from cageopt.collision.bodies import RING_SEGMENTS, THIN, Body, _frames_along
+from cageopt.collision.bodies import RING_SEGMENTS, THIN, Body, _frames_along, bvh_model
 from cageopt.objects import CageObject, Disk, Pose, Sphere, SweptCircleRing
 
 # --- For the escape planner of cageopt.verify (appended, issue 5) -------------------------
@@ -25,11 +25,7 @@ def _swept_circle_mesh(core: FloatArray, tube: float, sides: int) -> fcl.BVHMode
     c, d = ((i + 1) % len(core)) * sides + (j + 1) % sides, i * sides + (j + 1) % sides
     triangles = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3),
                                 np.stack([a, c, d], -1).reshape(-1, 3)])
-    model = fcl.BVHModel()
-    model.beginModel(len(vertices), len(triangles))
-    model.addSubModel(vertices, triangles.astype(np.int32))
-    model.endModel()
-    return model
+    return bvh_model(vertices, triangles)
 
 
 def grown_object_body(obj: CageObject, grow: float) -> fcl.CollisionObject:

@@ -6,7 +6,7 @@ import fcl
 import numpy as np
 
 from cageopt._validate import FloatArray
-from cageopt.collision.bodies import THIN, hand_bodies
+from cageopt.collision.bodies import THIN, bvh_model, hand_bodies
 from cageopt.hand import Hand
 from cageopt.objects import Pose
 
@@ -24,12 +24,7 @@ class MeshSurface:
     """
 
     def __init__(self, vertices: FloatArray, faces: FloatArray) -> None:
-        model = fcl.BVHModel()
-        vertices = np.asarray(vertices, dtype=float)
-        model.beginModel(len(vertices), len(faces))
-        model.addSubModel(vertices, np.asarray(faces, dtype=np.int32))
-        model.endModel()
-        self._model = model
+        self._model = bvh_model(vertices, faces)
         self._point = fcl.CollisionObject(fcl.Sphere(THIN))
 
     def point_distances(self, points: FloatArray) -> FloatArray:

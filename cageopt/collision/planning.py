@@ -54,19 +54,6 @@ def convex_piece(vertices: FloatArray, faces: list[list[int]]) -> ObjectPiece:
                        float(np.linalg.norm(vertices - centre, axis=1).max()))
 
 
-def mesh_piece(vertices: FloatArray, triangles: FloatArray) -> ObjectPiece:
-    """A triangle mesh (``vertices`` (n, 3) [m], ``triangles`` (t, 3) indices) as
-    an fcl ``BVHModel`` (OBBRSS): a surface, not a solid."""
-    vertices = np.asarray(vertices, dtype=float)
-    model = fcl.BVHModel()
-    model.beginModel(len(vertices), len(triangles))
-    model.addSubModel(vertices, np.asarray(triangles, dtype=np.int32))
-    model.endModel()
-    centre = vertices.mean(axis=0)
-    return ObjectPiece(fcl.CollisionObject(model), centre,
-                       float(np.linalg.norm(vertices - centre, axis=1).max()))
-
-
 def _link_poses(joints: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Link segments of (M, N, L+1, 3) joint positions: starts and ends (M, N·L, 3),
     centres (M, N·L, 3) and quaternions [w, x, y, z] (M, N·L, 4) turning e_z onto

@@ -133,17 +133,6 @@ def path_length(path: FloatArray) -> float:
     return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
 
 
-def resample(path: FloatArray, spacing: float) -> FloatArray:
-    """The (K, L) path with extra states so that no two consecutive ones are
-    more than ``spacing`` [rad] apart (every original state kept)."""
-    path = np.asarray(path, dtype=float)
-    out = [path[0]]
-    for a, b in itertools.pairwise(path):
-        pieces = max(1, math.ceil(float(np.linalg.norm(b - a)) / spacing))
-        out.extend(a + (k / pieces) * (b - a) for k in range(1, pieces + 1))
-    return np.array(out)
-
-
 def collider_for(problem: Problem, pose: Pose, geometry: str = EXACT, inflate: float = 0.0
                  ) -> HandObjectCollider:
     """The hand-vs-object collider for a geometry model (:data:`GEOMETRIES`)."""

@@ -29,11 +29,12 @@ from cageopt.objects import Pose, SweptCircleRing, Torus
 ON_LOOP = 1e-9
 
 
-def hand_loop_2d(hand: Hand, theta: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """The hand loop of a two-fingered hand as a planar polygon.
+def hand_loop_2d(hand: Hand, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The hand loop of a two-fingered hand as a planar polygon in the plane
+    through the palm centre spanned by u_1 and e_z.
 
-    Returns ``(polygon, origin, basis)``: (n, 2) vertices in the coordinates
-    (s, z) = (x·u_1, x·e_z), the plane's origin (3,) and its (2, 3) basis.
+    Returns ``(polygon, basis)``: (n, 2) vertices in the coordinates
+    (s, z) = (x·u_1, x·e_z) and the plane's (2, 3) basis.
     """
     if hand.fingers != 2:
         raise ValueError("the hand loop is defined for two-fingered hands")
@@ -43,7 +44,7 @@ def hand_loop_2d(hand: Hand, theta: FloatArray) -> tuple[FloatArray, FloatArray,
     normal = np.cross(basis[0], basis[1])
     if np.abs(loop @ normal).max() > 1e-9:  # by construction; guards a changed hand model
         raise ValueError("the hand loop is not planar")
-    return loop @ basis.T, np.zeros(3), basis
+    return loop @ basis.T, basis
 
 
 def winding_2d(point: FloatArray, polygon: FloatArray) -> int | None:
@@ -94,15 +95,15 @@ def ring_linking_number(hand: Hand, theta: FloatArray, ring: SweptCircleRing, po
                         ) -> int | None:
     """Linking number of the hand loop at θ̄ (L,) [rad] with the ring's core at
     ``pose``, or None when the core passes through the loop (undefined)."""
-    polygon, origin, basis = hand_loop_2d(hand, np.asarray(theta, dtype=float))
+    polygon, basis = hand_loop_2d(hand, np.asarray(theta, dtype=float))
     normal = np.cross(basis[0], basis[1])
     rotation = pose.rotation
     if isinstance(ring, Torus):
-        crossings = _circle_crossings(pose.position - origin, rotation[:, 0], rotation[:, 1],
+        crossings = _circle_crossings(pose.position, rotation[:, 0], rotation[:, 1],
                                       ring.core_radius, normal)
     else:
         core, _ = ring.core_polyline(512)
-        crossings = _polyline_crossings(pose.apply(core) - origin, normal)
+        crossings = _polyline_crossings(pose.apply(core), normal)
     total = 0
     for point, sign in crossings:
         winding = winding_2d(basis @ point, polygon)
