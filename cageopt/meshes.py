@@ -63,11 +63,6 @@ class MeshObject(CageObject):
         mesh problem are measured on its primitive)."""
         return float(0.5 * self.mesh.extents.min())
 
-    @property
-    def triangles(self) -> FloatArray:
-        """(T, 3, 3) the mesh's triangles in the object frame [m]."""
-        return np.asarray(self.mesh.triangles)
-
     def to_json(self) -> dict[str, object]:
         return {"shape": self.shape, "path": self.path, "primitive": self.primitive}
 

@@ -172,13 +172,13 @@ def synthesize(
         raise ProblemError("starts", f"must be >= 1 (>= 0 with a warm start), got {starts}")
     if solver not in SOLVERS:
         raise ProblemError("solver", f"must be one of {', '.join(SOLVERS)}, got {solver!r}")
-    methods = ("sqp", "ipopt") if solver == "auto" else (solver,)
+    methods = METHODS if solver == "auto" else (solver,)
     started = time.perf_counter()
     formulation = formulate(problem)
     program = cage_program(problem.object.shape, problem.hand.fingers, problem.hand.links)
     guesses = _initial_guesses(formulation, starts, seed, warm_start)
 
-    certified: dict[tuple[str, int], bool] = {}
+    certified: dict[tuple[str, int], Certificate] = {}  # (solver, start) → its verdict
     first, interrupted = _solve_starts(program, formulation, guesses, methods[0], progress)
     outcomes = list(first)
     best, polish_record = _first_cage(problem, formulation, program, first, methods,
@@ -194,16 +194,19 @@ def synthesize(
     guesses = guesses[:max(len(first), 1)]  # the starts that ran (all, unless Ctrl-C)
     clock = (started, interrupted)
 
-    records = tuple(_record(i, o, certified.get((o.solver, i))) for i, o in outcomes)
+    records = tuple(_record(i, o, None if (o.solver, i) not in certified
+                            else certified[o.solver, i].caged) for i, o in outcomes)
     if best is not None:
         certificate = best[1]
         return _result(Status.CAGED, certificate, formulation, records, polish_record, clock,
                        blocking=None)
 
-    converged = sorted((o for _, o in outcomes if o.status.converged), key=lambda o: -o.margin)
+    ranked = sorted(((i, o) for i, o in outcomes if o.status.converged),
+                    key=lambda item: -item[1].margin)
+    converged = [o for _, o in ranked]
     if any(o.margin > MARGIN_FLOOR for o in converged):
-        top = converged[0]
-        return _result(Status.NOT_CERTIFIED, _certify(problem, formulation, top), formulation,
+        index, top = ranked[0]  # tried (and refused) by _first_cage
+        return _result(Status.NOT_CERTIFIED, certified[top.solver, index], formulation,
                        records, polish_record, clock, blocking=None)
     if converged:  # every optimum has t ≤ 0: the conditions cannot hold
         certificate = _certify(problem, formulation, converged[0])
@@ -213,15 +216,13 @@ def synthesize(
         return _result(Status.NO_CAGE, certificate, formulation, records, None, clock,
                        blocking=f"sufficient conditions ({certificate.binding}, best margin "
                        f"{certificate.margin:.4g} m): {why}")
+    family = _blocking_family(program, formulation, guesses, methods[-1])
     if any(o.status is SolverStatus.INFEASIBLE for _, o in outcomes):
-        blocking = _blocking_family(program, formulation, guesses, methods[-1])
-        return _result(Status.NO_CAGE, None, formulation, records, None, clock,
-                       blocking=blocking)
+        return _result(Status.NO_CAGE, None, formulation, records, None, clock, blocking=family)
     # No start converged: not a proof of infeasibility, but say which family,
     # once relaxed, lets the program converge.
-    hint = _blocking_family(program, formulation, guesses, methods[-1])
     return _result(Status.SOLVER_FAILED, None, formulation, records, None, clock,
-                   blocking=f"likely {hint} (the program converges once it is relaxed)")
+                   blocking=f"likely {family} (the program converges once it is relaxed)")
 
 
 def _solve_starts(program: CageProgram, formulation: Formulation,
@@ -245,7 +246,7 @@ def _solve_starts(program: CageProgram, formulation: Formulation,
 
 def _first_cage(problem: Problem, formulation: Formulation, program: CageProgram,
                 outcomes: list[tuple[int, SolveOutcome]], methods: tuple[str, ...], polish: bool,
-                certified: dict[tuple[str, int], bool]
+                certified: dict[tuple[str, int], Certificate]
                 ) -> tuple[tuple[SolveOutcome, Certificate] | None, StartRecord | None]:
     """Try the converged ``outcomes`` with a positive margin, best first: polish
     each (with ``methods``), certify it (the unpolished point too, if the
@@ -266,7 +267,7 @@ def _first_cage(problem: Problem, formulation: Formulation, program: CageProgram
         certificate = _certify(problem, formulation, tried)
         if not certificate.caged and tried is not outcome:
             tried, certificate = outcome, _certify(problem, formulation, outcome)
-        certified[outcome.solver, index] = certificate.caged
+        certified[outcome.solver, index] = certificate
         if certificate.caged:
             return (tried, certificate), polish_record
     return None, polish_record
@@ -300,8 +301,7 @@ def _initial_guesses(formulation: Formulation, starts: int, seed: int,
 
 
 def _certify(problem: Problem, formulation: Formulation, outcome: SolveOutcome) -> Certificate:
-    theta = np.clip(outcome.theta, *formulation.theta_bounds)  # IPOPT may overshoot by 1e-12
-    return certify(problem, theta, formulation.pose(outcome.placement))
+    return certify(problem, outcome.theta, formulation.pose(outcome.placement))
 
 
 def _record(index: int, outcome: SolveOutcome, certified: bool | None = None) -> StartRecord:

@@ -268,9 +268,11 @@ def test_nan_and_inf(bad: float, dotted: str, template: Any, tmp_path: Path) -> 
     assert "finite" in str(error) or "positive" in str(error), str(error)
 
 
-def test_toml_nan_literal_is_written_as_such(tmp_path: Path) -> None:
-    text = to_toml(set_path(sphere_dict(), "object.radius", math.nan))
-    assert "radius = nan" in text
+def test_toml_nan_literal_is_written_as_such_and_refused(tmp_path: Path) -> None:
+    data = set_path(sphere_dict(), "object.radius", math.nan)
+    assert "radius = nan" in to_toml(data)  # the file really holds TOML's nan
+    error = expect_error(data, tmp_path, "object.radius")
+    assert "finite" in str(error) or "positive" in str(error), str(error)
 
 
 @pytest.mark.parametrize("joint", [0, 2])

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import cageopt.synthesis as synthesis_module
 from cageopt import ProblemError, certify, load_problem, problem_from_dict
 from cageopt.formulation import formulate
 from cageopt.nlp import CageProgram, SolverStatus, cage_program
@@ -115,16 +116,43 @@ def test_a_hundred_times_smaller_hand_cages_with_a_hundred_times_smaller_margin(
     assert small.margin == pytest.approx(full.margin / 100, abs=2e-5)
 
 
-def test_auto_falls_back_when_sqp_candidates_fail_the_certificate():
+def test_sqp_answers_on_eq15_stay_certifiable_and_refusals_fall_back(monkeypatch):
     """A disk design on which SQP's answers ended 5e-10 on the wrong side of
-    eq. (15) (its tolerance): the default must still report IPOPT's cage."""
+    eq. (15) (its tolerance) until that row kept a pad: SQP alone must now
+    cage it, at IPOPT's margin; and when the certificate refuses every SQP
+    candidate, the default must go on to IPOPT and report its cage."""
     data = copy.deepcopy(paper("disk").to_dict())
     data["hand"]["finger_radius"] = 0.016
     data["object"]["radius"] = 0.11818
     problem = problem_from_dict(data, name="thick_fingers")
     by_ipopt = synthesize(problem, solver="ipopt")
+    by_sqp = synthesize(problem, solver="sqp")
+    assert by_ipopt.status is Status.CAGED and by_sqp.status is Status.CAGED
+    assert by_sqp.margin == pytest.approx(by_ipopt.margin, abs=1e-6)
+    assert certify(problem, by_sqp.theta, by_sqp.object_pose).conditions["eq15"] >= 0.0
+
+    real = synthesis_module.certify
+    refused: list[bool] = []
+
+    def refuse_sqp_candidates(problem, theta, pose=None):
+        certificate = real(problem, theta, pose)
+        if not any(s.solver == "ipopt" for s in calls):  # still in the SQP pass
+            refused.append(True)
+            return replace(certificate, caged=False, failures=("refused_by_test",))
+        return certificate
+
+    calls: list = []
+    solve = CageProgram.solve
+
+    def recording_solve(self, *args, **kwargs):
+        outcome = solve(self, *args, **kwargs)
+        calls.append(outcome)
+        return outcome
+
+    monkeypatch.setattr(synthesis_module, "certify", refuse_sqp_candidates)
+    monkeypatch.setattr(CageProgram, "solve", recording_solve)
     auto = synthesize(problem)
-    assert by_ipopt.status is Status.CAGED
+    assert refused and {s.solver for s in auto.starts} == {"sqp", "ipopt"}
     assert auto.status is Status.CAGED
     assert auto.margin == pytest.approx(by_ipopt.margin, abs=1e-6)
-    assert certify(problem, auto.theta, auto.object_pose).conditions["eq15"] >= 0.0
+    assert real(problem, auto.theta, auto.object_pose).caged

@@ -218,7 +218,7 @@ class SolveOutcome:
         solver: the method used, one of :data:`METHODS`.
         iterations: solver iterations.
         time_s: wall time of the solve [s].
-        theta: (L,) joint angles [rad].
+        theta: (L,) joint angles [rad], clipped to the bounds of the solve.
         margin: the optimal t [m] (the certificate recomputes it).
         placement: (1,) height h [m] (sphere, disk) or (2,) core centre (c_x, c_z) [m] (ring).
     """
@@ -317,8 +317,6 @@ class CageProgram:
         def keep_apart(name: str, family: str, bodies: Sequence[Sequence[Any]],
                        others: Sequence[Sequence[Any]], gap: Any) -> None:
             """Convex hulls of ``bodies`` and ``others`` (2-D points) at least ``gap`` apart."""
-            if family == "clearance":
-                gap = gap + extra
             mid_a = [sum(p[k] for p in bodies) / len(bodies) for k in range(2)]
             mid_b = [sum(p[k] for p in others) / len(others) for k in range(2)]
             n_guess = _unit_guess(_sub(mid_a, mid_b))
@@ -364,12 +362,13 @@ class CageProgram:
                            2.0 * finger_radius + STRICT)
 
         links_2d = [(joints[j], joints[j + 1]) for j in range(links)]
+        required = clearance + extra  # every object-hand row keeps the polish's extra too
         if shape == "ring":
-            self._ring(cons, keep_apart, joints, links_2d, placement, geometry, size, clearance,
+            self._ring(cons, keep_apart, joints, links_2d, placement, geometry, size, required,
                        core_radius, direction, slack)
         else:
             self._axis_object(cons, keep_apart, rho, z, links_2d, placement[0], geometry, size,
-                              clearance, extra, slack, shape)
+                              required, slack, shape)
 
         x = ca.vertcat(theta, margin, extra, placement, elastic, *separation)
         g = ca.vertcat(*cons.rows)
@@ -387,7 +386,7 @@ class CageProgram:
     @staticmethod
     def _axis_object(cons: _Constraints, keep_apart: Any, rho: list[Any], z: list[Any],
                      links_2d: list[Any], height: Any, geometry: _SymbolicHand, size: Any,
-                     clearance: Any, extra: Any, slack: dict[str, Any], shape: str) -> None:
+                     clearance: Any, slack: dict[str, Any], shape: str) -> None:
         """Sphere or disk centred on the palm axis at ``height``."""
         links = len(links_2d)
         # Enclosure: every trapezoid's plane has the centre on its inner side,
@@ -400,11 +399,11 @@ class CageProgram:
         if shape == "sphere":
             parts: list[tuple[Any, Any]] = [(0.0, height)]
             gap = size + geometry.finger_radius + clearance
-            cons.geq(height - size - clearance - extra + slack["clearance"], "clearance", "palm")
+            cons.geq(height - size - clearance + slack["clearance"], "clearance", "palm")
         else:  # the disk's diameter in the finger plane holds its points nearest the finger
             parts = [(-size, height), (size, height)]
             gap = geometry.finger_radius + clearance
-            cons.geq(height - clearance - extra + slack["clearance"], "clearance", "palm")
+            cons.geq(height - clearance + slack["clearance"], "clearance", "palm")
         for j, (a, b) in enumerate(links_2d):
             keep_apart(f"obj_link{j + 1}", "clearance", [a, b], parts, gap)
 
@@ -513,8 +512,9 @@ class CageProgram:
         if status.converged and elastic.max() > ELASTIC_TOL:  # a local minimum of infeasibility
             status, word = SolverStatus.INFEASIBLE, f"{word} (elastic slack {elastic.max():.2g} m)"
         return SolveOutcome(
-            status=status, solver_status=word,
-            solver=method, iterations=iterations, time_s=elapsed, theta=x[:links].copy(),
+            status=status, solver_status=word, solver=method, iterations=iterations,
+            time_s=elapsed,  # solvers may overshoot a joint limit by ~1e-12
+            theta=np.clip(x[:links], lbx[:links], ubx[:links]),
             margin=float(x[links]), placement=x[start:start + self._n_place].copy(), x=x,
         )
 
