@@ -164,7 +164,7 @@ def grid_search(problem, shape, n, max_certified=5000):
             if certify(problem, theta[idx[k]], Pose(np.array([0.0, 0.0, h]))).caged:
                 return float(margin[idx[k]]), theta[idx[k]], h, len(theta), checked
             if checked >= max_certified:
-                return float("nan"), None, None, len(theta), checked, checked
+                return float("nan"), None, None, len(theta), checked
     return float("nan"), None, None, len(theta), checked
 
 

@@ -6,6 +6,16 @@ result); exceptions are for input that cannot be used and for misuse.
 
 from __future__ import annotations
 
+#: Longest message kept by :func:`one_line` [characters].
+MAX_TEXT = 500
+
+
+def one_line(text: str) -> str:
+    """``text`` on one line (whitespace runs made one space), at most
+    :data:`MAX_TEXT` characters: for one-line errors and sweep rows."""
+    line = " ".join(text.split())
+    return line if len(line) <= MAX_TEXT else line[: MAX_TEXT - 1] + "…"
+
 
 class CageoptError(Exception):
     """Base class of every error raised by cageopt."""

@@ -39,12 +39,13 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from cageopt.errors import CageoptError, ProblemError
+from cageopt._validate import integer
+from cageopt.errors import CageoptError, ProblemError, one_line
 from cageopt.formulation import formulate
 from cageopt.problem import Problem, load_problem, problem_from_dict
-from cageopt.sweep_executors import ERROR, Row, Task, error_row, make_runner, one_line
+from cageopt.sweep_executors import ERROR, Row, Task, error_row, make_runner
 from cageopt.sweep_grid import Design, expand, neighbour_order
-from cageopt.sweep_store import RESULT_COLUMNS, SweepStore, read_sweep
+from cageopt.sweep_store import RESULT_COLUMNS, SweepStore, read_sweep, rows_table
 from cageopt.synthesis import SOLVERS, Status, SynthesisResult, synthesize
 
 Progress = Callable[[int, int], None]
@@ -102,11 +103,9 @@ def sweep(
         problem = load_problem(Path(problem))
     for name, value, low in (("starts", starts, 1), ("warm_starts", warm_starts, 0),
                              ("chunk_size", chunk_size, 1), ("retries", retries, 0)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ProblemError(name, f"must be an integer >= {low}, got {value!r}")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 1):
-        raise ProblemError("workers", f"must be an integer >= 1, got {workers!r}")
+        integer(name, value, low)
+    if workers is not None:
+        integer("workers", workers, 1)
     if solver not in SOLVERS:
         raise ProblemError("solver", f"must be one of {', '.join(SOLVERS)}, got {solver!r}")
     settings = {"starts": starts, "warm_starts": warm_starts, "seed": seed, "polish": polish,
@@ -147,8 +146,6 @@ def sweep(
         frame = read_sweep(store.path)
         frame = frame[frame["key"].isin(by_key)].copy()
     else:
-        from cageopt.sweep_store import rows_table
-
         frame = rows_table(rows, varied).to_pandas() if rows else pd.DataFrame(
             columns=list(RESULT_COLUMNS))
     frame["design"] = frame["key"].map(lambda k: by_key[k].index)

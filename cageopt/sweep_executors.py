@@ -28,7 +28,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
-from cageopt.errors import ProblemError
+from cageopt.errors import ProblemError, one_line
 
 #: Start method of the local pool's workers. "spawn" makes every worker a direct
 #: child of the sweep (no forkserver left behind when the sweep is killed), and
@@ -37,7 +37,6 @@ POOL_START_METHOD = "spawn"
 #: How often a pool worker checks that the sweep process is still alive [s].
 WATCH_INTERVAL = 0.2
 ERROR = "error"  #: ``status`` of a design whose solve failed after its retries
-_MAX_TEXT = 500
 
 Task = dict[str, Any]
 Row = dict[str, Any]
@@ -127,12 +126,6 @@ def error_row(text: str, attempts: int, elapsed: float = 0.0) -> Row:
 
 def error_rows(task: Task, text: str, attempts: int) -> list[Row]:
     return [{"key": item["key"], **error_row(text, attempts)} for item in task["designs"]]
-
-
-def one_line(text: str) -> str:
-    """``text`` on one line, at most ``_MAX_TEXT`` characters (for a row)."""
-    line = " ".join(text.split())
-    return line if len(line) <= _MAX_TEXT else line[: _MAX_TEXT - 1] + "…"
 
 
 # --------------------------------------------------------------------------- pool workers

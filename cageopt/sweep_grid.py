@@ -29,7 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from cageopt.errors import CageoptError, ProblemError
+from cageopt._validate import integer
+from cageopt.errors import CageoptError, ProblemError, one_line
 from cageopt.problem import Problem, problem_from_dict
 
 _FIELD = re.compile(r"^([a-z_]+)\.([a-z_]+)((?:\[\d+\])*)$")
@@ -126,7 +127,7 @@ def _numeric_fields(base: Mapping[str, Any]) -> set[str]:
     if any(k in hand for k in _PALM_KEYS):  # the palm can be sized by any of its keys
         names.update(f"hand.{k}" for k in _PALM_KEYS)
     shape = base.get("object", {}).get("shape")
-    if shape in ("sphere", "disk", "ring") and isinstance(base.get("object"), Mapping):
+    if shape in ("sphere", "disk", "ring"):
         names.update({"object.position", "object.quaternion"})
     return names
 
@@ -201,8 +202,6 @@ def _broadcast(field: Field, value: Any, current: Any) -> Any:
     if isinstance(value, list) or field.base not in _LIST_FIELDS:
         return value
     if field.base == "hand.joint_limits":
-        if isinstance(value, list):
-            return value
         return [[row[0], value] for row in current]  # a scalar is every upper limit
     return [value] * len(current)
 
@@ -249,8 +248,7 @@ def expand(problem: Problem, grid: Mapping[str, Any], settings: Mapping[str, Any
     if samples is None:
         points = _full_grid(values)
     else:
-        if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-            raise ProblemError("samples", f"must be an integer >= 1, got {samples!r}")
+        integer("samples", samples, 1)
         points = _latin_hypercube(fields, values, samples, seed)
     designs: list[Design] = []
     seen: dict[str, dict[str, Any]] = {}
@@ -264,9 +262,9 @@ def expand(problem: Problem, grid: Mapping[str, Any], settings: Mapping[str, Any
         except ProblemError as error:
             raise ProblemError(error.field, f"{error.reason} (design {_shown(named)})") from None
         except CageoptError as error:  # e.g. UnsupportedProblemError("object.shape: …")
-            field, _, reason = _one_line(str(error)).partition(": ")
+            field, _, reason = one_line(str(error)).partition(": ")
             if not reason or " " in field:
-                field, reason = "grid", _one_line(str(error))
+                field, reason = "grid", one_line(str(error))
             raise ProblemError(field, f"{reason} (design {_shown(named)})") from None
         key = design_key(data, settings)
         if key in seen:
@@ -299,10 +297,6 @@ def _refuse_overlaps(fields: Sequence[Field]) -> None:
 
 def _shown(named: Mapping[str, Any]) -> str:
     return ", ".join(f"{k}={v}" for k, v in named.items())
-
-
-def _one_line(text: str) -> str:
-    return " ".join(text.split())
 
 
 def _full_grid(values: list[list[Any]]) -> list[tuple[tuple[Any, ...], tuple[float, ...]]]:

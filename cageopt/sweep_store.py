@@ -116,10 +116,6 @@ class SweepStore:
         temporary.write_text(json.dumps(manifest, indent=2, default=str) + "\n")
         os.replace(temporary, self.path / MANIFEST)
 
-    def manifest(self) -> dict[str, Any] | None:
-        path = self.path / MANIFEST
-        return json.loads(path.read_text()) if path.exists() else None
-
 
 def read_sweep(path: str | os.PathLike[str]) -> Any:
     """Every row of a sweep directory (or one Parquet file) as a pandas DataFrame.

@@ -91,9 +91,7 @@ def test_ring_scene_has_every_part() -> None:
 ])
 def test_render_bad_input_exits_2(tmp_path: Path, args: list[str], needle: str) -> None:
     args = [str(PROBLEMS / "paper_sphere.toml") if a == "{bad}" else a for a in args]
-    run = cageopt("render", *args, "-o", str(tmp_path / "x.png"))
-    assert run.returncode == 2
-    assert needle in run.stderr and len(run.stderr.strip().splitlines()) == 1
+    assert needle in bad_run(cageopt("render", *args, "-o", str(tmp_path / "x.png")))
 
 
 def test_render_json_without_problem_asks_for_one(tmp_path: Path) -> None:

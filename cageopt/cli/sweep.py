@@ -99,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
                       workers=args.workers, out=args.out, starts=args.starts,
                       warm_starts=args.warm_starts, seed=args.seed, polish=not args.no_polish,
                       solver=args.solver, chunk_size=args.chunk_size,
-                      progress=sys.stderr.isatty() and not args.quiet)
+                      progress=False if args.quiet else "auto")
     except KeyboardInterrupt:
         print(f"cageopt: finished designs are kept in {args.out}; rerun the same command "
               "to resume", file=sys.stderr)

@@ -503,6 +503,6 @@ def _scene(problem: Any, theta: FloatArray, pose: Pose,
              "CAGED (certified)" if caged else "not caged")
     return Scene(problem.hand, np.asarray(theta, float), problem.object, pose, primitive,
                  title=f"{problem.name}: {shape}, N = {problem.hand.fingers}", notes=notes,
-                 extra={"start_theta": np.asarray(problem.start_theta, float),
-                        "margin": margin, "clearance": clearance}, caged=bool(caged))
+                 extra={"start_theta": np.asarray(problem.start_theta, float)},
+                 caged=bool(caged))
 

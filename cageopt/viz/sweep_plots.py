@@ -18,6 +18,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from cageopt.errors import ProblemError
+from cageopt.sweep_executors import ERROR
 from cageopt.sweep_store import smallest_caged
 
 _NO_CAGE = "#d9d9d9"
@@ -125,7 +126,7 @@ def _heatmap(figure: Figure, axes: Any, frame: Any, x: str, y: str, z: str,
             axes.contour(xs, ys, margins, levels=[0.0], colors=_ZERO, linewidths=1.0,
                          linestyles="--")
             handles.append(Line2D([], [], color=_ZERO, linestyle="--", label="margin = 0"))
-    errors = frame[frame["status"] == "error"]
+    errors = frame[frame["status"] == ERROR]
     if len(errors):
         (handle,) = axes.plot(errors[x], errors[y], "x", color="red", label="error")
         handles.append(handle)
