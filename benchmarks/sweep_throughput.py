@@ -89,33 +89,6 @@ def run(executor: str, workers: int | None, size: int, out: Path | None = None,
             "frame": frame}
 
 
-def _synthesis_loop(seconds: float) -> int:
-    """Synthesise the paper's sphere for ``seconds``; how many times (a worker)."""
-    problem = load_problem(PROBLEM)
-    synthesize(problem)  # build the program before the clock
-    count, end = 0, time.perf_counter() + seconds
-    while time.perf_counter() < end:
-        synthesize(problem)
-        count += 1
-    return count
-
-
-def ceiling(seconds: float = 4.0) -> dict[str, Any]:
-    """The machine's own 1 → 2 process scaling on this work, with no sweep
-    machinery: one, then two independent processes synthesising for the same
-    time. A sweep cannot scale better than this."""
-    import multiprocessing
-
-    context = multiprocessing.get_context("spawn")
-    rates = {}
-    for processes in (1, 2):
-        with context.Pool(processes) as pool:
-            counts = pool.map(_synthesis_loop, [seconds] * processes)
-        rates[processes] = sum(counts) / seconds
-    return {"syntheses_per_s_1": rates[1], "syntheses_per_s_2": rates[2],
-            "two_over_one": rates[2] / rates[1]}
-
-
 def policy(frame: Any) -> dict[str, Any]:
     """The sweep's rows against a cold standalone synthesis of every design."""
     base = load_problem(PROBLEM).to_dict()
@@ -242,8 +215,6 @@ def main() -> None:
         "default_over_ipopt_alone_pool_2": by[("process", 2)]["designs_per_s"]
         / by_ipopt["designs_per_s"],
     }
-    machine_scaling = ceiling()
-    ratios["machine_2_over_1_processes"] = machine_scaling["two_over_one"]
     for key, value in ratios.items():
         print(f"{key}: {value:.2f}")
     split = profile()
@@ -260,7 +231,7 @@ def main() -> None:
         "grid": {k: [float(v[0]), float(v[-1]), len(v)] for k, v in grid(args.size).items()},
         "runs": [{k: v for k, v in r.items() if k != "frame"} for r in runs],
         "same_rows_all_executors": bool(same),
-        "ratios": ratios, "machine_scaling": machine_scaling,
+        "ratios": ratios,
         "profile_one_design_s": split, "warm_policy": checked,
         "target_certified_per_s_2_workers": TARGET,
     }
@@ -297,16 +268,14 @@ def markdown(payload: dict[str, Any]) -> str:
                      f"{p['solves'] * 1e3:.1f} | {p['warm_start_solve'] * 1e3:.1f} | "
                      f"{p['polish'] * 1e3:.1f} | {p['certify'] * 1e3:.1f} | "
                      f"{p['other'] * 1e3:.1f} |")
-    ceiling_ = payload["machine_scaling"]
-    lines += ["", f"The machine's own scaling on this work (two independent processes "
-              f"synthesising the paper's sphere, no sweep): {ceiling_['syntheses_per_s_1']:.0f} "
-              f"→ {ceiling_['syntheses_per_s_2']:.0f} syntheses/s, "
-              f"{ceiling_['two_over_one']:.2f}× — a sweep cannot scale better than this."]
+    lines += ["", "The machine's own 1 → 2 process scaling on this work, and the sweep's share "
+              "of it, measured side by side over several rounds: `benchmarks/sweep_scaling.py` "
+              "(`sweep_scaling.md`)."]
     lines += ["", "Timings on this shared 2-core machine vary by ±30 % from run to run "
               "(other sessions' load); the ratios are measured side by side. The steady "
               "state runs from the first finished chunk to the last; before it, the workers "
               "boot (about 0.5 s: Python, numpy, CasADi, fcl) while the sweep checks its "
-              "designs (about 0.3 ms each)."]
+              "designs (about 0.15 ms each)."]
     policy = payload["warm_policy"]
     if policy:
         lines += ["", f"Warm-start policy vs standalone `synthesize(starts=8)`: "

@@ -26,10 +26,10 @@ def frozen_array(field: str, value: Any, shape: tuple[int | None, ...]) -> Float
         array = np.array(value, dtype=np.float64)
     except (TypeError, ValueError):
         raise ProblemError(field, f"expected numbers, got {value!r}") from None
-    if _has_bool(value):
-        raise ProblemError(field, "expected numbers, got a boolean")
-    if _has_text(value):  # np.array(["0.1"], dtype=float) would silently parse it
-        raise ProblemError(field, "expected numbers, got a string")
+    # np.array would silently read True as 1.0 and "0.1" as 0.1.
+    refused = _not_a_number(value)
+    if refused is not None:
+        raise ProblemError(field, f"expected numbers, got {refused}")
     if array.ndim != len(shape) or any(
         want is not None and got != want for got, want in zip(array.shape, shape, strict=True)
     ):
@@ -42,20 +42,30 @@ def frozen_array(field: str, value: Any, shape: tuple[int | None, ...]) -> Float
     return array
 
 
-def _has_bool(value: Any) -> bool:
+def _not_a_number(value: Any) -> str | None:
+    """What in ``value`` (a number or nested lists, tuples or arrays) is not a
+    number — "a boolean" or "a string" — or None."""
+    if type(value) is float or type(value) is int:  # the common case, first
+        return None
     if isinstance(value, bool | np.bool_):
-        return True
-    if isinstance(value, list | tuple):
-        return any(_has_bool(v) for v in value)
-    return False
-
-
-def _has_text(value: Any) -> bool:
+        return "a boolean"
     if isinstance(value, str | bytes | np.str_ | np.bytes_):
-        return True
+        return "a string"
+    if isinstance(value, np.ndarray):
+        kind = value.dtype.kind
+        if kind == "b":
+            return "a boolean"
+        if kind in "SU":
+            return "a string"
+        value = value.tolist() if kind == "O" else ()
     if isinstance(value, list | tuple):
-        return any(_has_text(v) for v in value)
-    return False
+        for item in value:
+            if type(item) is float or type(item) is int:
+                continue
+            refused = _not_a_number(item)
+            if refused is not None:
+                return refused
+    return None
 
 
 def finite_float(field: str, value: Any) -> float:

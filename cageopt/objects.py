@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
@@ -32,6 +33,15 @@ def _object_size(field: str, value: object) -> float:
         raise ProblemError(field, f"{size:g} m is outside [{MIN_OBJECT_SIZE:g}, "
                            f"{MAX_OBJECT_SIZE:g}] m")
     return size
+
+
+@functools.lru_cache(maxsize=4096)
+def _rotation_matrix(w: float, x: float, y: float, z: float) -> FloatArray:
+    # Cached: scipy's Rotation costs ~80 µs a call, and a sweep's thousands of
+    # designs (or a planner's poses) mostly share a few orientations.
+    matrix = np.asarray(Rotation.from_quat([w, x, y, z], scalar_first=True).as_matrix())
+    matrix.setflags(write=False)
+    return matrix
 
 
 @dataclass(frozen=True)
@@ -58,8 +68,8 @@ class Pose:
 
     @property
     def rotation(self) -> FloatArray:
-        """(3, 3) rotation matrix P ← object."""
-        return np.asarray(Rotation.from_quat(self.quaternion, scalar_first=True).as_matrix())
+        """(3, 3) rotation matrix P ← object (read-only)."""
+        return _rotation_matrix(*self.quaternion)
 
     def apply(self, points: FloatArray) -> FloatArray:
         """(n, 3) points of the object frame expressed in the palm frame [m]."""

@@ -45,10 +45,14 @@ from cageopt.formulation import formulate
 from cageopt.problem import Problem, load_problem, problem_from_dict
 from cageopt.sweep_executors import ERROR, Row, Task, error_row, make_runner
 from cageopt.sweep_grid import Design, expand, neighbour_order
-from cageopt.sweep_store import RESULT_COLUMNS, SweepStore, read_sweep, rows_table
+from cageopt.sweep_store import SweepStore, newest_rows, read_part, rows_table
 from cageopt.synthesis import SOLVERS, Status, SynthesisResult, synthesize
 
 Progress = Callable[[int, int], None]
+#: Smallest chunk the end of a sweep is cut into [designs] (:func:`chunk_limit`).
+TAIL_CHUNK = 4
+#: Chunks of each halved size at the end of a sweep (:func:`chunk_limit`).
+TAIL_COPIES = 4
 
 
 def sweep(
@@ -84,7 +88,8 @@ def sweep(
         starts: multi-starts of a cold design; warm_starts: ordinary starts
             besides the warm start for the next designs of a chunk.
         seed, polish, solver: passed to :func:`synthesize`.
-        chunk_size: designs per chunk (unit of work and of storage).
+        chunk_size: designs per chunk (unit of work and of storage); the
+            chunks at the end of the sweep are smaller (:func:`chunk_limit`).
         retries: extra attempts of a failing design or a chunk whose worker died.
         progress: ``"auto"`` (a bar when stderr is a terminal), True/False, or
             ``progress(done, total)`` called after every chunk.
@@ -97,8 +102,6 @@ def sweep(
         ``time_s`` [s] and bookkeeping. ``attrs["computed"]`` counts the designs
         solved by this call, ``attrs["reused"]`` those read back from ``out``.
     """
-    import pandas as pd
-
     if not isinstance(problem, Problem):
         problem = load_problem(Path(problem))
     for name, value, low in (("starts", starts, 1), ("warm_starts", warm_starts, 0),
@@ -119,7 +122,8 @@ def sweep(
         designs = expand(problem, grid, settings, samples=samples, seed=seed, check=_solvable)
         varied = list(designs[0].values)
         store = SweepStore(out) if out is not None else None
-        finished = store.finished() if store is not None else {}
+        earlier = store.parts() if store is not None else []
+        finished = store.finished(earlier) if store is not None else {}
         missing = [d for d in designs if finished.get(d.key, ERROR) == ERROR]
         if store is not None:
             store.write_manifest({"problem": problem.to_dict(), "name": problem.name,
@@ -142,12 +146,13 @@ def sweep(
             bar(0, 0, close=True)
     finally:
         runner.close()
-    if store is not None:
-        frame = read_sweep(store.path)
-        frame = frame[frame["key"].isin(by_key)].copy()
-    else:
-        frame = rows_table(rows, varied).to_pandas() if rows else pd.DataFrame(
-            columns=list(RESULT_COLUMNS))
+    # The rows solved here, and those reused from ``out`` read back (only those:
+    # reading every part file back costs as much as writing them).
+    frames = [read_part(part) for part in earlier]
+    if rows:
+        frames.append(rows_table(rows, varied).to_pandas())
+    frame = newest_rows(frames)
+    frame = frame[frame["key"].isin(by_key)].copy()
     frame["design"] = frame["key"].map(lambda k: by_key[k].index)
     frame = frame.sort_values("design").reset_index(drop=True)
     front = [c for c in varied if c in frame.columns]
@@ -178,10 +183,12 @@ def _with_design(row: Row, design: Design) -> Row:
 
 def _tasks(ordered: Sequence[Design], settings: Mapping[str, Any], chunk_size: int,
            retries: int) -> list[Task]:
-    """Chunks of consecutive designs of one structure, as plain (picklable) data."""
+    """Chunks of consecutive designs of one structure, as plain (picklable) data;
+    the last ones smaller (:func:`chunk_limit`)."""
     chunks: list[list[Design]] = []
-    for design in ordered:
-        if (not chunks or len(chunks[-1]) >= chunk_size
+    for done, design in enumerate(ordered):
+        if (not chunks or len(chunks[-1]) >= chunk_limit(len(ordered) - done
+                                                         + len(chunks[-1]), chunk_size)
                 or chunks[-1][-1].structure != design.structure):
             chunks.append([])
         chunks[-1].append(design)
@@ -192,6 +199,23 @@ def _tasks(ordered: Sequence[Design], settings: Mapping[str, Any], chunk_size: i
                       "designs": [{"key": d.key, "problem": d.problem,
                                    "name": f"design{d.index}"} for d in chunk]})
     return tasks
+
+
+def chunk_limit(remaining: int, chunk_size: int) -> int:
+    """Size of a chunk that starts with ``remaining`` designs left to cut.
+
+    The chunks at the end of a sweep are halved, down to :data:`TAIL_CHUNK`, so
+    that no worker is left with one long chunk while the others idle: a chunk's
+    time is not known beforehand (a design without a cage costs 20 times a warm
+    cage, and such designs cluster at the edge of a grid — the end of its
+    neighbour order). ``TAIL_COPIES`` chunks of each halved size keep up to that
+    many workers busy. The cut depends on the designs alone, never on the number
+    of workers, so every executor gives the same rows.
+    """
+    size = chunk_size
+    while size // 2 >= TAIL_CHUNK and remaining <= TAIL_COPIES * size:
+        size //= 2
+    return size
 
 
 # --------------------------------------------------------------------------- worker side

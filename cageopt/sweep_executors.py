@@ -37,6 +37,12 @@ POOL_START_METHOD = "spawn"
 #: How often a pool worker checks that the sweep process is still alive [s].
 WATCH_INTERVAL = 0.2
 ERROR = "error"  #: ``status`` of a design whose solve failed after its retries
+#: Set in a pool worker's environment unless the user set them: one BLAS/OpenMP
+#: thread per worker, as Dask sets for its own (``distributed.nanny.pre-spawn-
+#: environ``). A worker's work is serial and its matrices small; BLAS threads
+#: only take cores from the other workers (starting, then spinning for work).
+WORKER_ENVIRONMENT = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+                      "MKL_NUM_THREADS": "1"}
 
 Task = dict[str, Any]
 Row = dict[str, Any]
@@ -70,7 +76,7 @@ class PoolRunner(Runner):
 
     def start(self) -> None:
         self._pool = _new_pool(self.workers)
-        with _children_ignore_sigint():
+        with _spawning_workers():
             for _ in range(self.workers):  # one submit per process: each boots now
                 self._pool.submit(importlib.import_module, self.work.__module__)
 
@@ -166,20 +172,24 @@ def _alive(pid: int) -> bool:
 
 
 @contextlib.contextmanager
-def _children_ignore_sigint() -> Generator[None, None, None]:
-    """Processes spawned inside ignore Ctrl-C from their first instruction: an
-    ignored signal stays ignored across exec, and Python then installs no
-    KeyboardInterrupt handler (a worker still importing when Ctrl-C reaches the
-    process group would otherwise print a traceback). The sweep process itself
-    keeps its handler; only the main thread can change it."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+def _spawning_workers() -> Generator[None, None, None]:
+    """Pool workers spawned inside get :data:`WORKER_ENVIRONMENT` and ignore
+    Ctrl-C from their first instruction: an ignored signal stays ignored across
+    exec, and Python then installs no KeyboardInterrupt handler (a worker still
+    importing when Ctrl-C reaches the process group would otherwise print a
+    traceback). The sweep process itself keeps its handler (only the main
+    thread can change it) and gets its environment back."""
+    added = {k: v for k, v in WORKER_ENVIRONMENT.items() if k not in os.environ}
+    os.environ.update(added)
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        if main:
+            signal.signal(signal.SIGINT, previous)
+        for key in added:
+            os.environ.pop(key, None)
 
 
 def _new_pool(workers: int) -> ProcessPoolExecutor:
@@ -210,7 +220,7 @@ def _run_pool(work: Work, tasks: list[Task], workers: int, retries: int,
     while pending:
         pool = first if first is not None else _new_pool(min(workers, len(pending)))
         first = None
-        with _children_ignore_sigint():
+        with _spawning_workers():
             futures: dict[Future[list[Row]], Task] = {pool.submit(work, t): t for t in pending}
         pending = []
         try:
@@ -241,7 +251,7 @@ def _run_alone(work: Work, task: Task, retries: int) -> list[Row]:
     for _ in range(retries + 1):
         pool = _new_pool(1)
         try:
-            with _children_ignore_sigint():
+            with _spawning_workers():
                 future = pool.submit(work, task)
             return future.result()
         except Exception as error:

@@ -16,7 +16,6 @@ sets every joint's *upper* limit; ``[0.0, 2.0]`` sets every joint's limits.
 
 from __future__ import annotations
 
-import copy
 import difflib
 import hashlib
 import itertools
@@ -181,7 +180,7 @@ def _number(name: str, value: Any) -> float:
 
 def apply(base: Mapping[str, Any], values: Mapping[Field, Any]) -> dict[str, Any]:
     """The problem dict ``base`` with the fields set to ``values``."""
-    data = copy.deepcopy(dict(base))
+    data = _tree_copy(base)
     for field, value in sorted(values.items(), key=lambda item: len(item[0].index)):
         table = data[field.table]
         if field.key in _PALM_KEYS:
@@ -196,6 +195,16 @@ def apply(base: Mapping[str, Any], values: Mapping[Field, Any]) -> dict[str, Any
             table[field.key] = _broadcast(field, value, table.get(field.key))
     _fit_links(data, {f.base for f in values})
     return data
+
+
+def _tree_copy(node: Any) -> Any:
+    """A copy of the dicts and lists of a problem dict, as ``copy.deepcopy`` but
+    without its bookkeeping (the leaves, numbers and strings, are immutable)."""
+    if isinstance(node, dict):
+        return {key: _tree_copy(value) for key, value in node.items()}
+    if isinstance(node, list):
+        return [_tree_copy(value) for value in node]
+    return node
 
 
 def _broadcast(field: Field, value: Any, current: Any) -> Any:

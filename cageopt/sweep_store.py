@@ -85,12 +85,13 @@ class SweepStore:
         """Finished part files, oldest first."""
         return sorted(p for p in self.path.glob(f"{_PART_PREFIX}*.parquet") if p.is_file())
 
-    def finished(self) -> dict[str, str]:
-        """Design key → status of the newest row of every design on disk."""
+    def finished(self, parts: Sequence[Path] | None = None) -> dict[str, str]:
+        """Design key → status of the newest row of every design on disk (in
+        ``parts``, default :meth:`parts`)."""
         import pyarrow.parquet as pq
 
         statuses: dict[str, str] = {}
-        for part in self.parts():
+        for part in self.parts() if parts is None else parts:
             table = pq.read_table(part, columns=["key", "status"])
             for key, status in zip(table.column("key").to_pylist(),
                                    table.column("status").to_pylist(), strict=True):
@@ -123,19 +124,28 @@ def read_sweep(path: str | os.PathLike[str]) -> Any:
     Part files may have different varied fields or θ̄ lengths (sweeps sharing a
     directory); their columns are unioned. The newest row of each key is kept.
     """
-    import pandas as pd
-    import pyarrow.parquet as pq
-
     source = Path(path)
     if not source.exists():
         raise ProblemError("sweep", f"{source}: not found")
     files = SweepStore(source).parts() if source.is_dir() else [source]
-    frames = []
-    for file in files:
-        try:
-            frames.append(pq.read_table(file).to_pandas())
-        except Exception as error:  # a foreign or damaged file: say which one
-            raise ProblemError("sweep", f"{file}: cannot read Parquet ({error})") from None
+    return newest_rows([read_part(file) for file in files])
+
+
+def read_part(file: Path) -> Any:
+    """One part file as a pandas DataFrame, or a ProblemError naming it."""
+    import pyarrow.parquet as pq
+
+    try:
+        return pq.read_table(file).to_pandas()
+    except Exception as error:  # a foreign or damaged file: say which one
+        raise ProblemError("sweep", f"{file}: cannot read Parquet ({error})") from None
+
+
+def newest_rows(frames: Sequence[Any]) -> Any:
+    """The rows of ``frames`` (oldest first) in one DataFrame, columns unioned,
+    the newest row of each key kept, sorted by design."""
+    import pandas as pd
+
     if not frames:
         return pd.DataFrame(columns=list(RESULT_COLUMNS))
     frame = pd.concat(frames, ignore_index=True)

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from cli_checks import run_exit_2
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 SPHERE = str(PROBLEMS / "paper_sphere.toml")
@@ -48,13 +49,9 @@ def write_problem(directory: Path, *, fingers: int = 4, length: str = "0.1",
 
 def assert_bad_input(result: subprocess.CompletedProcess[str], *fields: str) -> str:
     """Exit 2, nothing on stdout, one stderr line naming one of ``fields``, no traceback."""
-    assert result.returncode == 2, (result.returncode, result.stdout, result.stderr)
-    assert result.stdout == ""
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1, result.stderr
-    assert "Traceback" not in result.stderr
-    assert any(field in lines[0] for field in fields), lines[0]
-    return lines[0]
+    line = run_exit_2(result)
+    assert any(field in line for field in fields), line
+    return line
 
 
 def test_paper_sphere_json() -> None:

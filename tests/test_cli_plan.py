@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_checks import main_exit_2
 
 from cageopt.certificate import certify
 from cageopt.objects import Pose
@@ -92,11 +93,7 @@ def test_bad_input_exits_2_with_one_line(args: tuple[str, ...], field: str,
         code = main(["plan", str(SPHERE), *args])
     except SystemExit as stop:  # argparse usage errors
         code = int(stop.code or 0)
-    out, err = capsys.readouterr()
-    assert code == 2 and out == ""
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in err
-    assert field in lines[0]
+    assert field in main_exit_2(capsys, code)
 
 
 def test_optimise_honours_a_given_position() -> None:

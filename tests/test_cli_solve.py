@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from cli_checks import run_exit_2
+
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 KEYS = {"caged", "theta", "margin", "clearance", "object_pose", "conditions", "enclosure",
         "time_s", "status", "starts"}
@@ -55,15 +57,11 @@ def test_readable_report():
 def test_bad_input_is_one_line_exit_2(tmp_path):
     for args in (["--starts", "0"], ["--starts", "x"], ["--seed", "1.5"],
                  ["--solver", "snopt"]):
-        done = run(str(PROBLEMS / "paper_disk.toml"), *args)
-        assert done.returncode == 2
-        assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr
+        run_exit_2(run(str(PROBLEMS / "paper_disk.toml"), *args))
     off_axis = tmp_path / "off.toml"
     off_axis.write_text((PROBLEMS / "paper_sphere.toml").read_text().replace(
         "[start]", "position = [0.02, 0.0, 0.15]\n\n[start]"))
-    done = run(str(off_axis))
-    assert done.returncode == 2
-    assert "object.position" in done.stderr and "Traceback" not in done.stderr
+    assert "object.position" in run_exit_2(run(str(off_axis)))
 
 
 def test_solver_flag_selects_the_method():

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from cli_checks import main_exit_2, run_exit_2
 
 from cageopt.cli import main
 
@@ -24,15 +25,6 @@ SPHERE = str(PROBLEMS / "paper_sphere.toml")
 def cageopt(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "cageopt", *args], capture_output=True,
                           text=True, timeout=300, check=False)
-
-
-def one_error_line(capsys: pytest.CaptureFixture[str], code: int) -> str:
-    captured = capsys.readouterr()
-    assert code == 2, captured
-    assert captured.out == ""
-    lines = captured.err.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in captured.err, captured.err
-    return lines[0]
 
 
 @pytest.mark.parametrize(("vary", "named"), [
@@ -51,7 +43,7 @@ def one_error_line(capsys: pytest.CaptureFixture[str], code: int) -> str:
 def test_bad_vary_is_one_line_exit_2(vary: str, named: str, tmp_path: Path,
                                      capsys: pytest.CaptureFixture[str]) -> None:
     code = main(["sweep", SPHERE, "--vary", vary, "--out", str(tmp_path / "s"), "--quiet"])
-    line = one_error_line(capsys, code)
+    line = main_exit_2(capsys, code)
     assert named in line, line
     assert not list((tmp_path / "s").glob("part-*"))
 
@@ -59,9 +51,7 @@ def test_bad_vary_is_one_line_exit_2(vary: str, named: str, tmp_path: Path,
 def test_bad_vary_in_a_subprocess(tmp_path: Path) -> None:
     result = cageopt("sweep", SPHERE, "--vary", "hand.palm_side=0.2:0.1:0", "--out",
                      str(tmp_path / "s"))
-    assert result.returncode == 2 and result.stdout == ""
-    assert len(result.stderr.strip().splitlines()) == 1
-    assert "hand.palm_side" in result.stderr and "Traceback" not in result.stderr
+    assert "hand.palm_side" in run_exit_2(result)
 
 
 def test_sweep_then_plot_heatmap_and_line(tmp_path: Path,
@@ -83,11 +73,11 @@ def test_sweep_then_plot_heatmap_and_line(tmp_path: Path,
                  "--z", "clearance", "-o", str(line)]) == 0
     assert b"<svg" in line.read_bytes()[:500]
     capsys.readouterr()
-    assert one_error_line(capsys, main(["plot", str(out), "--x", "hand.palm_sid", "-o",
+    assert main_exit_2(capsys, main(["plot", str(out), "--x", "hand.palm_sid", "-o",
                                         str(heatmap)]))
-    assert one_error_line(capsys, main(["plot", str(out), "--x", "object.radius", "--z",
+    assert main_exit_2(capsys, main(["plot", str(out), "--x", "object.radius", "--z",
                                         "status", "-o", str(heatmap)]))
-    assert one_error_line(capsys, main(["plot", str(tmp_path / "none"), "--x", "a", "-o",
+    assert main_exit_2(capsys, main(["plot", str(tmp_path / "none"), "--x", "a", "-o",
                                         str(heatmap)]))
 
 
@@ -179,15 +169,15 @@ def test_sigkill_of_a_sweep_leaves_no_worker_behind(tmp_path: Path) -> None:
 
 def test_bad_scheduler_and_unsupported_shape_are_one_line_exit_2(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    line = one_error_line(capsys, main(["sweep", SPHERE, "--vary", "object.radius=0.1",
+    line = main_exit_2(capsys, main(["sweep", SPHERE, "--vary", "object.radius=0.1",
                                         "--scheduler", "garbage", "--out",
                                         str(tmp_path / "a"), "--quiet"]))
     assert "scheduler" in line
-    line = one_error_line(capsys, main(["sweep", str(PROBLEMS / "mug.toml"), "--vary",
+    line = main_exit_2(capsys, main(["sweep", str(PROBLEMS / "mug.toml"), "--vary",
                                         "hand.palm_length=0.2,0.22", "--out",
                                         str(tmp_path / "b"), "--quiet"]))
     assert "object.shape" in line
-    line = one_error_line(capsys, main(["sweep", SPHERE, "--vary", "hand.palm_side=0.12,0.14",
+    line = main_exit_2(capsys, main(["sweep", SPHERE, "--vary", "hand.palm_side=0.12,0.14",
                                         "--vary", "hand.palm_circumradius=0.09,0.1", "--out",
                                         str(tmp_path / "c"), "--quiet"]))
     assert "hand.palm_side" in line and "hand.palm_circumradius" in line
@@ -224,6 +214,40 @@ def test_plot_group_must_be_a_column(tmp_path: Path, capsys: pytest.CaptureFixtu
     pytest.importorskip("matplotlib")
     out = tmp_path / "s.parquet"
     sweep_rows([0.1, 0.12], [0.08]).to_parquet(out)
-    line = one_error_line(capsys, main(["plot", str(out), "--x", "hand.palm_side", "--group",
+    line = main_exit_2(capsys, main(["plot", str(out), "--x", "hand.palm_side", "--group",
                                         "nope", "-o", str(tmp_path / "p.png")]))
     assert "--group" in line and "nope" in line
+
+
+def test_ctrl_c_says_what_the_interrupted_sweep_kept(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import cageopt.sweep as sweep_module
+
+    real = sweep_module.sweep
+
+    def interrupted_after(chunks: int) -> Any:
+        def stopped(*args: Any, **kwargs: Any) -> Any:
+            finished: list[int] = []
+
+            def progress(done: int, total: int) -> None:
+                finished.append(done)
+                if len(finished) == chunks:
+                    raise KeyboardInterrupt
+            if chunks == 0:  # e.g. while the designs are being checked
+                raise KeyboardInterrupt
+            return real(*args, **{**kwargs, "progress": progress})
+        return stopped
+
+    out = tmp_path / "sweep"
+    command = ["sweep", SPHERE, "--vary", "object.radius=0.08:0.14:6", "--out", str(out),
+               "--executor", "serial", "--chunk-size", "2", "--starts", "1", "--quiet"]
+    monkeypatch.setattr(sweep_module, "sweep", interrupted_after(0))
+    assert main(command) == 130
+    assert capsys.readouterr().err.splitlines() == [
+        "cageopt: interrupted before any design finished; nothing was kept",
+        "cageopt: interrupted"]
+    monkeypatch.setattr(sweep_module, "sweep", interrupted_after(2))
+    assert main(command) == 130
+    assert capsys.readouterr().err.splitlines()[0] == (
+        f"cageopt: 4 finished designs are kept in {out}; rerun the same command to resume")

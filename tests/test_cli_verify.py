@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_checks import one_line_exit_2
 
 from cageopt.cli import main
 
@@ -96,14 +97,12 @@ def test_text_report(capsys: pytest.CaptureFixture[str]) -> None:
 ])
 def test_bad_input_exit_2_one_line(capsys: pytest.CaptureFixture[str], args: list[str],
                                    field: str) -> None:
-    code, _, err = run(capsys, SPHERE, *args)
-    assert code == 2
-    assert err.count("\n") == 1 and field in err
+    assert field in one_line_exit_2(*run(capsys, SPHERE, *args))
 
 
 def test_missing_problem_file_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
-    code, _, err = run(capsys, "no/such/file.toml", "--theta", "0,0,0")
-    assert code == 2 and "file not found" in err
+    assert "file not found" in one_line_exit_2(*run(capsys, "no/such/file.toml", "--theta",
+                                                     "0,0,0"))
 
 
 def test_entry_point_prints_one_json_object() -> None:

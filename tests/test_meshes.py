@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from cli_checks import run_exit_2
 
 from cageopt import meshes
 from cageopt.errors import ProblemError
@@ -117,7 +118,5 @@ def test_cli_bad_mesh_exits_2_with_one_line(tmp_path: Path, command: str) -> Non
     extra = ["--theta", "1,1,1"] if command == "check" else []
     run = subprocess.run([sys.executable, "-m", "cageopt", command, str(problem), *extra],
                          capture_output=True, text=True, timeout=120, check=False)
-    assert run.returncode == 2
-    lines = run.stderr.strip().splitlines()
-    assert len(lines) == 1 and "object.path" in lines[0] and "not watertight" in lines[0]
-    assert "Traceback" not in run.stderr
+    line = run_exit_2(run)
+    assert "object.path" in line and "not watertight" in line

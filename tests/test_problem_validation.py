@@ -479,3 +479,28 @@ def test_degenerate_sizes_and_types_are_refused(edit, field):
     with pytest.raises(ProblemError) as error:
         problem_from_dict(data)
     assert error.value.field == field
+
+
+@pytest.mark.parametrize(("lengths", "refused"), [
+    (np.array([True, True, True]), "a boolean"),
+    (np.array(["0.1", "0.1", "0.1"]), "a string"),
+    ([0.1, np.True_, 0.1], "a boolean"),
+    (np.array([0.1, True, 0.1], dtype=object), "a boolean"),
+    ([0.1, np.str_("0.1"), 0.1], "a string"),
+])
+def test_arrays_of_booleans_or_text_are_not_read_as_numbers(lengths: Any, refused: str) -> None:
+    # np.array(..., dtype=float) would read True as 1.0 and "0.1" as 0.1.
+    data = sphere_dict()
+    data["hand"]["link_lengths"] = lengths
+    with pytest.raises(ProblemError) as raised:
+        problem_from_dict(data)
+    assert raised.value.field == "hand.link_lengths" and refused in str(raised.value)
+
+
+def test_numeric_arrays_and_integer_lists_are_numbers() -> None:
+    data = sphere_dict()
+    data["hand"]["link_lengths"] = np.array([0.1, 0.1, 0.1], dtype=np.float32)
+    data["start"]["theta"] = [0, 1, 0]
+    problem = problem_from_dict(data)
+    assert problem.hand.link_lengths.tolist() == pytest.approx([0.1, 0.1, 0.1])
+    assert problem.start_theta.tolist() == [0.0, 1.0, 0.0]

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from cli_checks import run_exit_2
 from PIL import Image
 
 from cageopt.problem import load_problem
@@ -91,7 +92,7 @@ def test_ring_scene_has_every_part() -> None:
 ])
 def test_render_bad_input_exits_2(tmp_path: Path, args: list[str], needle: str) -> None:
     args = [str(PROBLEMS / "paper_sphere.toml") if a == "{bad}" else a for a in args]
-    assert needle in bad_run(cageopt("render", *args, "-o", str(tmp_path / "x.png")))
+    assert needle in run_exit_2(cageopt("render", *args, "-o", str(tmp_path / "x.png")))
 
 
 def test_render_json_without_problem_asks_for_one(tmp_path: Path) -> None:
@@ -114,13 +115,6 @@ def sphere_result(tmp_path: Path, **changes: object) -> Path:
     return path
 
 
-def bad_run(run: subprocess.CompletedProcess[str]) -> str:
-    assert run.returncode == 2, run.stderr
-    assert "Traceback" not in run.stderr
-    assert len(run.stderr.strip().splitlines()) == 1, run.stderr
-    return run.stderr
-
-
 @pytest.mark.parametrize(("changes", "needle"), [
     ({"theta": [1.0, 1.0]}, "theta: expected shape 3"),
     ({"theta": [1.0, "a", 1.0]}, "theta: expected numbers"),
@@ -137,7 +131,7 @@ def test_render_bad_result_json_exits_2(tmp_path: Path, changes: dict[str, objec
                                         needle: str) -> None:
     run = cageopt("render", str(sphere_result(tmp_path, **changes)),
                   "-o", str(tmp_path / "x.png"))
-    assert needle in bad_run(run)
+    assert needle in run_exit_2(run)
     assert not (tmp_path / "x.png").exists()
 
 
@@ -152,7 +146,7 @@ def test_render_bad_output_names_exit_2_before_any_work(tmp_path: Path, flags: l
     # The source does not even exist: the output names are checked first.
     args = [str(tmp_path / f) if not f.startswith("-") else f for f in flags]
     run = cageopt("render", str(tmp_path / "nowhere.json"), *args)
-    message = bad_run(run)
+    message = run_exit_2(run)
     assert needle in message and "expected a file ending in" in message
     assert list(tmp_path.iterdir()) == []
 

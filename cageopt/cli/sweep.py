@@ -11,12 +11,14 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from cageopt.cli import _common
 from cageopt.errors import ProblemError
+from cageopt.sweep_store import SweepStore
 
 
 def add_parser(commands: Any) -> None:
@@ -101,8 +103,7 @@ def run(args: argparse.Namespace) -> int:
                       solver=args.solver, chunk_size=args.chunk_size,
                       progress=False if args.quiet else "auto")
     except KeyboardInterrupt:
-        print(f"cageopt: finished designs are kept in {args.out}; rerun the same command "
-              "to resume", file=sys.stderr)
+        print(f"cageopt: {_kept(args.out)}", file=sys.stderr)
         raise
     counts = frame["status"].value_counts().to_dict()
     summary = {"designs": len(frame), "caged": int(frame["caged"].sum()),
@@ -121,3 +122,13 @@ def run(args: argparse.Namespace) -> int:
               f"({summary['computed']} computed, {summary['reused']} reused, "
               f"{summary['time_s']:.1f} s) -> {args.out}")
     return 1 if summary["errors"] else 0
+
+
+def _kept(out: str) -> str:
+    """What an interrupted sweep leaves in ``out``, for the user."""
+    path = Path(out)
+    kept = len(SweepStore(path).finished()) if path.is_dir() else 0
+    if kept == 0:
+        return "interrupted before any design finished; nothing was kept"
+    designs = "1 finished design is" if kept == 1 else f"{kept} finished designs are"
+    return f"{designs} kept in {out}; rerun the same command to resume"

@@ -1,0 +1,169 @@
+"""1 → 2 worker scaling of a sweep, against the machine's own scaling on the same work.
+
+A sweep cannot scale better than the machine: on a shared 2-vCPU VM two busy
+processes do not get twice the work done of one (the neighbours' load, shared
+caches, the hypervisor). So every round measures, side by side:
+
+* **ideal** — the sweep's own chunks (same designs, same cut, same
+  :func:`cageopt.sweep.solve_chunk`) solved by 1, then 2, plain processes that
+  pull chunk numbers from a shared queue: the pool's dynamic balancing with no
+  sweep machinery at all. Timed after the processes have booted and built
+  their program (a barrier starts the clock), the slower process's time;
+* **sweep** — ``sweep(..., executor="process", workers=1)`` and ``workers=2``,
+  end to end (worker start-up and the design checks included) and in the
+  steady state (first finished chunk to last).
+
+and reports, per round and as the median over rounds, the 2/1 ratios and the
+sweep's share of the ideal (sweep ratio / ideal ratio; 1.0 = the sweep loses
+nothing to its machinery). The order of the four measurements alternates
+between rounds, so a drifting load favours none.
+
+Usage: ``python benchmarks/sweep_scaling.py [--size 48] [--rounds 5]``.
+Writes ``benchmarks/results/sweep_scaling.json`` and ``.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import os
+import platform
+import statistics
+import time
+from typing import Any
+
+from sweep_throughput import PROBLEM, RESULTS, grid, run
+
+from cageopt.problem import load_problem
+from cageopt.sweep import _solvable, _tasks
+from cageopt.sweep_executors import WORKER_ENVIRONMENT
+from cageopt.sweep_grid import expand, neighbour_order
+
+#: ``sweep()``'s defaults, which the ideal's chunks must share.
+SETTINGS = {"starts": 8, "warm_starts": 0, "seed": 0, "polish": True, "solver": "auto"}
+CHUNK_SIZE, RETRIES = 32, 2
+
+
+def sweep_tasks(size: int) -> list[dict[str, Any]]:
+    """The chunks ``sweep(PROBLEM, grid(size))`` solves, cut as it cuts them."""
+    designs = expand(load_problem(PROBLEM), grid(size), SETTINGS, check=_solvable)
+    return _tasks(neighbour_order(designs), SETTINGS, CHUNK_SIZE, RETRIES)
+
+
+def _ideal_worker(tasks: list[dict[str, Any]], queue: Any, barrier: Any, times: Any) -> None:
+    from cageopt.sweep import solve_chunk
+    from cageopt.synthesis import synthesize
+
+    synthesize(load_problem(PROBLEM), starts=1)  # import and build before the clock
+    barrier.wait()
+    started = time.perf_counter()
+    while (index := queue.get()) is not None:
+        solve_chunk(tasks[index])
+    times.put(time.perf_counter() - started)
+
+
+def ideal(tasks: list[dict[str, Any]], processes: int) -> float:
+    """Seconds for ``processes`` plain processes to solve ``tasks`` (after boot)."""
+    context = multiprocessing.get_context("spawn")
+    queue, times = context.Queue(), context.Queue()
+    for index in range(len(tasks)):
+        queue.put(index)
+    for _ in range(processes):
+        queue.put(None)
+    barrier = context.Barrier(processes)
+    saved = dict(os.environ)
+    os.environ.update({k: v for k, v in WORKER_ENVIRONMENT.items() if k not in os.environ})
+    try:  # the same environment as the sweep's pool workers
+        workers = [context.Process(target=_ideal_worker, args=(tasks, queue, barrier, times))
+                   for _ in range(processes)]
+        for worker in workers:
+            worker.start()
+    finally:
+        os.environ.clear()
+        os.environ.update(saved)
+    elapsed = max(times.get() for _ in workers)
+    for worker in workers:
+        worker.join()
+    return elapsed
+
+
+def one_round(tasks: list[dict[str, Any]], size: int, reverse: bool) -> dict[str, Any]:
+    steps = [("ideal", 1), ("ideal", 2), ("sweep", 1), ("sweep", 2)]
+    measured: dict[str, Any] = {"load_before": os.getloadavg()[0]}
+    for kind, workers in reversed(steps) if reverse else steps:
+        if kind == "ideal":
+            measured[f"ideal_{workers}_s"] = ideal(tasks, workers)
+        else:
+            result = run("process", workers, size)
+            measured[f"sweep_{workers}_s"] = result["wall_s"]
+            measured[f"sweep_{workers}_steady_per_s"] = result["steady_designs_per_s"]
+    measured["ideal_2_over_1"] = measured["ideal_1_s"] / measured["ideal_2_s"]
+    measured["sweep_2_over_1"] = measured["sweep_1_s"] / measured["sweep_2_s"]
+    measured["sweep_2_over_1_steady"] = (measured["sweep_2_steady_per_s"]
+                                         / measured["sweep_1_steady_per_s"])
+    measured["sweep_share_of_ideal"] = measured["sweep_2_over_1"] / measured["ideal_2_over_1"]
+    measured["steady_share_of_ideal"] = (measured["sweep_2_over_1_steady"]
+                                         / measured["ideal_2_over_1"])
+    return measured
+
+
+RATIOS = ("ideal_2_over_1", "sweep_2_over_1", "sweep_2_over_1_steady", "sweep_share_of_ideal",
+          "steady_share_of_ideal")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", type=int, default=48, help="grid points per field")
+    parser.add_argument("--rounds", type=int, default=5)
+    args = parser.parse_args()
+    tasks = sweep_tasks(args.size)
+    designs = sum(len(t["designs"]) for t in tasks)
+    rounds = []
+    for k in range(args.rounds):
+        measured = one_round(tasks, args.size, reverse=k % 2 == 1)
+        rounds.append(measured)
+        print(f"[{k + 1}/{args.rounds}] ideal {measured['ideal_1_s']:.2f} → "
+              f"{measured['ideal_2_s']:.2f} s ({measured['ideal_2_over_1']:.2f}×); sweep "
+              f"{measured['sweep_1_s']:.2f} → {measured['sweep_2_s']:.2f} s "
+              f"({measured['sweep_2_over_1']:.2f}×, steady "
+              f"{measured['sweep_2_over_1_steady']:.2f}×); share of ideal "
+              f"{measured['sweep_share_of_ideal']:.2f} (steady "
+              f"{measured['steady_share_of_ideal']:.2f}); load {measured['load_before']:.1f}",
+              flush=True)
+    medians = {name: statistics.median(r[name] for r in rounds) for name in RATIOS}
+    print("medians: " + ", ".join(f"{k} {v:.2f}" for k, v in medians.items()))
+    payload = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
+               "grid": {k: [float(v[0]), float(v[-1]), len(v)] for k, v in grid(args.size).items()},
+               "designs": designs, "chunks": len(tasks), "rounds": rounds, "medians": medians}
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "sweep_scaling.json").write_text(json.dumps(payload, indent=2) + "\n")
+    (RESULTS / "sweep_scaling.md").write_text(markdown(payload))
+    print(f"wrote {RESULTS / 'sweep_scaling.json'} and .md")
+
+
+def markdown(payload: dict[str, Any]) -> str:
+    lines = ["# Sweep scaling, 1 → 2 workers, against the machine's own (paper sphere problem)",
+             "", f"{payload['designs']} designs in {payload['chunks']} chunks, grid "
+             f"{payload['grid']} ([lo, hi, count]); machine: {payload['machine']['cpus']} vCPUs, "
+             "shared. *Ideal*: the same chunks solved by plain processes pulling from a "
+             "queue, timed after boot. *Sweep*: `sweep(executor=\"process\")`, end to end "
+             "and steady state. Share of ideal = sweep ratio / ideal ratio.", "",
+             "| round | load | ideal 1 → 2 [s] | ideal 2/1 | sweep 1 → 2 [s] | sweep 2/1 | "
+             "steady 2/1 | share of ideal | steady share |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for k, r in enumerate(payload["rounds"], 1):
+        lines.append(f"| {k} | {r['load_before']:.1f} | {r['ideal_1_s']:.2f} → "
+                     f"{r['ideal_2_s']:.2f} | {r['ideal_2_over_1']:.2f} | {r['sweep_1_s']:.2f} → "
+                     f"{r['sweep_2_s']:.2f} | {r['sweep_2_over_1']:.2f} | "
+                     f"{r['sweep_2_over_1_steady']:.2f} | {r['sweep_share_of_ideal']:.2f} | "
+                     f"{r['steady_share_of_ideal']:.2f} |")
+    m = payload["medians"]
+    lines.append(f"| **median** | | | **{m['ideal_2_over_1']:.2f}** | | "
+                 f"**{m['sweep_2_over_1']:.2f}** | **{m['sweep_2_over_1_steady']:.2f}** | "
+                 f"**{m['sweep_share_of_ideal']:.2f}** | **{m['steady_share_of_ideal']:.2f}** |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    main()

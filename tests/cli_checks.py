@@ -1,0 +1,29 @@
+"""The CLI's contract for bad input, checked alike by every CLI test: exit code 2,
+nothing on stdout, one line on stderr, no traceback."""
+
+from __future__ import annotations
+
+import subprocess
+from typing import Any
+
+
+def one_line_exit_2(code: int | None, out: str, err: str) -> str:
+    """The one stderr line of a run that must have refused its input."""
+    assert code == 2, (code, out, err)
+    assert out == "", out
+    assert "Traceback" not in err, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+def run_exit_2(result: subprocess.CompletedProcess[str]) -> str:
+    """:func:`one_line_exit_2` of a finished ``python -m cageopt`` subprocess."""
+    return one_line_exit_2(result.returncode, result.stdout, result.stderr)
+
+
+def main_exit_2(capsys: Any, code: int) -> str:
+    """:func:`one_line_exit_2` of an in-process ``cageopt.cli.main`` call
+    (``capsys``: pytest's fixture, holding what the call printed)."""
+    out, err = capsys.readouterr()
+    return one_line_exit_2(code, out, err)
