@@ -2,10 +2,11 @@
 
 For each random design (sphere, disk and ring in turn; 2–4 links, 3–5 fingers
 for sphere and disk, random link lengths, palm, finger radius, object size and
-joint limits) both methods run ``synthesize`` with the same 8 starts, one
-after the other, so that both see the same machine load. Printed and written:
-status agreement, margins where both cage, how often the default fell back to
-IPOPT, and the median synthesis time of each with their ratio.
+joint limits) the default, IPOPT alone and SQP alone (the default without
+its fallback) run ``synthesize`` with the same 8 starts, one after the
+other, so that all see the same machine load. Printed and written: status
+agreement, margins where both cage, how often the default fell back to IPOPT,
+which cages SQP alone would miss, and the median synthesis time of each.
 
 Usage: ``python benchmarks/solver_comparison.py [--designs 90] [--seed 1]``.
 Writes ``benchmarks/results/solver_comparison.json`` and ``.md``.
@@ -69,7 +70,7 @@ def main() -> None:
             print(f"{index:3d} {shape}: skipped ({error})")
             continue
         row: dict[str, Any] = {"design": index, "shape": shape}
-        for solver in ("auto", "ipopt"):
+        for solver in ("auto", "ipopt", "sqp"):
             started = time.perf_counter()
             result = synthesize(problem, solver=solver)
             row[solver] = {"status": result.status.value, "margin": result.margin,
@@ -77,15 +78,18 @@ def main() -> None:
                            "solvers": sorted({s.solver for s in result.starts})}
         row["fell_back"] = "ipopt" in row["auto"]["solvers"]
         rows.append(row)
-        a, b = row["auto"], row["ipopt"]
+        a, b, c = row["auto"], row["ipopt"], row["sqp"]
         print(f"{index:3d} {shape:6s} default {a['status']:13s} {a['margin']:.6f} "
               f"{1e3 * a['time_s']:6.1f} ms | ipopt {b['status']:13s} {b['margin']:.6f} "
-              f"{1e3 * b['time_s']:6.1f} ms{'  (fell back)' if row['fell_back'] else ''}",
-              flush=True)
+              f"{1e3 * b['time_s']:6.1f} ms | sqp {c['status']:13s} {1e3 * c['time_s']:6.1f} ms"
+              f"{'  (fell back)' if row['fell_back'] else ''}", flush=True)
     both = [r for r in rows if r["auto"]["status"] == r["ipopt"]["status"] == "caged"]
     gaps = [r["auto"]["margin"] - r["ipopt"]["margin"] for r in both]
     auto_t = [r["auto"]["time_s"] for r in rows]
     ipopt_t = [r["ipopt"]["time_s"] for r in rows]
+    sqp_t = [r["sqp"]["time_s"] for r in rows]
+    caged = {m: {r["design"] for r in rows if r[m]["status"] == "caged"}
+             for m in ("auto", "ipopt", "sqp")}
     summary = {
         "designs": len(rows),
         "status_agree": sum(r["auto"]["status"] == r["ipopt"]["status"] for r in rows),
@@ -100,6 +104,11 @@ def main() -> None:
         "largest_relative_gap": max((abs(r["auto"]["margin"] - r["ipopt"]["margin"])
                                      / r["ipopt"]["margin"] for r in both), default=0.0),
         "fell_back": sum(r["fell_back"] for r in rows),
+        # SQP alone, i.e. the default without its IPOPT fallback:
+        "sqp_status_agree_with_ipopt": sum(r["sqp"]["status"] == r["ipopt"]["status"]
+                                           for r in rows),
+        "sqp_misses_cages_of": {m: sorted(caged[m] - caged["sqp"]) for m in ("auto", "ipopt")},
+        "median_sqp_ms": 1e3 * statistics.median(sqp_t),
         "median_default_ms": 1e3 * statistics.median(auto_t),
         "median_ipopt_ms": 1e3 * statistics.median(ipopt_t),
         "median_ratio_ipopt_over_default": statistics.median(
@@ -112,7 +121,7 @@ def main() -> None:
     (RESULTS / "solver_comparison.json").write_text(
         json.dumps({"summary": summary, "rows": rows}, indent=2) + "\n")
     s = summary
-    lines = ["# Default solver (SQP, IPOPT fallback) vs IPOPT alone", "",
+    lines = ["# Default solver (SQP, IPOPT fallback) vs IPOPT alone, and SQP alone", "",
              f"{s['designs']} random designs (seed {args.seed}); machine: {s['machine']}.", "",
              "| measure | value |", "|---|---|",
              f"| same status | {s['status_agree']} / {s['designs']} |",
@@ -124,7 +133,13 @@ def main() -> None:
              f"| median synthesis: default, IPOPT | {s['median_default_ms']:.1f} ms, "
              f"{s['median_ipopt_ms']:.1f} ms |",
              f"| median per-design ratio IPOPT / default | "
-             f"{s['median_ratio_ipopt_over_default']:.2f} |", "",
+             f"{s['median_ratio_ipopt_over_default']:.2f} |",
+             f"| SQP alone (no fallback): same status as IPOPT | "
+             f"{s['sqp_status_agree_with_ipopt']} / {s['designs']} |",
+             f"| SQP alone misses a cage of the default / of IPOPT | "
+             f"{len(s['sqp_misses_cages_of']['auto'])} / "
+             f"{len(s['sqp_misses_cages_of']['ipopt'])} |",
+             f"| median synthesis: SQP alone | {s['median_sqp_ms']:.1f} ms |", "",
              "Designs whose status differs:", ""]
     lines += [f"- design {d['design']} ({d['shape']}): default {d['default'][0]} "
               f"({d['default'][1]:.4g} m), IPOPT {d['ipopt'][0]} ({d['ipopt'][1]:.4g} m)"

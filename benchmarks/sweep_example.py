@@ -81,6 +81,15 @@ def main() -> None:
         frame = sweep(PROBLEM, {"hand.palm_side": PALM, "object.radius": RADIUS}, out=out,
                       workers=args.workers)
         wall = time.perf_counter() - started
+    # The same grid with SQP alone (no IPOPT fallback), right after: the cost
+    # of the default's fallback on a grid with many designs without a cage.
+    started = time.perf_counter()
+    fast = sweep(PROBLEM, {"hand.palm_side": PALM, "object.radius": RADIUS},
+                 workers=args.workers, solver="sqp")
+    sqp = {"wall_s": time.perf_counter() - started,
+           "same_status": int((fast["status"] == frame["status"]).sum()),
+           "largest_margin_gap_m": float((fast["margin"] - frame["margin"]).abs().max())}
+    sqp["default_over_sqp_time"] = wall / sqp["wall_s"]
     edge = boundary(frame)
     figure = plot_sweep(frame, "hand.palm_side", "object.radius", "margin", boundary=True,
                         title="Paper hand (N = 4, links 0.1 m): caging margin")
@@ -95,7 +104,7 @@ def main() -> None:
     payload = {"grid": {"hand.palm_side": [float(PALM[0]), float(PALM[-1]), len(PALM)],
                         "object.radius": [float(RADIUS[0]), float(RADIUS[-1]), len(RADIUS)]},
                "designs": len(frame), "status": counts, "wall_s": wall,
-               "designs_per_s": len(frame) / wall, "boundary": edge,
+               "designs_per_s": len(frame) / wall, "sqp_alone": sqp, "boundary": edge,
                "boundary_respects_eq12": all(e["smallest_caged_radius"] is None
                                              or e["smallest_caged_radius"] >= e["eq12_bound"]
                                              - 1e-9 for e in edge)}
@@ -104,6 +113,10 @@ def main() -> None:
              f"{len(frame)} designs ({counts}), {wall:.0f} s "
              f"({len(frame) / wall:.1f} designs/s). Radii in steps of "
              f"{(RADIUS[1] - RADIUS[0]) * 1e3:.0f} mm.", "",
+             f"The same grid with `solver=\"sqp\"` (no IPOPT fallback), right after: "
+             f"{sqp['wall_s']:.1f} s ({sqp['default_over_sqp_time']:.1f}× faster), same "
+             f"status for {sqp['same_status']} of {len(frame)} designs, margins within "
+             f"{sqp['largest_margin_gap_m']:.1e} m.", "",
              "| palm side [m] | smallest caged r [m] | largest no-cage r below [m] | "
              "threshold r − m [m] | side/2 (eq. 12) [m] | largest caged r [m] | "
              "all caged between |", "|---|---|---|---|---|---|---|"]
