@@ -43,7 +43,15 @@ from cageopt._validate import integer
 from cageopt.errors import CageoptError, ProblemError, one_line
 from cageopt.formulation import formulate
 from cageopt.problem import Problem, load_problem, problem_from_dict
-from cageopt.sweep_executors import ERROR, Row, Task, error_row, make_runner
+from cageopt.sweep_executors import (
+    ERROR,
+    MAIN_GUARD,
+    Row,
+    Task,
+    error_row,
+    importing_main_in_worker,
+    make_runner,
+)
 from cageopt.sweep_grid import Design, expand, neighbour_order
 from cageopt.sweep_store import SweepStore, newest_rows, read_part, rows_table
 from cageopt.synthesis import SOLVERS, Status, SynthesisResult, synthesize
@@ -102,6 +110,8 @@ def sweep(
         ``time_s`` [s] and bookkeeping. ``attrs["computed"]`` counts the designs
         solved by this call, ``attrs["reused"]`` those read back from ``out``.
     """
+    if importing_main_in_worker():  # the worker exits; the sweep says why (MAIN_GUARD)
+        raise SystemExit(f"cageopt: this worker process cannot start: {MAIN_GUARD}")
     if not isinstance(problem, Problem):
         problem = load_problem(Path(problem))
     for name, value, low in (("starts", starts, 1), ("warm_starts", warm_starts, 0),

@@ -2,14 +2,17 @@
 
 :func:`make_runner` turns the ``executor`` argument of :func:`cageopt.sweep`
 into a :class:`Runner`. ``start`` begins the start-up — a local pool's workers
-boot and import cageopt while the sweep expands and checks its designs (about
-0.5 s each way on a 2-core machine, so overlapping them matters for small
-sweeps) — ``run`` yields ``(task, rows)`` as chunks finish and ``close`` stops
+boot and import cageopt (about 0.5 s) while the sweep expands and checks its
+designs (about 0.35 s for 2,304 designs on a 2-core machine), so overlapping
+them matters for small sweeps — ``run`` yields ``(task, rows)`` as chunks finish and ``close`` stops
 whatever is still running.
 
 Failures: a pool worker that dies breaks the pool and every chunk in flight
 with it; those chunks are rerun one at a time in a pool of their own, so only
-the chunk that kills its worker ends up as error rows. Dask reruns a chunk
+the chunk that kills its worker ends up as error rows — but workers that die
+or fail while booting stop the sweep with one :class:`ProblemError` (most
+often a script calling ``sweep()`` without a ``__main__`` guard, which each
+spawned worker would run again: :data:`MAIN_GUARD`). Dask reruns a chunk
 whose worker died and retries one that raised. Pool workers ignore Ctrl-C
 (the sweep stops the pool) and exit as soon as the sweep process is gone.
 """
@@ -44,6 +47,10 @@ ERROR = "error"  #: ``status`` of a design whose solve failed after its retries
 WORKER_ENVIRONMENT = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
                       "MKL_NUM_THREADS": "1"}
 
+#: Why a spawned worker cannot start when the sweep runs from a script's top level.
+MAIN_GUARD = ("a script that calls sweep() must call it under `if __name__ == \"__main__\":` "
+              "(the pool's workers are spawned, and each imports the script)")
+
 Task = dict[str, Any]
 Row = dict[str, Any]
 Work = Callable[[Task], list[Row]]  #: solves one chunk (a module-level function)
@@ -73,14 +80,26 @@ class PoolRunner(Runner):
         super().__init__(work)
         self.workers, self.retries = workers, retries
         self._pool: ProcessPoolExecutor | None = None
+        self._booted: list[Future[Any]] = []
 
     def start(self) -> None:
         self._pool = _new_pool(self.workers)
-        with _spawning_workers():
-            for _ in range(self.workers):  # one submit per process: each boots now
-                self._pool.submit(importlib.import_module, self.work.__module__)
+        with _spawning_workers():  # one submit per process: each boots now
+            self._booted = [self._pool.submit(_boot, self.work.__module__)
+                            for _ in range(self.workers)]
 
     def run(self, tasks: list[Task]) -> Results:
+        # Workers that die while booting would otherwise fail every chunk, one
+        # pool at a time, into a table of error rows.
+        for future in self._booted:
+            try:
+                future.result()
+            except BrokenProcessPool as error:
+                raise ProblemError("executor", f"the pool's workers died while starting "
+                                   f"({one_line(str(error))}); {MAIN_GUARD}") from None
+            except Exception as error:
+                raise ProblemError("executor", "the pool's workers cannot start: "
+                                   f"{one_line(f'{type(error).__name__}: {error}')}") from None
         return _run_pool(self.work, tasks, self.workers, self.retries, self._pool)
 
     def close(self) -> None:
@@ -102,6 +121,13 @@ class DaskRunner(Runner):
         if self.client is not None:
             return _run_dask(self.work, tasks, self.client, self.retries)
         return _run_dask_owned(self.work, tasks, self.address, self.workers, self.retries)
+
+
+def importing_main_in_worker() -> bool:
+    """Whether this process is a spawned worker still importing the main module:
+    a script that calls ``sweep()`` at its top level calls it again there
+    (multiprocessing's own check for this case, ``_check_not_importing_main``)."""
+    return bool(getattr(multiprocessing.current_process(), "_inheriting", False))
 
 
 def make_runner(executor: Any, workers: int | None, retries: int, work: Work) -> Runner:
@@ -147,6 +173,11 @@ def _init_worker(sweep_pid: int) -> None:
     parent = os.getppid()
     threading.Thread(target=_watch_sweep, args=(sweep_pid, parent), daemon=True,
                      name="cageopt-sweep-watch").start()
+
+
+def _boot(module: str) -> None:
+    """A pool worker's first task: import the module of the work."""
+    importlib.import_module(module)
 
 
 def _watch_sweep(sweep_pid: int, parent: int) -> None:

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -10,9 +13,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import cageopt.sweep_executors as sweep_executors
+from cageopt.errors import ProblemError
 from cageopt.sweep import TAIL_CHUNK, _tasks
 from cageopt.sweep_executors import PoolRunner
 from cageopt.sweep_grid import Design
+
+SPHERE = Path(__file__).resolve().parent.parent / "problems" / "paper_sphere.toml"
 
 
 def fake_designs(structures: list[int]) -> list[Design]:
@@ -84,3 +90,44 @@ def test_pool_workers_run_one_blas_thread_and_leave_the_parent_as_it_was(
     assert "OPENBLAS_NUM_THREADS" not in os.environ and "MKL_NUM_THREADS" not in os.environ
     assert os.environ["OMP_NUM_THREADS"] == "3"
     assert sweep_executors.WORKER_ENVIRONMENT["OPENBLAS_NUM_THREADS"] == "1"
+
+
+def test_a_script_without_a_main_guard_gets_one_clear_error(tmp_path: Path) -> None:
+    # Spawned workers import the calling script; at its top level it calls
+    # sweep() again. Before, every chunk then failed, pool after pool, into
+    # error rows and pages of worker tracebacks.
+    script = tmp_path / "unguarded.py"
+    script.write_text(
+        "from cageopt.sweep import sweep\n"
+        f"frame = sweep({str(SPHERE)!r}, {{'object.radius': [0.09, 0.1]}}, "
+        "executor='process', workers=2, starts=1, progress=False)\n"
+        "print('rows', len(frame))\n")
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=300, check=False)
+    assert done.returncode != 0 and "rows" not in done.stdout
+    assert done.stderr.count("Traceback") == 1  # the script's own, not the workers'
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith("cageopt.errors.ProblemError: executor:")
+    assert 'if __name__ == "__main__":' in last
+
+
+def test_workers_that_cannot_import_the_work_are_one_error(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    module = tmp_path / "work_only_here.py"
+    module.write_text("import multiprocessing\n"
+                      "if multiprocessing.parent_process() is not None:\n"
+                      "    raise ImportError('not importable in a worker')\n"
+                      "def work(task):\n"
+                      "    return []\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import work_only_here
+
+    runner = PoolRunner(work_only_here.work, workers=1, retries=0)
+    runner.start()
+    try:
+        with pytest.raises(ProblemError) as raised:
+            runner.run([{"designs": []}])
+    finally:
+        runner.close()
+    assert raised.value.field == "executor"
+    assert "ImportError: not importable in a worker" in str(raised.value)
