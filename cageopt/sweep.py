@@ -52,7 +52,7 @@ from cageopt.sweep_executors import (
     importing_main_in_worker,
     make_runner,
 )
-from cageopt.sweep_grid import Design, expand, neighbour_order
+from cageopt.sweep_grid import Design, design_count, expand, neighbour_order
 from cageopt.sweep_store import SweepStore, newest_rows, read_part, rows_table
 from cageopt.synthesis import SOLVERS, Status, SynthesisResult, synthesize
 
@@ -123,7 +123,8 @@ def sweep(
         raise ProblemError("solver", f"must be one of {', '.join(SOLVERS)}, got {solver!r}")
     settings = {"starts": starts, "warm_starts": warm_starts, "seed": seed, "polish": polish,
                 "solver": solver}
-    runner = make_runner(executor, workers, retries, solve_chunk)  # checks the executor
+    runner = make_runner(executor, workers, retries, solve_chunk,  # checks the executor
+                         at_most=design_count(grid, samples))
     runner.start()  # a local pool's workers boot while the designs are prepared
     try:
         # Every design must be one the optimiser handles (formulate raises

@@ -130,15 +130,22 @@ def importing_main_in_worker() -> bool:
     return bool(getattr(multiprocessing.current_process(), "_inheriting", False))
 
 
-def make_runner(executor: Any, workers: int | None, retries: int, work: Work) -> Runner:
-    """The :class:`Runner` of ``executor`` (see :func:`cageopt.sweep`); starts nothing."""
+def make_runner(executor: Any, workers: int | None, retries: int, work: Work,
+                at_most: int | None = None) -> Runner:
+    """The :class:`Runner` of ``executor`` (see :func:`cageopt.sweep`); starts
+    nothing. A local pool or cluster gets ``workers`` (default: every core)
+    processes, but no more than ``at_most`` (the sweep's designs, when known):
+    a worker with nothing to do still costs its boot."""
+    local = workers or os.cpu_count() or 1
+    if at_most is not None:
+        local = max(1, min(local, at_most))
     if executor == "serial":
         return Runner(work)
     if executor == "process":
-        return PoolRunner(work, workers or os.cpu_count() or 1, retries)
+        return PoolRunner(work, local, retries)
     if isinstance(executor, str) and (executor == "dask" or executor.startswith("dask://")):
         address = executor[len("dask://"):] if executor != "dask" else None
-        return DaskRunner(work, retries, address=address, workers=workers)
+        return DaskRunner(work, retries, address=address, workers=local)
     if hasattr(executor, "submit") and hasattr(executor, "scheduler_info"):
         return DaskRunner(work, retries, client=executor)
     raise ProblemError("executor", f"expected 'serial', 'process', 'dask', 'dask://ADDRESS' "

@@ -236,6 +236,22 @@ def design_key(problem: Mapping[str, Any], settings: Mapping[str, Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def design_count(grid: Mapping[str, Any], samples: int | None) -> int | None:
+    """How many designs ``grid`` (and ``samples``) make at most, before any check
+    (None when that cannot be told yet; :func:`expand` then says what is wrong)."""
+    if samples is not None:
+        return samples if isinstance(samples, int) and samples >= 1 else None
+    count = 1
+    for values in grid.values():
+        if isinstance(values, int | float | np.number):
+            continue  # one value
+        try:
+            count *= len(values)
+        except TypeError:
+            return None
+    return count if count >= 1 else None
+
+
 def expand(problem: Problem, grid: Mapping[str, Any], settings: Mapping[str, Any], *,
            samples: int | None = None, seed: int = 0,
            check: Callable[[Problem], None] | None = None) -> list[Design]:

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -131,3 +132,33 @@ def test_workers_that_cannot_import_the_work_are_one_error(
         runner.close()
     assert raised.value.field == "executor"
     assert "ImportError: not importable in a worker" in str(raised.value)
+
+
+def test_a_pool_never_boots_more_workers_than_the_sweep_has_designs(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from cageopt.sweep import sweep
+
+    sizes: list[int] = []
+    real = sweep_executors._new_pool
+
+    def recording(workers: int) -> Any:
+        sizes.append(workers)
+        return real(workers)
+
+    monkeypatch.setattr(sweep_executors, "_new_pool", recording)
+    frame = sweep(SPHERE, {"object.radius": [0.1]}, executor="process", workers=2, starts=1,
+                  progress=False)
+    assert len(frame) == 1 and sizes == [1]
+    sizes.clear()
+    sweep(SPHERE, {"object.radius": [0.1, 0.11, 0.12]}, executor="process", workers=2,
+          starts=1, progress=False)
+    assert sizes == [2]
+
+
+def test_design_count_is_the_grid_product_or_the_samples() -> None:
+    from cageopt.sweep_grid import design_count
+
+    assert design_count({"a": [1, 2, 3], "b": np.linspace(0, 1, 4), "c": 0.5}, None) == 12
+    assert design_count({"a": [1, 2, 3]}, 5) == 5
+    assert design_count({"a": []}, None) is None  # expand names the empty field
+    assert design_count({"a": object()}, None) is None
