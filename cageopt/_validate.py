@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from cageopt.errors import ProblemError
+from cageopt.errors import ProblemError, one_line
 
 FloatArray = NDArray[np.float64]
 
@@ -25,7 +25,7 @@ def frozen_array(field: str, value: Any, shape: tuple[int | None, ...]) -> Float
     try:
         array = np.array(value, dtype=np.float64)
     except (TypeError, ValueError):
-        raise ProblemError(field, f"expected numbers, got {value!r}") from None
+        raise ProblemError(field, f"expected numbers, got {one_line(repr(value))}") from None
     # np.array would silently read True as 1.0 and "0.1" as 0.1.
     refused = _not_a_number(value)
     if refused is not None:
@@ -51,13 +51,16 @@ def _not_a_number(value: Any) -> str | None:
         return "a boolean"
     if isinstance(value, str | bytes | np.str_ | np.bytes_):
         return "a string"
-    if isinstance(value, np.ndarray):
-        kind = value.dtype.kind
+    if isinstance(value, np.ndarray) or hasattr(value, "__array__"):  # pandas, xarray …
+        array = np.asarray(value)
+        kind = array.dtype.kind
         if kind == "b":
             return "a boolean"
         if kind in "SU":
             return "a string"
-        value = value.tolist() if kind == "O" else ()
+        if kind in "mM":
+            return "a date or duration"
+        value = array.tolist() if kind == "O" else ()
     if isinstance(value, list | tuple):
         for item in value:
             if type(item) is float or type(item) is int:

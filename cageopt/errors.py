@@ -1,7 +1,8 @@
 """Exception taxonomy: one base class, a few subclasses.
 
 Non-convergence of a solver is *not* an exception (it is a status of the
-result); exceptions are for input that cannot be used and for misuse.
+result); exceptions are for input that cannot be used and for misuse. Ctrl-C
+during a sweep is a :class:`SweepInterrupted`, a ``KeyboardInterrupt``.
 """
 
 from __future__ import annotations
@@ -38,6 +39,20 @@ class ProblemError(CageoptError, ValueError):
     def in_file(self, source: str) -> ProblemError:
         """The same error, attributed to ``source``."""
         return ProblemError(self.field, self.reason, source)
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`cageopt.sweep.sweep`.
+
+    Attributes:
+        kept: this sweep's finished designs stored in its ``out`` directory
+            (0 without one; None when interrupted before its designs were
+            checked).
+    """
+
+    def __init__(self, kept: int | None) -> None:
+        super().__init__()
+        self.kept = kept
 
 
 class UnsupportedProblemError(CageoptError):

@@ -40,18 +40,10 @@ from pathlib import Path
 from typing import Any
 
 from cageopt._validate import integer
-from cageopt.errors import CageoptError, ProblemError, one_line
+from cageopt.errors import CageoptError, ProblemError, SweepInterrupted, one_line
 from cageopt.formulation import formulate
 from cageopt.problem import Problem, load_problem, problem_from_dict
-from cageopt.sweep_executors import (
-    ERROR,
-    MAIN_GUARD,
-    Row,
-    Task,
-    error_row,
-    importing_main_in_worker,
-    make_runner,
-)
+from cageopt.sweep_executors import ERROR, Row, Task, error_row, make_runner
 from cageopt.sweep_grid import Design, design_count, expand, neighbour_order
 from cageopt.sweep_store import SweepStore, newest_rows, read_part, rows_table
 from cageopt.synthesis import SOLVERS, Status, SynthesisResult, synthesize
@@ -110,8 +102,6 @@ def sweep(
         ``time_s`` [s] and bookkeeping. ``attrs["computed"]`` counts the designs
         solved by this call, ``attrs["reused"]`` those read back from ``out``.
     """
-    if importing_main_in_worker():  # the worker exits; the sweep says why (MAIN_GUARD)
-        raise SystemExit(f"cageopt: this worker process cannot start: {MAIN_GUARD}")
     if not isinstance(problem, Problem):
         problem = load_problem(Path(problem))
     for name, value, low in (("starts", starts, 1), ("warm_starts", warm_starts, 0),
@@ -126,6 +116,7 @@ def sweep(
     runner = make_runner(executor, workers, retries, solve_chunk,  # checks the executor
                          at_most=design_count(grid, samples))
     runner.start()  # a local pool's workers boot while the designs are prepared
+    kept: int | None = None  # this sweep's finished designs in ``out``, once known
     try:
         # Every design must be one the optimiser handles (formulate raises
         # UnsupportedProblemError for meshes, tilted disks …): refused here, not
@@ -136,6 +127,7 @@ def sweep(
         earlier = store.parts() if store is not None else []
         finished = store.finished(earlier) if store is not None else {}
         missing = [d for d in designs if finished.get(d.key, ERROR) == ERROR]
+        kept = len(designs) - len(missing)
         if store is not None:
             store.write_manifest({"problem": problem.to_dict(), "name": problem.name,
                                   "grid": {k: _plain(v) for k, v in grid.items()},
@@ -151,10 +143,13 @@ def sweep(
                     full = [_with_design(row, by_key[row["key"]]) for row in chunk_rows]
                     if store is not None:
                         store.write(full, varied, task["chunk"])
+                        kept += sum(row["status"] != ERROR for row in full)
                     rows.extend(full)
                     bar(len(full), sum(bool(r["caged"]) for r in full))
         finally:
             bar(0, 0, close=True)
+    except KeyboardInterrupt:
+        raise SweepInterrupted(kept) from None
     finally:
         runner.close()
     # The rows solved here, and those reused from ``out`` read back (only those:
@@ -219,9 +214,11 @@ def chunk_limit(remaining: int, chunk_size: int) -> int:
     that no worker is left with one long chunk while the others idle: a chunk's
     time is not known beforehand (a design without a cage costs 20 times a warm
     cage, and such designs cluster at the edge of a grid — the end of its
-    neighbour order). ``TAIL_COPIES`` chunks of each halved size keep up to that
-    many workers busy. The cut depends on the designs alone, never on the number
-    of workers, so every executor gives the same rows.
+    neighbour order). The size halves once at most ``TAIL_COPIES`` chunks of it
+    remain, which keeps up to that many workers busy; with ``chunk_size`` 32 a
+    sweep ends in 4 chunks of 16, 4 of 8 and 8 of 4. The cut depends on the
+    designs alone, never on the number of workers, so every executor gives the
+    same rows.
     """
     size = chunk_size
     while size // 2 >= TAIL_CHUNK and remaining <= TAIL_COPIES * size:

@@ -83,12 +83,18 @@ class PoolRunner(Runner):
         self._booted: list[Future[Any]] = []
 
     def start(self) -> None:
+        _refuse_while_importing_main()
         self._pool = _new_pool(self.workers)
         with _spawning_workers():  # one submit per process: each boots now
             self._booted = [self._pool.submit(_boot, self.work.__module__)
                             for _ in range(self.workers)]
 
     def run(self, tasks: list[Task]) -> Results:
+        if tasks:  # (a finished sweep resumed need not wait for the workers)
+            self._check_boot()
+        return _run_pool(self.work, tasks, self.workers, self.retries, self._pool)
+
+    def _check_boot(self) -> None:
         # Workers that die while booting would otherwise fail every chunk, one
         # pool at a time, into a table of error rows.
         for future in self._booted:
@@ -96,11 +102,11 @@ class PoolRunner(Runner):
                 future.result()
             except BrokenProcessPool as error:
                 raise ProblemError("executor", f"the pool's workers died while starting "
-                                   f"({one_line(str(error))}); {MAIN_GUARD}") from None
+                                   f"({one_line(str(error))}). The usual cause: "
+                                   f"{MAIN_GUARD}") from None
             except Exception as error:
                 raise ProblemError("executor", "the pool's workers cannot start: "
                                    f"{one_line(f'{type(error).__name__}: {error}')}") from None
-        return _run_pool(self.work, tasks, self.workers, self.retries, self._pool)
 
     def close(self) -> None:
         if self._pool is not None:  # stopping it twice (after _run_pool) is harmless
@@ -123,11 +129,14 @@ class DaskRunner(Runner):
         return _run_dask_owned(self.work, tasks, self.address, self.workers, self.retries)
 
 
-def importing_main_in_worker() -> bool:
-    """Whether this process is a spawned worker still importing the main module:
-    a script that calls ``sweep()`` at its top level calls it again there
-    (multiprocessing's own check for this case, ``_check_not_importing_main``)."""
-    return bool(getattr(multiprocessing.current_process(), "_inheriting", False))
+def _refuse_while_importing_main() -> None:
+    """Exit this process, with one line saying why, if it is a spawned worker
+    still importing the main module: a script that starts a sweep's workers at
+    its top level would start them again here (multiprocessing's own check for
+    this, ``_check_not_importing_main``, raises with a page of traceback in every
+    worker). The sweep that spawned it then reports the dead pool."""
+    if getattr(multiprocessing.current_process(), "_inheriting", False):
+        raise SystemExit(f"cageopt: this worker process cannot start: {MAIN_GUARD}")
 
 
 def make_runner(executor: Any, workers: int | None, retries: int, work: Work,
@@ -226,8 +235,9 @@ def _spawning_workers() -> Generator[None, None, None]:
     finally:
         if main:
             signal.signal(signal.SIGINT, previous)
-        for key in added:
-            os.environ.pop(key, None)
+        for key, value in added.items():
+            if os.environ.get(key) == value:  # unless someone set it meanwhile
+                del os.environ[key]
 
 
 def _new_pool(workers: int) -> ProcessPoolExecutor:
@@ -307,6 +317,7 @@ def _run_dask_owned(work: Work, tasks: list[Task], address: str | None,
     cluster = None
     try:
         if address is None:
+            _refuse_while_importing_main()
             cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
                                    threads_per_worker=1, processes=True,
                                    dashboard_address=None)

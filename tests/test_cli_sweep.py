@@ -224,30 +224,40 @@ def test_ctrl_c_says_what_the_interrupted_sweep_kept(
         monkeypatch: pytest.MonkeyPatch) -> None:
     import cageopt.sweep as sweep_module
 
-    real = sweep_module.sweep
-
-    def interrupted_after(chunks: int) -> Any:
-        def stopped(*args: Any, **kwargs: Any) -> Any:
-            finished: list[int] = []
-
-            def progress(done: int, total: int) -> None:
-                finished.append(done)
-                if len(finished) == chunks:
-                    raise KeyboardInterrupt
-            if chunks == 0:  # e.g. while the designs are being checked
-                raise KeyboardInterrupt
-            return real(*args, **{**kwargs, "progress": progress})
-        return stopped
-
     out = tmp_path / "sweep"
     command = ["sweep", SPHERE, "--vary", "object.radius=0.08:0.14:6", "--out", str(out),
                "--executor", "serial", "--chunk-size", "2", "--starts", "1", "--quiet"]
-    monkeypatch.setattr(sweep_module, "sweep", interrupted_after(0))
-    assert main(command) == 130
+
+    def interrupt(*args: Any, **kwargs: Any) -> Any:
+        raise KeyboardInterrupt
+
+    with monkeypatch.context() as patch:  # while the designs are checked
+        patch.setattr(sweep_module, "expand", interrupt)
+        assert main(command) == 130
     assert capsys.readouterr().err.splitlines() == [
-        "cageopt: interrupted before any design finished; nothing was kept",
-        "cageopt: interrupted"]
-    monkeypatch.setattr(sweep_module, "sweep", interrupted_after(2))
+        "cageopt: interrupted while the designs were being checked", "cageopt: interrupted"]
+    with monkeypatch.context() as patch:  # while the first chunk is solved
+        patch.setattr(sweep_module, "solve_chunk", interrupt)
+        assert main(command) == 130
+    assert capsys.readouterr().err.splitlines()[0] == (
+        "cageopt: interrupted before any design finished; nothing was kept")
+
+    # Another sweep's design in the same directory is not this sweep's.
+    assert main(["sweep", SPHERE, "--vary", "object.radius=0.2", "--out", str(out),
+                 "--executor", "serial", "--starts", "1", "--quiet"]) == 0
+    capsys.readouterr()
+    real = sweep_module.sweep
+
+    def after_two_chunks(*args: Any, **kwargs: Any) -> Any:
+        finished: list[int] = []
+
+        def progress(done: int, total: int) -> None:
+            finished.append(done)
+            if len(finished) == 2:
+                raise KeyboardInterrupt
+        return real(*args, **{**kwargs, "progress": progress})
+
+    monkeypatch.setattr(sweep_module, "sweep", after_two_chunks)
     assert main(command) == 130
     assert capsys.readouterr().err.splitlines()[0] == (
         f"cageopt: 4 finished designs are kept in {out}; rerun the same command to resume")

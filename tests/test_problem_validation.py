@@ -504,3 +504,19 @@ def test_numeric_arrays_and_integer_lists_are_numbers() -> None:
     problem = problem_from_dict(data)
     assert problem.hand.link_lengths.tolist() == pytest.approx([0.1, 0.1, 0.1])
     assert problem.start_theta.tolist() == [0.0, 1.0, 0.0]
+
+
+def test_dataframe_columns_of_text_or_dates_are_not_read_as_numbers() -> None:
+    import pandas as pd
+
+    for column, refused in ((pd.Series(["0.1", "0.1", "0.1"]), "a string"),
+                            (pd.Series([True, False, True]), "a boolean"),
+                            (pd.Series(pd.to_datetime(["2026-01-01"] * 3)), "a date")):
+        data = sphere_dict()
+        data["hand"]["link_lengths"] = column
+        with pytest.raises(ProblemError) as raised:
+            problem_from_dict(data)
+        assert raised.value.field == "hand.link_lengths" and refused in str(raised.value)
+    data = sphere_dict()
+    data["hand"]["link_lengths"] = pd.Series([0.1, 0.1, 0.1])
+    assert problem_from_dict(data).hand.link_lengths.tolist() == pytest.approx([0.1] * 3)

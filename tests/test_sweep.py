@@ -149,6 +149,19 @@ def test_a_failing_design_is_retried_then_recorded(monkeypatch: pytest.MonkeyPat
     assert failed["attempts"] == 3 and len(calls) == 3 and math.isnan(failed["margin"])
 
 
+def test_a_rerun_replaces_the_error_rows_it_solves_again(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    out, grid = tmp_path / "out", {"object.radius": [0.09, 0.1, 0.11]}
+    with monkeypatch.context() as patch:
+        raise_at_radius_0_1(patch, RuntimeError("flaky"))
+        first = sweep(SPHERE, grid, executor="serial", out=out, retries=0, **FAST)
+    assert first["status"].tolist() == ["caged", "error", "caged"]
+    again = sweep(SPHERE, grid, executor="serial", out=out, **FAST)
+    assert again["status"].tolist() == ["caged"] * 3  # the new row, not the stored error
+    assert again.attrs["computed"] == 1 and again.attrs["reused"] == 2
+    assert read_sweep(out)["status"].tolist() == ["caged"] * 3
+
+
 @pytest.mark.skipif("fork" not in __import__("multiprocessing").get_all_start_methods(),
                     reason="needs fork to pass the patched solver to the workers")
 def test_a_killed_worker_is_rerun_and_a_repeated_killer_recorded(

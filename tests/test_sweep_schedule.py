@@ -162,3 +162,26 @@ def test_design_count_is_the_grid_product_or_the_samples() -> None:
     assert design_count({"a": [1, 2, 3]}, 5) == 5
     assert design_count({"a": []}, None) is None  # expand names the empty field
     assert design_count({"a": object()}, None) is None
+
+
+def test_a_serial_sweep_at_a_scripts_top_level_leaves_its_own_pools_alone(
+        tmp_path: Path) -> None:
+    # Only a sweep that spawns workers refuses to run inside a spawned child's
+    # import of the script; a serial one simply runs again there, as before.
+    script = tmp_path / "serial_top.py"
+    script.write_text(
+        "import multiprocessing\n"
+        "from concurrent.futures import ProcessPoolExecutor\n"
+        "from cageopt.sweep import sweep\n"
+        f"frame = sweep({str(SPHERE)!r}, {{'object.radius': [0.1]}}, executor='serial', "
+        "starts=1, progress=False)\n"
+        "def square(x):\n"
+        "    return x * x\n"
+        "if __name__ == '__main__':\n"
+        "    context = multiprocessing.get_context('spawn')\n"
+        "    with ProcessPoolExecutor(1, mp_context=context) as pool:\n"
+        "        print('squares', list(pool.map(square, [2, 3])), len(frame))\n")
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=300, check=False)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "squares [4, 9] 1"

@@ -11,14 +11,12 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from cageopt.cli import _common
-from cageopt.errors import ProblemError
-from cageopt.sweep_store import SweepStore
+from cageopt.errors import ProblemError, SweepInterrupted
 
 
 def add_parser(commands: Any) -> None:
@@ -102,8 +100,8 @@ def run(args: argparse.Namespace) -> int:
                       warm_starts=args.warm_starts, seed=args.seed, polish=not args.no_polish,
                       solver=args.solver, chunk_size=args.chunk_size,
                       progress=False if args.quiet else "auto")
-    except KeyboardInterrupt:
-        print(f"cageopt: {_kept(args.out)}", file=sys.stderr)
+    except SweepInterrupted as interrupt:
+        print(f"cageopt: {_kept(interrupt.kept, args.out)}", file=sys.stderr)
         raise
     counts = frame["status"].value_counts().to_dict()
     summary = {"designs": len(frame), "caged": int(frame["caged"].sum()),
@@ -124,10 +122,10 @@ def run(args: argparse.Namespace) -> int:
     return 1 if summary["errors"] else 0
 
 
-def _kept(out: str) -> str:
-    """What an interrupted sweep leaves in ``out``, for the user."""
-    path = Path(out)
-    kept = len(SweepStore(path).finished()) if path.is_dir() else 0
+def _kept(kept: int | None, out: str) -> str:
+    """What an interrupted sweep left in ``out``, for the user."""
+    if kept is None:
+        return "interrupted while the designs were being checked"
     if kept == 0:
         return "interrupted before any design finished; nothing was kept"
     designs = "1 finished design is" if kept == 1 else f"{kept} finished designs are"
