@@ -14,10 +14,11 @@ solved again cold with ``starts``, so a warm start can never turn a cage into
 "no cage"; it can only miss a better local optimum that no start reaches.
 
 Execution: ``"serial"`` in this process; ``"process"`` (default) a local pool
-of ``workers`` processes (every core); ``"dask"`` a local Dask cluster;
-``"dask://ADDRESS"`` or a ``distributed.Client`` an existing Dask cluster. Each
-worker process builds the CasADi program of a structure once
-(:func:`cageopt.nlp.cage_program` caches it) and reuses it for every design.
+of ``workers`` processes (every core); a :class:`WorkerPool`, a local pool kept
+across sweeps; ``"dask"`` a local Dask cluster; ``"dask://ADDRESS"`` or a
+``distributed.Client`` an existing Dask cluster. Each worker process builds
+the CasADi program of a structure once (:func:`cageopt.nlp.cage_program`
+caches it) and reuses it for every design.
 
 Nothing is lost: with ``out`` every finished chunk is written at once; a rerun
 with the same arguments computes only the designs missing (or recorded as
@@ -44,6 +45,7 @@ from cageopt.errors import CageoptError, ProblemError, SweepInterrupted, one_lin
 from cageopt.formulation import formulate
 from cageopt.problem import Problem, load_problem, problem_from_dict
 from cageopt.sweep_executors import ERROR, Row, Task, error_row, make_runner
+from cageopt.sweep_executors import WorkerPool as WorkerPool  # part of the sweep API
 from cageopt.sweep_grid import Design, design_count, expand, neighbour_order
 from cageopt.sweep_store import SweepStore, newest_rows, read_part, rows_table
 from cageopt.synthesis import SOLVERS, Status, SynthesisResult, synthesize
@@ -80,10 +82,10 @@ def sweep(
             [0.10, 0.12], "object.radius": np.linspace(0.05, 0.15, 11)}``.
         samples: None for the full product; K for K Latin-hypercube designs
             over each field's range (min … max of its values).
-        executor: ``"serial"``, ``"process"``, ``"dask"``, ``"dask://ADDRESS"``
-            or a ``dask.distributed.Client``.
+        executor: ``"serial"``, ``"process"``, a :class:`WorkerPool`,
+            ``"dask"``, ``"dask://ADDRESS"`` or a ``dask.distributed.Client``.
         workers: processes of the local pool / local Dask cluster (default:
-            every core); ignored for an existing Dask cluster.
+            every core); ignored for a WorkerPool or an existing Dask cluster.
         out: directory of Parquet part files; resumes what is already there.
         starts: multi-starts of a cold design; warm_starts: ordinary starts
             besides the warm start for the next designs of a chunk.

@@ -31,6 +31,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
+from cageopt._validate import integer
 from cageopt.errors import ProblemError, one_line
 
 #: Start method of the local pool's workers. "spawn" makes every worker a direct
@@ -74,25 +75,34 @@ class Runner:
 
 
 class PoolRunner(Runner):
-    """Chunks on a local pool of ``workers`` spawned processes."""
+    """Chunks on a local pool of ``workers`` spawned processes: its own, or the
+    ``shared`` :class:`WorkerPool`'s (kept running when the sweep ends well)."""
 
-    def __init__(self, work: Work, workers: int, retries: int) -> None:
+    def __init__(self, work: Work, workers: int, retries: int,
+                 shared: WorkerPool | None = None) -> None:
         super().__init__(work)
-        self.workers, self.retries = workers, retries
+        self.workers, self.retries, self.shared = workers, retries, shared
         self._pool: ProcessPoolExecutor | None = None
         self._booted: list[Future[Any]] = []
+        self._finished = False
 
     def start(self) -> None:
         _refuse_while_importing_main()
-        self._pool = _new_pool(self.workers)
-        with _spawning_workers():  # one submit per process: each boots now
-            self._booted = [self._pool.submit(_boot, self.work.__module__)
-                            for _ in range(self.workers)]
+        if self.shared is not None:
+            self._pool, self._booted = self.shared.running(self.work)
+            self.workers = self.shared.workers
+        else:
+            self._pool, self._booted = _start_pool(self.workers, self.work)
 
     def run(self, tasks: list[Task]) -> Results:
         if tasks:  # (a finished sweep resumed need not wait for the workers)
             self._check_boot()
-        return _run_pool(self.work, tasks, self.workers, self.retries, self._pool)
+        return self._results(tasks)
+
+    def _results(self, tasks: list[Task]) -> Results:
+        yield from _run_pool(self.work, tasks, self.workers, self.retries, self._pool,
+                             keep=self.shared is not None)
+        self._finished = True
 
     def _check_boot(self) -> None:
         # Workers that die while booting would otherwise fail every chunk, one
@@ -109,9 +119,53 @@ class PoolRunner(Runner):
                                    f"{one_line(f'{type(error).__name__}: {error}')}") from None
 
     def close(self) -> None:
-        if self._pool is not None:  # stopping it twice (after _run_pool) is harmless
+        if self.shared is not None:
+            if not self._finished:  # Ctrl-C or an error: chunks may still run
+                self.shared.close()
+        elif self._pool is not None:  # stopping it twice (after _run_pool) is harmless
             _stop_pool(self._pool)
-            self._pool = None
+        self._pool = None
+
+
+class WorkerPool:
+    """A local process pool that outlives one sweep.
+
+    ``with WorkerPool(workers=2) as pool:`` then ``sweep(..., executor=pool)``
+    as often as needed (a loop over hand designs, an outer optimiser): the
+    workers boot once (about 0.5 s each) and keep the CasADi programs they
+    built, so many small sweeps pay the start-up once. A sweep that ends
+    badly (Ctrl-C, an error) stops the workers, and one that breaks them (a
+    worker died) leaves them broken; the next sweep starts new ones.
+
+    Args:
+        workers: processes (default: every core).
+    """
+
+    def __init__(self, workers: int | None = None) -> None:
+        if workers is not None:
+            integer("workers", workers, 1)
+        self.workers = workers or os.cpu_count() or 1
+        self._pool: ProcessPoolExecutor | None = None
+        self._booted: list[Future[Any]] = []
+
+    def running(self, work: Work) -> tuple[ProcessPoolExecutor, list[Future[Any]]]:
+        """The pool, started now when it is not running, and its boot tasks."""
+        if self._pool is None or getattr(self._pool, "_broken", False):
+            self.close()
+            self._pool, self._booted = _start_pool(self.workers, work)
+        return self._pool, self._booted
+
+    def close(self) -> None:
+        """Stop the workers (a later sweep starts new ones)."""
+        if self._pool is not None:
+            _stop_pool(self._pool)
+            self._pool, self._booted = None, []
+
+    def __enter__(self) -> WorkerPool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 class DaskRunner(Runner):
@@ -152,13 +206,15 @@ def make_runner(executor: Any, workers: int | None, retries: int, work: Work,
         return Runner(work)
     if executor == "process":
         return PoolRunner(work, local, retries)
+    if isinstance(executor, WorkerPool):
+        return PoolRunner(work, executor.workers, retries, shared=executor)
     if isinstance(executor, str) and (executor == "dask" or executor.startswith("dask://")):
         address = executor[len("dask://"):] if executor != "dask" else None
         return DaskRunner(work, retries, address=address, workers=local)
     if hasattr(executor, "submit") and hasattr(executor, "scheduler_info"):
         return DaskRunner(work, retries, client=executor)
-    raise ProblemError("executor", f"expected 'serial', 'process', 'dask', 'dask://ADDRESS' "
-                       f"or a dask.distributed.Client, got {executor!r}")
+    raise ProblemError("executor", f"expected 'serial', 'process', 'dask', 'dask://ADDRESS', "
+                       f"a WorkerPool or a dask.distributed.Client, got {executor!r}")
 
 
 # --------------------------------------------------------------------------- rows
@@ -246,6 +302,14 @@ def _new_pool(workers: int) -> ProcessPoolExecutor:
                                initializer=_init_worker, initargs=(os.getpid(),))
 
 
+def _start_pool(workers: int, work: Work) -> tuple[ProcessPoolExecutor, list[Future[Any]]]:
+    """A new pool whose ``workers`` start booting now (one boot task each)."""
+    pool = _new_pool(workers)
+    with _spawning_workers():
+        booted = [pool.submit(_boot, work.__module__) for _ in range(workers)]
+    return pool, booted
+
+
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
     # Chunks still running would otherwise finish first; Ctrl-C must be prompt.
     # (shutdown forgets the processes, so take them first; Python 3.14 has
@@ -258,20 +322,25 @@ def _stop_pool(pool: ProcessPoolExecutor) -> None:
 
 
 def _run_pool(work: Work, tasks: list[Task], workers: int, retries: int,
-              first: ProcessPoolExecutor | None = None) -> Results:
-    """Chunks on a local process pool (``first``, when already started). A worker
-    that dies breaks the pool and every chunk in flight with it; those chunks
-    are then rerun one at a time in a pool of their own, ``retries`` times, so
-    only the chunk that kills its worker ends up recorded as an error."""
+              first: ProcessPoolExecutor | None = None, keep: bool = False) -> Results:
+    """Chunks on a local process pool (``first``, when already started; left
+    running at the end with ``keep``). A worker that dies breaks the pool and
+    every chunk in flight with it; those chunks are then rerun one at a time in
+    a pool of their own, ``retries`` times, so only the chunk that kills its
+    worker ends up recorded as an error."""
     suspects: list[Task] = []
     pending = list(tasks)
-    while pending:
-        pool = first if first is not None else _new_pool(min(workers, len(pending)))
-        first = None
-        with _spawning_workers():
-            futures: dict[Future[list[Row]], Task] = {pool.submit(work, t): t for t in pending}
-        pending = []
-        try:
+    pool = first
+    try:
+        while pending:
+            if pool is None or getattr(pool, "_broken", False):
+                if pool is not None and pool is not first:
+                    _stop_pool(pool)
+                pool = _new_pool(min(workers, len(pending)))
+            with _spawning_workers():
+                futures: dict[Future[list[Row]], Task] = {pool.submit(work, t): t
+                                                          for t in pending}
+            pending = []
             waiting = set(futures)
             while waiting:
                 done, waiting = wait(waiting, return_when=FIRST_COMPLETED)
@@ -288,8 +357,10 @@ def _run_pool(work: Work, tasks: list[Task], workers: int, retries: int,
                         else:
                             text = one_line(f"{type(error).__name__}: {error}")
                             yield task, error_rows(task, text, task["_tries"])
-        finally:
-            _stop_pool(pool)
+    finally:
+        for used in {id(p): p for p in (first, pool) if p is not None}.values():
+            if not (keep and used is first):
+                _stop_pool(used)
     for task in suspects:
         yield task, _run_alone(work, task, retries)
 

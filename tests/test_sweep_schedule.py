@@ -185,3 +185,45 @@ def test_a_serial_sweep_at_a_scripts_top_level_leaves_its_own_pools_alone(
                           timeout=300, check=False)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "squares [4, 9] 1"
+
+
+def test_a_worker_pool_serves_many_sweeps_and_recovers_from_ctrl_c(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import psutil
+
+    from cageopt.errors import SweepInterrupted
+    from cageopt.sweep import WorkerPool, sweep
+
+    started: list[int] = []
+    real = sweep_executors._new_pool
+
+    def recording(workers: int) -> Any:
+        started.append(workers)
+        return real(workers)
+
+    monkeypatch.setattr(sweep_executors, "_new_pool", recording)
+    grid = {"object.radius": [0.09, 0.1, 0.11, 0.12]}
+    options = {"starts": 1, "chunk_size": 2, "progress": False}
+    alone = sweep(SPHERE, grid, executor="serial", **options)
+    started.clear()
+
+    def stop(done: int, total: int) -> None:
+        raise KeyboardInterrupt
+
+    with WorkerPool(workers=2) as pool:
+        first = sweep(SPHERE, grid, executor=pool, **options)
+        second = sweep(SPHERE, {"object.radius": [0.1, 0.13]}, executor=pool, **options)
+        assert started == [2]  # one pool for both sweeps
+        with pytest.raises(SweepInterrupted):
+            sweep(SPHERE, grid, executor=pool, **{**options, "progress": stop})
+        again = sweep(SPHERE, grid, executor=pool, **options)
+        assert started == [2, 2]  # Ctrl-C stopped the workers; new ones started
+        workers = [child for child in psutil.Process().children(recursive=True)
+                   if "resource_tracker" not in " ".join(child.cmdline())]
+    assert len(workers) == 2
+    _, alive = psutil.wait_procs(workers, timeout=10)
+    assert not alive  # closing the pool stopped its workers
+    for frame in (first, again):
+        assert frame["status"].tolist() == alone["status"].tolist()
+        np.testing.assert_allclose(frame["margin"], alone["margin"], atol=1e-9)
+    assert second["status"].tolist() == ["caged", "caged"]
