@@ -134,10 +134,8 @@ def test_workers_that_cannot_import_the_work_are_one_error(
     assert "ImportError: not importable in a worker" in str(raised.value)
 
 
-def test_a_pool_never_boots_more_workers_than_the_sweep_has_designs(
-        monkeypatch: pytest.MonkeyPatch) -> None:
-    from cageopt.sweep import sweep
-
+def record_new_pools(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """The size of every process pool the sweeps start from now on."""
     sizes: list[int] = []
     real = sweep_executors._new_pool
 
@@ -146,6 +144,14 @@ def test_a_pool_never_boots_more_workers_than_the_sweep_has_designs(
         return real(workers)
 
     monkeypatch.setattr(sweep_executors, "_new_pool", recording)
+    return sizes
+
+
+def test_a_pool_never_boots_more_workers_than_the_sweep_has_designs(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from cageopt.sweep import sweep
+
+    sizes = record_new_pools(monkeypatch)
     frame = sweep(SPHERE, {"object.radius": [0.1]}, executor="process", workers=2, starts=1,
                   progress=False)
     assert len(frame) == 1 and sizes == [1]
@@ -194,14 +200,7 @@ def test_a_worker_pool_serves_many_sweeps_and_recovers_from_ctrl_c(
     from cageopt.errors import SweepInterrupted
     from cageopt.sweep import WorkerPool, sweep
 
-    started: list[int] = []
-    real = sweep_executors._new_pool
-
-    def recording(workers: int) -> Any:
-        started.append(workers)
-        return real(workers)
-
-    monkeypatch.setattr(sweep_executors, "_new_pool", recording)
+    started = record_new_pools(monkeypatch)
     grid = {"object.radius": [0.09, 0.1, 0.11, 0.12]}
     options = {"starts": 1, "chunk_size": 2, "progress": False}
     alone = sweep(SPHERE, grid, executor="serial", **options)
