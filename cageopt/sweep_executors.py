@@ -84,7 +84,7 @@ class PoolRunner(Runner):
         self.workers, self.retries, self.shared = workers, retries, shared
         self._pool: ProcessPoolExecutor | None = None
         self._booted: list[Future[Any]] = []
-        self._finished = False
+        self._finished = True  # nothing sent to the workers yet
 
     def start(self) -> None:
         _refuse_while_importing_main()
@@ -100,6 +100,7 @@ class PoolRunner(Runner):
         return self._results(tasks)
 
     def _results(self, tasks: list[Task]) -> Results:
+        self._finished = False  # from the first chunk sent until the last one is back
         yield from _run_pool(self.work, tasks, self.workers, self.retries, self._pool,
                              keep=self.shared is not None)
         self._finished = True
@@ -120,7 +121,7 @@ class PoolRunner(Runner):
 
     def close(self) -> None:
         if self.shared is not None:
-            if not self._finished:  # Ctrl-C or an error: chunks may still run
+            if not self._finished:  # Ctrl-C or an error mid-run: chunks may still run
                 self.shared.close()
         elif self._pool is not None:  # stopping it twice (after _run_pool) is harmless
             _stop_pool(self._pool)

@@ -217,6 +217,10 @@ def test_a_worker_pool_serves_many_sweeps_and_recovers_from_ctrl_c(
             sweep(SPHERE, grid, executor=pool, **{**options, "progress": stop})
         again = sweep(SPHERE, grid, executor=pool, **options)
         assert started == [2, 2]  # Ctrl-C stopped the workers; new ones started
+        with pytest.raises(ProblemError):  # refused before any chunk is sent
+            sweep(SPHERE, {"object.radius": [-0.1]}, executor=pool, **options)
+        sweep(SPHERE, {"object.radius": [0.1]}, executor=pool, **options)
+        assert started == [2, 2]  # a bad grid leaves the warm workers alone
         workers = [child for child in psutil.Process().children(recursive=True)
                    if "resource_tracker" not in " ".join(child.cmdline())]
     assert len(workers) == 2
