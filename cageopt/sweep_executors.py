@@ -95,12 +95,12 @@ class PoolRunner(Runner):
             self._pool, self._booted = _start_pool(self.workers, self.work)
 
     def run(self, tasks: list[Task]) -> Results:
+        self._finished = False  # until the last chunk is back (a failed boot included)
         if tasks:  # (a finished sweep resumed need not wait for the workers)
             self._check_boot()
         return self._results(tasks)
 
     def _results(self, tasks: list[Task]) -> Results:
-        self._finished = False  # from the first chunk sent until the last one is back
         yield from _run_pool(self.work, tasks, self.workers, self.retries, self._pool,
                              keep=self.shared is not None)
         self._finished = True
@@ -120,9 +120,10 @@ class PoolRunner(Runner):
                                    f"{one_line(f'{type(error).__name__}: {error}')}") from None
 
     def close(self) -> None:
-        if self.shared is not None:
+        if self.shared is not None and self._pool is not None:
             if not self._finished:  # Ctrl-C or an error mid-run: chunks may still run
                 self.shared.close()
+            self.shared.release()
         elif self._pool is not None:  # stopping it twice (after _run_pool) is harmless
             _stop_pool(self._pool)
         self._pool = None
@@ -136,7 +137,8 @@ class WorkerPool:
     workers boot once (about 0.5 s each) and keep the CasADi programs they
     built, so many small sweeps pay the start-up once. A sweep that ends
     badly (Ctrl-C, an error) stops the workers, and one that breaks them (a
-    worker died) leaves them broken; the next sweep starts new ones.
+    worker died) leaves them broken; the next sweep starts new ones. One sweep
+    at a time: a second one while the first runs (another thread) is refused.
 
     Args:
         workers: processes (default: every core).
@@ -148,13 +150,27 @@ class WorkerPool:
         self.workers = workers or os.cpu_count() or 1
         self._pool: ProcessPoolExecutor | None = None
         self._booted: list[Future[Any]] = []
+        self._in_use = threading.Lock()
 
     def running(self, work: Work) -> tuple[ProcessPoolExecutor, list[Future[Any]]]:
-        """The pool, started now when it is not running, and its boot tasks."""
-        if self._pool is None or getattr(self._pool, "_broken", False):
-            self.close()
-            self._pool, self._booted = _start_pool(self.workers, work)
+        """The pool, started now when it is not running, and its boot tasks,
+        for one sweep until :meth:`release`."""
+        if not self._in_use.acquire(blocking=False):
+            raise ProblemError("executor", "this WorkerPool is running another sweep; "
+                               "sweeps on one WorkerPool run one at a time")
+        try:
+            if self._pool is None or getattr(self._pool, "_broken", False):
+                self.close()
+                self._pool, self._booted = _start_pool(self.workers, work)
+        except BaseException:
+            self._in_use.release()
+            raise
         return self._pool, self._booted
+
+    def release(self) -> None:
+        """The sweep that called :meth:`running` is done with the pool."""
+        if self._in_use.locked():
+            self._in_use.release()
 
     def close(self) -> None:
         """Stop the workers (a later sweep starts new ones)."""

@@ -230,3 +230,51 @@ def test_a_worker_pool_serves_many_sweeps_and_recovers_from_ctrl_c(
         assert frame["status"].tolist() == alone["status"].tolist()
         np.testing.assert_allclose(frame["margin"], alone["margin"], atol=1e-9)
     assert second["status"].tolist() == ["caged", "caged"]
+
+
+def test_a_worker_pool_runs_one_sweep_at_a_time(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from cageopt.sweep import WorkerPool
+
+    with WorkerPool(workers=1) as pool:
+        first = PoolRunner(environment_of_worker, 1, 0, shared=pool)
+        first.start()
+        second = PoolRunner(environment_of_worker, 1, 0, shared=pool)
+        with pytest.raises(ProblemError) as raised:  # e.g. a sweep in another thread
+            second.start()
+        assert raised.value.field == "executor" and "another sweep" in str(raised.value)
+        second.close()  # never started: releases nothing
+        assert [rows for _, rows in first.run([{"names": ["MKL_NUM_THREADS"]}])] == [
+            [{"key": "MKL_NUM_THREADS", "value": "1"}]]
+        first.close()
+        third = PoolRunner(environment_of_worker, 1, 0, shared=pool)
+        third.start()  # free again
+        third.close()
+
+
+def test_a_worker_pool_whose_workers_could_not_start_starts_new_ones(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from cageopt.sweep import WorkerPool
+
+    marker = tmp_path / "importable"
+    module = tmp_path / "work_importable_later.py"
+    module.write_text("import multiprocessing, pathlib\n"
+                      f"if multiprocessing.parent_process() and not pathlib.Path({str(marker)!r})"
+                      ".exists():\n"
+                      "    raise ImportError('not yet')\n"
+                      "def work(task):\n"
+                      "    return [{'key': 'done'}]\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import work_importable_later
+
+    with WorkerPool(workers=1) as pool:
+        runner = PoolRunner(work_importable_later.work, 1, 0, shared=pool)
+        runner.start()
+        with pytest.raises(ProblemError, match="ImportError: not yet"):
+            runner.run([{"designs": []}])
+        runner.close()
+        marker.touch()  # fixed: the next sweep must not repeat the old failure
+        runner = PoolRunner(work_importable_later.work, 1, 0, shared=pool)
+        runner.start()
+        assert [rows for _, rows in runner.run([{"designs": []}])] == [[{"key": "done"}]]
+        runner.close()
