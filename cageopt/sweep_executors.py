@@ -1,11 +1,12 @@
 """Where a sweep's chunks run: this process, a local process pool, or Dask.
 
 :func:`make_runner` turns the ``executor`` argument of :func:`cageopt.sweep`
-into a :class:`Runner`. ``start`` begins the start-up — a local pool's workers
+into a :class:`Runner`. ``start`` begins the start-up: a local pool's workers
 boot and import cageopt (about 0.5 s) while the sweep expands and checks its
 designs (about 0.35 s for 2,304 designs on a 2-core machine), so overlapping
-them matters for small sweeps — ``run`` yields ``(task, rows)`` as chunks finish and ``close`` stops
-whatever is still running.
+them matters for small sweeps. ``run`` yields ``(task, rows)`` as chunks
+finish, and ``close`` stops whatever is still running (a :class:`WorkerPool`
+keeps its workers for the next sweep when this one ended well).
 
 Failures: a pool worker that dies breaks the pool and every chunk in flight
 with it; those chunks are rerun one at a time in a pool of their own, so only
