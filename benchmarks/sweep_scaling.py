@@ -25,6 +25,7 @@ Writes ``benchmarks/results/sweep_scaling.json`` and ``.md``.
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import multiprocessing
 import os
@@ -36,13 +37,15 @@ from typing import Any
 from sweep_throughput import PROBLEM, RESULTS, grid, run
 
 from cageopt.problem import load_problem
-from cageopt.sweep import _solvable, _tasks
+from cageopt.sweep import _solvable, _tasks, sweep
 from cageopt.sweep_executors import WORKER_ENVIRONMENT
 from cageopt.sweep_grid import expand, neighbour_order
 
-#: ``sweep()``'s defaults, which the ideal's chunks must share.
-SETTINGS = {"starts": 8, "warm_starts": 0, "seed": 0, "polish": True, "solver": "auto"}
-CHUNK_SIZE, RETRIES = 32, 2
+#: ``sweep()``'s own defaults, which the ideal's chunks must share.
+_DEFAULTS = {name: p.default for name, p in inspect.signature(sweep).parameters.items()}
+SETTINGS = {name: _DEFAULTS[name] for name in ("starts", "warm_starts", "seed", "polish",
+                                               "solver")}
+CHUNK_SIZE, RETRIES = _DEFAULTS["chunk_size"], _DEFAULTS["retries"]
 
 
 def sweep_tasks(size: int) -> list[dict[str, Any]]:
