@@ -27,6 +27,8 @@ from cageopt.objects import Pose, SweptCircleRing, Torus
 from cageopt.problem import Problem
 
 _SCAN = 48
+#: Score of a height where the object is not enclosed [m]: below any gap.
+_OUTSIDE = -1e6
 
 
 def _enclosure_counter(problem: Problem, joints: FloatArray, rotation: FloatArray
@@ -101,7 +103,7 @@ def place_object(problem: Problem, joints: FloatArray, bodies: list[Body] | None
 
     def score(height: float) -> float:
         if must_enclose and not is_enclosed(height):
-            return -np.inf
+            return _OUTSIDE  # finite: scipy's bounded search turns ±inf into NaN warnings
         return gap(height)
 
     scores = np.array([gap(h) if ok or not must_enclose else -np.inf

@@ -322,3 +322,15 @@ def test_winding_number_paper_sphere_hand() -> None:
     assert winding_number(np.array([0.0, 0.0, 0.11]), triangles) == pytest.approx(1.0)
     for outside in ([0.0, 0.0, 0.5], [0.3, 0.0, 0.1], [0.0, 0.0, -0.05]):
         assert winding_number(np.array(outside), triangles) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_placing_the_ring_prints_no_numerical_warnings() -> None:
+    # Heights where the ring is not enclosed used to score -inf, which scipy's
+    # bounded search turned into "invalid value" warnings on the user's stderr.
+    import warnings
+
+    problem = load_problem(PROBLEMS / "paper_ring.toml")
+    for theta in ([0.179, 0.615, 0.812], [1.094, 0.46, 0.002]):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            certify(problem, theta)
