@@ -106,7 +106,7 @@ def place_object(problem: Problem, joints: FloatArray, bodies: list[Body] | None
             return _OUTSIDE  # finite: scipy's bounded search turns ±inf into NaN warnings
         return gap(height)
 
-    scores = np.array([gap(h) if ok or not must_enclose else -np.inf
+    scores = np.array([gap(h) if ok or not must_enclose else _OUTSIDE
                        for h, ok in zip(heights, enclosed, strict=True)])
     best = int(np.argmax(scores))
     lo, hi = heights[max(best - 1, 0)], heights[min(best + 1, _SCAN - 1)]

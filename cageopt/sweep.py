@@ -126,8 +126,10 @@ def sweep(
         designs = expand(problem, grid, settings, samples=samples, seed=seed, check=_solvable)
         varied = list(designs[0].values)
         store = SweepStore(out) if out is not None else None
-        earlier = store.parts() if store is not None else []
-        finished = store.finished(earlier) if store is not None else {}
+        # Read once: the rows already in ``out`` decide what is solved, and the
+        # reused ones are returned with the new.
+        earlier = [read_part(part) for part in store.parts()] if store is not None else []
+        finished = _newest_status(earlier)
         missing = [d for d in designs if finished.get(d.key, ERROR) == ERROR]
         kept = len(designs) - len(missing)
         if store is not None:
@@ -154,9 +156,9 @@ def sweep(
         raise SweepInterrupted(kept) from None
     finally:
         runner.close()
-    # The rows solved here, and those reused from ``out`` read back (only those:
-    # reading every part file back costs as much as writing them).
-    frames = [read_part(part) for part in earlier]
+    # The rows read from ``out`` before, and the rows solved here (not read back:
+    # reading every part file costs as much as writing them).
+    frames = list(earlier)
     if rows:
         frames.append(rows_table(rows, varied).to_pandas())
     frame = newest_rows(frames)
@@ -168,6 +170,15 @@ def sweep(
     frame.attrs.update(computed=len(rows), reused=len(designs) - len(missing),
                        out=None if store is None else str(store.path))
     return frame
+
+
+def _newest_status(frames: Sequence[Any]) -> dict[str, str]:
+    """Design key → status of its newest row in ``frames`` (oldest first)."""
+    statuses: dict[str, str] = {}
+    for frame in frames:
+        if {"key", "status"} <= set(frame.columns):
+            statuses.update(zip(frame["key"], frame["status"], strict=True))
+    return statuses
 
 
 def _solvable(problem: Problem) -> None:

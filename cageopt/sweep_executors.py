@@ -91,7 +91,6 @@ class PoolRunner(Runner):
         _refuse_while_importing_main()
         if self.shared is not None:
             self._pool, self._booted = self.shared.running(self.work)
-            self.workers = self.shared.workers
         else:
             self._pool, self._booted = _start_pool(self.workers, self.work)
 

@@ -85,19 +85,6 @@ class SweepStore:
         """Finished part files, oldest first."""
         return sorted(p for p in self.path.glob(f"{_PART_PREFIX}*.parquet") if p.is_file())
 
-    def finished(self, parts: Sequence[Path] | None = None) -> dict[str, str]:
-        """Design key → status of the newest row of every design on disk (in
-        ``parts``, default :meth:`parts`)."""
-        import pyarrow.parquet as pq
-
-        statuses: dict[str, str] = {}
-        for part in self.parts() if parts is None else parts:
-            table = pq.read_table(part, columns=["key", "status"])
-            for key, status in zip(table.column("key").to_pylist(),
-                                   table.column("status").to_pylist(), strict=True):
-                statuses[key] = status
-        return statuses
-
     def write(self, rows: Sequence[Mapping[str, Any]], varied: Sequence[str], chunk: str
               ) -> Path:
         """Write one finished chunk atomically; returns the part file."""

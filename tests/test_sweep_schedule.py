@@ -90,7 +90,6 @@ def test_pool_workers_run_one_blas_thread_and_leave_the_parent_as_it_was(
     assert seen == {"OMP_NUM_THREADS": "3", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     assert "OPENBLAS_NUM_THREADS" not in os.environ and "MKL_NUM_THREADS" not in os.environ
     assert os.environ["OMP_NUM_THREADS"] == "3"
-    assert sweep_executors.WORKER_ENVIRONMENT["OPENBLAS_NUM_THREADS"] == "1"
 
 
 def test_a_script_without_a_main_guard_gets_one_clear_error(tmp_path: Path) -> None:
@@ -232,8 +231,7 @@ def test_a_worker_pool_serves_many_sweeps_and_recovers_from_ctrl_c(
     assert second["status"].tolist() == ["caged", "caged"]
 
 
-def test_a_worker_pool_runs_one_sweep_at_a_time(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_worker_pool_runs_one_sweep_at_a_time() -> None:
     from cageopt.sweep import WorkerPool
 
     with WorkerPool(workers=1) as pool:
