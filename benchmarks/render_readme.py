@@ -22,9 +22,10 @@ from typing import Any
 import numpy as np
 
 from cageopt import certify, load_problem
-from cageopt.composite import synthesize_composite
+from cageopt.mesh.composite import synthesize_composite
 from cageopt.synthesis import synthesize
-from cageopt.viz.render import render_png, scene_from_payload
+from cageopt.viz.render import render_png
+from cageopt.viz.scene import scene_from_payload
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from cageopt.sweep import sweep
-from cageopt.sweep_store import smallest_caged
+from cageopt.sweep.store import smallest_caged
 from cageopt.viz import plot_sweep, save_figure
 
 ROOT = Path(__file__).resolve().parents[1]

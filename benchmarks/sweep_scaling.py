@@ -5,7 +5,7 @@ processes do not get twice the work done of one (the neighbours' load, shared
 caches, the hypervisor). So every round measures, side by side:
 
 * **ideal** — the sweep's own chunks (same designs, same cut, same
-  :func:`cageopt.sweep.solve_chunk`) solved by 1, then 2, plain processes that
+  :func:`cageopt.sweep.run.solve_chunk`) solved by 1, then 2, plain processes that
   pull chunk numbers from a shared queue: the pool's dynamic balancing with no
   sweep machinery at all. Timed after the processes have booted and built
   their program (a barrier starts the clock), the slower process's time;
@@ -37,9 +37,9 @@ from typing import Any
 from sweep_throughput import PROBLEM, RESULTS, grid, run
 
 from cageopt.problem import load_problem
-from cageopt.sweep import _solvable, _tasks, sweep
-from cageopt.sweep_executors import WORKER_ENVIRONMENT
-from cageopt.sweep_grid import expand, neighbour_order
+from cageopt.sweep.executors import WORKER_ENVIRONMENT
+from cageopt.sweep.grid import expand, neighbour_order
+from cageopt.sweep.run import _solvable, _tasks, sweep
 
 #: ``sweep()``'s own defaults, which the ideal's chunks must share.
 _DEFAULTS = {name: p.default for name, p in inspect.signature(sweep).parameters.items()}
@@ -55,7 +55,7 @@ def sweep_tasks(size: int) -> list[dict[str, Any]]:
 
 
 def _ideal_worker(tasks: list[dict[str, Any]], queue: Any, barrier: Any, times: Any) -> None:
-    from cageopt.sweep import solve_chunk
+    from cageopt.sweep.run import solve_chunk
     from cageopt.synthesis import synthesize
 
     synthesize(load_problem(PROBLEM), starts=1)  # import and build before the clock

@@ -6,6 +6,8 @@ a disk and a ring-like object, plus the enclosure requirement the paper
 leaves out, all re-checked by :func:`certify`.
 """
 
+__version__ = "0.1.0"
+
 from cageopt.certificate import Certificate, certify
 from cageopt.errors import CageoptError, ProblemError, UnsupportedProblemError
 from cageopt.hand import Hand
@@ -24,6 +26,7 @@ __all__ = [
     "SweptCircleRing",
     "Torus",
     "UnsupportedProblemError",
+    "__version__",
     "certify",
     "load_problem",
     "problem_from_dict",

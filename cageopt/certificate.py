@@ -1,22 +1,33 @@
 """Certificates: every requirement of a cage, re-checked from scratch.
 
-A configuration is *caged* only when all of these hold (conventions.md):
+A configuration is *caged* only when all of these hold (docs/reference.md):
 
 1. the paper's sufficient conditions for the shape (residual ≥ 0 each);
 2. eq. (7): the object's pose is collision-free, clearance > 0 (python-fcl);
 3. enclosure: winding number ≠ 0 (sphere, disk), linking number ±1 (ring);
 4. no self-collision of the hand (fingertip contact excepted);
-5. θ̄ within the joint limits.
+5. θ̄ within the joint limits;
+6. disks only: the centre-flood proof of :mod:`cageopt.disk_proof` — the
+   paper's (15)–(17) with the centre's winding number are not sufficient for a
+   disk (docs/reference.md), so a disk is caged only when that proof holds.
 
-``certify`` trusts nothing an optimiser or planner says: it recomputes all of
-it from the problem and θ̄.
+Which argument makes the verdict a proof is named in ``proof``: "conditions"
+(sphere: the paper's (11), (12), (14) and the winding number), "linking"
+(ring: linking number ±1, the tip gap (18) and collision-freeness; see
+docs/ring-certificate.md) or "centre_flood" (disk; docs/disk-certificate.md).
+
+``certify(..., prove=False)`` is the fast path for sweeps: it skips the disk
+proof, and a disk for which everything else holds is then UNPROVEN, never
+CAGED. ``certify`` trusts nothing an optimiser or planner says: it recomputes
+all of it from the problem and θ̄.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any
+from enum import Enum
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -29,9 +40,24 @@ from cageopt.objects import Pose
 from cageopt.placement import encloses, enclosure_number, place_object
 from cageopt.problem import Problem
 
+if TYPE_CHECKING:
+    from cageopt.disk_proof import DiskProof
+
 #: Names of the requirements that are not one of the paper's inequalities.
-ENCLOSURE, SELF_COLLISION, JOINT_LIMITS, COLLISION_FREE = (
-    "enclosure", "self_collision", "joint_limits", "eq7")
+ENCLOSURE, SELF_COLLISION, JOINT_LIMITS, COLLISION_FREE, DISK_PROOF = (
+    "enclosure", "self_collision", "joint_limits", "eq7", "disk_proof")
+
+#: The argument that makes a CAGED verdict a proof, by shape.
+PROOFS = {"sphere": "conditions", "ring": "linking", "disk": "centre_flood"}
+
+
+class Verdict(Enum):
+    """A certificate's verdict."""
+
+    CAGED = "caged"  #: every requirement holds, the shape's proof included
+    NOT_CAGED = "not_caged"  #: some requirement fails (see ``failures``)
+    #: every requirement checked holds, but the disk proof was skipped (prove=False)
+    UNPROVEN = "unproven"
 
 
 @dataclass(frozen=True)
@@ -44,7 +70,7 @@ class Certificate:
         object_pose: the object's pose checked.
         pose_chosen: True when the problem left the position free and
             ``certify`` placed the object (see :mod:`cageopt.placement`).
-        margin: caging margin [m] (conventions.md): how much the object's
+        margin: caging margin [m] (docs/reference.md): how much the object's
             defining size could shrink with the conditions still holding.
         binding: the condition that sets the margin.
         clearance: smallest object–hand distance [m] (> 0: collision-free).
@@ -57,6 +83,10 @@ class Certificate:
         enclosure: winding number (sphere, disk) or linking number (ring).
         failures: the requirements that fail, by name (empty when caged).
         time_s: wall time of the certification [s].
+        status: the verdict; ``caged`` is ``status is Verdict.CAGED``.
+        proof: the argument behind a CAGED verdict (:data:`PROOFS`).
+        disk_proof: disks: the centre-flood proof (None when skipped, when
+            another requirement failed first, or for other shapes).
     """
 
     caged: bool
@@ -73,9 +103,20 @@ class Certificate:
     enclosure: float
     failures: tuple[str, ...]
     time_s: float
+    status: Verdict = Verdict.NOT_CAGED
+    proof: str = "conditions"
+    disk_proof: DiskProof | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.status, Verdict):
+            raise TypeError(f"status must be a Verdict, got {self.status!r}")
+        if self.caged != (self.status is Verdict.CAGED):
+            raise ValueError(f"caged={self.caged} contradicts status {self.status.value}")
+        if self.proof not in PROOFS.values():
+            raise ValueError(f"proof must be one of {sorted(PROOFS.values())}, got {self.proof!r}")
 
     def to_json(self) -> dict[str, Any]:
-        """The JSON object of conventions.md (plus a few explanatory fields)."""
+        """The JSON object of docs/reference.md (plus a few explanatory fields)."""
         return {
             "caged": self.caged,
             "theta": [float(v) for v in self.theta],
@@ -90,22 +131,33 @@ class Certificate:
             "conditions": dict(self.conditions),
             "enclosure": self.enclosure if np.isfinite(self.enclosure) else None,
             "failures": list(self.failures),
+            "status": self.status.value,
+            "proof": self.proof,
+            "disk_proof": None if self.disk_proof is None else self.disk_proof.to_json(),
             "time_s": self.time_s,
         }
 
 
-def certify(problem: Problem, theta: Any, object_pose: Pose | None = None) -> Certificate:
+def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
+            prove: bool = True, proof_cells: int | None = None) -> Certificate:
     """Check every caging requirement at θ̄ (L,) [rad] and the object's pose.
 
     The pose is, in order: ``object_pose``; the problem's fixed pose; or, when
     the problem leaves the position free, the best enclosed pose on the palm
     axis (:func:`cageopt.placement.place_object`).
+
+    Args:
+        prove: disks: run the centre-flood proof (when every other requirement
+            holds). False skips it (the sweep's fast path): the verdict is then
+            UNPROVEN at best, never CAGED.
+        proof_cells: the disk proof's cell budget (default
+            :data:`cageopt.disk_proof.DEFAULT_CELLS`); running out fails the proof.
     """
     started = time.perf_counter()
     if problem.object.shape not in ("sphere", "disk", "ring"):
         raise UnsupportedProblemError(
             f"object.shape: certify checks spheres, disks and rings, not {problem.object.shape!r} "
-            "(meshes: cageopt.composite.certify_composite)")
+            "(meshes: cageopt.mesh.composite.certify_composite)")
     hand = problem.hand
     theta = hand.check_theta(theta)
     joints = hand.joint_positions(theta)
@@ -135,11 +187,30 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None) -> Ce
         failures.append(SELF_COLLISION)
     if not hand.within_limits(theta):
         failures.append(JOINT_LIMITS)
+    status = Verdict.NOT_CAGED if failures else Verdict.CAGED
+    proof = None
+    if problem.object.shape == "disk" and not failures:
+        status, proof = _disk_verdict(problem, theta, pose, prove, proof_cells)
+        if status is Verdict.NOT_CAGED:
+            failures.append(DISK_PROOF)
 
     return Certificate(
-        caged=not failures, theta=theta, object_pose=pose, pose_chosen=chosen,
+        caged=status is Verdict.CAGED, theta=theta, object_pose=pose, pose_chosen=chosen,
         margin=margin, binding=binding, clearance=gap, clearance_body=body,
         self_clearance=selfc.distance, tip_contact=selfc.tip_contact,
         conditions=residuals, enclosure=round(enclosure, 6) + 0.0, failures=tuple(failures),
         time_s=time.perf_counter() - started,
+        status=status, proof=PROOFS[problem.object.shape], disk_proof=proof,
     )
+
+
+def _disk_verdict(problem: Problem, theta: FloatArray, pose: Pose, prove: bool,
+                  cells: int | None) -> tuple[Verdict, DiskProof | None]:
+    """The disk proof's verdict (every other requirement holds already)."""
+    if not prove:
+        return Verdict.UNPROVEN, None
+    from cageopt.disk_proof import DEFAULT_CELLS, prove_disk_cage  # lazy: numpy geometry
+
+    proof = prove_disk_cage(problem.hand, theta, problem.object.size, pose.position,
+                            pose.rotation[:, 2], max_cells=cells or DEFAULT_CELLS)
+    return (Verdict.CAGED if proof.proven else Verdict.NOT_CAGED), proof

@@ -1,6 +1,6 @@
 """From a :class:`Problem` to the numbers of the max-margin program.
 
-The optimiser parametrises the object's placement by a family (conventions.md
+The optimiser parametrises the object's placement by a family (docs/reference.md
 frames): sphere and disk centred on the palm axis at a height h; a ring whose
 axis lies in the hand's x–z plane, centred in that plane at (c_x, c_z). A
 problem that fixes a pose outside that family is refused here with a clear
@@ -17,7 +17,7 @@ import numpy as np
 from cageopt._validate import FloatArray
 from cageopt.collision import RING_SEGMENTS
 from cageopt.errors import UnsupportedProblemError
-from cageopt.nlp.program import STRICT, ProgramParameters
+from cageopt.nlp.outcome import STRICT, ProgramParameters
 from cageopt.objects import Disk, Pose, Torus
 from cageopt.problem import Problem
 
@@ -68,7 +68,7 @@ def formulate(problem: Problem) -> Formulation:
     if obj.shape not in ("sphere", "disk", "ring"):
         raise UnsupportedProblemError(
             f"object.shape: the optimiser cages spheres, disks and rings, not {obj.shape!r} "
-            "(meshes go through a primitive: cageopt.composite.synthesize_composite)")
+            "(meshes go through a primitive: cageopt.mesh.composite.synthesize_composite)")
     reach = float(hand.palm_radius + hand.link_lengths.sum())
     rotation = Pose(np.zeros(3), problem.orientation).rotation
     fixed = problem.position

@@ -1,6 +1,6 @@
 """The paper's symmetric multifingered hand and its forward kinematics.
 
-Frames and kinematics follow ``conventions.md`` (the paper's eqs. 9–10): N
+Frames and kinematics follow ``docs/reference.md`` (the paper's eqs. 9–10): N
 fingers at the vertices of a regular N-gon palm (N = 2: a palm segment), all
 fingers sharing the joint vector θ̄ = (θ_1 … θ_L). Finger i moves in the
 half-plane spanned by ``u_i = (cos φ_i, sin φ_i, 0)`` and ``e_z``.
@@ -40,7 +40,7 @@ def finger_profile(
 
     ``ρ_j`` [m] is the signed distance of joint j from the palm axis (along
     ``u_i``), ``z_j`` [m] its height; ``p_1`` is the finger base, ``p_{L+1}``
-    the fingertip. With ψ_j = θ_1 + … + θ_j (conventions.md):
+    the fingertip. With ψ_j = θ_1 + … + θ_j (docs/reference.md):
     ``ρ_{j+1} = ρ_j + l_j cos ψ_j`` and ``z_{j+1} = z_j + l_j sin ψ_j``.
 
     Written once for both backends: ``xp`` is ``numpy`` for numbers or
@@ -118,6 +118,13 @@ class Hand:
             raise ProblemError(
                 "hand.joint_limits", f"joint {bad[0] + 1}: lower limit exceeds upper limit"
             )
+        # A revolute joint's range repeats after a full turn: a wider range
+        # (e.g. [0, 10]) is a unit error (degrees?), not a design.
+        wide = np.flatnonzero(limits[:, 1] - limits[:, 0] > 2.0 * math.pi)
+        if wide.size:
+            lo, hi = limits[wide[0]]
+            raise ProblemError("hand.joint_limits", f"joint {wide[0] + 1}: [{lo:g}, {hi:g}] rad "
+                               "is wider than a full turn (2π rad); limits are in radians")
         object.__setattr__(self, "joint_limits", limits)
 
     @staticmethod

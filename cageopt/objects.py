@@ -1,4 +1,4 @@
-"""Objects to cage and their poses in the palm frame (conventions.md).
+"""Objects to cage and their poses in the palm frame (docs/reference.md).
 
 * :class:`Sphere` — its origin is its centre.
 * :class:`Disk` — zero thickness; origin at the centre, normal along local z.
@@ -16,7 +16,6 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from cageopt._validate import FloatArray, frozen_array, positive_float
 from cageopt.errors import ProblemError
@@ -35,11 +34,29 @@ def _object_size(field: str, value: object) -> float:
     return size
 
 
+def quaternion_matrix(w: float, x: float, y: float, z: float) -> FloatArray:
+    """(3, 3) rotation matrix of the quaternion ``w + xi + yj + zk`` (Hamilton
+    convention, scalar first; normalised here, so any nonzero quaternion
+    works): ``R v`` rotates ``v`` as ``q v q*``.
+
+    numpy only (scipy.spatial costs ~0.6 s to import, more than a solve).
+    """
+    norm2 = w * w + x * x + y * y + z * z
+    if not norm2 > 0.0 or not math.isfinite(norm2):
+        raise ProblemError("object.quaternion", "must be a nonzero finite quaternion")
+    s = 2.0 / norm2
+    return np.array([
+        [1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)],
+        [s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x)],
+        [s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y)],
+    ])
+
+
 @functools.lru_cache(maxsize=4096)
 def _rotation_matrix(w: float, x: float, y: float, z: float) -> FloatArray:
-    # Cached: scipy's Rotation costs ~80 µs a call, and a sweep's thousands of
-    # designs (or a planner's poses) mostly share a few orientations.
-    matrix = np.asarray(Rotation.from_quat([w, x, y, z], scalar_first=True).as_matrix())
+    # Cached: a sweep's thousands of designs (or a planner's poses) mostly
+    # share a few orientations, and the matrix is handed out read-only.
+    matrix = quaternion_matrix(w, x, y, z)
     matrix.setflags(write=False)
     return matrix
 
@@ -147,6 +164,11 @@ class SweptCircleRing(CageObject):
         (last joins first) along the core, in the object frame [m], and a bound
         on the distance from any core point to the polyline [m]."""
 
+    def core_deviation(self, segments: int) -> float:
+        """The bound [m] on the distance from any core point to the polyline of
+        ``segments`` vertices (:meth:`core_polyline`'s second value)."""
+        return self.core_polyline(segments)[1]
+
     @property
     def size(self) -> float:
         return 0.5 * self.tube_diameter
@@ -182,9 +204,11 @@ class Torus(SweptCircleRing):
         points = self.core_radius * np.stack(
             [np.cos(angles), np.sin(angles), np.zeros(segments)], axis=1
         )
+        return points, self.core_deviation(segments)
+
+    def core_deviation(self, segments: int) -> float:
         # Sagitta of one chord: the farthest the arc gets from its chord.
-        deviation = self.core_radius * (1.0 - math.cos(math.pi / segments))
-        return points, deviation
+        return self.core_radius * (1.0 - math.cos(math.pi / segments))
 
     def to_json(self) -> dict[str, object]:
         return {"shape": self.shape, "outer_diameter": self.outer_diameter,

@@ -1,4 +1,4 @@
-"""Caging problems and their TOML files (conventions.md, "Problem files").
+"""Caging problems and their TOML files (docs/reference.md, "Problem files").
 
 A file has ``[hand]``, ``[object]`` and ``[start]`` tables, and optionally
 ``[options]``. Every key is checked: a misspelt or missing key, a wrong type,
@@ -36,7 +36,7 @@ _OBJECT_KEYS = {
     "disk": {"shape", "radius", "position", "quaternion"},
     "ring": {"shape", "outer_diameter", "inner_diameter", "position", "quaternion"},
     # A mesh file (relative to the problem file), caged through a primitive it
-    # contains (cageopt.meshes, cageopt.composite).
+    # contains (cageopt.mesh.load, cageopt.mesh.composite).
     "mesh": {"shape", "path", "primitive", "position", "quaternion"},
 }
 _TABLES = {"hand", "object", "start", "options"}
@@ -58,6 +58,8 @@ class Problem:
         clearance_min: smallest distance the optimiser keeps between object and
             hand [m].
         name: a label, by default the file's stem.
+        source: the file it was read from ("" when built in code); errors
+            found later (a sweep's designs) name it.
     """
 
     hand: Hand
@@ -67,6 +69,7 @@ class Problem:
     quaternion: FloatArray | None = None
     clearance_min: float = 0.0
     name: str = field(default="problem")
+    source: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
         shape = self.object.shape
@@ -127,23 +130,43 @@ def load_problem(path: str | Path) -> Problem:
     """Read and validate a problem file; errors name the field and the file."""
     path = Path(path)
     source = str(path)
+    if path.is_dir():
+        raise ProblemError("problem", "is a folder, not a problem file", source)
     try:
-        with path.open("rb") as handle:
-            data = tomllib.load(handle)
+        raw = path.read_bytes()
     except FileNotFoundError:
         raise ProblemError("problem", "file not found", source) from None
-    except (OSError, tomllib.TOMLDecodeError) as error:
-        raise ProblemError("problem", f"cannot read TOML ({error})", source) from None
+    except OSError as error:
+        raise ProblemError("problem", f"cannot read it ({error.strerror})", source) from None
     try:
-        return problem_from_dict(data, name=path.stem, base=path.parent)
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as error:
+        line = raw[:error.start].count(b"\n") + 1
+        raise ProblemError("problem", f"not UTF-8 text (byte 0x{raw[error.start]:02x} on line "
+                           f"{line}); a problem file is TOML{_not_toml_hint(path)}",
+                           source) from None
+    except tomllib.TOMLDecodeError as error:
+        raise ProblemError("problem", f"cannot read TOML ({error}){_not_toml_hint(path)}",
+                           source) from None
+    try:
+        return problem_from_dict(data, name=path.stem, base=path.parent, source=source)
     except ProblemError as error:
         raise error.in_file(source) from None
 
 
+def _not_toml_hint(path: Path) -> str:
+    """A hint for a file that is not TOML: a mesh passed where its problem goes."""
+    if path.suffix.lower() in ("", ".toml"):
+        return ""
+    return (f" (a {path.suffix} file given as the problem? A mesh is named by a problem file: "
+            "[object] shape = \"mesh\", path = …)")
+
+
 def problem_from_dict(data: Mapping[str, Any], name: str = "problem",
-                      base: str | Path | None = None) -> Problem:
+                      base: str | Path | None = None, source: str = "") -> Problem:
     """Build and validate a problem from the file's layout as a dict; a mesh
-    ``object.path`` is relative to ``base`` (the problem file's folder)."""
+    ``object.path`` is relative to ``base`` (the problem file's folder);
+    ``source`` is the file it came from, if any."""
     _check_keys("", data, _TABLES, required={"hand", "object", "start"})
     hand = _hand(_table(data, "hand"))
     obj_table = _table(data, "object")
@@ -168,6 +191,7 @@ def problem_from_dict(data: Mapping[str, Any], name: str = "problem",
         quaternion=obj_table.get("quaternion"),
         clearance_min=options.get("clearance_min", 0.0),
         name=name,
+        source=source,
     )
 
 
@@ -220,7 +244,7 @@ def _object(shape: str, table: Mapping[str, Any], base: str | Path | None = None
             ) -> CageObject:
     allowed = _OBJECT_KEYS[shape]
     if shape == "mesh":
-        from cageopt.meshes import mesh_object  # lazy: trimesh only for mesh problems
+        from cageopt.mesh.load import mesh_object  # lazy: trimesh only for mesh problems
 
         _check_keys("object", table, allowed, required={"path"})
         return mesh_object(table["path"], table.get("primitive", "auto"), base)

@@ -2,9 +2,18 @@
 independent certificate.
 
 ``synthesize(problem)`` solves the program of :mod:`cageopt.nlp` from several
-deterministic starts with the fast SQP method; only when that yields no
-certified cage are the same starts solved again with IPOPT (more robust from
-poor starts, and its infeasibility report drives the "no cage" diagnosis).
+deterministic starts with the fast SQP method, stopping early when a start
+reaches the margin's upper bound (the object's size) or, by default, when a
+second start reaches the best positive margin so far (:data:`STRATEGIES`); when
+the starts so far give no certified cage the remaining ones are solved after
+all, so the early stop can only miss a better optimum that one later start
+alone reaches (``benchmarks/synthesis_equivalence.py``). Only when that yields
+no certified cage, and some SQP start either did not converge or converged to
+a positive margin, are the same starts solved again with IPOPT (more robust
+from poor starts, and its infeasibility report drives the "no cage"
+diagnosis). When every converged SQP optimum has a margin ≤ 0, IPOPT is
+skipped: on 2,100 random designs it never found a cage there
+(``benchmarks/fallback_study.py``).
 It tries the converged ones in order of margin, polishes each one tried (most
 clearance at that margin) and reports a cage only when :func:`cageopt.certify`
 — which recomputes every requirement with numpy and exact or fcl distances —
@@ -30,15 +39,31 @@ from cageopt.certificate import Certificate, certify
 from cageopt.errors import ProblemError
 from cageopt.formulation import Formulation, formulate
 from cageopt.nlp import CageProgram, SolveOutcome, SolverStatus, cage_program
-from cageopt.nlp.program import METHODS, RELAXABLE
+from cageopt.nlp.outcome import METHODS, RELAXABLE
 from cageopt.objects import Pose
 from cageopt.problem import Problem
 
 #: ``synthesize``'s ``solver`` choices: "auto" (SQP, then IPOPT) or one method.
 SOLVERS = ("auto", *METHODS)
 
+#: When ``solver="auto"`` falls back to IPOPT: "uncertified" — whenever SQP
+#: yields no certified cage; "promising" — as that, except when every converged
+#: SQP optimum has a margin ≤ :data:`MARGIN_FLOOR` (then SQP's "no cage" stands).
+FALLBACKS = ("uncertified", "promising")
+
+#: ``synthesize``'s ``strategy`` choices. "fast": the starts stop once two
+#: converged starts agree on the best margin (> :data:`MARGIN_FLOOR`, within
+#: :data:`AGREE`) or one reaches the margin's upper bound, and SQP polishes
+#: with :data:`cageopt.nlp.outcome.POLISH_OPTIONS`; "exhaustive" (the
+#: behaviour before): every start unless one reaches the upper bound, and the
+#: polish by the margin solves' SQP.
+STRATEGIES = ("fast", "exhaustive")
+
 #: A margin at or below this is no margin [m].
 MARGIN_FLOOR = 1e-9
+#: A margin within this of the object's size [m] reached the bound; two
+#: margins within this of each other agree [m].
+AGREE = 1e-8
 _RELAXED = 10.0  # slack that disables a constraint family, in units of the hand's reach
 
 
@@ -126,7 +151,7 @@ class SynthesisResult:
         return self.status is Status.CAGED
 
     def to_json(self) -> dict[str, Any]:
-        """The JSON object of conventions.md plus the synthesis fields."""
+        """The JSON object of docs/reference.md plus the synthesis fields."""
         payload: dict[str, Any] = self.certificate.to_json() if self.certificate else {
             "caged": False, "theta": None, "margin": None, "clearance": None,
             "object_pose": None, "conditions": {}, "enclosure": None}
@@ -152,6 +177,8 @@ def synthesize(
     warm_start: tuple[FloatArray, Pose] | None = None,
     progress: Callable[[int, int], None] | None = None,
     solver: str = "auto",
+    fallback: str = "promising",
+    strategy: str = "fast",
 ) -> SynthesisResult:
     """The certified max-margin cage of ``problem``.
 
@@ -166,12 +193,24 @@ def synthesize(
         warm_start: (θ̄ [rad], pose) of a neighbouring design, tried first.
         progress: called as ``progress(done, total)`` after every start.
         solver: ``"auto"`` (SQP, and IPOPT when SQP yields no certified
-            cage), ``"sqp"`` or ``"ipopt"`` (that method only).
+            cage; see ``fallback``), ``"sqp"`` or ``"ipopt"`` (that method only).
+        fallback: when ``"auto"`` runs IPOPT, one of :data:`FALLBACKS`
+            (default ``"promising"``: not when every converged SQP optimum has
+            margin ≤ 0).
+        strategy: one of :data:`STRATEGIES` (default ``"fast"``: stop the
+            starts when two agree on the best margin; ``"exhaustive"``: solve
+            every start, as before).
     """
     if starts < (0 if warm_start is not None else 1):
         raise ProblemError("starts", f"must be >= 1 (>= 0 with a warm start), got {starts}")
     if solver not in SOLVERS:
         raise ProblemError("solver", f"must be one of {', '.join(SOLVERS)}, got {solver!r}")
+    if strategy not in STRATEGIES:
+        raise ProblemError("strategy",
+                           f"must be one of {', '.join(STRATEGIES)}, got {strategy!r}")
+    if fallback not in FALLBACKS:
+        raise ProblemError("fallback",
+                           f"must be one of {', '.join(FALLBACKS)}, got {fallback!r}")
     methods = METHODS if solver == "auto" else (solver,)
     started = time.perf_counter()
     formulation = formulate(problem)
@@ -179,17 +218,31 @@ def synthesize(
     guesses = _initial_guesses(formulation, starts, seed, warm_start)
 
     certified: dict[tuple[str, int], Certificate] = {}  # (solver, start) → its verdict
-    first, interrupted = _solve_starts(program, formulation, guesses, methods[0], progress)
-    outcomes = list(first)
+    # Starts until the best margin cannot be beaten (it is the object's size, an
+    # upper bound of every condition's residual) or, "fast", two starts agree on it.
+    settled = _settled_at(problem.object.size, agree=strategy == "fast")
+    polishing = None if not polish else "polish" if strategy == "fast" else "margin"
+    first, interrupted = _solve_starts(program, formulation, guesses, methods[0], progress,
+                                       settled)
     best, polish_record = _first_cage(problem, formulation, program, first, methods,
-                                      polish, certified)
-    if best is None and len(methods) > 1 and not interrupted:
+                                      polishing, certified)
+    if best is None and not interrupted and len(first) < len(guesses):
+        # No certified cage among them: the remaining starts after all.
+        rest, interrupted = _solve_starts(program, formulation, guesses[len(first):],
+                                          methods[0], progress, None, done=len(first))
+        first += rest
+        best, rest_polish = _first_cage(problem, formulation, program, rest, methods,
+                                        polishing, certified)
+        polish_record = rest_polish or polish_record
+    outcomes = list(first)
+    if (best is None and len(methods) > 1 and not interrupted
+            and _falls_back(first, fallback)):
         # No certified cage from SQP: IPOPT from the same starts decides (it can
         # find what SQP missed, and its infeasibility report drives the diagnosis).
-        fallback, interrupted = _solve_starts(program, formulation, guesses, methods[1], progress)
-        outcomes += fallback
-        best, fallback_polish = _first_cage(problem, formulation, program, fallback,
-                                            methods[1:], polish, certified)
+        second, interrupted = _solve_starts(program, formulation, guesses, methods[1], progress)
+        outcomes += second
+        best, fallback_polish = _first_cage(problem, formulation, program, second,
+                                            methods[1:], polishing, certified)
         polish_record = fallback_polish or polish_record
     guesses = guesses[:max(len(first), 1)]  # the starts that ran (all, unless Ctrl-C)
     clock = (started, interrupted)
@@ -225,31 +278,68 @@ def synthesize(
                    blocking=f"likely {family} (the program converges once it is relaxed)")
 
 
+def _falls_back(outcomes: list[tuple[int, SolveOutcome]], fallback: str) -> bool:
+    """Whether SQP's uncertified ``outcomes`` go to IPOPT under ``fallback``."""
+    if fallback == "uncertified":
+        return True
+    converged = [o.margin for _, o in outcomes if o.status.converged]
+    return not converged or max(converged) > MARGIN_FLOOR
+
+
+def _settled_at(size: float, agree: bool
+                ) -> Callable[[list[tuple[int, SolveOutcome]]], bool]:
+    """Whether the starts so far need no successor: a converged start reached
+    a margin of ``size`` [m], which no start can beat (every in-margin residual
+    is the object's defining size minus a length ≥ 0), e.g. a ring whose
+    fingertips meet (eq. 18); or, with ``agree``, two converged starts reached
+    the best positive margin so far (within :data:`AGREE`). The latter is a
+    heuristic: a better optimum that only a later start reaches is missed (1
+    of the 90 designs of ``benchmarks/synthesis_equivalence.py``, by 0.2 %).
+    When the starts so far give no certified cage the rest run anyway."""
+    def settled(outcomes: list[tuple[int, SolveOutcome]]) -> bool:
+        margins = [o.margin for _, o in outcomes if o.status.converged]
+        if not margins:
+            return False
+        best = max(margins)
+        if best >= size - AGREE:
+            return True
+        return agree and best > MARGIN_FLOOR and sum(m >= best - AGREE for m in margins) >= 2
+    return settled
+
+
 def _solve_starts(program: CageProgram, formulation: Formulation,
                   guesses: list[tuple[int, FloatArray, FloatArray]], method: str,
-                  progress: Callable[[int, int], None] | None
-                  ) -> tuple[list[tuple[int, SolveOutcome]], bool]:
-    """Solve every start with ``method``; on Ctrl-C keep the finished ones
-    (the flag says so)."""
+                  progress: Callable[[int, int], None] | None,
+                  settled: Callable[[list[tuple[int, SolveOutcome]]], bool] | None = None,
+                  done: int = 0) -> tuple[list[tuple[int, SolveOutcome]], bool]:
+    """Solve the starts with ``method`` in order, until ``settled`` says the
+    ones so far are enough; on Ctrl-C keep the finished ones (the flag says
+    so). ``done``: starts already solved (for ``progress``)."""
     outcomes: list[tuple[int, SolveOutcome]] = []
+    total = done + len(guesses)
     try:
-        for done, (index, theta0, place0) in enumerate(guesses, start=1):
+        for index, theta0, place0 in guesses:
             outcomes.append((index, program.solve(formulation.parameters, theta0, place0,
                                                   formulation.theta_bounds,
                                                   formulation.placement_bounds, method)))
             if progress is not None:
-                progress(done, len(guesses))
+                progress(done + len(outcomes), total)
+            if settled is not None and settled(outcomes):
+                if progress is not None:  # the last call says the work is done
+                    progress(done + len(outcomes), done + len(outcomes))
+                break
     except KeyboardInterrupt:
         return outcomes, True
     return outcomes, False
 
 
 def _first_cage(problem: Problem, formulation: Formulation, program: CageProgram,
-                outcomes: list[tuple[int, SolveOutcome]], methods: tuple[str, ...], polish: bool,
-                certified: dict[tuple[str, int], Certificate]
+                outcomes: list[tuple[int, SolveOutcome]], methods: tuple[str, ...],
+                polish: str | None, certified: dict[tuple[str, int], Certificate]
                 ) -> tuple[tuple[SolveOutcome, Certificate] | None, StartRecord | None]:
     """Try the converged ``outcomes`` with a positive margin, best first: polish
-    each (with ``methods``), certify it (the unpolished point too, if the
+    each (with ``methods``; ``polish`` None: not, "margin": SQP with the margin
+    solves' options), certify it (the unpolished point too, if the
     polished one fails) and stop at the first certified cage. Records every
     verdict in ``certified``; returns (solution, certificate) or None, and the
     last polish."""
@@ -259,8 +349,8 @@ def _first_cage(problem: Problem, formulation: Formulation, program: CageProgram
         if outcome.margin <= MARGIN_FLOOR:
             break
         tried = outcome
-        if polish:
-            polished = _polish(program, formulation, outcome, methods)
+        if polish is not None:
+            polished = _polish(program, formulation, outcome, methods, polish == "margin")
             polish_record = _record(-2, polished)
             if polished.status.converged:
                 tried = polished
@@ -274,12 +364,13 @@ def _first_cage(problem: Problem, formulation: Formulation, program: CageProgram
 
 
 def _polish(program: CageProgram, formulation: Formulation, outcome: SolveOutcome,
-            methods: tuple[str, ...]) -> SolveOutcome:
+            methods: tuple[str, ...], margin_solver: bool) -> SolveOutcome:
     """The polish stage with each method in turn until one converges."""
     polished = outcome
     for method in methods:
         polished = program.polish(formulation.parameters, outcome, formulation.theta_bounds,
-                                  formulation.placement_bounds, method)
+                                  formulation.placement_bounds, method,
+                                  margin_solver=margin_solver)
         if polished.status.converged:
             break
     return polished

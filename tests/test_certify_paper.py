@@ -41,7 +41,7 @@ def pose(position: list[float], quaternion: list[float] | None = None) -> Pose:
 # --- hand computations ------------------------------------------------------------------
 
 def profile(palm_radius: float, lengths: list[float], theta: list[float]) -> np.ndarray:
-    """(L+1,) joints of one finger as complex numbers ρ + i z (conventions.md)."""
+    """(L+1,) joints of one finger as complex numbers ρ + i z (docs/reference.md)."""
     steps = np.array(lengths) * np.exp(1j * np.cumsum(theta))
     return palm_radius + np.concatenate([[0.0], np.cumsum(steps)])
 

@@ -18,7 +18,7 @@ from cageopt.problem import load_problem
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 SPHERE = PROBLEMS / "paper_sphere.toml"
-#: conventions.md, "Machine-readable output", plus what plan adds.
+#: docs/reference.md, "Machine-readable output", plus what plan adds.
 KEYS = {"caged", "theta", "margin", "clearance", "object_pose", "conditions", "enclosure",
         "time_s", "path", "stats"}
 

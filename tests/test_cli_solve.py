@@ -21,7 +21,8 @@ def run(*args: str) -> subprocess.CompletedProcess[str]:
 
 def test_solve_json_and_out_file(tmp_path):
     out = tmp_path / "result.json"
-    done = run(str(PROBLEMS / "paper_sphere.toml"), "--starts", "3", "--json", "--out", str(out))
+    done = run(str(PROBLEMS / "paper_sphere.toml"), "--starts", "3", "--exhaustive", "--json",
+               "--out", str(out))
     assert done.returncode == 0, done.stderr
     payload = json.loads(done.stdout)
     assert KEYS <= set(payload)

@@ -222,7 +222,8 @@ def test_plot_group_must_be_a_column(tmp_path: Path, capsys: pytest.CaptureFixtu
 def test_ctrl_c_says_what_the_interrupted_sweep_kept(
         tmp_path: Path, capsys: pytest.CaptureFixture[str],
         monkeypatch: pytest.MonkeyPatch) -> None:
-    import cageopt.sweep as sweep_module
+    import cageopt.sweep as sweep_package
+    import cageopt.sweep.run as sweep_module
 
     out = tmp_path / "sweep"
     command = ["sweep", SPHERE, "--vary", "object.radius=0.08:0.14:6", "--out", str(out),
@@ -246,7 +247,7 @@ def test_ctrl_c_says_what_the_interrupted_sweep_kept(
     assert main(["sweep", SPHERE, "--vary", "object.radius=0.2", "--out", str(out),
                  "--executor", "serial", "--starts", "1", "--quiet"]) == 0
     capsys.readouterr()
-    real = sweep_module.sweep
+    real = sweep_package.sweep
 
     def after_two_chunks(*args: Any, **kwargs: Any) -> Any:
         finished: list[int] = []
@@ -257,7 +258,7 @@ def test_ctrl_c_says_what_the_interrupted_sweep_kept(
                 raise KeyboardInterrupt
         return real(*args, **{**kwargs, "progress": progress})
 
-    monkeypatch.setattr(sweep_module, "sweep", after_two_chunks)
+    monkeypatch.setattr(sweep_package, "sweep", after_two_chunks)
     assert main(command) == 130
     assert capsys.readouterr().err.splitlines()[0] == (
         f"cageopt: 4 finished designs are kept in {out}; rerun the same command to resume")

@@ -18,6 +18,7 @@ from cageopt.cli import main
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 SPHERE = str(PROBLEMS / "paper_sphere.toml")
 RING = str(PROBLEMS / "paper_ring.toml")
+DISK = str(PROBLEMS / "paper_disk.toml")
 
 
 def run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, dict | str, str]:
@@ -34,7 +35,9 @@ def test_paper_sphere_is_caged_exit_0(capsys: pytest.CaptureFixture[str]) -> Non
     assert code == 0
     assert isinstance(payload, dict)
     assert payload["verdict"] == "caged"
-    assert payload["method"] == "sphere-voxels"
+    assert payload["method"] == "cspace-cells"
+    assert payload["capture"]["translation"] > 0.0
+    assert payload["cells"]["visited"] > 0
     assert payload["resolution"] > 0.0
     assert payload["escape_path"] == []
     assert payload["escape_radius"] is None
@@ -68,21 +71,55 @@ def test_threshold_brackets_the_escape_radius(capsys: pytest.CaptureFixture[str]
     assert 0.0 < payload["certified_radius"] < 0.1
 
 
-def test_ring_unknown_exit_1_with_linking_number(capsys: pytest.CaptureFixture[str]) -> None:
+def test_ring_caged_by_linking_exit_0(capsys: pytest.CaptureFixture[str]) -> None:
     code, payload, _ = run(capsys, RING, "--theta", "0.914,1.069,0.669", "--position",
-                           "0,0,0.2", "--budget", "50", "--seed", "3", "--json")
+                           "0,0,0.2", "--budget", "50", "--json")
+    assert code == 0
+    assert isinstance(payload, dict)
+    assert payload["verdict"] == "caged"  # the linking argument needs no cells
+    assert payload["method"] == "linking"
+    assert payload["cells"] is None
+    assert payload["capture"]["translation"] > 0.0
+    assert payload["linking_number"] in (1, -1)
+
+
+def test_opened_ring_escapes_exit_1_with_linking_number(capsys: pytest.CaptureFixture[str]
+                                                        ) -> None:
+    # The opened ring hand (0.84 of the optimiser's θ): linked, but the
+    # tips are too far apart for the linking argument, and the cells prove the escape.
+    theta = ",".join(str(0.84 * v) for v in
+                     (1.2533237814256855, 0.6349440413218076, 1.253325631246345))
+    code, payload, _ = run(capsys, RING, "--theta", theta, "--position",
+                           "-4.055813474075245e-07,0,0.1900054403343014", "--quaternion",
+                           "0.7071067811865476,0,0.7071067811865476,0", "--json")
     assert code == 1
     assert isinstance(payload, dict)
-    assert payload["verdict"] == "unknown"
-    assert payload["method"] == "se3-rrt-connect"
+    assert payload["verdict"] == "escapes"
+    assert payload["method"] == "cspace-cells"
+    assert payload["capture"] is None
     assert payload["linking_number"] in (1, -1)
+    assert "tip gap" in payload["stats"]["linking"]["reason"]
+    assert len(payload["escape_path"]) >= 2
+
+
+def test_disk_unknown_exit_1_when_the_budget_is_small(capsys: pytest.CaptureFixture[str]
+                                                      ) -> None:
+    code, payload, _ = run(capsys, DISK, "--theta", "0.991,1.240,1.276", "--budget", "50",
+                           "--json")
+    assert code == 1
+    assert isinstance(payload, dict)
+    assert payload["verdict"] == "unknown"  # 50 cells are too few for either proof
+    assert payload["method"] == "cspace-cells"
+    assert payload["cells"]["reason"] == "budget"
+    assert payload["stats"]["centre_flood"]["status"] == "unresolved"
+    assert payload["capture"] is None
     assert payload["escape_path"] == []
 
 
 def test_text_report(capsys: pytest.CaptureFixture[str]) -> None:
     code, text, _ = run(capsys, SPHERE, "--theta", "1.063,0.994,0.402")
     assert code == 0
-    assert isinstance(text, str) and "CAGED" in text and "sphere-voxels" in text
+    assert isinstance(text, str) and "CAGED" in text and "cspace-cells" in text
 
 
 @pytest.mark.parametrize(("args", "field"), [

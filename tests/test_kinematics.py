@@ -1,8 +1,8 @@
-"""Forward kinematics of the symmetric hand (conventions.md, eqs. 9–10).
+"""Forward kinematics of the symmetric hand (docs/reference.md, eqs. 9–10).
 
 Expected values come from an independent forward kinematics written here with
 3-D rotations (Rodrigues, via scipy) rather than the code's planar profile, and
-from the check values published in conventions.md.
+from the check values published in docs/reference.md.
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ def radial_height(joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return joints[0, :, 0], joints[0, :, 2]
 
 
-# --- check values of conventions.md -------------------------------------------------------
+# --- check values of docs/reference.md -------------------------------------------------------
 
 SPHERE_THETA = [1.063, 0.994, 0.402]
 DISK_THETA = [0.991, 1.240, 1.276]

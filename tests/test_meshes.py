@@ -12,8 +12,8 @@ import pytest
 import trimesh
 from cli_checks import run_exit_2
 
-from cageopt import meshes
 from cageopt.errors import ProblemError
+from cageopt.mesh import load as meshes
 from cageopt.problem import load_problem, problem_from_dict
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
@@ -120,3 +120,16 @@ def test_cli_bad_mesh_exits_2_with_one_line(tmp_path: Path, command: str) -> Non
                          capture_output=True, text=True, timeout=120, check=False)
     line = run_exit_2(run)
     assert "object.path" in line and "not watertight" in line
+
+
+def test_truncated_stl_is_not_a_mesh_and_a_folder_is_a_folder(tmp_path: Path) -> None:
+    meshes.cuboid([0.1, 0.1, 0.1]).export(tmp_path / "box.stl")
+    whole = (tmp_path / "box.stl").read_bytes()  # binary STL: 84 + 50 bytes per triangle
+    (tmp_path / "cut.stl").write_bytes(whole[: 84 + 50 * 5 + 17])
+    with pytest.raises(ProblemError, match="not a readable STL mesh") as error:
+        load_problem(_write_problem(tmp_path, "cut.stl"))
+    assert "charset" not in str(error.value) and "cut.stl" in str(error.value)
+    (tmp_path / "folder.stl").mkdir()
+    with pytest.raises(ProblemError, match="is a folder") as error:
+        load_problem(_write_problem(tmp_path, "folder.stl"))
+    assert error.value.field == "object.path" and "not found" not in str(error.value)

@@ -17,9 +17,11 @@ import trimesh
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cageopt import enclosure, meshes, primitives
-from cageopt.composite import REFINE_TOL, certify_composite, synthesize_composite
+from cageopt import enclosure
 from cageopt.errors import ProblemError
+from cageopt.mesh import load as meshes
+from cageopt.mesh import primitives
+from cageopt.mesh.composite import REFINE_TOL, certify_composite, synthesize_composite
 from cageopt.objects import Disk, Sphere, Torus
 from cageopt.problem import load_problem
 from cageopt.synthesis import Status
@@ -104,8 +106,19 @@ def test_mug_handle_gives_the_torus_it_was_built_from() -> None:
     torus = fitted.primitive
     assert isinstance(torus, Torus)
     assert torus.core_radius == pytest.approx(shape.handle_radius, rel=0.02)
-    assert 0.9 * 2 * shape.handle_tube < torus.tube_diameter <= 2 * shape.handle_tube
-    assert fitted.pose.position == pytest.approx([shape.handle_offset, 0.0, 0.0], abs=2e-3)
+    # The handle is trimesh's torus of 48 major and 24 minor sections, its
+    # vertices on the true surface (core a = 0.06 m, tube r = 0.015 m). Its
+    # faces cut into the true tube by at most r(1 − cos(π/24)) across the tube
+    # and a(1 − cos(π/48)) along the core; the fit gives up π·a/RING_SAMPLES
+    # (its Lipschitz bound) and 1e-5 m more. Above: a section through a ring of
+    # vertices is a 24-gon of inradius r·cos(π/24), which no circle through it
+    # can exceed. (manifold3d 4.0.0 once left the search at 25.3 mm, 1.96 mm
+    # off the handle's plane of symmetry.)
+    a, r = shape.handle_radius, shape.handle_tube
+    lower = r * math.cos(math.pi / 24) - a * (1 - math.cos(math.pi / 48)) \
+        - math.pi * a / primitives.RING_SAMPLES - 1e-5
+    assert 2 * lower <= torus.tube_diameter <= 2 * r * math.cos(math.pi / 24)
+    assert fitted.pose.position == pytest.approx([shape.handle_offset, 0.0, 0.0], abs=1e-4)
     # Points of the torus surface itself lie inside the mug.
     u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 48, endpoint=False),
                        np.linspace(0, 2 * np.pi, 12, endpoint=False))

@@ -520,3 +520,41 @@ def test_dataframe_columns_of_text_or_dates_are_not_read_as_numbers() -> None:
     data = sphere_dict()
     data["hand"]["link_lengths"] = pd.Series([0.1, 0.1, 0.1])
     assert problem_from_dict(data).hand.link_lengths.tolist() == pytest.approx([0.1] * 3)
+
+
+PAPER_SPHERE = Path(__file__).resolve().parent.parent / "problems" / "paper_sphere.toml"
+
+
+@pytest.mark.parametrize("content", [
+    b"# caf\xe9 (Latin-1)\n" + PAPER_SPHERE.read_bytes(),  # a Latin-1 comment
+    bytes(range(128, 256)) * 3,                            # random high bytes
+    b"ply\nformat binary_little_endian 1.0\nend_header\n\x00\x80\xff\xfe",  # a binary PLY
+])
+def test_not_utf8_problem_file_names_the_file(content: bytes, tmp_path: Path) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_bytes(content)
+    with pytest.raises(ProblemError, match="not UTF-8") as error:
+        load_problem(path)
+    assert error.value.field == "problem" and error.value.source == str(path)
+
+
+def test_mesh_given_as_the_problem_says_so(tmp_path: Path) -> None:
+    path = tmp_path / "mug.ply"
+    path.write_bytes(b"ply\nformat binary_little_endian 1.0\nend_header\n\x00\x80\xff")
+    with pytest.raises(ProblemError, match=r"\.ply file given as the problem"):
+        load_problem(path)
+    with pytest.raises(ProblemError, match="is a folder"):
+        load_problem(tmp_path)
+
+
+@pytest.mark.parametrize("limits", [[0.0, 10.0], [-3.2, 3.2], [-1.0, 2 * math.pi]])
+def test_joint_limits_wider_than_a_turn(limits: list[float], tmp_path: Path) -> None:
+    data = set_path(sphere_dict(), "hand.joint_limits", [limits] * 3)
+    data = set_path(data, "start.theta", [max(limits[0], 0.0)] * 3)
+    error = expect_error(data, tmp_path, "hand.joint_limits")
+    assert "2π" in error.reason
+
+
+def test_joint_limits_of_a_full_turn_are_accepted(tmp_path: Path) -> None:
+    data = set_path(sphere_dict(), "hand.joint_limits", [[-math.pi, math.pi]] * 3)
+    assert load_dict(data, tmp_path).hand.joint_limits[0, 1] == math.pi

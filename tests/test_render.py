@@ -16,6 +16,7 @@ from PIL import Image
 
 from cageopt.problem import load_problem
 from cageopt.viz import render
+from cageopt.viz import scene as viz_scene
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 SPHERE_THETA = "1.063,0.994,0.402"
@@ -69,7 +70,7 @@ def test_render_mesh_result_from_solve(tmp_path: Path) -> None:
 
 def test_gif_animates_the_approach(tmp_path: Path) -> None:
     problem = load_problem(PROBLEMS / "paper_disk.toml")
-    scene = render.scene_from_problem(problem, np.array([0.991, 1.240, 1.276]))
+    scene = viz_scene.scene_from_problem(problem, np.array([0.991, 1.240, 1.276]))
     out = render.render_gif(scene, tmp_path / "path.gif", frames=3, dpi=40)
     image = Image.open(out)
     assert image.n_frames == 3
@@ -77,8 +78,8 @@ def test_gif_animates_the_approach(tmp_path: Path) -> None:
 
 def test_ring_scene_has_every_part() -> None:
     problem = load_problem(PROBLEMS / "paper_ring.toml")
-    scene = render.scene_from_problem(problem, np.array([0.914, 1.069, 0.669]))
-    parts = render.scene_parts(scene, cobstacles=True, surface=True)
+    scene = viz_scene.scene_from_problem(problem, np.array([0.914, 1.069, 0.669]))
+    parts = viz_scene.scene_parts(scene, cobstacles=True, surface=True)
     names = [part.name for part in parts]
     assert names.count("cobstacle") == 6 and "surface" in names and "object" in names
     # The torus is drawn where certify placed it, with its core radius.
@@ -156,7 +157,7 @@ def test_render_recertifies_instead_of_trusting_the_result(tmp_path: Path) -> No
     # is above the sphere and it escapes upwards: not a cage, whatever the file says.
     lie = sphere_result(tmp_path, theta=[0.0, 0.0, 0.0], caged=True)
     run = cageopt("render", str(lie), "-o", str(tmp_path / "lie.png"), "--dpi", "30")
-    assert run.returncode == 0, run.stderr
+    assert run.returncode == 1, run.stderr  # drawn, but not a cage (exit codes, issue 12)
     assert "not caged (re-certified)" in run.stdout and "claims caged = true" in run.stdout
     # The paper's own cage (its Sec. VI.A) stays caged even when the file says otherwise.
     modest = sphere_result(tmp_path, caged=False)
@@ -168,5 +169,66 @@ def test_render_recertifies_instead_of_trusting_the_result(tmp_path: Path) -> No
 def test_scene_from_payload_takes_the_verdict_of_the_recheck(tmp_path: Path) -> None:
     problem = load_problem(PROBLEMS / "paper_sphere.toml")
     payload = json.loads(sphere_result(tmp_path, theta=[0.0, 0.0, 0.0]).read_text())
-    scene = render.scene_from_payload(payload, problem)
+    scene = viz_scene.scene_from_payload(payload, problem)
     assert scene.caged is False and "not caged" in scene.notes
+
+
+def _drawn_whole(scene: viz_scene.Scene, theta: np.ndarray, dpi: int,
+                 heading: str) -> Image.Image:
+    """One frame drawn the plain way: whole figure, every panel redrawn."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    parts = viz_scene.scene_parts(scene, theta)
+    start = viz_scene.scene_parts(scene, np.zeros_like(theta))
+    centre, half = render._bounds([*parts, *start])
+    fig = Figure(figsize=(8.0, 4.2), dpi=dpi)
+    canvas = FigureCanvasAgg(fig)
+    for k, view in enumerate(render.VIEWS[:2]):
+        render.draw(fig.add_subplot(1, 2, k + 1, projection="3d"), parts, view, centre, half)
+    fig.suptitle(heading, fontsize=9)
+    canvas.draw()
+    return Image.frombuffer("RGBA", canvas.get_width_height(), bytes(canvas.buffer_rgba()),
+                            "raw", "RGBA", 0, 1).convert("RGB")
+
+
+def test_gif_frames_are_the_whole_redraw_and_report_progress(tmp_path: Path) -> None:
+    problem = load_problem(PROBLEMS / "paper_ring.toml")
+    theta = np.array([0.914, 1.069, 0.669])
+    scene = viz_scene.scene_from_problem(problem, theta)
+    calls: list[tuple[int, int]] = []
+    out = render.render_gif(scene, tmp_path / "ring.gif", frames=4, dpi=50,
+                            progress=lambda done, total: calls.append((done, total)))
+    assert calls == [(1, 4), (2, 4), (3, 4), (4, 4)]
+    gif = Image.open(out)
+    assert gif.n_frames == 4
+    gif.seek(3)
+    last = np.asarray(gif.convert("RGB"), dtype=int)
+    heading = f"{scene.title}\nθ = [{', '.join(f'{v:.3f}' for v in theta)}] rad   (4/4)"
+    whole = np.asarray(_drawn_whole(scene, theta, 50, heading), dtype=int)
+    # The same picture up to the GIF's palette (and the scale bar, drawn under
+    # the parts there): next to no pixel differs visibly (the hand in the
+    # first frame's pose differs in 0.7 % of them).
+    assert last.shape == whole.shape
+    assert np.mean(np.abs(last - whole).max(axis=2) > 40) < 0.001
+    gif.seek(0)  # the hand moved: the first frame is another picture
+    first = np.asarray(gif.convert("RGB"), dtype=int)
+    assert np.mean(np.abs(first - last).max(axis=2) > 40) > 0.003
+
+
+def test_render_gif_shows_a_bar_on_a_terminal(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    import io
+
+    from cageopt.cli import main
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    stderr = Terminal()
+    monkeypatch.setattr(sys, "stderr", stderr)
+    code = main(["render", str(PROBLEMS / "paper_disk.toml"), "--theta", "0.991,1.240,1.276",
+                 "-o", str(tmp_path / "d.png"), "--dpi", "30", "--gif", str(tmp_path / "d.gif")])
+    assert code == 0
+    assert "30/30" in stderr.getvalue() and "frame" in stderr.getvalue()

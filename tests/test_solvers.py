@@ -16,6 +16,7 @@ import pytest
 
 import cageopt.synthesis as synthesis_module
 from cageopt import ProblemError, certify, load_problem, problem_from_dict
+from cageopt.certificate import Verdict
 from cageopt.formulation import formulate
 from cageopt.nlp import CageProgram, SolverStatus, cage_program
 from cageopt.synthesis import Status, synthesize
@@ -138,7 +139,8 @@ def test_sqp_answers_on_eq15_stay_certifiable_and_refusals_fall_back(monkeypatch
         certificate = real(problem, theta, pose)
         if not any(s.solver == "ipopt" for s in calls):  # still in the SQP pass
             refused.append(True)
-            return replace(certificate, caged=False, failures=("refused_by_test",))
+            return replace(certificate, caged=False, status=Verdict.NOT_CAGED,
+                           failures=("refused_by_test",))
         return certificate
 
     calls: list = []

@@ -15,13 +15,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import cageopt.sweep as sweep_module
-import cageopt.sweep_executors as sweep_executors
+import cageopt.sweep.executors as sweep_executors
+import cageopt.sweep.run as sweep_module
 from cageopt.errors import ProblemError
 from cageopt.problem import load_problem, problem_from_dict
 from cageopt.sweep import sweep
-from cageopt.sweep_grid import expand, neighbour_order
-from cageopt.sweep_store import read_sweep
+from cageopt.sweep.grid import Span, expand, neighbour_order
+from cageopt.sweep.store import read_sweep
 from cageopt.synthesis import synthesize
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
@@ -284,7 +284,7 @@ def test_a_grid_is_walked_one_step_at_a_time(sizes: list[int]) -> None:
 @settings(max_examples=10, deadline=None)
 @given(st.integers(2, 40), st.integers(0, 1000))
 def test_samples_are_a_latin_hypercube_over_the_ranges(count: int, seed: int) -> None:
-    grid = {"object.radius": [0.05, 0.15], "hand.palm_side": [0.08, 0.20]}
+    grid = {"object.radius": Span(0.05, 0.15, 2), "hand.palm_side": Span(0.08, 0.20, 2)}
     sampled = expand(load_problem(SPHERE), grid, {}, samples=count, seed=seed)
     assert len(sampled) == count
     radii = np.array([d.values["object.radius"] for d in sampled])
@@ -425,7 +425,7 @@ def test_pool_workers_exit_when_the_sweep_process_is_gone() -> None:
 
     gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True, check=True).stdout.strip()
-    code = (f"import time, cageopt.sweep_executors as s; s._init_worker({gone}); time.sleep(30); "
+    code = (f"import time, cageopt.sweep.executors as s; s._init_worker({gone}); time.sleep(30); "
             "print('still here')")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                             timeout=25, check=False)

@@ -13,11 +13,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import cageopt.sweep_executors as sweep_executors
+import cageopt.sweep.executors as sweep_executors
 from cageopt.errors import ProblemError
-from cageopt.sweep import TAIL_CHUNK, _tasks
-from cageopt.sweep_executors import PoolRunner
-from cageopt.sweep_grid import Design
+from cageopt.sweep.cluster import DaskRunner
+from cageopt.sweep.executors import PoolRunner
+from cageopt.sweep.grid import Design
+from cageopt.sweep.run import TAIL_CHUNK, _tasks
 
 SPHERE = Path(__file__).resolve().parent.parent / "problems" / "paper_sphere.toml"
 
@@ -92,23 +93,23 @@ def test_pool_workers_run_one_blas_thread_and_leave_the_parent_as_it_was(
     assert os.environ["OMP_NUM_THREADS"] == "3"
 
 
-def test_a_script_without_a_main_guard_gets_one_clear_error(tmp_path: Path) -> None:
-    # Spawned workers import the calling script; at its top level it calls
-    # sweep() again. Before, every chunk then failed, pool after pool, into
-    # error rows and pages of worker tracebacks.
+def test_a_script_without_a_main_guard_sweeps_once(tmp_path: Path) -> None:
+    # Spawned workers used to import the calling script and, at its top level,
+    # call sweep() again (before the guard error: every chunk failed, pool after
+    # pool, into error rows and pages of tracebacks). They no longer import it.
     script = tmp_path / "unguarded.py"
     script.write_text(
+        "import multiprocessing\n"
         "from cageopt.sweep import sweep\n"
+        "print('top level of', multiprocessing.current_process().name)\n"
         f"frame = sweep({str(SPHERE)!r}, {{'object.radius': [0.09, 0.1]}}, "
         "executor='process', workers=2, starts=1, progress=False)\n"
-        "print('rows', len(frame))\n")
+        "print('rows', len(frame), int(frame['caged'].sum()))\n")
     done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
                           timeout=300, check=False)
-    assert done.returncode != 0 and "rows" not in done.stdout
-    assert done.stderr.count("Traceback") == 1  # the script's own, not the workers'
-    last = done.stderr.strip().splitlines()[-1]
-    assert last.startswith("cageopt.errors.ProblemError: executor:")
-    assert 'if __name__ == "__main__":' in last
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines() == ["top level of MainProcess", "rows 2 2"]
+    assert "Traceback" not in done.stderr
 
 
 def test_workers_that_cannot_import_the_work_are_one_error(
@@ -161,7 +162,7 @@ def test_a_pool_never_boots_more_workers_than_the_sweep_has_designs(
 
 
 def test_design_count_is_the_grid_product_or_the_samples() -> None:
-    from cageopt.sweep_grid import design_count
+    from cageopt.sweep.grid import design_count
 
     assert design_count({"a": [1, 2, 3], "b": np.linspace(0, 1, 4), "c": 0.5}, None) == 12
     assert design_count({"a": [1, 2, 3]}, 5) == 5
@@ -276,3 +277,22 @@ def test_a_worker_pool_whose_workers_could_not_start_starts_new_ones(
         runner.start()
         assert [rows for _, rows in runner.run([{"designs": []}])] == [[{"key": "done"}]]
         runner.close()
+
+
+def test_dask_workers_of_a_sweeps_own_cluster_keep_glibcs_trimming(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536 (15–20 % more time per
+    # design, cluster.DASK_WORKER_CONFIG); a sweep's own cluster leaves it
+    # out, and keeps the one BLAS thread Dask sets.
+    names = ["MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS"]
+    for name in names:
+        monkeypatch.delenv(name, raising=False)
+
+    def environment(task: dict[str, Any]) -> list[dict[str, Any]]:  # by value to the worker
+        return [{"key": name, "value": os.environ.get(name)} for name in task["names"]]
+
+    runner = DaskRunner(environment, retries=0, workers=1)
+    [(_, rows)] = list(runner.run([{"names": names}]))
+    assert {row["key"]: row["value"] for row in rows} == {"MALLOC_TRIM_THRESHOLD_": None,
+                                                          "OMP_NUM_THREADS": "1"}
+    assert "MALLOC_TRIM_THRESHOLD_" not in os.environ  # nor left in this process

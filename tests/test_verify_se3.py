@@ -37,7 +37,7 @@ def problem(name: str) -> Problem:
 
 
 def hand_joints(fingers: int, palm_radius: float, link: float, theta: list[float]) -> np.ndarray:
-    """(N, L+1, 3) joints (conventions.md, eqs. 9–10)."""
+    """(N, L+1, 3) joints (docs/reference.md, eqs. 9–10)."""
     phi = 2.0 * math.pi * np.arange(fingers) / fingers
     u = np.stack([np.cos(phi), np.sin(phi), np.zeros(fingers)], axis=1)
     psi = np.cumsum(theta)
@@ -148,7 +148,7 @@ def gauss_linking(loop_a: np.ndarray, loop_b: np.ndarray, per_a: int = 200, per_
     return float((integrand / np.linalg.norm(r, axis=2) ** 3).sum() / (4.0 * math.pi))
 
 
-def test_ring_cage_is_linked_and_no_escape_is_found() -> None:
+def test_ring_cage_is_linked_and_proven_by_linking() -> None:
     pose = Pose(np.array([0.0, 0.0, 0.2]), np.array(UPRIGHT))
     report = verify(problem("ring"), RING_THETA, pose, budget=300, seed=0)
     joints = ring_joints(RING_THETA)
@@ -157,20 +157,23 @@ def test_ring_cage_is_linked_and_no_escape_is_found() -> None:
     expected = round(gauss_linking(loop, core))
     assert abs(expected) == 1
     assert report.linking_number == expected
-    assert report.method is Method.SE3_RRT_CONNECT
-    assert report.verdict is Verdict.UNKNOWN  # no escape found, and never called a cage
+    # 300 cells are far too few for the cells, but the linking argument needs none
+    # (linked, tip gap below 2 (tube + finger radius)): a proven cage.
+    assert report.method is Method.LINKING
+    assert report.verdict is Verdict.CAGED
     assert report.escape_path == ()
-    assert report.stats["iterations"] == 300
+    assert report.cells is None
+    assert report.stats["linking"]["linking_number"] == expected
 
 
-def test_optimiser_ring_cage_is_linked_and_no_escape_is_found() -> None:
+def test_optimiser_ring_cage_is_linked_and_proven_by_linking() -> None:
     synthesis = pytest.importorskip("cageopt.synthesis")
     ring = problem("ring")
     result = synthesis.synthesize(ring, starts=2, seed=0)
     assert result.status is synthesis.Status.CAGED
     report = verify(ring, result.theta, result.object_pose, budget=300, seed=0)
     assert report.linking_number in (1, -1)
-    assert report.verdict is Verdict.UNKNOWN
+    assert report.verdict is Verdict.CAGED and report.method is Method.LINKING
 
 
 def test_disk_far_from_the_hand_escapes() -> None:

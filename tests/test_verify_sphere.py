@@ -3,7 +3,7 @@ escapes of the open hand and of the enclosure counterexample (whose paper
 conditions hold), and brackets the escape radius.
 
 Every check here uses this file's own geometry: the hand from the paper's
-kinematics (conventions.md) and plain point–segment and point–square
+kinematics (docs/reference.md) and plain point–segment and point–square
 distances written out below — no fcl, no cageopt.verify.geometry.
 """
 
@@ -41,7 +41,7 @@ def counterexample_problem() -> Problem:
 
 
 class Bodies:
-    """The hand at θ̄, rebuilt from conventions.md, with plain distances."""
+    """The hand at θ̄, rebuilt from docs/reference.md, with plain distances."""
 
     def __init__(self, theta: list[float]) -> None:
         palm_radius = SIDE / (2.0 * math.sin(math.pi / FINGERS))
@@ -128,7 +128,7 @@ def test_open_hand_escape_is_proven_with_a_free_path() -> None:
     start = np.array([0.0, 0.0, 0.15])
     report = verify(problem, [0.0, 0.0, 0.0], Pose(start))
     assert report.verdict is Verdict.ESCAPES
-    assert report.method is Method.SPHERE_VOXELS
+    assert report.method is Method.CSPACE_CELLS
     assert_escape_path_free(Bodies([0.0, 0.0, 0.0]), list(report.escape_path), start, RADIUS)
 
 

@@ -1,4 +1,4 @@
-"""Helpers shared by the subcommands: argument parsing, output."""
+"""Helpers shared by the subcommands: argument parsing, output files."""
 
 from __future__ import annotations
 
@@ -6,6 +6,8 @@ import argparse
 import json
 import math
 import sys
+from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -28,13 +30,90 @@ def vector(text: str, field: str, length: int | None = None) -> FloatArray:
     return array
 
 
+#: The rule of every ``--out``/``-o`` file, for the commands' help.
+OUTPUT_RULE = "missing parent folders are created; an existing folder is refused"
+
+
+def seed(text: str) -> int:
+    """argparse type of every ``--seed``: an integer >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def add_seed_argument(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--seed N`` (default 0), refused in one line unless an integer >= 0."""
+    parser.add_argument("--seed", type=seed, default=0, help=f"seed of {what} (an integer "
+                        ">= 0; default 0)")
+
+
+def output_path(flag: str, name: str, formats: Sequence[str] | None = None) -> Path:
+    """``name`` as the file ``flag`` writes, checked before any work is done.
+
+    The rule of every ``--out``/``-o`` (:data:`OUTPUT_RULE`): the suffix must
+    be one of ``formats`` (when given, without dots); an existing folder, or a
+    file where a parent folder should be, is a ProblemError naming ``flag``
+    and the path. Missing parents are created when the file is written
+    (:func:`make_parents`), so a refused command leaves nothing behind.
+    """
+    path = Path(name)
+    if formats is not None:
+        suffix = path.suffix.lower().lstrip(".")
+        if suffix not in formats:
+            got = f"{path.suffix!r}" if path.suffix else "no suffix"
+            raise ProblemError(flag, f"{name!r}: expected a file ending in "
+                               f"{', '.join('.' + f for f in formats)} (got {got})")
+    if path.is_dir() or not name:
+        raise ProblemError(flag, f"{name!r} is a folder (expected a file name)")
+    for parent in path.absolute().parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise ProblemError(flag, f"{name!r}: {str(parent)!r} is not a folder")
+            break
+    return path
+
+
+def make_parents(flag: str, path: Path) -> Path:
+    """Create the missing parent folders of ``path`` (the output of ``flag``)."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ProblemError(flag, f"cannot create the folder of {str(path)!r} "
+                           f"({error.strerror or error})") from None
+    return path
+
+
+def write_text(flag: str, path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` (checked by :func:`output_path`), parents created."""
+    make_parents(flag, path)
+    try:
+        path.write_text(text, encoding="utf-8")
+    except OSError as error:
+        raise ProblemError(flag, f"cannot write {str(path)!r} ({error.strerror or error})"
+                           ) from None
+
+
+def write_result(flag: str, path: Path, payload: dict[str, Any], problem: Problem) -> None:
+    """A result JSON with its problem embedded (``problem``: the file's tables,
+    a mesh path absolute; ``problem_name``), so that it can be given to every
+    command that takes a configuration in place of ``PROBLEM --theta …``."""
+    record = {**payload, "problem": problem.to_dict(), "problem_name": problem.name}
+    write_text(flag, path, json.dumps(clean(record), indent=2, allow_nan=False) + "\n")
+
+
 def add_problem_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("problem", help="problem file (TOML)")
 
 
 def add_pose_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--position", help="object position x,y,z in the palm frame [m]")
-    parser.add_argument("--quaternion", help="object orientation w,x,y,z (P <- object)")
+    parser.add_argument("--position", metavar="X,Y,Z",
+                        help="object position in the palm frame [m] (replaces a result's)")
+    parser.add_argument("--quaternion", metavar="W,X,Y,Z",
+                        help="object orientation (P <- object; replaces a result's)")
 
 
 def add_solver_argument(parser: argparse.ArgumentParser) -> None:
@@ -50,6 +129,10 @@ def add_json_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def problem_from_args(args: argparse.Namespace) -> Problem:
+    """The problem file of a command that takes no configuration (solve, sweep)."""
+    if Path(args.problem).suffix.lower() == ".json":
+        raise ProblemError("problem", "a result JSON; this command takes a problem file (TOML) "
+                           "(check, verify, plan and render take results)", args.problem)
     return load_problem(args.problem)
 
 
@@ -57,18 +140,25 @@ def theta_from_args(args: argparse.Namespace, problem: Problem) -> FloatArray:
     return vector(args.theta, "--theta", problem.hand.links)
 
 
-def pose_from_args(args: argparse.Namespace, problem: Problem) -> Pose | None:
-    """The pose given with --position/--quaternion (or None to let the problem decide)."""
+def pose_from_args(args: argparse.Namespace, problem: Problem,
+                   base: Pose | None = None) -> Pose | None:
+    """The pose given with --position/--quaternion, each replacing its part of
+    ``base`` (a result file's pose) or of the problem's fixed pose; None when
+    neither flag nor ``base`` gives one (the problem decides)."""
     if args.position is None and args.quaternion is None:
-        return None
+        return base
     if args.position is not None:
         position = vector(args.position, "--position", 3)
+    elif base is not None:
+        position = base.position
     elif problem.position is not None:
         position = problem.position
     else:
         raise ProblemError("--position", "needed with --quaternion when the problem has none")
-    quaternion = (vector(args.quaternion, "--quaternion", 4) if args.quaternion is not None
-                  else problem.orientation)
+    if args.quaternion is not None:
+        quaternion = vector(args.quaternion, "--quaternion", 4)
+    else:
+        quaternion = base.quaternion if base is not None else problem.orientation
     try:
         return Pose(position, quaternion)
     except ProblemError as error:
@@ -110,6 +200,17 @@ def progress_printer(unit: str) -> Any:
         sys.stderr.flush()
 
     return show
+
+
+def integer(text: str, field: str, minimum: int) -> int:
+    """One integer >= ``minimum`` given on the command line (ProblemError naming ``field``)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise ProblemError(field, f"expected an integer, got {text!r}") from None
+    if value < minimum:
+        raise ProblemError(field, f"must be >= {minimum}, got {value}")
+    return value
 
 
 def number(text: str, field: str) -> float:

@@ -1,4 +1,4 @@
-"""``cageopt check PROBLEM --theta …``: certify one configuration."""
+"""``cageopt check PROBLEM --theta …`` (or ``check RESULT``): certify one configuration."""
 
 from __future__ import annotations
 
@@ -6,27 +6,26 @@ import argparse
 from typing import Any
 
 from cageopt.certificate import Certificate, certify
-from cageopt.cli import _common
+from cageopt.cli import _common, _config, exit_codes
 from cageopt.problem import Problem
 
 
 def add_parser(commands: Any) -> None:
     parser = commands.add_parser(
         "check", help="certify a configuration", description="Certify one configuration: "
-        "the paper's conditions, collision, enclosure, self-collision, joint limits.")
-    _common.add_problem_argument(parser)
-    parser.add_argument("--theta", required=True, help="joint angles a,b,c [rad]")
-    _common.add_pose_arguments(parser)
+        "the paper's conditions, collision, enclosure, self-collision, joint limits.",
+        epilog=exit_codes.command_help("check"))
+    _config.add_configuration_arguments(parser)
     _common.add_json_argument(parser)
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    problem = _common.problem_from_args(args)
-    theta = _common.theta_from_args(args, problem)
-    pose = _common.pose_from_args(args, problem)
-    if problem.object.shape == "mesh":  # through a primitive it contains (cageopt.composite)
-        from cageopt.composite import certify_composite, render_composite_certificate
+    config = _config.configuration_from_args(args)
+    problem, theta, pose = config.problem, config.theta, config.pose
+    assert theta is not None  # configuration_from_args needs one
+    if problem.object.shape == "mesh":  # through a primitive it contains (cageopt.mesh.composite)
+        from cageopt.mesh.composite import certify_composite, render_composite_certificate
 
         composite = certify_composite(problem, theta, pose)
         if args.json:
@@ -44,7 +43,8 @@ def run(args: argparse.Namespace) -> int:
 
 def render_certificate(problem: Problem, cert: Certificate) -> str:
     """A readable report of a certificate."""
-    verdict = "CAGED" if cert.caged else "NOT CAGED (fails: " + ", ".join(cert.failures) + ")"
+    verdict = ("CAGED" if cert.caged else "UNPROVEN (disk proof skipped)" if not cert.failures
+               else "NOT CAGED (fails: " + ", ".join(cert.failures) + ")")
     f = _common.fmt
     position = ", ".join(f"{v:.4f}" for v in cert.object_pose.position)
     placed = "  [placed on the palm axis by check]" if cert.pose_chosen else ""
@@ -58,9 +58,21 @@ def render_certificate(problem: Problem, cert: Certificate) -> str:
         f"  self-clearance [m] {f(cert.self_clearance)}   tip contact: "
         f"{'yes' if cert.tip_contact else 'no'}",
         f"  enclosure          {cert.enclosure:g} ({kind} number)",
+        f"  proof              {cert.proof}"
+        + (f": {cert.disk_proof.reason}" if cert.disk_proof is not None else ""),
         "  condition        residual [m]",
     ]
     for name, value in cert.conditions.items():
         mark = "ok" if (value > 0 if name == "eq7" else value >= 0) else "FAILS"
         lines.append(f"    {name:<14} {f(value):>12}  {mark}")
     return "\n".join(lines)
+
+
+def certificate_body(problem: Problem, certificate: Certificate | None) -> list[str]:
+    """The lines of a certificate's report under a command's own header."""
+    if certificate is None:
+        return []
+    lines = render_certificate(problem, certificate).splitlines()[1:]
+    if not certificate.caged:
+        lines.insert(0, f"  certificate fails  {', '.join(certificate.failures)}")
+    return lines

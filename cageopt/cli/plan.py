@@ -1,5 +1,5 @@
-"""``cageopt plan PROBLEM [--method optimise|rrt]``: a cage and a collision-free
-joint-space path to it from ``start.theta``."""
+"""``cageopt plan PROBLEM [--method optimise|rrt]`` (or ``plan RESULT``): a cage
+and a collision-free joint-space path to it from ``start.theta``."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import math
 import sys
 from typing import Any
 
-from cageopt.cli import _common
-from cageopt.cli.check import render_certificate
-from cageopt.errors import ProblemError
+from cageopt.cli import _common, _config, exit_codes
+from cageopt.cli.check import certificate_body
+from cageopt.errors import CageoptError, ProblemError, UnsupportedProblemError
 from cageopt.planners import GEOMETRIES, METHODS, PlanResult, PlanStatus, plan
 from cageopt.problem import Problem
 
@@ -23,11 +23,12 @@ def add_parser(commands: Any) -> None:
         description="Plan a cage and a collision-free joint-space path to it from start.theta: "
         "with the optimiser (max-margin cage, then an approach path) or with the paper's RRT. "
         "Exit 0 only for a certified cage reached by a path proven collision-free with the "
-        "exact bodies. --position/--quaternion fix the object's pose for both methods.")
-    _common.add_problem_argument(parser)
+        "exact bodies. --position/--quaternion (or a result file's object pose) fix the "
+        "object's pose for both methods.", epilog=exit_codes.command_help("plan"))
+    _config.add_configuration_arguments(parser, theta=False)
     parser.add_argument("--method", choices=METHODS, default="optimise",
                         help="optimise (default) or rrt (the paper's planner)")
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    _common.add_seed_argument(parser, "the random samples")
     parser.add_argument("--max-iterations", type=int, default=20000,
                         help="RRT / RRT-Connect iteration budget (default 20000)")
     parser.add_argument("--time-limit", type=float, default=60.0,
@@ -36,33 +37,64 @@ def add_parser(commands: Any) -> None:
                         help="largest joint-space step of a tree edge [rad] (default 0.1)")
     parser.add_argument("--geometry", choices=GEOMETRIES, default="exact",
                         help="RRT collision model: exact bodies or the paper's polyhedra")
-    _common.add_pose_arguments(parser)
     parser.add_argument("--progress", action="store_true",
                         help="report RRT progress on stderr (default: when stderr is a terminal)")
     _common.add_json_argument(parser)
+    parser.add_argument("--out", metavar="FILE", help="also write the JSON result, with the "
+                        f"problem, here ({_common.OUTPUT_RULE})")
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     _check_budgets(args)
-    problem = _common.problem_from_args(args)
-    pose = _common.pose_from_args(args, problem)
+    config = _config.configuration_from_args(args, need_theta=False)
+    problem, pose = config.problem, config.pose
+    if problem.object.shape == "mesh":
+        raise UnsupportedProblemError("object.shape: plan handles spheres, disks and rings, "
+                                      "not 'mesh' (solve and check cage a mesh through a "
+                                      "primitive)")
+    out = _common.output_path("--out", args.out) if args.out else None
     show = args.progress or sys.stderr.isatty()
 
     def progress(iterations: int, nodes: int, elapsed: float) -> None:
         print(f"\rrrt: {iterations} iterations, {nodes} nodes, {elapsed:.1f} s",
               end="", file=sys.stderr, flush=True)
 
-    result = plan(problem, args.method, args.seed, max_iterations=args.max_iterations,
-                  time_limit=args.time_limit, step_size=args.step_size, geometry=args.geometry,
-                  object_pose=pose, progress=progress if show else None)
+    try:
+        result = plan(problem, args.method, args.seed, max_iterations=args.max_iterations,
+                      time_limit=args.time_limit, step_size=args.step_size,
+                      geometry=args.geometry, object_pose=pose,
+                      progress=progress if show else None)
+    except (ProblemError, UnsupportedProblemError) as error:
+        raise _pose_error(error, args, config) from None
     if show and args.method == "rrt":
         print(file=sys.stderr)
+    if out is not None:
+        _common.write_result("--out", out, result.to_json(), problem)
     if args.json:
         _common.print_json(result.to_json())
     else:
         print(render_plan(problem, result))
     return result.status.exit_code
+
+
+def _pose_error(error: CageoptError, args: argparse.Namespace,
+                config: _config.Configuration) -> CageoptError:
+    """An error about ``object.position``/``quaternion`` (e.g. the optimiser's
+    "centres on the palm axis") named after where the pose came from: its
+    flag, or the result file's ``object_pose``; other errors unchanged."""
+    if isinstance(error, ProblemError):
+        field, reason = error.field, error.reason
+    else:  # UnsupportedProblemError("object.position: …")
+        field, _, reason = str(error).partition(": ")
+    part = field.removeprefix("object.")
+    if part not in ("position", "quaternion") or not reason:
+        return error
+    if getattr(args, part) is not None:
+        return ProblemError(f"--{part}", reason)
+    if config.payload:
+        return ProblemError(f"object_pose.{part}", reason, config.source)
+    return error
 
 
 def _check_budgets(args: argparse.Namespace) -> None:
@@ -78,8 +110,7 @@ def render_plan(problem: Problem, result: PlanResult) -> str:
     stats = result.stats
     lines = [f"{problem.name}: {result.status.value.replace('_', ' ').upper()} "
              f"(method {result.method}, {stats.time_s:.3f} s)"]
-    if result.certificate is not None:
-        lines.append(render_certificate(problem, result.certificate))
+    lines += certificate_body(problem, result.certificate)
     if result.status is PlanStatus.PATH_NOT_CERTIFIED:
         lines.append("  the final configuration is a certified cage, but the path to it is not "
                      "proven collision-free with the exact bodies")

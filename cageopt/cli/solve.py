@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-from pathlib import Path
 from typing import Any
 
-from cageopt.cli import _common
-from cageopt.cli.check import render_certificate
+from cageopt.cli import _common, exit_codes
+from cageopt.cli.check import certificate_body
 from cageopt.errors import ProblemError
 from cageopt.problem import Problem
 from cageopt.synthesis import SynthesisResult, synthesize
@@ -19,15 +17,21 @@ def add_parser(commands: Any) -> None:
     parser = commands.add_parser(
         "solve", help="synthesise the max-margin cage",
         description="Maximise the caging margin from several starts (SQP, with IPOPT as "
-        "fallback); report the best configuration that the independent certificate accepts.")
+        "fallback); report the best configuration that the independent certificate accepts.",
+        epilog=exit_codes.command_help("solve"))
     _common.add_problem_argument(parser)
     parser.add_argument("--starts", type=int, default=8, help="multi-starts (default 8)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the random starts")
+    _common.add_seed_argument(parser, "the random starts")
     _common.add_solver_argument(parser)
     parser.add_argument("--no-polish", action="store_true",
                         help="skip maximising the clearance at the optimal margin")
+    parser.add_argument("--exhaustive", action="store_true",
+                        help="solve every start (default: stop once two agree on the best "
+                        "margin)")
     _common.add_json_argument(parser)
-    parser.add_argument("--out", help="also write the JSON result (with the problem) here")
+    parser.add_argument("--out", metavar="FILE", help="also write the JSON result, with the "
+                        f"problem, here ({_common.OUTPUT_RULE}); check, verify, plan and "
+                        "render take it in place of PROBLEM --theta …")
     parser.set_defaults(run=run)
 
 
@@ -35,10 +39,11 @@ def run(args: argparse.Namespace) -> int:
     problem = _common.problem_from_args(args)
     if args.starts < 1:
         raise ProblemError("--starts", f"must be >= 1, got {args.starts}")
+    out = _common.output_path("--out", args.out) if args.out else None
     show = _common.progress_printer("starts") if sys.stderr.isatty() and not args.json else None
     result: Any
-    if problem.object.shape == "mesh":  # through a primitive it contains (cageopt.composite)
-        from cageopt.composite import render_composite, synthesize_composite
+    if problem.object.shape == "mesh":  # through a primitive it contains (cageopt.mesh.composite)
+        from cageopt.mesh.composite import render_composite, synthesize_composite
 
         result = synthesize_composite(problem, starts=args.starts, seed=args.seed,
                                       polish=not args.no_polish, progress=show,
@@ -46,12 +51,12 @@ def run(args: argparse.Namespace) -> int:
         text = render_composite(problem, result)
     else:
         result = synthesize(problem, starts=args.starts, seed=args.seed,
-                            polish=not args.no_polish, progress=show, solver=args.solver)
+                            polish=not args.no_polish, progress=show, solver=args.solver,
+                            strategy="exhaustive" if args.exhaustive else "fast")
         text = render_result(problem, result)
     payload = result.to_json()
-    if args.out:
-        record = {**payload, "problem": problem.to_dict(), "problem_name": problem.name}
-        Path(args.out).write_text(json.dumps(_common.clean(record), indent=2) + "\n")
+    if out is not None:
+        _common.write_result("--out", out, payload, problem)
     if args.json:
         _common.print_json(payload)
     else:
@@ -64,14 +69,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 def render_result(problem: Problem, result: SynthesisResult) -> str:
-    """A readable report of a synthesis."""
+    """A readable report of a synthesis: one header (the status), then the certificate."""
     converged = sum(s.status.converged for s in result.starts)
-    head = [f"{problem.name}: {result.status.value}  "
+    head = [f"{problem.name}: {result.status.value.replace('_', ' ').upper()}  "
             f"({converged}/{len(result.starts)} starts converged, {result.time_s * 1e3:.1f} ms)"]
     if result.blocking:
         head.append(f"  blocked by: {result.blocking}")
     if result.binding:
         head.append(f"  binding: {', '.join(result.binding)}")
-    if result.certificate is None:
-        return "\n".join(head)
-    return "\n".join([*head, render_certificate(problem, result.certificate)])
+    return "\n".join([*head, *certificate_body(problem, result.certificate)])

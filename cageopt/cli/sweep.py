@@ -11,12 +11,13 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from cageopt.cli import _common
+from cageopt.cli import _common, exit_codes
 from cageopt.errors import ProblemError, SweepInterrupted
+
+if TYPE_CHECKING:
+    from cageopt.sweep.grid import Span
 
 
 def add_parser(commands: Any) -> None:
@@ -24,15 +25,18 @@ def add_parser(commands: Any) -> None:
         "sweep", help="synthesise cages over a grid of hand/object designs",
         description="Vary numeric fields of a problem (dotted names as in the file), "
         "synthesise the max-margin cage of every design, and store one row per design "
-        "in a Parquet directory. Rerun the same command to resume.")
+        "in a Parquet directory. Rerun the same command to resume.",
+        epilog=exit_codes.command_help("sweep"))
     _common.add_problem_argument(parser)
     parser.add_argument("--vary", action="append", required=True, metavar="FIELD=VALUES",
                         help="field and values: lo:hi:count (evenly spaced) or v1,v2,…; "
                         "e.g. hand.palm_side=0.08:0.20:25, hand.link_lengths[0]=0.08,0.1; "
                         "repeat for a grid")
-    parser.add_argument("--out", required=True, help="output directory (Parquet parts)")
+    parser.add_argument("--out", required=True, metavar="DIR",
+                        help="output folder (Parquet parts; missing parent folders are created)")
     parser.add_argument("--samples", type=int,
-                        help="K Latin-hypercube designs over the ranges instead of the full grid")
+                        help="K Latin-hypercube designs instead of the full grid: over the "
+                        "range of a lo:hi:count field, among the values of a v1,v2,… field")
     parser.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
     parser.add_argument("--scheduler", help="address of a Dask scheduler (tcp://host:port)")
     parser.add_argument("--executor", choices=("process", "serial", "dask"), default="process",
@@ -43,19 +47,24 @@ def add_parser(commands: Any) -> None:
     parser.add_argument("--warm-starts", type=int, default=0,
                         help="extra starts of a warm-started design besides the warm start "
                         "(default 0; a warm design that is not certified is re-solved cold)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of starts and samples")
+    _common.add_seed_argument(parser, "starts and samples")
+    parser.add_argument("--force", action="store_true",
+                        help="run a sweep of more designs than the cap (100,000)")
     parser.add_argument("--chunk-size", type=int, default=32,
                         help="designs per chunk / part file (default 32)")
     parser.add_argument("--no-polish", action="store_true",
                         help="skip maximising the clearance at the optimal margin")
+    parser.add_argument("--exhaustive", action="store_true",
+                        help="solve every start of a cold design (default: stop once two "
+                        "agree on the best margin)")
     _common.add_solver_argument(parser)
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     _common.add_json_argument(parser)
     parser.set_defaults(run=run)
 
 
-def parse_vary(text: str) -> tuple[str, list[float]]:
-    """``FIELD=lo:hi:count`` or ``FIELD=v1,v2,…`` → (field, values)."""
+def parse_vary(text: str) -> tuple[str, Span | list[float]]:
+    """``FIELD=lo:hi:count`` (a :class:`Span`) or ``FIELD=v1,v2,…`` → (field, values)."""
     if "=" not in text:
         raise ProblemError("--vary", f"expected FIELD=VALUES, got {text!r}")
     field, _, spec = (part.strip() for part in text.partition("="))
@@ -75,23 +84,26 @@ def parse_vary(text: str) -> tuple[str, list[float]]:
             raise ProblemError(name, f"count must be an integer, got {parts[2]!r}") from None
         if count < 1:
             raise ProblemError(name, f"count must be >= 1 (empty range), got {count}")
-        return field, [float(v) for v in np.linspace(low, high, count)]
+        from cageopt.sweep.grid import Span
+
+        return field, Span(low, high, count)  # values made later, after the design cap
     return field, [_common.number(part, name) for part in spec.split(",")]
 
 
 def run(args: argparse.Namespace) -> int:
     from cageopt.sweep import ERROR, sweep
 
-    grid: dict[str, list[float]] = {}
+    grid: dict[str, Span | list[float]] = {}
     for text in args.vary:
         field, values = parse_vary(text)
         if field in grid:
             raise ProblemError(f"--vary {field}", "given twice")
         grid[field] = values
     problem = _common.problem_from_args(args)
-    for flag, value in (("--samples", args.samples), ("--workers", args.workers)):
-        if value is not None and value < 1:
-            raise ProblemError(flag, f"must be >= 1, got {value}")
+    for flag, value, low in (("--samples", args.samples, 1), ("--workers", args.workers, 1),
+                             ("--seed", args.seed, 0)):
+        if value is not None and value < low:
+            raise ProblemError(flag, f"must be >= {low}, got {value}")
     executor: str = f"dask://{args.scheduler}" if args.scheduler else args.executor
     started = time.perf_counter()
     try:
@@ -99,7 +111,8 @@ def run(args: argparse.Namespace) -> int:
                       workers=args.workers, out=args.out, starts=args.starts,
                       warm_starts=args.warm_starts, seed=args.seed, polish=not args.no_polish,
                       solver=args.solver, chunk_size=args.chunk_size,
-                      progress=False if args.quiet else "auto")
+                      strategy="exhaustive" if args.exhaustive else "fast",
+                      progress=False if args.quiet else "auto", force=args.force)
     except SweepInterrupted as interrupt:
         print(f"cageopt: {_kept(interrupt.kept, args.out)}", file=sys.stderr)
         raise

@@ -1,7 +1,8 @@
-"""``cageopt verify PROBLEM --theta …``: an independent second opinion on a cage.
+"""``cageopt verify PROBLEM --theta …`` (or ``verify RESULT``): an independent
+second opinion on a cage.
 
 Exit codes: 0 when the cage is *proven* (``caged``), 1 otherwise (``escapes``
-or ``unknown`` — for disk and ring, finding no escape is ``unknown``), 2 for
+or ``unknown``: the budget or the resolution ran out before a proof), 2 for
 bad input.
 """
 
@@ -12,7 +13,7 @@ import math
 import sys
 from typing import Any
 
-from cageopt.cli import _common
+from cageopt.cli import _common, _config, exit_codes
 from cageopt.errors import ProblemError
 from cageopt.problem import Problem
 from cageopt.verify import EXIT_CODES, EscapeReport, verify
@@ -21,19 +22,20 @@ from cageopt.verify import EXIT_CODES, EscapeReport, verify
 def add_parser(commands: Any) -> None:
     parser = commands.add_parser(
         "verify", help="verify a cage independently (proof of cage or of escape)",
-        description="Verify a configuration without the paper's conditions: a sound voxel "
-        "test for a sphere (caged / escapes are proofs), an RRT-Connect escape planner in "
-        "SE(3) for disk and ring (an escape found is a proof; none found is 'unknown').")
-    _common.add_problem_argument(parser)
-    parser.add_argument("--theta", required=True, help="joint angles a,b,c [rad]")
-    _common.add_pose_arguments(parser)
+        description="Verify a configuration without the paper's conditions: a sound "
+        "cell decomposition of position x orientation for sphere, disk and torus ring "
+        "(caged and escapes are proofs; a cage comes with its capture region), an "
+        "RRT-Connect escape planner in SE(3) for other rings (none found is 'unknown').",
+        epilog=exit_codes.command_help("verify"))
+    _config.add_configuration_arguments(parser)
     parser.add_argument("--threshold", action="store_true",
-                        help="sphere: bracket the true escape radius by bisection")
-    parser.add_argument("--resolution", help="finest voxel edge (sphere) or largest point "
-                        "motion between collision checks (disk, ring) [m]")
-    parser.add_argument("--budget", help="voxels per grid (sphere) or RRT-Connect "
-                        "iterations (disk, ring)")
-    parser.add_argument("--seed", default="0", help="seed of the planner's sampler")
+                        help="bracket the true escape size by bisection (sphere and disk "
+                        "radius, ring tube radius)")
+    parser.add_argument("--resolution", help="finest cell edge [m] (sphere, disk, torus), or "
+                        "largest point motion between collision checks (other rings)")
+    parser.add_argument("--budget", help="cells visited by the prover (also voxels per grid "
+                        "of a sphere's voxel test), or RRT-Connect iterations (other rings)")
+    _common.add_seed_argument(parser, "the planner's sampler")
     parser.add_argument("--progress", action="store_true",
                         help="progress on stderr (default: only when stderr is a terminal)")
     _common.add_json_argument(parser)
@@ -49,31 +51,19 @@ def _positive_float(text: str | None, field: str) -> float | None:
     return value
 
 
-def _integer(text: str | None, field: str, minimum: int) -> int | None:
-    if text is None:
-        return None
-    try:
-        value = int(text)
-    except ValueError:
-        raise ProblemError(field, f"expected an integer, got {text!r}") from None
-    if value < minimum:
-        raise ProblemError(field, f"must be >= {minimum}, got {value}")
-    return value
-
 
 def run(args: argparse.Namespace) -> int:
-    problem = _common.problem_from_args(args)
-    theta = _common.theta_from_args(args, problem)
-    pose = _common.pose_from_args(args, problem)
+    config = _config.configuration_from_args(args)
+    problem, theta, pose = config.problem, config.theta, config.pose
+    assert theta is not None  # configuration_from_args needs one
     resolution = _positive_float(args.resolution, "--resolution")
-    budget = _integer(args.budget, "--budget", 1)
-    seed = _integer(args.seed, "--seed", 0)
+    budget = None if args.budget is None else _common.integer(args.budget, "--budget", 1)
     show = args.progress or sys.stderr.isatty()
 
     def progress(line: str) -> None:
         print(f"cageopt verify: {line}", file=sys.stderr, flush=True)
 
-    report = verify(problem, theta, pose, resolution=resolution, budget=budget, seed=seed or 0,
+    report = verify(problem, theta, pose, resolution=resolution, budget=budget, seed=args.seed,
                     threshold=args.threshold, progress=progress if show else None)
     if args.json:
         payload = report.to_json()
@@ -104,6 +94,28 @@ def render_report(problem: Problem, report: EscapeReport) -> str:
         lines.append(f"  escape radius [m]  [{text(lo)}, {text(hi)}]  (escapes ≤ lo, caged ≥ hi)")
     if report.linking_number is not None:
         lines.append(f"  linking number     {report.linking_number}")
+    if report.cells is not None:
+        cells = report.cells
+        lines.append(f"  cells              {cells['visited']} visited ({cells['blocked']} "
+                     f"blocked, {cells['mixed']} mixed, {cells['free']} free)"
+                     + (f", stopped by the {cells['reason']}" if cells.get("reason") else ""))
+    flood = report.stats.get("centre_flood")
+    if flood is not None:
+        lines.append(f"  centre flood       {flood['reason']} ({flood['cells']} cells)")
+    linked = report.stats.get("linking")
+    if linked is not None:
+        lines.append("  linking argument   " + (
+            linked["reason"] if "reason" in linked else
+            f"holds: linking number {linked['linking_number']}, tip gap "
+            f"{f(linked['tip_gap'])} m <= {f(linked['tip_gap_limit'])} m, core "
+            f"{f(linked['loop_distance'])} m from the hand loop"))
+    if report.capture is not None:
+        capture = report.capture
+        rotation = capture.get("rotation")
+        volume = capture.get("position_volume")
+        lines.append(f"  capture            {f(capture['translation'] or 0.0)} m"
+                     + ("" if rotation is None else f", {f(rotation)} rad of tilt")
+                     + ("" if volume is None else f", volume {volume:.3g} m^3"))
     if report.escape_path:
         lines.append(f"  escape path        {len(report.escape_path)} poses, smallest "
                      f"clearance {f(report.stats.get('path_clearance') or math.nan)} m")

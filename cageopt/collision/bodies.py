@@ -1,6 +1,6 @@
 """Hand and object bodies, and the distances the certificate uses.
 
-Bodies (conventions.md): each link is a capsule of radius ``finger_radius``
+Bodies (docs/reference.md): each link is a capsule of radius ``finger_radius``
 around its segment; the palm is its polygon (N >= 3) or segment (N = 2), given
 a negligible thickness below z = 0 so that distances from above are exact.
 Distances between swept spheres (capsule–capsule, sphere–capsule: every
@@ -8,7 +8,11 @@ finger pair, the sphere, the ring's chain) are computed in closed form from
 their segments, not by fcl: fcl's GJK was seen to report +1e-18 … +1e-9 for
 pairs that overlap by up to 2.4 mm when the contact is at a capsule's end cap.
 For the pairs left to fcl (palm, disk, meshes) a reported distance below
-:data:`CONTACT_TOL` counts as contact.
+:data:`CONTACT_TOL` counts as contact. ``clearance`` and ``self_clearance``
+measure all swept-sphere pairs in one array operation and ask fcl only for
+pairs whose lower bound (the palm's plane, the disk's plane) does not already
+put them beyond the nearest pair: the same minimum as measuring every pair
+(``pair_distances``), several times faster. fcl objects are built on first use.
 
 Objects: the sphere and the disk are exact primitives (the disk a cylinder of
 negligible length); a swept-circle ring is a chain of capsules along chords of
@@ -21,8 +25,9 @@ as much again; never optimistic).
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from functools import cached_property, lru_cache, partial
 
 import fcl
 import numpy as np
@@ -43,12 +48,18 @@ def _frames_along(directions: FloatArray) -> FloatArray:
     """(n, 3, 3) rotations whose third columns are the (n, 3) ``directions``
     (normalised; a zero direction gets the identity)."""
     directions = np.atleast_2d(np.asarray(directions, dtype=float))
-    norms = np.linalg.norm(directions, axis=1, keepdims=True)
+    norms = np.sqrt(np.einsum("ij,ij->i", directions, directions))[:, None]
     z = np.where(norms > 0, directions / np.where(norms > 0, norms, 1.0), [0.0, 0.0, 1.0])
-    helper = np.where(np.abs(z[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-    x = np.cross(helper, z)
-    x /= np.linalg.norm(x, axis=1, keepdims=True)
-    return np.stack([x, np.cross(z, x), z], axis=2)
+    zx, zy, zz = z.T
+    # x = helper × z with helper e_x (when z is far from it) or e_y, written out.
+    near = np.abs(zx) >= 0.9
+    zero = np.zeros_like(zx)
+    x = np.stack([np.where(near, zz, zero), np.where(near, zero, -zz),
+                  np.where(near, -zx, zy)], axis=1)
+    x /= np.sqrt(np.einsum("ij,ij->i", x, x))[:, None]
+    xx, xy, xz = x.T
+    y = np.stack([zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx], axis=1)  # z × x
+    return np.stack([x, y, z], axis=2)
 
 
 def capsules(starts: FloatArray, ends: FloatArray, radius: float) -> list[fcl.CollisionObject]:
@@ -132,25 +143,53 @@ class SweptSphere:
 @dataclass(frozen=True)
 class Body:
     """One rigid body: ``finger`` (0-based, or -1 for the palm), ``link``
-    (0-based, or -1 for the palm), its fcl object, and its exact shape when it
-    is a swept sphere."""
+    (0-based, or -1 for the palm), its fcl object (or a function that builds it:
+    only pairs that are not two swept spheres need one, so it is built on first
+    use), and its exact shape when it is a swept sphere."""
 
     finger: int
     link: int
-    obj: fcl.CollisionObject
+    shape: fcl.CollisionObject | Callable[[], fcl.CollisionObject] | None
     swept: SweptSphere | None = None
+
+    @cached_property
+    def obj(self) -> fcl.CollisionObject:
+        """The fcl object (built now if it was deferred)."""
+        return self.shape() if callable(self.shape) else self.shape
 
     @property
     def name(self) -> str:
         return "palm" if self.finger < 0 else f"finger{self.finger + 1}_link{self.link + 1}"
 
 
+class Bodies(list[Body]):
+    """A list of bodies that also keeps its swept spheres as arrays (built on
+    first use): ``starts``, ``ends`` (n, 3) [m], ``radii`` (n,) [m] and ``index``
+    (n,), the positions in the list of the bodies that are swept spheres."""
+
+    @cached_property
+    def arrays(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        index = np.array([k for k, b in enumerate(self) if b.swept is not None], dtype=int)
+        swept = [self[k].swept for k in index]
+        if not swept:
+            empty = np.zeros((0, 3))
+            return empty, empty, np.zeros(0), index
+        return (np.array([w.start for w in swept]), np.array([w.end for w in swept]),
+                np.array([w.radius for w in swept]), index)
+
+
 def palm_body(hand: Hand) -> fcl.CollisionObject:
-    """The palm polygon (segment for N = 2) as an fcl object."""
-    vertices = hand.palm_vertices
-    if hand.fingers == 2:
+    """The palm polygon (segment for N = 2) as an fcl object (one per palm
+    shape, shared: nothing moves or changes it)."""
+    return _palm_body(hand.fingers, float(hand.palm_radius), tuple(hand.palm_vertices.ravel()))
+
+
+@lru_cache(maxsize=64)
+def _palm_body(fingers: int, radius: float, flat: tuple[float, ...]) -> fcl.CollisionObject:
+    vertices = np.array(flat).reshape(fingers, 3)
+    if fingers == 2:
         return capsule(vertices[0], vertices[1], THIN)
-    n = hand.fingers
+    n = fingers
     prism = np.concatenate([vertices, vertices - np.array([0.0, 0.0, THIN])])
     faces = [n, *range(n), n, *range(2 * n - 1, n - 1, -1)]
     for i in range(n):
@@ -159,37 +198,76 @@ def palm_body(hand: Hand) -> fcl.CollisionObject:
     return fcl.CollisionObject(fcl.Convex(prism, n + 2, np.asarray(faces, dtype=np.int32)))
 
 
-def hand_bodies(hand: Hand, joints: FloatArray) -> list[Body]:
-    """Every hand body at the given (N, L+1, 3) joint positions [m]."""
+def hand_bodies(hand: Hand, joints: FloatArray) -> Bodies:
+    """Every hand body at the given (N, L+1, 3) joint positions [m]: the palm,
+    then finger 1's links base to tip, finger 2's, …"""
     starts, ends = joints[:, :-1].reshape(-1, 3), joints[:, 1:].reshape(-1, 3)
-    links = capsules(starts, ends, hand.finger_radius)
+    radius = hand.finger_radius
     # The two-fingered palm is a segment: a swept sphere (exact distances) too.
     vertices = hand.palm_vertices
     palm = SweptSphere(vertices[0], vertices[1], THIN) if hand.fingers == 2 else None
-    return [Body(-1, -1, palm_body(hand), palm)] + [
-        Body(k // hand.links, k % hand.links, link,
-             SweptSphere(starts[k], ends[k], hand.finger_radius))
-        for k, link in enumerate(links)
-    ]
+    links = _Deferred(lambda: capsules(starts, ends, radius))  # all at once, on first use
+    bodies = Bodies([Body(-1, -1, lambda: palm_body(hand), palm)])
+    for k in range(len(starts)):
+        bodies.append(Body(k // hand.links, k % hand.links, partial(links.item, k),
+                           SweptSphere(starts[k], ends[k], radius)))
+    return bodies
 
 
-def object_bodies(obj: CageObject, pose: Pose) -> list[Body]:
+class _Deferred:
+    """A list of fcl objects built by ``build`` when one is first asked for."""
+
+    def __init__(self, build: Callable[[], list[fcl.CollisionObject]]) -> None:
+        self._build = build
+        self._items: list[fcl.CollisionObject] | None = None
+
+    def item(self, k: int) -> fcl.CollisionObject:
+        if self._items is None:
+            self._items = self._build()
+        return self._items[k]
+
+
+def _ring_segments(obj: SweptCircleRing, pose: Pose) -> tuple[FloatArray, FloatArray, float]:
+    """The chords of the ring's decomposition at ``pose``: starts, ends (K, 3) [m]
+    and the capsules' radius [m] (see the module docstring)."""
+    core, deviation = obj.core_polyline(RING_SEGMENTS)
+    core = pose.apply(core)
+    return core, np.roll(core, -1, axis=0), 0.5 * obj.tube_diameter + deviation
+
+
+def object_bodies(obj: CageObject, pose: Pose) -> Bodies:
     """The object at ``pose`` as bodies (exact, or a containing decomposition)."""
     transform = fcl.Transform(pose.rotation, pose.position)
     if isinstance(obj, Sphere):
         centre = np.asarray(pose.position, dtype=float)
-        return [Body(-1, -1, fcl.CollisionObject(fcl.Sphere(obj.radius), transform),
-                     SweptSphere(centre, centre, obj.radius))]
+        return Bodies([Body(-1, -1, fcl.CollisionObject(fcl.Sphere(obj.radius), transform),
+                            SweptSphere(centre, centre, obj.radius))])
     if isinstance(obj, Disk):
-        return [Body(-1, -1, fcl.CollisionObject(fcl.Cylinder(obj.radius, THIN), transform))]
+        return Bodies([Body(-1, -1,
+                            fcl.CollisionObject(fcl.Cylinder(obj.radius, THIN), transform))])
     if isinstance(obj, SweptCircleRing):
-        core, deviation = obj.core_polyline(RING_SEGMENTS)
-        core = pose.apply(core)
-        ends = np.roll(core, -1, axis=0)
-        radius = 0.5 * obj.tube_diameter + deviation
-        return [Body(-1, -1, piece, SweptSphere(a, b, radius))
-                for piece, a, b in zip(capsules(core, ends, radius), core, ends, strict=True)]
+        core, ends, radius = _ring_segments(obj, pose)
+        pieces = _Deferred(lambda: capsules(core, ends, radius))
+        return Bodies(Body(-1, -1, partial(pieces.item, k), SweptSphere(a, b, radius))
+                      for k, (a, b) in enumerate(zip(core, ends, strict=True)))
     raise TypeError(f"no collision model for {type(obj).__name__}")
+
+
+def _object_segments(obj: CageObject, pose: Pose
+                     ) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+    """The object as swept spheres, when it is made of them: starts, ends (K, 3)
+    [m] and radii (K,) [m] in the order of :func:`object_bodies`; None otherwise."""
+    if isinstance(obj, Sphere):
+        centre = np.asarray(pose.position, dtype=float)[None]
+        return centre, centre, np.array([obj.radius])
+    if isinstance(obj, SweptCircleRing):
+        core, ends, radius = _ring_segments(obj, pose)
+        return core, ends, np.full(len(core), radius)
+    return None
+
+
+def _as_bodies(bodies: list[Body]) -> Bodies:
+    return bodies if isinstance(bodies, Bodies) else Bodies(bodies)
 
 
 def pair_distances(pairs: list[tuple[Body, Body]]) -> FloatArray:
@@ -209,17 +287,124 @@ def pair_distances(pairs: list[tuple[Body, Body]]) -> FloatArray:
     return out
 
 
+def _lowest(swept: SweptSphere) -> float:
+    """The lowest z of a swept sphere [m]."""
+    return min(float(swept.start[2]), float(swept.end[2])) - swept.radius
+
+
+def _bound(a: Body, b: Body, plane: tuple[FloatArray, FloatArray] | None = None) -> float:
+    """A lower bound on the distance [m] of two bodies, at least one of which is
+    not a swept sphere (so fcl would measure it); -inf when none is known.
+    The polygon palm lies in z ≤ 0, so a swept sphere is at least its lowest z
+    from it; ``plane`` (point, unit normal) is a thin disk's, which a swept
+    sphere wholly on one side is at least its distance from."""
+    palm, other = (a, b) if a.finger < 0 and a.swept is None else (b, a)
+    if palm.finger < 0 and palm.swept is None and other.swept is not None and plane is None:
+        return _lowest(other.swept)
+    if plane is not None:
+        swept = a.swept if a.swept is not None else b.swept
+        if swept is None:
+            return -np.inf
+        centre, normal = plane
+        s1 = float(normal @ (swept.start - centre))
+        s2 = float(normal @ (swept.end - centre))
+        if s1 * s2 > 0.0:
+            return min(abs(s1), abs(s2)) - swept.radius - THIN
+    return -np.inf
+
+
+def _fill_by_bound(gaps: FloatArray, todo: list[int], pair: Callable[[int], tuple[Body, Body]],
+                   plane: tuple[FloatArray, FloatArray] | None = None) -> None:
+    """Measure with fcl the pairs ``todo`` (positions in ``gaps``) that can be
+    the smallest of ``gaps``: in order of :func:`_bound`, stopping when the next
+    bound is above the smallest gap so far (and above :data:`CONTACT_TOL`, so
+    that no skipped pair would have been reported as contact); the skipped ones
+    are +inf. The smallest gap, and its first position, are those of measuring
+    every pair."""
+    bounds = [_bound(*pair(k), plane) for k in todo]
+    gaps[todo] = np.inf
+    smallest = float(np.min(gaps)) if len(gaps) else np.inf
+    for bound, k in sorted(zip(bounds, todo, strict=True), key=lambda item: item[0]):
+        if bound > smallest and bound >= CONTACT_TOL:
+            break
+        a, b = pair(k)
+        gaps[k] = distance(a.obj, b.obj)
+        smallest = min(smallest, gaps[k])
+
+
 def clearance(hand: Hand, joints: FloatArray, obj: CageObject, pose: Pose,
               bodies: list[Body] | None = None) -> tuple[float, str]:
     """Smallest signed distance between the object and any hand body [m], and
     the name of that body. ``bodies``: the hand's bodies at ``joints``, when the
-    caller already has them (:func:`hand_bodies`)."""
-    pieces = object_bodies(obj, pose)
-    bodies = hand_bodies(hand, joints) if bodies is None else bodies
-    pairs = [(body, piece) for body in bodies for piece in pieces]
-    gaps = pair_distances(pairs)
-    best = int(np.argmin(gaps))
-    return float(gaps[best]), pairs[best][0].name
+    caller already has them (:func:`hand_bodies`).
+
+    The same numbers as :func:`pair_distances` over every (hand body, object
+    piece) pair, with the swept-sphere pairs computed as one array operation."""
+    bodies = hand_bodies(hand, joints) if bodies is None else _as_bodies(bodies)
+    segments = _object_segments(obj, pose)
+    pieces: list[Body] = []
+    if segments is None:  # e.g. the disk: every pair by fcl (those that can be nearest)
+        pieces = object_bodies(obj, pose)
+        gaps = np.empty((len(bodies), len(pieces)))
+        plane = ((np.asarray(pose.position, float), pose.rotation[:, 2])
+                 if isinstance(obj, Disk) else None)
+        _fill_by_bound(gaps.reshape(-1), list(range(gaps.size)),
+                       lambda k: (bodies[k // len(pieces)], pieces[k % len(pieces)]), plane)
+    else:
+        a, b, r = segments
+        starts, ends, radii, index = bodies.arrays
+        count = len(a)
+        gaps = np.empty((len(bodies), count))
+        if len(index):
+            gaps[index] = (segment_distances(
+                np.repeat(starts, count, axis=0), np.repeat(ends, count, axis=0),
+                np.tile(a, (len(index), 1)), np.tile(b, (len(index), 1))).reshape(-1, count)
+                - (radii[:, None] + r[None, :]))
+        fcl_rows = [k for k, body in enumerate(bodies) if body.swept is None]  # the polygon palm
+        if fcl_rows:
+            pieces = object_bodies(obj, pose)
+            todo = [k * count + j for k in fcl_rows for j in range(count)]
+            _fill_by_bound(gaps.reshape(-1), todo,
+                           lambda k: (bodies[k // count], pieces[k % count]))
+    best = int(np.argmin(gaps))  # row-major: the first body at the smallest gap
+    return float(gaps.flat[best]), bodies[best // gaps.shape[1]].name
+
+
+def clearance_function(hand: Hand, joints: FloatArray, obj: CageObject, quaternion: FloatArray,
+                       bodies: list[Body] | None = None) -> Callable[[FloatArray], FloatArray]:
+    """``gaps(positions)``: (H,) the :func:`clearance` [m] of the object with
+    orientation ``quaternion`` (4,) centred at each of (H, 3) ``positions``
+    [m], against the hand at ``joints`` — the same numbers, with every swept
+    pair of every position in one array operation (for placement scans)."""
+    bodies = hand_bodies(hand, joints) if bodies is None else _as_bodies(bodies)
+    origin = _object_segments(obj, Pose(np.zeros(3), quaternion))
+    starts, ends, radii, index = bodies.arrays
+    fcl_bodies = [k for k, body in enumerate(bodies) if body.swept is None]
+    if origin is None or not len(index):
+        return lambda positions: np.array(
+            [clearance(hand, joints, obj, Pose(p, quaternion), bodies)[0] for p in positions])
+    a0, b0, r = origin
+    count, links = len(a0), len(index)
+    # Every (hand body, object piece) row, hand-major as in clearance().
+    hand_a, hand_b = np.repeat(starts, count, axis=0), np.repeat(ends, count, axis=0)
+    grown = (radii[:, None] + r[None, :]).reshape(-1)
+
+    def gaps(positions: FloatArray) -> FloatArray:
+        positions = np.atleast_2d(np.asarray(positions, dtype=float))
+        a = a0[None] + positions[:, None]  # as Pose.apply: (R · 0 + 0) + p = p exactly
+        b = b0[None] + positions[:, None]
+        a = np.broadcast_to(a[:, None], (len(positions), links, count, 3)).reshape(-1, 3)
+        b = np.broadcast_to(b[:, None], (len(positions), links, count, 3)).reshape(-1, 3)
+        rows = len(positions)
+        swept = (segment_distances(np.tile(hand_a, (rows, 1)), np.tile(hand_b, (rows, 1)), a, b)
+                 - np.tile(grown, rows)).reshape(rows, -1).min(axis=1)
+        for k in fcl_bodies:  # e.g. the polygon palm: fcl, one position at a time
+            for h, p in enumerate(positions):
+                pieces = object_bodies(obj, Pose(p, quaternion))
+                swept[h] = min(swept[h], min(distance(bodies[k].obj, q.obj) for q in pieces))
+        return swept
+
+    return gaps
 
 
 @dataclass(frozen=True)
@@ -231,7 +416,7 @@ class SelfClearance:
             touch [m] (+inf when there are none).
         pair: names of the two bodies at that distance.
         tip_contact: whether fingertip bodies of different fingers touch; their
-            last links may then overlap (conventions.md, item 3) and are not
+            last links may then overlap (docs/reference.md, item 3) and are not
             counted in ``distance``.
     """
 
@@ -243,37 +428,68 @@ class SelfClearance:
 def _checked_pairs(hand: Hand, bodies: list[Body], tips_touch: set[tuple[int, int]]) -> Iterator[
     tuple[Body, Body]
 ]:
-    last = hand.links - 1
-    for a_index, a in enumerate(bodies):
-        for b in bodies[a_index + 1:]:
-            if a.finger < 0:  # palm against links beyond the first (link 1 is mounted on it)
-                if b.link >= 1:
-                    yield a, b
-            elif a.finger == b.finger:
-                if abs(a.link - b.link) >= 2:
-                    yield a, b
-            elif not (a.link == b.link == last and (a.finger, b.finger) in tips_touch):
-                yield a, b
+    for i, j in zip(*_checked_indices(tuple((b.finger, b.link) for b in bodies), hand.links - 1,
+                                      frozenset(tips_touch)), strict=True):
+        yield bodies[i], bodies[j]
+
+
+@lru_cache(maxsize=256)
+def _checked_indices(layout: tuple[tuple[int, int], ...], last: int,
+                     tips_touch: frozenset[tuple[int, int]]) -> tuple[FloatArray, FloatArray]:
+    """Positions (i, j), i < j, of the body pairs self-collision checks, for bodies
+    with these (finger, link) numbers; ``last``: the fingertip link's number."""
+    pairs = []
+    for i, (finger_a, link_a) in enumerate(layout):
+        for j in range(i + 1, len(layout)):
+            finger_b, link_b = layout[j]
+            if finger_a < 0:  # palm against links beyond the first (link 1 is mounted on it)
+                keep = link_b >= 1
+            elif finger_a == finger_b:
+                keep = abs(link_a - link_b) >= 2
+            else:
+                keep = not (link_a == link_b == last and (finger_a, finger_b) in tips_touch)
+            if keep:
+                pairs.append((i, j))
+    first, second = (np.array(side, dtype=int) for side in zip(*pairs, strict=True)) if pairs else (
+        np.zeros(0, dtype=int), np.zeros(0, dtype=int))
+    first.flags.writeable = second.flags.writeable = False  # shared by every caller
+    return first, second
 
 
 def self_clearance(hand: Hand, joints: FloatArray, bodies: list[Body] | None = None
                    ) -> SelfClearance:
     """Self-collision of the hand at (N, L+1, 3) joint positions [m]: fingers
     against fingers (non-adjacent links of one finger, any links of two
-    fingers) and fingers against the palm. ``bodies`` as for :func:`clearance`."""
+    fingers) and fingers against the palm. ``bodies`` as for :func:`clearance`.
+
+    The same numbers as :func:`pair_distances` over those pairs, with the
+    swept-sphere pairs computed as one array operation."""
     tips = joints[:, -1]
     touching = 2.0 * hand.finger_radius + 1e-12
-    tips_touch = {
+    tips_touch = frozenset(
         (a, b)
         for a in range(hand.fingers)
         for b in range(a + 1, hand.fingers)
         if np.linalg.norm(tips[a] - tips[b]) <= touching
-    }
-    bodies = hand_bodies(hand, joints) if bodies is None else bodies
-    pairs = list(_checked_pairs(hand, bodies, tips_touch))
-    if not pairs:
+    )
+    bodies = hand_bodies(hand, joints) if bodies is None else _as_bodies(bodies)
+    first, second = _checked_indices(tuple((b.finger, b.link) for b in bodies),
+                                     hand.links - 1, tips_touch)
+    if not len(first):
         return SelfClearance(float("inf"), ("", ""), bool(tips_touch))
-    gaps = pair_distances(pairs)
+    starts, ends, radii, index = bodies.arrays
+    position = np.full(len(bodies), -1)
+    position[index] = np.arange(len(index))
+    pa, pb = position[first], position[second]
+    swept = (pa >= 0) & (pb >= 0)
+    gaps = np.empty(len(first))
+    sa, sb = pa[swept], pb[swept]
+    gaps[swept] = (segment_distances(starts[sa], ends[sa], starts[sb], ends[sb])
+                   - (radii[sa] + radii[sb]))
+    # Pairs with a body that is not a swept sphere (the polygon palm): fcl, for
+    # those that can be the nearest.
+    _fill_by_bound(gaps, [int(k) for k in np.flatnonzero(~swept)],
+                   lambda k: (bodies[first[k]], bodies[second[k]]))
     best = int(np.argmin(gaps))
-    return SelfClearance(float(gaps[best]), (pairs[best][0].name, pairs[best][1].name),
+    return SelfClearance(float(gaps[best]), (bodies[first[best]].name, bodies[second[best]].name),
                          bool(tips_touch))

@@ -1,4 +1,4 @@
-"""Meshes: a triangle surface against points and the hand (:mod:`cageopt.composite`)."""
+"""Meshes: a triangle surface against points and the hand (:mod:`cageopt.mesh.composite`)."""
 
 from __future__ import annotations
 

@@ -98,7 +98,7 @@ class HandObjectCollider:
     Args:
         hand: the hand.
         pieces: the object model (:func:`exact_object_pieces`, or polyhedra).
-        link_shape: ``"capsule"`` (conventions.md) or ``"cylinder"`` (paper, Sec. VI).
+        link_shape: ``"capsule"`` (docs/reference.md) or ``"cylinder"`` (paper, Sec. VI).
         inflate: added to the finger radius [m] (see the planners' edge checks).
     """
 

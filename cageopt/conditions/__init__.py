@@ -9,7 +9,7 @@ max/abs inside a constraint). ``xp`` is ``numpy`` or ``casadi``.
 
 Conditions with ``in_margin=True`` are thresholds on the object's defining
 size (sphere/disk radius, ring tube radius): the caging margin of
-conventions.md is the smallest of their residuals.
+docs/reference.md is the smallest of their residuals.
 
 The one non-smooth operation left, the radial distance ``|ρ_j|`` in the sphere
 conditions, comes in as ``Profile.radial``: ``abs(ρ)`` for numbers; the

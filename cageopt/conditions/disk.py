@@ -1,6 +1,6 @@
 """Sufficient conditions for caging a disk (paper, Sec. IV.C, eqs. 15–17).
 
-* (15), thick-finger form (conventions.md): adjacent fingertip bodies touch,
+* (15), thick-finger form (docs/reference.md): adjacent fingertip bodies touch,
   ``2 r_c sin(π/N) ≤ 2 r_f``; residual ``r_f − |ρ_{L+1}| sin(π/N)`` [m], as the
   two branches ±ρ_{L+1} sin(π/N). It reduces to the paper's r_c = 0 for r_f = 0.
 * (16): every distance between two joints of one finger is < 2 r.
@@ -10,7 +10,7 @@
   is (15)).
 
 Residuals of (16)–(17) are ``r − d / 2`` [m], so the margin is
-``r − max(d) / 2`` as conventions.md defines it.
+``r − max(d) / 2`` as docs/reference.md defines it.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 For the two-fingered hand the fingertip gap is ``d_{L+1} = 2 |ρ_{L+1}| sin(π/N)``
 (= 2 |ρ_{L+1}| for N = 2), and (18) asks ``d_{L+1} < d_ring``. The residual is
-``(d_ring − d_{L+1}) / 2`` [m] — the margin of conventions.md — as the two
+``(d_ring − d_{L+1}) / 2`` [m] — the margin of docs/reference.md — as the two
 branches ±ρ_{L+1} sin(π/N) against the tube radius d_ring / 2. The topological
 half of the argument (the "Hopf link") is the enclosure requirement, checked
 separately by the linking number.

@@ -1,7 +1,7 @@
 """Sufficient conditions for caging a sphere (paper, Sec. IV.B, eqs. 11–14).
 
 With ``d_j = 2 |ρ_j| sin(π/N)`` the distance between joint j of adjacent
-fingers, every inequality is a threshold on the radius r (conventions.md):
+fingers, every inequality is a threshold on the radius r (docs/reference.md):
 
 * (11), j = 2 … L: ``r > s_j · max(d_j, d_{j+1}) / 2`` with
   ``s_j = sqrt(1 − ((d_j − d_{j+1}) / (2 l_j))²)`` — the cylinder C_ij of

@@ -10,7 +10,7 @@ with SQP and falls back to IPOPT only when SQP yields no certified cage.
 Decision variables ``x = [θ̄ (L), t, s, placement, elastic slacks, separation
 variables]``:
 
-* ``t`` [m] — the caging margin (conventions.md), maximised;
+* ``t`` [m] — the caging margin (docs/reference.md), maximised;
 * ``s`` [m] — extra clearance, 0 while the margin is maximised, then
   maximised at the optimal margin (the polish stage);
 * elastic slacks [m] — one per :data:`RELAXABLE` family, added to its rows
@@ -54,8 +54,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
-from enum import Enum
+from dataclasses import dataclass
 from functools import cache
 from typing import Any
 
@@ -65,173 +64,24 @@ import numpy as np
 from cageopt._validate import FloatArray
 from cageopt.conditions import NEEDS_NONNEGATIVE_RADIAL, Profile, paper_conditions
 from cageopt.hand import finger_profile
+from cageopt.nlp.outcome import (
+    ELASTIC_PENALTY,
+    ELASTIC_TOL,
+    IPOPT_OPTIONS,
+    PAD,
+    POLISH_OPTIONS,
+    RELAXABLE,
+    SQP_OPTIONS,
+    STATUS_MAPS,
+    STRICT,
+    ProgramParameters,
+    SolveOutcome,
+    SolverStatus,
+)
 
-#: Strictness margin for inequalities that must hold strictly when certified [m].
-STRICT = 1e-5
-
-#: Kept on the paper's conditions outside the margin (eq. 15's thick-finger
-#: form), which the certificate needs ≥ 0: SQP ends within ``tol_pr`` (1e-9) of
-#: its rows, possibly on the wrong side [m].
-PAD = 1e-8
-
-#: Constraint families (besides the paper's conditions) that can be relaxed to
-#: find which one makes a problem infeasible.
-RELAXABLE = ("enclosure", "clearance", "self_collision")
-
-#: Cost of one metre of elastic slack, against one metre of margin: well above
-#: the multipliers of these families at a max-margin cage (O(1)), so the
-#: penalty is exact there.
-ELASTIC_PENALTY = 100.0
-
-#: A converged solution with an elastic slack above this is infeasible [m].
-ELASTIC_TOL = 1e-9
-
-
-
-class SolverStatus(Enum):
-    """Outcome of one NLP solve, independent of the solver used."""
-
-    OPTIMAL = "optimal"
-    OPTIMAL_INACCURATE = "optimal_inaccurate"
-    INFEASIBLE = "infeasible"
-    ITERATION_LIMIT = "iteration_limit"
-    ERROR = "error"
-
-    @property
-    def converged(self) -> bool:
-        return self in (SolverStatus.OPTIMAL, SolverStatus.OPTIMAL_INACCURATE)
-
-
-#: IPOPT's ``return_status`` strings → :class:`SolverStatus` (explicit, total:
-#: anything unlisted is an error).
-IPOPT_STATUS: dict[str, SolverStatus] = {
-    "Solve_Succeeded": SolverStatus.OPTIMAL,
-    "Solved_To_Acceptable_Level": SolverStatus.OPTIMAL_INACCURATE,
-    "Feasible_Point_Found": SolverStatus.OPTIMAL_INACCURATE,
-    "Infeasible_Problem_Detected": SolverStatus.INFEASIBLE,
-    "Maximum_Iterations_Exceeded": SolverStatus.ITERATION_LIMIT,
-    "Maximum_CpuTime_Exceeded": SolverStatus.ITERATION_LIMIT,
-    "Maximum_WallTime_Exceeded": SolverStatus.ITERATION_LIMIT,
-    "Search_Direction_Becomes_Too_Small": SolverStatus.ERROR,
-    "Diverging_Iterates": SolverStatus.ERROR,
-    "Restoration_Failed": SolverStatus.ERROR,
-    "Error_In_Step_Computation": SolverStatus.ERROR,
-    "Invalid_Number_Detected": SolverStatus.ERROR,
-    "Not_Enough_Degrees_Of_Freedom": SolverStatus.ERROR,
-    "Invalid_Problem_Definition": SolverStatus.ERROR,
-    "User_Requested_Stop": SolverStatus.ERROR,
-}
-
-#: sqpmethod's ``return_status`` strings → :class:`SolverStatus`. Only a met
-#: KKT tolerance counts as converged: "search direction too small" leaves the
-#: point unproven, so it counts as not converged.
-SQP_STATUS: dict[str, SolverStatus] = {
-    "Solve_Succeeded": SolverStatus.OPTIMAL,
-    "Maximum_Iterations_Exceeded": SolverStatus.ITERATION_LIMIT,
-    "Search_Direction_Becomes_Too_Small": SolverStatus.ERROR,
-    "Non_Regular_Sensitivities": SolverStatus.ERROR,
-    "Infeasible_Problem_Detected": SolverStatus.INFEASIBLE,
-    "User_Requested_Stop": SolverStatus.ERROR,
-}
-
-_STATUS_MAPS = {"sqp": SQP_STATUS, "ipopt": IPOPT_STATUS}
-
-#: The solvers a program can be solved with (see the module docstring).
-METHODS = tuple(_STATUS_MAPS)
-
-# The elastic slacks keep the QPs of those families feasible. A QP that DAQP
-# still fails on (at degenerate points) is not raised: CasADi would print its data on
-# every raise; its step is judged by the NLP's own residuals and at worst ends
-# in a non-converged status. DAQP's own feasibility tolerance (1e-6 by
-# default) would stall the SQP at 3e-7 infeasibility, short of ``tol_pr``.
-_SQP_OPTIONS: dict[str, Any] = {
-    "qpsol": "daqp",
-    "qpsol_options": {"error_on_fail": False, "daqp": {"primal_tol": 1e-12, "dual_tol": 1e-12}},
-    "hessian_approximation": "limited-memory",
-    "max_iter": 100,
-    "tol_pr": 1e-9,
-    "tol_du": 1e-6,
-    "print_header": False,
-    "print_iteration": False,
-    "print_status": False,
-    "print_time": 0,
-    "error_on_fail": False,
-    "show_eval_warnings": False,  # NaNs after a failed QP end in a non-converged status
-}
-
-_IPOPT_OPTIONS: dict[str, Any] = {
-    "ipopt.print_level": 0,
-    "ipopt.sb": "yes",
-    "print_time": 0,
-    "ipopt.max_iter": 200,
-    "ipopt.tol": 1e-9,
-    "ipopt.acceptable_tol": 1e-6,
-    "ipopt.constr_viol_tol": 1e-9,
-    "ipopt.bound_relax_factor": 0.0,
-    "ipopt.mu_strategy": "adaptive",
-}
-
-
-@dataclass(frozen=True)
-class ProgramParameters:
-    """The numbers one solve needs (the geometry of one design).
-
-    Attributes:
-        link_lengths: (L,) [m].
-        palm_radius: R_p [m].
-        finger_radius: r_f [m].
-        size: object's defining size [m] (radius, or ring tube radius).
-        clearance: smallest object–hand distance to keep [m].
-        ring_core_radius: radius of a ring's core circle [m] (0 otherwise).
-        ring_direction: (2,) unit crossing direction e in the hand's (x, z) plane.
-        relax: (3,) slack given to the :data:`RELAXABLE` families [m] (0: none).
-    """
-
-    link_lengths: FloatArray
-    palm_radius: float
-    finger_radius: float
-    size: float
-    clearance: float
-    ring_core_radius: float = 0.0
-    ring_direction: FloatArray = field(default_factory=lambda: np.array([0.0, 1.0]))
-    relax: FloatArray = field(default_factory=lambda: np.zeros(len(RELAXABLE)))
-
-    def vector(self, polish: bool = False) -> FloatArray:
-        """The CasADi parameter vector; ``polish`` switches the objective from
-        the margin to the extra clearance."""
-        return np.concatenate([
-            self.link_lengths,
-            [self.palm_radius, self.finger_radius, self.size, self.clearance,
-             self.ring_core_radius],
-            self.ring_direction,
-            self.relax,
-            [0.0, 1.0] if polish else [1.0, 0.0],
-        ])
-
-
-@dataclass(frozen=True)
-class SolveOutcome:
-    """One NLP solve.
-
-    Attributes:
-        status: normalised solver status; ``solver_status`` is the solver's own word.
-        solver: the method used, one of :data:`METHODS`.
-        iterations: solver iterations.
-        time_s: wall time of the solve [s].
-        theta: (L,) joint angles [rad], clipped to the bounds of the solve.
-        margin: the optimal t [m] (the certificate recomputes it).
-        placement: (1,) height h [m] (sphere, disk) or (2,) core centre (c_x, c_z) [m] (ring).
-    """
-
-    status: SolverStatus
-    solver_status: str
-    solver: str
-    iterations: int
-    time_s: float
-    theta: FloatArray
-    margin: float
-    placement: FloatArray
-    x: FloatArray
+#: The CasADi functions of a program: its two solvers, the SQP of the polish
+#: stage (:data:`POLISH_OPTIONS`) and the separators' first guess.
+_FUNCTIONS = ("sqp", "ipopt", "polish", "guess")
 
 
 @dataclass(frozen=True)
@@ -379,9 +229,52 @@ class CageProgram:
         objective = -(weights[0] * margin + weights[1] * extra) + ELASTIC_PENALTY * ca.sum1(elastic)
         nlp = {"x": x, "p": params, "f": objective, "g": g}
         name = f"cage_{shape}_{fingers}_{links}"
-        self._solvers = {"sqp": ca.nlpsol(f"{name}_sqp", "sqpmethod", nlp, _SQP_OPTIONS),
-                         "ipopt": ca.nlpsol(f"{name}_ipopt", "ipopt", nlp, _IPOPT_OPTIONS)}
-        self._guess = ca.Function("guess", [theta, placement, params], [ca.vertcat(*guesses)])
+        self._functions: dict[str, Any] = {
+            "sqp": ca.nlpsol(f"{name}_sqp", "sqpmethod", nlp, SQP_OPTIONS),
+            "ipopt": ca.nlpsol(f"{name}_ipopt", "ipopt", nlp, IPOPT_OPTIONS),
+            "polish": ca.nlpsol(f"{name}_polish", "sqpmethod", nlp, POLISH_OPTIONS),
+            "guess": ca.Function("guess", [theta, placement, params], [ca.vertcat(*guesses)]),
+        }
+        #: "built" here, or "cache" when loaded by :func:`cage_program`.
+        self.origin = "built"
+
+    def to_record(self) -> dict[str, Any]:
+        """Everything a solve needs, as JSON-able data (CasADi's serialisation
+        of the solvers), for :mod:`cageopt.nlp.cache`."""
+        return {"families": list(self.families), "row_names": list(self.row_names),
+                "n_place": self._n_place, "offsets": [bool(v) for v in self._offsets],
+                "functions": {name: self._function(name).serialize() for name in _FUNCTIONS}}
+
+    @classmethod
+    def from_record(cls, shape: str, fingers: int, links: int,
+                    record: dict[str, Any]) -> CageProgram:
+        """The program of :meth:`to_record`; ``ValueError`` (or ``KeyError``,
+        ``TypeError``) when the record is not one."""
+        program = cls.__new__(cls)
+        program.shape, program.fingers, program.links = shape, fingers, links
+        program.families = tuple(str(v) for v in record["families"])
+        program.row_names = tuple(str(v) for v in record["row_names"])
+        program._n_place = int(record["n_place"])
+        program._offsets = np.array(record["offsets"], dtype=bool)
+        functions = record["functions"]
+        if (len(program.families) != len(program.row_names) or program._n_place not in (1, 2)
+                or sorted(functions) != sorted(_FUNCTIONS)
+                or not all(isinstance(v, str) for v in functions.values())):
+            raise ValueError("not a program record")
+        # Solvers are deserialised on first use (IPOPT, the fallback, rarely is).
+        program._functions = dict(functions)
+        program.origin = "cache"
+        program._function("sqp")  # fails here, not in a solve, on a damaged record
+        return program
+
+    def _function(self, name: str) -> Any:
+        function = self._functions[name]
+        if isinstance(function, str):
+            try:
+                function = self._functions[name] = ca.Function.deserialize(function)
+            except RuntimeError as error:  # CasADi's own error for a bad string
+                raise ValueError(f"cannot deserialise {name}: {error}") from None
+        return function
 
     @staticmethod
     def _axis_object(cons: _Constraints, keep_apart: Any, rho: list[Any], z: list[Any],
@@ -448,7 +341,7 @@ class CageProgram:
         :data:`METHODS`); never raises on non-convergence (the status says
         what happened)."""
         p = parameters.vector()
-        separation0 = np.asarray(self._guess(theta0, placement0, p)).ravel()
+        separation0 = np.asarray(self._function("guess")(theta0, placement0, p)).ravel()
         x0 = np.concatenate([theta0, [0.0, 0.0], placement0, np.zeros(len(RELAXABLE)),
                              separation0])
         lbx, ubx = self._bounds(parameters, theta_bounds, placement_bounds, None, method)
@@ -462,14 +355,18 @@ class CageProgram:
         placement_bounds: tuple[FloatArray, FloatArray],
         method: str = "sqp",
         margin_tolerance: float = 1e-7,
+        margin_solver: bool = False,
     ) -> SolveOutcome:
         """From a max-margin solution, maximise the clearance while keeping the
-        margin within ``margin_tolerance`` [m] of it."""
+        margin within ``margin_tolerance`` [m] of it. SQP polishes with its own
+        options (:data:`POLISH_OPTIONS`); ``margin_solver=True`` uses the
+        margin solves' SQP instead (the behaviour before them)."""
         lbx, ubx = self._bounds(parameters, theta_bounds, placement_bounds,
                                 outcome.margin - margin_tolerance, method)
         x0 = np.array(outcome.x)
         x0[self.links + 1] = 0.0
-        return self._run(method, x0, parameters.vector(polish=True), lbx, ubx)
+        function = "polish" if method == "sqp" and not margin_solver else method
+        return self._run(method, x0, parameters.vector(polish=True), lbx, ubx, function)
 
     def _bounds(self, parameters: ProgramParameters,
                 theta_bounds: tuple[FloatArray, FloatArray],
@@ -494,8 +391,8 @@ class CageProgram:
         return lbx, ubx
 
     def _run(self, method: str, x0: FloatArray, p: FloatArray, lbx: FloatArray,
-             ubx: FloatArray) -> SolveOutcome:
-        links, solver = self.links, self._solvers[method]
+             ubx: FloatArray, function: str | None = None) -> SolveOutcome:
+        links, solver = self.links, self._function(function or method)
         started = time.perf_counter()
         try:
             solution = solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)
@@ -507,15 +404,18 @@ class CageProgram:
             word, iterations, x = f"exception: {error}".splitlines()[0], 0, x0
         elapsed = time.perf_counter() - started
         start = links + 2
-        status = _STATUS_MAPS[method].get(word, SolverStatus.ERROR)
+        status = STATUS_MAPS[method].get(word, SolverStatus.ERROR)
         elastic = x[start + self._n_place:start + self._n_place + len(RELAXABLE)]
         if status.converged and elastic.max() > ELASTIC_TOL:  # a local minimum of infeasibility
             status, word = SolverStatus.INFEASIBLE, f"{word} (elastic slack {elastic.max():.2g} m)"
         return SolveOutcome(
             status=status, solver_status=word, solver=method, iterations=iterations,
-            time_s=elapsed,  # solvers may overshoot a joint limit by ~1e-12
+            time_s=elapsed,  # solvers may overshoot a bound by ~1e-12 (a fixed
+            # placement by ~1e-21 after the polish's single backtrack)
             theta=np.clip(x[:links], lbx[:links], ubx[:links]),
-            margin=float(x[links]), placement=x[start:start + self._n_place].copy(), x=x,
+            margin=float(x[links]), x=x,
+            placement=np.clip(x[start:start + self._n_place], lbx[start:start + self._n_place],
+                              ubx[start:start + self._n_place]),
         )
 
 
@@ -555,5 +455,22 @@ def joint_radius_factor(fingers: int) -> float:
 
 @cache
 def cage_program(shape: str, fingers: int, links: int) -> CageProgram:
-    """The program for one structure, built on first use and cached."""
-    return CageProgram(shape, fingers, links)
+    """The program for one structure: kept for the process, and across
+    processes in the user's cache folder (:mod:`cageopt.nlp.cache`) — loaded
+    from there when a file of this key is whole, else built and stored."""
+    from cageopt.nlp import cache as disk
+
+    folder = disk.cache_dir()
+    if folder is None:
+        return CageProgram(shape, fingers, links)
+    key = disk.cache_key(shape, fingers, links)
+    path = disk.cache_path(folder, key)
+    record = disk.read_record(path, key)
+    if record is not None:
+        try:
+            return CageProgram.from_record(shape, fingers, links, record)
+        except (KeyError, TypeError, ValueError):
+            pass  # a record of the right key that is not a program: rebuilt below
+    program = CageProgram(shape, fingers, links)
+    disk.write_record(path, key, program.to_record())
+    return program

@@ -3,7 +3,7 @@ accepted only when :func:`cageopt.certify` agrees.
 
 The paper stops its RRT when the new node satisfies the sufficient condition
 for the shape (Sec. V, step 7). Those inequalities alone also hold where the
-object escapes (conventions.md, "Enclosure"), so the test here is, in order of
+object escapes (docs/reference.md, "Enclosure"), so the test here is, in order of
 cost: every condition's residual ≥ 0 (eqs. 11–18), then the winding or
 linking number, then the full certificate (which adds clearance, the
 self-collision of the hand and the joint limits, and recomputes everything).
@@ -20,6 +20,11 @@ from cageopt.conditions import Profile, paper_conditions
 from cageopt.objects import Pose
 from cageopt.placement import encloses, enclosure_number
 from cageopt.problem import Problem
+
+#: The disk proof's cell budget at a goal candidate: the first candidates are
+#: loose cages, costly to prove; a refused one lets the search go on to tighter ones
+#: (the paper-geometry RRT's first proven goal, seed 2, needs 61,449 cells).
+GOAL_PROOF_CELLS = 100_000
 
 
 @dataclass
@@ -53,7 +58,7 @@ def caging_goal(problem: Problem, pose: Pose, counters: GoalCounters | None = No
         if not encloses(problem, enclosure_number(problem, joints, pose)):
             return None
         counters.certify_calls += 1
-        certificate = certify(problem, theta, pose)
+        certificate = certify(problem, theta, pose, proof_cells=GOAL_PROOF_CELLS)
         return certificate if certificate.caged and certificate.margin >= min_margin else None
 
     return goal

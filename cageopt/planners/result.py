@@ -28,7 +28,7 @@ class PlanStatus(Enum):
 
     @property
     def exit_code(self) -> int:
-        """Exit code of ``cageopt plan`` (conventions.md: 0 caged, 1 no cage)."""
+        """Exit code of ``cageopt plan`` (docs/reference.md: 0 caged, 1 no cage)."""
         return _EXIT_CODES[self]
 
 
@@ -144,7 +144,7 @@ class PlanResult:
         return self.path[-1]
 
     def to_json(self) -> dict[str, Any]:
-        """conventions.md's keys, plus ``path``, ``stats``, ``status``, ``method``
+        """docs/reference.md's keys, plus ``path``, ``stats``, ``status``, ``method``
         and ``goal_certified``; ``caged`` is :attr:`caged` (path included)."""
         if self.certificate is not None:
             payload = self.certificate.to_json()

@@ -73,10 +73,12 @@ def point_polygon_distance(points: FloatArray, vertices: FloatArray) -> FloatArr
 def point_disk_distance(points: FloatArray, centre: FloatArray, normal: FloatArray,
                         radius: float) -> FloatArray:
     """Distance [m] from (M, 3) points to a filled disk (centre (3,), unit normal
-    (3,), ``radius`` [m]) → (M,)."""
+    (3,), ``radius`` [m]) → (M,). Broadcasts: (..., 3) points against (..., 3)
+    centres and normals (one disk per row) give the (...) distances."""
     rel = points - centre
-    height = dot(rel, normal)
-    radial = np.linalg.norm(rel - height[:, None] * normal, axis=1)
+    height = (rel[..., 0] * normal[..., 0] + rel[..., 1] * normal[..., 1]
+              + rel[..., 2] * normal[..., 2])
+    radial = np.linalg.norm(rel - height[..., None] * normal, axis=-1)
     outside = np.maximum(radial - radius, 0.0)
     return np.sqrt(height * height + outside * outside)
 
@@ -105,25 +107,61 @@ GOLDEN_STEPS = 40
 def segments_disk_distance(starts: FloatArray, ends: FloatArray, centre: FloatArray,
                            normal: FloatArray, radius: float) -> FloatArray:
     """Lower bounds [m] on the distances between (K, 3) segments and a filled disk
-    → (K,), within about 4e-9 of their length.
+    → (K,), within about 4e-9 of their length (:func:`segment_disk_bounds`)."""
+    lower, _ = segment_disk_bounds(starts, ends, np.asarray(centre)[None],
+                                   np.asarray(normal)[None], radius)
+    return lower[0]
+
+
+def segment_disk_bounds(starts: FloatArray, ends: FloatArray, centres: FloatArray,
+                        normals: FloatArray, radius: float, steps: int = GOLDEN_STEPS
+                        ) -> tuple[FloatArray, FloatArray]:
+    """Lower and upper bounds [m] on the distance between each of M disks
+    ((M, 3) centres, (M, 3) unit normals, one ``radius`` [m]) and each of K
+    segments ((K, 3) starts and ends) → two (M, K) arrays
+    (:func:`paired_segment_disk_bounds` on every pair)."""
+    starts, ends = np.atleast_2d(starts), np.atleast_2d(ends)
+    centres, normals = np.atleast_2d(centres), np.atleast_2d(normals)
+    shape = (len(centres), len(starts), 3)
+    a, b, c, n = (np.broadcast_to(v, shape).reshape(-1, 3) for v in
+                  (starts[None], ends[None], centres[:, None], normals[:, None]))
+    lower, upper = paired_segment_disk_bounds(a, b, c, n, radius, steps)
+    return lower.reshape(shape[:2]), upper.reshape(shape[:2])
+
+
+def paired_segment_disk_bounds(starts: FloatArray, ends: FloatArray, centres: FloatArray,
+                               normals: FloatArray, radius: float, steps: int = GOLDEN_STEPS
+                               ) -> tuple[FloatArray, FloatArray]:
+    """Lower and upper bounds [m] on the distance between segment k ((P, 3)
+    starts and ends) and disk k ((P, 3) centres and unit normals, ``radius``
+    [m]) → two (P,) arrays.
 
     The distance to a convex set is a convex function, so along a segment
     ``g(t) = dist(a + t (b − a), disk)`` is convex in t ∈ [0, 1] and
     |b − a|-Lipschitz: golden-section search keeps its minimiser in a bracket
-    of width w, and ``g(t_mid) − |b − a| · w`` bounds the minimum from below.
+    of width w, and ``g(t_mid) − |b − a| · w`` bounds the minimum from below
+    (w = 0.618^steps); the smallest g evaluated is the distance of an actual
+    segment point, so it bounds the minimum from above.
     """
-    starts, ends = np.atleast_2d(starts), np.atleast_2d(ends)
     axis = ends - starts
-    length = np.linalg.norm(axis, axis=1)
+    rel = starts - centres
+    # g(t)² from five numbers per pair: |e + t a|² and its height (e + t a)·n,
+    # e = start − centre, a = end − start (one pass over the arrays per step).
+    ee, ea, aa = (np.einsum("pk,pk->p", u, v) for u, v in ((rel, rel), (rel, axis), (axis, axis)))
+    en, an = np.einsum("pk,pk->p", rel, normals), np.einsum("pk,pk->p", axis, normals)
+    length = np.sqrt(aa)
     ratio = 0.5 * (math.sqrt(5.0) - 1.0)
     lo, hi = np.zeros(len(starts)), np.ones(len(starts))
 
     def g(t: FloatArray) -> FloatArray:
-        return point_disk_distance(starts + t[:, None] * axis, centre, normal, radius)
+        height = en + t * an
+        radial = np.sqrt(np.maximum(ee + t * (2.0 * ea + t * aa) - height * height, 0.0))
+        outside = np.maximum(radial - radius, 0.0)
+        return np.sqrt(height * height + outside * outside)
 
     x1, x2 = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
     g1, g2 = g(x1), g(x2)
-    for _ in range(GOLDEN_STEPS):
+    for _ in range(steps):
         left = g1 <= g2  # the minimiser lies in [lo, x2] (convexity)
         hi = np.where(left, x2, hi)
         lo = np.where(left, lo, x1)
@@ -131,11 +169,12 @@ def segments_disk_distance(starts: FloatArray, ends: FloatArray, centre: FloatAr
         gn = g(new)
         x1, x2, g1, g2 = (np.where(left, new, x2), np.where(left, x1, new),
                           np.where(left, gn, g2), np.where(left, g1, gn))
-    middle = 0.5 * (lo + hi)
+    middle = g(0.5 * (lo + hi))
     # The endpoints are candidates too (the minimiser may sit at t = 0 or 1).
-    best = np.minimum(g(middle) - length * (hi - lo),
-                      np.minimum(g(np.zeros_like(lo)), g(np.ones_like(lo))))
-    return np.maximum(best, 0.0)
+    ends_best = np.minimum(g(np.zeros_like(lo)), g(np.ones_like(lo)))
+    lower = np.maximum(np.minimum(middle - length * (hi - lo), ends_best), 0.0)
+    upper = np.minimum(np.minimum(middle, ends_best), np.minimum(g1, g2))
+    return lower, upper
 
 
 @dataclass(frozen=True)

@@ -14,12 +14,13 @@ from cageopt.objects import Pose
 class Verdict(Enum):
     """What the independent verification established.
 
-    * ``CAGED`` — a proof: the sound voxel test (sphere) found the object's
-      free component bounded. Never used for a mere absence of an escape.
+    * ``CAGED`` — a proof: the configuration-space prover (or the sphere's
+      voxel test, the disk's centre flood, the torus' linking argument) found
+      the object confined. Never used for a mere absence of an escape.
     * ``ESCAPES`` — a proof: an escape path was found and re-checked densely
       with distances of our own.
-    * ``UNKNOWN`` — neither within the resolution and budget; for disk and
-      ring (SE(3)) this is what "no escape found" means.
+    * ``UNKNOWN`` — neither within the resolution and budget (for a ring
+      that is not a torus, what the SE(3) planner's "no escape found" means).
     """
 
     CAGED = "caged"
@@ -27,15 +28,19 @@ class Verdict(Enum):
     UNKNOWN = "unknown"
 
 
-#: Exit code of ``cageopt verify`` for each verdict (conventions: 0 caged, 1 otherwise).
+#: Exit code of ``cageopt verify`` for each verdict (docs/reference.md: 0 caged, 1 otherwise).
 EXIT_CODES = {Verdict.CAGED: 0, Verdict.ESCAPES: 1, Verdict.UNKNOWN: 1}
 
 
 class Method(Enum):
     """How the verdict was reached."""
 
+    CSPACE_CELLS = "cspace-cells"  # sound cell decomposition of position × orientation
     SPHERE_VOXELS = "sphere-voxels"  # sound voxel flood fill in the 3-D C-space
     SE3_RRT_CONNECT = "se3-rrt-connect"  # sampling-based escape planner in SE(3)
+    # Second proofs (:mod:`cageopt.verify.second_proofs`), named as ``certify``'s proofs:
+    CENTRE_FLOOD = "centre_flood"  # disk: the flood of centre cubes blocked at every axis
+    LINKING = "linking"  # torus: linking number ≠ 0 with the hand loop, and the tip gap
 
 
 @dataclass(frozen=True)
@@ -51,9 +56,10 @@ class EscapeReport:
         escape_path: object poses from the start to far outside the hand (empty
             unless the verdict is ``ESCAPES``); every segment (linear in
             position, slerp in orientation) has been re-checked collision-free.
-        escape_radius: ``(lo, hi)`` [m] with ``--threshold`` (sphere): the
-            largest radius proven to escape and the smallest proven caged, at
-            the final resolution (either None when never proven), or None.
+        escape_radius: ``(lo, hi)`` [m] with ``--threshold``: the largest size
+            proven to escape and the smallest proven caged (sphere and disk
+            radius, ring tube radius d_ring/2, as ``certified_radius``), at the
+            final resolution (either None when never proven), or None.
         certified_radius: the smallest size the paper's sufficient conditions
             certify at this θ̄, ``size − margin`` [m]: r* for sphere and disk,
             the tube radius d_ring/2 − margin for a ring.
@@ -61,6 +67,14 @@ class EscapeReport:
             when not a ring or degenerate (core through the loop).
         time_s: wall time of the verification [s].
         stats: method-specific numbers (levels, voxel counts, tree sizes, …).
+        cells: the prover's cell counts (``visited``, ``blocked``, ``free``,
+            ``mixed``, ``cell_size`` [m], ``cell_angle`` [rad], ``memory_bytes``,
+            ``reason`` when unknown), or None for the other methods.
+        capture: the proven capture region (:class:`cageopt.verify.cspace.Capture`
+            as JSON: ``translation`` [m], ``rotation`` [rad], ``position_volume``
+            [m³], ``orientation_solid_angle`` [sr]; the last two None for the
+            linking argument) when caged by the cells, the centre flood or the
+            linking argument.
     """
 
     verdict: Verdict
@@ -73,6 +87,8 @@ class EscapeReport:
     linking_number: int | None = None
     time_s: float = 0.0
     stats: dict[str, Any] = field(default_factory=dict)
+    cells: dict[str, Any] | None = None
+    capture: dict[str, float | None] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.verdict, Verdict):
@@ -83,6 +99,12 @@ class EscapeReport:
         if self.verdict is Verdict.ESCAPES and not self.escape_path:
             raise ProblemError("escape_path", "an escape needs its path")
         object.__setattr__(self, "stats", dict(self.stats))
+        if self.cells is not None:
+            object.__setattr__(self, "cells", dict(self.cells))
+        if self.capture is not None:
+            if self.verdict is not Verdict.CAGED:
+                raise ProblemError("capture", "a capture region needs a proven cage")
+            object.__setattr__(self, "capture", dict(self.capture))
 
     @property
     def caged(self) -> bool:
@@ -102,4 +124,6 @@ class EscapeReport:
             "linking_number": self.linking_number,
             "time_s": self.time_s,
             "stats": dict(self.stats),
+            "cells": None if self.cells is None else dict(self.cells),
+            "capture": None if self.capture is None else dict(self.capture),
         }

@@ -385,18 +385,27 @@ def _shortcut(planner: _Planner, path: list[_State], attempts: int = 60) -> list
     return path
 
 
+#: A lower bound [m] on the object–hand clearance at a pose, at most about the
+#: given tolerance [m] below the true one.
+ClearanceBound = Callable[[Pose, float], float]
+
+
 def recheck(shape: HandShape, obj: CageObject, path: list[_State], rho: float,
-            tolerance: float) -> tuple[float, int]:
+            tolerance: float, clearance: ClearanceBound | None = None) -> tuple[float, int]:
     """Dense re-check of a path (see the module docstring): the smallest
     clearance bound at the checked poses [m], or −inf when some segment could
     not be proven free; and the number of clearance bounds computed. The
-    bounds are at most about ``tolerance`` [m] below the true clearances."""
+    bounds are at most about ``tolerance`` [m] below the true clearances.
+    ``clearance`` replaces :func:`clearance_bound` (objects it does not know,
+    e.g. meshes); ``rho`` must bound every object point's distance from its origin."""
     count = 0
 
     def bound(state: _State) -> float:
         nonlocal count
         count += 1
         pose = Pose(state.p, state.q)
+        if clearance is not None:
+            return clearance(pose, tolerance)
         value = clearance_bound(shape, obj, pose, tolerance)
         if value <= 2.0 * tolerance:  # close to contact: a tighter bound
             value = clearance_bound(shape, obj, pose, max(tolerance / 100.0, 1e-6))
@@ -423,3 +432,18 @@ def recheck(shape: HandShape, obj: CageObject, path: list[_State], rho: float,
         if worst <= 0.0:
             return -math.inf, count
     return worst, count
+
+
+def recheck_poses(shape: HandShape, obj: CageObject, positions: FloatArray,
+                  quaternions: FloatArray, tolerance: float,
+                  clearance: ClearanceBound | None = None,
+                  rho: float | None = None) -> tuple[float, int]:
+    """:func:`recheck` of a path given as (K, 3) positions [m] and (K, 4)
+    quaternions [w, x, y, z] (a prover's escape path, a trajectory recorded by
+    a simulator): the smallest clearance bound [m], or −inf when some piece of
+    the path (poses interpolated linearly and by slerp) could not be proven
+    collision-free, and the number of clearance evaluations."""
+    path = [_State(np.asarray(p, float), np.asarray(q, float) / np.linalg.norm(q))
+            for p, q in zip(positions, quaternions, strict=True)]
+    return recheck(shape, obj, path, object_radius(obj) if rho is None else rho, tolerance,
+                   clearance)

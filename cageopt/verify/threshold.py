@@ -1,13 +1,16 @@
-"""The true escape radius of a sphere cage, bracketed with the sound voxel test.
+"""The true escape size of a cage, bracketed with a sound test (the voxel test
+for a sphere's radius; the configuration-space prover for the sphere's or the
+disk's radius and the ring's tube diameter).
 
-With the hand and the sphere's centre fixed, the free space only shrinks as the
-radius grows, so the radii that escape form an interval [0, r_e) and those that
-are caged lie above it. Each proof of the voxel test therefore moves one end of
-a bracket: ``lo`` is the largest radius proven to escape, ``hi`` the smallest
-proven caged, and r_e ∈ [lo, hi]. Radii the test leaves unknown (near r_e, at
-the finest resolution) narrow nothing; the search then bisects the gaps on
-either side of them. Set beside r* = r − margin of the paper's conditions, the
-bracket shows how conservative those are.
+With the hand and the object's centre fixed, the free space only shrinks as
+the size grows (a smaller sphere, a concentric smaller disk, a thinner tube
+about the same core lie inside the larger one), so the sizes that escape
+form an interval [0, r_e) and those that are caged lie above it. Each proof
+therefore moves one end of a bracket: ``lo`` is the largest size proven to
+escape, ``hi`` the smallest proven caged, and r_e ∈ [lo, hi]. Sizes the test
+leaves unknown (near r_e, at the finest resolution) narrow nothing; the search
+then bisects the gaps on either side of them. Set beside r* = r − margin of
+the paper's conditions, the bracket shows how conservative those are.
 """
 
 from __future__ import annotations
@@ -28,9 +31,9 @@ class Bracket:
     """The escape radius bracket.
 
     Attributes:
-        lo: largest radius proven to escape [m], or None.
-        hi: smallest radius proven caged [m], or None.
-        tests: every (radius [m], verdict) tried, in order.
+        lo: largest size proven to escape [m], or None.
+        hi: smallest size proven caged [m], or None.
+        tests: every (size [m], verdict) tried, in order.
         interrupted: stopped by Ctrl-C (the bracket so far is kept).
     """
 
@@ -40,24 +43,16 @@ class Bracket:
     interrupted: bool = False
 
 
-def escape_radius(shape: HandShape, centre: FloatArray, radius: float, verdict: Verdict, *,
-                  resolution: float, budget: int, tolerance: float | None = None,
-                  max_tests: int = 14, progress: Callable[[str], None] | None = None
-                  ) -> Bracket:
-    """Bracket the escape radius of a sphere centred at ``centre`` (3,) [m].
+def bracket(test: Callable[[float], Verdict], size: float, verdict: Verdict, top: float, *,
+            tolerance: float, max_tests: int = 14,
+            progress: Callable[[str], None] | None = None) -> Bracket:
+    """Bracket the escape size by bisection with ``test`` (a sound prover's verdict
+    for a size [m]), given the verdict at ``size`` and the largest size ``top`` [m]
+    whose start pose is still collision-free.
 
-    Args:
-        shape: the hand at the configuration.
-        radius: the sphere's radius [m], whose ``verdict`` is already known.
-        resolution, budget: of each voxel test (see :func:`voxel_verdict`).
-        tolerance: stop when the gaps left are below this [m] (default: the
-            resolution).
-        max_tests: the most voxel tests to run.
-    """
-    tolerance = resolution if tolerance is None else tolerance
-    # Beyond this radius the sphere at the centre touches the hand: no larger radius counts.
-    top = radius + float(clearances(shape, radius, np.asarray(centre, float)[None])[0])
-    tests: list[tuple[float, Verdict]] = [(radius, verdict)]
+    Sizes the test leaves unknown narrow nothing; the gaps on either side of them
+    are bisected (module docstring)."""
+    tests: list[tuple[float, Verdict]] = [(size, verdict)]
     interrupted = False
 
     def bounds() -> tuple[float | None, float | None, list[float]]:
@@ -76,12 +71,38 @@ def escape_radius(shape: HandShape, centre: FloatArray, radius: float, verdict: 
             if b - a <= tolerance:
                 break
             trial = 0.5 * (a + b)
-            result = voxel_verdict(shape, trial, centre, resolution=resolution, budget=budget,
-                                   want_path=False)
-            tests.append((trial, result.verdict))
+            found = test(trial)
+            tests.append((trial, found))
             if progress is not None:
-                progress(f"threshold: r = {trial:.5f} m -> {result.verdict.value}")
+                progress(f"threshold: size = {trial:.5f} m -> {found.value}")
     except KeyboardInterrupt:
         interrupted = True
     lo, hi, _ = bounds()
     return Bracket(lo, hi, tuple(tests), interrupted)
+
+
+def escape_radius(shape: HandShape, centre: FloatArray, radius: float, verdict: Verdict, *,
+                  resolution: float, budget: int, tolerance: float | None = None,
+                  max_tests: int = 14, progress: Callable[[str], None] | None = None
+                  ) -> Bracket:
+    """Bracket the escape radius of a sphere centred at ``centre`` (3,) [m] with the
+    voxel test (:func:`voxel_verdict`).
+
+    Args:
+        shape: the hand at the configuration.
+        radius: the sphere's radius [m], whose ``verdict`` is already known.
+        resolution, budget: of each voxel test (see :func:`voxel_verdict`).
+        tolerance: stop when the gaps left are below this [m] (default: the
+            resolution).
+        max_tests: the most voxel tests to run.
+    """
+    tolerance = resolution if tolerance is None else tolerance
+    # Beyond this radius the sphere at the centre touches the hand: no larger radius counts.
+    top = radius + float(clearances(shape, radius, np.asarray(centre, float)[None])[0])
+
+    def test(trial: float) -> Verdict:
+        return voxel_verdict(shape, trial, centre, resolution=resolution, budget=budget,
+                             want_path=False).verdict
+
+    return bracket(test, radius, verdict, top, tolerance=tolerance, max_tests=max_tests,
+                   progress=progress)

@@ -18,8 +18,8 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from cageopt.errors import ProblemError
-from cageopt.sweep_executors import ERROR
-from cageopt.sweep_store import smallest_caged
+from cageopt.sweep.executors import ERROR
+from cageopt.sweep.store import smallest_caged
 
 _NO_CAGE = "#d9d9d9"
 _HATCH = "///"
@@ -33,7 +33,7 @@ def plot_sweep(frame: Any, x: str, y: str | None = None, z: str = "margin", *,
 
     Args:
         frame: rows of a sweep (:func:`cageopt.sweep.sweep` or
-            :func:`cageopt.sweep_store.read_sweep`).
+            :func:`cageopt.sweep.store.read_sweep`).
         x, y: varied fields (columns); without ``y`` a line plot.
         z: the column shown (``margin`` [m], ``clearance`` [m], ``theta_1`` [rad] …),
             only where the design is caged.
@@ -164,7 +164,7 @@ def _scatter(figure: Figure, axes: Any, frame: Any, x: str, y: str, z: str) -> N
 
 def varied_fields(frame: Any) -> list[str]:
     """The sweep's varied fields: its columns that are not results (nor θ_j)."""
-    from cageopt.sweep_store import RESULT_COLUMNS
+    from cageopt.sweep.store import RESULT_COLUMNS
 
     return [c for c in frame.columns if c not in RESULT_COLUMNS
             and not c.startswith(("theta_", "_"))]

@@ -3,8 +3,10 @@
 A *grid* maps a dotted field of the problem file (``hand.palm_side``,
 ``object.radius``, ``hand.link_lengths``, ``hand.link_lengths[0]``,
 ``hand.joint_limits[2][1]`` …) to a sequence of values. The designs are either
-the full product of the values, or ``samples`` points of a Latin hypercube over
-the fields' ranges. Every design is validated up front (a bad value is a
+the full product of the values, or ``samples`` points of a Latin hypercube: a
+:class:`Span` ``(low, high, count)`` (``--vary FIELD=lo:hi:count``) is then the
+continuous range [low, high], and a list of values (``FIELD=v1,v2,…``) is drawn
+from. Every design is validated up front (a bad value is a
 :class:`ProblemError` naming the field before any solve), keyed by a stable hash
 of its problem and solver settings, grouped by structure (shape, N, L) and
 ordered so that consecutive designs are neighbours (they warm-start each other).
@@ -40,6 +42,42 @@ _LIST_FIELDS = {"hand.link_lengths": 1, "hand.joint_limits": 2, "start.theta": 1
                 "object.position": 1, "object.quaternion": 1}
 #: Version of the design key; bump when the meaning of a row changes.
 KEY_VERSION = 1
+#: Designs checked between two calls of :func:`expand`'s ``checked``.
+CHECKED_EVERY = 256
+
+
+#: Most designs a sweep runs without ``force=True`` (``--force``): about 15 s
+#: of design checks and 6 min of solving per 100,000 designs on 2 cores.
+MAX_DESIGNS = 100_000
+
+
+@dataclass(frozen=True)
+class Span:
+    """``count`` evenly spaced values from ``low`` to ``high`` (both included),
+    as ``numpy.linspace``; for a sampled sweep, the continuous range between.
+    The values are made only when read, so a huge count costs nothing until
+    the sweep's design cap (:data:`MAX_DESIGNS`) has been checked."""
+
+    low: float
+    high: float
+    count: int
+
+    def __post_init__(self) -> None:
+        for name in ("low", "high"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float | np.number) \
+                    or not math.isfinite(value):
+                raise ProblemError(f"span.{name}", f"expected a finite number, got {value!r}")
+        integer("span.count", self.count, 1)
+
+    def __len__(self) -> int:
+        return self.count
+
+    def __getitem__(self, index: Any) -> Any:
+        return self.tolist()[index]
+
+    def tolist(self) -> list[float]:
+        return [float(v) for v in np.linspace(self.low, self.high, self.count)]
 
 
 @dataclass(frozen=True)
@@ -135,9 +173,10 @@ def check_values(field: Field, values: Any) -> list[Any]:
     """The values of ``field`` as Python numbers / lists, or ProblemError."""
     if isinstance(values, int | float | np.number) and not isinstance(values, bool):
         values = [values]
-    if isinstance(values, str | bytes | Mapping) or not isinstance(values, Sequence | np.ndarray):
+    if isinstance(values, str | bytes | Mapping) or not isinstance(values, Sequence | np.ndarray
+                                                                  | Span):
         raise ProblemError(field.name, f"expected a sequence of values, got {values!r}")
-    checked = [_value(field, v) for v in (values.tolist() if isinstance(values, np.ndarray)
+    checked = [_value(field, v) for v in (values.tolist() if isinstance(values, np.ndarray | Span)
                                           else values)]
     if not checked:
         raise ProblemError(field.name, "no values (empty range)")
@@ -254,7 +293,8 @@ def design_count(grid: Mapping[str, Any], samples: int | None) -> int | None:
 
 def expand(problem: Problem, grid: Mapping[str, Any], settings: Mapping[str, Any], *,
            samples: int | None = None, seed: int = 0,
-           check: Callable[[Problem], None] | None = None) -> list[Design]:
+           check: Callable[[Problem], None] | None = None,
+           checked: Callable[[int], None] | None = None) -> list[Design]:
     """Every design of the sweep, validated, in sweep order.
 
     Fields that write the same entry of the problem (two palm keys; a list
@@ -263,6 +303,8 @@ def expand(problem: Problem, grid: Mapping[str, Any], settings: Mapping[str, Any
     fields): every design of a sweep is one row, labelled by its own values.
     ``check(problem)`` is called on every design (e.g. "can the solver handle
     it?"); its :class:`CageoptError` becomes a ProblemError naming the design.
+    ``checked(n)`` is told every :data:`CHECKED_EVERY` designs (and at the end)
+    how many more have been checked (a progress bar).
     """
     if not grid:
         raise ProblemError("grid", "no field to vary")
@@ -274,10 +316,13 @@ def expand(problem: Problem, grid: Mapping[str, Any], settings: Mapping[str, Any
         points = _full_grid(values)
     else:
         integer("samples", samples, 1)
-        points = _latin_hypercube(fields, values, samples, seed)
+        ranges = [isinstance(grid[name], Span) for name in grid]
+        points = _latin_hypercube(fields, values, ranges, samples, seed)
     designs: list[Design] = []
     seen: dict[str, dict[str, Any]] = {}
-    for chosen, unit in points:
+    for count, (chosen, unit) in enumerate(points, start=1):
+        if checked is not None and count % CHECKED_EVERY == 0:
+            checked(CHECKED_EVERY)
         data = apply(base, dict(zip(fields, chosen, strict=True)))
         named = {f.name: v for f, v in zip(fields, chosen, strict=True)}
         try:
@@ -301,6 +346,8 @@ def expand(problem: Problem, grid: Mapping[str, Any], settings: Mapping[str, Any
         seen[key] = named
         structure = (built.object.shape, built.hand.fingers, built.hand.links)
         designs.append(Design(len(designs), key, named, data, structure, unit))
+    if checked is not None and len(points) % CHECKED_EVERY:
+        checked(len(points) % CHECKED_EVERY)
     return designs
 
 
@@ -333,12 +380,15 @@ def _full_grid(values: list[list[Any]]) -> list[tuple[tuple[Any, ...], tuple[flo
     return points
 
 
-def _latin_hypercube(fields: list[Field], values: list[list[Any]], samples: int, seed: int
+def _latin_hypercube(fields: list[Field], values: list[list[Any]], ranges: list[bool],
+                     samples: int, seed: int
                      ) -> list[tuple[tuple[Any, ...], tuple[float, ...]]]:
-    """``samples`` designs spread over the fields' ranges (scipy's Latin hypercube).
+    """``samples`` designs spread over the fields (scipy's Latin hypercube).
 
-    A numeric field ranges over [min, max] of its values (integers over the
-    integers in between); a field given lists picks among them.
+    A field given as a :class:`Span` (``ranges``) ranges over [min, max] of its
+    values (an integer field over the integers in between); a field given
+    values (numbers or lists) picks among them, each stratum of the hypercube
+    one value.
     """
     from scipy.stats import qmc
 
@@ -346,8 +396,8 @@ def _latin_hypercube(fields: list[Field], values: list[list[Any]], samples: int,
     points = []
     for row in unit:
         chosen = []
-        for field, options, u in zip(fields, values, row, strict=True):
-            if any(isinstance(v, list) for v in options):
+        for field, options, span, u in zip(fields, values, ranges, row, strict=True):
+            if not span:
                 chosen.append(options[min(int(u * len(options)), len(options) - 1)])
             elif field.integer:
                 lo, hi = int(min(options)), int(max(options))

@@ -6,7 +6,7 @@ The argument, every step re-checked by :func:`certify_composite`:
    problem (the paper's conditions, enclosure, collision, self-collision,
    joint limits);
 2. **the object contains the primitive** — exact distances from the
-   primitive to the mesh surface (:func:`cageopt.primitives.containment_slack` ≥ 0);
+   primitive to the mesh surface (:func:`cageopt.mesh.primitives.containment_slack` ≥ 0);
 3. **the object is collision-free** — every hand body is farther than
    :data:`MESH_TOL` from the mesh surface (python-fcl, BVH) and has a point
    outside the solid (winding number), so no body meets the solid.
@@ -39,9 +39,8 @@ from cageopt.collision import MeshSurface
 from cageopt.enclosure import winding_numbers
 from cageopt.errors import ProblemError
 from cageopt.hand import Hand
-from cageopt.meshes import MeshObject
-from cageopt.objects import Disk, Pose, Sphere, Torus
-from cageopt.primitives import (
+from cageopt.mesh.load import MeshObject
+from cageopt.mesh.primitives import (
     FittedPrimitive,
     containment_slack,
     handle_ring,
@@ -49,6 +48,7 @@ from cageopt.primitives import (
     inscribed_sphere,
     signed_distance,
 )
+from cageopt.objects import Disk, Pose, Sphere, Torus
 from cageopt.problem import Problem
 from cageopt.synthesis import Status, SynthesisResult, synthesize
 

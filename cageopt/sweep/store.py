@@ -3,7 +3,7 @@
 Each part file is written whole to a hidden temporary name and then renamed,
 so a sweep killed at any moment leaves only complete part files (pyarrow and
 pandas skip names starting with ``.`` or ``_``). Rows are keyed by the design
-key (:func:`cageopt.sweep_grid.design_key`); when a key appears in several
+key (:func:`cageopt.sweep.grid.design_key`); when a key appears in several
 part files (a design retried after an error) the newest row wins. The
 directory reads as one table with :func:`read_sweep`, ``pandas.read_parquet``
 or ``pyarrow.dataset``.
@@ -103,6 +103,28 @@ class SweepStore:
         temporary = self.path / f".{MANIFEST}.tmp"
         temporary.write_text(json.dumps(manifest, indent=2, default=str) + "\n")
         os.replace(temporary, self.path / MANIFEST)
+
+
+def check_same_problem(path: str | os.PathLike[str], problem: Any) -> None:
+    """Refuse to add rows of ``problem`` (a :class:`cageopt.problem.Problem`) to
+    the sweep directory ``path`` when its manifest is of another problem: the
+    rows would mix, and read or plotted together they would be a false table."""
+    manifest = Path(path) / MANIFEST
+    if not manifest.is_file():
+        return
+    try:
+        earlier = json.loads(manifest.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ProblemError("out", f"{manifest}: cannot read the sweep's manifest ({error})"
+                           ) from None
+    ours = json.loads(json.dumps(problem.to_dict(), default=str))  # as the manifest has it
+    if not isinstance(earlier, dict) or earlier.get("problem") == ours:
+        return
+    theirs = earlier.get("source") or earlier.get("name") or "another problem"
+    mine = problem.source or problem.name
+    same = " (another version of that file)" if theirs == mine else ""
+    raise ProblemError("out", f"{path} holds a sweep of {theirs}{same}, not of {mine}; "
+                       "give another --out, or remove that folder")
 
 
 def read_sweep(path: str | os.PathLike[str]) -> Any:

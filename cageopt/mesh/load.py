@@ -3,8 +3,8 @@
 A :class:`MeshObject` is a closed, consistently oriented triangle mesh in its
 own object frame [m] (``[object] shape = "mesh"`` in a problem file). The
 paper's conditions do not apply to it directly; it is caged through a shape
-primitive it contains (paper, Sec. IV.E; :mod:`cageopt.primitives`,
-:mod:`cageopt.composite`).
+primitive it contains (paper, Sec. IV.E; :mod:`cageopt.mesh.primitives`,
+:mod:`cageopt.mesh.composite`).
 
 Every mesh is checked on loading: readable, non-empty, watertight, with a
 consistent winding and a positive volume. Otherwise a :class:`ProblemError`
@@ -85,6 +85,8 @@ def mesh_object(path: str | Path, primitive: str = "auto", base: str | Path | No
 def load_mesh(path: str | Path) -> trimesh.Trimesh:
     """Read and validate a mesh file (STL, OBJ, PLY, OFF, GLB)."""
     path = Path(path)
+    if path.is_dir():
+        raise ProblemError("object.path", f"{path}: is a folder, not a mesh file")
     if not path.is_file():
         raise ProblemError("object.path", f"{path}: mesh file not found")
     if path.suffix.lower() not in MESH_SUFFIXES:
@@ -93,13 +95,21 @@ def load_mesh(path: str | Path) -> trimesh.Trimesh:
     try:
         loaded: Any = trimesh.load(str(path), force="mesh", process=True)
     except Exception as error:  # trimesh raises many types on a malformed file
-        raise ProblemError("object.path",
-                           f"{path}: cannot read mesh ({type(error).__name__}: {error})"
-                           ) from None
+        raise ProblemError("object.path", f"{path}: {_unreadable(path, error)}") from None
     if not isinstance(loaded, trimesh.Trimesh):
         raise ProblemError("object.path", f"{path}: cannot read a triangle mesh")
     validate_mesh(loaded, str(path))
     return loaded
+
+
+def _unreadable(path: Path, error: Exception) -> str:
+    """Why trimesh could not read ``path``, for the user."""
+    kind = path.suffix.lstrip(".").upper()
+    # A damaged binary STL makes trimesh retry it as ASCII STL, which needs an
+    # optional text-encoding detector: its ImportError says nothing about the file.
+    if isinstance(error, ImportError):
+        return f"not a readable {kind} mesh (truncated or damaged; it cannot be parsed)"
+    return f"not a readable {kind} mesh (truncated or damaged: {type(error).__name__}: {error})"
 
 
 def validate_mesh(mesh: trimesh.Trimesh, source: str) -> None:

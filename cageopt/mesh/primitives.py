@@ -34,7 +34,9 @@ generalised winding number > 1/2 (exact for a closed mesh up to rounding;
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -416,6 +418,32 @@ def _contains_2d(polygon: FloatArray, point: FloatArray) -> bool:
     return bool(np.count_nonzero(crosses & (point[0] < at)) % 2)
 
 
+#: Nelder–Mead restarts of the ring search at most (:func:`_climb`).
+CLIMB_RESTARTS = 8
+
+
+def _climb(score: Callable[[FloatArray], float], x0: FloatArray) -> FloatArray:
+    """The point Nelder–Mead reaches from ``x0`` maximising ``score``, restarted
+    from its own result until a restart gains less than 1e-9 m.
+
+    The score (a smallest distance along a circle) is a max–min, not smooth,
+    and a single Nelder–Mead run can collapse its simplex on a ridge short of
+    the optimum: on the mug of :func:`cageopt.mesh.load.mug` (48 sections),
+    united with manifold3d 4.0.0 (882 vertices) it stopped 1.96 mm off the
+    handle's plane of symmetry at a tube radius of 12.85 mm, against 14.79 mm
+    reached with manifold3d 3.5.5 (908 vertices, the same volume to 1e-13 m³).
+    One restart, from a fresh simplex, reaches 14.79 mm from both.
+    """
+    x, best = np.asarray(x0, float), score(np.asarray(x0, float))
+    for _ in range(CLIMB_RESTARTS):
+        result = minimize(lambda y: -score(y), x, method="Nelder-Mead",
+                          options={"xatol": 1e-7, "fatol": 1e-9, "maxiter": 300})
+        if not -result.fun > best + 1e-9:
+            break
+        x, best = np.asarray(result.x, float), float(-result.fun)
+    return x
+
+
 def handle_ring(mesh: trimesh.Trimesh, *, samples: int = 96) -> FittedPrimitive:
     """A torus inside the mesh's handle (see the module docstring); the search
     uses ``samples`` points along the core circle."""
@@ -457,9 +485,7 @@ def handle_ring(mesh: trimesh.Trimesh, *, samples: int = 96) -> FittedPrimitive:
                     for k in np.linspace(1.0, 3.0, 9)]
             score, k0 = max(scan)
             x0 = np.array([*centre0, k0 * spread])
-            result = minimize(lambda x, u=u, v=v: -smallest(x, u, v), x0, method="Nelder-Mead",
-                              options={"xatol": 1e-7, "fatol": 1e-9, "maxiter": 300})
-            x = result.x if -result.fun > score else x0
+            x = _climb(partial(smallest, u=u, v=v), x0)
             score = smallest(x, u, v)
             if best is None or score > best[0]:
                 best = (score, x, u, v, n)

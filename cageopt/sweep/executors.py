@@ -1,6 +1,6 @@
 """Where a sweep's chunks run: this process, a local process pool, or Dask.
 
-:func:`make_runner` turns the ``executor`` argument of :func:`cageopt.sweep`
+:func:`make_runner` turns the ``executor`` argument of :func:`cageopt.sweep.sweep`
 into a :class:`Runner`. ``start`` begins the start-up: a local pool's workers
 boot and import cageopt (about 0.5 s) while the sweep expands and checks its
 designs (about 0.35 s for 2,304 designs on a 2-core machine), so overlapping
@@ -8,12 +8,16 @@ them matters for small sweeps. ``run`` yields ``(task, rows)`` as chunks
 finish, and ``close`` stops whatever is still running (a :class:`WorkerPool`
 keeps its workers for the next sweep when this one ended well).
 
+Dask's runner is :mod:`cageopt.sweep.cluster`.
+
 Failures: a pool worker that dies breaks the pool and every chunk in flight
 with it; those chunks are rerun one at a time in a pool of their own, so only
 the chunk that kills its worker ends up as error rows — but workers that die
-or fail while booting stop the sweep with one :class:`ProblemError` (most
-often a script calling ``sweep()`` without a ``__main__`` guard, which each
-spawned worker would run again: :data:`MAIN_GUARD`). Dask reruns a chunk
+or fail while booting stop the sweep with one :class:`ProblemError`. Pool
+workers do not import the calling script (:func:`_main_hidden`), so a script
+may call ``sweep()`` at its top level; a local Dask cluster's workers do,
+and there a script without a ``__main__`` guard gets one error
+(:data:`MAIN_GUARD`). Dask reruns a chunk
 whose worker died and retries one that raised. Pool workers ignore Ctrl-C
 (the sweep stops the pool) and exit as soon as the sweep process is gone.
 """
@@ -25,6 +29,7 @@ import importlib
 import multiprocessing
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Generator
@@ -113,8 +118,7 @@ class PoolRunner(Runner):
                 future.result()
             except BrokenProcessPool as error:
                 raise ProblemError("executor", f"the pool's workers died while starting "
-                                   f"({one_line(str(error))}). The usual cause: "
-                                   f"{MAIN_GUARD}") from None
+                                   f"({one_line(str(error))})") from None
             except Exception as error:
                 raise ProblemError("executor", "the pool's workers cannot start: "
                                    f"{one_line(f'{type(error).__name__}: {error}')}") from None
@@ -185,21 +189,6 @@ class WorkerPool:
         self.close()
 
 
-class DaskRunner(Runner):
-    """Chunks as Dask tasks: on a ``Client``, a scheduler ``address``, or (both
-    None) a local cluster of ``workers`` processes started and stopped here."""
-
-    def __init__(self, work: Work, retries: int, client: Any = None,
-                 address: str | None = None, workers: int | None = None) -> None:
-        super().__init__(work)
-        self.retries, self.client, self.address, self.workers = retries, client, address, workers
-
-    def run(self, tasks: list[Task]) -> Results:
-        if self.client is not None:
-            return _run_dask(self.work, tasks, self.client, self.retries)
-        return _run_dask_owned(self.work, tasks, self.address, self.workers, self.retries)
-
-
 def _refuse_while_importing_main() -> None:
     """Exit this process, with one line saying why, if it is a spawned worker
     still importing the main module: a script that starts a sweep's workers at
@@ -212,7 +201,7 @@ def _refuse_while_importing_main() -> None:
 
 def make_runner(executor: Any, workers: int | None, retries: int, work: Work,
                 at_most: int | None = None) -> Runner:
-    """The :class:`Runner` of ``executor`` (see :func:`cageopt.sweep`); starts
+    """The :class:`Runner` of ``executor`` (see :func:`cageopt.sweep.sweep`); starts
     nothing. A local pool or cluster gets ``workers`` (default: every core)
     processes, but no more than ``at_most`` (the sweep's designs, when known):
     a worker with nothing to do still costs its boot."""
@@ -225,6 +214,8 @@ def make_runner(executor: Any, workers: int | None, retries: int, work: Work,
         return PoolRunner(work, local, retries)
     if isinstance(executor, WorkerPool):
         return PoolRunner(work, executor.workers, retries, shared=executor)
+    from cageopt.sweep.cluster import DaskRunner  # (it builds on this module)
+
     if isinstance(executor, str) and (executor == "dask" or executor.startswith("dask://")):
         address = executor[len("dask://"):] if executor != "dask" else None
         return DaskRunner(work, retries, address=address, workers=local)
@@ -292,25 +283,57 @@ def _alive(pid: int) -> bool:
 
 
 @contextlib.contextmanager
-def _spawning_workers() -> Generator[None, None, None]:
+def _spawning_workers(work: Work) -> Generator[None, None, None]:
     """Pool workers spawned inside get :data:`WORKER_ENVIRONMENT` and ignore
     Ctrl-C from their first instruction: an ignored signal stays ignored across
     exec, and Python then installs no KeyboardInterrupt handler (a worker still
     importing when Ctrl-C reaches the process group would otherwise print a
     traceback). The sweep process itself keeps its handler (only the main
-    thread can change it) and gets its environment back."""
+    thread can change it) and gets its environment back. Unless ``work``
+    itself lives in the main module, the workers do not import it
+    (:func:`_main_hidden`)."""
     added = {k: v for k, v in WORKER_ENVIRONMENT.items() if k not in os.environ}
     os.environ.update(added)
     main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
-        yield
+        with _main_hidden(work.__module__ != "__main__"):
+            yield
     finally:
         if main:
             signal.signal(signal.SIGINT, previous)
         for key, value in added.items():
             if os.environ.get(key) == value:  # unless someone set it meanwhile
                 del os.environ[key]
+
+
+@contextlib.contextmanager
+def _main_hidden(hide: bool) -> Generator[None, None, None]:
+    """Processes spawned inside (with ``hide``) do not import the main module.
+
+    A spawned child re-imports the parent's main module (as ``__mp_main__``)
+    from what ``multiprocessing.spawn.get_preparation_data`` finds on it when
+    the process starts: ``__spec__.name``, else ``__file__``. A script that
+    calls ``sweep()`` at its top level, without a ``__main__`` guard, would
+    then sweep again in every worker. The workers need nothing from it (the
+    work, the boot and the initializer are cageopt's, the tasks plain data),
+    so while they start the main module shows neither; ProcessPoolExecutor
+    starts its workers inside ``submit``, which runs here. A worker that
+    does not run the user's script also boots faster."""
+    module = sys.modules.get("__main__")
+    if not hide or module is None:
+        yield
+        return
+    saved = {name: vars(module)[name] for name in ("__file__", "__spec__")
+             if name in vars(module)}
+    module.__spec__ = None
+    with contextlib.suppress(AttributeError):
+        del module.__file__
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            setattr(module, name, value)
 
 
 def _new_pool(workers: int) -> ProcessPoolExecutor:
@@ -322,7 +345,7 @@ def _new_pool(workers: int) -> ProcessPoolExecutor:
 def _start_pool(workers: int, work: Work) -> tuple[ProcessPoolExecutor, list[Future[Any]]]:
     """A new pool whose ``workers`` start booting now (one boot task each)."""
     pool = _new_pool(workers)
-    with _spawning_workers():
+    with _spawning_workers(work):
         booted = [pool.submit(_boot, work.__module__) for _ in range(workers)]
     return pool, booted
 
@@ -354,7 +377,7 @@ def _run_pool(work: Work, tasks: list[Task], workers: int, retries: int,
                 if pool is not None and pool is not first:
                     _stop_pool(pool)
                 pool = _new_pool(min(workers, len(pending)))
-            with _spawning_workers():
+            with _spawning_workers(work):
                 futures: dict[Future[list[Row]], Task] = {pool.submit(work, t): t
                                                           for t in pending}
             pending = []
@@ -387,7 +410,7 @@ def _run_alone(work: Work, task: Task, retries: int) -> list[Row]:
     for _ in range(retries + 1):
         pool = _new_pool(1)
         try:
-            with _spawning_workers():
+            with _spawning_workers(work):
                 future = pool.submit(work, task)
             return future.result()
         except Exception as error:
@@ -395,48 +418,3 @@ def _run_alone(work: Work, task: Task, retries: int) -> list[Row]:
         finally:
             _stop_pool(pool)
     return error_rows(task, text, retries + 1)
-
-
-def _run_dask_owned(work: Work, tasks: list[Task], address: str | None,
-                    workers: int | None, retries: int) -> Results:
-    """A Dask client on ``address``, or on a local cluster started (and stopped) here."""
-    from distributed import Client, LocalCluster
-
-    cluster = None
-    try:
-        if address is None:
-            _refuse_while_importing_main()
-            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
-                                   threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
-            client = Client(cluster)
-        else:
-            client = Client(address, timeout=10)
-    except (OSError, ValueError, TypeError) as error:  # unreachable, malformed address …
-        reason = one_line(f"{type(error).__name__}: {error}")
-        raise ProblemError("scheduler", f"cannot connect to {address!r} ({reason})") from None
-    try:
-        yield from _run_dask(work, tasks, client, retries)
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-
-
-def _run_dask(work: Work, tasks: list[Task], client: Any, retries: int) -> Results:
-    """Chunks as Dask tasks; Dask reruns a chunk whose worker died and retries
-    one that raised ``retries`` times; what still fails becomes error rows."""
-    from distributed import as_completed
-
-    futures = {client.submit(work, t, pure=False, retries=retries): t for t in tasks}
-    try:
-        for future in as_completed(list(futures)):
-            task = futures[future]
-            if future.status == "finished":
-                yield task, future.result()
-            else:
-                error = future.exception()
-                yield task, error_rows(task, one_line(f"{type(error).__name__}: {error}"),
-                                       retries + 1)
-    finally:
-        client.cancel([f for f in futures if not f.done()])

@@ -1,10 +1,10 @@
 """Design sweeps: synthesise the max-margin cage of many hand/object designs.
 
 ``sweep(problem, grid)`` varies numeric fields of a problem (see
-:mod:`cageopt.sweep_grid`), solves every design with :func:`synthesize` and
+:mod:`cageopt.sweep.grid`), solves every design with :func:`synthesize` and
 returns one row per design (a pandas DataFrame). Designs are cut into chunks
 of neighbours of one structure (shape, N, L); a chunk is the unit of work,
-of retry and of storage (one Parquet part file, :mod:`cageopt.sweep_store`).
+of retry and of storage (one Parquet part file, :mod:`cageopt.sweep.store`).
 
 Warm-start policy (measured in ``benchmarks/sweep_throughput.py``): the first
 design of a chunk is solved cold with ``starts`` multi-starts; each next one
@@ -44,11 +44,17 @@ from cageopt._validate import integer
 from cageopt.errors import CageoptError, ProblemError, SweepInterrupted, one_line
 from cageopt.formulation import formulate
 from cageopt.problem import Problem, load_problem, problem_from_dict
-from cageopt.sweep_executors import ERROR, Row, Task, error_row, make_runner
-from cageopt.sweep_executors import WorkerPool as WorkerPool  # part of the sweep API
-from cageopt.sweep_grid import Design, design_count, expand, neighbour_order
-from cageopt.sweep_store import SweepStore, newest_rows, read_part, rows_table
-from cageopt.synthesis import SOLVERS, Status, SynthesisResult, synthesize
+from cageopt.sweep.executors import ERROR, Row, Task, error_row, make_runner
+from cageopt.sweep.executors import WorkerPool as WorkerPool  # part of the sweep API
+from cageopt.sweep.grid import MAX_DESIGNS, Design, Span, design_count, expand, neighbour_order
+from cageopt.sweep.store import (
+    SweepStore,
+    check_same_problem,
+    newest_rows,
+    read_part,
+    rows_table,
+)
+from cageopt.synthesis import SOLVERS, STRATEGIES, Status, SynthesisResult, synthesize
 
 Progress = Callable[[int, int], None]
 #: Smallest chunk the end of a sweep is cut into [designs] (:func:`chunk_limit`).
@@ -70,18 +76,22 @@ def sweep(
     seed: int = 0,
     polish: bool = True,
     solver: str = "auto",
+    strategy: str = "fast",
     chunk_size: int = 32,
     retries: int = 2,
     progress: bool | str | Progress | None = "auto",
+    force: bool = False,
 ) -> Any:
     """Synthesise every design of ``grid``; one row per design (pandas DataFrame).
 
     Args:
         problem: the base problem (or its TOML file).
         grid: dotted field → sequence of values, e.g. ``{"hand.palm_side":
-            [0.10, 0.12], "object.radius": np.linspace(0.05, 0.15, 11)}``.
-        samples: None for the full product; K for K Latin-hypercube designs
-            over each field's range (min … max of its values).
+            [0.10, 0.12], "object.radius": Span(0.05, 0.15, 11)}`` (a
+            :class:`Span` is ``numpy.linspace(low, high, count)``).
+        samples: None for the full product; K for K Latin-hypercube designs:
+            a :class:`Span` field over its continuous range [low, high], a
+            field given values drawn from them.
         executor: ``"serial"``, ``"process"``, a :class:`WorkerPool`,
             ``"dask"``, ``"dask://ADDRESS"`` or a ``dask.distributed.Client``.
         workers: processes of the local pool / local Dask cluster (default:
@@ -89,12 +99,16 @@ def sweep(
         out: directory of Parquet part files; resumes what is already there.
         starts: multi-starts of a cold design; warm_starts: ordinary starts
             besides the warm start for the next designs of a chunk.
-        seed, polish, solver: passed to :func:`synthesize`.
+        seed, polish, solver, strategy: passed to :func:`synthesize`
+            (``strategy="exhaustive"``: every start of a cold design).
         chunk_size: designs per chunk (unit of work and of storage); the
             chunks at the end of the sweep are smaller (:func:`chunk_limit`).
         retries: extra attempts of a failing design or a chunk whose worker died.
         progress: ``"auto"`` (a bar when stderr is a terminal), True/False, or
-            ``progress(done, total)`` called after every chunk.
+            ``progress(done, total)`` called after every chunk. A bar also
+            shows the checking of the designs when that takes over 0.5 s.
+        force: run a sweep of more than :data:`MAX_DESIGNS` designs (refused
+            otherwise, before anything is computed).
 
     Returns:
         DataFrame with the varied fields, ``status`` (a :class:`Status` value or
@@ -107,23 +121,43 @@ def sweep(
     if not isinstance(problem, Problem):
         problem = load_problem(Path(problem))
     for name, value, low in (("starts", starts, 1), ("warm_starts", warm_starts, 0),
-                             ("chunk_size", chunk_size, 1), ("retries", retries, 0)):
+                             ("chunk_size", chunk_size, 1), ("retries", retries, 0),
+                             ("seed", seed, 0)):
         integer(name, value, low)
+    count = design_count(grid, samples)
+    if count is not None and count > MAX_DESIGNS and not force:
+        raise ProblemError("grid", f"{count:,} designs is more than {MAX_DESIGNS:,}; "
+                           "pass force=True (--force) to sweep them all")
+    if out is not None:
+        check_same_problem(out, problem)
     if workers is not None:
         integer("workers", workers, 1)
     if solver not in SOLVERS:
         raise ProblemError("solver", f"must be one of {', '.join(SOLVERS)}, got {solver!r}")
-    settings = {"starts": starts, "warm_starts": warm_starts, "seed": seed, "polish": polish,
-                "solver": solver}
+    if strategy not in STRATEGIES:
+        raise ProblemError("strategy",
+                           f"must be one of {', '.join(STRATEGIES)}, got {strategy!r}")
+    settings: dict[str, Any] = {"starts": starts, "warm_starts": warm_starts, "seed": seed,
+                                "polish": polish, "solver": solver}
+    if strategy != "fast":  # (the default is not in the settings: the keys stay as before)
+        settings["strategy"] = strategy
     runner = make_runner(executor, workers, retries, solve_chunk,  # checks the executor
-                         at_most=design_count(grid, samples))
+                         at_most=count)
     runner.start()  # a local pool's workers boot while the designs are prepared
     kept: int | None = None  # this sweep's finished designs in ``out``, once known
     try:
         # Every design must be one the optimiser handles (formulate raises
         # UnsupportedProblemError for meshes, tilted disks …): refused here, not
         # recorded as a column of error rows after solving nothing.
-        designs = expand(problem, grid, settings, samples=samples, seed=seed, check=_solvable)
+        checking = _checking_bar(progress, count)
+        try:
+            designs = expand(problem, grid, settings, samples=samples, seed=seed,
+                             check=_solvable, checked=checking)
+        except ProblemError as error:  # a design's error names the problem's file
+            raise (error.in_file(problem.source) if problem.source and error.source is None
+                   else error) from None
+        finally:
+            checking(0, close=True)
         varied = list(designs[0].values)
         store = SweepStore(out) if out is not None else None
         # Read once: the rows already in ``out`` decide what is solved, and the
@@ -134,6 +168,7 @@ def sweep(
         kept = len(designs) - len(missing)
         if store is not None:
             store.write_manifest({"problem": problem.to_dict(), "name": problem.name,
+                                  "source": problem.source,
                                   "grid": {k: _plain(v) for k, v in grid.items()},
                                   "samples": samples, "settings": settings, "varied": varied,
                                   "designs": len(designs)})
@@ -186,7 +221,30 @@ def _solvable(problem: Problem) -> None:
     formulate(problem)
 
 
+def _checking_bar(progress: bool | str | Progress | None, total: int | None
+                  ) -> Callable[..., None]:
+    """``update(designs, close=False)``: a tqdm bar of the design checks, shown
+    only when they take over 0.5 s (a grid of many designs), or nothing."""
+    enabled = sys.stderr.isatty() if progress == "auto" else progress is True
+    if not enabled:
+        return lambda designs, close=False: None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit="design", desc="checking designs", file=sys.stderr,
+               dynamic_ncols=True, delay=0.5, leave=False)
+
+    def update(designs: int, close: bool = False) -> None:
+        if close:
+            bar.close()
+        else:
+            bar.update(designs)
+
+    return update
+
+
 def _plain(value: Any) -> Any:
+    if isinstance(value, Span):
+        return {"low": value.low, "high": value.high, "count": value.count}
     if hasattr(value, "tolist"):
         return value.tolist()
     if isinstance(value, list | tuple):
@@ -261,7 +319,7 @@ def _solve_design(data: Mapping[str, Any], name: str, warm: tuple[Any, Any] | No
                   ) -> tuple[Row, SynthesisResult | None]:
     started = time.perf_counter()
     common = {"seed": settings["seed"], "polish": settings["polish"],
-              "solver": settings["solver"]}
+              "solver": settings["solver"], "strategy": settings.get("strategy", "fast")}
     last_error = ""
     for attempt in range(1, retries + 2):
         try:

@@ -1,0 +1,373 @@
+"""Speed to answer (issue 15, part B): synthesis in single solves, certify, sweeps.
+
+Measured in one run, side by side:
+
+* synthesis on each paper problem against one SQP solve from a good start
+  (the joint-limit midpoint, start 0): the median time of each, their ratio
+  ("synthesis costs N single solves"), the solves it ran and its margin, for
+  the default strategy ("fast") and the one before ("exhaustive") side by
+  side. The disk's certificate includes the centre-flood proof (the prover
+  issue), timed separately: its synthesis is also timed with the proof's
+  verdict for that configuration computed once beforehand and looked up
+  (the same verdict; the rest of the synthesis unchanged);
+* ``certify`` with the pose given (the synthesised cage) on each paper
+  problem, and for the ring with the pose free (placement scan);
+* a sphere sweep of 200 designs on a warm 2-worker ``WorkerPool`` (the
+  default, and with ``polish=False``) against the same designs as one-design
+  calls, one after the other in this process: ``synthesize`` of each design
+  (what a loop without sweeps does; default strategy and "exhaustive"), and
+  ``sweep`` of a one-design grid through the same warm pool; with the number
+  of designs whose sweep status or margin differs from the one-design call.
+  These run in rounds, in turn, the best round of each kept.
+
+Timings are medians of interleaved repeats; the 1-min load and the CPU model
+are printed with them. On a shared machine wall time punishes the longer
+operation (it is preempted more often), so the in-process measures are CPU
+time of this process (``time.process_time``; every one is single-threaded),
+with wall time beside them; the sweep measures are wall time (its work runs in
+worker processes). Usage: ``python benchmarks/speed_benchmark.py
+[--repeats 20] [--designs 200]``. Writes ``benchmarks/results/speed.json``
+and ``.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import platform
+import statistics
+import subprocess
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cageopt import certify, load_problem
+from cageopt.formulation import formulate
+from cageopt.nlp import cage_program
+from cageopt.problem import problem_from_dict
+from cageopt.synthesis import synthesize
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+#: The issue's numbers before this work (same machine type, quiet).
+BEFORE = {"synthesis_solves": {"sphere": 12, "disk": 10, "ring": 27},
+          "certify_ms": {"sphere": "3.5-4.3", "disk": "3.5-4.3", "ring": "12.7",
+                         "ring (pose free)": "444"},
+          "sweep_over_calls": 7.0}
+#: This branch's starting point (benchmarks/results/speed.md before it, load 5.5).
+PREVIOUS = {"synthesis_solves": {"sphere": 10.7, "disk": 10.8, "ring": 8.0},
+            "sweep_over_calls": 1.7}
+STRATEGIES = ("fast", "exhaustive")
+#: Rounds of the sweep measures (the best of each is kept).
+ROUNDS = 3
+
+
+def cpu() -> str:
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return platform.processor() or platform.machine()
+    for line in out.splitlines():
+        if line.startswith("Model name:"):
+            return line.split(":", 1)[1].strip()
+    return platform.machine()
+
+
+def median_ms(times: list[float]) -> float:
+    return 1e3 * statistics.median(times)
+
+
+@contextlib.contextmanager
+def proof_looked_up(memo: dict[tuple[Any, ...], Any]) -> Iterator[None]:
+    """Inside: the disk proof's verdict of a (θ̄, pose) in ``memo`` is looked up
+    (and a new one proven and kept there)."""
+    import cageopt.certificate as module
+
+    verdict = module._disk_verdict
+
+    def cached(problem: Any, theta: Any, pose: Any, prove: bool, cells: Any) -> Any:
+        key = (problem.name, np.asarray(theta).tobytes(), pose.position.tobytes(), prove, cells)
+        if key not in memo:
+            memo[key] = verdict(problem, theta, pose, prove, cells)
+        return memo[key]
+
+    module._disk_verdict = cached  # type: ignore[assignment]
+    try:
+        yield
+    finally:
+        module._disk_verdict = verdict  # type: ignore[assignment]
+
+
+def synthesis_rows(repeats: int) -> list[dict[str, Any]]:
+    rows = []
+    for shape in ("sphere", "disk", "ring"):
+        problem = load_problem(ROOT / "problems" / f"paper_{shape}.toml")
+        formulation = formulate(problem)
+        program = cage_program(problem.object.shape, problem.hand.fingers, problem.hand.links)
+        lower, upper = formulation.theta_bounds
+        for strategy in STRATEGIES:
+            synthesize(problem, strategy=strategy)  # build and warm the program once
+        single, certs, unproven, free = [], [], [], []
+        synth: dict[str, list[float]] = {s: [] for s in STRATEGIES}
+        synth_wall: dict[str, list[float]] = {s: [] for s in STRATEGIES}
+        no_proof: dict[str, list[float]] = {s: [] for s in STRATEGIES}
+        proofs: dict[tuple[Any, ...], Any] = {}
+        with proof_looked_up(proofs):
+            for strategy in STRATEGIES:
+                synthesize(problem, strategy=strategy)  # proves once, outside the timing
+        results: dict[str, Any] = {}
+        clock = time.process_time
+        for _ in range(repeats):  # interleaved: every measure sees the same load
+            started = clock()
+            program.solve(formulation.parameters, 0.5 * (lower + upper),
+                          formulation.placement_guess, formulation.theta_bounds,
+                          formulation.placement_bounds, "sqp")
+            single.append(clock() - started)
+            for strategy in STRATEGIES:
+                started, wall = clock(), time.perf_counter()
+                results[strategy] = synthesize(problem, strategy=strategy)
+                synth[strategy].append(clock() - started)
+                synth_wall[strategy].append(time.perf_counter() - wall)
+                if shape == "disk":
+                    with proof_looked_up(proofs):
+                        started = clock()
+                        synthesize(problem, strategy=strategy)
+                        no_proof[strategy].append(clock() - started)
+                else:
+                    no_proof[strategy].append(synth[strategy][-1])
+            result = results["fast"]
+            for _ in range(1 if shape == "disk" else 10):
+                started = clock()
+                certify(problem, result.theta, result.object_pose)
+                certs.append(clock() - started)
+                started = clock()
+                certify(problem, result.theta, result.object_pose, prove=False)
+                unproven.append(clock() - started)
+            if shape == "ring":
+                started = clock()
+                certify(problem, result.theta)
+                free.append(clock() - started)
+        one = statistics.median(single)
+        proof = statistics.median(certs) - statistics.median(unproven)
+        row: dict[str, Any] = {"problem": shape, "single_solve_ms": 1e3 * one,
+                               "certify_ms": median_ms(certs),
+                               "certify_unproven_ms": median_ms(unproven),
+                               "disk_proof_ms": 1e3 * proof if shape == "disk" else 0.0}
+        for strategy in STRATEGIES:
+            r = results[strategy]
+            row[strategy] = {
+                "status": r.status.value, "margin": r.margin, "clearance": r.clearance,
+                "solves": len(r.starts) + (r.polish is not None),
+                "polish_iterations": r.polish.iterations if r.polish else 0,
+                "synthesis_ms": median_ms(synth[strategy]),
+                "synthesis_wall_ms": median_ms(synth_wall[strategy]),
+                "synthesis_over_single": statistics.median(synth[strategy]) / one,
+                "without_proof_over_single": statistics.median(no_proof[strategy]) / one}
+        if free:
+            row["certify_pose_free_ms"] = median_ms(free)
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    return rows
+
+
+def _same(a: Any, b: Any) -> tuple[bool, float]:
+    """(same status, margin of ``a`` minus that of ``b`` [m], 0 without one)."""
+    gap = a.margin - b.margin if np.isfinite(a.margin) and np.isfinite(b.margin) else 0.0
+    return a.status.value == b.status.value, float(gap)
+
+
+def sweep_row(designs: int) -> dict[str, Any]:
+    from cageopt.sweep import WorkerPool, sweep
+
+    base = load_problem(ROOT / "problems" / "paper_sphere.toml")
+    sides = np.linspace(0.10, 0.18, 20)
+    radii = np.linspace(0.08, 0.14, max(designs // 20, 1))
+    grid = {"hand.palm_side": sides, "object.radius": radii}
+    count = len(sides) * len(radii)
+    data = base.to_dict()
+    problems = []
+    for side in sides:
+        for radius in radii:
+            data["hand"].pop("palm_circumradius", None)
+            data["hand"]["palm_side"] = float(side)
+            data["object"]["radius"] = float(radius)
+            problems.append(problem_from_dict(data))
+    per_side = len(radii)  # the chain runs along radii, back and forth (neighbours)
+    snake = [problems[i * per_side:(i + 1) * per_side][::1 if i % 2 == 0 else -1]
+             for i in range(len(sides))]
+    row_breakdown = warm_breakdown([p for line in snake for p in line])
+    # Rounds of every measure in turn, the best round of each kept: the other
+    # sessions' load comes and goes, and a sweep's two workers suffer it most.
+    times: dict[str, list[float]] = {}
+    rounds: dict[str, list[Any]] = {}
+    alone: dict[str, list[Any]] = {}
+
+    def timed(name: str, job: Callable[[], Any]) -> Any:
+        started = time.perf_counter()
+        out = job()
+        times.setdefault(name, []).append(time.perf_counter() - started)
+        return out
+
+    with WorkerPool(workers=2) as pool:
+        sweep(base, {"hand.palm_side": sides[:4], "object.radius": radii[:2]},
+              executor=pool, progress=False)  # boots the workers, builds their programs
+        for _ in range(ROUNDS):
+            for name, polish in (("warm_pool", True), ("warm_pool_no_polish", False)):
+                rounds.setdefault(name, []).append(timed(name, lambda polish=polish: sweep(
+                    base, grid, executor=pool, progress=False, polish=polish)))
+            for strategy in STRATEGIES:
+                alone[strategy] = timed(f"synthesize_{strategy}", lambda strategy=strategy: [
+                    synthesize(p, strategy=strategy) for p in problems])
+        timed("one_design_sweeps", lambda: [
+            sweep(base, {"hand.palm_side": [side], "object.radius": [radius]},
+                  executor=pool, progress=False) for side in sides for radius in radii])
+    timings = {name: min(values) for name, values in times.items()}
+    frames = {name: rounds[name][int(np.argmin(times[name]))] for name in rounds}  # the best
+    rates = {f"{k}_designs_per_s": count / v for k, v in timings.items()}
+    row: dict[str, Any] = {"designs": count, **rates, "warm_design_ms": row_breakdown}
+    for name, frame in frames.items():
+        rows = frame.sort_values("design").reset_index(drop=True)
+        status_differ = worse = better = 0
+        for r, one in zip(rows.itertuples(), alone["fast"], strict=True):
+            status_differ += r.status != one.status.value
+            if r.status == one.status.value == "caged":
+                worse += r.margin < one.margin - 1e-6
+                better += r.margin > one.margin + 1e-6
+        row[name] = {"caged": int((rows["status"] == "caged").sum()),
+                     "status_differ_from_synthesize": status_differ,
+                     "margin_worse_than_synthesize": worse,
+                     "margin_better_than_synthesize": better,
+                     "median_clearance": float(rows["clearance"].median()),
+                     # wall time of the designs inside the workers, and how many
+                     # were solved cold (a chunk's first, or no cage when warm)
+                     "design_time_s_sum": float(rows["time_s"].sum()),
+                     "sweep_s": timings[name], "sweep_s_rounds": times[name],
+                     "cold_designs": int((~rows["warm"].astype(bool)).sum()),
+                     "solves": int(rows["solves"].sum())}
+    for strategy in STRATEGIES:
+        row[f"caged_by_synthesize_{strategy}"] = sum(r.caged for r in alone[strategy])
+        for name in frames:
+            row[f"{name}_over_synthesize_{strategy}"] = (
+                rates[f"{name}_designs_per_s"] / rates[f"synthesize_{strategy}_designs_per_s"])
+    row["warm_pool_over_one_design_sweeps"] = (rates["warm_pool_designs_per_s"]
+                                               / rates["one_design_sweeps_designs_per_s"])
+    print(json.dumps(row), flush=True)
+    return row
+
+
+def warm_breakdown(problems: list[Any]) -> dict[str, float]:
+    """Mean CPU time per design [ms] of a sweep chunk's work, in this process:
+    each design warm-started from the last cage (cold with every start when
+    that gives none), as :func:`cageopt.sweep.run.solve_chunk` does; split into
+    the margin solves, the polish, the certificates and the rest."""
+    from cageopt.synthesis import Status
+
+    clock = time.process_time
+    parts = {"total": 0.0, "solves": 0.0, "polish": 0.0, "certificate": 0.0}
+    warm = None
+    for problem in problems:
+        started = clock()
+        results = [synthesize(problem, starts=0, warm_start=warm)] if warm is not None else []
+        if not results or results[-1].status is not Status.CAGED:
+            results.append(synthesize(problem))
+        parts["total"] += clock() - started
+        for r in results:
+            parts["solves"] += sum(s.time_s for s in r.starts)
+            parts["polish"] += r.polish.time_s if r.polish else 0.0
+            parts["certificate"] += r.certificate.time_s if r.certificate else 0.0
+        if results[-1].status is Status.CAGED:
+            warm = (results[-1].theta, results[-1].object_pose)
+    out = {k: 1e3 * v / len(problems) for k, v in parts.items()}
+    out["rest"] = out["total"] - out["solves"] - out["polish"] - out["certificate"]
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--designs", type=int, default=200)
+    args = parser.parse_args()
+    rows = synthesis_rows(args.repeats)
+    sweeps = sweep_row(args.designs)
+    machine = (f"{cpu()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
+               f"1-min load {os.getloadavg()[0]:.1f} at the end")
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "speed.json").write_text(json.dumps(
+        {"machine": machine, "synthesis": rows, "sweep": sweeps, "before": BEFORE,
+         "previous": PREVIOUS}, indent=2) + "\n")
+    (RESULTS / "speed.md").write_text("\n".join(report(args.repeats, machine, rows, sweeps))
+                                      + "\n")
+    print("\n".join(report(args.repeats, machine, rows, sweeps)))
+
+
+def report(repeats: int, machine: str, rows: list[dict[str, Any]],
+           sweeps: dict[str, Any]) -> list[str]:
+    lines = [f"# Speed: synthesis, certify, sweeps ({repeats} interleaved repeats)", "",
+             f"Machine: {machine}. Synthesis, solve and certify: CPU time of one process "
+             "(wall time of synthesis in brackets); sweeps: wall time.", "",
+             "| problem | strategy | status | margin [m] | clearance [m] | solves run "
+             "(polish iterations) | one SQP solve | synthesis | synthesis / solve "
+             "| without the disk proof | issue 15 / last run |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        for strategy in STRATEGIES:
+            x = r[strategy]
+            lines.append(
+                f"| {r['problem']} | {strategy} | {x['status']} | {x['margin']:.7f} | "
+                f"{x['clearance']:.6f} | {x['solves']} ({x['polish_iterations']}) | "
+                f"{r['single_solve_ms']:.2f} ms | {x['synthesis_ms']:.1f} ms "
+                f"({x['synthesis_wall_ms']:.1f} ms) | {x['synthesis_over_single']:.1f} | "
+                f"{x['without_proof_over_single']:.1f} | "
+                f"{BEFORE['synthesis_solves'][r['problem']]} / "
+                f"{PREVIOUS['synthesis_solves'][r['problem']]} |")
+    lines += ["", "| problem | certify, pose given | without the disk proof | before |",
+              "|---|---|---|---|"]
+    lines += [f"| {r['problem']} | {r['certify_ms']:.2f} ms | {r['certify_unproven_ms']:.2f} ms "
+              f"| {BEFORE['certify_ms'][r['problem']]} ms |" for r in rows]
+    ring = rows[-1]
+    s = sweeps
+    w, n = s["warm_pool"], s["warm_pool_no_polish"]
+    lines += ["", f"Ring, `certify` with the pose free: {ring['certify_pose_free_ms']:.1f} ms "
+              f"(before: {BEFORE['certify_ms']['ring (pose free)']} ms).", "",
+              f"Sphere sweep, {s['designs']} designs, rates in designs/s:", "",
+              "| how | designs/s | sweep over it | caged |", "|---|---|---|---|",
+              f"| warm 2-worker `WorkerPool` sweep | {s['warm_pool_designs_per_s']:.0f} | — "
+              f"| {w['caged']} |",
+              f"| same, `polish=False` (opt-in) | {s['warm_pool_no_polish_designs_per_s']:.0f} "
+              f"| — | {n['caged']} |"]
+    for strategy in STRATEGIES:
+        lines.append(
+            f"| one `synthesize` per design, strategy {strategy} | "
+            f"{s[f'synthesize_{strategy}_designs_per_s']:.1f} | "
+            f"{s[f'warm_pool_over_synthesize_{strategy}']:.1f}× "
+            f"({s[f'warm_pool_no_polish_over_synthesize_{strategy}']:.1f}× without polish) "
+            f"| {s[f'caged_by_synthesize_{strategy}']} |")
+    b = s["warm_design_ms"]
+    lines += [f"| a one-design `sweep` per design, same pool | "
+              f"{s['one_design_sweeps_designs_per_s']:.1f} | "
+              f"{s['warm_pool_over_one_design_sweeps']:.1f}× | — |", "",
+              f"A sweep chunk's work per design, in this process (CPU): {b['total']:.2f} ms = "
+              f"margin solves {b['solves']:.2f} + polish {b['polish']:.2f} + certificates "
+              f"{b['certificate']:.2f} + the rest {b['rest']:.2f} (solver and certificate "
+              "times are wall time inside that CPU time). In the warm pool sweep the designs' "
+              f"wall time in the workers summed to {w['design_time_s_sum']:.2f} s for a "
+              f"{w['sweep_s']:.2f} s sweep ({1e3 * w['design_time_s_sum'] / s['designs']:.2f} ms "
+              f"per design; {w['cold_designs']} designs solved cold, {w['solves']} solves).", "",
+              f"Against one `synthesize` per design (default strategy): the warm sweep's "
+              f"status differs on {w['status_differ_from_synthesize']} designs, its margin is "
+              f"worse by > 1e-6 m on {w['margin_worse_than_synthesize']} and better on "
+              f"{w['margin_better_than_synthesize']}; without the polish "
+              f"{n['status_differ_from_synthesize']}, {n['margin_worse_than_synthesize']} and "
+              f"{n['margin_better_than_synthesize']} (median clearance {n['median_clearance']:.2e}"
+              f" m against {w['median_clearance']:.2e} m). Before: ratio "
+              f"{BEFORE['sweep_over_calls']:.0f}× (issue 15), {PREVIOUS['sweep_over_calls']}× "
+              "(last run)."]
+    return lines
+
+if __name__ == "__main__":
+    main()

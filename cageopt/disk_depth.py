@@ -1,0 +1,163 @@
+"""Sound depth and distance bounds between a zero-thickness disk and the hand,
+for the cells of :mod:`cageopt.disk_proof` (whose module docstring gives the
+argument for each bound).
+
+Vectorised over M disks (centres (M, 3), unit normals (M, 3), one radius [m]);
+the hand's bodies are link segments of radius ``finger_radius`` and the regular
+palm polygon in z = 0 (N >= 3). Distances come from
+:mod:`cageopt.verify.geometry`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cageopt._validate import FloatArray
+from cageopt.hand import Hand
+from cageopt.verify.geometry import paired_segment_disk_bounds, point_segment_distance
+
+BoolArray = NDArray[np.bool_]
+
+#: Margin carried by every comparison [m].
+SLACK = 1e-9
+#: Golden-section steps for the disk–segment bounds (bracket 0.618^16 ≈ 5e-4 of a link).
+_STEPS = 16
+#: Golden-section steps along the chord for the palm's depth bound.
+_CHORD_STEPS = 24
+
+
+@dataclass(frozen=True)
+class DiskBodies:
+    """The hand's bodies as the proof sees them: (K, 3) link segments of
+    ``finger_radius`` [m], and the regular palm polygon in z = 0 (outward
+    unit edge normals (N, 3), apothem [m], edges as (N, 3) segment ends)."""
+
+    starts: FloatArray
+    ends: FloatArray
+    finger_radius: float
+    edge_normals: FloatArray
+    apothem: float
+    edge_starts: FloatArray
+    edge_ends: FloatArray
+
+    @classmethod
+    def of(cls, hand: Hand, joints: FloatArray) -> DiskBodies:
+        palm = np.asarray(hand.palm_vertices, dtype=float)
+        angles = hand.base_angles + math.pi / hand.fingers
+        normals = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], axis=1)
+        return cls(joints[:, :-1].reshape(-1, 3), joints[:, 1:].reshape(-1, 3),
+                   float(hand.finger_radius), normals,
+                   float(hand.palm_radius * math.cos(math.pi / hand.fingers)),
+                   palm, np.roll(palm, -1, axis=0))
+
+
+def pair_bounds(starts: FloatArray, ends: FloatArray, centres: FloatArray, normals: FloatArray,
+                 radius: float, reach: float) -> tuple[FloatArray, FloatArray]:
+    """(M, K) lower and upper bounds [m] on dist(disk m, segment k), computed
+    by golden-section search (:func:`paired_segment_disk_bounds`) only for
+    pairs whose segment comes within ``reach`` of the disk centre's ball of
+    ``radius``; for the others the crude lower bound
+    dist(centre, segment) − radius (> reach) and an infinite upper bound."""
+    centre_dist = np.stack([point_segment_distance(centres, a, b)
+                            for a, b in zip(starts, ends, strict=True)], axis=1)
+    lower = centre_dist - radius
+    upper = np.full_like(lower, np.inf)
+    near = np.nonzero(lower <= reach)
+    if near[0].size:
+        lo, hi = paired_segment_disk_bounds(starts[near[1]], ends[near[1]], centres[near[0]],
+                                            normals[near[0]], radius, _STEPS)
+        lower[near], upper[near] = lo, hi
+    return lower, upper
+
+
+def pierce_depth(bodies: DiskBodies, centres: FloatArray, normals: FloatArray,
+                  radius: float) -> FloatArray:
+    """(M,) lower bound [m] on the depth by which the disk pierced by a link
+    segment at an interior point penetrates that link's capsule (0 where no
+    segment pierces the disk): r_f + min(ρ_D, ρ_s) |ŝ · n| (module docstring)."""
+    axis = bodies.ends - bodies.starts  # (K, 3)
+    length = np.linalg.norm(axis, axis=1)
+    rise = normals @ axis.T  # (M, K): n · (b − a)
+    offset = np.einsum("mk,mk->m", normals, centres)[:, None] - normals @ bodies.starts.T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(np.abs(rise) > 1e-15, offset / rise, -1.0)
+    inside = (t >= 0.0) & (t <= 1.0)
+    crossing = bodies.starts[None] + np.clip(t, 0.0, 1.0)[..., None] * axis[None]
+    in_disk = radius - np.linalg.norm(crossing - centres[:, None], axis=2)
+    along = np.minimum(t, 1.0 - t) * length[None]
+    depth = bodies.finger_radius + np.minimum(in_disk, along) * np.abs(rise) / length[None]
+    return np.where(inside & (in_disk > 0.0), depth, 0.0).max(axis=1)
+
+
+def palm_depth(bodies: DiskBodies, centres: FloatArray, normals: FloatArray,
+                radius: float) -> FloatArray:
+    """(M,) lower bound [m] on the depth by which each disk penetrates the
+    (zero-thickness) palm: max over chord points x* of min(ρ_D, ρ_P)·|n × e_z|
+    (module docstring); 0 where the disk does not cut the palm."""
+    horizontal = normals[:, :2]
+    tilt = np.linalg.norm(horizontal, axis=1)  # |n × e_z|
+    ok = tilt > 1e-9
+    h2 = np.where(ok, tilt * tilt, 1.0)
+    # The chord's foot: the point of plane(D) ∩ {z = 0} nearest the centre.
+    foot = centres.copy()
+    foot[:, 2] = 0.0
+    foot[:, :2] += (normals[:, 2] * centres[:, 2] / h2)[:, None] * horizontal
+    direction = np.zeros_like(centres)
+    direction[:, 0], direction[:, 1] = -horizontal[:, 1] / np.where(ok, tilt, 1.0), \
+        horizontal[:, 0] / np.where(ok, tilt, 1.0)
+    foot_gap2 = np.sum((foot - centres) ** 2, axis=1)
+
+    def margin(along: FloatArray) -> FloatArray:
+        """min(ρ_D, ρ_P) at the chord point ``along`` [m] from the foot; concave."""
+        point = foot + along[:, None] * direction
+        in_disk = radius - np.sqrt(foot_gap2 + along * along)
+        return np.minimum(in_disk, bodies.apothem - (point @ bodies.edge_normals.T).max(axis=1))
+
+    # Golden-section search of the concave margin on [−r, r]: any chord point
+    # gives a valid bound, the search only makes it tight.
+    ratio = 0.5 * (math.sqrt(5.0) - 1.0)
+    lo, hi = np.full(len(centres), -radius), np.full(len(centres), radius)
+    x1, x2 = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
+    g1, g2 = margin(x1), margin(x2)
+    for _ in range(_CHORD_STEPS):
+        left = g1 >= g2  # the maximiser lies in [lo, x2]
+        hi, lo = np.where(left, x2, hi), np.where(left, lo, x1)
+        new = np.where(left, hi - ratio * (hi - lo), lo + ratio * (hi - lo))
+        gn = margin(new)
+        x1, x2, g1, g2 = (np.where(left, new, x2), np.where(left, x1, new),
+                          np.where(left, gn, g2), np.where(left, g1, gn))
+    best = np.maximum(np.maximum(g1, g2), 0.0)
+    return np.where(ok, best * tilt, 0.0)
+
+
+def penetration(bodies: DiskBodies, centres: FloatArray, normals: FloatArray, radius: float
+                 ) -> tuple[FloatArray, FloatArray]:
+    """(M,) lower bound [m] on how deep the disk at each cell centre penetrates
+    a hand body (≤ 0: maybe not at all), and (M,) a lower bound on its
+    clearance from the links and the palm's edges [m] (> 0 there)."""
+    lower, upper = pair_bounds(bodies.starts, bodies.ends, centres, normals, radius,
+                                bodies.finger_radius)
+    depth = np.maximum(bodies.finger_radius - upper.min(axis=1),
+                       pierce_depth(bodies, centres, normals, radius))
+    depth = np.maximum(depth, palm_depth(bodies, centres, normals, radius))
+    edge_lower, _ = pair_bounds(bodies.edge_starts, bodies.edge_ends, centres, normals,
+                                 radius, 0.0)
+    gap = np.minimum(lower.min(axis=1) - bodies.finger_radius, edge_lower.min(axis=1))
+    return depth, gap
+
+
+def provably_free(centres: FloatArray, normals: FloatArray, radius: float, gap: FloatArray
+          ) -> BoolArray:
+    """(M,) whether each disk is provably collision-free: ``gap`` bounds its
+    clearance from the links and the palm's edges, and the rest of the palm is
+    nearer than those only through a rim point off the edges (a closest pair of
+    two interior points would make the planes parallel or the sets meet), no
+    nearer than the rim's distance from the palm's plane when the rim lies on
+    one side of it."""
+    tilt = np.linalg.norm(normals[:, :2], axis=1)
+    low, high = centres[:, 2] - radius * tilt, centres[:, 2] + radius * tilt
+    return (gap > SLACK) & ((low > SLACK) | (high < -SLACK))

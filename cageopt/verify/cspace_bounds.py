@@ -1,0 +1,471 @@
+"""Sound distance bounds for the configuration-space prover (:mod:`.cspace`),
+vectorised over many object poses at once.
+
+An object pose is a centre c (M, 3) [m] and an axis n (M, 3) (unit; ignored
+for the sphere). For each pose, :meth:`PoseBounds.classify` returns
+
+* ``lower`` (M,) — a *lower* bound on the clearance [m] (smallest distance
+  between the object and any hand body; capsules count their radius);
+* ``blocked`` (M,) — True only when the object intersects a hand body at
+  *every* pose whose points are within ``delta`` [m] of the centre pose's.
+
+Both are proven, never estimated; each comparison carries
+:data:`SAFETY` = 1e-9 m. The arguments:
+
+* **Sphere** — exact clearance (:meth:`HandShape.sphere_clearance`); blocked
+  when ``clearance < −delta``: the centre is that deep inside a grown body.
+* **Disk vs segment** — ``g(t) = dist(a + t (b − a), disk)`` is convex and
+  |b − a|-Lipschitz; golden-section search brackets its minimiser to width w
+  and ``g(t_mid) − |b − a| w`` is a lower bound; the smallest value evaluated
+  is an upper bound (it is a distance actually attained).
+* **Disk vs palm polygon** — the closest pair has a palm-edge point (edges are
+  segments) or a rim point over the polygon's interior, whose distance is at
+  least the disk's distance to the palm plane; a separating direction (the
+  horizontal one from the polygon towards the disk's centre, support function
+  ``max_disk u·x = u·c + r |u − (u·n) n|``) gives a second lower bound.
+* **Torus** (core circle of radius R, tube t) — ``dist(y(τ), circle)`` along a
+  segment is |b − a|-Lipschitz in τ and ``dist(circle(φ), palm)`` is
+  R-Lipschitz in φ: K samples bound the minimum from below by the smallest
+  sample minus Lipschitz constant × half the spacing, and from above by the
+  smallest sample.
+* **Zero thickness (crossing).** A distance ≥ 0 can never block a flat disk
+  against a flat palm, nor a disk against a finger thinner than ``delta``. A
+  degree argument does: let a segment S (a finger core, the palm segment, or
+  the disk's steepest diameter) cross a planar convex region Q (the disk, or
+  the palm polygon) transversally at q. The map ``Φ(s, y) = x(s) − y`` on
+  S × Q is affine with a single regular zero, so its degree is ±1. Moving the
+  object by at most δ changes Φ by at most δ; if |Φ| > δ on the boundary of
+  S × Q, the moved map still has a zero (homotopy invariance): they still
+  intersect. On the boundary: an endpoint of S is at least its height |h|
+  above Q's plane; a point of S at parameter τ from q has height |τ| sin β
+  and in-plane distance ≥ m − |τ| cos β to ∂Q, m the in-plane distance from q
+  to ∂Q, so its distance to ∂Q is ≥ √((τ sin β)² + (m − τ cos β)²) ≥ m sin β.
+  Hence: ``min(|h_a|, |h_b|, m sin β) > delta`` ⇒ blocked.
+* **Depth (disk, thick fingers and the palm).** The crossing test above
+  ignores the finger's radius, and a distance test cannot see a disk that is
+  pierced. For the pose at a cell's centre, :mod:`cageopt.disk_depth` bounds
+  the penetration depth ``min_u (h_disk(u) + h_body(−u))`` (h a support
+  function) from below: ``r_f + min(ρ_D, ρ_s) |ŝ · n|`` for a link segment
+  piercing the disk, ``min(ρ_D, ρ_P) |n × e_z|`` at a chord point where the
+  disk cuts the palm polygon (the arguments are in :mod:`cageopt.disk_proof`).
+  Moving every object point by at most δ changes a support function by at
+  most δ, so a depth above δ leaves every pose of the cell with positive
+  depth: blocked. The palm is passed as the polygon {x : u_i · x ≤ a} with
+  a the *smallest* edge offset, a sub-polygon of the palm (its in-palm
+  radii are no larger, so the bound stays a lower bound). Measured on the
+  paper's disk θ̄: at 5.8 mm × 2.5° cells this blocks 27 % of the cells the
+  tests above leave mixed, and the 2.9 mm level's component closes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from cageopt._validate import FloatArray
+from cageopt.objects import CageObject, Disk, Sphere, Torus
+from cageopt.verify.geometry import HandShape, point_polygon_distance, polygon_normal
+
+#: Margin [m] carried in every comparison (the worst rounding seen is ~1e-16 m).
+SAFETY = 1e-9
+_RATIO = 0.5 * (math.sqrt(5.0) - 1.0)
+
+
+@dataclass(frozen=True)
+class ObjectModel:
+    """The object as the prover sees it.
+
+    Attributes:
+        kind: ``"sphere"``, ``"disk"`` or ``"torus"``.
+        radius: sphere or disk radius, or the torus' core radius [m].
+        tube: the torus' tube radius (0 otherwise) [m].
+    """
+
+    kind: str
+    radius: float
+    tube: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("sphere", "disk", "torus"):
+            raise ValueError(f"unknown object kind {self.kind!r}")
+
+    @classmethod
+    def of(cls, obj: CageObject) -> ObjectModel:
+        if isinstance(obj, Sphere):
+            return cls("sphere", float(obj.radius))
+        if isinstance(obj, Disk):
+            return cls("disk", float(obj.radius))
+        if isinstance(obj, Torus):
+            return cls("torus", obj.core_radius, 0.5 * obj.tube_diameter)
+        raise TypeError(f"the prover handles spheres, disks and tori, not {type(obj).__name__}")
+
+    @property
+    def oriented(self) -> bool:
+        return self.kind != "sphere"
+
+    @property
+    def rho(self) -> float:
+        """The largest distance of an object point from its centre [m]."""
+        return self.radius + self.tube
+
+    def half_extent(self, axes: FloatArray) -> FloatArray:
+        """(M, 3) the object's half extent along x, y, z [m] at (M, 3) unit axes."""
+        if self.kind == "sphere":
+            return np.full((len(axes), 3), self.radius)
+        # A circle of radius R with normal n spans R |e_k − n_k n| = R √(1 − n_k²) along e_k.
+        return self.radius * np.sqrt(np.clip(1.0 - axes * axes, 0.0, 1.0)) + self.tube
+
+
+def _rows(a: FloatArray, b: FloatArray) -> FloatArray:
+    return np.einsum("...k,...k->...", a, b)
+
+
+def _disk_distance(px: FloatArray, py: FloatArray, pz: FloatArray, c: FloatArray,
+                   n: FloatArray, radius: float) -> FloatArray:
+    """Distances [m] of points given by coordinates (P,) each to disks (c, n (P, 3))."""
+    rx, ry, rz = px - c[:, 0], py - c[:, 1], pz - c[:, 2]
+    h = rx * n[:, 0] + ry * n[:, 1] + rz * n[:, 2]
+    # radial² = |rel|² − h²: its rounding (~1e-18 m²) matters only far inside the rim.
+    radial = np.sqrt(np.maximum(rx * rx + ry * ry + rz * rz - h * h, 0.0))
+    out = np.maximum(radial - radius, 0.0)
+    return np.sqrt(h * h + out * out)
+
+
+def segment_disk_bounds(a: FloatArray, b: FloatArray, centres: FloatArray, normals: FloatArray,
+                        radius: float, tolerance: float, relevant: Any = math.inf,
+                        blocking: Any = -math.inf, where: list[FloatArray] | None = None
+                        ) -> tuple[FloatArray, FloatArray]:
+    """(lower, upper) (M, K) on the distances between K segments a–b ((K, 3) each)
+    and M disks (centres, normals (M, 3)); lower is within ``tolerance`` [m] of the
+    truth unless it exceeds ``relevant`` or upper is below ``blocking`` ((M, K) or
+    scalars [m]: beyond them more precision decides nothing). ``where``, if given,
+    receives the (M, K) segment parameters t of the upper bounds' points."""
+    m, k = len(centres), len(a)
+    pair_m = np.repeat(np.arange(m), k)
+    pair_k = np.tile(np.arange(k), m)
+    c, n = centres[pair_m], normals[pair_m]
+    ax, ay, az = a[pair_k, 0], a[pair_k, 1], a[pair_k, 2]
+    dx, dy, dz = (b - a)[pair_k, 0], (b - a)[pair_k, 1], (b - a)[pair_k, 2]
+    length = np.linalg.norm(b - a, axis=1)[pair_k]
+    g0 = _disk_distance(ax, ay, az, c, n, radius)
+    g1 = _disk_distance(ax + dx, ay + dy, az + dz, c, n, radius)
+    upper = np.minimum(g0, g1)
+    at = np.where(g0 <= g1, 0.0, 1.0)
+    # A convex, |b − a|-Lipschitz g has min g ≥ (g(0) + g(1) − |b − a|) / 2.
+    lower = np.maximum(0.5 * (g0 + g1 - length), 0.0)
+    relevant = np.broadcast_to(relevant, (m, k)).reshape(-1)
+    blocking = np.broadcast_to(blocking, (m, k)).reshape(-1)
+    near = np.nonzero((lower <= relevant) & (upper >= blocking))[0]
+    if near.size:
+        steps = max(1, math.ceil(math.log(max(float(length.max()), 1e-12) / tolerance)
+                                 / -math.log(_RATIO)))
+        c, n, length = c[near], n[near], length[near]
+        ax, ay, az, dx, dy, dz = ax[near], ay[near], az[near], dx[near], dy[near], dz[near]
+
+        def g(t: FloatArray) -> FloatArray:
+            return _disk_distance(ax + t * dx, ay + t * dy, az + t * dz, c, n, radius)
+
+        lo, hi = np.zeros(near.size), np.ones(near.size)
+        x1, x2 = hi - _RATIO * (hi - lo), lo + _RATIO * (hi - lo)
+        g1, g2 = g(x1), g(x2)
+        best = np.minimum(upper[near], np.minimum(g1, g2))
+        for _ in range(steps):
+            left = g1 <= g2  # convexity: the minimiser lies in [lo, x2]
+            hi = np.where(left, x2, hi)
+            lo = np.where(left, lo, x1)
+            new = np.where(left, hi - _RATIO * (hi - lo), lo + _RATIO * (hi - lo))
+            gn = g(new)
+            np.minimum(best, gn, out=best)
+            x1, x2, g1, g2 = (np.where(left, new, x2), np.where(left, x1, new),
+                              np.where(left, gn, g2), np.where(left, g1, gn))
+        middle = g(0.5 * (lo + hi))
+        np.minimum(best, middle, out=best)
+        at[near] = 0.5 * (lo + hi)
+        upper[near] = best
+        lower[near] = np.maximum(np.minimum(middle - length * (hi - lo), best), 0.0)
+    if where is not None:
+        where.append(at.reshape(m, k))
+    return lower.reshape(m, k), upper.reshape(m, k)
+
+
+def _circle_distance(px: FloatArray, py: FloatArray, pz: FloatArray, c: FloatArray,
+                     n: FloatArray, radius: float) -> FloatArray:
+    """Distances [m] of points given by coordinates (P, S) to circles (c, n (P, 3))."""
+    rx, ry, rz = px - c[:, 0, None], py - c[:, 1, None], pz - c[:, 2, None]
+    h = rx * n[:, 0, None] + ry * n[:, 1, None] + rz * n[:, 2, None]
+    radial = np.sqrt(np.maximum(rx * rx + ry * ry + rz * rz - h * h, 0.0))
+    return np.sqrt(h * h + (radial - radius) ** 2)
+
+
+def segment_circle_bounds(a: FloatArray, b: FloatArray, centres: FloatArray, normals: FloatArray,
+                          radius: float, tolerance: float, relevant: Any = math.inf,
+                          blocking: Any = -math.inf) -> tuple[FloatArray, FloatArray]:
+    """(lower, upper) (M, K) on the distances between K segments and M circles;
+    lower within ``tolerance`` [m] of the truth unless beyond ``relevant`` or
+    ``blocking`` (as in :func:`segment_disk_bounds`).
+
+    ``f(τ) = dist(a + τ (b − a), circle)`` is |b − a|-Lipschitz: from its end
+    values, min f ≥ (f(0) + f(1) − |b − a|) / 2; from S equally spaced samples,
+    min f ≥ min of the samples − |b − a| / (2 (S − 1)).
+    """
+    m, k = len(centres), len(a)
+    pair_m = np.repeat(np.arange(m), k)
+    pair_k = np.tile(np.arange(k), m)
+    c, n = centres[pair_m], normals[pair_m]
+    d = (b - a)[pair_k]
+    start = a[pair_k]
+    length = np.linalg.norm(b - a, axis=1)[pair_k]
+    ends = np.array([0.0, 1.0])
+    f = _circle_distance(start[:, 0, None] + ends * d[:, 0, None],
+                         start[:, 1, None] + ends * d[:, 1, None],
+                         start[:, 2, None] + ends * d[:, 2, None], c, n, radius)
+    upper = f.min(axis=1)
+    lower = np.maximum(0.5 * (f[:, 0] + f[:, 1] - length), 0.0)
+    relevant = np.broadcast_to(relevant, (m, k)).reshape(-1)
+    blocking = np.broadcast_to(blocking, (m, k)).reshape(-1)
+    todo = np.nonzero((lower <= relevant) & (upper >= blocking))[0]
+    for samples in (5, max(5, math.ceil(float(length.max()) / (2.0 * tolerance)) + 1)):
+        if todo.size == 0:
+            break
+        t = np.linspace(0.0, 1.0, samples)
+        s, dd = start[todo], d[todo]
+        values = _circle_distance(s[:, 0, None] + t * dd[:, 0, None],
+                                  s[:, 1, None] + t * dd[:, 1, None],
+                                  s[:, 2, None] + t * dd[:, 2, None], c[todo], n[todo], radius)
+        best = values.min(axis=1)
+        upper[todo] = np.minimum(upper[todo], best)
+        lower[todo] = np.maximum(lower[todo], best - length[todo] / (2.0 * (samples - 1)))
+        todo = todo[(lower[todo] <= relevant[todo]) & (upper[todo] >= blocking[todo])]
+    return lower.reshape(m, k), upper.reshape(m, k)
+
+
+def _basis(normals: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Two (M, 3) unit vectors spanning the planes of (M, 3) unit normals."""
+    helper = np.where((np.abs(normals[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    u = np.cross(normals, helper)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    return u, np.cross(normals, u)
+
+
+def circle_polygon_bounds(polygon: FloatArray, centres: FloatArray, normals: FloatArray,
+                          radius: float, samples: int) -> tuple[FloatArray, FloatArray]:
+    """(lower, upper) (M,) on the distances between M circles and a filled polygon."""
+    u, v = _basis(normals)
+    phi = 2.0 * np.pi * np.arange(samples) / samples
+    points = (centres[:, None, :] + radius * (np.cos(phi)[None, :, None] * u[:, None, :]
+                                              + np.sin(phi)[None, :, None] * v[:, None, :]))
+    values = point_polygon_distance(points.reshape(-1, 3), polygon).reshape(len(centres), -1)
+    upper = values.min(axis=1)
+    return upper - radius * math.pi / samples, upper
+
+
+class PoseBounds:
+    """Clearance bounds and the blocked test for one hand configuration."""
+
+    def __init__(self, shape: HandShape, model: ObjectModel) -> None:
+        self.shape, self.model = shape, model
+        palm = np.asarray(shape.palm, dtype=float)
+        starts, ends = [shape.starts], [shape.ends]
+        radii = [np.full(len(shape.starts), shape.finger_radius)]
+        self.links = len(shape.starts)
+        if len(palm) == 2:  # the palm is a segment: a body of thickness 0
+            starts.append(palm[:1])
+            ends.append(palm[1:])
+            radii.append(np.zeros(1))
+            self.polygon: FloatArray | None = None
+        else:
+            self.polygon = palm
+            self.palm_normal = polygon_normal(palm)
+            self.palm_offset = float(palm[0] @ self.palm_normal)
+            rolled = np.roll(palm, -1, axis=0)
+            inward = np.cross(self.palm_normal, rolled - palm)
+            inward /= np.linalg.norm(inward, axis=1, keepdims=True)
+            self.edge_inward, self.edge_offset = inward, np.einsum("ij,ij->i", inward, palm)
+            self.edge_a, self.edge_b = palm, rolled
+        self.a, self.b = np.concatenate(starts), np.concatenate(ends)
+        self.radii = np.concatenate(radii)
+        points = shape.vertices
+        self.box_lo = points.min(axis=0) - shape.finger_radius
+        self.box_hi = points.max(axis=0) + shape.finger_radius
+
+    # --- the two outputs -----------------------------------------------------------------
+
+    def classify(self, centres: FloatArray, axes: FloatArray, delta: FloatArray,
+                 tolerance: float | None = None) -> tuple[FloatArray, np.ndarray]:
+        """(lower (M,) [m], blocked (M,) bool) — see the module docstring; ``lower`` is
+        within ``tolerance`` [m] (default Δ / 10) of the truth where it is below Δ."""
+        if tolerance is None:
+            tolerance = max(0.1 * float(np.min(delta)), 1e-8)
+        kind = self.model.kind
+        if kind == "sphere":
+            f = self.shape.sphere_clearance(centres, self.model.radius)
+            return f, f < -delta - SAFETY
+        if kind == "disk":
+            return self._disk(centres, axes, delta, tolerance)
+        return self._torus(centres, axes, delta, tolerance)
+
+    def lower(self, centres: FloatArray, axes: FloatArray, tolerance: float) -> FloatArray:
+        """(M,) clearance lower bounds [m], at most about ``tolerance`` below the truth."""
+        # A Δ of 1 m makes every pair relevant: the bound is tight everywhere.
+        lower, _ = self.classify(centres, axes, np.ones(len(centres)), tolerance)
+        return lower
+
+    # --- disk ----------------------------------------------------------------------------
+
+    def _disk(self, c: FloatArray, n: FloatArray, delta: FloatArray, tolerance: float
+              ) -> tuple[FloatArray, np.ndarray]:
+        r = self.model.radius
+        # Pairs farther than Δ + the body's radius decide nothing: a cheap bound suffices.
+        relevant = delta[:, None] + self.radii[None] + SAFETY
+        lower_d, upper_d = segment_disk_bounds(self.a, self.b, c, n, r, tolerance, relevant,
+                                               self.radii[None] - delta[:, None] - SAFETY)
+        lower = (lower_d - self.radii).min(axis=1)
+        blocked = ((upper_d - self.radii[None, :]) < -delta[:, None] - SAFETY).any(axis=1)
+        blocked |= self._segments_cross_disk(c, n, delta)
+        if self.polygon is not None:
+            lower = np.minimum(lower, self._disk_palm_lower(c, n, tolerance,
+                                                            delta[:, None] + SAFETY))
+            blocked |= self._disk_crosses_palm(c, n, delta)
+        todo = np.flatnonzero(~blocked & (lower <= delta + SAFETY))
+        if todo.size:
+            blocked[todo] = self._disk_depth(c[todo], n[todo]) > delta[todo] + SAFETY
+        return lower, blocked
+
+    @cached_property
+    def _depth_bodies(self) -> tuple[Any, Any]:
+        """The link capsules, and the palm (None unless it lies in z = 0), as
+        :class:`cageopt.disk_depth.DiskBodies` for :meth:`_disk_depth`."""
+        from cageopt.disk_depth import DiskBodies  # lazy: cycle
+
+        links = slice(0, self.links)
+        empty = np.zeros((0, 3))
+        bodies = DiskBodies(self.a[links], self.b[links], float(self.shape.finger_radius),
+                            empty, 0.0, empty, empty)
+        if self.polygon is None or not np.all(self.polygon[:, 2] == 0.0):
+            return bodies, None
+        # {x : u_i · x ≤ a}, a the smallest offset: a sub-polygon of the palm.
+        apothem = float(np.min(-self.edge_offset))
+        return bodies, DiskBodies(bodies.starts, bodies.ends, bodies.finger_radius,
+                                  -self.edge_inward, apothem, self.edge_a, self.edge_b)
+
+    def _disk_depth(self, c: FloatArray, n: FloatArray) -> FloatArray:
+        """(M,) lower bound [m] on the penetration depth of the disks (c, n) (M, 3)
+        into a link capsule or the palm polygon (module docstring, "Depth")."""
+        from cageopt.disk_depth import palm_depth, pierce_depth  # lazy: cycle
+
+        r = self.model.radius
+        bodies, palm = self._depth_bodies
+        depth = pierce_depth(bodies, c, n, r)
+        if palm is not None:
+            depth = np.maximum(depth, palm_depth(palm, c, n, r))
+        return depth
+
+    def _segments_cross_disk(self, c: FloatArray, n: FloatArray, delta: FloatArray) -> np.ndarray:
+        """The crossing test (module docstring) of every segment through every disk."""
+        r = self.model.radius
+        ha = _rows(self.a[None] - c[:, None], n[:, None])  # (M, K) heights over the disk plane
+        hb = _rows(self.b[None] - c[:, None], n[:, None])
+        opposite = ha * hb < 0.0
+        s = np.where(opposite, ha / np.where(opposite, ha - hb, 1.0), 0.0)
+        q = self.a[None] + s[..., None] * (self.b - self.a)[None]
+        m = r - np.linalg.norm(q - c[:, None], axis=2)
+        sin_beta = np.abs(ha - hb) / np.linalg.norm(self.b - self.a, axis=1)[None]
+        need = delta[:, None] + SAFETY
+        ok = (opposite & (np.abs(ha) > need) & (np.abs(hb) > need) & (m > 0.0)
+              & (m * sin_beta > need))
+        return ok.any(axis=1)
+
+    def _disk_palm_lower(self, c: FloatArray, n: FloatArray, tolerance: float,
+                         relevant: FloatArray) -> FloatArray:
+        """Lower bound on the disk–palm distance: the largest of (the smaller of the
+        edges' bound and the distance to the palm plane) and two separating
+        directions' bounds (module docstring)."""
+        assert self.polygon is not None
+        r = self.model.radius
+        where: list[FloatArray] = []
+        lower_e, _ = segment_disk_bounds(self.edge_a, self.edge_b, c, n, r, tolerance, relevant,
+                                         where=where)
+        nu = self.palm_normal
+        height = c @ nu - self.palm_offset
+        sideways = np.linalg.norm(np.cross(n, nu), axis=1)  # |ν − (ν·n) n|, computed directly
+        plane = np.maximum(np.abs(height) - r * sideways, 0.0)
+        bound = np.minimum(lower_e.min(axis=1), plane)
+        # u1: horizontal, from the polygon towards the centre; u2: from the nearest
+        # edge point found to its nearest disk point.
+        u1 = point_polygon_direction(c - height[:, None] * nu, self)
+        best = np.argmin(lower_e, axis=1)
+        t = where[0][np.arange(len(c)), best]
+        y = self.edge_a[best] + t[:, None] * (self.edge_b - self.edge_a)[best]
+        rel = y - c
+        flat = rel - _rows(rel, n)[:, None] * n
+        size = np.linalg.norm(flat, axis=1)
+        x = c + flat * (np.minimum(size, r) / np.where(size > 0.0, size, 1.0))[:, None]
+        for u in (u1, x - y):
+            norm = np.linalg.norm(u, axis=1)
+            ok = norm > 1e-12
+            u = u / np.where(ok, norm, 1.0)[:, None]
+            # min over the disk of u·x − max over the palm of u·y.
+            disk_min = _rows(u, c) - r * np.linalg.norm(u - _rows(u, n)[:, None] * n, axis=1)
+            sep = np.where(ok, disk_min - (u @ self.polygon.T).max(axis=1), -np.inf)
+            bound = np.maximum(bound, sep)
+        return bound
+
+    def _disk_crosses_palm(self, c: FloatArray, n: FloatArray, delta: FloatArray) -> np.ndarray:
+        """The crossing test with S the disk's steepest diameter and Q the palm."""
+        r = self.model.radius
+        nu = self.palm_normal
+        w = nu[None] - (n @ nu)[:, None] * n  # ν's part in the disk plane, |w| = sin β
+        sin_beta = np.linalg.norm(w, axis=1)
+        ok = sin_beta > 1e-9
+        w = w / np.where(ok, sin_beta, 1.0)[:, None]
+        height = c @ nu - self.palm_offset
+        h_plus, h_minus = height + r * sin_beta, height - r * sin_beta
+        tau = -height / np.where(ok, sin_beta, 1.0)
+        q = c + tau[:, None] * w
+        inside = (q @ self.edge_inward.T - self.edge_offset[None]).min(axis=1)
+        need = delta + SAFETY
+        return (ok & (h_plus > need) & (h_minus < -need) & (inside > 0.0)
+                & (inside * sin_beta > need))
+
+    # --- torus ---------------------------------------------------------------------------
+
+    def _torus(self, c: FloatArray, n: FloatArray, delta: FloatArray, tolerance: float
+               ) -> tuple[FloatArray, np.ndarray]:
+        big, tube = self.model.radius, self.model.tube
+        relevant = delta[:, None] + self.radii[None] + tube + SAFETY
+        lo, up = segment_circle_bounds(self.a, self.b, c, n, big, tolerance, relevant,
+                                       tube + self.radii[None] - delta[:, None] - SAFETY)
+        lower = (lo - self.radii[None]).min(axis=1) - tube
+        blocked = ((up - self.radii[None]) < tube - delta[:, None] - SAFETY).any(axis=1)
+        if self.polygon is not None:
+            plo, pup = circle_polygon_bounds(self.polygon, c, n, big, 16)
+            fine = np.nonzero(~blocked & (plo - tube <= delta + SAFETY))[0]
+            if fine.size:
+                arc = max(16, math.ceil(math.pi * big / tolerance))
+                plo[fine], pup[fine] = circle_polygon_bounds(self.polygon, c[fine], n[fine],
+                                                             big, arc)
+            lower = np.minimum(lower, plo - tube)
+            blocked |= pup < tube - delta - SAFETY
+        return lower, blocked
+
+
+def point_polygon_direction(points: FloatArray, bounds: PoseBounds) -> FloatArray:
+    """(M, 3) ``points − nearest polygon point`` for (M, 3) points in the palm plane."""
+    assert bounds.polygon is not None
+    inside = (points @ bounds.edge_inward.T - bounds.edge_offset[None]).min(axis=1) >= 0.0
+    best = np.full(len(points), np.inf)
+    nearest = points.copy()
+    for a, b in zip(bounds.edge_a, bounds.edge_b, strict=True):
+        d = b - a
+        t = np.clip(((points - a) @ d) / float(d @ d), 0.0, 1.0)
+        foot = a + t[:, None] * d
+        dist = np.linalg.norm(points - foot, axis=1)
+        better = dist < best
+        best = np.where(better, dist, best)
+        nearest = np.where(better[:, None], foot, nearest)
+    nearest = np.where(inside[:, None], points, nearest)
+    return points - nearest
