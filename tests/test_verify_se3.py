@@ -186,6 +186,23 @@ def test_disk_far_from_the_hand_escapes() -> None:
                      disk_joints(DISK_THETA))
 
 
+def test_an_opened_disk_hand_escape_the_cells_miss_is_found_by_the_planner() -> None:
+    """The paper's disk hand opened to 0.7 θ̄, the disk where the cage placed it:
+    MuJoCo's shake lets it out (benchmarks/shake_table.py), and the prover's
+    first cells and the centre flood prove nothing within their budgets. The
+    SE(3) planner, tried after the first cells, finds the way out, and this
+    file's own geometry proves the path free."""
+    paper = problem("disk")
+    theta = [0.7 * t for t in DISK_THETA]
+    start = verify(paper, DISK_THETA, budget=150).object_pose  # the cage's placement
+    report = verify(paper, theta, start, seed=0)
+    assert report.verdict is Verdict.ESCAPES
+    assert report.method is Method.SE3_RRT_CONNECT
+    np.testing.assert_allclose(report.escape_path[0].position, start.position)
+    assert_path_free(list(report.escape_path), disk_lower_bound, DISK_RADIUS,
+                     disk_joints(theta))
+
+
 def test_paper_disk_without_escape_is_unknown_not_caged() -> None:
     report = verify(problem("disk"), DISK_THETA, budget=150)
     assert report.verdict is Verdict.UNKNOWN

@@ -7,8 +7,11 @@ paper's sufficient conditions (issues 5 and 14).
   unknown goes on to the voxel test of :mod:`.sphere_voxels` (finer cells), a
   disk to the centre flood of :mod:`cageopt.disk_proof`; a torus held by a
   two-fingered hand is tried first with the linking argument
-  (:mod:`.second_proofs`, milliseconds). ``method`` in the report names the
-  proof: ``cspace-cells``, ``sphere-voxels``, ``centre_flood`` or ``linking``.
+  (:mod:`.second_proofs`, milliseconds). A disk or torus that every proof
+  leaves unknown gets RRT-Connect in SE(3) (:mod:`.se3_escape`) as a last try
+  for an escape (its path re-checked densely: a proof). ``method`` in the
+  report names the proof: ``cspace-cells``, ``sphere-voxels``,
+  ``centre_flood``, ``linking`` or ``se3-rrt-connect``.
 * A ring that is not a torus — RRT-Connect in SE(3) (:mod:`.se3_escape`): an
   escape found is re-checked densely and is a proof; finding none is
   ``unknown``.
@@ -45,7 +48,7 @@ from cageopt.verify.cspace import (
 from cageopt.verify.geometry import HandShape
 from cageopt.verify.linking import ring_linking_number
 from cageopt.verify.report import EXIT_CODES, EscapeReport, Method, Verdict
-from cageopt.verify.se3_escape import clearance_bound, plan_escape
+from cageopt.verify.se3_escape import Se3Result, clearance_bound, plan_escape
 from cageopt.verify.second_proofs import centre_flood
 from cageopt.verify.second_proofs import linking as linking_proof
 from cageopt.verify.sphere_voxels import voxel_verdict
@@ -82,6 +85,12 @@ def default_resolution(problem: Problem) -> float:
         return problem.object.radius / 40.0
     if isinstance(problem.object, Disk | Torus):
         return 0.125 * problem.hand.finger_radius
+    return se3_resolution(problem)
+
+
+def se3_resolution(problem: Problem) -> float:
+    """The SE(3) planner's ε [m]: half the finger radius (a finger of radius
+    r_f ≥ 2ε cannot be jumped over, :mod:`.se3_escape`)."""
     return 0.5 * problem.hand.finger_radius
 
 
@@ -113,7 +122,8 @@ def verify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
         budget: cells visited by the prover (sphere, disk, torus; default
             :data:`DEFAULT_CELL_BUDGET`), also voxels per grid of the sphere's
             voxel test, or RRT-Connect iterations (other rings).
-        seed: of the planner's sampler (other rings).
+        seed: of the SE(3) planner's sampler (other rings; for disk and torus its
+            last try for an escape).
         threshold: bracket the escape size (sphere, disk, torus).
         progress: called with lines of progress text, or None.
     """
@@ -140,26 +150,28 @@ def verify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
                if isinstance(obj, SweptCircleRing) else None)
     if isinstance(obj, Sphere | Disk | Torus):
         return _verify_cells(problem, theta, pose, resolution, budget, threshold, progress,
-                             certified, linking, began)
+                             certified, linking, began, seed)
 
     planned = plan_escape(hand, theta, obj, pose, resolution=resolution,
                           budget=budget or DEFAULT_SE3_BUDGET, seed=seed, progress=progress)
-    stats: dict[str, Any] = {
-        "start_clearance": planned.start_clearance,
-        "path_clearance": planned.path_clearance,
-        "iterations": planned.iterations,
-        "nodes": list(planned.nodes),
-        "collision_checks": planned.collision_checks,
-        "recheck_evaluations": planned.recheck_evaluations,
-        "recheck_failed": planned.recheck_failed,
-        "interrupted": planned.interrupted,
-        "seed": seed,
-    }
+    stats = _se3_stats(planned, seed)
     if threshold:
         stats["threshold"] = "the escape size is bracketed for spheres, disks and tori only"
     verdict = Verdict.ESCAPES if planned.found else Verdict.UNKNOWN
     return EscapeReport(verdict, Method.SE3_RRT_CONNECT, planned.resolution, pose, planned.path,
                         None, certified, linking, time.perf_counter() - began, stats)
+
+
+def _se3_stats(planned: Se3Result, seed: int) -> dict[str, Any]:
+    return {"start_clearance": planned.start_clearance,
+            "path_clearance": planned.path_clearance,
+            "iterations": planned.iterations,
+            "nodes": list(planned.nodes),
+            "collision_checks": planned.collision_checks,
+            "recheck_evaluations": planned.recheck_evaluations,
+            "recheck_failed": planned.recheck_failed,
+            "interrupted": planned.interrupted,
+            "seed": seed}
 
 
 def _cells(proof: CSpaceProof) -> dict[str, Any]:
@@ -173,7 +185,7 @@ def _cells(proof: CSpaceProof) -> dict[str, Any]:
 def _verify_cells(problem: Problem, theta: Any, pose: Pose, resolution: float,
                   budget: int | None, threshold: bool,
                   progress: Callable[[str], None] | None, certified: float,
-                  linking: int | None, began: float) -> EscapeReport:
+                  linking: int | None, began: float, seed: int) -> EscapeReport:
     """The prover's verdict, with the second proofs when it leaves the object
     unknown (the sphere's voxel test, the disk's centre flood) or before it when
     they cost nothing (the torus' linking argument): see :func:`decide`."""
@@ -182,7 +194,7 @@ def _verify_cells(problem: Problem, theta: Any, pose: Pose, resolution: float,
 
     def run(trial: Problem, want: bool) -> Decision:
         return decide(trial, theta, pose, cell_budget, resolution, budget,
-                      progress if want else None, want)
+                      progress if want else None, want, seed)
 
     verdict, method, used, path, stats, proof, capture = run(problem, True)
     found: tuple[float | None, float | None] | None = None
@@ -215,22 +227,49 @@ Decision = tuple[Verdict, Method, float, tuple[Pose, ...], dict[str, Any], CSpac
 
 
 def decide(trial: Problem, theta: Any, pose: Pose, cell_budget: int, resolution: float,
-           budget: int | None, progress: Callable[[str], None] | None, want: bool) -> Decision:
+           budget: int | None, progress: Callable[[str], None] | None, want: bool,
+           seed: int = 0) -> Decision:
     """One verdict for sphere, disk or torus ``trial`` at θ̄ (L,) [rad], in this order
     (measured on the paper's cages, README "How conservative are the conditions?"):
 
     * torus: the linking argument first (milliseconds, :func:`.second_proofs.linking`);
-      when it does not hold, the cells with the whole budget;
+      when it does not hold, the cells with the whole budget; when unknown,
+      the escape planner;
     * disk: the cells with at most :data:`FIRST_DISK_CELLS` (they decide jammed
-      cages and escapes in about a second); when unknown, the centre flood
-      (:func:`.second_proofs.centre_flood`, up to ``cell_budget`` cells); when
-      that fails too, the cells again with the whole budget;
+      cages and escapes in about a second); when unknown, the escape planner;
+      when it finds none, the centre flood (:func:`.second_proofs.centre_flood`,
+      up to ``cell_budget`` cells); when that fails too, the cells again with
+      the whole budget;
     * sphere: the cells; when unknown, the voxel test.
+
+    The escape planner is RRT-Connect in SE(3) from ``seed``
+    (:data:`DEFAULT_SE3_BUDGET` iterations, 1–1.5 s on the paper's disk), its
+    path re-checked densely (a proof): on hands opened from the paper's disk
+    it proves escapes that the cells leave unknown within their budget
+    (README, the shake table), and before the flood it saves the flood's
+    seconds where the disk gets out.
 
     ``want``: keep the escape path (the bisection's tests do not need it).
     """
     obj = trial.object
     stats: dict[str, Any] = {}
+
+    def planned_escape(proof: CSpaceProof) -> Decision | None:
+        planned = plan_escape(trial.hand, trial.hand.check_theta(theta), obj, pose,
+                              resolution=se3_resolution(trial), budget=DEFAULT_SE3_BUDGET,
+                              seed=seed, progress=progress)
+        stats["se3"] = _se3_stats(planned, seed)
+        if planned.found:
+            stats.update(proof.stats())
+            stats["path_clearance"] = planned.path_clearance
+            return (Verdict.ESCAPES, Method.SE3_RRT_CONNECT, planned.resolution, planned.path,
+                    stats, proof, None)
+        if planned.interrupted:  # Ctrl-C: no proof, and nothing more is tried
+            stats.update(proof.stats())
+            return (Verdict.UNKNOWN, Method.CSPACE_CELLS, proof.cell_size or resolution, (),
+                    stats, proof, None)
+        return None
+
     if isinstance(obj, Torus):
         second = linking_proof(trial, theta, pose)
         stats["linking"] = second.stats
@@ -238,8 +277,11 @@ def decide(trial: Problem, theta: Any, pose: Pose, cell_budget: int, resolution:
             return (Verdict.CAGED, Method.LINKING, resolution, (), stats, None, second.capture)
     first = min(cell_budget, FIRST_DISK_CELLS) if isinstance(obj, Disk) else cell_budget
     proof = prove(trial, theta, pose, budget=first, resolution=resolution, progress=progress)
-    if (isinstance(obj, Disk) and proof.verdict is Verdict.UNKNOWN
-            and proof.reason in (UnknownReason.BUDGET, UnknownReason.RESOLUTION)):
+    undecided = (UnknownReason.BUDGET, UnknownReason.RESOLUTION)  # not a colliding start, no Ctrl-C
+    if isinstance(obj, Disk) and proof.verdict is Verdict.UNKNOWN and proof.reason in undecided:
+        escape = planned_escape(proof)
+        if escape is not None:
+            return escape
         try:
             second = centre_flood(trial, theta, pose, budget=cell_budget)
         except KeyboardInterrupt:  # Ctrl-C: no proof, and no second round of cells
@@ -268,5 +310,9 @@ def decide(trial: Problem, theta: Any, pose: Pose, cell_budget: int, resolution:
             stats["voxels"] = voxels.stats()
             path = tuple(Pose(p, pose.quaternion) for p in voxels.path)
             return voxels.verdict, Method.SPHERE_VOXELS, voxels.voxel, path, stats, proof, None
+    if isinstance(obj, Torus) and proof.verdict is Verdict.UNKNOWN and proof.reason in undecided:
+        escape = planned_escape(proof)
+        if escape is not None:
+            return escape
     return (proof.verdict, Method.CSPACE_CELLS, proof.cell_size or resolution, proof.path,
             stats, proof, proof.capture)
