@@ -36,7 +36,7 @@ def frozen_array(field: str, value: Any, shape: tuple[int | None, ...]) -> Float
         want_text = "x".join("n" if s is None else str(s) for s in shape) or "scalar"
         got_text = "x".join(str(s) for s in array.shape) or "scalar"
         raise ProblemError(field, f"expected shape {want_text}, got {got_text}")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise ProblemError(field, "must be finite (no NaN or inf)")
     array.setflags(write=False)
     return array

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from types import ModuleType
 from typing import Any, Protocol
 
@@ -140,13 +141,12 @@ class Hand:
     @property
     def base_angles(self) -> FloatArray:
         """(N,) angles φ_i = 2π(i-1)/N of the finger half-planes [rad]."""
-        return 2.0 * np.pi * np.arange(self.fingers) / self.fingers
+        return _base_angles(self.fingers)
 
     @property
     def finger_directions(self) -> FloatArray:
-        """(N, 3) unit vectors u_i of the finger half-planes."""
-        phi = self.base_angles
-        return np.stack([np.cos(phi), np.sin(phi), np.zeros_like(phi)], axis=1)
+        """(N, 3) unit vectors u_i of the finger half-planes (read-only)."""
+        return _finger_directions(self.fingers)
 
     @property
     def palm_vertices(self) -> FloatArray:
@@ -175,3 +175,17 @@ class Hand:
         rho, z = self.profile(theta)
         u = self.finger_directions
         return rho[None, :, None] * u[:, None, :] + z[None, :, None] * np.array([0.0, 0.0, 1.0])
+
+
+def _base_angles(fingers: int) -> FloatArray:
+    return 2.0 * np.pi * np.arange(fingers) / fingers
+
+
+@lru_cache(maxsize=64)
+def _finger_directions(fingers: int) -> FloatArray:
+    # Cached: every certificate's kinematics and bodies ask for them, and they
+    # depend on N alone; the array is handed out read-only.
+    phi = _base_angles(fingers)
+    directions = np.stack([np.cos(phi), np.sin(phi), np.zeros_like(phi)], axis=1)
+    directions.setflags(write=False)
+    return directions

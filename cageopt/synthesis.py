@@ -380,10 +380,11 @@ def _initial_guesses(formulation: Formulation, starts: int, seed: int,
                      warm_start: tuple[FloatArray, Pose] | None
                      ) -> list[tuple[int, FloatArray, FloatArray]]:
     lower, upper = formulation.theta_bounds
-    rng = np.random.default_rng(seed)
     guesses = [(0, 0.5 * (lower + upper), formulation.placement_guess)] if starts else []
-    for index in range(1, starts):
-        guesses.append((index, rng.uniform(lower, upper), formulation.placement_guess))
+    if starts > 1:  # (a generator costs as much as the rest: a warm design has none)
+        rng = np.random.default_rng(seed)
+        for index in range(1, starts):
+            guesses.append((index, rng.uniform(lower, upper), formulation.placement_guess))
     if warm_start is not None:
         theta, pose = warm_start
         place = np.clip(formulation.placement_of(pose), *formulation.placement_bounds)

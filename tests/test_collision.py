@@ -42,6 +42,19 @@ def test_segment_distance_is_the_minimum_over_both_segments(p1, q1, p2, q2, poin
     assert sampled - exact <= step + 1e-12
 
 
+def test_segment_distances_of_a_batch_are_those_of_each_row_alone():
+    # A batch with points on either side takes the general branch; rows alone
+    # take the shortcuts (no point, every second one a point): the same bits.
+    rng = np.random.default_rng(3)
+    p1, q1, p2, q2 = (rng.normal(size=(40, 3)) for _ in range(4))
+    q2[::3] = p2[::3]
+    q1[::5] = p1[::5]
+    batch = segment_distances(p1, q1, p2, q2)
+    alone = [segment_distances(p1[k:k + 1], q1[k:k + 1], p2[k:k + 1], q2[k:k + 1])[0]
+             for k in range(40)]
+    assert batch.tobytes() == np.array(alone).tobytes()
+
+
 def test_sphere_sunk_into_a_capsule_end_cap_is_penetration():
     # Capsule of radius 0.01 along x from the origin to (0.1, 0, 0); a sphere of
     # radius 0.1 whose centre is 0.109 from the end cap at the origin, behind it:

@@ -115,17 +115,21 @@ def segment_distances(p1: FloatArray, q1: FloatArray, p2: FloatArray, q2: FloatA
     tiny = 1e-300
     a_ok, e_ok = a > tiny, e > tiny
     safe_a, safe_e = np.where(a_ok, a, 1.0), np.where(e_ok, e, 1.0)
-    denom = a * e - b * b
-    s = np.where(denom > 0.0, np.clip((b * f - c * e) / np.where(denom > 0.0, denom, 1.0),
-                                      0.0, 1.0), 0.0)
-    t = (b * s + f) / safe_e
-    below, above = t < 0.0, t > 1.0
-    s = np.where(below, np.clip(-c / safe_a, 0.0, 1.0), s)
-    s = np.where(above, np.clip((b - c) / safe_a, 0.0, 1.0), s)
-    t = np.clip(t, 0.0, 1.0)
-    # Degenerate segments: a point against a segment, or two points.
-    s = np.where(a_ok, np.where(e_ok, s, np.clip(-c / safe_a, 0.0, 1.0)), 0.0)
-    t = np.where(e_ok, np.where(a_ok, t, np.clip(f / safe_e, 0.0, 1.0)), 0.0)
+    if e_ok.any():
+        denom = a * e - b * b
+        s = np.where(denom > 0.0, np.clip((b * f - c * e) / np.where(denom > 0.0, denom, 1.0),
+                                          0.0, 1.0), 0.0)
+        t = (b * s + f) / safe_e
+        below, above = t < 0.0, t > 1.0
+        s = np.where(below, np.clip(-c / safe_a, 0.0, 1.0), s)
+        s = np.where(above, np.clip((b - c) / safe_a, 0.0, 1.0), s)
+        t = np.clip(t, 0.0, 1.0)
+    else:  # every p2[k]–q2[k] a point (a sphere's centre): the masks below set s and t
+        s, t = np.zeros(len(a)), np.zeros(len(a))
+    if not (a_ok.all() and e_ok.all()):
+        # Degenerate segments: a point against a segment, or two points.
+        s = np.where(a_ok, np.where(e_ok, s, np.clip(-c / safe_a, 0.0, 1.0)), 0.0)
+        t = np.where(e_ok, np.where(a_ok, t, np.clip(f / safe_e, 0.0, 1.0)), 0.0)
     gap = p1 + s[:, None] * d1 - (p2 + t[:, None] * d2)
     return np.linalg.norm(gap, axis=1)
 
@@ -236,15 +240,17 @@ def _ring_segments(obj: SweptCircleRing, pose: Pose) -> tuple[FloatArray, FloatA
 
 
 def object_bodies(obj: CageObject, pose: Pose) -> Bodies:
-    """The object at ``pose`` as bodies (exact, or a containing decomposition)."""
-    transform = fcl.Transform(pose.rotation, pose.position)
+    """The object at ``pose`` as bodies (exact, or a containing decomposition);
+    fcl objects built on first use (a sphere's pairs are mostly exact)."""
+    def placed(shape: fcl.CollisionGeometry) -> fcl.CollisionObject:
+        return fcl.CollisionObject(shape, fcl.Transform(pose.rotation, pose.position))
+
     if isinstance(obj, Sphere):
         centre = np.asarray(pose.position, dtype=float)
-        return Bodies([Body(-1, -1, fcl.CollisionObject(fcl.Sphere(obj.radius), transform),
+        return Bodies([Body(-1, -1, lambda: placed(fcl.Sphere(obj.radius)),
                             SweptSphere(centre, centre, obj.radius))])
     if isinstance(obj, Disk):
-        return Bodies([Body(-1, -1,
-                            fcl.CollisionObject(fcl.Cylinder(obj.radius, THIN), transform))])
+        return Bodies([Body(-1, -1, lambda: placed(fcl.Cylinder(obj.radius, THIN)))])
     if isinstance(obj, SweptCircleRing):
         core, ends, radius = _ring_segments(obj, pose)
         pieces = _Deferred(lambda: capsules(core, ends, radius))
