@@ -141,10 +141,11 @@ def synthesis_rows(repeats: int) -> list[dict[str, Any]]:
                 else:
                     no_proof[strategy].append(synth[strategy][-1])
             result = results["fast"]
-            for _ in range(1 if shape == "disk" else 10):
-                started = clock()
-                certify(problem, result.theta, result.object_pose)
-                certs.append(clock() - started)
+            for repeat in range(10):  # the disk's proof (0.5 s) once per repeat
+                if shape != "disk" or repeat == 0:
+                    started = clock()
+                    certify(problem, result.theta, result.object_pose)
+                    certs.append(clock() - started)
                 started = clock()
                 certify(problem, result.theta, result.object_pose, prove=False)
                 unproven.append(clock() - started)
