@@ -232,6 +232,38 @@ def test_a_worker_pool_serves_many_sweeps_and_recovers_from_ctrl_c(
     assert second["status"].tolist() == ["caged", "caged"]
 
 
+def test_a_closed_worker_pool_leaves_no_manager_thread_for_the_exit_hook() -> None:
+    """A pool's manager thread still running when the script ends races
+    CPython 3.11's exit hook over the thread's wake-up pipe ("Exception ignored
+    ... Bad file descriptor" on stderr, seen once in CI after the README's
+    WorkerPool snippet): closing the pool, or a sweep stopped by Ctrl-C, must
+    leave no such thread behind."""
+    import threading
+    from concurrent.futures.process import _ExecutorManagerThread
+
+    from cageopt.errors import SweepInterrupted
+    from cageopt.sweep import WorkerPool, sweep
+
+    def managers() -> list[threading.Thread]:
+        return [t for t in threading.enumerate()
+                if isinstance(t, _ExecutorManagerThread) and t.is_alive()]
+
+    def stop(done: int, total: int) -> None:
+        raise KeyboardInterrupt
+
+    before = managers()
+    options = {"starts": 1, "chunk_size": 1}
+    with WorkerPool(workers=1) as pool:
+        sweep(SPHERE, {"object.radius": [0.1]}, executor=pool, progress=False, **options)
+        assert len(managers()) == len(before) + 1  # the warm pool's
+        with pytest.raises(SweepInterrupted):
+            sweep(SPHERE, {"object.radius": [0.1, 0.11]}, executor=pool, progress=stop,
+                  **options)
+        assert managers() == before  # Ctrl-C stopped it, thread and all
+        sweep(SPHERE, {"object.radius": [0.1]}, executor=pool, progress=False, **options)
+    assert managers() == before
+
+
 def test_a_worker_pool_runs_one_sweep_at_a_time() -> None:
     from cageopt.sweep import WorkerPool
 

@@ -350,15 +350,26 @@ def _start_pool(workers: int, work: Work) -> tuple[ProcessPoolExecutor, list[Fut
     return pool, booted
 
 
+#: How long stopping a pool waits for its manager thread to wind down [s].
+STOP_JOIN_S = 5.0
+
+
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
     # Chunks still running would otherwise finish first; Ctrl-C must be prompt.
-    # (shutdown forgets the processes, so take them first; Python 3.14 has
-    # ProcessPoolExecutor.terminate_workers for this.)
+    # (shutdown forgets the processes and the manager thread, so take them
+    # first; Python 3.14 has ProcessPoolExecutor.terminate_workers for this.)
     processes = list((getattr(pool, "_processes", None) or {}).values())
+    manager = getattr(pool, "_executor_manager_thread", None)
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         with contextlib.suppress(Exception):
             process.terminate()
+    # The manager thread closes its wake-up pipe once it sees the workers gone.
+    # Left running, it races the interpreter's exit hook, which writes to that
+    # pipe: "Exception ignored ... OSError: Bad file descriptor" on a script's
+    # stderr (CPython gh-125451, fixed in 3.12.8 and 3.13.1, not in 3.11).
+    if manager is not None:
+        manager.join(STOP_JOIN_S)
 
 
 def _run_pool(work: Work, tasks: list[Task], workers: int, retries: int,
