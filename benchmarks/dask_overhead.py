@@ -28,14 +28,12 @@ import argparse
 import json
 import os
 import statistics
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import psutil
+from _common import RESULTS, ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "results"
 PROBLEM = ROOT / "problems" / "paper_sphere.toml"
 
 

@@ -30,17 +30,15 @@ import os
 import platform
 import statistics
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _common import RESULTS
 
 from cageopt import problem_from_dict
 from cageopt.errors import CageoptError
 from cageopt.synthesis import FALLBACKS, synthesize
 
-ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "results"
 ROWS = RESULTS / "fallback_study.jsonl"
 SHAPES = ("sphere", "disk", "ring")
 

@@ -53,6 +53,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _common import RESULTS, ROOT
 
 from cageopt import load_problem
 from cageopt.objects import Pose
@@ -69,8 +70,6 @@ from cageopt.planners.motion import (
 )
 from cageopt.problem import Problem
 
-ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "results"
 NAME = "optimiser_vs_rrt"
 PROBLEMS = ("sphere", "disk", "ring")
 #: The paper's average planning times [s] (Sec. VI, Linux PC, Pentium 4 at 3.2 GHz).

@@ -16,10 +16,10 @@ import argparse
 import json
 import math
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _common import PAPER_THETA, RESULTS, ROOT
 
 from cageopt import certify, load_problem
 from cageopt.mesh.composite import synthesize_composite
@@ -27,10 +27,7 @@ from cageopt.synthesis import synthesize
 from cageopt.viz.render import render_png
 from cageopt.viz.scene import scene_from_payload
 
-ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "results"
-PAPER_THETA = {"paper_sphere": [1.063, 0.994, 0.402], "paper_disk": [0.991, 1.240, 1.276],
-               "paper_ring": [0.914, 1.069, 0.669]}
+PAPER = {f"paper_{shape}": theta for shape, theta in PAPER_THETA.items()}
 MESHES = ("cuboid", "ellipsoid", "mug")
 
 
@@ -45,7 +42,7 @@ def main() -> None:
     args = parser.parse_args()
     RESULTS.mkdir(parents=True, exist_ok=True)
     rows: list[dict[str, Any]] = []
-    for name in (*PAPER_THETA, *MESHES):
+    for name in (*PAPER, *MESHES):
         problem = load_problem(ROOT / "problems" / f"{name}.toml")
         started = time.perf_counter()
         result: Any
@@ -61,9 +58,9 @@ def main() -> None:
                                                         for v in result.theta],
             "margin": result.margin, "clearance": result.clearance, "time_s": elapsed,
         }
-        if name in PAPER_THETA:
-            paper = certify(problem, np.array(PAPER_THETA[name]))
-            row.update({"paper_theta": PAPER_THETA[name], "paper_margin": paper.margin,
+        if name in PAPER:
+            paper = certify(problem, np.array(PAPER[name]))
+            row.update({"paper_theta": PAPER[name], "paper_margin": paper.margin,
                         "paper_caged": paper.caged,
                         "margin_ratio": result.margin / paper.margin
                         if paper.margin > 0 else math.nan})
@@ -75,7 +72,7 @@ def main() -> None:
         rows.append(row)
         print(f"{name:14s} {row['status']:9s} margin {row['margin']:.4f} m"
               + (f"  paper {row['paper_margin']:.4f} m  ratio {row['margin_ratio']:.2f}"
-                 if name in PAPER_THETA else f"  (through its {row['primitive']})")
+                 if name in PAPER else f"  (through its {row['primitive']})")
               + f"  {elapsed:.1f} s")
     (RESULTS / "render_readme.json").write_text(json.dumps(rows, indent=2) + "\n")
     lines = ["| problem | status | θ̄ found [rad] | margin [m] | clearance [m] | paper θ̄ [rad] "

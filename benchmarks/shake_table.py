@@ -19,10 +19,10 @@ import json
 import os
 import platform
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _common import PAPER_THETA, RESULTS, ROOT
 
 from cageopt import load_problem
 from cageopt.certificate import certify
@@ -31,13 +31,6 @@ from cageopt.problem import Problem
 from cageopt.sim.shake import ShakeSettings, shake
 from cageopt.synthesis import synthesize
 
-ROOT = Path(__file__).resolve().parent.parent
-RESULTS = ROOT / "benchmarks" / "results"
-PAPER = {
-    "sphere": [1.063, 0.994, 0.402],
-    "disk": [0.991, 1.240, 1.276],
-    "ring": [0.914, 1.069, 0.669],
-}
 SCALES = [round(1.0 - 0.05 * k, 2) for k in range(15)]  # 1.0 … 0.3
 
 
@@ -153,7 +146,7 @@ def main() -> None:
     load = os.getloadavg()[0]
     started = time.perf_counter()
     rows: list[dict[str, Any]] = []
-    for shape, paper_theta in PAPER.items():
+    for shape, paper_theta in PAPER_THETA.items():
         problem = load_problem(ROOT / "problems" / f"paper_{shape}.toml")
         rows += _sequence(problem, "paper", paper_theta, None, args.seed, not args.no_verify)
         result = synthesize(problem)

@@ -20,15 +20,13 @@ import os
 import platform
 import statistics
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _common import RESULTS, ROOT
 
 from cageopt.sweep import WorkerPool, sweep
 
-ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "results"
 PROBLEM = ROOT / "problems" / "paper_sphere.toml"
 WORKERS = 2
 

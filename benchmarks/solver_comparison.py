@@ -21,17 +21,15 @@ import os
 import platform
 import statistics
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _common import RESULTS, ROOT
 
 from cageopt import load_problem, problem_from_dict
 from cageopt.errors import CageoptError
 from cageopt.synthesis import synthesize
 
-ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "results"
 SHAPES = ("sphere", "disk", "ring")
 SAME_MARGIN = 1e-6  # [m]
 

@@ -41,10 +41,10 @@ import statistics
 import subprocess
 import time
 from collections.abc import Callable, Iterator
-from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _common import RESULTS, ROOT
 
 from cageopt import certify, load_problem
 from cageopt.formulation import formulate
@@ -52,8 +52,6 @@ from cageopt.nlp import cage_program
 from cageopt.problem import problem_from_dict
 from cageopt.synthesis import synthesize
 
-ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "results"
 #: The issue's numbers before this work (same machine type, quiet).
 BEFORE = {"synthesis_solves": {"sphere": 12, "disk": 10, "ring": 27},
           "certify_ms": {"sphere": "3.5-4.3", "disk": "3.5-4.3", "ring": "12.7",

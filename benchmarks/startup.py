@@ -41,8 +41,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "results"
+from _common import RESULTS, ROOT
+
 PROBLEM = ROOT / "problems" / "paper_sphere.toml"
 
 #: The entry point as the ``cageopt`` script runs it.

@@ -27,13 +27,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _common import RESULTS, ROOT
 
 from cageopt.sweep import sweep
 from cageopt.sweep.store import smallest_caged
 from cageopt.viz import plot_sweep, save_figure
 
-ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "results"
 PROBLEM = ROOT / "problems" / "paper_sphere.toml"
 PALM = np.linspace(0.06, 0.22, 17)  # palm side [m]
 RADIUS = np.linspace(0.0225, 0.2025, 37)  # sphere radius [m]: 5 mm steps, off r = side/2

@@ -34,7 +34,8 @@ import statistics
 import time
 from typing import Any
 
-from sweep_throughput import PROBLEM, RESULTS, grid, run
+from _common import RESULTS
+from sweep_throughput import PROBLEM, grid, run
 
 from cageopt.problem import load_problem
 from cageopt.sweep.executors import WORKER_ENVIRONMENT

@@ -32,13 +32,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _common import RESULTS, ROOT
 
 from cageopt.problem import load_problem, problem_from_dict
 from cageopt.sweep import sweep
 from cageopt.synthesis import synthesize
 
-ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "results"
 PROBLEM = ROOT / "problems" / "paper_sphere.toml"
 TARGET = 100.0  # certified designs/s with 2 workers (issue 6)
 

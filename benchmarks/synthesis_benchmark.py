@@ -26,19 +26,13 @@ import os
 import platform
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
+from _common import PAPER_THETA, RESULTS, ROOT
 
 from cageopt import certify, load_problem
 from cageopt.objects import Pose
 from cageopt.synthesis import synthesize
-
-ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "results"
-PAPER_THETA = {"sphere": [1.063, 0.994, 0.402], "disk": [0.991, 1.240, 1.276],
-               "ring": [0.914, 1.069, 0.669]}
-
 
 # --- an independent model of the hand, vectorised over many configurations ---------
 

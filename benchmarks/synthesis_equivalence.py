@@ -33,6 +33,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from _common import RESULTS, ROOT
 from solver_comparison import SHAPES, random_design
 
 import cageopt.certificate as certificate_module
@@ -40,8 +41,6 @@ from cageopt import load_problem, problem_from_dict
 from cageopt.errors import CageoptError
 from cageopt.synthesis import SynthesisResult, synthesize
 
-ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "results"
 SAME_MARGIN = 1e-6  # [m]
 STRATEGIES = ("exhaustive", "fast")
 

@@ -23,22 +23,14 @@ import os
 import platform
 import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _common import PAPER_THETA, RESULTS, ROOT
 
 from cageopt import load_problem
 from cageopt.problem import Problem
 from cageopt.verify import verify
-
-ROOT = Path(__file__).resolve().parent.parent
-RESULTS = ROOT / "benchmarks" / "results"
-PAPER = {
-    "sphere": [1.063, 0.994, 0.402],
-    "disk": [0.991, 1.240, 1.276],
-    "ring": [0.914, 1.069, 0.669],
-}
 
 
 def _row(problem: Problem, source: str, theta: Any, pose: Any, budget: int, seed: int
@@ -129,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
             "budget": args.budget, "seed": args.seed}
     rows: list[dict[str, Any]] = []
     try:
-        for shape, theta in PAPER.items():
+        for shape, theta in PAPER_THETA.items():
             problem = load_problem(ROOT / "problems" / f"paper_{shape}.toml")
             jobs = [("paper", theta, None)]
             if not args.no_optimiser:
