@@ -203,6 +203,26 @@ def test_an_opened_disk_hand_escape_the_cells_miss_is_found_by_the_planner() -> 
                      disk_joints(theta))
 
 
+def test_ctrl_c_in_the_planners_try_is_unknown_and_skips_the_bracket(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Ctrl-C anywhere in the planner (its set-up and re-check are outside its
+    own guard) ends the disk's verification as unknown, with nothing more
+    tried: no flood, no second round of cells, no threshold bracket."""
+    import cageopt.verify as verify_module
+
+    def interrupted(*args: object, **kwargs: object) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(verify_module, "plan_escape", interrupted)
+    paper = problem("disk")
+    start = verify(paper, DISK_THETA, budget=150).object_pose
+    report = verify(paper, [0.7 * t for t in DISK_THETA], start, threshold=True)
+    assert report.verdict is Verdict.UNKNOWN
+    assert report.stats["se3"]["interrupted"] is True
+    assert "centre_flood" not in report.stats
+    assert report.stats["interrupted"] is True and report.escape_radius is None
+
+
 def test_paper_disk_without_escape_is_unknown_not_caged() -> None:
     report = verify(problem("disk"), DISK_THETA, budget=150)
     assert report.verdict is Verdict.UNKNOWN

@@ -369,7 +369,8 @@ def _stop_pool(pool: ProcessPoolExecutor) -> None:
     # pipe: "Exception ignored ... OSError: Bad file descriptor" on a script's
     # stderr (CPython gh-125451, fixed in 3.12.8 and 3.13.1, not in 3.11).
     if manager is not None:
-        manager.join(STOP_JOIN_S)
+        with contextlib.suppress(KeyboardInterrupt):  # a second Ctrl-C: go on stopping
+            manager.join(STOP_JOIN_S)
 
 
 def _run_pool(work: Work, tasks: list[Task], workers: int, retries: int,

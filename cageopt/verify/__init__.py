@@ -121,9 +121,11 @@ def verify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
         resolution: [m], see :func:`default_resolution`.
         budget: cells visited by the prover (sphere, disk, torus; default
             :data:`DEFAULT_CELL_BUDGET`), also voxels per grid of the sphere's
-            voxel test, or RRT-Connect iterations (other rings).
-        seed: of the SE(3) planner's sampler (other rings; for disk and torus its
-            last try for an escape).
+            voxel test, or RRT-Connect iterations (other rings). A disk's or
+            torus' escape try by the planner always has
+            :data:`DEFAULT_SE3_BUDGET` iterations.
+        seed: of the SE(3) planner's sampler (other rings, and the escape try
+            for disk and torus).
         threshold: bracket the escape size (sphere, disk, torus).
         progress: called with lines of progress text, or None.
     """
@@ -174,6 +176,13 @@ def _se3_stats(planned: Se3Result, seed: int) -> dict[str, Any]:
             "seed": seed}
 
 
+def _interrupted(stats: dict[str, Any], proof: CSpaceProof | None) -> bool:
+    """Whether Ctrl-C stopped a decision (its cells, centre flood or planner)."""
+    return ((proof is not None and proof.reason is UnknownReason.INTERRUPTED)
+            or stats.get("centre_flood", {}).get("status") == "interrupted"
+            or bool(stats.get("se3", {}).get("interrupted")))
+
+
 def _cells(proof: CSpaceProof) -> dict[str, Any]:
     return {"visited": proof.cells_visited, "blocked": proof.cells_blocked,
             "free": proof.cells_free, "mixed": proof.cells_mixed,
@@ -198,7 +207,9 @@ def _verify_cells(problem: Problem, theta: Any, pose: Pose, resolution: float,
 
     verdict, method, used, path, stats, proof, capture = run(problem, True)
     found: tuple[float | None, float | None] | None = None
-    if threshold:
+    if threshold and _interrupted(stats, proof):
+        stats["interrupted"] = True  # Ctrl-C: no bracket
+    elif threshold:
         start_c = clearance_bound(HandShape.of(problem.hand, theta), obj, pose, 1e-7)
         top = obj.size + max(start_c, 0.0)
         if isinstance(obj, Torus):
@@ -207,7 +218,10 @@ def _verify_cells(problem: Problem, theta: Any, pose: Pose, resolution: float,
 
         def test(size: float) -> Verdict:
             trial = dataclasses.replace(problem, object=resized(obj, size))
-            return run(trial, False)[0]
+            decision = run(trial, False)
+            if _interrupted(decision[4], decision[5]):
+                raise KeyboardInterrupt  # the bracket keeps what it has, and says so
+            return decision[0]
 
         result = bracket(test, obj.size, verdict, limit, tolerance=resolution,
                          progress=progress)
@@ -255,17 +269,22 @@ def decide(trial: Problem, theta: Any, pose: Pose, cell_budget: int, resolution:
     stats: dict[str, Any] = {}
 
     def planned_escape(proof: CSpaceProof) -> Decision | None:
-        planned = plan_escape(trial.hand, trial.hand.check_theta(theta), obj, pose,
-                              resolution=se3_resolution(trial), budget=DEFAULT_SE3_BUDGET,
-                              seed=seed, progress=progress)
-        stats["se3"] = _se3_stats(planned, seed)
-        if planned.found:
+        try:
+            planned = plan_escape(trial.hand, trial.hand.check_theta(theta), obj, pose,
+                                  resolution=se3_resolution(trial),
+                                  budget=DEFAULT_SE3_BUDGET, seed=seed, progress=progress)
+        except KeyboardInterrupt:  # (in its set-up or its re-check, outside its own guard)
+            planned = None
+        if planned is not None:
+            stats["se3"] = _se3_stats(planned, seed)
+            if planned.found:
+                stats.update(proof.stats())
+                stats["path_clearance"] = planned.path_clearance
+                return (Verdict.ESCAPES, Method.SE3_RRT_CONNECT, planned.resolution,
+                        planned.path, stats, proof, None)
+        if planned is None or planned.interrupted:  # Ctrl-C: no proof, nothing more tried
             stats.update(proof.stats())
-            stats["path_clearance"] = planned.path_clearance
-            return (Verdict.ESCAPES, Method.SE3_RRT_CONNECT, planned.resolution, planned.path,
-                    stats, proof, None)
-        if planned.interrupted:  # Ctrl-C: no proof, and nothing more is tried
-            stats.update(proof.stats())
+            stats["se3"] = {**stats.get("se3", {}), "interrupted": True}
             return (Verdict.UNKNOWN, Method.CSPACE_CELLS, proof.cell_size or resolution, (),
                     stats, proof, None)
         return None
