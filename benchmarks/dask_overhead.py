@@ -25,14 +25,13 @@ Writes ``benchmarks/results/dask_overhead.json`` and ``.md``.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 from typing import Any
 
 import numpy as np
 import psutil
-from _common import RESULTS, ROOT
+from _common import ROOT, write_results
 
 PROBLEM = ROOT / "problems" / "paper_sphere.toml"
 
@@ -128,8 +127,6 @@ def main() -> None:
                      "worker_cpu_over_pool": cpu / base_cpu, "worker_sys_s": system})
     report = {"load_1min_before": load_before, "load_1min_after": load_after,
               "repeats": args.repeats, "rows": rows, "runs": runs}
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "dask_overhead.json").write_text(json.dumps(report, indent=2) + "\n")
     lines = [f"One worker each, {rows[0]['designs']} designs of the paper's sphere, "
              f"{args.repeats} interleaved repeats (medians); 1-min load {load_before:.2f} "
              f"before, {load_after:.2f} after.", "",
@@ -140,7 +137,7 @@ def main() -> None:
                      f"{row['design_time_over_pool']:.2f} | {row['worker_cpu_s']:.2f} | "
                      f"{row['worker_cpu_over_pool']:.2f} | {row['worker_sys_s']:.2f} |")
     text = "\n".join(lines) + "\n"
-    (RESULTS / "dask_overhead.md").write_text(text)
+    write_results("dask_overhead", report, text)
     print(text)
 
 

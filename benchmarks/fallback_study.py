@@ -26,14 +26,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import statistics
 import time
 from typing import Any
 
 import numpy as np
-from _common import RESULTS
+from _common import RESULTS, machine, write_results
 
 from cageopt import problem_from_dict
 from cageopt.errors import CageoptError
@@ -132,13 +130,11 @@ def summarise(rows: list[dict[str, Any]], seed: int) -> dict[str, Any]:
         "median_ms": {rule: 1e3 * statistics.median(r[rule]["time_s"] for r in done)
                       for rule in FALLBACKS} if done else {},
         "by_shape": by_shape,
-        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python "
-                   f"{platform.python_version()}, 1-min load {os.getloadavg()[0]:.1f} at the end",
+        "machine": machine(),
     }
 
 
 def write_report(summary: dict[str, Any]) -> None:
-    (RESULTS / "fallback_study.json").write_text(json.dumps(summary, indent=2) + "\n")
     s, (a, b) = summary, FALLBACKS
     lines = ["# The IPOPT fallback rule, by evidence", "",
              f"{s['designs']} random designs (seed {s['seed']}; {s['skipped_invalid']} invalid "
@@ -161,7 +157,7 @@ def write_report(summary: dict[str, Any]) -> None:
     lines += [f"- design {m['design']} ({m['shape']}): {a} {m[a][0]} ({m[a][1]:.4g} m), "
               f"{b} {m[b][0]}; best converged SQP margin {m['sqp_best']}"
               for m in s["missed_by_promising"]] or ["- none"]
-    (RESULTS / "fallback_study.md").write_text("\n".join(lines) + "\n")
+    write_results("fallback_study", summary, "\n".join(lines) + "\n")
     print("\n".join(lines))
 
 

@@ -18,7 +18,6 @@ measured so far. Not a test: the numbers depend on the machine and its load.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -26,7 +25,7 @@ import time
 from typing import Any
 
 import numpy as np
-from _common import PAPER_THETA, RESULTS, ROOT
+from _common import PAPER_THETA, ROOT, write_results
 
 from cageopt import load_problem
 from cageopt.problem import Problem
@@ -142,11 +141,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted: writing the rows measured so far", file=sys.stderr)
     meta["load_after"] = f"{os.getloadavg()[0]:.2f}"
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "prover_table.json").write_text(json.dumps({"meta": meta, "rows": rows},
-                                                          indent=2) + "\n")
     table = _markdown(rows, meta)
-    (RESULTS / "prover_table.md").write_text(table)
+    write_results("prover_table", {"meta": meta, "rows": rows}, table)
     print(table)
     return 0
 

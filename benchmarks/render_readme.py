@@ -13,13 +13,12 @@ Writes ``benchmarks/results/<problem>.png``, ``render_readme.json`` and ``.md``.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import time
 from typing import Any
 
 import numpy as np
-from _common import PAPER_THETA, RESULTS, ROOT
+from _common import PAPER_THETA, RESULTS, ROOT, write_results
 
 from cageopt import certify, load_problem
 from cageopt.mesh.composite import synthesize_composite
@@ -74,7 +73,6 @@ def main() -> None:
               + (f"  paper {row['paper_margin']:.4f} m  ratio {row['margin_ratio']:.2f}"
                  if name in PAPER else f"  (through its {row['primitive']})")
               + f"  {elapsed:.1f} s")
-    (RESULTS / "render_readme.json").write_text(json.dumps(rows, indent=2) + "\n")
     lines = ["| problem | status | θ̄ found [rad] | margin [m] | clearance [m] | paper θ̄ [rad] "
              "| paper margin [m] | ratio | time [s] |", "|---|---|---|---|---|---|---|---|---|"]
     for row in rows:
@@ -83,7 +81,7 @@ def main() -> None:
         lines.append(f"| {row['problem']} | {row['status']} | {row['theta']} | "
                      f"{row['margin']:.4f} | {_metres(row['clearance'])} | {paper} | "
                      f"{row['time_s']:.1f} |")
-    (RESULTS / "render_readme.md").write_text("\n".join(lines) + "\n")
+    write_results("render_readme", rows, "\n".join(lines) + "\n")
     print("\n".join(lines))
 
 

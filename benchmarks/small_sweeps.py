@@ -15,7 +15,6 @@ Writes ``benchmarks/results/small_sweeps.json`` and ``.md``.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics
@@ -23,7 +22,7 @@ import time
 from typing import Any
 
 import numpy as np
-from _common import RESULTS, ROOT
+from _common import RESULTS, ROOT, write_results
 
 from cageopt.sweep import WorkerPool, sweep
 
@@ -83,8 +82,6 @@ def main() -> None:
                "sweeps": args.sweeps, "designs_per_sweep": 25, "workers": WORKERS,
                "times_s": times, "median_s": medians, "ratios": ratios,
                "same_rows": bool(same)}
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "small_sweeps.json").write_text(json.dumps(payload, indent=2) + "\n")
     lines = ["# Many small sweeps: a new pool per sweep vs one WorkerPool", "",
              f"{args.sweeps} sweeps of 5 × 5 designs one after the other, {WORKERS} workers; "
              f"median of {args.repeats} interleaved repeats; machine: {os.cpu_count()} vCPUs "
@@ -95,7 +92,7 @@ def main() -> None:
     lines += ["", f"A new pool per sweep takes {ratios['process_over_worker_pool']:.1f}× the "
               f"time of one WorkerPool; serial takes {ratios['serial_over_worker_pool']:.1f}×. "
               f"Same rows from all three: {same}."]
-    (RESULTS / "small_sweeps.md").write_text("\n".join(lines) + "\n")
+    write_results("small_sweeps", payload, "\n".join(lines) + "\n")
     print(f"wrote {RESULTS / 'small_sweeps.json'} and .md")
 
 

@@ -17,14 +17,12 @@ from __future__ import annotations
 import argparse
 import copy
 import json
-import os
-import platform
 import statistics
 import time
 from typing import Any
 
 import numpy as np
-from _common import RESULTS, ROOT
+from _common import ROOT, machine, write_results
 
 from cageopt import load_problem, problem_from_dict
 from cageopt.errors import CageoptError
@@ -111,13 +109,9 @@ def main() -> None:
         "median_ipopt_ms": 1e3 * statistics.median(ipopt_t),
         "median_ratio_ipopt_over_default": statistics.median(
             b / a for a, b in zip(auto_t, ipopt_t, strict=True)),
-        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python "
-                   f"{platform.python_version()}, 1-min load {os.getloadavg()[0]:.1f} at the end",
+        "machine": machine(),
     }
     print(json.dumps(summary, indent=2))
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "solver_comparison.json").write_text(
-        json.dumps({"summary": summary, "rows": rows}, indent=2) + "\n")
     s = summary
     lines = ["# Default solver (SQP, IPOPT fallback) vs IPOPT alone, and SQP alone", "",
              f"{s['designs']} random designs (seed {args.seed}); machine: {s['machine']}.", "",
@@ -142,7 +136,8 @@ def main() -> None:
     lines += [f"- design {d['design']} ({d['shape']}): default {d['default'][0]} "
               f"({d['default'][1]:.4g} m), IPOPT {d['ipopt'][0]} ({d['ipopt'][1]:.4g} m)"
               for d in s["status_differ"]] or ["- none"]
-    (RESULTS / "solver_comparison.md").write_text("\n".join(lines) + "\n")
+    write_results("solver_comparison", {"summary": summary, "rows": rows},
+                  "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":

@@ -33,18 +33,16 @@ and ``.md``.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
-import os
 import platform
 import statistics
 import subprocess
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from _common import RESULTS, ROOT
+from _common import ROOT, disk_proofs_memoised, machine, write_results
 
 from cageopt import certify, load_problem
 from cageopt.formulation import formulate
@@ -80,27 +78,6 @@ def median_ms(times: list[float]) -> float:
     return 1e3 * statistics.median(times)
 
 
-@contextlib.contextmanager
-def proof_looked_up(memo: dict[tuple[Any, ...], Any]) -> Iterator[None]:
-    """Inside: the disk proof's verdict of a (θ̄, pose) in ``memo`` is looked up
-    (and a new one proven and kept there)."""
-    import cageopt.certificate as module
-
-    verdict = module._disk_verdict
-
-    def cached(problem: Any, theta: Any, pose: Any, prove: bool, cells: Any) -> Any:
-        key = (problem.name, np.asarray(theta).tobytes(), pose.position.tobytes(), prove, cells)
-        if key not in memo:
-            memo[key] = verdict(problem, theta, pose, prove, cells)
-        return memo[key]
-
-    module._disk_verdict = cached  # type: ignore[assignment]
-    try:
-        yield
-    finally:
-        module._disk_verdict = verdict  # type: ignore[assignment]
-
-
 def synthesis_rows(repeats: int) -> list[dict[str, Any]]:
     rows = []
     for shape in ("sphere", "disk", "ring"):
@@ -115,7 +92,7 @@ def synthesis_rows(repeats: int) -> list[dict[str, Any]]:
         synth_wall: dict[str, list[float]] = {s: [] for s in STRATEGIES}
         no_proof: dict[str, list[float]] = {s: [] for s in STRATEGIES}
         proofs: dict[tuple[Any, ...], Any] = {}
-        with proof_looked_up(proofs):
+        with disk_proofs_memoised(proofs):
             for strategy in STRATEGIES:
                 synthesize(problem, strategy=strategy)  # proves once, outside the timing
         results: dict[str, Any] = {}
@@ -132,7 +109,7 @@ def synthesis_rows(repeats: int) -> list[dict[str, Any]]:
                 synth[strategy].append(clock() - started)
                 synth_wall[strategy].append(time.perf_counter() - wall)
                 if shape == "disk":
-                    with proof_looked_up(proofs):
+                    with disk_proofs_memoised(proofs):
                         started = clock()
                         synthesize(problem, strategy=strategy)
                         no_proof[strategy].append(clock() - started)
@@ -293,15 +270,11 @@ def main() -> None:
     args = parser.parse_args()
     rows = synthesis_rows(args.repeats)
     sweeps = sweep_row(args.designs)
-    machine = (f"{cpu()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
-               f"1-min load {os.getloadavg()[0]:.1f} at the end")
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "speed.json").write_text(json.dumps(
-        {"machine": machine, "synthesis": rows, "sweep": sweeps, "before": BEFORE,
-         "previous": PREVIOUS}, indent=2) + "\n")
-    (RESULTS / "speed.md").write_text("\n".join(report(args.repeats, machine, rows, sweeps))
-                                      + "\n")
-    print("\n".join(report(args.repeats, machine, rows, sweeps)))
+    host = machine(cpu())
+    text = "\n".join(report(args.repeats, host, rows, sweeps))
+    write_results("speed", {"machine": host, "synthesis": rows, "sweep": sweeps,
+                            "before": BEFORE, "previous": PREVIOUS}, text + "\n")
+    print(text)
 
 
 def report(repeats: int, machine: str, rows: list[dict[str, Any]],

@@ -41,7 +41,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from _common import RESULTS, ROOT
+from _common import ROOT, write_results
 
 PROBLEM = ROOT / "problems" / "paper_sphere.toml"
 
@@ -144,8 +144,6 @@ def main() -> None:
               "repeats": args.repeats, "load_1min_before": load_before[0],
               "load_1min_after": load_after[0], "rows": rows, "times_s": times,
               "baseline": str(args.baseline) if args.baseline else None}
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "startup.json").write_text(json.dumps(report, indent=2) + "\n")
     lines = [f"CPU: {report['cpu']} ({report['cores']} cores), Python {report['python']}; "
              f"{args.repeats} interleaved repeats, 1-min load {load_before[0]:.2f} before, "
              f"{load_after[0]:.2f} after.", "",
@@ -155,7 +153,7 @@ def main() -> None:
         lines.append(f"| {row['case']} | {row['median_s']:.3f} | {row['min_s']:.3f}–"
                      f"{row['max_s']:.3f} | {row['ratio_to_bare']:.2f} | {target} |")
     text = "\n".join(lines) + "\n"
-    (RESULTS / "startup.md").write_text(text)
+    write_results("startup", report, text)
     print(text)
 
 

@@ -20,14 +20,13 @@ Writes ``benchmarks/results/smallest_sphere_vs_palm.{png,json,md}``.
 from __future__ import annotations
 
 import argparse
-import json
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _common import RESULTS, ROOT
+from _common import RESULTS, ROOT, write_results
 
 from cageopt.sweep import sweep
 from cageopt.sweep.store import smallest_caged
@@ -107,7 +106,6 @@ def main() -> None:
                "boundary_respects_eq12": all(e["smallest_caged_radius"] is None
                                              or e["smallest_caged_radius"] >= e["eq12_bound"]
                                              - 1e-9 for e in edge)}
-    (RESULTS / "smallest_sphere_vs_palm.json").write_text(json.dumps(payload, indent=2) + "\n")
     lines = ["# Smallest sphere the paper's hand cages vs palm side", "",
              f"{len(frame)} designs ({counts}), {wall:.0f} s "
              f"({len(frame) / wall:.1f} designs/s). Radii in steps of "
@@ -130,7 +128,7 @@ def main() -> None:
     lines += ["", f"Boundary on or above r = side/2 everywhere: "
               f"{payload['boundary_respects_eq12']}.", "",
               "![margin](smallest_sphere_vs_palm.png)"]
-    (RESULTS / "smallest_sphere_vs_palm.md").write_text("\n".join(lines) + "\n")
+    write_results("smallest_sphere_vs_palm", payload, "\n".join(lines) + "\n")
     print("\n".join(lines))
 
 

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import inspect
-import json
 import multiprocessing
 import os
 import platform
@@ -34,7 +33,7 @@ import statistics
 import time
 from typing import Any
 
-from _common import RESULTS
+from _common import RESULTS, write_results
 from sweep_throughput import PROBLEM, grid, run
 
 from cageopt.problem import load_problem
@@ -140,9 +139,7 @@ def main() -> None:
     payload = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
                "grid": {k: [float(v[0]), float(v[-1]), len(v)] for k, v in grid(args.size).items()},
                "designs": designs, "chunks": len(tasks), "rounds": rounds, "medians": medians}
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "sweep_scaling.json").write_text(json.dumps(payload, indent=2) + "\n")
-    (RESULTS / "sweep_scaling.md").write_text(markdown(payload))
+    write_results("sweep_scaling", payload, markdown(payload))
     print(f"wrote {RESULTS / 'sweep_scaling.json'} and .md")
 
 

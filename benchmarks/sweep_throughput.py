@@ -22,7 +22,6 @@ Writes ``benchmarks/results/sweep_throughput.json`` and ``.md``.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics
@@ -32,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _common import RESULTS, ROOT
+from _common import RESULTS, ROOT, write_results
 
 from cageopt.problem import load_problem, problem_from_dict
 from cageopt.sweep import sweep
@@ -234,9 +233,7 @@ def main() -> None:
         "profile_one_design_s": split, "warm_policy": checked,
         "target_certified_per_s_2_workers": TARGET,
     }
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "sweep_throughput.json").write_text(json.dumps(payload, indent=2) + "\n")
-    (RESULTS / "sweep_throughput.md").write_text(markdown(payload))
+    write_results("sweep_throughput", payload, markdown(payload))
     print(f"wrote {RESULTS / 'sweep_throughput.json'} and .md")
 
 

@@ -22,13 +22,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import platform
 import statistics
 import time
 
 import numpy as np
-from _common import PAPER_THETA, RESULTS, ROOT
+from _common import PAPER_THETA, ROOT, machine, write_results
 
 from cageopt import certify, load_problem
 from cageopt.objects import Pose
@@ -219,12 +217,8 @@ def main() -> None:
         row["optimiser_over_grid"] = row["margin"] / row["grid_margin"]
         rows.append(row)
         print(json.dumps(row), flush=True)
-    machine = (f"{platform.machine()}, {os.cpu_count()} CPUs, Python "
-               f"{platform.python_version()}, 1-min load {os.getloadavg()[0]:.1f} at the end")
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "synthesis.json").write_text(json.dumps({"machine": machine, "rows": rows},
-                                                       indent=2) + "\n")
-    lines = [f"Machine: {machine}; {args.repeats} interleaved repeats per method.", "",
+    host = machine()
+    lines = [f"Machine: {host}; {args.repeats} interleaved repeats per method.", "",
              "| problem | margin [m] | paper's config [m] | grid optimum [m] | optimiser/grid "
              "| one solve (median) | full synthesis (median) | starts converged "
              "| IPOPT alone: margin, solve, synthesis | speed-up solve, synthesis |",
@@ -238,7 +232,7 @@ def main() -> None:
             f"{r['ipopt_margin']:.5f}, {r['ipopt_solve_median_ms']:.2f} ms "
             f"({r['ipopt_iterations_median']:.0f} it), {r['ipopt_synthesis_median_ms']:.1f} ms | "
             f"{r['solve_speedup_over_ipopt']:.1f}×, {r['synthesis_speedup_over_ipopt']:.1f}× |")
-    (RESULTS / "synthesis.md").write_text("\n".join(lines) + "\n")
+    write_results("synthesis", {"machine": host, "rows": rows}, "\n".join(lines) + "\n")
     print("\n".join(lines))
 
 

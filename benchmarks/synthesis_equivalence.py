@@ -22,8 +22,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import statistics
 import sys
 from pathlib import Path
@@ -33,31 +31,15 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import RESULTS, ROOT
+from _common import ROOT, disk_proofs_memoised, machine, write_results
 from solver_comparison import SHAPES, random_design
 
-import cageopt.certificate as certificate_module
 from cageopt import load_problem, problem_from_dict
 from cageopt.errors import CageoptError
 from cageopt.synthesis import SynthesisResult, synthesize
 
 SAME_MARGIN = 1e-6  # [m]
 STRATEGIES = ("exhaustive", "fast")
-
-
-def memoise_disk_proof() -> None:
-    """Reuse the disk proof of a (design, θ̄, pose) already proven in this run."""
-    verdict = certificate_module._disk_verdict
-    memo: dict[tuple[Any, ...], Any] = {}
-
-    def cached(problem: Any, theta: Any, pose: Any, prove: bool, cells: Any) -> Any:
-        key = (problem.name, np.asarray(theta).tobytes(), pose.position.tobytes(),
-               pose.quaternion.tobytes(), prove, cells)
-        if key not in memo:
-            memo[key] = verdict(problem, theta, pose, prove, cells)
-        return memo[key]
-
-    certificate_module._disk_verdict = cached  # type: ignore[assignment]
 
 
 def summary_of(result: SynthesisResult) -> dict[str, Any]:
@@ -87,17 +69,13 @@ def compare(name: str, shape: str, problem: Any) -> dict[str, Any]:
     return row
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--designs", type=int, default=90)
-    parser.add_argument("--seed", type=int, default=1)
-    args = parser.parse_args()
-    memoise_disk_proof()
+def designs(count: int, seed: int) -> list[dict[str, Any]]:
+    """The comparison rows of the paper problems and ``count`` random designs."""
     rows = [compare(f"paper_{shape}", shape,
                     load_problem(ROOT / "problems" / f"paper_{shape}.toml"))
             for shape in SHAPES]
-    rng = np.random.default_rng(args.seed)
-    for index in range(args.designs):
+    rng = np.random.default_rng(seed)
+    for index in range(count):
         shape = SHAPES[index % len(SHAPES)]
         try:
             problem = problem_from_dict(random_design(shape, rng), name=f"design{index}")
@@ -105,6 +83,16 @@ def main() -> None:
             print(f"{index:3d} {shape}: skipped ({error})")
             continue
         rows.append(compare(f"design{index}", shape, problem))
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--designs", type=int, default=90)
+    parser.add_argument("--seed", type=int, default=1)
+    args = parser.parse_args()
+    with disk_proofs_memoised({}):
+        rows = designs(args.designs, args.seed)
     differ = [r for r in rows if not (r["same_status"] and r["same_margin"])]
     caged = [r for r in rows if r["exhaustive"]["status"] == r["fast"]["status"] == "caged"]
     clearance_gaps = [r["fast"]["clearance"] - r["exhaustive"]["clearance"] for r in caged]
@@ -125,13 +113,9 @@ def main() -> None:
         "median_solves": {s: statistics.median(r[s]["solves"] for r in rows)
                           for s in STRATEGIES},
         "solver_s_total": {s: sum(r[s]["solver_s"] for r in rows) for s in STRATEGIES},
-        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python "
-                   f"{platform.python_version()}, 1-min load {os.getloadavg()[0]:.1f} at the end",
+        "machine": machine(),
     }
     print(json.dumps(summary, indent=2))
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "synthesis_equivalence.json").write_text(
-        json.dumps({"summary": summary, "rows": rows}, indent=2) + "\n")
     s = summary
     lines = ["# Synthesis: fast strategy (default) vs exhaustive (the default before)", "",
              f"{s['designs']} designs: the 3 paper problems and the random designs of "
@@ -152,7 +136,8 @@ def main() -> None:
     lines += [f"- {d['design']} ({d['shape']}): exhaustive {d['exhaustive'][0]} "
               f"({d['exhaustive'][1]:.7g} m), fast {d['fast'][0]} ({d['fast'][1]:.7g} m)"
               for d in s["differ"]] or ["- none"]
-    (RESULTS / "synthesis_equivalence.md").write_text("\n".join(lines) + "\n")
+    write_results("synthesis_equivalence", {"summary": summary, "rows": rows},
+                  "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":

@@ -18,7 +18,6 @@ measured so far.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -26,7 +25,7 @@ import time
 from typing import Any
 
 import numpy as np
-from _common import PAPER_THETA, RESULTS, ROOT
+from _common import PAPER_THETA, ROOT, write_results
 
 from cageopt import load_problem
 from cageopt.problem import Problem
@@ -142,11 +141,8 @@ def main(argv: list[str] | None = None) -> int:
                       f"{row['certified']:.4f}{extra} ({row['time_s']:.2f} s)", file=sys.stderr)
     except KeyboardInterrupt:
         print("interrupted: writing the rows measured so far", file=sys.stderr)
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "verify_table.json").write_text(json.dumps({"meta": meta, "rows": rows},
-                                                          indent=2) + "\n")
     table = _markdown(rows, meta)
-    (RESULTS / "verify_table.md").write_text(table)
+    write_results("verify_table", {"meta": meta, "rows": rows}, table)
     print(table)
     return 0
 

@@ -65,7 +65,6 @@ class Certificate:
     """The verdict on one configuration, with every number behind it.
 
     Attributes:
-        caged: True only when every requirement holds.
         theta: (L,) the configuration [rad].
         object_pose: the object's pose checked.
         pose_chosen: True when the problem left the position free and
@@ -83,13 +82,12 @@ class Certificate:
         enclosure: winding number (sphere, disk) or linking number (ring).
         failures: the requirements that fail, by name (empty when caged).
         time_s: wall time of the certification [s].
-        status: the verdict; ``caged`` is ``status is Verdict.CAGED``.
+        status: the verdict; :attr:`caged` is True when it is CAGED.
         proof: the argument behind a CAGED verdict (:data:`PROOFS`).
         disk_proof: disks: the centre-flood proof (None when skipped, when
             another requirement failed first, or for other shapes).
     """
 
-    caged: bool
     theta: FloatArray
     object_pose: Pose
     pose_chosen: bool
@@ -103,17 +101,20 @@ class Certificate:
     enclosure: float
     failures: tuple[str, ...]
     time_s: float
-    status: Verdict = Verdict.NOT_CAGED
+    status: Verdict
     proof: str = "conditions"
     disk_proof: DiskProof | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.status, Verdict):
             raise TypeError(f"status must be a Verdict, got {self.status!r}")
-        if self.caged != (self.status is Verdict.CAGED):
-            raise ValueError(f"caged={self.caged} contradicts status {self.status.value}")
         if self.proof not in PROOFS.values():
             raise ValueError(f"proof must be one of {sorted(PROOFS.values())}, got {self.proof!r}")
+
+    @property
+    def caged(self) -> bool:
+        """True only when every requirement holds (the shape's proof included)."""
+        return self.status is Verdict.CAGED
 
     def to_json(self) -> dict[str, Any]:
         """The JSON object of docs/reference.md (plus a few explanatory fields)."""
@@ -195,7 +196,7 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
             failures.append(DISK_PROOF)
 
     return Certificate(
-        caged=status is Verdict.CAGED, theta=theta, object_pose=pose, pose_chosen=chosen,
+        theta=theta, object_pose=pose, pose_chosen=chosen,
         margin=margin, binding=binding, clearance=gap, clearance_body=body,
         self_clearance=selfc.distance, tip_contact=selfc.tip_contact,
         conditions=residuals, enclosure=round(enclosure, 6) + 0.0, failures=tuple(failures),

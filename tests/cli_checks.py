@@ -3,8 +3,11 @@ nothing on stdout, one line on stderr, no traceback."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 from typing import Any
+
+from cageopt.cli import main
 
 
 def one_line_exit_2(code: int | None, out: str, err: str) -> str:
@@ -27,3 +30,14 @@ def main_exit_2(capsys: Any, code: int) -> str:
     (``capsys``: pytest's fixture, holding what the call printed)."""
     out, err = capsys.readouterr()
     return one_line_exit_2(code, out, err)
+
+
+def main_output(capsys: Any, *argv: str) -> tuple[int, Any, str]:
+    """An in-process ``cageopt.cli.main(argv)``: its exit code, its stdout
+    (parsed when it is JSON, else the text) and its stderr."""
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    try:
+        return code, json.loads(out), err
+    except json.JSONDecodeError:
+        return code, out, err

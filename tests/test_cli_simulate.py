@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from cli_checks import main_exit_2
+from cli_checks import main_exit_2, main_output
 
 from cageopt.cli import main
 
@@ -21,12 +21,7 @@ SPHERE = str(PROBLEMS / "paper_sphere.toml")
 
 
 def run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, dict | str, str]:
-    code = main(["simulate", *args])
-    out, err = capsys.readouterr()
-    try:
-        return code, json.loads(out), err
-    except json.JSONDecodeError:
-        return code, out, err
+    return main_output(capsys, "simulate", *args)
 
 
 @pytest.fixture(scope="module")

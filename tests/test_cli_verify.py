@@ -11,9 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from cli_checks import one_line_exit_2
-
-from cageopt.cli import main
+from cli_checks import main_output, one_line_exit_2
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 SPHERE = str(PROBLEMS / "paper_sphere.toml")
@@ -22,12 +20,7 @@ DISK = str(PROBLEMS / "paper_disk.toml")
 
 
 def run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, dict | str, str]:
-    code = main(["verify", *args])
-    out, err = capsys.readouterr()
-    try:
-        return code, json.loads(out), err
-    except json.JSONDecodeError:
-        return code, out, err
+    return main_output(capsys, "verify", *args)
 
 
 def test_paper_sphere_is_caged_exit_0(capsys: pytest.CaptureFixture[str]) -> None:

@@ -62,7 +62,7 @@ def test_every_heavy_import_stays_in_its_owner_package() -> None:
 
 def test_the_owners_named_exist() -> None:
     # A renamed package must not make its rule vacuous.
-    owners = {owner for names in OWNERS.values() for owner in names} - {"sim"}
+    owners = {owner for names in OWNERS.values() for owner in names}
     missing = sorted(o for o in owners if not (PACKAGE / o / "__init__.py").is_file())
     assert missing == []
 

@@ -139,7 +139,7 @@ def test_sqp_answers_on_eq15_stay_certifiable_and_refusals_fall_back(monkeypatch
         certificate = real(problem, theta, pose)
         if not any(s.solver == "ipopt" for s in calls):  # still in the SQP pass
             refused.append(True)
-            return replace(certificate, caged=False, status=Verdict.NOT_CAGED,
+            return replace(certificate, status=Verdict.NOT_CAGED,
                            failures=("refused_by_test",))
         return certificate
 

@@ -69,10 +69,11 @@ def run(args: argparse.Namespace) -> int:
         raise _pose_error(error, args, config) from None
     if show and args.method == "rrt":
         print(file=sys.stderr)
+    payload = result.to_json()
     if out is not None:
-        _common.write_result("--out", out, result.to_json(), problem)
+        _common.write_result("--out", out, payload, problem)
     if args.json:
-        _common.print_json(result.to_json())
+        _common.print_json(payload)
     else:
         print(render_plan(problem, result))
     return result.status.exit_code

@@ -95,8 +95,3 @@ def _verdict(scene: Any, payload: dict[str, Any]) -> str:
         text += f"; the result file claims caged = {str(claimed).lower()}"
     return text
 
-
-# The result-file readers moved to cageopt.cli._config; these names stay for
-# cli/simulate.py (branch sim) until it uses _config.configuration_from_args.
-_read_json = _config.read_result
-_problem_of = _config.result_problem

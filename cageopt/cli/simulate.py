@@ -40,7 +40,6 @@ def add_parser(commands: Any) -> None:
     parser.set_defaults(run=run)
 
 
-
 def _output(flag: str, name: str | None, suffix: str) -> Path | None:
     return None if name is None else _common.output_path(flag, name, (suffix,))
 
@@ -68,7 +67,10 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_shake:
         return _shake(args, problem, case, tests, seed, mjcf, gif)
     assert mjcf is not None
-    _export(case, mjcf, problem.name, tests, seed)
+    from cageopt.sim.shake import ShakeSettings, contact_model
+
+    # A shake's contact model (the push's size sets it; --tests and --seed do not).
+    _export(case, mjcf, problem.name, contact_model(problem, ShakeSettings()))
     print(f"{problem.name}: wrote {mjcf}", file=sys.stderr if args.json else sys.stdout)
     if args.json:
         _common.print_json({"mjcf": str(mjcf), "certified": case.certified,
@@ -76,15 +78,11 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _export(case: Any, mjcf: Path, name: str, tests: int, seed: int) -> None:
-    """Write the MJCF scene (with joints), its timestep that of the shake."""
-    from cageopt.sim.scene import ContactModel, escape_radius, scene_xml
-    from cageopt.sim.shake import ShakeSettings, speed_bound
+def _export(case: Any, mjcf: Path, name: str, contact: Any) -> None:
+    """Write the MJCF scene (with joints) with ``contact``, the shake's timestep and solref."""
+    from cageopt.sim.scene import scene_xml
 
     sim = case.problem
-    settings = ShakeSettings(tests=tests, seed=seed)
-    speed = speed_bound(sim.object, escape_radius(sim.hand, sim.object), settings)
-    contact = ContactModel.for_speed(sim.hand, speed)
     scene = scene_xml(sim.hand, sim.object, case.theta, case.pose, contact, name=name)
     _common.make_parents("--mjcf", mjcf).write_text(scene)
 
@@ -112,7 +110,7 @@ def _shake(args: argparse.Namespace, problem: Any, case: Any, tests: int, seed: 
             bar.close()
     written = []
     if mjcf is not None:  # after the shake: a refused start writes nothing
-        _export(case, mjcf, problem.name, tests, seed)
+        _export(case, mjcf, problem.name, report.contact)
         written.append(str(mjcf))
     if gif is not None:
         from cageopt.sim.movie import write_gif

@@ -100,10 +100,10 @@ def run(args: argparse.Namespace) -> int:
             raise ProblemError(f"--vary {field}", "given twice")
         grid[field] = values
     problem = _common.problem_from_args(args)
-    for flag, value, low in (("--samples", args.samples, 1), ("--workers", args.workers, 1),
-                             ("--seed", args.seed, 0)):
-        if value is not None and value < low:
-            raise ProblemError(flag, f"must be >= {low}, got {value}")
+    # --seed needs no check here: its argparse type (_common.seed) refuses < 0.
+    for flag, value in (("--samples", args.samples), ("--workers", args.workers)):
+        if value is not None and value < 1:
+            raise ProblemError(flag, f"must be >= 1, got {value}")
     executor: str = f"dask://{args.scheduler}" if args.scheduler else args.executor
     started = time.perf_counter()
     try:

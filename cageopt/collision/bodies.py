@@ -25,7 +25,7 @@ as much again; never optimistic).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property, lru_cache, partial
 
@@ -429,14 +429,6 @@ class SelfClearance:
     distance: float
     pair: tuple[str, str]
     tip_contact: bool
-
-
-def _checked_pairs(hand: Hand, bodies: list[Body], tips_touch: set[tuple[int, int]]) -> Iterator[
-    tuple[Body, Body]
-]:
-    for i, j in zip(*_checked_indices(tuple((b.finger, b.link) for b in bodies), hand.links - 1,
-                                      frozenset(tips_touch)), strict=True):
-        yield bodies[i], bodies[j]
 
 
 @lru_cache(maxsize=256)

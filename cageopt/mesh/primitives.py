@@ -422,9 +422,9 @@ def _contains_2d(polygon: FloatArray, point: FloatArray) -> bool:
 CLIMB_RESTARTS = 8
 
 
-def _climb(score: Callable[[FloatArray], float], x0: FloatArray) -> FloatArray:
+def _climb(score: Callable[[FloatArray], float], x0: FloatArray) -> tuple[FloatArray, float]:
     """The point Nelder–Mead reaches from ``x0`` maximising ``score``, restarted
-    from its own result until a restart gains less than 1e-9 m.
+    from its own result until a restart gains less than 1e-9 m, and its score.
 
     The score (a smallest distance along a circle) is a max–min, not smooth,
     and a single Nelder–Mead run can collapse its simplex on a ridge short of
@@ -441,7 +441,7 @@ def _climb(score: Callable[[FloatArray], float], x0: FloatArray) -> FloatArray:
         if not -result.fun > best + 1e-9:
             break
         x, best = np.asarray(result.x, float), float(-result.fun)
-    return x
+    return x, best
 
 
 def handle_ring(mesh: trimesh.Trimesh, *, samples: int = 96) -> FittedPrimitive:
@@ -483,10 +483,8 @@ def handle_ring(mesh: trimesh.Trimesh, *, samples: int = 96) -> FittedPrimitive:
             spread = float(np.linalg.norm(loop - centre0, axis=1).mean())
             scan = [(smallest(np.array([*centre0, k * spread]), u, v), k)
                     for k in np.linspace(1.0, 3.0, 9)]
-            score, k0 = max(scan)
-            x0 = np.array([*centre0, k0 * spread])
-            x = _climb(partial(smallest, u=u, v=v), x0)
-            score = smallest(x, u, v)
+            _, k0 = max(scan)
+            x, score = _climb(partial(smallest, u=u, v=v), np.array([*centre0, k0 * spread]))
             if best is None or score > best[0]:
                 best = (score, x, u, v, n)
     if best is None or best[0] <= 0.0:

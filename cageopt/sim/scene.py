@@ -188,13 +188,6 @@ def _about(axis: Any, angle: float) -> FloatArray:
     return np.concatenate([[math.cos(half)], math.sin(half) * np.asarray(axis, float)])
 
 
-def _multiply(a: FloatArray, b: FloatArray) -> FloatArray:
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
-
-
 def _text(values: FloatArray | list[float] | tuple[float, ...]) -> str:
     return " ".join(repr(float(v)) for v in values)
 
@@ -207,10 +200,14 @@ HINGE_AXIS = (0.0, -1.0, 0.0)
 def _finger(parent: ET.Element, hand: Hand, theta: FloatArray, finger: int,
             gains: ActuatorGains | None) -> None:
     """The chain of link bodies of finger ``finger`` (0-based) at θ̄."""
+    # Imported here: importing cageopt.verify costs ~0.5 s, which a plain
+    # ``import cageopt.sim.scene`` should not pay.
+    from cageopt.verify.orientation import quaternion_multiply
+
     phi = float(hand.base_angles[finger])
     position = hand.palm_vertices[finger]
     # Link 1's frame: x along u_i, z along e_z, then turned by θ_1 about −y.
-    quat = _multiply(_about([0.0, 0.0, 1.0], phi), _about(HINGE_AXIS, float(theta[0])))
+    quat = quaternion_multiply(_about([0.0, 0.0, 1.0], phi), _about(HINGE_AXIS, float(theta[0])))
     body = parent
     for j, length in enumerate(hand.link_lengths):
         if j > 0:

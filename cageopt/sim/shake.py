@@ -220,6 +220,13 @@ def speed_bound(obj: CageObject, radius: float, settings: ShakeSettings) -> floa
     return speed
 
 
+def contact_model(problem: Problem, settings: ShakeSettings) -> ContactModel:
+    """The timestep and solref of a shake of ``problem`` with ``settings``: no
+    finger is tunnelled through at :func:`speed_bound`'s speed."""
+    hand, obj = problem.hand, problem.object
+    return ContactModel.for_speed(hand, speed_bound(obj, escape_radius(hand, obj), settings))
+
+
 def duration_of(radius: float, settings: ShakeSettings) -> float:
     """Simulated time per test [s]: twice the time the push needs to carry the
     object across the escape ball from rest (sliding along a slanted finger is slower)."""
@@ -325,7 +332,7 @@ def shake(problem: Problem, theta: FloatArray, pose: Pose,
         raise ProblemError("object_pose", f"the object collides with the hand at the start "
                            f"(clearance {start_clearance:.3g} m): nothing to shake")
     radius = escape_radius(hand, obj)
-    contact = ContactModel.for_speed(hand, speed_bound(obj, radius, settings))
+    contact = contact_model(problem, settings)
     model = build_model(problem, theta, pose, contact)
     duration = duration_of(radius, settings)
     steps = math.ceil(duration / contact.timestep)

@@ -107,34 +107,22 @@ GOLDEN_STEPS = 40
 def segments_disk_distance(starts: FloatArray, ends: FloatArray, centre: FloatArray,
                            normal: FloatArray, radius: float) -> FloatArray:
     """Lower bounds [m] on the distances between (K, 3) segments and a filled disk
-    → (K,), within about 4e-9 of their length (:func:`segment_disk_bounds`)."""
-    lower, _ = segment_disk_bounds(starts, ends, np.asarray(centre)[None],
-                                   np.asarray(normal)[None], radius)
-    return lower[0]
-
-
-def segment_disk_bounds(starts: FloatArray, ends: FloatArray, centres: FloatArray,
-                        normals: FloatArray, radius: float, steps: int = GOLDEN_STEPS
-                        ) -> tuple[FloatArray, FloatArray]:
-    """Lower and upper bounds [m] on the distance between each of M disks
-    ((M, 3) centres, (M, 3) unit normals, one ``radius`` [m]) and each of K
-    segments ((K, 3) starts and ends) → two (M, K) arrays
-    (:func:`paired_segment_disk_bounds` on every pair)."""
+    → (K,), within about 4e-9 of their length (:func:`paired_segment_disk_bounds`)."""
     starts, ends = np.atleast_2d(starts), np.atleast_2d(ends)
-    centres, normals = np.atleast_2d(centres), np.atleast_2d(normals)
-    shape = (len(centres), len(starts), 3)
-    a, b, c, n = (np.broadcast_to(v, shape).reshape(-1, 3) for v in
-                  (starts[None], ends[None], centres[:, None], normals[:, None]))
-    lower, upper = paired_segment_disk_bounds(a, b, c, n, radius, steps)
-    return lower.reshape(shape[:2]), upper.reshape(shape[:2])
+    shape = starts.shape
+    lower, _ = paired_segment_disk_bounds(starts, ends, np.broadcast_to(centre, shape),
+                                          np.broadcast_to(normal, shape), radius)
+    return lower
 
 
 def paired_segment_disk_bounds(starts: FloatArray, ends: FloatArray, centres: FloatArray,
-                               normals: FloatArray, radius: float, steps: int = GOLDEN_STEPS
+                               normals: FloatArray, radius: float, steps: int = GOLDEN_STEPS,
+                               where: list[FloatArray] | None = None
                                ) -> tuple[FloatArray, FloatArray]:
     """Lower and upper bounds [m] on the distance between segment k ((P, 3)
     starts and ends) and disk k ((P, 3) centres and unit normals, ``radius``
-    [m]) → two (P,) arrays.
+    [m]) → two (P,) arrays. ``where``, if given, receives the (P,) segment
+    parameters t of the final bracket's midpoints.
 
     The distance to a convex set is a convex function, so along a segment
     ``g(t) = dist(a + t (b − a), disk)`` is convex in t ∈ [0, 1] and
@@ -169,6 +157,8 @@ def paired_segment_disk_bounds(starts: FloatArray, ends: FloatArray, centres: Fl
         gn = g(new)
         x1, x2, g1, g2 = (np.where(left, new, x2), np.where(left, x1, new),
                           np.where(left, gn, g2), np.where(left, g1, gn))
+    if where is not None:
+        where.append(0.5 * (lo + hi))
     middle = g(0.5 * (lo + hi))
     # The endpoints are candidates too (the minimiser may sit at t = 0 or 1).
     ends_best = np.minimum(g(np.zeros_like(lo)), g(np.ones_like(lo)))

@@ -13,7 +13,7 @@ picture of the paper's construction (Sec. IV.B–D), not an exact C-space.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -242,7 +242,7 @@ def scene_from_payload(payload: dict[str, Any], problem: Any,
     else:
         scene = scene_from_problem(problem, result_theta, pose)
     if path is not None:
-        scene = Scene(**{**scene.__dict__, "path": path})
+        scene = replace(scene, path=path)
     return scene
 
 
