@@ -19,6 +19,7 @@ import copy
 import json
 import statistics
 import time
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -51,20 +52,27 @@ def random_design(shape: str, rng: np.random.Generator) -> dict[str, Any]:
     return data
 
 
+def random_problems(count: int, seed: int) -> Iterator[tuple[int, str, Any]]:
+    """(index, shape, problem) of the ``count`` random designs of ``seed`` (sphere,
+    disk and ring in turn), skipping (and printing) invalid draws, e.g. a crowded palm."""
+    rng = np.random.default_rng(seed)
+    for index in range(count):
+        shape = SHAPES[index % len(SHAPES)]
+        try:
+            problem = problem_from_dict(random_design(shape, rng), name=f"design{index}")
+        except CageoptError as error:
+            print(f"{index:3d} {shape}: skipped ({error})")
+            continue
+        yield index, shape, problem
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--designs", type=int, default=90)
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args()
-    rng = np.random.default_rng(args.seed)
     rows = []
-    for index in range(args.designs):
-        shape = SHAPES[index % len(SHAPES)]
-        try:
-            problem = problem_from_dict(random_design(shape, rng), name=f"design{index}")
-        except CageoptError as error:  # an invalid random draw (e.g. crowded palm)
-            print(f"{index:3d} {shape}: skipped ({error})")
-            continue
+    for index, shape, problem in random_problems(args.designs, args.seed):
         row: dict[str, Any] = {"design": index, "shape": shape}
         for solver in ("auto", "ipopt", "sqp"):
             started = time.perf_counter()

@@ -32,10 +32,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _common import ROOT, disk_proofs_memoised, machine, write_results
-from solver_comparison import SHAPES, random_design
+from solver_comparison import SHAPES, random_problems
 
-from cageopt import load_problem, problem_from_dict
-from cageopt.errors import CageoptError
+from cageopt import load_problem
 from cageopt.synthesis import SynthesisResult, synthesize
 
 SAME_MARGIN = 1e-6  # [m]
@@ -74,14 +73,7 @@ def designs(count: int, seed: int) -> list[dict[str, Any]]:
     rows = [compare(f"paper_{shape}", shape,
                     load_problem(ROOT / "problems" / f"paper_{shape}.toml"))
             for shape in SHAPES]
-    rng = np.random.default_rng(seed)
-    for index in range(count):
-        shape = SHAPES[index % len(SHAPES)]
-        try:
-            problem = problem_from_dict(random_design(shape, rng), name=f"design{index}")
-        except CageoptError as error:  # an invalid random draw (as in solver_comparison)
-            print(f"{index:3d} {shape}: skipped ({error})")
-            continue
+    for index, shape, problem in random_problems(count, seed):
         rows.append(compare(f"design{index}", shape, problem))
     return rows
 
