@@ -213,8 +213,11 @@ def main() -> None:
     lines += ["", f"Best of 8 below best of {POOL} by > 1e-6 m: {len(beaten)} "
               f"({', '.join(beaten) or 'none'})."]
     print("\n".join(lines))
+    designs = [{"seed": r["seed"], "design": r["design"], "shape": r["shape"],
+                "best_of_8": best_margin(r["full"][:STARTS]),
+                f"best_of_{POOL}": best_margin(r["full"])} for r in rows]
     write_results("start_rules", {"table": table, "beaten_by_more_starts": beaten,
-                                  "rows": rows}, "\n".join(lines) + "\n")
+                                  "designs": designs}, "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":
