@@ -174,6 +174,11 @@ class DiskProof:
         return self.status is ProofStatus.PROVEN
 
     @property
+    def ran_out(self) -> bool:
+        """Whether the cell budget ran out before a verdict."""
+        return self.status is ProofStatus.UNRESOLVED
+
+    @property
     def reason(self) -> str:
         """One line: the outcome and, on failure, where."""
         text = _REASONS[self.status].format(cubes=self.cubes, side=self.cube,

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from cageopt._validate import FloatArray
-from cageopt.certificate import Certificate, certify
+from cageopt.certificate import Certificate, Verdict, certify
 from cageopt.errors import ProblemError
 from cageopt.formulation import Formulation, formulate
 from cageopt.nlp import CageProgram, SolveOutcome, SolverStatus, cage_program
@@ -59,6 +59,16 @@ FALLBACKS = ("uncertified", "promising")
 #: polish by the margin solves' SQP.
 STRATEGIES = ("fast", "exhaustive")
 
+#: A synthesis stops proving disk candidates (the centre flood of
+#: :mod:`cageopt.disk_proof`) once this many had a proof that ran out of
+#: cells (5–15 s each). On the 60 random disks of
+#: ``benchmarks/disk_proof_attempts.py`` one cage was proven after such a
+#: candidate, none after two; the later candidates are certified without the
+#: proof, so they cannot be reported caged (``proofs_skipped``).
+DISK_PROOF_ATTEMPTS = 3
+#: Two configurations closer than this in every joint [rad] and placement
+#: coordinate [m] are one for the disk proof: a failed proof is not repeated.
+SAME_CONFIGURATION = 1e-6
 #: A margin at or below this is no margin [m].
 MARGIN_FLOOR = 1e-9
 #: A margin within this of the object's size [m] reached the bound; two
@@ -131,6 +141,9 @@ class SynthesisResult:
         time_s: total wall time, certificates included [s].
         interrupted: True when Ctrl-C stopped the starts early (the result is
             then built from the starts that finished).
+        proofs_skipped: disk candidate points certified without the disk proof
+            (never caged): repeats of a point whose proof failed, and points
+            after ``disk_proof_attempts`` candidates whose proofs ran out of cells.
     """
 
     status: Status
@@ -145,6 +158,7 @@ class SynthesisResult:
     polish: StartRecord | None
     time_s: float
     interrupted: bool = False
+    proofs_skipped: int = 0
 
     @property
     def caged(self) -> bool:
@@ -164,6 +178,7 @@ class SynthesisResult:
             "polish": self.polish.to_json() if self.polish else None,
             "time_s": self.time_s,
             "interrupted": self.interrupted,
+            "proofs_skipped": self.proofs_skipped,
         })
         return payload
 
@@ -179,6 +194,7 @@ def synthesize(
     solver: str = "auto",
     fallback: str = "promising",
     strategy: str = "fast",
+    disk_proof_attempts: int | None = DISK_PROOF_ATTEMPTS,
 ) -> SynthesisResult:
     """The certified max-margin cage of ``problem``.
 
@@ -200,6 +216,9 @@ def synthesize(
         strategy: one of :data:`STRATEGIES` (default ``"fast"``: stop the
             starts when two agree on the best margin; ``"exhaustive"``: solve
             every start, as before).
+        disk_proof_attempts: disks: once this many candidates had a disk
+            proof that ran out of cells, the later ones are not proven (and so
+            not caged; see :data:`DISK_PROOF_ATTEMPTS`). None: no limit.
     """
     if starts < (0 if warm_start is not None else 1):
         raise ProblemError("starts", f"must be >= 1 (>= 0 with a warm start), got {starts}")
@@ -211,28 +230,31 @@ def synthesize(
     if fallback not in FALLBACKS:
         raise ProblemError("fallback",
                            f"must be one of {', '.join(FALLBACKS)}, got {fallback!r}")
+    if disk_proof_attempts is not None and disk_proof_attempts < 0:
+        raise ProblemError("disk_proof_attempts",
+                           f"must be >= 0 (or None), got {disk_proof_attempts}")
     methods = METHODS if solver == "auto" else (solver,)
     started = time.perf_counter()
     formulation = formulate(problem)
     program = cage_program(problem.object.shape, problem.hand.fingers, problem.hand.links)
     guesses = _initial_guesses(formulation, starts, seed, warm_start)
 
-    certified: dict[tuple[str, int], Certificate] = {}  # (solver, start) → its verdict
+    verdicts = _Verdicts(problem, formulation, disk_proof_attempts)
     # Starts until the best margin cannot be beaten (it is the object's size, an
     # upper bound of every condition's residual) or, "fast", two starts agree on it.
     settled = _settled_at(problem.object.size, agree=strategy == "fast")
     polishing = None if not polish else "polish" if strategy == "fast" else "margin"
     first, interrupted = _solve_starts(program, formulation, guesses, methods[0], progress,
                                        settled)
-    best, polish_record = _first_cage(problem, formulation, program, first, methods,
-                                      polishing, certified)
+    best, polish_record = _first_cage(formulation, program, first, methods,
+                                      polishing, verdicts)
     if best is None and not interrupted and len(first) < len(guesses):
         # No certified cage among them: the remaining starts after all.
         rest, interrupted = _solve_starts(program, formulation, guesses[len(first):],
                                           methods[0], progress, None, done=len(first))
         first += rest
-        best, rest_polish = _first_cage(problem, formulation, program, rest, methods,
-                                        polishing, certified)
+        best, rest_polish = _first_cage(formulation, program, rest, methods,
+                                        polishing, verdicts)
         polish_record = rest_polish or polish_record
     outcomes = list(first)
     if (best is None and len(methods) > 1 and not interrupted
@@ -241,17 +263,17 @@ def synthesize(
         # find what SQP missed, and its infeasibility report drives the diagnosis).
         second, interrupted = _solve_starts(program, formulation, guesses, methods[1], progress)
         outcomes += second
-        best, fallback_polish = _first_cage(problem, formulation, program, second,
-                                            methods[1:], polishing, certified)
+        best, fallback_polish = _first_cage(formulation, program, second,
+                                            methods[1:], polishing, verdicts)
         polish_record = fallback_polish or polish_record
     guesses = guesses[:max(len(first), 1)]  # the starts that ran (all, unless Ctrl-C)
-    clock = (started, interrupted)
+    run = (started, interrupted, verdicts.proofs_skipped)  # (no proof runs after this)
 
-    records = tuple(_record(i, o, None if (o.solver, i) not in certified
-                            else certified[o.solver, i].caged) for i, o in outcomes)
+    records = tuple(_record(i, o, None if (o.solver, i) not in verdicts.by_start
+                            else verdicts.by_start[o.solver, i].caged) for i, o in outcomes)
     if best is not None:
         certificate = best[1]
-        return _result(Status.CAGED, certificate, formulation, records, polish_record, clock,
+        return _result(Status.CAGED, certificate, formulation, records, polish_record, run,
                        blocking=None)
 
     ranked = sorted(((i, o) for i, o in outcomes if o.status.converged),
@@ -259,22 +281,22 @@ def synthesize(
     converged = [o for _, o in ranked]
     if any(o.margin > MARGIN_FLOOR for o in converged):
         index, top = ranked[0]  # tried (and refused) by _first_cage
-        return _result(Status.NOT_CERTIFIED, certified[top.solver, index], formulation,
-                       records, polish_record, clock, blocking=None)
+        return _result(Status.NOT_CERTIFIED, verdicts.by_start[top.solver, index], formulation,
+                       records, polish_record, run, blocking=None)
     if converged:  # every optimum has t ≤ 0: the conditions cannot hold
-        certificate = _certify(problem, formulation, converged[0])
+        certificate = verdicts.certify(converged[0])
         limits = [name for name in _binding(certificate, formulation) if name.startswith("theta")]
         why = (f"within the joint limits ({', '.join(limits)} binding)" if limits
                else "the object is too small for this hand")
-        return _result(Status.NO_CAGE, certificate, formulation, records, None, clock,
+        return _result(Status.NO_CAGE, certificate, formulation, records, None, run,
                        blocking=f"sufficient conditions ({certificate.binding}, best margin "
                        f"{certificate.margin:.4g} m): {why}")
     family = _blocking_family(program, formulation, guesses, methods[-1])
     if any(o.status is SolverStatus.INFEASIBLE for _, o in outcomes):
-        return _result(Status.NO_CAGE, None, formulation, records, None, clock, blocking=family)
+        return _result(Status.NO_CAGE, None, formulation, records, None, run, blocking=family)
     # No start converged: not a proof of infeasibility, but say which family,
     # once relaxed, lets the program converge.
-    return _result(Status.SOLVER_FAILED, None, formulation, records, None, clock,
+    return _result(Status.SOLVER_FAILED, None, formulation, records, None, run,
                    blocking=f"likely {family} (the program converges once it is relaxed)")
 
 
@@ -333,31 +355,30 @@ def _solve_starts(program: CageProgram, formulation: Formulation,
     return outcomes, False
 
 
-def _first_cage(problem: Problem, formulation: Formulation, program: CageProgram,
+def _first_cage(formulation: Formulation, program: CageProgram,
                 outcomes: list[tuple[int, SolveOutcome]], methods: tuple[str, ...],
-                polish: str | None, certified: dict[tuple[str, int], Certificate]
+                polish: str | None, verdicts: _Verdicts
                 ) -> tuple[tuple[SolveOutcome, Certificate] | None, StartRecord | None]:
     """Try the converged ``outcomes`` with a positive margin, best first: polish
     each (with ``methods``; ``polish`` None: not, "margin": SQP with the margin
-    solves' options), certify it (the unpolished point too, if the
-    polished one fails) and stop at the first certified cage. Records every
-    verdict in ``certified``; returns (solution, certificate) or None, and the
-    last polish."""
+    solves' options), certify it (the unpolished point too, if the polished
+    one fails, unless it repeats a failed disk proof: see
+    :meth:`_Verdicts.certify_candidate`) and stop at the first certified cage.
+    Records every verdict in ``verdicts``; returns (solution, certificate) or
+    None, and the last polish."""
     polish_record: StartRecord | None = None
     for index, outcome in sorted((o for o in outcomes if o[1].status.converged),
                                  key=lambda o: -o[1].margin):
         if outcome.margin <= MARGIN_FLOOR:
             break
-        tried = outcome
+        points = [outcome]
         if polish is not None:
             polished = _polish(program, formulation, outcome, methods, polish == "margin")
             polish_record = _record(-2, polished)
             if polished.status.converged:
-                tried = polished
-        certificate = _certify(problem, formulation, tried)
-        if not certificate.caged and tried is not outcome:
-            tried, certificate = outcome, _certify(problem, formulation, outcome)
-        certified[outcome.solver, index] = certificate
+                points.insert(0, polished)
+        tried, certificate = verdicts.certify_candidate(points)
+        verdicts.by_start[outcome.solver, index] = certificate
         if certificate.caged:
             return (tried, certificate), polish_record
     return None, polish_record
@@ -392,8 +413,58 @@ def _initial_guesses(formulation: Formulation, starts: int, seed: int,
     return guesses
 
 
-def _certify(problem: Problem, formulation: Formulation, outcome: SolveOutcome) -> Certificate:
-    return certify(problem, outcome.theta, formulation.pose(outcome.placement))
+class _Verdicts:
+    """The certificates of one synthesis: each start's (``by_start``, keyed by
+    (solver, start)), the configurations whose disk proof failed, and the disk
+    proofs it may still run out of cells on."""
+
+    def __init__(self, problem: Problem, formulation: Formulation,
+                 disk_proof_attempts: int | None) -> None:
+        self.problem, self.formulation = problem, formulation
+        self.by_start: dict[tuple[str, int], Certificate] = {}
+        self.attempts_left = disk_proof_attempts
+        self.proofs_skipped = 0
+        self._failed: list[FloatArray] = []  # (θ̄, placement) of each failed disk proof
+
+    def repeats(self, outcome: SolveOutcome) -> bool:
+        """Whether a disk proof already failed within :data:`SAME_CONFIGURATION`
+        of ``outcome``'s θ̄ [rad] and placement [m] (the proof is not run again:
+        a skipped proof can only refuse)."""
+        point = np.concatenate([outcome.theta, outcome.placement])
+        return any(float(np.max(np.abs(point - failed))) <= SAME_CONFIGURATION
+                   for failed in self._failed)
+
+    def certify_candidate(self, points: list[SolveOutcome]
+                          ) -> tuple[SolveOutcome, Certificate]:
+        """The first of a candidate's ``points`` (polished, then its own) that
+        is certified caged, else the last; with its certificate. Starts that
+        reach one optimum mostly polish to one point, so once that point's
+        disk proof failed, the later points of its candidates are not proven.
+        A candidate with a proof that ran out of cells spends one attempt."""
+        ran_out = False
+        for point in points[:1] if self.repeats(points[0]) else points:
+            certificate = self.certify(point)
+            proof = certificate.disk_proof
+            ran_out = ran_out or (proof is not None and proof.ran_out)
+            if certificate.caged:
+                break
+        if ran_out and self.attempts_left is not None:
+            self.attempts_left -= 1
+        return point, certificate
+
+    def certify(self, outcome: SolveOutcome) -> Certificate:
+        """The certificate of ``outcome``'s θ̄ and pose (the disk proof only
+        while attempts are left and not at a repeat)."""
+        prove = ((self.attempts_left is None or self.attempts_left > 0)
+                 and not self.repeats(outcome))
+        certificate = certify(self.problem, outcome.theta,
+                              self.formulation.pose(outcome.placement), prove=prove)
+        proof = certificate.disk_proof
+        if certificate.status is Verdict.UNPROVEN:
+            self.proofs_skipped += 1
+        elif proof is not None and not proof.proven:
+            self._failed.append(np.concatenate([outcome.theta, outcome.placement]))
+        return certificate
 
 
 def _record(index: int, outcome: SolveOutcome, certified: bool | None = None) -> StartRecord:
@@ -419,8 +490,9 @@ def _binding(certificate: Certificate, formulation: Formulation, tol: float = 1e
 
 def _result(status: Status, certificate: Certificate | None, formulation: Formulation,
             records: tuple[StartRecord, ...], polish: StartRecord | None,
-            clock: tuple[float, bool], blocking: str | None) -> SynthesisResult:
-    started, interrupted = clock
+            run: tuple[float, bool, int], blocking: str | None) -> SynthesisResult:
+    """The result; ``run``: (start time [s], interrupted, proofs skipped)."""
+    started, interrupted, proofs_skipped = run
     return SynthesisResult(
         status=status,
         theta=None if certificate is None else certificate.theta,
@@ -431,6 +503,7 @@ def _result(status: Status, certificate: Certificate | None, formulation: Formul
         binding=() if certificate is None else _binding(certificate, formulation),
         blocking=blocking, starts=records, polish=polish,
         time_s=time.perf_counter() - started, interrupted=interrupted,
+        proofs_skipped=proofs_skipped,
     )
 
 

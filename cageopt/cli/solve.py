@@ -10,7 +10,7 @@ from cageopt.cli import _common, exit_codes
 from cageopt.cli.check import certificate_body
 from cageopt.errors import ProblemError
 from cageopt.problem import Problem
-from cageopt.synthesis import SynthesisResult, synthesize
+from cageopt.synthesis import DISK_PROOF_ATTEMPTS, SynthesisResult, synthesize
 
 
 def add_parser(commands: Any) -> None:
@@ -28,6 +28,9 @@ def add_parser(commands: Any) -> None:
     parser.add_argument("--exhaustive", action="store_true",
                         help="solve every start (default: stop once two agree on the best "
                         "margin)")
+    parser.add_argument("--proof-attempts", metavar="N|all", default=str(DISK_PROOF_ATTEMPTS),
+                        help="disks: stop proving candidates after N disk proofs ran out of "
+                        f"cells (default {DISK_PROOF_ATTEMPTS}; 'all' proves every one)")
     _common.add_json_argument(parser)
     parser.add_argument("--out", metavar="FILE", help="also write the JSON result, with the "
                         f"problem, here ({_common.OUTPUT_RULE}); check, verify, plan and "
@@ -39,6 +42,8 @@ def run(args: argparse.Namespace) -> int:
     problem = _common.problem_from_args(args)
     if args.starts < 1:
         raise ProblemError("--starts", f"must be >= 1, got {args.starts}")
+    attempts = (None if args.proof_attempts == "all"
+                else _common.integer(args.proof_attempts, "--proof-attempts", 0))
     out = _common.output_path("--out", args.out) if args.out else None
     show = _common.progress_printer("starts") if sys.stderr.isatty() and not args.json else None
     result: Any
@@ -52,7 +57,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         result = synthesize(problem, starts=args.starts, seed=args.seed,
                             polish=not args.no_polish, progress=show, solver=args.solver,
-                            strategy="exhaustive" if args.exhaustive else "fast")
+                            strategy="exhaustive" if args.exhaustive else "fast",
+                            disk_proof_attempts=attempts)
         text = render_result(problem, result)
     payload = result.to_json()
     if out is not None:
@@ -77,4 +83,8 @@ def render_result(problem: Problem, result: SynthesisResult) -> str:
         head.append(f"  blocked by: {result.blocking}")
     if result.binding:
         head.append(f"  binding: {', '.join(result.binding)}")
+    if result.proofs_skipped:
+        head.append(f"  disk proof: {result.proofs_skipped} candidate points not proven (each "
+                    "repeats a point whose proof failed, or came after --proof-attempts "
+                    "candidates whose proofs ran out of cells)")
     return "\n".join([*head, *certificate_body(problem, result.certificate)])

@@ -368,7 +368,9 @@ def _reason(result: SynthesisResult) -> str | None:
     if result.status is Status.NO_CAGE:
         return result.blocking
     if result.status is Status.NOT_CERTIFIED and result.certificate is not None:
-        return "certificate refused: " + ", ".join(result.certificate.failures)
+        skipped = (f"; {result.proofs_skipped} candidate points not proven (repeats, or "
+                   "after the disk proof ran out of cells)" if result.proofs_skipped else "")
+        return "certificate refused: " + ", ".join(result.certificate.failures) + skipped
     words = Counter(f"{s.solver} {s.solver_status}" for s in result.starts)
     return "no start converged: " + ", ".join(f"{w} x{n}" for w, n in words.items())
 

@@ -1,0 +1,133 @@
+"""A synthesis stops proving disk candidates once enough proofs ran out of cells.
+
+The proof's cell budget is shrunk to a few cells, so that every proof of the
+paper's disk runs out; the proofs are counted by a spy on the prover itself
+(``cageopt.disk_proof.prove_disk_cage``), not by the synthesis' own counters.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from cli_checks import main_exit_2, main_output
+
+import cageopt.disk_proof as disk_proof
+from cageopt import load_problem
+from cageopt.certificate import Verdict
+from cageopt.cli import main
+from cageopt.errors import ProblemError
+from cageopt.synthesis import DISK_PROOF_ATTEMPTS, Status, synthesize
+
+PAPER_DISK = Path(__file__).resolve().parents[1] / "problems" / "paper_disk.toml"
+
+
+@pytest.fixture
+def proofs(monkeypatch):
+    """Every disk proof, in order: (status, the (θ̄ [rad], position [m]) it proved at)."""
+    seen: list[tuple[disk_proof.ProofStatus, np.ndarray]] = []
+    prove = disk_proof.prove_disk_cage
+
+    def counted(hand, theta, size, position, axis, **kwargs):
+        proof = prove(hand, theta, size, position, axis, **kwargs)
+        seen.append((proof.status, np.concatenate([theta, position])))
+        return proof
+
+    monkeypatch.setattr(disk_proof, "prove_disk_cage", counted)
+    return seen
+
+
+@pytest.fixture
+def starved(monkeypatch):
+    """Proofs of at most 40 cells: the paper disk's cage cannot be proven in them."""
+    monkeypatch.setattr(disk_proof, "DEFAULT_CELLS", 40)
+
+
+def statuses(proofs) -> list[disk_proof.ProofStatus]:
+    return [status for status, _ in proofs]
+
+
+@pytest.mark.parametrize("attempts", [1, 2])
+def test_proving_stops_after_the_candidates_whose_proofs_ran_out(proofs, starved, attempts):
+    # Without the polish each candidate is one point, so one proof.
+    result = synthesize(load_problem(PAPER_DISK), strategy="exhaustive", polish=False,
+                        disk_proof_attempts=attempts)
+    assert statuses(proofs) == [disk_proof.ProofStatus.UNRESOLVED] * attempts
+    assert result.status is Status.NOT_CERTIFIED and not result.caged
+    # 8 starts and the IPOPT fallback: far more candidates than attempts,
+    # every later one certified without the proof.
+    assert result.proofs_skipped >= 2
+    assert result.to_json()["proofs_skipped"] == result.proofs_skipped
+
+
+def test_a_failed_proof_is_not_run_again_at_the_same_point(proofs, starved):
+    result = synthesize(load_problem(PAPER_DISK), strategy="exhaustive",
+                        disk_proof_attempts=None)
+    assert result.status is Status.NOT_CERTIFIED
+    assert set(statuses(proofs)) == {disk_proof.ProofStatus.UNRESOLVED}
+    points = [point for _, point in proofs]
+    assert all(np.max(np.abs(a - b)) > 1e-6 for k, a in enumerate(points) for b in points[:k])
+    # Every converged start with a positive margin is a candidate of one or
+    # two points (polished, own): most of them repeat a point already refused.
+    candidates = sum(s.status.converged and s.margin > 0 for s in result.starts)
+    assert len(proofs) < candidates
+    assert result.proofs_skipped >= candidates - len(proofs)
+
+
+def test_without_a_limit_every_point_is_proven(proofs, starved):
+    synthesize(load_problem(PAPER_DISK), strategy="exhaustive", polish=False,
+               disk_proof_attempts=1)
+    limited = len(proofs)
+    proofs.clear()
+    result = synthesize(load_problem(PAPER_DISK), strategy="exhaustive", polish=False,
+                        disk_proof_attempts=None)
+    assert len(proofs) > limited
+    assert result.status is Status.NOT_CERTIFIED
+
+
+def test_no_attempts_proves_nothing_and_cages_nothing(proofs):
+    result = synthesize(load_problem(PAPER_DISK), disk_proof_attempts=0)
+    assert proofs == []
+    assert result.status is Status.NOT_CERTIFIED and result.proofs_skipped >= 1
+    assert result.certificate is not None
+    assert result.certificate.status is Verdict.UNPROVEN
+
+
+def test_a_proof_that_succeeds_is_not_affected(proofs):
+    result = synthesize(load_problem(PAPER_DISK))
+    assert result.status is Status.CAGED and result.proofs_skipped == 0
+    assert statuses(proofs) == [disk_proof.ProofStatus.PROVEN]
+
+
+def test_a_negative_limit_is_refused():
+    with pytest.raises(ProblemError, match="disk_proof_attempts"):
+        synthesize(load_problem(PAPER_DISK), disk_proof_attempts=-1)
+
+
+@pytest.mark.parametrize("value", ["-1", "two"])
+def test_cli_refuses_a_bad_limit_in_one_line(capsys, value):
+    line = main_exit_2(capsys, main(["solve", str(PAPER_DISK), "--proof-attempts", value]))
+    assert "--proof-attempts" in line
+
+
+def test_cli_says_how_many_candidates_were_not_proven(capsys, proofs, starved):
+    code, text, _ = main_output(capsys, "solve", str(PAPER_DISK), "--proof-attempts", "1",
+                                "--no-polish")
+    assert code == 1 and len(proofs) == 1
+    assert "NOT CERTIFIED" in text and "not proven" in text
+    proofs.clear()
+    code, payload, _ = main_output(capsys, "solve", str(PAPER_DISK), "--proof-attempts", "all",
+                                   "--no-polish", "--json")
+    assert code == 1 and payload["status"] == "not_certified" and len(proofs) > 1
+
+
+def test_a_sweep_row_says_the_proofs_ran_out(proofs, starved):
+    from cageopt.sweep import sweep
+
+    frame = sweep(load_problem(PAPER_DISK), {"object.radius": [0.08]}, executor="serial",
+                  progress=False)
+    row = frame.iloc[0]
+    assert row["status"] == "not_certified"
+    assert 1 <= len(proofs) <= 2 * DISK_PROOF_ATTEMPTS  # up to two points per candidate
+    assert "disk_proof" in row["reason"] and "not proven" in row["reason"]
