@@ -4,14 +4,14 @@
 certificate runs the centre-flood proof (:mod:`cageopt.disk_proof`), which on
 some designs runs out of its 600 k cells after 5–15 s without a verdict. A
 point whose proof failed is not proven again (starts that reach one optimum
-mostly polish to one point; ``_Verdicts.certify_candidate``). Here every disk
+mostly polish to one point; ``cageopt.candidates``). Here every disk
 design of the random comparison (``solver_comparison.py``) is synthesised
 with no limit on the proofs (``disk_proof_attempts=None``), in two
 processes, and each proof's outcome and time are recorded in order, grouped
 by candidate. Since the candidates are tried in the same order under any
 limit, the outcome under a limit of K candidates with a proof that ran out
-is read off that sequence: caged exactly when a proof succeeds before the
-K-th such candidate; the proof time spent is the sequence's up to there.
+is read off that sequence: caged exactly when a proof succeeds before or in
+the K-th such candidate; the proof time spent is the sequence's up to there.
 
 Usage: ``python benchmarks/disk_proof_attempts.py [--designs 90] [--seeds 1 2]``.
 Writes ``benchmarks/results/disk_proof_attempts.json`` and ``.md``.
@@ -39,14 +39,15 @@ def run(seed: int, index: int, designs: int) -> dict[str, Any]:
     grouped by candidate (its polished point, then its own)."""
     import cageopt.certificate as certificate
     from cageopt import synthesis
+    from cageopt.candidates import CandidateCertifier
 
     problem = next(p for i, _, p in random_problems(designs, seed) if i == index)
     candidates: list[list[dict[str, Any]]] = []
-    verdict, candidate = certificate._disk_verdict, synthesis._Verdicts.certify_candidate
+    verdict, candidate = certificate._disk_verdict, CandidateCertifier.certify_candidate
 
     def recorded(*args: Any) -> Any:
         out = verdict(*args)
-        if out[1] is not None:
+        if out[1] is not None and candidates:
             candidates[-1].append({"status": out[1].status.value, "time_s": out[1].time_s})
         return out
 
@@ -55,14 +56,14 @@ def run(seed: int, index: int, designs: int) -> dict[str, Any]:
         return candidate(self, points)
 
     certificate._disk_verdict = recorded  # type: ignore[assignment]
-    synthesis._Verdicts.certify_candidate = opened  # type: ignore[method-assign]
+    CandidateCertifier.certify_candidate = opened  # type: ignore[method-assign]
     try:
         started = time.perf_counter()
         result = synthesis.synthesize(problem, disk_proof_attempts=None)
         elapsed = time.perf_counter() - started
     finally:
         certificate._disk_verdict = verdict
-        synthesis._Verdicts.certify_candidate = candidate  # type: ignore[method-assign]
+        CandidateCertifier.certify_candidate = candidate  # type: ignore[method-assign]
     return {"seed": seed, "design": index, "status": result.status.value,
             "margin": result.margin, "time_s": elapsed,
             "proofs": [p for group in candidates for p in group],
@@ -119,7 +120,7 @@ def main() -> None:
              f"{len(rows)} disk designs of solver_comparison.py (seeds "
              f"{', '.join(map(str, args.seeds))}), {len(proving)} with a proof run, "
              f"{len(caged)} caged with every proof run. Machine: {machine()}.", "",
-             f"With every proof run: {every:.0f} s of proofs; the slowest design took "
+             f"With no limit: {every:.0f} s of proofs; the slowest design took "
              f"{slowest['time_s']:.0f} s (seed {slowest['seed']}, design {slowest['design']}, "
              f"{len(slowest['proofs'])} proofs).", "",
              "Proofs that succeeded, and how many candidates of their synthesis had a "
@@ -130,7 +131,7 @@ def main() -> None:
              "|---|---|---|"]
     lines += [f"| {t['budget']} | {len(t['cages_lost'])} | {t['proof_s']:.0f} |"
               for t in table]
-    lines.append(f"| every proof | 0 | {every:.0f} |")
+    lines.append(f"| no limit | 0 | {every:.0f} |")
     print("\n".join(lines))
     write_results("disk_proof_attempts", {"table": table, "proven_after": late, "rows": rows},
                   "\n".join(lines) + "\n")

@@ -112,7 +112,8 @@ _TRUNCATED: dict[tuple[str, int, int, int], Any] = {}
 
 
 def _truncated_program(shape: str, fingers: int, links: int, iterations: int) -> Any:
-    """The program whose SQP stops after ``iterations`` (built here, not cached)."""
+    """The program whose SQP stops after ``iterations`` (built here once, not
+    in the program cache)."""
     key = (shape, fingers, links, iterations)
     if key not in _TRUNCATED:
         options = program_module.SQP_OPTIONS

@@ -35,7 +35,8 @@ from typing import Any
 import numpy as np
 
 from cageopt._validate import FloatArray
-from cageopt.certificate import Certificate, Verdict, certify
+from cageopt.candidates import DISK_PROOF_ATTEMPTS, CandidateCertifier
+from cageopt.certificate import Certificate
 from cageopt.errors import ProblemError
 from cageopt.formulation import Formulation, formulate
 from cageopt.nlp import CageProgram, SolveOutcome, SolverStatus, cage_program
@@ -59,16 +60,6 @@ FALLBACKS = ("uncertified", "promising")
 #: polish by the margin solves' SQP.
 STRATEGIES = ("fast", "exhaustive")
 
-#: A synthesis stops proving disk candidates (the centre flood of
-#: :mod:`cageopt.disk_proof`) once this many had a proof that ran out of
-#: cells (5–15 s each). On the 60 random disks of
-#: ``benchmarks/disk_proof_attempts.py`` one cage was proven after such a
-#: candidate, none after two; the later candidates are certified without the
-#: proof, so they cannot be reported caged (``proofs_skipped``).
-DISK_PROOF_ATTEMPTS = 3
-#: Two configurations closer than this in every joint [rad] and placement
-#: coordinate [m] are one for the disk proof: a failed proof is not repeated.
-SAME_CONFIGURATION = 1e-6
 #: A margin at or below this is no margin [m].
 MARGIN_FLOOR = 1e-9
 #: A margin within this of the object's size [m] reached the bound; two
@@ -141,9 +132,10 @@ class SynthesisResult:
         time_s: total wall time, certificates included [s].
         interrupted: True when Ctrl-C stopped the starts early (the result is
             then built from the starts that finished).
-        proofs_skipped: disk candidate points certified without the disk proof
-            (never caged): repeats of a point whose proof failed, and points
-            after ``disk_proof_attempts`` candidates whose proofs ran out of cells.
+        proofs_skipped: disk candidate points that passed every other check but
+            were certified without the disk proof (so never caged): repeats of
+            a point whose proof failed, and points after ``disk_proof_attempts``
+            candidates whose proof ran out of cells.
     """
 
     status: Status
@@ -218,7 +210,8 @@ def synthesize(
             every start, as before).
         disk_proof_attempts: disks: once this many candidates had a disk
             proof that ran out of cells, the later ones are not proven (and so
-            not caged; see :data:`DISK_PROOF_ATTEMPTS`). None: no limit.
+            not caged; see :data:`cageopt.candidates.DISK_PROOF_ATTEMPTS`).
+            None: no limit (a point whose proof failed is still not proven again).
     """
     if starts < (0 if warm_start is not None else 1):
         raise ProblemError("starts", f"must be >= 1 (>= 0 with a warm start), got {starts}")
@@ -239,7 +232,7 @@ def synthesize(
     program = cage_program(problem.object.shape, problem.hand.fingers, problem.hand.links)
     guesses = _initial_guesses(formulation, starts, seed, warm_start)
 
-    verdicts = _Verdicts(problem, formulation, disk_proof_attempts)
+    verdicts = CandidateCertifier(problem, formulation, disk_proof_attempts)
     # Starts until the best margin cannot be beaten (it is the object's size, an
     # upper bound of every condition's residual) or, "fast", two starts agree on it.
     settled = _settled_at(problem.object.size, agree=strategy == "fast")
@@ -267,7 +260,7 @@ def synthesize(
                                             methods[1:], polishing, verdicts)
         polish_record = fallback_polish or polish_record
     guesses = guesses[:max(len(first), 1)]  # the starts that ran (all, unless Ctrl-C)
-    run = (started, interrupted, verdicts.proofs_skipped)  # (no proof runs after this)
+    run = (started, interrupted, verdicts.proofs_skipped)  # (no proof is skipped after this)
 
     records = tuple(_record(i, o, None if (o.solver, i) not in verdicts.by_start
                             else verdicts.by_start[o.solver, i].caged) for i, o in outcomes)
@@ -284,7 +277,7 @@ def synthesize(
         return _result(Status.NOT_CERTIFIED, verdicts.by_start[top.solver, index], formulation,
                        records, polish_record, run, blocking=None)
     if converged:  # every optimum has t ≤ 0: the conditions cannot hold
-        certificate = verdicts.certify(converged[0])
+        certificate = verdicts.certify(converged[0], prove=False)  # (NO_CAGE either way)
         limits = [name for name in _binding(certificate, formulation) if name.startswith("theta")]
         why = (f"within the joint limits ({', '.join(limits)} binding)" if limits
                else "the object is too small for this hand")
@@ -357,13 +350,14 @@ def _solve_starts(program: CageProgram, formulation: Formulation,
 
 def _first_cage(formulation: Formulation, program: CageProgram,
                 outcomes: list[tuple[int, SolveOutcome]], methods: tuple[str, ...],
-                polish: str | None, verdicts: _Verdicts
+                polish: str | None, verdicts: CandidateCertifier
                 ) -> tuple[tuple[SolveOutcome, Certificate] | None, StartRecord | None]:
     """Try the converged ``outcomes`` with a positive margin, best first: polish
     each (with ``methods``; ``polish`` None: not, "margin": SQP with the margin
     solves' options), certify it (the unpolished point too, if the polished
     one fails, unless it repeats a failed disk proof: see
-    :meth:`_Verdicts.certify_candidate`) and stop at the first certified cage.
+    :meth:`~cageopt.candidates.CandidateCertifier.certify_candidate`) and
+    stop at the first certified cage.
     Records every verdict in ``verdicts``; returns (solution, certificate) or
     None, and the last polish."""
     polish_record: StartRecord | None = None
@@ -411,60 +405,6 @@ def _initial_guesses(formulation: Formulation, starts: int, seed: int,
         place = np.clip(formulation.placement_of(pose), *formulation.placement_bounds)
         guesses.insert(0, (-1, np.clip(np.asarray(theta, float), lower, upper), place))
     return guesses
-
-
-class _Verdicts:
-    """The certificates of one synthesis: each start's (``by_start``, keyed by
-    (solver, start)), the configurations whose disk proof failed, and the disk
-    proofs it may still run out of cells on."""
-
-    def __init__(self, problem: Problem, formulation: Formulation,
-                 disk_proof_attempts: int | None) -> None:
-        self.problem, self.formulation = problem, formulation
-        self.by_start: dict[tuple[str, int], Certificate] = {}
-        self.attempts_left = disk_proof_attempts
-        self.proofs_skipped = 0
-        self._failed: list[FloatArray] = []  # (θ̄, placement) of each failed disk proof
-
-    def repeats(self, outcome: SolveOutcome) -> bool:
-        """Whether a disk proof already failed within :data:`SAME_CONFIGURATION`
-        of ``outcome``'s θ̄ [rad] and placement [m] (the proof is not run again:
-        a skipped proof can only refuse)."""
-        point = np.concatenate([outcome.theta, outcome.placement])
-        return any(float(np.max(np.abs(point - failed))) <= SAME_CONFIGURATION
-                   for failed in self._failed)
-
-    def certify_candidate(self, points: list[SolveOutcome]
-                          ) -> tuple[SolveOutcome, Certificate]:
-        """The first of a candidate's ``points`` (polished, then its own) that
-        is certified caged, else the last; with its certificate. Starts that
-        reach one optimum mostly polish to one point, so once that point's
-        disk proof failed, the later points of its candidates are not proven.
-        A candidate with a proof that ran out of cells spends one attempt."""
-        ran_out = False
-        for point in points[:1] if self.repeats(points[0]) else points:
-            certificate = self.certify(point)
-            proof = certificate.disk_proof
-            ran_out = ran_out or (proof is not None and proof.ran_out)
-            if certificate.caged:
-                break
-        if ran_out and self.attempts_left is not None:
-            self.attempts_left -= 1
-        return point, certificate
-
-    def certify(self, outcome: SolveOutcome) -> Certificate:
-        """The certificate of ``outcome``'s θ̄ and pose (the disk proof only
-        while attempts are left and not at a repeat)."""
-        prove = ((self.attempts_left is None or self.attempts_left > 0)
-                 and not self.repeats(outcome))
-        certificate = certify(self.problem, outcome.theta,
-                              self.formulation.pose(outcome.placement), prove=prove)
-        proof = certificate.disk_proof
-        if certificate.status is Verdict.UNPROVEN:
-            self.proofs_skipped += 1
-        elif proof is not None and not proof.proven:
-            self._failed.append(np.concatenate([outcome.theta, outcome.placement]))
-        return certificate
 
 
 def _record(index: int, outcome: SolveOutcome, certified: bool | None = None) -> StartRecord:

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import cageopt.synthesis as synthesis_module
+import cageopt.candidates as candidates_module
 from cageopt import ProblemError, certify, load_problem, problem_from_dict
 from cageopt.certificate import Verdict
 from cageopt.formulation import formulate
@@ -132,11 +132,11 @@ def test_sqp_answers_on_eq15_stay_certifiable_and_refusals_fall_back(monkeypatch
     assert by_sqp.margin == pytest.approx(by_ipopt.margin, abs=1e-6)
     assert certify(problem, by_sqp.theta, by_sqp.object_pose).conditions["eq15"] >= 0.0
 
-    real = synthesis_module.certify
+    real = candidates_module.certify
     refused: list[bool] = []
 
-    def refuse_sqp_candidates(problem, theta, pose=None):
-        certificate = real(problem, theta, pose)
+    def refuse_sqp_candidates(problem, theta, pose=None, **options):
+        certificate = real(problem, theta, pose, **options)
         if not any(s.solver == "ipopt" for s in calls):  # still in the SQP pass
             refused.append(True)
             return replace(certificate, status=Verdict.NOT_CAGED,
@@ -151,7 +151,7 @@ def test_sqp_answers_on_eq15_stay_certifiable_and_refusals_fall_back(monkeypatch
         calls.append(outcome)
         return outcome
 
-    monkeypatch.setattr(synthesis_module, "certify", refuse_sqp_candidates)
+    monkeypatch.setattr(candidates_module, "certify", refuse_sqp_candidates)
     monkeypatch.setattr(CageProgram, "solve", recording_solve)
     auto = synthesize(problem)
     assert refused and {s.solver for s in auto.starts} == {"sqp", "ipopt"}

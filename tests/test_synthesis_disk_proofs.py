@@ -1,4 +1,4 @@
-"""A synthesis stops proving disk candidates once enough proofs ran out of cells.
+"""A synthesis does not prove a disk point again, nor candidates after enough ran out of cells.
 
 The proof's cell budget is shrunk to a few cells, so that every proof of the
 paper's disk runs out; the proofs are counted by a spy on the prover itself
@@ -48,12 +48,11 @@ def statuses(proofs) -> list[disk_proof.ProofStatus]:
     return [status for status, _ in proofs]
 
 
-@pytest.mark.parametrize("attempts", [1, 2])
-def test_proving_stops_after_the_candidates_whose_proofs_ran_out(proofs, starved, attempts):
+def test_proving_stops_after_the_candidate_whose_proof_ran_out(proofs, starved):
     # Without the polish each candidate is one point, so one proof.
     result = synthesize(load_problem(PAPER_DISK), strategy="exhaustive", polish=False,
-                        disk_proof_attempts=attempts)
-    assert statuses(proofs) == [disk_proof.ProofStatus.UNRESOLVED] * attempts
+                        disk_proof_attempts=1)
+    assert statuses(proofs) == [disk_proof.ProofStatus.UNRESOLVED]
     assert result.status is Status.NOT_CERTIFIED and not result.caged
     # 8 starts and the IPOPT fallback: far more candidates than attempts,
     # every later one certified without the proof.
@@ -61,21 +60,45 @@ def test_proving_stops_after_the_candidates_whose_proofs_ran_out(proofs, starved
     assert result.to_json()["proofs_skipped"] == result.proofs_skipped
 
 
-def test_a_failed_proof_is_not_run_again_at_the_same_point(proofs, starved):
+def test_the_limit_counts_candidates_not_proofs(proofs, starved):
+    # With the polish the first candidate is two points (polished, then its
+    # own), both proven before its one attempt is spent.
+    synthesize(load_problem(PAPER_DISK), strategy="exhaustive", disk_proof_attempts=1)
+    assert statuses(proofs) == [disk_proof.ProofStatus.UNRESOLVED] * 2
+
+
+def test_a_failed_proof_is_not_run_again_at_the_same_point(proofs, starved, monkeypatch):
+    import cageopt.candidates as candidates
+
+    calls = []
+    real = candidates.certify
+    monkeypatch.setattr(candidates, "certify",
+                        lambda *args, **kwargs: calls.append(1) or real(*args, **kwargs))
     result = synthesize(load_problem(PAPER_DISK), strategy="exhaustive",
                         disk_proof_attempts=None)
     assert result.status is Status.NOT_CERTIFIED
     assert set(statuses(proofs)) == {disk_proof.ProofStatus.UNRESOLVED}
     points = [point for _, point in proofs]
     assert all(np.max(np.abs(a - b)) > 1e-6 for k, a in enumerate(points) for b in points[:k])
-    # Every converged start with a positive margin is a candidate of one or
-    # two points (polished, own): most of them repeat a point already refused.
-    candidates = sum(s.status.converged and s.margin > 0 for s in result.starts)
-    assert len(proofs) < candidates
-    assert result.proofs_skipped >= candidates - len(proofs)
+    # Every start that was certified is a candidate of one or two points
+    # (polished, own); most polish to a point already refused.
+    candidates_tried = sum(s.certified is not None for s in result.starts)
+    assert len(proofs) < candidates_tried
+    # A candidate's own point is certified only after its polished point ran a
+    # proof (not after a repeat): at most one own point per proof.
+    assert candidates_tried <= len(calls) <= candidates_tried + len(proofs)
 
 
-def test_without_a_limit_every_point_is_proven(proofs, starved):
+@pytest.mark.parametrize("shape", ["sphere", "ring"])
+def test_spheres_and_rings_are_not_affected(shape):
+    problem = load_problem(PAPER_DISK.with_name(f"paper_{shape}.toml"))
+    default, none_proven = synthesize(problem), synthesize(problem, disk_proof_attempts=0)
+    assert none_proven.status is default.status is Status.CAGED
+    np.testing.assert_array_equal(none_proven.theta, default.theta)
+    assert none_proven.margin == default.margin and none_proven.proofs_skipped == 0
+
+
+def test_without_a_limit_more_points_are_proven(proofs, starved):
     synthesize(load_problem(PAPER_DISK), strategy="exhaustive", polish=False,
                disk_proof_attempts=1)
     limited = len(proofs)
@@ -86,12 +109,17 @@ def test_without_a_limit_every_point_is_proven(proofs, starved):
     assert result.status is Status.NOT_CERTIFIED
 
 
-def test_no_attempts_proves_nothing_and_cages_nothing(proofs):
+def test_no_attempts_proves_nothing_and_cages_nothing(proofs, capsys):
+    from cageopt.sweep.run import _reason
+
     result = synthesize(load_problem(PAPER_DISK), disk_proof_attempts=0)
     assert proofs == []
     assert result.status is Status.NOT_CERTIFIED and result.proofs_skipped >= 1
     assert result.certificate is not None
     assert result.certificate.status is Verdict.UNPROVEN
+    assert _reason(result).startswith("certificate refused: disk proof not run")
+    code, text, _ = main_output(capsys, "solve", str(PAPER_DISK), "--proof-attempts", "0")
+    assert code == 1 and "the disk proof was not run" in text and len(proofs) == 0
 
 
 def test_a_proof_that_succeeds_is_not_affected(proofs):
@@ -131,3 +159,9 @@ def test_a_sweep_row_says_the_proofs_ran_out(proofs, starved):
     assert row["status"] == "not_certified"
     assert 1 <= len(proofs) <= 2 * DISK_PROOF_ATTEMPTS  # up to two points per candidate
     assert "disk_proof" in row["reason"] and "not proven" in row["reason"]
+
+
+def test_cli_refuses_the_limit_for_a_mesh(capsys, tmp_path):
+    mesh = Path(__file__).resolve().parents[1] / "problems" / "mug.toml"
+    line = main_exit_2(capsys, main(["solve", str(mesh), "--proof-attempts", "1"]))
+    assert "--proof-attempts" in line and "mesh" in line

@@ -74,5 +74,8 @@ def certificate_body(problem: Problem, certificate: Certificate | None) -> list[
         return []
     lines = render_certificate(problem, certificate).splitlines()[1:]
     if not certificate.caged:
-        lines.insert(0, f"  certificate fails  {', '.join(certificate.failures)}")
+        lines.insert(0, f"  certificate fails  {', '.join(certificate.failures)}"
+                     if certificate.failures else
+                     "  certificate: every requirement checked holds; the disk proof was "
+                     "not run")
     return lines

@@ -6,11 +6,12 @@ import argparse
 import sys
 from typing import Any
 
+from cageopt.candidates import DISK_PROOF_ATTEMPTS
 from cageopt.cli import _common, exit_codes
 from cageopt.cli.check import certificate_body
 from cageopt.errors import ProblemError
 from cageopt.problem import Problem
-from cageopt.synthesis import DISK_PROOF_ATTEMPTS, SynthesisResult, synthesize
+from cageopt.synthesis import SynthesisResult, synthesize
 
 
 def add_parser(commands: Any) -> None:
@@ -28,9 +29,10 @@ def add_parser(commands: Any) -> None:
     parser.add_argument("--exhaustive", action="store_true",
                         help="solve every start (default: stop once two agree on the best "
                         "margin)")
-    parser.add_argument("--proof-attempts", metavar="N|all", default=str(DISK_PROOF_ATTEMPTS),
-                        help="disks: stop proving candidates after N disk proofs ran out of "
-                        f"cells (default {DISK_PROOF_ATTEMPTS}; 'all' proves every one)")
+    parser.add_argument("--proof-attempts", metavar="N|all",
+                        help="disks: stop proving candidates after N candidates whose disk "
+                        f"proof ran out of cells (default {DISK_PROOF_ATTEMPTS}; 'all': no "
+                        "limit)")
     _common.add_json_argument(parser)
     parser.add_argument("--out", metavar="FILE", help="also write the JSON result, with the "
                         f"problem, here ({_common.OUTPUT_RULE}); check, verify, plan and "
@@ -42,12 +44,15 @@ def run(args: argparse.Namespace) -> int:
     problem = _common.problem_from_args(args)
     if args.starts < 1:
         raise ProblemError("--starts", f"must be >= 1, got {args.starts}")
-    attempts = (None if args.proof_attempts == "all"
+    attempts = (DISK_PROOF_ATTEMPTS if args.proof_attempts is None
+                else None if args.proof_attempts == "all"
                 else _common.integer(args.proof_attempts, "--proof-attempts", 0))
     out = _common.output_path("--out", args.out) if args.out else None
     show = _common.progress_printer("starts") if sys.stderr.isatty() and not args.json else None
     result: Any
     if problem.object.shape == "mesh":  # through a primitive it contains (cageopt.mesh.composite)
+        if args.proof_attempts is not None:
+            raise ProblemError("--proof-attempts", "applies to disk problems, not to meshes")
         from cageopt.mesh.composite import render_composite, synthesize_composite
 
         result = synthesize_composite(problem, starts=args.starts, seed=args.seed,
@@ -86,5 +91,5 @@ def render_result(problem: Problem, result: SynthesisResult) -> str:
     if result.proofs_skipped:
         head.append(f"  disk proof: {result.proofs_skipped} candidate points not proven (each "
                     "repeats a point whose proof failed, or came after --proof-attempts "
-                    "candidates whose proofs ran out of cells)")
+                    "candidates whose proof ran out of cells)")
     return "\n".join([*head, *certificate_body(problem, result.certificate)])

@@ -370,7 +370,8 @@ def _reason(result: SynthesisResult) -> str | None:
     if result.status is Status.NOT_CERTIFIED and result.certificate is not None:
         skipped = (f"; {result.proofs_skipped} candidate points not proven (repeats, or "
                    "after the disk proof ran out of cells)" if result.proofs_skipped else "")
-        return "certificate refused: " + ", ".join(result.certificate.failures) + skipped
+        refused = ", ".join(result.certificate.failures) or "disk proof not run"
+        return "certificate refused: " + refused + skipped
     words = Counter(f"{s.solver} {s.solver_status}" for s in result.starts)
     return "no start converged: " + ", ".join(f"{w} x{n}" for w, n in words.items())
 

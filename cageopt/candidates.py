@@ -1,0 +1,97 @@
+"""The certificates of one synthesis' candidates, and when a disk proof is run.
+
+:func:`cageopt.synthesis.synthesize` certifies its candidates best first, each
+at its polished point and, when that is refused, at its own point. For a disk
+every certificate whose other requirements hold runs the centre-flood proof
+(:mod:`cageopt.disk_proof`), 5–15 s when its cells run out without a verdict.
+:class:`CandidateCertifier` decides where that proof runs:
+
+* starts that reach one optimum mostly polish to one point, so a point within
+  :data:`SAME_CONFIGURATION` of one whose proof failed is not proven again,
+  and neither is that candidate's own point;
+* after :data:`DISK_PROOF_ATTEMPTS` candidates with a proof that ran out of
+  cells, no later point is proven.
+
+A point not proven is certified with ``prove=False`` (``unproven``, never
+caged), so these rules can only refuse cages, never accept one. Spheres and
+rings have no disk proof: for them nothing here changes a certificate.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cageopt._validate import FloatArray
+from cageopt.certificate import Certificate, Verdict, certify
+from cageopt.formulation import Formulation
+from cageopt.nlp import SolveOutcome
+from cageopt.problem import Problem
+
+#: A synthesis stops proving disk candidates once this many had a proof that
+#: ran out of cells. On the 60 random disks of
+#: ``benchmarks/disk_proof_attempts.py`` one cage was proven after such a
+#: candidate, none after two.
+DISK_PROOF_ATTEMPTS = 3
+
+#: Two configurations closer than this in every joint [rad] and placement
+#: coordinate [m] are one for the disk proof: a failed proof is not repeated.
+SAME_CONFIGURATION = 1e-6
+
+
+def _point(outcome: SolveOutcome) -> FloatArray:
+    """(L + P,) θ̄ [rad] and placement [m] of a solve."""
+    return np.concatenate([outcome.theta, outcome.placement])
+
+
+class CandidateCertifier:
+    """The certificates of one synthesis: each start's (``by_start``, keyed by
+    (solver, start)), the points whose disk proof failed, and how many more
+    candidates' proofs may run out of cells (``attempts_left``, None: no limit).
+    ``proofs_skipped`` counts the points certified without the proof."""
+
+    def __init__(self, problem: Problem, formulation: Formulation,
+                 disk_proof_attempts: int | None) -> None:
+        self.problem, self.formulation = problem, formulation
+        self.by_start: dict[tuple[str, int], Certificate] = {}
+        self.attempts_left = disk_proof_attempts
+        self.proofs_skipped = 0
+        self._failed: list[FloatArray] = []
+
+    def repeats(self, outcome: SolveOutcome) -> bool:
+        """Whether a disk proof already failed within :data:`SAME_CONFIGURATION`
+        of ``outcome``'s θ̄ and placement."""
+        point = _point(outcome)
+        return any(float(np.max(np.abs(point - failed))) <= SAME_CONFIGURATION
+                   for failed in self._failed)
+
+    def certify_candidate(self, points: list[SolveOutcome]
+                          ) -> tuple[SolveOutcome, Certificate]:
+        """The first of a candidate's ``points`` (polished, then its own) that
+        is certified caged, else the last tried; with its certificate. When
+        the first point repeats a failed proof, or is not proven, the others
+        are not tried (they could not be caged). A candidate with a proof that
+        ran out of cells spends one attempt."""
+        ran_out = False
+        for point in points[:1] if self.repeats(points[0]) else points:
+            certificate = self.certify(point)
+            proof = certificate.disk_proof
+            ran_out = ran_out or (proof is not None and proof.ran_out)
+            if certificate.caged or certificate.status is Verdict.UNPROVEN:
+                break
+        if ran_out and self.attempts_left is not None:
+            self.attempts_left -= 1
+        return point, certificate
+
+    def certify(self, outcome: SolveOutcome, prove: bool = True) -> Certificate:
+        """The certificate of ``outcome``'s θ̄ and pose; the disk proof only
+        when ``prove``, attempts are left and the point is not a repeat."""
+        prove = (prove and (self.attempts_left is None or self.attempts_left > 0)
+                 and not self.repeats(outcome))
+        certificate = certify(self.problem, outcome.theta,
+                              self.formulation.pose(outcome.placement), prove=prove)
+        proof = certificate.disk_proof
+        if certificate.status is Verdict.UNPROVEN:
+            self.proofs_skipped += 1
+        elif proof is not None and not proof.proven:
+            self._failed.append(_point(outcome))
+        return certificate
