@@ -260,7 +260,8 @@ def synthesize(
                                             methods[1:], polishing, verdicts)
         polish_record = fallback_polish or polish_record
     guesses = guesses[:max(len(first), 1)]  # the starts that ran (all, unless Ctrl-C)
-    run = (started, interrupted, verdicts.proofs_skipped)  # (no proof is skipped after this)
+    # (the no-cage diagnosis below certifies a point of margin ≤ 0 without the proof: not counted)
+    run = (started, interrupted, verdicts.proofs_skipped)
 
     records = tuple(_record(i, o, None if (o.solver, i) not in verdicts.by_start
                             else verdicts.by_start[o.solver, i].caged) for i, o in outcomes)
