@@ -11,6 +11,7 @@ import contextlib
 import json
 import os
 import platform
+import subprocess
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,18 @@ PAPER_THETA: dict[str, list[float]] = {
     "disk": [0.991, 1.240, 1.276],
     "ring": [0.914, 1.069, 0.669],
 }
+
+
+def cpu_model() -> str:
+    """The CPU's model name from ``lscpu`` (else what ``platform`` knows)."""
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return platform.processor() or platform.machine()
+    for line in out.splitlines():
+        if line.startswith("Model name:"):
+            return line.split(":", 1)[1].strip()
+    return platform.machine()
 
 
 def machine(cpu: str | None = None) -> str:

@@ -15,14 +15,13 @@ Writes ``benchmarks/results/shake_table.{json,md}`` (with the 1-min load).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
 from typing import Any
 
 import numpy as np
-from _common import PAPER_THETA, RESULTS, ROOT
+from _common import PAPER_THETA, ROOT, write_results
 
 from cageopt import load_problem
 from cageopt.certificate import certify
@@ -36,8 +35,9 @@ SCALES = [round(1.0 - 0.05 * k, 2) for k in range(15)]  # 1.0 … 0.3
 
 def _step(problem: Problem, theta: np.ndarray, pose: Pose | None, seed: int, with_verify: bool
           ) -> tuple[dict[str, Any], Pose]:
-    kept = pose is not None and certify(problem, theta, pose).clearance > 0.0
-    cert = certify(problem, theta, pose if kept else None)
+    given = certify(problem, theta, pose) if pose is not None else None
+    kept = given is not None and given.clearance > 0.0
+    cert = given if given is not None and kept else certify(problem, theta, None)
     row: dict[str, Any] = {"pose": "kept" if kept else "placed", "check": cert.caged,
                            "margin": cert.margin, "clearance": cert.clearance,
                            "object_pose": cert.object_pose.to_json()}
@@ -157,11 +157,9 @@ def main() -> None:
             "load_1min": load, "seed": args.seed, "tests": ShakeSettings().tests,
             "wall_s": time.perf_counter() - started, "load_1min_end": os.getloadavg()[0]}
     summary = _summary(rows)
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "shake_table.json").write_text(json.dumps(
-        {"meta": meta, "summary": summary, "rows": rows}, indent=1) + "\n")
-    (RESULTS / "shake_table.md").write_text(_markdown(rows, summary, meta))
-    print(_markdown(rows, summary, meta))
+    table = _markdown(rows, summary, meta)
+    write_results("shake_table", {"meta": meta, "summary": summary, "rows": rows}, table)
+    print(table)
 
 
 if __name__ == "__main__":

@@ -34,15 +34,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import statistics
-import subprocess
 import time
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from _common import ROOT, disk_proofs_memoised, machine, write_results
+from _common import ROOT, cpu_model, disk_proofs_memoised, machine, write_results
 
 from cageopt import certify, load_problem
 from cageopt.formulation import formulate
@@ -61,17 +59,6 @@ PREVIOUS = {"synthesis_solves": {"sphere": 10.7, "disk": 10.8, "ring": 8.0},
 STRATEGIES = ("fast", "exhaustive")
 #: Rounds of the sweep measures (the best of each is kept).
 ROUNDS = 3
-
-
-def cpu() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-    except (OSError, subprocess.CalledProcessError):
-        return platform.processor() or platform.machine()
-    for line in out.splitlines():
-        if line.startswith("Model name:"):
-            return line.split(":", 1)[1].strip()
-    return platform.machine()
 
 
 def median_ms(times: list[float]) -> float:
@@ -270,7 +257,7 @@ def main() -> None:
     args = parser.parse_args()
     rows = synthesis_rows(args.repeats)
     sweeps = sweep_row(args.designs)
-    host = machine(cpu())
+    host = machine(cpu_model())
     text = "\n".join(report(args.repeats, host, rows, sweeps))
     write_results("speed", {"machine": host, "synthesis": rows, "sweep": sweeps,
                             "before": BEFORE, "previous": PREVIOUS}, text + "\n")

@@ -160,13 +160,14 @@ STOPS = {"agree-2": {}, "agree-3": {"count": 3}, "agree-2, >= 4 starts": {"at_le
 
 def judge(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Misses and cost of every (order, stop) pair worth printing."""
+    orders = rules()
     pairs = [("in order", stop) for stop in STOPS] + [
-        (order, "agree-2") for order in rules() if order != "in order"]
+        (order, "agree-2") for order in orders if order != "in order"]
     table = []
     for order, stop in pairs:
         misses, costs, paper = [], [], {}
         for row in rows:
-            outcomes, before = rules()[order](row)
+            outcomes, before = orders[order](row)
             solved = outcomes[:agree(outcomes, row["size"], **STOPS[stop])]
             exhaustive, got = best_margin(row["full"][:STARTS]), best_margin(solved)
             if exhaustive is None or exhaustive <= MARGIN_FLOOR:

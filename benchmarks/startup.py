@@ -41,7 +41,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from _common import ROOT, write_results
+from _common import ROOT, cpu_model, write_results
 
 PROBLEM = ROOT / "problems" / "paper_sphere.toml"
 
@@ -50,16 +50,6 @@ CLI = "import sys; from cageopt.cli import main; sys.exit(main())"
 
 #: Targets of issue 15 (ratios to the bare import).
 TARGETS = {"solve, warm cache": 1.8, "check, pose given": 1.5, "check, pose free": 1.5}
-
-
-def cpu_model() -> str:
-    try:
-        for line in subprocess.run(["lscpu"], capture_output=True, text=True).stdout.splitlines():
-            if line.startswith("Model name:"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def timed(argv: list[str], env: dict[str, str]) -> float:

@@ -44,23 +44,21 @@ def _point(outcome: SolveOutcome) -> FloatArray:
 
 
 class CandidateCertifier:
-    """The certificates of one synthesis: each start's (``by_start``, keyed by
-    (solver, start)), the points whose disk proof failed, and how many more
-    candidates' proofs may run out of cells (``attempts_left``, None: no limit).
-    ``proofs_skipped`` counts the points certified without the proof."""
+    """The certificates of one synthesis' candidates: the points whose disk
+    proof failed, and how many more candidates' proofs may run out of cells
+    (``attempts_left``, None: no limit). ``proofs_skipped`` counts the points
+    certified without the proof."""
 
     def __init__(self, problem: Problem, formulation: Formulation,
                  disk_proof_attempts: int | None) -> None:
         self.problem, self.formulation = problem, formulation
-        self.by_start: dict[tuple[str, int], Certificate] = {}
         self.attempts_left = disk_proof_attempts
         self.proofs_skipped = 0
         self._failed: list[FloatArray] = []
 
-    def repeats(self, outcome: SolveOutcome) -> bool:
+    def repeats(self, point: FloatArray) -> bool:
         """Whether a disk proof already failed within :data:`SAME_CONFIGURATION`
-        of ``outcome``'s θ̄ and placement."""
-        point = _point(outcome)
+        of ``point`` (:func:`_point`)."""
         return any(float(np.max(np.abs(point - failed))) <= SAME_CONFIGURATION
                    for failed in self._failed)
 
@@ -72,7 +70,8 @@ class CandidateCertifier:
         are not tried (they could not be caged). A candidate with a proof that
         ran out of cells spends one attempt."""
         ran_out = False
-        for point in points[:1] if self.repeats(points[0]) else points:
+        repeat = bool(self._failed) and self.repeats(_point(points[0]))
+        for point in points[:1] if repeat else points:
             certificate = self.certify(point)
             proof = certificate.disk_proof
             ran_out = ran_out or (proof is not None and proof.ran_out)
@@ -82,16 +81,18 @@ class CandidateCertifier:
             self.attempts_left -= 1
         return point, certificate
 
-    def certify(self, outcome: SolveOutcome, prove: bool = True) -> Certificate:
+    def certify(self, outcome: SolveOutcome) -> Certificate:
         """The certificate of ``outcome``'s θ̄ and pose; the disk proof only
-        when ``prove``, attempts are left and the point is not a repeat."""
-        prove = (prove and (self.attempts_left is None or self.attempts_left > 0)
-                 and not self.repeats(outcome))
+        while attempts are left and the point is not a repeat. (Spheres and
+        rings never fill the failed points: they pay no distance test.)"""
+        point = _point(outcome) if self._failed else None
+        prove = ((self.attempts_left is None or self.attempts_left > 0)
+                 and (point is None or not self.repeats(point)))
         certificate = certify(self.problem, outcome.theta,
                               self.formulation.pose(outcome.placement), prove=prove)
         proof = certificate.disk_proof
         if certificate.status is Verdict.UNPROVEN:
             self.proofs_skipped += 1
         elif proof is not None and not proof.proven:
-            self._failed.append(_point(outcome))
+            self._failed.append(_point(outcome) if point is None else point)
         return certificate

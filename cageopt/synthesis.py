@@ -36,7 +36,7 @@ import numpy as np
 
 from cageopt._validate import FloatArray
 from cageopt.candidates import DISK_PROOF_ATTEMPTS, CandidateCertifier
-from cageopt.certificate import Certificate
+from cageopt.certificate import Certificate, certify
 from cageopt.errors import ProblemError
 from cageopt.formulation import Formulation, formulate
 from cageopt.nlp import CageProgram, SolveOutcome, SolverStatus, cage_program
@@ -232,6 +232,7 @@ def synthesize(
     program = cage_program(problem.object.shape, problem.hand.fingers, problem.hand.links)
     guesses = _initial_guesses(formulation, starts, seed, warm_start)
 
+    certified: dict[tuple[str, int], Certificate] = {}  # (solver, start) → its verdict
     verdicts = CandidateCertifier(problem, formulation, disk_proof_attempts)
     # Starts until the best margin cannot be beaten (it is the object's size, an
     # upper bound of every condition's residual) or, "fast", two starts agree on it.
@@ -240,14 +241,14 @@ def synthesize(
     first, interrupted = _solve_starts(program, formulation, guesses, methods[0], progress,
                                        settled)
     best, polish_record = _first_cage(formulation, program, first, methods,
-                                      polishing, verdicts)
+                                      polishing, verdicts, certified)
     if best is None and not interrupted and len(first) < len(guesses):
         # No certified cage among them: the remaining starts after all.
         rest, interrupted = _solve_starts(program, formulation, guesses[len(first):],
                                           methods[0], progress, None, done=len(first))
         first += rest
         best, rest_polish = _first_cage(formulation, program, rest, methods,
-                                        polishing, verdicts)
+                                        polishing, verdicts, certified)
         polish_record = rest_polish or polish_record
     outcomes = list(first)
     if (best is None and len(methods) > 1 and not interrupted
@@ -257,14 +258,13 @@ def synthesize(
         second, interrupted = _solve_starts(program, formulation, guesses, methods[1], progress)
         outcomes += second
         best, fallback_polish = _first_cage(formulation, program, second,
-                                            methods[1:], polishing, verdicts)
+                                            methods[1:], polishing, verdicts, certified)
         polish_record = fallback_polish or polish_record
     guesses = guesses[:max(len(first), 1)]  # the starts that ran (all, unless Ctrl-C)
-    # (the no-cage diagnosis below certifies a point of margin ≤ 0 without the proof: not counted)
     run = (started, interrupted, verdicts.proofs_skipped)
 
-    records = tuple(_record(i, o, None if (o.solver, i) not in verdicts.by_start
-                            else verdicts.by_start[o.solver, i].caged) for i, o in outcomes)
+    records = tuple(_record(i, o, None if (o.solver, i) not in certified
+                            else certified[o.solver, i].caged) for i, o in outcomes)
     if best is not None:
         certificate = best[1]
         return _result(Status.CAGED, certificate, formulation, records, polish_record, run,
@@ -275,10 +275,11 @@ def synthesize(
     converged = [o for _, o in ranked]
     if any(o.margin > MARGIN_FLOOR for o in converged):
         index, top = ranked[0]  # tried (and refused) by _first_cage
-        return _result(Status.NOT_CERTIFIED, verdicts.by_start[top.solver, index], formulation,
+        return _result(Status.NOT_CERTIFIED, certified[top.solver, index], formulation,
                        records, polish_record, run, blocking=None)
     if converged:  # every optimum has t ≤ 0: the conditions cannot hold
-        certificate = verdicts.certify(converged[0], prove=False)  # (NO_CAGE either way)
+        certificate = certify(problem, converged[0].theta,  # (margin ≤ 0: no proof)
+                              formulation.pose(converged[0].placement), prove=False)
         limits = [name for name in _binding(certificate, formulation) if name.startswith("theta")]
         why = (f"within the joint limits ({', '.join(limits)} binding)" if limits
                else "the object is too small for this hand")
@@ -351,7 +352,8 @@ def _solve_starts(program: CageProgram, formulation: Formulation,
 
 def _first_cage(formulation: Formulation, program: CageProgram,
                 outcomes: list[tuple[int, SolveOutcome]], methods: tuple[str, ...],
-                polish: str | None, verdicts: CandidateCertifier
+                polish: str | None, verdicts: CandidateCertifier,
+                certified: dict[tuple[str, int], Certificate]
                 ) -> tuple[tuple[SolveOutcome, Certificate] | None, StartRecord | None]:
     """Try the converged ``outcomes`` with a positive margin, best first: polish
     each (with ``methods``; ``polish`` None: not, "margin": SQP with the margin
@@ -359,7 +361,7 @@ def _first_cage(formulation: Formulation, program: CageProgram,
     one fails, unless it repeats a failed disk proof: see
     :meth:`~cageopt.candidates.CandidateCertifier.certify_candidate`) and
     stop at the first certified cage.
-    Records every verdict in ``verdicts``; returns (solution, certificate) or
+    Records every verdict in ``certified``; returns (solution, certificate) or
     None, and the last polish."""
     polish_record: StartRecord | None = None
     for index, outcome in sorted((o for o in outcomes if o[1].status.converged),
@@ -373,7 +375,7 @@ def _first_cage(formulation: Formulation, program: CageProgram,
             if polished.status.converged:
                 points.insert(0, polished)
         tried, certificate = verdicts.certify_candidate(points)
-        verdicts.by_start[outcome.solver, index] = certificate
+        certified[outcome.solver, index] = certificate
         if certificate.caged:
             return (tried, certificate), polish_record
     return None, polish_record

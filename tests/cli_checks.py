@@ -3,11 +3,12 @@ nothing on stdout, one line on stderr, no traceback."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import subprocess
 from typing import Any
 
-from cageopt.cli import main
+from cageopt.cli import build_parser, main
 
 
 def one_line_exit_2(code: int | None, out: str, err: str) -> str:
@@ -30,6 +31,13 @@ def main_exit_2(capsys: Any, code: int) -> str:
     (``capsys``: pytest's fixture, holding what the call printed)."""
     out, err = capsys.readouterr()
     return one_line_exit_2(code, out, err)
+
+
+def subcommands() -> dict[str, argparse.ArgumentParser]:
+    """Each command's own parser, by name."""
+    parser = build_parser()
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return dict(action.choices)
 
 
 def main_output(capsys: Any, *argv: str) -> tuple[int, Any, str]:

@@ -27,10 +27,11 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from cli_checks import subcommands
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from cageopt.cli import COMMANDS, build_parser, main
+from cageopt.cli import COMMANDS, main
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = ROOT / "problems"
@@ -172,7 +173,7 @@ def argument_lists(draw: Any, files: dict[str, str]) -> list[str]:
     command = draw(st.sampled_from([*COMMANDS, "nonsense"]))
     if command == "nonsense":
         return [draw(words), *draw(st.lists(words, max_size=3))]
-    parser = _subparsers()[command]
+    parser = subcommands()[command]
     if command == "plot":
         source = draw(st.sampled_from([files["base"], files["missing"], files["sphere"],
                                        files["folder"]]))
@@ -192,12 +193,6 @@ def argument_lists(draw: Any, files: dict[str, str]) -> list[str]:
     if command == "sweep" and "--vary" not in argv and draw(st.booleans()):
         argv += ["--vary", "object.radius=0.1"]
     return argv
-
-
-def _subparsers() -> dict[str, argparse.ArgumentParser]:
-    parser = build_parser()
-    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    return dict(action.choices)
 
 
 angles = st.floats(-0.5, 2.0).map(lambda v: f"{v:.3f}")

@@ -7,7 +7,6 @@ Every test here failed on main before the change (checked on 7d04b01).
 
 from __future__ import annotations
 
-import argparse
 import json
 import shutil
 import subprocess
@@ -16,7 +15,7 @@ from importlib.metadata import version
 from pathlib import Path
 
 import pytest
-from cli_checks import main_exit_2, run_exit_2
+from cli_checks import main_exit_2, main_output, run_exit_2, subcommands
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -43,16 +42,10 @@ def cageopt(*args: str) -> subprocess.CompletedProcess[str]:
 
 
 def run_json(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, dict]:
-    code = main(list(args))
-    out, err = capsys.readouterr()
+    code, payload, err = main_output(capsys, *args)
     assert "Traceback" not in err, err
-    return code, json.loads(out)
-
-
-def subcommands() -> dict[str, argparse.ArgumentParser]:
-    parser = build_parser()
-    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    return dict(action.choices)
+    assert isinstance(payload, dict), payload
+    return code, payload
 
 
 # --- 1. negative numbers after an option ------------------------------------------------------

@@ -18,8 +18,7 @@ from typing import Any
 from cageopt.cli import exit_codes
 from cageopt.errors import CageoptError, ProblemError, one_line
 
-EXIT_OK, EXIT_NO_CAGE, EXIT_BAD_INPUT = exit_codes.EXIT_OK, exit_codes.EXIT_NO, \
-    exit_codes.EXIT_BAD_INPUT
+EXIT_BAD_INPUT = exit_codes.EXIT_BAD_INPUT
 
 #: Subcommand modules of ``cageopt.cli``, in the order ``--help`` lists them.
 COMMANDS = ("check", "solve", "plan", "verify", "sweep", "plot", "render", "simulate")

@@ -12,6 +12,7 @@ hand).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from typing import Any
 
@@ -42,7 +43,7 @@ def add_parser(commands: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from cageopt.viz.render import export_glb, image_formats, render_png
-    from cageopt.viz.scene import Scene, scene_from_problem
+    from cageopt.viz.scene import scene_from_problem
 
     # Every check before any work: a bad flag must not cost a certificate or a render.
     out = _common.output_path("--out", args.out, image_formats())
@@ -54,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     config = _config.configuration_from_args(args, need_theta=False)
     scene = scene_from_problem(config.problem, config.theta, config.pose)
     if config.path is not None:
-        scene = Scene(**{**scene.__dict__, "path": config.path})
+        scene = dataclasses.replace(scene, path=config.path)
     written = []
     for flag, path, write in (
             ("--out", out, lambda p: render_png(scene, p, cobstacles=args.cobstacles,

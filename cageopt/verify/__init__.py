@@ -45,6 +45,7 @@ from cageopt.verify.cspace import (
     UnknownReason,
     prove,
 )
+from cageopt.verify.cspace import default_resolution as cells_resolution
 from cageopt.verify.geometry import HandShape
 from cageopt.verify.linking import ring_linking_number
 from cageopt.verify.report import EXIT_CODES, EscapeReport, Method, Verdict
@@ -81,10 +82,8 @@ def default_resolution(problem: Problem) -> float:
     finest cube edge of the prover for disk and torus (an eighth of the finger
     radius), the largest point motion between collision checks of the SE(3)
     planner for other rings (half the finger radius)."""
-    if isinstance(problem.object, Sphere):
-        return problem.object.radius / 40.0
-    if isinstance(problem.object, Disk | Torus):
-        return 0.125 * problem.hand.finger_radius
+    if isinstance(problem.object, Sphere | Disk | Torus):
+        return cells_resolution(problem)
     return se3_resolution(problem)
 
 

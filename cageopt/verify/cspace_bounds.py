@@ -131,9 +131,8 @@ def _rows(a: FloatArray, b: FloatArray) -> FloatArray:
 
 def _disk_distance(px: FloatArray, py: FloatArray, pz: FloatArray, c: FloatArray,
                    n: FloatArray, radius: float) -> FloatArray:
-    """Distances [m] of points given by coordinates (P,) each to disks (c, n (P, 3));
-    :func:`point_disk_distance` without its (P, 3) temporaries (1.8× faster
-    on the prover's end-point pass)."""
+    """Distances [m] of points given by coordinates (P,) each to disks (c, n (P, 3)),
+    without (P, 3) temporaries (1.8× faster on the prover's end-point pass)."""
     rx, ry, rz = px - c[:, 0], py - c[:, 1], pz - c[:, 2]
     h = rx * n[:, 0] + ry * n[:, 1] + rz * n[:, 2]
     # radial² = |rel|² − h²: its rounding (~1e-18 m²) matters only far inside the rim.

@@ -70,19 +70,6 @@ def point_polygon_distance(points: FloatArray, vertices: FloatArray) -> FloatArr
     return np.where(inside, np.abs(height), edges)
 
 
-def point_disk_distance(points: FloatArray, centre: FloatArray, normal: FloatArray,
-                        radius: float) -> FloatArray:
-    """Distance [m] from (M, 3) points to a filled disk (centre (3,), unit normal
-    (3,), ``radius`` [m]) → (M,). Broadcasts: (..., 3) points against (..., 3)
-    centres and normals (one disk per row) give the (...) distances."""
-    rel = points - centre
-    height = (rel[..., 0] * normal[..., 0] + rel[..., 1] * normal[..., 1]
-              + rel[..., 2] * normal[..., 2])
-    radial = np.linalg.norm(rel - height[..., None] * normal, axis=-1)
-    outside = np.maximum(radial - radius, 0.0)
-    return np.sqrt(height * height + outside * outside)
-
-
 def circle_samples(centre: FloatArray, axis_x: FloatArray, axis_y: FloatArray, radius: float,
                    count: int) -> tuple[FloatArray, float]:
     """(count, 3) equally spaced points on a circle and the covering bound [m]:

@@ -1,6 +1,6 @@
-"""The true escape size of a cage, bracketed with a sound test (the voxel test
-for a sphere's radius; the configuration-space prover for the sphere's or the
-disk's radius and the ring's tube diameter).
+"""The true escape size of a cage, bracketed with a sound test (the
+configuration-space prover, for the sphere's or the disk's radius and the
+ring's tube diameter).
 
 With the hand and the object's centre fixed, the free space only shrinks as
 the size grows (a smaller sphere, a concentric smaller disk, a thinner tube
@@ -18,12 +18,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
-
-from cageopt._validate import FloatArray
-from cageopt.verify.geometry import HandShape
 from cageopt.verify.report import Verdict
-from cageopt.verify.sphere_voxels import clearances, voxel_verdict
 
 
 @dataclass(frozen=True)
@@ -79,30 +74,3 @@ def bracket(test: Callable[[float], Verdict], size: float, verdict: Verdict, top
         interrupted = True
     lo, hi, _ = bounds()
     return Bracket(lo, hi, tuple(tests), interrupted)
-
-
-def escape_radius(shape: HandShape, centre: FloatArray, radius: float, verdict: Verdict, *,
-                  resolution: float, budget: int, tolerance: float | None = None,
-                  max_tests: int = 14, progress: Callable[[str], None] | None = None
-                  ) -> Bracket:
-    """Bracket the escape radius of a sphere centred at ``centre`` (3,) [m] with the
-    voxel test (:func:`voxel_verdict`).
-
-    Args:
-        shape: the hand at the configuration.
-        radius: the sphere's radius [m], whose ``verdict`` is already known.
-        resolution, budget: of each voxel test (see :func:`voxel_verdict`).
-        tolerance: stop when the gaps left are below this [m] (default: the
-            resolution).
-        max_tests: the most voxel tests to run.
-    """
-    tolerance = resolution if tolerance is None else tolerance
-    # Beyond this radius the sphere at the centre touches the hand: no larger radius counts.
-    top = radius + float(clearances(shape, radius, np.asarray(centre, float)[None])[0])
-
-    def test(trial: float) -> Verdict:
-        return voxel_verdict(shape, trial, centre, resolution=resolution, budget=budget,
-                             want_path=False).verdict
-
-    return bracket(test, radius, verdict, top, tolerance=tolerance, max_tests=max_tests,
-                   progress=progress)
