@@ -49,8 +49,9 @@ import cageopt.nlp.program as program_module
 from cageopt import load_problem
 from cageopt.conditions import Profile, paper_conditions
 from cageopt.formulation import formulate
+from cageopt.geometry import SAFETY as MARGIN_FLOOR
 from cageopt.nlp import cage_program
-from cageopt.synthesis import AGREE, MARGIN_FLOOR, _initial_guesses
+from cageopt.synthesis import AGREE, _initial_guesses
 
 POOL = 32  # starts solved per design
 STARTS = 8  # the starts of synthesize

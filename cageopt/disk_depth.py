@@ -5,25 +5,24 @@ argument for each bound).
 Vectorised over M disks (centres (M, 3), unit normals (M, 3), one radius [m]);
 the hand's bodies are link segments of radius ``finger_radius`` and the regular
 palm polygon in z = 0 (N >= 3). Distances come from
-:mod:`cageopt.verify.geometry`.
+:mod:`cageopt.geometry.distances`.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from cageopt._validate import FloatArray
+from cageopt.geometry.distances import paired_segment_disk_bounds, point_segment_distance
+from cageopt.geometry.palm import PalmPolygon
+from cageopt.geometry.search import golden_section
+from cageopt.geometry.tolerances import PARALLEL, SAFETY
 from cageopt.hand import Hand
-from cageopt.verify.geometry import paired_segment_disk_bounds, point_segment_distance
 
 BoolArray = NDArray[np.bool_]
-
-#: Margin carried by every comparison [m].
-SLACK = 1e-9
 #: Golden-section steps for the disk–segment bounds (bracket 0.618^16 ≈ 5e-4 of a link).
 _STEPS = 16
 #: Golden-section steps along the chord for the palm's depth bound.
@@ -46,13 +45,9 @@ class DiskBodies:
 
     @classmethod
     def of(cls, hand: Hand, joints: FloatArray) -> DiskBodies:
-        palm = np.asarray(hand.palm_vertices, dtype=float)
-        angles = hand.base_angles + math.pi / hand.fingers
-        normals = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], axis=1)
+        palm = PalmPolygon(np.asarray(hand.palm_vertices, dtype=float))
         return cls(joints[:, :-1].reshape(-1, 3), joints[:, 1:].reshape(-1, 3),
-                   float(hand.finger_radius), normals,
-                   float(hand.palm_radius * math.cos(math.pi / hand.fingers)),
-                   palm, np.roll(palm, -1, axis=0))
+                   float(hand.finger_radius), -palm.inward, palm.apothem, palm.starts, palm.ends)
 
 
 def pair_bounds(starts: FloatArray, ends: FloatArray, centres: FloatArray, normals: FloatArray,
@@ -100,7 +95,7 @@ def palm_depth(bodies: DiskBodies, centres: FloatArray, normals: FloatArray,
     (module docstring); 0 where the disk does not cut the palm."""
     horizontal = normals[:, :2]
     tilt = np.linalg.norm(horizontal, axis=1)  # |n × e_z|
-    ok = tilt > 1e-9
+    ok = tilt > PARALLEL
     h2 = np.where(ok, tilt * tilt, 1.0)
     # The chord's foot: the point of plane(D) ∩ {z = 0} nearest the centre.
     foot = centres.copy()
@@ -119,18 +114,9 @@ def palm_depth(bodies: DiskBodies, centres: FloatArray, normals: FloatArray,
 
     # Golden-section search of the concave margin on [−r, r]: any chord point
     # gives a valid bound, the search only makes it tight.
-    ratio = 0.5 * (math.sqrt(5.0) - 1.0)
-    lo, hi = np.full(len(centres), -radius), np.full(len(centres), radius)
-    x1, x2 = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
-    g1, g2 = margin(x1), margin(x2)
-    for _ in range(_CHORD_STEPS):
-        left = g1 >= g2  # the maximiser lies in [lo, x2]
-        hi, lo = np.where(left, x2, hi), np.where(left, lo, x1)
-        new = np.where(left, hi - ratio * (hi - lo), lo + ratio * (hi - lo))
-        gn = margin(new)
-        x1, x2, g1, g2 = (np.where(left, new, x2), np.where(left, x1, new),
-                          np.where(left, gn, g2), np.where(left, g1, gn))
-    best = np.maximum(np.maximum(g1, g2), 0.0)
+    found = golden_section(margin, np.full(len(centres), -radius),
+                           np.full(len(centres), radius), _CHORD_STEPS, maximum=True)
+    best = np.maximum(np.maximum(found.f1, found.f2), 0.0)
     return np.where(ok, best * tilt, 0.0)
 
 
@@ -160,4 +146,4 @@ def provably_free(centres: FloatArray, normals: FloatArray, radius: float, gap: 
     one side of it."""
     tilt = np.linalg.norm(normals[:, :2], axis=1)
     low, high = centres[:, 2] - radius * tilt, centres[:, 2] + radius * tilt
-    return (gap > SLACK) & ((low > SLACK) | (high < -SLACK))
+    return (gap > SAFETY) & ((low > SAFETY) | (high < -SAFETY))

@@ -91,9 +91,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cageopt._validate import FloatArray, frozen_array
-from cageopt.disk_depth import SLACK, BoolArray, DiskBodies, penetration, provably_free
+from cageopt.disk_depth import BoolArray, DiskBodies, penetration, provably_free
+from cageopt.geometry.grids import NEIGHBOURS, OCTANTS, PalmWall
+from cageopt.geometry.hand_shape import HandShape
+from cageopt.geometry.orientations import octahedron_faces, split_triangles, triangle_caps
+from cageopt.geometry.palm import PalmPolygon
+from cageopt.geometry.rotations import perpendicular_basis
+from cageopt.geometry.tolerances import DEGENERATE, SAFETY
 from cageopt.hand import Hand
-from cageopt.verify.geometry import HandShape
 
 IntArray = NDArray[np.int64]
 
@@ -203,47 +208,20 @@ class DiskProof:
         }
 
 
-def _upper_hemisphere() -> FloatArray:
-    """(4, 3, 3) the four upper faces of the octahedron: every axis line has a
-    unit representative in one of them."""
-    e = np.eye(3)
-    quadrants = [(e[0], e[1]), (e[1], -e[0]), (-e[0], -e[1]), (-e[1], e[0])]
-    return np.array([[u, v, e[2]] for u, v in quadrants])
-
-
-
-
 # --- cells and the flood --------------------------------------------------------------------
 
-def _split_axes(triangles: FloatArray) -> FloatArray:
-    """(4M, 3, 3) children of (M, 3, 3) geodesic axis triangles, by their
-    normalised edge midpoints (the geodesic midpoints)."""
-    a, b, c = triangles[:, 0], triangles[:, 1], triangles[:, 2]
-    ab, bc, ca = (v / np.linalg.norm(v, axis=1, keepdims=True)
-                  for v in (a + b, b + c, c + a))
-    children = np.stack([np.stack(t, axis=1) for t in
-                         ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))], axis=1)
-    return children.reshape(-1, 3, 3)
-
-
-#: (8, 3) the corners of the unit cube about its centre: children offsets.
-_OCTANTS = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
-#: (26, 3) integer offsets of a cube's neighbours sharing a face, edge or corner.
-_NEIGHBOURS = np.array([[i, j, k] for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
-                        if (i, j, k) != (0, 0, 0)], dtype=np.int64)
-
-
 #: (9, 3) probe points of a cube, in units of a quarter side: centre and octant centres.
-_PROBE_POINTS = np.vstack([np.zeros((1, 3)), _OCTANTS])
+_PROBE_POINTS = np.vstack([np.zeros((1, 3)), OCTANTS])
+#: The centre flood's root axis cells: the octahedron's upper faces, with each
+#: triangle's vertices listed from the equator (the order decides which
+#: sub-cells are tried first, hence the cells a proof spends).
+_ROOTS = np.roll(octahedron_faces(), -1, axis=1)
 
 
 def _probe_axes(start_axis: FloatArray) -> FloatArray:
     """(13, 3) axes tried first in every cube: the start's, and tilted from it
     by 15° and 30° at six azimuths each."""
-    helper = np.array([1.0, 0.0, 0.0]) if abs(start_axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    u = np.cross(start_axis, helper)
-    u /= np.linalg.norm(u)
-    v = np.cross(start_axis, u)
+    u, v = perpendicular_basis(start_axis)
     axes = [start_axis]
     for tilt in (math.radians(15.0), math.radians(30.0)):
         for azimuth in np.arange(6) * math.pi / 3.0:
@@ -255,9 +233,8 @@ def _probe_axes(start_axis: FloatArray) -> FloatArray:
 def _axis_geometry(axes: FloatArray, radius: float) -> tuple[FloatArray, FloatArray]:
     """Centre axes (M, 3) of (M, 3, 3) axis triangles and the largest motion of
     a disk point when its axis turns within them, 2 r sin(α/2) (M,) [m]."""
-    normals = axes.sum(axis=1)
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    cosines = np.clip(np.einsum("mk,mjk->mj", normals, axes).min(axis=1), -1.0, 1.0)
+    normals, cosines = triangle_caps(axes)
+    cosines = np.clip(cosines, -1.0, 1.0)
     return normals, radius * np.sqrt(np.maximum(2.0 - 2.0 * cosines, 0.0))
 
 
@@ -278,7 +255,7 @@ def _classify(bodies: DiskBodies, centres: FloatArray, side: float, radius: floa
     _, gap = penetration(bodies, where, normals, radius)
     free = provably_free(where, normals, radius, gap).reshape(count, -1)
     passable |= free.any(axis=1)
-    hemisphere = _upper_hemisphere()
+    hemisphere = _ROOTS
     spent = np.zeros(count, dtype=np.int64)
     ids = np.repeat(np.arange(count), len(hemisphere))
     pending = [(ids, centres[ids], np.full(len(ids), 0.5 * side * _SQRT3),
@@ -305,7 +282,7 @@ def _classify(bodies: DiskBodies, centres: FloatArray, side: float, radius: floa
         delta = rho + turn
         depth, gap = penetration(bodies, where, normals, radius)
         free = provably_free(where, normals, radius, gap)
-        open_ = (depth <= delta + SLACK) & ~free
+        open_ = (depth <= delta + SAFETY) & ~free
         passable[ids[free]] = True
         stuck = open_ & (delta <= finest)
         passable[ids[stuck]] = True
@@ -315,13 +292,13 @@ def _classify(bodies: DiskBodies, centres: FloatArray, side: float, radius: floa
         by_cube = rho[split] >= turn[split]
         cube, axis = split[by_cube], split[~by_cube]
         if cube.size:
-            offsets = (rho[cube] / (2.0 * _SQRT3))[:, None, None] * _OCTANTS[None]
+            offsets = (rho[cube] / (2.0 * _SQRT3))[:, None, None] * OCTANTS[None]
             children = (where[cube][:, None] + offsets).reshape(-1, 3)
             pending.append((np.repeat(ids[cube], 8), children, np.repeat(0.5 * rho[cube], 8),
                             np.repeat(axes[cube], 8, axis=0)))
         if axis.size:
             pending.append((np.repeat(ids[axis], 4), np.repeat(where[axis], 4, axis=0),
-                            np.repeat(rho[axis], 4), _split_axes(axes[axis])))
+                            np.repeat(rho[axis], 4), split_triangles(axes[axis])))
     return ~passable
 
 
@@ -332,7 +309,7 @@ def _symmetry(fingers: int, centre: FloatArray) -> Any:
     y → −y (every hand), x → −x (N even), x ↔ y (N divisible by 4). The hand's
     bodies are invariant under them, so a cube is blocked exactly when its
     images are."""
-    tol = 1e-12
+    tol = DEGENERATE
     flip_y = abs(centre[1]) <= tol
     flip_x = fingers % 2 == 0 and abs(centre[0]) <= tol
     swap = fingers % 4 == 0 and flip_x and flip_y
@@ -352,33 +329,21 @@ def _symmetry(fingers: int, centre: FloatArray) -> Any:
 
 def _palm_wall(hand: Hand, origin: FloatArray, side: float, span: int) -> Any:
     """``steps(frontier)``: (F, 26) whether the flood may step from each cube of
-    ``frontier`` (F, 3) to each of its 26 neighbours (:data:`_NEIGHBOURS`) —
-    False for a step across the palm's plane z = 0 (a face plane of the grid
-    whose cube (i, j, k) is centred at ``origin + side (i, j, k) − span``) whose
-    common face, edge or corner lies strictly inside the palm polygon (by more
-    than 10⁻⁹ m). A palm segment (N = 2) has no inside: every step is allowed."""
-    level = (0.0 - float(origin[2])) / side + span  # index of the plane, a half-integer
+    ``frontier`` (F, 3) to each of its 26 neighbours
+    (:data:`~cageopt.geometry.grids.NEIGHBOURS`): False across the palm wall
+    (:class:`~cageopt.geometry.grids.PalmWall`) of the grid whose cube (i, j, k)
+    is centred at ``origin + side ((i, j, k) − span)``. A palm segment (N = 2)
+    has no inside: every step is allowed."""
     if hand.fingers < 3:
-        return lambda frontier: np.ones((len(frontier), len(_NEIGHBOURS)), dtype=bool)
-    palm = np.asarray(hand.palm_vertices, dtype=float)[:, :2]
-    edges = np.roll(palm, -1, axis=0) - palm
-    inward = np.stack([-edges[:, 1], edges[:, 0]], axis=1)  # the palm is counter-clockwise
-    inward /= np.linalg.norm(inward, axis=1, keepdims=True)
-    offsets = np.einsum("ij,ij->i", inward, palm)
-    corners = np.array([(a, b) for a in (-0.5, 0.5) for b in (-0.5, 0.5)])
+        return lambda frontier: np.ones((len(frontier), len(NEIGHBOURS)), dtype=bool)
+    corners = np.arange(2 * span + 2) - 0.5  # corner c lies between cubes c − 1 and c
+    xs, ys = (origin[k] + side * (corners - span) for k in (0, 1))
+    level = (0.0 - float(origin[2])) / side + span  # the plane's index, a half-integer
+    wall = PalmWall(PalmPolygon(np.asarray(hand.palm_vertices, dtype=float)), xs, ys,
+                    round(level + 0.5))
 
     def steps(frontier: IntArray) -> BoolArray:
-        here = frontier[:, None, :].astype(float)
-        there = here + _NEIGHBOURS[None]
-        crosses = (here[..., 2] - level) * (there[..., 2] - level) < 0.0
-        # The common set projected on z = 0: the overlap of the two squares.
-        low = np.maximum(here[..., :2], there[..., :2]) - 0.5
-        high = np.minimum(here[..., :2], there[..., :2]) + 0.5
-        shared = low[..., None, :] + (high - low)[..., None, :] * (corners + 0.5)
-        points = origin[:2] + side * (shared - span)  # (F, 26, 4, 2) [m]
-        depth = points @ inward.T - offsets  # > 0 inside every edge
-        inside = np.all(depth > 1e-9, axis=(-1, -2))
-        return ~(crosses & inside)
+        return ~wall.barred(frontier[:, None, :], frontier[:, None, :] + NEIGHBOURS[None])
 
     return steps
 
@@ -388,14 +353,14 @@ def _slide_out(shape: HandShape, centre: FloatArray, axis: FloatArray, radius: f
     """A direction (3,) along which the disk provably slides out of ``ball``
     (the hand's, grown by ``radius``) keeping its axis, or None.
 
-    Along each of the 26 directions of :data:`_NEIGHBOURS`, step by the current
-    clearance bound c_k (:meth:`HandShape.disk_clearance`): consecutive poses
+    Along each of the 26 grid directions (:data:`~cageopt.geometry.grids.NEIGHBOURS`),
+    step by the current clearance bound c_k (:meth:`HandShape.disk_clearance`): consecutive poses
     are then closer than c_k + c_{k+1} whenever c_{k+1} > 0, so the straight
     motion between them is collision-free (every disk point moves by the step).
     A direction is given up when the clearance falls below
     :data:`_SLIDE_FLOOR` or after :data:`_SLIDE_STEPS` steps."""
     ball_centre, ball_radius = ball
-    for step in _NEIGHBOURS:
+    for step in NEIGHBOURS:
         direction = step / np.linalg.norm(step)
         position = centre.copy()
         clear = shape.disk_clearance(position, axis, radius, 0.05 * _SLIDE_FLOOR)
@@ -481,7 +446,7 @@ def prove_disk_cage(hand: Hand, theta: Any, radius: float, centre: Any, axis: An
         out = outside(frontier)
         if out.any():
             return verdict(ProofStatus.REACHES_OUTSIDE, centres_of(frontier[np.argmax(out)]))
-        around = (frontier[:, None, :] + _NEIGHBOURS[None]).reshape(-1, 3)
+        around = (frontier[:, None, :] + NEIGHBOURS[None]).reshape(-1, 3)
         around = np.unique(around[steps(frontier).ravel()], axis=0)
         around = around[state[around[:, 0], around[:, 1], around[:, 2]] == 0]
         if not len(around):

@@ -17,11 +17,10 @@ import numpy as np
 from cageopt._validate import FloatArray
 from cageopt.collision import RING_SEGMENTS
 from cageopt.errors import UnsupportedProblemError
+from cageopt.geometry.tolerances import SAFETY
 from cageopt.nlp.outcome import STRICT, ProgramParameters
 from cageopt.objects import Disk, Pose, Torus
 from cageopt.problem import Problem
-
-_ON_PLANE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -82,7 +81,7 @@ def formulate(problem: Problem) -> Formulation:
             raise UnsupportedProblemError(
                 "object.shape: the optimiser handles tori (circular cores) among the rings")
         axis = rotation[:, 2]
-        if abs(axis[1]) > _ON_PLANE:
+        if abs(axis[1]) > SAFETY:
             raise UnsupportedProblemError(
                 "object.quaternion: the optimiser needs the ring's axis in the hand's x-z plane")
         direction = np.array([axis[2], -axis[0]])  # e = e_y × axis, in (x, z)
@@ -99,7 +98,7 @@ def formulate(problem: Problem) -> Formulation:
         box = reach + obj.core_radius + obj.size
         guess = obj.core_radius * direction + np.array([0.0, lift])
         if fixed is not None:
-            if abs(fixed[1]) > _ON_PLANE:
+            if abs(fixed[1]) > SAFETY:
                 raise UnsupportedProblemError(
                     "object.position: the optimiser needs the ring's centre in the hand plane "
                     "y = 0")
@@ -108,14 +107,14 @@ def formulate(problem: Problem) -> Formulation:
         else:
             bounds = (np.array([-box, -box]), np.array([box, box]))
     else:
-        if isinstance(obj, Disk) and abs(abs(rotation[2, 2]) - 1.0) > _ON_PLANE:
+        if isinstance(obj, Disk) and abs(abs(rotation[2, 2]) - 1.0) > SAFETY:
             raise UnsupportedProblemError(
                 "object.quaternion: the optimiser needs the disk parallel to the palm")
         parameters = ProgramParameters(
             hand.link_lengths, hand.palm_radius, hand.finger_radius, obj.size, clearance)
         guess = np.array([lift])
         if fixed is not None:
-            if math.hypot(fixed[0], fixed[1]) > _ON_PLANE:
+            if math.hypot(fixed[0], fixed[1]) > SAFETY:
                 raise UnsupportedProblemError(
                     "object.position: the optimiser places sphere and disk centres on the palm "
                     "axis (x = y = 0)")

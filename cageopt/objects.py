@@ -19,6 +19,7 @@ import numpy as np
 
 from cageopt._validate import FloatArray, frozen_array, positive_float
 from cageopt.errors import ProblemError
+from cageopt.geometry.rotations import quaternion_matrix
 
 IDENTITY_QUATERNION = (1.0, 0.0, 0.0, 0.0)
 
@@ -32,24 +33,6 @@ def _object_size(field: str, value: object) -> float:
         raise ProblemError(field, f"{size:g} m is outside [{MIN_OBJECT_SIZE:g}, "
                            f"{MAX_OBJECT_SIZE:g}] m")
     return size
-
-
-def quaternion_matrix(w: float, x: float, y: float, z: float) -> FloatArray:
-    """(3, 3) rotation matrix of the quaternion ``w + xi + yj + zk`` (Hamilton
-    convention, scalar first; normalised here, so any nonzero quaternion
-    works): ``R v`` rotates ``v`` as ``q v q*``.
-
-    numpy only (scipy.spatial costs ~0.6 s to import, more than a solve).
-    """
-    norm2 = w * w + x * x + y * y + z * z
-    if not norm2 > 0.0 or not math.isfinite(norm2):
-        raise ProblemError("object.quaternion", "must be a nonzero finite quaternion")
-    s = 2.0 / norm2
-    return np.array([
-        [1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)],
-        [s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x)],
-        [s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y)],
-    ])
 
 
 @functools.lru_cache(maxsize=4096)
@@ -107,6 +90,11 @@ class CageObject(ABC):
     def size(self) -> float:
         """The defining size the margin is measured on [m] (radius, or tube radius)."""
 
+    @property
+    @abstractmethod
+    def reach(self) -> float:
+        """ρ [m]: the largest distance of an object point from its origin."""
+
     @abstractmethod
     def to_json(self) -> dict[str, object]:
         """The object's defining fields, as in a problem file."""
@@ -124,6 +112,10 @@ class _RoundObject(CageObject):
     @property
     def size(self) -> float:
         return self.radius
+
+    @property
+    def reach(self) -> float:
+        return float(self.radius)
 
     def to_json(self) -> dict[str, object]:
         return {"shape": self.shape, "radius": self.radius}
@@ -173,6 +165,11 @@ class SweptCircleRing(CageObject):
     def size(self) -> float:
         return 0.5 * self.tube_diameter
 
+    @property
+    def reach(self) -> float:
+        core, deviation = self.core_polyline(256)
+        return float(np.linalg.norm(core, axis=1).max()) + deviation + 0.5 * self.tube_diameter
+
 
 @dataclass(frozen=True)
 class Torus(SweptCircleRing):
@@ -198,6 +195,10 @@ class Torus(SweptCircleRing):
     @property
     def tube_diameter(self) -> float:
         return 0.5 * (self.outer_diameter - self.inner_diameter)
+
+    @property
+    def reach(self) -> float:
+        return self.core_radius + 0.5 * self.tube_diameter
 
     def core_polyline(self, segments: int) -> tuple[FloatArray, float]:
         angles = 2.0 * np.pi * np.arange(segments) / segments

@@ -39,6 +39,7 @@ from cageopt.candidates import DISK_PROOF_ATTEMPTS, CandidateCertifier
 from cageopt.certificate import Certificate, certify
 from cageopt.errors import ProblemError
 from cageopt.formulation import Formulation, formulate
+from cageopt.geometry.tolerances import SAFETY
 from cageopt.nlp import CageProgram, SolveOutcome, SolverStatus, cage_program
 from cageopt.nlp.outcome import METHODS, RELAXABLE
 from cageopt.objects import Pose
@@ -49,19 +50,18 @@ SOLVERS = ("auto", *METHODS)
 
 #: When ``solver="auto"`` falls back to IPOPT: "uncertified" — whenever SQP
 #: yields no certified cage; "promising" — as that, except when every converged
-#: SQP optimum has a margin ≤ :data:`MARGIN_FLOOR` (then SQP's "no cage" stands).
+#: SQP optimum has a margin ≤ :data:`~cageopt.geometry.tolerances.SAFETY` (then SQP's
+#: "no cage" stands).
 FALLBACKS = ("uncertified", "promising")
 
 #: ``synthesize``'s ``strategy`` choices. "fast": the starts stop once two
-#: converged starts agree on the best margin (> :data:`MARGIN_FLOOR`, within
+#: converged starts agree on the best margin (> the safety margin, within
 #: :data:`AGREE`) or one reaches the margin's upper bound, and SQP polishes
 #: with :data:`cageopt.nlp.outcome.POLISH_OPTIONS`; "exhaustive" (the
 #: behaviour before): every start unless one reaches the upper bound, and the
 #: polish by the margin solves' SQP.
 STRATEGIES = ("fast", "exhaustive")
 
-#: A margin at or below this is no margin [m].
-MARGIN_FLOOR = 1e-9
 #: A margin within this of the object's size [m] reached the bound; two
 #: margins within this of each other agree [m].
 AGREE = 1e-8
@@ -273,7 +273,7 @@ def synthesize(
     ranked = sorted(((i, o) for i, o in outcomes if o.status.converged),
                     key=lambda item: -item[1].margin)
     converged = [o for _, o in ranked]
-    if any(o.margin > MARGIN_FLOOR for o in converged):
+    if any(o.margin > SAFETY for o in converged):
         index, top = ranked[0]  # tried (and refused) by _first_cage
         return _result(Status.NOT_CERTIFIED, certified[top.solver, index], formulation,
                        records, polish_record, run, blocking=None)
@@ -300,7 +300,7 @@ def _falls_back(outcomes: list[tuple[int, SolveOutcome]], fallback: str) -> bool
     if fallback == "uncertified":
         return True
     converged = [o.margin for _, o in outcomes if o.status.converged]
-    return not converged or max(converged) > MARGIN_FLOOR
+    return not converged or max(converged) > SAFETY
 
 
 def _settled_at(size: float, agree: bool
@@ -320,7 +320,7 @@ def _settled_at(size: float, agree: bool
         best = max(margins)
         if best >= size - AGREE:
             return True
-        return agree and best > MARGIN_FLOOR and sum(m >= best - AGREE for m in margins) >= 2
+        return agree and best > SAFETY and sum(m >= best - AGREE for m in margins) >= 2
     return settled
 
 
@@ -366,7 +366,7 @@ def _first_cage(formulation: Formulation, program: CageProgram,
     polish_record: StartRecord | None = None
     for index, outcome in sorted((o for o in outcomes if o[1].status.converged),
                                  key=lambda o: -o[1].margin):
-        if outcome.margin <= MARGIN_FLOOR:
+        if outcome.margin <= SAFETY:
             break
         points = [outcome]
         if polish is not None:

@@ -25,9 +25,9 @@ from cageopt.collision import clearance as fcl_clearance
 from cageopt.collision import hand_bodies
 from cageopt.disk_depth import DiskBodies, palm_depth, pierce_depth
 from cageopt.disk_proof import ProofStatus
+from cageopt.geometry.distances import paired_segment_disk_bounds
 from cageopt.objects import Disk
 from cageopt.placement import place_object
-from cageopt.verify.geometry import paired_segment_disk_bounds
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 DISK_THETA = [0.991, 1.240, 1.276]
@@ -352,7 +352,8 @@ def test_the_flood_does_not_step_through_the_palm() -> None:
     """The palm wall of the centre flood: a step across z = 0 is barred exactly
     when the two cubes' common set lies strictly inside the palm polygon (the
     square with corners (±0.1, 0), (0, ±0.1): |x| + |y| < 0.1 inside), by hand."""
-    from cageopt.disk_proof import _NEIGHBOURS, _palm_wall
+    from cageopt.disk_proof import _palm_wall
+    from cageopt.geometry.grids import NEIGHBOURS as _NEIGHBOURS
     from cageopt.hand import Hand
 
     hand = Hand(fingers=4, link_lengths=(0.1,), palm_radius=0.1, finger_radius=0.01,

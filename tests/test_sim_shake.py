@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from cageopt.errors import ProblemError
+from cageopt.geometry.hand_shape import HandShape
 from cageopt.hand import Hand
 from cageopt.objects import Pose, Sphere
 from cageopt.problem import load_problem, problem_from_dict
 from cageopt.synthesis import synthesize
-from cageopt.verify.geometry import HandShape
 
 pytest.importorskip("mujoco")
 

@@ -15,7 +15,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cageopt.errors import ProblemError
-from cageopt.objects import Pose, quaternion_matrix
+from cageopt.geometry.rotations import quaternion_matrix
+from cageopt.objects import Pose
 from cageopt.placement import bounded_minimum
 
 ROOT = Path(__file__).resolve().parent.parent

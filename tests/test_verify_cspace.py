@@ -10,7 +10,7 @@
 
 The geometry used to check is this file's own: the hand from the paper's
 kinematics (docs/reference.md, eqs. 9–10), plain point–segment, point–disk and
-point–circle distances — no cageopt.verify.geometry, no cspace_bounds.
+point–circle distances — no cageopt.geometry, no cspace_bounds.
 """
 
 from __future__ import annotations
@@ -26,18 +26,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cageopt import Pose, Problem, certify, load_problem
+from cageopt.geometry.distances import segment_circle_bounds, segment_disk_bounds
+from cageopt.geometry.hand_shape import HandShape
+from cageopt.geometry.orientations import axis_cells
 from cageopt.objects import Disk, Sphere
 from cageopt.problem import problem_from_dict
 from cageopt.verify import Method, Verdict, verify
 from cageopt.verify.cspace import prove
-from cageopt.verify.cspace_bounds import (
-    ObjectModel,
-    PoseBounds,
-    segment_circle_bounds,
-    segment_disk_bounds,
-)
-from cageopt.verify.geometry import HandShape
-from cageopt.verify.orientation import axis_cells
+from cageopt.verify.cspace_bounds import ObjectModel, PoseBounds
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 
@@ -87,6 +83,14 @@ def point_segment(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarra
     return np.linalg.norm(points - (a + t[:, None] * (b - a)), axis=1)
 
 
+def axis_rotation(axis: np.ndarray) -> np.ndarray:
+    """A rotation matrix whose third column is the unit ``axis``."""
+    other = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.5 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(other, axis)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(axis, x), axis])
+
+
 def random_units(rng: np.random.Generator, count: int) -> np.ndarray:
     v = rng.normal(size=(count, 3))
     return v / np.linalg.norm(v, axis=1, keepdims=True)
@@ -134,7 +138,7 @@ def test_orientation_cells_cover_the_lines_and_neighbour_across_edges() -> None:
             assert shared >= 2
         # Every axis line lies in the cell that locate() names, within its cap.
         for axis in random_units(rng, 300):
-            k = cells.locate(axis)
+            k = cells.locate(axis_rotation(axis))
             line = axis if axis[2] >= 0 else -axis
             a, b, c = cells.vertices[k]
             dets = [np.linalg.det(np.stack([p, q, line])) for p, q in ((a, b), (b, c), (c, a))]

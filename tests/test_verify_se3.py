@@ -4,7 +4,7 @@ linking number agrees with a Gauss integral computed in this file.
 
 The geometry is this file's own: the hand from the paper's kinematics, point
 samples of the ring's core and the disk with their covering radii, and
-scipy's Slerp for the motion between poses — no fcl, no cageopt.verify.geometry.
+scipy's Slerp for the motion between poses — no fcl, no cageopt.geometry.
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation, Slerp
 
 from cageopt import Pose, Problem, load_problem
+from cageopt.geometry.hand_shape import HandShape
 from cageopt.verify import Method, Verdict, verify
-from cageopt.verify.geometry import HandShape
 from cageopt.verify.se3_escape import clearance_bound
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"

@@ -4,7 +4,7 @@ conditions hold), and brackets the escape radius.
 
 Every check here uses this file's own geometry: the hand from the paper's
 kinematics (docs/reference.md) and plain point–segment and point–square
-distances written out below — no fcl, no cageopt.verify.geometry.
+distances written out below — no fcl, no cageopt.geometry.
 """
 
 from __future__ import annotations

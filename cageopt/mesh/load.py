@@ -63,6 +63,11 @@ class MeshObject(CageObject):
         mesh problem are measured on its primitive)."""
         return float(0.5 * self.mesh.extents.min())
 
+    @property
+    def reach(self) -> float:
+        """ρ [m]: the farthest vertex from the object's origin."""
+        return float(np.linalg.norm(np.asarray(self.mesh.vertices), axis=1).max())
+
     def to_json(self) -> dict[str, object]:
         return {"shape": self.shape, "path": self.path, "primitive": self.primitive}
 

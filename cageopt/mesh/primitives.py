@@ -48,6 +48,7 @@ from cageopt._validate import FloatArray
 from cageopt.collision import MeshSurface, segment_point_distances
 from cageopt.enclosure import winding_numbers
 from cageopt.errors import ProblemError
+from cageopt.geometry.rotations import perpendicular_basis
 from cageopt.objects import CageObject, Disk, Pose, Sphere, Torus
 
 #: Relative shrink applied to every fitted size, so containment is strict.
@@ -161,10 +162,8 @@ def point_segment_distance(points: FloatArray, segments: FloatArray) -> FloatArr
 def _frame(normal: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Orthonormal (u, v, n) with n the unit ``normal``."""
     n = np.asarray(normal, float) / np.linalg.norm(normal)
-    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    u = np.cross(helper, n)
-    u /= np.linalg.norm(u)
-    return u, np.cross(n, u), n
+    u, v = perpendicular_basis(n)
+    return -u, -v, n  # (−u, −v, n) is right-handed too
 
 
 def _pose(centre: FloatArray, u: FloatArray, v: FloatArray, n: FloatArray) -> Pose:

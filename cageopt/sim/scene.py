@@ -41,6 +41,7 @@ import numpy as np
 
 from cageopt._validate import FloatArray
 from cageopt.errors import ProblemError
+from cageopt.geometry.rotations import about, multiply
 from cageopt.hand import Hand
 from cageopt.objects import CageObject, Disk, Pose, Sphere, SweptCircleRing, Torus
 
@@ -144,7 +145,7 @@ def actuator_gains(hand: Hand, obj: CageObject, contact: ContactModel,
     with the explicit spring (ω · timestep ≤ 1/4, ω² = kp / armature), and
     ``kv = 2 √(kp · armature)`` damps it critically.
     """
-    mass = DENSITY * 4.0 / 3.0 * math.pi * object_radius(obj) ** 3
+    mass = DENSITY * 4.0 / 3.0 * math.pi * obj.reach ** 3
     kp = mass * acceleration * reach_radius(hand) / HOLD_TOLERANCE
     armature = kp * (4.0 * contact.timestep) ** 2
     return ActuatorGains(kp, 2.0 * math.sqrt(kp * armature), armature)
@@ -159,16 +160,6 @@ def ring_chords(core_radius: float, tolerance: float = RING_TOLERANCE) -> int:
     return max(8, math.ceil(math.pi / math.acos(1.0 - tolerance / core_radius)))
 
 
-def object_radius(obj: CageObject) -> float:
-    """ρ [m]: the largest distance of an object point from its origin (the
-    escape planner's, reused; a mesh's farthest vertex)."""
-    if obj.shape == "mesh":
-        return float(np.linalg.norm(np.asarray(obj.mesh.vertices), axis=1).max())  # type: ignore[attr-defined]
-    from cageopt.verify.se3_escape import object_radius as radius
-
-    return radius(obj)
-
-
 def reach_radius(hand: Hand) -> float:
     """Radius [m] of a ball about the palm centre containing the hand at every θ̄:
     ``R_p + Σ l_j + r_f`` (every joint is within R_p + Σ l of the centre)."""
@@ -178,14 +169,7 @@ def reach_radius(hand: Hand) -> float:
 def escape_radius(hand: Hand, obj: CageObject) -> float:
     """An object whose origin is farther than this from the palm centre cannot
     touch the hand [m]: the hand's reach plus the object's radius ρ."""
-    return reach_radius(hand) + object_radius(obj)
-
-
-# --- Quaternions [w, x, y, z] ---------------------------------------------------------------
-
-def _about(axis: Any, angle: float) -> FloatArray:
-    half = 0.5 * angle
-    return np.concatenate([[math.cos(half)], math.sin(half) * np.asarray(axis, float)])
+    return reach_radius(hand) + obj.reach
 
 
 def _text(values: FloatArray | list[float] | tuple[float, ...]) -> str:
@@ -200,18 +184,14 @@ HINGE_AXIS = (0.0, -1.0, 0.0)
 def _finger(parent: ET.Element, hand: Hand, theta: FloatArray, finger: int,
             gains: ActuatorGains | None) -> None:
     """The chain of link bodies of finger ``finger`` (0-based) at θ̄."""
-    # Imported here: importing cageopt.verify costs ~0.5 s, which a plain
-    # ``import cageopt.sim.scene`` should not pay.
-    from cageopt.verify.orientation import quaternion_multiply
-
     phi = float(hand.base_angles[finger])
     position = hand.palm_vertices[finger]
     # Link 1's frame: x along u_i, z along e_z, then turned by θ_1 about −y.
-    quat = quaternion_multiply(_about([0.0, 0.0, 1.0], phi), _about(HINGE_AXIS, float(theta[0])))
+    quat = multiply(about([0.0, 0.0, 1.0], phi), about(HINGE_AXIS, float(theta[0])))
     body = parent
     for j, length in enumerate(hand.link_lengths):
         if j > 0:
-            quat = _about(HINGE_AXIS, float(theta[j]))
+            quat = about(HINGE_AXIS, float(theta[j]))
             position = np.array([hand.link_lengths[j - 1], 0.0, 0.0])
         name = f"finger{finger + 1}_link{j + 1}"
         body = ET.SubElement(body, "body", name=name, pos=_text(position), quat=_text(quat))

@@ -26,7 +26,6 @@ contacts and the finite set of pushes are not an argument over every motion.
 
 from __future__ import annotations
 
-import itertools
 import math
 import os
 import time
@@ -41,10 +40,11 @@ import numpy as np
 
 from cageopt._validate import FloatArray, frozen_array
 from cageopt.errors import ProblemError
+from cageopt.geometry.grids import NEIGHBOURS
+from cageopt.geometry.hand_shape import HandShape
 from cageopt.objects import CageObject, Pose, Sphere
 from cageopt.problem import Problem
-from cageopt.sim.scene import ContactModel, escape_radius, object_radius, scene_xml
-from cageopt.verify.geometry import HandShape
+from cageopt.sim.scene import ContactModel, escape_radius, scene_xml
 from cageopt.verify.se3_escape import ClearanceBound, clearance_bound, recheck_poses
 
 #: At most this many escaped tests are re-checked for a proof (earliest first,
@@ -197,8 +197,7 @@ class ShakeReport:
 
 def directions(count: int, rng: np.random.Generator) -> FloatArray:
     """(count, 3) unit push directions: the 26 of a cube, then random ones."""
-    cube = np.array([v for v in itertools.product((-1.0, 0.0, 1.0), repeat=3) if any(v)])
-    cube /= np.linalg.norm(cube, axis=1, keepdims=True)
+    cube = NEIGHBOURS / np.linalg.norm(NEIGHBOURS, axis=1, keepdims=True)
     extra = rng.normal(size=(max(count - len(cube), 0), 3))
     extra /= np.linalg.norm(extra, axis=1, keepdims=True)
     return np.concatenate([cube, extra])[:count]
@@ -251,7 +250,7 @@ def _controls(model: mujoco.MjModel, obj: CageObject, pushes: FloatArray, steps:
     tests = len(pushes)
     control = np.zeros((tests, steps, 6))
     control[:, :, :3] = (mass * settings.acceleration * pushes)[:, None, :]
-    rho = object_radius(obj)
+    rho = obj.reach
     spinning = not isinstance(obj, Sphere)
     if spinning:
         inertia = _body_inertia(model, body)
@@ -378,7 +377,7 @@ def shake(problem: Problem, theta: FloatArray, pose: Pose,
         path = poses[test, :exit_step[test] + 1]
         kept = np.unique(np.append(np.arange(0, len(path), RECHECK_STRIDE), len(path) - 1))
         value, _ = recheck_poses(shape, obj, path[kept, :3], path[kept, 3:], tolerance,
-                                 exact, object_radius(obj))
+                                 exact, obj.reach)
         if value > 0.0:
             proof_test, proof_clearance = test, float(value)
             break

@@ -35,6 +35,7 @@ import numpy as np
 
 from cageopt.conditions import Profile, paper_conditions
 from cageopt.errors import ProblemError, UnsupportedProblemError
+from cageopt.geometry.hand_shape import HandShape
 from cageopt.objects import CageObject, Disk, Pose, Sphere, SweptCircleRing, Torus
 from cageopt.placement import place_object
 from cageopt.problem import Problem
@@ -46,7 +47,6 @@ from cageopt.verify.cspace import (
     prove,
 )
 from cageopt.verify.cspace import default_resolution as cells_resolution
-from cageopt.verify.geometry import HandShape
 from cageopt.verify.linking import ring_linking_number
 from cageopt.verify.report import EXIT_CODES, EscapeReport, Method, Verdict
 from cageopt.verify.se3_escape import Se3Result, clearance_bound, plan_escape

@@ -82,18 +82,15 @@ import numpy as np
 
 from cageopt._validate import FloatArray
 from cageopt.errors import ProblemError
+from cageopt.geometry.grids import NEIGHBOURS
+from cageopt.geometry.hand_shape import HandShape
+from cageopt.geometry.orientations import axis_cells, level_for, single_orientation
+from cageopt.geometry.rotations import multiply, rotation_between
+from cageopt.geometry.tolerances import RELATIVE, SAFETY
 from cageopt.objects import Pose
 from cageopt.problem import Problem
 from cageopt.verify.cspace_bounds import ObjectModel, PoseBounds
 from cageopt.verify.cspace_search import BLOCKED, Exits, Flood, Grid, flood
-from cageopt.verify.geometry import HandShape
-from cageopt.verify.orientation import (
-    axis_cells,
-    level_for,
-    quaternion_multiply,
-    rotation_between,
-    single_orientation,
-)
 from cageopt.verify.report import Verdict
 from cageopt.verify.se3_escape import recheck_poses
 
@@ -252,7 +249,7 @@ def prove(problem: Problem, theta: Any, pose: Pose, *, budget: int | None = None
             return finish(Verdict.ESCAPES, None, None, slide[0], slide[1])
         last: tuple[Grid, Flood] | None = None
         for grid in levels(bounds, model, resolution):
-            visited = flood(grid, bounds, exits, grid.locate(position, axis),
+            visited = flood(grid, bounds, exits, grid.locate(position, pose.rotation),
                             budget=budget - proof["cells_visited"], parent=last)
             proof["cells_visited"] += len(visited.keys)
             counts = visited.counts()
@@ -270,7 +267,7 @@ def prove(problem: Problem, theta: Any, pose: Pose, *, budget: int | None = None
             last = (grid, visited)
             if visited.exhausted:
                 return finish(Verdict.CAGED, None, last,
-                              capture=capture_of(grid, visited, position, axis, model))
+                              capture=capture_of(grid, visited, position, pose.rotation, model))
             if visited.over_budget:
                 return finish(Verdict.UNKNOWN, UnknownReason.BUDGET, last)
             assert visited.exit_key is not None
@@ -309,7 +306,7 @@ def levels(bounds: PoseBounds, model: ObjectModel, resolution: float) -> Iterato
         axes = axis_cells(first + level) if model.oriented else single_orientation()
         yield Grid(origin, edge / 2 ** level, counts * 2 ** level, axes, model,
                    palm=palm, palm_plane=below * 2 ** level)
-        if edge / 2 ** (level + 1) < resolution * (1.0 - 1e-9):
+        if edge / 2 ** (level + 1) < resolution * (1.0 - RELATIVE):
             return
         level += 1
 
@@ -325,7 +322,7 @@ def _poses_along(start: Pose, positions: FloatArray, axes: FloatArray) -> list[P
     current = start.rotation[:, 2].copy()
     for p, n in zip(positions, axes, strict=True):
         n = n if float(n @ current) >= 0.0 else -n
-        q = quaternion_multiply(rotation_between(current, n), q)
+        q = multiply(rotation_between(current, n), q)
         q /= np.linalg.norm(q)
         current = n
         out.append(Pose(p, q))
@@ -353,7 +350,7 @@ def screen(bounds: PoseBounds, model: ObjectModel, poses: list[Pose], tolerance:
         bad = np.nonzero(lower[:-1] + lower[1:] <= motion)[0]
         if bad.size == 0:
             return True
-        if float(motion[bad].min()) < 1e-9:
+        if float(motion[bad].min()) < SAFETY:
             return False
         sign = np.where(np.einsum("ij,ij->i", axes[bad], axes[bad + 1]) >= 0.0, 1.0, -1.0)
         mid_axes = axes[bad] + sign[:, None] * axes[bad + 1]
@@ -393,11 +390,10 @@ def straight_slide(problem: Problem, shape: HandShape, bounds: PoseBounds, exits
     between adjacent fingers and over each finger, level and 45° up or down),
     each ending in the exit region."""
     position = np.asarray(pose.position, dtype=float)
-    grid = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
-                     if (i, j, k) != (0, 0, 0)], dtype=float)
+    grid = NEIGHBOURS.astype(float)
     hub = 0.5 * (bounds.box_lo + bounds.box_hi)
     away = position - hub
-    directions = [away] if np.linalg.norm(away) > 1e-9 else []
+    directions = [away] if np.linalg.norm(away) > SAFETY else []
     directions += list(grid)
     bases = np.asarray(problem.hand.base_angles, dtype=float)
     for angle in np.concatenate([bases, bases + np.pi / problem.hand.fingers]):
@@ -467,10 +463,10 @@ def _shortcut(bounds: PoseBounds, poses: list[Pose], start_c: float) -> list[Pos
 
 # --- the capture region ------------------------------------------------------------------
 
-def capture_of(grid: Grid, visited: Flood, position: FloatArray, axis: FloatArray,
+def capture_of(grid: Grid, visited: Flood, position: FloatArray, rotation: FloatArray,
                model: ObjectModel) -> Capture:
     """The capture region of a complete component (module docstring)."""
-    start = grid.locate(position, axis)
+    start = grid.locate(position, rotation)
     cells = grid.cells(visited.keys)
     open_ = visited.classes != BLOCKED
     same_o = open_ & (cells[:, 3] == start[3])
@@ -488,9 +484,9 @@ def capture_of(grid: Grid, visited: Flood, position: FloatArray, axis: FloatArra
     same_t = open_ & np.all(cells[:, :3] == start[:3], axis=1)
     inside = np.zeros(grid.axes.count, dtype=bool)
     inside[cells[same_t, 3]] = True
-    angles = grid.axes.angle_to(axis) - grid.axes.radius
+    angles = grid.axes.angle_to(rotation) - grid.axes.radius
     rotation = float(np.maximum(angles[~inside], 0.0).min()) if (~inside).any() else 0.5 * math.pi
-    solid = float(grid.axes.solid_angle()[inside].sum())
+    solid = float(grid.axes.measure()[inside].sum())
     return Capture(translation, rotation, volume, solid)
 
 

@@ -67,17 +67,15 @@ from typing import Any
 import numpy as np
 
 from cageopt._validate import FloatArray
-from cageopt.objects import CageObject, Disk, Sphere, Torus
-from cageopt.verify.geometry import (
-    HandShape,
-    paired_segment_disk_bounds,
-    point_polygon_distance,
-    polygon_normal,
+from cageopt.geometry.distances import (
+    circle_polygon_bounds,
+    rows,
+    segment_circle_bounds,
+    segment_disk_bounds,
 )
-
-#: Margin [m] carried in every comparison (the worst rounding seen is ~1e-16 m).
-SAFETY = 1e-9
-_RATIO = 0.5 * (math.sqrt(5.0) - 1.0)
+from cageopt.geometry.hand_shape import HandShape
+from cageopt.geometry.tolerances import DEGENERATE, PARALLEL, SAFETY
+from cageopt.objects import CageObject, Disk, Sphere, Torus
 
 
 @dataclass(frozen=True)
@@ -125,129 +123,6 @@ class ObjectModel:
         return self.radius * np.sqrt(np.clip(1.0 - axes * axes, 0.0, 1.0)) + self.tube
 
 
-def _rows(a: FloatArray, b: FloatArray) -> FloatArray:
-    return np.einsum("...k,...k->...", a, b)
-
-
-def _disk_distance(px: FloatArray, py: FloatArray, pz: FloatArray, c: FloatArray,
-                   n: FloatArray, radius: float) -> FloatArray:
-    """Distances [m] of points given by coordinates (P,) each to disks (c, n (P, 3)),
-    without (P, 3) temporaries (1.8× faster on the prover's end-point pass)."""
-    rx, ry, rz = px - c[:, 0], py - c[:, 1], pz - c[:, 2]
-    h = rx * n[:, 0] + ry * n[:, 1] + rz * n[:, 2]
-    # radial² = |rel|² − h²: its rounding (~1e-18 m²) matters only far inside the rim.
-    radial = np.sqrt(np.maximum(rx * rx + ry * ry + rz * rz - h * h, 0.0))
-    out = np.maximum(radial - radius, 0.0)
-    return np.sqrt(h * h + out * out)
-
-
-def segment_disk_bounds(a: FloatArray, b: FloatArray, centres: FloatArray, normals: FloatArray,
-                        radius: float, tolerance: float, relevant: Any = math.inf,
-                        blocking: Any = -math.inf, where: list[FloatArray] | None = None
-                        ) -> tuple[FloatArray, FloatArray]:
-    """(lower, upper) (M, K) on the distances between K segments a–b ((K, 3) each)
-    and M disks (centres, normals (M, 3)); lower is within ``tolerance`` [m] of the
-    truth unless it exceeds ``relevant`` or upper is below ``blocking`` ((M, K) or
-    scalars [m]: beyond them more precision decides nothing). ``where``, if given,
-    receives the (M, K) segment parameters t of the upper bounds' points."""
-    m, k = len(centres), len(a)
-    pair_m = np.repeat(np.arange(m), k)
-    pair_k = np.tile(np.arange(k), m)
-    c, n = centres[pair_m], normals[pair_m]
-    starts, ends = a[pair_k], b[pair_k]
-    length = np.linalg.norm(b - a, axis=1)[pair_k]
-    g0 = _disk_distance(starts[:, 0], starts[:, 1], starts[:, 2], c, n, radius)
-    g1 = _disk_distance(ends[:, 0], ends[:, 1], ends[:, 2], c, n, radius)
-    upper = np.minimum(g0, g1)
-    at = np.where(g0 <= g1, 0.0, 1.0)
-    # A convex, |b − a|-Lipschitz g has min g ≥ (g(0) + g(1) − |b − a|) / 2.
-    lower = np.maximum(0.5 * (g0 + g1 - length), 0.0)
-    relevant = np.broadcast_to(relevant, (m, k)).reshape(-1)
-    blocking = np.broadcast_to(blocking, (m, k)).reshape(-1)
-    near = np.nonzero((lower <= relevant) & (upper >= blocking))[0]
-    if near.size:
-        steps = max(1, math.ceil(math.log(max(float(length.max()), 1e-12) / tolerance)
-                                 / -math.log(_RATIO)))
-        mids: list[FloatArray] = []
-        lower[near], upper[near] = paired_segment_disk_bounds(
-            starts[near], ends[near], c[near], n[near], radius, steps, mids)
-        at[near] = mids[0]
-    if where is not None:
-        where.append(at.reshape(m, k))
-    return lower.reshape(m, k), upper.reshape(m, k)
-
-
-def _circle_distance(px: FloatArray, py: FloatArray, pz: FloatArray, c: FloatArray,
-                     n: FloatArray, radius: float) -> FloatArray:
-    """Distances [m] of points given by coordinates (P, S) to circles (c, n (P, 3))."""
-    rx, ry, rz = px - c[:, 0, None], py - c[:, 1, None], pz - c[:, 2, None]
-    h = rx * n[:, 0, None] + ry * n[:, 1, None] + rz * n[:, 2, None]
-    radial = np.sqrt(np.maximum(rx * rx + ry * ry + rz * rz - h * h, 0.0))
-    return np.sqrt(h * h + (radial - radius) ** 2)
-
-
-def segment_circle_bounds(a: FloatArray, b: FloatArray, centres: FloatArray, normals: FloatArray,
-                          radius: float, tolerance: float, relevant: Any = math.inf,
-                          blocking: Any = -math.inf) -> tuple[FloatArray, FloatArray]:
-    """(lower, upper) (M, K) on the distances between K segments and M circles;
-    lower within ``tolerance`` [m] of the truth unless beyond ``relevant`` or
-    ``blocking`` (as in :func:`segment_disk_bounds`).
-
-    ``f(τ) = dist(a + τ (b − a), circle)`` is |b − a|-Lipschitz: from its end
-    values, min f ≥ (f(0) + f(1) − |b − a|) / 2; from S equally spaced samples,
-    min f ≥ min of the samples − |b − a| / (2 (S − 1)).
-    """
-    m, k = len(centres), len(a)
-    pair_m = np.repeat(np.arange(m), k)
-    pair_k = np.tile(np.arange(k), m)
-    c, n = centres[pair_m], normals[pair_m]
-    d = (b - a)[pair_k]
-    start = a[pair_k]
-    length = np.linalg.norm(b - a, axis=1)[pair_k]
-    ends = np.array([0.0, 1.0])
-    f = _circle_distance(start[:, 0, None] + ends * d[:, 0, None],
-                         start[:, 1, None] + ends * d[:, 1, None],
-                         start[:, 2, None] + ends * d[:, 2, None], c, n, radius)
-    upper = f.min(axis=1)
-    lower = np.maximum(0.5 * (f[:, 0] + f[:, 1] - length), 0.0)
-    relevant = np.broadcast_to(relevant, (m, k)).reshape(-1)
-    blocking = np.broadcast_to(blocking, (m, k)).reshape(-1)
-    todo = np.nonzero((lower <= relevant) & (upper >= blocking))[0]
-    for samples in (5, max(5, math.ceil(float(length.max()) / (2.0 * tolerance)) + 1)):
-        if todo.size == 0:
-            break
-        t = np.linspace(0.0, 1.0, samples)
-        s, dd = start[todo], d[todo]
-        values = _circle_distance(s[:, 0, None] + t * dd[:, 0, None],
-                                  s[:, 1, None] + t * dd[:, 1, None],
-                                  s[:, 2, None] + t * dd[:, 2, None], c[todo], n[todo], radius)
-        best = values.min(axis=1)
-        upper[todo] = np.minimum(upper[todo], best)
-        lower[todo] = np.maximum(lower[todo], best - length[todo] / (2.0 * (samples - 1)))
-        todo = todo[(lower[todo] <= relevant[todo]) & (upper[todo] >= blocking[todo])]
-    return lower.reshape(m, k), upper.reshape(m, k)
-
-
-def _basis(normals: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Two (M, 3) unit vectors spanning the planes of (M, 3) unit normals."""
-    helper = np.where((np.abs(normals[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-    u = np.cross(normals, helper)
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-    return u, np.cross(normals, u)
-
-
-def circle_polygon_bounds(polygon: FloatArray, centres: FloatArray, normals: FloatArray,
-                          radius: float, samples: int) -> tuple[FloatArray, FloatArray]:
-    """(lower, upper) (M,) on the distances between M circles and a filled polygon."""
-    u, v = _basis(normals)
-    phi = 2.0 * np.pi * np.arange(samples) / samples
-    points = (centres[:, None, :] + radius * (np.cos(phi)[None, :, None] * u[:, None, :]
-                                              + np.sin(phi)[None, :, None] * v[:, None, :]))
-    values = point_polygon_distance(points.reshape(-1, 3), polygon).reshape(len(centres), -1)
-    upper = values.min(axis=1)
-    return upper - radius * math.pi / samples, upper
-
-
 class PoseBounds:
     """Clearance bounds and the blocked test for one hand configuration."""
 
@@ -264,18 +139,10 @@ class PoseBounds:
             self.polygon: FloatArray | None = None
         else:
             self.polygon = palm
-            self.palm_normal = polygon_normal(palm)
-            self.palm_offset = float(palm[0] @ self.palm_normal)
-            rolled = np.roll(palm, -1, axis=0)
-            inward = np.cross(self.palm_normal, rolled - palm)
-            inward /= np.linalg.norm(inward, axis=1, keepdims=True)
-            self.edge_inward, self.edge_offset = inward, np.einsum("ij,ij->i", inward, palm)
-            self.edge_a, self.edge_b = palm, rolled
+            self.palm = shape.polygon
         self.a, self.b = np.concatenate(starts), np.concatenate(ends)
         self.radii = np.concatenate(radii)
-        points = shape.vertices
-        self.box_lo = points.min(axis=0) - shape.finger_radius
-        self.box_hi = points.max(axis=0) + shape.finger_radius
+        self.box_lo, self.box_hi = shape.box()
 
     # --- the two outputs -----------------------------------------------------------------
 
@@ -333,9 +200,9 @@ class PoseBounds:
         if self.polygon is None or not np.all(self.polygon[:, 2] == 0.0):
             return bodies, None
         # {x : u_i · x ≤ a}, a the smallest offset: a sub-polygon of the palm.
-        apothem = float(np.min(-self.edge_offset))
+        palm = self.palm
         return bodies, DiskBodies(bodies.starts, bodies.ends, bodies.finger_radius,
-                                  -self.edge_inward, apothem, self.edge_a, self.edge_b)
+                                  -palm.inward, palm.apothem, palm.starts, palm.ends)
 
     def _disk_depth(self, c: FloatArray, n: FloatArray) -> FloatArray:
         """(M,) lower bound [m] on the penetration depth of the disks (c, n) (M, 3)
@@ -352,8 +219,8 @@ class PoseBounds:
     def _segments_cross_disk(self, c: FloatArray, n: FloatArray, delta: FloatArray) -> np.ndarray:
         """The crossing test (module docstring) of every segment through every disk."""
         r = self.model.radius
-        ha = _rows(self.a[None] - c[:, None], n[:, None])  # (M, K) heights over the disk plane
-        hb = _rows(self.b[None] - c[:, None], n[:, None])
+        ha = rows(self.a[None] - c[:, None], n[:, None])  # (M, K) heights over the disk plane
+        hb = rows(self.b[None] - c[:, None], n[:, None])
         opposite = ha * hb < 0.0
         s = np.where(opposite, ha / np.where(opposite, ha - hb, 1.0), 0.0)
         q = self.a[None] + s[..., None] * (self.b - self.a)[None]
@@ -371,30 +238,31 @@ class PoseBounds:
         directions' bounds (module docstring)."""
         assert self.polygon is not None
         r = self.model.radius
+        palm = self.palm
         where: list[FloatArray] = []
-        lower_e, _ = segment_disk_bounds(self.edge_a, self.edge_b, c, n, r, tolerance, relevant,
+        lower_e, _ = segment_disk_bounds(palm.starts, palm.ends, c, n, r, tolerance, relevant,
                                          where=where)
-        nu = self.palm_normal
-        height = c @ nu - self.palm_offset
+        nu = palm.normal
+        height = c @ nu - palm.offset
         sideways = np.linalg.norm(np.cross(n, nu), axis=1)  # |ν − (ν·n) n|, computed directly
         plane = np.maximum(np.abs(height) - r * sideways, 0.0)
         bound = np.minimum(lower_e.min(axis=1), plane)
         # u1: horizontal, from the polygon towards the centre; u2: from the nearest
         # edge point found to its nearest disk point.
-        u1 = point_polygon_direction(c - height[:, None] * nu, self)
+        u1 = palm.nearest_offset(c - height[:, None] * nu)
         best = np.argmin(lower_e, axis=1)
         t = where[0][np.arange(len(c)), best]
-        y = self.edge_a[best] + t[:, None] * (self.edge_b - self.edge_a)[best]
+        y = palm.starts[best] + t[:, None] * (palm.ends - palm.starts)[best]
         rel = y - c
-        flat = rel - _rows(rel, n)[:, None] * n
+        flat = rel - rows(rel, n)[:, None] * n
         size = np.linalg.norm(flat, axis=1)
         x = c + flat * (np.minimum(size, r) / np.where(size > 0.0, size, 1.0))[:, None]
         for u in (u1, x - y):
             norm = np.linalg.norm(u, axis=1)
-            ok = norm > 1e-12
+            ok = norm > DEGENERATE
             u = u / np.where(ok, norm, 1.0)[:, None]
             # min over the disk of u·x − max over the palm of u·y.
-            disk_min = _rows(u, c) - r * np.linalg.norm(u - _rows(u, n)[:, None] * n, axis=1)
+            disk_min = rows(u, c) - r * np.linalg.norm(u - rows(u, n)[:, None] * n, axis=1)
             sep = np.where(ok, disk_min - (u @ self.polygon.T).max(axis=1), -np.inf)
             bound = np.maximum(bound, sep)
         return bound
@@ -402,16 +270,17 @@ class PoseBounds:
     def _disk_crosses_palm(self, c: FloatArray, n: FloatArray, delta: FloatArray) -> np.ndarray:
         """The crossing test with S the disk's steepest diameter and Q the palm."""
         r = self.model.radius
-        nu = self.palm_normal
+        palm = self.palm
+        nu = palm.normal
         w = nu[None] - (n @ nu)[:, None] * n  # ν's part in the disk plane, |w| = sin β
         sin_beta = np.linalg.norm(w, axis=1)
-        ok = sin_beta > 1e-9
+        ok = sin_beta > PARALLEL
         w = w / np.where(ok, sin_beta, 1.0)[:, None]
-        height = c @ nu - self.palm_offset
+        height = c @ nu - palm.offset
         h_plus, h_minus = height + r * sin_beta, height - r * sin_beta
         tau = -height / np.where(ok, sin_beta, 1.0)
         q = c + tau[:, None] * w
-        inside = (q @ self.edge_inward.T - self.edge_offset[None]).min(axis=1)
+        inside = palm.depth(q)
         need = delta + SAFETY
         return (ok & (h_plus > need) & (h_minus < -need) & (inside > 0.0)
                 & (inside * sin_beta > need))
@@ -436,21 +305,3 @@ class PoseBounds:
             lower = np.minimum(lower, plo - tube)
             blocked |= pup < tube - delta - SAFETY
         return lower, blocked
-
-
-def point_polygon_direction(points: FloatArray, bounds: PoseBounds) -> FloatArray:
-    """(M, 3) ``points − nearest polygon point`` for (M, 3) points in the palm plane."""
-    assert bounds.polygon is not None
-    inside = (points @ bounds.edge_inward.T - bounds.edge_offset[None]).min(axis=1) >= 0.0
-    best = np.full(len(points), np.inf)
-    nearest = points.copy()
-    for a, b in zip(bounds.edge_a, bounds.edge_b, strict=True):
-        d = b - a
-        t = np.clip(((points - a) @ d) / float(d @ d), 0.0, 1.0)
-        foot = a + t[:, None] * d
-        dist = np.linalg.norm(points - foot, axis=1)
-        better = dist < best
-        best = np.where(better, dist, best)
-        nearest = np.where(better[:, None], foot, nearest)
-    nearest = np.where(inside[:, None], points, nearest)
-    return points - nearest

@@ -16,13 +16,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cageopt._validate import FloatArray
-from cageopt.verify.cspace_bounds import SAFETY, ObjectModel, PoseBounds
-from cageopt.verify.orientation import AxisCells, cap_motion
+from cageopt.geometry.grids import FACES, PalmWall
+from cageopt.geometry.orientations import AxisCells, cap_motion
+from cageopt.geometry.palm import PalmPolygon
+from cageopt.geometry.tolerances import SAFETY
+from cageopt.verify.cspace_bounds import ObjectModel, PoseBounds
 
 BLOCKED, MIXED, FREE = np.int8(0), np.int8(1), np.int8(2)
 #: Cells classified per call of the bounds (memory of the temporaries).
 CHUNK = 4096
-_FACES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]])
 
 
 @dataclass(frozen=True)
@@ -40,39 +42,23 @@ class Grid:
     palm_plane: int = 0  # index of the grid plane z = 0
     neighbours: np.ndarray = field(init=False)
     delta: FloatArray = field(init=False)
-    wall: np.ndarray | None = field(init=False)
+    wall: PalmWall | None = field(init=False)
 
     def __post_init__(self) -> None:
-        n = self.axes.count
-        table = [[] for _ in range(n)]  # type: list[list[int]]
-        for i, j in self.axes.edges:
-            table[int(i)].append(int(j))
-            table[int(j)].append(int(i))
-        width = max((len(t) for t in table), default=0)
-        neighbours = np.array([t + [t[0]] * (width - len(t)) for t in table]
-                              if width else np.zeros((n, 0)), dtype=np.int64)
-        # Δ of the issue: half the cube's diagonal + ρ × the cap radius.
+        # Δ: half the cube's diagonal + ρ × the cap radius.
         delta = 0.5 * math.sqrt(3.0) * self.edge + cap_motion(self.model.rho, self.axes.radius)
         origin = np.array(self.origin, dtype=float)
         counts = np.array(self.counts, dtype=np.int64)
         wall = None
         if self.palm is not None and np.allclose(self.palm[:, 2], 0.0):
-            # (nx, ny): the squares of the plane z = 0 wholly inside the convex palm.
             xs = origin[0] + self.edge * np.arange(int(counts[0]) + 1)
             ys = origin[1] + self.edge * np.arange(int(counts[1]) + 1)
-            gx, gy = np.meshgrid(xs, ys, indexing="ij")
-            corner = np.ones(gx.shape, dtype=bool)
-            rolled = np.roll(self.palm, -1, axis=0)
-            area = np.sum(self.palm[:, 0] * rolled[:, 1] - rolled[:, 0] * self.palm[:, 1])
-            for p, q in zip(self.palm, rolled, strict=True):
-                cross = (q[0] - p[0]) * (gy - p[1]) - (q[1] - p[1]) * (gx - p[0])
-                corner &= (cross * np.sign(area)) > 1e-12
-            wall = corner[:-1, :-1] & corner[1:, :-1] & corner[:-1, 1:] & corner[1:, 1:]
-        for name, value in (("origin", origin), ("counts", counts), ("neighbours", neighbours),
-                            ("delta", delta), ("wall", wall)):
-            if value is not None:
-                value.setflags(write=False)
+            wall = PalmWall(PalmPolygon(self.palm), xs, ys, self.palm_plane)
+        for name, value in (("origin", origin), ("counts", counts), ("delta", delta)):
+            value.setflags(write=False)
             object.__setattr__(self, name, value)
+        object.__setattr__(self, "neighbours", self.axes.neighbours)
+        object.__setattr__(self, "wall", wall)
 
     @property
     def orientations(self) -> int:
@@ -98,17 +84,17 @@ class Grid:
         return (self.origin + self.edge * (cells[:, :3] + 0.5),
                 self.axes.centres[cells[:, 3]])
 
-    def locate(self, position: FloatArray, axis: FloatArray) -> np.ndarray:
+    def locate(self, position: FloatArray, rotation: FloatArray) -> np.ndarray:
         """(4,) the cell holding a pose."""
         index = np.floor((position - self.origin) / self.edge).astype(np.int64)
         index = np.clip(index, 0, self.counts - 1)
-        return np.array([*index, self.axes.locate(axis)], dtype=np.int64)
+        return np.array([*index, self.axes.locate(rotation)], dtype=np.int64)
 
     def neighbours_of(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(K, 4) face neighbours in position and edge neighbours in orientation
         (some outside the grid: dropped by the caller), and (K,) the index of the
         cell each is a neighbour of."""
-        moved = (cells[:, None, :3] + _FACES[None]).reshape(-1, 3)
+        moved = (cells[:, None, :3] + FACES[None]).reshape(-1, 3)
         o = np.repeat(cells[:, 3], 6)
         out = [np.concatenate([moved, o[:, None]], axis=1)]
         index = [np.repeat(np.arange(len(cells)), 6)]
@@ -128,12 +114,7 @@ class Grid:
         pass through the palm wall (see :mod:`.cspace`)."""
         if self.wall is None:
             return np.zeros(len(sources), dtype=bool)
-        up = (targets[:, 2] == self.palm_plane) & (sources[:, 2] == self.palm_plane - 1)
-        down = (targets[:, 2] == self.palm_plane - 1) & (sources[:, 2] == self.palm_plane)
-        vertical = (up | down) & np.all(targets[:, :2] == sources[:, :2], axis=1)
-        ix = np.clip(sources[:, 0], 0, self.wall.shape[0] - 1)
-        iy = np.clip(sources[:, 1], 0, self.wall.shape[1] - 1)
-        return vertical & self.wall[ix, iy]
+        return self.wall.barred(sources[:, :3], targets[:, :3])
 
 
 class Exits:

@@ -22,11 +22,9 @@ import math
 import numpy as np
 
 from cageopt._validate import FloatArray
+from cageopt.geometry.tolerances import SAFETY
 from cageopt.hand import Hand
 from cageopt.objects import Pose, SweptCircleRing, Torus
-
-#: Crossings closer than this to the loop [m] make the number undefined.
-ON_LOOP = 1e-9
 
 
 def hand_loop_2d(hand: Hand, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -42,7 +40,7 @@ def hand_loop_2d(hand: Hand, theta: FloatArray) -> tuple[FloatArray, FloatArray]
     loop = np.concatenate([joints[0], joints[1][::-1]])
     basis = np.stack([hand.finger_directions[0], np.array([0.0, 0.0, 1.0])])
     normal = np.cross(basis[0], basis[1])
-    if np.abs(loop @ normal).max() > 1e-9:  # by construction; guards a changed hand model
+    if np.abs(loop @ normal).max() > SAFETY:  # by construction; guards a changed hand model
         raise ValueError("the hand loop is not planar")
     return loop @ basis.T, basis
 
@@ -54,7 +52,7 @@ def winding_2d(point: FloatArray, polygon: FloatArray) -> int | None:
     ab, ap = b - a, point - a
     t = np.clip(np.einsum("ij,ij->i", ap, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab),
                                                              1e-300), 0.0, 1.0)
-    if np.linalg.norm(ap - t[:, None] * ab, axis=1).min() <= ON_LOOP:
+    if np.linalg.norm(ap - t[:, None] * ab, axis=1).min() <= SAFETY:  # on the loop: undefined
         return None
     left = ab[:, 0] * ap[:, 1] - ab[:, 1] * ap[:, 0]
     up = (a[:, 1] <= point[1]) & (b[:, 1] > point[1]) & (left > 0)

@@ -41,25 +41,15 @@ import numpy as np
 
 from cageopt._validate import FloatArray
 from cageopt.collision import collides, grown_object_body, hand_bodies
+from cageopt.geometry.distances import circle_samples, samples_for
+from cageopt.geometry.hand_shape import HandShape
+from cageopt.geometry.rotations import random_quaternions, rotation_angle, slerp
 from cageopt.hand import Hand
 from cageopt.objects import CageObject, Disk, Pose, Sphere, SweptCircleRing, Torus
-from cageopt.verify.geometry import HandShape, circle_samples, samples_for
 
 _TRAPPED, _ADVANCED, _REACHED, _PARTIAL = 0, 1, 2, 3
 #: Bisection depth of the dense re-check (2^24 pieces per segment at most).
 RECHECK_DEPTH = 24
-
-
-def object_radius(obj: CageObject) -> float:
-    """ρ [m]: the largest distance of an object point from its origin."""
-    if isinstance(obj, Sphere | Disk):
-        return float(obj.radius)
-    if isinstance(obj, Torus):
-        return obj.core_radius + 0.5 * obj.tube_diameter
-    if isinstance(obj, SweptCircleRing):
-        core, deviation = obj.core_polyline(256)
-        return float(np.linalg.norm(core, axis=1).max()) + deviation + 0.5 * obj.tube_diameter
-    raise TypeError(f"no escape planner for {type(obj).__name__}")
 
 
 def clearance_bound(shape: HandShape, obj: CageObject, pose: Pose, tolerance: float) -> float:
@@ -75,39 +65,11 @@ def clearance_bound(shape: HandShape, obj: CageObject, pose: Pose, tolerance: fl
                                         obj.core_radius, samples_for(obj.core_radius, tolerance))
         return shape.curve_clearance(samples, cover, 0.5 * obj.tube_diameter)
     if isinstance(obj, SweptCircleRing):
-        core, deviation = obj.core_polyline(samples_for(object_radius(obj), tolerance))
+        core, deviation = obj.core_polyline(samples_for(obj.reach, tolerance))
         half_edge = 0.5 * float(np.linalg.norm(np.roll(core, -1, axis=0) - core, axis=1).max())
         return shape.curve_clearance(pose.apply(core), deviation + half_edge,
                                      0.5 * obj.tube_diameter)
     raise TypeError(f"no clearance bound for {type(obj).__name__}")
-
-
-# --- Quaternions [w, x, y, z] ---------------------------------------------------------------
-
-def random_quaternions(rng: np.random.Generator, count: int) -> FloatArray:
-    """(count, 4) uniformly distributed unit quaternions (Shoemake 1992)."""
-    u1, u2, u3 = rng.random((3, count))
-    a, b = np.sqrt(1.0 - u1), np.sqrt(u1)
-    return np.stack([b * np.cos(2 * np.pi * u3), a * np.sin(2 * np.pi * u2),
-                     a * np.cos(2 * np.pi * u2), b * np.sin(2 * np.pi * u3)], axis=1)
-
-
-def rotation_angle(q: FloatArray, qs: FloatArray) -> FloatArray:
-    """Rotation angles [rad] between a quaternion (4,) and (n, 4) quaternions."""
-    return 2.0 * np.arccos(np.clip(np.abs(qs @ q), 0.0, 1.0))
-
-
-def slerp(qa: FloatArray, qb: FloatArray, s: float) -> FloatArray:
-    """Spherical linear interpolation (shortest arc) at parameter s ∈ [0, 1]."""
-    dot = float(qa @ qb)
-    if dot < 0.0:
-        qb, dot = -qb, -dot
-    if dot > 1.0 - 1e-12:
-        q = qa + s * (qb - qa)
-        return q / np.linalg.norm(q)
-    omega = math.acos(dot)
-    q = (math.sin((1.0 - s) * omega) * qa + math.sin(s * omega) * qb) / math.sin(omega)
-    return q / np.linalg.norm(q)
 
 
 @dataclass(frozen=True)
@@ -202,7 +164,7 @@ class _Planner:
         self.bodies = hand_bodies(hand, hand.joint_positions(theta))
         self.model = grown_object_body(obj, grow)
         self.shape = HandShape.of(hand, theta)
-        self.rho = object_radius(obj)
+        self.rho = obj.reach
         self.eps = resolution
         self.step = max(4.0 * resolution, 0.25 * self.rho)
         self.rng = rng
@@ -272,7 +234,7 @@ def plan_escape(hand: Hand, theta: FloatArray, obj: CageObject, start: Pose, *,
     began = time.perf_counter()
     theta = np.asarray(theta, dtype=float)
     shape = HandShape.of(hand, theta)
-    rho = object_radius(obj)
+    rho = obj.reach
     start_state = _State(np.array(start.position, float), np.array(start.quaternion, float))
     start_c = -math.inf
     for tolerance in (resolution / 8.0, resolution / 800.0, 1e-6):  # tighter near contact
@@ -445,5 +407,5 @@ def recheck_poses(shape: HandShape, obj: CageObject, positions: FloatArray,
     collision-free, and the number of clearance evaluations."""
     path = [_State(np.asarray(p, float), np.asarray(q, float) / np.linalg.norm(q))
             for p, q in zip(positions, quaternions, strict=True)]
-    return recheck(shape, obj, path, object_radius(obj) if rho is None else rho, tolerance,
+    return recheck(shape, obj, path, obj.reach if rho is None else rho, tolerance,
                    clearance)

@@ -71,11 +71,12 @@ from typing import Any
 import numpy as np
 
 from cageopt._validate import FloatArray
+from cageopt.geometry.distances import segment_circle_bounds
+from cageopt.geometry.hand_shape import HandShape
+from cageopt.geometry.tolerances import DEGENERATE, SAFETY
 from cageopt.objects import Disk, Pose, Torus
 from cageopt.problem import Problem
 from cageopt.verify.cspace import Capture
-from cageopt.verify.cspace_bounds import SAFETY, segment_circle_bounds
-from cageopt.verify.geometry import HandShape
 from cageopt.verify.linking import ring_linking_number
 from cageopt.verify.se3_escape import clearance_bound
 
@@ -185,8 +186,8 @@ def linking(problem: Problem, theta: Any, pose: Pose) -> SecondProof:
     joints = hand.joint_positions(theta)
     palm = np.asarray(shape.palm, dtype=float)
     # The loop's closing edge must be the palm body itself (a segment for N = 2).
-    if len(palm) != 2 or not (np.allclose(palm, joints[:, 0], rtol=0.0, atol=1e-12)
-                              or np.allclose(palm[::-1], joints[:, 0], rtol=0.0, atol=1e-12)):
+    if len(palm) != 2 or not (np.allclose(palm, joints[:, 0], rtol=0.0, atol=DEGENERATE)
+                              or np.allclose(palm[::-1], joints[:, 0], rtol=0.0, atol=DEGENERATE)):
         return fail("the palm is not the segment between the finger bases")
     for tolerance in (1e-4, 1e-6, 1e-8):  # coarse first: the bound only has to be > 0
         start = clearance_bound(shape, ring, pose, tolerance)

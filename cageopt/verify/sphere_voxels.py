@@ -44,13 +44,13 @@ import numpy as np
 from scipy import ndimage
 
 from cageopt._validate import FloatArray
-from cageopt.verify.geometry import HandShape
+from cageopt.geometry.grids import NEIGHBOURS
+from cageopt.geometry.hand_shape import HandShape
+from cageopt.geometry.tolerances import RELATIVE, SAFETY
 from cageopt.verify.report import Verdict
 
 BLOCKED, AMBIGUOUS, FREE = np.int8(0), np.int8(1), np.int8(2)
 _STRUCTURE = np.ones((3, 3, 3), dtype=bool)  # 26-connectivity
-_NEIGHBOURS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
-                        if (i, j, k) != (0, 0, 0)])
 #: Voxels per axis of the coarsest grid along the box's longest side.
 COARSE_VOXELS = 24
 _CHUNK = 1 << 18
@@ -137,7 +137,7 @@ def segment_clearance(shape: HandShape, radius: float, a: FloatArray, b: FloatAr
     or ``max_samples`` is exceeded (then −inf: not proven).
     """
     length = float(np.linalg.norm(b - a))
-    count = max(1, math.ceil(length / max(spacing, 1e-9)))
+    count = max(1, math.ceil(length / max(spacing, SAFETY)))
     while count <= max_samples:
         s = np.linspace(0.0, 1.0, count + 1)[:, None]
         f = clearances(shape, radius, a + s * (b - a))
@@ -234,7 +234,7 @@ def voxel_verdict(shape: HandShape, radius: float, start: FloatArray, *, resolut
         if escape is not None:
             path, path_f = escape
             return VoxelResult(Verdict.ESCAPES, grid.voxel, path, path_f, start_f, tuple(levels))
-        if grid.voxel / 2.0 < resolution * (1.0 - 1e-9) or grid.classes.size * 8 > budget:
+        if grid.voxel / 2.0 < resolution * (1.0 - RELATIVE) or grid.classes.size * 8 > budget:
             return VoxelResult(Verdict.UNKNOWN, grid.voxel, np.zeros((0, 3)), None, start_f,
                                tuple(levels))
         began = time.perf_counter()
@@ -352,7 +352,7 @@ def _bfs(free: np.ndarray, seeds: np.ndarray, targets: np.ndarray) -> np.ndarray
     goal = np.pad(targets & free, 1).ravel()
     dims = padded.shape
     strides = np.array([dims[1] * dims[2], dims[2], 1])
-    offsets = _NEIGHBOURS @ strides
+    offsets = NEIGHBOURS @ strides
     passable = padded.ravel()
     parent = np.full(passable.size, -1, dtype=np.int64)
     stamp = np.zeros(passable.size, dtype=np.int64)

@@ -1,0 +1,118 @@
+"""Rotations: unit quaternions [w, x, y, z] (Hamilton convention, scalar first)
+and 3 × 3 rotation matrices, in numpy.
+
+A quaternion q rotates a vector v as q v q*; its matrix R gives R v. The
+poses of the palm frame carry a quaternion (P ← object); the prover's cells
+carry rotation matrices (the axis of a disk or torus is the third column).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from cageopt._validate import FloatArray
+from cageopt.errors import ProblemError
+from cageopt.geometry.tolerances import DEGENERATE
+
+
+def quaternion_matrix(w: float, x: float, y: float, z: float) -> FloatArray:
+    """(3, 3) rotation matrix of the quaternion ``w + xi + yj + zk`` (normalised
+    here, so any nonzero quaternion works): ``R v`` rotates ``v`` as ``q v q*``.
+
+    numpy only (scipy.spatial costs ~0.6 s to import, more than a solve).
+    """
+    norm2 = w * w + x * x + y * y + z * z
+    if not norm2 > 0.0 or not math.isfinite(norm2):
+        raise ProblemError("object.quaternion", "must be a nonzero finite quaternion")
+    s = 2.0 / norm2
+    return np.array([
+        [1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)],
+        [s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x)],
+        [s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y)],
+    ])
+
+
+def multiply(p: FloatArray, q: FloatArray) -> FloatArray:
+    """(4,) the Hamilton product p q of quaternions [w, x, y, z]."""
+    w1, x1, y1, z1 = p
+    w2, x2, y2, z2 = q
+    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+                     w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                     w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+
+def about(axis: Any, angle: float) -> FloatArray:
+    """(4,) the quaternion of a rotation by ``angle`` [rad] about the unit ``axis`` (3,)."""
+    half = 0.5 * angle
+    return np.concatenate([[math.cos(half)], math.sin(half) * np.asarray(axis, float)])
+
+
+def perpendicular_basis(normals: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Two unit vectors u, v spanning the plane of each unit normal n, with
+    (u, v, n) right-handed: u = n × e (e = e_x, or e_y when n is near e_x),
+    v = n × u. ``normals`` is (3,) or (M, 3); u and v have its shape."""
+    normals = np.asarray(normals, dtype=float)
+    if normals.ndim == 1:
+        helper = (np.array([1.0, 0.0, 0.0]) if abs(normals[0]) < 0.9
+                  else np.array([0.0, 1.0, 0.0]))
+        u = np.cross(normals, helper)
+        u /= np.linalg.norm(u)
+        return u, np.cross(normals, u)
+    helper = np.where((np.abs(normals[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    u = np.cross(normals, helper)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    return u, np.cross(normals, u)
+
+
+def frames(normals: FloatArray) -> FloatArray:
+    """(M, 3, 3) rotation matrices whose third columns are the (M, 3) unit
+    ``normals`` exactly (the first two: :func:`perpendicular_basis`)."""
+    u, v = perpendicular_basis(normals)
+    return np.stack([u, v, np.asarray(normals, dtype=float)], axis=2)
+
+
+def rotation_between(a: FloatArray, b: FloatArray) -> FloatArray:
+    """(4,) the unit quaternion of the smallest rotation taking unit vector
+    ``a`` to unit vector ``b`` (3,) each (half a turn when they are opposite)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    cross = np.cross(a, b)
+    q = np.array([1.0 + float(a @ b), *cross])
+    norm = float(np.linalg.norm(q))
+    if norm < DEGENERATE:  # opposite: any perpendicular axis, half a turn
+        perp, _ = perpendicular_basis(a)
+        return np.array([0.0, *perp])
+    return q / norm
+
+
+def slerp(qa: FloatArray, qb: FloatArray, s: float) -> FloatArray:
+    """Spherical linear interpolation (shortest arc) at parameter s ∈ [0, 1]."""
+    dot = float(qa @ qb)
+    if dot < 0.0:
+        qb, dot = -qb, -dot
+    if dot > 1.0 - DEGENERATE:
+        q = qa + s * (qb - qa)
+        return q / np.linalg.norm(q)
+    omega = math.acos(dot)
+    q = (math.sin((1.0 - s) * omega) * qa + math.sin(s * omega) * qb) / math.sin(omega)
+    return q / np.linalg.norm(q)
+
+
+def rotation_angle(q: FloatArray, qs: FloatArray) -> FloatArray:
+    """(n,) rotation angles [rad] between a quaternion (4,) and (n, 4) quaternions."""
+    return 2.0 * np.arccos(np.clip(np.abs(qs @ q), 0.0, 1.0))
+
+
+def random_quaternions(rng: np.random.Generator, count: int) -> FloatArray:
+    """(count, 4) uniformly distributed unit quaternions (Shoemake 1992)."""
+    u1, u2, u3 = rng.random((3, count))
+    a, b = np.sqrt(1.0 - u1), np.sqrt(u1)
+    return np.stack([b * np.cos(2 * np.pi * u3), a * np.sin(2 * np.pi * u2),
+                     a * np.cos(2 * np.pi * u2), b * np.sin(2 * np.pi * u3)], axis=1)
+
+
+__all__ = ["about", "frames", "multiply", "perpendicular_basis", "quaternion_matrix",
+           "random_quaternions", "rotation_angle", "rotation_between", "slerp"]
