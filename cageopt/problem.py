@@ -36,7 +36,7 @@ _OBJECT_KEYS = {
     "disk": {"shape", "radius", "position", "quaternion"},
     "ring": {"shape", "outer_diameter", "inner_diameter", "position", "quaternion"},
     # A mesh file (relative to the problem file), caged through a primitive it
-    # contains (cageopt.mesh.load, cageopt.mesh.composite).
+    # contains (cageopt.mesh_objects.load, cageopt.mesh.composite).
     "mesh": {"shape", "path", "primitive", "position", "quaternion"},
 }
 _TABLES = {"hand", "object", "start", "options"}
@@ -244,7 +244,7 @@ def _object(shape: str, table: Mapping[str, Any], base: str | Path | None = None
             ) -> CageObject:
     allowed = _OBJECT_KEYS[shape]
     if shape == "mesh":
-        from cageopt.mesh.load import mesh_object  # lazy: trimesh only for mesh problems
+        from cageopt.mesh_objects.load import mesh_object  # lazy: trimesh only for mesh problems
 
         _check_keys("object", table, allowed, required={"path"})
         return mesh_object(table["path"], table.get("primitive", "auto"), base)

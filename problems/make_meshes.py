@@ -3,7 +3,7 @@
     python problems/make_meshes.py
 
 cuboid.stl (0.2 × 0.2 × 0.22 m box), ellipsoid.ply (semi-axes 0.11, 0.11,
-0.03 m, a subdivided icosahedron) and mug.ply (cageopt.mesh.load.MugShape's
+0.03 m, a subdivided icosahedron) and mug.ply (cageopt.mesh_objects.load.MugShape's
 defaults: a solid body of radius 0.05 m and height 0.16 m with a torus handle).
 The files are committed; this script documents how they were made.
 """
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cageopt.mesh import load as meshes
+from cageopt.mesh_objects import load as meshes
 
 OUT = Path(__file__).resolve().parent / "meshes"
 

@@ -13,7 +13,7 @@ import trimesh
 from cli_checks import run_exit_2
 
 from cageopt.errors import ProblemError
-from cageopt.mesh import load as meshes
+from cageopt.mesh_objects import load as meshes
 from cageopt.problem import load_problem, problem_from_dict
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"

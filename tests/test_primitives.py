@@ -19,9 +19,9 @@ from hypothesis import strategies as st
 
 from cageopt import enclosure
 from cageopt.errors import ProblemError
-from cageopt.mesh import load as meshes
 from cageopt.mesh import primitives
 from cageopt.mesh.composite import REFINE_TOL, certify_composite, synthesize_composite
+from cageopt.mesh_objects import load as meshes
 from cageopt.objects import Disk, Sphere, Torus
 from cageopt.problem import load_problem
 from cageopt.synthesis import Status

@@ -12,7 +12,7 @@ import pytest
 import trimesh
 
 from cageopt.cli import main
-from cageopt.mesh.load import MeshObject
+from cageopt.mesh_objects.load import MeshObject
 from cageopt.objects import Pose
 from cageopt.problem import load_problem
 

@@ -39,7 +39,6 @@ from cageopt.collision import MeshSurface
 from cageopt.enclosure import winding_numbers
 from cageopt.errors import ProblemError
 from cageopt.hand import Hand
-from cageopt.mesh.load import MeshObject
 from cageopt.mesh.primitives import (
     FittedPrimitive,
     containment_slack,
@@ -48,6 +47,7 @@ from cageopt.mesh.primitives import (
     inscribed_sphere,
     signed_distance,
 )
+from cageopt.mesh_objects.load import MeshObject
 from cageopt.objects import Disk, Pose, Sphere, Torus
 from cageopt.problem import Problem
 from cageopt.synthesis import Status, SynthesisResult, synthesize

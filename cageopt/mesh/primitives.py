@@ -427,7 +427,7 @@ def _climb(score: Callable[[FloatArray], float], x0: FloatArray) -> tuple[FloatA
 
     The score (a smallest distance along a circle) is a max–min, not smooth,
     and a single Nelder–Mead run can collapse its simplex on a ridge short of
-    the optimum: on the mug of :func:`cageopt.mesh.load.mug` (48 sections),
+    the optimum: on the mug of :func:`cageopt.mesh_objects.load.mug` (48 sections),
     united with manifold3d 4.0.0 (882 vertices) it stopped 1.96 mm off the
     handle's plane of symmetry at a tube radius of 12.85 mm, against 14.79 mm
     reached with manifold3d 3.5.5 (908 vertices, the same volume to 1e-13 m³).

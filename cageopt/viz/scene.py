@@ -22,7 +22,7 @@ import trimesh
 from cageopt._validate import FloatArray
 from cageopt.enclosure import cage_surface, hand_loop
 from cageopt.hand import Hand
-from cageopt.mesh.load import MeshObject
+from cageopt.mesh_objects.load import MeshObject
 from cageopt.objects import CageObject, Disk, Pose, Sphere, SweptCircleRing, Torus
 from cageopt.results import payload_configuration
 
