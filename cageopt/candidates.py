@@ -3,7 +3,7 @@
 :func:`cageopt.synthesis.synthesize` certifies its candidates best first, each
 at its polished point and, when that is refused, at its own point. For a disk
 every certificate whose other requirements hold runs the centre-flood proof
-(:mod:`cageopt.disk_proof`), 5–15 s when its cells run out without a verdict.
+(:mod:`cageopt.proofs.centre_flood`), 5–15 s when its cells run out without a verdict.
 :class:`CandidateCertifier` decides where that proof runs:
 
 * starts that reach one optimum mostly polish to one point, so a point within
@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from cageopt._validate import FloatArray
-from cageopt.certificate import Certificate, Verdict, certify
+from cageopt.certificate import Certificate, CertificateStatus, certify
 from cageopt.formulation import Formulation
 from cageopt.nlp import SolveOutcome
 from cageopt.problem import Problem
@@ -75,7 +75,7 @@ class CandidateCertifier:
             certificate = self.certify(point)
             proof = certificate.disk_proof
             ran_out = ran_out or (proof is not None and proof.ran_out)
-            if certificate.caged or certificate.status is Verdict.UNPROVEN:
+            if certificate.caged or certificate.status is CertificateStatus.UNPROVEN:
                 break
         if ran_out and self.attempts_left is not None:
             self.attempts_left -= 1
@@ -91,7 +91,7 @@ class CandidateCertifier:
         certificate = certify(self.problem, outcome.theta,
                               self.formulation.pose(outcome.placement), prove=prove)
         proof = certificate.disk_proof
-        if certificate.status is Verdict.UNPROVEN:
+        if certificate.status is CertificateStatus.UNPROVEN:
             self.proofs_skipped += 1
         elif proof is not None and not proof.proven:
             self._failed.append(_point(outcome) if point is None else point)

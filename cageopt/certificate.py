@@ -7,7 +7,7 @@ A configuration is *caged* only when all of these hold (docs/reference.md):
 3. enclosure: winding number ≠ 0 (sphere, disk), linking number ±1 (ring);
 4. no self-collision of the hand (fingertip contact excepted);
 5. θ̄ within the joint limits;
-6. disks only: the centre-flood proof of :mod:`cageopt.disk_proof` — the
+6. disks only: the centre-flood proof of :mod:`cageopt.proofs.centre_flood` — the
    paper's (15)–(17) with the centre's winding number are not sufficient for a
    disk (docs/reference.md), so a disk is caged only when that proof holds.
 
@@ -27,7 +27,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from enum import Enum
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -39,9 +39,7 @@ from cageopt.errors import UnsupportedProblemError
 from cageopt.objects import Pose
 from cageopt.placement import encloses, enclosure_number, place_object
 from cageopt.problem import Problem
-
-if TYPE_CHECKING:
-    from cageopt.disk_proof import DiskProof
+from cageopt.proofs import Budget, Proof, centre_flood
 
 #: Names of the requirements that are not one of the paper's inequalities.
 ENCLOSURE, SELF_COLLISION, JOINT_LIMITS, COLLISION_FREE, DISK_PROOF = (
@@ -51,7 +49,7 @@ ENCLOSURE, SELF_COLLISION, JOINT_LIMITS, COLLISION_FREE, DISK_PROOF = (
 PROOFS = {"sphere": "conditions", "ring": "linking", "disk": "centre_flood"}
 
 
-class Verdict(Enum):
+class CertificateStatus(Enum):
     """A certificate's verdict."""
 
     CAGED = "caged"  #: every requirement holds, the shape's proof included
@@ -84,8 +82,9 @@ class Certificate:
         time_s: wall time of the certification [s].
         status: the verdict; :attr:`caged` is True when it is CAGED.
         proof: the argument behind a CAGED verdict (:data:`PROOFS`).
-        disk_proof: disks: the centre-flood proof (None when skipped, when
-            another requirement failed first, or for other shapes).
+        disk_proof: disks: the centre-flood proof (its details:
+            :class:`~cageopt.proofs.centre_flood.FloodDetails`; None when skipped,
+            when another requirement failed first, or for other shapes).
     """
 
     theta: FloatArray
@@ -101,20 +100,20 @@ class Certificate:
     enclosure: float
     failures: tuple[str, ...]
     time_s: float
-    status: Verdict
+    status: CertificateStatus
     proof: str = "conditions"
-    disk_proof: DiskProof | None = None
+    disk_proof: Proof | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.status, Verdict):
-            raise TypeError(f"status must be a Verdict, got {self.status!r}")
+        if not isinstance(self.status, CertificateStatus):
+            raise TypeError(f"status must be a CertificateStatus, got {self.status!r}")
         if self.proof not in PROOFS.values():
             raise ValueError(f"proof must be one of {sorted(PROOFS.values())}, got {self.proof!r}")
 
     @property
     def caged(self) -> bool:
         """True only when every requirement holds (the shape's proof included)."""
-        return self.status is Verdict.CAGED
+        return self.status is CertificateStatus.CAGED
 
     def to_json(self) -> dict[str, Any]:
         """The JSON object of docs/reference.md (plus a few explanatory fields)."""
@@ -134,13 +133,13 @@ class Certificate:
             "failures": list(self.failures),
             "status": self.status.value,
             "proof": self.proof,
-            "disk_proof": None if self.disk_proof is None else self.disk_proof.to_json(),
+            "disk_proof": None if self.disk_proof is None else self.disk_proof.details_json(),
             "time_s": self.time_s,
         }
 
 
 def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
-            prove: bool = True, proof_cells: int | None = None) -> Certificate:
+            prove: bool = True, budget: Budget | None = None) -> Certificate:
     """Check every caging requirement at θ̄ (L,) [rad] and the object's pose.
 
     The pose is, in order: ``object_pose``; the problem's fixed pose; or, when
@@ -151,8 +150,9 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
         prove: disks: run the centre-flood proof (when every other requirement
             holds). False skips it (the sweep's fast path): the verdict is then
             UNPROVEN at best, never CAGED.
-        proof_cells: the disk proof's cell budget (default
-            :data:`cageopt.disk_proof.DEFAULT_CELLS`); running out fails the proof.
+        budget: the disk proof's cells (default
+            :data:`cageopt.proofs.centre_flood.DEFAULT_CELLS`); running out fails
+            the proof.
     """
     started = time.perf_counter()
     if problem.object.shape not in ("sphere", "disk", "ring"):
@@ -188,11 +188,11 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
         failures.append(SELF_COLLISION)
     if not hand.within_limits(theta):
         failures.append(JOINT_LIMITS)
-    status = Verdict.NOT_CAGED if failures else Verdict.CAGED
+    status = CertificateStatus.NOT_CAGED if failures else CertificateStatus.CAGED
     proof = None
     if problem.object.shape == "disk" and not failures:
-        status, proof = _disk_verdict(problem, theta, pose, prove, proof_cells)
-        if status is Verdict.NOT_CAGED:
+        status, proof = _disk_verdict(problem, theta, pose, prove, budget)
+        if status is CertificateStatus.NOT_CAGED:
             failures.append(DISK_PROOF)
 
     return Certificate(
@@ -206,12 +206,11 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
 
 
 def _disk_verdict(problem: Problem, theta: FloatArray, pose: Pose, prove: bool,
-                  cells: int | None) -> tuple[Verdict, DiskProof | None]:
+                  budget: Budget | None) -> tuple[CertificateStatus, Proof | None]:
     """The disk proof's verdict (every other requirement holds already)."""
     if not prove:
-        return Verdict.UNPROVEN, None
-    from cageopt.disk_proof import DEFAULT_CELLS, prove_disk_cage  # lazy: numpy geometry
-
-    proof = prove_disk_cage(problem.hand, theta, problem.object.size, pose.position,
-                            pose.rotation[:, 2], max_cells=cells or DEFAULT_CELLS)
-    return (Verdict.CAGED if proof.proven else Verdict.NOT_CAGED), proof
+        return CertificateStatus.UNPROVEN, None
+    proof = centre_flood.prove_disk_cage(problem, theta, pose, budget=budget)
+    if proof.interrupted:  # Ctrl-C: no certificate either way
+        raise KeyboardInterrupt
+    return (CertificateStatus.CAGED if proof.proven else CertificateStatus.NOT_CAGED), proof

@@ -38,6 +38,7 @@ from cageopt._validate import FloatArray
 from cageopt.candidates import DISK_PROOF_ATTEMPTS, CandidateCertifier
 from cageopt.certificate import Certificate, certify
 from cageopt.errors import ProblemError
+from cageopt.exit_codes import ExitCode
 from cageopt.formulation import Formulation, formulate
 from cageopt.geometry.tolerances import SAFETY
 from cageopt.nlp import CageProgram, SolveOutcome, SolverStatus, cage_program
@@ -80,8 +81,9 @@ class Status(Enum):
     SOLVER_FAILED = "solver_failed"  #: no start converged
 
     @property
-    def exit_code(self) -> int:
-        return 0 if self is Status.CAGED else 1
+    def exit_code(self) -> ExitCode:
+        """``cageopt solve``'s exit code: 0 caged, 1 otherwise."""
+        return ExitCode.answer(self is Status.CAGED)
 
 
 @dataclass(frozen=True)

@@ -17,17 +17,17 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
+from prover_internals import DiskBodies, palm_depth, pierce_depth
 from scipy.spatial.transform import Rotation
 
 from cageopt import Hand, Pose, Problem, certify, load_problem
-from cageopt.certificate import Verdict
+from cageopt.certificate import CertificateStatus
 from cageopt.collision import clearance as fcl_clearance
 from cageopt.collision import hand_bodies
-from cageopt.disk_depth import DiskBodies, palm_depth, pierce_depth
-from cageopt.disk_proof import ProofStatus
 from cageopt.geometry.distances import paired_segment_disk_bounds
 from cageopt.objects import Disk
 from cageopt.placement import place_object
+from cageopt.proofs import Budget, Verdict
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 DISK_THETA = [0.991, 1.240, 1.276]
@@ -96,14 +96,14 @@ def escape_found(problem: Problem, theta: np.ndarray, pose: Pose, *, directions:
 def test_counterexample_is_not_caged_by_the_api_and_the_residuals_still_hold() -> None:
     problem = load_problem(COUNTEREXAMPLE)
     cert = certify(problem, CEX_THETA, Pose(np.array(CEX_POSITION), np.array(CEX_QUATERNION)))
-    assert not cert.caged and cert.status is Verdict.NOT_CAGED
+    assert not cert.caged and cert.status is CertificateStatus.NOT_CAGED
     assert cert.failures == ("disk_proof",)  # nothing else fails
     assert all(value >= 0.0 for value in cert.conditions.values())  # the paper's all hold
     assert cert.enclosure == 1 and cert.proof == "centre_flood"
-    assert cert.disk_proof is not None and cert.disk_proof.status is ProofStatus.ESCAPES
+    assert cert.disk_proof is not None and cert.disk_proof.verdict is Verdict.ESCAPES
     # The slide it names is the one of docs/reference.md: along (cos 45°, sin 45°, 0).
-    assert cert.disk_proof.point is not None
-    assert np.allclose(cert.disk_proof.point, [math.sqrt(0.5), math.sqrt(0.5), 0.0])
+    assert cert.disk_proof.details.point is not None
+    assert np.allclose(cert.disk_proof.details.point, [math.sqrt(0.5), math.sqrt(0.5), 0.0])
     # And our own escape search (fcl distances) finds an escape too: it can fail.
     assert escape_found(problem, np.array(CEX_THETA), cert.object_pose)
 
@@ -131,7 +131,7 @@ def test_counterexample_check_cli_says_not_caged_naming_the_proof(
 def test_prove_false_is_unproven_never_caged() -> None:
     problem = load_problem(PROBLEMS / "paper_disk.toml")
     cert = certify(problem, [1.147231, 1.2507664, 1.38936445], prove=False)
-    assert cert.status is Verdict.UNPROVEN and not cert.caged
+    assert cert.status is CertificateStatus.UNPROVEN and not cert.caged
     assert cert.failures == () and cert.disk_proof is None
     assert cert.to_json()["status"] == "unproven"
 
@@ -139,8 +139,8 @@ def test_prove_false_is_unproven_never_caged() -> None:
 def test_composite_through_a_disk_primitive_inherits_the_proof() -> None:
     """A thin coin mesh at the counterexample's pose: its disk primitive is
     refused by the disk proof, so the composite is not caged."""
-    from cageopt.mesh import load as meshes
     from cageopt.mesh.composite import certify_composite
+    from cageopt.mesh_objects import load as meshes
 
     hand = Hand(4, np.array([0.1192835277815005, 0.1362616967456372]), 0.0707, 0.002,
                 np.array([CEX_THETA, CEX_THETA]).T.copy())
@@ -173,7 +173,7 @@ def test_papers_own_disk_theta_is_proven() -> None:
     cert = certify(problem, DISK_THETA)
     assert cert.caged, cert.disk_proof
     assert cert.disk_proof is not None and cert.disk_proof.proven
-    assert cert.disk_proof.cubes > 1 and cert.disk_proof.walls > 0
+    assert cert.disk_proof.details.cubes > 1 and cert.disk_proof.details.walls > 0
 
 
 # --- the hypothesis test: caged means no escape -----------------------------------------
@@ -236,9 +236,10 @@ def counterexample_case() -> tuple[Problem, np.ndarray, Pose]:
 def test_whenever_certify_says_caged_no_escape_is_found(
         case: tuple[Problem, np.ndarray, Pose]) -> None:
     problem, theta, pose = case
-    cert = certify(problem, theta, pose, prove=not TRUST_PAPER, proof_cells=20_000)
-    said_caged = cert.caged or (TRUST_PAPER and cert.status is Verdict.UNPROVEN)
-    event(cert.status.value if cert.disk_proof is None else cert.disk_proof.status.value)
+    cert = certify(problem, theta, pose, prove=not TRUST_PAPER, budget=Budget(cells=20_000))
+    said_caged = cert.caged or (TRUST_PAPER and cert.status is CertificateStatus.UNPROVEN)
+    event(cert.status.value if cert.disk_proof is None
+          else cert.disk_proof.details_json()["status"])
     if said_caged:
         assert not escape_found(problem, theta, pose)
 
@@ -352,7 +353,8 @@ def test_the_flood_does_not_step_through_the_palm() -> None:
     """The palm wall of the centre flood: a step across z = 0 is barred exactly
     when the two cubes' common set lies strictly inside the palm polygon (the
     square with corners (±0.1, 0), (0, ±0.1): |x| + |y| < 0.1 inside), by hand."""
-    from cageopt.disk_proof import _palm_wall
+    from prover_internals import palm_wall as _palm_wall
+
     from cageopt.geometry.grids import NEIGHBOURS as _NEIGHBOURS
     from cageopt.hand import Hand
 

@@ -18,9 +18,9 @@ from cageopt.synthesis import synthesize
 
 pytest.importorskip("mujoco")
 
+from cageopt.proofs import recheck_poses
 from cageopt.sim.scene import escape_radius
 from cageopt.sim.shake import ShakeSettings, ShakeVerdict, directions, shake
-from cageopt.verify.se3_escape import recheck_poses
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 _CAGES: dict[str, tuple] = {}

@@ -16,7 +16,7 @@ import pytest
 
 import cageopt.candidates as candidates_module
 from cageopt import ProblemError, certify, load_problem, problem_from_dict
-from cageopt.certificate import Verdict
+from cageopt.certificate import CertificateStatus
 from cageopt.formulation import formulate
 from cageopt.nlp import CageProgram, SolverStatus, cage_program
 from cageopt.synthesis import Status, synthesize
@@ -139,7 +139,7 @@ def test_sqp_answers_on_eq15_stay_certifiable_and_refusals_fall_back(monkeypatch
         certificate = real(problem, theta, pose, **options)
         if not any(s.solver == "ipopt" for s in calls):  # still in the SQP pass
             refused.append(True)
-            return replace(certificate, status=Verdict.NOT_CAGED,
+            return replace(certificate, status=CertificateStatus.NOT_CAGED,
                            failures=("refused_by_test",))
         return certificate
 

@@ -2,7 +2,7 @@
 
 The proof's cell budget is shrunk to a few cells, so that every proof of the
 paper's disk runs out; the proofs are counted by a spy on the prover itself
-(``cageopt.disk_proof.prove_disk_cage``), not by the synthesis' own counters.
+(``cageopt.proofs.centre_flood.prove_disk_cage``), not by the synthesis' own counters.
 """
 
 from __future__ import annotations
@@ -13,25 +13,28 @@ import numpy as np
 import pytest
 from cli_checks import main_exit_2, main_output
 
-import cageopt.disk_proof as disk_proof
+import cageopt.proofs.centre_flood as disk_proof
 from cageopt import load_problem
-from cageopt.certificate import Verdict
+from cageopt.certificate import CertificateStatus
 from cageopt.cli import main
 from cageopt.errors import ProblemError
 from cageopt.synthesis import DISK_PROOF_ATTEMPTS, Status, synthesize
 
 PAPER_DISK = Path(__file__).resolve().parents[1] / "problems" / "paper_disk.toml"
+#: The certificate's words for a proof that ran out of cells, and one that holds.
+UNRESOLVED, PROVEN = "unresolved", "proven"
 
 
 @pytest.fixture
 def proofs(monkeypatch):
-    """Every disk proof, in order: (status, the (θ̄ [rad], position [m]) it proved at)."""
-    seen: list[tuple[disk_proof.ProofStatus, np.ndarray]] = []
+    """Every disk proof, in order: (its status in the certificate, the (θ̄ [rad],
+    position [m]) it proved at)."""
+    seen: list[tuple[str, np.ndarray]] = []
     prove = disk_proof.prove_disk_cage
 
-    def counted(hand, theta, size, position, axis, **kwargs):
-        proof = prove(hand, theta, size, position, axis, **kwargs)
-        seen.append((proof.status, np.concatenate([theta, position])))
+    def counted(problem, theta, pose, **kwargs):
+        proof = prove(problem, theta, pose, **kwargs)
+        seen.append((proof.details_json()["status"], np.concatenate([theta, pose.position])))
         return proof
 
     monkeypatch.setattr(disk_proof, "prove_disk_cage", counted)
@@ -44,7 +47,7 @@ def starved(monkeypatch):
     monkeypatch.setattr(disk_proof, "DEFAULT_CELLS", 40)
 
 
-def statuses(proofs) -> list[disk_proof.ProofStatus]:
+def statuses(proofs) -> list[str]:
     return [status for status, _ in proofs]
 
 
@@ -52,7 +55,7 @@ def test_proving_stops_after_the_candidate_whose_proof_ran_out(proofs, starved):
     # Without the polish each candidate is one point, so one proof.
     result = synthesize(load_problem(PAPER_DISK), strategy="exhaustive", polish=False,
                         disk_proof_attempts=1)
-    assert statuses(proofs) == [disk_proof.ProofStatus.UNRESOLVED]
+    assert statuses(proofs) == [UNRESOLVED]
     assert result.status is Status.NOT_CERTIFIED and not result.caged
     # 8 starts and the IPOPT fallback: far more candidates than attempts,
     # every later one certified without the proof.
@@ -64,7 +67,7 @@ def test_the_limit_counts_candidates_not_proofs(proofs, starved):
     # With the polish the first candidate is two points (polished, then its
     # own), both proven before its one attempt is spent.
     synthesize(load_problem(PAPER_DISK), strategy="exhaustive", disk_proof_attempts=1)
-    assert statuses(proofs) == [disk_proof.ProofStatus.UNRESOLVED] * 2
+    assert statuses(proofs) == [UNRESOLVED] * 2
 
 
 def test_a_failed_proof_is_not_run_again_at_the_same_point(proofs, starved, monkeypatch):
@@ -77,7 +80,7 @@ def test_a_failed_proof_is_not_run_again_at_the_same_point(proofs, starved, monk
     result = synthesize(load_problem(PAPER_DISK), strategy="exhaustive",
                         disk_proof_attempts=None)
     assert result.status is Status.NOT_CERTIFIED
-    assert set(statuses(proofs)) == {disk_proof.ProofStatus.UNRESOLVED}
+    assert set(statuses(proofs)) == {UNRESOLVED}
     points = [point for _, point in proofs]
     assert all(np.max(np.abs(a - b)) > 1e-6 for k, a in enumerate(points) for b in points[:k])
     # Every start that was certified is a candidate of one or two points
@@ -116,7 +119,7 @@ def test_no_attempts_proves_nothing_and_cages_nothing(proofs, capsys):
     assert proofs == []
     assert result.status is Status.NOT_CERTIFIED and result.proofs_skipped >= 1
     assert result.certificate is not None
-    assert result.certificate.status is Verdict.UNPROVEN
+    assert result.certificate.status is CertificateStatus.UNPROVEN
     assert _reason(result).startswith("certificate refused: disk proof not run")
     code, text, _ = main_output(capsys, "solve", str(PAPER_DISK), "--proof-attempts", "0")
     assert code == 1 and "the disk proof was not run" in text and len(proofs) == 0
@@ -125,7 +128,7 @@ def test_no_attempts_proves_nothing_and_cages_nothing(proofs, capsys):
 def test_a_proof_that_succeeds_is_not_affected(proofs):
     result = synthesize(load_problem(PAPER_DISK))
     assert result.status is Status.CAGED and result.proofs_skipped == 0
-    assert statuses(proofs) == [disk_proof.ProofStatus.PROVEN]
+    assert statuses(proofs) == [PROVEN]
 
 
 def test_a_negative_limit_is_refused():

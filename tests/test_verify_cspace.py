@@ -24,16 +24,15 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from prover_internals import bounds_of, levels, prove, resized_object, rotations_of
 
 from cageopt import Pose, Problem, certify, load_problem
 from cageopt.geometry.distances import segment_circle_bounds, segment_disk_bounds
-from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.orientations import axis_cells
 from cageopt.objects import Disk, Sphere
 from cageopt.problem import problem_from_dict
+from cageopt.proofs.bounds import ObjectBounds
 from cageopt.verify import Method, Verdict, verify
-from cageopt.verify.cspace import prove
-from cageopt.verify.cspace_bounds import ObjectModel, PoseBounds
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 
@@ -246,10 +245,9 @@ class DiskHand:
 PAPER_DISK_THETA = [0.991, 1.240, 1.276]
 
 
-def paper_disk_bounds() -> PoseBounds:
+def paper_disk_bounds() -> ObjectBounds:
     """The prover's bounds for the paper's disk hand at its θ̄."""
-    hand = paper("disk").hand
-    return PoseBounds(HandShape.of(hand, np.array(PAPER_DISK_THETA)), ObjectModel.of(Disk(0.1)))
+    return bounds_of(paper("disk"), PAPER_DISK_THETA)
 
 
 def moved_pose(rng: np.random.Generator, centre: np.ndarray, axis: np.ndarray,
@@ -271,7 +269,7 @@ def test_blocked_and_free_disk_cells_hold_what_they_claim() -> None:
     c = rng.uniform([-0.15, -0.15, -0.05], [0.15, 0.15, 0.25], (count, 3))
     n = random_units(rng, count)
     delta = np.full(count, 0.004)
-    lower, blocked = bounds.classify(c, n, delta)
+    lower, blocked = bounds.classify(c, rotations_of(n), delta)
     free = lower > delta
     assert blocked.sum() > 100 and free.sum() > 100  # both classes are exercised
     checked = 0
@@ -297,10 +295,10 @@ def test_cells_blocked_only_by_the_depth_bound_collide_everywhere() -> None:
     c = rng.uniform([-0.12, -0.12, -0.03], [0.12, 0.12, 0.2], (count, 3))
     n = random_units(rng, count)
     delta = np.full(count, 0.004)
-    _, blocked = bounds.classify(c, n, delta)
+    _, blocked = bounds.classify(c, rotations_of(n), delta)
     plain = paper_disk_bounds()
-    plain._disk_depth = lambda c, n: np.zeros(len(c))  # type: ignore[method-assign]
-    _, old = plain.classify(c, n, delta)
+    plain._disk_depth = lambda c, n: np.zeros(len(c))  # type: ignore[attr-defined]
+    _, old = plain.classify(c, rotations_of(n), delta)
     assert not np.any(old & ~blocked)  # the bound only adds blocked cells
     new = np.nonzero(blocked & ~old)[0]
     assert new.size > 50  # exercised
@@ -436,7 +434,7 @@ def test_a_disk_wider_than_every_window_of_the_thick_box_is_caged() -> None:
     report = verify(thick_box(0.062), theta, pose)
     assert report.verdict is Verdict.CAGED and report.capture is not None
     # The rim reaches a post's axis after 0.038 m, deep inside it: no farther.
-    assert 0.0 < report.capture["translation"] < 0.1 - 0.062
+    assert 0.0 < report.capture.translation < 0.1 - 0.062
     assert certify(thick_box(0.062), theta, pose).caged  # the centre flood, independently
     assert 2 * 0.007 < chord - 0.06
     small = verify(thick_box(0.007), theta, pose)
@@ -485,10 +483,10 @@ def test_optimiser_cage_is_caged_with_a_capture_region(name: str) -> None:
     theta, pose = optimiser_pose(name)
     report = verify(paper(name), theta, pose)
     assert report.verdict is Verdict.CAGED and report.method is Method.CSPACE_CELLS
-    assert report.capture is not None and report.capture["translation"] > 0.0
+    assert report.capture is not None and report.capture.translation > 0.0
     if name == "disk":
-        assert report.capture["rotation"] is not None and report.capture["rotation"] > 0.0
-    assert report.cells is not None and report.cells["visited"] > 0
+        assert report.capture.rotation is not None and report.capture.rotation > 0.0
+    assert report.cells is not None and report.cells.details.visited > 0
 
 
 def test_optimiser_ring_cage_is_caged() -> None:
@@ -523,7 +521,7 @@ def test_box_sphere_verdict_matches_the_gap(radius: float) -> None:
     escapes only below it."""
     gap = 0.5 * (0.1 * math.sqrt(2.0) - 0.02)
     proof = prove(box_problem("sphere", radius), [math.pi / 2, math.pi / 2],
-                  Pose(np.array([0.0, 0.0, 0.1])), budget=200_000)
+                  Pose(np.array([0.0, 0.0, 0.1])), budget_cells=200_000)
     if proof.verdict is Verdict.CAGED:
         assert radius >= gap - 1e-9
     elif proof.verdict is Verdict.ESCAPES:
@@ -531,7 +529,7 @@ def test_box_sphere_verdict_matches_the_gap(radius: float) -> None:
 
 
 def test_resized_objects_keep_their_centre() -> None:
-    from cageopt.verify import resized
+    resized = resized_object
     ring = paper("ring").object
     smaller = resized(ring, 0.02)
     assert smaller.size == pytest.approx(0.02)
@@ -544,13 +542,11 @@ def test_palm_wall_stops_the_centre_only_inside_the_palm() -> None:
     """A vertical move through the palm's plane is no adjacency exactly when the
     face crossed lies inside the palm (here the diamond |x| + |y| ≤ 0.0799 m of
     the paper's disk hand), for any orientation cell."""
-    from cageopt.verify.cspace import levels
-
     problem = paper("disk")
-    bounds = PoseBounds(HandShape.of(problem.hand, np.array([0.991, 1.240, 1.276])),
-                        ObjectModel.of(problem.object))
-    grid = next(levels(bounds, bounds.model, 0.001))
-    plane = grid.palm_plane
+    bounds = bounds_of(problem, [0.991, 1.240, 1.276])
+    grid = next(levels(bounds, 0.001))
+    assert grid.wall is not None
+    plane = grid.wall.plane
     assert abs(grid.origin[2] + plane * grid.edge) < 1e-12  # z = 0 is a grid plane
     rng = np.random.default_rng(5)
     palm_radius = 0.113 / math.sqrt(2.0)
@@ -562,7 +558,7 @@ def test_palm_wall_stops_the_centre_only_inside_the_palm() -> None:
         x0, y0 = grid.origin[0] + ix * grid.edge, grid.origin[1] + iy * grid.edge
         corners = [(x0 + dx, y0 + dy) for dx in (0, grid.edge) for dy in (0, grid.edge)]
         inside = all(abs(x) + abs(y) < palm_radius - 1e-9 for x, y in corners)
-        assert bool(grid.crosses_wall(below, above)[0]) == inside
-        assert bool(grid.crosses_wall(above, below)[0]) == inside
+        assert bool(grid.wall.barred(below[:, :3], above[:, :3])[0]) == inside
+        assert bool(grid.wall.barred(above[:, :3], below[:, :3])[0]) == inside
         side = np.array([[ix + 1, iy, plane - 1, o]])
-        assert not grid.crosses_wall(below, side)[0]  # sideways moves are never walled
+        assert not grid.wall.barred(below[:, :3], side[:, :3])[0]  # sideways: never walled

@@ -21,8 +21,8 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from cageopt import Pose, Problem, load_problem
 from cageopt.geometry.hand_shape import HandShape
+from cageopt.proofs import clearance_bound
 from cageopt.verify import Method, Verdict, verify
-from cageopt.verify.se3_escape import clearance_bound
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 RING_THETA = [0.914, 1.069, 0.669]
@@ -163,7 +163,7 @@ def test_ring_cage_is_linked_and_proven_by_linking() -> None:
     assert report.verdict is Verdict.CAGED
     assert report.escape_path == ()
     assert report.cells is None
-    assert report.stats["linking"]["linking_number"] == expected
+    assert report.to_json()["stats"]["linking"]["linking_number"] == expected
 
 
 def test_optimiser_ring_cage_is_linked_and_proven_by_linking() -> None:
@@ -203,24 +203,25 @@ def test_an_opened_disk_hand_escape_the_cells_miss_is_found_by_the_planner() -> 
                      disk_joints(theta))
 
 
-def test_ctrl_c_in_the_planners_try_is_unknown_and_skips_the_bracket(
+def test_ctrl_c_in_the_planners_try_is_interrupted_and_skips_the_bracket(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    """Ctrl-C anywhere in the planner (its set-up and re-check are outside its
-    own guard) ends the disk's verification as unknown, with nothing more
+    """Ctrl-C anywhere in the planner (also outside its own guard) ends the
+    disk's verification as interrupted, in the planner, with nothing more
     tried: no flood, no second round of cells, no threshold bracket."""
-    import cageopt.verify as verify_module
+    import cageopt.proofs.cascade as cascade
 
     def interrupted(*args: object, **kwargs: object) -> None:
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(verify_module, "plan_escape", interrupted)
+    monkeypatch.setattr(cascade, "plan_escape", interrupted)
     paper = problem("disk")
     start = verify(paper, DISK_THETA, budget=150).object_pose
     report = verify(paper, [0.7 * t for t in DISK_THETA], start, threshold=True)
-    assert report.verdict is Verdict.UNKNOWN
-    assert report.stats["se3"]["interrupted"] is True
-    assert "centre_flood" not in report.stats
-    assert report.stats["interrupted"] is True and report.escape_radius is None
+    assert report.verdict is Verdict.INTERRUPTED and report.interrupted_in == "planner"
+    stats = report.to_json()["stats"]
+    assert "centre_flood" not in stats
+    assert [p.method for p in report.outcome.attempts] == [Method.CSPACE_CELLS]
+    assert stats["interrupted"] is True and report.escape_radius is None
 
 
 def test_paper_disk_without_escape_is_unknown_not_caged() -> None:
@@ -282,9 +283,9 @@ def test_disk_clearance_bound_is_a_lower_bound(offset: list[float], q: list[floa
        st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(
            lambda q: np.linalg.norm(q) > 0.1))
 def test_linking_number_matches_gauss_integral(offset: list[float], q: list[float]) -> None:
-    """Crossing count (cageopt.verify.linking) = Gauss's integral (this file),
+    """Crossing count (cageopt.proofs.linking) = Gauss's integral (this file),
     for ring poses around the hand loop not too close to it."""
-    from cageopt.verify.linking import ring_linking_number
+    from prover_internals import ring_linking_number
 
     ring = problem("ring")
     pose = Pose(np.array([0.0, 0.0, 0.12]) + np.array(offset),

@@ -1,5 +1,5 @@
 """Issue 14: verify's second proofs — the disk's centre flood and the torus'
-linking argument (cageopt/verify/second_proofs.py).
+linking argument (cageopt/proofs/centre_flood.py, cageopt/proofs/linking.py).
 
 * The paper's own disk and ring θ̄, which the cells leave unknown within a
   small budget, are proven caged, and the method is named.
@@ -22,10 +22,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from prover_internals import flood_capture, prove, prove_disk_cage, prove_linking
 
 from cageopt import Pose, Problem, load_problem
+from cageopt.proofs import Budget, Reason
 from cageopt.verify import Method, Verdict, verify
-from cageopt.verify.second_proofs import centre_flood, flood_capture, linking
+
+linking = prove_linking
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 PAPER_DISK = [0.991, 1.240, 1.276]
@@ -60,17 +63,17 @@ def test_paper_disk_is_caged_by_the_centre_flood() -> None:
     report = verify(load_problem(PROBLEMS / "paper_disk.toml"), PAPER_DISK)
     assert report.verdict is Verdict.CAGED and report.method is Method.CENTRE_FLOOD
     assert report.to_json()["method"] == "centre_flood"
-    assert report.cells is not None and report.cells["reason"] == "budget"
-    assert report.stats["centre_flood"]["status"] == "proven"
+    assert report.cells is not None and report.cells.reason is Reason.BUDGET
+    flood = report.to_json()["stats"]["centre_flood"]
+    assert flood["status"] == "proven"
     capture = report.capture
     assert capture is not None
-    assert capture["rotation"] == pytest.approx(HALF_PI)  # U holds every axis
+    assert capture.rotation == pytest.approx(HALF_PI)  # U holds every axis
     # The start cube is in U (at least half a cube of play); the centre is
     # 0.066 m above the palm, and the palm's cubes are blocked: far below that.
-    side = report.stats["centre_flood"]["cube"]
-    assert 0.5 * side <= capture["translation"] < 0.066
-    assert capture["position_volume"] == pytest.approx(
-        report.stats["centre_flood"]["cubes"] * side ** 3)
+    side = flood["cube"]
+    assert 0.5 * side <= capture.translation < 0.066
+    assert capture.position_volume == pytest.approx(flood["cubes"] * side ** 3)
 
 
 def test_paper_ring_is_caged_by_linking() -> None:
@@ -79,7 +82,7 @@ def test_paper_ring_is_caged_by_linking() -> None:
     assert report.verdict is Verdict.CAGED and report.method is Method.LINKING
     assert report.to_json()["method"] == "linking"
     assert report.cells is None  # the cells did not have to run
-    linked = report.stats["linking"]
+    linked = report.to_json()["stats"]["linking"]
     assert linked["linking_number"] in (1, -1)
     # The tip gap from this file's kinematics: both tips at the same height,
     # 2 |ρ| apart; the bound is 2 (tube 0.05 + finger 0.01) m.
@@ -87,11 +90,11 @@ def test_paper_ring_is_caged_by_linking() -> None:
     assert linked["tip_gap"] == pytest.approx(float(np.linalg.norm(t[0] - t[1])), abs=1e-12)
     assert linked["tip_gap"] <= 0.12
     capture = report.capture
-    assert capture is not None and capture["position_volume"] is None
+    assert capture is not None and capture.position_volume is None
     # A collision-free core is farther than tube + finger radius from every link.
-    assert 0.06 < capture["translation"] == linked["loop_distance"]
-    assert capture["rotation"] == pytest.approx(
-        2.0 * math.asin(capture["translation"] / 0.2), abs=1e-12)
+    assert 0.06 < capture.translation == linked["loop_distance"]
+    assert capture.rotation == pytest.approx(
+        2.0 * math.asin(capture.translation / 0.2), abs=1e-12)
 
 
 # --- where the second proofs must not prove -----------------------------------------------
@@ -101,7 +104,7 @@ def test_disk_counterexample_is_not_proven_by_the_centre_flood() -> None:
     theta = problem.start_theta
     pose = Pose(np.array([0.060811183182043094, 0.06081118318204309, 0.095]),
                 np.array([0.7071067811865476, -0.5, -0.5, 0.0]))
-    flood = centre_flood(problem, theta, pose, budget=1_000_000)
+    flood = prove_disk_cage(problem, theta, pose, budget=Budget(cells=1_000_000))
     assert not flood.proven and flood.capture is None
     report = verify(problem, theta, pose)
     assert report.verdict is Verdict.ESCAPES and report.method is Method.CSPACE_CELLS
@@ -114,7 +117,7 @@ def test_unlinked_ring_is_not_proven_by_linking() -> None:
     problem = ring_problem()
     theta, pose = [HALF_PI, 0.0, HALF_PI], Pose(np.array([0.0, 0.0, 0.6]))
     second = linking(problem, theta, pose)
-    assert not second.proven and second.stats["linking_number"] == 0
+    assert not second.proven and second.details.linking_number == 0
     report = verify(problem, theta, pose)
     assert report.verdict is Verdict.ESCAPES and report.method is Method.CSPACE_CELLS
 
@@ -125,8 +128,8 @@ def test_linked_ring_with_open_tips_is_not_proven_by_linking() -> None:
     problem = ring_problem()
     theta, pose = [HALF_PI, 0.0, 0.0], Pose(np.array([0.1, 0.0, 0.15]))
     second = linking(problem, theta, pose)
-    assert not second.proven and second.stats["linking_number"] in (1, -1)
-    assert second.stats["tip_gap"] == pytest.approx(0.2, abs=1e-12)
+    assert not second.proven and second.details.linking_number in (1, -1)
+    assert second.details.tip_gap == pytest.approx(0.2, abs=1e-12)
     report = verify(problem, theta, pose)
     assert report.verdict is Verdict.ESCAPES and report.method is Method.CSPACE_CELLS
 
@@ -139,7 +142,7 @@ def test_opened_ring_hand_at_084_is_not_proven_by_linking() -> None:
     pose = Pose(np.array(position), np.array(quaternion))
     problem = ring_problem()
     second = linking(problem, theta_open, pose)
-    assert not second.proven and second.stats["linking_number"] in (1, -1)
+    assert not second.proven and second.details.linking_number in (1, -1)
     t = tips(2, 0.1, [0.1, 0.1, 0.1], theta_open)
     assert float(np.linalg.norm(t[0] - t[1])) > 0.12
     report = verify(problem, theta_open, pose)
@@ -158,8 +161,8 @@ def test_linking_capture_of_a_ring_around_one_finger() -> None:
     problem = ring_problem()
     second = linking(problem, [HALF_PI, 0.0, HALF_PI], Pose(np.array([0.1, 0.0, 0.1])))
     assert second.proven and second.capture is not None
-    assert second.stats["linking_number"] in (1, -1)
-    assert second.stats["tip_gap"] == pytest.approx(0.0, abs=1e-12)
+    assert second.details.linking_number in (1, -1)
+    assert second.details.tip_gap == pytest.approx(0.0, abs=1e-12)
     assert 0.1 - 2e-6 <= second.capture.translation <= 0.1 - 1e-9
     assert second.capture.rotation == pytest.approx(math.pi / 3.0, abs=1e-4)
     assert second.capture.position_volume is None
@@ -193,12 +196,10 @@ def test_when_linking_proves_the_cells_never_prove_an_escape(scale: float) -> No
     """Soundness against the other method: the ring hand opened less than at
     0.84 (whose escape the cells prove): wherever the linking argument holds,
     the cells (a small budget) must not find an escape."""
-    from cageopt.verify.cspace import prove
-
     theta, position, quaternion = OPTIMISER_RING
     opened = list(scale * np.array(theta))
     pose = Pose(np.array(position), np.array(quaternion))
     problem = ring_problem()
     second = linking(problem, opened, pose)
     assert second.proven  # the tip gap is below 0.12 m from 0.845 up
-    assert prove(problem, opened, pose, budget=20_000).verdict is not Verdict.ESCAPES
+    assert prove(problem, opened, pose, budget_cells=20_000).verdict is not Verdict.ESCAPES

@@ -6,7 +6,7 @@ import argparse
 import json
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -189,6 +189,32 @@ def print_json(payload: dict[str, Any]) -> None:
 
 def fmt(value: float, digits: int = 6) -> str:
     return "—" if not math.isfinite(value) else f"{value:.{digits}f}"
+
+
+def add_progress_argument(parser: argparse.ArgumentParser) -> None:
+    """``--progress``: progress on stderr, which is on by default when stderr is a
+    terminal and the output is not ``--json`` (:func:`progress_lines`)."""
+    parser.add_argument("--progress", action="store_true",
+                        help="progress on stderr (default: when stderr is a terminal, "
+                        "and not with --json)")
+
+
+def wants_progress(args: argparse.Namespace) -> bool:
+    """``--progress``, or stderr is a terminal and the output is not JSON."""
+    return bool(getattr(args, "progress", False)) or (
+        sys.stderr.isatty() and not getattr(args, "json", False))
+
+
+def progress_lines(command: str, args: argparse.Namespace) -> Callable[[str], None] | None:
+    """A callback printing lines of progress on stderr (``cageopt COMMAND: …``),
+    or None when :func:`wants_progress` says no."""
+    if not wants_progress(args):
+        return None
+
+    def line(text: str) -> None:
+        print(f"cageopt {command}: {text}", file=sys.stderr, flush=True)
+
+    return line
 
 
 def progress_printer(unit: str) -> Any:

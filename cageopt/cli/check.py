@@ -59,7 +59,7 @@ def render_certificate(problem: Problem, cert: Certificate) -> str:
         f"{'yes' if cert.tip_contact else 'no'}",
         f"  enclosure          {cert.enclosure:g} ({kind} number)",
         f"  proof              {cert.proof}"
-        + (f": {cert.disk_proof.reason}" if cert.disk_proof is not None else ""),
+        + (f": {cert.disk_proof.summary}" if cert.disk_proof is not None else ""),
         "  condition        residual [m]",
     ]
     for name, value in cert.conditions.items():

@@ -1,6 +1,6 @@
-"""The exit codes of every ``cageopt`` command: one table, shown in ``--help``
-and written to ``docs/exit-codes.md`` (:func:`markdown`; a test keeps the two
-equal).
+"""What the exit codes (:class:`cageopt.exit_codes.ExitCode`) mean for every
+``cageopt`` command: one table, shown in ``--help`` and written to
+``docs/exit-codes.md`` (:func:`markdown`; a test keeps the two equal).
 
 Code 1 always means "the command ran to the end and the answer is no": no
 certified cage, an escape, or no proof either way (``verify``'s ``unknown``;
@@ -13,7 +13,10 @@ from __future__ import annotations
 import textwrap
 from collections.abc import Iterable
 
-EXIT_OK, EXIT_NO, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+from cageopt.exit_codes import ExitCode
+
+EXIT_OK, EXIT_NO, EXIT_BAD_INPUT, EXIT_INTERRUPTED = (
+    ExitCode.OK, ExitCode.NO, ExitCode.BAD_INPUT, ExitCode.INTERRUPTED)
 
 #: Per command: what exit codes 0 and 1 mean.
 MEANINGS: dict[str, tuple[str, str]] = {

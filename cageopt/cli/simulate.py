@@ -89,7 +89,7 @@ def _export(case: Any, mjcf: Path, name: str, contact: Any) -> None:
 
 def _shake(args: argparse.Namespace, problem: Any, case: Any, tests: int, seed: int,
            mjcf: Path | None, gif: Path | None) -> int:
-    from cageopt.sim.shake import EXIT_CODES, ShakeSettings, build_model, shake
+    from cageopt.sim.shake import ShakeSettings, build_model, shake
 
     show = args.progress or sys.stderr.isatty()
     bar: Any = None
@@ -126,7 +126,7 @@ def _shake(args: argparse.Namespace, problem: Any, case: Any, tests: int, seed: 
         _common.print_json(payload)
     else:
         print(render_report(problem.name, case, report, written))
-    return EXIT_CODES[report.verdict]
+    return report.verdict.exit_code
 
 
 def render_report(name: str, case: Any, report: Any, written: list[str]) -> str:

@@ -10,6 +10,7 @@ from cageopt.candidates import DISK_PROOF_ATTEMPTS
 from cageopt.cli import _common, exit_codes
 from cageopt.cli.check import certificate_body
 from cageopt.errors import ProblemError
+from cageopt.exit_codes import ExitCode
 from cageopt.problem import Problem
 from cageopt.synthesis import SynthesisResult, synthesize
 
@@ -75,8 +76,8 @@ def run(args: argparse.Namespace) -> int:
     if result.interrupted:
         print("cageopt: interrupted; the result is from the starts that finished",
               file=sys.stderr)
-        return 130
-    return int(result.status.exit_code)
+        return ExitCode.INTERRUPTED
+    return result.status.exit_code
 
 
 def render_result(problem: Problem, result: SynthesisResult) -> str:

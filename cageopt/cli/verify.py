@@ -3,7 +3,7 @@ second opinion on a cage.
 
 Exit codes: 0 when the cage is *proven* (``caged``), 1 otherwise (``escapes``
 or ``unknown``: the budget or the resolution ran out before a proof), 2 for
-bad input.
+bad input, 130 on Ctrl-C (the verdict ``interrupted``, with what was decided).
 """
 
 from __future__ import annotations
@@ -15,8 +15,10 @@ from typing import Any
 
 from cageopt.cli import _common, _config, exit_codes
 from cageopt.errors import ProblemError
+from cageopt.exit_codes import ExitCode
 from cageopt.problem import Problem
-from cageopt.verify import EXIT_CODES, EscapeReport, verify
+from cageopt.proofs import Method, Verdict
+from cageopt.verify import VerifyReport, verify
 
 
 def add_parser(commands: Any) -> None:
@@ -36,8 +38,7 @@ def add_parser(commands: Any) -> None:
     parser.add_argument("--budget", help="cells visited by the prover (also voxels per grid "
                         "of a sphere's voxel test), or RRT-Connect iterations (other rings)")
     _common.add_seed_argument(parser, "the planner's sampler")
-    parser.add_argument("--progress", action="store_true",
-                        help="progress on stderr (default: only when stderr is a terminal)")
+    _common.add_progress_argument(parser)
     _common.add_json_argument(parser)
     parser.set_defaults(run=run)
 
@@ -51,20 +52,23 @@ def _positive_float(text: str | None, field: str) -> float | None:
     return value
 
 
-
 def run(args: argparse.Namespace) -> int:
     config = _config.configuration_from_args(args)
     problem, theta, pose = config.problem, config.theta, config.pose
     assert theta is not None  # configuration_from_args needs one
     resolution = _positive_float(args.resolution, "--resolution")
     budget = None if args.budget is None else _common.integer(args.budget, "--budget", 1)
-    show = args.progress or sys.stderr.isatty()
-
-    def progress(line: str) -> None:
-        print(f"cageopt verify: {line}", file=sys.stderr, flush=True)
-
-    report = verify(problem, theta, pose, resolution=resolution, budget=budget, seed=args.seed,
-                    threshold=args.threshold, progress=progress if show else None)
+    try:
+        report = verify(problem, theta, pose, resolution=resolution, budget=budget,
+                        seed=args.seed, threshold=args.threshold,
+                        progress=_common.progress_lines("verify", args))
+    except KeyboardInterrupt:  # before any proof ran (the object's placement)
+        if args.json:
+            _common.print_json({"verdict": Verdict.INTERRUPTED.value, "decided": None,
+                                "interrupted_in": "set-up", "problem": problem.name,
+                                "theta": [float(v) for v in theta]})
+        print("cageopt verify: interrupted (Ctrl-C) before any proof", file=sys.stderr)
+        return ExitCode.INTERRUPTED
     if args.json:
         payload = report.to_json()
         payload["problem"] = problem.name
@@ -72,58 +76,81 @@ def run(args: argparse.Namespace) -> int:
         _common.print_json(payload)
     else:
         print(render_report(problem, report))
-    return EXIT_CODES[report.verdict]
+    if report.verdict is Verdict.INTERRUPTED:
+        print(f"cageopt verify: {interruption(report)}", file=sys.stderr)
+    return report.verdict.exit_code
 
 
-def render_report(problem: Problem, report: EscapeReport) -> str:
+def interruption(report: VerifyReport) -> str:
+    """One line: where Ctrl-C stopped the verification, and what it had decided."""
+    decided = report.decided
+    text = f"interrupted (Ctrl-C) in the {report.interrupted_in}"
+    if decided.decided:
+        text += f"; {decided.value} was proven ({report.method})"
+    if report.bracket is not None:
+        lo, hi = report.bracket.lo, report.bracket.hi
+        text += f"; escape size so far [{_size(lo)}, {_size(hi)}] m"
+    return text
+
+
+def _size(value: float | None) -> str:
+    return "—" if value is None else f"{value:.6f}"
+
+
+def render_report(problem: Problem, report: VerifyReport) -> str:
     """A readable summary of a verification."""
     f = _common.fmt
     position = ", ".join(f"{v:.4f}" for v in report.object_pose.position)
+    method = "—" if report.method is None else report.method.value
     lines = [
-        f"{problem.name}: {report.verdict.value.upper()}  ({report.method.value})",
+        f"{problem.name}: {report.verdict.value.upper()}  ({method})",
         f"  object             {problem.object.shape} at ({position})",
         f"  resolution [m]     {f(report.resolution)}",
         f"  time [s]           {report.time_s:.3f}",
     ]
+    if report.verdict is Verdict.INTERRUPTED:
+        lines.append(f"  interrupted        in the {report.interrupted_in}; decided so far: "
+                     f"{report.decided.value}")
     if report.certified_radius is not None:
         label = "certified r* [m]" if problem.object.shape != "ring" else "certified d/2 [m]"
         lines.append(f"  {label:<18} {f(report.certified_radius)}")
-    if report.escape_radius is not None:
-        lo, hi = report.escape_radius
-        text = lambda v: "—" if v is None else f"{v:.6f}"  # noqa: E731
-        lines.append(f"  escape radius [m]  [{text(lo)}, {text(hi)}]  (escapes ≤ lo, caged ≥ hi)")
+    if report.bracket is not None:
+        lines.append(f"  escape radius [m]  [{_size(report.bracket.lo)}, "
+                     f"{_size(report.bracket.hi)}]  (escapes ≤ lo, caged ≥ hi)")
     if report.linking_number is not None:
         lines.append(f"  linking number     {report.linking_number}")
+    lines += _attempt_lines(report)
+    return "\n".join(lines)
+
+
+def _attempt_lines(report: VerifyReport) -> list[str]:
+    """The cells, the second proofs, the capture and the path, one line each."""
+    f = _common.fmt
+    lines = []
     if report.cells is not None:
-        cells = report.cells
-        lines.append(f"  cells              {cells['visited']} visited ({cells['blocked']} "
-                     f"blocked, {cells['mixed']} mixed, {cells['free']} free)"
-                     + (f", stopped by the {cells['reason']}" if cells.get("reason") else ""))
-    flood = report.stats.get("centre_flood")
+        lines.append(f"  cells              {report.cells.summary}")
+    flood = report.attempt(Method.CENTRE_FLOOD)
     if flood is not None:
-        lines.append(f"  centre flood       {flood['reason']} ({flood['cells']} cells)")
-    linked = report.stats.get("linking")
+        lines.append(f"  centre flood       {flood.summary} "
+                     f"({flood.details_json()['cells']} cells)")
+    linked = report.attempt(Method.LINKING)
     if linked is not None:
-        lines.append("  linking argument   " + (
-            linked["reason"] if "reason" in linked else
-            f"holds: linking number {linked['linking_number']}, tip gap "
-            f"{f(linked['tip_gap'])} m <= {f(linked['tip_gap_limit'])} m, core "
-            f"{f(linked['loop_distance'])} m from the hand loop"))
-    if report.capture is not None:
-        capture = report.capture
-        rotation = capture.get("rotation")
-        volume = capture.get("position_volume")
-        lines.append(f"  capture            {f(capture['translation'] or 0.0)} m"
-                     + ("" if rotation is None else f", {f(rotation)} rad of tilt")
-                     + ("" if volume is None else f", volume {volume:.3g} m^3"))
-    if report.escape_path:
+        lines.append(f"  linking argument   {linked.summary}")
+    capture = report.capture
+    if capture is not None:
+        lines.append(f"  capture            {f(capture.translation or 0.0)} m"
+                     + ("" if capture.rotation is None else f", {f(capture.rotation)} rad of tilt")
+                     + ("" if capture.position_volume is None
+                        else f", volume {capture.position_volume:.3g} m^3"))
+    proof = report.proof
+    if report.escape_path and proof is not None:
         lines.append(f"  escape path        {len(report.escape_path)} poses, smallest "
-                     f"clearance {f(report.stats.get('path_clearance') or math.nan)} m")
-    start = report.stats.get("start_clearance")
+                     f"clearance {f(proof.path_clearance or math.nan)} m")
+    start = None if proof is None else getattr(proof.details, "start_clearance", None)
     if start is not None and start <= 0.0:
         lines.append(f"  start clearance    {f(start)} m: the start pose collides, nothing to "
                      "verify")
-    elif report.verdict.value == "unknown" and report.method.value == "se3-rrt-connect":
-        lines.append(f"  no escape found in {report.stats.get('iterations')} iterations "
-                     "(not a proof of a cage)")
-    return "\n".join(lines)
+    elif (proof is not None and proof.method is Method.SE3_RRT_CONNECT
+          and report.verdict is Verdict.UNKNOWN):
+        lines.append(f"  {proof.summary} (not a proof of a cage)")
+    return lines

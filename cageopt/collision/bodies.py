@@ -33,6 +33,7 @@ import fcl
 import numpy as np
 
 from cageopt._validate import FloatArray
+from cageopt.geometry.rotations import perpendicular_basis
 from cageopt.hand import Hand
 from cageopt.objects import CageObject, Disk, Pose, Sphere, SweptCircleRing
 
@@ -50,16 +51,8 @@ def _frames_along(directions: FloatArray) -> FloatArray:
     directions = np.atleast_2d(np.asarray(directions, dtype=float))
     norms = np.sqrt(np.einsum("ij,ij->i", directions, directions))[:, None]
     z = np.where(norms > 0, directions / np.where(norms > 0, norms, 1.0), [0.0, 0.0, 1.0])
-    zx, zy, zz = z.T
-    # x = helper × z with helper e_x (when z is far from it) or e_y, written out.
-    near = np.abs(zx) >= 0.9
-    zero = np.zeros_like(zx)
-    x = np.stack([np.where(near, zz, zero), np.where(near, zero, -zz),
-                  np.where(near, -zx, zy)], axis=1)
-    x /= np.sqrt(np.einsum("ij,ij->i", x, x))[:, None]
-    xx, xy, xz = x.T
-    y = np.stack([zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx], axis=1)  # z × x
-    return np.stack([x, y, z], axis=2)
+    u, v = perpendicular_basis(z)
+    return np.stack([-u, -v, z], axis=2)  # (−u, −v, z) is right-handed too
 
 
 def capsules(starts: FloatArray, ends: FloatArray, radius: float) -> list[fcl.CollisionObject]:

@@ -1,5 +1,6 @@
-"""RRT-Connect in joint space between two configurations (Kuffner & LaValle,
-2000), with random shortcutting, for approach paths to a given cage.
+"""RRT-Connect in joint space between two configurations, with random
+shortcutting, for approach paths to a given cage: the one RRT-Connect of
+:mod:`cageopt.proofs.rrt_connect`, in the space of joint angles.
 
 The planner is generic over ``edge_free(a, b) -> bool``, which must decide
 whether the whole straight segment a→b is collision-free (the approach path
@@ -16,6 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from cageopt._validate import FloatArray
+from cageopt.proofs.rrt_connect import rrt_connect as search
+from cageopt.proofs.rrt_connect import shortcut
 
 EdgeFree = Callable[[FloatArray, FloatArray], bool]
 
@@ -37,26 +40,32 @@ class ConnectResult:
     time_s: float
 
 
-class _Tree:
-    def __init__(self, root: FloatArray) -> None:
-        self.nodes = [np.asarray(root, dtype=float)]
-        self.parents = [-1]
+class _Joints:
+    """Joint angles within [lower, upper] as the search's space: Euclidean
+    distances, straight edges, no partial extensions."""
 
-    def nearest(self, target: FloatArray) -> int:
-        return int(np.argmin(np.linalg.norm(np.asarray(self.nodes) - target, axis=1)))
+    partial: float | None = None
 
-    def add(self, state: FloatArray, parent: int) -> int:
-        self.nodes.append(state)
-        self.parents.append(parent)
-        return len(self.nodes) - 1
+    def __init__(self, edge_free: EdgeFree, lower: FloatArray, upper: FloatArray,
+                 step: float) -> None:
+        self.edge_free, self.lower, self.upper, self.step = edge_free, lower, upper, step
+        self.checks = 0
 
-    def branch(self, index: int) -> list[FloatArray]:
-        """Root → node ``index``."""
-        out = []
-        while index >= 0:
-            out.append(self.nodes[index])
-            index = self.parents[index]
-        return out[::-1]
+    def free(self, a: FloatArray, b: FloatArray) -> bool:
+        self.checks += 1
+        return self.edge_free(a, b)
+
+    def sample(self, rng: np.random.Generator) -> FloatArray:
+        return rng.uniform(self.lower, self.upper)
+
+    def distances(self, state: FloatArray, states: FloatArray) -> FloatArray:
+        return np.linalg.norm(states - state, axis=1)
+
+    def interpolate(self, a: FloatArray, b: FloatArray, s: float) -> FloatArray:
+        return a + s * (b - a)
+
+    def free_part(self, a: FloatArray, b: FloatArray) -> float:
+        return 1.0 if self.free(a, b) else 0.0
 
 
 def rrt_connect(start: FloatArray, goal: FloatArray, edge_free: EdgeFree, lower: FloatArray,
@@ -70,61 +79,17 @@ def rrt_connect(start: FloatArray, goal: FloatArray, edge_free: EdgeFree, lower:
     tree to the new node; the trees swap roles every iteration. Once they
     meet, ``shortcuts`` random pairs of path states are tried as direct edges.
     """
-    started = time.perf_counter()
-    start, goal = np.asarray(start, float), np.asarray(goal, float)
-    checks = 0
-
-    def free(a: FloatArray, b: FloatArray) -> bool:
-        nonlocal checks
-        checks += 1
-        return edge_free(a, b)
-
-    def steer(tree: _Tree, target: FloatArray) -> tuple[int, bool] | None:
-        """One step from the nearest node toward ``target``: (new index,
-        reached) or None when blocked."""
-        near = tree.nearest(target)
-        gap = target - tree.nodes[near]
-        dist = float(np.linalg.norm(gap))
-        reached = dist <= step_size
-        new = target.copy() if reached else tree.nodes[near] + (step_size / dist) * gap
-        if not free(tree.nodes[near], new):
-            return None
-        return tree.add(new, near), reached
-
-    trees = (_Tree(start), _Tree(goal))
-    iterations = 0
-    while iterations < max_iterations and time.perf_counter() - started < time_limit:
-        grow, other = (trees[0], trees[1]) if iterations % 2 == 0 else (trees[1], trees[0])
-        iterations += 1
-        extended = steer(grow, rng.uniform(lower, upper))
-        if extended is None:
-            continue
-        target = grow.nodes[extended[0]]
-        while True:  # connect: extend the other tree toward the new node until blocked
-            step = steer(other, target)
-            if step is None:
-                break
-            if step[1]:
-                head, tail = (grow, other) if grow is trees[0] else (other, grow)
-                head_end = extended[0] if head is grow else step[0]
-                tail_end = step[0] if head is grow else extended[0]
-                path = np.array(head.branch(head_end) + tail.branch(tail_end)[::-1][1:])
-                path = _shortcut(path, free, rng, shortcuts)
-                return ConnectResult(path, iterations, len(trees[0].nodes) + len(trees[1].nodes),
-                                     checks, time.perf_counter() - started)
-    return ConnectResult(None, iterations, len(trees[0].nodes) + len(trees[1].nodes), checks,
-                         time.perf_counter() - started)
+    began = time.perf_counter()
+    space = _Joints(edge_free, np.asarray(lower, float), np.asarray(upper, float), step_size)
+    found = search(space, [np.asarray(start, float)], [np.asarray(goal, float)], rng=rng,
+                   max_iterations=max_iterations, time_limit=time_limit)
+    if found.interrupted:  # the caller's Ctrl-C
+        raise KeyboardInterrupt
+    path = None
+    if found.path is not None:
+        path = np.array(shortcut(found.path, space.free, rng, shortcuts))
+    return ConnectResult(path, found.iterations, sum(found.nodes), space.checks,
+                         time.perf_counter() - began)
 
 
-def _shortcut(path: FloatArray, free: EdgeFree, rng: np.random.Generator, attempts: int
-              ) -> FloatArray:
-    """Random shortcutting: replace the states between two path states by the
-    direct edge whenever it is free."""
-    states = list(path)
-    for _ in range(attempts):
-        if len(states) <= 2:
-            break
-        i, j = sorted(rng.choice(len(states), size=2, replace=False))
-        if j - i >= 2 and free(states[i], states[j]):
-            del states[i + 1:j]
-    return np.array(states)
+__all__ = ["ConnectResult", "EdgeFree", "rrt_connect"]

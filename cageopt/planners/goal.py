@@ -20,6 +20,7 @@ from cageopt.conditions import Profile, paper_conditions
 from cageopt.objects import Pose
 from cageopt.placement import encloses, enclosure_number
 from cageopt.problem import Problem
+from cageopt.proofs import Budget
 
 #: The disk proof's cell budget at a goal candidate: the first candidates are
 #: loose cages, costly to prove; a refused one lets the search go on to tighter ones
@@ -58,7 +59,7 @@ def caging_goal(problem: Problem, pose: Pose, counters: GoalCounters | None = No
         if not encloses(problem, enclosure_number(problem, joints, pose)):
             return None
         counters.certify_calls += 1
-        certificate = certify(problem, theta, pose, proof_cells=GOAL_PROOF_CELLS)
+        certificate = certify(problem, theta, pose, budget=Budget(cells=GOAL_PROOF_CELLS))
         return certificate if certificate.caged and certificate.margin >= min_margin else None
 
     return goal

@@ -10,6 +10,7 @@ import numpy as np
 
 from cageopt._validate import FloatArray
 from cageopt.certificate import Certificate
+from cageopt.exit_codes import ExitCode
 from cageopt.objects import Pose
 
 
@@ -27,20 +28,11 @@ class PlanStatus(Enum):
     INTERRUPTED = "interrupted"  #: stopped by Ctrl-C; the tree so far is in the stats
 
     @property
-    def exit_code(self) -> int:
-        """Exit code of ``cageopt plan`` (docs/reference.md: 0 caged, 1 no cage)."""
-        return _EXIT_CODES[self]
-
-
-_EXIT_CODES = {
-    PlanStatus.CAGED: 0,
-    PlanStatus.NO_CAGE_WITHIN_BUDGET: 1,
-    PlanStatus.START_IN_COLLISION: 1,
-    PlanStatus.NO_CAGE: 1,
-    PlanStatus.NO_PATH_WITHIN_BUDGET: 1,
-    PlanStatus.PATH_NOT_CERTIFIED: 1,
-    PlanStatus.INTERRUPTED: 130,
-}
+    def exit_code(self) -> ExitCode:
+        """Exit code of ``cageopt plan``: 0 caged, 130 interrupted, 1 otherwise."""
+        if self is PlanStatus.INTERRUPTED:
+            return ExitCode.INTERRUPTED
+        return ExitCode.answer(self is PlanStatus.CAGED)
 
 
 @dataclass(frozen=True)

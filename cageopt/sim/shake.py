@@ -11,14 +11,13 @@ at the cage. All tests run in parallel in C (``mujoco.rollout``).
 **Escape**: the object's origin leaves the ball about the palm centre of
 radius reach + ρ (:func:`cageopt.sim.scene.escape_radius`), beyond which it
 cannot touch the hand. An escape is then re-checked with our own exact
-geometry along its recorded trajectory (:func:`cageopt.verify.se3_escape.
-recheck_poses`: consecutive poses whose clearances add up to more than the
-motion between them, bisected where they do not): ``escape_proven`` only when
-the clearance stays positive all the way out (a mesh object: against the exact
-mesh, :func:`exact_clearance`; the engine collides its convex pieces, which
-cover it). Only escapes during which MuJoCo
-saw no contact are re-checked; one that slid along a finger (clearance 0 at
-the contact) is reported, but not as proven.
+geometry along its recorded trajectory (:func:`cageopt.proofs.recheck_poses`:
+consecutive poses whose clearances add up to more than the motion between
+them, bisected where they do not): ``escape_proven`` only when the clearance
+stays positive all the way out (a mesh object: against the exact mesh,
+:func:`exact_clearance`; the engine collides its convex pieces, which cover
+it). Only escapes during which MuJoCo saw no contact are re-checked; one that
+slid along a finger (clearance 0 at the contact) is reported, but not as proven.
 
 Staying in every test is evidence, not a proof: the engine, its soft
 contacts and the finite set of pushes are not an argument over every motion.
@@ -40,12 +39,13 @@ import numpy as np
 
 from cageopt._validate import FloatArray, frozen_array
 from cageopt.errors import ProblemError
+from cageopt.exit_codes import ExitCode
 from cageopt.geometry.grids import NEIGHBOURS
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.objects import CageObject, Pose, Sphere
 from cageopt.problem import Problem
+from cageopt.proofs import ClearanceBound, clearance_bound, recheck_poses
 from cageopt.sim.scene import ContactModel, escape_radius, scene_xml
-from cageopt.verify.se3_escape import ClearanceBound, clearance_bound, recheck_poses
 
 #: At most this many escaped tests are re-checked for a proof (earliest first,
 #: among those that never touched the hand in the engine).
@@ -63,9 +63,10 @@ class ShakeVerdict(Enum):
     STAYED = "stayed"
     ESCAPED = "escaped"
 
-
-#: Exit code of ``cageopt simulate`` per verdict (0 stayed, 1 escaped).
-EXIT_CODES = {ShakeVerdict.STAYED: 0, ShakeVerdict.ESCAPED: 1}
+    @property
+    def exit_code(self) -> ExitCode:
+        """``cageopt simulate``'s exit code: 0 stayed, 1 escaped."""
+        return ExitCode.answer(self is ShakeVerdict.STAYED)
 
 
 @dataclass(frozen=True)
@@ -279,7 +280,7 @@ def exact_clearance(problem: Problem, theta: FloatArray) -> ClearanceBound | Non
     """For a mesh object: a lower bound [m] on the distance between the hand at
     θ̄ and the exact mesh surface at a pose (python-fcl, accurate to about
     1e-6 m, less :data:`cageopt.mesh.composite.MESH_TOL`); None for the other
-    shapes (:func:`cageopt.verify.se3_escape.clearance_bound` knows them).
+    shapes (:func:`cageopt.proofs.clearance_bound` knows them).
 
     A surface distance says nothing of a hand body *inside* the solid, but an
     escape's re-check needs no inside test: along a motion whose surface

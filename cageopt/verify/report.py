@@ -1,129 +1,181 @@
-"""The verifier's verdicts and its report."""
+"""The report of ``cageopt verify``: the cascade's answer for the CLI and the API."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from enum import Enum
+from dataclasses import dataclass
 from typing import Any
 
 from cageopt.errors import ProblemError
 from cageopt.objects import Pose
+from cageopt.proofs.cascade import Outcome
+from cageopt.proofs.cells import CellDetails
+from cageopt.proofs.result import Capture, Method, Proof, Verdict
+from cageopt.proofs.threshold import Bracket
 
-
-class Verdict(Enum):
-    """What the independent verification established.
-
-    * ``CAGED`` — a proof: the configuration-space prover (or the sphere's
-      voxel test, the disk's centre flood, the torus' linking argument) found
-      the object confined. Never used for a mere absence of an escape.
-    * ``ESCAPES`` — a proof: an escape path was found and re-checked densely
-      with distances of our own.
-    * ``UNKNOWN`` — neither within the resolution and budget (for a ring
-      that is not a torus, what the SE(3) planner's "no escape found" means).
-    """
-
-    CAGED = "caged"
-    ESCAPES = "escapes"
-    UNKNOWN = "unknown"
-
-
-#: Exit code of ``cageopt verify`` for each verdict (docs/reference.md: 0 caged, 1 otherwise).
-EXIT_CODES = {Verdict.CAGED: 0, Verdict.ESCAPES: 1, Verdict.UNKNOWN: 1}
-
-
-class Method(Enum):
-    """How the verdict was reached."""
-
-    CSPACE_CELLS = "cspace-cells"  # sound cell decomposition of position × orientation
-    SPHERE_VOXELS = "sphere-voxels"  # sound voxel flood fill in the 3-D C-space
-    SE3_RRT_CONNECT = "se3-rrt-connect"  # sampling-based escape planner in SE(3)
-    # Second proofs (:mod:`cageopt.verify.second_proofs`), named as ``certify``'s proofs:
-    CENTRE_FLOOD = "centre_flood"  # disk: the flood of centre cubes blocked at every axis
-    LINKING = "linking"  # torus: linking number ≠ 0 with the hand loop, and the tip gap
+#: What each method's numbers are called in the report's ``stats``.
+_STATS_KEYS = {Method.CENTRE_FLOOD: "centre_flood", Method.LINKING: "linking",
+               Method.SE3_RRT_CONNECT: "se3", Method.SPHERE_VOXELS: "voxels"}
+#: The phase each method is, in the report of an interruption.
+PHASES = {Method.CSPACE_CELLS: "cells", Method.SPHERE_VOXELS: "voxels",
+          Method.SE3_RRT_CONNECT: "planner", Method.CENTRE_FLOOD: "centre flood",
+          Method.LINKING: "linking"}
 
 
 @dataclass(frozen=True)
-class EscapeReport:
+class VerifyReport:
     """The result of :func:`cageopt.verify.verify`.
 
     Attributes:
-        verdict: caged (proof), escapes (proof) or unknown.
-        method: the method used.
-        resolution: finest voxel edge (sphere), or the largest motion of any
-            object point between two collision checks (SE(3)) [m].
+        verdict: caged (proof), escapes (proof), unknown, or interrupted (Ctrl-C).
         object_pose: the object's start pose.
-        escape_path: object poses from the start to far outside the hand (empty
-            unless the verdict is ``ESCAPES``); every segment (linear in
-            position, slerp in orientation) has been re-checked collision-free.
-        escape_radius: ``(lo, hi)`` [m] with ``--threshold``: the largest size
-            proven to escape and the smallest proven caged (sphere and disk
-            radius, ring tube radius d_ring/2, as ``certified_radius``), at the
-            final resolution (either None when never proven), or None.
+        outcome: every attempt of the cascade (:class:`~cageopt.proofs.cascade.Outcome`).
+        resolution: the finest cell edge, voxel edge or point motion between
+            collision checks of the deciding proof [m] (the one asked for when
+            the proof has none of its own).
         certified_radius: the smallest size the paper's sufficient conditions
             certify at this θ̄, ``size − margin`` [m]: r* for sphere and disk,
             the tube radius d_ring/2 − margin for a ring.
         linking_number: the ring's core linked with the hand loop (ring), or None
             when not a ring or degenerate (core through the loop).
+        bracket: the escape-size bracket (``--threshold``), or None.
         time_s: wall time of the verification [s].
-        stats: method-specific numbers (levels, voxel counts, tree sizes, …).
-        cells: the prover's cell counts (``visited``, ``blocked``, ``free``,
-            ``mixed``, ``cell_size`` [m], ``cell_angle`` [rad], ``memory_bytes``,
-            ``reason`` when unknown), or None for the other methods.
-        capture: the proven capture region (:class:`cageopt.verify.cspace.Capture`
-            as JSON: ``translation`` [m], ``rotation`` [rad], ``position_volume``
-            [m³], ``orientation_solid_angle`` [sr]; the last two None for the
-            linking argument) when caged by the cells, the centre flood or the
-            linking argument.
+        interrupted_in: the phase Ctrl-C stopped (``cells``, ``planner``,
+            ``centre flood``, ``voxels``, ``linking``, ``threshold``), or None.
+        note: why a requested bracket was not made, or None.
     """
 
     verdict: Verdict
-    method: Method
-    resolution: float
     object_pose: Pose
-    escape_path: tuple[Pose, ...] = ()
-    escape_radius: tuple[float | None, float | None] | None = None
+    outcome: Outcome
+    resolution: float
     certified_radius: float | None = None
     linking_number: int | None = None
+    bracket: Bracket | None = None
     time_s: float = 0.0
-    stats: dict[str, Any] = field(default_factory=dict)
-    cells: dict[str, Any] | None = None
-    capture: dict[str, float | None] | None = None
+    interrupted_in: str | None = None
+    note: str | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.verdict, Verdict):
             raise ProblemError("verdict", f"expected a Verdict, got {self.verdict!r}")
         if not (math.isfinite(self.resolution) and self.resolution > 0.0):
             raise ProblemError("resolution", f"must be positive, got {self.resolution!r}")
-        object.__setattr__(self, "escape_path", tuple(self.escape_path))
-        if self.verdict is Verdict.ESCAPES and not self.escape_path:
-            raise ProblemError("escape_path", "an escape needs its path")
-        object.__setattr__(self, "stats", dict(self.stats))
-        if self.cells is not None:
-            object.__setattr__(self, "cells", dict(self.cells))
-        if self.capture is not None:
-            if self.verdict is not Verdict.CAGED:
-                raise ProblemError("capture", "a capture region needs a proven cage")
-            object.__setattr__(self, "capture", dict(self.capture))
+        if (self.verdict is Verdict.INTERRUPTED) != (self.interrupted_in is not None):
+            raise ProblemError("interrupted_in", "a phase is given exactly when interrupted")
+
+    @property
+    def proof(self) -> Proof | None:
+        """The deciding proof (or the principal one when nothing decided)."""
+        return self.outcome.proof
+
+    @property
+    def decided(self) -> Verdict:
+        """The cascade's verdict (when interrupted during the bracket, what it had decided)."""
+        proof = self.proof
+        return Verdict.UNKNOWN if proof is None else proof.verdict
 
     @property
     def caged(self) -> bool:
         """True only for a proof of the cage."""
         return self.verdict is Verdict.CAGED
 
+    @property
+    def method(self) -> Method | None:
+        return None if self.proof is None else self.proof.method
+
+    @property
+    def escape_path(self) -> tuple[Pose, ...]:
+        """Object poses from the start to far outside the hand (escapes only);
+        every segment (linear in position, slerp in orientation) re-checked."""
+        proof = self.proof
+        return proof.path if proof is not None and proof.verdict is Verdict.ESCAPES else ()
+
+    @property
+    def capture(self) -> Capture | None:
+        """The proven capture region (caged by the cells, the centre flood or the
+        linking argument)."""
+        proof = self.proof
+        return None if proof is None else proof.capture
+
+    @property
+    def escape_radius(self) -> tuple[float | None, float | None] | None:
+        """``(lo, hi)`` [m] of the bracket: the largest size proven to escape and the
+        smallest proven caged (either None when never proven), or None."""
+        return None if self.bracket is None else (self.bracket.lo, self.bracket.hi)
+
+    @property
+    def cells(self) -> Proof | None:
+        """The last attempt of the cell decomposition, or None when it did not run."""
+        return next((p for p in reversed(self.outcome.attempts) if p.method is Method.CSPACE_CELLS),
+                    None)
+
+    def attempt(self, method: Method) -> Proof | None:
+        """The last attempt of ``method``, or None."""
+        return next((p for p in reversed(self.outcome.attempts) if p.method is method), None)
+
     def to_json(self) -> dict[str, Any]:
         """The JSON object of ``cageopt verify --json``."""
+        proof = self.proof
+        capture = self.capture
         return {
             "verdict": self.verdict.value,
-            "method": self.method.value,
+            "decided": self.decided.value,
+            "interrupted_in": self.interrupted_in,
+            "method": None if proof is None else proof.method.value,
             "resolution": self.resolution,
             "object_pose": self.object_pose.to_json(),
             "escape_path": [pose.to_json() for pose in self.escape_path],
-            "escape_radius": list(self.escape_radius) if self.escape_radius else None,
+            "escape_radius": None if self.bracket is None else [self.bracket.lo,
+                                                                self.bracket.hi],
             "certified_radius": self.certified_radius,
             "linking_number": self.linking_number,
             "time_s": self.time_s,
-            "stats": dict(self.stats),
-            "cells": None if self.cells is None else dict(self.cells),
-            "capture": None if self.capture is None else dict(self.capture),
+            "stats": self._stats(),
+            "cells": self._cells(),
+            "capture": None if capture is None else capture.to_json(),
         }
+
+    def _cells(self) -> dict[str, Any] | None:
+        cells = self.cells
+        if cells is None:
+            return None
+        details = cells.details
+        assert isinstance(details, CellDetails)
+        reason = (cells.reason.value if cells.reason is not None
+                  else "interrupted" if cells.interrupted else None)
+        return {"visited": details.visited, "blocked": details.blocked, "free": details.free,
+                "mixed": details.mixed, "cell_size": details.cell_size,
+                "cell_angle": details.cell_angle, "memory_bytes": details.memory_bytes,
+                "reason": reason}
+
+    def _stats(self) -> dict[str, Any]:
+        """Every attempt's numbers: the cells' at the top, the others by method."""
+        proof = self.proof
+        stats: dict[str, Any] = {}
+        if proof is not None and proof.method is Method.SE3_RRT_CONNECT and self.cells is None:
+            stats.update(proof.details.to_json(proof))  # a ring's planner stands alone
+        else:
+            for attempt in self.outcome.attempts:
+                if attempt.method is Method.CSPACE_CELLS:
+                    stats.update(self._cells_stats(attempt))
+                else:
+                    stats[_STATS_KEYS[attempt.method]] = attempt.details.to_json(attempt)
+            if proof is not None and proof.path_clearance is not None:
+                stats["path_clearance"] = proof.path_clearance
+        if self.bracket is not None:
+            stats["threshold_tests"] = [[r, v.value] for r, v in self.bracket.tests]
+        if self.note is not None:
+            stats["threshold"] = self.note
+        stats["interrupted"] = self.verdict is Verdict.INTERRUPTED
+        return stats
+
+    @staticmethod
+    def _cells_stats(cells: Proof) -> dict[str, Any]:
+        reason = (cells.reason.value if cells.reason is not None
+                  else "interrupted" if cells.interrupted else None)
+        return {"reason": reason, **cells.details.to_json(cells),
+                "path_clearance": cells.path_clearance}
+
+
+__all__ = ["PHASES", "VerifyReport"]

@@ -1,6 +1,5 @@
-"""The true escape size of a cage, bracketed with a sound test (the
-configuration-space prover, for the sphere's or the disk's radius and the
-ring's tube diameter).
+"""The true escape size of a cage, bracketed with a sound test (the cascade
+of provers, for the sphere's or the disk's radius and the ring's tube radius).
 
 With the hand and the object's centre fixed, the free space only shrinks as
 the size grows (a smaller sphere, a concentric smaller disk, a thinner tube
@@ -15,10 +14,20 @@ the paper's conditions, the bracket shows how conservative those are.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from cageopt.verify.report import Verdict
+from cageopt.errors import UnsupportedProblemError
+from cageopt.geometry.hand_shape import HandShape
+from cageopt.geometry.tolerances import RELATIVE
+from cageopt.objects import CageObject, Disk, Sphere, Torus
+from cageopt.proofs.cascade import Task, decide, resized
+from cageopt.proofs.paths import clearance_bound
+from cageopt.proofs.result import Verdict
+
+#: The start's clearance is bounded to this accuracy [m] (the largest size tried).
+START_TOLERANCE = 1e-7
 
 
 @dataclass(frozen=True)
@@ -46,7 +55,8 @@ def bracket(test: Callable[[float], Verdict], size: float, verdict: Verdict, top
     whose start pose is still collision-free.
 
     Sizes the test leaves unknown narrow nothing; the gaps on either side of them
-    are bisected (module docstring)."""
+    are bisected (module docstring). A test that says ``interrupted`` (or Ctrl-C
+    between tests) ends the bracket with what it has."""
     tests: list[tuple[float, Verdict]] = [(size, verdict)]
     interrupted = False
 
@@ -67,6 +77,9 @@ def bracket(test: Callable[[float], Verdict], size: float, verdict: Verdict, top
                 break
             trial = 0.5 * (a + b)
             found = test(trial)
+            if found is Verdict.INTERRUPTED:
+                interrupted = True
+                break
             tests.append((trial, found))
             if progress is not None:
                 progress(f"threshold: size = {trial:.5f} m -> {found.value}")
@@ -74,3 +87,42 @@ def bracket(test: Callable[[float], Verdict], size: float, verdict: Verdict, top
         interrupted = True
     lo, hi, _ = bounds()
     return Bracket(lo, hi, tuple(tests), interrupted)
+
+
+def resized_object(obj: CageObject, size: float) -> CageObject:
+    """The object with its defining size [m] set to ``size`` about the same centre
+    (sphere, disk: radius; torus: tube radius d_ring/2, core radius kept)."""
+    if isinstance(obj, Sphere):
+        return Sphere(size)
+    if isinstance(obj, Disk):
+        return Disk(size)
+    if isinstance(obj, Torus):
+        core = obj.core_radius
+        return Torus(2.0 * (core + size), 2.0 * (core - size))
+    raise UnsupportedProblemError(f"no size to bracket for {obj.shape!r}")
+
+
+def bracketable(obj: CageObject) -> bool:
+    """Whether the escape size of ``obj`` can be bracketed (spheres, disks, tori)."""
+    return isinstance(obj, Sphere | Disk | Torus)
+
+
+def escape_size_bracket(task: Task, verdict: Verdict,
+                        progress: Callable[[str], None] | None = None) -> Bracket:
+    """The bracket of the task's escape size (module docstring), given the
+    verdict at its own size: every test is the same cascade on a resized object."""
+    problem, obj = task.problem, task.problem.object
+    start_c = clearance_bound(HandShape.of(problem.hand, task.theta), obj, task.pose,
+                              START_TOLERANCE)
+    top = obj.size + max(start_c, 0.0)
+    if isinstance(obj, Torus):
+        top = min(top, obj.core_radius * (1.0 - RELATIVE))
+
+    def test(size: float) -> Verdict:
+        trial = dataclasses.replace(problem, object=resized_object(obj, size))
+        return decide(resized(task, trial)).verdict
+
+    return bracket(test, obj.size, verdict, top, tolerance=task.resolution, progress=progress)
+
+
+__all__ = ["Bracket", "bracket", "bracketable", "escape_size_bracket", "resized_object"]

@@ -1,6 +1,6 @@
 """Sound depth and distance bounds between a zero-thickness disk and the hand,
-for the cells of :mod:`cageopt.disk_proof` (whose module docstring gives the
-argument for each bound).
+for the cells of :mod:`.centre_flood` and of :mod:`.bounds` (the arguments
+are in :mod:`.centre_flood`).
 
 Vectorised over M disks (centres (M, 3), unit normals (M, 3), one radius [m]);
 the hand's bodies are link segments of radius ``finger_radius`` and the regular

@@ -1,8 +1,10 @@
-"""Sound distance bounds for the configuration-space prover (:mod:`.cspace`),
+"""Object bounds: what the cell engine knows of the object against the hand,
 vectorised over many object poses at once.
 
-An object pose is a centre c (M, 3) [m] and an axis n (M, 3) (unit; ignored
-for the sphere). For each pose, :meth:`PoseBounds.classify` returns
+:class:`ObjectBounds` is a protocol; sphere, disk and torus implement it
+(:func:`bounds_for`). A pose is a position (M, 3) [m] and a rotation
+(M, 3, 3) (a disk's or a torus' axis n is its third column; ignored for the
+sphere). For each pose, ``classify`` returns
 
 * ``lower`` (M,) — a *lower* bound on the clearance [m] (smallest distance
   between the object and any hand body; capsules count their radius);
@@ -10,10 +12,11 @@ for the sphere). For each pose, :meth:`PoseBounds.classify` returns
   *every* pose whose points are within ``delta`` [m] of the centre pose's.
 
 Both are proven, never estimated; each comparison carries
-:data:`SAFETY` = 1e-9 m. The arguments:
+:data:`~cageopt.geometry.tolerances.SAFETY` = 1e-9 m. The arguments:
 
-* **Sphere** — exact clearance (:meth:`HandShape.sphere_clearance`); blocked
-  when ``clearance < −delta``: the centre is that deep inside a grown body.
+* **Sphere** — exact clearance
+  (:meth:`~cageopt.geometry.hand_shape.HandShape.sphere_clearance`); blocked when
+  ``clearance < −delta``: the centre is that deep inside a grown body.
 * **Disk vs segment** — ``g(t) = dist(a + t (b − a), disk)`` is convex and
   |b − a|-Lipschitz; golden-section search brackets its minimiser to width w
   and ``g(t_mid) − |b − a| w`` is a lower bound; the smallest value evaluated
@@ -43,11 +46,11 @@ Both are proven, never estimated; each comparison carries
   Hence: ``min(|h_a|, |h_b|, m sin β) > delta`` ⇒ blocked.
 * **Depth (disk, thick fingers and the palm).** The crossing test above
   ignores the finger's radius, and a distance test cannot see a disk that is
-  pierced. For the pose at a cell's centre, :mod:`cageopt.disk_depth` bounds
+  pierced. For the pose at a cell's centre, :mod:`.disk_depth` bounds
   the penetration depth ``min_u (h_disk(u) + h_body(−u))`` (h a support
   function) from below: ``r_f + min(ρ_D, ρ_s) |ŝ · n|`` for a link segment
   piercing the disk, ``min(ρ_D, ρ_P) |n × e_z|`` at a chord point where the
-  disk cuts the palm polygon (the arguments are in :mod:`cageopt.disk_proof`).
+  disk cuts the palm polygon (the arguments are in :mod:`.centre_flood`).
   Moving every object point by at most δ changes a support function by at
   most δ, so a depth above δ leaves every pose of the cell with positive
   depth: blocked. The palm is passed as the polygon {x : u_i · x ≤ a} with
@@ -60,13 +63,14 @@ Both are proven, never estimated; each comparison carries
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
 from functools import cached_property
-from typing import Any
+from typing import Protocol
 
 import numpy as np
 
 from cageopt._validate import FloatArray
+from cageopt.errors import UnsupportedProblemError
 from cageopt.geometry.distances import (
     circle_polygon_bounds,
     rows,
@@ -74,103 +78,156 @@ from cageopt.geometry.distances import (
     segment_disk_bounds,
 )
 from cageopt.geometry.hand_shape import HandShape
-from cageopt.geometry.tolerances import DEGENERATE, PARALLEL, SAFETY
+from cageopt.geometry.orientations import (
+    OrientationCells,
+    axis_cells,
+    level_for,
+    single_orientation,
+)
+from cageopt.geometry.tolerances import DEGENERATE, FINEST, PARALLEL, SAFETY
 from cageopt.objects import CageObject, Disk, Sphere, Torus
+from cageopt.proofs.disk_depth import DiskBodies, palm_depth, pierce_depth
 
 
-@dataclass(frozen=True)
-class ObjectModel:
-    """The object as the prover sees it.
+class ObjectBounds(Protocol):
+    """What the cell engine needs of an object against one hand configuration."""
 
-    Attributes:
-        kind: ``"sphere"``, ``"disk"`` or ``"torus"``.
-        radius: sphere or disk radius, or the torus' core radius [m].
-        tube: the torus' tube radius (0 otherwise) [m].
-    """
-
+    #: The hand.
+    shape: HandShape
+    #: ``"sphere"``, ``"disk"``, ``"torus"``, … (names the object in reports).
     kind: str
-    radius: float
-    tube: float = 0.0
+    #: ρ [m]: the largest distance of an object point from its centre.
+    reach: float
+    #: False when the object has no orientation (a sphere: one orientation cell).
+    oriented: bool
+    #: Whether the object contains its centre (then the palm wall holds).
+    contains_centre: bool
+    #: The thinnest wall the object meets [m] (the first level's Δ).
+    wall: float
+    #: (3,) corners of a box containing every hand body [m].
+    box_lo: FloatArray
+    box_hi: FloatArray
 
-    def __post_init__(self) -> None:
-        if self.kind not in ("sphere", "disk", "torus"):
-            raise ValueError(f"unknown object kind {self.kind!r}")
+    def classify(self, positions: FloatArray, rotations: FloatArray, delta: FloatArray,
+                 tolerance: float | None = None) -> tuple[FloatArray, np.ndarray]:
+        """(lower (M,) [m], blocked (M,) bool) for poses (M, 3) and (M, 3, 3) whose
+        points all move by at most ``delta`` (M,) [m] within their cells; ``lower``
+        within ``tolerance`` [m] (default Δ / 10) of the truth where below Δ."""
 
-    @classmethod
-    def of(cls, obj: CageObject) -> ObjectModel:
-        if isinstance(obj, Sphere):
-            return cls("sphere", float(obj.radius))
-        if isinstance(obj, Disk):
-            return cls("disk", float(obj.radius))
-        if isinstance(obj, Torus):
-            return cls("torus", obj.core_radius, 0.5 * obj.tube_diameter)
-        raise TypeError(f"the prover handles spheres, disks and tori, not {type(obj).__name__}")
+    def lower(self, positions: FloatArray, rotations: FloatArray,
+              tolerance: float) -> FloatArray:
+        """(M,) clearance lower bounds [m], at most about ``tolerance`` below the truth."""
 
-    @property
-    def oriented(self) -> bool:
-        return self.kind != "sphere"
+    def half_extent(self, rotations: FloatArray) -> FloatArray:
+        """(M, 3) the object's half extent along x, y, z [m] at (M, 3, 3) rotations."""
 
-    @property
-    def rho(self) -> float:
-        """The largest distance of an object point from its centre [m]."""
-        return self.radius + self.tube
-
-    def half_extent(self, axes: FloatArray) -> FloatArray:
-        """(M, 3) the object's half extent along x, y, z [m] at (M, 3) unit axes."""
-        if self.kind == "sphere":
-            return np.full((len(axes), 3), self.radius)
-        # A circle of radius R with normal n spans R |e_k − n_k n| = R √(1 − n_k²) along e_k.
-        return self.radius * np.sqrt(np.clip(1.0 - axes * axes, 0.0, 1.0)) + self.tube
+    def orientations(self, angle: float) -> OrientationCells:
+        """The coarsest orientation cells whose angular radii are all at most
+        ``angle`` [rad]."""
 
 
-class PoseBounds:
-    """Clearance bounds and the blocked test for one hand configuration."""
+class _HandBodies:
+    """The hand's bodies as the bounds use them: link segments with their
+    radius, the palm segment of a two-fingered hand (radius 0), or the palm
+    polygon with its half-planes; and the box around them."""
 
-    def __init__(self, shape: HandShape, model: ObjectModel) -> None:
-        self.shape, self.model = shape, model
+    kind = ""
+    reach = 0.0
+
+    def __init__(self, shape: HandShape) -> None:
+        self.shape = shape
         palm = np.asarray(shape.palm, dtype=float)
         starts, ends = [shape.starts], [shape.ends]
         radii = [np.full(len(shape.starts), shape.finger_radius)]
         self.links = len(shape.starts)
+        self.polygon: FloatArray | None = None
         if len(palm) == 2:  # the palm is a segment: a body of thickness 0
             starts.append(palm[:1])
             ends.append(palm[1:])
             radii.append(np.zeros(1))
-            self.polygon: FloatArray | None = None
         else:
             self.polygon = palm
+            assert shape.polygon is not None
             self.palm = shape.polygon
         self.a, self.b = np.concatenate(starts), np.concatenate(ends)
         self.radii = np.concatenate(radii)
         self.box_lo, self.box_hi = shape.box()
 
-    # --- the two outputs -----------------------------------------------------------------
-
-    def classify(self, centres: FloatArray, axes: FloatArray, delta: FloatArray,
+    def classify(self, positions: FloatArray, rotations: FloatArray, delta: FloatArray,
                  tolerance: float | None = None) -> tuple[FloatArray, np.ndarray]:
-        """(lower (M,) [m], blocked (M,) bool) — see the module docstring; ``lower`` is
-        within ``tolerance`` [m] (default Δ / 10) of the truth where it is below Δ."""
         if tolerance is None:
-            tolerance = max(0.1 * float(np.min(delta)), 1e-8)
-        kind = self.model.kind
-        if kind == "sphere":
-            f = self.shape.sphere_clearance(centres, self.model.radius)
-            return f, f < -delta - SAFETY
-        if kind == "disk":
-            return self._disk(centres, axes, delta, tolerance)
-        return self._torus(centres, axes, delta, tolerance)
+            tolerance = max(0.1 * float(np.min(delta)), FINEST)
+        axes = np.ascontiguousarray(rotations[:, :, 2])
+        return self._classify(positions, axes, delta, tolerance)
 
-    def lower(self, centres: FloatArray, axes: FloatArray, tolerance: float) -> FloatArray:
-        """(M,) clearance lower bounds [m], at most about ``tolerance`` below the truth."""
+    def _classify(self, c: FloatArray, n: FloatArray, delta: FloatArray, tolerance: float
+                  ) -> tuple[FloatArray, np.ndarray]:
+        raise NotImplementedError
+
+    def lower(self, positions: FloatArray, rotations: FloatArray,
+              tolerance: float) -> FloatArray:
         # A Δ of 1 m makes every pair relevant: the bound is tight everywhere.
-        lower, _ = self.classify(centres, axes, np.ones(len(centres)), tolerance)
+        lower, _ = self.classify(positions, rotations, np.ones(len(positions)), tolerance)
         return lower
 
-    # --- disk ----------------------------------------------------------------------------
 
-    def _disk(self, c: FloatArray, n: FloatArray, delta: FloatArray, tolerance: float
-              ) -> tuple[FloatArray, np.ndarray]:
-        r = self.model.radius
+class SphereBounds(_HandBodies):
+    """A sphere of ``radius`` [m]: exact clearances."""
+
+    kind = "sphere"
+    oriented = False
+    contains_centre = True
+
+    def __init__(self, shape: HandShape, radius: float) -> None:
+        super().__init__(shape)
+        self.radius = self.reach = float(radius)
+        self.wall = self.radius + shape.finger_radius
+
+    def _classify(self, c: FloatArray, n: FloatArray, delta: FloatArray, tolerance: float
+                  ) -> tuple[FloatArray, np.ndarray]:
+        f = self.shape.sphere_clearance(c, self.radius)
+        return f, f < -delta - SAFETY
+
+    def half_extent(self, rotations: FloatArray) -> FloatArray:
+        return np.full((len(rotations), 3), self.radius)
+
+    def orientations(self, angle: float) -> OrientationCells:
+        return single_orientation()
+
+
+class _CircleBounds(_HandBodies):
+    """A disk or a torus: a circle of radius ``radius`` [m] about the axis, and a
+    tube of radius ``tube`` [m] around it (0 for the disk)."""
+
+    oriented = True
+
+    def __init__(self, shape: HandShape, radius: float, tube: float) -> None:
+        super().__init__(shape)
+        self.radius, self.tube = float(radius), float(tube)
+        self.reach = self.radius + self.tube
+
+    def half_extent(self, rotations: FloatArray) -> FloatArray:
+        # A circle of radius R with normal n spans R |e_k − n_k n| = R √(1 − n_k²) along e_k.
+        axes = rotations[:, :, 2]
+        return self.radius * np.sqrt(np.clip(1.0 - axes * axes, 0.0, 1.0)) + self.tube
+
+    def orientations(self, angle: float) -> OrientationCells:
+        return axis_cells(level_for(angle))
+
+
+class DiskBounds(_CircleBounds):
+    """A zero-thickness disk of ``radius`` [m] (module docstring)."""
+
+    kind = "disk"
+    contains_centre = True
+
+    def __init__(self, shape: HandShape, radius: float) -> None:
+        super().__init__(shape, radius, 0.0)
+        self.wall = shape.finger_radius
+
+    def _classify(self, c: FloatArray, n: FloatArray, delta: FloatArray, tolerance: float
+                  ) -> tuple[FloatArray, np.ndarray]:
+        r = self.radius
         # Pairs farther than Δ + the body's radius decide nothing: a cheap bound suffices.
         relevant = delta[:, None] + self.radii[None] + SAFETY
         lower_d, upper_d = segment_disk_bounds(self.a, self.b, c, n, r, tolerance, relevant,
@@ -188,11 +245,9 @@ class PoseBounds:
         return lower, blocked
 
     @cached_property
-    def _depth_bodies(self) -> tuple[Any, Any]:
+    def _depth_bodies(self) -> tuple[DiskBodies, DiskBodies | None]:
         """The link capsules, and the palm (None unless it lies in z = 0), as
-        :class:`cageopt.disk_depth.DiskBodies` for :meth:`_disk_depth`."""
-        from cageopt.disk_depth import DiskBodies  # lazy: cycle
-
+        :class:`.disk_depth.DiskBodies` for :meth:`_disk_depth`."""
         links = slice(0, self.links)
         empty = np.zeros((0, 3))
         bodies = DiskBodies(self.a[links], self.b[links], float(self.shape.finger_radius),
@@ -207,9 +262,7 @@ class PoseBounds:
     def _disk_depth(self, c: FloatArray, n: FloatArray) -> FloatArray:
         """(M,) lower bound [m] on the penetration depth of the disks (c, n) (M, 3)
         into a link capsule or the palm polygon (module docstring, "Depth")."""
-        from cageopt.disk_depth import palm_depth, pierce_depth  # lazy: cycle
-
-        r = self.model.radius
+        r = self.radius
         bodies, palm = self._depth_bodies
         depth = pierce_depth(bodies, c, n, r)
         if palm is not None:
@@ -218,7 +271,7 @@ class PoseBounds:
 
     def _segments_cross_disk(self, c: FloatArray, n: FloatArray, delta: FloatArray) -> np.ndarray:
         """The crossing test (module docstring) of every segment through every disk."""
-        r = self.model.radius
+        r = self.radius
         ha = rows(self.a[None] - c[:, None], n[:, None])  # (M, K) heights over the disk plane
         hb = rows(self.b[None] - c[:, None], n[:, None])
         opposite = ha * hb < 0.0
@@ -237,7 +290,7 @@ class PoseBounds:
         edges' bound and the distance to the palm plane) and two separating
         directions' bounds (module docstring)."""
         assert self.polygon is not None
-        r = self.model.radius
+        r = self.radius
         palm = self.palm
         where: list[FloatArray] = []
         lower_e, _ = segment_disk_bounds(palm.starts, palm.ends, c, n, r, tolerance, relevant,
@@ -269,7 +322,7 @@ class PoseBounds:
 
     def _disk_crosses_palm(self, c: FloatArray, n: FloatArray, delta: FloatArray) -> np.ndarray:
         """The crossing test with S the disk's steepest diameter and Q the palm."""
-        r = self.model.radius
+        r = self.radius
         palm = self.palm
         nu = palm.normal
         w = nu[None] - (n @ nu)[:, None] * n  # ν's part in the disk plane, |w| = sin β
@@ -285,11 +338,21 @@ class PoseBounds:
         return (ok & (h_plus > need) & (h_minus < -need) & (inside > 0.0)
                 & (inside * sin_beta > need))
 
-    # --- torus ---------------------------------------------------------------------------
 
-    def _torus(self, c: FloatArray, n: FloatArray, delta: FloatArray, tolerance: float
-               ) -> tuple[FloatArray, np.ndarray]:
-        big, tube = self.model.radius, self.model.tube
+
+class TorusBounds(_CircleBounds):
+    """A torus: core circle of radius ``core`` [m], tube radius ``tube`` [m]."""
+
+    kind = "torus"
+    contains_centre = False
+
+    def __init__(self, shape: HandShape, core: float, tube: float) -> None:
+        super().__init__(shape, core, tube)
+        self.wall = self.tube + shape.finger_radius
+
+    def _classify(self, c: FloatArray, n: FloatArray, delta: FloatArray, tolerance: float
+                  ) -> tuple[FloatArray, np.ndarray]:
+        big, tube = self.radius, self.tube
         relevant = delta[:, None] + self.radii[None] + tube + SAFETY
         lo, up = segment_circle_bounds(self.a, self.b, c, n, big, tolerance, relevant,
                                        tube + self.radii[None] - delta[:, None] - SAFETY)
@@ -305,3 +368,36 @@ class PoseBounds:
             lower = np.minimum(lower, plo - tube)
             blocked |= pup < tube - delta - SAFETY
         return lower, blocked
+
+
+#: The objects the cell engine bounds, by type.
+_BOUNDS: dict[type, Callable[[HandShape, CageObject], ObjectBounds]] = {
+    Sphere: lambda shape, obj: SphereBounds(shape, obj.radius),  # type: ignore[attr-defined]
+    Disk: lambda shape, obj: DiskBounds(shape, obj.radius),  # type: ignore[attr-defined]
+    Torus: lambda shape, obj: TorusBounds(shape, obj.core_radius,  # type: ignore[attr-defined]
+                                          0.5 * obj.tube_diameter),  # type: ignore[attr-defined]
+}
+
+
+def register(kind: type, make: Callable[[HandShape, CageObject], ObjectBounds]) -> None:
+    """Bound the objects of type ``kind`` with ``make(shape, obj)`` (an object kind
+    whose bounds need more than numpy is registered by the package that owns them)."""
+    _BOUNDS[kind] = make
+
+
+def bounded(obj: CageObject) -> bool:
+    """Whether :func:`bounds_for` knows the object's kind."""
+    return type(obj) in _BOUNDS
+
+
+def bounds_for(shape: HandShape, obj: CageObject) -> ObjectBounds:
+    """The bounds of ``obj`` against the hand ``shape``."""
+    make = _BOUNDS.get(type(obj))
+    if make is None:
+        raise UnsupportedProblemError(
+            f"the cell engine bounds spheres, disks and tori, not {obj.shape!r}")
+    return make(shape, obj)
+
+
+__all__ = ["DiskBounds", "ObjectBounds", "SphereBounds", "TorusBounds", "bounded",
+           "bounds_for", "register"]

@@ -1,0 +1,47 @@
+"""How much work a proof may do: one typed budget for every prover.
+
+``cells`` bounds a flood: the cells the cell decomposition visits over all its
+levels, the cells the disk's centre flood classifies, or the voxels of one of
+the sphere's voxel grids. ``planner`` bounds the escape planner's
+RRT-Connect iterations. A field left None is the prover's own default
+(:data:`DEFAULTS`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from cageopt.errors import ProblemError
+
+#: The cells of the cell decomposition, over all its levels.
+CELLS = 1_000_000
+#: The cells of the disk's centre flood when ``certify`` runs it.
+CENTRE_FLOOD_CELLS = 600_000
+#: The voxels of one grid of the sphere's voxel test.
+VOXELS = 1 << 24
+#: RRT-Connect iterations of the SE(3) escape planner.
+PLANNER = 2000
+
+
+@dataclass(frozen=True)
+class Budget:
+    """The budget of a proof (module docstring); None: the prover's default."""
+
+    cells: int | None = None
+    planner: int | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("cells", "planner"):
+            value = getattr(self, name)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int)
+                                      or value < 1):
+                raise ProblemError(f"budget.{name}", f"must be a positive integer, got {value!r}")
+
+    def cells_or(self, default: int) -> int:
+        return default if self.cells is None else self.cells
+
+    def planner_or(self, default: int = PLANNER) -> int:
+        return default if self.planner is None else self.planner
+
+
+__all__ = ["CELLS", "CENTRE_FLOOD_CELLS", "PLANNER", "VOXELS", "Budget"]

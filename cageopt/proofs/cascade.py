@@ -1,0 +1,307 @@
+"""Which provers decide an object, in which order: one ordered table per kind.
+
+A :class:`Prover` says which problems it ``handles`` and ``decide``s a
+:class:`Task`. The cascade of an object kind (:data:`CASCADES`) is an
+ordered tuple of steps; a step runs when its condition holds of the attempts
+so far, and the first attempt that proves ``caged`` or ``escapes`` ends it.
+When none does, the answer is the last attempt of a *principal* step (the
+method that stands for the kind), with every other attempt kept beside it.
+Ctrl-C ends the cascade at once: the verdict is then ``interrupted``.
+
+The order is chosen by cost, measured on the paper's cages:
+
+* **sphere**: the cells; when unknown, the voxel test (finer cells of the
+  centre alone).
+* **disk**: the cells with at most :data:`FIRST_DISK_CELLS` (they decide
+  jammed cages and escapes in about a second); when undecided, the escape
+  planner (1–1.5 s; on hands opened from the paper's disk it proves escapes
+  the cells leave unknown within their budget); when it finds none, the
+  centre flood; when that fails too and the first cells ran out of their
+  budget, the cells again with the whole budget.
+* **torus**: the linking argument (milliseconds); when it does not hold, the
+  cells with the whole budget; when undecided, the escape planner.
+* **ring** (not a torus): the escape planner, whose ``unknown`` proves nothing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Protocol
+
+from cageopt._validate import FloatArray
+from cageopt.objects import Disk, Pose, Sphere, SweptCircleRing, Torus
+from cageopt.problem import Problem
+from cageopt.proofs import budget as budgets
+from cageopt.proofs.bounds import bounded
+from cageopt.proofs.cells import prove_cells
+from cageopt.proofs.centre_flood import prove_disk_cage
+from cageopt.proofs.linking import prove_linking
+from cageopt.proofs.result import Method, Proof, Reason, Verdict
+from cageopt.proofs.se3_escape import CollisionTest, plan_escape
+from cageopt.proofs.voxels import prove_voxels
+
+#: The cells' first budget for a disk, before the escape planner and the centre flood.
+FIRST_DISK_CELLS = 20_000
+
+
+@dataclass(frozen=True)
+class Task:
+    """What to decide: the object of ``problem`` at ``pose`` with the hand at θ̄.
+
+    Attributes:
+        problem: the hand and the object.
+        theta: (L,) joint angles [rad].
+        pose: the object's start pose.
+        resolution: the finest cell edge [m] (or the planner's point motion
+            between collision checks, for a ring that is not a torus).
+        budget: cells and planner iterations (None fields: each prover's default).
+        seed: of the escape planner's sampler.
+        want_path: build (and re-check) escape paths; a bracket's tests need none.
+        progress: called with lines of progress text, or None.
+        collision: the escape planner's collision test (None: no planner).
+    """
+
+    problem: Problem
+    theta: FloatArray
+    pose: Pose
+    resolution: float
+    budget: budgets.Budget = field(default_factory=budgets.Budget)
+    seed: int = 0
+    want_path: bool = True
+    progress: Callable[[str], None] | None = None
+    collision: CollisionTest | None = None
+
+
+class Prover(Protocol):
+    """One method of proof."""
+
+    @property
+    def method(self) -> Method: ...
+
+    @property
+    def needs_collision(self) -> bool:
+        """Whether it needs the task's collision test (it does not run without)."""
+
+    def handles(self, problem: Problem) -> bool:
+        """Whether the method applies to the problem's object."""
+
+    def decide(self, task: Task) -> Proof: ...
+
+
+def planner_resolution(problem: Problem) -> float:
+    """The escape planner's ε [m]: half the finger radius (a finger of radius
+    r_f ≥ 2ε cannot be jumped over, :mod:`.se3_escape`)."""
+    return 0.5 * problem.hand.finger_radius
+
+
+class _Handles:
+    """A prover for the objects of ``kinds`` (types), which may need the collision test."""
+
+    kinds: tuple[type, ...] = ()
+    needs_collision = False
+
+    def handles(self, problem: Problem) -> bool:
+        return isinstance(problem.object, self.kinds)
+
+
+@dataclass(frozen=True)
+class CellProver(_Handles):
+    """The cell decomposition (:mod:`.cells`), with at most ``limit`` cells."""
+
+    limit: int | None = None
+    method = Method.CSPACE_CELLS
+
+    def handles(self, problem: Problem) -> bool:
+        return bounded(problem.object)
+
+    def decide(self, task: Task) -> Proof:
+        cells = task.budget.cells_or(budgets.CELLS)
+        return prove_cells(task.problem, task.theta, task.pose,
+                           budget=cells if self.limit is None else min(cells, self.limit),
+                           resolution=task.resolution, progress=task.progress)
+
+
+class VoxelProver(_Handles):
+    """The sphere's voxel test (:mod:`.voxels`)."""
+
+    method, kinds = Method.SPHERE_VOXELS, (Sphere,)
+
+    def decide(self, task: Task) -> Proof:
+        return prove_voxels(task.problem, task.theta, task.pose, resolution=task.resolution,
+                            budget=task.budget.cells_or(budgets.VOXELS),
+                            want_path=task.want_path, progress=task.progress)
+
+
+class CentreFloodProver(_Handles):
+    """The disk's centre flood (:mod:`.centre_flood`), with the whole cell budget."""
+
+    method, kinds = Method.CENTRE_FLOOD, (Disk,)
+
+    def decide(self, task: Task) -> Proof:
+        proof = prove_disk_cage(task.problem, task.theta, task.pose,
+                                budget=budgets.Budget(task.budget.cells_or(budgets.CELLS)))
+        if task.progress is not None:
+            task.progress(f"centre flood: {proof.summary}")
+        return proof
+
+
+class LinkingProver(_Handles):
+    """The torus' linking argument (:mod:`.linking`)."""
+
+    method, kinds = Method.LINKING, (Torus,)
+
+    def decide(self, task: Task) -> Proof:
+        return prove_linking(task.problem, task.theta, task.pose)
+
+
+@dataclass(frozen=True)
+class PlannerProver(_Handles):
+    """The SE(3) escape planner (:mod:`.se3_escape`): as a ``try`` for an escape
+    its own resolution (:func:`planner_resolution`) and default iterations,
+    else the task's."""
+
+    try_: bool = False
+    method, kinds, needs_collision = Method.SE3_RRT_CONNECT, (Disk, SweptCircleRing), True
+
+    def decide(self, task: Task) -> Proof:
+        assert task.collision is not None
+        problem = task.problem
+        resolution = planner_resolution(problem) if self.try_ else task.resolution
+        iterations = budgets.PLANNER if self.try_ else task.budget.planner_or()
+        return plan_escape(problem.hand, problem.hand.check_theta(task.theta), problem.object,
+                           task.pose, resolution=resolution, budget=iterations,
+                           collision=task.collision, seed=task.seed, progress=task.progress)
+
+
+#: A step's condition on the attempts so far.
+Condition = Callable[[Task, Sequence[Proof]], bool]
+
+
+def _always(task: Task, attempts: Sequence[Proof]) -> bool:
+    return True
+
+
+def _last_cells(attempts: Sequence[Proof]) -> Proof | None:
+    return next((p for p in reversed(attempts) if p.method is Method.CSPACE_CELLS), None)
+
+
+def _cells_undecided(task: Task, attempts: Sequence[Proof]) -> bool:
+    """The cells ran out of budget or resolution (not a colliding start)."""
+    cells = _last_cells(attempts)
+    return cells is not None and cells.reason in (Reason.BUDGET, Reason.RESOLUTION)
+
+
+def _unknown(task: Task, attempts: Sequence[Proof]) -> bool:
+    return bool(attempts) and attempts[-1].verdict is Verdict.UNKNOWN
+
+
+def _first_cells_ran_out(task: Task, attempts: Sequence[Proof]) -> bool:
+    """The disk's first cells ran out of their budget, and the whole one is larger."""
+    cells = _last_cells(attempts)
+    return (cells is not None and cells.reason is Reason.BUDGET
+            and FIRST_DISK_CELLS < task.budget.cells_or(budgets.CELLS))
+
+
+@dataclass(frozen=True)
+class Step:
+    """A prover of a cascade, run when ``when`` holds; a ``principal`` step's
+    proof is the answer when nothing decides."""
+
+    prover: Prover
+    when: Condition = _always
+    principal: bool = False
+
+
+#: The cascade of each object kind (module docstring).
+CASCADES: dict[str, tuple[Step, ...]] = {
+    "sphere": (Step(CellProver(), principal=True), Step(VoxelProver(), _unknown)),
+    "disk": (Step(CellProver(FIRST_DISK_CELLS), principal=True),
+             Step(PlannerProver(try_=True), _cells_undecided),
+             Step(CentreFloodProver(), _cells_undecided),
+             Step(CellProver(), _first_cells_ran_out, principal=True)),
+    "torus": (Step(LinkingProver()), Step(CellProver(), principal=True),
+              Step(PlannerProver(try_=True), _cells_undecided)),
+    "ring": (Step(PlannerProver(), principal=True),),
+}
+
+
+def kind(problem: Problem) -> str:
+    """The cascade an object goes to: ``"torus"`` for a torus ring, else its shape."""
+    return "torus" if isinstance(problem.object, Torus) else problem.object.shape
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """Every attempt of a cascade, in order, and, when Ctrl-C ended it outside a
+    prover's own guard, the method that was running (``stopped_in``; the
+    cascade itself, between provers: None, with ``stopped``)."""
+
+    attempts: tuple[Proof, ...]
+    principal: tuple[bool, ...]
+    stopped: bool = False
+    stopped_in: Method | None = None
+
+    @property
+    def proof(self) -> Proof | None:
+        """The deciding attempt, else the last principal one (None when none ran)."""
+        decided = [p for p in self.attempts if p.verdict.decided]
+        if decided:
+            return decided[0]
+        chosen = [p for p, main in zip(self.attempts, self.principal, strict=True) if main]
+        return chosen[-1] if chosen else (self.attempts[-1] if self.attempts else None)
+
+    @property
+    def interrupted(self) -> bool:
+        return self.stopped or any(p.interrupted for p in self.attempts)
+
+    @property
+    def interrupted_method(self) -> Method | None:
+        """The method Ctrl-C stopped (None when it stopped between provers, or not at all)."""
+        stopped = [p.method for p in self.attempts if p.interrupted]
+        return stopped[0] if stopped else self.stopped_in
+
+    @property
+    def verdict(self) -> Verdict:
+        if self.interrupted:
+            return Verdict.INTERRUPTED
+        proof = self.proof
+        return Verdict.UNKNOWN if proof is None else proof.verdict
+
+
+def handled(problem: Problem) -> bool:
+    """Whether a cascade knows the problem's object."""
+    return kind(problem) in CASCADES
+
+
+def decide(task: Task) -> Outcome:
+    """Run the cascade of the task's object kind (module docstring)."""
+    attempts: list[Proof] = []
+    principal: list[bool] = []
+    running: Method | None = None
+    try:
+        for step in CASCADES[kind(task.problem)]:
+            prover = step.prover
+            if not (step.when(task, attempts) and prover.handles(task.problem)
+                    and (task.collision is not None or not prover.needs_collision)):
+                continue
+            running = prover.method
+            proof = prover.decide(task)
+            running = None
+            attempts.append(proof)
+            principal.append(step.principal)
+            if proof.verdict.decided or proof.interrupted:
+                break
+    except KeyboardInterrupt:
+        return Outcome(tuple(attempts), tuple(principal), True, running)
+    return Outcome(tuple(attempts), tuple(principal))
+
+
+def resized(task: Task, problem: Problem) -> Task:
+    """The task for another problem (a resized object), without its path and progress."""
+    return replace(task, problem=problem, want_path=False, progress=None)
+
+
+__all__ = ["CASCADES", "FIRST_DISK_CELLS", "CellProver", "CentreFloodProver", "LinkingProver",
+           "Outcome", "PlannerProver", "Prover", "Step", "Task", "VoxelProver", "decide",
+           "handled", "kind", "planner_resolution", "resized"]

@@ -1,0 +1,351 @@
+"""The centre-flood certificate: a proof that a zero-thickness disk is caged.
+
+The paper's disk conditions (15)–(17) with the centre's winding number are not
+sufficient (docs/reference.md, "What the paper leaves out", item 4): the strip
+between two adjacent fingers bends at every joint, and a disk can pass it
+edge-on. This module proves a disk cage by another argument; it is what
+:func:`cageopt.certify` uses for disks, and a second proof of ``verify``.
+
+**The argument (face crossing, with a computed surface).** Cover space with
+closed cubes of side h, one of them holding the start centre c. Call a cube
+*blocked* when every disk D(q, n, r) with q in the cube and any axis n collides
+with a hand body. Let U be the set of cubes reached from c's cube through
+cubes that are not blocked, each sharing at least a corner with the previous
+one (26-neighbours). Take any continuous collision-free motion (c(t), n(t))
+from the start. The cubes its centre visits are not blocked (each contains
+the free pose of that moment), and a continuous path passes from one closed
+cube to one that touches it; so the centre never leaves U. If U is finite and
+stays inside the ball B that contains every hand body grown by r, the centre
+can never leave B: the disk is caged (and every collision-free pose reachable
+from the start has its centre in U). The boundary of U is a closed surface
+every point of which lies in a blocked cube: the face-crossing argument for a
+surface found by the flood rather than chosen (the cage surface of
+:mod:`cageopt.enclosure` does not work: for the paper's own disk θ̄ a disk
+wedged in the slot between the first links, centred on that surface, is
+collision-free, yet cannot be reached).
+
+**Blocked cubes, by cells.** A cell is a cube (centre q₀, radius ρ = half its
+diagonal) times a geodesic triangle of axes on the upper unit hemisphere (the
+four upper faces of the octahedron, split 4-way; axes are lines, so the upper
+hemisphere covers every disk). Every disk of a cell is within Hausdorff
+distance Δ = ρ + 2 r sin(α/2) of the disk D₀ at its centre (q₀, n₀), α the
+axis triangle's angular radius (a cap of radius < π/2 is geodesically convex):
+move the centre, then rotate by at most α. The cell is blocked when D₀
+penetrates a body by more than Δ:
+
+* capsule (segment s, radius r_f): an *upper* bound of dist(D₀, s) below
+  r_f − Δ leaves every disk of the cell nearer than r_f to s;
+* or, when s pierces D₀ at a point x*: the penetration depth
+  min_u (h_D₀(u) + h_capsule(−u)) (support functions h) is at least
+  r_f + min(ρ_D, ρ_s) |ŝ · n₀|, with ρ_D = r − |x* − q₀| and ρ_s the distance
+  from x* to the nearer end of s (D₀ contains the in-plane disk of radius ρ_D
+  about x*, s the sub-segment of half-length ρ_s; for unit u,
+  sin∠(u, n₀) + |cos∠(u, ŝ)| ≥ |ŝ · n₀|). Support functions move by at most Δ
+  over the cell, so a depth above Δ leaves every disk of the cell with positive
+  depth: it meets the capsule's interior;
+* palm (zero thickness): at a point x* of the chord where D₀'s plane cuts the
+  palm's plane, with in-disk radius ρ_D and in-palm radius ρ_P, the depth is at
+  least min(ρ_D, ρ_P) |n₀ × e_z| (for unit u: |u × n₀| + |u × e_z| ≥
+  |n₀ × e_z|, the triangle inequality of angles between lines).
+
+A cube is blocked when all its cells are, splitting cells that are not (the
+cube into 8 when ρ dominates Δ, else the axis triangle into 4) down to a
+smallest Δ. A cube is *not* blocked as soon as a cell's centre disk is
+provably collision-free, a cell stays unblocked at the smallest Δ, or the
+cube needs more than 2,000 cells (calling a cube passable is always sound: it
+only enlarges U). Every comparison carries 10⁻⁹ m. The hand's symmetries that
+fix the start centre and the grid map blocked cubes to blocked cubes, so one
+cube per orbit is classified (:mod:`.disk_cubes`). The bounds themselves are
+in :mod:`.disk_depth`.
+
+**The palm wall** (:class:`~cageopt.geometry.grids.PalmWall`). A disk contains
+its centre, so its centre never lies on the palm polygon (that is a
+collision). The grid is shifted along z (by less than h/2, so the start's
+cube still holds c) to make the palm's plane z = 0 a plane of cube faces:
+every cube lies on one side of it. The flood does not
+step from a cube above to one below (or back) when the two touch only at
+points strictly inside the polygon (their common face, edge or corner, all in
+z = 0). Sound: where the centre's path first leaves U, it passes from a cube
+of U to a touching cube R outside U at a point common to both; if every such
+step into R is barred, that point lies inside the palm polygon — a collision.
+Without the wall, flat disks just above and just below the palm are both free
+and the flood leaks through the palm.
+
+**Verdicts.** Before the flood, straight slides with the start's axis are
+tried (:func:`.paths.straight_slide`, the 26 grid directions); a slide proven
+out of the hand's reach is ``escapes``, a proof of escape. ``caged``
+("proven"): the flood stopped inside B. ``unknown``, reason
+``reaches-outside``: the flood reached a cube that meets the outside of B —
+not a proof that the disk escapes (a cube is passable as soon as one of its
+poses is free, connected to the start or not), but no proof of a cage;
+reason ``budget`` ("unresolved"): the cell budget ran out.
+
+**Capture.** Every collision-free pose whose centre is in U is caged, at any
+axis: ``translation`` is the distance from the start centre to the nearest
+cube not in U (every cube outside U's bounding box is farther than one in
+the box's outer layer), ``rotation`` = π/2 (every axis line),
+``position_volume`` = |U| h³ and ``orientation_solid_angle`` = 2π.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from cageopt._validate import FloatArray, frozen_array
+from cageopt.geometry.grids import NEIGHBOURS
+from cageopt.geometry.hand_shape import HandShape
+from cageopt.hand import Hand
+from cageopt.objects import Pose
+from cageopt.problem import Problem
+from cageopt.proofs import budget as budgets
+from cageopt.proofs.bounds import DiskBounds
+from cageopt.proofs.cells import cube_gap, missing_cubes
+from cageopt.proofs.disk_cubes import CellBudget, IntArray, blocked_cubes, palm_wall, symmetry
+from cageopt.proofs.disk_depth import DiskBodies
+from cageopt.proofs.flood import BLOCKED, MIXED, End, flood
+from cageopt.proofs.paths import Escape, Exits, straight_slide
+from cageopt.proofs.result import Capture, Method, Proof, Reason, Verdict
+
+#: The cells a proof may classify when no budget is given.
+DEFAULT_CELLS = budgets.CENTRE_FLOOD_CELLS
+#: Default smallest Δ [m] of a cell, as a fraction of the flood's cube side.
+FINEST_FRACTION = 0.05
+#: The start's clearance is bounded to this accuracy [m] (for the slides).
+START_TOLERANCE = 1e-7
+_SQRT3 = math.sqrt(3.0)
+#: The proof's status in a certificate, by verdict (and reason when unknown).
+_STATUS = {Verdict.CAGED: "proven", Verdict.ESCAPES: "escapes",
+           Verdict.INTERRUPTED: "interrupted", Reason.REACHES_OUTSIDE: "reaches_outside",
+           Reason.BUDGET: "unresolved"}
+_SUMMARY = {
+    "proven": "the disk's centre is confined to {cubes} cubes of {side:.3g} m",
+    "reaches_outside": "the disk's centre may reach the outside of the hand's reach "
+                       "through cubes where a disk may be collision-free",
+    "unresolved": "the budget of {budget} cells ran out",
+    "escapes": "the disk slides out along a straight line",
+    "interrupted": "interrupted (Ctrl-C)",
+}
+
+
+@dataclass(frozen=True)
+class FloodDetails:
+    """The centre flood's numbers.
+
+    Attributes:
+        cube: side h of the flood's cubes [m].
+        cubes: cubes reached (passable, the start's included).
+        walls: cubes proven blocked.
+        cells: cells classified.
+        point: (3,) centre of the witness cube [m] (the one reaching the
+            outside, or the first unclassified when the budget ran out), the
+            unit direction of the slide for an escape, or None.
+        budget: the cell budget.
+        component: (C, 3) int grid offsets, from the start's cube, of the cubes
+            of U (caged only): cube o is centred at the start centre + (0, 0,
+            ``lift``) + ``cube`` · o.
+        lift: the grid's shift along z [m] (|lift| ≤ cube/2) that puts the
+            palm's plane on cube faces (the palm wall).
+    """
+
+    cube: float
+    cubes: int
+    walls: int
+    cells: int
+    point: FloatArray | None
+    budget: int
+    component: IntArray | None = field(default=None, compare=False, repr=False)
+    lift: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.point is not None:
+            object.__setattr__(self, "point", frozen_array("centre_flood.point", self.point,
+                                                           (3,)))
+
+    def status(self, proof: Proof) -> str:
+        """"proven", "escapes", "reaches_outside", "unresolved" or "interrupted"."""
+        return _STATUS[proof.reason if proof.reason is not None else proof.verdict]
+
+    def summary(self, proof: Proof) -> str:
+        """One line: the outcome and, on failure, where."""
+        status = self.status(proof)
+        text = _SUMMARY[status].format(cubes=self.cubes, side=self.cube, budget=self.budget)
+        if self.point is not None and status == "escapes":
+            text += " (direction (" + ", ".join(f"{v:.4f}" for v in self.point) + "))"
+        elif self.point is not None and status != "proven":
+            text += " (at (" + ", ".join(f"{v:.4f}" for v in self.point) + ") m)"
+        return text
+
+    def to_json(self, proof: Proof) -> dict[str, Any]:
+        return {
+            "status": self.status(proof),
+            "proven": proof.proven,
+            "reason": self.summary(proof),
+            "cube": self.cube,
+            "cubes": self.cubes,
+            "walls": self.walls,
+            "cells": self.cells,
+            "point": None if self.point is None else [float(v) for v in self.point],
+            "time_s": proof.time_s,
+        }
+
+
+def default_cube(hand: Hand, radius: float) -> float:
+    """The flood's default cube side [m]: half the finger radius, but no less
+    than 1/40 of the disk's radius (a cube's half diagonal must stay below the
+    depth by which a blocked disk can penetrate a finger)."""
+    return max(0.5 * float(hand.finger_radius), radius / 40.0)
+
+
+def flood_capture(component: np.ndarray, side: float, lift: float = 0.0) -> Capture:
+    """The capture region of a proven centre flood (module docstring): U as
+    (C, 3) int offsets of cubes of side ``side`` [m] from the start's cube,
+    which is centred ``lift`` [m] above the start centre."""
+    component = np.asarray(component, dtype=np.int64)
+    # Cube o's lower corner, relative to the start centre (the origin).
+    corners = side * (missing_cubes(component) - 0.5) + np.array([0.0, 0.0, lift])
+    translation = cube_gap(np.zeros(3), corners, side)
+    return Capture(translation, 0.5 * math.pi, float(len(component)) * side ** 3, 2.0 * math.pi)
+
+
+class _CubeSpace:
+    """The flood's cubes as a :class:`~.flood.Space`: cube (i, j, k) of a dense
+    grid of ``size``³ is keyed ``(i · size + j) · size + k``."""
+
+    def __init__(self, size: int, steps: Any, blocked: Any) -> None:
+        self.size, self.steps, self.blocked = size, steps, blocked
+
+    def index(self, keys: np.ndarray) -> IntArray:
+        n = self.size
+        return np.stack([keys // (n * n), (keys // n) % n, keys % n], axis=1)
+
+    def key(self, index: IntArray) -> np.ndarray:
+        return (index[:, 0] * self.size + index[:, 1]) * self.size + index[:, 2]
+
+    def neighbours(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        frontier = self.index(keys)
+        allowed = self.steps(frontier).ravel()
+        around = (frontier[:, None, :] + NEIGHBOURS[None]).reshape(-1, 3)[allowed]
+        source = np.repeat(np.arange(len(frontier)), len(NEIGHBOURS))[allowed]
+        return self.key(around), source
+
+    def classify(self, keys: np.ndarray) -> np.ndarray:
+        return np.where(self.blocked(self.index(keys)), BLOCKED, MIXED).astype(np.int8)
+
+
+def _grid(centre: FloatArray, side: float, ball: tuple[FloatArray, float]
+          ) -> tuple[int, float, FloatArray]:
+    """The flood's grid: ``span`` (cube (i, j, k) is centred at ``origin + side
+    ((i, j, k) − span)``; the grid covers the ball with one layer to spare, so a
+    cube on its border meets the outside), the ``lift`` along z that makes the
+    palm's plane z = 0 a plane of cube faces, and the ``origin`` (3,) [m]."""
+    ball_centre, ball_radius = ball
+    span = math.ceil((float(np.linalg.norm(centre - ball_centre)) + ball_radius) / side) + 2
+    lift = (-float(centre[2]) - 0.5 * side) % side
+    lift = lift - side if lift > 0.5 * side else lift
+    return span, lift, centre + np.array([0.0, 0.0, lift])
+
+
+def _slide(problem: Problem, shape: HandShape, pose: Pose
+           ) -> tuple[FloatArray, Escape] | None:
+    """A direction (3,) of the 26 grid directions along which the disk slides out
+    of the hand keeping its axis, and the escape (:func:`.paths.straight_slide`),
+    or None."""
+    bounds = DiskBounds(shape, problem.object.reach)
+    start = float(bounds.lower(np.asarray(pose.position)[None], pose.rotation[None],
+                               START_TOLERANCE)[0])
+    if not start > 0.0:
+        return None
+    directions = NEIGHBOURS / np.linalg.norm(NEIGHBOURS, axis=1, keepdims=True)
+    return straight_slide(problem.object, bounds, Exits(bounds), pose, start, directions)
+
+
+def prove_disk_cage(problem: Problem, theta: Any, pose: Pose, *,
+                    budget: budgets.Budget | None = None, cube: float | None = None) -> Proof:
+    """The centre-flood proof (module docstring) that the zero-thickness disk of
+    ``problem`` starting at ``pose`` is caged by its hand at θ̄ (L,) [rad]. The
+    start pose must be collision-free (the caller checks it: :func:`cageopt.certify`
+    does). Deterministic: the same input gives the same cubes, cells and verdict.
+
+    Args:
+        budget: the cells it may classify (default :data:`DEFAULT_CELLS`);
+            exceeding them fails the proof (``unknown``, reason ``budget``).
+        cube: side of the flood's cubes [m] (default :func:`default_cube`).
+    """
+    started = time.perf_counter()
+    hand, radius = problem.hand, problem.object.reach
+    theta = hand.check_theta(theta)
+    cells = (budget or budgets.Budget()).cells_or(DEFAULT_CELLS)
+    side = float(cube) if cube is not None else default_cube(hand, radius)
+    shape = HandShape.of(hand, theta)
+    spent = CellBudget(cells)
+    details: dict[str, Any] = {"cube": side, "cubes": 0, "walls": 0, "cells": 0, "point": None,
+                               "budget": cells}
+
+    def proof(verdict: Verdict, reason: Reason | None = None, capture: Capture | None = None,
+              escape: tuple[tuple[Pose, ...], float | None] = ((), None)) -> Proof:
+        return Proof(verdict, Method.CENTRE_FLOOD, side, FloodDetails(**details), escape[0],
+                     escape[1], capture, reason, time.perf_counter() - started)
+
+    try:
+        slide = _slide(problem, shape, pose)
+        if slide is not None:
+            details["point"] = slide[0]
+            return proof(Verdict.ESCAPES, escape=slide[1])
+        return _flood(problem, theta, pose, side, spent, details, proof)
+    except KeyboardInterrupt:
+        details["cells"] = spent.spent
+        return proof(Verdict.INTERRUPTED)
+
+
+def _flood(problem: Problem, theta: Any, pose: Pose, side: float, spent: CellBudget,
+           details: dict[str, Any], proof: Any) -> Proof:
+    """The flood of :func:`prove_disk_cage` after its slides failed."""
+    hand, radius = problem.hand, problem.object.reach
+    centre = np.asarray(pose.position, dtype=float)
+    start_axis = pose.rotation[:, 2] / float(np.linalg.norm(pose.rotation[:, 2]))
+    ball_centre, ball_radius = HandShape.of(hand, theta).bounding_sphere()
+    ball_radius += radius
+    span, lift, origin = _grid(centre, side, (ball_centre, ball_radius))
+    bodies = DiskBodies.of(hand, hand.joint_positions(theta))
+    canonical, reach = symmetry(hand.fingers, centre), 0.5 * side * _SQRT3
+
+    def centres_of(index: IntArray) -> FloatArray:
+        return origin + side * (index - span)
+
+    def blocked(index: IntArray) -> np.ndarray:
+        # Classify one cube per orbit of the hand's symmetries that fix the start.
+        keys, inverse = np.unique(canonical(index - span), axis=0, return_inverse=True)
+        return blocked_cubes(bodies, centres_of(keys + span), side, radius, start_axis,
+                             FINEST_FRACTION * side, spent)[inverse.ravel()]
+
+    space = _CubeSpace(2 * span + 1, palm_wall(hand, origin, side, span), blocked)
+
+    def exit_gap(keys: np.ndarray) -> FloatArray:
+        away = np.linalg.norm(centres_of(space.index(keys)) - ball_centre, axis=1) + reach
+        return np.where(away >= ball_radius, -np.inf, np.inf)
+
+    # The start's cube holds the (collision-free) start pose: it is passable.
+    done = flood(space, space.key(np.array([[span, span, span]])), exit_gap=exit_gap)
+    region = done.region
+    open_cubes = space.index(region.open_keys())
+    details.update(cubes=len(open_cubes), walls=int(np.sum(region.classes == BLOCKED)),
+                   cells=spent.spent, lift=lift)
+    if done.end is End.EXIT:
+        assert done.exit_key is not None
+        details["point"] = centres_of(space.index(np.array([done.exit_key])))[0]
+        return proof(Verdict.UNKNOWN, Reason.REACHES_OUTSIDE)
+    if done.end is End.BUDGET:
+        details["point"] = centres_of(space.index(done.unclassified[:1]))[0]
+        return proof(Verdict.UNKNOWN, Reason.BUDGET)
+    if done.end is End.INTERRUPTED:
+        return proof(Verdict.INTERRUPTED)
+    details["component"] = open_cubes - span
+    return proof(Verdict.CAGED, capture=flood_capture(details["component"], side, lift))
+
+
+__all__ = ["DEFAULT_CELLS", "FloodDetails", "default_cube", "flood_capture", "prove_disk_cage"]

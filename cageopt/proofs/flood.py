@@ -1,0 +1,191 @@
+"""The one flood: the start's component of not-blocked cells.
+
+Cells are keyed by int64 (each prover keys its own cells: the cell
+decomposition's cube × orientation cell, the centre flood's cubes, the
+sphere's voxels). From the start cells the flood classifies every cell it
+reaches and expands the cells that are not blocked, through the steps a
+:class:`Space` allows (its neighbours, less the walls). It stops
+
+* when no cell is left to expand: the component is **complete** (every cell
+  reachable from the start through not-blocked cells is in it, whatever the
+  order of expansion);
+* at the first not-blocked cell that may hold an exit pose (``exit`` given);
+* when the cells visited exceed the ``budget``, or the space's classification
+  runs out of its own budget (:class:`OutOfCells`);
+* on Ctrl-C, with the cells visited so far.
+
+Expansion is breadth first (the whole frontier at once) or best first
+(``batch`` cells at a time, the lowest ``order`` first: the cell decomposition
+expands the cells nearest the exit region first, so that a leak is found
+early). Every cell keeps the cell it was reached from (the first in key
+order), so a chain of cells leads back from any cell to a start.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Protocol
+
+import numpy as np
+
+from cageopt._validate import FloatArray
+from cageopt.geometry.tolerances import SAFETY
+
+#: Cell classes: every pose collides, some may, none does.
+BLOCKED, MIXED, FREE = np.int8(0), np.int8(1), np.int8(2)
+
+
+class OutOfCells(Exception):
+    """Raised by a classification whose own budget ran out."""
+
+
+class End(Enum):
+    """Why a flood stopped."""
+
+    COMPLETE = "complete"  #: no open cell is left: the component is complete
+    EXIT = "exit"  #: an open cell may hold an exit pose
+    BUDGET = "budget"  #: the cells ran out
+    INTERRUPTED = "interrupted"  #: Ctrl-C
+
+
+class Space(Protocol):
+    """The cells a flood runs over."""
+
+    def neighbours(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The keys (K,) of the cells one allowed step from (F,) ``keys``, and
+        (K,) the index in ``keys`` of the cell each step is from."""
+
+    def classify(self, keys: np.ndarray) -> np.ndarray:
+        """(M,) classes of (M,) sorted new keys (may raise :class:`OutOfCells`)."""
+
+
+@dataclass
+class Region:
+    """The visited cells, sorted by key (the flood's own accumulator)."""
+
+    keys: np.ndarray
+    classes: np.ndarray
+    parents: np.ndarray  #: the key of the cell each was reached from (itself for a start)
+    evaluated: int = 0  #: cells classified (starts excluded)
+
+    def lookup(self, keys: np.ndarray) -> np.ndarray:
+        """Indices of ``keys`` in the region, −1 where absent."""
+        where = np.searchsorted(self.keys, keys)
+        where = np.minimum(where, len(self.keys) - 1)
+        return np.where(self.keys[where] == keys, where, -1)
+
+    def add(self, keys: np.ndarray, classes: np.ndarray, parents: np.ndarray) -> None:
+        at = np.searchsorted(self.keys, keys)
+        self.keys, self.classes, self.parents = (np.insert(self.keys, at, keys),
+                                                 np.insert(self.classes, at, classes),
+                                                 np.insert(self.parents, at, parents))
+
+    def counts(self) -> dict[str, int]:
+        bins = np.bincount(self.classes.astype(np.int64), minlength=3)
+        return {"blocked": int(bins[BLOCKED]), "mixed": int(bins[MIXED]),
+                "free": int(bins[FREE])}
+
+    def open_keys(self) -> np.ndarray:
+        """The keys of the cells that are not blocked, sorted."""
+        return self.keys[self.classes != BLOCKED]
+
+    def chain(self, key: int) -> list[int]:
+        """Keys from a start to ``key`` along the parents."""
+        out = [key]
+        while True:
+            at = int(self.lookup(np.array([out[-1]]))[0])
+            parent = int(self.parents[at])
+            if parent == out[-1]:
+                return out[::-1]
+            out.append(parent)
+
+
+@dataclass
+class Flood:
+    """The outcome of :func:`flood`: the region, why it stopped, the exit cell
+    reached (``EXIT``), and the keys whose classification ran out of cells."""
+
+    region: Region
+    end: End
+    exit_key: int | None = None
+    unclassified: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    @property
+    def complete(self) -> bool:
+        return self.end is End.COMPLETE
+
+
+def unique_first(keys: np.ndarray, companions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted unique ``keys`` with the companion of each key's first occurrence."""
+    order = np.argsort(keys, kind="stable")
+    keys, companions = keys[order], companions[order]
+    first = np.ones(len(keys), dtype=bool)
+    first[1:] = keys[1:] != keys[:-1]
+    return keys[first], companions[first]
+
+
+#: How near the exit region a cell is (< SAFETY: it may hold an exit pose), for
+#: (M,) keys: the order of a best-first flood.
+ExitGap = Callable[[np.ndarray], FloatArray]
+
+
+def flood(space: Space, starts: np.ndarray, *, exit_gap: ExitGap | None = None,
+          batch: int | None = None, budget: int | None = None) -> Flood:
+    """Flood the component of ``starts`` ((S,) sorted keys of open cells) in
+    ``space`` (module docstring): breadth first, or best first by ``exit_gap``
+    ``batch`` cells at a time; a cell with ``exit_gap`` below the safety margin
+    ends it (``EXIT``)."""
+    starts = np.asarray(starts, dtype=np.int64)
+    region = Region(starts.copy(), np.full(len(starts), MIXED, dtype=np.int8), starts.copy())
+    try:
+        return _expand(space, region, exit_gap, batch, budget)
+    except KeyboardInterrupt:
+        return Flood(region, End.INTERRUPTED)
+
+
+def _expand(space: Space, region: Region, exit_gap: ExitGap | None, batch: int | None,
+            budget: int | None) -> Flood:
+    starts = region.keys
+    pending = starts
+    priority = exit_gap(starts) if exit_gap is not None else np.full(len(starts), np.inf)
+    leaving = np.flatnonzero(priority < SAFETY)
+    if len(leaving):  # a start's own cell may hold an exit pose
+        return Flood(region, End.EXIT, int(starts[leaving[0]]))
+    while True:
+        if pending.size == 0:
+            return Flood(region, End.COMPLETE)
+        if batch is not None and len(pending) > batch:
+            pick = np.argpartition(priority, batch)[:batch]
+            rest = np.ones(len(pending), dtype=bool)
+            rest[pick] = False
+            frontier, pending, priority = pending[pick], pending[rest], priority[rest]
+        else:
+            frontier, pending, priority = pending, pending[:0], priority[:0]
+        candidates, source = space.neighbours(frontier)
+        new_keys, origins = unique_first(candidates, frontier[source])
+        fresh = region.lookup(new_keys) < 0
+        new_keys, origins = new_keys[fresh], origins[fresh]
+        if new_keys.size == 0:
+            continue
+        try:
+            classes = space.classify(new_keys)
+        except OutOfCells:
+            return Flood(region, End.BUDGET, unclassified=new_keys)
+        region.evaluated += int(new_keys.size)
+        region.add(new_keys, classes, origins)
+        opened = new_keys[classes != BLOCKED]
+        if opened.size:
+            gap = exit_gap(opened) if exit_gap is not None else np.full(len(opened), np.inf)
+            out = np.flatnonzero(gap < SAFETY)
+            if len(out):
+                return Flood(region, End.EXIT, int(opened[out[0]]))
+            pending = np.concatenate([pending, opened])
+            priority = np.concatenate([priority, gap])
+        if budget is not None and len(region.keys) > budget:
+            return Flood(region, End.BUDGET)
+
+
+__all__ = ["BLOCKED", "FREE", "MIXED", "End", "ExitGap", "Flood", "OutOfCells", "Region",
+           "Space", "flood", "unique_first"]
