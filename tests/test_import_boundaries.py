@@ -1,14 +1,19 @@
-"""Import boundaries (docs/architecture.md): each heavy dependency has one owner package.
+"""Import boundaries (docs/architecture.md): each heavy dependency has one owner
+package, nothing imports in a circle, the prover stands below ``certify`` and
+``verify``, which do not import each other.
 
-The rule is read from the source with :mod:`ast`, every ``import`` and
-``from … import`` counted wherever it stands (module level or inside a
-function: a lazy import is still an import the owner must own).
+The rules are read from the source with :mod:`ast`, every ``import`` and
+``from … import`` counted wherever it stands (module level, inside a
+function, or under ``TYPE_CHECKING``: a lazy import is still an import).
 """
 
 from __future__ import annotations
 
 import ast
+import json
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -26,10 +31,12 @@ OWNERS: dict[str, tuple[str, ...]] = {
     "distributed": ("sweep",),
     "pyarrow": ("sweep",),
     "pandas": ("sweep", "viz"),
-    "trimesh": ("mesh", "viz", "sim"),
+    "trimesh": ("mesh_objects", "mesh", "viz", "sim"),
     "cvxpy": ("mesh",),
     "clarabel": ("mesh",),
     "manifold3d": ("mesh",),
+    "scipy": ("mesh", "sweep", "planners"),
+    "numba": (),
 }
 
 
@@ -86,3 +93,162 @@ def test_a_planted_violation_is_caught(tmp_path: Path, module: str, line: str,
 def test_relative_and_plain_imports_are_read() -> None:
     source = "import numpy as np, fcl\nfrom . import sibling\nfrom casadi import SX\n"
     assert imported_roots(source) == {"numpy", "fcl", "casadi"}
+
+
+# --- the graph of cageopt's units (packages and top-level modules) ------------------------
+
+def unit(module: str) -> str:
+    """``cageopt.proofs.cells`` → ``cageopt.proofs``; ``cageopt.certificate`` stays."""
+    parts = module.split(".")
+    return ".".join(parts[:2]) if len(parts) > 1 else parts[0]
+
+
+def internal_imports(package: Path) -> dict[str, set[str]]:
+    """Every cageopt module (dotted) → the cageopt modules it imports (relative
+    imports resolved; ``from a import b`` counts ``a`` and ``a.b``)."""
+    edges: dict[str, set[str]] = {}
+    for path in sorted(package.rglob("*.py")):
+        parts = list(path.relative_to(package.parent).with_suffix("").parts)
+        is_init = parts[-1] == "__init__"
+        me = ".".join(parts[:-1] if is_init else parts)
+        base = me if is_init else me.rsplit(".", 1)[0]
+        found: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                found.update(alias.name for alias in node.names)
+            elif isinstance(node, ast.ImportFrom):
+                module = node.module or ""
+                if node.level:
+                    up = base.split(".")[: len(base.split(".")) - node.level + 1]
+                    module = ".".join(up + ([module] if module else []))
+                found.add(module)
+                found.update(f"{module}.{alias.name}" for alias in node.names)
+        edges[me] = {m for m in found if m.startswith("cageopt.")}
+    return edges
+
+
+def unit_graph(package: Path) -> dict[str, set[str]]:
+    """Units → the other units they import (the top package ``cageopt`` left out)."""
+    graph: dict[str, set[str]] = {}
+    for module, targets in internal_imports(package).items():
+        me = unit(module)
+        graph.setdefault(me, set()).update(
+            unit(t) for t in targets if unit(t) not in (me, "cageopt"))
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components with more than one unit (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    out: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                out.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def reaches(graph: dict[str, set[str]], start: str) -> set[str]:
+    """Every unit ``start`` imports, directly or through others."""
+    seen: set[str] = set()
+    todo = [start]
+    while todo:
+        for w in graph.get(todo.pop(), ()):
+            if w not in seen:
+                seen.add(w)
+                todo.append(w)
+    return seen
+
+
+def planted(tmp_path: Path, module: str, line: str) -> Path:
+    """A copy of the package with ``line`` appended to ``module``."""
+    tree = tmp_path / "cageopt"
+    shutil.copytree(PACKAGE, tree, ignore=shutil.ignore_patterns("__pycache__"))
+    target = tree / module
+    target.write_text(target.read_text(encoding="utf-8") + "\n" + line + "\n", encoding="utf-8")
+    return tree
+
+
+def test_no_unit_imports_in_a_circle() -> None:
+    assert cycles(unit_graph(PACKAGE)) == []
+
+
+@pytest.mark.parametrize(("module", "line"), [
+    ("geometry/rotations.py", "from cageopt.objects import Pose"),
+    ("hand.py", "def f():\n    from cageopt.certificate import certify\n"),
+    ("proofs/cells.py", "from cageopt.verify import verify"),
+])
+def test_a_planted_cycle_is_caught(tmp_path: Path, module: str, line: str) -> None:
+    assert cycles(unit_graph(planted(tmp_path, module, line))) != []
+
+
+def test_certify_and_verify_stand_on_the_prover_and_not_on_each_other() -> None:
+    graph = unit_graph(PACKAGE)
+    assert "cageopt.proofs" in graph["cageopt.certificate"]
+    assert "cageopt.proofs" in graph["cageopt.verify"]
+    assert "cageopt.verify" not in reaches(graph, "cageopt.certificate")
+    assert "cageopt.certificate" not in reaches(graph, "cageopt.verify")
+
+
+def test_a_planted_dependency_between_certify_and_verify_is_caught(tmp_path: Path) -> None:
+    graph = unit_graph(planted(tmp_path, "verify/report.py",
+                               "def f():\n    from cageopt.certificate import certify\n"))
+    assert "cageopt.certificate" in reaches(graph, "cageopt.verify")
+
+
+#: What the geometry and the prover may import of cageopt.
+LAYERS = {
+    "cageopt.geometry": {"cageopt.errors", "cageopt._validate"},
+    "cageopt.proofs": {"cageopt.errors", "cageopt._validate", "cageopt.exit_codes",
+                       "cageopt.geometry", "cageopt.hand", "cageopt.objects", "cageopt.problem"},
+}
+
+
+@pytest.mark.parametrize("layer", sorted(LAYERS))
+def test_the_geometry_and_the_prover_import_only_what_is_below_them(layer: str) -> None:
+    assert unit_graph(PACKAGE).get(layer, set()) <= LAYERS[layer]
+    outside = set()
+    for path in (PACKAGE / layer.split(".")[1]).rglob("*.py"):
+        outside |= imported_roots(path.read_text(encoding="utf-8")) - {"cageopt", "numpy"}
+    standard = set(sys.stdlib_module_names)
+    assert outside - standard == set()  # numpy only, of the third-party packages
+
+
+_FRESH = """
+import json, sys
+import cageopt.proofs
+print(json.dumps(sorted(sys.modules)))
+"""
+
+
+def test_importing_the_prover_loads_neither_fcl_nor_scipy_nor_numba() -> None:
+    done = subprocess.run([sys.executable, "-c", _FRESH], check=True, capture_output=True,
+                          text=True, cwd=PACKAGE.parent)
+    loaded = json.loads(done.stdout)
+    assert "cageopt.proofs.cascade" in loaded  # the whole prover was imported
+    heavy = [m for m in loaded if m.split(".")[0] in ("fcl", "scipy", "numba")]
+    assert heavy == []
