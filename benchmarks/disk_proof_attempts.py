@@ -48,7 +48,8 @@ def run(seed: int, index: int, designs: int) -> dict[str, Any]:
     def recorded(*args: Any) -> Any:
         out = verdict(*args)
         if out[1] is not None and candidates:
-            candidates[-1].append({"status": out[1].status.value, "time_s": out[1].time_s})
+            candidates[-1].append({"status": out[1].details_json()["status"],
+                                   "time_s": out[1].time_s})
         return out
 
     def opened(self: Any, points: Any) -> Any:

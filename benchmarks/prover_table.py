@@ -29,36 +29,38 @@ from _common import PAPER_THETA, ROOT, write_results
 
 from cageopt import load_problem
 from cageopt.problem import Problem
-from cageopt.verify import DEFAULT_CELL_BUDGET, verify
+from cageopt.proofs.budget import CELLS as DEFAULT_CELL_BUDGET
+from cageopt.verify import verify
 
 
 def _row(problem: Problem, source: str, theta: Any, pose: Any, budget: int,
          bracket_budget: int) -> dict[str, Any]:
     started = time.perf_counter()
     report = verify(problem, theta, pose, budget=budget)
-    cells = report.cells or {}
+    payload = report.to_json()
+    cells = payload["cells"] or {}
     row: dict[str, Any] = {
         "problem": problem.name, "shape": problem.object.shape, "source": source,
         "theta": [float(v) for v in np.asarray(theta)],
         "object_pose": report.object_pose.to_json(), "size": problem.object.size,
         "certified": report.certified_radius, "verdict": report.verdict.value,
-        "method": report.method.value, "reason": cells.get("reason"),
+        "method": payload["method"], "reason": cells.get("reason"),
         "time_s": report.time_s, "wall_s": time.perf_counter() - started,
         "cells_visited": cells.get("visited"), "cells_blocked": cells.get("blocked"),
         "cells_mixed": cells.get("mixed"), "cells_free": cells.get("free"),
         "cell_size": cells.get("cell_size"), "cell_angle": cells.get("cell_angle"),
-        "memory_bytes": cells.get("memory_bytes"), "capture": report.capture,
+        "memory_bytes": cells.get("memory_bytes"), "capture": payload["capture"],
         "linking_number": report.linking_number,
-        "path_clearance": report.stats.get("path_clearance"),
-        "centre_flood": report.stats.get("centre_flood"),
-        "linking": report.stats.get("linking"),
+        "path_clearance": payload["stats"].get("path_clearance"),
+        "centre_flood": payload["stats"].get("centre_flood"),
+        "linking": payload["stats"].get("linking"),
     }
     if report.verdict.value != "unknown":
         bracketed = verify(problem, theta, report.object_pose, budget=bracket_budget,
                            threshold=True)
         lo, hi = bracketed.escape_radius or (None, None)
         row.update({"escape_lo": lo, "escape_hi": hi, "threshold_time_s": bracketed.time_s,
-                    "threshold_tests": bracketed.stats.get("threshold_tests", [])})
+                    "threshold_tests": bracketed.to_json()["stats"].get("threshold_tests", [])})
     return row
 
 

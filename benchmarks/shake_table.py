@@ -23,8 +23,7 @@ from typing import Any
 import numpy as np
 from _common import PAPER_THETA, ROOT, write_results
 
-from cageopt import load_problem
-from cageopt.certificate import certify
+from cageopt import certify, load_problem
 from cageopt.objects import Pose
 from cageopt.problem import Problem
 from cageopt.sim.shake import ShakeSettings, shake

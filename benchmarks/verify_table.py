@@ -43,17 +43,17 @@ def _row(problem: Problem, source: str, theta: Any, pose: Any, budget: int, seed
         "theta": [float(v) for v in np.asarray(theta)],
         "object_pose": report.object_pose.to_json(),
         "size": problem.object.size, "certified": report.certified_radius,
-        "verdict": report.verdict.value, "method": report.method.value,
+        "verdict": report.verdict.value, "method": report.to_json()["method"],
         "resolution": report.resolution, "linking_number": report.linking_number,
         "time_s": report.time_s, "wall_s": time.perf_counter() - started,
-        "start_clearance": report.stats.get("start_clearance"),
-        "iterations": report.stats.get("iterations"),
+        "start_clearance": report.to_json()["stats"].get("start_clearance"),
+        "iterations": report.to_json()["stats"].get("iterations"),
     }
     if shape == "sphere":
         bracketed = verify(problem, theta, pose, threshold=True)
         lo, hi = bracketed.escape_radius or (None, None)
         row.update({"escape_lo": lo, "escape_hi": hi, "threshold_time_s": bracketed.time_s,
-                    "threshold_tests": len(bracketed.stats.get("threshold_tests", [])),
+                    "threshold_tests": len(bracketed.to_json()["stats"].get("threshold_tests", [])),
                     "final_voxel": bracketed.resolution})
     return row
 

@@ -1,0 +1,120 @@
+"""The prover's cost against a reference tree: ``verify`` and ``certify`` of the
+paper's cages (the paper's θ̄ and the optimiser's), this tree against another
+commit checked out beside it, in one run.
+
+Each repeat runs both trees in their own subprocess (``PYTHONPATH`` set to the
+tree), alternating which goes first; a subprocess warms every case up once,
+then times each. The ratio per case is this tree's median over the repeats
+divided by the reference's. Only the public API is called (``cageopt.certify``,
+``cageopt.verify.verify``), which both trees have.
+
+Usage: ``python benchmarks/refactor_cost.py --base REV [--repeats 5]``: the
+reference tree is a temporary ``git worktree`` of REV (removed at the end).
+Writes ``benchmarks/results/refactor_cost.json`` (the docs table comes from
+it: ``benchmarks/tables.py``). Ctrl-C stops with exit 130 and writes nothing.
+Not a test: the numbers depend on the machine and its load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from _common import PAPER_THETA, ROOT, cpu_model, machine, write_results
+
+#: What one subprocess runs: the optimiser's cages found first, every case warmed
+#: up once, then timed once; one JSON object of [seconds, verdict] by case on stdout.
+_MEASURE = """
+import json, sys, time
+from cageopt import certify, load_problem
+from cageopt.synthesis import synthesize
+from cageopt.verify import verify
+problems, paper = sys.argv[1], json.loads(sys.argv[2])
+cases = []
+for shape, theta in paper.items():
+    problem = load_problem(f"{problems}/paper_{shape}.toml")
+    cage = synthesize(problem, starts=8, seed=0)  # the optimiser's cage (not timed)
+    for source, th, pose in (("paper", theta, None), ("optimiser", cage.theta, cage.object_pose)):
+        for call in (certify, verify):
+            cases.append((f"{call.__name__} {shape}-{source}", call, problem, th, pose))
+def run(case):
+    _, call, problem, theta, pose = case
+    began = time.perf_counter()
+    result = call(problem, theta, pose)
+    elapsed = time.perf_counter() - began
+    return elapsed, (result.status if call is certify else result.verdict).value
+for case in cases:
+    run(case)  # warm-up
+print(json.dumps({case[0]: run(case) for case in cases}))
+"""
+
+
+def measure(tree: Path) -> dict[str, list[Any]]:
+    """One subprocess in ``tree``: seconds and verdict by case."""
+    env = {**os.environ, "PYTHONPATH": str(tree), "MPLBACKEND": "Agg"}
+    done = subprocess.run([sys.executable, "-c", _MEASURE, str(ROOT / "problems"),
+                           json.dumps(PAPER_THETA)], cwd=tree, env=env, check=True,
+                          capture_output=True, text=True)
+    return json.loads(done.stdout)
+
+
+def rows(runs: dict[str, list[dict[str, list[Any]]]]) -> list[dict[str, Any]]:
+    """Per case: the medians of both trees, their ratio, and the verdicts."""
+    out = []
+    for case in runs["base"][0]:
+        base = [r[case][0] for r in runs["base"]]
+        new = [r[case][0] for r in runs["new"]]
+        out.append({"case": case, "base_s": statistics.median(base),
+                    "new_s": statistics.median(new),
+                    "ratio": statistics.median(new) / statistics.median(base),
+                    "base_verdict": runs["base"][0][case][1],
+                    "new_verdict": runs["new"][0][case][1],
+                    "base_runs": base, "new_runs": new})
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--base", required=True, help="the reference commit")
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args(argv)
+    started = time.perf_counter()
+    runs: dict[str, list[dict[str, list[Any]]]] = {"base": [], "new": []}
+    with tempfile.TemporaryDirectory() as folder:
+        base = Path(folder) / "base"
+        subprocess.run(["git", "worktree", "add", "--detach", str(base), args.base], cwd=ROOT,
+                       check=True, capture_output=True)
+        try:
+            for repeat in range(args.repeats):
+                order = [("base", base), ("new", ROOT)]
+                for label, tree in order if repeat % 2 == 0 else order[::-1]:
+                    runs[label].append(measure(tree))
+                    print(f"repeat {repeat + 1}/{args.repeats}: {label} done", file=sys.stderr)
+        except KeyboardInterrupt:
+            print("interrupted: nothing written", file=sys.stderr)
+            return 130
+        finally:
+            subprocess.run(["git", "worktree", "remove", "--force", str(base)], cwd=ROOT,
+                           check=False, capture_output=True)
+    base_commit = subprocess.run(["git", "rev-parse", args.base], cwd=ROOT, check=True,
+                                 capture_output=True, text=True).stdout.strip()
+    payload = {"meta": {"machine": machine(cpu_model()), "repeats": args.repeats,
+                        "base": base_commit, "wall_s": time.perf_counter() - started},
+               "rows": rows(runs)}
+    from tables import TABLES
+
+    write_results("refactor_cost", payload, TABLES["refactor_cost"](payload))
+    print(TABLES["refactor_cost"](payload))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
