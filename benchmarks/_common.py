@@ -1,31 +1,61 @@
 """What the benchmark scripts share: where they read problems and write results,
-and the paper's own configurations (Makita & Maeda, Sec. VI).
+the paper's own configurations (Makita & Maeda, Sec. VI), and how a script
+starts, stops and writes (:func:`run`).
 
 The scripts run as ``python benchmarks/NAME.py``, so this folder is on
 ``sys.path`` and ``from _common import …`` finds this module.
+
+Every script ends in :func:`run`, which gives them one behaviour:
+
+* the results are one JSON file, ``RESULTS/NAME.json``, holding what the
+  script measured and ``cpu``, ``cpus``, ``python``, ``date``, ``command``,
+  ``run_time_s`` and ``complete``; the docs' tables are rendered from it (``tables.py``,
+  ``render_docs.py``), and the script prints them when it is done;
+* Ctrl-C stops the script: exit 130, the results measured so far written with
+  ``complete: false``. cageopt's own functions catch Ctrl-C and return what
+  they found (an interrupted synthesis, proof or plan), so :func:`run` also
+  remembers the signal and :func:`stop_if_interrupted` raises it again: a
+  script calls it after each measurement, before keeping it, so that a
+  measurement cut short is never counted;
+* a missing optional dependency is one line on stderr naming the extra that
+  installs it, exit 2, nothing written.
 """
 
 from __future__ import annotations
 
+import argparse
 import contextlib
+import datetime
+import importlib.util
 import json
 import os
 import platform
+import signal
 import subprocess
-from collections.abc import Iterator
+import sys
+import time
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from types import FrameType
+from typing import Any, NoReturn
 
 #: The repository's root folder.
 ROOT = Path(__file__).resolve().parents[1]
-#: Where every benchmark writes its ``.json`` and ``.md``.
-RESULTS = ROOT / "benchmarks" / "results"
+#: Where every benchmark writes its ``.json`` (and pictures). ``BENCHMARK_RESULTS``
+#: moves it, so that a test can run a script without touching the committed results.
+RESULTS = Path(os.environ.get("BENCHMARK_RESULTS") or ROOT / "benchmarks" / "results")
 #: The paper's θ̄ [rad] for its sphere, disk and ring problems (Sec. VI).
 PAPER_THETA: dict[str, list[float]] = {
     "sphere": [1.063, 0.994, 0.402],
     "disk": [0.991, 1.240, 1.276],
     "ring": [0.914, 1.069, 0.669],
 }
+#: Optional dependencies of the benchmarks → the extra of pyproject.toml that has them.
+EXTRAS = {"ompl": "bench", "mujoco": "sim", "coacd": "sim"}
+#: Exit codes, as the cageopt command uses them.
+EXIT_MISSING, EXIT_INTERRUPTED = 2, 130
+
+_interrupted = False
 
 
 def cpu_model() -> str:
@@ -40,19 +70,106 @@ def cpu_model() -> str:
     return platform.machine()
 
 
-def machine(cpu: str | None = None) -> str:
-    """``"CPU, N CPUs, Python X.Y.Z, 1-min load L at the end"``, the load read
-    now (call it when the run is done); CPU is ``platform.machine()`` unless given."""
-    return (f"{platform.machine() if cpu is None else cpu}, {os.cpu_count()} CPUs, Python "
-            f"{platform.python_version()}, 1-min load {os.getloadavg()[0]:.1f} at the end")
+def stop_if_interrupted() -> None:
+    """Raise ``KeyboardInterrupt`` when Ctrl-C came during the last measurement,
+    even if the cageopt function measured caught it and returned."""
+    if _interrupted:
+        raise KeyboardInterrupt
 
 
-def write_results(name: str, payload: Any, markdown: str) -> None:
-    """Write ``RESULTS/NAME.json`` (``payload``, indented by 2, a final newline)
-    and ``RESULTS/NAME.md`` (``markdown`` as it is)."""
+def _on_sigint(signum: int, frame: FrameType | None) -> None:
+    global _interrupted
+    _interrupted = True
+    raise KeyboardInterrupt
+
+
+def missing_extra(modules: Sequence[str]) -> str | None:
+    """The one-line message for the first of ``modules`` that is not installed, or None."""
+    for module in modules:
+        if importlib.util.find_spec(module) is None:
+            return _install_hint(module)
+    return None
+
+
+def _install_hint(module: str) -> str:
+    extra = EXTRAS.get(module)
+    how = (f"pip install -e '.[{extra}]' -c requirements/lock.txt" if extra
+           else f"pip install {module}")
+    return (f"{Path(sys.argv[0]).name}: needs {module}"
+            + (f" (the {extra} extra)" if extra else "") + f": {how}")
+
+
+def metadata(argv: Sequence[str]) -> dict[str, Any]:
+    """What every results file records about the run: the machine, the day, the command."""
+    command = " ".join(["python", f"benchmarks/{Path(sys.argv[0]).name}", *argv]).strip()
+    return {"cpu": cpu_model(), "cpus": os.cpu_count(), "python": platform.python_version(),
+            "date": datetime.date.today().isoformat(), "command": command,
+            "load_1min_start": round(os.getloadavg()[0], 2), "complete": False}
+
+
+def write_json(name: str, payload: Any) -> Path:
+    """Write ``RESULTS/NAME.json`` (``payload``, indented by 2, a final newline)."""
     RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / f"{name}.json").write_text(json.dumps(payload, indent=2) + "\n")
-    (RESULTS / f"{name}.md").write_text(markdown)
+    path = RESULTS / f"{name}.json"
+    path.write_text(json.dumps(payload, indent=2) + "\n")
+    return path
+
+
+def run(name: str, measure: Callable[[argparse.Namespace, dict[str, Any]], None],
+        parser: argparse.ArgumentParser, *, needs: Sequence[str] = (),
+        argv: Sequence[str] | None = None) -> NoReturn:
+    """Parse the arguments, measure into one results dictionary, write it, exit.
+
+    ``measure(args, results)`` fills ``results`` as it goes (so that Ctrl-C
+    keeps what it holds). ``needs``: optional modules checked before anything
+    runs. Exit 0 when complete, 130 on Ctrl-C, 2 when a dependency is missing
+    (one line on stderr)."""
+    args = parser.parse_args(argv)
+    message = missing_extra(needs)
+    if message:
+        _fail(message)
+    results = metadata(sys.argv[1:] if argv is None else list(argv))
+    started = time.perf_counter()
+    signal.signal(signal.SIGINT, _on_sigint)
+    print(f"{Path(sys.argv[0]).name}: measuring (Ctrl-C stops it and keeps what was measured)",
+          file=sys.stderr, flush=True)
+    code = 0
+    try:
+        measure(args, results)
+        stop_if_interrupted()
+    except KeyboardInterrupt:
+        code = EXIT_INTERRUPTED
+    except ModuleNotFoundError as error:
+        if (error.name or "").split(".")[0] not in EXTRAS:
+            raise
+        _fail(_install_hint((error.name or "").split(".")[0]))
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the results are written whole
+    results["complete"] = code == 0
+    results["run_time_s"] = round(time.perf_counter() - started, 1)
+    results["load_1min_end"] = round(os.getloadavg()[0], 2)
+    path = write_json(name, results)
+    if code:
+        print(f"{Path(sys.argv[0]).name}: interrupted; what was measured is in {path} "
+              "(complete: false)", file=sys.stderr)
+    else:
+        _print_tables(name, results)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)  # not sys.exit: some bindings (OMPL's) print pages at interpreter exit
+
+
+def _fail(message: str) -> NoReturn:
+    print(message, file=sys.stderr)
+    sys.stderr.flush()
+    os._exit(EXIT_MISSING)
+
+
+def _print_tables(name: str, results: dict[str, Any]) -> None:
+    from tables import TABLES, results_name
+
+    for table, render in TABLES.items():
+        if results_name(table) == name:
+            print(f"table {table}:\n{render(results)}")
 
 
 @contextlib.contextmanager
@@ -82,3 +199,9 @@ def disk_proofs_memoised(memo: dict[tuple[Any, ...], Any]) -> Iterator[None]:
         yield
     finally:
         certificate._disk_verdict = verdict
+
+
+def ignore_sigint() -> None:
+    """A worker process's initialiser: Ctrl-C is the parent's to handle (it
+    stops the workers), so the workers print no traceback of their own."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -1,4 +1,4 @@
-"""Why a Dask worker spent more time per design than a pool worker (issue 15).
+"""Why a Dask worker spends more time per design than a pool worker.
 
 One worker each, already running (start-up excluded), the same sweep of the
 paper's sphere on each, interleaved over the repeats:
@@ -18,8 +18,8 @@ load; the design times do. The clusters with cageopt's settings start first:
 a nanny writes its variables into this process's environment, which later
 workers would inherit.
 
-Usage: ``python benchmarks/dask_overhead.py [--size 16] [--repeats 3]``.
-Writes ``benchmarks/results/dask_overhead.json`` and ``.md``.
+Usage: ``python benchmarks/dask_overhead.py [--size 20] [--repeats 5]``.
+Writes ``benchmarks/results/dask_overhead.json``.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 import psutil
-from _common import ROOT, write_results
+from _common import ROOT, run, stop_if_interrupted
 
 PROBLEM = ROOT / "problems" / "paper_sphere.toml"
 
@@ -50,11 +50,7 @@ def _cpu(processes: list[psutil.Process]) -> tuple[float, float]:
     return sum(t.user + t.system for t in times), sum(t.system for t in times)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--size", type=int, default=16)
-    parser.add_argument("--repeats", type=int, default=3)
-    args = parser.parse_args()
+def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
 
     import dask
     from distributed import Client, LocalCluster
@@ -62,7 +58,6 @@ def main() -> None:
     from cageopt.sweep import WorkerPool, sweep
     from cageopt.sweep.cluster import DASK_WORKER_CONFIG
 
-    load_before = os.getloadavg()[0]
     executors: dict[str, tuple[Any, list[psutil.Process]]] = {}
     closers: list[Any] = []
 
@@ -103,43 +98,34 @@ def main() -> None:
         started("dask (Dask's defaults)", lambda: cluster({}))
         started("dask, profiler off",
                 lambda: cluster({"distributed.worker.profile.enabled": False}))
-        runs: dict[str, list[dict[str, float]]] = {name: [] for name in executors}
+        results["repeats"] = args.repeats
+        runs: dict[str, list[dict[str, float]]] = results.setdefault(
+            "runs", {name: [] for name in executors})
         for _ in range(args.repeats):
             for name, (executor, processes) in executors.items():
                 cpu0, sys0 = _cpu(processes)
                 frame = sweep(PROBLEM, grid(args.size), executor=executor, progress=False)
                 cpu1, sys1 = _cpu(processes)
+                stop_if_interrupted()
                 runs[name].append({"designs": len(frame), "caged": int(frame["caged"].sum()),
                                    "design_time_s_sum": float(frame["time_s"].sum()),
                                    "worker_cpu_s": cpu1 - cpu0, "worker_sys_s": sys1 - sys0})
     finally:
         for item in reversed(closers):
             item.close()
-    load_after = os.getloadavg()[0]
     base = statistics.median(r["design_time_s_sum"] for r in runs["pool"])
     base_cpu = statistics.median(r["worker_cpu_s"] for r in runs["pool"])
-    rows = []
+    rows = results.setdefault("rows", [])
     for name, done in runs.items():
         design, cpu, system = (statistics.median(r[k] for r in done)
                                for k in ("design_time_s_sum", "worker_cpu_s", "worker_sys_s"))
         rows.append({"executor": name, "designs": done[0]["designs"], "design_time_s_sum": design,
                      "design_time_over_pool": design / base, "worker_cpu_s": cpu,
                      "worker_cpu_over_pool": cpu / base_cpu, "worker_sys_s": system})
-    report = {"load_1min_before": load_before, "load_1min_after": load_after,
-              "repeats": args.repeats, "rows": rows, "runs": runs}
-    lines = [f"One worker each, {rows[0]['designs']} designs of the paper's sphere, "
-             f"{args.repeats} interleaved repeats (medians); 1-min load {load_before:.2f} "
-             f"before, {load_after:.2f} after.", "",
-             "| executor | design time sum [s] | × pool | worker CPU [s] | × pool | "
-             "of which system [s] |", "|---|---|---|---|---|---|"]
-    for row in rows:
-        lines.append(f"| {row['executor']} | {row['design_time_s_sum']:.2f} | "
-                     f"{row['design_time_over_pool']:.2f} | {row['worker_cpu_s']:.2f} | "
-                     f"{row['worker_cpu_over_pool']:.2f} | {row['worker_sys_s']:.2f} |")
-    text = "\n".join(lines) + "\n"
-    write_results("dask_overhead", report, text)
-    print(text)
 
 
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", type=int, default=20)
+    parser.add_argument("--repeats", type=int, default=5)
+    run("dask_overhead", measure, parser)

@@ -14,27 +14,27 @@ is read off that sequence: caged exactly when a proof succeeds before or in
 the K-th such candidate; the proof time spent is the sequence's up to there.
 
 Usage: ``python benchmarks/disk_proof_attempts.py [--designs 90] [--seeds 1 2]``.
-Writes ``benchmarks/results/disk_proof_attempts.json`` and ``.md``.
+Writes ``benchmarks/results/disk_proof_attempts.json``.
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import machine, write_results
+from _common import ignore_sigint, run
 from solver_comparison import random_problems
 
 BUDGETS = (1, 2, 3, 5)
 
 
-def run(seed: int, index: int, designs: int) -> dict[str, Any]:
+def run_design(seed: int, index: int, designs: int) -> dict[str, Any]:
     """One design's synthesis with every disk proof, and the proofs in order,
     grouped by candidate (its polished point, then its own)."""
     import cageopt.certificate as certificate
@@ -84,58 +84,44 @@ def under_budget(row: dict[str, Any], budget: int) -> tuple[bool, float]:
     return False, spent
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--designs", type=int, default=90)
-    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
-    args = parser.parse_args()
-    jobs = [(seed, index) for seed in args.seeds
+def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
+    jobs = [(seed, index, args.designs) for seed in args.seeds
             for index, shape, _ in random_problems(args.designs, seed) if shape == "disk"]
-    rows = []
-    with ProcessPoolExecutor(2) as pool:
-        futures = [pool.submit(run, seed, index, args.designs) for seed, index in jobs]
-        for future in futures:
-            row = future.result()
+    rows: list[dict[str, Any]] = results.setdefault("rows", [])
+    pool = multiprocessing.get_context("spawn").Pool(2, initializer=ignore_sigint)
+    try:
+        for row in pool.imap(run_job, jobs):
             rows.append(row)
             print(f"seed {row['seed']} design {row['design']:2d}: {row['status']:13s} "
                   f"{row['time_s']:6.1f} s, proofs "
-                  f"{' '.join(p['status'][:3] for p in row['proofs']) or '-'}", flush=True)
+                  f"{' '.join(p['status'][:3] for p in row['proofs']) or '-'}",
+                  file=sys.stderr, flush=True)
+        pool.close()
+    finally:
+        pool.terminate()  # Ctrl-C: the designs in progress are dropped, not waited for
+        pool.join()
     proving = [r for r in rows if r["proofs"]]
     caged = {r["seed"] * 1000 + r["design"] for r in rows if r["status"] == "caged"}
-    table: list[dict[str, Any]] = []
+    table: list[dict[str, Any]] = results.setdefault("table", [])
     for budget in BUDGETS:
         outcomes = {r["seed"] * 1000 + r["design"]: under_budget(r, budget) for r in proving}
         lost = sorted(k for k in caged if not outcomes[k][0])
         table.append({"budget": budget, "cages_lost": lost,
                       "proof_s": sum(s for _, s in outcomes.values())})
-    late: list[dict[str, int]] = [
+    results["proven_after"] = [
         {"seed": r["seed"], "design": r["design"],
          "ran_out_before": sum(any(p["status"] == "unresolved" for p in g)
                                for g in r["candidates"][:k])}
         for r in proving for k, group in enumerate(r["candidates"])
         if any(p["status"] == "proven" for p in group)]
-    every = sum(p["time_s"] for r in rows for p in r["proofs"])
-    slowest = max(rows, key=lambda r: r["time_s"])
-    lines = ["# Disk proofs that run out of cells: how many a synthesis should try", "",
-             f"{len(rows)} disk designs of solver_comparison.py (seeds "
-             f"{', '.join(map(str, args.seeds))}), {len(proving)} with a proof run, "
-             f"{len(caged)} caged with every proof run. Machine: {machine()}.", "",
-             f"With no limit: {every:.0f} s of proofs; the slowest design took "
-             f"{slowest['time_s']:.0f} s (seed {slowest['seed']}, design {slowest['design']}, "
-             f"{len(slowest['proofs'])} proofs).", "",
-             "Proofs that succeeded, and how many candidates of their synthesis had a "
-             "proof that ran out of cells before them: " + (", ".join(
-                 f"seed {x['seed']} design {x['design']}: {x['ran_out_before']}"
-                 for x in late) or "none") + ".", "",
-             "| stop after K candidates' proofs ran out | cages lost | proof time [s] |",
-             "|---|---|---|"]
-    lines += [f"| {t['budget']} | {len(t['cages_lost'])} | {t['proof_s']:.0f} |"
-              for t in table]
-    lines.append(f"| no limit | 0 | {every:.0f} |")
-    print("\n".join(lines))
-    write_results("disk_proof_attempts", {"table": table, "proven_after": late, "rows": rows},
-                  "\n".join(lines) + "\n")
+
+
+def run_job(job: tuple[int, int, int]) -> dict[str, Any]:
+    return run_design(*job)
 
 
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--designs", type=int, default=90)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
+    run("disk_proof_attempts", measure, parser)

@@ -17,7 +17,7 @@ one and it does not.
 Every design's row is appended to ``benchmarks/results/fallback_study.jsonl``
 as soon as it is done, and a rerun continues where that file ends, so an
 interruption loses at most one design. ``--report`` only rewrites the
-summary (``fallback_study.json`` and ``.md``) from the rows.
+summary (``fallback_study.json``) from the rows.
 
 Usage: ``python benchmarks/fallback_study.py [--designs 2100] [--seed 7] [--report]``.
 """
@@ -27,11 +27,12 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import sys
 import time
 from typing import Any
 
 import numpy as np
-from _common import RESULTS, machine, write_results
+from _common import RESULTS, run, stop_if_interrupted
 
 from cageopt import problem_from_dict
 from cageopt.errors import CageoptError
@@ -130,64 +131,43 @@ def summarise(rows: list[dict[str, Any]], seed: int) -> dict[str, Any]:
         "median_ms": {rule: 1e3 * statistics.median(r[rule]["time_s"] for r in done)
                       for rule in FALLBACKS} if done else {},
         "by_shape": by_shape,
-        "machine": machine(),
     }
 
 
-def write_report(summary: dict[str, Any]) -> None:
-    s, (a, b) = summary, FALLBACKS
-    lines = ["# The IPOPT fallback rule, by evidence", "",
-             f"{s['designs']} random designs (seed {s['seed']}; {s['skipped_invalid']} invalid "
-             f"draws skipped); machine: {s['machine']}.", "",
-             f"Rules: `{a}` (IPOPT whenever SQP yields no certified cage) and `{b}` (skip "
-             "IPOPT when every converged SQP optimum has margin ≤ 0).", "",
-             f"| shape | designs | caged ({a}) | IPOPT runs {a} / {b} | cages {b} misses "
-             f"| total time {a} / {b} |", "|---|---|---|---|---|---|"]
-    for shape, t in s["by_shape"].items():
-        lines.append(f"| {shape} | {t['designs']} | {t['caged']} | {t['ipopt_runs'][a]} / "
-                     f"{t['ipopt_runs'][b]} | {t['missed_by_promising']} | "
-                     f"{t['total_s'][a]:.1f} s / {t['total_s'][b]:.1f} s |")
-    lines.append(f"| all | {s['designs']} | {s['caged'][a]} | {s['ipopt_runs'][a]} / "
-                 f"{s['ipopt_runs'][b]} | {len(s['missed_by_promising'])} | "
-                 f"{s['total_s'][a]:.1f} s / {s['total_s'][b]:.1f} s |")
-    lines += ["", f"Same status: {s['same_status']} / {s['designs']}; cages only `{b}` finds: "
-              f"{len(s['missed_by_uncertified'])}; median synthesis {a} / {b}: "
-              + (f"{s['median_ms'][a]:.1f} / {s['median_ms'][b]:.1f} ms." if s["median_ms"]
-                 else "-"), "", f"Cages `{b}` misses:", ""]
-    lines += [f"- design {m['design']} ({m['shape']}): {a} {m[a][0]} ({m[a][1]:.4g} m), "
-              f"{b} {m[b][0]}; best converged SQP margin {m['sqp_best']}"
-              for m in s["missed_by_promising"]] or ["- none"]
-    write_results("fallback_study", summary, "\n".join(lines) + "\n")
-    print("\n".join(lines))
-
-
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--designs", type=int, default=2100)
-    parser.add_argument("--seed", type=int, default=7)
-    parser.add_argument("--report", action="store_true", help="only summarise the rows")
-    args = parser.parse_args()
+def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
     RESULTS.mkdir(parents=True, exist_ok=True)
     rows = [json.loads(line) for line in ROWS.read_text().splitlines()
             if line.strip()] if ROWS.exists() else []
     rows = [r for r in rows if r.get("seed", args.seed) == args.seed]
-    if not args.report:
-        done = {r["design"] for r in rows}
-        with ROWS.open("a") as out:
-            for index in range(args.designs):
-                if index in done:
-                    continue
-                row = {"seed": args.seed, **run_design(index, args.seed)}
-                out.write(json.dumps(row) + "\n")
-                out.flush()
-                rows.append(row)
-                if "skipped" not in row:
-                    x, y = (row[rule] for rule in FALLBACKS)
-                    print(f"{index:5d} {row['shape']:6s} {x['status']:13s} "
-                          f"{1e3 * x['time_s']:6.1f} ms | {y['status']:13s} "
-                          f"{1e3 * y['time_s']:6.1f} ms", flush=True)
-    write_report(summarise(rows, args.seed))
+    try:
+        if not args.report:
+            run_designs(args, rows)
+    finally:
+        results.update(summarise(rows, args.seed))
+
+
+def run_designs(args: argparse.Namespace, rows: list[dict[str, Any]]) -> None:
+    """Append every design not yet in ``rows`` (and in the JSONL file) to both."""
+    done = {r["design"] for r in rows}
+    with ROWS.open("a") as out:
+        for index in range(args.designs):
+            if index in done:
+                continue
+            row = {"seed": args.seed, **run_design(index, args.seed)}
+            stop_if_interrupted()
+            out.write(json.dumps(row) + "\n")
+            out.flush()
+            rows.append(row)
+            if "skipped" not in row:
+                x, y = (row[rule] for rule in FALLBACKS)
+                print(f"{index:5d} {row['shape']:6s} {x['status']:13s} "
+                      f"{1e3 * x['time_s']:6.1f} ms | {y['status']:13s} "
+                      f"{1e3 * y['time_s']:6.1f} ms", file=sys.stderr, flush=True)
 
 
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--designs", type=int, default=2100)
+    parser.add_argument("--seed", type=int, default=7)
+    parser.add_argument("--report", action="store_true", help="only summarise the rows")
+    run("fallback_study", measure, parser)

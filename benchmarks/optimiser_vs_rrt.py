@@ -35,25 +35,24 @@ proof after the run (not timed). Runs whose cage is certified but whose path
 is not proven are counted separately ("cage, path unproven").
 
 Usage: ``python benchmarks/optimiser_vs_rrt.py [--quick] [--seeds 20] [--progress]``;
-``--from-json`` rewrites the .md and .png from the saved JSON (no runs).
-Writes ``benchmarks/results/optimiser_vs_rrt.{json,md,png}``. Ctrl-C writes
-what has been measured so far. OMPL and matplotlib are benchmark
-dependencies only (``pip install ompl matplotlib``).
+``--from-json`` re-summarises the saved JSON and redraws the .png (no runs).
+Writes ``benchmarks/results/optimiser_vs_rrt.{json,png}``. Needs OMPL, the
+``bench`` extra (``pip install -e '.[bench]' -c requirements/lock.txt``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _common import RESULTS, ROOT
+from _common import RESULTS, ROOT, run, stop_if_interrupted
+from tables import RRT_LABELS, RRT_METHODS
 
 from cageopt import load_problem
 from cageopt.objects import Pose
@@ -74,15 +73,9 @@ NAME = "optimiser_vs_rrt"
 PROBLEMS = ("sphere", "disk", "ring")
 #: The paper's average planning times [s] (Sec. VI, Linux PC, Pentium 4 at 3.2 GHz).
 PAPER_TIME = {"sphere": 10.9, "disk": 13.3, "ring": 1.3}
-METHODS = ("rrt", "rrt_paper_geom", "rrt_optimiser_pose", "rrt_margin50", "rrt_margin80",
-           "ompl_rrt", "optimise")
+METHODS = RRT_METHODS
 #: Margin targets of the rrt_margin* runs, as fractions of the optimiser's margin.
 TARGETS = {"rrt_margin50": 0.5, "rrt_margin80": 0.8}
-LABELS = {"rrt": "our RRT", "rrt_paper_geom": "our RRT, paper polyhedra",
-          "rrt_optimiser_pose": "our RRT, object where the optimiser put it",
-          "rrt_margin50": "our RRT, goal: ≥ 50 % of the optimiser's margin",
-          "rrt_margin80": "our RRT, goal: ≥ 80 % of the optimiser's margin",
-          "ompl_rrt": "OMPL RRT", "optimise": "optimiser + approach path"}
 MAX_ITERATIONS, TIME_LIMIT, STEP = 20000, 60.0, 0.1
 
 
@@ -287,56 +280,6 @@ def ratios(summary: dict[str, dict[str, Any]]) -> dict[str, float | None]:
     }
 
 
-def markdown(report: dict[str, Any]) -> str:
-    def f(value: float | None, digits: int = 3, scale: float = 1.0) -> str:
-        return "—" if value is None else f"{value * scale:.{digits}f}"
-
-    lines = [
-        "# Optimiser vs the paper's RRT",
-        "",
-        f"{report['seeds']} seeds per problem and method; RRT budget {MAX_ITERATIONS} iterations "
-        f"/ {TIME_LIMIT:.0f} s, step {STEP} rad, edge resolution r_f/2 with fingers inflated "
-        "by r_f/4 (exact bodies). A success is a certified cage (certify accepted it) "
-        "reached along a path proven collision-free with the exact bodies; \"unproven\" "
-        "counts runs whose cage is certified but whose path is not proven (the polyhedra's "
-        "runs count the paths repaired with the exact bodies, time included, in brackets). "
-        "Times are wall times to a success on this machine "
-        f"({report['machine']}); the paper's times are its RRT on a 3.2 GHz Pentium 4 "
-        "(averages, Sec. VI).",
-        "",
-        "| problem | method | success | unproven | time median [s] | time IQR [s] "
-        "| margin median [mm] "
-        "| margin range [mm] | path length median [rad] | paper RRT [s] |",
-        "|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for name, block in report["problems"].items():
-        for method in METHODS:
-            s = block["summary"][method]
-            lines.append(
-                f"| {name} | {LABELS[method]} | {s['successes']}/{s['runs']}"
-                + (f" ({s['path_repaired']} repaired)" if s.get("path_repaired") else "")
-                + f" | {s.get('cage_path_unproven', 0)} | "
-                f"{f(s['time_median_s'])} | {f(s['time_q25_s'])}–{f(s['time_q75_s'])} | "
-                f"{f(s['margin_median'], 2, 1e3)} | "
-                f"{f(s['margin_min'], 2, 1e3)}–{f(s['margin_max'], 2, 1e3)} | "
-                f"{f(s['path_length_median'], 2)} | "
-                f"{PAPER_TIME[name] if method == 'rrt' else ''} |")
-    lines += ["", "Medians over the successful runs. Ratios of medians:", "",
-              "| problem | our RRT time / optimiser time | our RRT to 80 % margin time / "
-              "optimiser time | OMPL time / our RRT time "
-              "| optimiser margin / our RRT margin | optimiser margin / OMPL margin |",
-              "|---|---|---|---|---|---|"]
-    for name, block in report["problems"].items():
-        r = block["ratios"]
-        lines.append(f"| {name} | {f(r['rrt_time_over_optimise_time'], 2)} | "
-                     f"{f(r['rrt80_time_over_optimise_time'], 2)} | "
-                     f"{f(r['ompl_time_over_our_rrt_time'], 2)} | "
-                     f"{f(r['optimise_margin_over_rrt_margin'], 1)} | "
-                     f"{f(r['optimise_margin_over_ompl_margin'], 1)} |")
-    lines.append("")
-    return "\n".join(lines)
-
-
 def plot(report: dict[str, Any], path: Path) -> None:
     import matplotlib
 
@@ -367,7 +310,7 @@ def plot(report: dict[str, Any], path: Path) -> None:
     for ax in axes:
         ax.set_xticks(range(len(report["problems"])), list(report["problems"]))
     handles = [plt.Rectangle((0, 0), 1, 1, color=c, alpha=0.6) for c in colours]
-    fig.legend(handles, [LABELS[m] for m in METHODS], loc="lower center", ncol=4, fontsize=8)
+    fig.legend(handles, [RRT_LABELS[m] for m in METHODS], loc="lower center", ncol=4, fontsize=8)
     fig.tight_layout(rect=(0, 0.1, 1, 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -375,19 +318,13 @@ def plot(report: dict[str, Any], path: Path) -> None:
 
 # ------------------------------------------------------------------------------------ main
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="3 seeds")
-    parser.add_argument("--seeds", type=int, default=20)
-    parser.add_argument("--ompl-seed", type=int, default=1, help="OMPL's process-wide seed")
-    parser.add_argument("--progress", action="store_true")
-    parser.add_argument("--from-json", action="store_true",
-                        help="no runs: re-summarise the saved JSON, rewrite the .md and .png")
-    args = parser.parse_args()
-    if args.from_json:
-        saved = json.loads((RESULTS / f"{NAME}.json").read_text())
-        write(saved)
-        return 0
+def measure(args: argparse.Namespace, report: dict[str, Any]) -> None:
+    if args.from_json:  # the saved run's own provenance, not this one's
+        report.clear()
+        report.update(json.loads((RESULTS / f"{NAME}.json").read_text()))
+        summarise_all(report)
+        plot(report, RESULTS / f"{NAME}.png")
+        return
     seeds = 3 if args.quick else args.seeds
     show = args.progress or sys.stderr.isatty()
 
@@ -395,15 +332,30 @@ def main() -> int:
 
     ou.setLogLevel(ou.LogLevel.LOG_WARN)
     ou.RNG.setSeed(args.ompl_seed)  # once, before any OMPL random number
-
-    report: dict[str, Any] = {
+    report.update({
         "seeds": seeds, "quick": args.quick, "ompl_seed": args.ompl_seed,
-        "machine": f"{platform.processor() or platform.machine()}, {platform.system()}, "
-                   f"Python {platform.python_version()}",
         "budget": {"max_iterations": MAX_ITERATIONS, "time_limit_s": TIME_LIMIT,
                    "step_size_rad": STEP},
-        "paper_time_s": PAPER_TIME, "problems": {}, "complete": False,
-    }
+        "paper_time_s": PAPER_TIME, "problems": {},
+        "success_rule": "caged and path_certified (exact bodies)"})
+    try:
+        for name in PROBLEMS:
+            problem = load_problem(ROOT / "problems" / f"paper_{name}.toml")
+            block: dict[str, Any] = {"runs": {m: [] for m in METHODS}}
+            report["problems"][name] = block
+            run_seeds(problem, block, seeds, lambda seed, name=name: show and print(
+                f"\r{name}: seed {seed + 1}/{seeds}", end="", file=sys.stderr, flush=True))
+            if show:
+                print(file=sys.stderr)
+    finally:
+        summarise_all(report)
+    plot(report, RESULTS / f"{NAME}.png")
+
+
+def run_seeds(problem: Problem, block: dict[str, Any], seeds: int,
+              progress: Callable[[int], Any]) -> None:
+    """Every method on ``problem`` for each seed, interleaved so that machine
+    load hits all alike; a run cut short by Ctrl-C is not kept."""
     optimum: dict[str, Any] = {}
 
     def at_optimum(problem: Problem, seed: int, fraction: float = 0.0) -> dict[str, Any]:
@@ -425,45 +377,28 @@ def main() -> int:
                "rrt_optimiser_pose": at_optimum,
                **{m: (lambda p, s, f=f: at_optimum(p, s, f)) for m, f in TARGETS.items()}}
     order = ("optimise", "rrt", "rrt_paper_geom", "rrt_optimiser_pose", *TARGETS, "ompl_rrt")
-    try:
-        for name in PROBLEMS:
-            problem = load_problem(ROOT / "problems" / f"paper_{name}.toml")
-            block: dict[str, Any] = {"runs": {m: [] for m in METHODS}}
-            report["problems"][name] = block
-            for seed in range(seeds):
-                for method in order:  # interleaved, so machine load hits all alike
-                    block["runs"][method].append({"seed": seed, **runners[method](problem, seed)})
-                if show:
-                    print(f"\r{name}: seed {seed + 1}/{seeds}", end="", file=sys.stderr,
-                          flush=True)
-            if show:
-                print(file=sys.stderr)
-        report["complete"] = True
-    except KeyboardInterrupt:
-        print("\ninterrupted: writing what was measured", file=sys.stderr)
-    write(report)
-    return 0
+    for seed in range(seeds):
+        for method in order:
+            record = runners[method](problem, seed)
+            stop_if_interrupted()
+            block["runs"][method].append({"seed": seed, **record})
+        progress(seed)
 
 
-def write(report: dict[str, Any]) -> None:
-    """Summaries and ratios from the runs; the JSON, and when complete the .md and .png."""
-    for block in report["problems"].values():
+def summarise_all(report: dict[str, Any]) -> None:
+    """Summaries and ratios from the runs, in place."""
+    for block in report.get("problems", {}).values():
         block["summary"] = {m: summarise(block["runs"][m]) for m in METHODS}
         block["ratios"] = ratios(block["summary"]) if all(
             block["summary"][m]["runs"] for m in METHODS) else {}
-    report["success_rule"] = "caged and path_certified (exact bodies)"
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / f"{NAME}.json").write_text(json.dumps(report, indent=1))
-    if report["complete"]:
-        (RESULTS / f"{NAME}.md").write_text(markdown(report))
-        plot(report, RESULTS / f"{NAME}.png")
-        print(markdown(report))
 
 
 if __name__ == "__main__":
-    code = main()
-    # OMPL 2's nanobind bindings print a page of spurious "leaked instance"
-    # reports at interpreter exit; everything is written and flushed by now.
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="3 seeds")
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--ompl-seed", type=int, default=1, help="OMPL's process-wide seed")
+    parser.add_argument("--progress", action="store_true")
+    parser.add_argument("--from-json", action="store_true",
+                        help="no runs: re-summarise the saved JSON and redraw the .png")
+    run(NAME, measure, parser, needs=() if "--from-json" in sys.argv else ("ompl",))

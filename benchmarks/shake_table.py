@@ -9,25 +9,23 @@ stop once all three say "not caged" (check not caged, shake escaped, verify not
 caged) twice in a row, or at s = 0.3.
 
 Usage: ``python benchmarks/shake_table.py [--seed 0] [--no-verify]``.
-Writes ``benchmarks/results/shake_table.{json,md}`` (with the 1-min load).
+Writes ``benchmarks/results/shake_table.json``; needs the ``sim`` extra (MuJoCo).
 """
 
 from __future__ import annotations
 
 import argparse
-import os
-import platform
+import sys
 import time
 from typing import Any
 
 import numpy as np
-from _common import PAPER_THETA, ROOT, write_results
+from _common import PAPER_THETA, ROOT, run, stop_if_interrupted
 
 from cageopt import load_problem
 from cageopt.certificate import certify
 from cageopt.objects import Pose
 from cageopt.problem import Problem
-from cageopt.sim.shake import ShakeSettings, shake
 from cageopt.synthesis import synthesize
 
 SCALES = [round(1.0 - 0.05 * k, 2) for k in range(15)]  # 1.0 … 0.3
@@ -35,6 +33,8 @@ SCALES = [round(1.0 - 0.05 * k, 2) for k in range(15)]  # 1.0 … 0.3
 
 def _step(problem: Problem, theta: np.ndarray, pose: Pose | None, seed: int, with_verify: bool
           ) -> tuple[dict[str, Any], Pose]:
+    from cageopt.sim.shake import ShakeSettings, shake  # the sim extra: checked by run()
+
     given = certify(problem, theta, pose) if pose is not None else None
     kept = given is not None and given.clearance > 0.0
     cert = given if given is not None and kept else certify(problem, theta, None)
@@ -58,24 +58,25 @@ def _step(problem: Problem, theta: np.ndarray, pose: Pose | None, seed: int, wit
     return row, cert.object_pose
 
 
-def _sequence(problem: Problem, source: str, theta: Any, pose: Pose | None, seed: int,
-              with_verify: bool) -> list[dict[str, Any]]:
-    rows: list[dict[str, Any]] = []
+def _sequence(rows: list[dict[str, Any]], problem: Problem, source: str, theta: Any,
+              pose: Pose | None, seed: int, with_verify: bool) -> None:
+    """Append the steps s = 1, 0.95, … of one cage to ``rows``."""
     quiet = 0
     for s in SCALES:
         scaled = np.asarray(theta, float) * s
         row, placed = _step(problem, scaled, pose, seed, with_verify)
+        stop_if_interrupted()
         pose = pose or placed  # the cage's pose is kept while it stays collision-free
         row = {"problem": problem.object.shape, "source": source, "s": s,
                "theta": scaled.tolist(), **row}
         rows.append(row)
         print(f"{row['problem']:>6} {source:>9} s={s:.2f} check={row['check']!s:<5} "
-              f"shake={row['shake']:<8} verify={row.get('verify', '—')}", flush=True)
+              f"shake={row['shake']:<8} verify={row.get('verify', '—')}", file=sys.stderr,
+              flush=True)
         closed = row["check"] or row["shake"] == "stayed" or row.get("verify") == "caged"
         quiet = 0 if closed else quiet + 1
         if quiet >= 2:
             break
-    return rows
 
 
 def _summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -106,61 +107,28 @@ def _summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def _markdown(rows: list[dict[str, Any]], summary: list[dict[str, Any]],
-              meta: dict[str, Any]) -> str:
-    def s(value: Any) -> str:
-        return "—" if value is None else f"{value:.2f}"
+def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
+    from cageopt.sim.shake import ShakeSettings
 
-    lines = ["# Shake test (MuJoCo) beside check and verify", "",
-             f"{meta['machine']}; load {meta['load_1min']:.2f} (1 min) at the start; seed "
-             f"{meta['seed']}; {meta['tests']} tests per shake; total {meta['wall_s']:.0f} s.",
-             "", "## Where each stops saying caged (θ̄ → s·θ̄)", "",
-             "| problem | cage | check caged down to s | shake stayed down to s | verify caged "
-             "down to s | shake: proven escape from s | verify: escape from s |",
-             "|---|---|---|---|---|---|---|"]
-    for r in summary:
-        lines.append(f"| {r['problem']} | {r['source']} | {s(r['check_caged_down_to'])} | "
-                     f"{s(r['shake_stayed_down_to'])} | {s(r['verify_caged_down_to'])} | "
-                     f"{s(r['shake_proven_escape_from'])} | {s(r['verify_escape_from'])} |")
-    lines += ["", "## Every step", "",
-              "| problem | cage | s | pose | check | shake | escaped tests | proven | max "
-              "penetration [mm] | shake [s] | sim-s/wall-s | verify |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        pen = "—" if r["max_penetration"] is None else f"{1e3 * r['max_penetration']:.2f}"
-        sec = "—" if r["shake_s"] is None else f"{r['shake_s']:.2f}"
-        rate = "—" if r["sim_per_wall"] is None else f"{r['sim_per_wall']:.0f}"
-        esc = "—" if r["escaped_tests"] is None else str(r["escaped_tests"])
-        proven = {None: "—", True: "yes", False: "no"}[r["escape_proven"]]
-        lines.append(f"| {r['problem']} | {r['source']} | {r['s']:.2f} | {r['pose']} | "
-                     f"{'caged' if r['check'] else 'not caged'} | {r['shake']} | {esc} | "
-                     f"{proven} | {pen} | {sec} | {rate} | {r.get('verify', '—')} |")
-    return "\n".join(lines) + "\n"
-
-
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--no-verify", action="store_true", help="leave out verify's column")
-    args = parser.parse_args()
-    load = os.getloadavg()[0]
+    results["meta"] = {"seed": args.seed, "tests": ShakeSettings().tests}
     started = time.perf_counter()
-    rows: list[dict[str, Any]] = []
-    for shape, paper_theta in PAPER_THETA.items():
-        problem = load_problem(ROOT / "problems" / f"paper_{shape}.toml")
-        rows += _sequence(problem, "paper", paper_theta, None, args.seed, not args.no_verify)
-        result = synthesize(problem)
-        if result.caged:
-            rows += _sequence(problem, "optimiser", result.theta, result.object_pose, args.seed,
-                              not args.no_verify)
-    meta = {"machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
-            "load_1min": load, "seed": args.seed, "tests": ShakeSettings().tests,
-            "wall_s": time.perf_counter() - started, "load_1min_end": os.getloadavg()[0]}
-    summary = _summary(rows)
-    table = _markdown(rows, summary, meta)
-    write_results("shake_table", {"meta": meta, "summary": summary, "rows": rows}, table)
-    print(table)
+    rows: list[dict[str, Any]] = results.setdefault("rows", [])
+    try:
+        for shape, paper_theta in PAPER_THETA.items():
+            problem = load_problem(ROOT / "problems" / f"paper_{shape}.toml")
+            _sequence(rows, problem, "paper", paper_theta, None, args.seed, not args.no_verify)
+            result = synthesize(problem)
+            stop_if_interrupted()
+            if result.caged:
+                _sequence(rows, problem, "optimiser", result.theta, result.object_pose,
+                          args.seed, not args.no_verify)
+    finally:
+        results["meta"]["wall_s"] = time.perf_counter() - started
+        results["summary"] = _summary(rows)
 
 
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--no-verify", action="store_true", help="leave out verify's column")
+    run("shake_table", measure, parser, needs=("mujoco",))

@@ -9,21 +9,21 @@ agreement, margins where both cage, how often the default fell back to IPOPT,
 which cages SQP alone would miss, and the median synthesis time of each.
 
 Usage: ``python benchmarks/solver_comparison.py [--designs 90] [--seed 1]``.
-Writes ``benchmarks/results/solver_comparison.json`` and ``.md``.
+Writes ``benchmarks/results/solver_comparison.json``.
 """
 
 from __future__ import annotations
 
 import argparse
 import copy
-import json
 import statistics
+import sys
 import time
 from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
-from _common import ROOT, machine, write_results
+from _common import ROOT, run, stop_if_interrupted
 
 from cageopt import load_problem, problem_from_dict
 from cageopt.errors import CageoptError
@@ -61,32 +61,43 @@ def random_problems(count: int, seed: int) -> Iterator[tuple[int, str, Any]]:
         try:
             problem = problem_from_dict(random_design(shape, rng), name=f"design{index}")
         except CageoptError as error:
-            print(f"{index:3d} {shape}: skipped ({error})")
+            print(f"{index:3d} {shape}: skipped ({error})", file=sys.stderr)
             continue
         yield index, shape, problem
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--designs", type=int, default=90)
-    parser.add_argument("--seed", type=int, default=1)
-    args = parser.parse_args()
-    rows = []
-    for index, shape, problem in random_problems(args.designs, args.seed):
-        row: dict[str, Any] = {"design": index, "shape": shape}
-        for solver in ("auto", "ipopt", "sqp"):
-            started = time.perf_counter()
-            result = synthesize(problem, solver=solver)
-            row[solver] = {"status": result.status.value, "margin": result.margin,
-                           "time_s": time.perf_counter() - started,
-                           "solvers": sorted({s.solver for s in result.starts})}
-        row["fell_back"] = "ipopt" in row["auto"]["solvers"]
-        rows.append(row)
-        a, b, c = row["auto"], row["ipopt"], row["sqp"]
-        print(f"{index:3d} {shape:6s} default {a['status']:13s} {a['margin']:.6f} "
-              f"{1e3 * a['time_s']:6.1f} ms | ipopt {b['status']:13s} {b['margin']:.6f} "
-              f"{1e3 * b['time_s']:6.1f} ms | sqp {c['status']:13s} {1e3 * c['time_s']:6.1f} ms"
-              f"{'  (fell back)' if row['fell_back'] else ''}", flush=True)
+def compare(problem: Any) -> dict[str, Any]:
+    """The default, IPOPT alone and SQP alone on one design, one after the other."""
+    row: dict[str, Any] = {}
+    for solver in ("auto", "ipopt", "sqp"):
+        started = time.perf_counter()
+        result = synthesize(problem, solver=solver)
+        stop_if_interrupted()
+        row[solver] = {"status": result.status.value, "margin": result.margin,
+                       "time_s": time.perf_counter() - started,
+                       "solvers": sorted({s.solver for s in result.starts})}
+    row["fell_back"] = "ipopt" in row["auto"]["solvers"]
+    return row
+
+
+def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
+    rows: list[dict[str, Any]] = results.setdefault("rows", [])
+    try:
+        for index, shape, problem in random_problems(args.designs, args.seed):
+            row = {"design": index, "shape": shape, **compare(problem)}
+            rows.append(row)
+            a, b, c = row["auto"], row["ipopt"], row["sqp"]
+            print(f"{index:3d} {shape:6s} default {a['status']:13s} {a['margin']:.6f} "
+                  f"{1e3 * a['time_s']:6.1f} ms | ipopt {b['status']:13s} {b['margin']:.6f} "
+                  f"{1e3 * b['time_s']:6.1f} ms | sqp {c['status']:13s} "
+                  f"{1e3 * c['time_s']:6.1f} ms{'  (fell back)' if row['fell_back'] else ''}",
+                  file=sys.stderr, flush=True)
+    finally:
+        if rows:
+            results["summary"] = summarise(rows)
+
+
+def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
     both = [r for r in rows if r["auto"]["status"] == r["ipopt"]["status"] == "caged"]
     gaps = [r["auto"]["margin"] - r["ipopt"]["margin"] for r in both]
     auto_t = [r["auto"]["time_s"] for r in rows]
@@ -94,7 +105,7 @@ def main() -> None:
     sqp_t = [r["sqp"]["time_s"] for r in rows]
     caged = {m: {r["design"] for r in rows if r[m]["status"] == "caged"}
              for m in ("auto", "ipopt", "sqp")}
-    summary = {
+    return {
         "designs": len(rows),
         "status_agree": sum(r["auto"]["status"] == r["ipopt"]["status"] for r in rows),
         "status_differ": [{"design": r["design"], "shape": r["shape"],
@@ -117,36 +128,11 @@ def main() -> None:
         "median_ipopt_ms": 1e3 * statistics.median(ipopt_t),
         "median_ratio_ipopt_over_default": statistics.median(
             b / a for a, b in zip(auto_t, ipopt_t, strict=True)),
-        "machine": machine(),
     }
-    print(json.dumps(summary, indent=2))
-    s = summary
-    lines = ["# Default solver (SQP, IPOPT fallback) vs IPOPT alone, and SQP alone", "",
-             f"{s['designs']} random designs (seed {args.seed}); machine: {s['machine']}.", "",
-             "| measure | value |", "|---|---|",
-             f"| same status | {s['status_agree']} / {s['designs']} |",
-             f"| both caged | {s['both_caged']} |",
-             f"| same margin (≤ 1e-6 m) | {s['same_margin']} / {s['both_caged']} |",
-             f"| default better / IPOPT better | {s['default_better']} / {s['ipopt_better']} |",
-             f"| largest relative margin gap | {s['largest_relative_gap']:.1%} |",
-             f"| default fell back to IPOPT | {s['fell_back']} / {s['designs']} |",
-             f"| median synthesis: default, IPOPT | {s['median_default_ms']:.1f} ms, "
-             f"{s['median_ipopt_ms']:.1f} ms |",
-             f"| median per-design ratio IPOPT / default | "
-             f"{s['median_ratio_ipopt_over_default']:.2f} |",
-             f"| SQP alone (no fallback): same status as IPOPT | "
-             f"{s['sqp_status_agree_with_ipopt']} / {s['designs']} |",
-             f"| SQP alone misses a cage of the default / of IPOPT | "
-             f"{len(s['sqp_misses_cages_of']['auto'])} / "
-             f"{len(s['sqp_misses_cages_of']['ipopt'])} |",
-             f"| median synthesis: SQP alone | {s['median_sqp_ms']:.1f} ms |", "",
-             "Designs whose status differs:", ""]
-    lines += [f"- design {d['design']} ({d['shape']}): default {d['default'][0]} "
-              f"({d['default'][1]:.4g} m), IPOPT {d['ipopt'][0]} ({d['ipopt'][1]:.4g} m)"
-              for d in s["status_differ"]] or ["- none"]
-    write_results("solver_comparison", {"summary": summary, "rows": rows},
-                  "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--designs", type=int, default=90)
+    parser.add_argument("--seed", type=int, default=1)
+    run("solver_comparison", measure, parser)

@@ -1,15 +1,15 @@
-"""Speed to answer (issue 15, part B): synthesis in single solves, certify, sweeps.
+"""Speed to answer: synthesis in single solves, certify, sweeps.
 
 Measured in one run, side by side:
 
 * synthesis on each paper problem against one SQP solve from a good start
   (the joint-limit midpoint, start 0): the median time of each, their ratio
   ("synthesis costs N single solves"), the solves it ran and its margin, for
-  the default strategy ("fast") and the one before ("exhaustive") side by
-  side. The disk's certificate includes the centre-flood proof (the prover
-  issue), timed separately: its synthesis is also timed with the proof's
-  verdict for that configuration computed once beforehand and looked up
-  (the same verdict; the rest of the synthesis unchanged);
+  the default strategy ("fast") and every start solved ("exhaustive") side
+  by side. The disk's certificate includes the centre-flood proof, timed
+  separately: its synthesis is also timed with the proof's verdict for that
+  configuration computed once beforehand and looked up (the same verdict; the
+  rest of the synthesis unchanged);
 * ``certify`` with the pose given (the synthesised cage) on each paper
   problem, and for the ring with the pose free (placement scan);
 * a sphere sweep of 200 designs on a warm 2-worker ``WorkerPool`` (the
@@ -26,8 +26,7 @@ operation (it is preempted more often), so the in-process measures are CPU
 time of this process (``time.process_time``; every one is single-threaded),
 with wall time beside them; the sweep measures are wall time (its work runs in
 worker processes). Usage: ``python benchmarks/speed_benchmark.py
-[--repeats 20] [--designs 200]``. Writes ``benchmarks/results/speed.json``
-and ``.md``.
+[--repeats 20] [--designs 200]``. Writes ``benchmarks/results/speed.json``.
 """
 
 from __future__ import annotations
@@ -35,12 +34,13 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import sys
 import time
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from _common import ROOT, cpu_model, disk_proofs_memoised, machine, write_results
+from _common import ROOT, disk_proofs_memoised, run, stop_if_interrupted
 
 from cageopt import certify, load_problem
 from cageopt.formulation import formulate
@@ -48,14 +48,6 @@ from cageopt.nlp import cage_program
 from cageopt.problem import problem_from_dict
 from cageopt.synthesis import synthesize
 
-#: The issue's numbers before this work (same machine type, quiet).
-BEFORE = {"synthesis_solves": {"sphere": 12, "disk": 10, "ring": 27},
-          "certify_ms": {"sphere": "3.5-4.3", "disk": "3.5-4.3", "ring": "12.7",
-                         "ring (pose free)": "444"},
-          "sweep_over_calls": 7.0}
-#: This branch's starting point (benchmarks/results/speed.md before it, load 5.5).
-PREVIOUS = {"synthesis_solves": {"sphere": 10.7, "disk": 10.8, "ring": 8.0},
-            "sweep_over_calls": 1.7}
 STRATEGIES = ("fast", "exhaustive")
 #: Rounds of the sweep measures (the best of each is kept).
 ROUNDS = 3
@@ -93,6 +85,7 @@ def synthesis_rows(repeats: int) -> list[dict[str, Any]]:
             for strategy in STRATEGIES:
                 started, wall = clock(), time.perf_counter()
                 results[strategy] = synthesize(problem, strategy=strategy)
+                stop_if_interrupted()
                 synth[strategy].append(clock() - started)
                 synth_wall[strategy].append(time.perf_counter() - wall)
                 if shape == "disk":
@@ -134,7 +127,7 @@ def synthesis_rows(repeats: int) -> list[dict[str, Any]]:
         if free:
             row["certify_pose_free_ms"] = median_ms(free)
         rows.append(row)
-        print(json.dumps(row), flush=True)
+        print(json.dumps(row), file=sys.stderr, flush=True)
     return rows
 
 
@@ -165,7 +158,7 @@ def sweep_row(designs: int) -> dict[str, Any]:
              for i in range(len(sides))]
     row_breakdown = warm_breakdown([p for line in snake for p in line])
     # Rounds of every measure in turn, the best round of each kept: the other
-    # sessions' load comes and goes, and a sweep's two workers suffer it most.
+    # jobs' load comes and goes, and a sweep's two workers suffer it most.
     times: dict[str, list[float]] = {}
     rounds: dict[str, list[Any]] = {}
     alone: dict[str, list[Any]] = {}
@@ -219,7 +212,8 @@ def sweep_row(designs: int) -> dict[str, Any]:
                 rates[f"{name}_designs_per_s"] / rates[f"synthesize_{strategy}_designs_per_s"])
     row["warm_pool_over_one_design_sweeps"] = (rates["warm_pool_designs_per_s"]
                                                / rates["one_design_sweeps_designs_per_s"])
-    print(json.dumps(row), flush=True)
+    stop_if_interrupted()
+    print(json.dumps(row), file=sys.stderr, flush=True)
     return row
 
 
@@ -250,83 +244,13 @@ def warm_breakdown(problems: list[Any]) -> dict[str, float]:
     return out
 
 
-def main() -> None:
+def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
+    results["synthesis"] = synthesis_rows(args.repeats)
+    results["sweep"] = sweep_row(args.designs)
+
+
+if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=20)
     parser.add_argument("--designs", type=int, default=200)
-    args = parser.parse_args()
-    rows = synthesis_rows(args.repeats)
-    sweeps = sweep_row(args.designs)
-    host = machine(cpu_model())
-    text = "\n".join(report(args.repeats, host, rows, sweeps))
-    write_results("speed", {"machine": host, "synthesis": rows, "sweep": sweeps,
-                            "before": BEFORE, "previous": PREVIOUS}, text + "\n")
-    print(text)
-
-
-def report(repeats: int, machine: str, rows: list[dict[str, Any]],
-           sweeps: dict[str, Any]) -> list[str]:
-    lines = [f"# Speed: synthesis, certify, sweeps ({repeats} interleaved repeats)", "",
-             f"Machine: {machine}. Synthesis, solve and certify: CPU time of one process "
-             "(wall time of synthesis in brackets); sweeps: wall time.", "",
-             "| problem | strategy | status | margin [m] | clearance [m] | solves run "
-             "(polish iterations) | one SQP solve | synthesis | synthesis / solve "
-             "| without the disk proof | issue 15 / last run |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        for strategy in STRATEGIES:
-            x = r[strategy]
-            lines.append(
-                f"| {r['problem']} | {strategy} | {x['status']} | {x['margin']:.7f} | "
-                f"{x['clearance']:.6f} | {x['solves']} ({x['polish_iterations']}) | "
-                f"{r['single_solve_ms']:.2f} ms | {x['synthesis_ms']:.1f} ms "
-                f"({x['synthesis_wall_ms']:.1f} ms) | {x['synthesis_over_single']:.1f} | "
-                f"{x['without_proof_over_single']:.1f} | "
-                f"{BEFORE['synthesis_solves'][r['problem']]} / "
-                f"{PREVIOUS['synthesis_solves'][r['problem']]} |")
-    lines += ["", "| problem | certify, pose given | without the disk proof | before |",
-              "|---|---|---|---|"]
-    lines += [f"| {r['problem']} | {r['certify_ms']:.2f} ms | {r['certify_unproven_ms']:.2f} ms "
-              f"| {BEFORE['certify_ms'][r['problem']]} ms |" for r in rows]
-    ring = rows[-1]
-    s = sweeps
-    w, n = s["warm_pool"], s["warm_pool_no_polish"]
-    lines += ["", f"Ring, `certify` with the pose free: {ring['certify_pose_free_ms']:.1f} ms "
-              f"(before: {BEFORE['certify_ms']['ring (pose free)']} ms).", "",
-              f"Sphere sweep, {s['designs']} designs, rates in designs/s:", "",
-              "| how | designs/s | sweep over it | caged |", "|---|---|---|---|",
-              f"| warm 2-worker `WorkerPool` sweep | {s['warm_pool_designs_per_s']:.0f} | — "
-              f"| {w['caged']} |",
-              f"| same, `polish=False` (opt-in) | {s['warm_pool_no_polish_designs_per_s']:.0f} "
-              f"| — | {n['caged']} |"]
-    for strategy in STRATEGIES:
-        lines.append(
-            f"| one `synthesize` per design, strategy {strategy} | "
-            f"{s[f'synthesize_{strategy}_designs_per_s']:.1f} | "
-            f"{s[f'warm_pool_over_synthesize_{strategy}']:.1f}× "
-            f"({s[f'warm_pool_no_polish_over_synthesize_{strategy}']:.1f}× without polish) "
-            f"| {s[f'caged_by_synthesize_{strategy}']} |")
-    b = s["warm_design_ms"]
-    lines += [f"| a one-design `sweep` per design, same pool | "
-              f"{s['one_design_sweeps_designs_per_s']:.1f} | "
-              f"{s['warm_pool_over_one_design_sweeps']:.1f}× | — |", "",
-              f"A sweep chunk's work per design, in this process (CPU): {b['total']:.2f} ms = "
-              f"margin solves {b['solves']:.2f} + polish {b['polish']:.2f} + certificates "
-              f"{b['certificate']:.2f} + the rest {b['rest']:.2f} (solver and certificate "
-              "times are wall time inside that CPU time). In the warm pool sweep the designs' "
-              f"wall time in the workers summed to {w['design_time_s_sum']:.2f} s for a "
-              f"{w['sweep_s']:.2f} s sweep ({1e3 * w['design_time_s_sum'] / s['designs']:.2f} ms "
-              f"per design; {w['cold_designs']} designs solved cold, {w['solves']} solves).", "",
-              f"Against one `synthesize` per design (default strategy): the warm sweep's "
-              f"status differs on {w['status_differ_from_synthesize']} designs, its margin is "
-              f"worse by > 1e-6 m on {w['margin_worse_than_synthesize']} and better on "
-              f"{w['margin_better_than_synthesize']}; without the polish "
-              f"{n['status_differ_from_synthesize']}, {n['margin_worse_than_synthesize']} and "
-              f"{n['margin_better_than_synthesize']} (median clearance {n['median_clearance']:.2e}"
-              f" m against {w['median_clearance']:.2e} m). Before: ratio "
-              f"{BEFORE['sweep_over_calls']:.0f}× (issue 15), {PREVIOUS['sweep_over_calls']}× "
-              "(last run)."]
-    return lines
-
-if __name__ == "__main__":
-    main()
+    run("speed", measure, parser)

@@ -28,7 +28,7 @@ the same design (median over the designs with a positive margin). ``best of
 24 more starts.
 
 Usage: ``python benchmarks/start_rules.py [--designs 90] [--seeds 1 2]``.
-Writes ``benchmarks/results/start_rules.json`` and ``.md``.
+Writes ``benchmarks/results/start_rules.json``.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import ROOT, machine, write_results
+from _common import ROOT, run, stop_if_interrupted
 from solver_comparison import SHAPES, random_problems
 
 import cageopt.nlp.program as program_module
@@ -83,7 +83,7 @@ def best_margin(outcomes: Sequence[Outcome]) -> float | None:
     return max(margins) if margins else None
 
 
-def measure(name: str, problem: Any) -> dict[str, Any]:
+def measure_design(name: str, problem: Any) -> dict[str, Any]:
     """Every start's full outcome, its starting margin, and its outcome after
     a few SQP iterations."""
     formulation = formulate(problem)
@@ -183,44 +183,33 @@ def judge(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return table
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--designs", type=int, default=90)
-    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
-    args = parser.parse_args()
-    rows = []
+def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
+    rows: list[dict[str, Any]] = []
+    designs: list[dict[str, Any]] = results.setdefault("designs", [])
     for seed in args.seeds:
         named = [(f"paper_{s}", load_problem(ROOT / "problems" / f"paper_{s}.toml"))
                  for s in SHAPES] if seed == args.seeds[0] else []
         named += [(problem.name, problem)
                   for _, _, problem in random_problems(args.designs, seed)]
         for name, problem in named:
-            rows.append({"seed": seed, **measure(name, problem)})
-        print(f"seed {seed}: {len(named)} designs measured", flush=True)
-    table = judge(rows)
+            row = {"seed": seed, **measure_design(name, problem)}
+            stop_if_interrupted()
+            rows.append(row)
+            designs.append({"seed": seed, "design": row["design"], "shape": row["shape"],
+                            "best_of_8": best_margin(row["full"][:STARTS]),
+                            f"best_of_{POOL}": best_margin(row["full"])})
+        print(f"seed {seed}: {len(named)} designs measured", file=sys.stderr, flush=True)
+    results["table"] = judge(rows)
     positive = [r for r in rows if (best_margin(r["full"][:STARTS]) or 0.0) > MARGIN_FLOOR]
-    beaten = [f"{r['seed']}:{r['design']}" for r in positive
-              if (best_margin(r["full"]) or 0.0)
-              > (best_margin(r["full"][:STARTS]) or 0.0) + SAME_MARGIN]
-    lines = ["# Multi-start rules against solving all 8 starts", "",
-             f"{len(rows)} designs (the 3 paper problems and {args.designs} random designs "
-             f"of solver_comparison.py for each seed {', '.join(map(str, args.seeds))}); "
-             f"{len(positive)} with a positive margin. Machine: {machine()}.", "",
-             "| order | stop | designs missed | median cost [single solves] "
-             "| paper sphere, disk, ring |", "|---|---|---|---|---|"]
-    for t in table:
-        paper = ", ".join(str(t["paper_cost"].get(s, "—")) for s in SHAPES)
-        lines.append(f"| {t['order']} | {t['stop']} | {len(t['misses'])} "
-                     f"({', '.join(t['misses']) or 'none'}) | {t['median_cost']:.1f} | {paper} |")
-    lines += ["", f"Best of 8 below best of {POOL} by > 1e-6 m: {len(beaten)} "
-              f"({', '.join(beaten) or 'none'})."]
-    print("\n".join(lines))
-    designs = [{"seed": r["seed"], "design": r["design"], "shape": r["shape"],
-                "best_of_8": best_margin(r["full"][:STARTS]),
-                f"best_of_{POOL}": best_margin(r["full"])} for r in rows]
-    write_results("start_rules", {"table": table, "beaten_by_more_starts": beaten,
-                                  "designs": designs}, "\n".join(lines) + "\n")
+    results["positive"] = len(positive)
+    results["beaten_by_more_starts"] = [
+        f"{r['seed']}:{r['design']}" for r in positive
+        if (best_margin(r["full"]) or 0.0) > (best_margin(r["full"][:STARTS]) or 0.0)
+        + SAME_MARGIN]
 
 
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--designs", type=int, default=90)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
+    run("start_rules", measure, parser)

@@ -1,5 +1,5 @@
 """Speed to answer: the wall time of one ``cageopt solve`` / ``cageopt check``
-process against the bare ``python -c "import numpy, casadi"`` (issue 15).
+process against the bare ``python -c "import numpy, casadi"``.
 
 Every case is a fresh process, timed from spawn to exit; the cases run
 interleaved (one of each per round, so a change of machine load hits all of
@@ -22,8 +22,8 @@ first writes it).
   ``git worktree add /tmp/base main``) the same solve and check from there,
   side by side.
 
-Usage: ``python benchmarks/startup.py [--repeats 15] [--baseline DIR]``.
-Writes ``benchmarks/results/startup.json`` and ``.md``.
+Usage: ``python benchmarks/startup.py [--repeats 11] [--baseline DIR]``.
+Writes ``benchmarks/results/startup.json``.
 """
 
 from __future__ import annotations
@@ -31,7 +31,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import shutil
 import statistics
 import subprocess
@@ -41,14 +40,14 @@ import time
 from pathlib import Path
 from typing import Any
 
-from _common import ROOT, cpu_model, write_results
+from _common import ROOT, run
 
 PROBLEM = ROOT / "problems" / "paper_sphere.toml"
 
 #: The entry point as the ``cageopt`` script runs it.
 CLI = "import sys; from cageopt.cli import main; sys.exit(main())"
 
-#: Targets of issue 15 (ratios to the bare import).
+#: The targets: ratios to the bare import.
 TARGETS = {"solve, warm cache": 1.8, "check, pose given": 1.5, "check, pose free": 1.5}
 
 
@@ -107,15 +106,12 @@ def cases(baseline: Path | None, cache: Path, fresh: Path) -> dict[str, Any]:
     return table
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=15)
-    parser.add_argument("--baseline", type=Path, help="source tree of the version to compare")
-    args = parser.parse_args()
-    load_before = os.getloadavg()
+def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
+    results.update({"repeats": args.repeats,
+                    "baseline": str(args.baseline) if args.baseline else None})
     with tempfile.TemporaryDirectory() as folder:
         table = cases(args.baseline, Path(folder) / "warm", Path(folder) / "fresh")
-        times: dict[str, list[float]] = {name: [] for name in table}
+        times: dict[str, list[float]] = results.setdefault("times_s", {n: [] for n in table})
         for argv, env, setup in table.values():  # untimed: writes bytecode, warms disks
             if setup is not None:
                 setup()
@@ -125,27 +121,14 @@ def main() -> None:
                 if setup is not None:
                     setup()
                 times[name].append(timed(argv, env))
-    load_after = os.getloadavg()
     bare = statistics.median(times["bare"])
-    rows = [{"case": name, "median_s": statistics.median(t), "min_s": min(t), "max_s": max(t),
-             "ratio_to_bare": statistics.median(t) / bare, "target": TARGETS.get(name)}
-            for name, t in times.items()]
-    report = {"cpu": cpu_model(), "cores": os.cpu_count(), "python": platform.python_version(),
-              "repeats": args.repeats, "load_1min_before": load_before[0],
-              "load_1min_after": load_after[0], "rows": rows, "times_s": times,
-              "baseline": str(args.baseline) if args.baseline else None}
-    lines = [f"CPU: {report['cpu']} ({report['cores']} cores), Python {report['python']}; "
-             f"{args.repeats} interleaved repeats, 1-min load {load_before[0]:.2f} before, "
-             f"{load_after[0]:.2f} after.", "",
-             "| case | median [s] | min–max [s] | × bare | target |", "|---|---|---|---|---|"]
-    for row in rows:
-        target = f"≤ {row['target']}×" if row["target"] else ""
-        lines.append(f"| {row['case']} | {row['median_s']:.3f} | {row['min_s']:.3f}–"
-                     f"{row['max_s']:.3f} | {row['ratio_to_bare']:.2f} | {target} |")
-    text = "\n".join(lines) + "\n"
-    write_results("startup", report, text)
-    print(text)
+    results["rows"] = [{"case": name, "median_s": statistics.median(t), "min_s": min(t),
+                        "max_s": max(t), "ratio_to_bare": statistics.median(t) / bare,
+                        "target": TARGETS.get(name)} for name, t in times.items()]
 
 
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=11)
+    parser.add_argument("--baseline", type=Path, help="source tree of the version to compare")
+    run("startup", measure, parser)

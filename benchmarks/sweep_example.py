@@ -1,4 +1,4 @@
-"""README example: the smallest sphere the paper's hand cages, as its palm size varies.
+"""The docs' sweep example: the smallest sphere the paper's hand cages, as its palm size varies.
 
 Sweeps the paper's four-fingered hand (links 0.1 m, finger radius 0.01 m,
 joints in [0, π/2]) over palm side × sphere radius, and reads off, for every
@@ -14,7 +14,7 @@ bases — the palm side — by the sphere's diameter, so no sphere with
 r < side / 2 can be caged; the boundary must lie on or above that line.
 
 Usage: ``python benchmarks/sweep_example.py [--out DIR]`` (resumes from DIR).
-Writes ``benchmarks/results/smallest_sphere_vs_palm.{png,json,md}``.
+Writes ``benchmarks/results/smallest_sphere_vs_palm.{png,json}``.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _common import RESULTS, ROOT, write_results
+from _common import RESULTS, ROOT, run
 
 from cageopt.sweep import sweep
 from cageopt.sweep.store import smallest_caged
@@ -68,27 +68,35 @@ def boundary(frame: Any) -> list[dict[str, Any]]:
     return rows
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", help="keep the sweep's Parquet directory here (resumable)")
-    parser.add_argument("--workers", type=int, help="worker processes (default: all cores)")
-    args = parser.parse_args()
+def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
+    grid = {"hand.palm_side": PALM, "object.radius": RADIUS}
+    results["grid"] = {field: [float(v[0]), float(v[-1]), len(v)] for field, v in grid.items()}
     with tempfile.TemporaryDirectory() as scratch:
         out = Path(args.out) if args.out else Path(scratch) / "sweep.parquet"
         started = time.perf_counter()
-        frame = sweep(PROBLEM, {"hand.palm_side": PALM, "object.radius": RADIUS}, out=out,
-                      workers=args.workers)
+        frame = sweep(PROBLEM, grid, out=out, workers=args.workers)
         wall = time.perf_counter() - started
+    counts = frame["status"].value_counts().to_dict()
+    edge = boundary(frame)
+    results.update({"designs": len(frame), "status": counts, "wall_s": wall,
+                    "designs_per_s": len(frame) / wall, "boundary": edge,
+                    "boundary_respects_eq12": all(
+                        e["smallest_caged_radius"] is None
+                        or e["smallest_caged_radius"] >= e["eq12_bound"] - 1e-9 for e in edge)})
+    plot(frame)
     # The same grid with SQP alone (no IPOPT fallback), right after: the cost
     # of the default's fallback on a grid with many designs without a cage.
     started = time.perf_counter()
-    fast = sweep(PROBLEM, {"hand.palm_side": PALM, "object.radius": RADIUS},
-                 workers=args.workers, solver="sqp")
+    fast = sweep(PROBLEM, grid, workers=args.workers, solver="sqp")
     sqp = {"wall_s": time.perf_counter() - started,
            "same_status": int((fast["status"] == frame["status"]).sum()),
            "largest_margin_gap_m": float((fast["margin"] - frame["margin"]).abs().max())}
     sqp["default_over_sqp_time"] = wall / sqp["wall_s"]
-    edge = boundary(frame)
+    results["sqp_alone"] = sqp
+
+
+def plot(frame: Any) -> None:
+    """The docs' picture: the margin over the grid, the boundary, and eq. (12)'s bound."""
     figure = plot_sweep(frame, "hand.palm_side", "object.radius", "margin", boundary=True,
                         title="Paper hand (N = 4, links 0.1 m): caging margin")
     axes = figure.axes[0]
@@ -98,39 +106,10 @@ def main() -> None:
     axes.legend(handles=handles, loc="upper left", fontsize="small", framealpha=0.8)
     RESULTS.mkdir(parents=True, exist_ok=True)
     save_figure(figure, RESULTS / "smallest_sphere_vs_palm.png")
-    counts = frame["status"].value_counts().to_dict()
-    payload = {"grid": {"hand.palm_side": [float(PALM[0]), float(PALM[-1]), len(PALM)],
-                        "object.radius": [float(RADIUS[0]), float(RADIUS[-1]), len(RADIUS)]},
-               "designs": len(frame), "status": counts, "wall_s": wall,
-               "designs_per_s": len(frame) / wall, "sqp_alone": sqp, "boundary": edge,
-               "boundary_respects_eq12": all(e["smallest_caged_radius"] is None
-                                             or e["smallest_caged_radius"] >= e["eq12_bound"]
-                                             - 1e-9 for e in edge)}
-    lines = ["# Smallest sphere the paper's hand cages vs palm side", "",
-             f"{len(frame)} designs ({counts}), {wall:.0f} s "
-             f"({len(frame) / wall:.1f} designs/s). Radii in steps of "
-             f"{(RADIUS[1] - RADIUS[0]) * 1e3:.0f} mm.", "",
-             f"The same grid with `solver=\"sqp\"` (no IPOPT fallback), right after: "
-             f"{sqp['wall_s']:.1f} s ({sqp['default_over_sqp_time']:.1f}× faster), same "
-             f"status for {sqp['same_status']} of {len(frame)} designs, margins within "
-             f"{sqp['largest_margin_gap_m']:.1e} m.", "",
-             "| palm side [m] | smallest caged r [m] | largest no-cage r below [m] | "
-             "threshold r − m [m] | side/2 (eq. 12) [m] | largest caged r [m] | "
-             "all caged between |", "|---|---|---|---|---|---|---|"]
-    for e in edge:
-        def show(value: float | None) -> str:
-            return "—" if value is None else f"{value:.4f}"
-
-        lines.append(f"| {e['palm_side']:.3f} | {show(e.get('smallest_caged_radius'))} | "
-                     f"{show(e.get('largest_uncaged_below'))} | {show(e.get('threshold'))} | "
-                     f"{e['eq12_bound']:.3f} | {show(e.get('largest_caged_radius'))} | "
-                     f"{e.get('caged_between', '—')} |")
-    lines += ["", f"Boundary on or above r = side/2 everywhere: "
-              f"{payload['boundary_respects_eq12']}.", "",
-              "![margin](smallest_sphere_vs_palm.png)"]
-    write_results("smallest_sphere_vs_palm", payload, "\n".join(lines) + "\n")
-    print("\n".join(lines))
 
 
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", help="keep the sweep's Parquet directory here (resumable)")
+    parser.add_argument("--workers", type=int, help="worker processes (default: all cores)")
+    run("smallest_sphere_vs_palm", measure, parser)

@@ -18,8 +18,8 @@ sweep's share of the ideal (sweep ratio / ideal ratio; 1.0 = the sweep loses
 nothing to its machinery). The order of the four measurements alternates
 between rounds, so a drifting load favours none.
 
-Usage: ``python benchmarks/sweep_scaling.py [--size 48] [--rounds 5]``.
-Writes ``benchmarks/results/sweep_scaling.json`` and ``.md``.
+Usage: ``python benchmarks/sweep_scaling.py [--size 48] [--rounds 7]``.
+Writes ``benchmarks/results/sweep_scaling.json``.
 """
 
 from __future__ import annotations
@@ -28,13 +28,13 @@ import argparse
 import inspect
 import multiprocessing
 import os
-import platform
 import statistics
+import sys
 import time
 from typing import Any
 
-from _common import RESULTS, write_results
-from sweep_throughput import PROBLEM, grid, run
+from _common import ignore_sigint, run
+from sweep_throughput import PROBLEM, grid, timed_sweep
 
 from cageopt.problem import load_problem
 from cageopt.sweep.executors import WORKER_ENVIRONMENT
@@ -55,6 +55,7 @@ def sweep_tasks(size: int) -> list[dict[str, Any]]:
 
 
 def _ideal_worker(tasks: list[dict[str, Any]], queue: Any, barrier: Any, times: Any) -> None:
+    ignore_sigint()
     from cageopt.sweep.run import solve_chunk
     from cageopt.synthesis import synthesize
 
@@ -78,8 +79,9 @@ def ideal(tasks: list[dict[str, Any]], processes: int) -> float:
     saved = dict(os.environ)
     os.environ.update({k: v for k, v in WORKER_ENVIRONMENT.items() if k not in os.environ})
     try:  # the same environment as the sweep's pool workers
-        workers = [context.Process(target=_ideal_worker, args=(tasks, queue, barrier, times))
-                   for _ in range(processes)]
+        # daemons: on Ctrl-C the parent exits without waiting for them
+        workers = [context.Process(target=_ideal_worker, args=(tasks, queue, barrier, times),
+                                   daemon=True) for _ in range(processes)]
         for worker in workers:
             worker.start()
     finally:
@@ -98,7 +100,7 @@ def one_round(tasks: list[dict[str, Any]], size: int, reverse: bool) -> dict[str
         if kind == "ideal":
             measured[f"ideal_{workers}_s"] = ideal(tasks, workers)
         else:
-            result = run("process", workers, size)
+            result = timed_sweep("process", workers, size)
             measured[f"sweep_{workers}_s"] = result["wall_s"]
             measured[f"sweep_{workers}_steady_per_s"] = result["steady_designs_per_s"]
     measured["ideal_2_over_1"] = measured["ideal_1_s"] / measured["ideal_2_s"]
@@ -115,56 +117,31 @@ RATIOS = ("ideal_2_over_1", "sweep_2_over_1", "sweep_2_over_1_steady", "sweep_sh
           "steady_share_of_ideal")
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--size", type=int, default=48, help="grid points per field")
-    parser.add_argument("--rounds", type=int, default=5)
-    args = parser.parse_args()
+def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
     tasks = sweep_tasks(args.size)
-    designs = sum(len(t["designs"]) for t in tasks)
-    rounds = []
-    for k in range(args.rounds):
-        measured = one_round(tasks, args.size, reverse=k % 2 == 1)
-        rounds.append(measured)
-        print(f"[{k + 1}/{args.rounds}] ideal {measured['ideal_1_s']:.2f} → "
-              f"{measured['ideal_2_s']:.2f} s ({measured['ideal_2_over_1']:.2f}×); sweep "
-              f"{measured['sweep_1_s']:.2f} → {measured['sweep_2_s']:.2f} s "
-              f"({measured['sweep_2_over_1']:.2f}×, steady "
-              f"{measured['sweep_2_over_1_steady']:.2f}×); share of ideal "
-              f"{measured['sweep_share_of_ideal']:.2f} (steady "
-              f"{measured['steady_share_of_ideal']:.2f}); load {measured['load_before']:.1f}",
-              flush=True)
-    medians = {name: statistics.median(r[name] for r in rounds) for name in RATIOS}
-    print("medians: " + ", ".join(f"{k} {v:.2f}" for k, v in medians.items()))
-    payload = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
-               "grid": {k: [float(v[0]), float(v[-1]), len(v)] for k, v in grid(args.size).items()},
-               "designs": designs, "chunks": len(tasks), "rounds": rounds, "medians": medians}
-    write_results("sweep_scaling", payload, markdown(payload))
-    print(f"wrote {RESULTS / 'sweep_scaling.json'} and .md")
-
-
-def markdown(payload: dict[str, Any]) -> str:
-    lines = ["# Sweep scaling, 1 → 2 workers, against the machine's own (paper sphere problem)",
-             "", f"{payload['designs']} designs in {payload['chunks']} chunks, grid "
-             f"{payload['grid']} ([lo, hi, count]); machine: {payload['machine']['cpus']} vCPUs, "
-             "shared. *Ideal*: the same chunks solved by plain processes pulling from a "
-             "queue, timed after boot. *Sweep*: `sweep(executor=\"process\")`, end to end "
-             "and steady state. Share of ideal = sweep ratio / ideal ratio.", "",
-             "| round | load | ideal 1 → 2 [s] | ideal 2/1 | sweep 1 → 2 [s] | sweep 2/1 | "
-             "steady 2/1 | share of ideal | steady share |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    for k, r in enumerate(payload["rounds"], 1):
-        lines.append(f"| {k} | {r['load_before']:.1f} | {r['ideal_1_s']:.2f} → "
-                     f"{r['ideal_2_s']:.2f} | {r['ideal_2_over_1']:.2f} | {r['sweep_1_s']:.2f} → "
-                     f"{r['sweep_2_s']:.2f} | {r['sweep_2_over_1']:.2f} | "
-                     f"{r['sweep_2_over_1_steady']:.2f} | {r['sweep_share_of_ideal']:.2f} | "
-                     f"{r['steady_share_of_ideal']:.2f} |")
-    m = payload["medians"]
-    lines.append(f"| **median** | | | **{m['ideal_2_over_1']:.2f}** | | "
-                 f"**{m['sweep_2_over_1']:.2f}** | **{m['sweep_2_over_1_steady']:.2f}** | "
-                 f"**{m['sweep_share_of_ideal']:.2f}** | **{m['steady_share_of_ideal']:.2f}** |")
-    return "\n".join(lines) + "\n"
+    results.update({"grid": {k: [float(v[0]), float(v[-1]), len(v)]
+                             for k, v in grid(args.size).items()},
+                    "designs": sum(len(t["designs"]) for t in tasks), "chunks": len(tasks)})
+    rounds: list[dict[str, Any]] = results.setdefault("rounds", [])
+    try:
+        for k in range(args.rounds):
+            measured = one_round(tasks, args.size, reverse=k % 2 == 1)
+            rounds.append(measured)
+            print(f"[{k + 1}/{args.rounds}] ideal {measured['ideal_1_s']:.2f} → "
+                  f"{measured['ideal_2_s']:.2f} s ({measured['ideal_2_over_1']:.2f}×); sweep "
+                  f"{measured['sweep_1_s']:.2f} → {measured['sweep_2_s']:.2f} s "
+                  f"({measured['sweep_2_over_1']:.2f}×, steady "
+                  f"{measured['sweep_2_over_1_steady']:.2f}×); share of ideal "
+                  f"{measured['sweep_share_of_ideal']:.2f} (steady "
+                  f"{measured['steady_share_of_ideal']:.2f})", file=sys.stderr, flush=True)
+    finally:
+        if rounds:
+            results["medians"] = {name: statistics.median(r[name] for r in rounds)
+                                  for name in RATIOS}
 
 
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", type=int, default=48, help="grid points per field")
+    parser.add_argument("--rounds", type=int, default=7)
+    run("sweep_scaling", measure, parser)

@@ -16,29 +16,29 @@ paper's sphere problem (palm side × sphere radius, mostly caged):
   and the rest (formulation, sweep bookkeeping) for a cold and a warm design.
 
 Usage: ``python benchmarks/sweep_throughput.py [--size 48] [--repeats 2] [--skip-policy]``.
-Writes ``benchmarks/results/sweep_throughput.json`` and ``.md``.
+Writes ``benchmarks/results/sweep_throughput.json``.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import platform
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _common import RESULTS, ROOT, write_results
+from _common import ROOT, run, stop_if_interrupted
 
 from cageopt.problem import load_problem, problem_from_dict
 from cageopt.sweep import sweep
 from cageopt.synthesis import synthesize
 
 PROBLEM = ROOT / "problems" / "paper_sphere.toml"
-TARGET = 100.0  # certified designs/s with 2 workers (issue 6)
+TARGET = 100.0  # certified designs/s with 2 workers: the target
 
 
 def grid(size: int) -> dict[str, Any]:
@@ -50,7 +50,7 @@ def _import_cageopt() -> None:
     import cageopt.sweep  # noqa: F401
 
 
-def run(executor: str, workers: int | None, size: int, out: Path | None = None,
+def timed_sweep(executor: str, workers: int | None, size: int, out: Path | None = None,
         polish: bool = True, solver: str = "auto") -> dict[str, Any]:
     """One timed sweep. ``dask-client``: a local cluster started (and its workers
     importing cageopt) before the clock starts — a user's running cluster."""
@@ -148,12 +148,9 @@ def profile(repeats: int = 30) -> dict[str, Any]:
     return split
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--size", type=int, default=48, help="grid points per field")
-    parser.add_argument("--repeats", type=int, default=2, help="interleaved repeats (best of)")
-    parser.add_argument("--skip-policy", action="store_true")
-    args = parser.parse_args()
+def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
+    results["grid"] = {k: [float(v[0]), float(v[-1]), len(v)] for k, v in grid(args.size).items()}
+    results["target_certified_per_s_2_workers"] = TARGET
     configs = (("serial", None, True, "auto"), ("process", 1, True, "auto"),
                ("process", 2, True, "auto"), ("dask", 1, True, "auto"),
                ("dask", 2, True, "auto"), ("dask-client", 1, True, "auto"),
@@ -167,15 +164,17 @@ def main() -> None:
         for repeat in range(args.repeats):
             for executor, workers, polish, solver in configs:
                 load = os.getloadavg()[0]
-                result = run(executor, workers, args.size, polish=polish, solver=solver,
+                result = timed_sweep(executor, workers, args.size, polish=polish, solver=solver,
                              out=Path(scratch) / f"{executor}{workers}{polish}{solver}{repeat}")
+                stop_if_interrupted()
                 result["load_before"] = load
                 trials[(executor, workers, polish, solver)].append(result)
                 print(f"[{repeat + 1}/{args.repeats}] {executor:8s} workers={result['workers']} "
                       f"polish={polish} solver={solver}: {result['designs']} designs in "
                       f"{result['wall_s']:.1f} s = {result['designs_per_s']:.1f} designs/s, "
                       f"{result['certified_per_s']:.1f} certified/s, steady "
-                      f"{result['steady_designs_per_s']:.1f}/s (load {load:.1f})", flush=True)
+                      f"{result['steady_designs_per_s']:.1f}/s (load {load:.1f})",
+                      file=sys.stderr, flush=True)
     runs = []
     for config in configs:
         best = min(trials[config], key=lambda r: r["wall_s"])
@@ -213,75 +212,15 @@ def main() -> None:
         "default_over_ipopt_alone_pool_2": by[("process", 2)]["designs_per_s"]
         / by_ipopt["designs_per_s"],
     }
-    for key, value in ratios.items():
-        print(f"{key}: {value:.2f}")
-    split = profile()
-    for name, parts in split.items():
-        print(f"{name}: " + ", ".join(f"{k} {v * 1e3:.1f} ms" if k != "nlp_solves"
-                                      else f"{v} solves" for k, v in parts.items()))
-    checked = None if args.skip_policy else policy(by[("serial", 1)]["frame"])
-    if checked:
-        print(f"policy: {checked['mismatches']} mismatches over {checked['designs']} designs, "
-              f"worst margin gap {checked['worst_margin_gap_m']:.2e} m")
-    payload = {
-        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
-                    "load_average_1min_at_end": os.getloadavg()[0]},
-        "grid": {k: [float(v[0]), float(v[-1]), len(v)] for k, v in grid(args.size).items()},
-        "runs": [{k: v for k, v in r.items() if k != "frame"} for r in runs],
-        "same_rows_all_executors": bool(same),
-        "ratios": ratios,
-        "profile_one_design_s": split, "warm_policy": checked,
-        "target_certified_per_s_2_workers": TARGET,
-    }
-    write_results("sweep_throughput", payload, markdown(payload))
-    print(f"wrote {RESULTS / 'sweep_throughput.json'} and .md")
-
-
-def markdown(payload: dict[str, Any]) -> str:
-    lines = ["# Sweep throughput (paper sphere problem)", "",
-             f"Grid: {payload['grid']} ([lo, hi, count]); machine: "
-             f"{payload['machine']['cpus']} CPUs (shared; 1-min load "
-             f"{payload['machine']['load_average_1min_at_end']:.1f} at the end). End to end: "
-             "pool / cluster start-up included; best of the interleaved repeats (median "
-             "designs/s alongside).", "",
-             "| executor | workers | polish | solver | designs | caged | wall [s] | designs/s "
-             "| median designs/s | certified/s | first chunk [s] | steady designs/s |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in payload["runs"]:
-        lines.append(f"| {r['executor']} | {r['workers']} | {r['polish']} | {r['solver']} | "
-                     f"{r['designs']} | {r['caged']} | {r['wall_s']:.1f} | "
-                     f"{r['designs_per_s']:.1f} | {r['designs_per_s_median']:.1f} | "
-                     f"{r['certified_per_s']:.1f} | {r['first_chunk_s']:.2f} | "
-                     f"{r['steady_designs_per_s']:.0f} |")
-    lines += ["", "| ratio | value |", "|---|---|"]
-    lines += [f"| {k} | {v:.2f} |" for k, v in payload["ratios"].items()]
-    lines += ["", f"Same rows from every executor: {payload['same_rows_all_executors']}.", "",
-              "Time of one design (median, ms):", "",
-              "| design | NLP solves | total | solves | of which the warm start | polish | "
-              "certify | other |", "|---|---|---|---|---|---|---|---|"]
-    for name, p in payload["profile_one_design_s"].items():
-        lines.append(f"| {name} | {p['nlp_solves']} | {p['total'] * 1e3:.1f} | "
-                     f"{p['solves'] * 1e3:.1f} | {p['warm_start_solve'] * 1e3:.1f} | "
-                     f"{p['polish'] * 1e3:.1f} | {p['certify'] * 1e3:.1f} | "
-                     f"{p['other'] * 1e3:.1f} |")
-    lines += ["", "The machine's own 1 → 2 process scaling on this work, and the sweep's share "
-              "of it, measured side by side over several rounds: `benchmarks/sweep_scaling.py` "
-              "(`sweep_scaling.md`)."]
-    lines += ["", "Timings on this shared 2-core machine vary by ±30 % from run to run "
-              "(other sessions' load); the ratios are measured side by side. The steady "
-              "state runs from the first finished chunk to the last; before it, the workers "
-              "boot (about 0.5 s: Python, numpy, CasADi, fcl) while the sweep checks its "
-              "designs (about 0.15 ms each)."]
-    policy = payload["warm_policy"]
-    if policy:
-        lines += ["", f"Warm-start policy vs standalone `synthesize(starts=8)`: "
-                  f"{policy['mismatches']} mismatches over {policy['designs']} designs "
-                  f"(status, or margin > 1e-6 m); worst margin gap "
-                  f"{policy['worst_margin_gap_m']:.1e} m; design time "
-                  f"{policy['sweep_design_time_s']:.1f} s in the sweep vs "
-                  f"{policy['standalone_s']:.1f} s standalone."]
-    return "\n".join(lines) + "\n"
+    results.update({"runs": [{k: v for k, v in r.items() if k != "frame"} for r in runs],
+                    "same_rows_all_executors": bool(same), "ratios": ratios})
+    results["profile_one_design_s"] = profile()
+    results["warm_policy"] = None if args.skip_policy else policy(by[("serial", 1)]["frame"])
 
 
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", type=int, default=48, help="grid points per field")
+    parser.add_argument("--repeats", type=int, default=2, help="interleaved repeats (best of)")
+    parser.add_argument("--skip-policy", action="store_true")
+    run("sweep_throughput", measure, parser)

@@ -13,8 +13,8 @@ Measures, in one run and side by side:
   certified in order by ``certify`` (which adds self-collision): the best
   certified grid margin, and the ratio optimiser / grid.
 
-Usage: ``python benchmarks/synthesis_benchmark.py [--repeats 20] [--grid 61]``.
-Writes ``benchmarks/results/synthesis.json`` and ``.md``.
+Usage: ``python benchmarks/synthesis_benchmark.py [--repeats 10] [--grid 41]``.
+Writes ``benchmarks/results/synthesis.json``.
 """
 
 from __future__ import annotations
@@ -23,10 +23,12 @@ import argparse
 import json
 import math
 import statistics
+import sys
 import time
+from typing import Any
 
 import numpy as np
-from _common import PAPER_THETA, ROOT, machine, write_results
+from _common import PAPER_THETA, ROOT, run, stop_if_interrupted
 
 from cageopt import certify, load_problem
 from cageopt.objects import Pose
@@ -160,28 +162,25 @@ def grid_search(problem, shape, n, max_certified=5000):
     return float("nan"), None, None, len(theta), checked
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=20)
-    parser.add_argument("--grid", type=int, default=61, help="grid points per joint")
-    args = parser.parse_args()
-    rows = []
+def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
+    rows: list[dict[str, Any]] = results.setdefault("rows", [])
     for shape in ("sphere", "disk", "ring"):
         problem = load_problem(ROOT / "problems" / f"paper_{shape}.toml")
         synthesize(problem)  # build and warm the program once
         synth_times: dict[str, list[float]] = {"auto": [], "ipopt": []}
         solve_times: dict[str, list[float]] = {"auto": [], "ipopt": []}
         iterations: dict[str, list[int]] = {"auto": [], "ipopt": []}
-        results, ipopt_results = [], []
+        found: dict[str, list[Any]] = {"auto": [], "ipopt": []}
         for _ in range(args.repeats):  # interleaved: both see the same machine load
             for solver in ("auto", "ipopt"):
                 started = time.perf_counter()
                 result = synthesize(problem, solver=solver)
                 synth_times[solver].append(time.perf_counter() - started)
+                stop_if_interrupted()
                 solve_times[solver] += [s.time_s for s in result.starts]
                 iterations[solver] += [s.iterations for s in result.starts]
-                (results if solver == "auto" else ipopt_results).append(result)
-        result = results[-1]
+                found[solver].append(result)
+        result = found["auto"][-1]
         papers = certify(problem, PAPER_THETA[shape])
         row = {
             "problem": shape,
@@ -190,13 +189,13 @@ def main() -> None:
             "paper_margin": papers.margin,
             "theta": [round(float(v), 4) for v in result.theta],
             "height_or_centre": [round(float(v), 4) for v in result.object_pose.position],
-            "solvers_used": sorted({s.solver for r in results for s in r.starts}),
+            "solvers_used": sorted({s.solver for r in found["auto"] for s in r.starts}),
             "solve_median_ms": 1e3 * statistics.median(solve_times["auto"]),
             "iterations_median": statistics.median(iterations["auto"]),
             "synthesis_median_ms": 1e3 * statistics.median(synth_times["auto"]),
             "starts": len(result.starts),
             "starts_converged": sum(s.status.converged for s in result.starts),
-            "ipopt_margin": ipopt_results[-1].margin,
+            "ipopt_margin": found["ipopt"][-1].margin,
             "ipopt_solve_median_ms": 1e3 * statistics.median(solve_times["ipopt"]),
             "ipopt_iterations_median": statistics.median(iterations["ipopt"]),
             "ipopt_synthesis_median_ms": 1e3 * statistics.median(synth_times["ipopt"]),
@@ -211,30 +210,17 @@ def main() -> None:
             started = time.perf_counter()
             grid_margin, grid_theta, grid_h, count, checked = grid_search(problem, shape,
                                                                           args.grid)
+            stop_if_interrupted()
             row.update(grid_margin=grid_margin, grid_points=count, grid_certify_calls=checked,
                        grid_theta=None if grid_theta is None else grid_theta.round(4).tolist(),
                        grid_height=grid_h, grid_s=time.perf_counter() - started)
         row["optimiser_over_grid"] = row["margin"] / row["grid_margin"]
         rows.append(row)
-        print(json.dumps(row), flush=True)
-    host = machine()
-    lines = [f"Machine: {host}; {args.repeats} interleaved repeats per method.", "",
-             "| problem | margin [m] | paper's config [m] | grid optimum [m] | optimiser/grid "
-             "| one solve (median) | full synthesis (median) | starts converged "
-             "| IPOPT alone: margin, solve, synthesis | speed-up solve, synthesis |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        lines.append(
-            f"| {r['problem']} | {r['margin']:.5f} | {r['paper_margin']:.5f} | "
-            f"{r['grid_margin']:.5f} | {r['optimiser_over_grid']:.4f} | "
-            f"{r['solve_median_ms']:.2f} ms ({r['iterations_median']:.0f} it) | "
-            f"{r['synthesis_median_ms']:.1f} ms | {r['starts_converged']}/{r['starts']} | "
-            f"{r['ipopt_margin']:.5f}, {r['ipopt_solve_median_ms']:.2f} ms "
-            f"({r['ipopt_iterations_median']:.0f} it), {r['ipopt_synthesis_median_ms']:.1f} ms | "
-            f"{r['solve_speedup_over_ipopt']:.1f}×, {r['synthesis_speedup_over_ipopt']:.1f}× |")
-    write_results("synthesis", {"machine": host, "rows": rows}, "\n".join(lines) + "\n")
-    print("\n".join(lines))
+        print(json.dumps(row), file=sys.stderr, flush=True)
 
 
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=10)
+    parser.add_argument("--grid", type=int, default=41, help="grid points per joint")
+    run("synthesis", measure, parser)

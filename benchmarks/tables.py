@@ -1,0 +1,486 @@
+"""The docs' tables of measured numbers, each built by one function from one results file.
+
+``TABLES[NAME](data)`` is the markdown of table NAME, ``data`` the parsed
+``benchmarks/results/FILE.json`` where FILE is NAME up to its first dot
+(:func:`results_name`: ``speed`` and ``speed.sweep`` both read ``speed.json``).
+``render_docs.py`` writes these into the docs between ``<!-- table: NAME -->``
+and ``<!-- /table -->``; the benchmark scripts print them when they finish.
+Every table ends with the line saying where and how it was measured
+(:func:`measured`). Only formatting here: nothing is measured or imported from
+cageopt.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any
+
+Data = dict[str, Any]
+
+
+def results_name(table: str) -> str:
+    """The results file (without ``.json``) that table ``table`` is rendered from."""
+    return table.split(".", 1)[0]
+
+
+# ----------------------------------------------------------------------------- helpers
+
+def _missing(value: Any) -> bool:
+    return value is None or (isinstance(value, float) and math.isnan(value))
+
+
+def num(value: Any, digits: int = 4, scale: float = 1.0, unit: str = "") -> str:
+    """``value × scale`` with ``digits`` decimals (and `` unit``), or "—"."""
+    return "—" if _missing(value) else f"{value * scale:.{digits}f}{unit}"
+
+
+def metres(value: Any) -> str:
+    """A length [m]: 4 decimals, or 2 significant digits below a millimetre."""
+    if _missing(value):
+        return "—"
+    return f"{value:.1e}" if abs(value) < 1e-3 else f"{value:.4f}"
+
+
+def count(value: Any) -> str:
+    """An integer with thousands separators, or "—"."""
+    return "—" if _missing(value) else f"{int(value):,}"
+
+
+def grid(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> list[str]:
+    """A markdown table's lines."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(cell) for cell in row) + " |" for row in rows]
+    return lines
+
+
+def _cpu(data: Data) -> str | None:
+    if data.get("cpu"):
+        return str(data["cpu"])
+    for holder in (data, data.get("meta") or {}, data.get("summary") or {}):
+        machine = holder.get("machine") if isinstance(holder, dict) else None
+        if isinstance(machine, str) and not machine.startswith(("x86_64", "aarch64", "arm")):
+            return machine.split(",")[0].strip()
+    return None
+
+
+def measured(data: Data, command: str) -> str:
+    """The provenance line under a table: CPU, cores, date, the command, and
+    whether the run was cut short. Results files written before these fields
+    existed say so."""
+    cpu = _cpu(data)
+    cores = data.get("cpus")
+    where = ((f"{cpu} ({cores} CPUs)" if cpu and cores else cpu)
+             or "a CPU the results file does not record")
+    when = f", {data['date']}" if data.get("date") else ""
+    took = f", in {_duration(data['run_time_s'])}" if data.get("run_time_s") else ""
+    line = f"Measured on {where}{when}{took}: `{data.get('command') or command}`."
+    if data.get("complete") is False:
+        line += " **The run was interrupted: this is what it measured before.**"
+    return line
+
+
+def _duration(seconds: float) -> str:
+    return f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.0f} min"
+
+
+def _finish(lines: list[str], data: Data, command: str) -> str:
+    return "\n".join([*lines, "", measured(data, command)])
+
+
+# ------------------------------------------------------------------ paper problems, solvers
+
+def synthesis(data: Data) -> str:
+    rows = [(r["problem"], num(r["margin"], 5), num(r["paper_margin"], 5),
+             num(r["grid_margin"], 5), num(r["optimiser_over_grid"], 3),
+             f"{num(r['solve_median_ms'], 2)} ms ({r['iterations_median']:.0f} iterations)",
+             num(r["synthesis_median_ms"], 1, unit=" ms"),
+             f"{num(r['ipopt_solve_median_ms'], 2)} ms, "
+             f"{num(r['ipopt_synthesis_median_ms'], 1)} ms")
+            for r in data["rows"]]
+    lines = grid(("problem", "margin [m]", "margin at the paper's θ̄ [m]",
+                  "best certified grid margin [m]", "optimiser / grid", "one solve (median)",
+                  "synthesis (median)", "IPOPT alone: one solve, synthesis"), rows)
+    return _finish(lines, data, "python benchmarks/synthesis_benchmark.py --repeats 10 --grid 41")
+
+
+def solver_comparison(data: Data) -> str:
+    s = data["summary"]
+    rows = [("same status, default and IPOPT", f"{s['status_agree']} / {s['designs']}"),
+            ("both caged", s["both_caged"]),
+            ("same margin (within 1e-6 m)", f"{s['same_margin']} / {s['both_caged']}"),
+            ("better margin: default / IPOPT", f"{s['default_better']} / {s['ipopt_better']}"),
+            ("largest relative margin gap", f"{s['largest_relative_gap']:.1%}"),
+            ("default fell back to IPOPT", f"{s['fell_back']} / {s['designs']}"),
+            ("median synthesis: default / IPOPT / SQP alone",
+             f"{s['median_default_ms']:.1f} / {s['median_ipopt_ms']:.1f} / "
+             f"{s['median_sqp_ms']:.1f} ms"),
+            ("median per-design time, IPOPT / default",
+             f"{s['median_ratio_ipopt_over_default']:.2f}×"),
+            ("SQP alone: same status as IPOPT",
+             f"{s['sqp_status_agree_with_ipopt']} / {s['designs']}"),
+            ("SQP alone misses a cage of the default / of IPOPT",
+             f"{len(s['sqp_misses_cages_of']['auto'])} / "
+             f"{len(s['sqp_misses_cages_of']['ipopt'])}")]
+    return _finish(grid(("measure", "value"), rows), data,
+                   "python benchmarks/solver_comparison.py")
+
+
+def fallback_study(data: Data) -> str:
+    a, b = "uncertified", "promising"
+
+    def row(name: str, t: Data, missed: int) -> tuple[Any, ...]:
+        return (name, count(t["designs"]), count(t["caged"] if isinstance(t["caged"], int)
+                                                 else t["caged"][a]),
+                f"{count(t['ipopt_runs'][a])} / {count(t['ipopt_runs'][b])}", missed,
+                f"{t['total_s'][a]:,.0f} / {t['total_s'][b]:,.0f}")
+
+    rows = [row(shape, t, t["missed_by_promising"]) for shape, t in data["by_shape"].items()]
+    rows.append(row("all", data, len(data["missed_by_promising"])))
+    lines = grid(("shape", "designs", "caged", f"IPOPT runs, `{a}` / `{b}`",
+                  f"cages `{b}` misses", f"synthesis time [s], `{a}` / `{b}`"), rows)
+    lines += ["", f"Same status under both rules: {count(data['same_status'])} of "
+              f"{count(data['designs'])} designs; median synthesis "
+              f"{data['median_ms'][a]:.0f} ms (`{a}`) against {data['median_ms'][b]:.0f} ms "
+              f"(`{b}`)."]
+    return _finish(lines, data, "python benchmarks/fallback_study.py")
+
+
+def synthesis_equivalence(data: Data) -> str:
+    s = data["summary"]
+    low, high = s["clearance_gap_range"]
+    rows = [("status differs", f"{s['status_differ']} / {s['designs']}"),
+            ("margin differs by more than 1e-6 m",
+             f"{s['margin_differ']} / {s['designs']} (fast better on {s['fast_better']}, "
+             f"worse on {s['fast_worse']})"),
+            ("both caged: clearance within 1e-6 m",
+             f"{s['clearance_within_1e-6']} / {s['both_caged']} "
+             f"(fast − exhaustive: {low:.1g} … {high:.1g} m)"),
+            ("solves run in all: exhaustive / fast",
+             f"{s['solves_total']['exhaustive']} / {s['solves_total']['fast']}")]
+    rows += [(f"differs: {d['design']} ({d['shape']})",
+              f"exhaustive {d['exhaustive'][0]} {num(d['exhaustive'][1], 7, 1e3)} mm, "
+              f"fast {d['fast'][0]} {num(d['fast'][1], 7, 1e3)} mm") for d in s["differ"]]
+    return _finish(grid(("fast against exhaustive", "value"), rows), data,
+                   "python benchmarks/synthesis_equivalence.py")
+
+
+def start_rules(data: Data) -> str:
+    rows = []
+    for t in data["table"]:
+        rule = t["stop"] if t["order"] == "in order" else f"{t['stop']}, {t['order']}"
+        paper = ", ".join(str(t["paper_cost"].get(s, "—")) for s in ("sphere", "disk", "ring"))
+        rows.append((rule, f"{len(t['misses'])} ({', '.join(t['misses']) or 'none'})",
+                     f"{t['median_cost']:.1f}", paper))
+    lines = grid(("rule (agree-K: stop once K starts reach the best margin)",
+                  "designs missed (seed:design)", "median cost [single solves]",
+                  "cost on the paper's sphere, disk, ring"), rows)
+    beaten = data.get("beaten_by_more_starts", [])
+    lines += ["", f"The best of all 8 starts is beaten by 24 more starts on {len(beaten)} "
+              f"design(s) ({', '.join(beaten) or 'none'})."]
+    return _finish(lines, data, "python benchmarks/start_rules.py")
+
+
+def disk_proof_attempts(data: Data) -> str:
+    rows = data["rows"]
+    caged = sum(r["status"] == "caged" for r in rows)
+    every = sum(p["time_s"] for r in rows for p in r["proofs"])
+    slowest = max(r["time_s"] for r in rows)
+    table = [(f"stop after K = {t['budget']}", len(t["cages_lost"]), f"{t['proof_s']:,.0f}")
+             for t in data["table"]]
+    table.append(("no limit (every point proven once)", 0, f"{every:,.0f}"))
+    lines = grid((f"candidates whose proof ran out of cells, of {len(rows)} disks "
+                  f"({caged} caged)", "cages lost", "proof time, all designs [s]"), table)
+    lines += ["", f"With no limit the slowest design's synthesis took {slowest:.0f} s."]
+    return _finish(lines, data, "python benchmarks/disk_proof_attempts.py")
+
+
+def disk_proof(data: Data) -> str:
+    rows = [(r["configuration"], r["status"], f"{count(r['cubes'])} / {count(r['walls'])}",
+             count(r["cells"]), num(r["time_s"], 2), r["reason"]) for r in data["rows"]]
+    lines = grid(("configuration", "verdict", "cubes reached / walls", "cells", "time [s]",
+                  "reason"), rows)
+    return _finish(lines, data, "python benchmarks/disk_proof_table.py")
+
+
+# ----------------------------------------------------------------------------------- speed
+
+def speed(data: Data) -> str:
+    rows = []
+    for r in data["synthesis"]:
+        fast, full = r["fast"], r["exhaustive"]
+        proof = r["problem"] == "disk"
+        rows.append((r["problem"],
+                     f"{fast['synthesis_over_single']:.1f} / {full['synthesis_over_single']:.1f}",
+                     (f"{fast['without_proof_over_single']:.1f} / "
+                      f"{full['without_proof_over_single']:.1f}") if proof else "(no proof)",
+                     f"{fast['solves']} / {full['solves']}",
+                     f"{fast['polish_iterations']} / {full['polish_iterations']}",
+                     num(r["certify_ms"], 2, unit=" ms"),
+                     num(r["certify_unproven_ms"], 2, unit=" ms") if proof else "(no proof)",
+                     num(r.get("certify_pose_free_ms"), 1, unit=" ms")))
+    lines = grid(("problem", "synthesis in single SQP solves, fast / exhaustive",
+                  "the same without the disk proof", "solves run", "polish iterations",
+                  "`certify`, pose given", "without the disk proof",
+                  "`certify`, pose free"), rows)
+    return _finish(lines, data, "python benchmarks/speed_benchmark.py")
+
+
+def speed_sweep(data: Data) -> str:
+    s = data["sweep"]
+    rows = [("warm 2-worker `WorkerPool` sweep", f"{s['warm_pool_designs_per_s']:.0f}", "—"),
+            ("the same, `polish=False`", f"{s['warm_pool_no_polish_designs_per_s']:.0f}", "—")]
+    for strategy in ("fast", "exhaustive"):
+        rows.append((f"one `synthesize` per design, `strategy=\"{strategy}\"`",
+                     f"{s[f'synthesize_{strategy}_designs_per_s']:.0f}",
+                     f"{s[f'warm_pool_over_synthesize_{strategy}']:.1f}× "
+                     f"({s[f'warm_pool_no_polish_over_synthesize_{strategy}']:.1f}× "
+                     "without the polish)"))
+    rows.append(("a one-design `sweep` per design, same pool",
+                 f"{s['one_design_sweeps_designs_per_s']:.0f}",
+                 f"{s['warm_pool_over_one_design_sweeps']:.1f}×"))
+    w = s["warm_pool"]
+    lines = grid((f"{s['designs']} sphere designs", "designs/s", "warm sweep over it"), rows)
+    lines += ["", f"Against one `synthesize` per design the warm sweep's status differs on "
+              f"{w['status_differ_from_synthesize']} designs and its margin is worse by more "
+              f"than 1e-6 m on {w['margin_worse_than_synthesize']}."]
+    return _finish(lines, data, "python benchmarks/speed_benchmark.py")
+
+
+def startup(data: Data) -> str:
+    rows = [(r["case"], num(r["median_s"], 2), num(r["ratio_to_bare"], 2),
+             f"≤ {r['target']}" if r.get("target") else "")
+            for r in data["rows"] if not r["case"].startswith("baseline")]
+    lines = grid(("process", "median [s]", "× bare `import numpy, casadi`", "target"), rows)
+    return _finish(lines, data, "python benchmarks/startup.py --repeats 11")
+
+
+# ---------------------------------------------------------------------------------- sweeps
+
+def smallest_sphere_vs_palm(data: Data) -> str:
+    sqp = data["sqp_alone"]
+    status = data["status"]
+    rows = [(data["designs"], status.get("caged", 0), num(data["wall_s"], 1),
+             num(sqp["wall_s"], 1), f"{sqp['same_status']} / {data['designs']}",
+             f"{sqp['largest_margin_gap_m']:.1e}")]
+    lines = grid(("designs", "caged", "sweep, default solver [s]", "the same, `--solver sqp` [s]",
+                  "same status", "largest margin difference [m]"), rows)
+    return _finish(lines, data, "python benchmarks/sweep_example.py")
+
+
+def smallest_sphere_vs_palm_boundary(data: Data) -> str:
+    rows = [(num(e["palm_side"], 3), num(e.get("smallest_caged_radius")),
+             num(e.get("threshold")), num(e["eq12_bound"], 4),
+             num(e.get("largest_caged_radius"))) for e in data["boundary"]]
+    lines = grid(("palm side [m]", "smallest caged r [m]", "its threshold r − margin [m]",
+                  "side / 2 [m]", "largest caged r [m]"), rows)
+    return _finish(lines, data, "python benchmarks/sweep_example.py")
+
+
+def small_sweeps(data: Data) -> str:
+    medians, pool = data["median_s"], data["median_s"]["worker_pool"]
+    labels = {"process": "a new process pool per sweep", "worker_pool": "one `WorkerPool`",
+              "serial": "serial, in-process"}
+    rows = [(labels[way], num(medians[way], 1), num(medians[way] / pool, 1, unit="×"))
+            for way in ("process", "worker_pool", "serial")]
+    lines = grid((f"{data['sweeps']} sweeps of {data['designs_per_sweep']} designs, "
+                  f"{data['workers']} workers", "total [s]", "× `WorkerPool`"), rows)
+    lines += ["", f"The same rows from all three: {'yes' if data['same_rows'] else 'no'}."]
+    return _finish(lines, data, "python benchmarks/small_sweeps.py")
+
+
+def sweep_throughput(data: Data) -> str:
+    names = {"process": "local process pool (the default)", "serial": "serial, in-process",
+             "dask": "local Dask cluster, started by the sweep",
+             "dask-client": "Dask cluster already running"}
+    rows = []
+    for r in data["runs"]:
+        label = names[r["executor"]]
+        if not r["polish"]:
+            label += ", `polish=False`"
+        if r["solver"] != "auto":
+            label += f", `solver=\"{r['solver']}\"`"
+        rows.append((label, r["workers"], f"{r['certified_per_s']:.0f}",
+                     f"{r['first_chunk_s']:.2f}", f"{r['steady_designs_per_s']:.0f}"))
+    lines = grid(("executor", "workers", "certified designs/s, end to end",
+                  "first chunk done [s]", "designs/s, steady state"), rows)
+    designs = data["runs"][0]["designs"]
+    lines += ["", f"{designs:,} designs (palm side × sphere radius, "
+              f"{data['runs'][0]['caged']:,} caged), Parquet output, best of the interleaved "
+              "repeats. Every executor gave the same rows: "
+              f"{'yes' if data['same_rows_all_executors'] else 'no'}."]
+    return _finish(lines, data, "python benchmarks/sweep_throughput.py")
+
+
+def sweep_throughput_design(data: Data) -> str:
+    rows = [(name.replace("_", " "), p["nlp_solves"], num(p["total"], 1, 1e3),
+             num(p["solves"], 1, 1e3), num(p["polish"], 1, 1e3), num(p["certify"], 1, 1e3),
+             num(p["other"], 1, 1e3)) for name, p in data["profile_one_design_s"].items()]
+    lines = grid(("design", "NLP solves", "total [ms]", "solves [ms]", "polish [ms]",
+                  "certificate [ms]", "the rest [ms]"), rows)
+    policy = data.get("warm_policy")
+    if policy:
+        lines += ["", f"Warm starts against a cold `synthesize(starts=8)` of every design: "
+                  f"{policy['mismatches']} of {policy['designs']:,} differ in status or by more "
+                  f"than 1e-6 m in margin (largest gap {policy['worst_margin_gap_m']:.0e} m), in "
+                  f"{policy['sweep_design_time_s']:.1f} s of design time against "
+                  f"{policy['standalone_s']:.1f} s."]
+    return _finish(lines, data, "python benchmarks/sweep_throughput.py")
+
+
+def sweep_scaling(data: Data) -> str:
+    m = data["medians"]
+    rows = [("ideal: plain processes on the same chunks", num(m["ideal_2_over_1"], 2), "1"),
+            ("sweep, steady state", num(m["sweep_2_over_1_steady"], 2),
+             num(m["steady_share_of_ideal"], 2)),
+            ("sweep, end to end", num(m["sweep_2_over_1"], 2),
+             num(m["sweep_share_of_ideal"], 2))]
+    lines = grid((f"median of {len(data['rounds'])} rounds", "2 workers / 1",
+                  "share of the ideal"), rows)
+    return _finish(lines, data, "python benchmarks/sweep_scaling.py --rounds 7")
+
+
+def dask_overhead(data: Data) -> str:
+    rows = [(r["executor"], num(r["worker_cpu_s"], 2), num(r["worker_cpu_over_pool"], 2))
+            for r in data["rows"]]
+    lines = grid((f"one worker, {data['rows'][0]['designs']} designs", "worker CPU [s]",
+                  "× pool"), rows)
+    return _finish(lines, data, "python benchmarks/dask_overhead.py --size 20 --repeats 5")
+
+
+# ------------------------------------------------------------------------ planners, provers
+
+RRT_METHODS = ("rrt", "rrt_paper_geom", "rrt_optimiser_pose", "rrt_margin50", "rrt_margin80",
+               "ompl_rrt", "optimise")
+RRT_LABELS = {"rrt": "our RRT", "rrt_paper_geom": "our RRT, the paper's polyhedra",
+              "rrt_optimiser_pose": "our RRT, object where the optimiser put it",
+              "rrt_margin50": "our RRT, goal ≥ 50 % of the optimiser's margin",
+              "rrt_margin80": "our RRT, goal ≥ 80 % of the optimiser's margin",
+              "ompl_rrt": "OMPL's RRT", "optimise": "optimiser + approach path"}
+
+
+def optimiser_vs_rrt(data: Data) -> str:
+    rows = []
+    for name, block in data["problems"].items():
+        for method in RRT_METHODS:
+            s = block["summary"][method]
+            repaired = f" ({s['path_repaired']} repaired)" if s.get("path_repaired") else ""
+            rows.append((name, RRT_LABELS[method], f"{s['successes']}/{s['runs']}{repaired}",
+                         num(s["time_median_s"], 3),
+                         f"{num(s['time_q25_s'], 3)}–{num(s['time_q75_s'], 3)}",
+                         num(s["margin_median"], 1, 1e3),
+                         num(s["path_length_median"], 2),
+                         data["paper_time_s"][name] if method == "rrt" else ""))
+    lines = grid(("problem", "method", "success", "time, median [s]", "time, IQR [s]",
+                  "margin, median [mm]", "path length, median [rad]",
+                  "the paper's RRT [s]"), rows)
+    return _finish(lines, data, "python benchmarks/optimiser_vs_rrt.py")
+
+
+def optimiser_vs_rrt_ratios(data: Data) -> str:
+    rows = []
+    for name, block in data["problems"].items():
+        r = block["ratios"]
+        rows.append((name, num(r.get("rrt_time_over_optimise_time"), 2),
+                     num(r.get("rrt80_time_over_optimise_time"), 2),
+                     num(r.get("ompl_time_over_our_rrt_time"), 2),
+                     num(r.get("optimise_margin_over_rrt_margin"), 1)))
+    lines = grid(("problem", "our RRT's time / the optimiser's",
+                  "our RRT to 80 % of the margin: time / the optimiser's",
+                  "OMPL's time / our RRT's", "the optimiser's margin / our RRT's"), rows)
+    return _finish(lines, data, "python benchmarks/optimiser_vs_rrt.py")
+
+
+def prover_table(data: Data) -> str:
+    rows = []
+    for r in data["rows"]:
+        capture = r.get("capture") or {}
+        tilt = capture.get("rotation")
+        shift = (f"{num(capture.get('translation'), 1, 1e3)}, "
+                 f"{'—' if tilt is None else num(math.degrees(tilt), 1)}") if capture else "—"
+        cell = (f"{1e3 * r['cell_size']:.1f} mm × {math.degrees(r['cell_angle'] or 0):.1f}°"
+                if r.get("cell_size") else "—")
+        verdict = r["verdict"] + (f" ({r['reason']})" if r["verdict"] == "unknown"
+                                  and r.get("reason") else "")
+        bracket = (f"[{num(r.get('escape_lo'))}, {num(r.get('escape_hi'))}]"
+                   if "escape_lo" in r else "—")
+        rows.append((f"{r['shape']}, {r['source']}'s θ̄", verdict, r["method"],
+                     num(r["time_s"], 2), count(r.get("cells_visited")), cell, shift,
+                     num(r["certified"]), bracket, num(r.get("threshold_time_s"), 0)))
+    lines = grid(("cage", "verdict", "method", "time [s]", "cells visited", "finest cell",
+                  "capture: shift [mm], tilt [deg]", "certified size [m]",
+                  "true escape size [lo, hi] [m]", "bracket [s]"), rows)
+    meta = data.get("meta", {})
+    lines += ["", f"Cell budget: {count(meta.get('budget'))} cells per proof and "
+              f"{count(meta.get('bracket_budget'))} per bisection test."]
+    return _finish(lines, data, "python benchmarks/prover_table.py")
+
+
+def _s(value: Any) -> str:
+    return num(value, 2)
+
+
+def shake_table(data: Data) -> str:
+    rows = [(r["problem"], r["source"], _s(r["check_caged_down_to"]),
+             _s(r["shake_stayed_down_to"]), _s(r["verify_caged_down_to"]),
+             _s(r["shake_proven_escape_from"]), _s(r["verify_escape_from"]))
+            for r in data["summary"]]
+    lines = grid(("problem", "cage", "`check` caged down to s", "shake stayed down to s",
+                  "`verify` caged down to s", "shake: proven escape from s",
+                  "`verify`: escape from s"), rows)
+    return _finish(lines, data, "python benchmarks/shake_table.py")
+
+
+def shake_table_steps(data: Data) -> str:
+    rows = []
+    for r in data["rows"]:
+        proven = {None: "—", True: "yes", False: "no"}[r["escape_proven"]]
+        rows.append((r["problem"], r["source"], _s(r["s"]), r["pose"],
+                     "caged" if r["check"] else "not caged", r["shake"],
+                     "—" if r["escaped_tests"] is None else r["escaped_tests"], proven,
+                     num(r["max_penetration"], 2, 1e3), num(r["shake_s"], 2),
+                     r.get("verify", "—"), num(r.get("verify_s"), 1)))
+    lines = grid(("problem", "cage", "s", "pose", "check", "shake", "escaped tests",
+                  "escape proven", "max penetration [mm]", "shake [s]", "verify",
+                  "verify [s]"), rows)
+    return _finish(lines, data, "python benchmarks/shake_table.py")
+
+
+# ---------------------------------------------------------------------------------- meshes
+
+def pictures_meshes(data: Data) -> str:
+    rows = [(f"`problems/{r['problem']}.toml`",
+             f"{r['primitive']} ({r['primitive_size']})", num(r["margin"]),
+             metres(r["clearance"]), num(r["time_s"], 1))
+            for r in data["rows"] if r.get("primitive")]
+    lines = grid(("problem", "caged through", "margin [m]",
+                  "clearance of the whole mesh [m]", "synthesis [s]"), rows)
+    return _finish(lines, data, "python benchmarks/pictures.py")
+
+
+#: Every docs table: NAME → the function that renders it from its results file.
+TABLES: dict[str, Callable[[Data], str]] = {
+    "synthesis": synthesis,
+    "solver_comparison": solver_comparison,
+    "fallback_study": fallback_study,
+    "synthesis_equivalence": synthesis_equivalence,
+    "start_rules": start_rules,
+    "disk_proof_attempts": disk_proof_attempts,
+    "disk_proof": disk_proof,
+    "speed": speed,
+    "speed.sweep": speed_sweep,
+    "startup": startup,
+    "smallest_sphere_vs_palm": smallest_sphere_vs_palm,
+    "smallest_sphere_vs_palm.boundary": smallest_sphere_vs_palm_boundary,
+    "small_sweeps": small_sweeps,
+    "sweep_throughput": sweep_throughput,
+    "sweep_throughput.design": sweep_throughput_design,
+    "sweep_scaling": sweep_scaling,
+    "dask_overhead": dask_overhead,
+    "optimiser_vs_rrt": optimiser_vs_rrt,
+    "optimiser_vs_rrt.ratios": optimiser_vs_rrt_ratios,
+    "prover_table": prover_table,
+    "shake_table": shake_table,
+    "shake_table.steps": shake_table_steps,
+    "pictures.meshes": pictures_meshes,
+}
