@@ -1,4 +1,4 @@
-"""The issue's "Must show": the paper's three configurations are certified
+"""The paper's three configurations are certified
 caged, with margins and clearances computed here by hand; the enclosure
 counterexample, the open hand, penetration and joint limits are refused.
 

@@ -1,4 +1,4 @@
-"""Fuzzing the command line (issue 12): random bytes, random TOML and random
+"""Fuzzing the command line: random bytes, random TOML and random
 argument lists built from the real commands and options.
 
 For every case: the exit code is 0, 1 or 2 (never 130, never an escaped

@@ -97,7 +97,7 @@ def test_bad_input_exits_2_with_one_line(args: tuple[str, ...], field: str,
 
 
 def test_optimise_honours_a_given_position() -> None:
-    # Issue 4: --position was silently ignored by the default method.
+    # --position must not be ignored by the default method.
     result = run_plan(str(SPHERE), "--position", "0,0,0.13", "--json")
     assert result.returncode == 0, result.stderr
     payload = json.loads(result.stdout)
@@ -108,7 +108,7 @@ def test_optimise_honours_a_given_position() -> None:
 
 
 def test_paper_geometry_ring_is_caged_only_on_a_proven_path() -> None:
-    # Issue 4: seed 1 used to exit 0 / caged with a path 6.6 mm into the torus.
+    # Seed 1's polyhedral path goes 6.6 mm into the torus: never caged on it.
     ring = PROBLEMS / "paper_ring.toml"
     result = run_plan(str(ring), "--method", "rrt", "--geometry", "paper", "--seed", "1",
                       "--max-iterations", "2000", "--json")

@@ -1,4 +1,4 @@
-"""Issue 12 (part B): negative values after options, one --seed and one --out
+"""Negative values after options, one --seed and one --out
 rule, result files in place of ``PROBLEM --theta …``, one table of exit codes,
 --version and the top-level help, messages that name the file.
 

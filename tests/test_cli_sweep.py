@@ -126,7 +126,7 @@ def test_sampled_sweep_and_its_scatter_plot(tmp_path: Path,
     assert picture.stat().st_size > 1000
 
 
-# --------------------------------------------------------------------------- review (issue 6)
+# --------------------------------------------------------------------------- edge cases
 
 
 def test_sigkill_of_a_sweep_leaves_no_worker_behind(tmp_path: Path) -> None:

@@ -78,7 +78,7 @@ def test_ring_caged_by_linking_exit_0(capsys: pytest.CaptureFixture[str]) -> Non
 
 def test_opened_ring_escapes_exit_1_with_linking_number(capsys: pytest.CaptureFixture[str]
                                                         ) -> None:
-    # The opened ring hand (0.84 of the optimiser's θ): linked, but the
+    # The opened ring hand (0.84 of the optimiser's θ): linked, but the
     # tips are too far apart for the linking argument, and the cells prove the escape.
     theta = ",".join(str(0.84 * v) for v in
                      (1.2533237814256855, 0.6349440413218076, 1.253325631246345))

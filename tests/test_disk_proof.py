@@ -1,4 +1,4 @@
-"""The disk certificate (issue 14, items 4–5): ``certify`` never accepts an
+"""The disk certificate: ``certify`` never accepts an
 escaping disk, and the paper's disk cages are proven by the centre flood.
 
 Expected values come from this file: distances by dense sampling and plane

@@ -245,7 +245,7 @@ def test_rrt_with_the_papers_polyhedra_ends_in_a_certified_cage_along_a_free_pat
 
 @pytest.mark.parametrize("seed", [1, 6])
 def test_paper_polyhedra_ring_never_reports_caged_on_an_unproven_path(seed: int) -> None:
-    # Issue 4: with seeds 1 and 6 the polyhedral ring's RRT path cuts through
+    # With seeds 1 and 6 the polyhedral ring's RRT path cuts through
     # the true torus (−6.6 mm, −7.0 mm). Without repair that must be
     # PATH_NOT_CERTIFIED (exit 1, caged false) with the goal still a cage;
     # with repair, CAGED only along a path free for the exact bodies.

@@ -157,7 +157,7 @@ def test_render_recertifies_instead_of_trusting_the_result(tmp_path: Path) -> No
     # is above the sphere and it escapes upwards: not a cage, whatever the file says.
     lie = sphere_result(tmp_path, theta=[0.0, 0.0, 0.0], caged=True)
     run = cageopt("render", str(lie), "-o", str(tmp_path / "lie.png"), "--dpi", "30")
-    assert run.returncode == 1, run.stderr  # drawn, but not a cage (exit codes, issue 12)
+    assert run.returncode == 1, run.stderr  # drawn, but not a cage (docs/exit-codes.md)
     assert "not caged (re-certified)" in run.stdout and "claims caged = true" in run.stdout
     # The paper's own cage (its Sec. VI.A) stays caged even when the file says otherwise.
     modest = sphere_result(tmp_path, caged=False)

@@ -20,7 +20,7 @@ from cageopt.placement import bounded_minimum
 
 ROOT = Path(__file__).resolve().parent.parent
 
-#: Must not be imported by ``solve`` or ``check`` (issue 15): each costs more
+#: Must not be imported by ``solve`` or ``check``: each costs more
 #: than the command's own work (importlib.metadata, for --version: ~0.1 s).
 HEAVY = ("pandas", "dask", "distributed", "matplotlib", "mujoco", "scipy.spatial",
          "scipy.optimize", "scipy.ndimage", "trimesh", "cvxpy", "pyarrow", "importlib.metadata")

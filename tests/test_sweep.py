@@ -334,7 +334,7 @@ def test_progress_bar_shows_rate_and_eta(capsys: pytest.CaptureFixture[str]) -> 
     assert "<" in err  # tqdm's elapsed<remaining
 
 
-# --------------------------------------------------------------------------- review (issue 6)
+# --------------------------------------------------------------------------- edge cases
 
 
 @pytest.mark.parametrize(("grid", "second", "first"), [

@@ -1,4 +1,4 @@
-"""Sweep input refused before any work, each in one line (issue 12): a negative
+"""Sweep input refused before any work, each in one line: a negative
 seed, a grid above the design cap, a design error (naming its problem file), an
 --out folder of another problem, a scheduler address that is not Dask; and
 --samples drawing from a list of values."""

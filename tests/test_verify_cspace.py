@@ -1,4 +1,4 @@
-"""Issue 14: the configuration-space prover.
+"""The configuration-space prover.
 
 * Its distance bounds against brute force (tens of thousands of pairs), and
   its blocked / free cells against poses drawn inside them.
@@ -6,7 +6,7 @@
   (the escape radius is half the gap between two posts, in closed form), a
   flat disk under the box's lid, open hands.
 * The disk counterexample of docs/reference.md escapes; the optimiser's paper
-  cages are caged with a capture region; the issue's opened hands.
+  cages are caged with a capture region; the same hands opened until they escape.
 
 The geometry used to check is this file's own: the hand from the paper's
 kinematics (docs/reference.md, eqs. 9–10), plain point–segment, point–disk and
@@ -41,7 +41,7 @@ from cageopt.verify.orientation import axis_cells
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 
-# The optimiser's cages: `cageopt solve problems/paper_*.toml --json` at a3b6a0d.
+# The optimiser's cages, as `cageopt solve problems/paper_*.toml --json` printed them.
 OPTIMISER = {
     "sphere": ([1.4689537284339576, 0.10184259836093813, 0.9305030217812651],
                [0.0, 0.0, 0.12026432579050171], [1.0, 0.0, 0.0, 0.0]),
@@ -448,7 +448,7 @@ def test_open_hand_escapes(shape: str) -> None:
     assert len(report.escape_path) >= 2
 
 
-# --- the counterexample, the paper's cages, the issue's opened hands ---------------------
+# --- the counterexample, the paper's cages, the opened hands ------------------------------
 
 # docs/reference.md, "What the paper leaves out", item 4.
 COUNTEREXAMPLE = PROBLEMS / "disk_counterexample.toml"

@@ -1,4 +1,4 @@
-"""Issue 5, disk and ring: the SE(3) escape planner finds the escapes there
+"""Disk and ring: the SE(3) escape planner finds the escapes there
 are (re-checked here), never calls the absence of one a cage, and the ring's
 linking number agrees with a Gauss integral computed in this file.
 

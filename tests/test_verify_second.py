@@ -1,11 +1,11 @@
-"""Issue 14: verify's second proofs — the disk's centre flood and the torus'
+"""Verify's second proofs — the disk's centre flood and the torus'
 linking argument (cageopt/verify/second_proofs.py).
 
 * The paper's own disk and ring θ̄, which the cells leave unknown within a
   small budget, are proven caged, and the method is named.
 * Cases where the second proof must not prove: the disk counterexample of
   docs/reference.md, an unlinked ring, a linked ring whose fingertips stand
-  wide open, and the issue's opened ring hand (0.84 of the optimiser's θ),
+  wide open, and the opened ring hand (0.84 of the optimiser's θ),
   whose tip gap misses the bound by 0.7 mm and which really escapes.
 * The capture numbers against hand computations: a ring around one finger of
   a closed two-fingered hand (D = the core radius, tilt π/3), and cube sets
@@ -30,7 +30,7 @@ from cageopt.verify.second_proofs import centre_flood, flood_capture, linking
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 PAPER_DISK = [0.991, 1.240, 1.276]
 PAPER_RING = [0.914, 1.069, 0.669]
-# The optimiser's ring cage (`cageopt solve problems/paper_ring.toml --json` at a3b6a0d).
+# The optimiser's ring cage, as `cageopt solve problems/paper_ring.toml --json` printed it.
 OPTIMISER_RING = ([1.2533237814256855, 0.6349440413218076, 1.253325631246345],
                   [-4.055813474075245e-07, 0.0, 0.1900054403343014],
                   [0.7071067811865476, 0.0, 0.7071067811865476, 0.0])
@@ -132,7 +132,7 @@ def test_linked_ring_with_open_tips_is_not_proven_by_linking() -> None:
 
 
 def test_opened_ring_hand_at_084_is_not_proven_by_linking() -> None:
-    """The issue's opened ring hand really escapes (shaken in a physics engine,
+    """The opened ring hand really escapes (shaken in a physics engine,
     and proven by the cells); linked, but its tip gap is 0.7 mm too wide."""
     theta, position, quaternion = OPTIMISER_RING
     theta_open = list(0.84 * np.array(theta))

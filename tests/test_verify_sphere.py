@@ -1,4 +1,4 @@
-"""Issue 5, sphere: the sound voxel test proves the paper's cage, proves the
+"""Sphere: the sound voxel test proves the paper's cage, proves the
 escapes of the open hand and of the enclosure counterexample (whose paper
 conditions hold), and brackets the escape radius.
 

@@ -1,6 +1,6 @@
 """Write the meshes of the example problems into ``problems/meshes/``.
 
-    python problems/make_meshes.py
+    python tools/make_meshes.py
 
 cuboid.stl (0.2 × 0.2 × 0.22 m box), ellipsoid.ply (semi-axes 0.11, 0.11,
 0.03 m, a subdivided icosahedron) and mug.ply (cageopt.mesh.load.MugShape's
@@ -14,7 +14,7 @@ from pathlib import Path
 
 from cageopt.mesh import load as meshes
 
-OUT = Path(__file__).resolve().parent / "meshes"
+OUT = Path(__file__).resolve().parents[1] / "problems" / "meshes"
 
 
 def main() -> None:

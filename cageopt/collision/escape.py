@@ -9,7 +9,7 @@ from cageopt._validate import FloatArray
 from cageopt.collision.bodies import RING_SEGMENTS, THIN, Body, _frames_along, bvh_model
 from cageopt.objects import CageObject, Disk, Pose, Sphere, SweptCircleRing
 
-# --- For the escape planner of cageopt.verify (appended, issue 5) -------------------------
+# --- For the escape planner of cageopt.verify -------------------------------------------
 
 
 def _swept_circle_mesh(core: FloatArray, tube: float, sides: int) -> fcl.BVHModel:

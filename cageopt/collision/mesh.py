@@ -11,7 +11,7 @@ from cageopt.hand import Hand
 from cageopt.objects import Pose
 
 # --- Meshes: a triangle surface against points and the hand ----------------------------------
-# (appended for composite objects, issue 7; everything above is unchanged)
+# (composite objects: a mesh caged through a primitive it contains)
 
 
 class MeshSurface:

@@ -1,4 +1,4 @@
-"""Many hand configurations against one fixed object (the planners, issue 4)."""
+"""Many hand configurations against one fixed object (for the planners)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,6 @@ from cageopt.hand import Hand
 from cageopt.objects import CageObject, Disk, Pose, Sphere, SweptCircleRing
 
 # --- Planning: many hand configurations against one fixed object -----------------------------
-# (appended for the planners, issue 4; everything above is unchanged)
 
 
 @dataclass(frozen=True)

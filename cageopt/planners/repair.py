@@ -3,8 +3,8 @@ an approximate model (the paper's polyhedra) into one proven collision-free.
 
 The paper's polyhedra have their vertices on the true surface, so they are
 *inscribed* and optimistic: a finger can pass through a sliver of the true
-sphere or torus between two vertices that the polyhedron does not have (the
-reviewer found −6.6 mm on the ring, issue 4). A path found with them is
+sphere or torus between two vertices that the polyhedron does not have (a
+path of the paper's ring went 6.6 mm into the true torus). A path found with them is
 therefore only a candidate. :func:`repair_path` keeps the states that are
 free with the exact bodies, keeps every edge between them that
 :func:`~cageopt.planners.motion.certified_segment` proves free, and re-plans

@@ -1,5 +1,5 @@
 """Independent cage verification: a second opinion that does not rely on the
-paper's sufficient conditions (issues 5 and 14).
+paper's sufficient conditions.
 
 * Sphere, disk, torus ring — the sound configuration-space prover of
   :mod:`.cspace` (position × axis line): ``caged`` and ``escapes`` are both
@@ -243,7 +243,7 @@ def decide(trial: Problem, theta: Any, pose: Pose, cell_budget: int, resolution:
            budget: int | None, progress: Callable[[str], None] | None, want: bool,
            seed: int = 0) -> Decision:
     """One verdict for sphere, disk or torus ``trial`` at θ̄ (L,) [rad], in this order
-    (measured on the paper's cages, README "How conservative are the conditions?"):
+    (measured on the paper's cages, docs/results.md "How conservative are the conditions?"):
 
     * torus: the linking argument first (milliseconds, :func:`.second_proofs.linking`);
       when it does not hold, the cells with the whole budget; when unknown,
@@ -259,7 +259,7 @@ def decide(trial: Problem, theta: Any, pose: Pose, cell_budget: int, resolution:
     (:data:`DEFAULT_SE3_BUDGET` iterations, 1–1.5 s on the paper's disk), its
     path re-checked densely (a proof): on hands opened from the paper's disk
     it proves escapes that the cells leave unknown within their budget
-    (README, the shake table), and before the flood it saves the flood's
+    (docs/results.md, the shake table), and before the flood it saves the flood's
     seconds where the disk gets out.
 
     ``want``: keep the escape path (the bisection's tests do not need it).

@@ -1,4 +1,4 @@
-"""A sound cell-decomposition prover in configuration space (issue 14).
+"""A sound cell-decomposition prover in configuration space (docs/prover.md).
 
 Configuration = position × orientation. A sphere has no orientation; a disk
 and a torus are symmetric about their axis and under flipping it, so their

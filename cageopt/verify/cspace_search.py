@@ -51,7 +51,7 @@ class Grid:
         width = max((len(t) for t in table), default=0)
         neighbours = np.array([t + [t[0]] * (width - len(t)) for t in table]
                               if width else np.zeros((n, 0)), dtype=np.int64)
-        # Δ of the issue: half the cube's diagonal + ρ × the cap radius.
+        # Δ (docs/prover.md): half the cube's diagonal + ρ × the cap radius.
         delta = 0.5 * math.sqrt(3.0) * self.edge + cap_motion(self.model.rho, self.axes.radius)
         origin = np.array(self.origin, dtype=float)
         counts = np.array(self.counts, dtype=np.int64)

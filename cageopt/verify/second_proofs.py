@@ -1,5 +1,5 @@
 """Second proofs of ``cageopt verify``: for a disk the centre flood, for a torus
-the linking argument (issue 14). Both only ever say *caged*; when they fail,
+the linking argument. Both only ever say *caged*; when they fail,
 ``verify`` goes on with (or keeps) the cell decomposition's verdict.
 
 **Disk — the centre flood** (:func:`cageopt.disk_proof.prove_disk_cage`,
