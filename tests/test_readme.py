@@ -1,5 +1,7 @@
-"""The README's own commands and snippets: its Python blocks that call sweep()
-run as scripts exactly as printed, and its install commands use the lock."""
+"""The README's and the docs' own commands and snippets: their Python blocks run
+as scripts exactly as printed, the README is the front door (at most 200
+lines, the fresh-machine commands first, links that resolve), and its install
+commands use the lock."""
 
 from __future__ import annotations
 
@@ -12,24 +14,62 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text()
-SWEEP_BLOCKS = [block for block in re.findall(r"```python\n(.*?)```", README, re.S)
-                if "sweep(" in block]
+PAGES = {"README.md": README} | {f"docs/{p.name}": p.read_text()
+                                 for p in sorted((ROOT / "docs").glob("*.md"))}
+SNIPPETS = [(page, block) for page, text in PAGES.items()
+            for block in re.findall(r"```python\n(.*?)```", text, re.S)]
+SWEEP_BLOCKS = [block for _, block in SNIPPETS if "sweep(" in block]
 
 
-def test_the_readme_has_sweep_snippets() -> None:
+def test_the_docs_have_sweep_snippets_and_the_readme_an_api_snippet() -> None:
     assert len(SWEEP_BLOCKS) >= 2
+    assert any(page == "README.md" and "synthesize(" in block for page, block in SNIPPETS)
+
+
+def _run_as_script(block: str, tmp_path: Path) -> subprocess.CompletedProcess[str]:
+    script = tmp_path / "snippet.py"
+    script.write_text(block)
+    (tmp_path / "problems").symlink_to(ROOT / "problems")
+    return subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=300, check=False)
 
 
 @pytest.mark.parametrize("index", range(len(SWEEP_BLOCKS)))
 def test_readme_sweep_snippet_runs_as_a_script(index: int, tmp_path: Path) -> None:
-    script = tmp_path / "snippet.py"
-    script.write_text(SWEEP_BLOCKS[index])
-    (tmp_path / "problems").symlink_to(ROOT / "problems")
-    run = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True,
-                         text=True, timeout=300, check=False)
+    run = _run_as_script(SWEEP_BLOCKS[index], tmp_path)
     assert run.returncode == 0, run.stderr
     assert "Traceback" not in run.stderr and "cannot start" not in run.stderr, run.stderr
     assert "caged" in run.stdout
+
+
+def test_readme_api_snippet_runs_and_certifies_its_cage(tmp_path: Path) -> None:
+    block = next(block for page, block in SNIPPETS
+                 if page == "README.md" and "synthesize(" in block)
+    run = _run_as_script(block, tmp_path)
+    assert run.returncode == 0, run.stderr
+    lines = run.stdout.strip().splitlines()
+    assert lines[0].startswith("caged ") and lines[-1] == "True", run.stdout
+
+
+def test_readme_fits_on_a_few_screens_and_starts_with_the_two_commands() -> None:
+    lines = README.splitlines()
+    assert len(lines) <= 200
+    commands = [n for n, line in enumerate(lines) if line.startswith("python3 -m venv")]
+    assert len(commands) == 2 and commands[1] < 30, commands
+    assert lines[commands[0]].endswith("cageopt solve problems/paper_sphere.toml")
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert lines[commands[1]] in ci.splitlines()  # exactly what CI runs
+
+
+def test_links_between_the_pages_resolve() -> None:
+    broken = []
+    for page, text in PAGES.items():
+        folder = (ROOT / page).parent
+        prose = re.sub(r"`[^`\n]*`", "", text)  # not code: TABLES[NAME](data)
+        for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", prose):
+            if not target.startswith(("http://", "https://")) and not (folder / target).exists():
+                broken.append(f"{page}: {target}")
+    assert broken == []
 
 
 def test_install_commands_use_the_lock() -> None:
