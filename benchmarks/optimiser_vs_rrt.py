@@ -343,8 +343,13 @@ def measure(args: argparse.Namespace, report: dict[str, Any]) -> None:
             problem = load_problem(ROOT / "problems" / f"paper_{name}.toml")
             block: dict[str, Any] = {"runs": {m: [] for m in METHODS}}
             report["problems"][name] = block
-            run_seeds(problem, block, seeds, lambda seed, name=name: show and print(
-                f"\r{name}: seed {seed + 1}/{seeds}", end="", file=sys.stderr, flush=True))
+
+            def progress(seed: int, name: str = name) -> None:
+                if show:
+                    print(f"\r{name}: seed {seed + 1}/{seeds}", end="", file=sys.stderr,
+                          flush=True)
+
+            run_seeds(problem, block, seeds, progress)
             if show:
                 print(file=sys.stderr)
     finally:
@@ -353,7 +358,7 @@ def measure(args: argparse.Namespace, report: dict[str, Any]) -> None:
 
 
 def run_seeds(problem: Problem, block: dict[str, Any], seeds: int,
-              progress: Callable[[int], Any]) -> None:
+              progress: Callable[[int], None]) -> None:
     """Every method on ``problem`` for each seed, interleaved so that machine
     load hits all alike; a run cut short by Ctrl-C is not kept."""
     optimum: dict[str, Any] = {}

@@ -367,7 +367,8 @@ def optimiser_vs_rrt(data: Data) -> str:
             repaired = f" ({s['path_repaired']} repaired)" if s.get("path_repaired") else ""
             rows.append((name, RRT_LABELS[method], f"{s['successes']}/{s['runs']}{repaired}",
                          num(s["time_median_s"], 3),
-                         f"{num(s['time_q25_s'], 3)}–{num(s['time_q75_s'], 3)}",
+                         "—" if s["time_q25_s"] is None
+                         else f"{num(s['time_q25_s'], 3)}–{num(s['time_q75_s'], 3)}",
                          num(s["margin_median"], 1, 1e3),
                          num(s["path_length_median"], 2),
                          data["paper_time_s"][name] if method == "rrt" else ""))
