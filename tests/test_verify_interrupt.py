@@ -76,25 +76,36 @@ def interrupted_run(argv: list[str], module: str, name: str, owner: str = "",
 
 
 CASES = [
-    # (shape, args, module, owner, name, calls, phase)
-    ("disk", [], "cageopt.proofs.cells", "LevelSpace", "classify", 0, "cells"),
-    ("disk", [], "cageopt.proofs.se3_escape", "_Poses", "sample", 0, "planner"),
-    ("disk", [], "cageopt.proofs.centre_flood", "", "blocked_cubes", 0, "centre flood"),
-    ("sphere", [], "cageopt.proofs.cells", "LevelSpace", "classify", 0, "cells"),
-    ("sphere", ["--budget", "20"], "cageopt.proofs.voxels", "", "_component", 0, "voxels"),
+    # (shape, args, module, owner, name, phase, what ran before it)
+    ("disk", [], "cageopt.proofs.cells", "LevelSpace", "classify", "cells", []),
+    ("disk", [], "cageopt.proofs.se3_escape", "_Poses", "sample", "planner", ["cells"]),
+    ("disk", [], "cageopt.proofs.centre_flood", "", "blocked_cubes", "centre flood",
+     ["cells", "se3"]),
+    ("sphere", [], "cageopt.proofs.cells", "LevelSpace", "classify", "cells", []),
+    ("sphere", ["--budget", "20"], "cageopt.proofs.voxels", "", "_component", "voxels",
+     ["cells"]),
 ]
+#: Where each phase's numbers are in the JSON (``cells`` at the top of ``stats``).
+_KEYS = {"cells": "cells", "se3": "se3", "planner": "se3", "centre flood": "centre_flood",
+         "voxels": "voxels"}
 
 
-@pytest.mark.parametrize(("shape", "args", "module", "owner", "name", "calls", "phase"), CASES)
+@pytest.mark.parametrize(("shape", "args", "module", "owner", "name", "phase", "before"), CASES)
 def test_ctrl_c_in_a_phase_is_exit_130_and_one_json_object(
-        shape: str, args: list[str], module: str, owner: str, name: str, calls: int,
-        phase: str) -> None:
+        shape: str, args: list[str], module: str, owner: str, name: str, phase: str,
+        before: list[str]) -> None:
     argv = [str(PROBLEMS / f"paper_{shape}.toml"), "--theta", PAPER[shape], "--json", *args]
-    code, out, err = interrupted_run(argv, module, name, owner, calls)
+    code, out, err = interrupted_run(argv, module, name, owner)
     assert code == 130
     payload = json.loads(out)  # exactly one object
     assert payload["verdict"] == "interrupted" and payload["interrupted_in"] == phase
     assert payload["decided"] in ("unknown", "interrupted")  # nothing was proven yet
+    # What ran before the phase is kept; nothing after it ran.
+    ran = {"cells"} if payload["cells"] is not None else set()
+    ran |= {key for key in ("se3", "centre_flood", "voxels") if key in payload["stats"]}
+    assert ran == {_KEYS[p] for p in [*before, phase]}
+    if before:
+        assert payload["cells"] is not None and payload["cells"]["visited"] > 0
     assert len(err) == 1 and err[0].startswith("cageopt verify: interrupted (Ctrl-C) in the "
                                                + phase)
 
