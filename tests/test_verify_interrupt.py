@@ -82,7 +82,7 @@ CASES = [
     ("disk", [], "cageopt.proofs.centre_flood", "", "blocked_cubes", "centre flood",
      ["cells", "se3"]),
     ("sphere", [], "cageopt.proofs.cells", "LevelSpace", "classify", "cells", []),
-    ("sphere", ["--budget", "20"], "cageopt.proofs.voxels", "", "_component", "voxels",
+    ("sphere", ["--budget", "20"], "cageopt.proofs.voxels", "", "_reaches_boundary", "voxels",
      ["cells"]),
 ]
 #: Where each phase's numbers are in the JSON (``cells`` at the top of ``stats``).

@@ -262,9 +262,8 @@ class LevelSpace:
             up = np.concatenate([cells[:, :3] >> shift,
                                  grid.axes.coarsen(cells[:, 3], coarse.axes.level)[:, None]],
                                 axis=1)
-            at = previous.lookup(coarse.key(up))
-            known = np.where(at >= 0, previous.classes[np.maximum(at, 0)], MIXED)
-            decided = known != MIXED
+            known = previous.classes_of(coarse.key(up))
+            decided = (known >= 0) & (known != MIXED)
             out[decided] = known[decided]
             todo = todo[~decided]
         for begin in range(0, len(todo), CHUNK):
@@ -336,16 +335,16 @@ class _Run:
     def record(self, grid: Grid, visited: Flood,
                progress: Callable[[str], None] | None) -> None:
         region = visited.region
-        self.visited += len(region.keys)
+        self.visited += region.size
         counts = region.counts()
         angle = float(grid.axes.radius.max())
-        self.levels.append(CellLevel(grid.edge, angle, len(region.keys), region.evaluated,
+        self.levels.append(CellLevel(grid.edge, angle, region.size, region.evaluated,
                                      counts["blocked"], counts["mixed"], counts["free"],
                                      visited.end is End.EXIT, time.perf_counter() - self.began))
         self.last = (grid, visited)
         if progress is not None:
             progress(f"cells {grid.edge * 1e3:.2f} mm x {math.degrees(angle):.2f} deg: "
-                     f"{len(region.keys)} visited ({counts['blocked']} blocked, "
+                     f"{region.size} visited ({counts['blocked']} blocked, "
                      f"{counts['mixed']} mixed, {counts['free']} free)"
                      + (", leaks" if visited.end is End.EXIT else ""))
 

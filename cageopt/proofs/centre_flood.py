@@ -107,7 +107,7 @@ from cageopt.proofs.bounds import DiskBounds
 from cageopt.proofs.cells import cube_gap, missing_cubes
 from cageopt.proofs.disk_cubes import CellBudget, IntArray, blocked_cubes, palm_wall, symmetry
 from cageopt.proofs.disk_depth import DiskBodies
-from cageopt.proofs.flood import BLOCKED, MIXED, End, flood
+from cageopt.proofs.flood import BLOCKED, MIXED, DenseRegion, End, flood
 from cageopt.proofs.paths import Escape, Exits, straight_slide
 from cageopt.proofs.result import Capture, Method, Proof, Reason, Verdict
 
@@ -330,7 +330,8 @@ def _flood(problem: Problem, theta: Any, pose: Pose, side: float, spent: CellBud
         return np.where(away >= ball_radius, -np.inf, np.inf)
 
     # The start's cube holds the (collision-free) start pose: it is passable.
-    done = flood(space, space.key(np.array([[span, span, span]])), exit_gap=exit_gap)
+    start = space.key(np.array([[span, span, span]]))
+    done = flood(space, start, exit_gap=exit_gap, region=DenseRegion(start, space.size ** 3))
     region = done.region
     open_cubes = space.index(region.open_keys())
     details.update(cubes=len(open_cubes), walls=int(np.sum(region.classes == BLOCKED)),

@@ -61,26 +61,38 @@ class Space(Protocol):
         """(M,) classes of (M,) sorted new keys (may raise :class:`OutOfCells`)."""
 
 
-@dataclass
 class Region:
-    """The visited cells, sorted by key (the flood's own accumulator)."""
+    """The visited cells: their classes and the cell each was reached from
+    (itself for a start); the flood's own accumulator. Two stores:
+    :class:`SortedRegion` (sparse keys) and :class:`DenseRegion` (keys below a
+    known count)."""
 
-    keys: np.ndarray
-    classes: np.ndarray
-    parents: np.ndarray  #: the key of the cell each was reached from (itself for a start)
     evaluated: int = 0  #: cells classified (starts excluded)
+    size: int = 0  #: cells visited
 
-    def lookup(self, keys: np.ndarray) -> np.ndarray:
-        """Indices of ``keys`` in the region, −1 where absent."""
-        where = np.searchsorted(self.keys, keys)
-        where = np.minimum(where, len(self.keys) - 1)
-        return np.where(self.keys[where] == keys, where, -1)
+    def fresh(self, keys: np.ndarray) -> np.ndarray:
+        """(M,) whether each key is not visited yet."""
+        return self.classes_of(keys) < 0
+
+    def classes_of(self, keys: np.ndarray) -> np.ndarray:
+        """(M,) the classes of ``keys``, −1 where not visited."""
+        raise NotImplementedError
 
     def add(self, keys: np.ndarray, classes: np.ndarray, parents: np.ndarray) -> None:
-        at = np.searchsorted(self.keys, keys)
-        self.keys, self.classes, self.parents = (np.insert(self.keys, at, keys),
-                                                 np.insert(self.classes, at, classes),
-                                                 np.insert(self.parents, at, parents))
+        raise NotImplementedError
+
+    def parent(self, key: int) -> int:
+        raise NotImplementedError
+
+    @property
+    def keys(self) -> np.ndarray:
+        """Every visited key, sorted."""
+        raise NotImplementedError
+
+    @property
+    def classes(self) -> np.ndarray:
+        """The classes of :attr:`keys`."""
+        raise NotImplementedError
 
     def counts(self) -> dict[str, int]:
         bins = np.bincount(self.classes.astype(np.int64), minlength=3)
@@ -95,11 +107,78 @@ class Region:
         """Keys from a start to ``key`` along the parents."""
         out = [key]
         while True:
-            at = int(self.lookup(np.array([out[-1]]))[0])
-            parent = int(self.parents[at])
+            parent = self.parent(out[-1])
             if parent == out[-1]:
                 return out[::-1]
             out.append(parent)
+
+
+class SortedRegion(Region):
+    """Visited cells in sorted key arrays (merges by ``searchsorted``; no hashing)."""
+
+    def __init__(self, starts: np.ndarray) -> None:
+        self._keys = starts.copy()
+        self._classes = np.full(len(starts), MIXED, dtype=np.int8)
+        self._parents = starts.copy()
+        self.size = len(starts)
+
+    def _lookup(self, keys: np.ndarray) -> np.ndarray:
+        where = np.minimum(np.searchsorted(self._keys, keys), len(self._keys) - 1)
+        return np.where(self._keys[where] == keys, where, -1)
+
+    def classes_of(self, keys: np.ndarray) -> np.ndarray:
+        at = self._lookup(keys)
+        return np.where(at >= 0, self._classes[np.maximum(at, 0)], -1).astype(np.int8)
+
+    def add(self, keys: np.ndarray, classes: np.ndarray, parents: np.ndarray) -> None:
+        at = np.searchsorted(self._keys, keys)
+        self._keys, self._classes, self._parents = (np.insert(self._keys, at, keys),
+                                                    np.insert(self._classes, at, classes),
+                                                    np.insert(self._parents, at, parents))
+        self.size = len(self._keys)
+
+    def parent(self, key: int) -> int:
+        return int(self._parents[int(self._lookup(np.array([key]))[0])])
+
+    @property
+    def keys(self) -> np.ndarray:
+        return self._keys
+
+    @property
+    def classes(self) -> np.ndarray:
+        return self._classes
+
+
+class DenseRegion(Region):
+    """Visited cells of keys 0 … ``count`` − 1 in dense arrays (a cube grid
+    whose every cell may be reached); ``parents``: keep the cells reached from."""
+
+    def __init__(self, starts: np.ndarray, count: int, parents: bool = False) -> None:
+        self._state = np.full(count, -1, dtype=np.int8)
+        self._parents = np.full(count, -1, dtype=np.int64) if parents else None
+        self.add(starts, np.full(len(starts), MIXED, dtype=np.int8), starts)
+
+    def classes_of(self, keys: np.ndarray) -> np.ndarray:
+        return self._state[keys]
+
+    def add(self, keys: np.ndarray, classes: np.ndarray, parents: np.ndarray) -> None:
+        self._state[keys] = classes
+        if self._parents is not None:
+            self._parents[keys] = parents
+        self.size += len(keys)
+
+    def parent(self, key: int) -> int:
+        if self._parents is None:
+            raise ValueError("this region keeps no parents")
+        return int(self._parents[key])
+
+    @property
+    def keys(self) -> np.ndarray:
+        return np.flatnonzero(self._state >= 0)
+
+    @property
+    def classes(self) -> np.ndarray:
+        return self._state[self._state >= 0]
 
 
 @dataclass
@@ -132,13 +211,15 @@ ExitGap = Callable[[np.ndarray], FloatArray]
 
 
 def flood(space: Space, starts: np.ndarray, *, exit_gap: ExitGap | None = None,
-          batch: int | None = None, budget: int | None = None) -> Flood:
+          batch: int | None = None, budget: int | None = None,
+          region: Region | None = None) -> Flood:
     """Flood the component of ``starts`` ((S,) sorted keys of open cells) in
     ``space`` (module docstring): breadth first, or best first by ``exit_gap``
     ``batch`` cells at a time; a cell with ``exit_gap`` below the safety margin
-    ends it (``EXIT``)."""
+    ends it (``EXIT``). ``region``: where the visited cells go, holding the
+    starts (default a :class:`SortedRegion`)."""
     starts = np.asarray(starts, dtype=np.int64)
-    region = Region(starts.copy(), np.full(len(starts), MIXED, dtype=np.int8), starts.copy())
+    region = SortedRegion(starts) if region is None else region
     try:
         return _expand(space, region, exit_gap, batch, budget)
     except KeyboardInterrupt:
@@ -165,7 +246,7 @@ def _expand(space: Space, region: Region, exit_gap: ExitGap | None, batch: int |
             frontier, pending, priority = pending, pending[:0], priority[:0]
         candidates, source = space.neighbours(frontier)
         new_keys, origins = unique_first(candidates, frontier[source])
-        fresh = region.lookup(new_keys) < 0
+        fresh = region.fresh(new_keys)
         new_keys, origins = new_keys[fresh], origins[fresh]
         if new_keys.size == 0:
             continue
@@ -183,9 +264,9 @@ def _expand(space: Space, region: Region, exit_gap: ExitGap | None, batch: int |
                 return Flood(region, End.EXIT, int(opened[out[0]]))
             pending = np.concatenate([pending, opened])
             priority = np.concatenate([priority, gap])
-        if budget is not None and len(region.keys) > budget:
+        if budget is not None and region.size > budget:
             return Flood(region, End.BUDGET)
 
 
-__all__ = ["BLOCKED", "FREE", "MIXED", "End", "ExitGap", "Flood", "OutOfCells", "Region",
-           "Space", "flood", "unique_first"]
+__all__ = ["BLOCKED", "FREE", "MIXED", "DenseRegion", "End", "ExitGap", "Flood", "OutOfCells",
+           "Region", "SortedRegion", "Space", "flood", "unique_first"]

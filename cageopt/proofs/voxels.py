@@ -28,9 +28,9 @@ every boundary voxel is wholly free and everything beyond the box is free
   (:func:`.paths.recheck`). A bracket's tests, which need no path, take the
   chain of free voxel centres as it is: the voxel argument proves it.
 * Otherwise **unknown**: halve the voxels, evaluating only the children of
-  ambiguous voxels in the start's component (children of decided voxels
-  inherit: a part of a wholly blocked/free voxel is so too), until the
-  resolution or the budget (voxels in the grid) is reached.
+  ambiguous voxels (children of decided voxels inherit: a part of a wholly
+  blocked/free voxel is so too), until the resolution or the budget (voxels
+  in the grid) is reached.
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ from cageopt.geometry.grids import NEIGHBOURS
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.tolerances import RELATIVE
 from cageopt.objects import IDENTITY_QUATERNION, Pose, Sphere
-from cageopt.proofs.flood import BLOCKED, FREE, MIXED, End, Region, flood
+from cageopt.proofs.flood import BLOCKED, FREE, MIXED, DenseRegion, End, flood
 from cageopt.proofs.paths import State, recheck, retreat
 from cageopt.proofs.result import Method, Proof, Reason, Verdict
 
@@ -57,6 +57,8 @@ AMBIGUOUS = MIXED
 #: Voxels per axis of the coarsest grid along the box's longest side.
 COARSE_VOXELS = 24
 _CHUNK = 1 << 18
+#: Voxels a best-first flood expands at a time.
+_BATCH = 4096
 _IDENTITY = np.array(IDENTITY_QUATERNION)
 
 
@@ -106,7 +108,9 @@ def clearances(shape: HandShape, radius: float, centres: FloatArray) -> FloatArr
 
 class _Grid:
     """A voxel grid over a fixed box: origin [m], voxel edge [m], classes; a
-    :class:`~.flood.Space` of the voxels whose class is in ``passable``."""
+    :class:`~.flood.Space` of the voxels whose class is in ``passable``, keyed
+    by their flat index in the grid padded by one blocked layer (so a step
+    never leaves the array)."""
 
     def __init__(self, origin: FloatArray, voxel: float, classes: np.ndarray) -> None:
         self.origin, self.voxel, self.classes = origin, voxel, classes
@@ -128,37 +132,48 @@ class _Grid:
         index = np.clip(index, 0, np.array(self.classes.shape) - 1)
         return (int(index[0]), int(index[1]), int(index[2]))
 
-    def boundary(self) -> np.ndarray:
-        mask = np.zeros(self.classes.shape, dtype=bool)
-        mask[[0, -1], :, :] = True
-        mask[:, [0, -1], :] = True
-        mask[:, :, [0, -1]] = True
-        return mask
+    def pad(self) -> None:
+        """Set up the flood's keys for the current classes."""
+        self.padded = np.pad(self.classes, 1, constant_values=BLOCKED).ravel()
+        dims = np.array(self.classes.shape) + 2
+        self.offsets = NEIGHBOURS @ np.array([dims[1] * dims[2], dims[2], 1])
 
     def key(self, index: np.ndarray) -> np.ndarray:
-        return np.ravel_multi_index(tuple(np.asarray(index).T), self.classes.shape)
+        return np.ravel_multi_index(tuple((np.asarray(index) + 1).T),
+                                    tuple(np.array(self.classes.shape) + 2))
 
     def index(self, keys: np.ndarray) -> np.ndarray:
-        return np.stack(np.unravel_index(keys, self.classes.shape), axis=1)
+        dims = tuple(np.array(self.classes.shape) + 2)
+        return np.stack(np.unravel_index(keys, dims), axis=1) - 1
+
+    def to_boundary(self, keys: np.ndarray) -> FloatArray:
+        """(M,) voxels to the grid's nearest side (0 on the boundary)."""
+        index = self.index(keys)
+        return np.minimum(index, np.array(self.classes.shape) - 1 - index).min(axis=1)
 
     def neighbours(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        around = (self.index(keys)[:, None, :] + NEIGHBOURS[None]).reshape(-1, 3)
-        source = np.repeat(np.arange(len(keys)), len(NEIGHBOURS))
-        inside = np.all((around >= 0) & (around < np.array(self.classes.shape)), axis=1)
-        return self.key(around[inside]), source[inside]
+        around = (keys[:, None] + self.offsets[None]).ravel()
+        return around, np.repeat(np.arange(len(keys)), len(self.offsets))
 
     def classify(self, keys: np.ndarray) -> np.ndarray:
-        classes = self.classes.ravel()[keys]
+        classes = self.padded[keys]
         return np.where(np.isin(classes, self.passable), classes, BLOCKED).astype(np.int8)
 
+    def region(self, starts: np.ndarray, parents: bool = False) -> DenseRegion:
+        return DenseRegion(starts, len(self.padded), parents)
 
-def _component(grid: _Grid, start: FloatArray) -> Region:
-    """The start's 26-connected component of voxels not wholly blocked."""
+
+def _reaches_boundary(grid: _Grid, start: FloatArray) -> bool:
+    """Whether the start's 26-connected component of voxels not wholly blocked
+    holds a boundary voxel (flooded best first towards the boundary; complete
+    otherwise: then no motion leaves the box)."""
     grid.passable = (AMBIGUOUS, FREE)
-    done = flood(grid, grid.key(np.array([grid.index_of(start)])))
+    first = grid.key(np.array([grid.index_of(start)]))
+    done = flood(grid, first, exit_gap=grid.to_boundary, batch=_BATCH,
+                 region=grid.region(first))
     if done.end is End.INTERRUPTED:
         raise KeyboardInterrupt
-    return done.region
+    return done.end is End.EXIT
 
 
 def _segment(shape: HandShape, sphere: Sphere, a: FloatArray, b: FloatArray) -> float:
@@ -193,15 +208,17 @@ def _level(grid: _Grid, evaluated: int, elapsed: float) -> VoxelLevel:
                       int(evaluated), elapsed)
 
 
-def _refine(shape: HandShape, radius: float, grid: _Grid, component: np.ndarray
-            ) -> tuple[_Grid, int]:
-    """Halve the voxels; only children of ambiguous voxels in the start's component
-    are evaluated (the others cannot be reached, or inherit their class)."""
+def _refine(shape: HandShape, radius: float, grid: _Grid) -> tuple[_Grid, int]:
+    """Halve the voxels; only children of ambiguous voxels are evaluated (the
+    others inherit their class: a part of a wholly blocked or free voxel is so
+    too). The children's component from the start lies within their parents'
+    (a path of children is one of their parents), so evaluating children
+    outside it changes no verdict."""
     def up(array: np.ndarray) -> np.ndarray:
         return array.repeat(2, axis=0).repeat(2, axis=1).repeat(2, axis=2)
 
     children = _Grid(grid.origin, 0.5 * grid.voxel, up(grid.classes))
-    todo = np.nonzero(up((grid.classes == AMBIGUOUS) & component))
+    todo = np.nonzero(up(grid.classes == AMBIGUOUS))
     index = np.stack(todo, axis=1)
     f = clearances(shape, radius, children.centres(index))
     children.classes[todo] = children.classify_clearances(f)
@@ -246,13 +263,10 @@ def prove_voxels(problem: Any, theta: Any, pose: Pose, *, resolution: float, bud
                 lv = levels[-1]
                 progress(f"voxel {lv.voxel:.5f} m: {lv.blocked} blocked, {lv.free} free, "
                          f"{lv.ambiguous} ambiguous")
-            component = np.zeros(grid.classes.shape, dtype=bool)
-            region = _component(grid, start)
-            component[tuple(grid.index(region.open_keys()).T)] = True
-            boundary = grid.boundary()
-            if not (component & boundary).any():  # not reaching the boundary: a proof
+            grid.pad()
+            if not _reaches_boundary(grid, start):  # a proof
                 return proof(Verdict.CAGED, voxel)
-            escape = _escape(shape, sphere, moves, grid, boundary, want_path)
+            escape = _escape(shape, sphere, moves, grid, want_path)
             if escape is not None:
                 return proof(Verdict.ESCAPES, voxel, path=escape[0], path_f=escape[1])
             if grid.voxel / 2.0 < resolution * (1.0 - RELATIVE):
@@ -260,7 +274,7 @@ def prove_voxels(problem: Any, theta: Any, pose: Pose, *, resolution: float, bud
             if grid.classes.size * 8 > budget:
                 return proof(Verdict.UNKNOWN, voxel, Reason.BUDGET)
             level_began = time.perf_counter()
-            grid, evaluated = _refine(shape, radius, grid, component)
+            grid, evaluated = _refine(shape, radius, grid)
     except KeyboardInterrupt:
         return proof(Verdict.INTERRUPTED, voxel)
 
@@ -279,7 +293,7 @@ def _seeds(grid: _Grid, start: FloatArray, start_f: float) -> np.ndarray:
 
 
 def _escape(shape: HandShape, sphere: Sphere, moves: FloatArray, grid: _Grid,
-            boundary: np.ndarray, want_path: bool) -> tuple[FloatArray, float | None] | None:
+            want_path: bool) -> tuple[FloatArray, float | None] | None:
     """An escape through wholly free voxels (its path and smallest clearance), or
     None. ``moves`` are the start and the proven-free moves away from contact
     that lead to the point the voxels are entered from."""
@@ -292,13 +306,18 @@ def _escape(shape: HandShape, sphere: Sphere, moves: FloatArray, grid: _Grid,
     # by the radius, or on the box boundary: from there straight away from the
     # ball's centre the sphere never touches the hand.
     hub, reach_radius = shape.bounding_sphere()
-    targets = boundary.copy()
-    centres = grid.centres(np.indices(grid.classes.shape).reshape(3, -1).T)
-    targets.ravel()[np.sum((centres - hub) ** 2, axis=1) > (reach_radius + radius) ** 2] = True
+
+    def target_gap(keys: np.ndarray) -> FloatArray:
+        """Voxels to the boundary, −inf on a target (best first towards the boundary)."""
+        beyond = (np.sum((grid.centres(grid.index(keys)) - hub) ** 2, axis=1)
+                  > (reach_radius + radius) ** 2)
+        gap = grid.to_boundary(keys)
+        return np.where(beyond | (gap == 0), -np.inf, gap)
+
     grid.passable = (FREE,)
-    flat = targets.ravel()
-    done = flood(grid, np.unique(grid.key(near)),
-                 exit_gap=lambda keys: np.where(flat[keys], -np.inf, np.inf))
+    seeds = np.unique(grid.key(near))
+    done = flood(grid, seeds, exit_gap=target_gap, batch=_BATCH,
+                 region=grid.region(seeds, parents=True))
     if done.end is End.INTERRUPTED:
         raise KeyboardInterrupt
     if done.end is not End.EXIT or done.exit_key is None:
