@@ -24,10 +24,21 @@ RELATIVE = 1e-9
 #: the start's clearance stops here).
 FINEST = 1e-8
 
+#: [m] The accuracy a start pose's clearance is bounded to.
+START_ACCURACY = 1e-7
+
+#: [m] The accuracy a re-check's clearance bounds tighten to near contact, and
+#: the accuracy of the linking argument's distance from the core to the hand loop.
+CONTACT_ACCURACY = 1e-6
+
+#: [m] The coarsest accuracy an escape path's bounds are computed to.
+PATH_ACCURACY = 1e-4
+
 #: [-] A vector (or a coordinate of a unit vector) shorter than this has no
 #: direction: the equator of the axis sphere, a degenerate cross product, the
 #: rounding a cap radius is grown by.
 DEGENERATE = 1e-12
 
 
-__all__ = ["DEGENERATE", "FINEST", "PARALLEL", "RELATIVE", "SAFETY"]
+__all__ = ["CONTACT_ACCURACY", "DEGENERATE", "FINEST", "PARALLEL", "PATH_ACCURACY", "RELATIVE",
+           "SAFETY", "START_ACCURACY"]

@@ -81,7 +81,7 @@ from cageopt._validate import FloatArray
 from cageopt.geometry.grids import FACES, PalmWall
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.orientations import OrientationCells, cap_motion
-from cageopt.geometry.tolerances import RELATIVE, SAFETY
+from cageopt.geometry.tolerances import RELATIVE, SAFETY, START_ACCURACY
 from cageopt.objects import Pose
 from cageopt.problem import Problem
 from cageopt.proofs.bounds import ObjectBounds, bounds_for
@@ -105,8 +105,6 @@ COARSEST = 1.0
 CHUNK = 4096
 #: Cells a best-first flood expands at a time.
 BATCH = 2048
-#: The start's clearance is bounded to this accuracy [m].
-START_TOLERANCE = 1e-7
 
 
 @dataclass(frozen=True)
@@ -374,7 +372,7 @@ def prove_cells(problem: Problem, theta: Any, pose: Pose, *, budget: int, resolu
     theta = hand.check_theta(theta)
     bounds = bounds_for(HandShape.of(hand, theta), problem.object)
     position, rotation = np.asarray(pose.position, dtype=float), pose.rotation
-    start_c = float(bounds.lower(position[None], rotation[None], START_TOLERANCE)[0])
+    start_c = float(bounds.lower(position[None], rotation[None], START_ACCURACY)[0])
     run = _Run(began, bounds, resolution, start_c)
     if not start_c > 0.0:
         return run.proof(Verdict.UNKNOWN, Reason.START_COLLIDES)

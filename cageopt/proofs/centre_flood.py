@@ -99,6 +99,7 @@ import numpy as np
 from cageopt._validate import FloatArray, frozen_array
 from cageopt.geometry.grids import NEIGHBOURS
 from cageopt.geometry.hand_shape import HandShape
+from cageopt.geometry.tolerances import START_ACCURACY
 from cageopt.hand import Hand
 from cageopt.objects import Pose
 from cageopt.problem import Problem
@@ -115,8 +116,6 @@ from cageopt.proofs.result import Capture, Method, Proof, Reason, Verdict
 DEFAULT_CELLS = budgets.CENTRE_FLOOD_CELLS
 #: Default smallest Δ [m] of a cell, as a fraction of the flood's cube side.
 FINEST_FRACTION = 0.05
-#: The start's clearance is bounded to this accuracy [m] (for the slides).
-START_TOLERANCE = 1e-7
 _SQRT3 = math.sqrt(3.0)
 #: The proof's status in a certificate, by verdict (and reason when unknown).
 _STATUS = {Verdict.CAGED: "proven", Verdict.ESCAPES: "escapes",
@@ -257,7 +256,7 @@ def _slide(problem: Problem, shape: HandShape, pose: Pose
     or None."""
     bounds = DiskBounds(shape, problem.object.reach)
     start = float(bounds.lower(np.asarray(pose.position)[None], pose.rotation[None],
-                               START_TOLERANCE)[0])
+                               START_ACCURACY)[0])
     if not start > 0.0:
         return None
     directions = NEIGHBOURS / np.linalg.norm(NEIGHBOURS, axis=1, keepdims=True)

@@ -19,7 +19,7 @@ from cageopt._validate import FloatArray
 from cageopt.geometry.distances import paired_segment_disk_bounds, point_segment_distance
 from cageopt.geometry.palm import PalmPolygon
 from cageopt.geometry.search import golden_section
-from cageopt.geometry.tolerances import PARALLEL, SAFETY
+from cageopt.geometry.tolerances import DEGENERATE, PARALLEL, SAFETY
 from cageopt.hand import Hand
 
 BoolArray = NDArray[np.bool_]
@@ -79,7 +79,7 @@ def pierce_depth(bodies: DiskBodies, centres: FloatArray, normals: FloatArray,
     rise = normals @ axis.T  # (M, K): n · (b − a)
     offset = np.einsum("mk,mk->m", normals, centres)[:, None] - normals @ bodies.starts.T
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(np.abs(rise) > 1e-15, offset / rise, -1.0)
+        t = np.where(np.abs(rise) > DEGENERATE, offset / rise, -1.0)
     inside = (t >= 0.0) & (t <= 1.0)
     crossing = bodies.starts[None] + np.clip(t, 0.0, 1.0)[..., None] * axis[None]
     in_disk = radius - np.linalg.norm(crossing - centres[:, None], axis=2)

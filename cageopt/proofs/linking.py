@@ -66,15 +66,18 @@ import numpy as np
 from cageopt._validate import FloatArray
 from cageopt.geometry.distances import segment_circle_bounds
 from cageopt.geometry.hand_shape import HandShape
-from cageopt.geometry.tolerances import DEGENERATE, SAFETY
+from cageopt.geometry.tolerances import (
+    CONTACT_ACCURACY,
+    DEGENERATE,
+    FINEST,
+    PATH_ACCURACY,
+    SAFETY,
+)
 from cageopt.hand import Hand
 from cageopt.objects import Pose, SweptCircleRing, Torus
 from cageopt.problem import Problem
 from cageopt.proofs.paths import clearance_bound
 from cageopt.proofs.result import Capture, Method, Proof, Reason, Verdict
-
-#: Accuracy [m] of the core-to-loop distance D (its lower bound is within this).
-LOOP_TOLERANCE = 1e-6
 
 
 def hand_loop_2d(hand: Hand, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -101,7 +104,7 @@ def winding_2d(point: FloatArray, polygon: FloatArray) -> int | None:
     a, b = polygon, np.roll(polygon, -1, axis=0)
     ab, ap = b - a, point - a
     t = np.clip(np.einsum("ij,ij->i", ap, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab),
-                                                             1e-300), 0.0, 1.0)
+                                                             np.finfo(float).tiny), 0.0, 1.0)
     if np.linalg.norm(ap - t[:, None] * ab, axis=1).min() <= SAFETY:  # on the loop: undefined
         return None
     left = ab[:, 0] * ap[:, 1] - ab[:, 1] * ap[:, 0]
@@ -202,11 +205,12 @@ def hand_loop_segments(problem: Problem, theta: FloatArray) -> tuple[FloatArray,
 
 def loop_distance(problem: Problem, theta: FloatArray, ring: Torus, pose: Pose) -> float:
     """A lower bound [m] on the distance between the ring's core circle and the
-    hand loop (:func:`hand_loop_segments`), within :data:`LOOP_TOLERANCE`."""
+    hand loop (:func:`hand_loop_segments`), within
+    :data:`~cageopt.geometry.tolerances.CONTACT_ACCURACY`."""
     a, b = hand_loop_segments(problem, theta)
     centre = np.asarray(pose.position, dtype=float)[None]
     axis = pose.rotation[:, 2][None]
-    lower, _ = segment_circle_bounds(a, b, centre, axis, ring.core_radius, LOOP_TOLERANCE)
+    lower, _ = segment_circle_bounds(a, b, centre, axis, ring.core_radius, CONTACT_ACCURACY)
     return float(lower.min())
 
 
@@ -240,7 +244,8 @@ def prove_linking(problem: Problem, theta: Any, pose: Pose) -> Proof:
     if not _palm_closes_the_loop(problem, theta):
         return done("the palm is not the segment between the finger bases")
     shape = HandShape.of(hand, theta)
-    for tolerance in (1e-4, 1e-6, 1e-8):  # coarse first: the bound only has to be > 0
+    # Coarse first: the bound only has to be positive.
+    for tolerance in (PATH_ACCURACY, CONTACT_ACCURACY, FINEST):
         start = clearance_bound(shape, ring, pose, tolerance)
         if start > 0.0:
             break
@@ -264,5 +269,5 @@ def prove_linking(problem: Problem, theta: Any, pose: Pose) -> Proof:
     return done(None, Capture(distance, rotation, None, None))
 
 
-__all__ = ["LOOP_TOLERANCE", "LinkingDetails", "hand_loop_2d", "hand_loop_segments",
+__all__ = ["LinkingDetails", "hand_loop_2d", "hand_loop_segments",
            "loop_distance", "prove_linking", "ring_linking_number", "winding_2d"]

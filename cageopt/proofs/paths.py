@@ -32,7 +32,7 @@ from cageopt.geometry.distances import circle_samples, samples_for
 from cageopt.geometry.grids import NEIGHBOURS
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.rotations import frames, multiply, rotation_angle, rotation_between, slerp
-from cageopt.geometry.tolerances import FINEST, SAFETY
+from cageopt.geometry.tolerances import CONTACT_ACCURACY, FINEST, PATH_ACCURACY, SAFETY
 from cageopt.objects import CageObject, Disk, Pose, Sphere, SweptCircleRing, Torus
 from cageopt.proofs.bounds import ObjectBounds
 
@@ -65,8 +65,9 @@ def clearance_bound(shape: HandShape, obj: CageObject, pose: Pose, tolerance: fl
 
 def path_tolerance(start_clearance: float) -> float:
     """The accuracy [m] a path's bounds are computed to: a quarter of the start's
-    clearance, between :data:`~cageopt.geometry.tolerances.FINEST` and 0.1 mm."""
-    return max(min(0.25 * start_clearance, 1e-4), FINEST)
+    clearance, between :data:`~cageopt.geometry.tolerances.FINEST` and
+    :data:`~cageopt.geometry.tolerances.PATH_ACCURACY`."""
+    return max(min(0.25 * start_clearance, PATH_ACCURACY), FINEST)
 
 
 # --- poses and the re-check ----------------------------------------------------------------
@@ -111,7 +112,7 @@ def recheck(shape: HandShape, obj: CageObject, path: Sequence[State], rho: float
             return clearance(pose, tolerance)
         value = clearance_bound(shape, obj, pose, tolerance)
         if value <= 2.0 * tolerance:  # close to contact: a tighter bound
-            value = clearance_bound(shape, obj, pose, max(tolerance / 100.0, 1e-6))
+            value = clearance_bound(shape, obj, pose, max(tolerance / 100.0, CONTACT_ACCURACY))
         return value
 
     def certify_segment(a: State, b: State, ca: float, cb: float, depth: int) -> float:

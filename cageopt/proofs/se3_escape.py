@@ -44,6 +44,7 @@ import numpy as np
 from cageopt._validate import FloatArray
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.rotations import random_quaternions, rotation_angle
+from cageopt.geometry.tolerances import CONTACT_ACCURACY, DEGENERATE
 from cageopt.hand import Hand
 from cageopt.objects import CageObject, Pose
 from cageopt.proofs.paths import State, clearance_bound, interpolate, motion, recheck, retreat
@@ -148,7 +149,7 @@ def _start_clearance(shape: HandShape, obj: CageObject, start: Pose, resolution:
                      ) -> float:
     """The start's clearance bound [m], tighter near contact."""
     start_c = -math.inf
-    for tolerance in (resolution / 8.0, resolution / 800.0, 1e-6):
+    for tolerance in (resolution / 8.0, resolution / 800.0, CONTACT_ACCURACY):
         start_c = clearance_bound(shape, obj, start, tolerance)
         if start_c > 0.0:
             break
@@ -169,9 +170,11 @@ def _backed_off(shape: HandShape, obj: CageObject, start: Pose, start_c: float,
         value, _ = recheck(shape, obj, [State(p, q), State(there, q)], obj.reach, tolerance)
         return value > 0.0
 
+    def accuracy(c: float) -> float:
+        return max(min(resolution / 8.0, c / 4.0), CONTACT_ACCURACY)
+
     points, root_c = retreat(clearance, proven, np.array(start.position, float), start_c,
-                             0.5 * resolution, lambda c: max(min(resolution / 8.0, c / 4.0), 1e-6),
-                             resolution / 8.0)
+                             0.5 * resolution, accuracy, resolution / 8.0)
     return [State(p, q.copy()) for p in points], root_c
 
 
@@ -239,7 +242,7 @@ def _finish(shape: HandShape, obj: CageObject, space: _Poses, found: list[FloatA
     """Leave radially, shortcut, and re-check the planner's path."""
     last = found[-1]
     away = last[:3] - space.hub
-    away = away / max(float(np.linalg.norm(away)), 1e-12)
+    away = away / max(float(np.linalg.norm(away)), DEGENERATE)
     exit_state = np.concatenate([space.hub + away * 1.5 * (space.escape_radius + space.eps),
                                  last[3:]])
     found = shortcut([*found, exit_state], lambda a, b: space.free_part(a, b) == 1.0, rng,

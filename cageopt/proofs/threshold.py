@@ -20,14 +20,11 @@ from dataclasses import dataclass
 
 from cageopt.errors import UnsupportedProblemError
 from cageopt.geometry.hand_shape import HandShape
-from cageopt.geometry.tolerances import RELATIVE
+from cageopt.geometry.tolerances import RELATIVE, START_ACCURACY
 from cageopt.objects import CageObject, Disk, Sphere, Torus
 from cageopt.proofs.cascade import Task, decide, resized
 from cageopt.proofs.paths import clearance_bound
 from cageopt.proofs.result import Verdict
-
-#: The start's clearance is bounded to this accuracy [m] (the largest size tried).
-START_TOLERANCE = 1e-7
 
 
 @dataclass(frozen=True)
@@ -113,7 +110,7 @@ def escape_size_bracket(task: Task, verdict: Verdict,
     verdict at its own size: every test is the same cascade on a resized object."""
     problem, obj = task.problem, task.problem.object
     start_c = clearance_bound(HandShape.of(problem.hand, task.theta), obj, task.pose,
-                              START_TOLERANCE)
+                              START_ACCURACY)
     top = obj.size + max(start_c, 0.0)
     if isinstance(obj, Torus):
         top = min(top, obj.core_radius * (1.0 - RELATIVE))

@@ -47,7 +47,7 @@ import numpy as np
 from cageopt._validate import FloatArray
 from cageopt.geometry.grids import NEIGHBOURS
 from cageopt.geometry.hand_shape import HandShape
-from cageopt.geometry.tolerances import RELATIVE
+from cageopt.geometry.tolerances import CONTACT_ACCURACY, RELATIVE
 from cageopt.objects import IDENTITY_QUATERNION, Pose, Sphere
 from cageopt.proofs.flood import BLOCKED, FREE, MIXED, DenseRegion, End, flood
 from cageopt.proofs.paths import State, recheck, retreat
@@ -179,7 +179,8 @@ def _reaches_boundary(grid: _Grid, start: FloatArray) -> bool:
 def _segment(shape: HandShape, sphere: Sphere, a: FloatArray, b: FloatArray) -> float:
     """The re-check of the straight move a → b of the sphere's centre: its
     smallest clearance bound [m], or −inf when not proven free."""
-    value, _ = recheck(shape, sphere, [State(a, _IDENTITY), State(b, _IDENTITY)], 0.0, 1e-6)
+    value, _ = recheck(shape, sphere, [State(a, _IDENTITY), State(b, _IDENTITY)], 0.0,
+                        CONTACT_ACCURACY)
     return value
 
 
