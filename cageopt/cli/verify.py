@@ -18,6 +18,7 @@ from cageopt.errors import ProblemError
 from cageopt.exit_codes import ExitCode
 from cageopt.problem import Problem
 from cageopt.proofs import Method, Verdict
+from cageopt.proofs.centre_flood import FloodDetails
 from cageopt.verify import VerifyReport, verify
 
 
@@ -130,9 +131,8 @@ def _attempt_lines(report: VerifyReport) -> list[str]:
     if report.cells is not None:
         lines.append(f"  cells              {report.cells.summary}")
     flood = report.attempt(Method.CENTRE_FLOOD)
-    if flood is not None:
-        lines.append(f"  centre flood       {flood.summary} "
-                     f"({flood.details_json()['cells']} cells)")
+    if flood is not None and isinstance(flood.details, FloodDetails):
+        lines.append(f"  centre flood       {flood.summary} ({flood.details.cells} cells)")
     linked = report.attempt(Method.LINKING)
     if linked is not None:
         lines.append(f"  linking argument   {linked.summary}")

@@ -62,10 +62,16 @@ def perpendicular_basis(normals: FloatArray) -> tuple[FloatArray, FloatArray]:
         u = np.cross(normals, helper)
         u /= np.linalg.norm(u)
         return u, np.cross(normals, u)
-    helper = np.where((np.abs(normals[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-    u = np.cross(normals, helper)
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-    return u, np.cross(normals, u)
+    # The cross products written out (this runs for every capsule fcl is given).
+    nx, ny, nz = normals.T
+    near = np.abs(nx) >= 0.9  # then e = e_y, else e_x
+    zero = np.zeros_like(nx)
+    u = np.stack([np.where(near, -nz, zero), np.where(near, zero, nz),
+                  np.where(near, nx, -ny)], axis=1)
+    u /= np.sqrt(np.einsum("ij,ij->i", u, u))[:, None]
+    ux, uy, uz = u.T
+    v = np.stack([ny * uz - nz * uy, nz * ux - nx * uz, nx * uy - ny * ux], axis=1)
+    return u, v
 
 
 def frames(normals: FloatArray) -> FloatArray:

@@ -107,14 +107,12 @@ def clearances(shape: HandShape, radius: float, centres: FloatArray) -> FloatArr
 
 
 class _Grid:
-    """A voxel grid over a fixed box: origin [m], voxel edge [m], classes; a
-    :class:`~.flood.Space` of the voxels whose class is in ``passable``, keyed
-    by their flat index in the grid padded by one blocked layer (so a step
-    never leaves the array)."""
+    """A voxel grid over a fixed box: origin [m], voxel edge [m], classes. The
+    flood keys a voxel by its flat index in the grid padded by one blocked
+    layer (so a step never leaves the array; :meth:`pad`)."""
 
     def __init__(self, origin: FloatArray, voxel: float, classes: np.ndarray) -> None:
         self.origin, self.voxel, self.classes = origin, voxel, classes
-        self.passable: tuple[np.int8, ...] = (AMBIGUOUS, FREE)
 
     @property
     def half_diagonal(self) -> float:
@@ -155,22 +153,30 @@ class _Grid:
         around = (keys[:, None] + self.offsets[None]).ravel()
         return around, np.repeat(np.arange(len(keys)), len(self.offsets))
 
-    def classify(self, keys: np.ndarray) -> np.ndarray:
-        classes = self.padded[keys]
-        return np.where(np.isin(classes, self.passable), classes, BLOCKED).astype(np.int8)
-
     def region(self, starts: np.ndarray, parents: bool = False) -> DenseRegion:
         return DenseRegion(starts, len(self.padded), parents)
+
+
+class _Voxels:
+    """The voxels of a grid whose class is in ``passable`` as a :class:`~.flood.Space`
+    (the others count as blocked)."""
+
+    def __init__(self, grid: _Grid, passable: tuple[np.int8, ...]) -> None:
+        self.grid, self.passable = grid, passable
+        self.neighbours = grid.neighbours
+
+    def classify(self, keys: np.ndarray) -> np.ndarray:
+        classes = self.grid.padded[keys]
+        return np.where(np.isin(classes, self.passable), classes, BLOCKED).astype(np.int8)
 
 
 def _reaches_boundary(grid: _Grid, start: FloatArray) -> bool:
     """Whether the start's 26-connected component of voxels not wholly blocked
     holds a boundary voxel (flooded best first towards the boundary; complete
     otherwise: then no motion leaves the box)."""
-    grid.passable = (AMBIGUOUS, FREE)
     first = grid.key(np.array([grid.index_of(start)]))
-    done = flood(grid, first, exit_gap=grid.to_boundary, batch=_BATCH,
-                 region=grid.region(first))
+    done = flood(_Voxels(grid, (AMBIGUOUS, FREE)), first, exit_gap=grid.to_boundary,
+                 batch=_BATCH, region=grid.region(first))
     if done.end is End.INTERRUPTED:
         raise KeyboardInterrupt
     return done.end is End.EXIT
@@ -315,9 +321,8 @@ def _escape(shape: HandShape, sphere: Sphere, moves: FloatArray, grid: _Grid,
         gap = grid.to_boundary(keys)
         return np.where(beyond | (gap == 0), -np.inf, gap)
 
-    grid.passable = (FREE,)
     seeds = np.unique(grid.key(near))
-    done = flood(grid, seeds, exit_gap=target_gap, batch=_BATCH,
+    done = flood(_Voxels(grid, (FREE,)), seeds, exit_gap=target_gap, batch=_BATCH,
                  region=grid.region(seeds, parents=True))
     if done.end is End.INTERRUPTED:
         raise KeyboardInterrupt
