@@ -4,8 +4,11 @@ commit checked out beside it, in one run.
 
 Each repeat runs both trees in their own subprocess (``PYTHONPATH`` set to the
 tree), alternating which goes first; a subprocess finds the optimiser's cages
-(not timed), warms every case up once, then times each. The ratio per case is
-this tree's median over the repeats divided by the reference's. Only the
+(not timed), warms every case up once, then times each: the median of as many
+calls as fill about a second (at most 50). The ratio per case is this tree's
+fastest repeat divided by the reference's: on a machine shared with other jobs
+a repeat is slower whenever another process shares its core, and the fastest
+is the least disturbed (the medians are kept too). Only the
 public API is called (``cageopt.certify``, ``cageopt.verify.verify``, which
 both trees have).
 
@@ -43,15 +46,18 @@ for shape, theta in paper.items():
     for source, th, pose in (("paper", theta, None), ("optimiser", cage.theta, cage.object_pose)):
         for call in (certify, verify):
             cases.append((f"{call.__name__} {shape}-{source}", call, problem, th, pose))
-def timed(case):
+def timed(case, calls=1):
     _, call, problem, theta, pose = case
-    began = time.perf_counter()
-    result = call(problem, theta, pose)
-    elapsed = time.perf_counter() - began
-    return elapsed, (result.status if call is certify else result.verdict).value
-for case in cases:
-    timed(case)  # warm-up
-print(json.dumps({case[0]: timed(case) for case in cases}))
+    times = []
+    for _ in range(calls):
+        began = time.perf_counter()
+        result = call(problem, theta, pose)
+        times.append(time.perf_counter() - began)
+    return sorted(times)[len(times) // 2], (result.status if call is certify
+                                           else result.verdict).value
+# Warm-up, and as many calls of each case as fill about a second (median of them).
+calls = {case[0]: max(1, min(50, round(1.0 / max(timed(case)[0], 1e-3)))) for case in cases}
+print(json.dumps({case[0]: timed(case, calls[case[0]]) for case in cases}))
 """
 
 
@@ -65,14 +71,16 @@ def measured(tree: Path) -> dict[str, list[Any]]:
 
 
 def rows(runs: dict[str, list[dict[str, list[Any]]]]) -> list[dict[str, Any]]:
-    """Per case: the medians of both trees, their ratio, and the verdicts."""
+    """Per case: the fastest repeat of both trees and their ratio, the medians,
+    and the verdicts."""
     out = []
     for case in runs["base"][0]:
         base = [r[case][0] for r in runs["base"]]
         new = [r[case][0] for r in runs["new"]]
-        out.append({"case": case, "base_s": statistics.median(base),
-                    "new_s": statistics.median(new),
-                    "ratio": statistics.median(new) / statistics.median(base),
+        out.append({"case": case, "base_s": min(base), "new_s": min(new),
+                    "ratio": min(new) / min(base),
+                    "base_median_s": statistics.median(base),
+                    "new_median_s": statistics.median(new),
                     "base_verdict": runs["base"][0][case][1],
                     "new_verdict": runs["new"][0][case][1],
                     "base_runs": base, "new_runs": new})

@@ -470,8 +470,8 @@ def refactor_cost(data: Data) -> str:
                      num(r["new_s"], 3), num(r["ratio"], 2), verdict))
     lines = grid(("call", "cage", "reference tree [s]", "this tree [s]", "ratio", "verdict"),
                  rows)
-    lines += ["", f"Medians of {data.get('repeats')} repeats; the trees alternate which "
-              "runs first, each in its own subprocess."]
+    lines += ["", f"The fastest of {data.get('repeats')} repeats (each the median of up to 50 "
+              "calls); the trees alternate which runs first, each in its own subprocess."]
     return _finish(lines, data, "python benchmarks/refactor_cost.py --base REV")
 
 
