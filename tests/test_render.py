@@ -182,7 +182,7 @@ def _drawn_whole(scene: viz_scene.Scene, theta: np.ndarray, dpi: int,
     parts = viz_scene.scene_parts(scene, theta)
     start = viz_scene.scene_parts(scene, np.zeros_like(theta))
     centre, half = render._bounds([*parts, *start])
-    fig = Figure(figsize=(8.0, 4.2), dpi=dpi)
+    fig = Figure(figsize=render.GIF_SIZE, dpi=dpi)
     canvas = FigureCanvasAgg(fig)
     for k, view in enumerate(render.VIEWS[:2]):
         render.draw(fig.add_subplot(1, 2, k + 1, projection="3d"), parts, view, centre, half)

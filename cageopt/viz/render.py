@@ -26,6 +26,10 @@ from cageopt.viz.scene import COLOURS, Part, Scene, hand_parts, scene_parts
 #: (title, elevation, azimuth, orthographic) of the three panels [deg].
 VIEWS = (("3-D", 22.0, -58.0, False), ("front (x–z)", 0.0, -90.0, True),
          ("side (y–z)", 0.0, 0.0, True))
+#: Most ticks per axis: more run together at the labels' size whatever the hand's size.
+TICKS = 4
+#: The GIF's figure size [in] and resolution [dpi]: 960 × 480 pixel frames.
+GIF_SIZE, GIF_DPI = (9.6, 4.8), 100
 
 
 def _view_direction(elev: float, azim: float) -> FloatArray:
@@ -49,8 +53,9 @@ def _shaded(parts: Sequence[Part], light: FloatArray) -> tuple[FloatArray, Float
 
 
 def _bounds(parts: Sequence[Part]) -> tuple[FloatArray, float]:
-    """Centre (3,) and half-size [m] of a cube around the opaque parts."""
-    points = np.concatenate([p.mesh.vertices for p in parts if p.name != "cobstacle"])
+    """Centre (3,) and half-size [m] of a cube around every part drawn (3-D
+    axes do not clip: a part outside the cube would spill out of the panel)."""
+    points = np.concatenate([p.mesh.vertices for p in parts])
     lo, hi = points.min(axis=0), points.max(axis=0)
     return 0.5 * (lo + hi), 0.55 * float((hi - lo).max())
 
@@ -91,6 +96,8 @@ def draw(ax: Any, parts: Sequence[Part], view: tuple[str, float, float, bool],
 def dress(ax: Any, view: tuple[str, float, float, bool], centre: FloatArray,
           half: float) -> None:
     """Everything of a panel but the parts: limits, camera, labels, scale bar."""
+    from matplotlib.ticker import MaxNLocator
+
     name, elev, azim, ortho = view
     ax.set_xlim(centre[0] - half, centre[0] + half)
     ax.set_ylim(centre[1] - half, centre[1] + half)
@@ -105,6 +112,8 @@ def dress(ax: Any, view: tuple[str, float, float, bool], centre: FloatArray,
     ax.set_ylabel(labels["y"], fontsize=8)
     ax.set_zlabel(labels["z"], fontsize=8)
     ax.tick_params(labelsize=6)
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(MaxNLocator(TICKS))
     length = _scale_length(half)
     base = centre - 0.9 * half
     direction = {-90.0: np.array([1.0, 0.0, 0.0]), 0.0: np.array([0.0, 1.0, 0.0])}.get(
@@ -124,15 +133,21 @@ def dress(ax: Any, view: tuple[str, float, float, bool], centre: FloatArray,
 
 def render_png(scene: Scene, out: str | Path, *, cobstacles: bool = False,
                surface: bool = False, dpi: int = 110) -> Path:
-    """Write the three views of ``scene`` to a PNG file; returns its path."""
-    import matplotlib
+    """Write the three views of ``scene`` to a picture (PNG, or the format of
+    the suffix); returns its path."""
+    out = Path(out)
+    scene_figure(scene, cobstacles=cobstacles, surface=surface).savefig(out, dpi=dpi)
+    return out
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+
+def scene_figure(scene: Scene, *, cobstacles: bool = False, surface: bool = False) -> Any:
+    """The three views of ``scene`` as a matplotlib Figure (no pyplot)."""
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Rectangle
 
     parts = scene_parts(scene, cobstacles=cobstacles, surface=surface)
     centre, half = _bounds(parts)
-    fig = plt.figure(figsize=(13.5, 5.0))
+    fig = Figure(figsize=(13.5, 5.0))
     for k, view in enumerate(VIEWS):
         ax = fig.add_subplot(1, 3, k + 1, projection="3d")
         draw(ax, parts, view, centre, half)
@@ -146,18 +161,15 @@ def render_png(scene: Scene, out: str | Path, *, cobstacles: bool = False,
     if surface:
         legend.append(("cage surface" if scene.hand.fingers >= 3 else "hand loop",
                        (*COLOURS["surface"][:3], 0.6)))
-    handles = [plt.Rectangle((0, 0), 1, 1, color=colour) for _, colour in legend]
+    handles = [Rectangle((0, 0), 1, 1, color=colour) for _, colour in legend]
     fig.legend(handles, [label for label, _ in legend], loc="lower center",
                ncol=len(legend), fontsize=8, frameon=False)
     fig.subplots_adjust(left=0.01, right=0.99, bottom=0.08, top=0.86, wspace=0.02)
-    out = Path(out)
-    fig.savefig(out, dpi=dpi)
-    plt.close(fig)
-    return out
+    return fig
 
 
 def render_gif(scene: Scene, out: str | Path, *, frames: int = 30, fps: int = 10,
-               dpi: int = 70, progress: Callable[[int, int], None] | None = None) -> Path:
+               dpi: int = GIF_DPI, progress: Callable[[int, int], None] | None = None) -> Path:
     """An animation (GIF, pillow) of the hand along ``scene.path`` (or, without
     one, the straight joint-space line from the open hand to ``scene.theta``),
     front and 3-D views, the object fixed at its pose; ``progress(done, total)``
@@ -170,8 +182,6 @@ def render_gif(scene: Scene, out: str | Path, *, frames: int = 30, fps: int = 10
     saves), cost 38–73 s for 30 frames; the object's mesh, also fixed, is built
     and shaded once.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
     from PIL import Image
 
     path = scene.path
@@ -187,11 +197,8 @@ def render_gif(scene: Scene, out: str | Path, *, frames: int = 30, fps: int = 10
     fixed = scene_parts(scene, states[0])[len(first):]  # object (and primitive): never move
     centre, half = _bounds([*first, *last, *fixed])
     views = VIEWS[:2]
-    fig = Figure(figsize=(8.0, 4.2), dpi=dpi)  # no pyplot: nothing global to close
-    canvas = FigureCanvasAgg(fig)
-    axes = [fig.add_subplot(1, 2, k + 1, projection="3d") for k in range(2)]
-    for ax, view in zip(axes, views, strict=True):
-        dress(ax, view, centre, half)
+    fig, axes = gif_figure(centre, half, dpi)
+    canvas = fig.canvas
     heading = fig.suptitle("", fontsize=9)
     canvas.draw()
     background = canvas.copy_from_bbox(fig.bbox)
@@ -220,6 +227,21 @@ def render_gif(scene: Scene, out: str | Path, *, frames: int = 30, fps: int = 10
     images[0].save(out, save_all=True, append_images=images[1:], duration=int(1000 / fps),
                    loop=0)
     return out
+
+
+def gif_figure(centre: FloatArray, half: float, dpi: int = GIF_DPI) -> tuple[Any, list[Any]]:
+    """The GIF's figure (:data:`GIF_SIZE` at ``dpi``, an Agg canvas, no
+    pyplot) and its two dressed panels (the first two :data:`VIEWS`) around
+    the cube of ``centre`` (3,) and ``half`` [m]."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=GIF_SIZE, dpi=dpi)
+    FigureCanvasAgg(fig)
+    axes = [fig.add_subplot(1, 2, k + 1, projection="3d") for k in range(2)]
+    for ax, view in zip(axes, VIEWS[:2], strict=True):
+        dress(ax, view, centre, half)
+    return fig, axes
 
 
 def export_glb(scene: Scene, out: str | Path, *, cobstacles: bool = False,

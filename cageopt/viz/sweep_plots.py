@@ -16,6 +16,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
+from matplotlib.patheffects import withStroke
 
 from cageopt.errors import ProblemError
 from cageopt.sweep.executors import ERROR
@@ -24,6 +25,9 @@ from cageopt.sweep.store import smallest_caged
 _NO_CAGE = "#d9d9d9"
 _HATCH = "///"
 _ZERO = "tab:red"
+#: Drawing order: the dashed zero level of the margin above the boundary line,
+#: which often runs along it, and both above the cells.
+_BOUNDARY_Z, _ZERO_Z = 3, 4
 
 
 def plot_sweep(frame: Any, x: str, y: str | None = None, z: str = "margin", *,
@@ -123,8 +127,8 @@ def _heatmap(figure: Figure, axes: Any, frame: Any, x: str, y: str, z: str,
         margins = frame.pivot(index=y, columns=x, values="margin").reindex(
             index=ys, columns=xs).to_numpy(dtype=float)
         if np.nanmin(margins) < 0 < np.nanmax(margins):
-            axes.contour(xs, ys, margins, levels=[0.0], colors=_ZERO, linewidths=1.0,
-                         linestyles="--")
+            axes.contour(xs, ys, margins, levels=[0.0], colors=_ZERO, linewidths=1.2,
+                         linestyles="--", zorder=_ZERO_Z)
             handles.append(Line2D([], [], color=_ZERO, linestyle="--", label="margin = 0"))
     errors = frame[frame["status"] == ERROR]
     if len(errors):
@@ -133,8 +137,11 @@ def _heatmap(figure: Figure, axes: Any, frame: Any, x: str, y: str, z: str,
     if boundary:
         line = smallest_caged(frame, x, y)
         if len(line):
+            # White with a black edge: seen on dark cells and on the light legend alike.
             (handle,) = axes.plot(line[x], line[y], "o-", color="white", markersize=3,
-                                  markeredgecolor="black", label=f"smallest caged {y}")
+                                  markeredgecolor="black", label=f"smallest caged {y}",
+                                  zorder=_BOUNDARY_Z,
+                                  path_effects=[withStroke(linewidth=3.0, foreground="black")])
             handles.append(handle)
     axes.legend(handles=handles, loc="upper left", fontsize="small", framealpha=0.8)
     axes.set_xlim(xe[0], xe[-1])
