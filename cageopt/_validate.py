@@ -100,7 +100,44 @@ def nonnegative_float(field: str, value: Any) -> float:
 def integer(field: str, value: Any, minimum: int) -> int:
     """An integer >= ``minimum`` (floats and booleans refused)."""
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise ProblemError(field, f"expected an integer, got {type(value).__name__}")
+        raise ProblemError(field, f"expected an integer, got {_shown(value)}")
     if value < minimum:
         raise ProblemError(field, f"must be >= {minimum}, got {value}")
     return int(value)
+
+
+def boolean(field: str, value: Any) -> bool:
+    """True or False (numpy's too); anything else refused (``"no"`` is not False)."""
+    if not isinstance(value, bool | np.bool_):
+        raise ProblemError(field, f"expected True or False, got {_shown(value)}")
+    return bool(value)
+
+
+def instance(field: str, value: Any, kind: type, what: str) -> Any:
+    """``value`` when it is a ``kind`` (described to the user as ``what``)."""
+    if not isinstance(value, kind):
+        raise ProblemError(field, f"expected {what}, got {_shown(value)}")
+    return value
+
+
+def choice(field: str, value: Any, choices: tuple[str, ...]) -> str:
+    """One of the strings ``choices``."""
+    if not isinstance(value, str) or value not in choices:
+        raise ProblemError(field, f"expected one of {', '.join(choices)}, got {_shown(value)}")
+    return value
+
+
+def optional_callable(field: str, value: Any) -> Any:
+    """A callable, or None."""
+    if value is not None and not callable(value):
+        raise ProblemError(field, f"expected a function (or None), got {_shown(value)}")
+    return value
+
+
+def _shown(value: Any) -> str:
+    """A value in a message: strings quoted (``'8'``), other objects by type."""
+    if isinstance(value, str):
+        return one_line(repr(value))
+    if isinstance(value, bool | int | float):
+        return repr(value)
+    return f"a {type(value).__name__}"

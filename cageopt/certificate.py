@@ -26,17 +26,19 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cageopt._validate import FloatArray
+from cageopt import progress
+from cageopt._validate import FloatArray, boolean, instance, integer
 from cageopt.collision import clearance as object_clearance
 from cageopt.collision import hand_bodies, self_clearance
 from cageopt.conditions import Profile, paper_conditions
 from cageopt.errors import UnsupportedProblemError
-from cageopt.objects import Pose
+from cageopt.hints import unit_hints
+from cageopt.objects import Pose, as_pose
 from cageopt.placement import encloses, enclosure_number, place_object
 from cageopt.problem import Problem
 
@@ -51,8 +53,8 @@ ENCLOSURE, SELF_COLLISION, JOINT_LIMITS, COLLISION_FREE, DISK_PROOF = (
 PROOFS = {"sphere": "conditions", "ring": "linking", "disk": "centre_flood"}
 
 
-class Verdict(Enum):
-    """A certificate's verdict."""
+class Verdict(StrEnum):
+    """A certificate's verdict (equal to its value: ``Verdict.CAGED == "caged"``)."""
 
     CAGED = "caged"  #: every requirement holds, the shape's proof included
     NOT_CAGED = "not_caged"  #: some requirement fails (see ``failures``)
@@ -86,6 +88,8 @@ class Certificate:
         proof: the argument behind a CAGED verdict (:data:`PROOFS`).
         disk_proof: disks: the centre-flood proof (None when skipped, when
             another requirement failed first, or for other shapes).
+        hints: sentences on what looks like a slip of units behind a failure
+            (:mod:`cageopt.hints`; empty when caged).
     """
 
     theta: FloatArray
@@ -104,6 +108,7 @@ class Certificate:
     status: Verdict
     proof: str = "conditions"
     disk_proof: DiskProof | None = None
+    hints: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.status, Verdict):
@@ -130,13 +135,22 @@ class Certificate:
             "object_pose": self.object_pose.to_json(),
             "pose_chosen": self.pose_chosen,
             "conditions": dict(self.conditions),
-            "enclosure": self.enclosure if np.isfinite(self.enclosure) else None,
+            "enclosure": integral(self.enclosure),
             "failures": list(self.failures),
             "status": self.status.value,
             "proof": self.proof,
             "disk_proof": None if self.disk_proof is None else self.disk_proof.to_json(),
             "time_s": self.time_s,
+            "hints": list(self.hints),
         }
+
+
+def integral(value: float) -> int | float | None:
+    """``value`` for JSON: an int when it is a whole number (a winding or
+    linking number), None when it is not finite."""
+    if not np.isfinite(value):
+        return None
+    return int(value) if float(value).is_integer() else float(value)
 
 
 def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
@@ -148,6 +162,8 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
     axis (:func:`cageopt.placement.place_object`).
 
     Args:
+        object_pose: a :class:`~cageopt.objects.Pose` or a ``(position,
+            quaternion)`` pair, or None.
         prove: disks: run the centre-flood proof (when every other requirement
             holds). False skips it (the sweep's fast path): the verdict is then
             UNPROVEN at best, never CAGED.
@@ -155,15 +171,19 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
             :data:`cageopt.disk_proof.DEFAULT_CELLS`); running out fails the proof.
     """
     started = time.perf_counter()
+    instance("problem", problem, Problem, "a Problem (cageopt.load_problem)")
     if problem.object.shape not in ("sphere", "disk", "ring"):
         raise UnsupportedProblemError(
-            f"object.shape: certify checks spheres, disks and rings, not {problem.object.shape!r} "
-            "(meshes: cageopt.mesh.composite.certify_composite)")
+            f"object.shape: this certificate checks spheres, disks and rings, not "
+            f"{problem.object.shape!r} (cageopt.certify takes every shape)")
+    prove = boolean("prove", prove)
+    if proof_cells is not None:
+        proof_cells = integer("proof_cells", proof_cells, minimum=1)
     hand = problem.hand
     theta = hand.check_theta(theta)
     joints = hand.joint_positions(theta)
     bodies = hand_bodies(hand, joints)  # built once: placement and both clearances
-    pose = object_pose or problem.fixed_pose
+    pose = as_pose(object_pose) or problem.fixed_pose
     chosen = pose is None
     if pose is None:
         pose = place_object(problem, joints, bodies)
@@ -202,6 +222,7 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
         conditions=residuals, enclosure=round(enclosure, 6) + 0.0, failures=tuple(failures),
         time_s=time.perf_counter() - started,
         status=status, proof=PROOFS[problem.object.shape], disk_proof=proof,
+        hints=unit_hints(problem, theta, pose) if failures else (),
     )
 
 
@@ -212,6 +233,7 @@ def _disk_verdict(problem: Problem, theta: FloatArray, pose: Pose, prove: bool,
         return Verdict.UNPROVEN, None
     from cageopt.disk_proof import DEFAULT_CELLS, prove_disk_cage  # lazy: numpy geometry
 
-    proof = prove_disk_cage(problem.hand, theta, problem.object.size, pose.position,
-                            pose.rotation[:, 2], max_cells=cells or DEFAULT_CELLS)
+    with progress.step("disk proof"):
+        proof = prove_disk_cage(problem.hand, theta, problem.object.size, pose.position,
+                                pose.rotation[:, 2], max_cells=cells or DEFAULT_CELLS)
     return (Verdict.CAGED if proof.proven else Verdict.NOT_CAGED), proof

@@ -7,6 +7,8 @@ during a sweep is a :class:`SweepInterrupted`, a ``KeyboardInterrupt``.
 
 from __future__ import annotations
 
+import errno
+
 #: Longest message kept by :func:`one_line` [characters].
 MAX_TEXT = 500
 
@@ -37,8 +39,21 @@ class ProblemError(CageoptError, ValueError):
         super().__init__(f"{where}{field}: {message}")
 
     def in_file(self, source: str) -> ProblemError:
-        """The same error, attributed to ``source``."""
-        return ProblemError(self.field, self.reason, source)
+        """The same error (of the same class), attributed to ``source``."""
+        return type(self)(self.field, self.reason, source)
+
+
+class MissingFileError(ProblemError, FileNotFoundError):
+    """An input file (problem, result, mesh) that does not exist: a
+    :class:`ProblemError` that is also a :class:`FileNotFoundError`
+    (``errno`` ENOENT, ``filename`` the file)."""
+
+    def __init__(self, field: str, message: str, source: str | None = None) -> None:
+        super().__init__(field, message, source)
+        self.errno, self.strerror, self.filename = errno.ENOENT, message, source
+
+    def __str__(self) -> str:  # the one-line message, not OSError's "[Errno 2] …"
+        return str(self.args[0])
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -53,6 +68,12 @@ class SweepInterrupted(KeyboardInterrupt):
     def __init__(self, kept: int | None) -> None:
         super().__init__()
         self.kept = kept
+
+
+def install_hint(extra: str) -> str:
+    """How to install the optional dependencies ``extra`` (``sim``, ``bench``)
+    in a clone of cageopt, as the README installs the package."""
+    return f"pip install -e '.[{extra}]' -c requirements/lock.txt (in the cageopt folder)"
 
 
 class UnsupportedProblemError(CageoptError):

@@ -68,8 +68,8 @@ def formulate(problem: Problem) -> Formulation:
     if obj.shape not in ("sphere", "disk", "ring"):
         raise UnsupportedProblemError(
             f"object.shape: the optimiser cages spheres, disks and rings, not {obj.shape!r} "
-            "(meshes go through a primitive: cageopt.mesh.composite.synthesize_composite)")
-    reach = float(hand.palm_radius + hand.link_lengths.sum())
+            "(cageopt.synthesize and cageopt solve cage a mesh through a primitive it contains)")
+    reach = hand.reach
     rotation = Pose(np.zeros(3), problem.orientation).rotation
     fixed = problem.position
     clearance = problem.clearance_min + STRICT

@@ -61,6 +61,24 @@ def finger_profile(
 MIN_SIZE, MAX_SIZE = 1e-4, 1e2
 MAX_FINGERS, MAX_LINKS = 64, 16
 
+#: A revolute joint's angle repeats after a full turn [rad]: a joint angle, or
+#: a joint's range, larger than this is a unit slip (degrees?), not a design.
+FULL_TURN = 2.0 * math.pi
+
+
+def beyond_full_turn(angles: Any) -> int | None:
+    """The index of the first of ``angles`` [rad] (a flat sequence) whose size
+    exceeds :data:`FULL_TURN`, or None."""
+    wide = np.flatnonzero(np.abs(np.asarray(angles, dtype=float)) > FULL_TURN)
+    return int(wide[0]) if wide.size else None
+
+
+def degrees_note(values: Any) -> str:
+    """What ``values`` would be in radians, were they degrees: the end of a
+    unit-slip message (``… (as degrees: 1.0472, 0.9948 rad)``)."""
+    radians = ", ".join(f"{math.radians(float(v)):.4g}" for v in np.ravel(values))
+    return f"angles are in radians (as degrees, these would be {radians} rad)"
+
 
 @dataclass(frozen=True)
 class Hand:
@@ -119,19 +137,24 @@ class Hand:
             raise ProblemError(
                 "hand.joint_limits", f"joint {bad[0] + 1}: lower limit exceeds upper limit"
             )
-        # A revolute joint's range repeats after a full turn: a wider range
-        # (e.g. [0, 10]) is a unit error (degrees?), not a design.
-        wide = np.flatnonzero(limits[:, 1] - limits[:, 0] > 2.0 * math.pi)
-        if wide.size:
-            lo, hi = limits[wide[0]]
-            raise ProblemError("hand.joint_limits", f"joint {wide[0] + 1}: [{lo:g}, {hi:g}] rad "
-                               "is wider than a full turn (2π rad); limits are in radians")
+        wide = beyond_full_turn(limits[:, 1] - limits[:, 0])
+        if wide is not None:
+            lo, hi = limits[wide]
+            raise ProblemError("hand.joint_limits", f"joint {wide + 1}: [{lo:g}, {hi:g}] rad "
+                               "is wider than a full turn (2π rad): degrees? "
+                               + degrees_note(limits[wide]))
         object.__setattr__(self, "joint_limits", limits)
 
     @staticmethod
     def palm_radius_from_side(fingers: int, side: float) -> float:
         """Circumradius [m] of a regular N-gon with the given side [m] (N >= 3)."""
         return side / (2.0 * math.sin(math.pi / fingers))
+
+    @property
+    def reach(self) -> float:
+        """The farthest any point of a finger's axis gets from the palm centre
+        [m]: R_p + l_1 + … + l_L (the finger radius not counted)."""
+        return float(self.palm_radius + self.link_lengths.sum())
 
     @property
     def links(self) -> int:

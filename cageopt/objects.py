@@ -97,6 +97,22 @@ class Pose:
                 "quaternion": [float(v) for v in self.quaternion]}
 
 
+def as_pose(value: object, field: str = "object_pose") -> Pose | None:
+    """``value`` as a :class:`Pose`: a Pose, a ``(position, quaternion)`` pair
+    ((3,) [m], (4,) [w, x, y, z]) or None (no pose); anything else is a
+    one-line ProblemError naming ``field``."""
+    if value is None or isinstance(value, Pose):
+        return value
+    if not isinstance(value, tuple | list) or len(value) != 2:
+        got = f"{len(value)} items" if isinstance(value, tuple | list) else type(value).__name__
+        raise ProblemError(field, f"expected a Pose or a (position, quaternion) pair, got {got}")
+    try:
+        return Pose(*value)
+    except ProblemError as error:
+        part = "quaternion" if error.field.endswith("quaternion") else "position"
+        raise ProblemError(f"{field}.{part}", error.reason) from None
+
+
 class CageObject(ABC):
     """Common interface of the objects the paper's conditions apply to."""
 

@@ -25,7 +25,7 @@ from cageopt._validate import (
     nonnegative_float,
     positive_float,
 )
-from cageopt.errors import ProblemError
+from cageopt.errors import MissingFileError, ProblemError
 from cageopt.hand import Hand
 from cageopt.objects import IDENTITY_QUATERNION, CageObject, Disk, Pose, Sphere, Torus
 
@@ -135,7 +135,7 @@ def load_problem(path: str | Path) -> Problem:
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
-        raise ProblemError("problem", "file not found", source) from None
+        raise MissingFileError("problem", "file not found", source) from None
     except OSError as error:
         raise ProblemError("problem", f"cannot read it ({error.strerror})", source) from None
     try:

@@ -29,19 +29,21 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from enum import Enum
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
 
-from cageopt._validate import FloatArray
+from cageopt import progress as report
+from cageopt._validate import FloatArray, boolean, choice, instance, integer, optional_callable
 from cageopt.candidates import DISK_PROOF_ATTEMPTS, CandidateCertifier
 from cageopt.certificate import Certificate, certify
 from cageopt.errors import ProblemError
 from cageopt.formulation import Formulation, formulate
+from cageopt.hints import unit_hints
 from cageopt.nlp import CageProgram, SolveOutcome, SolverStatus, cage_program
 from cageopt.nlp.outcome import METHODS, RELAXABLE
-from cageopt.objects import Pose
+from cageopt.objects import Pose, as_pose
 from cageopt.problem import Problem
 
 #: ``synthesize``'s ``solver`` choices: "auto" (SQP, then IPOPT) or one method.
@@ -68,8 +70,9 @@ AGREE = 1e-8
 _RELAXED = 10.0  # slack that disables a constraint family, in units of the hand's reach
 
 
-class Status(Enum):
-    """Outcome of a synthesis (cvxpy-style taxonomy)."""
+class Status(StrEnum):
+    """Outcome of a synthesis (cvxpy-style taxonomy; equal to its value:
+    ``Status.CAGED == "caged"``)."""
 
     CAGED = "caged"  #: a certified cage; the best margin found
     #: no cage found: every start converged to a margin ≤ 0, or a solver reported the
@@ -136,6 +139,8 @@ class SynthesisResult:
             were certified without the disk proof (so never caged): repeats of
             a point whose proof failed, and points after ``disk_proof_attempts``
             candidates whose proof ran out of cells.
+        hints: without a cage, sentences on what looks like a slip of units
+            in the problem (:mod:`cageopt.hints`).
     """
 
     status: Status
@@ -151,6 +156,7 @@ class SynthesisResult:
     time_s: float
     interrupted: bool = False
     proofs_skipped: int = 0
+    hints: tuple[str, ...] = ()
 
     @property
     def caged(self) -> bool:
@@ -171,6 +177,7 @@ class SynthesisResult:
             "time_s": self.time_s,
             "interrupted": self.interrupted,
             "proofs_skipped": self.proofs_skipped,
+            "hints": list(self.hints),
         })
         return payload
 
@@ -212,20 +219,24 @@ def synthesize(
             proof that ran out of cells, the later ones are not proven (and so
             not caged; see :data:`cageopt.candidates.DISK_PROOF_ATTEMPTS`).
             None: no limit (a point whose proof failed is still not proven again).
+
+    An argument of the wrong type or value is a ProblemError naming it.
     """
-    if starts < (0 if warm_start is not None else 1):
-        raise ProblemError("starts", f"must be >= 1 (>= 0 with a warm start), got {starts}")
-    if solver not in SOLVERS:
-        raise ProblemError("solver", f"must be one of {', '.join(SOLVERS)}, got {solver!r}")
-    if strategy not in STRATEGIES:
-        raise ProblemError("strategy",
-                           f"must be one of {', '.join(STRATEGIES)}, got {strategy!r}")
-    if fallback not in FALLBACKS:
-        raise ProblemError("fallback",
-                           f"must be one of {', '.join(FALLBACKS)}, got {fallback!r}")
-    if disk_proof_attempts is not None and disk_proof_attempts < 0:
-        raise ProblemError("disk_proof_attempts",
-                           f"must be >= 0 (or None), got {disk_proof_attempts}")
+    warm_start = _check_arguments(problem, starts, seed, polish, warm_start, progress, solver,
+                                  fallback, strategy, disk_proof_attempts)
+    result = _search(problem, starts=starts, seed=seed, polish=polish, warm_start=warm_start,
+                     progress=progress, solver=solver, fallback=fallback, strategy=strategy,
+                     disk_proof_attempts=disk_proof_attempts)
+    if result.caged:
+        return result
+    return replace(result, hints=unit_hints(problem, pose=problem.fixed_pose))
+
+
+def _search(problem: Problem, *, starts: int, seed: int, polish: bool,
+            warm_start: tuple[FloatArray, Pose] | None,
+            progress: Callable[[int, int], None] | None, solver: str, fallback: str,
+            strategy: str, disk_proof_attempts: int | None) -> SynthesisResult:
+    """:func:`synthesize`, its arguments checked."""
     methods = METHODS if solver == "auto" else (solver,)
     started = time.perf_counter()
     formulation = formulate(problem)
@@ -295,6 +306,32 @@ def synthesize(
                    blocking=f"likely {family} (the program converges once it is relaxed)")
 
 
+def _check_arguments(problem: Any, starts: Any, seed: Any, polish: Any, warm_start: Any,
+                     progress: Any, solver: Any, fallback: Any, strategy: Any,
+                     disk_proof_attempts: Any) -> tuple[FloatArray, Pose] | None:
+    """Refuse an argument of :func:`synthesize` of the wrong type or value (a
+    ProblemError naming it); returns the warm start with its pose as a Pose."""
+    instance("problem", problem, Problem, "a Problem (cageopt.load_problem)")
+    if warm_start is not None:
+        if not isinstance(warm_start, tuple | list) or len(warm_start) != 2:
+            raise ProblemError("warm_start", "expected a (theta, pose) pair or None")
+        pose = as_pose(warm_start[1], "warm_start[1]")
+        if pose is None:
+            raise ProblemError("warm_start[1]", "expected a Pose or a (position, quaternion) pair")
+        warm_start = (problem.hand.check_theta(warm_start[0], "warm_start[0]"), pose)
+    if integer("starts", starts, minimum=0) < (0 if warm_start is not None else 1):
+        raise ProblemError("starts", f"must be >= 1 (>= 0 with a warm start), got {starts}")
+    integer("seed", seed, minimum=0)
+    boolean("polish", polish)
+    optional_callable("progress", progress)
+    choice("solver", solver, SOLVERS)
+    choice("strategy", strategy, STRATEGIES)
+    choice("fallback", fallback, FALLBACKS)
+    if disk_proof_attempts is not None:
+        integer("disk_proof_attempts", disk_proof_attempts, minimum=0)
+    return warm_start
+
+
 def _falls_back(outcomes: list[tuple[int, SolveOutcome]], fallback: str) -> bool:
     """Whether SQP's uncertified ``outcomes`` go to IPOPT under ``fallback``."""
     if fallback == "uncertified":
@@ -339,6 +376,7 @@ def _solve_starts(program: CageProgram, formulation: Formulation,
             outcomes.append((index, program.solve(formulation.parameters, theta0, place0,
                                                   formulation.theta_bounds,
                                                   formulation.placement_bounds, method)))
+            report.count(done + len(outcomes), total, f"{method} starts")
             if progress is not None:
                 progress(done + len(outcomes), total)
             if settled is not None and settled(outcomes):
@@ -364,8 +402,8 @@ def _first_cage(formulation: Formulation, program: CageProgram,
     Records every verdict in ``certified``; returns (solution, certificate) or
     None, and the last polish."""
     polish_record: StartRecord | None = None
-    for index, outcome in sorted((o for o in outcomes if o[1].status.converged),
-                                 key=lambda o: -o[1].margin):
+    ranked = sorted((o for o in outcomes if o[1].status.converged), key=lambda o: -o[1].margin)
+    for rank, (index, outcome) in enumerate(ranked, 1):
         if outcome.margin <= MARGIN_FLOOR:
             break
         points = [outcome]
@@ -374,7 +412,8 @@ def _first_cage(formulation: Formulation, program: CageProgram,
             polish_record = _record(-2, polished)
             if polished.status.converged:
                 points.insert(0, polished)
-        tried, certificate = verdicts.certify_candidate(points)
+        with report.step(f"certifying candidate {rank} (margin {outcome.margin:.4g} m)"):
+            tried, certificate = verdicts.certify_candidate(points)
         certified[outcome.solver, index] = certificate
         if certificate.caged:
             return (tried, certificate), polish_record

@@ -74,8 +74,7 @@ def test_every_comma_list_option_takes_a_leading_minus(command: str, option: str
     value = "-0.25,-1e-07,-.5" + (",0" if option == "--quaternion" else "")
     args = parser.parse_args([command, SPHERE, option, value])
     assert getattr(args, option[2:]) == value
-    # As argparse allows, an abbreviation of the option too.
-    args = parser.parse_args([command, SPHERE, option[:6], value])
+    args = parser.parse_args([command, SPHERE, f"{option}={value}"])
     assert getattr(args, option[2:]) == value
 
 

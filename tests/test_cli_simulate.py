@@ -50,6 +50,21 @@ def test_a_solved_cage_stays_exit_0_and_writes_the_scene(
     assert model.nkey == 1 and model.key("cage").id == 0
 
 
+def test_the_text_counts_the_tests_its_verdict_names(capsys: pytest.CaptureFixture[str],
+                                                     solved: Path) -> None:
+    """"STAYED in k of n": the stays; "ESCAPED in k of n": the escapes (from the JSON)."""
+    open_hand = [SPHERE, "--theta", "0.3,0.2,0.1", "--position", "0,0,0.15", "--seed", "5"]
+    for args in ([str(solved)], open_hand):
+        _, payload, _ = run(capsys, *args, "--json")
+        assert isinstance(payload, dict)
+        _, text, _ = run(capsys, *args)
+        tests, escaped = payload["tests"], payload["escaped_tests"]
+        counted = tests - escaped if payload["verdict"] == "stayed" else escaped
+        assert f"{payload['verdict'].upper()}" in str(text).splitlines()[0]
+        assert f" in {counted} of {tests} tests" in str(text).splitlines()[0]
+        assert counted > 0
+
+
 def test_an_open_hand_lets_the_sphere_out_exit_1(capsys: pytest.CaptureFixture[str]) -> None:
     code, payload, err = run(capsys, SPHERE, "--theta", "0.3,0.2,0.1", "--position", "0,0,0.15",
                              "--json", "--seed", "5", "--progress")
@@ -124,7 +139,7 @@ def test_without_mujoco_one_line_exit_2(capsys: pytest.CaptureFixture[str],
                                         monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(sys.modules, "mujoco", None)  # `import mujoco` now fails
     line = main_exit_2(capsys, main(["simulate", SPHERE, "--theta", "1.063,0.994,0.402"]))
-    assert "pip install 'cageopt[sim]'" in line
+    assert "pip install -e '.[sim]' -c requirements/lock.txt" in line
 
 
 def test_solve_and_check_do_not_import_mujoco() -> None:

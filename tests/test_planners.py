@@ -355,17 +355,54 @@ def test_plan_optimise_ends_at_the_synthesised_optimum(name: str) -> None:
     assert_path_free(problem, result.object_pose, result.path)
 
 
-def test_ctrl_c_returns_the_tree_so_far() -> None:
+def _tiny_sphere() -> Problem:
     data = paper("sphere").to_dict()
     data["object"]["radius"] = 0.01  # blocked: the run would go on to its budget
     from cageopt.problem import problem_from_dict
 
-    problem = problem_from_dict(data, "tiny_sphere")
+    return problem_from_dict(data, "tiny_sphere")
+
+
+def _fake_clock(monkeypatch: pytest.MonkeyPatch, step: float) -> None:
+    """The RRT's clock advances ``step`` seconds at every reading."""
+    import importlib
+
+    rrt_module = importlib.import_module("cageopt.planners.rrt")  # (`rrt` is also the function)
+    readings = iter(range(10**9))
+    monkeypatch.setattr(rrt_module, "clock", lambda: step * next(readings))
+
+
+def test_ctrl_c_returns_the_tree_so_far(monkeypatch: pytest.MonkeyPatch) -> None:
+    _fake_clock(monkeypatch, 0.05)
+    seen: list[int] = []
 
     def interrupt(iterations: int, nodes: int, elapsed: float) -> None:
+        seen.append(iterations)
         raise KeyboardInterrupt
 
+    problem = _tiny_sphere()
     result = rrt(problem, options=RRTOptions(max_iterations=5000), progress=interrupt)
     assert result.status is PlanStatus.INTERRUPTED
-    assert result.stats.iterations == 200 and result.stats.nodes > 1  # first progress call
+    assert result.stats.iterations == seen[0] > 0 and result.stats.nodes > 1
     assert np.array_equal(result.path[0], problem.start_theta) and len(result.path) > 1
+
+
+@pytest.mark.parametrize("step", [0.01, 0.3, 1.1])
+def test_rrt_progress_comes_by_time_not_by_iterations(monkeypatch: pytest.MonkeyPatch,
+                                                      step: float) -> None:
+    """Whatever an iteration costs (here ``step`` s of a fake clock, read once
+    per iteration), the callback comes every PROGRESS_INTERVAL seconds."""
+    from cageopt.planners.rrt import PROGRESS_INTERVAL
+
+    _fake_clock(monkeypatch, step)
+    calls: list[tuple[int, float]] = []
+    rrt(_tiny_sphere(), options=RRTOptions(max_iterations=600, time_limit=1e6),
+        progress=lambda iterations, nodes, elapsed: calls.append((iterations, elapsed)))
+    times = [0.0] + [elapsed for _, elapsed in calls]
+    assert len(calls) >= 1
+    gaps = np.diff(times)
+    assert np.all(gaps >= PROGRESS_INTERVAL - 1e-9)
+    assert np.all(gaps < PROGRESS_INTERVAL + 2 * step + 1e-9)  # none is skipped
+    # The iterations between two calls follow the cost of one: about the interval over it.
+    counts = np.diff([0] + [iterations for iterations, _ in calls])
+    assert abs(counts[0] - PROGRESS_INTERVAL / step) <= 2

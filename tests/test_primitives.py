@@ -175,7 +175,8 @@ def test_composite_search_keeps_the_mesh_free_cage_of_most_margin() -> None:
     result = synthesize_composite(problem)
     assert result.status is Status.CAGED
     free = [a for a in result.attempts if a.caged]
-    touched = [a for a in result.attempts if a.status is Status.CAGED and not a.caged]
+    touched = [a for a in result.attempts if a.primitive_status is Status.CAGED and not a.caged]
+    assert all(a.status is Status.NOT_CERTIFIED for a in touched)
     assert free and touched and not result.attempts[0].caged
     assert result.margin == max(a.margin for a in free)
     tightest = min(a.clearance_min for a in free)

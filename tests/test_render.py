@@ -216,8 +216,8 @@ def test_gif_frames_are_the_whole_redraw_and_report_progress(tmp_path: Path) -> 
     assert np.mean(np.abs(first - last).max(axis=2) > 40) > 0.003
 
 
-def test_render_gif_shows_a_bar_on_a_terminal(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                              capsys: pytest.CaptureFixture[str]) -> None:
+def test_render_shows_progress_on_a_terminal(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
     import io
 
     from cageopt.cli import main
@@ -228,7 +228,11 @@ def test_render_gif_shows_a_bar_on_a_terminal(tmp_path: Path, monkeypatch: pytes
 
     stderr = Terminal()
     monkeypatch.setattr(sys, "stderr", stderr)
+    # The paper's own θ̄: a loose cage, whose disk proof takes seconds.
     code = main(["render", str(PROBLEMS / "paper_disk.toml"), "--theta", "0.991,1.240,1.276",
-                 "-o", str(tmp_path / "d.png"), "--dpi", "30", "--gif", str(tmp_path / "d.gif")])
+                 "-o", str(tmp_path / "d.png"), "--dpi", "30"])
     assert code == 0
-    assert "30/30" in stderr.getvalue() and "frame" in stderr.getvalue()
+    shown = stderr.getvalue()
+    assert "\rrender: certifying the configuration › disk proof [" in shown
+    assert shown.endswith("\r\x1b[K")  # cleared before the verdict is printed
+    assert "CAGED" in capsys.readouterr().out

@@ -55,10 +55,13 @@ class _Formatter(argparse.HelpFormatter):
 
 class _Parser(argparse.ArgumentParser):
     """argparse, but usage errors are one line and exit 2 like every bad input,
-    and an option's value may start with a minus (``--position -0.1,0,0.2``)."""
+    an option's value may start with a minus (``--position -0.1,0,0.2``), and
+    options are never abbreviated (``--start 4`` is refused, not read as
+    ``--starts 4``; every subcommand's parser is one of these)."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs.setdefault("formatter_class", _Formatter)
+        kwargs["allow_abbrev"] = False
         super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> None:  # type: ignore[override]
@@ -96,15 +99,10 @@ class _Parser(argparse.ArgumentParser):
         return joined
 
     def _takes_one_value(self, token: str) -> bool:
-        """Whether ``token`` names (or, as argparse allows, abbreviates) an
-        option of this parser that takes exactly one value."""
+        """Whether ``token`` names an option of this parser that takes exactly one value."""
         if not token.startswith("-") or "=" in token:
             return False
         action = self._option_string_actions.get(token)
-        if action is None and token.startswith("--") and self.allow_abbrev:
-            matches = {a for name, a in self._option_string_actions.items()
-                       if name.startswith(token)}
-            action = matches.pop() if len(matches) == 1 else None
         return action is not None and action.nargs is None
 
 

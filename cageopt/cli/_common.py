@@ -7,11 +7,13 @@ import json
 import math
 import sys
 from collections.abc import Sequence
+from contextlib import AbstractContextManager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from cageopt import progress
 from cageopt._validate import FloatArray, frozen_array
 from cageopt.errors import ProblemError
 from cageopt.objects import Pose
@@ -191,15 +193,24 @@ def fmt(value: float, digits: int = 6) -> str:
     return "—" if not math.isfinite(value) else f"{value:.{digits}f}"
 
 
-def progress_printer(unit: str) -> Any:
-    """A ``progress(done, total)`` callback drawing one updating line on stderr."""
+def add_progress_argument(parser: argparse.ArgumentParser) -> None:
+    """``--progress`` / ``--no-progress``, the same for every command that may
+    run long: by default progress is shown on a terminal, except with ``--json``."""
+    parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                        help="progress on stderr (default: when stderr is a terminal and "
+                        "there is no --json)")
 
-    def show(done: int, total: int) -> None:
-        end = "\n" if done == total else ""
-        sys.stderr.write(f"\r  {done}/{total} {unit}{end}")
-        sys.stderr.flush()
 
-    return show
+def progress_wanted(args: argparse.Namespace) -> bool:
+    """Whether to show progress (see :func:`add_progress_argument`)."""
+    if args.progress is not None:
+        return bool(args.progress)
+    return sys.stderr.isatty() and not getattr(args, "json", False)
+
+
+def reporting(args: argparse.Namespace) -> AbstractContextManager[None]:
+    """The block of a command whose progress is shown (:mod:`cageopt.progress`)."""
+    return progress.reporting(args.command, progress_wanted(args))
 
 
 def integer(text: str, field: str, minimum: int) -> int:

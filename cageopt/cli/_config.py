@@ -18,7 +18,7 @@ from typing import Any
 
 from cageopt._validate import FloatArray
 from cageopt.cli import _common
-from cageopt.errors import ProblemError, one_line
+from cageopt.errors import MissingFileError, ProblemError, one_line
 from cageopt.objects import Pose
 from cageopt.problem import Problem, load_problem, problem_from_dict
 from cageopt.results import payload_configuration
@@ -108,7 +108,7 @@ def read_result(source: Path) -> dict[str, Any]:
     try:
         payload = json.loads(source.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise ProblemError("result", "file not found", str(source)) from None
+        raise MissingFileError("result", "file not found", str(source)) from None
     except (OSError, UnicodeDecodeError, ValueError) as error:
         raise ProblemError("result", f"cannot read JSON ({one_line(str(error))})",
                            str(source)) from None

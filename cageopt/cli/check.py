@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from cageopt.certificate import Certificate, certify
+from cageopt import api
+from cageopt.certificate import Certificate
 from cageopt.cli import _common, _config, exit_codes
 from cageopt.problem import Problem
 
@@ -22,35 +23,38 @@ def add_parser(commands: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     config = _config.configuration_from_args(args)
-    problem, theta, pose = config.problem, config.theta, config.pose
-    assert theta is not None  # configuration_from_args needs one
-    if problem.object.shape == "mesh":  # through a primitive it contains (cageopt.mesh.composite)
-        from cageopt.mesh.composite import certify_composite, render_composite_certificate
-
-        composite = certify_composite(problem, theta, pose)
-        if args.json:
-            _common.print_json(composite.to_json())
-        else:
-            print(render_composite_certificate(composite, problem.name))
-        return 0 if composite.caged else 1
-    certificate = certify(problem, theta, pose)
+    assert config.theta is not None  # configuration_from_args needs one
+    certificate = api.certify(config.problem, config.theta, config.pose)
     if args.json:
         _common.print_json(certificate.to_json())
-    else:
-        print(render_certificate(problem, certificate))
-    return 0 if certificate.caged else 1
+    elif isinstance(certificate, Certificate):
+        print(render_certificate(config.problem, certificate))
+    else:  # a mesh, through a primitive it contains (cageopt.mesh.composite)
+        from cageopt.mesh.report import render_composite_certificate
+
+        print(render_composite_certificate(certificate, config.problem.name))
+    return exit_codes.EXIT_OK if certificate.caged else exit_codes.EXIT_NO
 
 
 def render_certificate(problem: Problem, cert: Certificate) -> str:
-    """A readable report of a certificate."""
+    """A readable report of a certificate: the verdict, the hints, the numbers."""
     verdict = ("CAGED" if cert.caged else "UNPROVEN (disk proof skipped)" if not cert.failures
                else "NOT CAGED (fails: " + ", ".join(cert.failures) + ")")
+    return "\n".join([f"{problem.name}: {verdict}", *hint_lines(cert.hints),
+                      *_numbers(problem, cert)])
+
+
+def hint_lines(*hints: tuple[str, ...]) -> list[str]:
+    """One line per hint of these groups, each once."""
+    return [f"  hint: {hint}" for hint in dict.fromkeys(h for group in hints for h in group)]
+
+
+def _numbers(problem: Problem, cert: Certificate) -> list[str]:
     f = _common.fmt
     position = ", ".join(f"{v:.4f}" for v in cert.object_pose.position)
     placed = "  [placed on the palm axis by check]" if cert.pose_chosen else ""
     kind = "linking" if problem.object.shape == "ring" else "winding"
     lines = [
-        f"{problem.name}: {verdict}",
         f"  theta [rad]        {', '.join(f'{v:.4f}' for v in cert.theta)}",
         f"  object             {problem.object.shape} at ({position}){placed}",
         f"  margin [m]         {f(cert.margin)}   (binding: {cert.binding})",
@@ -65,14 +69,15 @@ def render_certificate(problem: Problem, cert: Certificate) -> str:
     for name, value in cert.conditions.items():
         mark = "ok" if (value > 0 if name == "eq7" else value >= 0) else "FAILS"
         lines.append(f"    {name:<14} {f(value):>12}  {mark}")
-    return "\n".join(lines)
+    return lines
 
 
 def certificate_body(problem: Problem, certificate: Certificate | None) -> list[str]:
-    """The lines of a certificate's report under a command's own header."""
+    """The lines of a certificate's report under a command's own header (the
+    caller prints the hints, with its own)."""
     if certificate is None:
         return []
-    lines = render_certificate(problem, certificate).splitlines()[1:]
+    lines = _numbers(problem, certificate)
     if not certificate.caged:
         lines.insert(0, f"  certificate fails  {', '.join(certificate.failures)}"
                      if certificate.failures else

@@ -5,14 +5,15 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from typing import Any
 
+from cageopt import progress
 from cageopt.cli import _common, _config, exit_codes
-from cageopt.cli.check import certificate_body
+from cageopt.cli.check import certificate_body, hint_lines
 from cageopt.errors import CageoptError, ProblemError, UnsupportedProblemError
-from cageopt.planners import GEOMETRIES, METHODS, PlanResult, PlanStatus, plan
+from cageopt.planners import GEOMETRIES, METHOD_ALIASES, METHODS, PlanResult, PlanStatus, plan
 from cageopt.problem import Problem
+from cageopt.text import verdict_words
 
 _SHOWN = 12  # path states printed in the readable report
 
@@ -26,8 +27,9 @@ def add_parser(commands: Any) -> None:
         "exact bodies. --position/--quaternion (or a result file's object pose) fix the "
         "object's pose for both methods.", epilog=exit_codes.command_help("plan"))
     _config.add_configuration_arguments(parser, theta=False)
-    parser.add_argument("--method", choices=METHODS, default="optimise",
-                        help="optimise (default) or rrt (the paper's planner)")
+    parser.add_argument("--method", choices=(*METHODS, *METHOD_ALIASES), default="optimise",
+                        help="optimise (default; also spelt optimize) or rrt (the paper's "
+                        "planner)")
     _common.add_seed_argument(parser, "the random samples")
     parser.add_argument("--max-iterations", type=int, default=20000,
                         help="RRT / RRT-Connect iteration budget (default 20000)")
@@ -37,8 +39,7 @@ def add_parser(commands: Any) -> None:
                         help="largest joint-space step of a tree edge [rad] (default 0.1)")
     parser.add_argument("--geometry", choices=GEOMETRIES, default="exact",
                         help="RRT collision model: exact bodies or the paper's polyhedra")
-    parser.add_argument("--progress", action="store_true",
-                        help="report RRT progress on stderr (default: when stderr is a terminal)")
+    _common.add_progress_argument(parser)
     _common.add_json_argument(parser)
     parser.add_argument("--out", metavar="FILE", help="also write the JSON result, with the "
                         f"problem, here ({_common.OUTPUT_RULE})")
@@ -54,21 +55,18 @@ def run(args: argparse.Namespace) -> int:
                                       "not 'mesh' (solve and check cage a mesh through a "
                                       "primitive)")
     out = _common.output_path("--out", args.out) if args.out else None
-    show = args.progress or sys.stderr.isatty()
 
-    def progress(iterations: int, nodes: int, elapsed: float) -> None:
-        print(f"\rrrt: {iterations} iterations, {nodes} nodes, {elapsed:.1f} s",
-              end="", file=sys.stderr, flush=True)
+    def tree(iterations: int, nodes: int, elapsed: float) -> None:
+        progress.note(f"{iterations} iterations, {nodes} nodes")
 
     try:
-        result = plan(problem, args.method, args.seed, max_iterations=args.max_iterations,
-                      time_limit=args.time_limit, step_size=args.step_size,
-                      geometry=args.geometry, object_pose=pose,
-                      progress=progress if show else None)
+        with _common.reporting(args):
+            result = plan(problem, args.method, args.seed, max_iterations=args.max_iterations,
+                          time_limit=args.time_limit, step_size=args.step_size,
+                          geometry=args.geometry, object_pose=pose,
+                          progress=tree)
     except (ProblemError, UnsupportedProblemError) as error:
         raise _pose_error(error, args, config) from None
-    if show and args.method == "rrt":
-        print(file=sys.stderr)
     payload = result.to_json()
     if out is not None:
         _common.write_result("--out", out, payload, problem)
@@ -109,8 +107,10 @@ def _check_budgets(args: argparse.Namespace) -> None:
 def render_plan(problem: Problem, result: PlanResult) -> str:
     """A readable report of a planning run."""
     stats = result.stats
-    lines = [f"{problem.name}: {result.status.value.replace('_', ' ').upper()} "
+    lines = [f"{problem.name}: {verdict_words(result.status)} "
              f"(method {result.method}, {stats.time_s:.3f} s)"]
+    if result.certificate is not None:
+        lines += hint_lines(result.certificate.hints)
     lines += certificate_body(problem, result.certificate)
     if result.status is PlanStatus.PATH_NOT_CERTIFIED:
         lines.append("  the final configuration is a certified cage, but the path to it is not "

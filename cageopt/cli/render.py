@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import sys
 from typing import Any
 
+from cageopt import progress
 from cageopt.cli import _common, _config, exit_codes
 from cageopt.errors import ProblemError
 
@@ -38,11 +38,12 @@ def add_parser(commands: Any) -> None:
     parser.add_argument("--surface", action="store_true",
                         help="draw the cage surface (N >= 3) or the hand loop (N = 2)")
     parser.add_argument("--dpi", type=int, default=110, help="PNG resolution (default 110)")
+    _common.add_progress_argument(parser)
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from cageopt.viz.render import export_glb, image_formats, render_png
+    from cageopt.viz.render import export_glb, image_formats, render_gif, render_png
     from cageopt.viz.scene import scene_from_problem
 
     # Every check before any work: a bad flag must not cost a certificate or a render.
@@ -53,39 +54,28 @@ def run(args: argparse.Namespace) -> int:
         raise ProblemError("--dpi", f"must be >= 10, got {args.dpi}")
     # Without --theta a problem file is drawn at its start configuration.
     config = _config.configuration_from_args(args, need_theta=False)
-    scene = scene_from_problem(config.problem, config.theta, config.pose)
-    if config.path is not None:
-        scene = dataclasses.replace(scene, path=config.path)
-    written = []
-    for flag, path, write in (
-            ("--out", out, lambda p: render_png(scene, p, cobstacles=args.cobstacles,
-                                                surface=args.surface, dpi=args.dpi)),
-            ("--glb", glb, lambda p: export_glb(scene, p, cobstacles=args.cobstacles,
-                                                surface=args.surface)),
-            ("--gif", gif, lambda p: _gif(scene, p))):
-        if path is not None:
-            write(_common.make_parents(flag, path))
-            written.append(str(path))
+    with _common.reporting(args):
+        with progress.step("certifying the configuration"):
+            scene = scene_from_problem(config.problem, config.theta, config.pose)
+        if config.path is not None:
+            scene = dataclasses.replace(scene, path=config.path)
+        written = []
+        for flag, path, write in (
+                ("--out", out, lambda p: render_png(scene, p, cobstacles=args.cobstacles,
+                                                    surface=args.surface, dpi=args.dpi)),
+                ("--glb", glb, lambda p: export_glb(scene, p, cobstacles=args.cobstacles,
+                                                    surface=args.surface)),
+                ("--gif", gif, lambda p: render_gif(
+                    scene, p, progress=lambda done, total: progress.count(done, total,
+                                                                          "frames")))):
+            if path is not None:
+                with progress.step(f"writing {path}"):
+                    write(_common.make_parents(flag, path))
+                written.append(str(path))
     # With --theta the result is not what is drawn: its claims are not compared.
     claims = config.payload if args.theta is None else {}
     print(f"{config.problem.name}: {_verdict(scene, claims)}; wrote {', '.join(written)}")
     return exit_codes.EXIT_OK if scene.caged else exit_codes.EXIT_NO
-
-
-def _gif(scene: Any, path: Any) -> None:
-    from tqdm import tqdm
-
-    from cageopt.viz.render import render_gif
-
-    # A bar on stderr (only on a terminal: disable=None), one step a frame.
-    with tqdm(desc="gif", unit="frame", file=sys.stderr, disable=None, leave=False) as bar:
-        def advance(done: int, total: int) -> None:
-            bar.total = total
-            bar.update(done - bar.n)
-            if done == total:  # tqdm throttles redraws: show the last frame before clearing
-                bar.refresh()
-
-        render_gif(scene, path, progress=advance)
 
 
 def _verdict(scene: Any, payload: dict[str, Any]) -> str:

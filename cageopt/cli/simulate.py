@@ -18,6 +18,7 @@ from typing import Any
 
 from cageopt.cli import _common, _config, exit_codes
 from cageopt.errors import ProblemError
+from cageopt.text import verdict_words
 
 
 def add_parser(commands: Any) -> None:
@@ -34,8 +35,7 @@ def add_parser(commands: Any) -> None:
     _common.add_seed_argument(parser, "the kicks and torque axes")
     parser.add_argument("--tests", default="26", help="number of shake tests (>= 26)")
     parser.add_argument("--gif", help="write a GIF of the worst test (MuJoCo renderer)")
-    parser.add_argument("--progress", action="store_true",
-                        help="progress bar on stderr (default: only when stderr is a terminal)")
+    _common.add_progress_argument(parser)
     _common.add_json_argument(parser)
     parser.set_defaults(run=run)
 
@@ -91,7 +91,7 @@ def _shake(args: argparse.Namespace, problem: Any, case: Any, tests: int, seed: 
            mjcf: Path | None, gif: Path | None) -> int:
     from cageopt.sim.shake import EXIT_CODES, ShakeSettings, build_model, shake
 
-    show = args.progress or sys.stderr.isatty()
+    show = _common.progress_wanted(args)
     bar: Any = None
 
     def progress(done: int, total: int) -> None:
@@ -131,11 +131,13 @@ def _shake(args: argparse.Namespace, problem: Any, case: Any, tests: int, seed: 
 
 def render_report(name: str, case: Any, report: Any, written: list[str]) -> str:
     """A readable summary of a shake test."""
-    verdict = report.verdict.value.upper()
-    if report.escaped_tests:
+    escaped = len(report.escaped_tests)
+    verdict = verdict_words(report.verdict)
+    if escaped:
         verdict += " (proven: " + ("yes" if report.escape_proven else "no") + ")"
+    counted = report.tests - escaped if report.verdict == "stayed" else escaped  # as it says
     lines = [
-        f"{name}: {verdict} in {len(report.escaped_tests)} of {report.tests} tests"
+        f"{name}: {verdict} in {counted} of {report.tests} tests"
         + (f"  [{case.through}]" if case.through else ""),
         f"  our certificate    {'caged' if case.certified else 'not caged'}",
         f"  max penetration    {report.max_penetration:.2e} m",

@@ -6,12 +6,14 @@ import argparse
 import sys
 from typing import Any
 
+from cageopt import api
 from cageopt.candidates import DISK_PROOF_ATTEMPTS
 from cageopt.cli import _common, exit_codes
-from cageopt.cli.check import certificate_body
+from cageopt.cli.check import certificate_body, hint_lines
 from cageopt.errors import ProblemError
 from cageopt.problem import Problem
-from cageopt.synthesis import SynthesisResult, synthesize
+from cageopt.synthesis import SynthesisResult
+from cageopt.text import verdict_words
 
 
 def add_parser(commands: Any) -> None:
@@ -34,6 +36,7 @@ def add_parser(commands: Any) -> None:
                         f"proof ran out of cells (default {DISK_PROOF_ATTEMPTS}; 'all': no "
                         "limit)")
     _common.add_json_argument(parser)
+    _common.add_progress_argument(parser)
     parser.add_argument("--out", metavar="FILE", help="also write the JSON result, with the "
                         f"problem, here ({_common.OUTPUT_RULE}); check, verify, plan and "
                         "render take it in place of PROBLEM --theta …")
@@ -48,23 +51,24 @@ def run(args: argparse.Namespace) -> int:
                 else None if args.proof_attempts == "all"
                 else _common.integer(args.proof_attempts, "--proof-attempts", 0))
     out = _common.output_path("--out", args.out) if args.out else None
-    show = _common.progress_printer("starts") if sys.stderr.isatty() and not args.json else None
-    result: Any
+    options: dict[str, Any] = {"starts": args.starts, "seed": args.seed,
+                               "polish": not args.no_polish, "solver": args.solver}
     if problem.object.shape == "mesh":  # through a primitive it contains (cageopt.mesh.composite)
-        if args.proof_attempts is not None:
-            raise ProblemError("--proof-attempts", "applies to disk problems, not to meshes")
-        from cageopt.mesh.composite import render_composite, synthesize_composite
-
-        result = synthesize_composite(problem, starts=args.starts, seed=args.seed,
-                                      polish=not args.no_polish, progress=show,
-                                      solver=args.solver)
-        text = render_composite(problem, result)
+        for flag, given in (("--proof-attempts", args.proof_attempts is not None),
+                            ("--exhaustive", args.exhaustive)):
+            if given:
+                raise ProblemError(flag, "applies to spheres, disks and rings, not to meshes")
     else:
-        result = synthesize(problem, starts=args.starts, seed=args.seed,
-                            polish=not args.no_polish, progress=show, solver=args.solver,
-                            strategy="exhaustive" if args.exhaustive else "fast",
-                            disk_proof_attempts=attempts)
+        options.update(strategy="exhaustive" if args.exhaustive else "fast",
+                       disk_proof_attempts=attempts)
+    with _common.reporting(args):
+        result = api.synthesize(problem, **options)
+    if isinstance(result, SynthesisResult):
         text = render_result(problem, result)
+    else:
+        from cageopt.mesh.report import render_composite
+
+        text = render_composite(problem, result)
     payload = result.to_json()
     if out is not None:
         _common.write_result("--out", out, payload, problem)
@@ -82,10 +86,11 @@ def run(args: argparse.Namespace) -> int:
 def render_result(problem: Problem, result: SynthesisResult) -> str:
     """A readable report of a synthesis: one header (the status), then the certificate."""
     converged = sum(s.status.converged for s in result.starts)
-    head = [f"{problem.name}: {result.status.value.replace('_', ' ').upper()}  "
+    head = [f"{problem.name}: {verdict_words(result.status)}  "
             f"({converged}/{len(result.starts)} starts converged, {result.time_s * 1e3:.1f} ms)"]
     if result.blocking:
         head.append(f"  blocked by: {result.blocking}")
+    head += hint_lines(result.hints, result.certificate.hints if result.certificate else ())
     if result.binding:
         head.append(f"  binding: {', '.join(result.binding)}")
     if result.proofs_skipped:

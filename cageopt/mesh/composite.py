@@ -31,24 +31,24 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
-from cageopt._validate import FloatArray
-from cageopt.certificate import Certificate, certify
+from cageopt import progress as report
+from cageopt._validate import FloatArray, integer
+from cageopt.certificate import Certificate, Verdict, certify
 from cageopt.collision import MeshSurface
 from cageopt.enclosure import winding_numbers
-from cageopt.errors import ProblemError
-from cageopt.hand import Hand
-from cageopt.mesh.load import MeshObject
-from cageopt.mesh.primitives import (
-    FittedPrimitive,
-    containment_slack,
-    handle_ring,
-    inscribed_disk,
-    inscribed_sphere,
-    signed_distance,
+from cageopt.hints import unit_hints
+from cageopt.mesh.fitting import (
+    fit_primitive,
+    mesh_object_of,
+    mesh_pose,
+    object_orientation,
+    primitive_json,
+    primitive_pose_of,
+    primitive_problem,
 )
-from cageopt.objects import Disk, Pose, Sphere, Torus
+from cageopt.mesh.primitives import FittedPrimitive, containment_slack, signed_distance
+from cageopt.objects import Pose, as_pose
 from cageopt.problem import Problem
 from cageopt.synthesis import Status, SynthesisResult, synthesize
 
@@ -59,110 +59,6 @@ GROW_MARGIN = 2e-3
 #: The clearance search stops when a mesh-free and a touching clearance are
 #: this close [m] (about as much margin as could still be gained).
 REFINE_TOL = 1e-3
-#: An object is "flat" (auto primitive: disk) when its thinnest extent is below
-#: this fraction of the middle one.
-FLAT_RATIO = 0.4
-
-
-# --- The primitive and the poses --------------------------------------------------------------
-
-
-def choose_primitive(obj: MeshObject, hand: Hand) -> str:
-    """The primitive to cage ``obj`` through: its own choice, or for "auto"
-    a ring with two fingers, a disk for a flat object, else a sphere."""
-    if obj.primitive != "auto":
-        kind = obj.primitive
-        if kind == "ring" and hand.fingers != 2:
-            raise ProblemError("object.primitive", "a ring primitive needs N = 2 fingers")
-        if kind in ("sphere", "disk") and hand.fingers < 3:
-            raise ProblemError("object.primitive", f"a {kind} primitive needs N >= 3 fingers")
-        return kind
-    if hand.fingers == 2:
-        return "ring"
-    extents = np.sort(obj.mesh.bounding_box_oriented.primitive.extents)
-    return "disk" if extents[0] < FLAT_RATIO * extents[1] else "sphere"
-
-
-def fit_primitive(problem: Problem) -> FittedPrimitive:
-    """Fit the problem's primitive to its mesh (object frame). A disk is fitted
-    parallel to the palm when the problem fixes the orientation, else in the
-    object's flat plane (and the object is then turned to lie flat)."""
-    obj = _mesh_object(problem)
-    kind = choose_primitive(obj, problem.hand)
-    if kind == "sphere":
-        return inscribed_sphere(obj.mesh)
-    if kind == "disk":
-        normal = None
-        if problem.quaternion is not None:
-            normal = Pose(np.zeros(3), problem.quaternion).rotation.T @ np.array([0.0, 0.0, 1.0])
-        return inscribed_disk(obj.mesh, normal)
-    return handle_ring(obj.mesh)
-
-
-def object_orientation(problem: Problem, fitted: FittedPrimitive) -> FloatArray:
-    """(4,) the mesh's orientation [w, x, y, z] in the palm frame: the
-    problem's, or when it gives none, one that suits the optimiser — a disk
-    parallel to the palm; a ring with its axis along x and its handle side
-    towards the palm (as the paper's Figs. 13–14); identity for a sphere."""
-    if problem.quaternion is not None:
-        return np.asarray(problem.quaternion)
-    prim = fitted.pose.rotation  # object ← primitive
-    if isinstance(fitted.primitive, Disk):
-        matrix = prim.T
-    elif isinstance(fitted.primitive, Torus):
-        obj = _mesh_object(problem)
-        n = prim[:, 2]
-        away = fitted.pose.position - np.asarray(obj.mesh.center_mass)
-        away -= (away @ n) * n
-        h = away / np.linalg.norm(away) if np.linalg.norm(away) > 1e-9 else prim[:, 0]
-        target = np.stack([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]], axis=1)
-        matrix = target @ np.stack([n, h, np.cross(n, h)], axis=1).T
-    else:
-        return np.array([1.0, 0.0, 0.0, 0.0])
-    return np.asarray(Rotation.from_matrix(matrix).as_quat(scalar_first=True))
-
-
-def primitive_problem(problem: Problem, fitted: FittedPrimitive, orientation: FloatArray,
-                      clearance_min: float | None = None) -> Problem:
-    """The problem of caging the primitive alone, with its orientation (and,
-    when the mesh's position is fixed, its position) in the palm frame."""
-    rotation = Pose(np.zeros(3), orientation).rotation
-    quaternion = Rotation.from_matrix(rotation @ fitted.pose.rotation).as_quat(scalar_first=True)
-    position = None
-    if problem.position is not None:
-        position = rotation @ fitted.pose.position + problem.position
-    return Problem(hand=problem.hand, object=fitted.primitive, start_theta=problem.start_theta,
-                   position=position, quaternion=quaternion,
-                   clearance_min=problem.clearance_min if clearance_min is None else clearance_min,
-                   name=f"{problem.name}:{fitted.primitive.shape}")
-
-
-def mesh_pose(primitive_pose: Pose, fitted: FittedPrimitive, orientation: FloatArray) -> Pose:
-    """The mesh's pose in the palm frame that puts the primitive at ``primitive_pose``."""
-    rotation = Pose(np.zeros(3), orientation).rotation
-    return Pose(primitive_pose.position - rotation @ fitted.pose.position, orientation)
-
-
-def primitive_pose_of(object_pose: Pose, fitted: FittedPrimitive) -> Pose:
-    """The primitive's pose in the palm frame when the mesh is at ``object_pose``."""
-    rotation = object_pose.rotation @ fitted.pose.rotation
-    return Pose(object_pose.apply(fitted.pose.position[None])[0],
-                Rotation.from_matrix(rotation).as_quat(scalar_first=True))
-
-
-def primitive_json(fitted: FittedPrimitive, pose: Pose) -> dict[str, Any]:
-    """``primitive`` of the JSON output: shape, sizes, pose in the palm frame."""
-    obj = fitted.primitive
-    sizes: dict[str, float] = {}
-    if isinstance(obj, Sphere | Disk):
-        sizes["radius"] = obj.radius
-    elif isinstance(obj, Torus):
-        sizes = {"outer_diameter": obj.outer_diameter, "inner_diameter": obj.inner_diameter,
-                 "core_radius": obj.core_radius, "tube_diameter": obj.tube_diameter}
-    return {"shape": obj.shape, **sizes, "pose": pose.to_json(), "method": fitted.method,
-            "containment_slack": fitted.slack}
-
-
 # --- The certificate --------------------------------------------------------------------------
 
 
@@ -171,7 +67,10 @@ class CompositeCertificate:
     """The verdict on a mesh problem at one configuration.
 
     Attributes:
-        caged: all three steps of the argument hold (module docstring).
+        status: CAGED when all three steps of the argument hold (module
+            docstring); UNPROVEN when the primitive's disk proof was skipped
+            and nothing else fails; NOT_CAGED otherwise (the same vocabulary
+            as :class:`cageopt.certificate.Certificate`).
         theta: (L,) the configuration [rad].
         object_pose: the mesh's pose in the palm frame.
         fitted: the primitive (pose in the object frame).
@@ -184,9 +83,11 @@ class CompositeCertificate:
         failures: failed requirements (``primitive:<name>``, ``containment``,
             ``mesh_collision``, ``hand_inside_object``).
         time_s: wall time [s].
+        hints: sentences on what looks like a slip of units behind a failure
+            (:mod:`cageopt.hints`; empty when caged).
     """
 
-    caged: bool
+    status: Verdict
     theta: FloatArray
     object_pose: Pose
     fitted: FittedPrimitive
@@ -198,6 +99,17 @@ class CompositeCertificate:
     hand_outside: bool
     failures: tuple[str, ...]
     time_s: float
+    hints: tuple[str, ...] = ()
+
+    @property
+    def caged(self) -> bool:
+        """True only when all three steps hold."""
+        return self.status is Verdict.CAGED
+
+    @property
+    def mesh_free(self) -> bool:
+        """Step 3: no hand body meets the mesh's solid."""
+        return self.mesh_clearance > MESH_TOL and self.hand_outside
 
     @property
     def margin(self) -> float:
@@ -215,8 +127,7 @@ class CompositeCertificate:
             f"enclosure {prim.enclosure:g})",
             f"2. object contains the primitive: {'yes' if self.containment >= 0 else 'NO'} "
             f"(exact distance slack {self.containment:.3e} m)",
-            f"3. object collision-free: "
-            f"{'yes' if self.mesh_clearance > MESH_TOL and self.hand_outside else 'NO'} "
+            f"3. object collision-free: {'yes' if self.mesh_free else 'NO'} "
             f"(mesh clearance {self.mesh_clearance:.6f} m to {self.mesh_clearance_body}; "
             f"hand outside the solid: {'yes' if self.hand_outside else 'no'})",
         ]
@@ -228,6 +139,7 @@ class CompositeCertificate:
         conditions["mesh_clearance"] = self.mesh_clearance
         payload.update({
             "caged": self.caged,
+            "status": self.status.value,
             "clearance": self.mesh_clearance,
             "clearance_body": self.mesh_clearance_body,
             "object_pose": self.object_pose.to_json(),
@@ -236,23 +148,30 @@ class CompositeCertificate:
             "primitive": primitive_json(self.fitted, self.primitive_pose),
             "composite": {"argument": self.argument,
                           "primitive_caged": self.primitive_certificate.caged,
+                          "primitive_status": self.primitive_certificate.status.value,
                           "primitive_clearance": self.primitive_certificate.clearance,
                           "containment": self.containment,
                           "mesh_clearance": self.mesh_clearance,
                           "hand_outside": self.hand_outside},
             "time_s": self.time_s,
+            "hints": list(self.hints),
         })
         return payload
 
 
-def certify_composite(problem: Problem, theta: Any, object_pose: Pose | None = None,
-                      fitted: FittedPrimitive | None = None) -> CompositeCertificate:
+def certify_composite(problem: Problem, theta: Any, object_pose: Any = None,
+                      fitted: FittedPrimitive | None = None, *, prove: bool = True,
+                      proof_cells: int | None = None) -> CompositeCertificate:
     """Check the three steps at θ̄ (L,) [rad] for the mesh at ``object_pose``
-    (default: the problem's fixed pose, or the primitive placed on the palm
-    axis by :func:`cageopt.certify`)."""
+    (a Pose or a ``(position, quaternion)`` pair; default: the problem's fixed
+    pose, or the primitive placed on the palm axis by the primitive's
+    certificate). ``prove`` and ``proof_cells``: the primitive's disk proof
+    (:func:`cageopt.certificate.certify`)."""
     started = time.perf_counter()
-    obj = _mesh_object(problem)
-    fitted = fitted or fit_primitive(problem)
+    obj = mesh_object_of(problem)
+    object_pose = as_pose(object_pose)
+    with report.step("fitting the primitive"):
+        fitted = fitted or fit_primitive(problem)
     hand = problem.hand
     theta = hand.check_theta(theta)
     if object_pose is None and problem.position is not None:
@@ -261,7 +180,7 @@ def certify_composite(problem: Problem, theta: Any, object_pose: Pose | None = N
                    else np.asarray(object_pose.quaternion))
     prim_problem = primitive_problem(problem, fitted, orientation)
     prim_pose = None if object_pose is None else primitive_pose_of(object_pose, fitted)
-    prim_cert = certify(prim_problem, theta, prim_pose)
+    prim_cert = certify(prim_problem, theta, prim_pose, prove=prove, proof_cells=proof_cells)
     prim_pose = prim_cert.object_pose
     pose = mesh_pose(prim_pose, fitted, orientation)
 
@@ -281,18 +200,22 @@ def certify_composite(problem: Problem, theta: Any, object_pose: Pose | None = N
         failures.append("mesh_collision")
     if not outside:
         failures.append("hand_inside_object")
+    status = (Verdict.NOT_CAGED if failures
+              else Verdict.CAGED if prim_cert.caged else Verdict.UNPROVEN)
     return CompositeCertificate(
-        caged=not failures, theta=theta, object_pose=pose, fitted=fitted,
+        status=status, theta=theta, object_pose=pose, fitted=fitted,
         primitive_pose=prim_pose, primitive_certificate=prim_cert, containment=containment,
         mesh_clearance=gap, mesh_clearance_body=body, hand_outside=outside,
-        failures=tuple(failures), time_s=time.perf_counter() - started)
+        failures=tuple(failures), time_s=time.perf_counter() - started,
+        # Placed by the primitive: the mesh's own origin may lie anywhere in it.
+        hints=unit_hints(problem, theta, prim_pose) if status is not Verdict.CAGED else ())
 
 
 def penetration(problem: Problem, cert: CompositeCertificate, samples: int = 24) -> float:
     """Estimated depth [m] by which the hand's links enter the mesh (sampled
     along every link axis: finger radius + signed distance of the axis point;
     an estimate for growing the clearance, not a bound)."""
-    obj = _mesh_object(problem)
+    obj = mesh_object_of(problem)
     joints = problem.hand.joint_positions(cert.theta)
     t = np.linspace(0.0, 1.0, samples)[:, None]
     starts, ends = joints[:, :-1].reshape(-1, 3), joints[:, 1:].reshape(-1, 3)
@@ -308,21 +231,50 @@ def penetration(problem: Problem, cert: CompositeCertificate, samples: int = 24)
 
 @dataclass(frozen=True)
 class Attempt:
-    """One solve of the primitive problem: the required clearance [m], the
-    synthesis status, the mesh clearance [m] and the primitive's margin [m] at
-    its answer (NaN without one), and whether the composite certificate holds."""
+    """One solve of the primitive problem at a required clearance.
+
+    Attributes:
+        clearance_min: the primitive's required clearance [m].
+        primitive_status: the primitive synthesis' status.
+        status: what the solve found for the mesh: CAGED (the composite
+            certificate holds), NOT_CERTIFIED (a primitive cage, but the mesh
+            fails: ``failures``), else the primitive's own status.
+        mesh_clearance: the mesh–hand clearance at its answer [m] (NaN without one).
+        margin: the primitive's margin there [m] (NaN without one).
+        failures: the composite certificate's failures there (empty when
+            caged or without an answer).
+        blocking: without a primitive cage, why (the synthesis' ``blocking``).
+    """
 
     clearance_min: float
+    primitive_status: Status
     status: Status
-    mesh_clearance: float
-    caged: bool
+    mesh_clearance: float = math.nan
     margin: float = math.nan
+    failures: tuple[str, ...] = ()
+    blocking: str | None = None
+
+    @property
+    def caged(self) -> bool:
+        return self.status is Status.CAGED
 
     def to_json(self) -> dict[str, Any]:
         return {"clearance_min": self.clearance_min, "status": self.status.value,
+                "primitive_status": self.primitive_status.value, "caged": self.caged,
                 "mesh_clearance": None if math.isnan(self.mesh_clearance)
-                else self.mesh_clearance, "caged": self.caged,
-                "margin": None if math.isnan(self.margin) else self.margin}
+                else self.mesh_clearance,
+                "margin": None if math.isnan(self.margin) else self.margin,
+                "failures": list(self.failures), "blocking": self.blocking}
+
+
+def attempt_of(required: float, result: SynthesisResult,
+               cert: CompositeCertificate | None) -> Attempt:
+    """The :class:`Attempt` of one primitive synthesis and, when it found a
+    primitive cage, that cage's composite certificate."""
+    if cert is None:
+        return Attempt(required, result.status, result.status, blocking=result.blocking)
+    return Attempt(required, result.status, Status.CAGED if cert.caged else Status.NOT_CERTIFIED,
+                   cert.mesh_clearance, cert.margin, cert.failures)
 
 
 @dataclass(frozen=True)
@@ -340,6 +292,8 @@ class CompositeResult:
             last one); attempts: every solve, in order.
         time_s: total wall time [s], fitting included.
         interrupted: Ctrl-C stopped a synthesis (the result is what was found).
+        hints: without a cage, sentences on what looks like a slip of units
+            in the problem (:mod:`cageopt.hints`).
     """
 
     status: Status
@@ -353,10 +307,18 @@ class CompositeResult:
     attempts: tuple[Attempt, ...]
     time_s: float
     interrupted: bool = False
+    hints: tuple[str, ...] = ()
 
     @property
     def caged(self) -> bool:
         return self.status is Status.CAGED
+
+    @property
+    def blocking(self) -> str | None:
+        """Why no primitive cage was found at the last clearance without one
+        (None when every solve found one)."""
+        reasons = [a.blocking for a in self.attempts if a.blocking]
+        return reasons[-1] if reasons else None
 
     def to_json(self) -> dict[str, Any]:
         payload = self.synthesis.to_json()
@@ -365,8 +327,10 @@ class CompositeResult:
         else:
             payload["primitive"] = primitive_json(self.fitted, self.fitted.pose)
         payload.update({"caged": self.caged, "status": self.status.value,
+                        "blocking": None if self.caged else self.blocking,
                         "attempts": [a.to_json() for a in self.attempts],
-                        "time_s": self.time_s, "interrupted": self.interrupted})
+                        "time_s": self.time_s, "interrupted": self.interrupted,
+                        "hints": list(self.hints)})
         return payload
 
 
@@ -387,7 +351,9 @@ def synthesize_composite(problem: Problem, *, starts: int = 8, seed: int = 0,
     ``starts`` starts and ``solver``, as in :func:`cageopt.synthesize`).
     """
     started = time.perf_counter()
-    fitted = fit_primitive(problem)
+    solves = integer("solves", solves, minimum=1)
+    with report.step("fitting the primitive"):
+        fitted = fit_primitive(problem)
     orientation = object_orientation(problem, fitted)
     required = problem.clearance_min
     attempts: list[Attempt] = []
@@ -398,21 +364,23 @@ def synthesize_composite(problem: Problem, *, starts: int = 8, seed: int = 0,
     upper: float | None = None  # a mesh-free cage, or no primitive cage, at this clearance
     step = 0.0
     result: SynthesisResult | None = None
-    for _ in range(max(solves, 1)):
+    for solve in range(1, solves + 1):
         prim_problem = primitive_problem(problem, fitted, orientation, required)
-        result = synthesize(prim_problem, starts=starts, seed=seed, polish=polish,
-                            warm_start=warm, progress=progress, solver=solver)
+        with report.step(f"solve {solve} (primitive clearance {required:.4f} m)"):
+            result = synthesize(prim_problem, starts=starts, seed=seed, polish=polish,
+                                warm_start=warm, progress=progress, solver=solver)
         if (result.status is not Status.CAGED or result.theta is None
                 or result.object_pose is None):
-            attempts.append(Attempt(required, result.status, math.nan, False))
+            attempts.append(attempt_of(required, result, None))
             if lower is None or result.interrupted:
                 break  # no primitive cage even at the problem's own clearance
             upper = required
         else:
-            cert = certify_composite(problem, result.theta,
-                                     mesh_pose(result.object_pose, fitted, orientation), fitted)
-            attempts.append(Attempt(required, result.status, cert.mesh_clearance, cert.caged,
-                                    cert.margin))
+            with report.step(f"checking the mesh at solve {solve}"):
+                cert = certify_composite(problem, result.theta,
+                                         mesh_pose(result.object_pose, fitted, orientation),
+                                         fitted)
+            attempts.append(attempt_of(required, result, cert))
             warm = (result.theta, result.object_pose)
             if cert.caged:
                 if best is None or cert.margin > best[0].margin:
@@ -446,38 +414,13 @@ def synthesize_composite(problem: Problem, *, starts: int = 8, seed: int = 0,
         clearance=math.nan if final is None else final.mesh_clearance,
         certificate=final, fitted=fitted, synthesis=result if found is None else found[1],
         attempts=tuple(attempts), time_s=time.perf_counter() - started,
-        interrupted=result.interrupted)
+        interrupted=result.interrupted,
+        hints=() if status is Status.CAGED else unit_hints(problem, pose=_fixed(problem, fitted)))
 
 
-def render_composite(problem: Problem, result: CompositeResult) -> str:
-    """A readable report of a composite synthesis."""
-    fitted = result.fitted
-    lines = [f"{problem.name}: {result.status.value}  (mesh through its {fitted.primitive.shape}"
-             f" primitive, {len(result.attempts)} solve(s), {result.time_s:.2f} s)",
-             f"  primitive          {fitted.primitive.to_json()}  ({fitted.method})"]
-    for attempt in result.attempts:
-        lines.append(f"  clearance_min {attempt.clearance_min:.4f} m -> {attempt.status.value}, "
-                     f"mesh clearance {attempt.mesh_clearance:.6f} m")
-    if result.certificate is not None:
-        lines += render_composite_certificate(result.certificate).splitlines()[1:]
-    return "\n".join(lines)
-
-
-def render_composite_certificate(cert: CompositeCertificate, name: str = "") -> str:
-    """A readable report of a composite certificate (first line: the verdict)."""
-    verdict = "CAGED" if cert.caged else "NOT CAGED (fails: " + ", ".join(cert.failures) + ")"
-    position = ", ".join(f"{v:.4f}" for v in cert.object_pose.position)
-    lines = [f"{name}: {verdict}" if name else verdict,
-             f"  theta [rad]        {', '.join(f'{v:.4f}' for v in cert.theta)}",
-             f"  object pose        ({position}), q = "
-             f"{', '.join(f'{v:.4f}' for v in cert.object_pose.quaternion)}",
-             *(f"  {step}" for step in cert.argument)]
-    if cert.failures:
-        lines.append(f"  fails: {', '.join(cert.failures)}")
-    return "\n".join(lines)
-
-
-def _mesh_object(problem: Problem) -> MeshObject:
-    if not isinstance(problem.object, MeshObject):
-        raise ProblemError("object.shape", "composite synthesis needs shape = \"mesh\"")
-    return problem.object
+def _fixed(problem: Problem, fitted: FittedPrimitive) -> Pose | None:
+    """The primitive's pose in the palm frame when the problem fixes the mesh's
+    position (None when the optimiser places it)."""
+    if problem.position is None:
+        return None
+    return primitive_pose_of(Pose(problem.position, object_orientation(problem, fitted)), fitted)

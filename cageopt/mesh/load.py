@@ -25,7 +25,7 @@ import numpy as np
 import trimesh
 
 from cageopt._validate import FloatArray
-from cageopt.errors import ProblemError
+from cageopt.errors import MissingFileError, ProblemError
 from cageopt.objects import CageObject
 
 #: The primitives a mesh can be caged through ("auto": chosen from the hand and the mesh).
@@ -88,7 +88,7 @@ def load_mesh(path: str | Path) -> trimesh.Trimesh:
     if path.is_dir():
         raise ProblemError("object.path", f"{path}: is a folder, not a mesh file")
     if not path.is_file():
-        raise ProblemError("object.path", f"{path}: mesh file not found")
+        raise MissingFileError("object.path", f"{path}: mesh file not found")
     if path.suffix.lower() not in MESH_SUFFIXES:
         raise ProblemError("object.path", f"{path}: unknown mesh type {path.suffix!r} "
                            f"(expected one of {', '.join(MESH_SUFFIXES)})")

@@ -14,7 +14,7 @@ Nothing here imports CasADi: the data types are shared with
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -43,7 +43,7 @@ ELASTIC_TOL = 1e-9
 
 
 
-class SolverStatus(Enum):
+class SolverStatus(StrEnum):
     """Outcome of one NLP solve, independent of the solver used."""
 
     OPTIMAL = "optimal"

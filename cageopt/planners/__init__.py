@@ -6,7 +6,7 @@ paths to the optimiser's cage.
 statistics).
 """
 
-from cageopt.planners.api import METHODS, plan
+from cageopt.planners.api import METHOD_ALIASES, METHODS, plan
 from cageopt.planners.connect import ConnectResult, rrt_connect
 from cageopt.planners.motion import GEOMETRIES, default_pose
 from cageopt.planners.result import PlanResult, PlanStats, PlanStatus
@@ -15,6 +15,7 @@ from cageopt.planners.rrt import RRTOptions, rrt
 __all__ = [
     "GEOMETRIES",
     "METHODS",
+    "METHOD_ALIASES",
     "ConnectResult",
     "PlanResult",
     "PlanStats",

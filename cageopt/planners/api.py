@@ -21,8 +21,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from cageopt import progress as report
+from cageopt._validate import instance, integer, optional_callable
 from cageopt.errors import ProblemError
-from cageopt.objects import Pose
+from cageopt.objects import Pose, as_pose
 from cageopt.planners.connect import rrt_connect
 from cageopt.planners.motion import (
     EXACT,
@@ -39,6 +41,8 @@ from cageopt.planners.rrt import Progress, RRTOptions, rrt
 from cageopt.problem import Problem
 
 METHODS = ("optimise", "rrt")
+#: Other spellings of :data:`METHODS`.
+METHOD_ALIASES = {"optimize": "optimise"}
 
 
 def plan(problem: Problem, method: str = "optimise", seed: int = 0, *,
@@ -48,26 +52,37 @@ def plan(problem: Problem, method: str = "optimise", seed: int = 0, *,
     """A certified cage of ``problem`` and a path to it from ``start.theta``.
 
     Args:
-        method: ``"optimise"`` or ``"rrt"``.
+        method: ``"optimise"`` (or ``"optimize"``) or ``"rrt"``.
         seed: seed of the random samples (RRT, RRT-Connect, optimiser starts).
         max_iterations, time_limit: budget of the RRT, or of RRT-Connect for
             the approach path [s].
         step_size: largest joint-space step of a tree edge [rad].
         geometry: collision model of the RRT (``"exact"`` or ``"paper"``);
             approach paths always use the exact bodies.
-        object_pose: the object's pose (default: the problem's fixed pose;
+        object_pose: the object's pose, a Pose or a ``(position, quaternion)``
+            pair (default: the problem's fixed pose;
             when the problem leaves it free, the RRT uses
             :func:`~cageopt.planners.motion.default_pose` and ``optimise`` the
             pose the optimiser chooses). For ``optimise`` a given pose becomes
             the problem's fixed pose: the optimiser cages the object there.
         starts: optimiser multi-starts.
-        progress: RRT progress callback ``(iterations, nodes, elapsed)``.
+        progress: RRT progress callback ``(iterations, nodes, elapsed)``, by
+            time (:data:`cageopt.planners.rrt.PROGRESS_INTERVAL`).
+
+    An argument of the wrong type or value is a ProblemError naming it.
     """
+    instance("problem", problem, Problem, "a Problem (cageopt.load_problem)")
+    method = METHOD_ALIASES.get(method, method) if isinstance(method, str) else method
+    integer("seed", seed, minimum=0)
+    integer("starts", starts, minimum=1)
+    optional_callable("progress", progress)
+    object_pose = as_pose(object_pose)
     if method == "rrt":
         options = RRTOptions(max_iterations=max_iterations, time_limit=time_limit,
                              step_size=step_size, geometry=geometry)
-        return rrt(problem, seed=seed, options=options, object_pose=object_pose,
-                   progress=progress)
+        with report.step("the paper's RRT"):
+            return rrt(problem, seed=seed, options=options, object_pose=object_pose,
+                       progress=progress)
     if method != "optimise":
         raise ProblemError("method", f"expected one of {', '.join(METHODS)}, got {method!r}")
     RRTOptions(max_iterations=max_iterations, time_limit=time_limit, step_size=step_size)
@@ -82,7 +97,8 @@ def _optimise(problem: Problem, seed: int, max_iterations: int, time_limit: floa
     from cageopt.synthesis import synthesize  # casadi loads only when it is needed
 
     started = time.perf_counter()
-    synthesis = synthesize(problem, starts=starts, seed=seed)
+    with report.step("optimising the cage"):
+        synthesis = synthesize(problem, starts=starts, seed=seed)
     synthesis_time = time.perf_counter() - started
     start = np.asarray(problem.start_theta, dtype=float)
     extra: dict[str, object] = {"synthesis_status": synthesis.status.value,
@@ -119,9 +135,10 @@ def _optimise(problem: Problem, seed: int, max_iterations: int, time_limit: floa
     if edge_free(start, goal):
         return result(PlanStatus.CAGED, np.array([start, goal]), approach="straight")
     lower, upper = hand.joint_limits[:, 0], hand.joint_limits[:, 1]
-    found = rrt_connect(start, goal, edge_free, lower, upper,
-                        rng=np.random.default_rng(seed), step_size=step_size,
-                        max_iterations=max_iterations, time_limit=time_limit)
+    with report.step("approach path (RRT-Connect)"):
+        found = rrt_connect(start, goal, edge_free, lower, upper,
+                            rng=np.random.default_rng(seed), step_size=step_size,
+                            max_iterations=max_iterations, time_limit=time_limit)
     more = {"approach": "rrt_connect", "connect_iterations": found.iterations,
             "connect_nodes": found.nodes, "connect_edge_checks": found.edge_checks}
     if found.path is None:

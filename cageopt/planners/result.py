@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -13,7 +13,7 @@ from cageopt.certificate import Certificate
 from cageopt.objects import Pose
 
 
-class PlanStatus(Enum):
+class PlanStatus(StrEnum):
     """Outcome of a planning run."""
 
     CAGED = "caged"  #: the path ends in a configuration certify accepts

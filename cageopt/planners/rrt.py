@@ -61,6 +61,11 @@ from cageopt.problem import Problem
 
 #: Progress callback: (iterations, nodes, elapsed seconds).
 Progress = Callable[[int, int, float], None]
+#: Seconds between two progress calls: by time, since an iteration costs from
+#: microseconds (a sphere) to a tenth of a second (a disk's edge checks).
+PROGRESS_INTERVAL = 2.0
+#: The clock of the budget and of the progress calls [s].
+clock = time.perf_counter
 
 
 @dataclass(frozen=True)
@@ -139,7 +144,7 @@ def rrt(problem: Problem, *, seed: int = 0, options: RRTOptions | None = None,
             the problem's fixed pose, or :func:`default_pose`.
         seed: seed of the sampler (same seed, same tree).
         options: budgets and resolution (:class:`RRTOptions`).
-        progress: called every 200 iterations.
+        progress: called every :data:`PROGRESS_INTERVAL` seconds of the search.
 
     Returns:
         A :class:`PlanResult` with status CAGED (certified cage, path proven
@@ -147,7 +152,7 @@ def rrt(problem: Problem, *, seed: int = 0, options: RRTOptions | None = None,
         START_IN_COLLISION or INTERRUPTED.
     """
     options = options or RRTOptions()
-    started = time.perf_counter()
+    started = clock()
     hand = problem.hand
     pose = object_pose or default_pose(problem)
     resolution = options.edge_resolution(hand.finger_radius)
@@ -166,7 +171,7 @@ def rrt(problem: Problem, *, seed: int = 0, options: RRTOptions | None = None,
 
     def finish(status: PlanStatus, last: int, certificate: object = None) -> PlanResult:
         path = _branch(nodes, parents, last)
-        elapsed = time.perf_counter() - started
+        elapsed = clock() - started
         stats = PlanStats(iterations=iterations, nodes=count,
                           collision_checks=collider.states, pair_queries=collider.pair_queries,
                           goal_checks=counters.checks, certify_calls=counters.certify_calls,
@@ -177,11 +182,11 @@ def rrt(problem: Problem, *, seed: int = 0, options: RRTOptions | None = None,
         if status is PlanStatus.CAGED and (options.verify_path or options.geometry != EXACT):
             status, path, stats = _prove_path(problem, pose, path, stats, options, rng)
             if options.geometry != EXACT:  # the proof is part of finding a cage here
-                stats = replace(stats, time_s=time.perf_counter() - started)
+                stats = replace(stats, time_s=clock() - started)
         return PlanResult(status, "rrt", path, certificate, pose, stats,  # type: ignore[arg-type]
                           options.geometry)
 
-    iterations = 0
+    iterations, reported = 0, started
     if collider.collides(joints_batch(hand, nodes[:1])[0]):
         return finish(PlanStatus.START_IN_COLLISION, 0)
     certificate = goal(nodes[0])
@@ -189,11 +194,13 @@ def rrt(problem: Problem, *, seed: int = 0, options: RRTOptions | None = None,
         return finish(PlanStatus.CAGED, 0, certificate)
     try:
         while iterations < options.max_iterations:
-            if time.perf_counter() - started > options.time_limit:
+            now = clock()
+            if now - started > options.time_limit:
                 break
+            if progress is not None and now - reported >= PROGRESS_INTERVAL:
+                progress(iterations, count, now - started)
+                reported = now
             iterations += 1
-            if progress is not None and iterations % 200 == 0:
-                progress(iterations, count, time.perf_counter() - started)
             sample = rng.uniform(lower, upper)                                # step 2
             gaps = np.linalg.norm(nodes[:count] - sample, axis=1)              # step 3
             near = int(np.argmin(gaps))
@@ -258,4 +265,4 @@ def _prove_path(problem: Problem, pose: Pose, path: FloatArray, stats: PlanStats
                                   verify_time_s=time.perf_counter() - started, extra=extra)
 
 
-__all__ = ["PAPER", "Progress", "RRTOptions", "rrt"]
+__all__ = ["PAPER", "PROGRESS_INTERVAL", "Progress", "RRTOptions", "rrt"]

@@ -17,7 +17,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from cageopt.errors import CageoptError
+from cageopt.errors import CageoptError, install_hint
 
 _LAZY = {
     "ShakeReport": "cageopt.sim.shake",
@@ -39,7 +39,7 @@ def require_mujoco() -> None:
     try:
         import mujoco  # noqa: F401 - imported only to see whether it is there
     except ImportError:
-        raise CageoptError("simulate needs MuJoCo: pip install 'cageopt[sim]'") from None
+        raise CageoptError(f"simulate needs MuJoCo: {install_hint('sim')}") from None
 
 
 def __getattr__(name: str) -> Any:

@@ -32,7 +32,7 @@ import numpy as np
 import trimesh
 
 from cageopt._validate import FloatArray, frozen_array
-from cageopt.errors import CageoptError
+from cageopt.errors import CageoptError, install_hint
 
 #: CoACD's settings: its default concavity threshold (0.05), a shallower and
 #: shorter tree search (the default: 20 nodes, 150 iterations, depth 3) and a
@@ -83,7 +83,7 @@ def _decompose(mesh: trimesh.Trimesh) -> list[ConvexPiece]:
         import coacd
     except ImportError:
         raise CageoptError("simulating a non-convex mesh needs coacd: "
-                           "pip install 'cageopt[sim]'") from None
+                           f"{install_hint('sim')}") from None
     coacd.set_log_level("error")
     parts = coacd.run_coacd(coacd.Mesh(np.asarray(mesh.vertices, dtype=float),
                                        np.asarray(mesh.faces, dtype=np.int32)),

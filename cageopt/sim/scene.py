@@ -172,7 +172,7 @@ def object_radius(obj: CageObject) -> float:
 def reach_radius(hand: Hand) -> float:
     """Radius [m] of a ball about the palm centre containing the hand at every θ̄:
     ``R_p + Σ l_j + r_f`` (every joint is within R_p + Σ l of the centre)."""
-    return float(hand.palm_radius + hand.link_lengths.sum() + hand.finger_radius)
+    return hand.reach + hand.finger_radius
 
 
 def escape_radius(hand: Hand, obj: CageObject) -> float:

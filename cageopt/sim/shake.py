@@ -32,7 +32,7 @@ import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 from typing import Any
 
 import mujoco
@@ -57,7 +57,7 @@ RECHECK_STRIDE = 4
 MIN_TESTS = 26
 
 
-class ShakeVerdict(Enum):
+class ShakeVerdict(StrEnum):
     """What the shake test saw (``escaped`` with ``escape_proven`` is a proof)."""
 
     STAYED = "stayed"

@@ -18,7 +18,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from cageopt.errors import ProblemError
+from cageopt.errors import MissingFileError, ProblemError
 
 #: File describing the sweep (problem, grid, settings) in the output directory.
 MANIFEST = "_sweep.json"
@@ -135,7 +135,7 @@ def read_sweep(path: str | os.PathLike[str]) -> Any:
     """
     source = Path(path)
     if not source.exists():
-        raise ProblemError("sweep", f"{source}: not found")
+        raise MissingFileError("sweep", f"{source}: not found")
     files = SweepStore(source).parts() if source.is_dir() else [source]
     return newest_rows([read_part(file) for file in files])
 
