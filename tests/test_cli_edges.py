@@ -96,3 +96,11 @@ def test_one_progress_flag_for_every_long_command(command: str) -> None:
     parser = subcommands()[command]
     action = parser._option_string_actions["--progress"]
     assert "--no-progress" in action.option_strings and action.default is None
+
+
+@pytest.mark.parametrize("flag", [["--exhaustive"], ["--proof-attempts", "2"]])
+def test_solve_refuses_the_options_a_mesh_does_not_take(flag: list[str],
+                                                        capsys: pytest.CaptureFixture[str]
+                                                        ) -> None:
+    line = main_exit_2(capsys, main(["solve", str(ROOT / "problems" / "cuboid.toml"), *flag]))
+    assert line.endswith(f"{flag[0]}: applies to spheres, disks and rings, not to meshes")
