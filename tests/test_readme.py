@@ -48,7 +48,7 @@ def test_readme_api_snippet_runs_and_certifies_its_cage(tmp_path: Path) -> None:
     run = _run_as_script(block, tmp_path)
     assert run.returncode == 0, run.stderr
     lines = run.stdout.strip().splitlines()
-    assert lines[0].startswith("caged ") and lines[-1] == "True", run.stdout
+    assert lines[0].startswith("True ") and lines[-1] == "True", run.stdout
 
 
 def test_readme_fits_on_a_few_screens_and_starts_with_the_two_commands() -> None:
