@@ -1,0 +1,1 @@
+"""Geometry in numpy for the prover: distances, sound bounds, rotations and orientation cells."""
