@@ -5,7 +5,9 @@
 * :mod:`~cageopt.collision.planning` — many hand configurations against one
   fixed object (the planners);
 * :mod:`~cageopt.collision.escape` — boolean checks for the SE(3) escape planner;
-* :mod:`~cageopt.collision.mesh` — triangle meshes (complex objects).
+* :mod:`~cageopt.collision.mesh` — triangle meshes (complex objects);
+* :mod:`~cageopt.collision.mesh_bounds` — sound lower bounds on the distance
+  between a mesh solid and the hand, for many poses at once.
 """
 
 from cageopt.collision.bodies import (
@@ -28,6 +30,7 @@ from cageopt.collision.bodies import (
 )
 from cageopt.collision.escape import collides, grown_object_body
 from cageopt.collision.mesh import MeshSurface
+from cageopt.collision.mesh_bounds import MESH_DISTANCE_TOL, MeshClearance, SolidSide, solid_side
 from cageopt.collision.planning import (
     HandObjectCollider,
     ObjectPiece,
@@ -38,13 +41,16 @@ from cageopt.collision.planning import (
 
 __all__ = [
     "CONTACT_TOL",
+    "MESH_DISTANCE_TOL",
     "RING_SEGMENTS",
     "THIN",
     "Body",
     "HandObjectCollider",
+    "MeshClearance",
     "MeshSurface",
     "ObjectPiece",
     "SelfClearance",
+    "SolidSide",
     "SweptSphere",
     "capsule",
     "capsules",
@@ -61,4 +67,5 @@ __all__ = [
     "segment_distances",
     "segment_point_distances",
     "self_clearance",
+    "solid_side",
 ]
