@@ -109,7 +109,10 @@ def solid_side(points: FloatArray, triangles: FloatArray, clearance: FloatArray)
     surface distance is positive), else left undecided."""
     points = np.atleast_2d(np.asarray(points, dtype=float))
     corners = np.asarray(triangles, dtype=float).reshape(-1, 3)
-    far = np.sqrt(((points[:, None, :] - corners[None, :, :]) ** 2).sum(axis=2)).max(axis=1)
+    # Every vertex is within |p − c| + max|v − c| of p (c the vertices' box centre).
+    centre = 0.5 * (corners.min(axis=0) + corners.max(axis=0))
+    far = (np.linalg.norm(points - centre, axis=1)
+           + float(np.linalg.norm(corners - centre, axis=1).max()))
     clearance = np.asarray(clearance, dtype=float)
     sure = (clearance > 0.0) & (winding_rounding(len(triangles), clearance, far) < 0.25)
     number = np.full(len(points), np.nan)
