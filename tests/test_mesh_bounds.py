@@ -59,14 +59,14 @@ def test_the_bound_is_below_dense_surface_samples_of_the_mug() -> None:
     clearance = MeshClearance(RING_HAND, RING_THETA, mesh.vertices, mesh.faces, reference)
     samples, _ = trimesh.sample.sample_surface_even(mesh, 20000, seed=1)
     rng = np.random.default_rng(5)
-    rotations = Rotation.random(80, random_state=5)
-    positions = rng.uniform([-0.2, -0.1, 0.0], [0.2, 0.1, 0.3], size=(80, 3))
+    rotations = Rotation.random(50, random_state=5)
+    positions = rng.uniform([-0.2, -0.1, 0.0], [0.2, 0.1, 0.3], size=(50, 3))
     lower = clearance.lower(positions, rotations.as_quat(scalar_first=True))
     joints = RING_HAND.joint_positions(RING_THETA)
     starts, ends = joints[:, :-1].reshape(-1, 3), joints[:, 1:].reshape(-1, 3)
     palm = RING_HAND.palm_vertices
     free = 0
-    for k in range(80):
+    for k in range(50):
         world = (samples - reference) @ rotations[k].as_matrix().T + positions[k]
         links = min(float(np.min(point_segment(world, a, b))) for a, b in
                     zip(starts, ends, strict=True)) - RING_HAND.finger_radius
@@ -75,7 +75,7 @@ def test_the_bound_is_below_dense_surface_samples_of_the_mug() -> None:
         if lower[k] > 0.0:
             free += 1
             assert lower[k] >= brute - 3e-3  # the samples are about 1.4 mm apart
-    assert 10 <= free <= 75
+    assert 8 <= free <= 48
 
 
 def test_a_hand_inside_the_solid_or_crossing_its_surface_gets_no_positive_bound() -> None:

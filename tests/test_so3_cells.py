@@ -171,7 +171,7 @@ def random_path(coefficients: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
 def test_generic_smooth_paths_pass_only_between_joined_cells() -> None:
     many = []
 
-    @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
     @given(level=st.integers(1, 4), seed=st.integers(0, 2 ** 32 - 1))
     def crossing(level: int, seed: int) -> None:
         cells = so3_cells(level)

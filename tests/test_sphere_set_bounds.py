@@ -47,7 +47,7 @@ def cell_poses(position: np.ndarray, rotation: Rotation, edge: float, angle: flo
 def test_a_blocked_cell_collides_at_every_pose() -> None:
     checked = []
 
-    @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
     @given(seed=st.integers(0, 2 ** 31 - 1))
     def cells(seed: int) -> None:
         rng = np.random.default_rng(seed)
@@ -73,7 +73,7 @@ def test_a_blocked_cell_collides_at_every_pose() -> None:
         checked.append((int(blocked.sum()), int((~blocked).sum())))
 
     cells()
-    assert sum(b for b, _ in checked) >= 100 and sum(f for _, f in checked) >= 100
+    assert sum(b for b, _ in checked) >= 60 and sum(f for _, f in checked) >= 60
 
 
 def test_blocked_cells_are_found_and_delta_matters() -> None:

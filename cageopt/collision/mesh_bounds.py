@@ -23,10 +23,10 @@ implementation-defined negative value (mostly −1), read here as 0.
 **From the surface to the solid.** The hand's skeleton H (palm polygon and link
 segments) is connected: every finger starts at a palm vertex. When H is at a
 distance g > 0 from ∂S, it lies wholly inside or wholly outside S, and one point
-of H decides which: the vertex of H farthest from the reference point is
-outside S when it is farther than the reach ρ (S lies in the convex hull of its
-vertices, within ρ of the reference), else by its winding number
-(:func:`solid_side`, which knows when rounding could flip it). Outside, the
+of H decides which: the vertex of H that lies farthest outside the mesh's
+bounding box (in the mesh frame) is outside S when it is outside the box (S lies
+in the convex hull of its vertices, hence in the box), else its winding number
+decides (:func:`solid_side`, which knows when rounding could flip it). Outside, the
 distance from S to a capsule of radius r is the distance from ∂S to its core
 less r, and to the palm body (the polygon thickened by
 :data:`~cageopt.collision.bodies.THIN` below it) at least the polygon's less
@@ -102,17 +102,20 @@ def winding_rounding(triangles: int, clearance: FloatArray, far: FloatArray) -> 
     return (triangles * per_triangle + triangles ** 2 * _U * math.pi) / (2.0 * math.pi) + _U
 
 
-def solid_side(points: FloatArray, triangles: FloatArray, clearance: FloatArray) -> SolidSide:
+def solid_side(points: FloatArray, triangles: FloatArray, clearance: FloatArray,
+               far: FloatArray | None = None) -> SolidSide:
     """Inside or outside the solid of the closed (T, 3, 3) ``triangles`` [m], for
     (P, 3) ``points`` [m] at least ``clearance`` (P,) [m] from the surface: decided
     by the winding number where :func:`winding_rounding` is below 1/4 (and the
-    surface distance is positive), else left undecided."""
+    surface distance is positive), else left undecided. ``far`` (P,) [m]: bounds
+    on the distance from each point to every vertex (default: through the
+    vertices' box centre c, |p − c| + max |v − c|)."""
     points = np.atleast_2d(np.asarray(points, dtype=float))
-    corners = np.asarray(triangles, dtype=float).reshape(-1, 3)
-    # Every vertex is within |p − c| + max|v − c| of p (c the vertices' box centre).
-    centre = 0.5 * (corners.min(axis=0) + corners.max(axis=0))
-    far = (np.linalg.norm(points - centre, axis=1)
-           + float(np.linalg.norm(corners - centre, axis=1).max()))
+    if far is None:
+        corners = np.asarray(triangles, dtype=float).reshape(-1, 3)
+        centre = 0.5 * (corners.min(axis=0) + corners.max(axis=0))
+        far = (np.linalg.norm(points - centre, axis=1)
+               + float(np.linalg.norm(corners - centre, axis=1).max()))
     clearance = np.asarray(clearance, dtype=float)
     sure = (clearance > 0.0) & (winding_rounding(len(triangles), clearance, far) < 0.25)
     number = np.full(len(points), np.nan)
@@ -175,6 +178,9 @@ class MeshClearance:
         self.reference = np.array(reference, dtype=float)
         self.reference.setflags(write=False)
         self.reach = float(np.linalg.norm(self._vertices - self.reference, axis=1).max())
+        self._low, self._high = self._vertices.min(axis=0), self._vertices.max(axis=0)
+        self._box_centre = 0.5 * (self._low + self._high)
+        self._box_radius = float(np.linalg.norm(self._vertices - self._box_centre, axis=1).max())
         self._mesh = _triangles_object(self._vertices, self._faces)
         self.finger_radius = float(hand.finger_radius)
         joints = hand.joint_positions(theta)
@@ -230,16 +236,18 @@ class MeshClearance:
                           gaps: FloatArray) -> BoolArray:
         """(M,) whether the skeleton, at ``gaps`` (M,) [m] from the surface, is
         proven outside the solid (module docstring)."""
-        offsets = self._skeleton[None, :, :] - positions[:, None, :]  # world, from the reference
-        distance = np.linalg.norm(offsets, axis=2)
-        far = np.argmax(distance, axis=1)
+        # The skeleton's vertices in the mesh frame: Rᵀ (x − p) + reference.
+        local = (np.einsum("mji,mhj->mhi", rotations,
+                           self._skeleton[None, :, :] - positions[:, None, :]) + self.reference)
+        excess = np.maximum(self._low - local, local - self._high).max(axis=2)  # (M, H)
+        probe = np.argmax(excess, axis=1)
         rows = np.arange(len(positions))
-        outside = distance[rows, far] > self.reach * (1.0 + 1e-12) + MESH_DISTANCE_TOL
+        outside = excess[rows, probe] > MESH_DISTANCE_TOL
         unsure = np.flatnonzero(~outside & (gaps > 0.0))
         if len(unsure):
-            local = (np.einsum("mji,mj->mi", rotations[unsure], offsets[unsure, far[unsure]])
-                     + self.reference)
-            outside[unsure] = solid_side(local, self._triangles, gaps[unsure]).outside
+            points = local[unsure, probe[unsure]]
+            far = np.linalg.norm(points - self._box_centre, axis=1) + self._box_radius
+            outside[unsure] = solid_side(points, self._triangles, gaps[unsure], far).outside
         return outside
 
 
