@@ -59,7 +59,7 @@ from functools import lru_cache
 import numpy as np
 import numpy.typing as npt
 
-from cageopt._validate import FloatArray
+from cageopt._validate import FloatArray, frozen_array
 
 IntArray = npt.NDArray[np.int64]
 
@@ -154,10 +154,12 @@ class So3Cells:
     edges: IntArray
 
     def __post_init__(self) -> None:
-        for name in ("centres", "radius", "edges"):
-            value = np.array(getattr(self, name))
-            value.setflags(write=False)
-            object.__setattr__(self, name, value)
+        object.__setattr__(self, "centres", frozen_array("centres", self.centres, (None, 4)))
+        object.__setattr__(self, "radius",
+                           frozen_array("radius", self.radius, (len(self.centres),)))
+        edges = np.array(self.edges, dtype=np.int64).reshape(-1, 2)
+        edges.setflags(write=False)
+        object.__setattr__(self, "edges", edges)
 
     @property
     def count(self) -> int:

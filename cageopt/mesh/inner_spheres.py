@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
-from cageopt._validate import FloatArray
+from cageopt._validate import FloatArray, frozen_array
 from cageopt.collision import solid_side
 from cageopt.errors import ProblemError
 from cageopt.mesh.load import validate_mesh
@@ -70,10 +70,10 @@ class InnerSpheres:
     spacing: float
 
     def __post_init__(self) -> None:
-        for name in ("centres", "radii", "reference"):
-            value = np.array(getattr(self, name), dtype=float)
-            value.setflags(write=False)
-            object.__setattr__(self, name, value)
+        object.__setattr__(self, "centres", frozen_array("centres", self.centres, (None, 3)))
+        object.__setattr__(self, "radii",
+                           frozen_array("radii", self.radii, (len(self.centres),)))
+        object.__setattr__(self, "reference", frozen_array("reference", self.reference, (3,)))
 
     @property
     def count(self) -> int:
