@@ -459,6 +459,27 @@ def pictures_meshes(data: Data) -> str:
     return _finish(lines, data, "python benchmarks/pictures.py")
 
 
+# ------------------------------------------------------------------ mesh proof pieces
+
+def mesh_pieces(data: Data) -> str:
+    rows = [(r["mesh"], r["fingers"], count(r["triangles"]), num(r["reach"], 3),
+             count(r["lower_poses_per_s"]), num(r["free_share"], 2), r["spheres"],
+             num(r["largest_radius"]), num(r["spheres_s"], 1), count(r["blocked_poses_per_s"]))
+            for r in data["meshes"]]
+    header = ("mesh", "N", "triangles", "reach ρ [m]", "MeshClearance.lower [poses/s]",
+              "free share", "inner spheres", "largest [m]", "spheres [s]",
+              "blocked test [poses/s]")
+    return _finish(grid(header, rows), data, "python benchmarks/mesh_pieces.py")
+
+
+def mesh_pieces_so3(data: Data) -> str:
+    rows = [(r["level"], count(r["cells"]), count(r["edges"]),
+             f"{r['radius_min_deg']:.2f}–{r['radius_max_deg']:.2f}", num(r["build_s"], 2))
+            for r in data["so3"]]
+    header = ("level", "cells", "edges", "angular radius [°]", "build [s]")
+    return _finish(grid(header, rows), data, "python benchmarks/mesh_pieces.py")
+
+
 #: Every docs table: NAME → the function that renders it from its results file.
 TABLES: dict[str, Callable[[Data], str]] = {
     "synthesis": synthesis,
@@ -484,4 +505,6 @@ TABLES: dict[str, Callable[[Data], str]] = {
     "shake_table": shake_table,
     "shake_table.steps": shake_table_steps,
     "pictures.meshes": pictures_meshes,
+    "mesh_pieces": mesh_pieces,
+    "mesh_pieces.so3": mesh_pieces_so3,
 }
