@@ -179,3 +179,15 @@ def test_a_centre_not_proven_inside_is_never_used(monkeypatch: pytest.MonkeyPatc
     monkeypatch.setattr(module, "solid_side", undecided)
     with pytest.raises(ProblemError, match="provably inside"):
         inner_spheres(trimesh.creation.box(extents=[0.1, 0.1, 0.1]), spacing=0.025)
+
+
+def test_the_composite_containment_uses_the_exact_surface_distance(
+        mug_and_spheres: tuple[trimesh.Trimesh, InnerSpheres]) -> None:
+    from cageopt.mesh.primitives import surface_distance
+
+    mesh, _ = mug_and_spheres
+    rng = np.random.default_rng(11)
+    surface, _ = trimesh.sample.sample_surface(mesh, 300, seed=11)
+    points = surface[:120] + rng.normal(scale=0.004, size=(120, 3))
+    exact = point_triangle_distances(points, np.asarray(mesh.triangles)).min(axis=1)
+    assert np.allclose(surface_distance(mesh, points), exact, rtol=0.0, atol=1e-15)

@@ -48,6 +48,7 @@ from cageopt._validate import FloatArray
 from cageopt.collision import MeshSurface, segment_point_distances
 from cageopt.enclosure import winding_numbers
 from cageopt.errors import ProblemError
+from cageopt.mesh.inner_spheres import surface_distances
 from cageopt.objects import CageObject, Disk, Pose, Sphere, Torus
 
 #: Relative shrink applied to every fitted size, so containment is strict.
@@ -87,10 +88,11 @@ def inside(mesh: trimesh.Trimesh, points: FloatArray) -> Any:
 
 
 def surface_distance(mesh: trimesh.Trimesh, points: FloatArray) -> FloatArray:
-    """(P,) exact distances [m] from (P, 3) points to the mesh surface
-    (closest point on the triangles, trimesh)."""
-    points = np.atleast_2d(np.asarray(points, dtype=float))
-    return np.asarray(trimesh.proximity.closest_point(mesh, points)[1], dtype=float)
+    """(P,) exact distances [m] from (P, 3) points to the mesh surface: the
+    containment proofs below rest on them, so they come from
+    :func:`cageopt.mesh.inner_spheres.surface_distances` (trimesh's
+    ``closest_point`` may return a farther face on near-ties)."""
+    return surface_distances(mesh, points)
 
 
 def signed_distance(mesh: trimesh.Trimesh, points: FloatArray) -> FloatArray:
