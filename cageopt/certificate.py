@@ -26,17 +26,19 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
 
-from cageopt._validate import FloatArray
+from cageopt import progress
+from cageopt._validate import FloatArray, boolean, instance, integer
 from cageopt.collision import clearance as object_clearance
 from cageopt.collision import hand_bodies, self_clearance
 from cageopt.conditions import Profile, paper_conditions
-from cageopt.errors import UnsupportedProblemError
-from cageopt.objects import Pose
+from cageopt.errors import ProblemError, UnsupportedProblemError
+from cageopt.hints import unit_hints
+from cageopt.objects import Pose, as_pose
 from cageopt.placement import encloses, enclosure_number, place_object
 from cageopt.problem import Problem
 from cageopt.proofs import Budget, Proof, centre_flood
@@ -49,8 +51,9 @@ ENCLOSURE, SELF_COLLISION, JOINT_LIMITS, COLLISION_FREE, DISK_PROOF = (
 PROOFS = {"sphere": "conditions", "ring": "linking", "disk": "centre_flood"}
 
 
-class CertificateStatus(Enum):
-    """A certificate's verdict."""
+class CertificateStatus(StrEnum):
+    """A certificate's verdict (equal to its value:
+    ``CertificateStatus.CAGED == "caged"``)."""
 
     CAGED = "caged"  #: every requirement holds, the shape's proof included
     NOT_CAGED = "not_caged"  #: some requirement fails (see ``failures``)
@@ -85,6 +88,8 @@ class Certificate:
         disk_proof: disks: the centre-flood proof (its details:
             :class:`~cageopt.proofs.centre_flood.FloodDetails`; None when skipped,
             when another requirement failed first, or for other shapes).
+        hints: sentences on what looks like a slip of units behind a failure
+            (:mod:`cageopt.hints`; empty when caged).
     """
 
     theta: FloatArray
@@ -103,6 +108,7 @@ class Certificate:
     status: CertificateStatus
     proof: str = "conditions"
     disk_proof: Proof | None = None
+    hints: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.status, CertificateStatus):
@@ -129,17 +135,26 @@ class Certificate:
             "object_pose": self.object_pose.to_json(),
             "pose_chosen": self.pose_chosen,
             "conditions": dict(self.conditions),
-            "enclosure": self.enclosure if np.isfinite(self.enclosure) else None,
+            "enclosure": integral(self.enclosure),
             "failures": list(self.failures),
             "status": self.status.value,
             "proof": self.proof,
             "disk_proof": None if self.disk_proof is None else self.disk_proof.details_json(),
             "time_s": self.time_s,
+            "hints": list(self.hints),
         }
 
 
+def integral(value: float) -> int | float | None:
+    """``value`` for JSON: an int when it is a whole number (a winding or
+    linking number), None when it is not finite."""
+    if not np.isfinite(value):
+        return None
+    return int(value) if float(value).is_integer() else float(value)
+
+
 def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
-            prove: bool = True, budget: Budget | None = None) -> Certificate:
+            prove: bool = True, budget: Budget | int | None = None) -> Certificate:
     """Check every caging requirement at θ̄ (L,) [rad] and the object's pose.
 
     The pose is, in order: ``object_pose``; the problem's fixed pose; or, when
@@ -147,23 +162,27 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
     axis (:func:`cageopt.placement.place_object`).
 
     Args:
+        object_pose: a :class:`~cageopt.objects.Pose` or a ``(position,
+            quaternion)`` pair, or None.
         prove: disks: run the centre-flood proof (when every other requirement
             holds). False skips it (the sweep's fast path): the verdict is then
             UNPROVEN at best, never CAGED.
-        budget: the disk proof's cells (default
-            :data:`cageopt.proofs.centre_flood.DEFAULT_CELLS`); running out fails
-            the proof.
+        budget: the disk proof's cells (a :class:`~cageopt.proofs.Budget`, or an
+            integer; default :data:`cageopt.proofs.centre_flood.DEFAULT_CELLS`);
+            running out fails the proof.
     """
     started = time.perf_counter()
+    instance("problem", problem, Problem, "a Problem (cageopt.load_problem)")
     if problem.object.shape not in ("sphere", "disk", "ring"):
         raise UnsupportedProblemError(
-            f"object.shape: certify checks spheres, disks and rings, not {problem.object.shape!r} "
-            "(meshes: cageopt.mesh.composite.certify_composite)")
+            f"object.shape: this certificate checks spheres, disks and rings, not "
+            f"{problem.object.shape!r} (cageopt.certify takes every shape)")
+    prove, budget = boolean("prove", prove), _budget(budget)
     hand = problem.hand
     theta = hand.check_theta(theta)
     joints = hand.joint_positions(theta)
     bodies = hand_bodies(hand, joints)  # built once: placement and both clearances
-    pose = object_pose or problem.fixed_pose
+    pose = as_pose(object_pose) or problem.fixed_pose
     chosen = pose is None
     if pose is None:
         pose = place_object(problem, joints, bodies)
@@ -202,7 +221,17 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
         conditions=residuals, enclosure=round(enclosure, 6) + 0.0, failures=tuple(failures),
         time_s=time.perf_counter() - started,
         status=status, proof=PROOFS[problem.object.shape], disk_proof=proof,
+        hints=unit_hints(problem, theta, pose) if failures else (),
     )
+
+
+def _budget(budget: Budget | int | None) -> Budget | None:
+    """The disk proof's budget: a Budget, an integer number of cells, or None."""
+    if budget is None or isinstance(budget, Budget):
+        return budget
+    if isinstance(budget, bool) or not isinstance(budget, int):
+        raise ProblemError("budget", f"expected a Budget or a number of cells, got {budget!r}")
+    return Budget(cells=integer("budget", budget, minimum=1))
 
 
 def _disk_verdict(problem: Problem, theta: FloatArray, pose: Pose, prove: bool,
@@ -210,7 +239,8 @@ def _disk_verdict(problem: Problem, theta: FloatArray, pose: Pose, prove: bool,
     """The disk proof's verdict (every other requirement holds already)."""
     if not prove:
         return CertificateStatus.UNPROVEN, None
-    proof = centre_flood.prove_disk_cage(problem, theta, pose, budget=budget)
+    with progress.step("disk proof"):
+        proof = centre_flood.prove_disk_cage(problem, theta, pose, budget=budget)
     if proof.interrupted:  # Ctrl-C: no certificate either way
         raise KeyboardInterrupt
     return (CertificateStatus.CAGED if proof.proven else CertificateStatus.NOT_CAGED), proof

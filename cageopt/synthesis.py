@@ -28,31 +28,31 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
-from enum import Enum
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
-from cageopt._validate import FloatArray
+from cageopt import progress as report
+from cageopt._validate import FloatArray, boolean, choice, instance, integer, optional_callable
 from cageopt.candidates import DISK_PROOF_ATTEMPTS, CandidateCertifier
 from cageopt.certificate import Certificate, certify
 from cageopt.errors import ProblemError
-from cageopt.exit_codes import ExitCode
 from cageopt.formulation import Formulation, formulate
 from cageopt.geometry.tolerances import SAFETY
+from cageopt.hints import unit_hints
 from cageopt.nlp import CageProgram, SolveOutcome, SolverStatus, cage_program
 from cageopt.nlp.outcome import METHODS, RELAXABLE
-from cageopt.objects import Pose
+from cageopt.objects import Pose, as_pose
 from cageopt.problem import Problem
+from cageopt.synthesis_result import StartRecord, Status, SynthesisResult
 
 #: ``synthesize``'s ``solver`` choices: "auto" (SQP, then IPOPT) or one method.
 SOLVERS = ("auto", *METHODS)
 
 #: When ``solver="auto"`` falls back to IPOPT: "uncertified" — whenever SQP
 #: yields no certified cage; "promising" — as that, except when every converged
-#: SQP optimum has a margin ≤ :data:`~cageopt.geometry.tolerances.SAFETY` (then SQP's
-#: "no cage" stands).
+#: SQP optimum has a margin ≤ the safety margin (then SQP's "no cage" stands).
 FALLBACKS = ("uncertified", "promising")
 
 #: ``synthesize``'s ``strategy`` choices. "fast": the starts stop once two
@@ -67,114 +67,6 @@ STRATEGIES = ("fast", "exhaustive")
 #: margins within this of each other agree [m].
 AGREE = 1e-8
 _RELAXED = 10.0  # slack that disables a constraint family, in units of the hand's reach
-
-
-class Status(Enum):
-    """Outcome of a synthesis (cvxpy-style taxonomy)."""
-
-    CAGED = "caged"  #: a certified cage; the best margin found
-    #: no cage found: every start converged to a margin ≤ 0, or a solver reported the
-    #: program infeasible (see ``blocking``). The solvers are local, so this is
-    #: strong evidence, not a proof that no cage exists.
-    NO_CAGE = "no_cage"
-    NOT_CERTIFIED = "not_certified"  #: the solver found candidates; certify refused all
-    SOLVER_FAILED = "solver_failed"  #: no start converged
-
-    @property
-    def exit_code(self) -> ExitCode:
-        """``cageopt solve``'s exit code: 0 caged, 1 otherwise."""
-        return ExitCode.answer(self is Status.CAGED)
-
-
-@dataclass(frozen=True)
-class StartRecord:
-    """Statistics of one start.
-
-    Attributes:
-        index: start number (0: midpoint of the joint limits; warm start: -1;
-            polish: -2).
-        solver: the method, ``"sqp"`` or ``"ipopt"``.
-        status / solver_status: normalised and raw solver outcome.
-        iterations: solver iterations; time_s: solve time [s].
-        margin: the solver's margin t [m] (certified or not).
-        certified: True/False when certify was asked, None otherwise.
-    """
-
-    index: int
-    solver: str
-    status: SolverStatus
-    solver_status: str
-    iterations: int
-    time_s: float
-    margin: float
-    certified: bool | None = None
-
-    def to_json(self) -> dict[str, Any]:
-        return {"index": self.index, "solver": self.solver, "status": self.status.value,
-                "solver_status": self.solver_status, "iterations": self.iterations,
-                "time_s": self.time_s, "margin": self.margin, "certified": self.certified}
-
-
-@dataclass(frozen=True)
-class SynthesisResult:
-    """What :func:`synthesize` found.
-
-    Attributes:
-        status: see :class:`Status`.
-        theta: (L,) the cage configuration [rad] (best candidate otherwise, or None).
-        object_pose: the object's pose (or None).
-        margin: certified caging margin [m] (NaN without a candidate).
-        clearance: certified object–hand clearance [m] (NaN without a candidate).
-        certificate: the certificate of ``theta`` (None without a candidate).
-        binding: constraints active at the optimum (conditions at the margin,
-            joint limits at a bound, the clearance when it is the required one).
-        blocking: for NO_CAGE, the constraint family that rules cages out; for
-            SOLVER_FAILED, the family whose relaxation lets the solver converge.
-        starts: per-start statistics; polish: the polish solve, when run.
-        time_s: total wall time, certificates included [s].
-        interrupted: True when Ctrl-C stopped the starts early (the result is
-            then built from the starts that finished).
-        proofs_skipped: disk candidate points that passed every other check but
-            were certified without the disk proof (so never caged): repeats of
-            a point whose proof failed, and points after ``disk_proof_attempts``
-            candidates whose proof ran out of cells.
-    """
-
-    status: Status
-    theta: FloatArray | None
-    object_pose: Pose | None
-    margin: float
-    clearance: float
-    certificate: Certificate | None
-    binding: tuple[str, ...]
-    blocking: str | None
-    starts: tuple[StartRecord, ...]
-    polish: StartRecord | None
-    time_s: float
-    interrupted: bool = False
-    proofs_skipped: int = 0
-
-    @property
-    def caged(self) -> bool:
-        return self.status is Status.CAGED
-
-    def to_json(self) -> dict[str, Any]:
-        """The JSON object of docs/reference.md plus the synthesis fields."""
-        payload: dict[str, Any] = self.certificate.to_json() if self.certificate else {
-            "caged": False, "theta": None, "margin": None, "clearance": None,
-            "object_pose": None, "conditions": {}, "enclosure": None}
-        payload.update({
-            "caged": self.caged,
-            "status": self.status.value,
-            "binding": list(self.binding),
-            "blocking": self.blocking,
-            "starts": [s.to_json() for s in self.starts],
-            "polish": self.polish.to_json() if self.polish else None,
-            "time_s": self.time_s,
-            "interrupted": self.interrupted,
-            "proofs_skipped": self.proofs_skipped,
-        })
-        return payload
 
 
 def synthesize(
@@ -214,20 +106,24 @@ def synthesize(
             proof that ran out of cells, the later ones are not proven (and so
             not caged; see :data:`cageopt.candidates.DISK_PROOF_ATTEMPTS`).
             None: no limit (a point whose proof failed is still not proven again).
+
+    An argument of the wrong type or value is a ProblemError naming it.
     """
-    if starts < (0 if warm_start is not None else 1):
-        raise ProblemError("starts", f"must be >= 1 (>= 0 with a warm start), got {starts}")
-    if solver not in SOLVERS:
-        raise ProblemError("solver", f"must be one of {', '.join(SOLVERS)}, got {solver!r}")
-    if strategy not in STRATEGIES:
-        raise ProblemError("strategy",
-                           f"must be one of {', '.join(STRATEGIES)}, got {strategy!r}")
-    if fallback not in FALLBACKS:
-        raise ProblemError("fallback",
-                           f"must be one of {', '.join(FALLBACKS)}, got {fallback!r}")
-    if disk_proof_attempts is not None and disk_proof_attempts < 0:
-        raise ProblemError("disk_proof_attempts",
-                           f"must be >= 0 (or None), got {disk_proof_attempts}")
+    warm_start = _check_arguments(problem, starts, seed, polish, warm_start, progress, solver,
+                                  fallback, strategy, disk_proof_attempts)
+    result = _search(problem, starts=starts, seed=seed, polish=polish, warm_start=warm_start,
+                     progress=progress, solver=solver, fallback=fallback, strategy=strategy,
+                     disk_proof_attempts=disk_proof_attempts)
+    if result.caged:
+        return result
+    return replace(result, hints=unit_hints(problem, pose=problem.fixed_pose))
+
+
+def _search(problem: Problem, *, starts: int, seed: int, polish: bool,
+            warm_start: tuple[FloatArray, Pose] | None,
+            progress: Callable[[int, int], None] | None, solver: str, fallback: str,
+            strategy: str, disk_proof_attempts: int | None) -> SynthesisResult:
+    """:func:`synthesize`, its arguments checked."""
     methods = METHODS if solver == "auto" else (solver,)
     started = time.perf_counter()
     formulation = formulate(problem)
@@ -297,6 +193,32 @@ def synthesize(
                    blocking=f"likely {family} (the program converges once it is relaxed)")
 
 
+def _check_arguments(problem: Any, starts: Any, seed: Any, polish: Any, warm_start: Any,
+                     progress: Any, solver: Any, fallback: Any, strategy: Any,
+                     disk_proof_attempts: Any) -> tuple[FloatArray, Pose] | None:
+    """Refuse an argument of :func:`synthesize` of the wrong type or value (a
+    ProblemError naming it); returns the warm start with its pose as a Pose."""
+    instance("problem", problem, Problem, "a Problem (cageopt.load_problem)")
+    if warm_start is not None:
+        if not isinstance(warm_start, tuple | list) or len(warm_start) != 2:
+            raise ProblemError("warm_start", "expected a (theta, pose) pair or None")
+        pose = as_pose(warm_start[1], "warm_start[1]")
+        if pose is None:
+            raise ProblemError("warm_start[1]", "expected a Pose or a (position, quaternion) pair")
+        warm_start = (problem.hand.check_theta(warm_start[0], "warm_start[0]"), pose)
+    if integer("starts", starts, minimum=0) < (0 if warm_start is not None else 1):
+        raise ProblemError("starts", f"must be >= 1 (>= 0 with a warm start), got {starts}")
+    integer("seed", seed, minimum=0)
+    boolean("polish", polish)
+    optional_callable("progress", progress)
+    choice("solver", solver, SOLVERS)
+    choice("strategy", strategy, STRATEGIES)
+    choice("fallback", fallback, FALLBACKS)
+    if disk_proof_attempts is not None:
+        integer("disk_proof_attempts", disk_proof_attempts, minimum=0)
+    return warm_start
+
+
 def _falls_back(outcomes: list[tuple[int, SolveOutcome]], fallback: str) -> bool:
     """Whether SQP's uncertified ``outcomes`` go to IPOPT under ``fallback``."""
     if fallback == "uncertified":
@@ -341,6 +263,7 @@ def _solve_starts(program: CageProgram, formulation: Formulation,
             outcomes.append((index, program.solve(formulation.parameters, theta0, place0,
                                                   formulation.theta_bounds,
                                                   formulation.placement_bounds, method)))
+            report.count(done + len(outcomes), total, f"{method} starts")
             if progress is not None:
                 progress(done + len(outcomes), total)
             if settled is not None and settled(outcomes):
@@ -366,8 +289,8 @@ def _first_cage(formulation: Formulation, program: CageProgram,
     Records every verdict in ``certified``; returns (solution, certificate) or
     None, and the last polish."""
     polish_record: StartRecord | None = None
-    for index, outcome in sorted((o for o in outcomes if o[1].status.converged),
-                                 key=lambda o: -o[1].margin):
+    ranked = sorted((o for o in outcomes if o[1].status.converged), key=lambda o: -o[1].margin)
+    for rank, (index, outcome) in enumerate(ranked, 1):
         if outcome.margin <= SAFETY:
             break
         points = [outcome]
@@ -376,7 +299,8 @@ def _first_cage(formulation: Formulation, program: CageProgram,
             polish_record = _record(-2, polished)
             if polished.status.converged:
                 points.insert(0, polished)
-        tried, certificate = verdicts.certify_candidate(points)
+        with report.step(f"certifying candidate {rank} (margin {outcome.margin:.4g} m)"):
+            tried, certificate = verdicts.certify_candidate(points)
         certified[outcome.solver, index] = certificate
         if certificate.caged:
             return (tried, certificate), polish_record

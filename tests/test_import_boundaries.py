@@ -224,7 +224,8 @@ def test_a_planted_dependency_between_certify_and_verify_is_caught(tmp_path: Pat
 LAYERS = {
     "cageopt.geometry": {"cageopt.errors", "cageopt._validate"},
     "cageopt.proofs": {"cageopt.errors", "cageopt._validate", "cageopt.exit_codes",
-                       "cageopt.geometry", "cageopt.hand", "cageopt.objects", "cageopt.problem"},
+                       "cageopt.progress", "cageopt.geometry", "cageopt.hand",
+                       "cageopt.objects", "cageopt.problem"},
 }
 
 

@@ -150,7 +150,7 @@ def test_a_real_ctrl_c_during_the_paper_disks_bracket() -> None:
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert process.stderr is not None
     first = process.stderr.readline()
-    assert first.startswith("cageopt verify: ")  # progress: the work has begun
+    assert first.startswith("verify: verifying")  # progress: the work has begun
     process.send_signal(signal.SIGINT)
     out, err = process.communicate(timeout=120)
     assert process.returncode == 130

@@ -6,12 +6,14 @@ import argparse
 import json
 import math
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
+from contextlib import AbstractContextManager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from cageopt import progress
 from cageopt._validate import FloatArray, frozen_array
 from cageopt.errors import ProblemError
 from cageopt.objects import Pose
@@ -192,40 +194,23 @@ def fmt(value: float, digits: int = 6) -> str:
 
 
 def add_progress_argument(parser: argparse.ArgumentParser) -> None:
-    """``--progress``: progress on stderr, which is on by default when stderr is a
-    terminal and the output is not ``--json`` (:func:`progress_lines`)."""
-    parser.add_argument("--progress", action="store_true",
-                        help="progress on stderr (default: when stderr is a terminal, "
-                        "and not with --json)")
+    """``--progress`` / ``--no-progress``, the same for every command that may
+    run long: by default progress is shown on a terminal, except with ``--json``."""
+    parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                        help="progress on stderr (default: when stderr is a terminal and "
+                        "there is no --json)")
 
 
-def wants_progress(args: argparse.Namespace) -> bool:
-    """``--progress``, or stderr is a terminal and the output is not JSON."""
-    return bool(getattr(args, "progress", False)) or (
-        sys.stderr.isatty() and not getattr(args, "json", False))
+def progress_wanted(args: argparse.Namespace) -> bool:
+    """Whether to show progress (see :func:`add_progress_argument`)."""
+    if args.progress is not None:
+        return bool(args.progress)
+    return sys.stderr.isatty() and not getattr(args, "json", False)
 
 
-def progress_lines(command: str, args: argparse.Namespace) -> Callable[[str], None] | None:
-    """A callback printing lines of progress on stderr (``cageopt COMMAND: …``),
-    or None when :func:`wants_progress` says no."""
-    if not wants_progress(args):
-        return None
-
-    def line(text: str) -> None:
-        print(f"cageopt {command}: {text}", file=sys.stderr, flush=True)
-
-    return line
-
-
-def progress_printer(unit: str) -> Any:
-    """A ``progress(done, total)`` callback drawing one updating line on stderr."""
-
-    def show(done: int, total: int) -> None:
-        end = "\n" if done == total else ""
-        sys.stderr.write(f"\r  {done}/{total} {unit}{end}")
-        sys.stderr.flush()
-
-    return show
+def reporting(args: argparse.Namespace) -> AbstractContextManager[None]:
+    """The block of a command whose progress is shown (:mod:`cageopt.progress`)."""
+    return progress.reporting(args.command, progress_wanted(args))
 
 
 def integer(text: str, field: str, minimum: int) -> int:

@@ -13,6 +13,7 @@ import math
 import sys
 from typing import Any
 
+from cageopt import progress
 from cageopt.cli import _common, _config, exit_codes
 from cageopt.errors import ProblemError
 from cageopt.exit_codes import ExitCode
@@ -60,9 +61,9 @@ def run(args: argparse.Namespace) -> int:
     resolution = _positive_float(args.resolution, "--resolution")
     budget = None if args.budget is None else _common.integer(args.budget, "--budget", 1)
     try:
-        report = verify(problem, theta, pose, resolution=resolution, budget=budget,
-                        seed=args.seed, threshold=args.threshold,
-                        progress=_common.progress_lines("verify", args))
+        with _common.reporting(args), progress.step("verifying"):
+            report = verify(problem, theta, pose, resolution=resolution, budget=budget,
+                            seed=args.seed, threshold=args.threshold, progress=progress.note)
     except KeyboardInterrupt:  # before any proof ran (the object's placement)
         if args.json:
             _common.print_json({"verdict": Verdict.INTERRUPTED.value, "decided": None,

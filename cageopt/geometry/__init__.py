@@ -1,7 +1,9 @@
 """The prover's geometry, in numpy: tolerances, rotations, distances and sound
-bounds, the palm polygon, the hand's shape at one configuration, cube grids
-and orientation cells. It imports nothing of cageopt but the foundation
-(``errors``, ``_validate``): the model and the prover build on it."""
+bounds, the palm polygon, the hand's shape at one configuration, cube grids,
+orientation cells (the axis lines of RP², and SO(3): :mod:`.so3_cells`) and the
+blocked test on balls inside an object (:mod:`.sphere_set_bounds`). It imports
+nothing of cageopt but the foundation (``errors``, ``_validate``): the model
+and the prover build on it."""
 
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.orientations import (

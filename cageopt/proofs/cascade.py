@@ -29,6 +29,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Protocol
 
+from cageopt import progress
 from cageopt._validate import FloatArray
 from cageopt.objects import Disk, Pose, Sphere, SweptCircleRing, Torus
 from cageopt.problem import Problem
@@ -286,7 +287,8 @@ def decide(task: Task) -> Outcome:
                     and (task.collision is not None or not prover.needs_collision)):
                 continue
             running = prover.method
-            proof = prover.decide(task)
+            with progress.step(prover.method.value):
+                proof = prover.decide(task)
             running = None
             attempts.append(proof)
             principal.append(step.principal)

@@ -18,6 +18,7 @@ import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from cageopt import progress as reporting
 from cageopt.errors import UnsupportedProblemError
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.tolerances import RELATIVE, START_ACCURACY
@@ -119,7 +120,9 @@ def escape_size_bracket(task: Task, verdict: Verdict,
         trial = dataclasses.replace(problem, object=resized_object(obj, size))
         return decide(resized(task, trial)).verdict
 
-    return bracket(test, obj.size, verdict, top, tolerance=task.resolution, progress=progress)
+    with reporting.step("threshold"):
+        return bracket(test, obj.size, verdict, top, tolerance=task.resolution,
+                       progress=progress)
 
 
 __all__ = ["Bracket", "bracket", "bracketable", "escape_size_bracket", "resized_object"]
