@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import reach
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -304,16 +305,28 @@ def box_hand(links: int) -> tuple[np.ndarray, float, float]:
     return cage_surface(hand.joint_positions(theta)), palm, height
 
 
-@settings(max_examples=60, deadline=None)
-@given(st.sampled_from([1, 2]), st.floats(-0.2, 0.2), st.floats(-0.2, 0.2),
-       st.floats(-0.1, 0.3))
-def test_winding_number_inside_and_outside(links: int, x: float, y: float, z: float) -> None:
-    triangles, palm, height = box_hand(links)
-    faces = (palm - abs(x) - abs(y), z, height - z)  # all > 0 exactly inside the prism
-    assume(min(abs(f) for f in faces) > 1e-3)  # off the surface's planes
-    number = winding_number(np.array([x, y, z]), triangles)
-    expected = 1.0 if min(faces) > 0 else 0.0
-    assert number == pytest.approx(expected, abs=1e-9)
+def test_winding_number_inside_and_outside() -> None:
+    """The winding number about points of the box hands: 1 inside the prism, 0
+    outside; a quarter of the points at least on each side."""
+    reached = reach.counter("test_certify_paper: winding number inside and outside")
+
+    @settings(max_examples=60, deadline=None)
+    @given(st.sampled_from([1, 2]), st.booleans(), st.floats(-0.2, 0.2), st.floats(-0.2, 0.2),
+           st.floats(-0.1, 0.3))
+    def check(links: int, near: bool, x: float, y: float, z: float) -> None:
+        triangles, palm, height = box_hand(links)
+        if near:  # half the points drawn from the prism's bounding box
+            x, y, z = 0.5 * x, 0.5 * y, 0.5 * (z + 0.1)
+        faces = (palm - abs(x) - abs(y), z, height - z)  # all > 0 exactly inside the prism
+        assume(min(abs(f) for f in faces) > 1e-3)  # off the surface's planes
+        number = winding_number(np.array([x, y, z]), triangles)
+        expected = 1.0 if min(faces) > 0 else 0.0
+        reached["cases"] += 1
+        reached["inside" if expected else "outside"] += 1
+        assert number == pytest.approx(expected, abs=1e-9)
+
+    check()
+    reach.require(reached, "inside", "outside")
 
 
 def test_winding_number_paper_sphere_hand() -> None:

@@ -15,8 +15,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import reach
 from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
+from own_geometry import Body, OwnHand, random_walks
 from scipy.spatial.transform import Rotation
 
 from cageopt import Hand, Pose, Problem, certify, load_problem
@@ -24,7 +26,7 @@ from cageopt.certificate import Verdict
 from cageopt.collision import clearance as fcl_clearance
 from cageopt.collision import hand_bodies
 from cageopt.disk_depth import DiskBodies, palm_depth, pierce_depth
-from cageopt.disk_proof import ProofStatus
+from cageopt.disk_proof import DiskProof, ProofStatus
 from cageopt.objects import Disk
 from cageopt.placement import place_object
 from cageopt.verify.geometry import paired_segment_disk_bounds
@@ -229,18 +231,71 @@ def counterexample_case() -> tuple[Problem, np.ndarray, Pose]:
             Pose(np.array(CEX_POSITION), np.array(CEX_QUATERNION)))
 
 
-@settings(max_examples=25, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-@given(disk_cases())
-@example(counterexample_case())
-def test_whenever_certify_says_caged_no_escape_is_found(
-        case: tuple[Problem, np.ndarray, Pose]) -> None:
-    problem, theta, pose = case
-    cert = certify(problem, theta, pose, prove=not TRUST_PAPER, proof_cells=20_000)
-    said_caged = cert.caged or (TRUST_PAPER and cert.status is Verdict.UNPROVEN)
-    event(cert.status.value if cert.disk_proof is None else cert.disk_proof.status.value)
-    if said_caged:
-        assert not escape_found(problem, theta, pose)
+@st.composite
+def box_cases(draw: st.DrawFn) -> tuple[Problem, np.ndarray, Pose]:
+    """Six thick posts (r_f 26–30 mm, 45–60 mm tall) on a circle of 0.1 m under a
+    lid of bars meeting on the axis, around a flat disk halfway between the palm
+    and the bars: most of these are caged (like the thick box of
+    tests/test_verify_cspace.py), and the flood proves them within its budget."""
+    fingers = 6
+    finger, post = draw(st.floats(0.026, 0.03)), draw(st.floats(0.045, 0.06))
+    # 8–12 mm from the posts: more than half a flood cube (r_f / 4) of play.
+    radius = 0.1 - finger - draw(st.floats(0.008, 0.012))
+    hand = Hand(fingers, np.array([post, 0.1]), 0.1, finger, np.array([[0.0, math.pi]] * 2))
+    theta = np.array([0.5 * math.pi, 0.5 * math.pi])
+    height = 0.5 * (post - finger) + draw(st.floats(-0.003, 0.003))
+    return Problem(hand, Disk(radius), theta), theta, Pose(np.array([0.0, 0.0, height]))
+
+
+def in_flood(proof: DiskProof, start: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """(K,) whether each centre lies in a closed cube of the flood's component U
+    (cube o is centred at the start + (0, 0, lift) + side · o)."""
+    assert proof.component is not None
+    cubes = {tuple(o) for o in proof.component}
+    scaled = (centres - start - np.array([0.0, 0.0, proof.lift])) / proof.cube + 0.5
+    return np.array([any(tuple(np.floor(x + e).astype(int)) in cubes for e in (-1e-9, 1e-9))
+                     for x in scaled])
+
+
+def own_hand(problem: Problem, theta: np.ndarray) -> OwnHand:
+    hand = problem.hand
+    return OwnHand(hand.fingers, float(hand.palm_radius), [float(v) for v in hand.link_lengths],
+                   float(hand.finger_radius), [float(v) for v in theta])
+
+
+def test_whenever_certify_says_caged_no_escape_is_found() -> None:
+    """Soundness of the disk's cage proof against searches of our own: from a
+    proven start, no straight slide (python-fcl) and no random walk in position ×
+    axis (the tests' own geometry) gets out, and every pose the walks reach has
+    its centre in the flood's component U (what the proof claims: a cube that a
+    free motion enters is never a wall). At least a quarter of the cases are
+    proven caged."""
+    reached = reach.counter("test_disk_proof: certify's caged against our searches")
+
+    @settings(max_examples=6, deadline=None, derandomize=True,
+              suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+    @given(st.one_of(disk_cases(), box_cases(), box_cases()))
+    @example(counterexample_case())
+    def check(case: tuple[Problem, np.ndarray, Pose]) -> None:
+        problem, theta, pose = case
+        cert = certify(problem, theta, pose, prove=not TRUST_PAPER, proof_cells=60_000)
+        said_caged = cert.caged or (TRUST_PAPER and cert.status is Verdict.UNPROVEN)
+        event(cert.status.value if cert.disk_proof is None else cert.disk_proof.status.value)
+        reached["cases"] += 1
+        if not said_caged:
+            return
+        reached["caged"] += 1
+        axis = np.asarray(pose.rotation[:, 2])
+        if problem.hand.fingers < 6:  # the counterexample's family: slides first
+            assert not escape_found(problem, theta, pose)
+        walks = random_walks(own_hand(problem, theta), Body("disk", problem.object.size),
+                             pose.position, axis, walkers=12, steps=50)
+        assert not walks.escaped
+        if cert.disk_proof is not None:
+            assert in_flood(cert.disk_proof, pose.position, walks.centres).all()
+
+    check()
+    reach.require(reached, "caged")
 
 
 # --- the bounds the proof rests on ------------------------------------------------------
@@ -300,36 +355,47 @@ def pierced(a: np.ndarray, b: np.ndarray, centre: np.ndarray, normal: np.ndarray
     return float(np.linalg.norm(a + t * (b - a) - centre)) <= radius
 
 
-@settings(max_examples=60, deadline=None)
-@given(st.integers(0, 2**32 - 1))
-def test_depth_bounds_survive_every_motion_below_them(seed: int) -> None:
+def test_depth_bounds_survive_every_motion_below_them() -> None:
     """Where the pierce or palm depth bound is δ > 0, every disk moved by less
-    than δ still meets the capsule (its axis within r_f) or the palm."""
-    rng = np.random.default_rng(seed)
-    hand = Hand(4, np.array([0.1, 0.1]), 0.08, 0.01, np.array([[0.0, 3.0]] * 2))
-    theta = rng.uniform([0.6, 0.6], [1.6, 1.6])
-    bodies = DiskBodies.of(hand, hand.joint_positions(theta))
-    centres = rng.uniform([-0.15, -0.15, -0.05], [0.15, 0.15, 0.2], size=(400, 3))
-    normals = rng.normal(size=(400, 3))
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    radius = 0.1
-    pierce = pierce_depth(bodies, centres, normals, radius)
-    palm = palm_depth(bodies, centres, normals, radius)
-    square = np.asarray(hand.palm_vertices)
-    for k in np.flatnonzero(pierce > 1e-4)[:20]:
-        c, n = perturbed(centres[k], normals[k], radius, 0.999 * pierce[k], rng)
-        # Hits some capsule: a link's axis within r_f of the disk (sampled: an upper bound).
-        t = np.linspace(0.0, 1.0, 4001)[:, None]
-        near = min(sampled_disk_distance(a + t * (b - a), c, n, radius).min()
-                   for a, b in zip(bodies.starts, bodies.ends, strict=True))
-        assert near <= hand.finger_radius + 1e-12
-    for k in np.flatnonzero(palm > 1e-4)[:20]:
-        c, n = perturbed(centres[k], normals[k], radius, 0.999 * palm[k], rng)
-        # Meets the palm square: its edges or diagonals pierce the disk, or the
-        # disk's chord in z = 0 has a point inside the square (sampled).
-        chords = [(square[i], square[(i + 1) % 4]) for i in range(4)] + [(square[0], square[2])]
-        hits = any(pierced(a, b, c, n, radius) for a, b in chords)
-        assert hits or chord_inside(c, n, radius, hand)
+    than δ still meets the capsule (its axis within r_f) or the palm; at least
+    a quarter of the draws have disks of each kind to check."""
+    reached = reach.counter("test_disk_proof: depth bounds survive motions below them")
+
+    @settings(max_examples=60, deadline=None)
+    @given(st.integers(0, 2**32 - 1))
+    def check(seed: int) -> None:
+        rng = np.random.default_rng(seed)
+        hand = Hand(4, np.array([0.1, 0.1]), 0.08, 0.01, np.array([[0.0, 3.0]] * 2))
+        theta = rng.uniform([0.6, 0.6], [1.6, 1.6])
+        bodies = DiskBodies.of(hand, hand.joint_positions(theta))
+        centres = rng.uniform([-0.15, -0.15, -0.05], [0.15, 0.15, 0.2], size=(400, 3))
+        normals = rng.normal(size=(400, 3))
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        radius = 0.1
+        pierce = pierce_depth(bodies, centres, normals, radius)
+        palm = palm_depth(bodies, centres, normals, radius)
+        square = np.asarray(hand.palm_vertices)
+        reached["cases"] += 1
+        reached["pierced"] += bool(np.any(pierce > 1e-4))
+        reached["palm"] += bool(np.any(palm > 1e-4))
+        for k in np.flatnonzero(pierce > 1e-4)[:20]:
+            c, n = perturbed(centres[k], normals[k], radius, 0.999 * pierce[k], rng)
+            # Hits some capsule: a link's axis within r_f of the disk (sampled: an upper bound).
+            t = np.linspace(0.0, 1.0, 4001)[:, None]
+            near = min(sampled_disk_distance(a + t * (b - a), c, n, radius).min()
+                       for a, b in zip(bodies.starts, bodies.ends, strict=True))
+            assert near <= hand.finger_radius + 1e-12
+        for k in np.flatnonzero(palm > 1e-4)[:20]:
+            c, n = perturbed(centres[k], normals[k], radius, 0.999 * palm[k], rng)
+            # Meets the palm square: its edges or diagonals pierce the disk, or the
+            # disk's chord in z = 0 has a point inside the square (sampled).
+            chords = [(square[i], square[(i + 1) % 4]) for i in range(4)] + [(square[0],
+                                                                               square[2])]
+            hits = any(pierced(a, b, c, n, radius) for a, b in chords)
+            assert hits or chord_inside(c, n, radius, hand)
+
+    check()
+    reach.require(reached, "pierced", "palm")
 
 
 def chord_inside(centre: np.ndarray, normal: np.ndarray, radius: float, hand: Hand) -> bool:

@@ -144,6 +144,11 @@ def test_recheck_of_a_recorded_path_proves_only_free_paths() -> None:
     up = np.stack([np.full(20, x), np.zeros(20), np.linspace(0.1, 1.0, 20)], axis=1)
     q = np.tile([1.0, 0.0, 0.0, 0.0], (20, 1))
     assert recheck_poses(shape, sphere, up, q, 1e-4)[0] == pytest.approx(0.04, abs=1e-9)
-    # The same sphere moving down through that link is refused.
-    down = np.stack([np.full(20, x), np.zeros(20), np.linspace(0.2, -0.3, 20)], axis=1)
-    assert recheck_poses(shape, sphere, down, q, 1e-4)[0] == -math.inf
+    # The same sphere driven straight down through that link is refused: both
+    # poses are free (0.2 from the link's axis: 0.14 of clearance), the motion
+    # between them is not.
+    down = np.array([[x, 0.0, 0.2], [x, 0.0, -0.2]])
+    for end, away in zip(down, (0.01, -0.01), strict=True):  # a short move away from the link
+        short = np.array([end, end + np.array([0.0, 0.0, away])])
+        assert recheck_poses(shape, sphere, short, q[:2], 1e-4)[0] == pytest.approx(0.14)
+    assert recheck_poses(shape, sphere, down, q[:2], 1e-4)[0] == -math.inf

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import reach
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -512,18 +513,28 @@ def test_opened_ring_hand_escapes_at_084() -> None:
     assert proof.path_clearance is not None and proof.path_clearance > 0.0
 
 
-@settings(max_examples=8, deadline=None)
-@given(st.floats(0.04, 0.075))
-def test_box_sphere_verdict_matches_the_gap(radius: float) -> None:
+def test_box_sphere_verdict_matches_the_gap() -> None:
     """Never a wrong proof: caged only above the closed-form escape radius,
-    escapes only below it."""
+    escapes only below it; a quarter of the radii at least on each side get
+    their proof."""
     gap = 0.5 * (0.1 * math.sqrt(2.0) - 0.02)
-    proof = prove(box_problem("sphere", radius), [math.pi / 2, math.pi / 2],
-                  Pose(np.array([0.0, 0.0, 0.1])), budget=200_000)
-    if proof.verdict is Verdict.CAGED:
-        assert radius >= gap - 1e-9
-    elif proof.verdict is Verdict.ESCAPES:
-        assert radius <= gap + 1e-9
+    reached = reach.counter("test_verify_cspace: box sphere verdict against the gap")
+
+    @settings(max_examples=8, deadline=None, derandomize=True)
+    @given(st.floats(0.04, 0.075))
+    def check(radius: float) -> None:
+        proof = prove(box_problem("sphere", radius), [math.pi / 2, math.pi / 2],
+                      Pose(np.array([0.0, 0.0, 0.1])), budget=200_000)
+        reached["cases"] += 1
+        if proof.verdict is Verdict.CAGED:
+            reached["caged"] += 1
+            assert radius >= gap - 1e-9
+        elif proof.verdict is Verdict.ESCAPES:
+            reached["escapes"] += 1
+            assert radius <= gap + 1e-9
+
+    check()
+    reach.require(reached, "caged", "escapes")
 
 
 def test_resized_objects_keep_their_centre() -> None:

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import reach
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation, Slerp
@@ -254,13 +255,16 @@ def ring_bounds_lower(joints: np.ndarray, pose: Pose) -> float:
        st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(
            lambda q: np.linalg.norm(q) > 0.1))
 def test_ring_clearance_bound_is_a_lower_bound(offset: list[float], q: list[float]) -> None:
-    """The re-check's ring bound never exceeds the clearance (its upper bound here)."""
+    """The re-check's ring bound never exceeds the clearance (its upper bound here),
+    nor falls more than about its tolerance below it (our own lower bound)."""
     ring = problem("ring")
     pose = Pose(np.array([0.0, 0.0, 0.15]) + np.array(offset), np.array(q) / np.linalg.norm(q))
     shape = HandShape.of(ring.hand, np.array(RING_THETA))
     lower = clearance_bound(shape, ring.object, pose, 1e-4)
-    _, upper = ring_bounds(ring_joints(RING_THETA), pose)
+    own_lower, upper = ring_bounds(ring_joints(RING_THETA), pose)
     assert lower <= upper + 1e-12
+    # And a tight one: within about its tolerance of the truth, above our own lower bound.
+    assert lower >= own_lower - 2e-4
 
 
 @settings(max_examples=25, deadline=None)
@@ -268,33 +272,48 @@ def test_ring_clearance_bound_is_a_lower_bound(offset: list[float], q: list[floa
        st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(
            lambda q: np.linalg.norm(q) > 0.1))
 def test_disk_clearance_bound_is_a_lower_bound(offset: list[float], q: list[float]) -> None:
-    """The re-check's disk bound never exceeds the clearance of the disk's samples."""
+    """The re-check's disk bound never exceeds the clearance of the disk's samples,
+    nor falls more than about its tolerance below our own lower bound."""
     disk = problem("disk")
     pose = Pose(np.array([0.0, 0.0, 0.1]) + np.array(offset), np.array(q) / np.linalg.norm(q))
     shape = HandShape.of(disk.hand, np.array(DISK_THETA))
     lower = clearance_bound(shape, disk.object, pose, 1e-4)
-    upper = disk_lower_bound(disk_joints(DISK_THETA), pose) + 0.002  # samples, no cover
+    own_lower = disk_lower_bound(disk_joints(DISK_THETA), pose)
+    upper = own_lower + 0.002  # samples, no cover
     assert lower <= upper + 1e-12
+    # And a tight one: within about its tolerance of the truth, above our own lower bound.
+    assert lower >= own_lower - 2e-4
 
 
-@settings(max_examples=30, deadline=None)
-@given(st.lists(st.floats(-0.15, 0.15), min_size=3, max_size=3),
-       st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(
-           lambda q: np.linalg.norm(q) > 0.1))
-def test_linking_number_matches_gauss_integral(offset: list[float], q: list[float]) -> None:
+def test_linking_number_matches_gauss_integral() -> None:
     """Crossing count (cageopt.verify.linking) = Gauss's integral (this file),
-    for ring poses around the hand loop not too close to it."""
+    for ring poses around the hand loop not too close to it; at least a quarter
+    of the poses are compared, and a quarter of those are linked."""
     from cageopt.verify.linking import ring_linking_number
 
+    reached = reach.counter("test_verify_se3: linking number against Gauss")
     ring = problem("ring")
-    pose = Pose(np.array([0.0, 0.0, 0.12]) + np.array(offset),
-                np.array(q) / np.linalg.norm(q))
     joints = ring_joints(RING_THETA)
     loop = np.concatenate([joints[0], joints[1][::-1]])
-    core, _ = ring_core(pose, 256)
-    closest = min(float(point_segment(core, a, b).min())
-                  for a, b in zip(loop, np.roll(loop, -1, axis=0), strict=True))
-    if closest < 0.01:
-        return  # too close for the quadrature (and near the undefined case)
-    assert ring_linking_number(ring.hand, np.array(RING_THETA), ring.object, pose) == round(
-        gauss_linking(loop, core, 60, 2))
+
+    @settings(max_examples=30, deadline=None)
+    @given(st.lists(st.floats(-0.15, 0.15), min_size=3, max_size=3),
+           st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(
+               lambda q: np.linalg.norm(q) > 0.1))
+    def check(offset: list[float], q: list[float]) -> None:
+        pose = Pose(np.array([0.0, 0.0, 0.12]) + np.array(offset),
+                    np.array(q) / np.linalg.norm(q))
+        core, _ = ring_core(pose, 256)
+        closest = min(float(point_segment(core, a, b).min())
+                      for a, b in zip(loop, np.roll(loop, -1, axis=0), strict=True))
+        reached["cases"] += 1
+        if closest < 0.01:
+            return  # too close for the quadrature (and near the undefined case)
+        reached["compared"] += 1
+        expected = round(gauss_linking(loop, core, 60, 2))
+        reached["linked"] += expected != 0
+        assert ring_linking_number(ring.hand, np.array(RING_THETA), ring.object, pose) == expected
+
+    check()
+    reach.require(reached, "compared")
+    reach.require(reached, "linked", of="compared")

@@ -16,8 +16,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+import reach
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from own_geometry import Body, OwnHand, random_walks
 
 from cageopt import Pose, Problem, Sphere, certify, load_problem
 from cageopt.problem import problem_from_dict
@@ -189,14 +191,39 @@ def test_escape_radius_bracket() -> None:
                                                                         keepdims=True))
 
 
-@settings(max_examples=30, deadline=None)
-@given(st.floats(-1.0, 1.0), st.floats(0.0, 2.0 * math.pi))
-def test_proven_cage_has_no_straight_escape(cos_polar: float, azimuth: float) -> None:
-    """Voxel soundness: from the proven cage's start, a random ray is blocked."""
-    sin_polar = math.sqrt(1.0 - cos_polar ** 2)
-    direction = np.array([sin_polar * math.cos(azimuth), sin_polar * math.sin(azimuth),
-                          cos_polar])
-    assert_rays_blocked(_CAGE_BODIES, _CAGE_START, RADIUS, direction[None])
+def test_proven_cages_have_no_escape_of_ours() -> None:
+    """Voxel and cell soundness: starts drawn about the paper's cage; wherever
+    verify proves a cage, neither a random ray nor the random walks of
+    tests/own_geometry.py get out; wherever it proves an escape, its path is
+    free by this file's geometry. A quarter of the starts at least are caged."""
+    reached = reach.counter("test_verify_sphere: proven cages against our searches")
+    own = OwnHand(FINGERS, SIDE / (2.0 * math.sin(math.pi / FINGERS)), [LINK] * 3,
+                  FINGER_RADIUS, SPHERE_THETA)
+
+    @settings(max_examples=12, deadline=None, derandomize=True)
+    @given(st.lists(st.floats(-0.01, 0.01), min_size=3, max_size=3),
+           st.floats(-1.0, 1.0), st.floats(0.0, 2.0 * math.pi))
+    def check(offset: list[float], cos_polar: float, azimuth: float) -> None:
+        start = _CAGE_START + np.array(offset)
+        if _CAGE_BODIES.clearance(start[None], RADIUS)[0] <= 0.0:
+            return
+        reached["cases"] += 1
+        report = verify(paper_sphere(), SPHERE_THETA, Pose(start))
+        if report.verdict is Verdict.ESCAPES:
+            reached["escapes"] += 1
+            assert_escape_path_free(_CAGE_BODIES, list(report.escape_path), start, RADIUS)
+        elif report.verdict is Verdict.CAGED:
+            reached["caged"] += 1
+            sin_polar = math.sqrt(1.0 - cos_polar ** 2)
+            direction = np.array([sin_polar * math.cos(azimuth),
+                                  sin_polar * math.sin(azimuth), cos_polar])
+            assert_rays_blocked(_CAGE_BODIES, start, RADIUS, direction[None])
+            walks = random_walks(own, Body("sphere", RADIUS), start, np.array([0.0, 0.0, 1.0]),
+                                 walkers=16, steps=80)
+            assert not walks.escaped
+
+    check()
+    reach.require(reached, "caged")
 
 
 _CAGE_BODIES = Bodies(SPHERE_THETA)
@@ -210,20 +237,34 @@ def _cage_start_is_proven() -> None:
     assert report.verdict is Verdict.CAGED
 
 
-@settings(max_examples=10, deadline=None)
-@given(st.lists(st.floats(-0.3, 0.3), min_size=3, max_size=3), st.floats(0.09, 0.15))
-def test_verdicts_agree_with_brute_force(offset: list[float], height: float) -> None:
-    """Hands around the paper's cage and heights on the axis: a proven escape has
-    a free path, a proven cage blocked rays (checked with this file's geometry)."""
-    theta = [max(0.0, t + o) for t, o in zip(SPHERE_THETA, offset, strict=True)]
-    start = np.array([0.0, 0.0, height])
-    bodies = Bodies(theta)
-    if bodies.clearance(start[None], RADIUS)[0] <= 0.0:
-        return  # the start collides: nothing to check
-    report = verify(paper_sphere(), theta, Pose(start), resolution=0.005)
-    if report.verdict is Verdict.ESCAPES:
-        assert_escape_path_free(bodies, list(report.escape_path), start, RADIUS)
-    elif report.verdict is Verdict.CAGED:
-        directions = np.random.default_rng(1).normal(size=(20, 3))
-        assert_rays_blocked(bodies, start, RADIUS,
-                            directions / np.linalg.norm(directions, axis=1, keepdims=True))
+def test_verdicts_agree_with_brute_force() -> None:
+    """Hands around the paper's cage and free starts on the axis (drawn among the
+    heights where this file's geometry finds the sphere free): a proven escape
+    has a free path, a proven cage blocked rays (checked with this file's
+    geometry). A quarter of the hands at least get a proof."""
+    reached = reach.counter("test_verify_sphere: verdicts against brute force")
+
+    @settings(max_examples=10, deadline=None)
+    @given(st.lists(st.floats(-0.3, 0.3), min_size=3, max_size=3), st.floats(0.0, 1.0))
+    def check(offset: list[float], where: float) -> None:
+        theta = [max(0.0, t + o) for t, o in zip(SPHERE_THETA, offset, strict=True)]
+        bodies = Bodies(theta)
+        heights = np.linspace(0.09, 0.25, 321)
+        axis = np.stack([np.zeros_like(heights), np.zeros_like(heights), heights], axis=1)
+        free = heights[bodies.clearance(axis, RADIUS) > 1e-4]
+        assume(len(free) > 0)
+        start = np.array([0.0, 0.0, float(free[min(int(where * len(free)), len(free) - 1)])])
+        reached["cases"] += 1
+        report = verify(paper_sphere(), theta, Pose(start), resolution=0.005)
+        if report.verdict is Verdict.ESCAPES:
+            reached["escapes"] += 1
+            assert_escape_path_free(bodies, list(report.escape_path), start, RADIUS)
+        elif report.verdict is Verdict.CAGED:
+            reached["caged"] += 1
+            directions = np.random.default_rng(1).normal(size=(20, 3))
+            assert_rays_blocked(bodies, start, RADIUS,
+                                directions / np.linalg.norm(directions, axis=1, keepdims=True))
+        reached["proven"] = reached["escapes"] + reached["caged"]
+
+    check()
+    reach.require(reached, "proven")

@@ -1,0 +1,241 @@
+"""Mutation testing of the soundness-critical code: mutmut over each module of
+:data:`TARGETS`, with that module's relevant tests only.
+
+Each target runs in a scratch copy of the repository (mutmut copies it once
+more, into ``mutants/``, and runs the tests there): one mutmut session per row,
+so each row's mutants see only its own tests. A mutant is *killed* when a test
+fails or the tests run out of time (a timeout counts as a kill: the change did
+not go unnoticed), *survived* when they pass, and *equivalent* when it is
+listed, with the reason, in ``benchmarks/mutation_equivalent.toml`` (keyed by
+function and the mutated line, old → new, which survives moving the code).
+A function that no selected test calls leaves its mutants *untested*: they
+count as survivors. The score is killed / (mutants − equivalent). Lines that
+raise an error, report progress or continue a message string are not mutated
+(their wording is not what a proof rests on).
+
+Usage: ``nice -n 10 python benchmarks/mutation.py [--workers 1] [--only PATTERN]``
+(``--only``: the targets whose module contains PATTERN; the others keep their
+results from the last run). Writes ``benchmarks/results/mutation.json`` and the
+table of ``docs/mutation.md`` (``python benchmarks/render_docs.py``).
+
+When code moves, edit :data:`TARGETS` (module paths, function globs, test
+files) and re-run; mutant names change with the module path, equivalents do not.
+"""
+
+from __future__ import annotations
+
+import argparse
+import fnmatch
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from _common import RESULTS, ROOT, cpu_model, machine
+
+
+@dataclass(frozen=True)
+class Target:
+    """One mutmut session: the module to mutate, the tests that guard it (pytest
+    paths or node ids, plus options), and the functions of it in scope (globs
+    over mutmut's names: ``x_<function>`` and ``xǁ<Class>ǁ<method>``)."""
+
+    module: str
+    tests: tuple[str, ...]
+    functions: tuple[str, ...] = ("*",)
+
+
+#: The soundness-critical modules and the tests relevant to each.
+TARGETS: tuple[Target, ...] = (
+    Target("cageopt/certificate.py",
+           ("tests/test_certify_paper.py", "-k", "not automatic_placement and not disk_caged",
+            "tests/test_disk_proof.py::test_prove_false_is_unproven_never_caged",
+            "tests/test_disk_proof.py::test_counterexample_is_not_caged_by_the_api_and_the"
+            "_residuals_still_hold")),
+    Target("cageopt/disk_proof.py",
+           ("tests/test_flood_fast.py", "tests/test_disk_proof.py::test_the_flood_does_not_step"
+            "_through_the_palm")),
+    Target("cageopt/disk_depth.py",
+           ("tests/test_flood_fast.py",
+            "tests/test_disk_proof.py::test_depth_bounds_survive_every_motion_below_them",
+            "tests/test_verify_cspace.py::test_cells_blocked_only_by_the_depth_bound_collide"
+            "_everywhere")),
+    Target("cageopt/verify/cspace.py",
+           ("tests/test_capture_by_hand.py", "tests/test_verify_cspace.py", "-k",
+            "not ring and not jammed and not lid_box and not thick_box and not bounds_against")),
+    Target("cageopt/verify/cspace_search.py",
+           ("tests/test_capture_by_hand.py", "tests/test_verify_cspace.py", "-k",
+            "not ring and not jammed and not lid_box and not thick_box and not bounds_against")),
+    Target("cageopt/verify/cspace_bounds.py",
+           ("tests/test_verify_cspace.py", "-k", "bounds or cells or box_sphere or closed_box")),
+    Target("cageopt/verify/geometry.py",
+           ("tests/test_path_recheck.py", "tests/test_verify_se3.py", "-k",
+            "bound or refused or accepted", "tests/test_disk_proof.py::test_segment_disk_bounds"
+            "_bracket_the_sampled_distance")),
+    Target("cageopt/verify/linking.py",
+           ("tests/test_verify_se3.py::test_linking_number_matches_gauss_integral",
+            "tests/test_verify_second.py::test_linking_capture_of_a_ring_around_one_finger")),
+    Target("cageopt/verify/second_proofs.py",
+           ("tests/test_verify_second.py", "-k", "capture or linked or unlinked",
+            "tests/test_flood_fast.py")),
+    Target("cageopt/verify/se3_escape.py", ("tests/test_path_recheck.py",),
+           ("x_recheck*", "x__motion*", "x__interpolate*", "x_slerp*", "x_rotation_angle*")),
+)
+
+EQUIVALENT = ROOT / "benchmarks" / "mutation_equivalent.toml"
+KILLED = {"killed", "timeout", "segfault"}
+
+
+def _scratch(target: Target) -> Path:
+    """A copy of the repository for one mutmut session, configured for it."""
+    where = Path(tempfile.mkdtemp(prefix="cageopt-mutation-"))
+    for name in ("cageopt", "tests", "problems"):
+        shutil.copytree(ROOT / name, where / name,
+                        ignore=shutil.ignore_patterns("__pycache__", ".hypothesis"))
+    config = {
+        "source_paths": ["cageopt"], "only_mutate": [target.module], "also_copy": ["problems"],
+        "pytest_add_cli_args_test_selection": list(target.tests),
+        # Random property tests would make kills depend on the draw: one seed.
+        "pytest_add_cli_args": ["-p", "no:cacheprovider", "--hypothesis-seed=0"],
+        "timeout_multiplier": 4.0, "use_git_change_detection": False,
+        # Error messages and progress lines: their wording is not what the proofs rest on.
+        "do_not_mutate_patterns": [r"^\s*raise \w+\(", r"progress\(", r"^\s*f?\"[^\"]*\",?$"],
+    }
+    lines = ['[tool.pytest.ini_options]', 'testpaths = ["tests"]', "", "[tool.mutmut]"]
+    lines += [f"{key} = {json.dumps(value)}" for key, value in config.items()]
+    (where / "pyproject.toml").write_text("\n".join(lines) + "\n")
+    return where
+
+
+def _statuses(where: Path, target: Target) -> dict[str, str]:
+    """Mutant name → mutmut's status, for the target's functions."""
+    meta = where / "mutants" / (target.module + ".meta")
+    if not meta.exists():
+        return {}
+    sys.path.insert(0, str(where))
+    from mutmut.stats import status_by_exit_code  # the venv's mutmut: its own table
+
+    codes = json.loads(meta.read_text())["exit_code_by_key"]
+    return {name: status_by_exit_code[code] for name, code in codes.items()
+            if any(fnmatch.fnmatch(name.rsplit(".", 1)[-1], f) for f in target.functions)}
+
+
+#: Prints {mutant: its diff} for the names on stdin (run in the scratch copy).
+_DIFFS = """
+import json, sys
+from pathlib import Path
+from mutmut.mutation.diff_apply import get_diff_for_mutant
+module, names = sys.argv[1], sys.stdin.read().split()
+print(json.dumps({n: get_diff_for_mutant(n, path=Path(module)) for n in names}))
+"""
+
+
+def _descriptions(where: Path, module: str, names: list[str]) -> dict[str, str]:
+    """``function: old line -> new line`` of each mutant (mutmut's diffs)."""
+    if not names:
+        return {}
+    shown = subprocess.run([sys.executable, "-c", _DIFFS, module], cwd=where,
+                           input=" ".join(names), capture_output=True, text=True, check=True)
+    out = {}
+    for name, diff in json.loads(shown.stdout).items():
+        lines = diff.splitlines()
+        old = [line[1:].strip() for line in lines if line.startswith("-")
+               and not line.startswith("---")]
+        new = [line[1:].strip() for line in lines if line.startswith("+")
+               and not line.startswith("+++")]
+        function = re.sub(r"__mutmut_\d+$", "", name.rsplit(".", 1)[-1]).removeprefix("x_")
+        out[name] = f"{function}: {' '.join(old)} -> {' '.join(new)}"
+    return out
+
+
+def run_target(target: Target, workers: int, equivalent: dict[str, str]) -> dict[str, Any]:
+    started = time.perf_counter()
+    where = _scratch(target)
+    env = {**os.environ, "MPLBACKEND": "Agg", "PYTHONPATH": ""}
+    dotted = target.module[:-3].replace("/", ".")
+    run = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(workers),
+                          *(f"{dotted}.{f}" for f in target.functions)],
+                         cwd=where, env=env, capture_output=True, text=True, check=False)
+    statuses = _statuses(where, target)
+    counts = dict.fromkeys(("killed", "survived", "equivalent", "timeouts", "untested"), 0)
+    survivors = []
+    described = _descriptions(where, target.module,
+                              [n for n, status in statuses.items() if status not in KILLED])
+    for name, status in sorted(statuses.items()):
+        if status in KILLED:
+            counts["killed"] += 1
+            counts["timeouts"] += status != "killed"
+            continue
+        description = described[name]
+        if description in equivalent:
+            counts["equivalent"] += 1
+            continue
+        counts["survived"] += 1
+        counts["untested"] += status == "no tests"
+        survivors.append({"mutant": name, "status": status, "change": description})
+    total = len(statuses)
+    denominator = total - counts["equivalent"]
+    shutil.rmtree(where, ignore_errors=True)
+    return {"module": target.module, "functions": list(target.functions),
+            "tests": list(target.tests),
+            "mutants": total, **counts,
+            "score": counts["killed"] / denominator if denominator else None,
+            "time_s": time.perf_counter() - started, "survivors": survivors,
+            "mutmut_exit": run.returncode,
+            "mutmut_tail": run.stdout[-400:] if run.returncode else ""}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--only", default="", help="run the targets whose module contains it")
+    args = parser.parse_args()
+    equivalent = tomllib.loads(EQUIVALENT.read_text())["equivalent"] if EQUIVALENT.exists() \
+        else {}
+    path = RESULTS / "mutation.json"
+    previous = json.loads(path.read_text()) if path.exists() else {"targets": []}
+    kept = {(t["module"], tuple(t["functions"])): t for t in previous["targets"]}
+    started = time.perf_counter()
+    for target in TARGETS:
+        if args.only not in target.module:
+            continue
+        result = run_target(target, args.workers, equivalent)
+        kept[(target.module, target.functions)] = result
+        print(f"{target.module} {','.join(target.functions)}: "
+              f"{result['killed']}/{result['mutants']} killed, {result['survived']} survived, "
+              f"{result['equivalent']} equivalent, {result['time_s']:.0f} s",
+              file=sys.stderr, flush=True)
+        _write(kept, args.workers, time.perf_counter() - started)
+
+
+def _write(kept: dict[tuple[str, tuple[str, ...]], Any], workers: int, elapsed: float) -> None:
+    """benchmarks/results/mutation.json, the targets in :data:`TARGETS`' order
+    (after each target: an interrupted run keeps what it measured)."""
+    order = [(t.module, t.functions) for t in TARGETS]
+    payload = {
+        "tool": "mutmut " + _mutmut_version(), "workers": workers,
+        "machine": machine(cpu_model()),
+        "time_s": sum(kept[key]["time_s"] for key in order if key in kept),
+        "last_run_s": elapsed,
+        "targets": [kept[key] for key in order if key in kept],
+    }
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "mutation.json").write_text(json.dumps(payload, indent=2) + "\n")
+
+
+def _mutmut_version() -> str:
+    from importlib.metadata import version
+
+    return version("mutmut")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,16 @@
+"""The provers' internals that the soundness tests call, imported in one place.
+
+When the prover code moves, update the imports here (and nothing else in the
+tests that use this module): every name is re-exported as it is.
+"""
+
+from __future__ import annotations
+
+from cageopt.disk_proof import ProofStatus, prove_disk_cage
+from cageopt.verify.cspace import levels
+from cageopt.verify.cspace_bounds import ObjectModel, PoseBounds
+from cageopt.verify.geometry import HandShape
+from cageopt.verify.se3_escape import recheck_poses
+
+__all__ = ["HandShape", "ObjectModel", "PoseBounds", "ProofStatus", "levels",
+           "prove_disk_cage", "recheck_poses"]

@@ -1,0 +1,149 @@
+"""The centre flood (``prove_disk_cage``) on boxes whose answer is known, each
+proof a second or two: the guard of the disk proof and its bounds in the
+mutation runs (benchmarks/mutation.py), and soundness checks of their own.
+
+* A flat disk 8 mm from eight thick posts under a lid (caged, by the argument
+  of tests/test_verify_cspace.py's thick box): proven, and every pose that the
+  tests' own random walks reach from the start has its centre in the flood's
+  component U; U holds the start's cube and stays in the hand's reach.
+* The same box without its lid (the second links point up): the disk slides
+  out over the top (a free motion by our own check), an escape.
+* A small disk between four posts slides out: the slide the proof names is
+  collision-free by our own check.
+
+Expected values come from the boxes' geometry and tests/own_geometry.py.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from internals import ProofStatus, prove_disk_cage
+from own_geometry import Body, OwnHand, motion_free, random_walks
+
+from cageopt.hand import Hand
+
+POSTS, FINGER, POST = 8, 0.03, 0.05
+UP = np.array([0.0, 0.0, 1.0])
+
+
+def posts(lid: bool, count: int = POSTS) -> tuple[Hand, list[float]]:
+    """``count`` posts of radius 0.03 m and 0.05 m tall on a circle of 0.1 m, with a
+    lid of bars meeting on the axis (θ2 = π/2) or a second link straight up."""
+    hand = Hand(count, np.array([POST, 0.1]), 0.1, FINGER, np.array([[0.0, math.pi]] * 2))
+    return hand, [0.5 * math.pi, 0.5 * math.pi if lid else 0.0]
+
+
+def own(theta: list[float], count: int = POSTS) -> OwnHand:
+    return OwnHand(count, 0.1, [POST, 0.1], FINGER, theta)
+
+
+def in_component(component: np.ndarray, side: float, lift: float, start: np.ndarray,
+                 centres: np.ndarray) -> np.ndarray:
+    """(K,) whether each centre lies in a closed cube of U (cube o centred at
+    start + (0, 0, lift) + side · o)."""
+    cubes = {tuple(o) for o in component}
+    scaled = (centres - start - np.array([0.0, 0.0, lift])) / side + 0.5
+    return np.array([any(tuple(np.floor(x + e).astype(int)) in cubes for e in (-1e-9, 1e-9))
+                     for x in scaled])
+
+
+@pytest.fixture(scope="module")
+def caged() -> tuple:
+    hand, theta = posts(lid=True)
+    start = np.array([0.0, 0.0, 0.01])
+    return hand, theta, start, prove_disk_cage(hand, theta, 0.062, start, UP)
+
+
+def test_the_jammed_disk_is_proven_and_every_free_motion_stays_in_the_flood(caged) -> None:
+    _, theta, start, proof = caged
+    assert proof.status is ProofStatus.PROVEN and proof.proven and not proof.ran_out
+    assert proof.component is not None and len(proof.component) == proof.cubes
+    assert proof.cube == pytest.approx(0.5 * FINGER)  # half the finger radius (> r / 40)
+    assert abs(proof.lift) <= 0.5 * proof.cube
+    # The palm z = 0 is a plane of cube faces: (0.01 + lift) is a multiple of the side
+    # plus half of one.
+    assert ((start[2] + proof.lift) / proof.cube) % 1.0 == pytest.approx(0.5, abs=1e-9)
+    assert [0, 0, 0] in proof.component.tolist()
+    assert proof.walls > 0 and proof.cells > proof.cubes
+    # U within the hand's reach: every cube's centre within R + r of the hub.
+    centres = start + np.array([0.0, 0.0, proof.lift]) + proof.cube * proof.component
+    assert np.linalg.norm(centres[:, :2], axis=1).max() < 0.1 + FINGER + 0.062
+    walks = random_walks(own(theta), Body("disk", 0.062), start, UP, walkers=16, steps=60)
+    assert not walks.escaped
+    assert in_component(proof.component, proof.cube, proof.lift, start, walks.centres).all()
+    assert proof.reason == f"the disk's centre is confined to {proof.cubes} cubes of 0.015 m"
+    payload = proof.to_json()
+    assert payload["status"] == "proven" and payload["proven"] is True
+    assert payload["point"] is None and payload["cubes"] == proof.cubes
+    assert (payload["walls"], payload["cells"]) == (proof.walls, proof.cells)
+
+
+def test_the_flood_is_deterministic(caged) -> None:
+    hand, theta, start, proof = caged
+    again = prove_disk_cage(hand, theta, 0.062, start, UP)
+    assert dataclasses.replace(again, time_s=0.0) == dataclasses.replace(proof, time_s=0.0)
+    assert np.array_equal(again.component, proof.component)
+
+
+def test_without_the_lid_the_disk_slides_out_over_the_top() -> None:
+    """Straight up from 1 cm over the palm to 0.35 m (beyond the hand's reach,
+    √(0.1² + 0.15²) + 0.03 + 0.062 m, from the origin) is free by our own check;
+    the proof finds that slide: an escape, never a cage."""
+    hand, theta = posts(lid=False)
+    start = np.array([0.0, 0.0, 0.01])
+    top = start + np.array([0.0, 0.0, 0.35])
+    assert motion_free(own(theta), Body("disk", 0.062), (start, UP), (top, UP))
+    assert math.hypot(0.1, 0.15) + FINGER + 0.062 < 0.35
+    proof = prove_disk_cage(hand, theta, 0.062, start, UP)
+    assert proof.status is ProofStatus.ESCAPES and proof.component is None
+    assert proof.point is not None and np.allclose(proof.point, UP)
+
+
+def test_a_small_disk_slides_out_along_a_free_line() -> None:
+    """Four posts: a flat disk of 0.03 m between the lid and the palm slides out
+    diagonally between two posts (their surfaces 0.1 √2 − 0.06 = 81 mm apart)."""
+    hand, theta = posts(lid=True, count=4)
+    start = np.array([0.0, 0.0, 0.01])
+    proof = prove_disk_cage(hand, theta, 0.03, start, UP)
+    assert proof.status is ProofStatus.ESCAPES and not proof.proven
+    assert (proof.cubes, proof.walls, proof.cells) == (0, 0, 0)
+    direction = np.asarray(proof.point)
+    assert np.linalg.norm(direction) == pytest.approx(1.0)
+    assert abs(direction[2]) < 1e-12  # level: up or down meets the lid or the palm
+    far = start + 0.35 * direction
+    assert motion_free(own(theta, 4), Body("disk", 0.03), (start, UP), (far, UP))
+    assert proof.reason.startswith("the disk slides out along a straight line (direction (")
+    assert proof.to_json()["point"] == pytest.approx(list(direction))
+
+
+def test_a_budget_too_small_is_unresolved(caged) -> None:
+    hand, theta, start, proof = caged
+    short = prove_disk_cage(hand, theta, 0.062, start, UP, max_cells=proof.cells // 4)
+    assert short.status is ProofStatus.UNRESOLVED and short.ran_out and not short.proven
+    assert short.budget == proof.cells // 4 and short.component is None
+    assert short.reason.startswith(f"the budget of {proof.cells // 4} cells ran out (at (")
+
+
+def test_the_centre_flood_capture_of_the_jammed_disk(caged) -> None:
+    """verify's second proof on the same box: U does not depend on the axis, so
+    every tilt is covered (π/2, all 2π sr of axis lines); the volume is U's; the
+    start's own cube is in U, so the translation is at least half a cube, and
+    less than the play to the posts (8 mm) plus a cube's diagonal."""
+    from cageopt import Pose, Problem
+    from cageopt.objects import Disk
+    from cageopt.verify.second_proofs import centre_flood
+
+    hand, theta, start, proof = caged
+    second = centre_flood(Problem(hand, Disk(0.062), np.array(theta)), theta, Pose(start),
+                          budget=600_000)
+    assert second.proven and second.capture is not None
+    capture = second.capture
+    assert capture.rotation == pytest.approx(0.5 * math.pi)
+    assert capture.orientation_solid_angle == pytest.approx(2.0 * math.pi)
+    assert capture.position_volume == pytest.approx(proof.cubes * proof.cube ** 3)
+    assert 0.5 * proof.cube <= capture.translation < 0.008 + math.sqrt(3.0) * proof.cube
+    assert second.stats["status"] == "proven" and second.stats["cubes"] == proof.cubes

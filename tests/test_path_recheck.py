@@ -1,0 +1,172 @@
+"""The escape paths' re-check (``recheck_poses``, the proof behind every escape
+the provers and the shake report): a path is accepted only when every pose
+of it, between the given ones too, is collision-free.
+
+The paths here have free poses and segments that are not: a sphere, a disk
+and a torus driven straight through a link, a disk turned through one, and
+random two-pose paths across links. What is true is decided with the tests'
+own geometry (tests/own_geometry.py) and scipy's Slerp for the motion between
+two poses: never with cageopt's distances.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import reach
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from internals import HandShape, recheck_poses
+from own_geometry import Body, OwnHand, clearance_upper
+from scipy.spatial.transform import Rotation, Slerp
+
+from cageopt.hand import Hand
+from cageopt.objects import Disk, Sphere, Torus
+
+FLAT = [0.0, 0.0, 0.0]
+BENT = [0.4, 0.3, 0.2]
+FINGER = 0.01
+
+
+def hand_at(theta: list[float]) -> tuple[HandShape, OwnHand]:
+    """Four fingers of three 0.1 m links on a palm of circumradius 0.1 m, r_f = 1 cm:
+    as the re-check sees it, and as the tests' own geometry rebuilds it."""
+    hand = Hand(4, np.array([0.1, 0.1, 0.1]), 0.1, FINGER, np.array([[0.0, 1.6]] * 3))
+    return HandShape.of(hand, np.array(theta)), OwnHand(4, 0.1, [0.1] * 3, FINGER, theta)
+
+
+def quaternion(axis_angle: np.ndarray) -> np.ndarray:
+    return Rotation.from_rotvec(axis_angle).as_quat(scalar_first=True)
+
+
+def recheck(theta: list[float], obj: object, positions: list, quaternions: list) -> float:
+    shape, _ = hand_at(theta)
+    value, _ = recheck_poses(shape, obj, np.array(positions, float),
+                             np.array(quaternions, float), 1e-5)
+    return value
+
+
+def path_collides(hand: OwnHand, body: Body, positions: np.ndarray, quaternions: np.ndarray,
+                  samples: int = 100) -> bool:
+    """Whether some pose of the path (positions linear, orientations by scipy's
+    Slerp) surely meets the hand, from dense samples."""
+    for k in range(len(positions) - 1):
+        s = np.linspace(0.0, 1.0, samples)
+        turn = Slerp([0.0, 1.0], Rotation.from_quat(quaternions[k:k + 2], scalar_first=True))(s)
+        centres = positions[k] + s[:, None] * (positions[k + 1] - positions[k])
+        if np.any(clearance_upper(hand, body, centres, turn.as_matrix()[:, :, 2]) <= 0.0):
+            return True
+    return False
+
+
+IDENTITY = [1.0, 0.0, 0.0, 0.0]
+
+
+# --- by hand: free poses, a segment through a link -----------------------------------------
+
+def test_a_two_pose_sphere_path_through_a_link_is_refused() -> None:
+    """Flat hand: finger 0's middle link lies on the x axis from x = 0.2 to 0.3. A
+    sphere of 0.05 m at (0.25, ±0.2, 0) clears it by 0.2 − 0.05 − 0.01 = 0.14 m at
+    both poses (the other bodies are farther), but the straight move between them
+    passes through the link: refused. Beside it, rising from (0.25, 0, 0.2) to
+    (0.25, 0, 0.6), the smallest clearance is 0.2 − 0.06 = 0.14 m, at the start."""
+    sphere = Sphere(0.05)
+    _, own = hand_at(FLAT)
+    ends = np.array([[0.25, -0.2, 0.0], [0.25, 0.2, 0.0]])
+    assert np.all(own.sphere_clearance(ends, 0.05) == pytest.approx(0.14, abs=1e-12))
+    assert recheck(FLAT, sphere, ends, [IDENTITY] * 2) == -math.inf
+    rising = [[0.25, 0.0, 0.2], [0.25, 0.0, 0.6]]
+    assert recheck(FLAT, sphere, rising, [IDENTITY] * 2) == pytest.approx(0.14, abs=1e-9)
+
+
+def test_a_disk_and_a_torus_driven_down_through_a_link_are_refused() -> None:
+    """Flat disk (r = 0.05) and flat torus (core 0.05, tube 0.01) centred over the
+    link at x = 0.25, from z = 0.1 down to z = −0.1: 0.09 m (disk) and 0.08 m
+    (torus) of clearance at both ends, the link crossed in between."""
+    ends = [[0.25, 0.0, 0.1], [0.25, 0.0, -0.1]]
+    assert recheck(FLAT, Disk(0.05), ends, [IDENTITY] * 2) == -math.inf
+    torus = Torus(0.12, 0.08)  # core radius 0.05, tube diameter 0.02
+    assert recheck(FLAT, torus, ends, [IDENTITY] * 2) == -math.inf
+    # Lifted instead, both keep the clearance of their lower pose.
+    up = [[0.25, 0.0, 0.1], [0.25, 0.0, 0.3]]
+    assert recheck(FLAT, Disk(0.05), up, [IDENTITY] * 2) == pytest.approx(0.09, abs=2e-5)
+    assert recheck(FLAT, torus, up, [IDENTITY] * 2) == pytest.approx(0.08, abs=2e-5)
+
+
+def test_a_disk_turned_through_a_link_is_refused() -> None:
+    """A disk (r = 0.05) centred 0.04 m above the link, turned about x from 60° to
+    120° of tilt: its plane passes 0.04 |cos φ| from the link's axis, 0.01 m of
+    clearance at both ends, none at 90°. Turned from −30° to 30° instead it keeps
+    0.04 cos 30° − 0.01 at both ends and more in between."""
+    centre = [0.25, 0.0, 0.04]
+    tilt = [quaternion(np.array([math.radians(a), 0.0, 0.0])) for a in (60.0, 120.0)]
+    assert recheck(FLAT, Disk(0.05), [centre, centre], tilt) == -math.inf
+    level = [quaternion(np.array([math.radians(a), 0.0, 0.0])) for a in (-30.0, 30.0)]
+    expected = 0.04 * math.cos(math.radians(30.0)) - 0.01
+    assert recheck(FLAT, Disk(0.05), [centre, centre], level) == pytest.approx(expected,
+                                                                                 abs=2e-5)
+
+
+# --- random two-pose paths across links ----------------------------------------------------
+
+BODIES = {"sphere": (Sphere(0.03), Body("sphere", 0.03)),
+          "disk": (Disk(0.04), Body("disk", 0.04)),
+          "torus": (Torus(0.1, 0.06), Body("torus", 0.04, 0.01))}
+
+
+@st.composite
+def crossings(draw: st.DrawFn) -> tuple[str, np.ndarray, np.ndarray]:
+    """A two-pose path across a link of the bent hand: the ends 1 to 4 (object
+    radius + finger radius) before and after the point nearest a point of the
+    link's axis, the line passing that point at up to twice that distance, and
+    the orientation turned by up to 0.6 rad."""
+    kind = draw(st.sampled_from(sorted(BODIES)))
+    _, own = hand_at(BENT)
+    a, b = own.segments[draw(st.integers(0, len(own.segments) - 1))]
+    point = a + draw(st.floats(0.1, 0.9)) * (b - a)
+    direction = np.array([draw(st.floats(-1.0, 1.0)) for _ in range(3)])
+    assume(np.linalg.norm(direction) > 0.1)
+    direction /= np.linalg.norm(direction)
+    reach = BODIES[kind][1].rho + FINGER
+    near, far = (draw(st.floats(1.0, 4.0)) * reach for _ in range(2))
+    # Passing the axis at a distance of up to 2 (radius + finger radius): often beside it.
+    side = np.cross(direction, b - a)
+    assume(np.linalg.norm(side) > 1e-3)
+    miss = draw(st.floats(0.0, 2.0)) * reach * side / np.linalg.norm(side)
+    positions = np.array([point + miss - near * direction, point + miss + far * direction])
+    start = np.array([draw(st.floats(-math.pi, math.pi)) for _ in range(3)])
+    turn = np.array([draw(st.floats(-0.35, 0.35)) for _ in range(3)])
+    quaternions = np.array([quaternion(start), quaternion(start + turn)])
+    return kind, positions, quaternions
+
+
+def test_random_paths_across_links_are_accepted_only_when_free() -> None:
+    """Wherever the tests' own dense samples find a pose of the path in a body,
+    the re-check refuses it; what it accepts it reports with a clearance no larger
+    than the true one at its ends. Both branches are reached by at least a quarter
+    of the paths whose ends are free."""
+    reached = reach.counter("test_path_recheck: random paths across links")
+
+    @settings(max_examples=40, deadline=None, derandomize=True,
+              suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow])
+    @given(crossings())
+    def check(case: tuple[str, np.ndarray, np.ndarray]) -> None:
+        kind, positions, quaternions = case
+        obj, body = BODIES[kind]
+        shape, own = hand_at(BENT)
+        axes = Rotation.from_quat(quaternions, scalar_first=True).as_matrix()[:, :, 2]
+        ends = body.clearance(own, positions, axes)
+        assume(bool(np.all(ends > 0.0)))  # both poses free, by our own bound
+        value, _ = recheck_poses(shape, obj, positions, quaternions, 1e-4)
+        reached["cases"] += 1
+        if path_collides(own, body, positions, quaternions):
+            reached["through a link"] += 1
+            assert value == -math.inf
+        elif value > 0.0:
+            reached["accepted"] += 1
+            assert value <= float(clearance_upper(own, body, positions, axes).min()) + 1e-12
+
+    check()
+    reach.require(reached, "through a link", "accepted")
