@@ -81,8 +81,8 @@ TARGETS: tuple[Target, ...] = (
             "bound or refused or accepted", "tests/test_disk_proof.py::test_segment_disk_bounds"
             "_bracket_the_sampled_distance")),
     Target("cageopt/verify/linking.py",
-           ("tests/test_verify_se3.py::test_linking_number_matches_gauss_integral",
-            "tests/test_verify_second.py::test_linking_capture_of_a_ring_around_one_finger")),
+           ("tests/test_linking_by_hand.py",
+            "tests/test_verify_se3.py::test_linking_number_matches_gauss_integral")),
     Target("cageopt/verify/second_proofs.py",
            ("tests/test_verify_second.py", "-k", "capture or linked or unlinked",
             "tests/test_flood_fast.py")),
@@ -105,7 +105,7 @@ def _scratch(target: Target) -> Path:
         "pytest_add_cli_args_test_selection": list(target.tests),
         # Random property tests would make kills depend on the draw: one seed.
         "pytest_add_cli_args": ["-p", "no:cacheprovider", "--hypothesis-seed=0"],
-        "timeout_multiplier": 4.0, "use_git_change_detection": False,
+        "timeout_multiplier": 1.5, "use_git_change_detection": False,
         # Error messages and progress lines: their wording is not what the proofs rest on.
         "do_not_mutate_patterns": [r"^\s*raise \w+\(", r"progress\(", r"^\s*f?\"[^\"]*\",?$"],
     }

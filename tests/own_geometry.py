@@ -267,6 +267,23 @@ def clearance_upper(hand: OwnHand, body: Body, centres: FloatArray, axes: FloatA
     return np.where(hand.chord_in_palm(centres, axes, body.size), np.minimum(near, 0.0), near)
 
 
+def gauss_linking(loop_a: np.ndarray, loop_b: np.ndarray, per_a: int = 200, per_b: int = 4
+                  ) -> float:
+    """Gauss's double integral on two closed polylines by the midpoint rule
+    (resampled finely; accurate to well below 0.5 for curves far apart)."""
+    def resample(loop: np.ndarray, per_edge: int) -> tuple[np.ndarray, np.ndarray]:
+        a, b = loop, np.roll(loop, -1, axis=0)
+        t = (np.arange(per_edge) + 0.5) / per_edge
+        mid = (a[:, None] + t[None, :, None] * (b - a)[:, None]).reshape(-1, 3)
+        step = np.repeat((b - a) / per_edge, per_edge, axis=0)
+        return mid, step
+    pa, da = resample(loop_a, per_a)
+    pb, db = resample(loop_b, per_b)
+    r = pa[:, None, :] - pb[None, :, :]
+    integrand = np.einsum("ijk,ijk->ij", r, np.cross(da[:, None, :], db[None, :, :]))
+    return float((integrand / np.linalg.norm(r, axis=2) ** 3).sum() / (4.0 * math.pi))
+
+
 @dataclass(frozen=True)
 class Walks:
     """What :func:`random_walks` saw: every pose reached by a proven-free motion

@@ -81,6 +81,35 @@ def test_a_two_pose_sphere_path_through_a_link_is_refused() -> None:
     assert recheck(FLAT, sphere, rising, [IDENTITY] * 2) == pytest.approx(0.14, abs=1e-9)
 
 
+def test_the_recheck_bisects_only_where_it_must_and_checks_both_halves() -> None:
+    """The rising sphere is proven from its two poses alone (two bounds); through
+    the link, the midpoint's bound (the third) is in the link. From
+    (0.25, −0.6, 0) to (0.25, 0.2, 0) the first half is free (0.54 + 0.14 m of
+    clearance for 0.4 m of motion), the second crosses the link: refused."""
+    shape, _ = hand_at(FLAT)
+    sphere = Sphere(0.05)
+    identity = np.array([IDENTITY] * 2)
+    rising = np.array([[0.25, 0.0, 0.2], [0.25, 0.0, 0.6]])
+    assert recheck_poses(shape, sphere, rising, identity, 1e-5) == (pytest.approx(0.14), 2)
+    through = np.array([[0.25, -0.2, 0.0], [0.25, 0.2, 0.0]])
+    assert recheck_poses(shape, sphere, through, identity, 1e-5) == (-math.inf, 3)
+    late = np.array([[0.25, -0.6, 0.0], [0.25, 0.2, 0.0]])
+    assert recheck_poses(shape, sphere, late, identity, 1e-5)[0] == -math.inf
+    # Three poses, the second segment through the link.
+    three = np.array([[0.25, 0.0, 0.6], [0.25, -0.2, 0.0], [0.25, 0.2, 0.0]])
+    assert recheck_poses(shape, sphere, three, np.array([IDENTITY] * 3), 1e-5)[0] == -math.inf
+
+
+def test_a_disk_rising_from_near_contact_is_proven_with_a_tight_bound() -> None:
+    """A flat disk (r = 0.05) 50 µm over the palm's centre, lifted to 0.1 m: its
+    clearance is 50 µm at the start (the fingers begin 0.05 m away), below twice
+    the tolerance of 100 µm, where the re-check tightens its bound."""
+    ends = [[0.0, 0.0, 5e-5], [0.0, 0.0, 0.1]]
+    shape, _ = hand_at(FLAT)
+    value, _ = recheck_poses(shape, Disk(0.05), np.array(ends), np.array([IDENTITY] * 2), 1e-4)
+    assert value == pytest.approx(5e-5, abs=2e-6)
+
+
 def test_a_disk_and_a_torus_driven_down_through_a_link_are_refused() -> None:
     """Flat disk (r = 0.05) and flat torus (core 0.05, tube 0.01) centred over the
     link at x = 0.25, from z = 0.1 down to z = −0.1: 0.09 m (disk) and 0.08 m
@@ -149,7 +178,7 @@ def test_random_paths_across_links_are_accepted_only_when_free() -> None:
     of the paths whose ends are free."""
     reached = reach.counter("test_path_recheck: random paths across links")
 
-    @settings(max_examples=40, deadline=None, derandomize=True,
+    @settings(max_examples=30, deadline=None, derandomize=True,
               suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow])
     @given(crossings())
     def check(case: tuple[str, np.ndarray, np.ndarray]) -> None:

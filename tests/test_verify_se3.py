@@ -18,6 +18,7 @@ import pytest
 import reach
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from own_geometry import gauss_linking
 from scipy.spatial.transform import Rotation, Slerp
 
 from cageopt import Pose, Problem, load_problem
@@ -130,23 +131,6 @@ def assert_path_free(path: list[Pose], bound, rho: float, joints: np.ndarray) ->
         assert np.all(lower[:-1] + lower[1:] > motion / count), "path piece not proven free"
     reach = float(np.linalg.norm(joints, axis=2).max()) + FINGER_RADIUS
     assert np.linalg.norm(path[-1].position) > reach + rho
-
-
-def gauss_linking(loop_a: np.ndarray, loop_b: np.ndarray, per_a: int = 200, per_b: int = 4
-                  ) -> float:
-    """Gauss's double integral on two closed polylines by the midpoint rule
-    (resampled finely; accurate to well below 0.5 for curves far apart)."""
-    def resample(loop: np.ndarray, per_edge: int) -> tuple[np.ndarray, np.ndarray]:
-        a, b = loop, np.roll(loop, -1, axis=0)
-        t = (np.arange(per_edge) + 0.5) / per_edge
-        mid = (a[:, None] + t[None, :, None] * (b - a)[:, None]).reshape(-1, 3)
-        step = np.repeat((b - a) / per_edge, per_edge, axis=0)
-        return mid, step
-    pa, da = resample(loop_a, per_a)
-    pb, db = resample(loop_b, per_b)
-    r = pa[:, None, :] - pb[None, :, :]
-    integrand = np.einsum("ijk,ijk->ij", r, np.cross(da[:, None, :], db[None, :, :]))
-    return float((integrand / np.linalg.norm(r, axis=2) ** 3).sum() / (4.0 * math.pi))
 
 
 def test_ring_cage_is_linked_and_proven_by_linking() -> None:

@@ -1,0 +1,131 @@
+"""The ring's linking number with the hand loop (cageopt.verify.linking), on a
+hand whose loop is a rectangle: every expected number is worked out here.
+
+The two-fingered hand with three 0.1 m links at θ̄ = (π/2, 0, π/2) on a palm
+segment of 0.2 m: finger 1 rises from (0.1, 0, 0) to (0.1, 0, 0.2) and turns
+in to (0, 0, 0.2), finger 2 mirrors it. The loop lies in y = 0; in the plane's
+coordinates (s, z) = (x, z) it is the rectangle [−0.1, 0.1] × [0, 0.2], run
+counter-clockwise (up the right side first). m = u₁ × e_z = (0, −1, 0).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from cageopt.hand import Hand
+from cageopt.objects import Pose, SweptCircleRing, Torus
+from cageopt.verify.linking import hand_loop_2d, ring_linking_number, winding_2d
+
+THETA = np.array([0.5 * math.pi, 0.0, 0.5 * math.pi])
+HAND = Hand(2, np.array([0.1, 0.1, 0.1]), 0.1, 0.01, np.array([[0.0, math.pi]] * 3))
+#: The loop's vertices in (s, z): finger 1 base to tip, finger 2 tip to base.
+LOOP = [(0.1, 0.0), (0.1, 0.1), (0.1, 0.2), (0.0, 0.2),
+        (0.0, 0.2), (-0.1, 0.2), (-0.1, 0.1), (-0.1, 0.0)]
+RECTANGLE = np.array([(0.1, 0.0), (0.1, 0.2), (-0.1, 0.2), (-0.1, 0.0)])
+#: A quarter turn about x: the ring's local z (its axis) onto −y.
+UPRIGHT = np.array([math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0])
+FLIPPED = np.array([0.0, 1.0, 0.0, 0.0])  # half a turn about x: the axis onto −z
+
+
+@dataclass(frozen=True)
+class PolygonRing(SweptCircleRing):
+    """A ring whose core is the closed polygon ``corners`` (object frame) [m]."""
+
+    corners: tuple[tuple[float, float, float], ...]
+
+    @property
+    def tube_diameter(self) -> float:
+        return 0.01
+
+    def core_polyline(self, segments: int) -> tuple[np.ndarray, float]:
+        return np.array(self.corners, dtype=float), 0.0
+
+    def to_json(self) -> dict[str, object]:
+        return {"shape": self.shape}
+
+
+def test_the_hand_loop_is_the_rectangle() -> None:
+    polygon, basis = hand_loop_2d(HAND, THETA)
+    np.testing.assert_allclose(polygon, LOOP, atol=1e-12)
+    np.testing.assert_allclose(basis, [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], atol=1e-15)
+    with pytest.raises(ValueError, match="two-fingered"):
+        hand_loop_2d(Hand(3, np.array([0.1]), 0.1, 0.01, np.array([[0.0, 3.0]])), [1.0])
+
+
+@pytest.mark.parametrize(("point", "expected"), [
+    ((0.0, 0.1), 1), ((0.05, 0.19), 1), ((0.3, 0.1), 0), ((0.0, -0.05), 0), ((0.0, 0.25), 0),
+    ((0.1 - 2e-9, 0.05), 1), ((0.1 + 2e-9, 0.05), 0), ((0.0, 2e-9), 1), ((0.0, -2e-9), 0),
+    ((0.1, 0.05), None), ((0.1 - 5e-10, 0.05), None), ((0.1, 0.2), None), ((0.0, 0.0), None),
+    ((-0.1, 0.2 + 5e-10), None),
+    # On the sides' lines but beyond their ends: off the loop.
+    ((0.1, -0.05), 0), ((0.1, 0.25), 0), ((0.15, 0.2), 0), ((-0.2, 0.0), 0),
+])
+def test_winding_numbers_about_the_rectangle(point: tuple[float, float],
+                                             expected: int | None) -> None:
+    """+1 inside, 0 outside, None on the loop or within 1e-9 m of it; −1 for the
+    loop run backwards."""
+    p = np.array(point)
+    assert winding_2d(p, RECTANGLE) == expected
+    assert winding_2d(p, RECTANGLE[::-1]) == (None if expected is None else -expected)
+    # The loop's own vertices, some doubled, give the same numbers.
+    assert winding_2d(p, np.array(LOOP)) == expected
+
+
+def test_a_point_level_with_a_vertex_is_counted_once() -> None:
+    """The point (0, 0.1) is level with the vertices (±0.1, 0.1) that split the
+    sides: the half-open rule counts each side once, +1."""
+    assert winding_2d(np.array([0.0, 0.1]), np.array(LOOP)) == 1
+    assert winding_2d(np.array([-0.2, 0.1]), np.array(LOOP)) == 0
+
+
+def test_a_ring_around_a_finger_is_linked_once_with_the_sign_of_its_turn() -> None:
+    """A horizontal core of radius 0.05 around finger 1 at (0.1, 0, 0.1) meets
+    y = 0 at x = 0.05 (inside the rectangle, w = 1) and x = 0.15 (outside). At
+    x = 0.05 the counter-clockwise core runs along −y, i.e. along m: +1.
+    Turned over (axis −z) it runs along +y: −1. Raised above the loop, 0."""
+    ring = Torus(0.12, 0.08)  # core radius 0.05
+    assert ring_linking_number(HAND, THETA, ring, Pose(np.array([0.1, 0.0, 0.1]))) == 1
+    assert ring_linking_number(HAND, THETA, ring,
+                               Pose(np.array([0.1, 0.0, 0.1]), FLIPPED)) == -1
+    assert ring_linking_number(HAND, THETA, ring, Pose(np.array([0.1, 0.0, 0.3]))) == 0
+    # Upright in the loop's plane (axis −y): no crossing at all.
+    assert ring_linking_number(HAND, THETA, ring,
+                               Pose(np.array([0.0, 0.0, 0.1]), UPRIGHT)) == 0
+    # Turned about its axis the core is the same circle: the same number at any
+    # starting point of its parametrisation.
+    for turn in np.radians([30.0, 90.0, 135.0, 200.0, 290.0]):
+        about_z = np.array([math.cos(turn / 2), 0.0, 0.0, math.sin(turn / 2)])
+        assert ring_linking_number(HAND, THETA, ring, Pose(np.array([0.1, 0.0, 0.1]),
+                                                           about_z)) == 1
+    # The core through a point of the loop: undefined.
+    assert ring_linking_number(HAND, THETA, ring, Pose(np.array([0.05, 0.0, 0.2]))) is None
+
+
+def test_a_core_tangent_to_the_loops_plane_does_not_count() -> None:
+    """Centred at (0.05, 0.05, 0.1), the horizontal core of radius 0.05 touches
+    y = 0 at one point inside the rectangle: a tangency, no crossing."""
+    ring = Torus(0.12, 0.08)
+    assert ring_linking_number(HAND, THETA, ring, Pose(np.array([0.05, 0.05, 0.1]))) == 0
+
+
+def test_a_polygonal_core_is_counted_by_its_edges() -> None:
+    """A square core (side 0.1) around finger 1, counter-clockwise about +z:
+    linked +1 like the circle; the diamond with two corners on y = 0 (one
+    inside the loop, at x = 0.05) counts that crossing once; far away, 0."""
+    square = PolygonRing(((0.05, -0.05, 0.0), (0.15, -0.05, 0.0), (0.15, 0.05, 0.0),
+                          (0.05, 0.05, 0.0)))
+    at = Pose(np.array([0.0, 0.0, 0.1]))
+    assert ring_linking_number(HAND, THETA, square, at) == 1
+    assert ring_linking_number(HAND, THETA, square, Pose(np.array([0.0, 0.0, 0.1]),
+                                                         FLIPPED)) == -1
+    diamond = PolygonRing(((0.05, 0.0, 0.0), (0.1, -0.05, 0.0), (0.15, 0.0, 0.0),
+                           (0.1, 0.05, 0.0)))
+    assert ring_linking_number(HAND, THETA, diamond, at) == 1
+    assert ring_linking_number(HAND, THETA, square, Pose(np.array([0.0, 0.0, 0.5]))) == 0
+    # Two loops of the same square: linked twice.
+    double = PolygonRing(square.corners * 2)
+    assert ring_linking_number(HAND, THETA, double, at) == 2
