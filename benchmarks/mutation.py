@@ -13,10 +13,12 @@ count as survivors. The score is killed / (mutants − equivalent). Lines that
 raise an error, report progress or continue a message string are not mutated
 (their wording is not what a proof rests on).
 
-Usage: ``nice -n 10 python benchmarks/mutation.py [--workers 1] [--only PATTERN]``
-(``--only``: the targets whose module contains PATTERN; the others keep their
-results from the last run). Writes ``benchmarks/results/mutation.json`` and the
-table of ``docs/mutation.md`` (``python benchmarks/render_docs.py``).
+Usage: ``nice -n 10 python benchmarks/mutation.py [--workers 1] [--only PATTERN]
+[--minutes M]`` (``--only``: the targets whose module contains PATTERN; the
+others keep their results from the last run; ``--minutes``: stop then, the
+mutants not checked yet counted as not run, outside the score). Writes
+``benchmarks/results/mutation.json``; ``python benchmarks/render_docs.py`` then
+the table of ``docs/mutation.md``.
 
 When code moves, edit :data:`TARGETS` (module paths, function globs, test
 files) and re-run; mutant names change with the module path, equivalents do not.
@@ -27,9 +29,11 @@ from __future__ import annotations
 import argparse
 import fnmatch
 import json
+import math
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -156,20 +160,33 @@ def _descriptions(where: Path, module: str, names: list[str]) -> dict[str, str]:
     return out
 
 
-def run_target(target: Target, workers: int, equivalent: dict[str, str]) -> dict[str, Any]:
+def run_target(target: Target, workers: int, equivalent: dict[str, str], deadline: float
+               ) -> dict[str, Any]:
+    """One mutmut session (stopped at ``deadline``, a ``time.time()``: the mutants
+    it has not checked then are counted as not run, outside the score)."""
     started = time.perf_counter()
     where = _scratch(target)
     env = {**os.environ, "MPLBACKEND": "Agg", "PYTHONPATH": ""}
     dotted = target.module[:-3].replace("/", ".")
-    run = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(workers),
-                          *(f"{dotted}.{f}" for f in target.functions)],
-                         cwd=where, env=env, capture_output=True, text=True, check=False)
+    run = subprocess.Popen([sys.executable, "-m", "mutmut", "run", "--max-children", str(workers),
+                            *(f"{dotted}.{f}" for f in target.functions)],
+                           cwd=where, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                           text=True, start_new_session=True)
+    try:
+        output, _ = run.communicate(timeout=max(deadline - time.time(), 1.0))
+    except subprocess.TimeoutExpired:  # out of time: stop mutmut, keep what it checked
+        os.killpg(run.pid, signal.SIGINT)
+        output, _ = run.communicate()
     statuses = _statuses(where, target)
-    counts = dict.fromkeys(("killed", "survived", "equivalent", "timeouts", "untested"), 0)
+    counts = dict.fromkeys(("killed", "survived", "equivalent", "timeouts", "untested",
+                            "not_run"), 0)
     survivors = []
     described = _descriptions(where, target.module,
                               [n for n, status in statuses.items() if status not in KILLED])
     for name, status in sorted(statuses.items()):
+        if status == "not checked":
+            counts["not_run"] += 1
+            continue
         if status in KILLED:
             counts["killed"] += 1
             counts["timeouts"] += status != "killed"
@@ -182,7 +199,7 @@ def run_target(target: Target, workers: int, equivalent: dict[str, str]) -> dict
         counts["untested"] += status == "no tests"
         survivors.append({"mutant": name, "status": status, "change": description})
     total = len(statuses)
-    denominator = total - counts["equivalent"]
+    denominator = total - counts["equivalent"] - counts["not_run"]
     shutil.rmtree(where, ignore_errors=True)
     return {"module": target.module, "functions": list(target.functions),
             "tests": list(target.tests),
@@ -190,24 +207,26 @@ def run_target(target: Target, workers: int, equivalent: dict[str, str]) -> dict
             "score": counts["killed"] / denominator if denominator else None,
             "time_s": time.perf_counter() - started, "survivors": survivors,
             "mutmut_exit": run.returncode,
-            "mutmut_tail": run.stdout[-400:] if run.returncode else ""}
+            "mutmut_tail": output[-400:] if run.returncode else ""}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--only", default="", help="run the targets whose module contains it")
+    parser.add_argument("--minutes", type=float, default=math.inf,
+                        help="stop after this long; unchecked mutants count as not run")
     args = parser.parse_args()
     equivalent = tomllib.loads(EQUIVALENT.read_text())["equivalent"] if EQUIVALENT.exists() \
         else {}
     path = RESULTS / "mutation.json"
     previous = json.loads(path.read_text()) if path.exists() else {"targets": []}
     kept = {(t["module"], tuple(t["functions"])): t for t in previous["targets"]}
-    started = time.perf_counter()
+    started, started_at = time.perf_counter(), time.time()
     for target in TARGETS:
         if args.only not in target.module:
             continue
-        result = run_target(target, args.workers, equivalent)
+        result = run_target(target, args.workers, equivalent, started_at + 60.0 * args.minutes)
         kept[(target.module, target.functions)] = result
         print(f"{target.module} {','.join(target.functions)}: "
               f"{result['killed']}/{result['mutants']} killed, {result['survived']} survived, "

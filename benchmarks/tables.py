@@ -17,12 +17,12 @@ def _percent(value: float | None) -> str:
 def mutation(data: dict[str, Any]) -> str:
     """benchmarks/mutation.py: the mutation score per module."""
     lines = ["| module | functions | mutants | killed | survived | equivalent | timeouts "
-             "| score | time |", "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+             "| not run | score | time |", "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for row in data["targets"]:
         functions = ", ".join(f"`{f}`" for f in row["functions"])
         lines.append(f"| `{row['module']}` | {functions} | {row['mutants']} | {row['killed']} "
                      f"| {row['survived']} | {row['equivalent']} | {row['timeouts']} "
-                     f"| {_percent(row['score'])} | {row['time_s']:.0f} s |")
+                     f"| {row['not_run']} | {_percent(row['score'])} | {row['time_s']:.0f} s |")
     lines += ["", f"{data['tool']}, {data['workers']} worker(s), {data['time_s'] / 60:.0f} min "
                   f"in all; {data['machine']}."]
     return "\n".join(lines) + "\n"

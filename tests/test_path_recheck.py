@@ -91,6 +91,11 @@ def test_the_recheck_bisects_only_where_it_must_and_checks_both_halves() -> None
     identity = np.array([IDENTITY] * 2)
     rising = np.array([[0.25, 0.0, 0.2], [0.25, 0.0, 0.6]])
     assert recheck_poses(shape, sphere, rising, identity, 1e-5) == (pytest.approx(0.14), 2)
+    # Kept at an orientation whose dot product with itself rounds above 1: no turn.
+    turned = quaternion(np.array([0.14849498327759197, 0.3, -0.2]))
+    assert float(np.abs(turned[None] @ turned)[0]) > 1.0
+    assert recheck_poses(shape, sphere, rising, np.array([turned, turned]), 1e-5) == (
+        pytest.approx(0.14), 2)
     through = np.array([[0.25, -0.2, 0.0], [0.25, 0.2, 0.0]])
     assert recheck_poses(shape, sphere, through, identity, 1e-5) == (-math.inf, 3)
     late = np.array([[0.25, -0.6, 0.0], [0.25, 0.2, 0.0]])
@@ -136,6 +141,10 @@ def test_a_disk_turned_through_a_link_is_refused() -> None:
     expected = 0.04 * math.cos(math.radians(30.0)) - 0.01
     assert recheck(FLAT, Disk(0.05), [centre, centre], level) == pytest.approx(expected,
                                                                                  abs=2e-5)
+    # The end's rotation written as −q: still the 60° turn through the level disk.
+    flipped = [level[0], -level[1]]
+    assert recheck(FLAT, Disk(0.05), [centre, centre], flipped) == pytest.approx(expected,
+                                                                                   abs=2e-5)
 
 
 # --- random two-pose paths across links ----------------------------------------------------
@@ -167,15 +176,17 @@ def crossings(draw: st.DrawFn) -> tuple[str, np.ndarray, np.ndarray]:
     positions = np.array([point + miss - near * direction, point + miss + far * direction])
     start = np.array([draw(st.floats(-math.pi, math.pi)) for _ in range(3)])
     turn = np.array([draw(st.floats(-0.35, 0.35)) for _ in range(3)])
-    quaternions = np.array([quaternion(start), quaternion(start + turn)])
+    # q and −q are one rotation: half the paths give the end with the other sign.
+    sign = draw(st.sampled_from([1.0, -1.0]))
+    quaternions = np.array([quaternion(start), sign * quaternion(start + turn)])
     return kind, positions, quaternions
 
 
 def test_random_paths_across_links_are_accepted_only_when_free() -> None:
     """Wherever the tests' own dense samples find a pose of the path in a body,
     the re-check refuses it; what it accepts it reports with a clearance no larger
-    than the true one at its ends. Both branches are reached by at least a quarter
-    of the paths whose ends are free."""
+    than the true one at its ends; the sign of a quaternion changes nothing. Both
+    branches are reached by at least a quarter of the paths whose ends are free."""
     reached = reach.counter("test_path_recheck: random paths across links")
 
     @settings(max_examples=30, deadline=None, derandomize=True,
@@ -189,6 +200,9 @@ def test_random_paths_across_links_are_accepted_only_when_free() -> None:
         ends = body.clearance(own, positions, axes)
         assume(bool(np.all(ends > 0.0)))  # both poses free, by our own bound
         value, _ = recheck_poses(shape, obj, positions, quaternions, 1e-4)
+        # The same rotations written with the other sign: the same path, the same answer.
+        other, _ = recheck_poses(shape, obj, positions, quaternions * [[1.0], [-1.0]], 1e-4)
+        assert other == pytest.approx(value, abs=1e-12)
         reached["cases"] += 1
         if path_collides(own, body, positions, quaternions):
             reached["through a link"] += 1
