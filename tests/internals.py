@@ -10,7 +10,7 @@ from cageopt.disk_proof import ProofStatus, prove_disk_cage
 from cageopt.verify.cspace import levels
 from cageopt.verify.cspace_bounds import ObjectModel, PoseBounds
 from cageopt.verify.geometry import HandShape
-from cageopt.verify.se3_escape import recheck_poses
+from cageopt.verify.se3_escape import recheck_poses, slerp
 
 __all__ = ["HandShape", "ObjectModel", "PoseBounds", "ProofStatus", "levels",
-           "prove_disk_cage", "recheck_poses"]
+           "prove_disk_cage", "recheck_poses", "slerp"]

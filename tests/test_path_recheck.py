@@ -18,7 +18,7 @@ import pytest
 import reach
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from internals import HandShape, recheck_poses
+from internals import HandShape, recheck_poses, slerp
 from own_geometry import Body, OwnHand, clearance_upper
 from scipy.spatial.transform import Rotation, Slerp
 
@@ -103,6 +103,43 @@ def test_the_recheck_bisects_only_where_it_must_and_checks_both_halves() -> None
     # Three poses, the second segment through the link.
     three = np.array([[0.25, 0.0, 0.6], [0.25, -0.2, 0.0], [0.25, 0.2, 0.0]])
     assert recheck_poses(shape, sphere, three, np.array([IDENTITY] * 3), 1e-5)[0] == -math.inf
+
+
+def test_the_motion_between_two_poses_is_the_shortest_arc() -> None:
+    """The re-check's orientations between two poses are scipy's Slerp (as
+    rotations), whatever the signs of the quaternions and however close they are."""
+    rng = np.random.default_rng(7)
+    for k in range(40):
+        qa = Rotation.random(random_state=rng).as_quat(scalar_first=True)
+        step = [1.0, 1e-3, 1e-7][k % 3] * rng.normal(size=3)
+        qb = (Rotation.from_quat(qa, scalar_first=True) * Rotation.from_rotvec(step)).as_quat(
+            scalar_first=True) * (1.0 if k % 2 else -1.0)
+        truth = Slerp([0.0, 1.0], Rotation.from_quat([qa, qb], scalar_first=True))
+        for s in (0.0, 0.25, 0.5, 0.75, 1.0):
+            mine = Rotation.from_quat(slerp(qa, qb, s), scalar_first=True)
+            assert (mine.inv() * truth([s])[0]).magnitude() < 1e-9
+
+
+def test_a_clearance_of_the_callers_is_used() -> None:
+    """``clearance=`` replaces the bounds (objects the re-check does not know): here
+    the sphere's exact clearance from the tests' own geometry gives the same
+    answers as the re-check's own."""
+    shape, own = hand_at(FLAT)
+    asked: set[float] = set()
+
+    def exact(pose: object, tolerance: float) -> float:
+        asked.add(tolerance)
+        return float(own.sphere_clearance(np.asarray(pose.position)[None], 0.05)[0])
+
+    rising = np.array([[0.25, 0.0, 0.2], [0.25, 0.0, 0.6]])
+    through = np.array([[0.25, -0.2, 0.0], [0.25, 0.2, 0.0]])
+    identity = np.array([IDENTITY] * 2)
+    value, count = recheck_poses(shape, Sphere(0.05), rising, identity, 1e-5, clearance=exact,
+                                 rho=0.05)
+    assert (value, count) == (pytest.approx(0.14), 2)
+    assert recheck_poses(shape, Sphere(0.05), through, identity, 1e-5, clearance=exact,
+                         rho=0.05)[0] == -math.inf
+    assert asked == {1e-5}  # asked at the caller's tolerance
 
 
 def test_a_disk_rising_from_near_contact_is_proven_with_a_tight_bound() -> None:
