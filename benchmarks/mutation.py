@@ -176,7 +176,11 @@ def run_target(target: Target, workers: int, equivalent: dict[str, str], deadlin
         output, _ = run.communicate(timeout=max(deadline - time.time(), 1.0))
     except subprocess.TimeoutExpired:  # out of time: stop mutmut, keep what it checked
         os.killpg(run.pid, signal.SIGINT)
-        output, _ = run.communicate()
+        try:
+            output, _ = run.communicate(timeout=20.0)
+        except subprocess.TimeoutExpired:  # a worker that ignores Ctrl-C
+            os.killpg(run.pid, signal.SIGTERM)
+            output, _ = run.communicate()
     statuses = _statuses(where, target)
     counts = dict.fromkeys(("killed", "survived", "equivalent", "timeouts", "untested",
                             "not_run"), 0)

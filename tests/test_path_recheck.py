@@ -105,6 +105,25 @@ def test_the_recheck_bisects_only_where_it_must_and_checks_both_halves() -> None
     assert recheck_poses(shape, sphere, three, np.array([IDENTITY] * 3), 1e-5)[0] == -math.inf
 
 
+def test_a_path_that_starts_or_ends_in_a_body_is_refused_and_quaternions_are_normalised(
+        ) -> None:
+    """From inside the link (its axis) out to 0.2 m: refused. Quaternions of any
+    length name their rotation: twice the identity is the identity. Positions and
+    quaternions must pair up."""
+    shape, _ = hand_at(FLAT)
+    sphere = Sphere(0.05)
+    identity = np.array([IDENTITY] * 2)
+    out = np.array([[0.25, 0.0, 0.0], [0.25, 0.0, 0.2]])
+    assert recheck_poses(shape, sphere, out, identity, 1e-5)[0] == -math.inf
+    assert recheck_poses(shape, sphere, out[::-1], identity, 1e-5)[0] == -math.inf
+    rising = np.array([[0.25, 0.0, 0.2], [0.25, 0.0, 0.6]])
+    turned = np.array([quaternion(np.array([0.0, 0.0, 0.1]))] * 2)
+    assert recheck_poses(shape, Disk(0.05), rising, 2.0 * turned, 1e-5) == pytest.approx(
+        recheck_poses(shape, Disk(0.05), rising, turned, 1e-5))
+    with pytest.raises(ValueError):
+        recheck_poses(shape, sphere, rising, identity[:1], 1e-5)
+
+
 def test_the_motion_between_two_poses_is_the_shortest_arc() -> None:
     """The re-check's orientations between two poses are scipy's Slerp (as
     rotations), whatever the signs of the quaternions and however close they are."""
