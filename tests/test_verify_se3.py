@@ -283,10 +283,13 @@ def test_linking_number_matches_gauss_integral() -> None:
     @settings(max_examples=30, deadline=None)
     @given(st.lists(st.floats(-0.15, 0.15), min_size=3, max_size=3),
            st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(
-               lambda q: np.linalg.norm(q) > 0.1))
-    def check(offset: list[float], q: list[float]) -> None:
-        pose = Pose(np.array([0.0, 0.0, 0.12]) + np.array(offset),
-                    np.array(q) / np.linalg.norm(q))
+               lambda q: np.linalg.norm(q) > 0.1), st.booleans())
+    def check(offset: list[float], q: list[float], near: bool) -> None:
+        # Half the rings centred near a point of finger 1's middle link: one crossing of
+        # the loop's plane inside the loop, one outside, so most of them are linked.
+        centre = (0.5 * (joints[0, 1] + joints[0, 2]) + 0.2 * np.array(offset) if near
+                  else np.array([0.0, 0.0, 0.12]) + np.array(offset))
+        pose = Pose(centre, np.array(q) / np.linalg.norm(q))
         core, _ = ring_core(pose, 256)
         closest = min(float(point_segment(core, a, b).min())
                       for a, b in zip(loop, np.roll(loop, -1, axis=0), strict=True))
