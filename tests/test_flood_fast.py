@@ -147,3 +147,18 @@ def test_the_centre_flood_capture_of_the_jammed_disk(caged) -> None:
     assert capture.position_volume == pytest.approx(proof.cubes * proof.cube ** 3)
     assert 0.5 * proof.cube <= capture.translation < 0.008 + math.sqrt(3.0) * proof.cube
     assert second.stats["status"] == "proven" and second.stats["cubes"] == proof.cubes
+
+
+def test_the_centre_flood_refuses_the_lidless_box() -> None:
+    """verify's second proof where the disk slides out: not proven, no capture,
+    the proof's verdict in the stats, its time measured (and below a minute)."""
+    from cageopt import Pose, Problem
+    from cageopt.objects import Disk
+    from cageopt.verify.second_proofs import centre_flood
+
+    hand, theta = posts(lid=False)
+    second = centre_flood(Problem(hand, Disk(0.062), np.array(theta)), theta,
+                          Pose(np.array([0.0, 0.0, 0.01])), budget=10_000)
+    assert not second.proven and second.capture is None
+    assert second.stats["status"] == "escapes" and second.stats["proven"] is False
+    assert 0.0 < second.time_s < 60.0

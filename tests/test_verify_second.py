@@ -202,3 +202,29 @@ def test_when_linking_proves_the_cells_never_prove_an_escape(scale: float) -> No
     second = linking(problem, opened, pose)
     assert second.proven  # the tip gap is below 0.12 m from 0.845 up
     assert prove(problem, opened, pose, budget=20_000).verdict is not Verdict.ESCAPES
+
+
+def test_linking_capture_of_rings_around_the_tip_gap_and_the_palm() -> None:
+    """The nearest loop point on the virtual tip segment, then on the palm
+    segment. (a) Fingers of links 0.1, 0.1, 0.05 m at (π/2, 0, π/2), r_f 11 mm: the
+    tips (±0.05, 0, 0.2) stand 0.1 m apart (≤ 2 (tube + r_f) = 0.102 m). A ring of
+    core radius R = 0.05 m (tube 0.04 m) in the plane x = 0 about (0, 0, 0.2)
+    threads the gap: its core is R from the gap's midpoint, √(0.05² + R²) from
+    the links' ends. (b) The rectangular hand and a ring (R = 0.05, tube 0.02) in
+    x = 0 about the palm's middle: its core is R from the palm segment and
+    farther from everything else. Both: D = R, rotation = 2 asin(1/2) = π/3."""
+    from cageopt.hand import Hand
+    from cageopt.objects import Torus
+
+    upright = np.array([math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0])  # z onto x
+    gap = Hand(2, np.array([0.1, 0.1, 0.05]), 0.1, 0.011, np.array([[0.0, math.pi]] * 3))
+    cases = [(Problem(gap, Torus(0.18, 0.02), np.zeros(3)), [HALF_PI, 0.0, HALF_PI],
+              [0.0, 0.0, 0.2]),
+             (ring_problem(), [HALF_PI, 0.0, HALF_PI], [0.0, 0.0, 0.0])]
+    cases[1] = (Problem(cases[1][0].hand, Torus(0.14, 0.06), np.zeros(3)), *cases[1][1:])
+    for problem, theta, centre in cases:
+        second = linking(problem, theta, Pose(np.array(centre), upright))
+        assert second.proven and second.capture is not None, second.stats
+        assert abs(second.stats["linking_number"]) == 1
+        assert 0.05 - 2e-6 <= second.capture.translation <= 0.05 - 1e-9
+        assert second.capture.rotation == pytest.approx(math.pi / 3.0, abs=1e-4)
