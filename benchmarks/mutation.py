@@ -185,15 +185,18 @@ def run_target(target: Target, workers: int, equivalent: dict[str, str], deadlin
     counts = dict.fromkeys(("killed", "survived", "equivalent", "timeouts", "untested",
                             "not_run"), 0)
     survivors = []
-    described = _descriptions(where, target.module,
-                              [n for n, status in statuses.items() if status not in KILLED])
+    described = _descriptions(where, target.module, [n for n, status in statuses.items()
+                                                     if status not in ("killed", "not checked")])
+    timed_out = []
     for name, status in sorted(statuses.items()):
         if status == "not checked":
             counts["not_run"] += 1
             continue
         if status in KILLED:
             counts["killed"] += 1
-            counts["timeouts"] += status != "killed"
+            if status != "killed":
+                counts["timeouts"] += 1
+                timed_out.append({"mutant": name, "status": status, "change": described[name]})
             continue
         description = described[name]
         if description in equivalent:
@@ -210,6 +213,7 @@ def run_target(target: Target, workers: int, equivalent: dict[str, str], deadlin
             "mutants": total, **counts,
             "score": counts["killed"] / denominator if denominator else None,
             "time_s": time.perf_counter() - started, "survivors": survivors,
+            "timed_out": timed_out,
             "mutmut_exit": run.returncode,
             "mutmut_tail": output[-400:] if run.returncode else ""}
 
