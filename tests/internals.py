@@ -6,11 +6,13 @@ tests that use this module): every name is re-exported as it is.
 
 from __future__ import annotations
 
+from cageopt.disk_depth import DiskBodies, palm_depth, pierce_depth
 from cageopt.disk_proof import ProofStatus, prove_disk_cage
 from cageopt.verify.cspace import levels
 from cageopt.verify.cspace_bounds import ObjectModel, PoseBounds
 from cageopt.verify.geometry import HandShape
 from cageopt.verify.se3_escape import recheck_poses, slerp
 
-__all__ = ["HandShape", "ObjectModel", "PoseBounds", "ProofStatus", "levels",
+__all__ = ["DiskBodies", "HandShape", "ObjectModel", "PoseBounds", "ProofStatus", "levels",
+           "palm_depth", "pierce_depth",
            "prove_disk_cage", "recheck_poses", "slerp"]

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 import pytest
-from internals import ProofStatus, prove_disk_cage
+from internals import DiskBodies, ProofStatus, pierce_depth, prove_disk_cage
 from own_geometry import Body, OwnHand, motion_free, random_walks
 
 from cageopt.hand import Hand
@@ -162,3 +162,30 @@ def test_the_centre_flood_refuses_the_lidless_box() -> None:
     assert not second.proven and second.capture is None
     assert second.stats["status"] == "escapes" and second.stats["proven"] is False
     assert 0.0 < second.time_s < 60.0
+
+
+def one_link(a: list[float], b: list[float]) -> DiskBodies:
+    """A single link a–b of radius 10 mm (and no palm) as the depth bounds see it."""
+    empty = np.zeros((0, 3))
+    return DiskBodies(np.array([a], float), np.array([b], float), 0.01, empty, 0.0, empty,
+                      empty)
+
+
+@pytest.mark.parametrize(("a", "b", "expected"), [
+    # Through the centre, square to the disk: t = 3/8 of 0.08 m, so ρ_s = 0.03 m < ρ_D = 0.1 m.
+    ([0.0, 0.0, -0.03], [0.0, 0.0, 0.05], 0.01 + 0.03),
+    # Tilted, crossing at (0.015, 0, 0): ρ_D = 0.085 m, ρ_s = |b − a| / 2, |ŝ · n| = 0.06/|b − a|.
+    ([0.0, 0.0, -0.03], [0.03, 0.0, 0.03], 0.01 + 0.5 * math.hypot(0.03, 0.06)
+     * 0.06 / math.hypot(0.03, 0.06)),
+    # Parallel to the disk, 5 cm under it: no crossing.
+    ([0.02, 0.0, -0.05], [0.06, 0.0, -0.05], 0.0),
+    # Ending 4 mm short of the disk's plane (the plane at t = 1.1): no crossing.
+    ([0.02, 0.0, -0.044], [0.02, 0.0, -0.004], 0.0),
+    # Crossing the plane outside the rim: no crossing of the disk.
+    ([0.15, 0.0, -0.03], [0.15, 0.0, 0.03], 0.0),
+])
+def test_the_pierce_depth_by_hand(a: list[float], b: list[float], expected: float) -> None:
+    """r_f + min(ρ_D, ρ_s) |ŝ · n| where the link crosses the flat disk (r = 0.1 m,
+    centred at the origin) inside its rim, 0 where it does not."""
+    depth = pierce_depth(one_link(a, b), np.zeros((1, 3)), UP[None], 0.1)
+    assert depth[0] == pytest.approx(expected, abs=1e-12)
