@@ -129,3 +129,66 @@ def test_a_polygonal_core_is_counted_by_its_edges() -> None:
     # Two loops of the same square: linked twice.
     double = PolygonRing(square.corners * 2)
     assert ring_linking_number(HAND, THETA, double, at) == 2
+
+
+@dataclass(frozen=True)
+class CircleRing(SweptCircleRing):
+    """A ring whose core is the regular polygon of ``segments`` vertices on a
+    circle of 0.05 m in the local x–y plane (the resolution the count asks for)."""
+
+    @property
+    def tube_diameter(self) -> float:
+        return 0.01
+
+    def core_polyline(self, segments: int) -> tuple[np.ndarray, float]:
+        angles = 2.0 * math.pi * np.arange(segments) / segments
+        return 0.05 * np.stack([np.cos(angles), np.sin(angles), 0.0 * angles], axis=1), 0.0
+
+    def to_json(self) -> dict[str, object]:
+        return {"shape": self.shape}
+
+
+def rectangle_loop() -> np.ndarray:
+    """The hand loop in space (y = 0), from this file's numbers."""
+    return np.array([(s, 0.0, z) for s, z in LOOP])
+
+
+@pytest.mark.parametrize(("centre", "rotvec"), [
+    ((0.06, 0.04, 0.1), (0.0, 0.0, 0.0)),     # both crossings inside: 0
+    ((0.06, 0.04, 0.1), (0.5, 0.0, 0.0)),     # tilted about x
+    ((0.06, -0.03, 0.1), (0.0, 0.6, 0.3)),    # tilted about y and z
+    ((0.09, 0.02, 0.15), (0.9, 0.4, 0.0)),    # near finger 1, off the plane
+    ((-0.02, 0.03, 0.19), (0.3, -1.2, 0.5)),  # near the top edge
+    ((0.0, 0.02, 0.03), (1.3, 0.0, 0.7)),     # near the palm
+    ((0.027, 0.017, 0.141), (0.22, 0.58, -1.25)),  # crossings where the core's
+    ((-0.096, 0.038, 0.01), (-0.89, 1.54, -0.68)),  # height changes fast with tilt
+])
+def test_rings_off_the_loops_plane_agree_with_gauss(centre: tuple[float, float, float],
+                                                    rotvec: tuple[float, float, float]) -> None:
+    """Tori (core 0.05 m) centred off the plane y = 0, turned: the crossing count
+    equals Gauss's integral of tests/own_geometry.py."""
+    from own_geometry import gauss_linking
+    from scipy.spatial.transform import Rotation
+
+    quaternion = Rotation.from_rotvec(rotvec).as_quat(scalar_first=True)
+    pose = Pose(np.array(centre), quaternion)
+    angles = 2.0 * math.pi * np.arange(400) / 400
+    core = pose.apply(0.05 * np.stack([np.cos(angles), np.sin(angles), 0.0 * angles], axis=1))
+    expected = round(gauss_linking(rectangle_loop(), core, 200, 2))
+    assert ring_linking_number(HAND, THETA, Torus(0.12, 0.08), pose) == expected
+
+
+def test_a_polygonal_core_crossing_at_a_vertex_or_near_the_loop() -> None:
+    """The diamond run the other way (its vertex on the plane inside the loop
+    reached from above): −1, counted once. A core whose slanted edge crosses
+    y = 0 at x = 0.11 (just outside the loop) and whose last edge crosses at
+    x = 0 (inside): +1. A regular polygon of the resolution asked for: the
+    circle's +1."""
+    at = Pose(np.array([0.0, 0.0, 0.1]))
+    reversed_diamond = PolygonRing(((0.05, 0.0, 0.0), (0.1, 0.05, 0.0), (0.15, 0.0, 0.0),
+                                    (0.1, -0.05, 0.0)))
+    assert ring_linking_number(HAND, THETA, reversed_diamond, at) == -1
+    slanted = PolygonRing(((0.09, -0.05, 0.0), (0.13, 0.05, 0.0), (0.0, 0.05, 0.0),
+                           (0.0, -0.05, 0.0)))
+    assert ring_linking_number(HAND, THETA, slanted, at) == 1
+    assert ring_linking_number(HAND, THETA, CircleRing(), Pose(np.array([0.1, 0.0, 0.1]))) == 1
