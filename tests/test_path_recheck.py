@@ -124,6 +124,32 @@ def test_a_path_that_starts_or_ends_in_a_body_is_refused_and_quaternions_are_nor
         recheck_poses(shape, sphere, rising, identity[:1], 1e-5)
 
 
+def test_a_path_grazing_a_link_is_refused_at_the_depth_limit() -> None:
+    """A sphere (r = 0.05) passing over the link from (0.25, −0.2, 0.06) to
+    (0.25, 0.3, 0.06) touches it at y = 0 (0.06 = r + r_f from its axis), a point
+    no halving lands on: the pieces about it are never proven, the bisection
+    stops at its depth limit and refuses the path."""
+    shape, _ = hand_at(FLAT)
+    grazing = np.array([[0.25, -0.2, 0.06], [0.25, 0.3, 0.06]])
+    value, count = recheck_poses(shape, Sphere(0.05), grazing, np.array([IDENTITY] * 2), 1e-5)
+    assert value == -math.inf
+    assert 24 < count < 5000  # it halved down to the limit, near the contact only
+
+
+def test_the_motion_bound_uses_the_given_radius_and_the_rotation_angle() -> None:
+    """A sphere turned in place by 0.5 rad, 0.14 m from the hand: with ρ = 1 m
+    (a caller's larger object) its points may move 0.5 m > 0.28 m: one halving
+    (two pieces of 0.25 m) proves it, three bounds; with the sphere's own ρ
+    (0.025 m of motion) the two ends suffice."""
+    shape, _ = hand_at(FLAT)
+    centre = [[0.25, 0.0, 0.2]] * 2
+    turn = np.array([IDENTITY, quaternion(np.array([0.5, 0.0, 0.0]))])
+    assert recheck_poses(shape, Sphere(0.05), np.array(centre), turn, 1e-5, rho=1.0) == (
+        pytest.approx(0.14), 3)
+    assert recheck_poses(shape, Sphere(0.05), np.array(centre), turn, 1e-5) == (
+        pytest.approx(0.14), 2)
+
+
 def test_the_motion_between_two_poses_is_the_shortest_arc() -> None:
     """The re-check's orientations between two poses are scipy's Slerp (as
     rotations), whatever the signs of the quaternions and however close they are."""
