@@ -10,8 +10,8 @@ listed, with the reason, in ``benchmarks/mutation_equivalent.toml`` (keyed by
 function and the mutated line, old → new, which survives moving the code).
 A function that no selected test calls leaves its mutants *untested*: they
 count as survivors. The score is killed / (mutants − equivalent). Lines that
-raise an error, report progress or continue a message string are not mutated
-(their wording is not what a proof rests on).
+raise an error, return a failure with its reason, report progress or continue
+a message string are not mutated (their wording is not what a proof rests on).
 
 Usage: ``nice -n 10 python benchmarks/mutation.py [--workers 1] [--only PATTERN]
 [--minutes M]`` (``--only``: the targets whose module contains PATTERN; the
@@ -110,8 +110,10 @@ def _scratch(target: Target) -> Path:
         # Random property tests would make kills depend on the draw: one seed.
         "pytest_add_cli_args": ["-p", "no:cacheprovider", "--hypothesis-seed=0"],
         "timeout_multiplier": 1.5, "use_git_change_detection": False,
-        # Error messages and progress lines: their wording is not what the proofs rest on.
-        "do_not_mutate_patterns": [r"^\s*raise \w+\(", r"progress\(", r"^\s*f?\"[^\"]*\",?$"],
+        # Error messages, failures' reasons and progress lines: their wording is not what
+        # the proofs rest on.
+        "do_not_mutate_patterns": [r"^\s*raise \w+\(", r"progress\(", r"return fail\(\"",
+                                   r"^\s*f?\"[^\"]*\",?$"],
     }
     lines = ['[tool.pytest.ini_options]', 'testpaths = ["tests"]', "", "[tool.mutmut]"]
     lines += [f"{key} = {json.dumps(value)}" for key, value in config.items()]

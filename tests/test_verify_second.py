@@ -228,3 +228,28 @@ def test_linking_capture_of_rings_around_the_tip_gap_and_the_palm() -> None:
         assert abs(second.stats["linking_number"]) == 1
         assert 0.05 - 2e-6 <= second.capture.translation <= 0.05 - 1e-9
         assert second.capture.rotation == pytest.approx(math.pi / 3.0, abs=1e-4)
+
+
+def test_linking_names_why_it_does_not_prove_and_reports_its_numbers() -> None:
+    """Each failed hypothesis is named (the reason in the stats), with the
+    numbers behind it; a proof reports the start's clearance (the ring around
+    one finger: 0.1 − 0.01 − 0.05 = 0.04 m, by hand), D and its time."""
+    problem, closed = ring_problem(), [HALF_PI, 0.0, HALF_PI]
+    proven = linking(problem, closed, Pose(np.array([0.1, 0.0, 0.1])))
+    assert proven.proven and proven.capture is not None and "reason" not in proven.stats
+    assert proven.stats["start_clearance"] == pytest.approx(0.04, abs=2e-4)
+    assert proven.stats["loop_distance"] == proven.capture.translation
+    assert proven.stats["tip_gap_limit"] == pytest.approx(2.0 * (0.05 + 0.01) - 2e-9, abs=1e-15)
+    assert proven.time_s > 0.0
+
+    def reason(problem: Problem, theta: list[float], pose: Pose) -> str:
+        second = linking(problem, theta, pose)
+        assert not second.proven and second.capture is None and second.time_s > 0.0
+        return second.stats["reason"]
+
+    assert reason(problem, closed, Pose(np.array([0.0, 0.0, 0.6]))) == (
+        "the core is not linked with the hand loop")
+    opened = linking(problem, [HALF_PI, 0.0, 0.0], Pose(np.array([0.1, 0.0, 0.15])))
+    assert opened.stats["reason"] == "the fingertip gap exceeds 2 (tube radius + finger radius)"
+    assert opened.stats["tip_gap"] == pytest.approx(0.2, abs=1e-12)
+    assert opened.stats["tip_gap_limit"] == pytest.approx(2.0 * (0.05 + 0.01) - 2e-9, abs=1e-15)
