@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 import pytest
-from internals import DiskBodies, ProofStatus, pierce_depth, prove_disk_cage
+from internals import DiskBodies, ProofStatus, palm_depth, pierce_depth, prove_disk_cage
 from own_geometry import Body, OwnHand, motion_free, random_walks
 
 from cageopt.hand import Hand
@@ -189,3 +189,15 @@ def test_the_pierce_depth_by_hand(a: list[float], b: list[float], expected: floa
     centred at the origin) inside its rim, 0 where it does not."""
     depth = pierce_depth(one_link(a, b), np.zeros((1, 3)), UP[None], 0.1)
     assert depth[0] == pytest.approx(expected, abs=1e-12)
+
+
+@pytest.mark.parametrize("x0", [0.0, 0.02, -0.035])
+def test_the_palm_depth_by_hand(x0: float) -> None:
+    """A disk (r = 0.1 m) standing in the plane x = x0 across the square palm
+    |x| + |y| ≤ 0.08 m: its chord in z = 0 is the palm's section x = x0, and the
+    deepest chord point is its middle (x0, 0), ρ_D = r and ρ_P = (0.08 − |x0|)/√2
+    from the nearest edge; |n × e_z| = 1."""
+    hand = Hand(4, np.array([0.1, 0.1]), 0.08, 0.01, np.array([[0.0, 3.0]] * 2))
+    bodies = DiskBodies.of(hand, hand.joint_positions([0.6, 0.6]))
+    depth = palm_depth(bodies, np.array([[x0, 0.0, 0.0]]), np.array([[1.0, 0.0, 0.0]]), 0.1)
+    assert depth[0] == pytest.approx(min(0.1, (0.08 - abs(x0)) / math.sqrt(2.0)), abs=1e-6)
