@@ -25,6 +25,7 @@ import pytest
 import reach
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from own_geometry import hand_joints
 
 from cageopt import Pose, Problem, certify, load_problem
 from cageopt.objects import Disk, Sphere
@@ -56,15 +57,8 @@ OPTIMISER = {
 
 # --- this file's own geometry -------------------------------------------------------------
 
-def joints(fingers: int, palm_radius: float, links: list[float], theta: list[float]
-           ) -> np.ndarray:
-    """(N, L+1, 3) joint positions (docs/reference.md)."""
-    phi = 2.0 * math.pi * np.arange(fingers) / fingers
-    u = np.stack([np.cos(phi), np.sin(phi), np.zeros(fingers)], axis=1)
-    psi = np.cumsum(theta)
-    rho = palm_radius + np.concatenate([[0.0], np.cumsum(np.array(links) * np.cos(psi))])
-    z = np.concatenate([[0.0], np.cumsum(np.array(links) * np.sin(psi))])
-    return rho[None, :, None] * u[:, None, :] + z[None, :, None] * np.array([0.0, 0.0, 1.0])
+#: (N, L+1, 3) joint positions (docs/reference.md).
+joints = hand_joints
 
 
 def point_disk(points: np.ndarray, c: np.ndarray, n: np.ndarray, r: float) -> np.ndarray:
