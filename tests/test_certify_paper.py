@@ -315,8 +315,10 @@ def test_winding_number_inside_and_outside() -> None:
            st.floats(-0.1, 0.3))
     def check(links: int, near: bool, x: float, y: float, z: float) -> None:
         triangles, palm, height = box_hand(links)
-        if near:  # half the points drawn from the prism's bounding box
+        if near:  # half the points drawn from the prism's bounding box, half beside it
             x, y, z = 0.5 * x, 0.5 * y, 0.5 * (z + 0.1)
+        else:
+            x = math.copysign(0.12 + 0.5 * abs(x), x)
         faces = (palm - abs(x) - abs(y), z, height - z)  # all > 0 exactly inside the prism
         assume(min(abs(f) for f in faces) > 1e-3)  # off the surface's planes
         number = winding_number(np.array([x, y, z]), triangles)
