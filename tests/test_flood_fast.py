@@ -21,7 +21,15 @@ import math
 
 import numpy as np
 import pytest
-from internals import DiskBodies, ProofStatus, palm_depth, pierce_depth, prove_disk_cage
+from internals import (
+    DiskBodies,
+    ProofStatus,
+    palm_depth,
+    pierce_depth,
+    prove_disk_cage,
+    split_axes,
+    upper_hemisphere,
+)
 from own_geometry import Body, OwnHand, motion_free, random_walks
 
 from cageopt.hand import Hand
@@ -201,3 +209,42 @@ def test_the_palm_depth_by_hand(x0: float) -> None:
     bodies = DiskBodies.of(hand, hand.joint_positions([0.6, 0.6]))
     depth = palm_depth(bodies, np.array([[x0, 0.0, 0.0]]), np.array([[1.0, 0.0, 0.0]]), 0.1)
     assert depth[0] == pytest.approx(min(0.1, (0.08 - abs(x0)) / math.sqrt(2.0)), abs=1e-6)
+
+
+def solid_angle(triangles: np.ndarray) -> np.ndarray:
+    """(M,) solid angles [sr] of (M, 3, 3) geodesic triangles (Van Oosterom–Strackee)."""
+    a, b, c = triangles[:, 0], triangles[:, 1], triangles[:, 2]
+    top = np.einsum("ij,ij->i", a, np.cross(b, c))
+    bottom = (1.0 + np.einsum("ij,ij->i", a, b) + np.einsum("ij,ij->i", b, c)
+              + np.einsum("ij,ij->i", c, a))
+    return 2.0 * np.abs(np.arctan2(top, bottom))
+
+
+def holds(triangles: np.ndarray, axes: np.ndarray) -> np.ndarray:
+    """(P,) whether each unit axis is inside one of the geodesic triangles (its
+    barycentric weights all ≥ −1e-12)."""
+    weights = np.einsum("tij,pj->pti", np.linalg.inv(np.transpose(triangles, (0, 2, 1))), axes)
+    return np.any(np.all(weights >= -1e-12, axis=2), axis=1)
+
+
+def test_the_axis_cells_cover_every_axis_line() -> None:
+    """The flood's cells of axes: every axis line has a representative in one of
+    the four faces, the faces fill the upper hemisphere (2π sr) without overlap,
+    and so do their children, each inside its parent."""
+    rng = np.random.default_rng(3)
+    axes = rng.normal(size=(3000, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    lines = np.where(axes[:, 2:] >= 0.0, axes, -axes)
+    faces = upper_hemisphere()
+    assert solid_angle(faces).sum() == pytest.approx(2.0 * math.pi)
+    assert holds(faces, lines).all()
+    children = split_axes(faces)
+    assert children.shape == (16, 3, 3)
+    np.testing.assert_allclose(np.linalg.norm(children, axis=2), 1.0)
+    assert solid_angle(children).sum() == pytest.approx(2.0 * math.pi)
+    assert holds(children, lines).all()
+    for k, child in enumerate(children):
+        assert holds(faces[k // 4][None], child).all()
+    grandchildren = split_axes(children)
+    assert solid_angle(grandchildren).sum() == pytest.approx(2.0 * math.pi)
+    assert holds(grandchildren, lines).all()
