@@ -88,8 +88,8 @@ TARGETS: tuple[Target, ...] = (
            ("tests/test_linking_by_hand.py",
             "tests/test_verify_se3.py::test_linking_number_matches_gauss_integral")),
     Target("cageopt/verify/second_proofs.py",
-           ("tests/test_verify_second.py", "-k", "capture or linked or unlinked",
-            "tests/test_flood_fast.py")),
+           ("tests/test_verify_second.py", "-k", "capture or linked or unlinked or names_why "
+            "or centre_flood", "tests/test_flood_fast.py")),
     Target("cageopt/verify/se3_escape.py", ("tests/test_path_recheck.py",),
            ("x_recheck*", "x__motion*", "x__interpolate*", "x_slerp*", "x_rotation_angle*")),
 )
