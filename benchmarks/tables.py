@@ -480,6 +480,25 @@ def mesh_pieces_so3(data: Data) -> str:
     return _finish(grid(header, rows), data, "python benchmarks/mesh_pieces.py")
 
 
+# ------------------------------------------------------------------ mutation testing
+
+def _percent(value: float | None) -> str:
+    return "—" if value is None else f"{100.0 * value:.1f} %"
+
+
+def mutation(data: Data) -> str:
+    """The mutation score per soundness-critical module (benchmarks/mutation.py)."""
+    rows = [(f"`{r['module']}`", ", ".join(f"`{f}`" for f in r["functions"]), r["mutants"],
+             r["killed"], r["survived"], r["equivalent"], r["timeouts"], r["not_run"],
+             _percent(r["score"]), f"{r['time_s']:.0f} s")
+            for r in data["targets"]]
+    header = ("module", "functions", "mutants", "killed", "survived", "equivalent",
+              "timeouts", "not run", "score", "time")
+    lines = [*grid(header, rows), "",
+             f"{data['tool']}, {data['workers']} worker(s), {_duration(data['time_s'])} in all."]
+    return _finish(lines, data, "python benchmarks/mutation.py --workers 2")
+
+
 #: Every docs table: NAME → the function that renders it from its results file.
 TABLES: dict[str, Callable[[Data], str]] = {
     "synthesis": synthesis,
@@ -507,4 +526,5 @@ TABLES: dict[str, Callable[[Data], str]] = {
     "pictures.meshes": pictures_meshes,
     "mesh_pieces": mesh_pieces,
     "mesh_pieces.so3": mesh_pieces_so3,
+    "mutation": mutation,
 }

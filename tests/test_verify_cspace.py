@@ -22,8 +22,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import reach
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from own_geometry import hand_joints
 
 from cageopt import Pose, Problem, certify, load_problem
 from cageopt.objects import Disk, Sphere
@@ -55,15 +57,8 @@ OPTIMISER = {
 
 # --- this file's own geometry -------------------------------------------------------------
 
-def joints(fingers: int, palm_radius: float, links: list[float], theta: list[float]
-           ) -> np.ndarray:
-    """(N, L+1, 3) joint positions (docs/reference.md)."""
-    phi = 2.0 * math.pi * np.arange(fingers) / fingers
-    u = np.stack([np.cos(phi), np.sin(phi), np.zeros(fingers)], axis=1)
-    psi = np.cumsum(theta)
-    rho = palm_radius + np.concatenate([[0.0], np.cumsum(np.array(links) * np.cos(psi))])
-    z = np.concatenate([[0.0], np.cumsum(np.array(links) * np.sin(psi))])
-    return rho[None, :, None] * u[:, None, :] + z[None, :, None] * np.array([0.0, 0.0, 1.0])
+#: (N, L+1, 3) joint positions (docs/reference.md).
+joints = hand_joints
 
 
 def point_disk(points: np.ndarray, c: np.ndarray, n: np.ndarray, r: float) -> np.ndarray:
@@ -512,18 +507,28 @@ def test_opened_ring_hand_escapes_at_084() -> None:
     assert proof.path_clearance is not None and proof.path_clearance > 0.0
 
 
-@settings(max_examples=8, deadline=None)
-@given(st.floats(0.04, 0.075))
-def test_box_sphere_verdict_matches_the_gap(radius: float) -> None:
+def test_box_sphere_verdict_matches_the_gap() -> None:
     """Never a wrong proof: caged only above the closed-form escape radius,
-    escapes only below it."""
+    escapes only below it; a quarter of the radii at least on each side get
+    their proof."""
     gap = 0.5 * (0.1 * math.sqrt(2.0) - 0.02)
-    proof = prove(box_problem("sphere", radius), [math.pi / 2, math.pi / 2],
-                  Pose(np.array([0.0, 0.0, 0.1])), budget=200_000)
-    if proof.verdict is Verdict.CAGED:
-        assert radius >= gap - 1e-9
-    elif proof.verdict is Verdict.ESCAPES:
-        assert radius <= gap + 1e-9
+    reached = reach.counter("test_verify_cspace: box sphere verdict against the gap")
+
+    @settings(max_examples=8, deadline=None, derandomize=True)
+    @given(st.floats(0.04, 0.075))
+    def check(radius: float) -> None:
+        proof = prove(box_problem("sphere", radius), [math.pi / 2, math.pi / 2],
+                      Pose(np.array([0.0, 0.0, 0.1])), budget=200_000)
+        reached["cases"] += 1
+        if proof.verdict is Verdict.CAGED:
+            reached["caged"] += 1
+            assert radius >= gap - 1e-9
+        elif proof.verdict is Verdict.ESCAPES:
+            reached["escapes"] += 1
+            assert radius <= gap + 1e-9
+
+    check()
+    reach.require(reached, "caged", "escapes")
 
 
 def test_resized_objects_keep_their_centre() -> None:
