@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from prover_internals import flood_capture, prove, prove_disk_cage, prove_linking
+from internals import flood_capture, prove, prove_disk_cage, prove_linking
 
 from cageopt import Pose, Problem, load_problem
 from cageopt.proofs import Budget, Reason
@@ -202,4 +202,57 @@ def test_when_linking_proves_the_cells_never_prove_an_escape(scale: float) -> No
     problem = ring_problem()
     second = linking(problem, opened, pose)
     assert second.proven  # the tip gap is below 0.12 m from 0.845 up
-    assert prove(problem, opened, pose, budget_cells=20_000).verdict is not Verdict.ESCAPES
+    assert prove(problem, opened, pose, budget=20_000).verdict is not Verdict.ESCAPES
+
+
+def test_linking_capture_of_rings_around_the_tip_gap_and_the_palm() -> None:
+    """The nearest loop point on the virtual tip segment, then on the palm
+    segment. (a) Fingers of links 0.1, 0.1, 0.05 m at (π/2, 0, π/2), r_f 11 mm: the
+    tips (±0.05, 0, 0.2) stand 0.1 m apart (≤ 2 (tube + r_f) = 0.102 m). A ring of
+    core radius R = 0.05 m (tube 0.04 m) in the plane x = 0 about (0, 0, 0.2)
+    threads the gap: its core is R from the gap's midpoint, √(0.05² + R²) from
+    the links' ends. (b) The rectangular hand and a ring (R = 0.05, tube 0.02) in
+    x = 0 about the palm's middle: its core is R from the palm segment and
+    farther from everything else. Both: D = R, rotation = 2 asin(1/2) = π/3."""
+    from cageopt.hand import Hand
+    from cageopt.objects import Torus
+
+    upright = np.array([math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0])  # z onto x
+    gap = Hand(2, np.array([0.1, 0.1, 0.05]), 0.1, 0.011, np.array([[0.0, math.pi]] * 3))
+    cases = [(Problem(gap, Torus(0.18, 0.02), np.zeros(3)), [HALF_PI, 0.0, HALF_PI],
+              [0.0, 0.0, 0.2]),
+             (ring_problem(), [HALF_PI, 0.0, HALF_PI], [0.0, 0.0, 0.0])]
+    cases[1] = (Problem(cases[1][0].hand, Torus(0.14, 0.06), np.zeros(3)), *cases[1][1:])
+    for problem, theta, centre in cases:
+        second = linking(problem, theta, Pose(np.array(centre), upright))
+        assert second.proven and second.capture is not None, second.details_json()
+        assert abs(second.details_json()["linking_number"]) == 1
+        assert 0.05 - 2e-6 <= second.capture.translation <= 0.05 - 1e-9
+        assert second.capture.rotation == pytest.approx(math.pi / 3.0, abs=1e-4)
+
+
+def test_linking_names_why_it_does_not_prove_and_reports_its_numbers() -> None:
+    """Each failed hypothesis is named (the reason in the stats), with the
+    numbers behind it; a proof reports the start's clearance (the ring around
+    one finger: 0.1 − 0.01 − 0.05 = 0.04 m, by hand), D and its time."""
+    problem, closed = ring_problem(), [HALF_PI, 0.0, HALF_PI]
+    proven = linking(problem, closed, Pose(np.array([0.1, 0.0, 0.1])))
+    stats = proven.details_json()
+    assert proven.proven and proven.capture is not None and "reason" not in stats
+    assert stats["start_clearance"] == pytest.approx(0.04, abs=2e-4)
+    assert stats["loop_distance"] == proven.capture.translation
+    assert stats["tip_gap_limit"] == pytest.approx(2.0 * (0.05 + 0.01) - 2e-9, abs=1e-15)
+    assert proven.time_s > 0.0
+
+    def reason(problem: Problem, theta: list[float], pose: Pose) -> str:
+        second = linking(problem, theta, pose)
+        assert not second.proven and second.capture is None and second.time_s > 0.0
+        return second.details_json()["reason"]
+
+    assert reason(problem, closed, Pose(np.array([0.0, 0.0, 0.6]))) == (
+        "the core is not linked with the hand loop")
+    opened = linking(problem, [HALF_PI, 0.0, 0.0], Pose(np.array([0.1, 0.0, 0.15])))
+    stats = opened.details_json()
+    assert stats["reason"] == "the fingertip gap exceeds 2 (tube radius + finger radius)"
+    assert stats["tip_gap"] == pytest.approx(0.2, abs=1e-12)
+    assert stats["tip_gap_limit"] == pytest.approx(2.0 * (0.05 + 0.01) - 2e-9, abs=1e-15)
