@@ -6,6 +6,13 @@ import os
 import tempfile
 
 import reach
+from hypothesis import settings
+
+# CI draws the same examples on every run, so a branch-reach count cannot fail by
+# chance; HYPOTHESIS_PROFILE=explore draws fresh ones.
+settings.register_profile("default", derandomize=True)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 # Built programs are cached across processes (cageopt.nlp.cache); the tests
 # (and the subprocesses they start, which inherit this) use a folder of their

@@ -315,8 +315,8 @@ def test_winding_number_inside_and_outside() -> None:
            st.floats(-0.1, 0.3))
     def check(links: int, near: bool, x: float, y: float, z: float) -> None:
         triangles, palm, height = box_hand(links)
-        if near:  # half the points drawn from the prism's bounding box, half beside it
-            x, y, z = 0.5 * x, 0.5 * y, 0.5 * (z + 0.1)
+        if near:  # half the points drawn near the prism (~4/5 of them inside), half beside it
+            x, y, z = 0.375 * x, 0.375 * y, 0.5 * (z + 0.1)
         else:
             x = math.copysign(0.12 + 0.5 * abs(x), x)
         faces = (palm - abs(x) - abs(y), z, height - z)  # all > 0 exactly inside the prism
@@ -328,7 +328,7 @@ def test_winding_number_inside_and_outside() -> None:
         assert number == pytest.approx(expected, abs=1e-9)
 
     check()
-    reach.require(reached, "inside", "outside")
+    reach.require(reached, "inside", "outside", share=0.15)
 
 
 def test_winding_number_paper_sphere_hand() -> None:
