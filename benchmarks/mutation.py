@@ -57,6 +57,18 @@ class Target:
     functions: tuple[str, ...] = ("*",)
 
 
+#: The tests of the disk's centre flood (the proof, its blocked cubes, its walls).
+_FLOOD_TESTS = ("tests/test_flood_fast.py",
+                "tests/test_disk_proof.py::test_the_flood_does_not_step_through_the_palm")
+#: The cell prover's tests that run in seconds.
+_CELL_TESTS = ("tests/test_capture_by_hand.py", "tests/test_verify_cspace.py", "-k",
+               "not ring and not jammed and not lid_box and not thick_box and not bounds_against")
+#: The clearance bounds' tests (distances, the hand's shape).
+_BOUND_TESTS = ("tests/test_path_recheck.py", "tests/test_verify_se3.py", "-k",
+                "bound or refused or accepted", "tests/test_disk_proof.py::test_segment_disk"
+                "_bounds_bracket_the_sampled_distance")
+_SECOND = "tests/test_verify_second.py::test_"
+
 #: The soundness-critical modules and the tests relevant to each.
 TARGETS: tuple[Target, ...] = (
     Target("cageopt/certificate.py",
@@ -64,34 +76,34 @@ TARGETS: tuple[Target, ...] = (
             "tests/test_disk_proof.py::test_prove_false_is_unproven_never_caged",
             "tests/test_disk_proof.py::test_counterexample_is_not_caged_by_the_api_and_the"
             "_residuals_still_hold")),
-    Target("cageopt/disk_proof.py",
-           ("tests/test_flood_fast.py", "tests/test_disk_proof.py::test_the_flood_does_not_step"
-            "_through_the_palm")),
-    Target("cageopt/disk_depth.py",
+    Target("cageopt/proofs/centre_flood.py",
+           (*_FLOOD_TESTS, f"{_SECOND}flood_capture_of_cube_sets",
+            f"{_SECOND}disk_counterexample_is_not_proven_by_the_centre_flood")),
+    Target("cageopt/proofs/disk_cubes.py", _FLOOD_TESTS),
+    Target("cageopt/proofs/disk_depth.py",
            ("tests/test_flood_fast.py",
             "tests/test_disk_proof.py::test_depth_bounds_survive_every_motion_below_them",
             "tests/test_verify_cspace.py::test_cells_blocked_only_by_the_depth_bound_collide"
             "_everywhere")),
-    Target("cageopt/verify/cspace.py",
-           ("tests/test_capture_by_hand.py", "tests/test_verify_cspace.py", "-k",
-            "not ring and not jammed and not lid_box and not thick_box and not bounds_against")),
-    Target("cageopt/verify/cspace_search.py",
-           ("tests/test_capture_by_hand.py", "tests/test_verify_cspace.py", "-k",
-            "not ring and not jammed and not lid_box and not thick_box and not bounds_against")),
-    Target("cageopt/verify/cspace_bounds.py",
+    Target("cageopt/proofs/flood.py", (*_FLOOD_TESTS, "tests/test_capture_by_hand.py")),
+    Target("cageopt/proofs/cells.py", _CELL_TESTS),
+    Target("cageopt/proofs/bounds.py",
            ("tests/test_verify_cspace.py", "-k", "bounds or cells or box_sphere or closed_box")),
-    Target("cageopt/verify/geometry.py",
-           ("tests/test_path_recheck.py", "tests/test_verify_se3.py", "-k",
-            "bound or refused or accepted", "tests/test_disk_proof.py::test_segment_disk_bounds"
-            "_bracket_the_sampled_distance")),
-    Target("cageopt/verify/linking.py",
+    Target("cageopt/geometry/distances.py", _BOUND_TESTS),
+    Target("cageopt/geometry/hand_shape.py", _BOUND_TESTS),
+    Target("cageopt/proofs/linking.py",
            ("tests/test_linking_by_hand.py",
-            "tests/test_verify_se3.py::test_linking_number_matches_gauss_integral")),
-    Target("cageopt/verify/second_proofs.py",
-           ("tests/test_verify_second.py", "-k", "capture or linked or unlinked or names_why "
-            "or centre_flood", "tests/test_flood_fast.py")),
-    Target("cageopt/verify/se3_escape.py", ("tests/test_path_recheck.py",),
-           ("x_recheck*", "x__motion*", "x__interpolate*", "x_slerp*", "x_rotation_angle*")),
+            "tests/test_verify_se3.py::test_linking_number_matches_gauss_integral",
+            *(_SECOND + name for name in (
+                "unlinked_ring_is_not_proven_by_linking",
+                "linked_ring_with_open_tips_is_not_proven_by_linking",
+                "linking_capture_of_a_ring_around_one_finger",
+                "linking_capture_of_rings_around_the_tip_gap_and_the_palm",
+                "linking_names_why_it_does_not_prove_and_reports_its_numbers")))),
+    Target("cageopt/proofs/paths.py", ("tests/test_path_recheck.py",),
+           ("x_recheck*", "x_motion*", "x_interpolate*")),
+    Target("cageopt/geometry/rotations.py", ("tests/test_path_recheck.py",),
+           ("x_slerp*", "x_rotation_angle*")),
 )
 
 EQUIVALENT = ROOT / "benchmarks" / "mutation_equivalent.toml"
@@ -112,7 +124,7 @@ def _scratch(target: Target) -> Path:
         "timeout_multiplier": 1.5, "use_git_change_detection": False,
         # Error messages, failures' reasons and progress lines: their wording is not what
         # the proofs rest on.
-        "do_not_mutate_patterns": [r"^\s*raise \w+\(", r"progress\(", r"return fail\(\"",
+        "do_not_mutate_patterns": [r"^\s*raise \w+\(", r"progress\(", r"return (fail|done)\(\"",
                                    r"^\s*f?\"[^\"]*\",?$"],
     }
     lines = ['[tool.pytest.ini_options]', 'testpaths = ["tests"]', "", "[tool.mutmut]"]
@@ -175,7 +187,8 @@ def run_target(target: Target, workers: int, equivalent: dict[str, str], deadlin
                            cwd=where, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                            text=True, start_new_session=True)
     try:
-        output, _ = run.communicate(timeout=max(deadline - time.time(), 1.0))
+        left = None if math.isinf(deadline) else max(deadline - time.time(), 1.0)
+        output, _ = run.communicate(timeout=left)
     except subprocess.TimeoutExpired:  # out of time: stop mutmut, keep what it checked
         os.killpg(run.pid, signal.SIGINT)
         try:
