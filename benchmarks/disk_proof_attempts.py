@@ -1,7 +1,7 @@
 """How many disk candidates whose proof runs out of cells a synthesis should try.
 
 ``synthesize`` certifies its candidates best first; for a disk each
-certificate runs the centre-flood proof (:mod:`cageopt.disk_proof`), which on
+certificate runs the centre-flood proof (:mod:`cageopt.proofs.centre_flood`), which on
 some designs runs out of its 600 k cells after 5–15 s without a verdict. A
 point whose proof failed is not proven again (starts that reach one optimum
 mostly polish to one point; ``cageopt.candidates``). Here every disk
@@ -48,7 +48,8 @@ def run_design(seed: int, index: int, designs: int) -> dict[str, Any]:
     def recorded(*args: Any) -> Any:
         out = verdict(*args)
         if out[1] is not None and candidates:
-            candidates[-1].append({"status": out[1].status.value, "time_s": out[1].time_s})
+            candidates[-1].append({"status": out[1].details_json()["status"],
+                                   "time_s": out[1].time_s})
         return out
 
     def opened(self: Any, points: Any) -> Any:

@@ -1,4 +1,4 @@
-"""The centre-flood proof of a disk cage (``cageopt.disk_proof``) on three
+"""The centre-flood proof of a disk cage (``cageopt.proofs.centre_flood``) on three
 configurations, as ``certify`` runs it: the optimiser's cage of
 ``problems/paper_disk.toml``, the paper's own θ̄ of that problem, and the disk
 counterexample of docs/reference.md (``problems/disk_counterexample.toml``, at
@@ -49,7 +49,7 @@ def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
         proof = certificate.disk_proof
         if proof is None:
             raise SystemExit(f"{label}: the disk proof did not run ({certificate.failures})")
-        found = proof.to_json()
+        found = proof.details_json()
         rows.append({"configuration": label, "caged": certificate.caged,
                      "status": found["status"], "cubes": found["cubes"],
                      "walls": found["walls"], "cells": found["cells"],

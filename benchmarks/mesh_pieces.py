@@ -27,11 +27,11 @@ import numpy as np
 from _common import PAPER_THETA, ROOT, run, stop_if_interrupted
 
 from cageopt.collision import MeshClearance
+from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.so3_cells import so3_cells
 from cageopt.geometry.sphere_set_bounds import spheres_blocked
 from cageopt.mesh.inner_spheres import inner_spheres
 from cageopt.problem import load_problem
-from cageopt.verify.geometry import HandShape
 
 #: (problem file, θ̄) per shipped mesh problem.
 MESHES = {"mug": ("mug.toml", PAPER_THETA["ring"]),

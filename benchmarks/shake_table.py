@@ -22,8 +22,7 @@ from typing import Any
 import numpy as np
 from _common import PAPER_THETA, ROOT, run, stop_if_interrupted
 
-from cageopt import load_problem
-from cageopt.certificate import certify
+from cageopt import certify, load_problem
 from cageopt.objects import Pose
 from cageopt.problem import Problem
 from cageopt.synthesis import synthesize

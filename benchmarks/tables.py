@@ -480,6 +480,23 @@ def mesh_pieces_so3(data: Data) -> str:
     return _finish(grid(header, rows), data, "python benchmarks/mesh_pieces.py")
 
 
+# ------------------------------------------------------------------ the prover's cost
+
+def refactor_cost(data: Data) -> str:
+    rows = []
+    for r in data["rows"]:
+        call, cage = r["case"].split(" ", 1)
+        verdict = r["new_verdict"] + ("" if r["new_verdict"] == r["base_verdict"]
+                                      else f" (reference: {r['base_verdict']})")
+        rows.append((call, f"{cage.replace('-', ', ')}'s θ̄", num(r["base_s"], 3),
+                     num(r["new_s"], 3), num(r["ratio"], 2), verdict))
+    lines = grid(("call", "cage", "reference tree [s]", "this tree [s]", "ratio", "verdict"),
+                 rows)
+    lines += ["", f"The fastest of {data.get('repeats')} repeats (each the median of up to 50 "
+              "calls); the trees alternate which runs first, each in its own subprocess."]
+    return _finish(lines, data, "python benchmarks/refactor_cost.py --base REV")
+
+
 # ------------------------------------------------------------------ mutation testing
 
 def _percent(value: float | None) -> str:
@@ -526,5 +543,6 @@ TABLES: dict[str, Callable[[Data], str]] = {
     "pictures.meshes": pictures_meshes,
     "mesh_pieces": mesh_pieces,
     "mesh_pieces.so3": mesh_pieces_so3,
+    "refactor_cost": refactor_cost,
     "mutation": mutation,
 }

@@ -29,7 +29,8 @@ _LAZY = {
     "certify": "cageopt.api",
     "synthesize": "cageopt.api",
     "Certificate": "cageopt.certificate",
-    "Verdict": "cageopt.certificate",
+    "CertificateStatus": "cageopt.certificate",
+    "Verdict": "cageopt.proofs",
     "SynthesisResult": "cageopt.synthesis",
     "Status": "cageopt.synthesis",
     "plan": "cageopt.planners",
@@ -62,8 +63,8 @@ class _CallableVerify(types.ModuleType):
 
     ``cageopt.verify`` names both the package of the second opinion and its
     function; Python binds the attribute to the package as soon as anything
-    imports it (the disk proof does), so ``from cageopt import verify``
-    returns the package, made callable here.
+    imports it, so ``from cageopt import verify`` returns the package, made
+    callable here.
     """
 
     def __call__(self, *args: Any, **kwargs: Any) -> Any:

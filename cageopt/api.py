@@ -17,6 +17,7 @@ from cageopt import certificate
 from cageopt._validate import instance
 from cageopt.errors import ProblemError
 from cageopt.problem import Problem
+from cageopt.proofs import Budget
 
 if TYPE_CHECKING:
     from cageopt.mesh.composite import CompositeCertificate, CompositeResult
@@ -27,7 +28,7 @@ MESH_OPTIONS = ("starts", "seed", "polish", "solver", "progress", "solves")
 
 
 def certify(problem: Problem, theta: Any, object_pose: Any = None, *, prove: bool = True,
-            proof_cells: int | None = None) -> certificate.Certificate | CompositeCertificate:
+            budget: Budget | int | None = None) -> certificate.Certificate | CompositeCertificate:
     """Check every caging requirement of ``problem`` at θ̄ (L,) [rad].
 
     ``object_pose`` is a :class:`~cageopt.objects.Pose`, a ``(position,
@@ -35,16 +36,17 @@ def certify(problem: Problem, theta: Any, object_pose: Any = None, *, prove: boo
     fixed pose, else the object placed on the palm axis). A mesh gets the
     composite certificate (:func:`cageopt.mesh.composite.certify_composite`),
     every other shape :func:`cageopt.certificate.certify`; ``prove`` and
-    ``proof_cells`` are the disk proof's (of a disk primitive, for a mesh).
+    ``budget`` (its cells: a :class:`~cageopt.proofs.Budget` or an integer) are
+    the disk proof's (of a disk primitive, for a mesh).
     """
     instance("problem", problem, Problem, "a Problem (cageopt.load_problem)")
     if problem.object.shape == "mesh":
         from cageopt.mesh.composite import certify_composite
 
         return certify_composite(problem, theta, object_pose, prove=prove,
-                                 proof_cells=proof_cells)
+                                 budget=budget)
     return certificate.certify(problem, theta, object_pose, prove=prove,
-                               proof_cells=proof_cells)
+                               budget=budget)
 
 
 def synthesize(problem: Problem, **options: Any) -> SynthesisResult | CompositeResult:

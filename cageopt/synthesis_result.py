@@ -9,6 +9,7 @@ from typing import Any
 
 from cageopt._validate import FloatArray
 from cageopt.certificate import Certificate
+from cageopt.exit_codes import ExitCode
 from cageopt.nlp import SolverStatus
 from cageopt.objects import Pose
 
@@ -26,8 +27,9 @@ class Status(StrEnum):
     SOLVER_FAILED = "solver_failed"  #: no start converged
 
     @property
-    def exit_code(self) -> int:
-        return 0 if self is Status.CAGED else 1
+    def exit_code(self) -> ExitCode:
+        """``cageopt solve``'s exit code: 0 caged, 1 otherwise."""
+        return ExitCode.answer(self is Status.CAGED)
 
 
 @dataclass(frozen=True)

@@ -1,21 +1,66 @@
-"""The provers' internals that the soundness tests call, imported in one place.
+"""The provers' internals that the tests call, imported in one place (the rest
+of the tests go through ``cageopt.verify``, ``cageopt.certify`` and the public
+names of ``cageopt.proofs``).
 
-When the prover code moves, update the imports here (and nothing else in the
-tests that use this module): every name is re-exported as it is.
+When the prover code moves, update the imports here; the few helpers below
+call the provers the way the tests need (defaults, a disk built from its hand
+and radius) and compute nothing the tests check.
 """
 
 from __future__ import annotations
 
-from cageopt.disk_depth import DiskBodies, palm_depth, pierce_depth
-from cageopt.disk_proof import ProofStatus, _split_axes, _upper_hemisphere, prove_disk_cage
-from cageopt.verify.cspace import levels
-from cageopt.verify.cspace_bounds import ObjectModel, PoseBounds
-from cageopt.verify.geometry import HandShape
-from cageopt.verify.se3_escape import recheck_poses, slerp
+from typing import Any
 
-__all__ = ["DiskBodies", "HandShape", "ObjectModel", "PoseBounds", "ProofStatus", "levels",
-           "palm_depth", "pierce_depth",
-           "prove_disk_cage", "recheck_poses", "slerp", "split_axes", "upper_hemisphere"]
+import numpy as np
 
-#: The flood's axis cells: the four upper faces of the octahedron, and their split.
-upper_hemisphere, split_axes = _upper_hemisphere, _split_axes
+from cageopt import Pose, Problem
+from cageopt.geometry.hand_shape import HandShape
+from cageopt.geometry.orientations import octahedron_faces as upper_hemisphere
+from cageopt.geometry.orientations import split_triangles as split_axes
+from cageopt.geometry.rotations import frames, rotation_between, slerp
+from cageopt.hand import Hand
+from cageopt.objects import Disk
+from cageopt.proofs import Budget, Proof
+from cageopt.proofs import budget as budgets
+from cageopt.proofs.bounds import ObjectBounds, bounds_for
+from cageopt.proofs.cells import default_resolution, levels, prove_cells
+from cageopt.proofs.centre_flood import flood_capture, prove_disk_cage
+from cageopt.proofs.disk_cubes import palm_wall
+from cageopt.proofs.disk_depth import DiskBodies, palm_depth, pierce_depth
+from cageopt.proofs.linking import hand_loop_2d, prove_linking, ring_linking_number, winding_2d
+from cageopt.proofs.paths import recheck_poses
+from cageopt.proofs.threshold import resized_object
+
+__all__ = ["DiskBodies", "HandShape", "bounds_of", "disk_flood", "flood_capture", "hand_loop_2d",
+           "levels", "palm_depth", "palm_wall", "pierce_depth", "prove", "prove_disk_cage",
+           "prove_linking", "recheck_poses", "resized_object", "ring_linking_number",
+           "rotations_of", "slerp", "split_axes", "upper_hemisphere", "winding_2d"]
+
+
+def prove(problem: Problem, theta: Any, pose: Pose, *, budget: int | None = None,
+          resolution: float | None = None) -> Proof:
+    """The cell decomposition alone, with its defaults."""
+    return prove_cells(problem, theta, pose, budget=budget or budgets.CELLS,
+                       resolution=resolution or default_resolution(problem))
+
+
+
+def bounds_of(problem: Problem, theta: Any) -> ObjectBounds:
+    """The cell engine's bounds of the problem's object against its hand at θ̄."""
+    return bounds_for(HandShape.of(problem.hand, np.asarray(theta, float)), problem.object)
+
+
+def rotations_of(axes: np.ndarray) -> np.ndarray:
+    """(M, 3, 3) rotations whose third columns are the (M, 3) unit ``axes``."""
+    return frames(np.asarray(axes, dtype=float))
+
+
+def disk_flood(hand: Hand, theta: Any, radius: float, centre: np.ndarray, axis: np.ndarray,
+               max_cells: int | None = None) -> Proof:
+    """The centre flood of a disk of ``radius`` [m] centred at ``centre`` (3,)
+    with unit ``axis`` (3,), caged by ``hand`` at θ̄."""
+    problem = Problem(hand, Disk(radius), np.asarray(theta, dtype=float))
+    turn = rotation_between(np.array([0.0, 0.0, 1.0]), np.asarray(axis, dtype=float))
+    pose = Pose(np.asarray(centre, dtype=float), turn)
+    cells = None if max_cells is None else Budget(cells=max_cells)
+    return prove_disk_cage(problem, theta, pose, budget=cells)

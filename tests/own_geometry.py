@@ -1,5 +1,5 @@
 """The tests' own geometry and escape search, for checking the provers'
-verdicts (cageopt.verify, cageopt.disk_proof) without their distance code.
+verdicts (cageopt.verify, cageopt.proofs) without their distance code.
 
 Nothing here imports cageopt: the hand is rebuilt from the paper's kinematics
 (docs/reference.md, eqs. 9–10), distances are written out below, and motions

@@ -17,10 +17,11 @@ import pytest
 
 import cageopt
 from cageopt import Pose, ProblemError, certify, load_problem, plan, synthesize, verify
-from cageopt.certificate import Certificate, Verdict
+from cageopt.certificate import Certificate, CertificateStatus
 from cageopt.mesh.composite import CompositeCertificate, CompositeResult
 from cageopt.nlp import SolverStatus
 from cageopt.planners import PlanStatus
+from cageopt.proofs import Verdict
 from cageopt.synthesis import Status, SynthesisResult
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -44,7 +45,7 @@ print(json.dumps({{"light": light, "verdict": str(report.verdict.value),
 """
 
 
-@pytest.mark.parametrize("first", ["", "import cageopt.disk_proof, cageopt.verify"])
+@pytest.mark.parametrize("first", ["", "import cageopt.proofs.centre_flood, cageopt.verify"])
 def test_the_five_entry_points_import_from_cageopt(first: str) -> None:
     """``verify`` is callable whether or not its package was imported before."""
     done = subprocess.run([sys.executable, "-c", _FRESH.format(first=first)], cwd=ROOT,
@@ -59,7 +60,7 @@ def test_the_verify_package_is_still_a_package() -> None:
     import cageopt.verify as package
 
     assert package is verify and callable(package)
-    assert package.EXIT_CODES is not None and package.verify is not package
+    assert package.VerifyReport is not None and package.verify is not package
     assert set(cageopt.__all__) >= {"load_problem", "certify", "synthesize", "verify", "plan"}
 
 
@@ -126,7 +127,7 @@ def test_anything_else_is_refused_in_one_line_naming_the_pose(pose: object,
     (lambda: certify("problems/paper_sphere.toml", THETA), "problem", "Problem"),
     (lambda: certify(SPHERE, "1,2,3"), "theta", "str"),
     (lambda: certify(SPHERE, THETA, prove="yes"), "prove", "'yes'"),
-    (lambda: certify(SPHERE, THETA, proof_cells=1.5), "proof_cells", "1.5"),
+    (lambda: certify(SPHERE, THETA, budget=1.5), "budget", "1.5"),
     (lambda: plan(SPHERE, seed="0"), "seed", "'0'"),
     (lambda: plan(SPHERE, method=3), "method", "3"),
     (lambda: plan(SPHERE, starts=0), "starts", "0"),
@@ -158,7 +159,7 @@ def test_statuses_compare_equal_to_their_strings() -> None:
     assert result.status == "caged" and result.certificate is not None
     assert result.certificate.status == "caged" and result.starts[0].status == "optimal"
     assert plan(SPHERE).status == "caged"
-    enums: list[type[Enum]] = [Status, Verdict, SolverStatus, PlanStatus]
+    enums: list[type[Enum]] = [Status, CertificateStatus, Verdict, SolverStatus, PlanStatus]
     try:
         from cageopt.sim.shake import ShakeVerdict
 

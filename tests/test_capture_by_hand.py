@@ -21,13 +21,12 @@ import math
 
 import numpy as np
 import pytest
-from internals import HandShape, ObjectModel, PoseBounds, levels
+from internals import bounds_of, levels, prove
 from own_geometry import OwnHand
 
 from cageopt import Pose
 from cageopt.problem import problem_from_dict
 from cageopt.verify import Verdict
-from cageopt.verify.cspace import prove
 
 THETA = [math.pi / 2, math.pi / 2]
 START = np.array([0.0, 0.0, 0.1])
@@ -80,9 +79,8 @@ def test_sphere_capture_in_the_closed_box_is_the_exact_distance_to_the_walls(
     problem = box(radius)
     proof = prove(problem, THETA, Pose(START), resolution=0.004)
     assert proof.verdict is Verdict.CAGED and proof.capture is not None
-    bounds = PoseBounds(HandShape.of(problem.hand, np.array(THETA)),
-                        ObjectModel.of(problem.object))
-    grid = next(g for g in levels(bounds, bounds.model, 0.004) if g.edge == proof.cell_size)
+    bounds = bounds_of(problem, THETA)
+    grid = next(g for g in levels(bounds, 0.004) if g.edge == proof.details.cell_size)
     hand = OwnHand(4, 0.1, [0.2, 0.1], 0.01, THETA)
     cubes = own_component(hand, radius, np.asarray(grid.origin), grid.edge,
                           np.asarray(grid.counts))

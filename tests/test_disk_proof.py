@@ -18,18 +18,18 @@ import pytest
 import reach
 from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
+from internals import DiskBodies, palm_depth, pierce_depth
 from own_geometry import Body, OwnHand, random_walks
 from scipy.spatial.transform import Rotation
 
 from cageopt import Hand, Pose, Problem, certify, load_problem
-from cageopt.certificate import Verdict
+from cageopt.certificate import CertificateStatus
 from cageopt.collision import clearance as fcl_clearance
 from cageopt.collision import hand_bodies
-from cageopt.disk_depth import DiskBodies, palm_depth, pierce_depth
-from cageopt.disk_proof import DiskProof, ProofStatus
+from cageopt.geometry.distances import paired_segment_disk_bounds
 from cageopt.objects import Disk
 from cageopt.placement import place_object
-from cageopt.verify.geometry import paired_segment_disk_bounds
+from cageopt.proofs import Budget, Proof, Verdict
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 DISK_THETA = [0.991, 1.240, 1.276]
@@ -98,14 +98,14 @@ def escape_found(problem: Problem, theta: np.ndarray, pose: Pose, *, directions:
 def test_counterexample_is_not_caged_by_the_api_and_the_residuals_still_hold() -> None:
     problem = load_problem(COUNTEREXAMPLE)
     cert = certify(problem, CEX_THETA, Pose(np.array(CEX_POSITION), np.array(CEX_QUATERNION)))
-    assert not cert.caged and cert.status is Verdict.NOT_CAGED
+    assert not cert.caged and cert.status is CertificateStatus.NOT_CAGED
     assert cert.failures == ("disk_proof",)  # nothing else fails
     assert all(value >= 0.0 for value in cert.conditions.values())  # the paper's all hold
     assert cert.enclosure == 1 and cert.proof == "centre_flood"
-    assert cert.disk_proof is not None and cert.disk_proof.status is ProofStatus.ESCAPES
+    assert cert.disk_proof is not None and cert.disk_proof.verdict is Verdict.ESCAPES
     # The slide it names is the one of docs/reference.md: along (cos 45°, sin 45°, 0).
-    assert cert.disk_proof.point is not None
-    assert np.allclose(cert.disk_proof.point, [math.sqrt(0.5), math.sqrt(0.5), 0.0])
+    assert cert.disk_proof.details.point is not None
+    assert np.allclose(cert.disk_proof.details.point, [math.sqrt(0.5), math.sqrt(0.5), 0.0])
     # And our own escape search (fcl distances) finds an escape too: it can fail.
     assert escape_found(problem, np.array(CEX_THETA), cert.object_pose)
 
@@ -133,7 +133,7 @@ def test_counterexample_check_cli_says_not_caged_naming_the_proof(
 def test_prove_false_is_unproven_never_caged() -> None:
     problem = load_problem(PROBLEMS / "paper_disk.toml")
     cert = certify(problem, [1.147231, 1.2507664, 1.38936445], prove=False)
-    assert cert.status is Verdict.UNPROVEN and not cert.caged
+    assert cert.status is CertificateStatus.UNPROVEN and not cert.caged
     assert cert.failures == () and cert.disk_proof is None
     assert cert.to_json()["status"] == "unproven"
 
@@ -141,8 +141,8 @@ def test_prove_false_is_unproven_never_caged() -> None:
 def test_composite_through_a_disk_primitive_inherits_the_proof() -> None:
     """A thin coin mesh at the counterexample's pose: its disk primitive is
     refused by the disk proof, so the composite is not caged."""
-    from cageopt.mesh import load as meshes
     from cageopt.mesh.composite import certify_composite
+    from cageopt.mesh_objects import load as meshes
 
     hand = Hand(4, np.array([0.1192835277815005, 0.1362616967456372]), 0.0707, 0.002,
                 np.array([CEX_THETA, CEX_THETA]).T.copy())
@@ -175,7 +175,7 @@ def test_papers_own_disk_theta_is_proven() -> None:
     cert = certify(problem, DISK_THETA)
     assert cert.caged, cert.disk_proof
     assert cert.disk_proof is not None and cert.disk_proof.proven
-    assert cert.disk_proof.cubes > 1 and cert.disk_proof.walls > 0
+    assert cert.disk_proof.details.cubes > 1 and cert.disk_proof.details.walls > 0
 
 
 # --- the hypothesis test: caged means no escape -----------------------------------------
@@ -247,12 +247,13 @@ def box_cases(draw: st.DrawFn) -> tuple[Problem, np.ndarray, Pose]:
     return Problem(hand, Disk(radius), theta), theta, Pose(np.array([0.0, 0.0, height]))
 
 
-def in_flood(proof: DiskProof, start: np.ndarray, centres: np.ndarray) -> np.ndarray:
+def in_flood(proof: Proof, start: np.ndarray, centres: np.ndarray) -> np.ndarray:
     """(K,) whether each centre lies in a closed cube of the flood's component U
     (cube o is centred at the start + (0, 0, lift) + side · o)."""
-    assert proof.component is not None
-    cubes = {tuple(o) for o in proof.component}
-    scaled = (centres - start - np.array([0.0, 0.0, proof.lift])) / proof.cube + 0.5
+    flood = proof.details
+    assert flood.component is not None
+    cubes = {tuple(o) for o in flood.component}
+    scaled = (centres - start - np.array([0.0, 0.0, flood.lift])) / flood.cube + 0.5
     return np.array([any(tuple(np.floor(x + e).astype(int)) in cubes for e in (-1e-9, 1e-9))
                      for x in scaled])
 
@@ -278,9 +279,10 @@ def test_whenever_certify_says_caged_no_escape_is_found() -> None:
     @example(counterexample_case())
     def check(case: tuple[Problem, np.ndarray, Pose]) -> None:
         problem, theta, pose = case
-        cert = certify(problem, theta, pose, prove=not TRUST_PAPER, proof_cells=60_000)
-        said_caged = cert.caged or (TRUST_PAPER and cert.status is Verdict.UNPROVEN)
-        event(cert.status.value if cert.disk_proof is None else cert.disk_proof.status.value)
+        cert = certify(problem, theta, pose, prove=not TRUST_PAPER, budget=Budget(cells=60_000))
+        said_caged = cert.caged or (TRUST_PAPER and cert.status is CertificateStatus.UNPROVEN)
+        event(cert.status.value if cert.disk_proof is None
+              else cert.disk_proof.details_json()["status"])
         reached["cases"] += 1
         if not said_caged:
             return
@@ -418,7 +420,9 @@ def test_the_flood_does_not_step_through_the_palm() -> None:
     """The palm wall of the centre flood: a step across z = 0 is barred exactly
     when the two cubes' common set lies strictly inside the palm polygon (the
     square with corners (±0.1, 0), (0, ±0.1): |x| + |y| < 0.1 inside), by hand."""
-    from cageopt.disk_proof import _NEIGHBOURS, _palm_wall
+    from internals import palm_wall as _palm_wall
+
+    from cageopt.geometry.grids import NEIGHBOURS as _NEIGHBOURS
     from cageopt.hand import Hand
 
     hand = Hand(fingers=4, link_lengths=(0.1,), palm_radius=0.1, finger_radius=0.01,

@@ -1,6 +1,7 @@
-"""The centre flood (``prove_disk_cage``) on boxes whose answer is known, each
-proof a second or two: the guard of the disk proof and its bounds in the
-mutation runs (benchmarks/mutation.py), and soundness checks of their own.
+"""The centre flood (``prove_disk_cage``, here through ``disk_flood``) on boxes
+whose answer is known, each proof a second or two: the guard of the disk proof
+and its bounds in the mutation runs (benchmarks/mutation.py), and soundness
+checks of their own.
 
 * A flat disk 8 mm from eight thick posts under a lid (caged, by the argument
   of tests/test_verify_cspace.py's thick box): proven, and every pose that the
@@ -23,7 +24,7 @@ import numpy as np
 import pytest
 from internals import (
     DiskBodies,
-    ProofStatus,
+    disk_flood,
     palm_depth,
     pierce_depth,
     prove_disk_cage,
@@ -33,6 +34,7 @@ from internals import (
 from own_geometry import Body, OwnHand, motion_free, random_walks
 
 from cageopt.hand import Hand
+from cageopt.proofs import Budget, Reason, Verdict
 
 POSTS, FINGER, POST = 8, 0.03, 0.05
 UP = np.array([0.0, 0.0, 1.0])
@@ -63,38 +65,39 @@ def in_component(component: np.ndarray, side: float, lift: float, start: np.ndar
 def caged() -> tuple:
     hand, theta = posts(lid=True)
     start = np.array([0.0, 0.0, 0.01])
-    return hand, theta, start, prove_disk_cage(hand, theta, 0.062, start, UP)
+    return hand, theta, start, disk_flood(hand, theta, 0.062, start, UP)
 
 
 def test_the_jammed_disk_is_proven_and_every_free_motion_stays_in_the_flood(caged) -> None:
     _, theta, start, proof = caged
-    assert proof.status is ProofStatus.PROVEN and proof.proven and not proof.ran_out
-    assert proof.component is not None and len(proof.component) == proof.cubes
-    assert proof.cube == pytest.approx(0.5 * FINGER)  # half the finger radius (> r / 40)
-    assert abs(proof.lift) <= 0.5 * proof.cube
+    flood = proof.details
+    assert proof.verdict is Verdict.CAGED and proof.proven and not proof.ran_out
+    assert flood.component is not None and len(flood.component) == flood.cubes
+    assert flood.cube == pytest.approx(0.5 * FINGER)  # half the finger radius (> r / 40)
+    assert abs(flood.lift) <= 0.5 * flood.cube
     # The palm z = 0 is a plane of cube faces: (0.01 + lift) is a multiple of the side
     # plus half of one.
-    assert ((start[2] + proof.lift) / proof.cube) % 1.0 == pytest.approx(0.5, abs=1e-9)
-    assert [0, 0, 0] in proof.component.tolist()
-    assert proof.walls > 0 and proof.cells > proof.cubes
+    assert ((start[2] + flood.lift) / flood.cube) % 1.0 == pytest.approx(0.5, abs=1e-9)
+    assert [0, 0, 0] in flood.component.tolist()
+    assert flood.walls > 0 and flood.cells > flood.cubes
     # U within the hand's reach: every cube's centre within R + r of the hub.
-    centres = start + np.array([0.0, 0.0, proof.lift]) + proof.cube * proof.component
+    centres = start + np.array([0.0, 0.0, flood.lift]) + flood.cube * flood.component
     assert np.linalg.norm(centres[:, :2], axis=1).max() < 0.1 + FINGER + 0.062
     walks = random_walks(own(theta), Body("disk", 0.062), start, UP, walkers=16, steps=60)
     assert not walks.escaped
-    assert in_component(proof.component, proof.cube, proof.lift, start, walks.centres).all()
-    assert proof.reason == f"the disk's centre is confined to {proof.cubes} cubes of 0.015 m"
-    payload = proof.to_json()
+    assert in_component(flood.component, flood.cube, flood.lift, start, walks.centres).all()
+    assert proof.summary == f"the disk's centre is confined to {flood.cubes} cubes of 0.015 m"
+    payload = proof.details_json()
     assert payload["status"] == "proven" and payload["proven"] is True
-    assert payload["point"] is None and payload["cubes"] == proof.cubes
-    assert (payload["walls"], payload["cells"]) == (proof.walls, proof.cells)
+    assert payload["point"] is None and payload["cubes"] == flood.cubes
+    assert (payload["walls"], payload["cells"]) == (flood.walls, flood.cells)
 
 
 def test_the_flood_is_deterministic(caged) -> None:
     hand, theta, start, proof = caged
-    again = prove_disk_cage(hand, theta, 0.062, start, UP)
+    again = disk_flood(hand, theta, 0.062, start, UP)
     assert dataclasses.replace(again, time_s=0.0) == dataclasses.replace(proof, time_s=0.0)
-    assert np.array_equal(again.component, proof.component)
+    assert np.array_equal(again.details.component, proof.details.component)
 
 
 def test_without_the_lid_the_disk_slides_out_over_the_top() -> None:
@@ -106,9 +109,9 @@ def test_without_the_lid_the_disk_slides_out_over_the_top() -> None:
     top = start + np.array([0.0, 0.0, 0.35])
     assert motion_free(own(theta), Body("disk", 0.062), (start, UP), (top, UP))
     assert math.hypot(0.1, 0.15) + FINGER + 0.062 < 0.35
-    proof = prove_disk_cage(hand, theta, 0.062, start, UP)
-    assert proof.status is ProofStatus.ESCAPES and proof.component is None
-    assert proof.point is not None and np.allclose(proof.point, UP)
+    proof = disk_flood(hand, theta, 0.062, start, UP)
+    assert proof.verdict is Verdict.ESCAPES and proof.details.component is None
+    assert proof.details.point is not None and np.allclose(proof.details.point, UP)
 
 
 def test_a_small_disk_slides_out_along_a_free_line() -> None:
@@ -116,24 +119,26 @@ def test_a_small_disk_slides_out_along_a_free_line() -> None:
     diagonally between two posts (their surfaces 0.1 √2 − 0.06 = 81 mm apart)."""
     hand, theta = posts(lid=True, count=4)
     start = np.array([0.0, 0.0, 0.01])
-    proof = prove_disk_cage(hand, theta, 0.03, start, UP)
-    assert proof.status is ProofStatus.ESCAPES and not proof.proven
-    assert (proof.cubes, proof.walls, proof.cells) == (0, 0, 0)
-    direction = np.asarray(proof.point)
+    proof = disk_flood(hand, theta, 0.03, start, UP)
+    flood = proof.details
+    assert proof.verdict is Verdict.ESCAPES and not proof.proven
+    assert (flood.cubes, flood.walls, flood.cells) == (0, 0, 0)
+    direction = np.asarray(flood.point)
     assert np.linalg.norm(direction) == pytest.approx(1.0)
     assert abs(direction[2]) < 1e-12  # level: up or down meets the lid or the palm
     far = start + 0.35 * direction
     assert motion_free(own(theta, 4), Body("disk", 0.03), (start, UP), (far, UP))
-    assert proof.reason.startswith("the disk slides out along a straight line (direction (")
-    assert proof.to_json()["point"] == pytest.approx(list(direction))
+    assert proof.summary.startswith("the disk slides out along a straight line (direction (")
+    assert proof.details_json()["point"] == pytest.approx(list(direction))
 
 
 def test_a_budget_too_small_is_unresolved(caged) -> None:
     hand, theta, start, proof = caged
-    short = prove_disk_cage(hand, theta, 0.062, start, UP, max_cells=proof.cells // 4)
-    assert short.status is ProofStatus.UNRESOLVED and short.ran_out and not short.proven
-    assert short.budget == proof.cells // 4 and short.component is None
-    assert short.reason.startswith(f"the budget of {proof.cells // 4} cells ran out (at (")
+    cells = proof.details.cells
+    short = disk_flood(hand, theta, 0.062, start, UP, max_cells=cells // 4)
+    assert short.reason is Reason.BUDGET and short.ran_out and not short.proven
+    assert short.details.budget == cells // 4 and short.details.component is None
+    assert short.summary.startswith(f"the budget of {cells // 4} cells ran out (at (")
 
 
 def test_the_centre_flood_capture_of_the_jammed_disk(caged) -> None:
@@ -143,18 +148,19 @@ def test_the_centre_flood_capture_of_the_jammed_disk(caged) -> None:
     less than the play to the posts (8 mm) plus a cube's diagonal."""
     from cageopt import Pose, Problem
     from cageopt.objects import Disk
-    from cageopt.verify.second_proofs import centre_flood
 
     hand, theta, start, proof = caged
-    second = centre_flood(Problem(hand, Disk(0.062), np.array(theta)), theta, Pose(start),
-                          budget=600_000)
+    flood = proof.details
+    second = prove_disk_cage(Problem(hand, Disk(0.062), np.array(theta)), theta, Pose(start),
+                             budget=Budget(cells=600_000))
     assert second.proven and second.capture is not None
     capture = second.capture
     assert capture.rotation == pytest.approx(0.5 * math.pi)
     assert capture.orientation_solid_angle == pytest.approx(2.0 * math.pi)
-    assert capture.position_volume == pytest.approx(proof.cubes * proof.cube ** 3)
-    assert 0.5 * proof.cube <= capture.translation < 0.008 + math.sqrt(3.0) * proof.cube
-    assert second.stats["status"] == "proven" and second.stats["cubes"] == proof.cubes
+    assert capture.position_volume == pytest.approx(flood.cubes * flood.cube ** 3)
+    assert 0.5 * flood.cube <= capture.translation < 0.008 + math.sqrt(3.0) * flood.cube
+    stats = second.details_json()
+    assert stats["status"] == "proven" and stats["cubes"] == flood.cubes
 
 
 def test_the_centre_flood_refuses_the_lidless_box() -> None:
@@ -162,13 +168,13 @@ def test_the_centre_flood_refuses_the_lidless_box() -> None:
     the proof's verdict in the stats, its time measured (and below a minute)."""
     from cageopt import Pose, Problem
     from cageopt.objects import Disk
-    from cageopt.verify.second_proofs import centre_flood
 
     hand, theta = posts(lid=False)
-    second = centre_flood(Problem(hand, Disk(0.062), np.array(theta)), theta,
-                          Pose(np.array([0.0, 0.0, 0.01])), budget=10_000)
+    second = prove_disk_cage(Problem(hand, Disk(0.062), np.array(theta)), theta,
+                             Pose(np.array([0.0, 0.0, 0.01])), budget=Budget(cells=10_000))
     assert not second.proven and second.capture is None
-    assert second.stats["status"] == "escapes" and second.stats["proven"] is False
+    stats = second.details_json()
+    assert stats["status"] == "escapes" and stats["proven"] is False
     assert 0.0 < second.time_s < 60.0
 
 

@@ -13,7 +13,7 @@ import trimesh
 
 from cageopt.errors import ProblemError
 from cageopt.mesh.inner_spheres import InnerSpheres, inner_spheres, surface_distances
-from cageopt.mesh.load import ellipsoid, mug
+from cageopt.mesh_objects.load import ellipsoid, mug
 
 HALF = 0.05  # the cube's half side [m]
 

@@ -1,4 +1,4 @@
-"""The ring's linking number with the hand loop (cageopt.verify.linking), on a
+"""The ring's linking number with the hand loop (cageopt.proofs.linking), on a
 hand whose loop is a rectangle: every expected number is worked out here.
 
 The two-fingered hand with three 0.1 m links at θ̄ = (π/2, 0, π/2) on a palm
@@ -15,10 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from internals import hand_loop_2d, ring_linking_number, winding_2d
 
 from cageopt.hand import Hand
 from cageopt.objects import Pose, SweptCircleRing, Torus
-from cageopt.verify.linking import hand_loop_2d, ring_linking_number, winding_2d
 
 THETA = np.array([0.5 * math.pi, 0.0, 0.5 * math.pi])
 HAND = Hand(2, np.array([0.1, 0.1, 0.1]), 0.1, 0.01, np.array([[0.0, math.pi]] * 3))

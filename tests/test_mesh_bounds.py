@@ -19,7 +19,7 @@ from scipy.spatial.transform import Rotation
 from cageopt.collision.bodies import THIN
 from cageopt.collision.mesh_bounds import MeshClearance, solid_side, winding_rounding
 from cageopt.hand import Hand
-from cageopt.mesh.load import mug
+from cageopt.mesh_objects.load import mug
 
 #: The paper's two-fingered hand and its ring θ̄ (docs/reference.md).
 RING_HAND = Hand(2, np.array([0.1, 0.1, 0.1]), 0.1, 0.01, np.array([[0.0, 1.5708]] * 3))

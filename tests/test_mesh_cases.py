@@ -23,10 +23,10 @@ from mesh_cases import (
 
 from cageopt.certificate import certify
 from cageopt.collision import MeshClearance, MeshSurface
+from cageopt.geometry.hand_shape import HandShape
 from cageopt.mesh.composite import certify_composite
 from cageopt.mesh.inner_spheres import inner_spheres, surface_distances
 from cageopt.problem import problem_from_dict
-from cageopt.verify.geometry import HandShape
 
 
 @pytest.fixture(scope="module")

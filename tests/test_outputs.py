@@ -20,15 +20,15 @@ import numpy as np
 import pytest
 from cli_checks import main_output
 
-from cageopt.certificate import Verdict
-from cageopt.mesh import load as meshes
+from cageopt.certificate import CertificateStatus
+from cageopt.mesh_objects import load as meshes
 from cageopt.synthesis import Status
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 CUBOID = str(PROBLEMS / "cuboid.toml")
 TOUCHING = "1.43,0.14,0.56"  # the cuboid's sphere caged, a finger on the box
 
-VERDICTS = {v.value for v in Verdict}
+VERDICTS = {v.value for v in CertificateStatus}
 STATUSES = {s.value for s in Status}
 
 

@@ -10,17 +10,17 @@ import numpy as np
 import pytest
 
 from cageopt.errors import ProblemError
+from cageopt.geometry.hand_shape import HandShape
 from cageopt.hand import Hand
 from cageopt.objects import Pose, Sphere
 from cageopt.problem import load_problem, problem_from_dict
 from cageopt.synthesis import synthesize
-from cageopt.verify.geometry import HandShape
 
 pytest.importorskip("mujoco")
 
+from cageopt.proofs import recheck_poses
 from cageopt.sim.scene import escape_radius
 from cageopt.sim.shake import ShakeSettings, ShakeVerdict, directions, shake
-from cageopt.verify.se3_escape import recheck_poses
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 _CAGES: dict[str, tuple] = {}

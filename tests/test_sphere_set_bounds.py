@@ -13,11 +13,11 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
+from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.so3_cells import point_motion
 from cageopt.geometry.sphere_set_bounds import sphere_centres, spheres_blocked
 from cageopt.hand import Hand
 from cageopt.mesh.inner_spheres import inner_spheres
-from cageopt.verify.geometry import HandShape
 
 HAND = Hand(4, np.array([0.1, 0.1, 0.1]), 0.1412 / math.sqrt(2.0), 0.01,
             np.array([[0.0, 1.5708]] * 3))

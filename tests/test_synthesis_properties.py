@@ -19,12 +19,12 @@ import numpy as np
 import reach
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from internals import prove
 from own_geometry import Body, OwnHand, gauss_linking, random_walks
 
 from cageopt import certify, load_problem, problem_from_dict
 from cageopt.synthesis import Status, synthesize
 from cageopt.verify import Verdict
-from cageopt.verify.cspace import prove
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 BASE = {shape: load_problem(PROBLEMS / f"paper_{shape}.toml").to_dict()
@@ -63,7 +63,7 @@ def independent_check(problem, result) -> None:
                              walkers=12, steps=50)
         assert not walks.escaped
     elif shape == "disk":
-        proof = result.certificate.disk_proof
+        proof = result.certificate.disk_proof.details
         walks = random_walks(own, Body("disk", problem.object.size), pose.position, axis,
                              walkers=12, steps=50)
         assert not walks.escaped

@@ -34,7 +34,7 @@ import numpy as np
 
 from cageopt import progress as report
 from cageopt._validate import FloatArray, integer
-from cageopt.certificate import Certificate, Verdict, certify
+from cageopt.certificate import Certificate, CertificateStatus, certify
 from cageopt.collision import MeshSurface
 from cageopt.enclosure import winding_numbers
 from cageopt.hints import unit_hints
@@ -50,6 +50,7 @@ from cageopt.mesh.fitting import (
 from cageopt.mesh.primitives import FittedPrimitive, containment_slack, signed_distance
 from cageopt.objects import Pose, as_pose
 from cageopt.problem import Problem
+from cageopt.proofs import Budget
 from cageopt.synthesis import Status, SynthesisResult, synthesize
 
 #: Smallest mesh–hand distance accepted as collision-free [m] (fcl's GJK works to ~1e-6 m).
@@ -87,7 +88,7 @@ class CompositeCertificate:
             (:mod:`cageopt.hints`; empty when caged).
     """
 
-    status: Verdict
+    status: CertificateStatus
     theta: FloatArray
     object_pose: Pose
     fitted: FittedPrimitive
@@ -104,7 +105,7 @@ class CompositeCertificate:
     @property
     def caged(self) -> bool:
         """True only when all three steps hold."""
-        return self.status is Verdict.CAGED
+        return self.status is CertificateStatus.CAGED
 
     @property
     def mesh_free(self) -> bool:
@@ -161,11 +162,11 @@ class CompositeCertificate:
 
 def certify_composite(problem: Problem, theta: Any, object_pose: Any = None,
                       fitted: FittedPrimitive | None = None, *, prove: bool = True,
-                      proof_cells: int | None = None) -> CompositeCertificate:
+                      budget: Budget | int | None = None) -> CompositeCertificate:
     """Check the three steps at θ̄ (L,) [rad] for the mesh at ``object_pose``
     (a Pose or a ``(position, quaternion)`` pair; default: the problem's fixed
     pose, or the primitive placed on the palm axis by the primitive's
-    certificate). ``prove`` and ``proof_cells``: the primitive's disk proof
+    certificate). ``prove`` and ``budget``: the primitive's disk proof
     (:func:`cageopt.certificate.certify`)."""
     started = time.perf_counter()
     obj = mesh_object_of(problem)
@@ -180,7 +181,7 @@ def certify_composite(problem: Problem, theta: Any, object_pose: Any = None,
                    else np.asarray(object_pose.quaternion))
     prim_problem = primitive_problem(problem, fitted, orientation)
     prim_pose = None if object_pose is None else primitive_pose_of(object_pose, fitted)
-    prim_cert = certify(prim_problem, theta, prim_pose, prove=prove, proof_cells=proof_cells)
+    prim_cert = certify(prim_problem, theta, prim_pose, prove=prove, budget=budget)
     prim_pose = prim_cert.object_pose
     pose = mesh_pose(prim_pose, fitted, orientation)
 
@@ -200,15 +201,16 @@ def certify_composite(problem: Problem, theta: Any, object_pose: Any = None,
         failures.append("mesh_collision")
     if not outside:
         failures.append("hand_inside_object")
-    status = (Verdict.NOT_CAGED if failures
-              else Verdict.CAGED if prim_cert.caged else Verdict.UNPROVEN)
+    status = (CertificateStatus.NOT_CAGED if failures
+              else CertificateStatus.CAGED if prim_cert.caged else CertificateStatus.UNPROVEN)
     return CompositeCertificate(
         status=status, theta=theta, object_pose=pose, fitted=fitted,
         primitive_pose=prim_pose, primitive_certificate=prim_cert, containment=containment,
         mesh_clearance=gap, mesh_clearance_body=body, hand_outside=outside,
         failures=tuple(failures), time_s=time.perf_counter() - started,
         # Placed by the primitive: the mesh's own origin may lie anywhere in it.
-        hints=unit_hints(problem, theta, prim_pose) if status is not Verdict.CAGED else ())
+        hints=(unit_hints(problem, theta, prim_pose) if status is not CertificateStatus.CAGED
+               else ()))
 
 
 def penetration(problem: Problem, cert: CompositeCertificate, samples: int = 24) -> float:

@@ -1,6 +1,6 @@
 """The primitive a mesh is caged through, and the poses that relate the two.
 
-A mesh object (:class:`cageopt.mesh.load.MeshObject`) is caged through a
+A mesh object (:class:`cageopt.mesh_objects.load.MeshObject`) is caged through a
 shape primitive it contains (paper, Sec. IV.E; :mod:`cageopt.mesh.composite`):
 an inscribed sphere, a disk in its flat plane, or a torus in its handle
 (:mod:`cageopt.mesh.primitives`). Here: which primitive, its fit, the
@@ -18,13 +18,13 @@ from scipy.spatial.transform import Rotation
 from cageopt._validate import FloatArray
 from cageopt.errors import ProblemError
 from cageopt.hand import Hand
-from cageopt.mesh.load import MeshObject
 from cageopt.mesh.primitives import (
     FittedPrimitive,
     handle_ring,
     inscribed_disk,
     inscribed_sphere,
 )
+from cageopt.mesh_objects.load import MeshObject
 from cageopt.objects import Disk, Pose, Sphere, Torus
 from cageopt.problem import Problem
 

@@ -37,7 +37,7 @@ import trimesh
 from cageopt._validate import FloatArray, frozen_array
 from cageopt.collision import solid_side
 from cageopt.errors import ProblemError
-from cageopt.mesh.load import validate_mesh
+from cageopt.mesh_objects.load import validate_mesh
 
 #: Subtracted from every ball's exact distance to the surface [m] (rounding of
 #: the closest-point computation, about 1e-16 m at these sizes).

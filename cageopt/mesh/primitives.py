@@ -48,6 +48,7 @@ from cageopt._validate import FloatArray
 from cageopt.collision import MeshSurface, segment_point_distances
 from cageopt.enclosure import winding_numbers
 from cageopt.errors import ProblemError
+from cageopt.geometry.rotations import perpendicular_basis
 from cageopt.mesh.inner_spheres import surface_distances
 from cageopt.objects import CageObject, Disk, Pose, Sphere, Torus
 
@@ -163,10 +164,8 @@ def point_segment_distance(points: FloatArray, segments: FloatArray) -> FloatArr
 def _frame(normal: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Orthonormal (u, v, n) with n the unit ``normal``."""
     n = np.asarray(normal, float) / np.linalg.norm(normal)
-    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    u = np.cross(helper, n)
-    u /= np.linalg.norm(u)
-    return u, np.cross(n, u), n
+    u, v = perpendicular_basis(n)
+    return -u, -v, n  # (−u, −v, n) is right-handed too
 
 
 def _pose(centre: FloatArray, u: FloatArray, v: FloatArray, n: FloatArray) -> Pose:
@@ -430,7 +429,7 @@ def _climb(score: Callable[[FloatArray], float], x0: FloatArray) -> tuple[FloatA
 
     The score (a smallest distance along a circle) is a max–min, not smooth,
     and a single Nelder–Mead run can collapse its simplex on a ridge short of
-    the optimum: on the mug of :func:`cageopt.mesh.load.mug` (48 sections),
+    the optimum: on the mug of :func:`cageopt.mesh_objects.load.mug` (48 sections),
     united with manifold3d 4.0.0 (882 vertices) it stopped 1.96 mm off the
     handle's plane of symmetry at a tube radius of 12.85 mm, against 14.79 mm
     reached with manifold3d 3.5.5 (908 vertices, the same volume to 1e-13 m³).

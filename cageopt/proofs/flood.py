@@ -1,0 +1,272 @@
+"""The one flood: the start's component of not-blocked cells.
+
+Cells are keyed by int64 (each prover keys its own cells: the cell
+decomposition's cube × orientation cell, the centre flood's cubes, the
+sphere's voxels). From the start cells the flood classifies every cell it
+reaches and expands the cells that are not blocked, through the steps a
+:class:`Space` allows (its neighbours, less the walls). It stops
+
+* when no cell is left to expand: the component is **complete** (every cell
+  reachable from the start through not-blocked cells is in it, whatever the
+  order of expansion);
+* at the first not-blocked cell that may hold an exit pose (``exit`` given);
+* when the cells visited exceed the ``budget``, or the space's classification
+  runs out of its own budget (:class:`OutOfCells`);
+* on Ctrl-C, with the cells visited so far.
+
+Expansion is breadth first (the whole frontier at once) or best first
+(``batch`` cells at a time, the lowest ``order`` first: the cell decomposition
+expands the cells nearest the exit region first, so that a leak is found
+early). Every cell keeps the cell it was reached from (the first in key
+order), so a chain of cells leads back from any cell to a start.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Protocol
+
+import numpy as np
+
+from cageopt._validate import FloatArray
+from cageopt.geometry.tolerances import SAFETY
+
+#: Cell classes: every pose collides, some may, none does.
+BLOCKED, MIXED, FREE = np.int8(0), np.int8(1), np.int8(2)
+
+
+class OutOfCells(Exception):
+    """Raised by a classification whose own budget ran out."""
+
+
+class End(Enum):
+    """Why a flood stopped."""
+
+    COMPLETE = "complete"  #: no open cell is left: the component is complete
+    EXIT = "exit"  #: an open cell may hold an exit pose
+    BUDGET = "budget"  #: the cells ran out
+    INTERRUPTED = "interrupted"  #: Ctrl-C
+
+
+class Space(Protocol):
+    """The cells a flood runs over."""
+
+    def neighbours(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The keys (K,) of the cells one allowed step from (F,) ``keys``, and
+        (K,) the index in ``keys`` of the cell each step is from."""
+
+    def classify(self, keys: np.ndarray) -> np.ndarray:
+        """(M,) classes of (M,) sorted new keys (may raise :class:`OutOfCells`)."""
+
+
+class Region:
+    """The visited cells: their classes and the cell each was reached from
+    (itself for a start); the flood's own accumulator. Two stores:
+    :class:`SortedRegion` (sparse keys) and :class:`DenseRegion` (keys below a
+    known count)."""
+
+    evaluated: int = 0  #: cells classified (starts excluded)
+    size: int = 0  #: cells visited
+
+    def fresh(self, keys: np.ndarray) -> np.ndarray:
+        """(M,) whether each key is not visited yet."""
+        return self.classes_of(keys) < 0
+
+    def classes_of(self, keys: np.ndarray) -> np.ndarray:
+        """(M,) the classes of ``keys``, −1 where not visited."""
+        raise NotImplementedError
+
+    def add(self, keys: np.ndarray, classes: np.ndarray, parents: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def parent(self, key: int) -> int:
+        raise NotImplementedError
+
+    @property
+    def keys(self) -> np.ndarray:
+        """Every visited key, sorted."""
+        raise NotImplementedError
+
+    @property
+    def classes(self) -> np.ndarray:
+        """The classes of :attr:`keys`."""
+        raise NotImplementedError
+
+    def counts(self) -> dict[str, int]:
+        bins = np.bincount(self.classes.astype(np.int64), minlength=3)
+        return {"blocked": int(bins[BLOCKED]), "mixed": int(bins[MIXED]),
+                "free": int(bins[FREE])}
+
+    def open_keys(self) -> np.ndarray:
+        """The keys of the cells that are not blocked, sorted."""
+        return self.keys[self.classes != BLOCKED]
+
+    def chain(self, key: int) -> list[int]:
+        """Keys from a start to ``key`` along the parents."""
+        out = [key]
+        while True:
+            parent = self.parent(out[-1])
+            if parent == out[-1]:
+                return out[::-1]
+            out.append(parent)
+
+
+class SortedRegion(Region):
+    """Visited cells in sorted key arrays (merges by ``searchsorted``; no hashing)."""
+
+    def __init__(self, starts: np.ndarray) -> None:
+        self._keys = starts.copy()
+        self._classes = np.full(len(starts), MIXED, dtype=np.int8)
+        self._parents = starts.copy()
+        self.size = len(starts)
+
+    def _lookup(self, keys: np.ndarray) -> np.ndarray:
+        where = np.minimum(np.searchsorted(self._keys, keys), len(self._keys) - 1)
+        return np.where(self._keys[where] == keys, where, -1)
+
+    def classes_of(self, keys: np.ndarray) -> np.ndarray:
+        at = self._lookup(keys)
+        return np.where(at >= 0, self._classes[np.maximum(at, 0)], -1).astype(np.int8)
+
+    def add(self, keys: np.ndarray, classes: np.ndarray, parents: np.ndarray) -> None:
+        at = np.searchsorted(self._keys, keys)
+        self._keys, self._classes, self._parents = (np.insert(self._keys, at, keys),
+                                                    np.insert(self._classes, at, classes),
+                                                    np.insert(self._parents, at, parents))
+        self.size = len(self._keys)
+
+    def parent(self, key: int) -> int:
+        return int(self._parents[int(self._lookup(np.array([key]))[0])])
+
+    @property
+    def keys(self) -> np.ndarray:
+        return self._keys
+
+    @property
+    def classes(self) -> np.ndarray:
+        return self._classes
+
+
+class DenseRegion(Region):
+    """Visited cells of keys 0 … ``count`` − 1 in dense arrays (a cube grid
+    whose every cell may be reached); ``parents``: keep the cells reached from."""
+
+    def __init__(self, starts: np.ndarray, count: int, parents: bool = False) -> None:
+        self._state = np.full(count, -1, dtype=np.int8)
+        self._parents = np.full(count, -1, dtype=np.int64) if parents else None
+        self.add(starts, np.full(len(starts), MIXED, dtype=np.int8), starts)
+
+    def classes_of(self, keys: np.ndarray) -> np.ndarray:
+        return self._state[keys]
+
+    def add(self, keys: np.ndarray, classes: np.ndarray, parents: np.ndarray) -> None:
+        self._state[keys] = classes
+        if self._parents is not None:
+            self._parents[keys] = parents
+        self.size += len(keys)
+
+    def parent(self, key: int) -> int:
+        if self._parents is None:
+            raise ValueError("this region keeps no parents")
+        return int(self._parents[key])
+
+    @property
+    def keys(self) -> np.ndarray:
+        return np.flatnonzero(self._state >= 0)
+
+    @property
+    def classes(self) -> np.ndarray:
+        return self._state[self._state >= 0]
+
+
+@dataclass
+class Flood:
+    """The outcome of :func:`flood`: the region, why it stopped, the exit cell
+    reached (``EXIT``), and the keys whose classification ran out of cells."""
+
+    region: Region
+    end: End
+    exit_key: int | None = None
+    unclassified: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    @property
+    def complete(self) -> bool:
+        return self.end is End.COMPLETE
+
+
+def unique_first(keys: np.ndarray, companions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted unique ``keys`` with the companion of each key's first occurrence."""
+    order = np.argsort(keys, kind="stable")
+    keys, companions = keys[order], companions[order]
+    first = np.ones(len(keys), dtype=bool)
+    first[1:] = keys[1:] != keys[:-1]
+    return keys[first], companions[first]
+
+
+#: How near the exit region a cell is (< SAFETY: it may hold an exit pose), for
+#: (M,) keys: the order of a best-first flood.
+ExitGap = Callable[[np.ndarray], FloatArray]
+
+
+def flood(space: Space, starts: np.ndarray, *, exit_gap: ExitGap | None = None,
+          batch: int | None = None, budget: int | None = None,
+          region: Region | None = None) -> Flood:
+    """Flood the component of ``starts`` ((S,) sorted keys of open cells) in
+    ``space`` (module docstring): breadth first, or best first by ``exit_gap``
+    ``batch`` cells at a time; a cell with ``exit_gap`` below the safety margin
+    ends it (``EXIT``). ``region``: where the visited cells go, holding the
+    starts (default a :class:`SortedRegion`)."""
+    starts = np.asarray(starts, dtype=np.int64)
+    region = SortedRegion(starts) if region is None else region
+    try:
+        return _expand(space, region, exit_gap, batch, budget)
+    except KeyboardInterrupt:
+        return Flood(region, End.INTERRUPTED)
+
+
+def _expand(space: Space, region: Region, exit_gap: ExitGap | None, batch: int | None,
+            budget: int | None) -> Flood:
+    starts = region.keys
+    pending = starts
+    priority = exit_gap(starts) if exit_gap is not None else np.full(len(starts), np.inf)
+    leaving = np.flatnonzero(priority < SAFETY)
+    if len(leaving):  # a start's own cell may hold an exit pose
+        return Flood(region, End.EXIT, int(starts[leaving[0]]))
+    while True:
+        if pending.size == 0:
+            return Flood(region, End.COMPLETE)
+        if batch is not None and len(pending) > batch:
+            pick = np.argpartition(priority, batch)[:batch]
+            rest = np.ones(len(pending), dtype=bool)
+            rest[pick] = False
+            frontier, pending, priority = pending[pick], pending[rest], priority[rest]
+        else:
+            frontier, pending, priority = pending, pending[:0], priority[:0]
+        candidates, source = space.neighbours(frontier)
+        new_keys, origins = unique_first(candidates, frontier[source])
+        fresh = region.fresh(new_keys)
+        new_keys, origins = new_keys[fresh], origins[fresh]
+        if new_keys.size == 0:
+            continue
+        try:
+            classes = space.classify(new_keys)
+        except OutOfCells:
+            return Flood(region, End.BUDGET, unclassified=new_keys)
+        region.evaluated += int(new_keys.size)
+        region.add(new_keys, classes, origins)
+        opened = new_keys[classes != BLOCKED]
+        if opened.size:
+            gap = exit_gap(opened) if exit_gap is not None else np.full(len(opened), np.inf)
+            out = np.flatnonzero(gap < SAFETY)
+            if len(out):
+                return Flood(region, End.EXIT, int(opened[out[0]]))
+            pending = np.concatenate([pending, opened])
+            priority = np.concatenate([priority, gap])
+        if budget is not None and region.size > budget:
+            return Flood(region, End.BUDGET)
+
+
+__all__ = ["BLOCKED", "FREE", "MIXED", "DenseRegion", "End", "ExitGap", "Flood", "OutOfCells",
+           "Region", "SortedRegion", "Space", "flood", "unique_first"]
