@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from types import ModuleType
 from typing import Any, Protocol
 
@@ -18,6 +18,7 @@ import numpy as np
 
 from cageopt._validate import FloatArray, frozen_array, integer, positive_float
 from cageopt.errors import ProblemError
+from cageopt.hand_model import Finger, HandModel
 
 
 class HandGeometry(Protocol):
@@ -195,9 +196,28 @@ class Hand:
 
         ``[i, 0]`` is the base b_i, ``[i, L]`` the fingertip of finger i+1.
         """
-        rho, z = self.profile(theta)
-        u = self.finger_directions
-        return rho[None, :, None] * u[:, None, :] + z[None, :, None] * np.array([0.0, 0.0, 1.0])
+        return np.stack(self.model.chains(theta))
+
+    def segments(self, theta: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The link capsules at θ̄: starts, ends (N·L, 3) [m] and radii (N·L,) [m]."""
+        return self.model.segments(theta)
+
+    @property
+    def coordinates(self) -> int:
+        """The length of θ̄: L, one angle per link, shared by every finger."""
+        return self.links
+
+    @cached_property
+    def model(self) -> HandModel:
+        """The same hand as fingers on a palm (:mod:`cageopt.hand_model`), every
+        finger's joints the one θ̄: finger i at offset R_p along u_i, curling
+        towards e_z. Its kinematics give this hand's joints exactly."""
+        up = np.array([0.0, 0.0, 1.0])
+        digits = tuple(Finger(np.zeros(3), self.palm_radius, u, up, self.link_lengths,
+                               self.finger_radius, self.joint_limits, name=f"finger{i + 1}")
+                        for i, u in enumerate(self.finger_directions))
+        shared = np.tile(np.eye(self.links), (self.fingers, 1))
+        return HandModel(digits, self.palm_vertices, shared, self.joint_limits)
 
 
 def _base_angles(fingers: int) -> FloatArray:

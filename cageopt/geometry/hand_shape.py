@@ -24,15 +24,13 @@ from cageopt.geometry.rotations import perpendicular_basis
 
 
 class Kinematics(Protocol):
-    """What :meth:`HandShape.of` needs of a hand (:class:`cageopt.hand.Hand`)."""
-
-    @property
-    def finger_radius(self) -> float: ...
+    """What :meth:`HandShape.of` needs of a hand (:class:`cageopt.hand.Hand`,
+    :class:`cageopt.hand_model.HandModel`)."""
 
     @property
     def palm_vertices(self) -> FloatArray: ...
 
-    def joint_positions(self, theta: Any) -> FloatArray: ...
+    def segments(self, theta: Any) -> tuple[FloatArray, FloatArray, FloatArray]: ...
 
 
 @dataclass(frozen=True)
@@ -42,20 +40,31 @@ class HandShape:
     Attributes:
         starts: (K, 3) link segment starts [m].
         ends: (K, 3) link segment ends [m].
-        finger_radius: radius of the capsules around the link segments [m].
+        finger_radius: the largest radius of the capsules around the link
+            segments [m] (every body lies within it of its core).
         palm: (N, 3) palm polygon vertices in order (a segment for N = 2) [m].
+        radii: (K,) each link's capsule radius [m], or None: all ``finger_radius``.
     """
 
     starts: FloatArray
     ends: FloatArray
     finger_radius: float
     palm: FloatArray
+    radii: FloatArray | None = None
 
     @classmethod
     def of(cls, hand: Kinematics, theta: FloatArray) -> HandShape:
-        joints = hand.joint_positions(theta)
-        return cls(joints[:, :-1].reshape(-1, 3), joints[:, 1:].reshape(-1, 3),
-                   float(hand.finger_radius), np.asarray(hand.palm_vertices, dtype=float))
+        starts, ends, radii = hand.segments(theta)
+        thickest = float(radii.max())
+        return cls(starts, ends, thickest, np.asarray(hand.palm_vertices, dtype=float),
+                   None if bool(np.all(radii == thickest)) else radii)
+
+    @cached_property
+    def link_radii(self) -> FloatArray:
+        """(K,) each link's capsule radius [m]."""
+        if self.radii is not None:
+            return np.asarray(self.radii, dtype=float)
+        return np.full(len(self.starts), float(self.finger_radius))
 
     @cached_property
     def polygon(self) -> PalmPolygon | None:
@@ -92,9 +101,9 @@ class HandShape:
         min over bodies of (distance to the body's core − radius − body thickness).
         > 0 free, ≤ 0 touching or penetrating; 1-Lipschitz in the centre."""
         out = point_polygon_distance(centres, self.palm) - radius
-        grown = radius + self.finger_radius
-        for a, b in zip(self.starts, self.ends, strict=True):
-            np.minimum(out, point_segment_distance(centres, a, b) - grown, out=out)
+        for a, b, thickness in zip(self.starts, self.ends, self.link_radii, strict=True):
+            np.minimum(out, point_segment_distance(centres, a, b) - (radius + thickness),
+                       out=out)
         return out
 
     def curve_clearance(self, samples: FloatArray, cover: float, thickness: float) -> float:
@@ -127,7 +136,7 @@ class HandShape:
         and the rim sampled within ``tolerance`` suffice.
         """
         links = segments_disk_distance(self.starts, self.ends, centre, normal, radius)
-        best = float(links.min()) - self.finger_radius
+        best = float((links - self.link_radii).min())
         edges = self.palm_edges()
         palm = segments_disk_distance(np.array([a for a, _ in edges]),
                                       np.array([b for _, b in edges]), centre, normal, radius)

@@ -138,7 +138,7 @@ class _HandBodies:
         self.shape = shape
         palm = np.asarray(shape.palm, dtype=float)
         starts, ends = [shape.starts], [shape.ends]
-        radii = [np.full(len(shape.starts), shape.finger_radius)]
+        radii = [shape.link_radii]
         self.links = len(shape.starts)
         self.polygon: FloatArray | None = None
         if len(palm) == 2:  # the palm is a segment: a body of thickness 0
@@ -150,7 +150,7 @@ class _HandBodies:
             assert shape.polygon is not None
             self.palm = shape.polygon
         self.a, self.b = np.concatenate(starts), np.concatenate(ends)
-        self.radii = np.concatenate(radii)
+        self.radii: np.ndarray = np.concatenate(radii)
         self.box_lo, self.box_hi = shape.box()
 
     def classify(self, positions: FloatArray, rotations: FloatArray, delta: FloatArray,
@@ -250,7 +250,9 @@ class DiskBounds(_CircleBounds):
         :class:`.disk_depth.DiskBodies` for :meth:`_disk_depth`."""
         links = slice(0, self.links)
         empty = np.zeros((0, 3))
-        bodies = DiskBodies(self.a[links], self.b[links], float(self.shape.finger_radius),
+        # The thinnest link's radius for all: each capsule then lies inside the
+        # real one, so a depth into it is a depth into the hand.
+        bodies = DiskBodies(self.a[links], self.b[links], float(self.radii[links].min()),
                             empty, 0.0, empty, empty)
         if self.polygon is None or not np.all(self.polygon[:, 2] == 0.0):
             return bodies, None

@@ -1,0 +1,242 @@
+"""A hand as fingers on a palm: each finger a serial chain of capsule links
+with its own base, orientation, lengths, radius and joint limits.
+
+A finger's frame is given by its ``direction`` d (where the straight finger
+points at zero angles) and its ``normal`` n (towards which positive flexion
+curls it), perpendicular unit vectors in the palm frame. An optional first
+joint, the abduction, turns the finger's plane about n by an angle a:
+d' = cos a · d + sin a · (n × d). The flexion joints then turn about
+d' × n, as in the paper's eq. (9) within the finger's own plane: with
+ψ_j = θ_1 + … + θ_j,
+
+    p_{j+1} = p_j + l_j (cos ψ_j · d' + sin ψ_j · n),
+
+from the base p_1 = origin + offset · d. The paper's finger i is
+``origin = 0``, ``offset = R_p``, ``d = u_i``, ``n = e_z``.
+
+A hand's coordinates θ̄ are mapped to its joints linearly: the joints
+q = C θ̄ of every finger, finger by finger, with C the hand's ``coupling``
+(the identity when every joint is a coordinate; the paper's hand shares one
+θ̄ among all its fingers, C = [I; I; …]; a synergy is any other C).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from cageopt._validate import FloatArray, frozen_array, positive_float
+from cageopt.errors import ProblemError
+
+#: How far from perpendicular and unit length a finger's direction and normal may be.
+_FRAME_TOLERANCE = 1e-6
+
+
+@dataclass(frozen=True)
+class Finger:
+    """One finger: a chain of capsule links.
+
+    Attributes:
+        origin: (3,) the point the base is offset from, in the palm frame [m].
+        offset: distance of the base from ``origin`` along ``direction`` [m].
+        direction: (3,) unit vector of the straight finger at zero angles.
+        normal: (3,) unit vector ⟂ ``direction``: positive flexion curls towards it.
+        link_lengths: (L,) link lengths [m].
+        radius: radius of the capsules around the links [m].
+        limits: (J, 2) lower and upper limits of the joints [rad]; J = L, or
+            L + 1 with ``abduction`` (its joint first).
+        abduction: whether the finger has a first joint turning its plane about ``normal``.
+        name: the finger's label (in messages and joint names).
+    """
+
+    origin: FloatArray
+    offset: float
+    direction: FloatArray
+    normal: FloatArray
+    link_lengths: FloatArray
+    radius: float
+    limits: FloatArray
+    abduction: bool = False
+    name: str = "finger"
+
+    def __post_init__(self) -> None:
+        field = self.name
+        object.__setattr__(self, "origin", frozen_array(f"{field}.base", self.origin, (3,)))
+        direction = frozen_array(f"{field}.direction", self.direction, (3,))
+        normal = frozen_array(f"{field}.normal", self.normal, (3,))
+        for key, vector in (("direction", direction), ("normal", normal)):
+            if abs(float(np.linalg.norm(vector)) - 1.0) > _FRAME_TOLERANCE:
+                raise ProblemError(f"{field}.{key}", "must be a unit vector")
+        if abs(float(direction @ normal)) > _FRAME_TOLERANCE:
+            raise ProblemError(f"{field}.normal", "must be perpendicular to the direction")
+        object.__setattr__(self, "direction", direction)
+        object.__setattr__(self, "normal", normal)
+        lengths = frozen_array(f"{field}.link_lengths", self.link_lengths, (None,))
+        if lengths.size == 0 or np.any(lengths <= 0.0):
+            raise ProblemError(f"{field}.link_lengths", "needs at least one link, all positive")
+        object.__setattr__(self, "link_lengths", lengths)
+        object.__setattr__(self, "radius", positive_float(f"{field}.finger_radius", self.radius))
+        limits = frozen_array(f"{field}.joint_limits", self.limits,
+                              (lengths.size + int(self.abduction), 2))
+        bad = np.flatnonzero(limits[:, 0] > limits[:, 1])
+        if bad.size:
+            raise ProblemError(f"{field}.joint_limits",
+                               f"joint {bad[0] + 1}: lower limit exceeds upper limit")
+        object.__setattr__(self, "limits", limits)
+
+    @property
+    def joints(self) -> int:
+        """J, the number of joints (abduction included)."""
+        return int(self.limits.shape[0])
+
+    @property
+    def base(self) -> FloatArray:
+        """(3,) the base joint p_1 in the palm frame [m]."""
+        return self.origin + self.offset * self.direction
+
+    @property
+    def lateral(self) -> FloatArray:
+        """(3,) n × d: where positive abduction turns the finger."""
+        return np.cross(self.normal, self.direction)
+
+    def joint_positions(self, q: FloatArray) -> FloatArray:
+        """(L+1, 3) the joints p_1 … p_{L+1} at joint angles ``q`` (J,) [rad] (module docstring).
+
+        Without abduction the radial coordinate is summed from the offset, as
+        the paper's ρ_j is summed from R_p (its eq. 9), so that the paper's
+        fingers come out exactly as its own formula gives them.
+        """
+        flexion = q[1:] if self.abduction else q
+        psi = np.cumsum(flexion)
+        rho = np.cumsum(np.concatenate([[0.0 if self.abduction else self.offset],
+                                        self.link_lengths * np.cos(psi)]))
+        z = np.cumsum(np.concatenate([[0.0], self.link_lengths * np.sin(psi)]))
+        if not self.abduction:
+            return self.origin + rho[:, None] * self.direction + z[:, None] * self.normal
+        turned = np.cos(q[0]) * self.direction + np.sin(q[0]) * self.lateral
+        return self.base + rho[:, None] * turned + z[:, None] * self.normal
+
+
+@dataclass(frozen=True)
+class HandModel:
+    """Fingers on a palm, driven by coordinates θ̄ through a linear coupling.
+
+    Attributes:
+        digits: the fingers (a thumb among them), in order: neighbours are
+            consecutive, cyclically.
+        palm: (P, 3) the palm: a convex planar polygon's vertices in order, or
+            a segment (P = 2) [m].
+        coupling: (J_total, C) joints = coupling @ θ̄ (J_total the fingers'
+            joints, finger by finger), or None: every joint is a coordinate.
+        limits: (C, 2) the coordinates' limits [rad], or None: the joints' own.
+    """
+
+    digits: tuple[Finger, ...]
+    palm: FloatArray
+    coupling: FloatArray | None = None
+    limits: FloatArray | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "digits", tuple(self.digits))
+        if len(self.digits) < 2:
+            raise ProblemError("hand.finger", "a hand needs at least two fingers")
+        palm = frozen_array("hand.palm", self.palm, (None, 3))
+        if len(palm) < 2:
+            raise ProblemError("hand.palm", "needs at least two vertices")
+        object.__setattr__(self, "palm", palm)
+        joints = sum(f.joints for f in self.digits)
+        if self.coupling is not None:
+            coupling = frozen_array("hand.coupling", self.coupling, (joints, None))
+            object.__setattr__(self, "coupling", coupling)
+        if self.limits is not None or self.coupling is not None:
+            limits = frozen_array("hand.joint_limits", self.limits, (self.coordinates, 2))
+            object.__setattr__(self, "limits", limits)
+
+    @property
+    def fingers(self) -> int:
+        """N, the number of fingers."""
+        return len(self.digits)
+
+    @property
+    def finger_radius(self) -> float:
+        """The thinnest finger's radius [m]: the scale of resolutions and tolerances."""
+        return min(f.radius for f in self.digits)
+
+    @property
+    def palm_vertices(self) -> FloatArray:
+        """(P, 3) the palm polygon (or segment) [m]."""
+        return self.palm
+
+    @property
+    def joint_limits(self) -> FloatArray:
+        """(C, 2) the coordinates' limits [rad]."""
+        return self.coordinate_limits
+
+    @property
+    def reach(self) -> float:
+        """The farthest any point of a finger's axis gets from the palm frame's
+        origin [m] (the finger radii not counted)."""
+        return max(float(np.linalg.norm(f.base)) + float(f.link_lengths.sum())
+                   for f in self.digits)
+
+    @property
+    def base_angles(self) -> FloatArray:
+        """(N,) azimuths of the fingers' directions in the palm plane [rad]."""
+        return np.array([math.atan2(f.direction[1], f.direction[0]) for f in self.digits])
+
+    def check_theta(self, theta: Any, field: str = "theta") -> FloatArray:
+        """θ̄ as a read-only (C,) array, or a ProblemError naming ``field``."""
+        return frozen_array(field, theta, (self.coordinates,))
+
+    def within_limits(self, theta: FloatArray, tol: float = 1e-9) -> bool:
+        """Whether θ̄ respects every coordinate's limits (with a tolerance [rad])
+        and, through a coupling, every joint's."""
+        lo, hi = self.coordinate_limits[:, 0], self.coordinate_limits[:, 1]
+        if not (np.all(theta >= lo - tol) and np.all(theta <= hi + tol)):
+            return False
+        return all(bool(np.all(q >= f.limits[:, 0] - tol) and np.all(q <= f.limits[:, 1] + tol))
+                   for f, q in zip(self.digits, self.joint_angles(theta), strict=True))
+
+    @property
+    def coordinates(self) -> int:
+        """C, the number of coordinates θ̄."""
+        if self.coupling is None:
+            return sum(f.joints for f in self.digits)
+        return int(self.coupling.shape[1])
+
+    @cached_property
+    def coordinate_limits(self) -> FloatArray:
+        """(C, 2) lower and upper limits of θ̄ [rad]."""
+        if self.limits is not None:
+            return self.limits
+        limits = np.concatenate([f.limits for f in self.digits])
+        limits.setflags(write=False)
+        return limits
+
+    def joint_angles(self, theta: Any) -> list[FloatArray]:
+        """Each finger's joint angles (J_i,) [rad] at coordinates θ̄ (C,)."""
+        theta = np.asarray(theta, dtype=float)
+        q = theta if self.coupling is None else self.coupling @ theta
+        ends = np.cumsum([f.joints for f in self.digits])
+        return np.split(q, ends[:-1])
+
+    def chains(self, theta: Any) -> list[FloatArray]:
+        """Each finger's joints (L_i + 1, 3) in the palm frame [m] at θ̄."""
+        return [f.joint_positions(q)
+                for f, q in zip(self.digits, self.joint_angles(theta), strict=True)]
+
+    def segments(self, theta: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The link capsules at θ̄: starts (K, 3), ends (K, 3) [m], radii (K,) [m],
+        finger by finger, link by link."""
+        chains = self.chains(theta)
+        radii = np.concatenate([np.full(len(c) - 1, f.radius)
+                                for f, c in zip(self.digits, chains, strict=True)])
+        return (np.concatenate([c[:-1] for c in chains]),
+                np.concatenate([c[1:] for c in chains]), radii)
+
+
+__all__ = ["Finger", "HandModel"]
