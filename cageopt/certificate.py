@@ -178,7 +178,7 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
             f"object.shape: this certificate checks spheres, disks and rings, not "
             f"{problem.object.shape!r} (cageopt.certify takes every shape)")
     prove, budget = boolean("prove", prove), _budget(budget)
-    hand = problem.hand
+    hand = problem.paper_hand("certify (the paper's conditions)")
     theta = hand.check_theta(theta)
     joints = hand.joint_positions(theta)
     bodies = hand_bodies(hand, joints)  # built once: placement and both clearances

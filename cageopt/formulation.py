@@ -63,7 +63,7 @@ class Formulation:
 
 def formulate(problem: Problem) -> Formulation:
     """The program's inputs for ``problem``, or UnsupportedProblemError."""
-    hand, obj = problem.hand, problem.object
+    hand, obj = problem.paper_hand("the optimiser"), problem.object
     if obj.shape not in ("sphere", "disk", "ring"):
         raise UnsupportedProblemError(
             f"object.shape: the optimiser cages spheres, disks and rings, not {obj.shape!r} "

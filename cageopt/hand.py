@@ -203,6 +203,11 @@ class Hand:
         return self.model.segments(theta)
 
     @property
+    def link_radii(self) -> FloatArray:
+        """(N·L,) each link's capsule radius [m], finger by finger."""
+        return np.full(self.fingers * self.links, self.finger_radius)
+
+    @property
     def coordinates(self) -> int:
         """The length of θ̄: L, one angle per link, shared by every finger."""
         return self.links
@@ -218,6 +223,11 @@ class Hand:
                         for i, u in enumerate(self.finger_directions))
         shared = np.tile(np.eye(self.links), (self.fingers, 1))
         return HandModel(digits, self.palm_vertices, shared, self.joint_limits)
+
+
+#: Any hand the prover, the collision checks and the simulator take: the paper's,
+#: or one written finger by finger.
+AnyHand = Hand | HandModel
 
 
 def _base_angles(fingers: int) -> FloatArray:

@@ -229,6 +229,25 @@ class HandModel:
         return [f.joint_positions(q)
                 for f, q in zip(self.digits, self.joint_angles(theta), strict=True)]
 
+    @property
+    def links(self) -> int:
+        """L, the number of links of every finger (a hand of fingers with unequal
+        link counts has none: ValueError)."""
+        counts = {f.link_lengths.size for f in self.digits}
+        if len(counts) != 1:
+            raise ValueError("the fingers have unequal numbers of links")
+        return counts.pop()
+
+    @property
+    def link_radii(self) -> FloatArray:
+        """(K,) each link's capsule radius [m], finger by finger."""
+        return np.concatenate([np.full(f.link_lengths.size, f.radius) for f in self.digits])
+
+    def joint_positions(self, theta: Any) -> FloatArray:
+        """(N, L+1, 3) every finger's joints in the palm frame [m] at θ̄ (fingers
+        of equal link counts; numpy's ValueError otherwise)."""
+        return np.stack(self.chains(theta))
+
     def segments(self, theta: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
         """The link capsules at θ̄: starts (K, 3), ends (K, 3) [m], radii (K,) [m],
         finger by finger, link by link."""

@@ -25,8 +25,10 @@ from cageopt._validate import (
     nonnegative_float,
     positive_float,
 )
-from cageopt.errors import MissingFileError, ProblemError
+from cageopt.errors import MissingFileError, ProblemError, UnsupportedProblemError
+from cageopt.finger_tables import finger_hand, finger_tables
 from cageopt.hand import Hand
+from cageopt.hand_model import HandModel
 from cageopt.objects import IDENTITY_QUATERNION, CageObject, Disk, Pose, Sphere, Torus
 
 _HAND_KEYS = {"fingers", "link_lengths", "palm_side", "palm_circumradius", "palm_length",
@@ -48,9 +50,9 @@ class Problem:
     """A hand, an object and a start configuration.
 
     Attributes:
-        hand: the symmetric hand.
+        hand: the paper's symmetric hand, or a hand written finger by finger.
         object: the object to cage.
-        start_theta: (L,) the open-hand configuration planners start from [rad].
+        start_theta: (C,) the open-hand configuration planners start from [rad].
         position: (3,) fixed object position in the palm frame [m], or None
             (the optimiser places the object).
         quaternion: (4,) fixed object orientation [w, x, y, z], or None
@@ -62,7 +64,7 @@ class Problem:
             found later (a sweep's designs) name it.
     """
 
-    hand: Hand
+    hand: Hand | HandModel
     object: CageObject
     start_theta: FloatArray
     position: FloatArray | None = None
@@ -97,6 +99,15 @@ class Problem:
             return self.quaternion
         return np.array(IDENTITY_QUATERNION)
 
+    def paper_hand(self, what: str) -> Hand:
+        """The paper's symmetric hand of this problem, for ``what`` needs it (its
+        conditions, its planners); UnsupportedProblemError for another hand."""
+        if isinstance(self.hand, Hand):
+            return self.hand
+        raise UnsupportedProblemError(
+            f"hand.finger: {what} takes the paper's symmetric hand; a hand written finger by "
+            "finger is solved by the posture search (solve) and proven by verify")
+
     @property
     def fixed_pose(self) -> Pose | None:
         """The object pose the problem fixes, or None when the position is free."""
@@ -106,24 +117,29 @@ class Problem:
 
     def to_dict(self) -> dict[str, Any]:
         """The problem as a plain dict in the file's layout (round-trips)."""
-        hand = self.hand
-        if hand.fingers == 2:
-            palm = {"palm_length": 2.0 * hand.palm_radius}
-        else:
-            palm = {"palm_side": 2.0 * hand.palm_radius * math.sin(math.pi / hand.fingers)}
         obj = dict(self.object.to_json())
         if self.position is not None:
             obj["position"] = self.position.tolist()
         if self.quaternion is not None:
             obj["quaternion"] = self.quaternion.tolist()
         return {
-            "hand": {"fingers": hand.fingers, "link_lengths": hand.link_lengths.tolist(), **palm,
-                     "finger_radius": hand.finger_radius,
-                     "joint_limits": hand.joint_limits.tolist()},
+            "hand": _hand_table(self.hand),
             "object": obj,
             "start": {"theta": self.start_theta.tolist()},
             "options": {"clearance_min": self.clearance_min},
         }
+
+
+def _hand_table(hand: Hand | HandModel) -> dict[str, Any]:
+    """The ``[hand]`` table of ``hand``."""
+    if isinstance(hand, HandModel):
+        return finger_tables(hand)
+    if hand.fingers == 2:
+        palm = {"palm_length": 2.0 * hand.palm_radius}
+    else:
+        palm = {"palm_side": 2.0 * hand.palm_radius * math.sin(math.pi / hand.fingers)}
+    return {"fingers": hand.fingers, "link_lengths": hand.link_lengths.tolist(), **palm,
+            "finger_radius": hand.finger_radius, "joint_limits": hand.joint_limits.tolist()}
 
 
 def load_problem(path: str | Path) -> Problem:
@@ -186,7 +202,7 @@ def problem_from_dict(data: Mapping[str, Any], name: str = "problem",
     return Problem(
         hand=hand,
         object=obj,
-        start_theta=frozen_array("start.theta", start["theta"], (hand.links,)),
+        start_theta=frozen_array("start.theta", start["theta"], (hand.coordinates,)),
         position=obj_table.get("position"),
         quaternion=obj_table.get("quaternion"),
         clearance_min=options.get("clearance_min", 0.0),
@@ -215,7 +231,9 @@ def _check_keys(prefix: str, table: Mapping[str, Any], allowed: set[str], requir
             raise ProblemError(dotted(key), "missing")
 
 
-def _hand(table: Mapping[str, Any]) -> Hand:
+def _hand(table: Mapping[str, Any]) -> Hand | HandModel:
+    if "finger" in table:
+        return finger_hand(table, _check_keys)
     _check_keys("hand", table, _HAND_KEYS,
                 required={"fingers", "link_lengths", "finger_radius", "joint_limits"})
     # Checked first so that a bad N is named as such, not as a bad palm size.

@@ -12,6 +12,7 @@ from cageopt.cli import _common, exit_codes
 from cageopt.cli.check import certificate_body, hint_lines
 from cageopt.errors import ProblemError
 from cageopt.exit_codes import ExitCode
+from cageopt.hand_model import HandModel
 from cageopt.problem import Problem
 from cageopt.synthesis import SynthesisResult
 from cageopt.text import verdict_words
@@ -62,6 +63,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         options.update(strategy="exhaustive" if args.exhaustive else "fast",
                        disk_proof_attempts=attempts)
+    if isinstance(problem.hand, HandModel):
+        return _run_search(args, problem, out)
     with _common.reporting(args):
         result = api.synthesize(problem, **options)
     if isinstance(result, SynthesisResult):
@@ -82,6 +85,45 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return ExitCode.INTERRUPTED
     return result.status.exit_code
+
+
+def _run_search(args: argparse.Namespace, problem: Problem, out: Any) -> int:
+    """A hand written finger by finger: the posture search, the prover as judge."""
+    from cageopt.posture_search import search_cage
+
+    with _common.reporting(args):
+        result = search_cage(problem, seed=args.seed)
+    payload = result.to_json()
+    if out is not None:
+        _common.write_result("--out", out, payload, problem)
+    if args.json:
+        _common.print_json(payload)
+    else:
+        print(render_search(problem, result))
+    if result.interrupted:
+        print("cageopt: interrupted; the result is the best candidate so far", file=sys.stderr)
+    return result.status.exit_code
+
+
+def render_search(problem: Problem, result: Any) -> str:
+    """A readable report of a posture search (:mod:`cageopt.posture_search`)."""
+    words = {"caged": "CAGED", "not-proven": "NOT PROVEN", "interrupted": "INTERRUPTED"}
+    lines = [f"{problem.name}: {words[result.status.value]}  (found by the posture search, "
+             f"{result.evaluations} gap scores, {result.proven} candidates proven, "
+             f"{result.time_s:.1f} s)"]
+    c = result.candidate
+    if c is not None:
+        lines += [f"  theta [rad]        {', '.join(f'{t:.4f}' for t in c.theta)}",
+                  "  object             sphere at ("
+                  + ", ".join(f"{x:.4f}" for x in c.pose.position) + ")",
+                  f"  gap score [m]      {_common.fmt(c.score)}",
+                  f"  clearance [m]      {_common.fmt(c.clearance)}"]
+    if result.report is not None:
+        lines.append(f"  proof              {result.report.verdict.value} "
+                     f"({result.report.to_json()['method']})")
+    elif c is not None:
+        lines.append("  proof              none of the candidates was proven caged")
+    return "\n".join(lines)
 
 
 def render_result(problem: Problem, result: SynthesisResult) -> str:

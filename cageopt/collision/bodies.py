@@ -34,7 +34,7 @@ import numpy as np
 
 from cageopt._validate import FloatArray
 from cageopt.geometry.rotations import perpendicular_basis
-from cageopt.hand import Hand
+from cageopt.hand import AnyHand
 from cageopt.objects import CageObject, Disk, Pose, Sphere, SweptCircleRing
 
 #: Thickness given to the zero-thickness palm and disk [m].
@@ -55,16 +55,19 @@ def _frames_along(directions: FloatArray) -> FloatArray:
     return np.stack([-u, -v, z], axis=2)  # (−u, −v, z) is right-handed too
 
 
-def capsules(starts: FloatArray, ends: FloatArray, radius: float) -> list[fcl.CollisionObject]:
-    """Capsules of ``radius`` [m] around the segments ``starts[k]``–``ends[k]`` ((n, 3) [m])."""
+def capsules(starts: FloatArray, ends: FloatArray, radius: float | FloatArray
+             ) -> list[fcl.CollisionObject]:
+    """Capsules of ``radius`` [m] (one, or (n,) each) around the segments
+    ``starts[k]``–``ends[k]`` ((n, 3) [m])."""
     starts, ends = np.atleast_2d(starts), np.atleast_2d(ends)
     axes = ends - starts
     lengths = np.linalg.norm(axes, axis=1)
     frames = _frames_along(axes)
     centres = 0.5 * (starts + ends)
+    radii = np.broadcast_to(np.asarray(radius, dtype=float), lengths.shape)
     return [
-        fcl.CollisionObject(fcl.Capsule(radius, float(length)), fcl.Transform(frame, centre))
-        for length, frame, centre in zip(lengths, frames, centres, strict=True)
+        fcl.CollisionObject(fcl.Capsule(float(r), float(length)), fcl.Transform(frame, centre))
+        for r, length, frame, centre in zip(radii, lengths, frames, centres, strict=True)
     ]
 
 
@@ -175,18 +178,18 @@ class Bodies(list[Body]):
                 np.array([w.radius for w in swept]), index)
 
 
-def palm_body(hand: Hand) -> fcl.CollisionObject:
+def palm_body(hand: AnyHand) -> fcl.CollisionObject:
     """The palm polygon (segment for N = 2) as an fcl object (one per palm
     shape, shared: nothing moves or changes it)."""
-    return _palm_body(hand.fingers, float(hand.palm_radius), tuple(hand.palm_vertices.ravel()))
+    return _palm_body(tuple(np.asarray(hand.palm_vertices, dtype=float).ravel()))
 
 
 @lru_cache(maxsize=64)
-def _palm_body(fingers: int, radius: float, flat: tuple[float, ...]) -> fcl.CollisionObject:
-    vertices = np.array(flat).reshape(fingers, 3)
-    if fingers == 2:
+def _palm_body(flat: tuple[float, ...]) -> fcl.CollisionObject:
+    vertices = np.array(flat).reshape(-1, 3)
+    if len(vertices) == 2:
         return capsule(vertices[0], vertices[1], THIN)
-    n = fingers
+    n = len(vertices)
     prism = np.concatenate([vertices, vertices - np.array([0.0, 0.0, THIN])])
     faces = [n, *range(n), n, *range(2 * n - 1, n - 1, -1)]
     for i in range(n):
@@ -195,19 +198,19 @@ def _palm_body(fingers: int, radius: float, flat: tuple[float, ...]) -> fcl.Coll
     return fcl.CollisionObject(fcl.Convex(prism, n + 2, np.asarray(faces, dtype=np.int32)))
 
 
-def hand_bodies(hand: Hand, joints: FloatArray) -> Bodies:
+def hand_bodies(hand: AnyHand, joints: FloatArray) -> Bodies:
     """Every hand body at the given (N, L+1, 3) joint positions [m]: the palm,
     then finger 1's links base to tip, finger 2's, …"""
     starts, ends = joints[:, :-1].reshape(-1, 3), joints[:, 1:].reshape(-1, 3)
-    radius = hand.finger_radius
+    radii = hand.link_radii
     # The two-fingered palm is a segment: a swept sphere (exact distances) too.
     vertices = hand.palm_vertices
-    palm = SweptSphere(vertices[0], vertices[1], THIN) if hand.fingers == 2 else None
-    links = _Deferred(lambda: capsules(starts, ends, radius))  # all at once, on first use
+    palm = SweptSphere(vertices[0], vertices[1], THIN) if len(vertices) == 2 else None
+    links = _Deferred(lambda: capsules(starts, ends, radii))  # all at once, on first use
     bodies = Bodies([Body(-1, -1, lambda: palm_body(hand), palm)])
     for k in range(len(starts)):
         bodies.append(Body(k // hand.links, k % hand.links, partial(links.item, k),
-                           SweptSphere(starts[k], ends[k], radius)))
+                           SweptSphere(starts[k], ends[k], float(radii[k]))))
     return bodies
 
 
@@ -331,7 +334,7 @@ def _fill_by_bound(gaps: FloatArray, todo: list[int], pair: Callable[[int], tupl
         smallest = min(smallest, gaps[k])
 
 
-def clearance(hand: Hand, joints: FloatArray, obj: CageObject, pose: Pose,
+def clearance(hand: AnyHand, joints: FloatArray, obj: CageObject, pose: Pose,
               bodies: list[Body] | None = None) -> tuple[float, str]:
     """Smallest signed distance between the object and any hand body [m], and
     the name of that body. ``bodies``: the hand's bodies at ``joints``, when the
@@ -369,7 +372,7 @@ def clearance(hand: Hand, joints: FloatArray, obj: CageObject, pose: Pose,
     return float(gaps.flat[best]), bodies[best // gaps.shape[1]].name
 
 
-def clearance_function(hand: Hand, joints: FloatArray, obj: CageObject, quaternion: FloatArray,
+def clearance_function(hand: AnyHand, joints: FloatArray, obj: CageObject, quaternion: FloatArray,
                        bodies: list[Body] | None = None) -> Callable[[FloatArray], FloatArray]:
     """``gaps(positions)``: (H,) the :func:`clearance` [m] of the object with
     orientation ``quaternion`` (4,) centred at each of (H, 3) ``positions``
@@ -447,7 +450,7 @@ def _checked_indices(layout: tuple[tuple[int, int], ...], last: int,
     return first, second
 
 
-def self_clearance(hand: Hand, joints: FloatArray, bodies: list[Body] | None = None
+def self_clearance(hand: AnyHand, joints: FloatArray, bodies: list[Body] | None = None
                    ) -> SelfClearance:
     """Self-collision of the hand at (N, L+1, 3) joint positions [m]: fingers
     against fingers (non-adjacent links of one finger, any links of two

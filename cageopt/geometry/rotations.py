@@ -51,6 +51,29 @@ def about(axis: Any, angle: float) -> FloatArray:
     return np.concatenate([[math.cos(half)], math.sin(half) * np.asarray(axis, float)])
 
 
+def matrix_quaternion(matrix: FloatArray) -> FloatArray:
+    """(4,) the unit quaternion [w, x, y, z] of a (3, 3) rotation matrix
+    (Shepperd's method: the largest of 1 + trace and the diagonal's pivots)."""
+    m = np.asarray(matrix, dtype=float)
+    trace = float(np.trace(m))
+    pivots = [trace, m[0, 0], m[1, 1], m[2, 2]]
+    k = int(np.argmax(pivots))
+    if k == 0:
+        s = 2.0 * math.sqrt(1.0 + trace)
+        q = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s]
+    elif k == 1:
+        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q = [(m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s]
+    elif k == 2:
+        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        q = [(m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s]
+    else:
+        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        q = [(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s]
+    out = np.array(q)
+    return out / np.linalg.norm(out)
+
+
 def perpendicular_basis(normals: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Two unit vectors u, v spanning the plane of each unit normal n, with
     (u, v, n) right-handed: u = n × e (e = e_x, or e_y when n is near e_x),

@@ -173,7 +173,7 @@ def certify_composite(problem: Problem, theta: Any, object_pose: Any = None,
     object_pose = as_pose(object_pose)
     with report.step("fitting the primitive"):
         fitted = fitted or fit_primitive(problem)
-    hand = problem.hand
+    hand = problem.paper_hand("caging a mesh")
     theta = hand.check_theta(theta)
     if object_pose is None and problem.position is not None:
         object_pose = Pose(problem.position, object_orientation(problem, fitted))

@@ -54,7 +54,7 @@ def fit_primitive(problem: Problem) -> FittedPrimitive:
     parallel to the palm when the problem fixes the orientation, else in the
     object's flat plane (and the object is then turned to lie flat)."""
     obj = mesh_object_of(problem)
-    kind = choose_primitive(obj, problem.hand)
+    kind = choose_primitive(obj, problem.paper_hand("caging a mesh"))
     if kind == "sphere":
         return inscribed_sphere(obj.mesh)
     if kind == "disk":

@@ -109,7 +109,7 @@ def _optimise(problem: Problem, seed: int, max_iterations: int, time_limit: floa
         return PlanResult(PlanStatus.NO_CAGE, "optimise", start[None], synthesis.certificate,
                           pose, stats, EXACT, synthesis)
     goal, pose = np.asarray(synthesis.theta, dtype=float), synthesis.object_pose
-    hand = problem.hand
+    hand = problem.paper_hand("plan")
     collider = collider_for(problem, pose, EXACT)
     weights = motion_weights(hand)
 

@@ -39,7 +39,7 @@ class GoalCounters:
 def conditions_hold(problem: Problem, theta: FloatArray, min_margin: float = 0.0) -> bool:
     """Whether every sufficient condition of the paper holds at θ̄ (L,) [rad]
     (the size thresholds with ``min_margin`` [m] to spare)."""
-    hand = problem.hand
+    hand = problem.paper_hand("plan")
     conditions = paper_conditions(problem.object.shape, Profile.of(hand, theta), hand,
                                   problem.object.size)
     return all(c.residual() >= (min_margin if c.in_margin else 0.0) for c in conditions)

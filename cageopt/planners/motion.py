@@ -77,7 +77,7 @@ def default_pose(problem: Problem) -> Pose:
     fixed = problem.fixed_pose
     if fixed is not None:
         return fixed
-    obj, hand = problem.object, problem.hand
+    obj, hand = problem.object, problem.paper_hand("plan")
     if isinstance(obj, Sphere):
         height = obj.radius + hand.finger_radius
     elif isinstance(obj, Disk):
@@ -137,12 +137,14 @@ def collider_for(problem: Problem, pose: Pose, geometry: str = EXACT, inflate: f
                  ) -> HandObjectCollider:
     """The hand-vs-object collider for a geometry model (:data:`GEOMETRIES`)."""
     if geometry == EXACT:
-        return HandObjectCollider(problem.hand, exact_object_pieces(problem.object, pose),
+        return HandObjectCollider(problem.paper_hand("plan"),
+                                  exact_object_pieces(problem.object, pose),
                                   "capsule", inflate)
     if geometry == PAPER:
         from cageopt.planners.collision_models import paper_object_pieces
 
-        return HandObjectCollider(problem.hand, paper_object_pieces(problem.object, pose),
+        return HandObjectCollider(problem.paper_hand("plan"),
+                                  paper_object_pieces(problem.object, pose),
                                   "cylinder", inflate)
     raise ValueError(f"geometry must be one of {', '.join(GEOMETRIES)}; got {geometry!r}")
 

@@ -64,7 +64,7 @@ def repair_path(problem: Problem, pose: Pose, path: FloatArray, *, rng: np.rando
     and ``time_limit`` [s] bound all re-planning together.
     """
     started = time.perf_counter()
-    hand = problem.hand
+    hand = problem.paper_hand("plan")
     collider = collider_for(problem, pose, EXACT)
     weights = motion_weights(hand)
     path = np.asarray(path, dtype=float)

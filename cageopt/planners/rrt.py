@@ -153,7 +153,7 @@ def rrt(problem: Problem, *, seed: int = 0, options: RRTOptions | None = None,
     """
     options = options or RRTOptions()
     started = clock()
-    hand = problem.hand
+    hand = problem.paper_hand("plan")
     pose = object_pose or default_pose(problem)
     resolution = options.edge_resolution(hand.finger_radius)
     collider = collider_for(problem, pose, options.geometry,
@@ -240,7 +240,7 @@ def _prove_path(problem: Problem, pose: Pose, path: FloatArray, stats: PlanStats
     up: (CAGED or PATH_NOT_CERTIFIED, the path, ``stats`` with the proof's
     numbers)."""
     started = time.perf_counter()
-    check = certified_path(collider_for(problem, pose, EXACT), problem.hand, path)
+    check = certified_path(collider_for(problem, pose, EXACT), problem.paper_hand("plan"), path)
     extra = dict(stats.extra)
     status, final = PlanStatus.CAGED, path
     if not check.free:
@@ -254,8 +254,8 @@ def _prove_path(problem: Problem, pose: Pose, path: FloatArray, stats: PlanStats
                          repair_replanned_edges=fixed.replanned_edges,
                          repair_iterations=fixed.iterations, repair_time_s=fixed.time_s)
             if fixed.path is not None:
-                recheck = certified_path(collider_for(problem, pose, EXACT), problem.hand,
-                                         fixed.path)
+                recheck = certified_path(collider_for(problem, pose, EXACT),
+                                         problem.paper_hand("plan"), fixed.path)
                 if recheck.free:  # proven edge by edge already; checked once more as a whole
                     status, final, check = PlanStatus.CAGED, fixed.path, recheck
                     extra["path_repaired"] = True

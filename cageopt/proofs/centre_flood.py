@@ -276,7 +276,7 @@ def prove_disk_cage(problem: Problem, theta: Any, pose: Pose, *,
         cube: side of the flood's cubes [m] (default :func:`default_cube`).
     """
     started = time.perf_counter()
-    hand, radius = problem.hand, problem.object.reach
+    hand, radius = problem.paper_hand("the disk's centre flood"), problem.object.reach
     theta = hand.check_theta(theta)
     cells = (budget or budgets.Budget()).cells_or(DEFAULT_CELLS)
     side = float(cube) if cube is not None else default_cube(hand, radius)
@@ -304,7 +304,7 @@ def prove_disk_cage(problem: Problem, theta: Any, pose: Pose, *,
 def _flood(problem: Problem, theta: Any, pose: Pose, side: float, spent: CellBudget,
            details: dict[str, Any], proof: Any) -> Proof:
     """The flood of :func:`prove_disk_cage` after its slides failed."""
-    hand, radius = problem.hand, problem.object.reach
+    hand, radius = problem.paper_hand("the disk's centre flood"), problem.object.reach
     centre = np.asarray(pose.position, dtype=float)
     start_axis = pose.rotation[:, 2] / float(np.linalg.norm(pose.rotation[:, 2]))
     ball_centre, ball_radius = HandShape.of(hand, theta).bounding_sphere()

@@ -227,7 +227,7 @@ def prove_linking(problem: Problem, theta: Any, pose: Pose) -> Proof:
     """The linking argument (module docstring) for a torus at θ̄ (L,) [rad] and
     ``pose``: caged, or unknown with the hypothesis that fails."""
     began = time.perf_counter()
-    hand, ring = problem.hand, problem.object
+    hand, ring = problem.paper_hand("the ring's linking argument"), problem.object
     if not isinstance(ring, Torus):
         raise TypeError(f"the linking argument is for tori, not {type(ring).__name__}")
     theta = hand.check_theta(theta)

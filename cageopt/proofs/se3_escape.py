@@ -45,7 +45,7 @@ from cageopt._validate import FloatArray
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.rotations import random_quaternions, rotation_angle
 from cageopt.geometry.tolerances import CONTACT_ACCURACY, DEGENERATE
-from cageopt.hand import Hand
+from cageopt.hand import AnyHand
 from cageopt.objects import CageObject, Pose
 from cageopt.proofs.paths import State, clearance_bound, interpolate, motion, recheck, retreat
 from cageopt.proofs.result import Method, Proof, Reason, Verdict
@@ -53,7 +53,7 @@ from cageopt.proofs.rrt_connect import rrt_connect, shortcut
 
 #: ``collision_test(hand, theta, obj, grow)``: a test ``collides(pose) -> bool`` of
 #: the object grown by ``grow`` [m] against the hand at θ̄ (the caller's, e.g. fcl).
-CollisionTest = Callable[[Hand, FloatArray, CageObject, float], Callable[[Pose], bool]]
+CollisionTest = Callable[[AnyHand, FloatArray, CageObject, float], Callable[[Pose], bool]]
 #: Random shortcuts tried on a found path.
 SHORTCUTS = 60
 
@@ -98,7 +98,7 @@ class _Poses:
     """SE(3) as the RRT-Connect's space: states are (7,) position and
     quaternion; the distance is the point-motion bound δ."""
 
-    def __init__(self, hand: Hand, theta: FloatArray, obj: CageObject, resolution: float,
+    def __init__(self, hand: AnyHand, theta: FloatArray, obj: CageObject, resolution: float,
                  collides: Callable[[Pose], bool]) -> None:
         self.collides = collides
         self.rho = obj.reach
@@ -178,7 +178,7 @@ def _backed_off(shape: HandShape, obj: CageObject, start: Pose, start_c: float,
     return [State(p, q.copy()) for p in points], root_c
 
 
-def plan_escape(hand: Hand, theta: FloatArray, obj: CageObject, start: Pose, *,
+def plan_escape(hand: AnyHand, theta: FloatArray, obj: CageObject, start: Pose, *,
                 resolution: float, budget: int, collision: CollisionTest, seed: int = 0,
                 progress: Callable[[str], None] | None = None) -> Proof:
     """Look for an escape of ``obj`` from ``start`` with the hand at θ̄ (L,) [rad]:

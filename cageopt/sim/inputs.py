@@ -14,6 +14,7 @@ import numpy as np
 
 from cageopt._validate import FloatArray
 from cageopt.certificate import certify
+from cageopt.hand_model import HandModel
 from cageopt.objects import Pose
 from cageopt.problem import Problem
 
@@ -26,8 +27,9 @@ class SimulatedCase:
         problem: the problem simulated.
         theta: (L,) joint angles [rad].
         pose: the object's pose in the palm frame.
-        certified: whether our certificate (a mesh's: the composite one) calls
-            the configuration caged.
+        certified: whether our certificate (a mesh's: the composite one; for a
+            hand written finger by finger, the prover's verdict) calls the
+            configuration caged.
         through: "mesh: K convex pieces" for a mesh, else None.
     """
 
@@ -55,5 +57,11 @@ def simulated_case(problem: Problem, theta: Any, pose: Pose | None = None) -> Si
         pieces = convex_pieces(problem.object.mesh)  # type: ignore[attr-defined]
         return SimulatedCase(problem, theta, composite.object_pose, composite.caged,
                              f"mesh: {len(pieces)} convex piece{'s' * (len(pieces) > 1)}")
+    if isinstance(problem.hand, HandModel):  # no paper's conditions: the prover decides
+        from cageopt.proofs import Verdict
+        from cageopt.verify import verify
+
+        report = verify(problem, theta, pose)
+        return SimulatedCase(problem, theta, report.object_pose, report.verdict is Verdict.CAGED)
     certificate = certify(problem, theta, pose)
     return SimulatedCase(problem, theta, certificate.object_pose, certificate.caged)

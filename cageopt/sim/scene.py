@@ -41,8 +41,9 @@ import numpy as np
 
 from cageopt._validate import FloatArray
 from cageopt.errors import ProblemError
-from cageopt.geometry.rotations import about, multiply
-from cageopt.hand import Hand
+from cageopt.geometry.rotations import about, matrix_quaternion, multiply
+from cageopt.hand import AnyHand, Hand
+from cageopt.hand_model import Finger, HandModel
 from cageopt.objects import CageObject, Disk, Pose, Sphere, SweptCircleRing, Torus
 
 #: Thickness of the simulated disk [m] (the model's disk has zero thickness).
@@ -76,7 +77,7 @@ def _geom(parent: ET.Element, bits: dict[str, str], **attributes: str) -> ET.Ele
     return ET.SubElement(parent, "geom", attrib={**attributes, **bits})
 
 
-def palm_thickness(hand: Hand) -> float:
+def palm_thickness(hand: AnyHand) -> float:
     """Thickness of the simulated palm plate (or bar for N = 2) [m]: two finger radii."""
     return 2.0 * hand.finger_radius
 
@@ -112,7 +113,7 @@ class ContactModel:
                                "limit)")
 
     @classmethod
-    def for_speed(cls, hand: Hand, speed: float) -> ContactModel:
+    def for_speed(cls, hand: AnyHand, speed: float) -> ContactModel:
         """The contact model for object points moving at most ``speed`` [m/s]."""
         if not (math.isfinite(speed) and speed > 0.0):
             raise ProblemError("speed", f"must be a positive number, got {speed!r}")
@@ -134,7 +135,7 @@ class ActuatorGains:
     armature: float
 
 
-def actuator_gains(hand: Hand, obj: CageObject, contact: ContactModel,
+def actuator_gains(hand: AnyHand, obj: CageObject, contact: ContactModel,
                    acceleration: float = 10.0) -> ActuatorGains:
     """Gains that hold every joint within :data:`HOLD_TOLERANCE` of θ̄ while the
     object is pushed at ``acceleration`` [m/s²].
@@ -160,13 +161,13 @@ def ring_chords(core_radius: float, tolerance: float = RING_TOLERANCE) -> int:
     return max(8, math.ceil(math.pi / math.acos(1.0 - tolerance / core_radius)))
 
 
-def reach_radius(hand: Hand) -> float:
+def reach_radius(hand: AnyHand) -> float:
     """Radius [m] of a ball about the palm centre containing the hand at every θ̄:
     ``R_p + Σ l_j + r_f`` (every joint is within R_p + Σ l of the centre)."""
     return hand.reach + hand.finger_radius
 
 
-def escape_radius(hand: Hand, obj: CageObject) -> float:
+def escape_radius(hand: AnyHand, obj: CageObject) -> float:
     """An object whose origin is farther than this from the palm centre cannot
     touch the hand [m]: the hand's reach plus the object's radius ρ."""
     return reach_radius(hand) + obj.reach
@@ -207,10 +208,54 @@ def _finger(parent: ET.Element, hand: Hand, theta: FloatArray, finger: int,
                       bits=_HAND_BITS)
 
 
-def _palm(asset: ET.Element, parent: ET.Element, hand: Hand) -> None:
+def _model_finger(parent: ET.Element, finger: Finger, q: FloatArray, index: int,
+                  gains: ActuatorGains | None) -> None:
+    """The chain of link bodies of a finger written finger by finger, at its joint
+    angles ``q`` (J,) [rad]: link 1's frame x along the direction, z along the
+    normal (then turned by the abduction about z, and by θ_1 about −y)."""
+    frame = np.column_stack([finger.direction, finger.lateral, finger.normal])
+    quat, position = matrix_quaternion(frame), finger.base
+    body, prefix = parent, f"finger{index + 1}"
+    names = [f"{prefix}_joint{j + 1}" for j in range(finger.joints)]
+    if finger.abduction:
+        body = ET.SubElement(body, "body", name=f"{prefix}_base", pos=_text(position),
+                             quat=_text(multiply(quat, about([0.0, 0.0, 1.0], float(q[0])))))
+        _joint(body, names[0], (0.0, 0.0, 1.0), float(q[0]), finger.limits[0], gains)
+        _geom(body, name=f"{prefix}_base", type="sphere", size=repr(finger.radius),
+              rgba="0.55 0.62 0.72 1", bits=_HAND_BITS)  # a moving body needs a mass
+        quat, position = np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3)
+    flexion = q[1:] if finger.abduction else q
+    for j, length in enumerate(finger.link_lengths):
+        if j > 0:
+            quat, position = np.array([1.0, 0.0, 0.0, 0.0]), np.array(
+                [finger.link_lengths[j - 1], 0.0, 0.0])
+        quat = multiply(quat, about(HINGE_AXIS, float(flexion[j])))
+        name = f"{prefix}_link{j + 1}"
+        body = ET.SubElement(body, "body", name=name, pos=_text(position), quat=_text(quat))
+        k = j + int(finger.abduction)
+        _joint(body, names[k], HINGE_AXIS, float(flexion[j]), finger.limits[k], gains)
+        _geom(body, name=name, type="capsule",
+              fromto=_text([0.0, 0.0, 0.0, float(length), 0.0, 0.0]),
+              size=repr(float(finger.radius)), rgba="0.55 0.62 0.72 1", bits=_HAND_BITS)
+
+
+def _joint(body: ET.Element, name: str, axis: tuple[float, ...], angle: float,
+           limits: FloatArray, gains: ActuatorGains | None) -> None:
+    if gains is not None:
+        ET.SubElement(body, "joint", name=name, type="hinge", axis=_text(axis),
+                      ref=repr(angle), range=_text(limits), limited="true",
+                      armature=repr(gains.armature))
+
+
+def _palm(asset: ET.Element, parent: ET.Element, hand: AnyHand) -> None:
     thick = palm_thickness(hand)
     colour = "0.33 0.36 0.42 1"
-    if hand.fingers == 2:
+    if isinstance(hand, HandModel) and len(hand.palm) == 2:
+        a, b = hand.palm - [0.0, 0.0, 0.5 * thick]
+        _geom(parent, name="palm", type="capsule", fromto=_text([*a, *b]),
+              size=repr(0.5 * thick), rgba=colour, bits=_HAND_BITS)
+        return
+    if isinstance(hand, Hand) and hand.fingers == 2:
         _geom(parent, name="palm", type="box",
                       pos=_text([0.0, 0.0, -0.5 * thick]),
                       size=_text([hand.palm_radius, 0.5 * thick, 0.5 * thick]), rgba=colour,
@@ -284,7 +329,13 @@ def _ring_core(obj: SweptCircleRing) -> FloatArray:
         segments *= 2
 
 
-def scene_xml(hand: Hand, obj: CageObject, theta: FloatArray, pose: Pose,
+def _finger_limits(hand: AnyHand) -> list[FloatArray]:
+    """Each finger's joint limits (J_i, 2) [rad]."""
+    model = hand.model if isinstance(hand, Hand) else hand
+    return [f.limits for f in model.digits]
+
+
+def scene_xml(hand: AnyHand, obj: CageObject, theta: FloatArray, pose: Pose,
               contact: ContactModel, *, joints: bool = True, name: str = "cage") -> str:
     """The MJCF text of the hand at θ̄ (L,) [rad] and the object at ``pose``.
 
@@ -313,8 +364,13 @@ def scene_xml(hand: Hand, obj: CageObject, theta: FloatArray, pose: Pose,
     palm = ET.SubElement(world, "body", name="palm")
     _palm(asset, palm, hand)
     gains = actuator_gains(hand, obj, contact) if joints else None
-    for finger in range(hand.fingers):
-        _finger(palm, hand, theta, finger, gains)
+    if isinstance(hand, HandModel):
+        for index, (digit, q) in enumerate(zip(hand.digits, hand.joint_angles(theta),
+                                               strict=True)):
+            _model_finger(palm, digit, q, index, gains)
+    else:
+        for index in range(hand.fingers):
+            _finger(palm, hand, theta, index, gains)
     body = ET.SubElement(world, "body", name="object", pos=_text(pose.position),
                          quat=_text(pose.quaternion))
     ET.SubElement(body, "freejoint", name="object")
@@ -323,16 +379,16 @@ def scene_xml(hand: Hand, obj: CageObject, theta: FloatArray, pose: Pose,
         root.remove(asset)
     if gains is not None:
         actuators = ET.SubElement(root, "actuator")
-        for finger in range(hand.fingers):
-            for j in range(hand.links):
-                lo, hi = hand.joint_limits[j]
-                ET.SubElement(actuators, "position", name=f"finger{finger + 1}_joint{j + 1}",
-                              joint=f"finger{finger + 1}_joint{j + 1}", kp=repr(gains.kp),
+        for index, limits in enumerate(_finger_limits(hand)):
+            for j, (lo, hi) in enumerate(limits):
+                ET.SubElement(actuators, "position", name=f"finger{index + 1}_joint{j + 1}",
+                              joint=f"finger{index + 1}_joint{j + 1}", kp=repr(gains.kp),
                               kv=repr(gains.kv), ctrlrange=_text([lo, hi]))
-        qpos = np.concatenate([np.tile(theta, hand.fingers), pose.position, pose.quaternion])
+        angles = np.concatenate(hand.model.joint_angles(theta) if isinstance(hand, Hand)
+                                else hand.joint_angles(theta))
+        qpos = np.concatenate([angles, pose.position, pose.quaternion])
         keyframe = ET.SubElement(root, "keyframe")
-        ET.SubElement(keyframe, "key", name="cage", qpos=_text(qpos),
-                      ctrl=_text(np.tile(theta, hand.fingers)))
+        ET.SubElement(keyframe, "key", name="cage", qpos=_text(qpos), ctrl=_text(angles))
     sensors = ET.SubElement(root, "sensor")
     # Whether the object touches the hand, and its deepest contact (MuJoCo's
     # signed distance; < 0 is penetration).

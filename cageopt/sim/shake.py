@@ -294,7 +294,7 @@ def exact_clearance(problem: Problem, theta: FloatArray) -> ClearanceBound | Non
 
     mesh = problem.object.mesh  # type: ignore[attr-defined]
     surface = MeshSurface(np.asarray(mesh.vertices), np.asarray(mesh.faces))
-    hand = problem.hand
+    hand = problem.paper_hand("simulating a mesh")
     joints = hand.joint_positions(theta)
 
     def bound(pose: Pose, tolerance: float) -> float:

@@ -26,7 +26,7 @@ import numpy as np
 from cageopt._validate import FloatArray
 from cageopt.conditions import Profile, paper_conditions
 from cageopt.errors import ProblemError, UnsupportedProblemError
-from cageopt.hand import Hand
+from cageopt.hand import AnyHand, Hand
 from cageopt.objects import CageObject, Pose, Sphere, SweptCircleRing
 from cageopt.placement import place_object
 from cageopt.problem import Problem
@@ -50,7 +50,7 @@ def default_resolution(problem: Problem) -> float:
     return cells_resolution(problem)
 
 
-def fcl_collision(hand: Hand, theta: FloatArray, obj: CageObject,
+def fcl_collision(hand: AnyHand, theta: FloatArray, obj: CageObject,
                   grow: float) -> Callable[[Pose], bool]:
     """The escape planner's collision test: ``obj`` grown by ``grow`` [m] against
     the hand's bodies at θ̄, by python-fcl."""
@@ -110,11 +110,12 @@ def verify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
                 or place_object(problem, hand.joint_positions(theta)),
                 default_resolution(problem) if resolution is None else float(resolution),
                 _budget(problem, budget), seed, True, progress, fcl_collision)
-    # r* of the paper's conditions: size − margin (docs/reference.md, "Margin").
-    conditions = paper_conditions(obj.shape, Profile.of(hand, theta), hand, obj.size)
-    certified = obj.size - min(c.residual() for c in conditions if c.in_margin)
-    linking = (ring_linking_number(hand, theta, obj, task.pose)
-               if isinstance(obj, SweptCircleRing) else None)
+    certified = None
+    if isinstance(hand, Hand):  # r* of the paper's conditions: size − margin (docs/reference.md)
+        conditions = paper_conditions(obj.shape, Profile.of(hand, theta), hand, obj.size)
+        certified = obj.size - min(c.residual() for c in conditions if c.in_margin)
+    linking = (ring_linking_number(problem.paper_hand("the ring's linking number"), theta, obj,
+                                   task.pose) if isinstance(obj, SweptCircleRing) else None)
     outcome = decide(task)
     found, note, phase = None, None, None
     if outcome.interrupted:
