@@ -98,7 +98,7 @@ class Finger:
         """(3,) the base joint p_1 in the palm frame [m]."""
         return self.origin + self.offset * self.direction
 
-    @property
+    @cached_property
     def lateral(self) -> FloatArray:
         """(3,) n × d: where positive abduction turns the finger."""
         return np.cross(self.normal, self.direction)

@@ -32,7 +32,7 @@ def payload_configuration(payload: dict[str, Any], problem: Any
     path = payload.get("path")
     if path is None or (isinstance(path, list) and not path):
         return result_theta, pose, None
-    return result_theta, pose, frozen_array("path", path, (None, hand.links))
+    return result_theta, pose, frozen_array("path", path, (None, hand.coordinates))
 
 
 def _payload_pose(table: Any, name: str) -> Pose:

@@ -139,7 +139,7 @@ def problem_from_args(args: argparse.Namespace) -> Problem:
 
 
 def theta_from_args(args: argparse.Namespace, problem: Problem) -> FloatArray:
-    return vector(args.theta, "--theta", problem.hand.links)
+    return vector(args.theta, "--theta", problem.hand.coordinates)
 
 
 def pose_from_args(args: argparse.Namespace, problem: Problem,

@@ -46,17 +46,17 @@ from cageopt.proofs import Verdict
 from cageopt.verify import VerifyReport, verify
 
 #: Heights scanned for the sphere's placement.
-HEIGHTS = 64
+HEIGHTS = 40
 #: Grid values per joint of the shared-angle starts.
 GRID = 5
 #: Random starts.
 RANDOM_STARTS = 64
 #: Starts refined, and candidates proven at most.
-REFINED, PROVEN = 8, 8
+REFINED, PROVEN = 4, 8
 #: The clearance [m] a placement outside the cage surface counts as at most.
 _OUTSIDE = -1.0
 #: First and last step of the compass search [rad].
-FIRST_STEP, LAST_STEP = 0.1, 2e-3
+FIRST_STEP, LAST_STEP = 0.1, 5e-3
 
 
 class SearchStatus(StrEnum):
@@ -147,6 +147,7 @@ class _Scorer:
         self.hand, self.radius = hand, float(sphere.radius)
         self.clearance_min = float(problem.clearance_min)
         self.radii = np.array([f.radius for f in hand.digits])
+        self.link_radii = hand.link_radii
         self.axis = hand.palm.mean(axis=0)
         top = hand.reach + 2.0 * self.radius
         self.heights = np.linspace(0.0, top, HEIGHTS)
@@ -155,7 +156,8 @@ class _Scorer:
     def candidate(self, theta: FloatArray) -> Candidate:
         self.evaluations += 1
         joints = self.hand.joint_positions(theta)  # (N, L+1, 3)
-        shape = HandShape.of(self.hand, theta)
+        shape = HandShape(joints[:, :-1].reshape(-1, 3), joints[:, 1:].reshape(-1, 3),
+                          float(self.link_radii.max()), self.hand.palm, self.link_radii)
         centres = self.axis + np.outer(self.heights, [0.0, 0.0, 1.0])
         clearances = shape.sphere_clearance(centres, self.radius)
         # Only heights inside the cage surface compete: outside, the largest

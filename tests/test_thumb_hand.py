@@ -1,0 +1,131 @@
+"""An asymmetric hand, a thumb opposing two fingers (problems/thumb_sphere.toml):
+the posture search finds a cage the prover proves, it stays in MuJoCo, an
+opened hand is a proven escape, and the MJCF scene of a hand written finger
+by finger has each finger's links where the rotations written here put them.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from cli_checks import main_output
+from scipy.spatial.transform import Rotation
+
+from cageopt.hand_model import Finger, HandModel
+from cageopt.objects import Pose, Sphere
+from cageopt.posture_search import SearchStatus, search_cage
+from cageopt.problem import Problem, load_problem
+from cageopt.proofs import Verdict
+from cageopt.verify import verify
+
+ROOT = Path(__file__).resolve().parent.parent
+THUMB = ROOT / "problems" / "thumb_sphere.toml"
+
+
+@pytest.fixture(scope="module")
+def found() -> Any:
+    problem = load_problem(THUMB)
+    return problem, search_cage(problem)
+
+
+def test_search_finds_a_proven_cage(found: Any) -> None:
+    problem, result = found
+    assert result.status is SearchStatus.CAGED
+    theta, pose = result.theta, result.object_pose
+    assert problem.hand.within_limits(theta)
+    # The fingers are not all at one posture: the search used the asymmetry.
+    per_finger = theta.reshape(3, 3)
+    assert np.ptp(per_finger, axis=0).max() > 1e-3
+    report = verify(problem, theta, pose)  # proven again, from scratch
+    assert report.verdict is Verdict.CAGED and report.capture is not None
+    # The sphere at the proven pose is clear of every capsule (distances by hand).
+    starts, ends, radii = problem.hand.segments(theta)
+    d = ends - starts
+    t = np.clip(np.einsum("kj,kj->k", pose.position - starts, d) / np.einsum("kj,kj->k", d, d),
+                0.0, 1.0)
+    gaps = np.linalg.norm(pose.position - (starts + t[:, None] * d), axis=1) - radii
+    assert gaps.min() > problem.object.radius
+
+
+def test_opened_hand_is_a_proven_escape() -> None:
+    problem = load_problem(THUMB)
+    report = verify(problem, problem.start_theta, Pose(np.array([0.0, 0.0, 0.06])))
+    assert report.verdict is Verdict.ESCAPES
+
+
+def test_solve_cli_writes_a_result_verify_reads(tmp_path: Path, capsys: Any) -> None:
+    out = tmp_path / "thumb.json"
+    code, payload, _ = main_output(capsys, "solve", str(THUMB), "--json", "--out", str(out))
+    assert code == 0 and payload["caged"] and payload["found_by"] == "search"
+    code, checked, _ = main_output(capsys, "verify", str(out), "--json")
+    assert code == 0 and checked["verdict"] == "caged"
+
+
+def test_too_small_a_sphere_is_not_proven(capsys: Any) -> None:
+    problem = load_problem(THUMB)
+    small = Problem(problem.hand, Sphere(0.008), problem.start_theta)
+    result = search_cage(small)
+    assert result.status is SearchStatus.NOT_PROVEN and result.proven >= 1
+    assert result.status.exit_code == 1
+
+
+def test_it_stays_in_mujoco(found: Any) -> None:
+    pytest.importorskip("mujoco")
+    from cageopt.sim.shake import shake
+
+    problem, result = found
+    outcome = shake(problem, result.theta, result.object_pose)
+    assert outcome.to_json()["escaped_tests"] == 0 and outcome.tests == 26
+
+
+def _rotated_finger(finger: Finger, q: np.ndarray) -> np.ndarray:
+    """The finger's joints by rotations: the straight finger turned by the
+    abduction about the normal, link j turned by ψ_j about (direction × normal)."""
+    normal, direction = np.array(finger.normal), np.array(finger.direction)
+    if finger.abduction:
+        direction = Rotation.from_rotvec(q[0] * normal).apply(direction)
+    axis = np.cross(direction, normal)
+    points, psi = [finger.base], 0.0
+    for angle, length in zip(q[int(finger.abduction):], finger.link_lengths, strict=True):
+        psi += angle
+        points.append(points[-1] + Rotation.from_rotvec(psi * axis).apply(length * direction))
+    return np.array(points)
+
+
+def test_mjcf_of_fingers_puts_links_where_rotations_do() -> None:
+    mujoco = pytest.importorskip("mujoco")
+    from cageopt.sim.scene import ContactModel, scene_xml
+
+    s = math.sqrt(0.5)
+    fingers = (
+        Finger([0.04, 0.0, 0.0], 0.0, [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.04, 0.03], 0.008,
+               [[-0.5, 0.5], [0.0, 1.6], [0.0, 1.6]], abduction=True, name="thumb"),
+        Finger([-0.02, 0.03, 0.0], 0.0, [-s, s, 0.0], [0.0, 0.0, 1.0], [0.05, 0.04], 0.006,
+               [[0.0, 1.6], [0.0, 1.6]], name="index"),
+        Finger([-0.02, -0.03, 0.0], 0.0, [0.0, -s, s], [0.0, s, s], [0.05, 0.04], 0.006,
+               [[0.0, 1.6], [0.0, 1.6]], name="tilted"),
+    )
+    hand = HandModel(fingers, np.array([f.base for f in fingers]))
+    theta = np.array([0.3, 1.0, 0.7, 1.2, 0.4, 0.9, 0.5])
+    xml = scene_xml(hand, Sphere(0.02), theta, Pose(np.array([0.0, 0.0, 0.3])),
+                    ContactModel.for_speed(hand, 5.0))
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("cage").id)
+    mujoco.mj_forward(model, data)
+    for index, (finger, q) in enumerate(zip(fingers, hand.joint_angles(theta), strict=True)):
+        expected = _rotated_finger(finger, q)
+        for j in range(len(finger.link_lengths)):
+            g = model.geom(f"finger{index + 1}_link{j + 1}").id
+            centre, axis = data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3)[:, 2]
+            half = model.geom_size[g][1]
+            ends = sorted([centre - half * axis, centre + half * axis],
+                          key=lambda p: float(np.linalg.norm(p - expected[j])))
+            np.testing.assert_allclose(ends[0], expected[j], atol=1e-9)
+            np.testing.assert_allclose(ends[1], expected[j + 1], atol=1e-9)
+            assert model.geom_size[g][0] == pytest.approx(finger.radius)
+    assert model.nu == 7 and np.allclose(data.qpos[:7], theta)
