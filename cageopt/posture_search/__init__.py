@@ -215,16 +215,22 @@ def _refine(scorer: _Scorer, start: Candidate, limits: FloatArray) -> Candidate:
     return best
 
 
-def search_cage(problem: Problem, *, seed: int = 0) -> SearchResult:
-    """A proven caging posture of ``problem``'s hand about its sphere (module
-    docstring), or the best candidate and why it is not one."""
-    began = time.perf_counter()
+def searchable(problem: Problem) -> None:
+    """UnsupportedProblemError unless the search can take ``problem``."""
     if not isinstance(problem.hand, HandModel) or not isinstance(problem.object, Sphere):
         raise UnsupportedProblemError("object.shape: the posture search cages spheres with "
                                       "hands written finger by finger")
     if problem.position is not None:
         raise UnsupportedProblemError("object.position: the posture search places the sphere "
                                       "itself, on the vertical through the palm's centroid")
+
+
+def search_cage(problem: Problem, *, seed: int = 0) -> SearchResult:
+    """A proven caging posture of ``problem``'s hand about its sphere (module
+    docstring), or the best candidate and why it is not one."""
+    began = time.perf_counter()
+    searchable(problem)
+    assert isinstance(problem.hand, HandModel)
     scorer = _Scorer(problem)
     limits = problem.hand.coordinate_limits
     ranked: list[Candidate] = []
@@ -257,4 +263,4 @@ def search_cage(problem: Problem, *, seed: int = 0) -> SearchResult:
                         time.perf_counter() - began)
 
 
-__all__ = ["Candidate", "SearchResult", "SearchStatus", "search_cage"]
+__all__ = ["Candidate", "SearchResult", "SearchStatus", "search_cage", "searchable"]

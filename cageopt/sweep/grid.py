@@ -35,6 +35,12 @@ from cageopt.errors import CageoptError, ProblemError, one_line
 from cageopt.problem import Problem, problem_from_dict
 
 _FIELD = re.compile(r"^([a-z_]+)\.([a-z_]+)((?:\[\d+\])*)$")
+#: A field of one finger of a hand written finger by finger: ``hand.finger.2.link_lengths.0``
+#: (or ``hand.finger[2].link_lengths[0]``).
+_FINGER_FIELD = re.compile(
+    r"^hand\.finger(?:\.(\d+)|\[(\d+)\])\.([a-z_]+)((?:\.\d+|\[\d+\])*)$")
+#: The depth of the numbers of a finger's list fields.
+_FINGER_LISTS = {"base": 1, "direction": 1, "normal": 1, "link_lengths": 1, "joint_limits": 2}
 _PALM_KEYS = ("palm_side", "palm_circumradius", "palm_length")
 _INTEGER_FIELDS = {"hand.fingers"}
 #: List fields and the depth of their numbers (1: a vector, 2: rows of pairs).
@@ -98,10 +104,30 @@ class Field:
         return self.base in _INTEGER_FIELDS and not self.index
 
     @property
+    def depth(self) -> int:
+        """How deep the numbers of the whole field lie (0: a number)."""
+        if self.key.startswith("finger."):
+            return _FINGER_LISTS.get(self.key.rsplit(".", 1)[1], 0)
+        return _LIST_FIELDS.get(self.base, 0)
+
+    @property
     def scalar_only(self) -> bool:
         """True when a value must be one number (not a list)."""
-        depth = _LIST_FIELDS.get(self.base, 0)
-        return depth == 0 or len(self.index) >= depth
+        return self.depth == 0 or len(self.index) >= self.depth
+
+    def container(self, data: Mapping[str, Any]) -> Any:
+        """The table of ``data`` (a problem dict) holding the field's key: its
+        ``[hand]``, ``[object]``, …, or a finger's table."""
+        table = data[self.table]
+        if self.key.startswith("finger."):
+            _, number, _ = self.key.split(".")
+            return table["finger"][int(number)]
+        return table
+
+    @property
+    def leaf(self) -> str:
+        """The key within :meth:`container`."""
+        return self.key.rsplit(".", 1)[-1]
 
 
 @dataclass(frozen=True)
@@ -127,24 +153,18 @@ class Design:
 
 def parse_field(name: str, base: Mapping[str, Any]) -> Field:
     """Check that ``name`` is a numeric field of the problem ``base`` (its dict)."""
-    match = _FIELD.match(name.strip())
-    if match is None:
-        raise ProblemError(name, "expected a dotted field like hand.palm_side or "
-                           "hand.link_lengths[0]")
-    table, key, brackets = match.groups()
-    index = tuple(int(i) for i in re.findall(r"\[(\d+)\]", brackets))
-    field = Field(name.strip(), table, key, index)
+    field = _parsed(name)
     known = _numeric_fields(base)
     if field.base not in known:
         close = difflib.get_close_matches(field.base, sorted(known), n=1)
         hint = f"did you mean {close[0]!r}? " if close else ""
         raise ProblemError(field.name, f"unknown field; {hint}the problem's numeric fields are "
                            f"{', '.join(sorted(known))}")
-    depth = _LIST_FIELDS.get(field.base, 0)
-    if len(index) > depth:
+    depth = field.depth
+    if len(field.index) > depth:
         raise ProblemError(field.name, f"{field.base} has {depth} index level(s)")
-    node: Any = base[table].get(key)
-    for level, i in enumerate(index):
+    node: Any = field.container(base).get(field.leaf)
+    for level, i in enumerate(field.index):
         if not isinstance(node, list) or i >= len(node):
             size = len(node) if isinstance(node, list) else 0
             raise ProblemError(field.name, f"index {i} out of range at level {level + 1} "
@@ -153,8 +173,26 @@ def parse_field(name: str, base: Mapping[str, Any]) -> Field:
     return field
 
 
+def _parsed(name: str) -> Field:
+    text = name.strip()
+    finger = _FINGER_FIELD.match(text)
+    if finger is not None:
+        dotted, bracketed, key, rest = finger.groups()
+        index = tuple(int(i) for i in re.findall(r"\d+", rest))
+        return Field(text, "hand", f"finger.{dotted or bracketed}.{key}", index)
+    match = _FIELD.match(text)
+    if match is None:
+        raise ProblemError(name, "expected a dotted field like hand.palm_side, "
+                           "hand.link_lengths[0] or hand.finger.2.link_lengths.0")
+    table, key, brackets = match.groups()
+    return Field(text, table, key, tuple(int(i) for i in re.findall(r"\[(\d+)\]", brackets)))
+
+
 def _numeric_fields(base: Mapping[str, Any]) -> set[str]:
-    names = set()
+    names: set[str] = set()
+    for i, finger in enumerate(base.get("hand", {}).get("finger", [])):
+        names.update(f"hand.finger.{i}.{key}" for key, value in finger.items()
+                     if isinstance(value, int | float | list) and not isinstance(value, bool))
     for table, entries in base.items():
         if isinstance(entries, Mapping):
             for key, value in entries.items():
@@ -221,17 +259,17 @@ def apply(base: Mapping[str, Any], values: Mapping[Field, Any]) -> dict[str, Any
     """The problem dict ``base`` with the fields set to ``values``."""
     data = _tree_copy(base)
     for field, value in sorted(values.items(), key=lambda item: len(item[0].index)):
-        table = data[field.table]
+        table = field.container(data)
         if field.key in _PALM_KEYS:
             for other in _PALM_KEYS:
                 table.pop(other, None)
         if field.index:
-            node = table[field.key]
+            node = table[field.leaf]
             for i in field.index[:-1]:
                 node = node[i]
             node[field.index[-1]] = value
         else:
-            table[field.key] = _broadcast(field, value, table.get(field.key))
+            table[field.leaf] = _broadcast(field, value, table.get(field.leaf))
     _fit_links(data, {f.base for f in values})
     return data
 
@@ -247,15 +285,17 @@ def _tree_copy(node: Any) -> Any:
 
 
 def _broadcast(field: Field, value: Any, current: Any) -> Any:
-    if isinstance(value, list) or field.base not in _LIST_FIELDS:
+    if isinstance(value, list) or field.depth == 0:
         return value
-    if field.base == "hand.joint_limits":
+    if field.leaf == "joint_limits":
         return [[row[0], value] for row in current]  # a scalar is every upper limit
     return [value] * len(current)
 
 
 def _fit_links(data: dict[str, Any], varied: set[str]) -> None:
     """Keep joint limits and start θ̄ consistent when L changes with the link lengths."""
+    if "finger" in data["hand"]:  # each finger's lengths and limits are its own
+        return
     hand, links = data["hand"], len(data["hand"]["link_lengths"])
     limits = hand["joint_limits"]
     if len(limits) != links and "hand.joint_limits" not in varied:

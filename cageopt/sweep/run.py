@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import math
 import os
 import sys
 import time
@@ -43,6 +44,8 @@ from typing import Any
 from cageopt._validate import integer
 from cageopt.errors import CageoptError, ProblemError, SweepInterrupted, one_line
 from cageopt.formulation import formulate
+from cageopt.hand_model import HandModel
+from cageopt.posture_search import SearchResult, search_cage, searchable
 from cageopt.problem import Problem, load_problem, problem_from_dict
 from cageopt.sweep.executors import ERROR, Row, Task, error_row, make_runner
 from cageopt.sweep.executors import WorkerPool as WorkerPool  # part of the sweep API
@@ -217,8 +220,12 @@ def _newest_status(frames: Sequence[Any]) -> dict[str, str]:
 
 
 def _solvable(problem: Problem) -> None:
-    """UnsupportedProblemError unless :func:`synthesize` can solve ``problem``."""
-    formulate(problem)
+    """UnsupportedProblemError unless :func:`synthesize` (or, for a hand written
+    finger by finger, the posture search) can solve ``problem``."""
+    if isinstance(problem.hand, HandModel):
+        searchable(problem)
+    else:
+        formulate(problem)
 
 
 def _checking_bar(progress: bool | str | Progress | None, total: int | None
@@ -324,6 +331,9 @@ def _solve_design(data: Mapping[str, Any], name: str, warm: tuple[Any, Any] | No
     for attempt in range(1, retries + 2):
         try:
             problem = problem_from_dict(data, name=name)
+            if isinstance(problem.hand, HandModel):
+                found = search_cage(problem, seed=settings["seed"])
+                return _search_row(found, attempt, time.perf_counter() - started), None
             solves = 0
             result = None
             if warm is not None and attempt == 1:
@@ -359,6 +369,22 @@ def _result_row(result: SynthesisResult, warm: bool, solves: int, attempts: int,
         "object_quaternion": None if pose is None else [float(v) for v in pose.quaternion],
         "binding": ",".join(result.binding), "reason": _reason(result), "error": None,
         "warm": warm, "solves": solves, "attempts": attempts, "time_s": elapsed,
+    }
+
+
+def _search_row(result: SearchResult, attempts: int, elapsed: float) -> Row:
+    """A design's row from the posture search: its gap score is the margin."""
+    c = result.candidate
+    return {
+        "status": "caged" if result.caged else "not_certified", "caged": result.caged,
+        "margin": math.nan if c is None else c.score,
+        "clearance": math.nan if c is None else c.clearance,
+        "theta": None if c is None else [float(v) for v in c.theta],
+        "object_position": None if c is None else [float(v) for v in c.pose.position],
+        "object_quaternion": None if c is None else [float(v) for v in c.pose.quaternion],
+        "binding": "", "reason": None if result.caged else "no candidate proven caged",
+        "error": None, "warm": False, "solves": result.proven, "attempts": attempts,
+        "time_s": elapsed,
     }
 
 
