@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -104,21 +105,34 @@ class Finger:
         return np.cross(self.normal, self.direction)
 
     def joint_positions(self, q: FloatArray) -> FloatArray:
-        """(L+1, 3) the joints p_1 … p_{L+1} at joint angles ``q`` (J,) [rad] (module docstring).
+        """(L+1, 3) the joints p_1 … p_{L+1} at joint angles ``q`` (J,) [rad] (module docstring)."""
+        return np.array(self.chain(q), dtype=float)
 
-        Without abduction the radial coordinate is summed from the offset, as
-        the paper's ρ_j is summed from R_p (its eq. 9), so that the paper's
-        fingers come out exactly as its own formula gives them.
+    def chain(self, q: Any, xp: ModuleType | Any = np) -> list[list[Any]]:
+        """The joints p_1 … p_{L+1} as [x, y, z] lists of numbers or expressions at
+        joint angles ``q`` (J,) [rad]; ``xp`` is ``numpy`` or ``casadi`` (only
+        ``xp.cos`` and ``xp.sin`` are used), as :func:`cageopt.hand.finger_profile`.
+
+        Without abduction the radial coordinate is summed from the offset, one
+        link at a time, as the paper's ρ_j is summed from R_p (its eq. 9), so
+        that the paper's fingers come out exactly as its own formula gives them.
         """
-        flexion = q[1:] if self.abduction else q
-        psi = np.cumsum(flexion)
-        rho = np.cumsum(np.concatenate([[0.0 if self.abduction else self.offset],
-                                        self.link_lengths * np.cos(psi)]))
-        z = np.cumsum(np.concatenate([[0.0], self.link_lengths * np.sin(psi)]))
-        if not self.abduction:
-            return self.origin + rho[:, None] * self.direction + z[:, None] * self.normal
-        turned = np.cos(q[0]) * self.direction + np.sin(q[0]) * self.lateral
-        return self.base + rho[:, None] * turned + z[:, None] * self.normal
+        d, n = self.direction, self.normal
+        if self.abduction:
+            cos_a, sin_a, lateral = xp.cos(q[0]), xp.sin(q[0]), self.lateral
+            along: list[Any] = [cos_a * d[k] + sin_a * lateral[k] for k in range(3)]
+            origin, rho, flexion = self.base, [0.0], [q[j] for j in range(1, self.joints)]
+        else:
+            along, origin, rho = list(d), self.origin, [self.offset]
+            flexion = [q[j] for j in range(self.joints)]
+        z: list[Any] = [0.0]
+        psi: Any = 0.0
+        for angle, length in zip(flexion, self.link_lengths, strict=True):
+            psi = psi + angle
+            rho.append(rho[-1] + float(length) * xp.cos(psi))
+            z.append(z[-1] + float(length) * xp.sin(psi))
+        return [[origin[k] + r * along[k] + h * n[k] for k in range(3)]
+                for r, h in zip(rho, z, strict=True)]
 
 
 @dataclass(frozen=True)

@@ -185,3 +185,13 @@ def _toml(data: dict[str, Any]) -> str:
             lines.append("[[hand.finger]]")
             lines += [f"{k} = {value(v)}" for k, v in row.items()]
     return "\n".join(lines) + "\n"
+
+
+def test_a_tilted_finger_is_not_the_paper_hand() -> None:
+    data = as_fingers("paper_sphere", "shared")
+    data["hand"]["finger"][1]["direction"] = [0.01, 1.0, 0.0]
+    problem = problem_from_dict(data)
+    assert isinstance(problem.hand, HandModel) and problem.hand.coordinates == 3
+    data = as_fingers("paper_sphere", "shared")
+    data["hand"]["finger"][2]["finger_radius"] = 0.011
+    assert isinstance(problem_from_dict(data).hand, HandModel)

@@ -32,9 +32,16 @@ def found() -> Any:
     return problem, search_cage(problem)
 
 
-def test_search_finds_a_proven_cage(found: Any) -> None:
-    problem, result = found
-    assert result.status is SearchStatus.CAGED
+@pytest.fixture(scope="module")
+def searched() -> Any:
+    problem = load_problem(THUMB)
+    return problem, search_cage(problem, optimiser=False)
+
+
+@pytest.mark.parametrize(("which", "by"), [("found", "optimiser"), ("searched", "search")])
+def test_a_proven_cage(request: Any, which: str, by: str) -> None:
+    problem, result = request.getfixturevalue(which)
+    assert result.status is SearchStatus.CAGED and result.found_by == by
     theta, pose = result.theta, result.object_pose
     assert problem.hand.within_limits(theta)
     # The fingers are not all at one posture: the search used the asymmetry.
@@ -60,7 +67,7 @@ def test_opened_hand_is_a_proven_escape() -> None:
 def test_solve_cli_writes_a_result_verify_reads(tmp_path: Path, capsys: Any) -> None:
     out = tmp_path / "thumb.json"
     code, payload, _ = main_output(capsys, "solve", str(THUMB), "--json", "--out", str(out))
-    assert code == 0 and payload["caged"] and payload["found_by"] == "search"
+    assert code == 0 and payload["caged"] and payload["found_by"] == "optimiser"
     code, checked, _ = main_output(capsys, "verify", str(out), "--json")
     assert code == 0 and checked["verdict"] == "caged"
 
@@ -129,3 +136,57 @@ def test_mjcf_of_fingers_puts_links_where_rotations_do() -> None:
             np.testing.assert_allclose(ends[1], expected[j + 1], atol=1e-9)
             assert model.geom_size[g][0] == pytest.approx(finger.radius)
     assert model.nu == 7 and np.allclose(data.qpos[:7], theta)
+
+
+def _segment_gaps(point: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    d = ends - starts
+    t = np.clip(np.einsum("kj,kj->k", point - starts, d) / np.einsum("kj,kj->k", d, d), 0.0, 1.0)
+    return np.linalg.norm(point - (starts + t[:, None] * d), axis=1)
+
+
+def test_optimiser_solution_meets_its_conditions_by_hand() -> None:
+    """The program's answer, checked with distances written here: neighbouring
+    fingers' joints within the sphere's diameter (less the margin), tips within
+    its radius of their centroid, the sphere clear of every capsule and above
+    the palm and below the tips."""
+    from cageopt.nlp.fingers import GapProgram
+
+    problem = load_problem(THUMB)
+    hand, r = problem.hand, problem.object.radius
+    solution = GapProgram(hand, r, 1e-5).solve(np.tile([1.4452, 0.1256, 0.5552], 3), 0.05)
+    assert solution.converged and solution.margin > 0.0
+    joints = hand.joint_positions(solution.theta)
+    radii = np.array([f.radius for f in hand.digits])
+    slack = 1e-7
+    for i in range(3):
+        k = (i + 1) % 3
+        gaps = np.linalg.norm(joints[i, 1:] - joints[k, 1:], axis=1) - radii[i] - radii[k]
+        assert gaps.max() <= 2.0 * (r - solution.margin) + slack
+    tips = joints[:, -1]
+    assert (np.linalg.norm(tips - tips.mean(axis=0), axis=1) - radii).max() \
+        <= r - solution.margin + slack
+    starts, ends, link_radii = hand.segments(solution.theta)
+    assert (_segment_gaps(solution.centre, starts, ends) - link_radii).min() > r
+    assert r < solution.centre[2] <= tips[:, 2].mean() + slack
+
+
+def test_prover_sees_each_links_radius() -> None:
+    """HandShape's sphere clearance against distances by hand, with the
+    thumb's thicker capsules."""
+    from cageopt.geometry import HandShape
+
+    problem = load_problem(THUMB)
+    theta = np.tile([1.3, 0.3, 0.5], 3)
+    starts, ends, radii = problem.hand.segments(theta)
+    assert len(set(radii.tolist())) == 2
+    rng = np.random.default_rng(3)
+    centres = rng.uniform([-0.05, -0.05, 0.01], [0.05, 0.05, 0.1], (200, 3))
+    shape = HandShape.of(problem.hand, theta)
+    ours = shape.sphere_clearance(centres, 0.01)
+    links = np.array([(_segment_gaps(c, starts, ends) - radii).min() for c in centres]) - 0.01
+    # Above the palm plane (z >= 0.01 > radius): the palm is farther than the links here
+    # or the clearance is the palm's, never below the links'.
+    assert np.all(ours <= links + 1e-12)
+    near = links < centres[:, 2] - 0.01  # a link nearer than the palm's plane
+    np.testing.assert_allclose(ours[near], links[near], atol=1e-12)
+    assert near.sum() > 50

@@ -108,7 +108,9 @@ def _run_search(args: argparse.Namespace, problem: Problem, out: Any) -> int:
 def render_search(problem: Problem, result: Any) -> str:
     """A readable report of a posture search (:mod:`cageopt.posture_search`)."""
     words = {"caged": "CAGED", "not-proven": "NOT PROVEN", "interrupted": "INTERRUPTED"}
-    lines = [f"{problem.name}: {words[result.status.value]}  (found by the posture search, "
+    by = {"optimiser": "the optimiser", "search": "the derivative-free search",
+          None: "the posture search"}[result.found_by]
+    lines = [f"{problem.name}: {words[result.status.value]}  (found by {by}, "
              f"{result.evaluations} gap scores, {result.proven} candidates proven, "
              f"{result.time_s:.1f} s)"]
     c = result.candidate

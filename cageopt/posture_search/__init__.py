@@ -1,10 +1,16 @@
-"""Caging postures of a hand written finger by finger, found by a
-derivative-free search and judged by the prover (docs/hands.md).
+"""Caging postures of a hand written finger by finger, proposed by the
+optimiser or by a derivative-free search and judged by the prover
+(docs/hands.md).
 
-The paper's conditions hold for its symmetric hand alone; for any other hand
-the search maximises a *gap score* generalising them, and every candidate it
-ranks is handed to the prover (:func:`cageopt.verify.verify`): only a proof
-makes a cage. The score of a sphere of radius r at joint angles θ̄ is
+The paper's conditions hold for its symmetric hand alone. For any other hand
+the optimiser (:mod:`cageopt.nlp.fingers`) maximises the margin of the same
+gap conditions generalised to neighbouring fingers, from the best-scored
+starts; when none of its candidates is proven, a compass search (each
+coordinate ± a step, halved when nothing improves) maximises the *gap score*
+below from the same starts. Every candidate goes to the prover
+(:func:`cageopt.verify.verify`), best first: only a proof makes a cage, and
+the result says which of the two proposed it. The gap score of a sphere of
+radius r at joint angles θ̄ is
 
     min(r − opening(θ̄), clearance(θ̄) − clearance_min)   [m]
 
@@ -19,9 +25,7 @@ makes a cage. The score of a sphere of radius r at joint angles θ̄ is
   :meth:`HandShape.sphere_clearance`).
 
 Starts: every finger at the same angles on a grid (when the fingers have the
-same joints), the problem's start and seeded random postures; the best are
-refined by a compass search (each coordinate ± a step, halved when nothing
-improves), then proven best first.
+same joints), the problem's start and seeded random postures.
 """
 
 from __future__ import annotations
@@ -51,8 +55,9 @@ HEIGHTS = 40
 GRID = 5
 #: Random starts.
 RANDOM_STARTS = 64
-#: Starts refined, and candidates proven at most.
-REFINED, PROVEN = 4, 8
+#: Starts the optimiser solves from, starts the search refines, candidates proven
+#: at most (of each).
+OPTIMISED, REFINED, PROVEN = 4, 4, 8
 #: The clearance [m] a placement outside the cage surface counts as at most.
 _OUTSIDE = -1.0
 #: First and last step of the compass search [rad].
@@ -96,6 +101,8 @@ class SearchResult:
         proven: how many candidates were handed to the prover.
         evaluations: gap scores computed.
         time_s: wall time [s].
+        found_by: ``"optimiser"`` or ``"search"``: which proposed the proven
+            cage (None without one).
     """
 
     status: SearchStatus
@@ -104,8 +111,7 @@ class SearchResult:
     proven: int
     evaluations: int
     time_s: float
-
-    found_by = "search"
+    found_by: str | None = None
 
     @property
     def caged(self) -> bool:
@@ -225,42 +231,91 @@ def searchable(problem: Problem) -> None:
                                       "itself, on the vertical through the palm's centroid")
 
 
-def search_cage(problem: Problem, *, seed: int = 0) -> SearchResult:
+class _Run:
+    """What a search has done so far: candidates ranked, proofs run."""
+
+    def __init__(self, problem: Problem, scorer: _Scorer) -> None:
+        self.problem, self.scorer = problem, scorer
+        self.began = time.perf_counter()
+        self.best: Candidate | None = None
+        self.proven = 0
+
+    def result(self, status: SearchStatus, candidate: Candidate | None = None,
+               report: VerifyReport | None = None, found_by: str | None = None
+               ) -> SearchResult:
+        return SearchResult(status, candidate or self.best, report, self.proven,
+                            self.scorer.evaluations, time.perf_counter() - self.began,
+                            found_by)
+
+    def prove(self, candidates: list[Candidate], found_by: str) -> SearchResult | None:
+        """The first of ``candidates`` (best score first) the prover proves caged."""
+        for candidate in sorted(candidates, key=lambda c: -c.score)[:PROVEN]:
+            if self.best is None or candidate.score > self.best.score:
+                self.best = candidate
+            if candidate.clearance <= 0.0:
+                continue
+            self.proven += 1
+            report = verify(self.problem, candidate.theta, candidate.pose)
+            if report.verdict is Verdict.CAGED:
+                return self.result(SearchStatus.CAGED, candidate, report, found_by)
+            if report.verdict is Verdict.INTERRUPTED:
+                raise KeyboardInterrupt
+        return None
+
+
+def _optimised(problem: Problem, scorer: _Scorer, starts: list[Candidate]) -> list[Candidate]:
+    """The max-margin program (:mod:`cageopt.nlp.fingers`) from each start: its
+    converged solutions with a positive margin, as candidates."""
+    from cageopt.nlp.fingers import GapProgram  # CasADi: only to solve
+    from cageopt.nlp.outcome import STRICT
+
+    hand = problem.hand
+    assert isinstance(hand, HandModel)
+    program = GapProgram(hand, scorer.radius, problem.clearance_min + STRICT)
+    found = []
+    for k, start in enumerate(starts):
+        progress.count(k, len(starts), "starts")
+        solution = program.solve(start.theta, float(start.pose.position[2] - scorer.axis[2]))
+        if solution.converged and solution.margin > 0.0:
+            shape = HandShape.of(hand, solution.theta)
+            clearance = float(shape.sphere_clearance(solution.centre[None], scorer.radius)[0])
+            found.append(Candidate(solution.theta, Pose(solution.centre), solution.margin,
+                                   clearance))
+    return found
+
+
+def search_cage(problem: Problem, *, seed: int = 0, optimiser: bool = True) -> SearchResult:
     """A proven caging posture of ``problem``'s hand about its sphere (module
-    docstring), or the best candidate and why it is not one."""
-    began = time.perf_counter()
+    docstring), or the best candidate and why it is not one; ``optimiser=False``
+    leaves the derivative-free search alone."""
     searchable(problem)
     assert isinstance(problem.hand, HandModel)
     scorer = _Scorer(problem)
+    run = _Run(problem, scorer)
     limits = problem.hand.coordinate_limits
-    ranked: list[Candidate] = []
-    proven, report = 0, None
     try:
         with progress.step("scoring starts"):
             scored = sorted((scorer.candidate(t) for t in _starts(problem, seed)),
                             key=lambda c: -c.score)
-        with progress.step("refining"):
+        if optimiser:
+            with progress.step("optimising"):
+                optimised = _optimised(problem, scorer, scored[:OPTIMISED])
+            with progress.step("proving the optimiser's candidates"):
+                done = run.prove(optimised, "optimiser")
+            if done is not None:
+                return done
+        with progress.step("derivative-free search"):
+            refined = []
             for k, start in enumerate(scored[:REFINED]):
                 progress.count(k, REFINED, "starts")
-                ranked.append(_refine(scorer, start, limits))
-        ranked.sort(key=lambda c: -c.score)
-        with progress.step("proving"):
-            for candidate in ranked[:PROVEN]:
-                if candidate.clearance <= 0.0:
-                    continue
-                proven += 1
-                report = verify(problem, candidate.theta, candidate.pose)
-                if report.verdict is Verdict.CAGED:
-                    return SearchResult(SearchStatus.CAGED, candidate, report, proven,
-                                        scorer.evaluations, time.perf_counter() - began)
-                if report.verdict is Verdict.INTERRUPTED:
-                    raise KeyboardInterrupt
+                refined.append(_refine(scorer, start, limits))
+        with progress.step("proving the search's candidates"):
+            done = run.prove(refined, "search")
+        if done is not None:
+            return done
     except KeyboardInterrupt:
-        return SearchResult(SearchStatus.INTERRUPTED, ranked[0] if ranked else None, None,
-                            proven, scorer.evaluations, time.perf_counter() - began)
-    best = ranked[0] if ranked else None
-    return SearchResult(SearchStatus.NOT_PROVEN, best, None, proven, scorer.evaluations,
-                        time.perf_counter() - began)
+        return run.result(SearchStatus.INTERRUPTED)
+    return run.result(SearchStatus.NOT_PROVEN)
 
 
 __all__ = ["Candidate", "SearchResult", "SearchStatus", "search_cage", "searchable"]
