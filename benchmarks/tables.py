@@ -517,6 +517,35 @@ def mutation(data: Data) -> str:
 
 
 #: Every docs table: NAME → the function that renders it from its results file.
+# -------------------------------------------------------------- hands finger by finger
+
+def finger_hands(data: Data) -> str:
+    rows = []
+    for label, key in (("`solve`", "solve"), ("derivative-free search alone", "search_only")):
+        r = data[key]
+        shaken = (f"{r['shake_tests'] - r['shake_escaped']} of {r['shake_tests']} stayed"
+                  if "shake_tests" in r else "—")
+        rows.append((label, r["status"], r.get("found_by") or "—", num(r["time_s"], 1),
+                     count(r["evaluations"]), count(r["proven"]), metres(r.get("gap_score")),
+                     r.get("verify", "—"), num(r.get("verify_s"), 2), metres(r.get("capture_m")),
+                     shaken))
+    lines = grid(("run", "status", "found by", "time [s]", "gap scores", "candidates proven",
+                  "gap score [m]", "`verify`", "verify [s]", "capture [m]", "MuJoCo shake"),
+                 rows)
+    opened = data["opened"]
+    lines += ["", f"The opened hand (its start θ̄ = 0): `verify` proves it "
+              f"**{opened['verdict']}** in {num(opened['time_s'], 2)} s."]
+    return _finish(lines, data, "python benchmarks/finger_hands.py")
+
+
+def finger_hands_sweep(data: Data) -> str:
+    sweep = data["sweep"]
+    rows = [(num(r["value"], 4), "caged" if r["caged"] else "not proven",
+             metres(r["margin"]), num(r["time_s"], 1)) for r in sweep["rows"]]
+    lines = grid((f"`{sweep['field']}` [m]", "result", "gap score [m]", "time [s]"), rows)
+    return _finish(lines, data, "python benchmarks/finger_hands.py")
+
+
 TABLES: dict[str, Callable[[Data], str]] = {
     "synthesis": synthesis,
     "solver_comparison": solver_comparison,
@@ -545,4 +574,6 @@ TABLES: dict[str, Callable[[Data], str]] = {
     "mesh_pieces.so3": mesh_pieces_so3,
     "refactor_cost": refactor_cost,
     "mutation": mutation,
+    "finger_hands": finger_hands,
+    "finger_hands.sweep": finger_hands_sweep,
 }

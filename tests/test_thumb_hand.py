@@ -190,3 +190,17 @@ def test_prover_sees_each_links_radius() -> None:
     near = links < centres[:, 2] - 0.01  # a link nearer than the palm's plane
     np.testing.assert_allclose(ours[near], links[near], atol=1e-12)
     assert near.sum() > 50
+
+
+@pytest.mark.parametrize("argv", [
+    ["check", str(THUMB), "--theta", ",".join(["0"] * 9)],
+    ["plan", str(THUMB)],
+    ["render", str(THUMB), "-o", "unused.png"],
+])
+def test_the_paper_only_commands_say_so(capsys: Any, argv: list[str]) -> None:
+    from cli_checks import main_exit_2
+
+    from cageopt.cli import main
+
+    message = main_exit_2(capsys, main(argv))
+    assert "hand.finger" in message and "paper's symmetric hand" in message
