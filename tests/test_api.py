@@ -98,6 +98,8 @@ def test_a_pose_is_a_pose_or_a_position_quaternion_pair() -> None:
         np.testing.assert_array_equal(got.object_pose.position, AT[0])
     result = plan(SPHERE, object_pose=AT)
     np.testing.assert_array_equal(result.object_pose.position, AT[0])
+    report = verify(SPHERE, THETA, AT)
+    np.testing.assert_array_equal(report.object_pose.position, AT[0])
 
 
 @pytest.mark.parametrize(("pose", "field"), [
@@ -128,6 +130,8 @@ def test_anything_else_is_refused_in_one_line_naming_the_pose(pose: object,
     (lambda: certify(SPHERE, "1,2,3"), "theta", "str"),
     (lambda: certify(SPHERE, THETA, prove="yes"), "prove", "'yes'"),
     (lambda: certify(SPHERE, THETA, budget=1.5), "budget", "1.5"),
+    (lambda: verify("problems/paper_sphere.toml", THETA), "problem", "Problem"),
+    (lambda: verify(SPHERE, THETA, "0,0,0.11"), "object_pose", "str"),
     (lambda: plan(SPHERE, seed="0"), "seed", "'0'"),
     (lambda: plan(SPHERE, method=3), "method", "3"),
     (lambda: plan(SPHERE, starts=0), "starts", "0"),

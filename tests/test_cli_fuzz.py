@@ -102,6 +102,14 @@ def run_subprocess(argv: list[str]) -> None:
 
 # --- inputs -----------------------------------------------------------------------------------
 
+@pytest.fixture(scope="module", autouse=True)
+def _in_a_scratch_folder(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    """Default outputs (``render`` without ``-o`` writes cage.png) land in a folder
+    of their own, not in the checkout."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.chdir(tmp_path_factory.mktemp("fuzz_cwd"))
+        yield
+
 @pytest.fixture(scope="module")
 def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
     """Input files of every kind: problems, results (good and broken), a folder, nothing."""

@@ -23,11 +23,11 @@ from typing import Any
 
 import numpy as np
 
-from cageopt._validate import FloatArray
+from cageopt._validate import FloatArray, instance
 from cageopt.conditions import Profile, paper_conditions
 from cageopt.errors import ProblemError, UnsupportedProblemError
 from cageopt.hand import Hand
-from cageopt.objects import CageObject, Pose, Sphere, SweptCircleRing
+from cageopt.objects import CageObject, Pose, Sphere, SweptCircleRing, as_pose
 from cageopt.placement import place_object
 from cageopt.problem import Problem
 from cageopt.proofs import Budget, Method, Verdict
@@ -76,7 +76,7 @@ def _phase(outcome: Outcome) -> str:
     return "verification" if method is None else PHASES[method]
 
 
-def verify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
+def verify(problem: Problem, theta: Any, object_pose: Any = None, *,
            resolution: float | None = None, budget: int | Budget | None = None, seed: int = 0,
            threshold: bool = False, progress: Callable[[str], None] | None = None
            ) -> VerifyReport:
@@ -85,7 +85,8 @@ def verify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
     Args:
         problem: the hand and the object.
         theta: (L,) joint angles [rad].
-        object_pose: the object's pose; default the problem's fixed pose, else
+        object_pose: the object's pose (a :class:`~cageopt.objects.Pose` or a
+            ``(position, quaternion)`` pair); default the problem's fixed pose, else
             :func:`cageopt.placement.place_object`.
         resolution: [m], see :func:`default_resolution`.
         budget: a :class:`~cageopt.proofs.Budget`, or an integer: cells (sphere,
@@ -98,6 +99,8 @@ def verify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
         progress: called with lines of progress text, or None.
     """
     began = time.perf_counter()
+    instance("problem", problem, Problem, "a Problem (cageopt.load_problem)")
+    object_pose = as_pose(object_pose)
     hand = problem.hand
     theta = hand.check_theta(theta)
     if resolution is not None and not (np.isfinite(resolution) and resolution > 0.0):
