@@ -222,6 +222,13 @@ class HandModel:
             return sum(f.joints for f in self.digits)
         return int(self.coupling.shape[1])
 
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Every joint's name, finger by finger: ``finger{i}_joint{j}`` (from 1),
+        as the hand's MJCF scene names them."""
+        return tuple(f"finger{i + 1}_joint{j + 1}" for i, f in enumerate(self.digits)
+                     for j in range(f.joints))
+
     @cached_property
     def coordinate_limits(self) -> FloatArray:
         """(C, 2) lower and upper limits of θ̄ [rad]."""

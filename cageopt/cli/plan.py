@@ -4,6 +4,7 @@ and a collision-free joint-space path to it from ``start.theta``."""
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from typing import Any
 
@@ -14,6 +15,7 @@ from cageopt.errors import CageoptError, ProblemError, UnsupportedProblemError
 from cageopt.planners import GEOMETRIES, METHOD_ALIASES, METHODS, PlanResult, PlanStatus, plan
 from cageopt.problem import Problem
 from cageopt.text import verdict_words
+from cageopt.trajectory import FORMATS, VELOCITY_LIMIT, trajectory
 
 _SHOWN = 12  # path states printed in the readable report
 
@@ -43,6 +45,12 @@ def add_parser(commands: Any) -> None:
     _common.add_json_argument(parser)
     parser.add_argument("--out", metavar="FILE", help="also write the JSON result, with the "
                         f"problem, here ({_common.OUTPUT_RULE})")
+    parser.add_argument("--trajectory", metavar="FILE", help="also write the path as named "
+                        "joint positions over time (.csv: time and one column per joint; "
+                        ".json), in the joint names of the MJCF scene simulate exports")
+    parser.add_argument("--velocity-limit", type=float, default=VELOCITY_LIMIT,
+                        help="--trajectory: the largest joint speed [rad/s] (default "
+                        f"{VELOCITY_LIMIT:g})")
     parser.set_defaults(run=run)
 
 
@@ -55,6 +63,11 @@ def run(args: argparse.Namespace) -> int:
                                       "not 'mesh' (solve and check cage a mesh through a "
                                       "primitive)")
     out = _common.output_path("--out", args.out) if args.out else None
+    timed = (_common.output_path("--trajectory", args.trajectory, FORMATS)
+             if args.trajectory else None)
+    if not (math.isfinite(args.velocity_limit) and args.velocity_limit > 0.0):
+        raise ProblemError("--velocity-limit", f"must be a positive number, got "
+                           f"{args.velocity_limit:g}")
 
     def tree(iterations: int, nodes: int, elapsed: float) -> None:
         progress.note(f"{iterations} iterations, {nodes} nodes")
@@ -70,6 +83,11 @@ def run(args: argparse.Namespace) -> int:
     payload = result.to_json()
     if out is not None:
         _common.write_result("--out", out, payload, problem)
+    if timed is not None and len(result.path):
+        motion = trajectory(problem.hand, result.path, args.velocity_limit)
+        text = (motion.to_csv() if timed.suffix.lower() == ".csv"
+                else json.dumps(motion.to_json(), indent=1) + "\n")
+        _common.write_text("--trajectory", timed, text)
     if args.json:
         _common.print_json(payload)
     else:

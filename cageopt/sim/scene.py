@@ -198,7 +198,8 @@ def _finger(parent: ET.Element, hand: Hand, theta: FloatArray, finger: int,
         body = ET.SubElement(body, "body", name=name, pos=_text(position), quat=_text(quat))
         if gains is not None:
             lo, hi = hand.joint_limits[j]
-            ET.SubElement(body, "joint", name=f"finger{finger + 1}_joint{j + 1}", type="hinge",
+            ET.SubElement(body, "joint", name=hand.model.joint_names[finger * hand.links + j],
+                          type="hinge",
                           axis=_text(HINGE_AXIS), ref=repr(float(theta[j])),
                           range=_text([lo, hi]), limited="true",
                           armature=repr(gains.armature))
@@ -209,14 +210,13 @@ def _finger(parent: ET.Element, hand: Hand, theta: FloatArray, finger: int,
 
 
 def _model_finger(parent: ET.Element, finger: Finger, q: FloatArray, index: int,
-                  gains: ActuatorGains | None) -> None:
+                  names: tuple[str, ...], gains: ActuatorGains | None) -> None:
     """The chain of link bodies of a finger written finger by finger, at its joint
     angles ``q`` (J,) [rad]: link 1's frame x along the direction, z along the
     normal (then turned by the abduction about z, and by θ_1 about −y)."""
     frame = np.column_stack([finger.direction, finger.lateral, finger.normal])
     quat, position = matrix_quaternion(frame), finger.base
     body, prefix = parent, f"finger{index + 1}"
-    names = [f"{prefix}_joint{j + 1}" for j in range(finger.joints)]
     if finger.abduction:
         body = ET.SubElement(body, "body", name=f"{prefix}_base", pos=_text(position),
                              quat=_text(multiply(quat, about([0.0, 0.0, 1.0], float(q[0])))))
@@ -329,12 +329,6 @@ def _ring_core(obj: SweptCircleRing) -> FloatArray:
         segments *= 2
 
 
-def _finger_limits(hand: AnyHand) -> list[FloatArray]:
-    """Each finger's joint limits (J_i, 2) [rad]."""
-    model = hand.model if isinstance(hand, Hand) else hand
-    return [f.limits for f in model.digits]
-
-
 def scene_xml(hand: AnyHand, obj: CageObject, theta: FloatArray, pose: Pose,
               contact: ContactModel, *, joints: bool = True, name: str = "cage") -> str:
     """The MJCF text of the hand at θ̄ (L,) [rad] and the object at ``pose``.
@@ -365,9 +359,12 @@ def scene_xml(hand: AnyHand, obj: CageObject, theta: FloatArray, pose: Pose,
     _palm(asset, palm, hand)
     gains = actuator_gains(hand, obj, contact) if joints else None
     if isinstance(hand, HandModel):
+        first = 0
         for index, (digit, q) in enumerate(zip(hand.digits, hand.joint_angles(theta),
                                                strict=True)):
-            _model_finger(palm, digit, q, index, gains)
+            _model_finger(palm, digit, q, index,
+                          hand.joint_names[first:first + digit.joints], gains)
+            first += digit.joints
     else:
         for index in range(hand.fingers):
             _finger(palm, hand, theta, index, gains)
@@ -379,11 +376,11 @@ def scene_xml(hand: AnyHand, obj: CageObject, theta: FloatArray, pose: Pose,
         root.remove(asset)
     if gains is not None:
         actuators = ET.SubElement(root, "actuator")
-        for index, limits in enumerate(_finger_limits(hand)):
-            for j, (lo, hi) in enumerate(limits):
-                ET.SubElement(actuators, "position", name=f"finger{index + 1}_joint{j + 1}",
-                              joint=f"finger{index + 1}_joint{j + 1}", kp=repr(gains.kp),
-                              kv=repr(gains.kv), ctrlrange=_text([lo, hi]))
+        model = hand.model if isinstance(hand, Hand) else hand
+        limits = np.concatenate([f.limits for f in model.digits])
+        for joint, (lo, hi) in zip(model.joint_names, limits, strict=True):
+            ET.SubElement(actuators, "position", name=joint, joint=joint, kp=repr(gains.kp),
+                          kv=repr(gains.kv), ctrlrange=_text([lo, hi]))
         angles = np.concatenate(hand.model.joint_angles(theta) if isinstance(hand, Hand)
                                 else hand.joint_angles(theta))
         qpos = np.concatenate([angles, pose.position, pose.quaternion])
