@@ -195,7 +195,6 @@ def test_prover_sees_each_links_radius() -> None:
 @pytest.mark.parametrize("argv", [
     ["check", str(THUMB), "--theta", ",".join(["0"] * 9)],
     ["plan", str(THUMB)],
-    ["render", str(THUMB), "-o", "unused.png"],
 ])
 def test_the_paper_only_commands_say_so(capsys: Any, argv: list[str]) -> None:
     from cli_checks import main_exit_2
@@ -204,3 +203,22 @@ def test_the_paper_only_commands_say_so(capsys: Any, argv: list[str]) -> None:
 
     message = main_exit_2(capsys, main(argv))
     assert "hand.finger" in message and "paper's symmetric hand" in message
+
+
+def test_render_draws_each_finger(tmp_path: Path, found: Any) -> None:
+    pytest.importorskip("matplotlib")
+    from cageopt.viz.scene import hand_parts, scene_from_problem
+
+    problem, result = found
+    parts = hand_parts(problem.hand, result.theta)
+    capsules = [p for p in parts if p.name.startswith("finger")]
+    assert len(capsules) == 9
+    # The thumb's capsules are its own radius thick: their meshes span it.
+    starts, ends, radii = problem.hand.segments(result.theta)
+    for part, a, b, r in zip(capsules, starts, ends, radii, strict=True):
+        axis = (b - a) / np.linalg.norm(b - a)
+        offsets = part.mesh.vertices - a
+        across = np.linalg.norm(offsets - np.outer(offsets @ axis, axis), axis=1)
+        assert across.max() == pytest.approx(r, rel=1e-6)
+    scene = scene_from_problem(problem, result.theta, result.object_pose)
+    assert scene.caged and "CAGED (proven)" in scene.notes

@@ -21,7 +21,8 @@ import trimesh
 
 from cageopt._validate import FloatArray
 from cageopt.enclosure import cage_surface, hand_loop
-from cageopt.hand import Hand
+from cageopt.hand import AnyHand
+from cageopt.hand_model import HandModel
 from cageopt.mesh_objects.load import MeshObject
 from cageopt.objects import CageObject, Disk, Pose, Sphere, SweptCircleRing, Torus
 from cageopt.results import payload_configuration
@@ -64,7 +65,7 @@ class Scene:
             when none was).
     """
 
-    hand: Hand
+    hand: AnyHand
     theta: FloatArray
     obj: CageObject
     object_pose: Pose
@@ -111,13 +112,13 @@ def capsule_mesh(start: FloatArray, end: FloatArray, radius: float, sections: in
     return mesh
 
 
-def _palm_prism(hand: Hand) -> trimesh.Trimesh:
-    """The N-gon palm as a prism of :data:`SHOWN_THICKNESS` below z = 0."""
-    n = hand.fingers
-    top = hand.palm_vertices
+def _palm_prism(hand: AnyHand) -> trimesh.Trimesh:
+    """The palm polygon as a prism of :data:`SHOWN_THICKNESS` below z = 0."""
+    top = np.asarray(hand.palm_vertices, dtype=float)
+    n = len(top)
     bottom = top - np.array([0.0, 0.0, SHOWN_THICKNESS])
-    vertices = np.vstack([top, bottom, [[0.0, 0.0, 0.0]],
-                          [[0.0, 0.0, -SHOWN_THICKNESS]]])
+    centre = top.mean(axis=0)
+    vertices = np.vstack([top, bottom, [centre], [centre - [0.0, 0.0, SHOWN_THICKNESS]]])
     faces = []
     for i in range(n):
         k = (i + 1) % n
@@ -127,20 +128,18 @@ def _palm_prism(hand: Hand) -> trimesh.Trimesh:
     return mesh
 
 
-def hand_parts(hand: Hand, theta: FloatArray) -> list[Part]:
-    """The palm and every link capsule at θ̄."""
-    joints = hand.joint_positions(theta)
-    if hand.fingers == 2:
+def hand_parts(hand: AnyHand, theta: FloatArray) -> list[Part]:
+    """The palm and every link capsule (each with its own radius) at θ̄."""
+    starts, ends, radii = hand.segments(theta)
+    if len(hand.palm_vertices) == 2:
         palm = capsule_mesh(hand.palm_vertices[0], hand.palm_vertices[1],
                             0.6 * hand.finger_radius)
     else:
         palm = _palm_prism(hand)
     parts = [Part("palm", palm, COLOURS["palm"])]
-    for i in range(hand.fingers):
-        for j in range(hand.links):
-            parts.append(Part(f"finger{i + 1}_link{j + 1}",
-                              capsule_mesh(joints[i, j], joints[i, j + 1], hand.finger_radius),
-                              COLOURS["finger"]))
+    for k, (a, b, radius) in enumerate(zip(starts, ends, radii, strict=True)):
+        parts.append(Part(f"finger{k // hand.links + 1}_link{k % hand.links + 1}",
+                          capsule_mesh(a, b, float(radius)), COLOURS["finger"]))
     return parts
 
 
@@ -220,6 +219,14 @@ def scene_from_problem(problem: Any, theta: FloatArray | None = None,
         return _scene(problem, theta, cert.object_pose,
                       (cert.fitted.primitive, cert.primitive_pose), cert.caged, cert.margin,
                       cert.mesh_clearance)
+    if isinstance(problem.hand, HandModel):  # no paper's conditions: the prover's verdict
+        from cageopt.proofs import Verdict
+        from cageopt.verify import verify
+
+        report = verify(problem, theta, object_pose)
+        start = report.to_json()["stats"].get("start_clearance")
+        return _scene(problem, theta, report.object_pose, None,
+                      report.verdict is Verdict.CAGED, None, start, "proven")
     from cageopt.certificate import certify
 
     plain = certify(problem, theta, object_pose)
@@ -248,7 +255,7 @@ def scene_from_payload(payload: dict[str, Any], problem: Any,
 
 def _scene(problem: Any, theta: FloatArray, pose: Pose,
            primitive: tuple[CageObject, Pose] | None, caged: bool, margin: Any,
-           clearance: Any) -> Scene:
+           clearance: Any, how: str = "certified") -> Scene:
     shape = problem.object.shape
     if primitive is not None:
         shape = f"mesh through its {primitive[0].shape}"
@@ -260,7 +267,7 @@ def _scene(problem: Any, theta: FloatArray, pose: Pose,
 
     notes = (f"θ = [{', '.join(f'{v:.3f}' for v in theta)}] rad",
              f"margin {number(margin)}", f"clearance {number(clearance)}",
-             "CAGED (certified)" if caged else "not caged")
+             f"CAGED ({how})" if caged else "not caged")
     return Scene(problem.hand, np.asarray(theta, float), problem.object, pose, primitive,
                  title=f"{problem.name}: {shape}, N = {problem.hand.fingers}", notes=notes,
                  extra={"start_theta": np.asarray(problem.start_theta, float)},
