@@ -229,6 +229,25 @@ LAYERS = {
 }
 
 
+#: What the model of a hand may import of cageopt (its numpy kinematics; the
+#: finger tables and the problem files build on it, never the other way).
+MODEL = {
+    "cageopt.hand_model": {"cageopt.errors", "cageopt._validate"},
+    "cageopt.hand": {"cageopt.errors", "cageopt._validate", "cageopt.hand_model"},
+    "cageopt.finger_tables": {"cageopt.errors", "cageopt._validate", "cageopt.hand",
+                              "cageopt.hand_model"},
+    "cageopt.trajectory": {"cageopt.errors", "cageopt._validate", "cageopt.hand"},
+}
+
+
+@pytest.mark.parametrize("module", sorted(MODEL))
+def test_the_hand_model_imports_only_the_foundation(module: str) -> None:
+    assert unit_graph(PACKAGE).get(module, set()) <= MODEL[module]
+    path = PACKAGE / f"{module.split('.')[1]}.py"
+    outside = imported_roots(path.read_text(encoding="utf-8")) - {"cageopt", "numpy"}
+    assert outside - set(sys.stdlib_module_names) == set()
+
+
 @pytest.mark.parametrize("layer", sorted(LAYERS))
 def test_the_geometry_and_the_prover_import_only_what_is_below_them(layer: str) -> None:
     assert unit_graph(PACKAGE).get(layer, set()) <= LAYERS[layer]
