@@ -73,18 +73,23 @@ def run(args: argparse.Namespace) -> int:
         from cageopt.mesh.report import render_composite
 
         text = render_composite(problem, result)
-    payload = result.to_json()
+    _report(args, problem, out, result.to_json(), text)
+    if result.interrupted:
+        print("cageopt: interrupted; the result is from the starts that finished",
+              file=sys.stderr)
+        return ExitCode.INTERRUPTED
+    return result.status.exit_code
+
+
+def _report(args: argparse.Namespace, problem: Problem, out: Any, payload: dict[str, Any],
+            text: str) -> None:
+    """The result: to ``--out`` (with the problem), and as JSON or text on stdout."""
     if out is not None:
         _common.write_result("--out", out, payload, problem)
     if args.json:
         _common.print_json(payload)
     else:
         print(text)
-    if result.interrupted:
-        print("cageopt: interrupted; the result is from the starts that finished",
-              file=sys.stderr)
-        return ExitCode.INTERRUPTED
-    return result.status.exit_code
 
 
 def _run_search(args: argparse.Namespace, problem: Problem, out: Any) -> int:
@@ -93,13 +98,7 @@ def _run_search(args: argparse.Namespace, problem: Problem, out: Any) -> int:
 
     with _common.reporting(args):
         result = search_cage(problem, seed=args.seed)
-    payload = result.to_json()
-    if out is not None:
-        _common.write_result("--out", out, payload, problem)
-    if args.json:
-        _common.print_json(payload)
-    else:
-        print(render_search(problem, result))
+    _report(args, problem, out, result.to_json(), render_search(problem, result))
     if result.interrupted:
         print("cageopt: interrupted; the result is the best candidate so far", file=sys.stderr)
     return result.status.exit_code
