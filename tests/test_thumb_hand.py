@@ -72,6 +72,19 @@ def test_solve_cli_writes_a_result_verify_reads(tmp_path: Path, capsys: Any) -> 
     assert code == 0 and checked["verdict"] == "caged"
 
 
+def test_simulate_cli_proves_then_shakes(tmp_path: Path, capsys: Any, found: Any) -> None:
+    pytest.importorskip("mujoco")
+    problem, result = found
+    theta = ",".join(repr(float(v)) for v in result.theta)
+    position = ",".join(repr(float(v)) for v in result.object_pose.position)
+    mjcf = tmp_path / "thumb.xml"
+    code, payload, _ = main_output(capsys, "simulate", str(THUMB), "--theta", theta,
+                                   "--position", position, "--json", "--mjcf", str(mjcf),
+                                   "--tests", "26")
+    assert code == 0 and payload["certified"] and payload["escaped_tests"] == 0
+    assert 'name="finger1_joint3"' in mjcf.read_text()
+
+
 def test_too_small_a_sphere_is_not_proven(capsys: Any) -> None:
     problem = load_problem(THUMB)
     small = Problem(problem.hand, Sphere(0.008), problem.start_theta)
