@@ -74,7 +74,7 @@ def test_solve_cli_writes_a_result_verify_reads(tmp_path: Path, capsys: Any) -> 
 
 def test_simulate_cli_proves_then_shakes(tmp_path: Path, capsys: Any, found: Any) -> None:
     pytest.importorskip("mujoco")
-    problem, result = found
+    _, result = found
     theta = ",".join(repr(float(v)) for v in result.theta)
     position = ",".join(repr(float(v)) for v in result.object_pose.position)
     mjcf = tmp_path / "thumb.xml"
