@@ -34,7 +34,7 @@ FINGER_KEYS = {"base", "direction", "normal", "link_lengths", "finger_radius",
                "joint_limits", "abduction"}
 FINGER_REQUIRED = {"base", "direction", "normal", "link_lengths", "finger_radius",
                    "joint_limits"}
-HAND_KEYS = {"finger", "palm", "coupling"}
+HAND_KEYS = {"finger", "palm", "coupling", "coordinate_limits", "joint_names"}
 COUPLINGS = ("independent", "shared")
 #: How closely a table of fingers must match the paper's hand to be read as it
 #: (relative to the palm radius, and in unit-vector components).
@@ -59,15 +59,26 @@ def finger_hand(table: Mapping[str, Any], check_keys: Any) -> Hand | HandModel:
                               row["finger_radius"], row["joint_limits"],
                               boolean(f"{field}.abduction", row.get("abduction", False)),
                               name=field))
+    names = _names(table.get("joint_names"), sum(f.joints for f in fingers))
     for f in fingers[1:]:
         if f.link_lengths.size != fingers[0].link_lengths.size:
             raise ProblemError(f"{f.name}.link_lengths", "every finger needs the same number "
                                f"of links ({fingers[0].link_lengths.size} in the first)")
+    if not isinstance(table.get("coupling", ""), str):  # a synergy: joints = matrix @ θ̄
+        matrix = frozen_array("hand.coupling", table["coupling"], (None, None))
+        if "coordinate_limits" not in table:
+            raise ProblemError("hand.coordinate_limits", "missing (a coupling matrix needs "
+                               "its coordinates' limits)")
+        return HandModel(tuple(fingers), palm_polygon(
+            table.get("palm", [f.base.tolist() for f in fingers]), "hand.palm"), matrix,
+            table["coordinate_limits"], names)
+    if "coordinate_limits" in table:
+        raise ProblemError("hand.coordinate_limits", "is for a coupling matrix")
     coupling = choice("hand.coupling", table.get("coupling", "independent"), COUPLINGS)
-    palm = _palm(table["palm"] if "palm" in table else [f.base.tolist() for f in fingers],
-                 "hand.palm" if "palm" in table else "hand.finger")
+    palm = palm_polygon(table["palm"] if "palm" in table else [f.base.tolist() for f in fingers],
+                        "hand.palm" if "palm" in table else "hand.finger")
     if coupling == "independent":
-        return HandModel(tuple(fingers), palm)
+        return HandModel(tuple(fingers), palm, names=names)
     first = fingers[0]
     for f in fingers[1:]:
         if f.joints != first.joints:
@@ -82,10 +93,10 @@ def finger_hand(table: Mapping[str, Any], check_keys: Any) -> Hand | HandModel:
     if np.any(lower > upper):
         raise ProblemError("hand.finger", "shared angles: the fingers' joint limits do not "
                            "overlap")
-    return HandModel(tuple(fingers), palm, shared, np.stack([lower, upper], axis=1))
+    return HandModel(tuple(fingers), palm, shared, np.stack([lower, upper], axis=1), names)
 
 
-def _palm(vertices: Any, field: str) -> np.ndarray:
+def palm_polygon(vertices: Any, field: str) -> np.ndarray:
     """The palm polygon: vertices in the plane z = 0, convex, counter-clockwise seen
     from +z (the side the fingers curl to, as the paper's palm), or a segment."""
     palm = frozen_array(field, vertices, (None, 3))
@@ -103,6 +114,16 @@ def _palm(vertices: Any, field: str) -> np.ndarray:
                                + (" (the finger bases, unless hand.palm is given)"
                                   if field == "hand.finger" else ""))
     return palm
+
+
+def _names(value: Any, count: int) -> tuple[str, ...] | None:
+    """The joints' names (``hand.joint_names``), or None."""
+    if value is None:
+        return None
+    if (not isinstance(value, Sequence) or isinstance(value, str) or len(value) != count
+            or not all(isinstance(n, str) and n for n in value) or len(set(value)) != count):
+        raise ProblemError("hand.joint_names", f"expected {count} distinct names")
+    return tuple(value)
 
 
 def _unit(field: str, value: Any) -> np.ndarray:
@@ -135,9 +156,16 @@ def _paper_hand(fingers: list[Finger]) -> Hand | None:
 
 def finger_tables(hand: HandModel) -> dict[str, Any]:
     """``hand`` as the ``[hand]`` table of a problem file (round-trips)."""
-    shared = hand.coupling is not None
+    coupling: dict[str, Any] = {"coupling": "independent"}
+    if hand.coupling is not None:
+        first = hand.digits[0].joints
+        shared = (all(f.joints == first for f in hand.digits)
+                  and np.array_equal(hand.coupling, np.tile(np.eye(first), (hand.fingers, 1))))
+        coupling = {"coupling": "shared"} if shared else {
+            "coupling": hand.coupling.tolist(), "coordinate_limits": hand.joint_limits.tolist()}
+    names = {} if hand.names is None else {"joint_names": list(hand.names)}
     return {
-        "coupling": "shared" if shared else "independent",
+        **coupling, **names,
         "palm": hand.palm.tolist(),
         "finger": [{"base": f.base.tolist(), "direction": f.direction.tolist(),
                     "normal": f.normal.tolist(), "link_lengths": f.link_lengths.tolist(),
@@ -146,4 +174,4 @@ def finger_tables(hand: HandModel) -> dict[str, Any]:
     }
 
 
-__all__ = ["finger_hand", "finger_tables"]
+__all__ = ["finger_hand", "finger_tables", "palm_polygon"]

@@ -147,12 +147,15 @@ class HandModel:
         coupling: (J_total, C) joints = coupling @ θ̄ (J_total the fingers'
             joints, finger by finger), or None: every joint is a coordinate.
         limits: (C, 2) the coordinates' limits [rad], or None: the joints' own.
+        names: (J_total,) the joints' names (an MJCF file's), or None:
+            ``finger{i}_joint{j}``.
     """
 
     digits: tuple[Finger, ...]
     palm: FloatArray
     coupling: FloatArray | None = None
     limits: FloatArray | None = None
+    names: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "digits", tuple(self.digits))
@@ -166,6 +169,8 @@ class HandModel:
         if self.coupling is not None:
             coupling = frozen_array("hand.coupling", self.coupling, (joints, None))
             object.__setattr__(self, "coupling", coupling)
+        if self.names is not None and len(self.names) != joints:
+            raise ProblemError("hand.names", f"expected {joints} joint names")
         if self.limits is not None or self.coupling is not None:
             limits = frozen_array("hand.joint_limits", self.limits, (self.coordinates, 2))
             object.__setattr__(self, "limits", limits)
@@ -224,8 +229,10 @@ class HandModel:
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        """Every joint's name, finger by finger: ``finger{i}_joint{j}`` (from 1),
-        as the hand's MJCF scene names them."""
+        """Every joint's name, finger by finger: the hand's own (from its MJCF
+        file), else ``finger{i}_joint{j}`` (from 1), as its MJCF scene names them."""
+        if self.names is not None:
+            return self.names
         return tuple(f"finger{i + 1}_joint{j + 1}" for i, f in enumerate(self.digits)
                      for j in range(f.joints))
 

@@ -184,7 +184,7 @@ def problem_from_dict(data: Mapping[str, Any], name: str = "problem",
     ``object.path`` is relative to ``base`` (the problem file's folder);
     ``source`` is the file it came from, if any."""
     _check_keys("", data, _TABLES, required={"hand", "object", "start"})
-    hand = _hand(_table(data, "hand"))
+    hand = _hand(_table(data, "hand"), base)
     obj_table = _table(data, "object")
     if "shape" not in obj_table:
         # Without a shape, name a misspelt key (e.g. "shap") before "missing shape".
@@ -231,9 +231,23 @@ def _check_keys(prefix: str, table: Mapping[str, Any], allowed: set[str], requir
             raise ProblemError(dotted(key), "missing")
 
 
-def _hand(table: Mapping[str, Any]) -> Hand | HandModel:
+def _mjcf_hand(table: Mapping[str, Any], base: str | Path | None) -> HandModel:
+    """A hand read from an MJCF file (relative to the problem file's folder)."""
+    from cageopt.mjcf import mjcf_hand  # lazy: mujoco only for such hands
+
+    _check_keys("hand", table, {"mjcf", "palm"}, required={"mjcf", "palm"})
+    path, palm = table["mjcf"], table["palm"]
+    for key, value in (("hand.mjcf", path), ("hand.palm", palm)):
+        if not isinstance(value, str) or not value:
+            raise ProblemError(key, f"expected a name, got {value!r}")
+    return mjcf_hand(Path(base or ".") / path, palm)
+
+
+def _hand(table: Mapping[str, Any], base: str | Path | None = None) -> Hand | HandModel:
     if "finger" in table:
         return finger_hand(table, _check_keys)
+    if "mjcf" in table:
+        return _mjcf_hand(table, base)
     _check_keys("hand", table, _HAND_KEYS,
                 required={"fingers", "link_lengths", "finger_radius", "joint_limits"})
     # Checked first so that a bad N is named as such, not as a bad palm size.

@@ -25,7 +25,7 @@ OWNERS: dict[str, tuple[str, ...]] = {
     "fcl": ("collision",),
     "casadi": ("nlp",),
     "matplotlib": ("viz",),
-    "mujoco": ("sim",),
+    "mujoco": ("sim", "mjcf"),
     "coacd": ("sim",),
     "dask": ("sweep",),
     "distributed": ("sweep",),
@@ -237,14 +237,21 @@ MODEL = {
     "cageopt.finger_tables": {"cageopt.errors", "cageopt._validate", "cageopt.hand",
                               "cageopt.hand_model"},
     "cageopt.trajectory": {"cageopt.errors", "cageopt._validate", "cageopt.hand"},
+    # The MJCF reader: below the problem files that call it, beside sim/ (which
+    # owns simulating); it reads with mujoco and builds the model's hand.
+    "cageopt.mjcf": {"cageopt.errors", "cageopt.finger_tables", "cageopt.hand_model"},
 }
 
 
 @pytest.mark.parametrize("module", sorted(MODEL))
 def test_the_hand_model_imports_only_the_foundation(module: str) -> None:
     assert unit_graph(PACKAGE).get(module, set()) <= MODEL[module]
-    path = PACKAGE / f"{module.split('.')[1]}.py"
-    outside = imported_roots(path.read_text(encoding="utf-8")) - {"cageopt", "numpy"}
+    name = module.split(".")[1]
+    path = PACKAGE / f"{name}.py"
+    if not path.is_file():
+        path = PACKAGE / name / "__init__.py"
+    allowed = {"cageopt", "numpy"} | ({"mujoco"} if name == "mjcf" else set())
+    outside = imported_roots(path.read_text(encoding="utf-8")) - allowed
     assert outside - set(sys.stdlib_module_names) == set()
 
 

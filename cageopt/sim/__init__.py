@@ -1,6 +1,7 @@
 """Cages in a physics engine (MuJoCo): MJCF export and the shake test.
 
-``cageopt.sim`` is the only package that imports ``mujoco``; the modules that
+``cageopt.sim`` simulates with ``mujoco`` (``cageopt.mjcf``, the only other
+package that imports it, reads hands from MJCF files); the modules that
 need it (:mod:`.shake`, :mod:`.movie`) are imported on first use, so
 ``import cageopt.sim`` and :mod:`.scene` (plain XML) work without it.
 

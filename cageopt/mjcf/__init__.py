@@ -1,0 +1,199 @@
+"""Hands read from MJCF files (MuJoCo's XML), as fingers on a palm
+(:class:`cageopt.hand_model.HandModel`).
+
+``[hand] mjcf = "hand.xml"`` with ``palm = "BODY"``: every chain of bodies
+below the palm body is a finger, read with MuJoCo itself (its compiler
+resolves defaults, ``<compiler angle>``, ``fromto`` and frames). A finger
+here is what the model describes: a chain of hinge joints with parallel axes
+(the flexion), each body holding one collision capsule from its joint to the
+next one, every capsule of a finger of one radius (the bodies are then
+exactly the model's; other geoms are refused, naming the body).
+Its base, direction and curl normal are read at the file's reference
+configuration (``qpos0``: each hinge's ``ref``), its limits from ``range``
+(unlimited: ±π). Joints tied by a linear joint equality (``<equality>
+<joint polycoef="0 c 0 0 0"/>``, both references 0) become one coordinate;
+every other hinge is a coordinate of θ̄, in the file's order. The fingers'
+bases make the palm polygon (in the palm body's z = 0 plane, counter-clockwise
+seen from +z, as a problem file's).
+
+This package imports ``mujoco``, on its own for reading (``cageopt.sim`` owns
+simulating); nothing of cageopt above the model is imported here.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cageopt.errors import MissingFileError, ProblemError, install_hint
+from cageopt.finger_tables import palm_polygon
+from cageopt.hand_model import Finger, HandModel
+
+#: How far a link's capsule may be from its joints, and a joint axis from
+#: parallel (unit-vector components) [m].
+TOLERANCE = 1e-6
+
+
+def _load(path: Path, field: str) -> Any:
+    try:
+        import mujoco
+    except ImportError:
+        raise ProblemError(field, f"reading MJCF needs mujoco: {install_hint('sim')}") from None
+    if not path.is_file():
+        raise MissingFileError(field, f"file not found: {path}")
+    try:
+        model = mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as error:
+        raise ProblemError(field, f"MuJoCo cannot read it ({str(error).splitlines()[0]})"
+                           ) from None
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)  # at qpos0: the file's reference configuration
+    return mujoco, model, data
+
+
+def mjcf_hand(path: str | Path, palm: str, field: str = "hand.mjcf") -> HandModel:
+    """The hand of the MJCF file ``path`` below the body ``palm`` (module docstring)."""
+    mujoco, model, data = _load(Path(path), field)
+    try:
+        root = model.body(palm).id
+    except KeyError:
+        raise ProblemError("hand.palm", f"no body {palm!r} in {path}") from None
+    frame_r, frame_p = data.xmat[root].reshape(3, 3), data.xpos[root]
+
+    def local(point: np.ndarray) -> np.ndarray:
+        return frame_r.T @ (point - frame_p)
+
+    children = {b: [c for c in range(model.nbody) if model.body_parentid[c] == b and c != b]
+                for b in range(model.nbody)}
+    fingers: list[Finger] = []
+    joints: list[str] = []
+    for first in children[root]:
+        chain = [first]
+        while children[chain[-1]]:
+            if len(children[chain[-1]]) > 1:
+                raise ProblemError(field, f"body {model.body(chain[-1]).name!r} branches: a "
+                                   "finger is a chain of bodies")
+            chain.append(children[chain[-1]][0])
+        finger, names = _finger(mujoco, model, data, chain, local, frame_r, len(fingers))
+        fingers.append(finger)
+        joints += names
+    if len(fingers) < 2:
+        raise ProblemError(field, f"{len(fingers)} finger(s) below {palm!r}: a hand needs two")
+    coupling, limits = _couplings(mujoco, model, joints)
+    palm_vertices = palm_polygon([f.base.tolist() for f in fingers], "hand.mjcf")
+    return HandModel(tuple(fingers), palm_vertices, coupling, limits, tuple(joints))
+
+
+def _finger(mujoco: Any, model: Any, data: Any, chain: list[int], local: Any,
+            frame_r: np.ndarray, index: int) -> tuple[Finger, list[str]]:
+    """One chain of bodies as a finger, and its joints' names."""
+    anchors, axes, refs, limits, names, radii = [], [], [], [], [], []
+    for body in chain:
+        hinges = [j for j in range(model.body_jntadr[body],
+                                   model.body_jntadr[body] + model.body_jntnum[body])
+                  if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+        if len(hinges) != 1 or model.body_jntnum[body] != 1:
+            raise ProblemError("hand.mjcf", f"body {model.body(body).name!r}: a finger's body "
+                               "needs one hinge joint")
+        j = hinges[0]
+        anchors.append(local(data.xanchor[j]))
+        axes.append(frame_r.T @ data.xaxis[j])
+        refs.append(float(model.qpos0[model.jnt_qposadr[j]]))
+        limits.append(model.jnt_range[j] if model.jnt_limited[j] else [-math.pi, math.pi])
+        names.append(model.joint(j).name)
+        radii.append(_capsule_radius(mujoco, model, body))
+    tip = _tip(mujoco, model, data, chain[-1], local)
+    points = np.array([*anchors, tip])
+    axis = axes[0] / np.linalg.norm(axes[0])
+    for a in axes[1:]:
+        if np.abs(np.cross(axis, a / np.linalg.norm(a))).max() > TOLERANCE:
+            raise ProblemError("hand.mjcf", f"finger {index + 1}: its hinge axes are not "
+                               "parallel (a finger here flexes in one plane)")
+    first = points[1] - points[0]
+    # At the reference angle ψ_0 the first link points along cos ψ_0 d + sin ψ_0 n with
+    # n = axis × d (a positive turn about the axis curls d towards n): undo ψ_0.
+    direction = _rotated(first / np.linalg.norm(first), axis, -refs[0])
+    normal = np.cross(axis, direction)
+    lengths = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    if max(radii) - min(radii) > TOLERANCE:
+        raise ProblemError("hand.mjcf", f"finger {index + 1}: capsules of unequal radii")
+    finger = Finger(points[0], 0.0, direction, normal, lengths, radii[0],
+                    np.array(limits), name=f"hand.mjcf.finger{index + 1}")
+    expected = finger.joint_positions(np.array(refs))
+    if np.abs(expected - points).max() > 1e3 * TOLERANCE:
+        raise ProblemError("hand.mjcf", f"finger {index + 1}: its joints do not lie in one "
+                           "plane through its links")
+    return finger, names
+
+
+def _rotated(vector: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rodrigues' rotation of ``vector`` about the unit ``axis`` by ``angle`` [rad]."""
+    return (vector * math.cos(angle) + np.cross(axis, vector) * math.sin(angle)
+            + axis * float(axis @ vector) * (1.0 - math.cos(angle)))
+
+
+def _collision_geoms(model: Any, body: int) -> list[int]:
+    return [g for g in range(model.body_geomadr[body],
+                             model.body_geomadr[body] + model.body_geomnum[body])
+            if model.geom_contype[g] or model.geom_conaffinity[g]]
+
+
+def _capsule_radius(mujoco: Any, model: Any, body: int) -> float:
+    """The radius of the capsule a body's collision geom is (or contains)."""
+    geoms = _collision_geoms(model, body)
+    if len(geoms) != 1:
+        raise ProblemError("hand.mjcf", f"body {model.body(body).name!r}: a finger's body "
+                           "needs one collision geom")
+    kind, size = model.geom_type[geoms[0]], model.geom_size[geoms[0]]
+    if kind != mujoco.mjtGeom.mjGEOM_CAPSULE:
+        raise ProblemError("hand.mjcf", f"body {model.body(body).name!r}: its collision geom "
+                           "is not a capsule (a finger's links are capsules)")
+    return float(size[0])
+
+
+def _tip(mujoco: Any, model: Any, data: Any, body: int, local: Any) -> np.ndarray:
+    """The far end of the last link's capsule (palm frame) [m]."""
+    g = _collision_geoms(model, body)[0]
+    centre, axis = data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3)[:, 2]
+    half = float(model.geom_size[g][1])
+    anchor = data.xanchor[model.body_jntadr[body]]
+    ends = [centre - half * axis, centre + half * axis]
+    return local(max(ends, key=lambda p: float(np.linalg.norm(p - anchor))))
+
+
+def _couplings(mujoco: Any, model: Any, joints: list[str]
+               ) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The coupling (J, C) of the file's linear joint equalities, and the
+    coordinates' limits (None: every joint a coordinate)."""
+    index = {name: k for k, name in enumerate(joints)}
+    follows: dict[int, tuple[int, float]] = {}
+    for e in range(model.neq):
+        if model.eq_type[e] != mujoco.mjtEq.mjEQ_JOINT or not model.eq_active0[e]:
+            continue
+        a, b = model.joint(model.eq_obj1id[e]).name, model.joint(model.eq_obj2id[e]).name
+        coef = model.eq_data[e][:5]
+        refs = model.qpos0[model.jnt_qposadr[[model.eq_obj1id[e], model.eq_obj2id[e]]]]
+        if (a not in index or b not in index or coef[0] != 0.0 or np.any(coef[2:] != 0.0)
+                or np.any(refs != 0.0)):
+            raise ProblemError("hand.mjcf", f"equality {a} = f({b}): only linear couplings "
+                               "of two finger joints (polycoef 0 c 0 0 0, references 0) "
+                               "are read")
+        follows[index[a]] = (index[b], float(coef[1]))
+    if not follows:
+        return None, None
+    free = [k for k in range(len(joints)) if k not in follows]
+    coupling = np.zeros((len(joints), len(free)))
+    for column, k in enumerate(free):
+        coupling[k, column] = 1.0
+    for k, (leader, factor) in follows.items():
+        if leader in follows:
+            raise ProblemError("hand.mjcf", f"{joints[k]} follows a joint that follows another")
+        coupling[k, free.index(leader)] = factor
+    limits = np.array([model.jnt_range[model.joint(joints[k]).id] for k in free])
+    return coupling, limits
+
+
+__all__ = ["mjcf_hand"]
