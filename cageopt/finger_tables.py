@@ -8,7 +8,9 @@ optionally ``abduction = true`` (a first joint turning the finger about its
 normal, its limits first) and a ``name``. ``[hand]`` may add ``palm``, the
 palm polygon's vertices in order (by default the finger bases), and
 ``coupling``: ``"independent"`` (every joint a coordinate of θ̄, finger by
-finger) or ``"shared"`` (every finger the same joint angles, as the paper's).
+finger), ``"shared"`` (every finger the same joint angles, as the paper's) or
+a matrix from the coordinates to every joint (a synergy; then with
+``coordinate_limits``), and ``joint_names``.
 
 A table of fingers that *is* the paper's hand (shared angles, equal fingers
 at the vertices of a regular polygon about the palm axis, pointing away from
