@@ -195,3 +195,34 @@ def test_a_tilted_finger_is_not_the_paper_hand() -> None:
     data = as_fingers("paper_sphere", "shared")
     data["hand"]["finger"][2]["finger_radius"] = 0.011
     assert isinstance(problem_from_dict(data).hand, HandModel)
+
+
+def test_a_synergy_matrix_drives_the_joints() -> None:
+    """Three coordinates, one per finger, curling its joints at 1 : 0.5 : 0.25."""
+    data = _thumb()
+    matrix = np.kron(np.eye(3), np.array([[1.0], [0.5], [0.25]]))
+    data["hand"].update(coupling=matrix.tolist(), coordinate_limits=[[0.0, 1.5]] * 3)
+    data["start"]["theta"] = [0.0, 0.0, 0.0]
+    problem = problem_from_dict(data)
+    assert isinstance(problem.hand, HandModel) and problem.hand.coordinates == 3
+    angles = problem.hand.joint_angles([1.2, 0.4, 0.8])
+    np.testing.assert_allclose(angles[1], [0.4, 0.2, 0.1])
+    again = problem_from_dict(problem.to_dict())
+    np.testing.assert_array_equal(again.hand.coupling, matrix)
+    del data["hand"]["coordinate_limits"]
+    with pytest.raises(ProblemError) as error:
+        problem_from_dict(data)
+    assert error.value.field == "hand.coordinate_limits"
+
+
+def test_joint_names_are_kept() -> None:
+    data = _thumb()
+    names = [f"{f}_{j}" for f in ("th", "ix", "md") for j in (1, 2, 3)]
+    data["hand"]["joint_names"] = names
+    problem = problem_from_dict(data)
+    assert problem.hand.joint_names == tuple(names)
+    assert problem_from_dict(problem.to_dict()).hand.joint_names == tuple(names)
+    data["hand"]["joint_names"] = [*names[:-1], names[0]]
+    with pytest.raises(ProblemError) as error:
+        problem_from_dict(data)
+    assert error.value.field == "hand.joint_names"
