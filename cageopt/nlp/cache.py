@@ -50,7 +50,8 @@ _PACKAGE = Path(__file__).resolve().parent.parent
 #: and what they import from cageopt (tests/test_program_cache.py checks the
 #: list against the imports).
 PROGRAM_SOURCES = (
-    "nlp/program.py", "nlp/outcome.py", "nlp/cache.py", "hand.py", "_validate.py", "errors.py",
+    "nlp/program.py", "nlp/outcome.py", "nlp/cache.py", "hand.py", "hand_model.py",
+    "_validate.py", "errors.py",
     "conditions/__init__.py", "conditions/sphere.py", "conditions/disk.py", "conditions/ring.py",
 )
 
