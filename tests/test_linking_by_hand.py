@@ -11,14 +11,17 @@ counter-clockwise (up the right side first). m = u₁ × e_z = (0, −1, 0).
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
-from internals import hand_loop_2d, ring_linking_number, winding_2d
+from internals import hand_loop_2d, prove_linking, ring_linking_number, winding_2d
 
 from cageopt.hand import Hand
 from cageopt.objects import Pose, SweptCircleRing, Torus
+from cageopt.problem import Problem
+from cageopt.proofs import Method, Verdict
 
 THETA = np.array([0.5 * math.pi, 0.0, 0.5 * math.pi])
 HAND = Hand(2, np.array([0.1, 0.1, 0.1]), 0.1, 0.01, np.array([[0.0, math.pi]] * 3))
@@ -192,3 +195,60 @@ def test_a_polygonal_core_crossing_at_a_vertex_or_near_the_loop() -> None:
                            (0.0, -0.05, 0.0)))
     assert ring_linking_number(HAND, THETA, slanted, at) == 1
     assert ring_linking_number(HAND, THETA, CircleRing(), Pose(np.array([0.1, 0.0, 0.1]))) == 1
+
+
+@dataclass(frozen=True)
+class PalmGiven(Hand):
+    """The rectangle hand's kinematics with its palm segment given apart: the
+    same bases in either order, or moved off them."""
+
+    palm: tuple[tuple[float, float, float], ...] = ()
+
+    @property
+    def palm_vertices(self) -> np.ndarray:
+        return np.array(self.palm, dtype=float)
+
+
+def test_the_linking_argument_needs_the_palm_to_close_the_loop() -> None:
+    """The ring of core radius 0.1 m and tube 0.05 m around finger 1 at
+    (0.1, 0, 0.1) is linked with the rectangle (both tips at (0, 0, 0.2): gap 0)
+    and clears every body by 0.1 − 0.05 − 0.01 = 0.04 m: caged, whichever way
+    round the palm segment between the bases (±0.1, 0, 0) is given. Moved off
+    the bases by 5e-9 m, the palm no longer closes the loop (a gap between
+    bodies the core could pass through): the argument does not hold."""
+    ring, pose = Torus(0.3, 0.1), Pose(np.array([0.1, 0.0, 0.1]))
+    bases = ((0.1, 0.0, 0.0), (-0.1, 0.0, 0.0))
+
+    def proof(palm: tuple[tuple[float, float, float], ...]):  # type: ignore[no-untyped-def]
+        hand = PalmGiven(2, HAND.link_lengths, 0.1, 0.01, HAND.joint_limits, palm)
+        return prove_linking(Problem(hand, ring, THETA), THETA, pose)
+
+    for palm in (bases, bases[::-1]):
+        assert proof(palm).verdict is Verdict.CAGED
+    moved = tuple((x, y, z + 5e-9) for x, y, z in bases)
+    for palm in (moved, moved[::-1]):
+        refused = proof(palm)
+        assert refused.verdict is Verdict.UNKNOWN and refused.capture is None
+        assert refused.details.failure == "the palm is not the segment between the finger bases"
+
+
+def test_a_linking_proof_reports_its_method_and_numbers() -> None:
+    """The ring around finger 1 (previous test) on the hand itself: the linking
+    argument, no cell resolution (0), a time within the call's, and a summary
+    naming the linking number ±1, the tip gap 0 against 2 (0.05 + 0.01) m and a
+    core about 0.1 m from the loop; a failed hypothesis is summarised by its name."""
+    import time
+
+    problem = Problem(HAND, Torus(0.3, 0.1), THETA)
+    began = time.perf_counter()
+    proven = prove_linking(problem, THETA, Pose(np.array([0.1, 0.0, 0.1])))
+    elapsed = time.perf_counter() - began
+    assert proven.verdict is Verdict.CAGED and proven.method is Method.LINKING
+    assert proven.resolution == 0.0
+    assert 0.0 < proven.time_s <= elapsed
+    summary = proven.details.summary(proven)
+    assert re.fullmatch(r"holds: linking number -?1, tip gap 0\.000000 m <= 0\.120000 m, "
+                        r"core 0\.(100000|09999\d) m from the hand loop", summary), summary
+    unlinked = prove_linking(problem, THETA, Pose(np.array([0.1, 0.0, 0.5])))
+    assert unlinked.verdict is Verdict.UNKNOWN and unlinked.method is Method.LINKING
+    assert unlinked.details.summary(unlinked) == "the core is not linked with the hand loop"
