@@ -310,10 +310,7 @@ def test_winding_number_inside_and_outside() -> None:
     outside; a quarter of the points at least on each side."""
     reached = reach.counter("test_certify_paper: winding number inside and outside")
 
-    @settings(max_examples=60, deadline=None)
-    @given(st.sampled_from([1, 2]), st.booleans(), st.floats(-0.2, 0.2), st.floats(-0.2, 0.2),
-           st.floats(-0.1, 0.3))
-    def check(links: int, near: bool, x: float, y: float, z: float) -> None:
+    def check(near: bool, links: int, x: float, y: float, z: float) -> None:
         triangles, palm, height = box_hand(links)
         if near:  # half the points drawn near the prism (~4/5 of them inside), half beside it
             x, y, z = 0.375 * x, 0.375 * y, 0.5 * (z + 0.1)
@@ -327,8 +324,11 @@ def test_winding_number_inside_and_outside() -> None:
         reached["inside" if expected else "outside"] += 1
         assert number == pytest.approx(expected, abs=1e-9)
 
-    check()
-    reach.require(reached, "inside", "outside", share=0.15)
+    for near in (True, False):  # as many points near the prism as beside it
+        settings(max_examples=30, deadline=None)(given(
+            st.just(near), st.sampled_from([1, 2]), st.floats(-0.2, 0.2), st.floats(-0.2, 0.2),
+            st.floats(-0.1, 0.3))(check))()
+    reach.require(reached, "inside", "outside")
 
 
 def test_winding_number_paper_sphere_hand() -> None:
