@@ -213,9 +213,9 @@ def test_the_linking_argument_needs_the_palm_to_close_the_loop() -> None:
     """The ring of core radius 0.1 m and tube 0.05 m around finger 1 at
     (0.1, 0, 0.1) is linked with the rectangle (both tips at (0, 0, 0.2): gap 0)
     and clears every body by 0.1 − 0.05 − 0.01 = 0.04 m: caged, whichever way
-    round the palm segment between the bases (±0.1, 0, 0) is given. Moved off
-    the bases by 5e-9 m, the palm no longer closes the loop (a gap between
-    bodies the core could pass through): the argument does not hold."""
+    round the palm segment between the bases (±0.1, 0, 0) is given. Moved along
+    its line by 5e-9 m, the palm leaves a gap at one base and no longer closes
+    the loop: the argument does not hold."""
     ring, pose = Torus(0.3, 0.1), Pose(np.array([0.1, 0.0, 0.1]))
     bases = ((0.1, 0.0, 0.0), (-0.1, 0.0, 0.0))
 
@@ -225,7 +225,7 @@ def test_the_linking_argument_needs_the_palm_to_close_the_loop() -> None:
 
     for palm in (bases, bases[::-1]):
         assert proof(palm).verdict is Verdict.CAGED
-    moved = tuple((x, y, z + 5e-9) for x, y, z in bases)
+    moved = tuple((x + 5e-9, y, z) for x, y, z in bases)  # along the palm: a gap at one end
     for palm in (moved, moved[::-1]):
         refused = proof(palm)
         assert refused.verdict is Verdict.UNKNOWN and refused.capture is None
