@@ -124,7 +124,7 @@ def _scratch(target: Target) -> Path:
         "timeout_multiplier": 1.5, "use_git_change_detection": False,
         # Error messages, failures' reasons and progress lines: their wording is not what
         # the proofs rest on.
-        "do_not_mutate_patterns": [r"^\s*raise \w+\(", r"progress\(", r"return (fail|done)\(\"",
+        "do_not_mutate_patterns": [r"^\s*raise \w+\(", r"progress(\.\w+)?\(", r"return (fail|done)\(\"",
                                    r"^\s*f?\"[^\"]*\",?$"],
     }
     lines = ['[tool.pytest.ini_options]', 'testpaths = ["tests"]', "", "[tool.mutmut]"]

@@ -21,6 +21,7 @@ from hypothesis import strategies as st
 
 from cageopt import Hand, Pose, Problem, certify, load_problem
 from cageopt.enclosure import cage_surface, linking_number, winding_number
+from cageopt.objects import Sphere
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 SPHERE_THETA = [1.063, 0.994, 0.402]
@@ -349,3 +350,115 @@ def test_placing_the_ring_prints_no_numerical_warnings() -> None:
         with warnings.catch_warnings():
             warnings.simplefilter("error")
             certify(problem, theta)
+
+
+# --- the certificate's record, its hints and its arguments ------------------------------
+
+#: The fields of a certificate's JSON object (docs/reference.md).
+JSON_FIELDS = {"caged", "theta", "margin", "binding", "clearance", "clearance_body",
+               "self_clearance", "tip_contact", "object_pose", "pose_chosen", "conditions",
+               "enclosure", "failures", "status", "proof", "disk_proof", "time_s", "hints"}
+
+
+def test_a_caged_certificate_records_its_numbers_and_gives_no_hint() -> None:
+    """The paper's sphere at (0, 0, 0.11) (caged, test above): the pose was given,
+    the four fingers stay apart and their tips do not touch, there is no disk
+    proof and no hint, the time lies within the call's; the JSON object has the
+    fields of docs/reference.md, the winding number 1 as an integer."""
+    import time
+
+    began = time.perf_counter()
+    cert = certify(problem("sphere"), SPHERE_THETA, pose([0.0, 0.0, 0.11]))
+    elapsed = time.perf_counter() - began
+    assert cert.caged and cert.pose_chosen is False and cert.tip_contact is False
+    assert cert.self_clearance > 0.0 and cert.disk_proof is None and cert.hints == ()
+    assert 0.0 < cert.time_s <= elapsed
+    payload = cert.to_json()
+    assert set(payload) == JSON_FIELDS
+    assert payload["caged"] is True and payload["status"] == "caged"
+    assert payload["theta"] == SPHERE_THETA and payload["object_pose"] == cert.object_pose.to_json()
+    assert payload["enclosure"] == 1 and type(payload["enclosure"]) is int
+    assert payload["disk_proof"] is None and payload["hints"] == [] and payload["failures"] == []
+    assert payload["pose_chosen"] is False and payload["tip_contact"] is False
+    assert payload["proof"] == "conditions" and payload["binding"] == "eq11_j2"
+    for name in ("margin", "clearance", "clearance_body", "self_clearance", "time_s"):
+        assert payload[name] == getattr(cert, name), name
+    assert payload["conditions"] == cert.conditions
+    # The same hand with joint 1's range a full turn on: the same cage, θ_1 beyond a
+    # full turn, and still no hint (hints explain failures only).
+    theta = [SPHERE_THETA[0] + 2 * math.pi, *SPHERE_THETA[1:]]
+    turned_hand = dataclasses.replace(problem("sphere").hand, joint_limits=np.array(
+        [[2 * math.pi, 2 * math.pi + 1.5708], [0.0, 1.5708], [0.0, 1.5708]]))
+    turned = Problem(turned_hand, problem("sphere").object, np.array(theta))
+    again = certify(turned, theta, pose([0.0, 0.0, 0.11]))
+    assert again.caged and again.hints == ()
+
+
+def test_whole_numbers_are_integers_in_json_and_others_are_kept() -> None:
+    from cageopt.certificate import integral
+
+    assert integral(2.0) == 2 and type(integral(2.0)) is int
+    assert integral(-1.0) == -1 and type(integral(-1.0)) is int
+    assert integral(0.25) == 0.25 and type(integral(0.25)) is float
+    assert integral(math.inf) is None and integral(math.nan) is None
+
+
+def test_touching_is_not_collision_free_and_folded_fingers_collide() -> None:
+    """A flat three-fingered hand (links 0.25 m, r_f = 1/16 m, all numbers exact
+    in binary): a sphere of r = 1/8 m centred 3/16 m above finger 1's first link
+    touches it (distance 3/16 − 1/8 − 1/16 = 0 exactly): eq. (7) fails; raised by
+    1e-12 m it does not. Four fingers at (π/2, π/2, 0) fold their last two links
+    across the palm axis at z = 0.1 and run through each other: self-collision."""
+    flat = Hand(3, np.array([0.25, 0.25, 0.25]), 0.25, 0.0625, np.array([[0.0, math.pi]] * 3))
+    sphere = Problem(flat, Sphere(0.125), np.zeros(3))
+    touching = certify(sphere, [0.0] * 3, pose([0.5, 0.0, 0.1875]))
+    assert touching.clearance == 0.0 and "eq7" in touching.failures
+    assert "eq7" not in certify(sphere, [0.0] * 3, pose([0.5, 0.0, 0.1875 + 1e-12])).failures
+    folded = Hand(4, np.array([0.1] * 3), 0.1, 0.01, np.array([[0.0, math.pi]] * 3))
+    cert = certify(Problem(folded, Sphere(0.02), np.zeros(3)), [math.pi / 2, math.pi / 2, 0.0],
+                   pose([0.0, 0.0, 0.05]))
+    assert cert.self_clearance < 0.0 and "self_collision" in cert.failures
+
+
+def test_a_failed_certificate_gives_the_hints_that_apply() -> None:
+    """θ̄ of the paper's sphere in degrees (60.9°, …) is beyond a full turn: a hint
+    on the angles; the sphere placed below the palm: a hint on the placement."""
+    degrees = [math.degrees(v) for v in SPHERE_THETA]
+    cert = certify(problem("sphere"), degrees, pose([0.0, 0.0, 0.11]))
+    assert not cert.caged and len(cert.hints) == 1
+    assert cert.hints[0].startswith("theta [60.9") and "degrees?" in cert.hints[0]
+    below = certify(problem("sphere"), SPHERE_THETA, pose([0.0, 0.0, -0.2]))
+    assert not below.caged and below.hints == (
+        "the object is at z = -0.2 m, at or below the palm (z = 0): the fingers close above "
+        "the palm, towards +z of the palm frame",)
+
+
+def test_bad_arguments_are_named() -> None:
+    from cageopt.errors import ProblemError
+
+    sphere = problem("sphere")
+    with pytest.raises(ProblemError, match=r"a Problem \(cageopt.load_problem\)") as error:
+        certify("paper_sphere.toml", SPHERE_THETA)
+    assert error.value.field == "problem"
+    with pytest.raises(ProblemError) as error:
+        certify(sphere, SPHERE_THETA, prove="yes")
+    assert error.value.field == "prove"
+    for budget in (0, True, "5", 2.0):
+        with pytest.raises(ProblemError) as error:
+            certify(sphere, SPHERE_THETA, budget=budget)
+        assert error.value.field == "budget", budget
+
+
+def test_the_disk_proof_runs_by_default_within_the_budget_given() -> None:
+    """The paper's disk (caged, test above) with one cell of budget: the centre
+    flood runs (by default, in the certificate module itself as through
+    ``cageopt.certify``) and stops at its budget: not caged, for want of the disk
+    proof alone; given as a Budget or as a number of cells alike."""
+    from cageopt.certificate import certify as certify_shape
+    from cageopt.proofs import Budget, Reason
+
+    for budget, check in ((1, certify_shape), (Budget(cells=1), certify)):
+        cert = check(problem("disk"), DISK_THETA, pose([0.0, 0.0, 0.066]), budget=budget)
+        assert cert.status.value == "not_caged" and cert.failures == ("disk_proof",)
+        assert cert.disk_proof is not None and cert.disk_proof.reason is Reason.BUDGET
+        assert cert.to_json()["disk_proof"] == cert.disk_proof.details_json()
