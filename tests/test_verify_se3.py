@@ -305,3 +305,64 @@ def test_linking_number_matches_gauss_integral() -> None:
     check()
     reach.require(reached, "compared")
     reach.require(reached, "linked", of="compared")
+
+
+# --- the hand's shape as the re-check sees it ---------------------------------------------
+
+def test_the_hand_box_and_ball_bound_every_body_and_the_palm_edges_go_round() -> None:
+    """Four fingers of three 0.1 m links on a palm of circumradius 0.1 m, r_f = 1 cm.
+    Flat, the joints reach 0.4 m along ±x and ±y in z = 0: the box is ±0.41 m by
+    ±0.01 m and the ball is centred at the palm's centre with radius 0.41 m.
+    Bent, the box's corners are the joints' extremes (the joints of this file's
+    kinematics) less and plus r_f, and the ball is centred at the box's middle,
+    reaching the farthest joint plus r_f. The palm's edges run round the square
+    of the finger bases in order; a two-fingered palm is its one segment."""
+    from cageopt.hand import Hand
+
+    hand = Hand(4, np.array([0.1] * 3), 0.1, FINGER_RADIUS, np.array([[0.0, math.pi]] * 3))
+    flat = HandShape.of(hand, np.zeros(3))
+    lo, hi = flat.box()
+    np.testing.assert_allclose(lo, [-0.41, -0.41, -0.01], atol=1e-12)
+    np.testing.assert_allclose(hi, [0.41, 0.41, 0.01], atol=1e-12)
+    centre, radius = flat.bounding_sphere()
+    np.testing.assert_allclose(centre, 0.0, atol=1e-12)
+    assert radius == pytest.approx(0.41, abs=1e-12)
+    bent = [0.4, 0.3, 0.2]
+    joints = hand_joints(4, 0.1, 0.1, bent).reshape(-1, 3)
+    lo, hi = HandShape.of(hand, np.array(bent)).box()
+    np.testing.assert_allclose(lo, joints.min(axis=0) - FINGER_RADIUS, atol=1e-12)
+    np.testing.assert_allclose(hi, joints.max(axis=0) + FINGER_RADIUS, atol=1e-12)
+    middle = 0.5 * (joints.min(axis=0) + joints.max(axis=0))
+    assert middle[2] > 0.05  # the fingers rise: the middle is off the palm
+    centre, radius = HandShape.of(hand, np.array(bent)).bounding_sphere()
+    np.testing.assert_allclose(centre, middle, atol=1e-12)
+    assert radius == pytest.approx(np.linalg.norm(joints - middle, axis=1).max()
+                                   + FINGER_RADIUS, abs=1e-12)
+    bases = [(0.1, 0.0, 0.0), (0.0, 0.1, 0.0), (-0.1, 0.0, 0.0), (0.0, -0.1, 0.0)]
+    edges = flat.palm_edges()
+    assert len(edges) == 4
+    for (a, b), k in zip(edges, range(4), strict=True):
+        np.testing.assert_allclose([a, b], [bases[k], bases[(k + 1) % 4]], atol=1e-12)
+    two = Hand(2, np.array([0.1] * 3), 0.1, FINGER_RADIUS, np.array([[0.0, math.pi]] * 3))
+    (a, b), = HandShape.of(two, np.zeros(3)).palm_edges()
+    np.testing.assert_allclose([a, b], [(0.1, 0.0, 0.0), (-0.1, 0.0, 0.0)], atol=1e-12)
+
+
+def test_a_disk_bound_sees_the_palm_beneath_its_rim() -> None:
+    """Three fingers standing up from a triangular palm (circumradius 0.15 m, so
+    its edges are 0.075 m from its centre); a disk of radius 0.05 m centred
+    0.026 m above the palm's centre, tilted by 30°: its lowest rim point, at
+    0.05 cos 30° = 0.043 m from the axis and 0.026 − 0.05 sin 30° = 0.001 m above
+    the palm, lies over the palm's inside (0.075 − 0.043 cos 60° > 0.05 m from the
+    edges). So the clearance is 0.001 m (the fingers are 0.09 m away at least):
+    the bound is at most that, and within its tolerance of it."""
+    from cageopt.hand import Hand
+
+    hand = Hand(3, np.array([0.1] * 3), 0.15, FINGER_RADIUS, np.array([[0.0, math.pi]] * 3))
+    shape = HandShape.of(hand, np.array([0.5 * math.pi, 0.0, 0.0]))
+    tilt = math.radians(30.0)
+    normal = np.array([0.0, math.sin(tilt), math.cos(tilt)])
+    centre = np.array([0.0, 0.0, 0.026])
+    for tolerance in (1e-2, 1e-5):
+        bound = shape.disk_clearance(centre, normal, 0.05, tolerance)
+        assert 0.001 - 2.0 * tolerance <= bound <= 0.001 + 1e-12, tolerance
