@@ -434,12 +434,15 @@ def test_a_failed_certificate_gives_the_hints_that_apply() -> None:
 
 
 def test_bad_arguments_are_named() -> None:
+    """By ``cageopt.certify`` and by the certificate module it calls alike."""
+    from cageopt.certificate import certify as certify_shape
     from cageopt.errors import ProblemError
 
     sphere = problem("sphere")
-    with pytest.raises(ProblemError, match=r"a Problem \(cageopt.load_problem\)") as error:
-        certify("paper_sphere.toml", SPHERE_THETA)
-    assert error.value.field == "problem"
+    for check in (certify, certify_shape):
+        with pytest.raises(ProblemError, match=r"a Problem \(cageopt.load_problem\)") as error:
+            check("paper_sphere.toml", SPHERE_THETA)
+        assert error.value.field == "problem"
     with pytest.raises(ProblemError) as error:
         certify(sphere, SPHERE_THETA, prove="yes")
     assert error.value.field == "prove"
