@@ -26,9 +26,12 @@ from internals import (
     DiskBodies,
     disk_flood,
     palm_depth,
+    palm_wall,
     pierce_depth,
+    probe_axes,
     prove_disk_cage,
     split_axes,
+    symmetry,
     upper_hemisphere,
 )
 from own_geometry import Body, OwnHand, motion_free, random_walks
@@ -254,3 +257,74 @@ def test_the_axis_cells_cover_every_axis_line() -> None:
     grandchildren = split_axes(children)
     assert solid_angle(grandchildren).sum() == pytest.approx(2.0 * math.pi)
     assert holds(grandchildren, lines).all()
+
+
+@pytest.mark.parametrize(("fingers", "centre", "expected"), [
+    # On the palm axis of a four-fingered hand: y → −y, x → −x and x ↔ y.
+    (4, (0.0, 0.0, 0.3), [(1, 2, 3), (0, 2, -1), (2, 2, 0)]),
+    # Six fingers: both reflections, no swap (x ↔ y does not map the hand to itself).
+    (6, (0.0, 0.0, 0.3), [(2, 1, 3), (0, 2, -1), (2, 2, 0)]),
+    # Three fingers: only y → −y.
+    (3, (0.0, 0.0, 0.3), [(-2, 1, 3), (0, 2, -1), (2, 2, 0)]),
+    # Off the axis along x: only y → −y fixes the centre; along y: only x → −x.
+    (4, (0.01, 0.0, 0.3), [(-2, 1, 3), (0, 2, -1), (2, 2, 0)]),
+    (4, (0.0, 0.01, 0.3), [(2, -1, 3), (0, -2, -1), (2, -2, 0)]),
+])
+def test_the_cube_symmetries_fix_the_start_and_map_the_hand_to_itself(
+        fingers: int, centre: tuple[float, float, float], expected: list[tuple[int, ...]]
+) -> None:
+    """The orbit representatives of the offsets (−2, −1, 3), (0, −2, −1) and
+    (2, −2, 0) under the reflections and the swap that fix the start centre
+    and map the N-fingered hand (fingers at φ_i = 2π i / N) to itself."""
+    canonical = symmetry(fingers, np.array(centre))
+    offsets = np.array([(-2, -1, 3), (0, -2, -1), (2, -2, 0)], dtype=np.int64)
+    np.testing.assert_array_equal(canonical(offsets), expected)
+    np.testing.assert_array_equal(offsets, [(-2, -1, 3), (0, -2, -1), (2, -2, 0)])  # a copy
+
+
+def test_the_probe_axes_ring_the_start_axis_at_15_and_30_degrees() -> None:
+    """The start axis, then six axes 15° from it and six 30° from it, each six
+    60° apart about it (measured in a basis of this test's own)."""
+    start = np.array([1.0, 2.0, 2.0]) / 3.0
+    axes = probe_axes(start)
+    assert axes.shape == (13, 3)
+    np.testing.assert_allclose(np.linalg.norm(axes, axis=1), 1.0, atol=1e-12)
+    tilts = np.degrees(np.arccos(np.clip(axes @ start, -1.0, 1.0)))
+    np.testing.assert_allclose(tilts, [0.0] + [15.0] * 6 + [30.0] * 6, atol=1e-6)
+    e1 = np.cross(start, [0.0, 0.0, 1.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(start, e1)
+    for ring in (axes[1:7], axes[7:]):
+        azimuths = np.sort(np.degrees(np.arctan2(ring @ e2, ring @ e1)) % 360.0)
+        np.testing.assert_allclose(np.diff(azimuths), 60.0, atol=1e-6)
+
+
+def test_the_palm_wall_bars_the_steps_through_the_palm_only() -> None:
+    """Cubes of 1 cm, span 20, cube (20, 20, 20) centred at (−0.12, 0, 0.015): cube i
+    spans x ∈ −0.12 + 0.01 (i − 20) ± 0.005, cube j likewise in y, and the palm
+    plane z = 0 lies between the layers k = 18 and 19. The square palm of four
+    fingers (|x| + |y| < 0.1) bars a step down through it where the step's face
+    lies wholly inside: at x = 0.06 and 0.08 and −0.06 (y = 0), not at x = −0.17
+    (beside the palm) nor at x = 0.08, y = 0.02 (the face's corner (0.085, 0.025)
+    is outside). Steps within a layer cross nothing. A triangular palm bars the
+    step at the palm's centre too; a two-fingered palm (a segment) bars none."""
+    from cageopt.geometry.grids import NEIGHBOURS
+
+    down = int(np.flatnonzero(np.all(NEIGHBOURS == (0, 0, -1), axis=1))[0])
+    up = int(np.flatnonzero(np.all(NEIGHBOURS == (0, 0, 1), axis=1))[0])
+    side_step = int(np.flatnonzero(np.all(NEIGHBOURS == (1, 0, 0), axis=1))[0])
+    origin = np.array([-0.12, 0.0, 0.015])
+
+    def hand(fingers: int) -> Hand:
+        return Hand(fingers, np.array([0.1]), 0.1, 0.005, np.array([[0.0, math.pi]]))
+
+    steps = palm_wall(hand(4), origin, 0.01, 20)
+    above = np.array([(38, 20, 19), (40, 20, 19), (26, 20, 19), (15, 20, 19), (40, 22, 19)])
+    allowed = steps(above)
+    assert list(allowed[:, down]) == [False, False, False, True, True]
+    assert allowed[:, side_step].all() and allowed[:, up].all()
+    below = above - (0, 0, 1)
+    assert list(steps(below)[:, up]) == [False, False, False, True, True]
+    centre = np.array([(32, 20, 19)])  # x = 0
+    assert not palm_wall(hand(3), origin, 0.01, 20)(centre)[0, down]
+    assert palm_wall(hand(2), origin, 0.01, 20)(centre).all()
