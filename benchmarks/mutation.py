@@ -14,9 +14,11 @@ raise an error, return a failure with its reason, report progress or continue
 a message string are not mutated (their wording is not what a proof rests on).
 
 Usage: ``nice -n 10 python benchmarks/mutation.py [--workers 1] [--only PATTERN]
-[--minutes M]`` (``--only``: the targets whose module contains PATTERN; the
-others keep their results from the last run; ``--minutes``: stop then, the
-mutants not checked yet counted as not run, outside the score). Writes
+[--minutes M] [--reclassify]`` (``--only``: the targets whose module contains
+PATTERN; the others keep their results from the last run; ``--minutes``: stop
+then, the mutants not checked yet counted as not run, outside the score;
+``--reclassify``: run nothing, count the stored survivors that the equivalent
+list now names as equivalent). Writes
 ``benchmarks/results/mutation.json``; ``python benchmarks/render_docs.py`` then
 the table of ``docs/mutation.md``.
 
@@ -124,8 +126,8 @@ def _scratch(target: Target) -> Path:
         "timeout_multiplier": 1.5, "use_git_change_detection": False,
         # Error messages, failures' reasons and progress lines: their wording is not what
         # the proofs rest on.
-        "do_not_mutate_patterns": [r"^\s*raise \w+\(", r"progress(\.\w+)?\(", r"return (fail|done)\(\"",
-                                   r"^\s*f?\"[^\"]*\",?$"],
+        "do_not_mutate_patterns": [r"^\s*raise \w+\(", r"progress(\.\w+)?\(",
+                                   r"return (fail|done)\(\"", r"^\s*f?\"[^\"]*\",?$"],
     }
     lines = ['[tool.pytest.ini_options]', 'testpaths = ["tests"]', "", "[tool.mutmut]"]
     lines += [f"{key} = {json.dumps(value)}" for key, value in config.items()]
@@ -239,12 +241,19 @@ def main() -> None:
     parser.add_argument("--only", default="", help="run the targets whose module contains it")
     parser.add_argument("--minutes", type=float, default=math.inf,
                         help="stop after this long; unchecked mutants count as not run")
+    parser.add_argument("--reclassify", action="store_true",
+                        help="run nothing: count the stored survivors now listed as equivalent")
     args = parser.parse_args()
     equivalent = tomllib.loads(EQUIVALENT.read_text())["equivalent"] if EQUIVALENT.exists() \
         else {}
     path = RESULTS / "mutation.json"
     previous = json.loads(path.read_text()) if path.exists() else {"targets": []}
     kept = {(t["module"], tuple(t["functions"])): t for t in previous["targets"]}
+    if args.reclassify:
+        for result in kept.values():
+            _reclassify(result, equivalent)
+        _write(kept, previous.get("workers", args.workers), previous.get("run_time_s", 0.0))
+        return
     started, started_at = time.perf_counter(), time.time()
     for target in TARGETS:
         if args.only not in target.module:
@@ -258,12 +267,28 @@ def main() -> None:
         _write(kept, args.workers, time.perf_counter() - started)
 
 
+def _reclassify(result: dict[str, Any], equivalent: dict[str, str]) -> None:
+    """Move the stored survivors whose change is now listed as equivalent (the
+    equivalent list grew since the run) and recompute the score."""
+    moved = [s for s in result["survivors"] if s["change"] in equivalent]
+    if not moved:
+        return
+    result["survivors"] = [s for s in result["survivors"] if s["change"] not in equivalent]
+    result["equivalent"] += len(moved)
+    result["survived"] -= len(moved)
+    result["untested"] -= sum(s["status"] == "no tests" for s in moved)
+    denominator = result["mutants"] - result["equivalent"] - result["not_run"]
+    result["score"] = result["killed"] / denominator if denominator else None
+
+
 def _write(kept: dict[tuple[str, tuple[str, ...]], Any], workers: int, elapsed: float) -> None:
     """benchmarks/results/mutation.json, the targets in :data:`TARGETS`' order
     (after each target: an interrupted run keeps what it measured)."""
     order = [(t.module, t.functions) for t in TARGETS]
     payload = {
         **metadata(sys.argv[1:]), "complete": all(key in kept for key in order),
+        "not_measured": [module for module, functions in order
+                         if (module, functions) not in kept],
         "tool": "mutmut " + _mutmut_version(), "workers": workers,
         "time_s": sum(kept[key]["time_s"] for key in order if key in kept),
         "run_time_s": elapsed,

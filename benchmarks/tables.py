@@ -513,7 +513,10 @@ def mutation(data: Data) -> str:
               "timeouts", "not run", "score", "time")
     lines = [*grid(header, rows), "",
              f"{data['tool']}, {data['workers']} worker(s), {_duration(data['time_s'])} in all."]
-    return _finish(lines, data, "python benchmarks/mutation.py --workers 2")
+    missing = data.get("not_measured", [])
+    if missing:
+        lines += ["", "Not measured yet: " + ", ".join(f"`{m}`" for m in missing) + "."]
+    return _finish(lines, data, f"python benchmarks/mutation.py --workers {data['workers']}")
 
 
 #: Every docs table: NAME → the function that renders it from its results file.
