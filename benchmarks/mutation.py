@@ -252,7 +252,8 @@ def main() -> None:
     if args.reclassify:
         for result in kept.values():
             _reclassify(result, equivalent)
-        _write(kept, previous.get("workers", args.workers), previous.get("run_time_s", 0.0))
+        _write(kept, previous.get("workers", args.workers), previous.get("run_time_s", 0.0),
+               previous.get("command"))
         return
     started, started_at = time.perf_counter(), time.time()
     for target in TARGETS:
@@ -281,18 +282,23 @@ def _reclassify(result: dict[str, Any], equivalent: dict[str, str]) -> None:
     result["score"] = result["killed"] / denominator if denominator else None
 
 
-def _write(kept: dict[tuple[str, tuple[str, ...]], Any], workers: int, elapsed: float) -> None:
+def _write(kept: dict[tuple[str, tuple[str, ...]], Any], workers: int, elapsed: float,
+           command: str | None = None) -> None:
     """benchmarks/results/mutation.json, the targets in :data:`TARGETS`' order
-    (after each target: an interrupted run keeps what it measured)."""
+    (after each target: an interrupted run keeps what it measured); ``command``:
+    the run's, when this only recounts it."""
     order = [(t.module, t.functions) for t in TARGETS]
+    measured = [kept[key] for key in order if key in kept]
     payload = {
-        **metadata(sys.argv[1:]), "complete": all(key in kept for key in order),
+        **metadata(sys.argv[1:]), **({"command": command} if command else {}),
+        # Cut short: some mutant was not checked before the deadline.
+        "complete": not any(result["not_run"] for result in measured),
         "not_measured": [module for module, functions in order
                          if (module, functions) not in kept],
         "tool": "mutmut " + _mutmut_version(), "workers": workers,
         "time_s": sum(kept[key]["time_s"] for key in order if key in kept),
         "run_time_s": elapsed,
-        "targets": [kept[key] for key in order if key in kept],
+        "targets": measured,
     }
     write_json("mutation", payload)
 
