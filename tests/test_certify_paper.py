@@ -440,9 +440,10 @@ def test_bad_arguments_are_named() -> None:
 
     sphere = problem("sphere")
     for check in (certify, certify_shape):
-        with pytest.raises(ProblemError, match=r"a Problem \(cageopt.load_problem\)") as error:
+        with pytest.raises(ProblemError) as error:
             check("paper_sphere.toml", SPHERE_THETA)
         assert error.value.field == "problem"
+        assert error.value.reason.startswith("expected a Problem (cageopt.load_problem), got")
     with pytest.raises(ProblemError) as error:
         certify(sphere, SPHERE_THETA, prove="yes")
     assert error.value.field == "prove"
