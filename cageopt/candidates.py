@@ -10,7 +10,10 @@ every certificate whose other requirements hold runs the centre-flood proof
   :data:`SAME_CONFIGURATION` of one whose proof failed is not proven again,
   and neither is that candidate's own point;
 * after :data:`DISK_PROOF_ATTEMPTS` candidates with a proof that ran out of
-  cells, no later point is proven.
+  cells or time, no later point is proven;
+* each proof has a deadline of :data:`PROOF_SECONDS` (then it ran out of
+  time: ``out_of_time``, never caged). Sweeps synthesise their designs, so
+  they inherit it.
 
 A point not proven is certified with ``prove=False`` (``unproven``, never
 caged), so these rules can only refuse cages, never accept one. Spheres and
@@ -26,12 +29,16 @@ from cageopt.certificate import Certificate, CertificateStatus, certify
 from cageopt.formulation import Formulation
 from cageopt.nlp import SolveOutcome
 from cageopt.problem import Problem
+from cageopt.proofs import Budget
 
 #: A synthesis stops proving disk candidates once this many had a proof that
 #: ran out of cells. On the 60 random disks of
 #: ``benchmarks/disk_proof_attempts.py`` one cage was proven after such a
 #: candidate, none after two.
 DISK_PROOF_ATTEMPTS = 3
+
+#: The deadline of one candidate's disk proof [s].
+PROOF_SECONDS = 10.0
 
 #: Two configurations closer than this in every joint [rad] and placement
 #: coordinate [m] are one for the disk proof: a failed proof is not repeated.
@@ -89,7 +96,8 @@ class CandidateCertifier:
         prove = ((self.attempts_left is None or self.attempts_left > 0)
                  and (point is None or not self.repeats(point)))
         certificate = certify(self.problem, outcome.theta,
-                              self.formulation.pose(outcome.placement), prove=prove)
+                              self.formulation.pose(outcome.placement), prove=prove,
+                              budget=Budget().within(PROOF_SECONDS) if prove else None)
         proof = certificate.disk_proof
         if certificate.status is CertificateStatus.UNPROVEN:
             self.proofs_skipped += 1

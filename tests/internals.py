@@ -56,11 +56,10 @@ def rotations_of(axes: np.ndarray) -> np.ndarray:
 
 
 def disk_flood(hand: Hand, theta: Any, radius: float, centre: np.ndarray, axis: np.ndarray,
-               max_cells: int | None = None) -> Proof:
+               max_cells: int | None = None, deadline: float | None = None) -> Proof:
     """The centre flood of a disk of ``radius`` [m] centred at ``centre`` (3,)
     with unit ``axis`` (3,), caged by ``hand`` at θ̄."""
     problem = Problem(hand, Disk(radius), np.asarray(theta, dtype=float))
     turn = rotation_between(np.array([0.0, 0.0, 1.0]), np.asarray(axis, dtype=float))
     pose = Pose(np.asarray(centre, dtype=float), turn)
-    cells = None if max_cells is None else Budget(cells=max_cells)
-    return prove_disk_cage(problem, theta, pose, budget=cells)
+    return prove_disk_cage(problem, theta, pose, budget=Budget(cells=max_cells, deadline=deadline))

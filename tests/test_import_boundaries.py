@@ -36,7 +36,7 @@ OWNERS: dict[str, tuple[str, ...]] = {
     "clarabel": ("mesh",),
     "manifold3d": ("mesh",),
     "scipy": ("mesh", "sweep", "planners"),
-    "numba": (),
+    "numba": ("kernels",),
 }
 
 
@@ -225,8 +225,11 @@ LAYERS = {
     "cageopt.geometry": {"cageopt.errors", "cageopt._validate"},
     "cageopt.proofs": {"cageopt.errors", "cageopt._validate", "cageopt.exit_codes",
                        "cageopt.progress", "cageopt.geometry", "cageopt.hand",
-                       "cageopt.objects", "cageopt.problem"},
+                       "cageopt.objects", "cageopt.problem", "cageopt.kernels"},
+    "cageopt.kernels": set(),
 }
+#: The third-party packages each may import (numpy only, but numba for the kernels).
+THIRD_PARTY = {"cageopt.kernels": {"numpy", "numba"}}
 
 
 @pytest.mark.parametrize("layer", sorted(LAYERS))
@@ -234,9 +237,9 @@ def test_the_geometry_and_the_prover_import_only_what_is_below_them(layer: str) 
     assert unit_graph(PACKAGE).get(layer, set()) <= LAYERS[layer]
     outside = set()
     for path in (PACKAGE / layer.split(".")[1]).rglob("*.py"):
-        outside |= imported_roots(path.read_text(encoding="utf-8")) - {"cageopt", "numpy"}
+        outside |= imported_roots(path.read_text(encoding="utf-8")) - {"cageopt"}
     standard = set(sys.stdlib_module_names)
-    assert outside - standard == set()  # numpy only, of the third-party packages
+    assert outside - standard <= THIRD_PARTY.get(layer, {"numpy"})
 
 
 _FRESH = """

@@ -24,7 +24,8 @@ ROOT = Path(__file__).resolve().parent.parent
 #: Must not be imported by ``solve`` or ``check``: each costs more
 #: than the command's own work (importlib.metadata, for --version: ~0.1 s).
 HEAVY = ("pandas", "dask", "distributed", "matplotlib", "mujoco", "scipy.spatial",
-         "scipy.optimize", "scipy.ndimage", "trimesh", "cvxpy", "pyarrow", "importlib.metadata")
+         "scipy.optimize", "scipy.ndimage", "trimesh", "cvxpy", "pyarrow", "importlib.metadata",
+         "numba", "llvmlite")
 
 _PROBE = """
 import contextlib, io, json, sys

@@ -39,6 +39,9 @@ def add_parser(commands: Any) -> None:
                         "largest point motion between collision checks (other rings)")
     parser.add_argument("--budget", help="cells visited by the prover (also voxels per grid "
                         "of a sphere's voxel test), or RRT-Connect iterations (other rings)")
+    parser.add_argument("--time-limit", metavar="SECONDS",
+                        help="stop every prover after this many seconds (verdict 'unknown', "
+                        "reason 'time', with the cells and levels done)")
     _common.add_seed_argument(parser, "the planner's sampler")
     _common.add_progress_argument(parser)
     _common.add_json_argument(parser)
@@ -60,10 +63,12 @@ def run(args: argparse.Namespace) -> int:
     assert theta is not None  # configuration_from_args needs one
     resolution = _positive_float(args.resolution, "--resolution")
     budget = None if args.budget is None else _common.integer(args.budget, "--budget", 1)
+    time_limit = _positive_float(args.time_limit, "--time-limit")
     try:
         with _common.reporting(args), progress.step("verifying"):
             report = verify(problem, theta, pose, resolution=resolution, budget=budget,
-                            seed=args.seed, threshold=args.threshold, progress=progress.note)
+                            seed=args.seed, threshold=args.threshold, progress=progress.note,
+                            time_limit=time_limit)
     except KeyboardInterrupt:  # before any proof ran (the object's placement)
         if args.json:
             _common.print_json({"verdict": Verdict.INTERRUPTED.value, "decided": None,

@@ -86,7 +86,7 @@ from cageopt.geometry.orientations import (
 )
 from cageopt.geometry.tolerances import DEGENERATE, FINEST, PARALLEL, SAFETY
 from cageopt.objects import CageObject, Disk, Sphere, Torus
-from cageopt.proofs.disk_depth import DiskBodies, palm_depth, pierce_depth
+from cageopt.proofs.disk_depth import DiskBodies, disk_depth
 
 
 class ObjectBounds(Protocol):
@@ -262,12 +262,8 @@ class DiskBounds(_CircleBounds):
     def _disk_depth(self, c: FloatArray, n: FloatArray) -> FloatArray:
         """(M,) lower bound [m] on the penetration depth of the disks (c, n) (M, 3)
         into a link capsule or the palm polygon (module docstring, "Depth")."""
-        r = self.radius
         bodies, palm = self._depth_bodies
-        depth = pierce_depth(bodies, c, n, r)
-        if palm is not None:
-            depth = np.maximum(depth, palm_depth(palm, c, n, r))
-        return depth
+        return disk_depth(bodies, palm, c, n, self.radius)
 
     def _segments_cross_disk(self, c: FloatArray, n: FloatArray, delta: FloatArray) -> np.ndarray:
         """The crossing test (module docstring) of every segment through every disk."""

@@ -3,13 +3,18 @@
 ``cells`` bounds a flood: the cells the cell decomposition visits over all its
 levels, the cells the disk's centre flood classifies, or the voxels of one of
 the sphere's voxel grids. ``planner`` bounds the escape planner's
-RRT-Connect iterations. A field left None is the prover's own default
-(:data:`DEFAULTS`).
+RRT-Connect iterations. ``deadline`` bounds the time: a reading of
+:func:`time.monotonic` [s] after which every prover stops where it is (its
+verdict ``unknown``, reason ``time``); :meth:`Budget.within` sets it from a
+number of seconds. A field left None is the prover's own default (no
+deadline).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+import time
+from dataclasses import dataclass, replace
 
 from cageopt.errors import ProblemError
 
@@ -29,6 +34,7 @@ class Budget:
 
     cells: int | None = None
     planner: int | None = None
+    deadline: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("cells", "planner"):
@@ -36,6 +42,28 @@ class Budget:
             if value is not None and (isinstance(value, bool) or not isinstance(value, int)
                                       or value < 1):
                 raise ProblemError(f"budget.{name}", f"must be a positive integer, got {value!r}")
+        if self.deadline is not None and (isinstance(self.deadline, bool)
+                                          or not isinstance(self.deadline, int | float)
+                                          or math.isnan(self.deadline)):
+            raise ProblemError("budget.deadline",
+                               f"must be a time.monotonic() reading, got {self.deadline!r}")
+
+    def within(self, seconds: float | None) -> Budget:
+        """This budget with a deadline ``seconds`` [s] from now (the earlier of
+        it and any deadline already set); None: unchanged."""
+        if seconds is None:
+            return self
+        if isinstance(seconds, bool) or not isinstance(seconds, int | float) or not seconds > 0:
+            raise ProblemError("time_limit", f"must be a positive number of seconds, "
+                                             f"got {seconds!r}")
+        deadline = time.monotonic() + float(seconds)
+        if self.deadline is not None:
+            deadline = min(deadline, self.deadline)
+        return replace(self, deadline=deadline)
+
+    def expired(self) -> bool:
+        """Whether the deadline has passed."""
+        return self.deadline is not None and time.monotonic() > self.deadline
 
     def cells_or(self, default: int) -> int:
         return default if self.cells is None else self.cells

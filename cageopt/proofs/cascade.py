@@ -120,7 +120,8 @@ class CellProver(_Handles):
         cells = task.budget.cells_or(budgets.CELLS)
         return prove_cells(task.problem, task.theta, task.pose,
                            budget=cells if self.limit is None else min(cells, self.limit),
-                           resolution=task.resolution, progress=task.progress)
+                           resolution=task.resolution, progress=task.progress,
+                           deadline=task.budget.deadline)
 
 
 class VoxelProver(_Handles):
@@ -141,7 +142,8 @@ class CentreFloodProver(_Handles):
 
     def decide(self, task: Task) -> Proof:
         proof = prove_disk_cage(task.problem, task.theta, task.pose,
-                                budget=budgets.Budget(task.budget.cells_or(budgets.CELLS)))
+                                budget=budgets.Budget(task.budget.cells_or(budgets.CELLS),
+                                                      deadline=task.budget.deadline))
         if task.progress is not None:
             task.progress(f"centre flood: {proof.summary}")
         return proof
@@ -172,7 +174,8 @@ class PlannerProver(_Handles):
         iterations = budgets.PLANNER if self.try_ else task.budget.planner_or()
         return plan_escape(problem.hand, problem.hand.check_theta(task.theta), problem.object,
                            task.pose, resolution=resolution, budget=iterations,
-                           collision=task.collision, seed=task.seed, progress=task.progress)
+                           collision=task.collision, seed=task.seed, progress=task.progress,
+                           deadline=task.budget.deadline)
 
 
 #: A step's condition on the attempts so far.

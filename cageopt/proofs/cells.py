@@ -363,10 +363,13 @@ class _Run:
 
 
 def prove_cells(problem: Problem, theta: Any, pose: Pose, *, budget: int, resolution: float,
-                progress: Callable[[str], None] | None = None) -> Proof:
+                progress: Callable[[str], None] | None = None,
+                deadline: float | None = None) -> Proof:
     """Prove the object caged, or escaping, at joint angles θ̄ (L,) [rad] and
     ``pose`` by cells (module docstring), visiting at most ``budget`` cells over
-    all levels and refining down to cubes of ``resolution`` [m]."""
+    all levels and refining down to cubes of ``resolution`` [m], until the
+    ``deadline`` (a :func:`time.monotonic` reading [s]; then ``unknown``,
+    reason ``time``)."""
     began = time.perf_counter()
     hand = problem.hand
     theta = hand.check_theta(theta)
@@ -387,15 +390,16 @@ def prove_cells(problem: Problem, theta: Any, pose: Pose, *, budget: int, resolu
                                else (run.last[0], run.last[1].region))
             start = grid.key(grid.locate(position, rotation)[None])
             visited = flood(space, start, exit_gap=space.exit_gap, batch=BATCH,
-                            budget=budget - run.visited)
+                            budget=budget - run.visited, deadline=deadline)
             run.record(grid, visited, progress)
             if visited.end is End.INTERRUPTED:
                 return run.proof(Verdict.INTERRUPTED)
             if visited.complete:
                 return run.proof(Verdict.CAGED,
                                  capture=capture_of(grid, visited.region, position, rotation))
-            if visited.end is End.BUDGET:
-                return run.proof(Verdict.UNKNOWN, Reason.BUDGET)
+            if visited.end in (End.BUDGET, End.TIME):
+                return run.proof(Verdict.UNKNOWN, Reason.BUDGET if visited.end is End.BUDGET
+                                 else Reason.TIME)
             escape = chain_escape(problem, bounds, exits, grid, visited, pose, start_c)
             if escape is not None:
                 return run.proof(Verdict.ESCAPES, escape=escape)

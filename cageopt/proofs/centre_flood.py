@@ -78,7 +78,8 @@ out of the hand's reach is ``escapes``, a proof of escape. ``caged``
 ``reaches-outside``: the flood reached a cube that meets the outside of B —
 not a proof that the disk escapes (a cube is passable as soon as one of its
 poses is free, connected to the start or not), but no proof of a cage;
-reason ``budget`` ("unresolved"): the cell budget ran out.
+reason ``budget`` ("unresolved"): the cell budget ran out; reason ``time``
+("out_of_time"): the budget's deadline passed.
 
 **Capture.** Every collision-free pose whose centre is in U is caged, at any
 axis: ``translation`` is the distance from the start centre to the nearest
@@ -120,12 +121,13 @@ _SQRT3 = math.sqrt(3.0)
 #: The proof's status in a certificate, by verdict (and reason when unknown).
 _STATUS = {Verdict.CAGED: "proven", Verdict.ESCAPES: "escapes",
            Verdict.INTERRUPTED: "interrupted", Reason.REACHES_OUTSIDE: "reaches_outside",
-           Reason.BUDGET: "unresolved"}
+           Reason.BUDGET: "unresolved", Reason.TIME: "out_of_time"}
 _SUMMARY = {
     "proven": "the disk's centre is confined to {cubes} cubes of {side:.3g} m",
     "reaches_outside": "the disk's centre may reach the outside of the hand's reach "
                        "through cubes where a disk may be collision-free",
     "unresolved": "the budget of {budget} cells ran out",
+    "out_of_time": "the deadline passed after {cells} cells",
     "escapes": "the disk slides out along a straight line",
     "interrupted": "interrupted (Ctrl-C)",
 }
@@ -166,13 +168,15 @@ class FloodDetails:
                                                            (3,)))
 
     def status(self, proof: Proof) -> str:
-        """"proven", "escapes", "reaches_outside", "unresolved" or "interrupted"."""
+        """"proven", "escapes", "reaches_outside", "unresolved", "out_of_time" or
+        "interrupted"."""
         return _STATUS[proof.reason if proof.reason is not None else proof.verdict]
 
     def summary(self, proof: Proof) -> str:
         """One line: the outcome and, on failure, where."""
         status = self.status(proof)
-        text = _SUMMARY[status].format(cubes=self.cubes, side=self.cube, budget=self.budget)
+        text = _SUMMARY[status].format(cubes=self.cubes, side=self.cube, budget=self.budget,
+                                       cells=self.cells)
         if self.point is not None and status == "escapes":
             text += " (direction (" + ", ".join(f"{v:.4f}" for v in self.point) + "))"
         elif self.point is not None and status != "proven":
@@ -272,16 +276,18 @@ def prove_disk_cage(problem: Problem, theta: Any, pose: Pose, *,
 
     Args:
         budget: the cells it may classify (default :data:`DEFAULT_CELLS`);
-            exceeding them fails the proof (``unknown``, reason ``budget``).
+            exceeding them fails the proof (``unknown``, reason ``budget``),
+            as does passing its deadline (reason ``time``).
         cube: side of the flood's cubes [m] (default :func:`default_cube`).
     """
     started = time.perf_counter()
     hand, radius = problem.hand, problem.object.reach
     theta = hand.check_theta(theta)
-    cells = (budget or budgets.Budget()).cells_or(DEFAULT_CELLS)
+    budget = budget or budgets.Budget()
+    cells = budget.cells_or(DEFAULT_CELLS)
     side = float(cube) if cube is not None else default_cube(hand, radius)
     shape = HandShape.of(hand, theta)
-    spent = CellBudget(cells)
+    spent = CellBudget(cells, budget.deadline)
     details: dict[str, Any] = {"cube": side, "cubes": 0, "walls": 0, "cells": 0, "point": None,
                                "budget": cells}
 
@@ -330,7 +336,8 @@ def _flood(problem: Problem, theta: Any, pose: Pose, side: float, spent: CellBud
 
     # The start's cube holds the (collision-free) start pose: it is passable.
     start = space.key(np.array([[span, span, span]]))
-    done = flood(space, start, exit_gap=exit_gap, region=DenseRegion(start, space.size ** 3))
+    done = flood(space, start, exit_gap=exit_gap, region=DenseRegion(start, space.size ** 3),
+                 deadline=spent.deadline)
     region = done.region
     open_cubes = space.index(region.open_keys())
     details.update(cubes=len(open_cubes), walls=int(np.sum(region.classes == BLOCKED)),
@@ -339,9 +346,10 @@ def _flood(problem: Problem, theta: Any, pose: Pose, side: float, spent: CellBud
         assert done.exit_key is not None
         details["point"] = centres_of(space.index(np.array([done.exit_key])))[0]
         return proof(Verdict.UNKNOWN, Reason.REACHES_OUTSIDE)
-    if done.end is End.BUDGET:
-        details["point"] = centres_of(space.index(done.unclassified[:1]))[0]
-        return proof(Verdict.UNKNOWN, Reason.BUDGET)
+    if done.end in (End.BUDGET, End.TIME):
+        if done.unclassified.size:
+            details["point"] = centres_of(space.index(done.unclassified[:1]))[0]
+        return proof(Verdict.UNKNOWN, Reason.BUDGET if done.end is End.BUDGET else Reason.TIME)
     if done.end is End.INTERRUPTED:
         return proof(Verdict.INTERRUPTED)
     details["component"] = open_cubes - span

@@ -6,6 +6,7 @@ whose centre disk penetrates a body deeper than the cell's Δ."""
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 import numpy as np
@@ -16,10 +17,10 @@ from cageopt.geometry.grids import NEIGHBOURS, OCTANTS, PalmWall
 from cageopt.geometry.orientations import octahedron_faces, split_triangles, triangle_caps
 from cageopt.geometry.palm import PalmPolygon
 from cageopt.geometry.rotations import perpendicular_basis
-from cageopt.geometry.tolerances import DEGENERATE, SAFETY
+from cageopt.geometry.tolerances import DEGENERATE
 from cageopt.hand import Hand
-from cageopt.proofs.disk_depth import BoolArray, DiskBodies, penetration, provably_free
-from cageopt.proofs.flood import OutOfCells
+from cageopt.proofs.disk_depth import FREE, OPEN, BoolArray, DiskBodies, any_free, classify_cells
+from cageopt.proofs.flood import OutOfCells, OutOfTime
 
 IntArray = NDArray[np.int64]
 
@@ -37,16 +38,21 @@ _ROOTS = np.roll(octahedron_faces(), -1, axis=1)
 
 
 class CellBudget:
-    """The cells a flood may still classify; :meth:`spend` raises
-    :class:`~.flood.OutOfCells` once they are exhausted."""
+    """The cells a flood may still classify, and its deadline (a
+    :func:`time.monotonic` reading [s], or None); :meth:`spend` raises
+    :class:`~.flood.OutOfCells` once the cells are exhausted,
+    :class:`~.flood.OutOfTime` once the deadline has passed."""
 
-    def __init__(self, cells: int) -> None:
+    def __init__(self, cells: int, deadline: float | None = None) -> None:
         self.total = self.left = cells
+        self.deadline = math.inf if deadline is None else deadline
 
     def spend(self, cells: int, check: bool = True) -> None:
         self.left -= cells
         if check and self.left < 0:
             raise OutOfCells
+        if check and time.monotonic() > self.deadline:
+            raise OutOfTime
 
     @property
     def spent(self) -> int:
@@ -82,9 +88,7 @@ def _probed(bodies: DiskBodies, centres: FloatArray, side: float, radius: float,
     where = np.repeat(points, len(axes), axis=0)
     normals = np.tile(axes, (len(points), 1))
     budget.spend(len(where), check=False)
-    _, gap = penetration(bodies, where, normals, radius)
-    free = provably_free(where, normals, radius, gap).reshape(len(centres), -1)
-    return np.asarray(free.any(axis=1))
+    return any_free(bodies, where, normals, radius, len(_PROBE_POINTS) * len(axes))
 
 
 #: A batch of cells: cube ids, centres (M, 3), half diagonals (M,), axis triangles (M, 3, 3).
@@ -138,9 +142,8 @@ def blocked_cubes(bodies: DiskBodies, centres: FloatArray, side: float, radius: 
         ids, where, rho, axes = ids[keep], where[keep], rho[keep], axes[keep]
         normals, turn = _axis_geometry(axes, radius)
         delta = rho + turn
-        depth, gap = penetration(bodies, where, normals, radius)
-        free = provably_free(where, normals, radius, gap)
-        open_ = (depth <= delta + SAFETY) & ~free
+        classes = classify_cells(bodies, where, normals, radius, delta)
+        free, open_ = classes == FREE, classes == OPEN
         passable[ids[free]] = True
         stuck = open_ & (delta <= finest)
         passable[ids[stuck]] = True

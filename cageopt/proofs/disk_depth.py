@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from cageopt import kernels
 from cageopt._validate import FloatArray
 from cageopt.geometry.distances import paired_segment_disk_bounds, point_segment_distance
 from cageopt.geometry.palm import PalmPolygon
@@ -120,8 +121,32 @@ def palm_depth(bodies: DiskBodies, centres: FloatArray, normals: FloatArray,
     return np.where(ok, best * tilt, 0.0)
 
 
-def penetration(bodies: DiskBodies, centres: FloatArray, normals: FloatArray, radius: float
-                 ) -> tuple[FloatArray, FloatArray]:
+def disk_depth(links: DiskBodies, palm: DiskBodies | None, centres: FloatArray,
+               normals: FloatArray, radius: float) -> FloatArray:
+    """(M,) the larger of :func:`pierce_depth` into ``links`` and
+    :func:`palm_depth` into ``palm`` (None: no palm) [m]."""
+    if kernels.compiled(len(centres)):
+        from cageopt.kernels.disk import depth
+
+        normals_e = np.zeros((0, 3)) if palm is None else _rows3(palm.edge_normals)
+        apothem = 0.0 if palm is None else palm.apothem
+        return depth(_rows3(links.starts), _rows3(links.ends),
+                     links.finger_radius,
+                     normals_e, apothem, _rows3(centres), _rows3(normals), float(radius),
+                     _CHORD_STEPS)
+    out = pierce_depth(links, centres, normals, radius)
+    if palm is not None:
+        out = np.maximum(out, palm_depth(palm, centres, normals, radius))
+    return out
+
+
+def _rows3(array: FloatArray) -> FloatArray:
+    """A C-contiguous float64 (M, 3) view or copy (what the kernels take)."""
+    return np.ascontiguousarray(array, dtype=np.float64).reshape(-1, 3)
+
+
+def penetration(bodies: DiskBodies, centres: FloatArray, normals: FloatArray,
+                      radius: float) -> tuple[FloatArray, FloatArray]:
     """(M,) lower bound [m] on how deep the disk at each cell centre penetrates
     a hand body (≤ 0: maybe not at all), and (M,) a lower bound on its
     clearance from the links and the palm's edges [m] (> 0 there)."""
@@ -147,3 +172,46 @@ def provably_free(centres: FloatArray, normals: FloatArray, radius: float, gap: 
     tilt = np.linalg.norm(normals[:, :2], axis=1)
     low, high = centres[:, 2] - radius * tilt, centres[:, 2] + radius * tilt
     return (gap > SAFETY) & ((low > SAFETY) | (high < -SAFETY))
+
+
+#: Cell classes of :func:`classify_cells`.
+BLOCKED, OPEN, FREE = np.int8(0), np.int8(1), np.int8(2)
+
+
+def _kernel_bodies(bodies: DiskBodies) -> tuple[FloatArray, FloatArray, float, FloatArray,
+                                                float, FloatArray, FloatArray]:
+    return (_rows3(bodies.starts), _rows3(bodies.ends), bodies.finger_radius,
+            _rows3(bodies.edge_normals), bodies.apothem, _rows3(bodies.edge_starts),
+            _rows3(bodies.edge_ends))
+
+
+def classify_cells(bodies: DiskBodies, centres: FloatArray, normals: FloatArray, radius: float,
+                   delta: FloatArray) -> np.ndarray:
+    """(M,) int8 classes of the centre flood's cells (centre disks (M, 3) and
+    (M, 3), Δ (M,) [m]): FREE where :func:`provably_free`, else BLOCKED where
+    the :func:`penetration` depth exceeds Δ + 10⁻⁹ m, else OPEN."""
+    if kernels.compiled(len(centres)):
+        from cageopt.kernels.disk import classify
+
+        starts, ends, fr, normals_e, apothem, edge_starts, edge_ends = _kernel_bodies(bodies)
+        return classify(starts, ends, fr, normals_e, apothem,
+                        edge_starts, edge_ends, _rows3(centres), _rows3(normals),
+                        float(radius), np.ascontiguousarray(delta, dtype=np.float64), _STEPS,
+                        _CHORD_STEPS, SAFETY)
+    depth, gap = penetration(bodies, centres, normals, radius)
+    free = provably_free(centres, normals, radius, gap)
+    return np.where(free, FREE, np.where(depth > delta + SAFETY, BLOCKED, OPEN)).astype(np.int8)
+
+
+def any_free(bodies: DiskBodies, centres: FloatArray, normals: FloatArray, radius: float,
+             group: int) -> BoolArray:
+    """(M // group,) whether any of each ``group`` consecutive disks (centres,
+    normals (M, 3)) is :func:`provably_free`."""
+    if kernels.compiled(len(centres)):
+        from cageopt.kernels.disk import any_free as kernel
+
+        starts, ends, fr, _, _, edge_starts, edge_ends = _kernel_bodies(bodies)
+        return kernel(starts, ends, fr, edge_starts, edge_ends,
+                      _rows3(centres), _rows3(normals), group, float(radius), _STEPS, SAFETY)
+    _, gap = penetration(bodies, centres, normals, radius)
+    return np.asarray(provably_free(centres, normals, radius, gap).reshape(-1, group).any(axis=1))

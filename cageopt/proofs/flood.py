@@ -12,6 +12,9 @@ reaches and expands the cells that are not blocked, through the steps a
 * at the first not-blocked cell that may hold an exit pose (``exit`` given);
 * when the cells visited exceed the ``budget``, or the space's classification
   runs out of its own budget (:class:`OutOfCells`);
+* when the ``deadline`` (a :func:`time.monotonic` reading [s]) has passed,
+  checked between expansions, or the classification runs out of time
+  (:class:`OutOfTime`);
 * on Ctrl-C, with the cells visited so far.
 
 Expansion is breadth first (the whole frontier at once) or best first
@@ -23,6 +26,8 @@ order), so a chain of cells leads back from any cell to a start.
 
 from __future__ import annotations
 
+import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import Enum
@@ -41,12 +46,17 @@ class OutOfCells(Exception):
     """Raised by a classification whose own budget ran out."""
 
 
+class OutOfTime(OutOfCells):
+    """Raised by a classification whose deadline passed."""
+
+
 class End(Enum):
     """Why a flood stopped."""
 
     COMPLETE = "complete"  #: no open cell is left: the component is complete
     EXIT = "exit"  #: an open cell may hold an exit pose
     BUDGET = "budget"  #: the cells ran out
+    TIME = "time"  #: the deadline passed
     INTERRUPTED = "interrupted"  #: Ctrl-C
 
 
@@ -212,22 +222,24 @@ ExitGap = Callable[[np.ndarray], FloatArray]
 
 def flood(space: Space, starts: np.ndarray, *, exit_gap: ExitGap | None = None,
           batch: int | None = None, budget: int | None = None,
-          region: Region | None = None) -> Flood:
+          region: Region | None = None, deadline: float | None = None) -> Flood:
     """Flood the component of ``starts`` ((S,) sorted keys of open cells) in
     ``space`` (module docstring): breadth first, or best first by ``exit_gap``
     ``batch`` cells at a time; a cell with ``exit_gap`` below the safety margin
     ends it (``EXIT``). ``region``: where the visited cells go, holding the
-    starts (default a :class:`SortedRegion`)."""
+    starts (default a :class:`SortedRegion`); ``deadline``: a
+    :func:`time.monotonic` reading [s] (``TIME`` once it has passed)."""
     starts = np.asarray(starts, dtype=np.int64)
     region = SortedRegion(starts) if region is None else region
     try:
-        return _expand(space, region, exit_gap, batch, budget)
+        return _expand(space, region, exit_gap, batch, budget,
+                       math.inf if deadline is None else deadline)
     except KeyboardInterrupt:
         return Flood(region, End.INTERRUPTED)
 
 
 def _expand(space: Space, region: Region, exit_gap: ExitGap | None, batch: int | None,
-            budget: int | None) -> Flood:
+            budget: int | None, deadline: float) -> Flood:
     starts = region.keys
     pending = starts
     priority = exit_gap(starts) if exit_gap is not None else np.full(len(starts), np.inf)
@@ -237,6 +249,8 @@ def _expand(space: Space, region: Region, exit_gap: ExitGap | None, batch: int |
     while True:
         if pending.size == 0:
             return Flood(region, End.COMPLETE)
+        if time.monotonic() > deadline:
+            return Flood(region, End.TIME, unclassified=pending)
         if batch is not None and len(pending) > batch:
             pick = np.argpartition(priority, batch)[:batch]
             rest = np.ones(len(pending), dtype=bool)
@@ -252,6 +266,8 @@ def _expand(space: Space, region: Region, exit_gap: ExitGap | None, batch: int |
             continue
         try:
             classes = space.classify(new_keys)
+        except OutOfTime:
+            return Flood(region, End.TIME, unclassified=new_keys)
         except OutOfCells:
             return Flood(region, End.BUDGET, unclassified=new_keys)
         region.evaluated += int(new_keys.size)
@@ -269,4 +285,5 @@ def _expand(space: Space, region: Region, exit_gap: ExitGap | None, batch: int |
 
 
 __all__ = ["BLOCKED", "FREE", "MIXED", "DenseRegion", "End", "ExitGap", "Flood", "OutOfCells",
+           "OutOfTime",
            "Region", "SortedRegion", "Space", "flood", "unique_first"]

@@ -317,13 +317,20 @@ def straight_slide(obj: CageObject, bounds: ObjectBounds, exits: Exits, pose: Po
     the first direction proven and its escape, or None."""
     position = np.asarray(pose.position, dtype=float)
     # Cheap rejection, all slides at once: a slide with a sample whose clearance bound
-    # is not positive cannot be proven free.
-    s = np.linspace(0.0, 1.0, 65)[1:]
-    samples = position + exits.far * s[None, :, None] * directions[:, None, :]
-    count = samples.size // 3
-    lower = bounds.lower(samples.reshape(-1, 3), np.broadcast_to(pose.rotation, (count, 3, 3)),
-                         path_tolerance(start_clearance)).reshape(len(directions), -1)
-    for d in directions[np.all(lower > 0.0, axis=1)]:
+    # is not positive cannot be proven free. Samples go from the start outwards, a
+    # block at a time, so a slide into a finger costs its first block only.
+    alive = np.ones(len(directions), dtype=bool)
+    tolerance = path_tolerance(start_clearance)
+    for block in np.split(np.linspace(0.0, 1.0, 65)[1:], 8):
+        todo = np.flatnonzero(alive)
+        if todo.size == 0:
+            return None
+        samples = (position + exits.far * block[None, :, None]
+                   * directions[todo, None, :]).reshape(-1, 3)
+        lower = bounds.lower(samples, np.broadcast_to(pose.rotation, (len(samples), 3, 3)),
+                             tolerance).reshape(len(todo), -1)
+        alive[todo] = np.all(lower > 0.0, axis=1)
+    for d in directions[alive]:
         end = Pose(position + exits.far * d, pose.quaternion)
         if exits.exit_direction(end) is None:
             continue

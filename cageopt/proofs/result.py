@@ -47,6 +47,7 @@ class Reason(StrEnum):
     """Why a proof was not reached (verdict ``unknown``)."""
 
     BUDGET = "budget"  #: the cells (or the planner's iterations) ran out
+    TIME = "time"  #: the budget's deadline passed
     RESOLUTION = "resolution"  #: the finest cells still leak, and no escape was proven
     START_COLLIDES = "start-collides"  #: the start pose is not collision-free
     REACHES_OUTSIDE = "reaches-outside"  #: a flood reached the outside: no cage proven
@@ -149,8 +150,8 @@ class Proof:
 
     @property
     def ran_out(self) -> bool:
-        """Whether the budget ran out before a verdict."""
-        return self.reason is Reason.BUDGET
+        """Whether the budget (its cells or its deadline) ran out before a verdict."""
+        return self.reason in (Reason.BUDGET, Reason.TIME)
 
     @property
     def interrupted(self) -> bool:

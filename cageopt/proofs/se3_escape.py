@@ -180,7 +180,8 @@ def _backed_off(shape: HandShape, obj: CageObject, start: Pose, start_c: float,
 
 def plan_escape(hand: Hand, theta: FloatArray, obj: CageObject, start: Pose, *,
                 resolution: float, budget: int, collision: CollisionTest, seed: int = 0,
-                progress: Callable[[str], None] | None = None) -> Proof:
+                progress: Callable[[str], None] | None = None,
+                deadline: float | None = None) -> Proof:
     """Look for an escape of ``obj`` from ``start`` with the hand at θ̄ (L,) [rad]:
     ``escapes`` with a re-checked path, or ``unknown`` (finding none proves nothing).
 
@@ -191,6 +192,8 @@ def plan_escape(hand: Hand, theta: FloatArray, obj: CageObject, start: Pose, *,
         collision: the collision test (:data:`CollisionTest`).
         seed: of the random sampler.
         progress: called with a line of text every few seconds.
+        deadline: a :func:`time.monotonic` reading [s] that ends the search
+            (``unknown``, reason ``time``).
     """
     began = time.perf_counter()
     theta = np.asarray(theta, dtype=float)
@@ -223,14 +226,17 @@ def plan_escape(hand: Hand, theta: FloatArray, obj: CageObject, start: Pose, *,
                          f"{starts}+{ends} nodes")
 
         rng = np.random.default_rng(seed)
+        time_limit = math.inf if deadline is None else deadline - time.monotonic()
         search = rrt_connect(space, [space.state(prefix[-1])], goals, rng=rng,
-                             max_iterations=budget, reached=space.escaped, progress=shown)
+                             max_iterations=budget, time_limit=time_limit,
+                             reached=space.escaped, progress=shown)
         details.update(iterations=search.iterations, nodes=search.nodes)
         details["collision_checks"] = space.checks
         if search.interrupted:
             return proof(Verdict.INTERRUPTED, None, eps)
         if search.path is None:
-            return proof(Verdict.UNKNOWN, Reason.NOT_FOUND, eps)
+            return proof(Verdict.UNKNOWN, Reason.NOT_FOUND if search.iterations >= budget
+                         else Reason.TIME, eps)
         return _finish(shape, obj, space, search.path, prefix, start_c, rng, details, proof)
     except KeyboardInterrupt:
         return proof(Verdict.INTERRUPTED, None, resolution)

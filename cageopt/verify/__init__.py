@@ -78,8 +78,8 @@ def _phase(outcome: Outcome) -> str:
 
 def verify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
            resolution: float | None = None, budget: int | Budget | None = None, seed: int = 0,
-           threshold: bool = False, progress: Callable[[str], None] | None = None
-           ) -> VerifyReport:
+           threshold: bool = False, progress: Callable[[str], None] | None = None,
+           time_limit: float | None = None) -> VerifyReport:
     """Verify independently whether the object is caged at θ̄ (L,) [rad].
 
     Args:
@@ -96,6 +96,9 @@ def verify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
         seed: of the escape planner's sampler.
         threshold: bracket the escape size (sphere, disk, torus).
         progress: called with lines of progress text, or None.
+        time_limit: [s] a deadline for the whole verification (the budget's
+            ``deadline``): a prover still running then ends ``unknown``,
+            reason ``time``, with what it did (cells, levels, the leak).
     """
     began = time.perf_counter()
     hand = problem.hand
@@ -109,7 +112,8 @@ def verify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
     task = Task(problem, theta, object_pose or problem.fixed_pose
                 or place_object(problem, hand.joint_positions(theta)),
                 default_resolution(problem) if resolution is None else float(resolution),
-                _budget(problem, budget), seed, True, progress, fcl_collision)
+                _budget(problem, budget).within(time_limit), seed, True, progress,
+                fcl_collision)
     # r* of the paper's conditions: size − margin (docs/reference.md, "Margin").
     conditions = paper_conditions(obj.shape, Profile.of(hand, theta), hand, obj.size)
     certified = obj.size - min(c.residual() for c in conditions if c.in_margin)

@@ -1,0 +1,66 @@
+"""Compiled kernels of the prover's cell classification (numba).
+
+The one owner of numba (docs/architecture.md). Nothing here is imported by
+``import cageopt`` or ``import cageopt.proofs``: a prover asks
+for a kernel (:mod:`cageopt.kernels.disk`) when it classifies its first batch of
+cells, so ``solve`` and ``check`` of spheres and rings never load numba. Each
+kernel computes the same sound bounds as the numpy code it replaces, in the
+same order of operations (``tests/test_kernels.py`` compares them on random
+cells), one cell at a time without temporaries; ``cache=True`` keeps the
+machine code in ``__pycache__`` so that a process pays the compilation once
+per machine, not once per start.
+
+**When.** Loading numba and the cached machine code costs a process about
+1–2 s, more than a small proof (the optimiser's paper-disk cage: about 0.1 s
+of numpy). A process therefore classifies its first :data:`WARM_CELLS` cells
+in numpy and switches to the kernels after them (or at once when numba is
+already loaded); both give the same classes, so the switch changes no
+verdict. ``CAGEOPT_KERNELS=numba`` (or :func:`use_compiled`) uses the kernels
+from the first cell, ``CAGEOPT_KERNELS=numpy`` never.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import sys
+from typing import Any
+
+#: The environment variable that chooses the path: "numba", "numpy" or unset.
+SWITCH = "CAGEOPT_KERNELS"
+#: Cells a process classifies in numpy before it loads the kernels.
+WARM_CELLS = 150_000
+_state: dict[str, Any] = {"forced": None, "numpy_cells": 0, "available": None}
+
+
+def use_compiled(compiled: bool | None) -> None:
+    """Force the kernels on (True) or off (False); None: the default (module
+    docstring)."""
+    _state["forced"] = compiled
+
+
+def available() -> bool:
+    """Whether numba is installed (without importing it)."""
+    if _state["available"] is None:
+        _state["available"] = importlib.util.find_spec("numba") is not None
+    return bool(_state["available"])
+
+
+def compiled(cells: int = 0) -> bool:
+    """Whether the next ``cells`` cells are classified by the kernels (module
+    docstring); counts them towards :data:`WARM_CELLS` when they are not."""
+    forced = _state["forced"]
+    if forced is None:
+        choice = os.environ.get(SWITCH, "").strip().lower()
+        forced = {"numba": True, "numpy": False}.get(choice)
+    if forced is not None:
+        return bool(forced) and available()
+    if not available():
+        return False
+    if "numba" in sys.modules or _state["numpy_cells"] >= WARM_CELLS:
+        return True
+    _state["numpy_cells"] += cells
+    return False
+
+
+__all__ = ["SWITCH", "WARM_CELLS", "available", "compiled", "use_compiled"]

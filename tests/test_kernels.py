@@ -1,0 +1,131 @@
+"""The compiled kernels (cageopt.kernels) against the numpy bounds they replace.
+
+The numpy bounds of cageopt.proofs.disk_depth are tested for soundness
+elsewhere (tests/test_disk_proof.py, tests/test_flood_fast.py, against the
+tests' own geometry); here the kernels must give the same classes on many
+random cells of several hands (same or tighter would be sound; the kernels are
+built to be the same), the same depths to rounding, and the centre flood the
+same cells and verdict on either path.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+import pytest
+from internals import DiskBodies, disk_flood
+
+from cageopt import kernels
+from cageopt.geometry import tolerances
+from cageopt.hand import Hand
+from cageopt.proofs import Verdict, disk_depth
+from cageopt.proofs.flood import BLOCKED, FREE, MIXED
+
+pytest.importorskip("numba")
+
+
+def both(call):  # type: ignore[no-untyped-def]
+    """``call()`` on the numpy path and on the compiled path."""
+    try:
+        kernels.use_compiled(False)
+        reference = call()
+        kernels.use_compiled(True)
+        return reference, call()
+    finally:
+        kernels.use_compiled(None)
+
+
+def random_cells(seed: int, fingers: int, count: int = 4000):
+    """A hand, its bodies and ``count`` random cells: centres around the hand,
+    unit axes on the upper hemisphere and Δ from 0 to 2 cm, a third of the
+    centres near the palm's plane."""
+    rng = np.random.default_rng(seed)
+    hand = Hand(fingers, np.array([0.06, 0.05, 0.04][: 2 + seed % 2]), 0.06, 0.004 + 0.003 * seed,
+                np.array([[-0.3, 1.8]] * (2 + seed % 2)))
+    theta = rng.uniform(0.4, 1.5, 2 + seed % 2)
+    bodies = DiskBodies.of(hand, hand.joint_positions(theta))
+    centres = rng.uniform(-0.1, 0.1, (count, 3))
+    centres[:, 2] = np.where(rng.random(count) < 0.33, rng.uniform(-0.01, 0.01, count),
+                             rng.uniform(-0.05, 0.15, count))
+    normals = rng.normal(size=(count, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    normals[normals[:, 2] < 0.0] *= -1.0
+    delta = rng.uniform(0.0, 0.02, count)
+    radius = float(rng.uniform(0.02, 0.09))
+    # A quarter graze the palm's plane: the rim's lowest point 0.1–30 µm above it,
+    # where only the palm edges' bounds can tell a free disk.
+    graze = rng.random(count) < 0.25
+    tilt = np.linalg.norm(normals[:, :2], axis=1)
+    centres[graze, 2] = radius * tilt[graze] + rng.uniform(1e-7, 3e-5, int(graze.sum()))
+    return bodies, centres, normals, radius, delta
+
+
+@pytest.mark.parametrize(("seed", "fingers"), [(0, 3), (1, 4), (2, 5), (3, 6)])
+def test_the_kernel_classes_equal_the_numpy_classes(seed: int, fingers: int) -> None:
+    bodies, centres, normals, radius, delta = random_cells(seed, fingers)
+    numpy_classes, kernel_classes = both(
+        lambda: disk_depth.classify_cells(bodies, centres, normals, radius, delta))
+    # The numpy classes from the depth and gap directly (the kernel's reference).
+    depth, gap = disk_depth.penetration(bodies, centres, normals, radius)
+    free = disk_depth.provably_free(centres, normals, radius, gap)
+    expected = np.where(free, FREE, np.where(depth > delta + tolerances.SAFETY, BLOCKED, MIXED))
+    assert np.array_equal(numpy_classes, expected)
+    assert np.array_equal(kernel_classes, expected)
+    # Every class is reached, so a kernel that errs on one cannot pass by absence.
+    assert min(np.bincount(expected, minlength=3)) > 50
+
+
+@pytest.mark.parametrize(("seed", "fingers"), [(0, 3), (1, 4)])
+def test_the_kernel_probes_equal_the_numpy_probes(seed: int, fingers: int) -> None:
+    bodies, centres, normals, radius, _ = random_cells(seed, fingers)
+    reference, compiled = both(lambda: disk_depth.any_free(bodies, centres, normals, radius, 8))
+    assert np.array_equal(reference, compiled)
+    assert 0 < compiled.sum() < len(compiled)
+
+
+@pytest.mark.parametrize(("seed", "fingers"), [(0, 3), (1, 4)])
+def test_the_kernel_depths_equal_the_numpy_depths(seed: int, fingers: int) -> None:
+    bodies, centres, normals, radius, _ = random_cells(seed, fingers)
+    palm = DiskBodies(bodies.starts, bodies.ends, bodies.finger_radius, bodies.edge_normals,
+                      bodies.apothem, bodies.edge_starts, bodies.edge_ends)
+    for with_palm in (palm, None):
+        reference, compiled = both(lambda p=with_palm: disk_depth.disk_depth(
+            bodies, p, centres, normals, radius))
+        assert np.max(np.abs(reference - compiled)) < 1e-15
+        assert np.count_nonzero(reference > 0.0) > 100
+
+
+def test_the_kernels_carry_the_tolerances_of_the_geometry() -> None:
+    from cageopt.kernels import disk
+
+    assert disk.DEGENERATE == tolerances.DEGENERATE
+    assert disk.PARALLEL == tolerances.PARALLEL
+    assert disk.BLOCKED == BLOCKED and disk.FREE == FREE and disk.OPEN == MIXED
+
+
+def test_the_centre_flood_is_the_same_on_both_paths() -> None:
+    # The lid box of tests/test_flood_fast.py: a jammed disk, caged.
+    hand = Hand(8, np.array([0.05, 0.1]), 0.1, 0.03, np.array([[0.0, math.pi]] * 2))
+    theta = [0.5 * math.pi, 0.5 * math.pi]
+    reference, compiled = both(lambda: disk_flood(hand, theta, 0.062, np.array([0, 0, 0.01]),
+                                                  np.array([0.0, 0.0, 1.0])))
+    assert reference.verdict == compiled.verdict == Verdict.CAGED
+    assert reference.details.cells == compiled.details.cells
+    assert reference.details.walls == compiled.details.walls
+    assert reference.details.cubes == compiled.details.cubes
+
+
+def test_a_process_starts_on_numpy_and_switches_after_its_warm_cells(monkeypatch) -> None:
+    monkeypatch.delitem(sys.modules, "numba", raising=False)
+    monkeypatch.setitem(kernels._state, "numpy_cells", 0)
+    monkeypatch.delenv(kernels.SWITCH, raising=False)
+    assert not kernels.compiled(kernels.WARM_CELLS - 1)
+    assert not kernels.compiled(1)
+    assert kernels.compiled(1)
+    monkeypatch.setenv(kernels.SWITCH, "numpy")
+    assert not kernels.compiled(1)
+    monkeypatch.setenv(kernels.SWITCH, "numba")
+    monkeypatch.setitem(kernels._state, "numpy_cells", 0)
+    assert kernels.compiled(1)
