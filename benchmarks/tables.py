@@ -497,6 +497,47 @@ def refactor_cost(data: Data) -> str:
     return _finish(lines, data, "python benchmarks/refactor_cost.py --base REV")
 
 
+def prover_speed(data: Data) -> str:
+    t = data["trees"]
+    base, new = t["best"]["base"], t["best"]["new"]
+    cases = [("certify optimiser prove=False", "certify, optimiser's disk cage, no proof"),
+             ("certify optimiser prove=True", "certify, optimiser's disk cage, with the proof"),
+             ("certify paper prove=True", "certify, paper's disk θ̄, with the proof"),
+             ("cold_s", "first proof of a process (paper's θ̄)")]
+    lines = grid(("call", "reference tree [s]", "this tree [s]", "this / reference"),
+                 [(label, num(base[k], 4), num(new[k], 4), num(new[k] / base[k], 3))
+                  for k, label in cases])
+    ratio = t["optimiser_ratio"]
+    lines += ["", f"With the proof ÷ without, optimiser's cage: reference "
+              f"{ratio['base']:.0f}×, this tree {ratio['new']:.0f}× (target ≤ 25×). The "
+              f"paper's θ̄: {t['paper_speedup']:.1f}× faster (target ≥ 5×).", ""]
+    lines += grid(("proof", "verdict", "cells", "cubes", "time [s]", "cells/s",
+                   "peak allocations [MB]"),
+                  [(r["cage"], r["verdict"], count(r["cells"]), count(r["cubes"]),
+                    num(r["seconds"], 3), count(round(r["cells_per_s"])),
+                    num(r["peak_bytes"], 1, 1e-6)) for r in data["proofs"]])
+    sw, rr = data["sweeps"], data["rrt"]
+    lines += ["", *grid(("2-worker sweep", "designs", "caged", "designs/s",
+                         "steady designs/s"),
+                        [(shape, sw[shape]["designs"], sw[shape]["caged"],
+                          num(sw[shape]["designs_per_s"], 2),
+                          num(sw[shape]["steady_designs_per_s"], 2))
+                         for shape in ("disk", "sphere")])]
+    lines += ["", f"Disk ÷ sphere designs/s: {sw['disk_over_sphere']:.3f} end to end, "
+              f"{sw['disk_over_sphere_steady']:.3f} steady (target ≥ 0.1).", ""]
+    lines += grid(("paper's RRT", "seeds caged", "median [s]", "proofs run (total)",
+                   "proofs skipped (total)"),
+                  [(shape, f"{rr[shape]['caged']}/{len(rr[shape]['runs'])}",
+                    num(rr[shape]["median_s"], 3),
+                    sum(r["proofs"] for r in rr[shape]["runs"]),
+                    sum(r["proofs_skipped"] for r in rr[shape]["runs"]))
+                   for shape in ("disk", "sphere")])
+    lines += ["", f"Disk ÷ sphere RRT median: {rr['disk_over_sphere_median']:.1f}× "
+              "(target ≤ 10×). Tree runs: the fastest of the repeats, each the median of "
+              "several calls after a warm-up, each tree in its own subprocess."]
+    return _finish(lines, data, "python benchmarks/prover_speed.py --base REV")
+
+
 # ------------------------------------------------------------------ mutation testing
 
 def _percent(value: float | None) -> str:
@@ -518,6 +559,7 @@ def mutation(data: Data) -> str:
 
 #: Every docs table: NAME → the function that renders it from its results file.
 TABLES: dict[str, Callable[[Data], str]] = {
+    "prover_speed": prover_speed,
     "synthesis": synthesis,
     "solver_comparison": solver_comparison,
     "fallback_study": fallback_study,

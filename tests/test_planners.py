@@ -211,12 +211,7 @@ def test_paper_polyhedra_have_the_papers_face_counts() -> None:
 @pytest.mark.parametrize("name", NAMES)
 def test_rrt_reaches_a_certified_cage_along_a_free_path(name: str) -> None:
     problem = paper(name)
-    result = rrt(problem, seed=1, options=RRTOptions(max_iterations=2000, time_limit=30.0))
-    if name == "disk" and result.status is PlanStatus.NO_CAGE_WITHIN_BUDGET:
-        # The paper's RRT stops at the first configurations where (15)–(17) hold:
-        # loose cages that the disk proof (docs/disk-certificate.md) does not prove
-        # within the goal's cell budget, so none is reported caged within 30 s.
-        pytest.xfail("disk: the RRT's first goal candidates are not proven within budget")
+    result = rrt(problem, seed=1, options=RRTOptions(max_iterations=2000, time_limit=60.0))
     assert result.status is PlanStatus.CAGED
     assert np.array_equal(result.path[0], problem.start_theta)
     pose = result.object_pose
@@ -227,6 +222,9 @@ def test_rrt_reaches_a_certified_cage_along_a_free_path(name: str) -> None:
     stats = result.stats
     assert stats.nodes >= len(result.path) and stats.collision_checks > 0
     assert stats.path_certified is True and stats.certify_calls >= 1
+    # Only a disk needs a proof; the goal test counts the ones it ran.
+    assert (stats.proofs >= 1) == (name == "disk")
+    assert stats.proofs + stats.proofs_skipped <= stats.certify_calls
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -406,3 +404,31 @@ def test_rrt_progress_comes_by_time_not_by_iterations(monkeypatch: pytest.Monkey
     # The iterations between two calls follow the cost of one: about the interval over it.
     counts = np.diff([0] + [iterations for iterations, _ in calls])
     assert abs(counts[0] - PROGRESS_INTERVAL / step) <= 2
+
+
+def test_the_goal_proves_only_margin_records_and_retries_the_skipped(monkeypatch) -> None:
+    # The paper's own disk θ̄ needs about 0.4 M cells: with 1,000 its proof fails.
+    from cageopt.planners import goal as goals
+
+    problem = paper("disk")
+    theta = np.array([0.991, 1.240, 1.276])
+    pose = certify(problem, theta).object_pose
+    monkeypatch.setattr(goals, "GOAL_PROOF_CELLS", 1000)
+    counters = goals.GoalCounters()
+    test = goals.caging_goal(problem, pose, counters)
+    assert test(theta) is None
+    assert counters.proofs == 1 and counters.skipped == 0
+    margin = certify(problem, theta, pose, prove=False).margin
+    assert counters.failed_margin == pytest.approx(margin)
+    # The same candidate again: its margin is no record, so no proof runs ...
+    for _ in range(goals.RETRY_EVERY - 1):
+        assert test(theta) is None
+    assert counters.proofs == 1 and counters.skipped == goals.RETRY_EVERY - 1
+    # ... but every RETRY_EVERY-th skipped one is proven anyway.
+    assert test(theta) is None
+    assert counters.proofs == 2
+    # With cells enough, a record candidate is proven caged.
+    monkeypatch.setattr(goals, "GOAL_PROOF_CELLS", 600_000)
+    fresh = goals.GoalCounters()
+    found = goals.caging_goal(problem, pose, fresh)(theta)
+    assert found is not None and found.caged and fresh.proofs == 1

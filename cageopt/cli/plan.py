@@ -122,7 +122,9 @@ def render_plan(problem: Problem, result: PlanResult) -> str:
         + (f" (min clearance {stats.path_min_clearance:.6f} m)"
            if stats.path_certified is not None else ""),
         f"  search             {stats.iterations} iterations, {stats.nodes} nodes, "
-        f"{stats.collision_checks} collision checks, {stats.certify_calls} certify calls",
+        f"{stats.collision_checks} collision checks, {stats.certify_calls} certify calls"
+        + (f" ({stats.proofs} proofs run, {stats.proofs_skipped} skipped)"
+           if stats.proofs or stats.proofs_skipped else ""),
     ]
     shown: list[int] = list(range(len(result.path)))
     if len(result.path) > _SHOWN:  # the first and last few; --json has them all

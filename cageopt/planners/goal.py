@@ -5,35 +5,53 @@ The paper stops its RRT when the new node satisfies the sufficient condition
 for the shape (Sec. V, step 7). Those inequalities alone also hold where the
 object escapes (docs/reference.md, "Enclosure"), so the test here is, in order of
 cost: every condition's residual ≥ 0 (eqs. 11–18), then the winding or
-linking number, then the full certificate (which adds clearance, the
-self-collision of the hand and the joint limits, and recomputes everything).
+linking number, then the certificate without its proof (clearance, the
+self-collision of the hand, the joint limits, everything recomputed), and
+only then the proof (a disk's centre flood).
+
+**Which candidates are proven.** The first nodes that satisfy the conditions
+are mostly loose cages, and a loose cage's proof is costly: on the paper's
+disk most of them need more than 2 M cells, while the ones proven need
+0.1–0.25 M, and those have the larger margins. A proof is therefore run
+only for a candidate whose margin exceeds that of every candidate whose
+proof failed (a record); the others are counted as skipped, and every
+:data:`RETRY_EVERY`-th of them is proven anyway, so that a failed record
+cannot stop the search. This only chooses which candidates are proven:
+a cage is still accepted only with its proof.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 from cageopt._validate import FloatArray
-from cageopt.certificate import Certificate, certify
+from cageopt.certificate import Certificate, CertificateStatus, certify
 from cageopt.conditions import Profile, paper_conditions
 from cageopt.objects import Pose
 from cageopt.placement import encloses, enclosure_number
 from cageopt.problem import Problem
 from cageopt.proofs import Budget
 
-#: The disk proof's cell budget at a goal candidate: the first candidates are
-#: loose cages, costly to prove; a refused one lets the search go on to tighter ones
-#: (the paper-geometry RRT's first proven goal, seed 2, needs 61,449 cells).
-GOAL_PROOF_CELLS = 100_000
+#: The disk proof's cell budget at a goal candidate (module docstring: the
+#: proven candidates of the paper's disk need 0.1–0.25 M cells).
+GOAL_PROOF_CELLS = 400_000
+#: Of the candidates skipped for their margin, every this many is proven.
+RETRY_EVERY = 8
 
 
 @dataclass
 class GoalCounters:
-    """How often the cheap test ran and how often it reached certify."""
+    """How often the cheap test ran, how often it reached certify, how many
+    proofs ran, how many candidates were skipped for their margin, and the
+    largest margin [m] of a candidate whose proof failed."""
 
     checks: int = 0
     certify_calls: int = 0
+    proofs: int = 0
+    skipped: int = 0
+    failed_margin: float = -math.inf
 
 
 def conditions_hold(problem: Problem, theta: FloatArray, min_margin: float = 0.0) -> bool:
@@ -59,7 +77,20 @@ def caging_goal(problem: Problem, pose: Pose, counters: GoalCounters | None = No
         if not encloses(problem, enclosure_number(problem, joints, pose)):
             return None
         counters.certify_calls += 1
+        unproven = certify(problem, theta, pose, prove=False)
+        if unproven.caged:  # no proof needed (a sphere or a ring)
+            return unproven if unproven.margin >= min_margin else None
+        if unproven.status is not CertificateStatus.UNPROVEN or unproven.margin < min_margin:
+            return None
+        if unproven.margin <= counters.failed_margin:
+            counters.skipped += 1
+            if counters.skipped % RETRY_EVERY:
+                return None
+        counters.proofs += 1
         certificate = certify(problem, theta, pose, budget=Budget(cells=GOAL_PROOF_CELLS))
-        return certificate if certificate.caged and certificate.margin >= min_margin else None
+        if certificate.caged:
+            return certificate
+        counters.failed_margin = max(counters.failed_margin, unproven.margin)
+        return None
 
     return goal

@@ -46,7 +46,10 @@ class PlanStats:
         pair_queries: fcl calls (link–piece pairs that the bounding spheres
             could not rule out).
         goal_checks: new nodes tested against the sufficient conditions;
-            certify_calls: of those, the ones that reached :func:`certify`.
+            certify_calls: of those, the ones that reached :func:`certify`;
+            proofs: of those, the ones whose proof ran (a disk's centre
+            flood); proofs_skipped: the ones not proven for their margin
+            (:mod:`cageopt.planners.goal`).
         time_s: wall time to the final certificate [s] (for ``optimise``,
             synthesis plus approach path; for the RRT with the paper's
             geometry, including the exact-body proof and repair of the path,
@@ -67,6 +70,8 @@ class PlanStats:
     pair_queries: int = 0
     goal_checks: int = 0
     certify_calls: int = 0
+    proofs: int = 0
+    proofs_skipped: int = 0
     time_s: float = 0.0
     path_length: float = 0.0
     path_certified: bool | None = None
@@ -79,6 +84,7 @@ class PlanStats:
             "iterations": self.iterations, "nodes": self.nodes,
             "collision_checks": self.collision_checks, "pair_queries": self.pair_queries,
             "goal_checks": self.goal_checks, "certify_calls": self.certify_calls,
+            "proofs": self.proofs, "proofs_skipped": self.proofs_skipped,
             "time_s": self.time_s, "path_length": self.path_length,
             "path_certified": self.path_certified,
             "path_min_clearance": self.path_min_clearance,
