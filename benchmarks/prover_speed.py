@@ -133,27 +133,35 @@ def proofs() -> list[dict[str, Any]]:
     return rows
 
 
-def sweeps(size_disk: int, size_sphere: int) -> dict[str, Any]:
-    """2-worker process-pool sweeps of disk and sphere designs."""
+def timed_sweep(shape: str, grid: dict[str, Any]) -> dict[str, Any]:
+    """One 2-worker process-pool sweep of the paper's ``shape`` problem."""
     from cageopt.sweep import sweep
 
-    out = {}
-    for shape, size, grid in (
-            ("disk", size_disk, {"hand.palm_side": np.linspace(0.14, 0.18, size_disk),
-                                 "object.radius": np.linspace(0.09, 0.11, size_disk)}),
-            ("sphere", size_sphere, {"hand.palm_side": np.linspace(0.10, 0.18, size_sphere),
-                                     "object.radius": np.linspace(0.08, 0.14, size_sphere)})):
-        stamps: list[tuple[float, int]] = []
-        began = time.perf_counter()
-        frame = sweep(ROOT / "problems" / f"paper_{shape}.toml", grid, executor="process",
-                      workers=2, progress=lambda done, total: stamps.append(
-                          (time.perf_counter() - began, done)))
-        wall = time.perf_counter() - began
-        (first, done_first), (last, done_last) = stamps[0], stamps[-1]
-        out[shape] = {"designs": len(frame), "caged": int(frame["caged"].sum()), "wall_s": wall,
-                      "designs_per_s": len(frame) / wall,
-                      "steady_designs_per_s": (done_last - done_first) / max(last - first, 1e-9),
-                      "statuses": frame["status"].value_counts().to_dict()}
+    stamps: list[tuple[float, int]] = []
+    began = time.perf_counter()
+
+    def tick(done: int, total: int) -> None:
+        stamps.append((time.perf_counter() - began, done))
+
+    frame = sweep(ROOT / "problems" / f"paper_{shape}.toml", grid, executor="process",
+                  workers=2, progress=tick)
+    wall = time.perf_counter() - began
+    (first, done_first), (last, done_last) = stamps[0], stamps[-1]
+    return {"designs": len(frame), "caged": int(frame["caged"].sum()), "wall_s": wall,
+            "designs_per_s": len(frame) / wall,
+            "steady_designs_per_s": (done_last - done_first) / max(last - first, 1e-9),
+            "statuses": frame["status"].value_counts().to_dict()}
+
+
+def sweeps(size_disk: int, size_sphere: int) -> dict[str, Any]:
+    """2-worker process-pool sweeps of disk and sphere designs."""
+    out: dict[str, Any] = {}
+    for shape, grid in (
+            ("disk", {"hand.palm_side": np.linspace(0.14, 0.18, size_disk),
+                      "object.radius": np.linspace(0.09, 0.11, size_disk)}),
+            ("sphere", {"hand.palm_side": np.linspace(0.10, 0.18, size_sphere),
+                        "object.radius": np.linspace(0.08, 0.14, size_sphere)})):
+        out[shape] = timed_sweep(shape, grid)
         print(f"sweep {shape}: {out[shape]['designs_per_s']:.2f} designs/s", file=sys.stderr)
         stop_if_interrupted()
     out["disk_over_sphere"] = out["disk"]["designs_per_s"] / out["sphere"]["designs_per_s"]
