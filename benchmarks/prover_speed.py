@@ -157,7 +157,7 @@ def sweeps(size_disk: int, size_sphere: int) -> dict[str, Any]:
     """2-worker process-pool sweeps of disk and sphere designs."""
     out: dict[str, Any] = {}
     for shape, grid in (
-            ("disk", {"hand.palm_side": np.linspace(0.14, 0.18, size_disk),
+            ("disk", {"hand.palm_side": np.linspace(0.10, 0.13, size_disk),
                       "object.radius": np.linspace(0.09, 0.11, size_disk)}),
             ("sphere", {"hand.palm_side": np.linspace(0.10, 0.18, size_sphere),
                         "object.radius": np.linspace(0.08, 0.14, size_sphere)})):
