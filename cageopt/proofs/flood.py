@@ -133,10 +133,14 @@ class SortedRegion(Region):
         self.size = len(starts)
 
     def _lookup(self, keys: np.ndarray) -> np.ndarray:
+        if len(self._keys) == 0:
+            return np.full(len(keys), -1, dtype=np.int64)
         where = np.minimum(np.searchsorted(self._keys, keys), len(self._keys) - 1)
         return np.where(self._keys[where] == keys, where, -1)
 
     def classes_of(self, keys: np.ndarray) -> np.ndarray:
+        if len(self._keys) == 0:
+            return np.full(len(keys), -1, dtype=np.int8)
         at = self._lookup(keys)
         return np.where(at >= 0, self._classes[np.maximum(at, 0)], -1).astype(np.int8)
 

@@ -1,0 +1,332 @@
+"""Leak-directed refinement: cells refined only where the start's component leaks.
+
+The cells are those of :mod:`.cells` (the grids of :func:`.cells.levels`, Δ
+halving per level), but the decomposition is a tree: a cell is either a
+*leaf* or *refined* into its children at the next level (its cube split
+8-way, its orientation cell into the next level's cells inside it: 4 for the
+axis lines, 8 for SO(3), one for a sphere; the children are read off the
+protocol's ``coarsen``, so any orientation-cell type works). The flood
+(:func:`.flood.flood`) runs over the leaves.
+
+**Adjacency across levels (sound by over-approximation).** Leaves A (level
+a) and B (level b ≥ a) are taken to be adjacent when B's ancestor at level a
+is one of A's neighbours at level a (a position face neighbour, or an
+orientation neighbour in the same cube, less the palm wall). Every true
+adjacency is among these: a free path can be perturbed to cross leaf
+boundaries only through codimension-1 pieces, either a position face with
+overlapping orientation cells (B's orientation cell lies in A's, since the
+orientation cells are nested, so B's ancestor is A's face neighbour cube at
+A's orientation) or an orientation boundary with overlapping cubes (B's cube
+lies in A's, and two nested orientation cells that share an edge have
+ancestors that share it: B's ancestor is A's cube at a neighbouring
+orientation cell). The palm wall bars a step only where the whole common
+face lies strictly inside the palm polygon, so it bars no true crossing
+either. Taking more pairs adjacent than touch only enlarges the component:
+a cage proven with them is a cage; taking fewer could lose a path out, which
+is why the rule errs on the side of more.
+
+**Refinement.** When the flood reaches the exit region (and no escape along
+its chain of cells is proven), the mixed leaves on the chain and their mixed
+neighbours in the component are refined, coarse leaves first (only those of
+the coarsest level on the chain and its ring), and the flood runs again
+from the start. Every leaf keeps its class across floods (classified once,
+memoised per level), so a re-flood classifies only the new children. The
+verdict is that of the final tree: ``caged`` when the component of leaves is
+complete with no exit cell (the argument of :mod:`.cells`, with the
+adjacency above); ``escapes`` by a proven path; ``unknown`` when the leaking
+leaves are all of the finest level (reason ``resolution``), or the cells
+(visited over all floods) or the time ran out.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from cageopt._validate import FloatArray
+from cageopt.geometry.hand_shape import HandShape
+from cageopt.geometry.tolerances import START_ACCURACY
+from cageopt.objects import Pose
+from cageopt.problem import Problem
+from cageopt.proofs.bounds import ObjectBounds, bounds_for
+from cageopt.proofs.cells import BATCH, Grid, LevelSpace, _Run, levels
+from cageopt.proofs.flood import MIXED, End, Flood, Region, SortedRegion, flood
+from cageopt.proofs.paths import (
+    Escape,
+    Exits,
+    poses_along,
+    prove_path,
+    shortcut,
+    slide_directions,
+    straight_slide,
+)
+from cageopt.proofs.result import Capture, Proof, Reason, Verdict
+
+#: Bits of a key that hold the level's own cell key (the level sits above them).
+_SHIFT = 56
+#: Which leaves a leak refines: ``"coarse"`` the coarsest first (the default);
+#: ``"fine"`` the finest first (another order, for tests: same verdicts).
+ORDERS = ("coarse", "fine")
+
+
+def level_of(keys: np.ndarray) -> np.ndarray:
+    return keys >> _SHIFT
+
+
+def tagged(level: int, keys: np.ndarray) -> np.ndarray:
+    return (np.int64(level) << _SHIFT) | keys
+
+
+def untagged(keys: np.ndarray) -> np.ndarray:
+    return keys & ((np.int64(1) << _SHIFT) - 1)
+
+
+class Tree:
+    """The leaves of the decomposition over ``grids`` (coarse to fine): the
+    refined cells per level, and the class of every leaf classified so far."""
+
+    def __init__(self, grids: list[Grid], exits: Exits) -> None:
+        self.grids, self.exits = grids, exits
+        self.spaces = [LevelSpace(grid, exits, None) for grid in grids]
+        self.refined = [np.zeros(0, dtype=np.int64) for _ in grids]  # sorted keys
+        self.known = [SortedRegion(np.zeros(0, dtype=np.int64)) for _ in grids]
+        # children[a][o]: the orientation cells of level a + 1 inside cell o of level a.
+        self.children = [self._orientation_children(a) for a in range(len(grids) - 1)]
+        self.evaluated = 0
+
+    def is_refined(self, level: int, keys: np.ndarray) -> np.ndarray:
+        """(M,) whether each level-``level`` cell key is refined."""
+        done = self.refined[level]
+        if done.size == 0:
+            return np.zeros(len(keys), dtype=bool)
+        at = np.minimum(np.searchsorted(done, keys), len(done) - 1)
+        return done[at] == keys
+
+    def _orientation_children(self, a: int) -> list[np.ndarray]:
+        coarse, fine = self.grids[a].axes, self.grids[a + 1].axes
+        parent = fine.coarsen(np.arange(fine.count), coarse.level)
+        return [np.flatnonzero(parent == o) for o in range(coarse.count)]
+
+    # --- the tree ----------------------------------------------------------------------
+
+    def ancestor(self, a: int, cells: np.ndarray, j: int) -> np.ndarray:
+        """(M, 4) the level-j ancestors of (M, 4) level-a cells (j ≤ a)."""
+        up = cells.copy()
+        up[:, :3] >>= a - j
+        up[:, 3] = self.grids[a].axes.coarsen(cells[:, 3], self.grids[j].axes.level)
+        return up
+
+    def resolve(self, a: int, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The tagged keys of the leaves in or around (M, 4) level-a cells: the
+        leaf that contains a cell, else every leaf inside it; and (K,) the index
+        of the cell each leaf is for."""
+        keys, source = [], []
+        left = np.arange(len(cells))
+        for j in range(a + 1):
+            if left.size == 0:
+                break
+            up = self.grids[j].key(self.ancestor(a, cells[left], j))
+            leaf = ~self.is_refined(j, up)
+            keys.append(tagged(j, up[leaf]))
+            source.append(left[leaf])
+            left = left[~leaf]
+        if left.size:  # refined at level a too: every leaf inside
+            kids, of = self.descend(a, cells[left])
+            keys.append(kids)
+            source.append(left[of])
+        return np.concatenate(keys), np.concatenate(source)
+
+    def descend(self, a: int, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The tagged leaves inside refined (M, 4) level-a cells, and the index
+        of the cell each is inside."""
+        kids, of = self.split(a, cells)
+        grid = self.grids[a + 1]
+        keys = grid.key(kids)
+        leaf = ~self.is_refined(a + 1, keys)
+        out, where = [tagged(a + 1, keys[leaf])], [of[leaf]]
+        if (~leaf).any():
+            deeper, at = self.descend(a + 1, kids[~leaf])
+            out.append(deeper)
+            where.append(of[~leaf][at])
+        return np.concatenate(out), np.concatenate(where)
+
+    def split(self, a: int, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(K, 4) the level-(a + 1) children of (M, 4) level-a cells, and (K,)
+        the index of each child's parent."""
+        octants = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+        rows, of = [], []
+        for m, cell in enumerate(cells):
+            inner = self.children[a][int(cell[3])]
+            cubes = 2 * cell[:3] + octants
+            rows.append(np.concatenate([np.repeat(cubes, len(inner), axis=0),
+                                        np.tile(inner, len(cubes))[:, None]], axis=1))
+            of.append(np.full(len(cubes) * len(inner), m))
+        return np.concatenate(rows).astype(np.int64), np.concatenate(of)
+
+    def leaf_at(self, position: FloatArray, rotation: FloatArray) -> np.ndarray:
+        """(1,) the tagged key of the leaf holding a pose."""
+        finest = len(self.grids) - 1
+        cell = self.grids[finest].locate(position, rotation)[None]
+        keys, _ = self.resolve(finest, cell)
+        return keys[:1]
+
+    def refine(self, keys: np.ndarray) -> int:
+        """Refine the tagged leaves ``keys`` (of levels below the finest); how many."""
+        done = 0
+        for level, at in self._by_level(keys):
+            if level < len(self.grids) - 1:
+                self.refined[level] = np.union1d(self.refined[level], untagged(keys[at]))
+                done += len(at)
+        return done
+
+    # --- the flood's space ----------------------------------------------------------------
+
+    def _by_level(self, keys: np.ndarray) -> list[tuple[int, np.ndarray]]:
+        levels_ = level_of(keys)
+        return [(int(a), np.flatnonzero(levels_ == a)) for a in np.unique(levels_)]
+
+    def neighbours(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        out, source = [], []
+        for a, at in self._by_level(keys):
+            grid = self.grids[a]
+            targets, of = grid.steps(grid.cells(untagged(keys[at])))
+            leaves, index = self.resolve(a, targets)
+            out.append(leaves)
+            source.append(at[of[index]])
+        return np.concatenate(out), np.concatenate(source)
+
+    def classify(self, keys: np.ndarray) -> np.ndarray:
+        out = np.empty(len(keys), dtype=np.int8)
+        for a, at in self._by_level(keys):
+            own = untagged(keys[at])
+            known = self.known[a].classes_of(own)
+            new = known < 0
+            if new.any():
+                order = np.argsort(own[new])
+                fresh_keys = own[new][order]
+                fresh = self.spaces[a].classify(fresh_keys)
+                self.known[a].add(fresh_keys, fresh, fresh_keys)
+                self.evaluated += len(fresh_keys)
+                known[np.flatnonzero(new)[order]] = fresh
+            out[at] = known
+        return out
+
+    def exit_gap(self, keys: np.ndarray) -> FloatArray:
+        out = np.empty(len(keys))
+        for a, at in self._by_level(keys):
+            out[at] = self.spaces[a].exit_gap(untagged(keys[at]))
+        return out
+
+    def centres(self, keys: np.ndarray) -> tuple[FloatArray, FloatArray]:
+        positions, rotations = np.empty((len(keys), 3)), np.empty((len(keys), 3, 3))
+        for a, at in self._by_level(keys):
+            grid = self.grids[a]
+            positions[at], rotations[at] = grid.centres(grid.cells(untagged(keys[at])))
+        return positions, rotations
+
+    def leaking(self, region: Region, chain: np.ndarray, order: str) -> np.ndarray:
+        """The mixed leaves to refine after a leak along ``chain``: its mixed
+        leaves and their mixed neighbours in the component, of the coarsest
+        (``order`` "fine": the finest) level among them below the finest."""
+        ring, _ = self.neighbours(chain)
+        near = np.unique(np.concatenate([chain, ring]))
+        near = near[region.classes_of(near) == MIXED]
+        near = near[level_of(near) < len(self.grids) - 1]
+        if near.size == 0:
+            return near
+        pick = level_of(near).min() if order == "coarse" else level_of(near).max()
+        return near[level_of(near) == pick]
+
+
+def _chain_escape(problem: Problem, bounds: ObjectBounds, exits: Exits, tree: Tree,
+                  done: Flood, pose: Pose, start_c: float) -> Escape | None:
+    """An escape through the centres of the leaves on the flood's chain."""
+    assert done.exit_key is not None
+    keys = np.array(done.region.chain(done.exit_key)[1:], dtype=np.int64)
+    if keys.size == 0:
+        return None
+    positions, rotations = tree.centres(keys)
+    poses = poses_along(pose, positions, rotations)
+    path = shortcut(bounds, poses + exits.tail(poses[-1]), start_c)
+    return prove_path(problem.object, bounds, path, start_c)
+
+
+def _capture(tree: Tree, region: Region, position: FloatArray, rotation: FloatArray) -> Capture:
+    """An inner bound of the capture from the start's leaf (every pose of it is
+    in the component), and outer bounds of the component's volume and solid
+    angle through the start's pose."""
+    start = tree.leaf_at(position, rotation)
+    a = int(level_of(start)[0])
+    grid = tree.grids[a]
+    cell = grid.cells(untagged(start))[0]
+    low = grid.origin + grid.edge * cell[:3]
+    translation = float(np.min(np.concatenate([position - low, low + grid.edge - position])))
+    keys = region.open_keys()
+    finest = len(tree.grids) - 1
+    at = tree.grids[finest].locate(position, rotation)
+    volume, solid = 0.0, 0.0
+    for level, where in tree._by_level(keys):
+        g = tree.grids[level]
+        cells = g.cells(untagged(keys[where]))
+        here = tree.ancestor(finest, at[None], level)[0]
+        volume += float(np.sum(cells[:, 3] == here[3])) * g.edge ** 3
+        inside = np.all(cells[:, :3] == here[:3], axis=1)
+        solid += float(g.axes.measure()[cells[inside, 3]].sum())
+    if not tree.grids[0].bounds.oriented:
+        return Capture(max(translation, 0.0), None, volume, None)
+    return Capture(max(translation, 0.0), 0.0, volume, solid)
+
+
+def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, resolution: float,
+                   progress: Callable[[str], None] | None = None, deadline: float | None = None,
+                   order: str = "coarse") -> Proof:
+    """Prove the object caged, or escaping, by leak-directed refinement (module
+    docstring), visiting at most ``budget`` cells over all floods, down to
+    cubes of ``resolution`` [m], until the ``deadline`` (:func:`time.monotonic`
+    [s]); ``order``: one of :data:`ORDERS`."""
+    import time
+
+    began = time.perf_counter()
+    theta = problem.hand.check_theta(theta)
+    bounds = bounds_for(HandShape.of(problem.hand, theta), problem.object)
+    position, rotation = np.asarray(pose.position, dtype=float), pose.rotation
+    start_c = float(bounds.lower(position[None], rotation[None], START_ACCURACY)[0])
+    run = _Run(began, bounds, resolution, start_c)
+    if not start_c > 0.0:
+        return run.proof(Verdict.UNKNOWN, Reason.START_COLLIDES)
+    exits = Exits(bounds)
+    tree = Tree(list(levels(bounds, resolution)), exits)
+    try:
+        slide = straight_slide(problem.object, bounds, exits, pose, start_c,
+                               slide_directions(pose, bounds, problem.hand.base_angles))
+        if slide is not None:
+            return run.proof(Verdict.ESCAPES, escape=slide[1])
+        while True:
+            done = flood(tree, tree.leaf_at(position, rotation), exit_gap=tree.exit_gap,
+                         batch=BATCH, budget=budget - run.visited, deadline=deadline)
+            done.region.evaluated = tree.evaluated
+            finest = max((a for a in range(len(tree.grids)) if tree.refined[a].size),
+                         default=-1) + 1
+            run.record(tree.grids[finest], done, progress)
+            if done.end is End.INTERRUPTED:
+                return run.proof(Verdict.INTERRUPTED)
+            if done.complete:
+                return run.proof(Verdict.CAGED,
+                                 capture=_capture(tree, done.region, position, rotation))
+            if done.end in (End.BUDGET, End.TIME):
+                return run.proof(Verdict.UNKNOWN, Reason.BUDGET if done.end is End.BUDGET
+                                 else Reason.TIME)
+            escape = _chain_escape(problem, bounds, exits, tree, done, pose, start_c)
+            if escape is not None:
+                return run.proof(Verdict.ESCAPES, escape=escape)
+            assert done.exit_key is not None
+            chain = np.array(done.region.chain(done.exit_key), dtype=np.int64)
+            if tree.refine(tree.leaking(done.region, chain, order)) == 0:
+                return run.proof(Verdict.UNKNOWN, Reason.RESOLUTION)
+    except KeyboardInterrupt:
+        return run.proof(Verdict.INTERRUPTED)
+
+
+__all__ = ["ORDERS", "Tree", "prove_adaptive"]
