@@ -8,7 +8,8 @@ the ratios the prover is held to.
   calls after a warm-up, so that a process's one-off costs — the kernels'
   loading — are left out: they are measured apart, ``cold_s``);
 * per proof (this tree): cells, cells per second, and the peak of Python's
-  allocations during it (``tracemalloc``: numpy's arrays included);
+  allocations during it (``tracemalloc``: numpy's arrays included), on the
+  numpy path and on the compiled kernels;
 * a 2-worker process-pool sweep of disk designs (with their proofs) against
   one of sphere designs: designs per second, end to end and in the steady
   state (first chunk to last);
@@ -105,10 +106,11 @@ def trees(base: str, repeats: int) -> dict[str, Any]:
 
 
 def proofs() -> list[dict[str, Any]]:
-    """Cells, cells/s and peak allocations of the centre flood (this tree)."""
+    """Cells, cells/s and peak allocations of the centre flood (this tree), on
+    the numpy path and on the compiled kernels, each after a warm-up."""
     import tracemalloc
 
-    from cageopt import certify, load_problem
+    from cageopt import certify, kernels, load_problem
     from cageopt.proofs import prove_disk_cage
     from cageopt.synthesis import synthesize
 
@@ -116,20 +118,25 @@ def proofs() -> list[dict[str, Any]]:
     cage = synthesize(problem, starts=8, seed=0)
     paper = np.array(PAPER_THETA["disk"])
     rows = []
-    for name, theta, pose in (("optimiser", cage.theta, cage.object_pose),
-                              ("paper", paper, certify(problem, paper, prove=False).object_pose)):
-        prove_disk_cage(problem, theta, pose)  # warm
-        began = time.perf_counter()
-        proof = prove_disk_cage(problem, theta, pose)
-        seconds = time.perf_counter() - began
-        tracemalloc.start()
-        prove_disk_cage(problem, theta, pose)
-        _, peak = tracemalloc.get_traced_memory()
-        tracemalloc.stop()
-        rows.append({"cage": name, "verdict": proof.verdict.value, "cells": proof.details.cells,
-                     "cubes": proof.details.cubes, "seconds": seconds,
-                     "cells_per_s": proof.details.cells / seconds, "peak_bytes": peak})
-        stop_if_interrupted()
+    for path in ("numpy", "kernels"):
+        kernels.use_compiled(path == "kernels")
+        for name, theta, pose in (("optimiser", cage.theta, cage.object_pose),
+                                  ("paper", paper,
+                                   certify(problem, paper, prove=False).object_pose)):
+            prove_disk_cage(problem, theta, pose)  # warm
+            began = time.perf_counter()
+            proof = prove_disk_cage(problem, theta, pose)
+            seconds = time.perf_counter() - began
+            tracemalloc.start()
+            prove_disk_cage(problem, theta, pose)
+            _, peak = tracemalloc.get_traced_memory()
+            tracemalloc.stop()
+            rows.append({"cage": name, "path": path, "verdict": proof.verdict.value,
+                         "cells": proof.details.cells, "cubes": proof.details.cubes,
+                         "seconds": seconds, "cells_per_s": proof.details.cells / seconds,
+                         "peak_bytes": peak})
+            stop_if_interrupted()
+    kernels.use_compiled(None)
     return rows
 
 

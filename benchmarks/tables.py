@@ -511,9 +511,10 @@ def prover_speed(data: Data) -> str:
     lines += ["", f"With the proof ÷ without, optimiser's cage: reference "
               f"{ratio['base']:.0f}×, this tree {ratio['new']:.0f}× (target ≤ 25×). The "
               f"paper's θ̄: {t['paper_speedup']:.1f}× faster (target ≥ 5×).", ""]
-    lines += grid(("proof", "verdict", "cells", "cubes", "time [s]", "cells/s",
+    lines += grid(("proof", "path", "verdict", "cells", "cubes", "time [s]", "cells/s",
                    "peak allocations [MB]"),
-                  [(r["cage"], r["verdict"], count(r["cells"]), count(r["cubes"]),
+                  [(r["cage"], r.get("path", "—"), r["verdict"], count(r["cells"]),
+                    count(r["cubes"]),
                     num(r["seconds"], 3), count(round(r["cells_per_s"])),
                     num(r["peak_bytes"], 1, 1e-6)) for r in data["proofs"]])
     sw, rr = data["sweeps"], data["rrt"]

@@ -41,6 +41,7 @@ leaves are all of the finest level (reason ``resolution``), or the cells
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -50,18 +51,10 @@ from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.tolerances import START_ACCURACY
 from cageopt.objects import Pose
 from cageopt.problem import Problem
-from cageopt.proofs.bounds import ObjectBounds, bounds_for
-from cageopt.proofs.cells import BATCH, Grid, LevelSpace, _Run, levels
-from cageopt.proofs.flood import MIXED, End, Flood, Region, SortedRegion, flood
-from cageopt.proofs.paths import (
-    Escape,
-    Exits,
-    poses_along,
-    prove_path,
-    shortcut,
-    slide_directions,
-    straight_slide,
-)
+from cageopt.proofs.bounds import bounds_for
+from cageopt.proofs.cells import BATCH, Grid, LevelSpace, _Run, chain_escape, levels
+from cageopt.proofs.flood import MIXED, Region, SortedRegion, flood
+from cageopt.proofs.paths import Exits, slide_directions, straight_slide
 from cageopt.proofs.result import Capture, Proof, Reason, Verdict
 
 #: Bits of a key that hold the level's own cell key (the level sits above them).
@@ -240,19 +233,6 @@ class Tree:
         return near[level_of(near) == pick]
 
 
-def _chain_escape(problem: Problem, bounds: ObjectBounds, exits: Exits, tree: Tree,
-                  done: Flood, pose: Pose, start_c: float) -> Escape | None:
-    """An escape through the centres of the leaves on the flood's chain."""
-    assert done.exit_key is not None
-    keys = np.array(done.region.chain(done.exit_key)[1:], dtype=np.int64)
-    if keys.size == 0:
-        return None
-    positions, rotations = tree.centres(keys)
-    poses = poses_along(pose, positions, rotations)
-    path = shortcut(bounds, poses + exits.tail(poses[-1]), start_c)
-    return prove_path(problem.object, bounds, path, start_c)
-
-
 def _capture(tree: Tree, region: Region, position: FloatArray, rotation: FloatArray) -> Capture:
     """An inner bound of the capture from the start's leaf (every pose of it is
     in the component), and outer bounds of the component's volume and solid
@@ -310,15 +290,10 @@ def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, res
             finest = max((a for a in range(len(tree.grids)) if tree.refined[a].size),
                          default=-1) + 1
             run.record(tree.grids[finest], done, progress)
-            if done.end is End.INTERRUPTED:
-                return run.proof(Verdict.INTERRUPTED)
-            if done.complete:
-                return run.proof(Verdict.CAGED,
-                                 capture=_capture(tree, done.region, position, rotation))
-            if done.end in (End.BUDGET, End.TIME):
-                return run.proof(Verdict.UNKNOWN, Reason.BUDGET if done.end is End.BUDGET
-                                 else Reason.TIME)
-            escape = _chain_escape(problem, bounds, exits, tree, done, pose, start_c)
+            ended = run.settled(done, partial(_capture, tree, done.region, position, rotation))
+            if ended is not None:
+                return ended
+            escape = chain_escape(problem, bounds, exits, tree.centres, done, pose, start_c)
             if escape is not None:
                 return run.proof(Verdict.ESCAPES, escape=escape)
             assert done.exit_key is not None

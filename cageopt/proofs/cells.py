@@ -73,6 +73,7 @@ import math
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -204,6 +205,10 @@ class Grid:
         """(M, 3) positions [m] and (M, 3, 3) rotations of the cells' centres."""
         return (self.origin + self.edge * (cells[:, :3] + 0.5),
                 self.axes.rotations[cells[:, 3]])
+
+    def key_centres(self, keys: np.ndarray) -> tuple[FloatArray, FloatArray]:
+        """:meth:`centres` of the cells of (M,) int64 keys."""
+        return self.centres(self.cells(keys))
 
     def locate(self, position: FloatArray, rotation: FloatArray) -> np.ndarray:
         """(4,) the cell holding a pose."""
@@ -346,6 +351,18 @@ class _Run:
                      f"{counts['mixed']} mixed, {counts['free']} free)"
                      + (", leaks" if visited.end is End.EXIT else ""))
 
+    def settled(self, visited: Flood, capture: Callable[[], Capture]) -> Proof | None:
+        """The proof when a flood's end decides it (interrupted, complete, or out
+        of cells or time), else None (it leaked)."""
+        if visited.end is End.INTERRUPTED:
+            return self.proof(Verdict.INTERRUPTED)
+        if visited.complete:
+            return self.proof(Verdict.CAGED, capture=capture())
+        if visited.end in (End.BUDGET, End.TIME):
+            return self.proof(Verdict.UNKNOWN, Reason.BUDGET if visited.end is End.BUDGET
+                              else Reason.TIME)
+        return None
+
     def proof(self, verdict: Verdict, reason: Reason | None = None,
               escape: Escape | None = None, capture: Capture | None = None) -> Proof:
         counts = self.last[1].region.counts() if self.last else {"blocked": 0, "free": 0,
@@ -392,15 +409,12 @@ def prove_cells(problem: Problem, theta: Any, pose: Pose, *, budget: int, resolu
             visited = flood(space, start, exit_gap=space.exit_gap, batch=BATCH,
                             budget=budget - run.visited, deadline=deadline)
             run.record(grid, visited, progress)
-            if visited.end is End.INTERRUPTED:
-                return run.proof(Verdict.INTERRUPTED)
-            if visited.complete:
-                return run.proof(Verdict.CAGED,
-                                 capture=capture_of(grid, visited.region, position, rotation))
-            if visited.end in (End.BUDGET, End.TIME):
-                return run.proof(Verdict.UNKNOWN, Reason.BUDGET if visited.end is End.BUDGET
-                                 else Reason.TIME)
-            escape = chain_escape(problem, bounds, exits, grid, visited, pose, start_c)
+            ended = run.settled(visited, partial(capture_of, grid, visited.region, position,
+                                                 rotation))
+            if ended is not None:
+                return ended
+            escape = chain_escape(problem, bounds, exits, grid.key_centres, visited, pose,
+                                  start_c)
             if escape is not None:
                 return run.proof(Verdict.ESCAPES, escape=escape)
         return run.proof(Verdict.UNKNOWN, Reason.RESOLUTION)
@@ -408,15 +422,17 @@ def prove_cells(problem: Problem, theta: Any, pose: Pose, *, budget: int, resolu
         return run.proof(Verdict.INTERRUPTED)
 
 
-def chain_escape(problem: Problem, bounds: ObjectBounds, exits: Exits, grid: Grid,
+def chain_escape(problem: Problem, bounds: ObjectBounds, exits: Exits,
+                 centres: Callable[[np.ndarray], tuple[FloatArray, FloatArray]],
                  visited: Flood, pose: Pose, start_c: float) -> Escape | None:
     """An escape along the flood's chain of cells from the start to the exit cell
-    it reached: through the cells' centres, shortcut greedily, then re-checked."""
+    it reached: through the cells' centres (``centres(keys)``: (K, 3) positions
+    [m] and (K, 3, 3) rotations), shortcut greedily, then re-checked."""
     assert visited.exit_key is not None
     keys = np.array(visited.region.chain(visited.exit_key)[1:], dtype=np.int64)
     if keys.size == 0:
         return None
-    positions, rotations = grid.centres(grid.cells(keys))
+    positions, rotations = centres(keys)
     poses = poses_along(pose, positions, rotations)
     path = shortcut(bounds, poses + exits.tail(poses[-1]), start_c)
     return prove_path(problem.object, bounds, path, start_c)
