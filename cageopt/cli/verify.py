@@ -20,6 +20,7 @@ from cageopt.exit_codes import ExitCode
 from cageopt.problem import Problem
 from cageopt.proofs import Method, Verdict
 from cageopt.proofs.centre_flood import FloodDetails
+from cageopt.proofs.height_result import EscapeHeight, gravity_vector
 from cageopt.verify import VerifyReport, verify
 
 
@@ -35,6 +36,11 @@ def add_parser(commands: Any) -> None:
     parser.add_argument("--threshold", action="store_true",
                         help="bracket the true escape size by bisection (sphere and disk "
                         "radius, ring tube radius)")
+    parser.add_argument("--gravity", metavar="GX,GY,GZ",
+                        help="bracket the escape height under this gravity [m/s^2] in the "
+                        "palm frame, or palm-up / palm-down (sphere, disk, torus)")
+    parser.add_argument("--mass", metavar="KG", help="the object's mass [kg]: the escape "
+                        "energy m |g| h [J] beside the height (needs --gravity)")
     parser.add_argument("--resolution", help="finest cell edge [m] (sphere, disk, torus), or "
                         "largest point motion between collision checks (other rings)")
     parser.add_argument("--budget", help="cells visited by the prover (also voxels per grid "
@@ -60,10 +66,15 @@ def run(args: argparse.Namespace) -> int:
     assert theta is not None  # configuration_from_args needs one
     resolution = _positive_float(args.resolution, "--resolution")
     budget = None if args.budget is None else _common.integer(args.budget, "--budget", 1)
+    gravity = None if args.gravity is None else gravity_vector(args.gravity, "--gravity")
+    mass = _positive_float(args.mass, "--mass")
+    if mass is not None and gravity is None:
+        raise ProblemError("--mass", "needs --gravity (the energy is m |g| h)")
     try:
         with _common.reporting(args), progress.step("verifying"):
             report = verify(problem, theta, pose, resolution=resolution, budget=budget,
-                            seed=args.seed, threshold=args.threshold, progress=progress.note)
+                            seed=args.seed, threshold=args.threshold, gravity=gravity,
+                            mass=mass, progress=progress.note)
     except KeyboardInterrupt:  # before any proof ran (the object's placement)
         if args.json:
             _common.print_json({"verdict": Verdict.INTERRUPTED.value, "decided": None,
@@ -121,8 +132,23 @@ def render_report(problem: Problem, report: VerifyReport) -> str:
                      f"{_size(report.bracket.hi)}]  (escapes ≤ lo, caged ≥ hi)")
     if report.linking_number is not None:
         lines.append(f"  linking number     {report.linking_number}")
+    if report.escape_height is not None:
+        lines.append(height_line(report.escape_height))
     lines += _attempt_lines(report)
     return "\n".join(lines)
+
+
+def height_line(height: EscapeHeight) -> str:
+    """One line: the escape height bracket, its energy, what it proves."""
+    if math.isinf(height.lower):
+        return "  escape height      infinite (caged)"
+    upper = "—" if math.isinf(height.upper) else f"{height.upper:.4f}"
+    text = f"  escape height [m]  [{height.lower:.4f}, {upper}]  ({height.hold.value}"
+    if height.energy_lower is not None:
+        energy = height.energy_upper
+        text += (f"; energy [{height.energy_lower:.4g}, "
+                 f"{'—' if energy is None or math.isinf(energy) else f'{energy:.4g}'}] J")
+    return text + ")"
 
 
 def _attempt_lines(report: VerifyReport) -> list[str]:

@@ -9,6 +9,9 @@ the object's kind, reported for the CLI and the API.
 * A ring that is not a torus: the SE(3) escape planner; an escape it finds is
   re-checked densely and is a proof; finding none is ``unknown``.
 * ``threshold`` brackets the true escape size beside the certified one.
+* ``gravity`` brackets the escape height: how far the object's centre must
+  rise against gravity to leave (:mod:`cageopt.proofs.escape_height`); a
+  proven cage is ∞.
 
 The escape planner's collision checks use python-fcl (:mod:`cageopt.collision`,
 imported when the planner first runs); its paths are re-checked with our own
@@ -30,9 +33,19 @@ from cageopt.hand import Hand
 from cageopt.objects import CageObject, Pose, Sphere, SweptCircleRing
 from cageopt.placement import place_object
 from cageopt.problem import Problem
+from cageopt.progress import step as progress_step
 from cageopt.proofs import Budget, Method, Verdict
+from cageopt.proofs.budget import CELLS
 from cageopt.proofs.cascade import Outcome, Task, decide, kind, planner_resolution
 from cageopt.proofs.cells import default_resolution as cells_resolution
+from cageopt.proofs.escape_height import escape_height
+from cageopt.proofs.height_result import (
+    EscapeHeight,
+    Hold,
+    caged_height,
+    check_mass,
+    gravity_vector,
+)
 from cageopt.proofs.linking import ring_linking_number
 from cageopt.proofs.threshold import bracketable, escape_size_bracket
 from cageopt.verify.report import PHASES, VerifyReport
@@ -78,7 +91,8 @@ def _phase(outcome: Outcome) -> str:
 
 def verify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
            resolution: float | None = None, budget: int | Budget | None = None, seed: int = 0,
-           threshold: bool = False, progress: Callable[[str], None] | None = None
+           threshold: bool = False, gravity: str | FloatArray | None = None,
+           mass: float | None = None, progress: Callable[[str], None] | None = None
            ) -> VerifyReport:
     """Verify independently whether the object is caged at θ̄ (L,) [rad].
 
@@ -95,6 +109,9 @@ def verify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
             own default iterations.
         seed: of the escape planner's sampler.
         threshold: bracket the escape size (sphere, disk, torus).
+        gravity: (3,) [m/s²] in the palm frame, or a preset (``"palm-up"``,
+            ``"palm-down"``): bracket the escape height (sphere, disk, torus).
+        mass: [kg] the object's, for the escape energy m |g| h (needs ``gravity``).
         progress: called with lines of progress text, or None.
     """
     began = time.perf_counter()
@@ -103,6 +120,13 @@ def verify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
     if resolution is not None and not (np.isfinite(resolution) and resolution > 0.0):
         raise ProblemError("resolution", f"must be positive, got {resolution!r}")
     obj = problem.object
+    down = None if gravity is None else gravity_vector(gravity)
+    mass = check_mass(mass)
+    if mass is not None and down is None:
+        raise ProblemError("mass", "needs gravity (the energy is m |g| h)")
+    if down is not None and kind(problem) == "ring":
+        raise UnsupportedProblemError("the escape height is bracketed for spheres, disks "
+                                      "and tori only")
     if not isinstance(obj, Sphere | SweptCircleRing) and obj.shape != "disk":
         raise UnsupportedProblemError(
             f"verify handles spheres, disks and swept-circle rings, not {obj.shape!r}")
@@ -124,6 +148,10 @@ def verify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
     elif threshold:
         found = escape_size_bracket(task, outcome.verdict, progress)
         phase = "threshold" if found.interrupted else None
+    height = None
+    if down is not None and not outcome.interrupted:
+        height = _height(task, outcome, down, mass, resolution)
+        phase = phase or ("escape height" if height.hold is Hold.INTERRUPTED else None)
     proof = outcome.proof
     own = proof is not None and proof.method in (Method.CSPACE_CELLS, Method.SPHERE_VOXELS,
                                                  Method.SE3_RRT_CONNECT)
@@ -131,4 +159,15 @@ def verify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
         Verdict.INTERRUPTED if phase else outcome.verdict, task.pose, outcome,
         proof.resolution if own and proof is not None and proof.resolution > 0.0
         else task.resolution, certified, linking, found, time.perf_counter() - began,
-        phase, note)
+        phase, note, height)
+
+
+def _height(task: Task, outcome: Outcome, gravity: FloatArray, mass: float | None,
+            resolution: float | None) -> EscapeHeight:
+    """The escape height: ∞ for a proven cage, else the bracket of the cells."""
+    if outcome.verdict is Verdict.CAGED:
+        return caged_height(gravity, task.pose, mass)
+    with progress_step("escape height"):
+        return escape_height(task.problem, task.theta, task.pose, gravity, mass=mass,
+                             budget=task.budget.cells_or(CELLS), resolution=resolution,
+                             progress=task.progress)

@@ -10,6 +10,7 @@ from cageopt.errors import ProblemError
 from cageopt.objects import Pose
 from cageopt.proofs.cascade import Outcome
 from cageopt.proofs.cells import CellDetails
+from cageopt.proofs.height_result import EscapeHeight
 from cageopt.proofs.result import Capture, Method, Proof, Verdict
 from cageopt.proofs.threshold import Bracket
 
@@ -41,8 +42,11 @@ class VerifyReport:
         bracket: the escape-size bracket (``--threshold``), or None.
         time_s: wall time of the verification [s].
         interrupted_in: the phase Ctrl-C stopped (``cells``, ``planner``,
-            ``centre flood``, ``voxels``, ``linking``, ``threshold``), or None.
+            ``centre flood``, ``voxels``, ``linking``, ``threshold``,
+            ``escape height``), or None.
         note: why a requested bracket was not made, or None.
+        escape_height: the escape height bracket under gravity (``gravity``
+            given), or None.
     """
 
     verdict: Verdict
@@ -55,6 +59,7 @@ class VerifyReport:
     time_s: float = 0.0
     interrupted_in: str | None = None
     note: str | None = None
+    escape_height: EscapeHeight | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.verdict, Verdict):
@@ -134,6 +139,8 @@ class VerifyReport:
             "stats": self._stats(),
             "cells": self._cells(),
             "capture": None if capture is None else capture.to_json(),
+            "escape_height": (None if self.escape_height is None
+                              else self.escape_height.to_json()),
         }
 
     def _cells(self) -> dict[str, Any] | None:

@@ -1,0 +1,381 @@
+"""The escape height under gravity, bracketed by two proofs on the cells of
+:mod:`.cells`.
+
+Let u = −g/|g| (up) and z(p) = u·p the height of the object's centre. The
+escape height h is the least, over collision-free paths from the start pose
+into the exit region E (:class:`.paths.Exits`), of the path's largest
+``z − z₀``. From E the object moves off without rising (below, the tail), so
+this is the energy barrier ``m |g| h`` of energy-bounded caging.
+
+**Lower bound.** Give each cell the lowest height its centre can have,
+``low = u·c − (e/2) Σ|u_k|`` (c the cube's centre, e its edge). A free path
+visits only cells that are not blocked, through the adjacencies of the cage
+proof (:mod:`.cells`), and at each cell it visits its height is at least the
+cell's ``low``. Flood the start's component with the cells of ``low > H``
+treated as walls (a *ceiling* H): when the component is complete and holds no
+cell that may exit, every escape path visits a cell above the ceiling, so
+``h > H − z₀``. The largest such ceiling is found by bisection; each flood
+rises from the component of the last complete one. With no ceiling at all a
+complete component is the cage proof: h = ∞.
+
+**Upper bound.** A path proven collision-free: first straight slides that
+never rise (h = 0: the object falls out); else the flood of the *free* cells
+under a ceiling, from the start into cells whose centre pose lies in E,
+whose chain of cell centres is shortcut and re-checked with exact distances
+(:func:`.paths.prove_path`). Positions are linear between poses, so the
+path's highest point is one of its poses. The tail from E moves along the
+exit side's outward axis with its upward part removed: it stays beyond that
+side of the hand's box, so it never touches the hand, and never rises.
+
+Levels are refined as in :mod:`.cells` until the bracket is narrower than
+the tolerance, the resolution is reached or the cells run out.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from cageopt._validate import FloatArray
+from cageopt.geometry.hand_shape import HandShape
+from cageopt.geometry.tolerances import SAFETY, START_ACCURACY
+from cageopt.objects import Pose
+from cageopt.problem import Problem
+from cageopt.proofs.bounds import ObjectBounds, bounds_for
+from cageopt.proofs.cells import Grid, LevelSpace, default_resolution, levels
+from cageopt.proofs.flood import BLOCKED, FREE, End, ExitGap, Flood, Region, SortedRegion, flood
+from cageopt.proofs.height_result import EscapeHeight, HeightLevel, Hold
+from cageopt.proofs.paths import (
+    Exits,
+    poses_along,
+    prove_path,
+    slide_directions,
+    straight_slide,
+)
+
+#: Cells the lowest-first flood expands at a time (fewer: closer to the exact order).
+LOWEST_FIRST_BATCH = 256
+#: Ceilings over the lowest leaking one, in cube edges, under which the free
+#: cells are flooded for a path (a flood stops at the first exit cell it
+#: classifies, however high: the ceiling keeps the high ones out).
+FREE_STEPS = (1.0, 2.0, 4.0, 8.0, math.inf)
+
+
+class KnownClasses(Region):
+    """The true classes of the cells of one level seen by any flood (sorted
+    keys): each flood under a ceiling classifies only cells not seen before,
+    and the next level inherits from them."""
+
+    def __init__(self) -> None:
+        self._keys = np.zeros(0, dtype=np.int64)
+        self._classes = np.zeros(0, dtype=np.int8)
+
+    def classes_of(self, keys: np.ndarray) -> np.ndarray:
+        if not len(self._keys):
+            return np.full(len(keys), -1, dtype=np.int8)
+        where = np.minimum(np.searchsorted(self._keys, keys), len(self._keys) - 1)
+        return np.where(self._keys[where] == keys, self._classes[where], -1).astype(np.int8)
+
+    def add(self, keys: np.ndarray, classes: np.ndarray, parents: np.ndarray) -> None:
+        at = np.searchsorted(self._keys, keys)
+        self._keys = np.insert(self._keys, at, keys)
+        self._classes = np.insert(self._classes, at, classes)
+        self.size = len(self._keys)
+
+    def parent(self, key: int) -> int:
+        return key
+
+    @property
+    def keys(self) -> np.ndarray:
+        return self._keys
+
+    @property
+    def classes(self) -> np.ndarray:
+        return self._classes
+
+
+class CeilingSpace:
+    """One level's cells as a :class:`~.flood.Space` under a ceiling [m]: a cell
+    whose lowest centre height is above it, or (``free_only``) a cell that is
+    not free, counts as blocked."""
+
+    def __init__(self, level: LevelSpace, known: KnownClasses, up: FloatArray,
+                 ceiling: float, free_only: bool = False) -> None:
+        self.level, self.known, self.up = level, known, up
+        self.ceiling, self.free_only = ceiling, free_only
+
+    def neighbours(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.level.neighbours(keys)
+
+    def classify(self, keys: np.ndarray) -> np.ndarray:
+        classes = self.known.classes_of(keys)
+        new = classes < 0
+        if new.any():
+            found = self.level.classify(keys[new])
+            self.known.add(keys[new], found, keys[new])
+            classes[new] = found
+        open_ = classes == FREE if self.free_only else classes != BLOCKED
+        return np.where(open_ & (self.low(keys) <= self.ceiling), classes, BLOCKED)
+
+    def low(self, keys: np.ndarray) -> FloatArray:
+        """(M,) the lowest height [m] of a centre in each cell."""
+        grid = self.level.grid
+        positions, _ = grid.centres(grid.cells(keys))
+        return positions @ self.up - 0.5 * grid.edge * float(np.abs(self.up).sum())
+
+    def centre_exit_gap(self, keys: np.ndarray) -> FloatArray:
+        """(M,) below :data:`SAFETY` exactly when the cell's centre pose lies in E."""
+        grid = self.level.grid
+        positions, rotations = grid.centres(grid.cells(keys))
+        return self.level.exits.gap(positions, rotations) + 2.0 * SAFETY
+
+
+@dataclass
+class _Search:
+    """The bracket so far (heights above the start [m]), whatever ends it."""
+
+    began: float
+    up: FloatArray
+    z0: float
+    lower: float = 0.0
+    upper: float = math.inf
+    path: tuple[Pose, ...] = ()
+    clearance: float | None = None
+    cells: int = 0
+    floods: int = 0
+    cell_size: float = 0.0
+    levels: list[HeightLevel] = field(default_factory=list)
+
+    def offer(self, path: tuple[Pose, ...], clearance: float) -> None:
+        """Keep a proven escape path when it rises less than the best so far."""
+        rise = max(0.0, max(float(p.position @ self.up) for p in path) - self.z0)
+        if rise < self.upper:
+            self.upper, self.path, self.clearance = rise, path, clearance
+
+    def result(self, gravity: FloatArray, mass: float | None, hold: Hold | None = None,
+               note: str | None = None) -> EscapeHeight:
+        if hold is None:
+            hold = (Hold.CAGED if self.lower == math.inf else Hold.FALLS_OUT
+                    if self.upper == 0.0 else Hold.HELD if self.lower > 0.0 else Hold.UNDECIDED)
+        highest = (int(np.argmax([float(p.position @ self.up) for p in self.path]))
+                   if self.path else None)
+        return EscapeHeight(hold, self.lower, self.upper, self.path, highest, self.clearance,
+                            gravity, self.z0, mass, self.cells, self.cell_size,
+                            tuple(self.levels), time.perf_counter() - self.began, note)
+
+
+def escape_height(problem: Problem, theta: Any, pose: Pose, gravity: FloatArray, *,
+                  mass: float | None = None, budget: int = 1_000_000,
+                  resolution: float | None = None, tolerance: float | None = None,
+                  progress: Callable[[str], None] | None = None) -> EscapeHeight:
+    """The escape height bracket (module docstring) of the object at ``pose``
+    with the hand at θ̄ (L,) [rad] under ``gravity`` (3,) [m/s²] (palm frame).
+
+    Refines the cells until ``upper − lower ≤ tolerance`` [m] (default: the
+    finest cube edge), down to cubes of ``resolution`` [m] (default that of
+    the cell decomposition) and at most ``budget`` cells classified."""
+    began = time.perf_counter()
+    gravity = np.asarray(gravity, dtype=float)
+    up = -gravity / float(np.linalg.norm(gravity))
+    theta = problem.hand.check_theta(theta)
+    bounds = bounds_for(HandShape.of(problem.hand, theta), problem.object)
+    search = _Search(began, up, float(np.asarray(pose.position) @ up))
+    position, rotation = np.asarray(pose.position, dtype=float), pose.rotation
+    start_c = float(bounds.lower(position[None], rotation[None], START_ACCURACY)[0])
+    if not start_c > 0.0:
+        return search.result(gravity, mass, Hold.UNDECIDED, "the start pose collides")
+    resolution = default_resolution(problem) if resolution is None else resolution
+    exits = Exits(bounds)
+    try:
+        slide = straight_slide(problem.object, bounds, exits, pose, start_c,
+                               _level_directions(pose, bounds, problem, up))
+        if slide is not None:
+            search.offer(*slide[1])
+            return search.result(gravity, mass)
+        note = _refine(problem, bounds, exits, pose, start_c, search, budget, resolution,
+                       tolerance, progress)
+    except KeyboardInterrupt:
+        return search.result(gravity, mass, Hold.INTERRUPTED)
+    return search.result(gravity, mass, note=note)
+
+
+def _level_directions(pose: Pose, bounds: ObjectBounds, problem: Problem,
+                      up: FloatArray) -> FloatArray:
+    """(D, 3) slide directions that never rise: the cell decomposition's,
+    straight down, and eight level ones."""
+    directions = slide_directions(pose, bounds, problem.hand.base_angles)
+    x = np.cross(up, [1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 1.0, 0.0])
+    x /= np.linalg.norm(x)
+    y = np.cross(up, x)
+    angles = np.arange(8) * np.pi / 4.0
+    level = np.cos(angles)[:, None] * x + np.sin(angles)[:, None] * y
+    candidates = np.concatenate([-up[None], level, directions])
+    return candidates[candidates @ up <= 0.0]
+
+
+def _refine(problem: Problem, bounds: ObjectBounds, exits: Exits, pose: Pose, start_c: float,
+            search: _Search, budget: int, resolution: float, tolerance: float | None,
+            progress: Callable[[str], None] | None) -> str | None:
+    """Level after level: the lowest-first flood (the cage proof when it is
+    complete), the proven ceiling just below its route, the paths. Returns why
+    it stopped early (None: the tolerance, the resolution or a cage)."""
+    position, rotation = np.asarray(pose.position, dtype=float), pose.rotation
+    parent: tuple[Grid, Region] | None = None
+    for grid in levels(bounds, resolution):
+        known = KnownClasses()
+        level = LevelSpace(grid, exits, parent)
+        start = grid.key(grid.locate(position, rotation)[None])
+        search.cell_size = grid.edge
+        space = CeilingSpace(level, known, search.up, math.inf)
+        leak = _lowest_first(search, space, start, budget - search.cells)
+        if leak.end is End.COMPLETE:
+            search.lower = search.upper = math.inf
+            search.path, search.clearance = (), None
+            return None
+        if leak.end is End.BUDGET:
+            search.cells += known.size
+            return "the cells ran out"
+        assert leak.exit_key is not None
+        route = np.array(leak.region.chain(leak.exit_key), dtype=np.int64)
+        _offer_chain(problem, bounds, search, grid, route, pose, start_c, centre_in_e=False)
+        top = float(space.low(route).max())
+        leaking = _bisect(search, level, known, start, top, grid.edge, budget)
+        width = grid.edge if tolerance is None else tolerance
+        if search.upper - search.lower > width:
+            _free_path(problem, bounds, search, level, known, start, pose, start_c, leaking,
+                       budget)
+        search.cells += known.size
+        search.levels.append(HeightLevel(grid.edge, search.lower, search.upper, known.size,
+                                         search.floods, time.perf_counter() - search.began))
+        if progress is not None:
+            progress(f"escape height: cells {grid.edge * 1e3:.2f} mm: "
+                     f"[{search.lower * 1e3:.1f}, {search.upper * 1e3:.1f}] mm")
+        if search.upper - search.lower <= width:
+            return None
+        if search.cells >= budget:
+            return "the cells ran out"
+        parent = (grid, known)
+    return None
+
+
+def _run(search: _Search, space: CeilingSpace, starts: np.ndarray, budget: int,
+         exit_gap: ExitGap, batch: int | None = None, region: Region | None = None) -> Flood:
+    """One flood (Ctrl-C in it is passed on)."""
+    search.floods += 1
+    visited = flood(space, starts, exit_gap=exit_gap, batch=batch, budget=max(budget, 1),
+                    region=region)
+    if visited.end is End.INTERRUPTED:
+        raise KeyboardInterrupt
+    return visited
+
+
+def _lowest_first(search: _Search, space: CeilingSpace, start: np.ndarray, budget: int,
+                  centre_in_e: bool = False) -> Flood:
+    """The flood of ``space`` from ``start``, lowest cells first, until a cell that
+    may hold an exit pose (``centre_in_e``: whose centre pose is in E).
+
+    The flood's best-first order is its exit gap; here the gap of a cell that
+    is no exit is replaced by a number above :data:`SAFETY` increasing with
+    the cell's lowest height, so the order is by height and the exits stop it
+    as before."""
+    gap = space.centre_exit_gap if centre_in_e else space.level.exit_gap
+    grid = space.level.grid
+    floor = search.z0 - float(np.linalg.norm(grid.counts * grid.edge)) - 1.0
+
+    def order(keys: np.ndarray) -> FloatArray:
+        exit_gap = gap(keys)
+        return np.where(exit_gap < SAFETY, exit_gap, 2.0 * SAFETY + space.low(keys) - floor)
+
+    return _run(search, space, start, budget, order, batch=LOWEST_FIRST_BATCH)
+
+
+def _bisect(search: _Search, level: LevelSpace, known: KnownClasses, start: np.ndarray,
+            top: float, edge: float, budget: int) -> float:
+    """Raise the search's lower bound: the highest ceiling under which the
+    start's component is complete, between the one proven and ``top`` [m] (a
+    ceiling whose component leaks), to within a quarter of the cube ``edge``
+    [m]. The first ceiling tried is just below ``top``. Returns the lowest
+    ceiling found to leak [m]."""
+    proven = search.z0 + search.lower
+    inside = start
+    ceiling = max(top - 0.25 * edge, 0.5 * (proven + top))
+    while top - proven > 0.25 * edge:
+        space = CeilingSpace(level, known, search.up, ceiling)
+        visited = _run(search, space, inside, budget - search.cells - known.size,
+                       space.level.exit_gap, region=SortedRegion(inside))
+        if visited.end is End.COMPLETE:
+            proven, inside = ceiling, visited.region.open_keys()
+            search.lower = max(search.lower, ceiling - search.z0)
+        elif visited.end is End.EXIT:
+            top = ceiling
+        else:
+            break
+        ceiling = 0.5 * (proven + top)
+    return top
+
+
+def _free_path(problem: Problem, bounds: ObjectBounds, search: _Search, level: LevelSpace,
+               known: KnownClasses, start: np.ndarray, pose: Pose, start_c: float,
+               leaking: float, budget: int) -> None:
+    """Offer the search the route of the lowest-first flood of the free cells
+    into cells whose centre pose lies in E, as a path, under the first ceiling
+    of :data:`FREE_STEPS` over ``leaking`` [m] that has one."""
+    grid = level.grid
+    for step in FREE_STEPS:
+        ceiling = leaking + step * grid.edge
+        if search.z0 + search.upper <= ceiling - grid.edge:
+            return  # a path under this ceiling cannot rise less than the one kept
+        space = CeilingSpace(level, known, search.up, ceiling, free_only=True)
+        visited = _lowest_first(search, space, start, budget - search.cells - known.size,
+                                centre_in_e=True)
+        if visited.end is End.EXIT:
+            assert visited.exit_key is not None
+            route = np.array(visited.region.chain(visited.exit_key), dtype=np.int64)
+            if _offer_chain(problem, bounds, search, grid, route, pose, start_c,
+                            centre_in_e=True):
+                return
+
+
+def _offer_chain(problem: Problem, bounds: ObjectBounds, search: _Search, grid: Grid,
+                 route: np.ndarray, pose: Pose, start_c: float, centre_in_e: bool) -> bool:
+    """A chain of cells from the start's (``route``, keys) as a path through
+    their centres and a tail that does not rise from E (the last centre is in E
+    when ``centre_in_e``, else the tail of :class:`.paths.Exits` takes it
+    there), offered when the re-check proves it. No shortcut: its greedy
+    screens cost more than the floods on long chains."""
+    keys = route[1:]
+    if keys.size == 0:
+        return False
+    positions, rotations = grid.centres(grid.cells(keys))
+    poses = poses_along(pose, positions, rotations)
+    exits = Exits(bounds)
+    if not centre_in_e:  # the last cell may exit: its centre's tail, when that is in E
+        tail = exits.tail(poses[-1])[0]
+        if exits.exit_direction(tail) is None:
+            return False
+        poses.append(tail)
+    poses.append(_level_tail(exits, poses[-1], search.up))
+    proven = prove_path(problem.object, bounds, poses, start_c)
+    if proven is not None:
+        search.offer(*proven)
+    return proven is not None
+
+
+def _level_tail(exits: Exits, pose: Pose, up: FloatArray) -> Pose:
+    """From a pose in E, one straight move far off that stays beyond the same
+    side of the hand's box and never rises (module docstring)."""
+    outward = exits.exit_direction(pose)
+    assert outward is not None, "the tail starts in the exit region"
+    along = outward if float(outward @ up) <= 0.0 else outward - float(outward @ up) * up
+    if float(np.linalg.norm(along)) < 1e-6:  # the top side: any level direction
+        along = np.cross(up, [1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 1.0, 0.0])
+    along = along / float(np.linalg.norm(along))
+    return Pose(np.asarray(pose.position) + exits.far * along, pose.quaternion)
+
+
+__all__ = ["FREE_STEPS", "LOWEST_FIRST_BATCH", "CeilingSpace", "KnownClasses", "escape_height"]
