@@ -44,7 +44,7 @@ import numpy as np
 from cageopt._validate import FloatArray
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.tolerances import SAFETY, START_ACCURACY
-from cageopt.objects import Pose
+from cageopt.objects import CageObject, Pose
 from cageopt.problem import Problem
 from cageopt.proofs.bounds import ObjectBounds, bounds_for
 from cageopt.proofs.cells import Grid, LevelSpace, default_resolution, levels
@@ -64,6 +64,8 @@ LOWEST_FIRST_BATCH = 256
 #: cells are flooded for a path (a flood stops at the first exit cell it
 #: classifies, however high: the ceiling keeps the high ones out).
 FREE_STEPS = (1.0, 2.0, 4.0, 8.0, math.inf)
+#: Tries of :func:`lower_path` (each proves two segments).
+LOWERING_TRIES = 120
 
 
 class KnownClasses(Region):
@@ -199,6 +201,12 @@ def escape_height(problem: Problem, theta: Any, pose: Pose, gravity: FloatArray,
             return search.result(gravity, mass)
         note = _refine(problem, bounds, exits, pose, start_c, search, budget, resolution,
                        tolerance, progress)
+        if search.path and 0.0 < search.upper < math.inf:
+            lowered = prove_path(problem.object, bounds,
+                                 lower_path(problem.object, bounds, list(search.path),
+                                            search.up, start_c, search.cell_size), start_c)
+            if lowered is not None:
+                search.offer(*lowered)
     except KeyboardInterrupt:
         return search.result(gravity, mass, Hold.INTERRUPTED)
     return search.result(gravity, mass, note=note)
@@ -345,8 +353,8 @@ def _offer_chain(problem: Problem, bounds: ObjectBounds, search: _Search, grid: 
                  route: np.ndarray, pose: Pose, start_c: float, centre_in_e: bool) -> bool:
     """A chain of cells from the start's (``route``, keys) as a path through
     their centres and a tail that does not rise from E (the last centre is in E
-    when ``centre_in_e``, else the tail of :class:`.paths.Exits` takes it
-    there), offered when the re-check proves it. No shortcut: its greedy
+    when ``centre_in_e``, else :func:`_into_exits` takes it there), offered
+    when the re-check proves it. No shortcut: its greedy
     screens cost more than the floods on long chains."""
     keys = route[1:]
     if keys.size == 0:
@@ -354,16 +362,50 @@ def _offer_chain(problem: Problem, bounds: ObjectBounds, search: _Search, grid: 
     positions, rotations = grid.centres(grid.cells(keys))
     poses = poses_along(pose, positions, rotations)
     exits = Exits(bounds)
-    if not centre_in_e:  # the last cell may exit: its centre's tail, when that is in E
-        tail = exits.tail(poses[-1])[0]
-        if exits.exit_direction(tail) is None:
-            return False
-        poses.append(tail)
+    if not centre_in_e:  # the last cell may exit: a short move takes its centre into E
+        poses.append(_into_exits(exits, poses[-1]))
     poses.append(_level_tail(exits, poses[-1], search.up))
     proven = prove_path(problem.object, bounds, poses, start_c)
     if proven is not None:
         search.offer(*proven)
     return proven is not None
+
+
+def lower_path(obj: CageObject, bounds: ObjectBounds, poses: list[Pose], up: FloatArray,
+               start_c: float, step: float) -> list[Pose]:
+    """A proven path with its highest inner poses pushed down along −``up``
+    while the two segments at the pose stay proven (:func:`.paths.prove_path`),
+    by ``step`` [m] halved on each failure down to ``step`` / 16, at most
+    :data:`LOWERING_TRIES` tries: the cells' path through cell centres, brought
+    nearer the pass it crosses. The caller re-checks the whole path."""
+    poses = list(poses)
+    steps = np.full(len(poses), step)
+    for _ in range(LOWERING_TRIES):
+        heights = np.array([float(p.position @ up) for p in poses])
+        if len(poses) < 3:
+            break
+        i = 1 + int(np.argmax(heights[1:-1]))
+        if heights[i] <= max(heights[0], heights[-1]) or steps[i] < step / 16.0:
+            break
+        moved = Pose(np.asarray(poses[i].position) - steps[i] * up, poses[i].quaternion)
+        if prove_path(obj, bounds, [poses[i - 1], moved, poses[i + 1]], start_c) is not None:
+            poses[i] = moved
+        else:
+            steps[i] *= 0.5
+    return poses
+
+
+def _into_exits(exits: Exits, pose: Pose) -> Pose:
+    """The pose moved straight out through the side of the hand's box it
+    overlaps least, just far enough to lie in E."""
+    position = np.asarray(pose.position, dtype=float)
+    extent = exits.bounds.half_extent(pose.rotation[None])[0]
+    overlap = np.concatenate([exits.hi - (position - extent), (position + extent) - exits.lo])
+    side = int(np.argmin(overlap))
+    direction = np.zeros(3)
+    direction[side % 3] = 1.0 if side < 3 else -1.0
+    return Pose(position + (max(float(overlap[side]), 0.0) + 4.0 * SAFETY) * direction,
+                pose.quaternion)
 
 
 def _level_tail(exits: Exits, pose: Pose, up: FloatArray) -> Pose:
@@ -378,4 +420,5 @@ def _level_tail(exits: Exits, pose: Pose, up: FloatArray) -> Pose:
     return Pose(np.asarray(pose.position) + exits.far * along, pose.quaternion)
 
 
-__all__ = ["FREE_STEPS", "LOWEST_FIRST_BATCH", "CeilingSpace", "KnownClasses", "escape_height"]
+__all__ = ["FREE_STEPS", "LOWERING_TRIES", "LOWEST_FIRST_BATCH", "CeilingSpace", "KnownClasses",
+           "escape_height", "lower_path"]
