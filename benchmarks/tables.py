@@ -516,6 +516,23 @@ def mutation(data: Data) -> str:
     return _finish(lines, data, "python benchmarks/mutation.py --workers 2")
 
 
+def escape_height(data: Data) -> str:
+    rows = []
+    for r in data["rows"]:
+        bracket = ("∞" if r["hold"] == "caged"
+                   else f"[{num(r['lower'], 1, 1e3)}, {num(r['upper'], 1, 1e3)}]")
+        rows.append((r["case"], r["gravity"], r["verdict"], r["hold"], bracket,
+                     num(r.get("known_rise"), 1, 1e3), count(r["cells"]),
+                     num(r["cell_size"] or None, 2, 1e3), num(r["verify_s"], 3),
+                     num(r["height_s"], 3), num(r["ratio"], 1)))
+    lines = grid(("case", "gravity", "verify", "under gravity", "h: [lower, upper] [mm]",
+                  "pass over the tips [mm]", "cells", "finest cell [mm]", "verify [s]",
+                  "verify --gravity [s]", "ratio"), rows)
+    lines += ["", f"The fastest of {data.get('repeats', '?')} calls of each, alternating "
+              "which runs first; the bracket's time includes the plain verify."]
+    return _finish(lines, data, "python benchmarks/escape_height.py")
+
+
 #: Every docs table: NAME → the function that renders it from its results file.
 TABLES: dict[str, Callable[[Data], str]] = {
     "synthesis": synthesis,
@@ -545,4 +562,5 @@ TABLES: dict[str, Callable[[Data], str]] = {
     "mesh_pieces.so3": mesh_pieces_so3,
     "refactor_cost": refactor_cost,
     "mutation": mutation,
+    "escape_height": escape_height,
 }
