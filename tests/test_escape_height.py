@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import json
 import math
 from pathlib import Path
 
@@ -235,3 +236,21 @@ def test_a_cells_lowest_height_is_its_lowest_centre() -> None:
     offsets = grid.edge * np.array(np.meshgrid([0, 1], [0, 1], [0, 1])).reshape(3, -1).T
     lowest = ((corners[:, None, :] + offsets[None]) @ up).min(axis=1)
     assert np.allclose(lowest, low, atol=1e-12)
+
+
+def test_ctrl_c_in_the_escape_height_keeps_the_bracket_so_far() -> None:
+    """A real SIGINT during the second level's bisection: exit 130, one JSON
+    object, the escape proven before it and the first level's bracket kept."""
+    from tests.test_verify_interrupt import interrupted_run
+
+    argv = [str(PROBLEMS / "paper_sphere.toml"), "--theta", ",".join(map(str, CUP_THETA)),
+            "--position", "0,0,0.1203", "--gravity", "palm-up", "--json"]
+    code, out, err = interrupted_run(argv, "cageopt.proofs.escape_height", "_bisect", calls=1)
+    assert code == 130
+    payload = json.loads(out)
+    assert payload["verdict"] == "interrupted" and payload["interrupted_in"] == "escape height"
+    assert payload["decided"] == "escapes"
+    block = payload["escape_height"]
+    assert block["hold"] == "interrupted" and len(block["levels"]) == 1
+    assert 0.0 < block["lower"] <= tip_pass_rise(CUP_THETA, 0.1203)
+    assert len(err) == 1 and "in the escape height; escapes was proven" in err[0]

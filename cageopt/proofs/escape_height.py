@@ -65,7 +65,7 @@ LOWEST_FIRST_BATCH = 256
 #: classifies, however high: the ceiling keeps the high ones out).
 FREE_STEPS = (1.0, 2.0, 4.0, 8.0, math.inf)
 #: Tries of :func:`lower_path` (each proves two segments).
-LOWERING_TRIES = 120
+LOWERING_TRIES = 60
 
 
 class KnownClasses(Region):
@@ -234,7 +234,8 @@ def _refine(problem: Problem, bounds: ObjectBounds, exits: Exits, pose: Pose, st
     it stopped early (None: the tolerance, the resolution or a cage)."""
     position, rotation = np.asarray(pose.position, dtype=float), pose.rotation
     parent: tuple[Grid, Region] | None = None
-    for grid in levels(bounds, resolution):
+    grids = list(levels(bounds, resolution))
+    for grid in grids:
         known = KnownClasses()
         level = LevelSpace(grid, exits, parent)
         start = grid.key(grid.locate(position, rotation)[None])
@@ -250,11 +251,16 @@ def _refine(problem: Problem, bounds: ObjectBounds, exits: Exits, pose: Pose, st
             return "the cells ran out"
         assert leak.exit_key is not None
         route = np.array(leak.region.chain(leak.exit_key), dtype=np.int64)
-        _offer_chain(problem, bounds, search, grid, route, pose, start_c, centre_in_e=False)
+        if math.isinf(search.upper):  # its re-check is slow where it grazes the hand
+            _offer_chain(problem, bounds, search, grid, route, pose, start_c,
+                         centre_in_e=False)
         top = float(space.low(route).max())
         leaking = _bisect(search, level, known, start, top, grid.edge, budget)
         width = grid.edge if tolerance is None else tolerance
-        if search.upper - search.lower > width:
+        # Free paths are looked for at the finest level, or while none is known:
+        # a coarser level's flood of them costs as much and seldom rises less.
+        if search.upper - search.lower > width and (grid is grids[-1]
+                                                    or math.isinf(search.upper)):
             _free_path(problem, bounds, search, level, known, start, pose, start_c, leaking,
                        budget)
         search.cells += known.size
