@@ -25,11 +25,14 @@ class Status(StrEnum):
     NO_CAGE = "no_cage"
     NOT_CERTIFIED = "not_certified"  #: the solver found candidates; certify refused all
     SOLVER_FAILED = "solver_failed"  #: no start converged
+    #: (``solve --gravity``) no cage, but a posture proven to hold under gravity:
+    #: every escape lifts the object's centre (:mod:`cageopt.holding`)
+    HELD = "held"
 
     @property
     def exit_code(self) -> ExitCode:
-        """``cageopt solve``'s exit code: 0 caged, 1 otherwise."""
-        return ExitCode.answer(self is Status.CAGED)
+        """``cageopt solve``'s exit code: 0 caged (or held, with gravity), 1 otherwise."""
+        return ExitCode.answer(self in (Status.CAGED, Status.HELD))
 
 
 @dataclass(frozen=True)

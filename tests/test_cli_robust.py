@@ -53,7 +53,8 @@ def run_json(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, dict]
 #: Every comma-list option of every command (the options whose metavar is a list).
 COMMA_OPTIONS = {
     "check": {"--theta", "--position", "--quaternion"},
-    "verify": {"--theta", "--position", "--quaternion"},
+    "solve": {"--gravity"},
+    "verify": {"--theta", "--position", "--quaternion", "--gravity"},
     "render": {"--theta", "--position", "--quaternion"},
     "plan": {"--position", "--quaternion"},
     "simulate": {"--theta", "--position", "--quaternion"},

@@ -254,3 +254,28 @@ def test_ctrl_c_in_the_escape_height_keeps_the_bracket_so_far() -> None:
     assert block["hold"] == "interrupted" and len(block["levels"]) == 1
     assert 0.0 < block["lower"] <= tip_pass_rise(CUP_THETA, 0.1203)
     assert len(err) == 1 and "in the escape height; escapes was proven" in err[0]
+
+
+def test_solve_with_gravity_returns_a_held_posture_when_no_cage_exists(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Joint limits that leave the fingertips open (θ3 ≤ 0.05): no cage, but palm up
+    the sphere is held below the rise over two adjacent tips of the posture found."""
+    text = (PROBLEMS / "paper_sphere.toml").read_text().replace(
+        "joint_limits = [[0.0, 1.5708], [0.0, 1.5708], [0.0, 1.5708]]",
+        "joint_limits = [[0.0, 1.35], [0.0, 0.2], [0.0, 0.05]]")
+    problem_file = tmp_path / "limited.toml"
+    problem_file.write_text(text)
+    code, payload, _ = main_output(capsys, "solve", str(problem_file), "--gravity", "palm-up",
+                                   "--json")
+    assert code == 0 and payload["caged"] is False and payload["status"] == "held"
+    held = payload["held"]
+    theta = held["theta"]
+    assert all(0.0 <= v <= top + 1e-12 for v, top in zip(theta, (1.35, 0.2, 0.05),
+                                                          strict=True))
+    start = held["object_pose"]["position"]
+    block = held["escape_height"]
+    assert 0.0 < block["lower"] <= tip_pass_rise(theta, start[2])
+    assert block["lower"] <= block["upper"]
+    path = tuple(Pose(np.array(p["position"]), np.array(p["quaternion"]))
+                 for p in block["path"])
+    assert path and path_is_free(own_hand(theta), RADIUS, path)

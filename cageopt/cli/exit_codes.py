@@ -22,7 +22,8 @@ EXIT_OK, EXIT_NO, EXIT_BAD_INPUT, EXIT_INTERRUPTED = (
 MEANINGS: dict[str, tuple[str, str]] = {
     "check": ("the configuration is a certified cage",
               "it is not (the failed conditions are printed)"),
-    "solve": ("a certified cage was found (status caged)",
+    "solve": ("a certified cage was found (status caged), or with --gravity a posture "
+              "proven to hold (status held)",
               "none was (status no_cage, not_certified or solver_failed)"),
     "plan": ("a certified cage reached by a path proven collision-free",
              "no cage, or no proven path to it (the status says which)"),

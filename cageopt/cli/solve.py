@@ -4,17 +4,26 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from cageopt import api
+import numpy as np
+
+from cageopt import api, progress
 from cageopt.candidates import DISK_PROOF_ATTEMPTS
 from cageopt.cli import _common, exit_codes
 from cageopt.cli.check import certificate_body, hint_lines
+from cageopt.cli.verify import height_line
 from cageopt.errors import ProblemError
 from cageopt.exit_codes import ExitCode
+from cageopt.objects import Torus
 from cageopt.problem import Problem
+from cageopt.proofs.height_result import check_mass, gravity_vector
 from cageopt.synthesis import SynthesisResult
+from cageopt.synthesis_result import Status
 from cageopt.text import verdict_words
+
+if TYPE_CHECKING:
+    from cageopt.holding import HeldPosture
 
 
 def add_parser(commands: Any) -> None:
@@ -36,6 +45,12 @@ def add_parser(commands: Any) -> None:
                         help="disks: stop proving candidates after N candidates whose disk "
                         f"proof ran out of cells (default {DISK_PROOF_ATTEMPTS}; 'all': no "
                         "limit)")
+    parser.add_argument("--gravity", metavar="GX,GY,GZ",
+                        help="when no cage is found, search the posture of largest proven "
+                        "escape height under this gravity [m/s^2] in the palm frame, or "
+                        "palm-up / palm-down (status held; spheres, disks, tori)")
+    parser.add_argument("--mass", metavar="KG", help="the object's mass [kg]: the escape "
+                        "energy m |g| h [J] (needs --gravity)")
     _common.add_json_argument(parser)
     _common.add_progress_argument(parser)
     parser.add_argument("--out", metavar="FILE", help="also write the JSON result, with the "
@@ -52,6 +67,13 @@ def run(args: argparse.Namespace) -> int:
                 else None if args.proof_attempts == "all"
                 else _common.integer(args.proof_attempts, "--proof-attempts", 0))
     out = _common.output_path("--out", args.out) if args.out else None
+    gravity = None if args.gravity is None else gravity_vector(args.gravity, "--gravity")
+    mass = None if args.mass is None else check_mass(_common.number(args.mass, "--mass"),
+                                                     "--mass")
+    if mass is not None and gravity is None:
+        raise ProblemError("--mass", "needs --gravity (the energy is m |g| h)")
+    if gravity is not None and problem.object.shape not in ("sphere", "disk", "ring"):
+        raise ProblemError("--gravity", "applies to spheres, disks and tori")
     options: dict[str, Any] = {"starts": args.starts, "seed": args.seed,
                                "polish": not args.no_polish, "solver": args.solver}
     if problem.object.shape == "mesh":  # through a primitive it contains (cageopt.mesh.composite)
@@ -71,17 +93,49 @@ def run(args: argparse.Namespace) -> int:
 
         text = render_composite(problem, result)
     payload = result.to_json()
+    held = None
+    if gravity is not None and isinstance(result, SynthesisResult) and not result.caged \
+            and not result.interrupted:
+        held = _held(problem, result, gravity, mass, args)
+        payload["held"] = held.to_json()
+        if held.held:
+            payload["status"] = Status.HELD.value
+        text += "\n" + _held_text(held)
     if out is not None:
         _common.write_result("--out", out, payload, problem)
     if args.json:
         _common.print_json(payload)
     else:
         print(text)
-    if result.interrupted:
-        print("cageopt: interrupted; the result is from the starts that finished",
+    if result.interrupted or (held is not None and held.interrupted):
+        print("cageopt: interrupted; the result is from the work that finished",
               file=sys.stderr)
         return ExitCode.INTERRUPTED
+    if held is not None and held.held:
+        return Status.HELD.exit_code
     return result.status.exit_code
+
+
+def _held(problem: Problem, result: SynthesisResult, gravity: Any, mass: float | None,
+          args: argparse.Namespace) -> HeldPosture:
+    """The best held posture, seeded by the optimiser's best candidate, the
+    midpoint of the joint limits and the open hand."""
+    from cageopt.holding import held_posture
+
+    limits = np.asarray(problem.hand.joint_limits, dtype=float)
+    seeds = [s for s in (result.theta, limits.mean(axis=1), problem.start_theta)
+             if s is not None]
+    if problem.object.shape == "ring" and not isinstance(problem.object, Torus):
+        raise ProblemError("--gravity", "applies to spheres, disks and tori")
+    with _common.reporting(args), progress.step("held posture"):
+        return held_posture(problem, gravity, seeds, mass=mass, progress=progress.note)
+
+
+def _held_text(held: HeldPosture) -> str:
+    theta = ", ".join(f"{v:.4f}" for v in held.theta)
+    status = "HELD" if held.held else "not held"
+    return (f"under gravity: {status} at theta = [{theta}] ({held.evaluations} postures)\n"
+            + height_line(held.height))
 
 
 def render_result(problem: Problem, result: SynthesisResult) -> str:

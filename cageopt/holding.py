@@ -1,0 +1,127 @@
+"""The best held posture under gravity when there is no cage: the joint angles
+θ̄ whose proven escape height (the lower end of the bracket of
+:mod:`cageopt.proofs.escape_height`) is largest.
+
+A derivative-free compass search over θ̄ (at most a handful of joints):
+from the best of the seeds (the optimiser's best candidate, the midpoint of
+the joint limits, the problem's open hand), each joint is moved by ± a step
+within its limits; a move that raises the proven height (ties: lowers the
+upper end) is kept, and the step is halved when none does. Every posture is
+scored with coarse cells; the winner's bracket is then computed at the
+requested resolution. The object is placed as ``certify`` places it
+(:func:`cageopt.placement.place_object`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from cageopt._validate import FloatArray
+from cageopt.objects import Pose
+from cageopt.placement import place_object
+from cageopt.problem import Problem
+from cageopt.proofs.escape_height import escape_height
+from cageopt.proofs.height_result import EscapeHeight, Hold
+
+#: The compass search's first step [rad] and the step it stops below [rad].
+FIRST_STEP, LAST_STEP = 0.2, 0.025
+#: Postures scored at most.
+EVALUATIONS = 40
+#: Cells per score, and the score's finest cube edge as a fraction of the object's reach.
+SCORE_CELLS, SCORE_RESOLUTION = 100_000, 1.0 / 8.0
+
+
+@dataclass(frozen=True)
+class HeldPosture:
+    """The best posture found: θ̄ (L,) [rad], the object's pose, its escape
+    height bracket, the postures scored, the wall time [s], and whether Ctrl-C
+    ended the search (the best so far is kept)."""
+
+    theta: FloatArray
+    object_pose: Pose
+    height: EscapeHeight
+    evaluations: int
+    time_s: float
+    interrupted: bool = False
+
+    @property
+    def held(self) -> bool:
+        """Proven held (or caged): every escape rises more than 0."""
+        return self.height.lower > 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        return {"theta": [float(v) for v in self.theta],
+                "object_pose": self.object_pose.to_json(),
+                "escape_height": self.height.to_json(), "evaluations": self.evaluations,
+                "time_s": self.time_s, "interrupted": self.interrupted}
+
+
+def _score(height: EscapeHeight) -> tuple[float, float]:
+    return (height.lower, -height.upper)
+
+
+def held_posture(problem: Problem, gravity: FloatArray, seeds: Sequence[Any], *,
+                 mass: float | None = None, resolution: float | None = None,
+                 evaluations: int = EVALUATIONS,
+                 progress: Callable[[str], None] | None = None) -> HeldPosture:
+    """The posture of largest proven escape height (module docstring) under
+    ``gravity`` (3,) [m/s²], searched from ``seeds`` ((L,) θ̄ [rad] each)."""
+    began = time.perf_counter()
+    hand = problem.hand
+    limits = np.asarray(hand.joint_limits, dtype=float)
+    coarse = SCORE_RESOLUTION * problem.object.reach
+
+    def score(theta: FloatArray) -> tuple[EscapeHeight, Pose]:
+        pose = place_object(problem, hand.joint_positions(theta))
+        return escape_height(problem, theta, pose, gravity, mass=mass, budget=SCORE_CELLS,
+                             resolution=coarse), pose
+
+    count, interrupted = 0, False
+    best: tuple[FloatArray, EscapeHeight, Pose] | None = None
+    try:
+        for seed in seeds:
+            theta = np.clip(np.asarray(seed, dtype=float), limits[:, 0], limits[:, 1])
+            height, pose = score(theta)
+            count += 1
+            if best is None or _score(height) > _score(best[1]):
+                best = (theta, height, pose)
+        assert best is not None, "at least one seed"
+        step = FIRST_STEP
+        while step >= LAST_STEP and count < evaluations and math.isfinite(best[1].lower):
+            moved = False
+            for joint in range(len(best[0])):
+                for sign in (1.0, -1.0):
+                    theta = best[0].copy()
+                    theta[joint] = np.clip(theta[joint] + sign * step, *limits[joint])
+                    if count >= evaluations or np.array_equal(theta, best[0]):
+                        continue
+                    height, pose = score(theta)
+                    count += 1
+                    if height.hold is Hold.INTERRUPTED:
+                        raise KeyboardInterrupt
+                    if _score(height) > _score(best[1]):
+                        best, moved = (theta, height, pose), True
+            if progress is not None:
+                progress(f"held posture: {count} postures, proven height "
+                         f"{best[1].lower * 1e3:.1f} mm")
+            if not moved:
+                step *= 0.5
+    except KeyboardInterrupt:
+        interrupted = True
+    if best is None:
+        raise KeyboardInterrupt
+    theta, height, pose = best
+    if not interrupted and resolution != coarse:
+        final = escape_height(problem, theta, pose, gravity, mass=mass, resolution=resolution)
+        interrupted = final.hold is Hold.INTERRUPTED
+        height = height if interrupted else final
+    return HeldPosture(theta, pose, height, count, time.perf_counter() - began, interrupted)
+
+
+__all__ = ["EVALUATIONS", "HeldPosture", "held_posture"]
