@@ -1,6 +1,10 @@
-"""The best held posture under gravity when there is no cage: the joint angles
-θ̄ whose proven escape height (the lower end of the bracket of
-:mod:`cageopt.proofs.escape_height`) is largest.
+"""Holding under gravity with the hand's joint angles: the best held posture
+when there is no cage, and where along an approach path the object becomes
+held and caged (the escape height bracket of :mod:`cageopt.proofs.escape_height`
+at each state).
+
+**Best held posture**: the joint angles θ̄ whose proven escape height (the
+lower end of the bracket) is largest.
 
 A derivative-free compass search over θ̄ (at most a handful of joints):
 from the best of the seeds (the optimiser's best candidate, the midpoint of
@@ -124,4 +128,67 @@ def held_posture(problem: Problem, gravity: FloatArray, seeds: Sequence[Any], *,
     return HeldPosture(theta, pose, height, count, time.perf_counter() - began, interrupted)
 
 
-__all__ = ["EVALUATIONS", "HeldPosture", "held_posture"]
+@dataclass(frozen=True)
+class PathHeights:
+    """The escape height at states of a joint path.
+
+    Attributes:
+        indices: the path states annotated (every state, or an even sample of
+            at most :data:`PATH_STATES` with the last).
+        heights: their brackets, in the same order.
+        min_height: [m] the rise above which a state counts as held.
+        first_held: the first annotated state proven to need a rise above
+            ``min_height`` to escape (or caged), or None.
+        first_caged: the first annotated state proven caged, or None.
+        interrupted: Ctrl-C ended the annotation (the states before are kept).
+    """
+
+    indices: tuple[int, ...]
+    heights: tuple[EscapeHeight, ...]
+    min_height: float
+    first_held: int | None
+    first_caged: int | None
+    interrupted: bool = False
+
+    def to_json(self) -> dict[str, Any]:
+        return {"min_height": self.min_height, "first_held": self.first_held,
+                "first_caged": self.first_caged, "interrupted": self.interrupted,
+                "states": [{"index": k, **h.to_json()} | {"path": [], "levels": []}
+                           for k, h in zip(self.indices, self.heights, strict=True)]}
+
+
+#: States of a path annotated at most.
+PATH_STATES = 40
+
+
+def path_heights(problem: Problem, path: FloatArray, pose: Pose, gravity: FloatArray, *,
+                 min_height: float = 0.0, mass: float | None = None,
+                 progress: Callable[[str], None] | None = None) -> PathHeights:
+    """The escape height of the object at ``pose`` (fixed in the palm frame) at
+    the states of ``path`` (K, L) [rad] under ``gravity`` (3,) [m/s²], scored
+    with the coarse cells of the held-posture search."""
+    path = np.asarray(path, dtype=float)
+    count = len(path)
+    indices = (list(range(count)) if count <= PATH_STATES else
+               sorted({*np.linspace(0, count - 1, PATH_STATES).round().astype(int).tolist()}))
+    coarse = SCORE_RESOLUTION * problem.object.reach
+    heights: list[EscapeHeight] = []
+    interrupted = False
+    for k in indices:
+        height = escape_height(problem, path[k], pose, gravity, mass=mass, budget=SCORE_CELLS,
+                               resolution=coarse)
+        if height.hold is Hold.INTERRUPTED:
+            interrupted = True
+            break
+        heights.append(height)
+        if progress is not None:
+            progress(f"escape height: state {k + 1}/{count}")
+    done = indices[:len(heights)]
+    held = [k for k, h in zip(done, heights, strict=True) if h.lower > min_height]
+    caged = [k for k, h in zip(done, heights, strict=True) if h.hold is Hold.CAGED]
+    return PathHeights(tuple(done), tuple(heights), min_height, held[0] if held else None,
+                       caged[0] if caged else None, interrupted)
+
+
+__all__ = ["EVALUATIONS", "PATH_STATES", "HeldPosture", "PathHeights", "held_posture",
+           "path_heights"]

@@ -5,15 +5,21 @@ from __future__ import annotations
 
 import argparse
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from cageopt import progress
 from cageopt.cli import _common, _config, exit_codes
 from cageopt.cli.check import certificate_body, hint_lines
 from cageopt.errors import CageoptError, ProblemError, UnsupportedProblemError
+from cageopt.exit_codes import ExitCode
+from cageopt.objects import Torus
 from cageopt.planners import GEOMETRIES, METHOD_ALIASES, METHODS, PlanResult, PlanStatus, plan
 from cageopt.problem import Problem
+from cageopt.proofs.height_result import gravity_vector
 from cageopt.text import verdict_words
+
+if TYPE_CHECKING:
+    from cageopt.holding import PathHeights
 
 _SHOWN = 12  # path states printed in the readable report
 
@@ -39,6 +45,12 @@ def add_parser(commands: Any) -> None:
                         help="largest joint-space step of a tree edge [rad] (default 0.1)")
     parser.add_argument("--geometry", choices=GEOMETRIES, default="exact",
                         help="RRT collision model: exact bodies or the paper's polyhedra")
+    parser.add_argument("--gravity", metavar="GX,GY,GZ",
+                        help="annotate the path's states with the escape height under this "
+                        "gravity [m/s^2] in the palm frame, or palm-up / palm-down")
+    parser.add_argument("--min-height", metavar="M", default="0",
+                        help="a state is held when its proven escape height is above this "
+                        "[m] (default 0; needs --gravity)")
     _common.add_progress_argument(parser)
     _common.add_json_argument(parser)
     parser.add_argument("--out", metavar="FILE", help="also write the JSON result, with the "
@@ -55,6 +67,15 @@ def run(args: argparse.Namespace) -> int:
                                       "not 'mesh' (solve and check cage a mesh through a "
                                       "primitive)")
     out = _common.output_path("--out", args.out) if args.out else None
+    gravity = None if args.gravity is None else gravity_vector(args.gravity, "--gravity")
+    min_height = _common.number(args.min_height, "--min-height")
+    if min_height < 0.0:
+        raise ProblemError("--min-height", f"must be >= 0, got {args.min_height!r}")
+    if gravity is None and args.min_height != "0":
+        raise ProblemError("--min-height", "needs --gravity")
+    if gravity is not None and problem.object.shape == "ring" \
+            and not isinstance(problem.object, Torus):
+        raise ProblemError("--gravity", "applies to spheres, disks and tori")
 
     def tree(iterations: int, nodes: int, elapsed: float) -> None:
         progress.note(f"{iterations} iterations, {nodes} nodes")
@@ -68,13 +89,34 @@ def run(args: argparse.Namespace) -> int:
     except (ProblemError, UnsupportedProblemError) as error:
         raise _pose_error(error, args, config) from None
     payload = result.to_json()
+    heights = None
+    if gravity is not None:
+        from cageopt.holding import path_heights
+
+        with _common.reporting(args), progress.step("escape heights"):
+            heights = path_heights(problem, result.path, result.object_pose, gravity,
+                                   min_height=min_height, progress=progress.note)
+        payload["escape_heights"] = heights.to_json()
     if out is not None:
         _common.write_result("--out", out, payload, problem)
     if args.json:
         _common.print_json(payload)
     else:
-        print(render_plan(problem, result))
+        print(render_plan(problem, result)
+              + ("" if heights is None else "\n" + _heights_text(heights)))
+    if heights is not None and heights.interrupted:
+        return ExitCode.INTERRUPTED
     return result.status.exit_code
+
+
+def _heights_text(heights: PathHeights) -> str:
+    """Where along the path the object is first held, and first caged."""
+    def state(index: int | None) -> str:
+        return "none of the states annotated" if index is None else f"state {index}"
+
+    return (f"  under gravity      held (h > {heights.min_height:g} m) from "
+            f"{state(heights.first_held)}, caged from {state(heights.first_caged)} "
+            f"({len(heights.indices)} states annotated)")
 
 
 def _pose_error(error: CageoptError, args: argparse.Namespace,
