@@ -279,3 +279,34 @@ def test_solve_with_gravity_returns_a_held_posture_when_no_cage_exists(
     path = tuple(Pose(np.array(p["position"]), np.array(p["quaternion"]))
                  for p in block["path"])
     assert path and path_is_free(own_hand(theta), RADIUS, path)
+
+
+def test_an_approach_path_is_held_before_it_is_caged() -> None:
+    """The hand closing from flat to the optimiser's cage in eleven states, palm up:
+    the first caged state lies beyond 0.83 θ̄ (proven to escape), the flat hand
+    lets the sphere roll off, and no state before the first held one is held."""
+    from cageopt.holding import path_heights
+
+    scales = np.linspace(0.0, 1.0, 11)
+    path = scales[:, None] * np.array(OPTIMISER_THETA)[None]
+    heights = path_heights(paper_sphere(), path, START, gravity_vector("palm-up"),
+                           min_height=0.01)
+    assert heights.indices == tuple(range(11))
+    assert heights.heights[0].hold is Hold.FALLS_OUT
+    assert heights.first_caged is not None and scales[heights.first_caged] > 0.83
+    assert heights.first_held is not None and heights.first_held <= heights.first_caged
+    assert all(h.lower <= 0.01 for h in heights.heights[:heights.first_held])
+    assert heights.heights[-1].hold is Hold.CAGED
+
+
+def test_cli_plan_gravity(capsys: pytest.CaptureFixture[str]) -> None:
+    sphere = str(PROBLEMS / "paper_sphere.toml")
+    code, payload, _ = main_output(capsys, "plan", sphere, "--gravity", "palm-up", "--json")
+    assert code == 0 and payload["status"] == "caged"
+    block = payload["escape_heights"]
+    assert block["first_caged"] == len(payload["path"]) - 1
+    assert block["states"][0]["hold"] == "falls-out"  # the open flat hand
+    for extra, field in ((["--min-height", "0.01"], "--min-height"),
+                         (["--gravity", "palm-up", "--min-height", "-1"], "--min-height"),
+                         (["--gravity", "up"], "--gravity")):
+        assert field in main_exit_2(capsys, main(["plan", sphere, *extra]))
