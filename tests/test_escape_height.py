@@ -282,20 +282,22 @@ def test_solve_with_gravity_returns_a_held_posture_when_no_cage_exists(
 
 
 def test_an_approach_path_is_held_before_it_is_caged() -> None:
-    """The hand closing from flat to the optimiser's cage in eleven states, palm up:
-    the first caged state lies beyond 0.83 θ̄ (proven to escape), the flat hand
-    lets the sphere roll off, and no state before the first held one is held."""
+    """The hand closing from flat to the cup (held palm up, not caged: it escapes
+    over the tips), then on to the optimiser's cage, palm up: the flat hand lets the
+    sphere roll off, the cup holds it, and the first caged state comes after the cup."""
     from cageopt.holding import path_heights
 
-    scales = np.linspace(0.0, 1.0, 11)
-    path = scales[:, None] * np.array(OPTIMISER_THETA)[None]
+    cup, cage = np.array(CUP_THETA), np.array(OPTIMISER_THETA)
+    path = np.concatenate([np.linspace(0.0, 1.0, 6)[:, None] * cup[None],
+                           cup + np.linspace(0.2, 1.0, 5)[:, None] * (cage - cup)[None]])
     heights = path_heights(paper_sphere(), path, START, gravity_vector("palm-up"),
                            min_height=0.01)
     assert heights.indices == tuple(range(11))
     assert heights.heights[0].hold is Hold.FALLS_OUT
-    assert heights.first_caged is not None and scales[heights.first_caged] > 0.83
-    assert heights.first_held is not None and heights.first_held <= heights.first_caged
+    assert heights.heights[5].hold is Hold.HELD and heights.heights[5].lower > 0.01
+    assert heights.first_held is not None and heights.first_held <= 5
     assert all(h.lower <= 0.01 for h in heights.heights[:heights.first_held])
+    assert heights.first_caged is not None and heights.first_caged > 5
     assert heights.heights[-1].hold is Hold.CAGED
 
 
