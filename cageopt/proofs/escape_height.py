@@ -68,37 +68,18 @@ FREE_STEPS = (1.0, 2.0, 4.0, 8.0, math.inf)
 LOWERING_TRIES = 60
 
 
-class KnownClasses(Region):
+class KnownClasses(SortedRegion):
     """The true classes of the cells of one level seen by any flood (sorted
     keys): each flood under a ceiling classifies only cells not seen before,
-    and the next level inherits from them."""
+    and the next level inherits from them. Starts empty."""
 
     def __init__(self) -> None:
-        self._keys = np.zeros(0, dtype=np.int64)
-        self._classes = np.zeros(0, dtype=np.int8)
+        super().__init__(np.zeros(0, dtype=np.int64))
 
     def classes_of(self, keys: np.ndarray) -> np.ndarray:
-        if not len(self._keys):
+        if not self.size:
             return np.full(len(keys), -1, dtype=np.int8)
-        where = np.minimum(np.searchsorted(self._keys, keys), len(self._keys) - 1)
-        return np.where(self._keys[where] == keys, self._classes[where], -1).astype(np.int8)
-
-    def add(self, keys: np.ndarray, classes: np.ndarray, parents: np.ndarray) -> None:
-        at = np.searchsorted(self._keys, keys)
-        self._keys = np.insert(self._keys, at, keys)
-        self._classes = np.insert(self._classes, at, classes)
-        self.size = len(self._keys)
-
-    def parent(self, key: int) -> int:
-        return key
-
-    @property
-    def keys(self) -> np.ndarray:
-        return self._keys
-
-    @property
-    def classes(self) -> np.ndarray:
-        return self._classes
+        return super().classes_of(keys)
 
 
 class CeilingSpace:
