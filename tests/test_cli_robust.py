@@ -56,7 +56,7 @@ COMMA_OPTIONS = {
     "solve": {"--gravity"},
     "verify": {"--theta", "--position", "--quaternion", "--gravity"},
     "render": {"--theta", "--position", "--quaternion"},
-    "plan": {"--position", "--quaternion"},
+    "plan": {"--position", "--quaternion", "--gravity"},
     "simulate": {"--theta", "--position", "--quaternion"},
 }
 
