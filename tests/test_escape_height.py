@@ -312,3 +312,15 @@ def test_cli_plan_gravity(capsys: pytest.CaptureFixture[str]) -> None:
                          (["--gravity", "palm-up", "--min-height", "-1"], "--min-height"),
                          (["--gravity", "up"], "--gravity")):
         assert field in main_exit_2(capsys, main(["plan", sphere, *extra]))
+
+
+def test_api_bad_gravity_and_mass_name_the_field() -> None:
+    from cageopt.errors import ProblemError
+
+    problem = paper_sphere()
+    for options, field in (({"gravity": "sideways"}, "gravity"), ({"gravity": [0, 0]}, "gravity"),
+                           ({"gravity": [0.0, 0.0, math.nan]}, "gravity"),
+                           ({"mass": 1.0}, "mass"), ({"gravity": "palm-up", "mass": 0}, "mass")):
+        with pytest.raises(ProblemError) as caught:
+            verify(problem, CUP_THETA, START, **options)
+        assert caught.value.field == field
