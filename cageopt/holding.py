@@ -66,6 +66,14 @@ class HeldPosture:
                 "time_s": self.time_s, "interrupted": self.interrupted}
 
 
+def coarse_height(problem: Problem, theta: FloatArray, pose: Pose, gravity: FloatArray,
+                  mass: float | None = None) -> EscapeHeight:
+    """The escape height bracket with coarse cells (:data:`SCORE_CELLS`, cubes down
+    to :data:`SCORE_RESOLUTION` × the object's reach): the score of a posture."""
+    return escape_height(problem, theta, pose, gravity, mass=mass, budget=SCORE_CELLS,
+                         resolution=SCORE_RESOLUTION * problem.object.reach)
+
+
 def _score(height: EscapeHeight) -> tuple[float, float]:
     return (height.lower, -height.upper)
 
@@ -83,8 +91,7 @@ def held_posture(problem: Problem, gravity: FloatArray, seeds: Sequence[Any], *,
 
     def score(theta: FloatArray) -> tuple[EscapeHeight, Pose]:
         pose = place_object(problem, hand.joint_positions(theta))
-        return escape_height(problem, theta, pose, gravity, mass=mass, budget=SCORE_CELLS,
-                             resolution=coarse), pose
+        return coarse_height(problem, theta, pose, gravity, mass), pose
 
     count, interrupted = 0, False
     best: tuple[FloatArray, EscapeHeight, Pose] | None = None
@@ -171,12 +178,10 @@ def path_heights(problem: Problem, path: FloatArray, pose: Pose, gravity: FloatA
     count = len(path)
     indices = (list(range(count)) if count <= PATH_STATES else
                sorted({*np.linspace(0, count - 1, PATH_STATES).round().astype(int).tolist()}))
-    coarse = SCORE_RESOLUTION * problem.object.reach
     heights: list[EscapeHeight] = []
     interrupted = False
     for k in indices:
-        height = escape_height(problem, path[k], pose, gravity, mass=mass, budget=SCORE_CELLS,
-                               resolution=coarse)
+        height = coarse_height(problem, path[k], pose, gravity, mass)
         if height.hold is Hold.INTERRUPTED:
             interrupted = True
             break
@@ -190,5 +195,5 @@ def path_heights(problem: Problem, path: FloatArray, pose: Pose, gravity: FloatA
                        caged[0] if caged else None, interrupted)
 
 
-__all__ = ["EVALUATIONS", "PATH_STATES", "HeldPosture", "PathHeights", "held_posture",
-           "path_heights"]
+__all__ = ["EVALUATIONS", "PATH_STATES", "HeldPosture", "PathHeights", "coarse_height",
+           "held_posture", "path_heights"]

@@ -54,6 +54,7 @@ def run_json(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, dict]
 COMMA_OPTIONS = {
     "check": {"--theta", "--position", "--quaternion"},
     "solve": {"--gravity"},
+    "sweep": {"--gravity"},
     "verify": {"--theta", "--position", "--quaternion", "--gravity"},
     "render": {"--theta", "--position", "--quaternion"},
     "plan": {"--position", "--quaternion", "--gravity"},
@@ -73,9 +74,10 @@ def test_the_comma_list_options_are_the_ones_tested() -> None:
 def test_every_comma_list_option_takes_a_leading_minus(command: str, option: str) -> None:
     parser = build_parser()
     value = "-0.25,-1e-07,-.5" + (",0" if option == "--quaternion" else "")
-    args = parser.parse_args([command, SPHERE, option, value])
+    required = ["--vary", "object.radius=0.1", "--out", "unused"] if command == "sweep" else []
+    args = parser.parse_args([command, SPHERE, *required, option, value])
     assert getattr(args, option[2:]) == value
-    args = parser.parse_args([command, SPHERE, f"{option}={value}"])
+    args = parser.parse_args([command, SPHERE, *required, f"{option}={value}"])
     assert getattr(args, option[2:]) == value
 
 

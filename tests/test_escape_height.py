@@ -324,3 +324,24 @@ def test_api_bad_gravity_and_mass_name_the_field() -> None:
         with pytest.raises(ProblemError) as caught:
             verify(problem, CUP_THETA, START, **options)
         assert caught.value.field == field
+
+
+def test_a_sweep_records_the_escape_height(tmp_path: Path) -> None:
+    """A cage's row holds h = ∞; a design without a cage holds its best candidate's
+    bracket; a sweep without gravity has the columns empty."""
+    from cageopt.sweep import sweep
+
+    grid = {"hand.joint_limits": [[[0.0, 1.5708], [0.0, 1.5708], [0.0, 1.5708]],
+                                  [[0.0, 1.35], [0.0, 0.2], [0.0, 0.05]]]}
+    frame = sweep(paper_sphere(), grid, executor="serial", out=tmp_path / "g", starts=2,
+                  progress=False, gravity="palm-up")
+    caged = frame[frame["caged"]]
+    open_ = frame[~frame["caged"]]
+    assert len(caged) == 1 and len(open_) == 1
+    assert caged["hold"].iloc[0] == "caged" and math.isinf(caged["escape_lower"].iloc[0])
+    lower, upper = open_["escape_lower"].iloc[0], open_["escape_upper"].iloc[0]
+    assert open_["hold"].iloc[0] in ("held", "falls-out", "undecided")
+    assert 0.0 <= lower <= upper
+    plain = sweep(paper_sphere(), grid, executor="serial", out=tmp_path / "p", starts=2,
+                  progress=False)
+    assert plain["hold"].isna().all()

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 from cageopt.cli import _common, exit_codes
 from cageopt.errors import ProblemError, SweepInterrupted
+from cageopt.proofs.height_result import gravity_vector
 
 if TYPE_CHECKING:
     from cageopt.sweep.grid import Span
@@ -58,6 +59,10 @@ def add_parser(commands: Any) -> None:
                         help="solve every start of a cold design (default: stop once two "
                         "agree on the best margin)")
     _common.add_solver_argument(parser)
+    parser.add_argument("--gravity", metavar="GX,GY,GZ",
+                        help="record each design's escape height under this gravity "
+                        "[m/s^2] in the palm frame, or palm-up / palm-down (columns hold, "
+                        "escape_lower, escape_upper)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     _common.add_json_argument(parser)
     parser.set_defaults(run=run)
@@ -105,6 +110,7 @@ def run(args: argparse.Namespace) -> int:
         if value is not None and value < 1:
             raise ProblemError(flag, f"must be >= 1, got {value}")
     executor: str = f"dask://{args.scheduler}" if args.scheduler else args.executor
+    gravity = None if args.gravity is None else gravity_vector(args.gravity, "--gravity")
     started = time.perf_counter()
     try:
         frame = sweep(problem, grid, samples=args.samples, executor=executor,
@@ -112,7 +118,8 @@ def run(args: argparse.Namespace) -> int:
                       warm_starts=args.warm_starts, seed=args.seed, polish=not args.no_polish,
                       solver=args.solver, chunk_size=args.chunk_size,
                       strategy="exhaustive" if args.exhaustive else "fast",
-                      progress=False if args.quiet else "auto", force=args.force)
+                      progress=False if args.quiet else "auto", force=args.force,
+                      gravity=gravity)
     except SweepInterrupted as interrupt:
         print(f"cageopt: {_kept(interrupt.kept, args.out)}", file=sys.stderr)
         raise
@@ -124,6 +131,10 @@ def run(args: argparse.Namespace) -> int:
                "errors": int(counts.get(ERROR, 0)),
                "computed": frame.attrs["computed"], "reused": frame.attrs["reused"],
                "out": args.out, "time_s": time.perf_counter() - started}
+    if gravity is not None:
+        holds = frame["hold"].value_counts().to_dict()
+        summary["held"] = int(holds.get("held", 0))
+        summary["falls_out"] = int(holds.get("falls-out", 0))
     if args.json:
         _common.print_json(summary)
     else:

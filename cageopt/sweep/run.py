@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import math
 import os
 import sys
 import time
@@ -40,10 +41,14 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from cageopt._validate import integer
 from cageopt.errors import CageoptError, ProblemError, SweepInterrupted, one_line
 from cageopt.formulation import formulate
+from cageopt.holding import coarse_height
 from cageopt.problem import Problem, load_problem, problem_from_dict
+from cageopt.proofs.height_result import Hold, gravity_vector
 from cageopt.sweep.executors import ERROR, Row, Task, error_row, make_runner
 from cageopt.sweep.executors import WorkerPool as WorkerPool  # part of the sweep API
 from cageopt.sweep.grid import MAX_DESIGNS, Design, Span, design_count, expand, neighbour_order
@@ -81,6 +86,7 @@ def sweep(
     retries: int = 2,
     progress: bool | str | Progress | None = "auto",
     force: bool = False,
+    gravity: Any = None,
 ) -> Any:
     """Synthesise every design of ``grid``; one row per design (pandas DataFrame).
 
@@ -109,13 +115,18 @@ def sweep(
             shows the checking of the designs when that takes over 0.5 s.
         force: run a sweep of more than :data:`MAX_DESIGNS` designs (refused
             otherwise, before anything is computed).
+        gravity: (3,) [m/s²] in the palm frame or a preset (``"palm-up"``): each
+            design's escape height under it, at the cage (∞) or at the best
+            candidate, with coarse cells (:func:`cageopt.holding.coarse_height`).
 
     Returns:
         DataFrame with the varied fields, ``status`` (a :class:`Status` value or
         ``"error"``), ``caged``, ``margin`` [m], ``clearance`` [m], ``theta``
         (list [rad]) and ``theta_1 … theta_L``, ``object_position`` [m],
         ``object_quaternion``, ``binding``, ``reason`` (why no cage), ``error``,
-        ``time_s`` [s] and bookkeeping. ``attrs["computed"]`` counts the designs
+        ``time_s`` [s] and bookkeeping; with ``gravity``, ``hold`` ("caged",
+        "held", "falls-out", "undecided") and ``escape_lower``, ``escape_upper``
+        [m] (∞ for a cage; else null). ``attrs["computed"]`` counts the designs
         solved by this call, ``attrs["reused"]`` those read back from ``out``.
     """
     if not isinstance(problem, Problem):
@@ -141,6 +152,8 @@ def sweep(
                                 "polish": polish, "solver": solver}
     if strategy != "fast":  # (the default is not in the settings: the keys stay as before)
         settings["strategy"] = strategy
+    if gravity is not None:  # (likewise)
+        settings["gravity"] = [float(v) for v in gravity_vector(gravity)]
     runner = make_runner(executor, workers, retries, solve_chunk,  # checks the executor
                          at_most=count)
     runner.start()  # a local pool's workers boot while the designs are prepared
@@ -339,9 +352,24 @@ def _solve_design(data: Mapping[str, Any], name: str, warm: tuple[Any, Any] | No
         except Exception as error:  # recorded in the row, never raised out of a sweep
             last_error = one_line(f"{type(error).__name__}: {error}")
             continue
-        return _result_row(result, warm is not None and attempt == 1, solves, attempt,
-                           time.perf_counter() - started), result
+        row = _result_row(result, warm is not None and attempt == 1, solves, attempt,
+                          time.perf_counter() - started)
+        if settings.get("gravity") is not None:
+            row.update(_escape_columns(problem, result, np.array(settings["gravity"])))
+        return row, result
     return error_row(last_error, retries + 1, time.perf_counter() - started), None
+
+
+def _escape_columns(problem: Problem, result: SynthesisResult, gravity: np.ndarray
+                    ) -> Row:
+    """The escape height of a design: ∞ at its cage, else at its best candidate."""
+    if result.caged:
+        return {"hold": Hold.CAGED.value, "escape_lower": math.inf, "escape_upper": math.inf}
+    if result.theta is None or result.object_pose is None:
+        return {}
+    height = coarse_height(problem, result.theta, result.object_pose, gravity)
+    return {"hold": height.hold.value, "escape_lower": height.lower,
+            "escape_upper": height.upper}
 
 
 def _solves(result: SynthesisResult) -> int:

@@ -27,7 +27,8 @@ _PART_PREFIX = "part-"
 #: Columns every row has (besides the varied fields), in this order.
 RESULT_COLUMNS = ("key", "design", "shape", "fingers", "links", "status", "caged", "margin",
                   "clearance", "theta", "object_position", "object_quaternion", "binding",
-                  "reason", "error", "warm", "solves", "attempts", "time_s")
+                  "reason", "error", "warm", "solves", "attempts", "time_s", "hold",
+                  "escape_lower", "escape_upper")
 
 
 def _schema_fields() -> list[Any]:
@@ -40,7 +41,8 @@ def _schema_fields() -> list[Any]:
              "theta": floats, "object_position": floats, "object_quaternion": floats,
              "binding": pa.string(), "reason": pa.string(), "error": pa.string(),
              "warm": pa.bool_(), "solves": pa.int64(), "attempts": pa.int64(),
-             "time_s": pa.float64()}
+             "time_s": pa.float64(), "hold": pa.string(), "escape_lower": pa.float64(),
+             "escape_upper": pa.float64()}
     return [pa.field(name, types[name]) for name in RESULT_COLUMNS]
 
 
