@@ -123,13 +123,7 @@ def verify(problem: Problem, theta: Any, object_pose: Any = None, *,
     if resolution is not None and not (np.isfinite(resolution) and resolution > 0.0):
         raise ProblemError("resolution", f"must be positive, got {resolution!r}")
     obj = problem.object
-    down = None if gravity is None else gravity_vector(gravity)
-    mass = check_mass(mass)
-    if mass is not None and down is None:
-        raise ProblemError("mass", "needs gravity (the energy is m |g| h)")
-    if down is not None and kind(problem) == "ring":
-        raise UnsupportedProblemError("the escape height is bracketed for spheres, disks "
-                                      "and tori only")
+    down, mass = _gravity(problem, gravity, mass)
     if not isinstance(obj, Sphere | SweptCircleRing) and obj.shape != "disk":
         raise UnsupportedProblemError(
             f"verify handles spheres, disks and swept-circle rings, not {obj.shape!r}")
@@ -163,6 +157,19 @@ def verify(problem: Problem, theta: Any, object_pose: Any = None, *,
         proof.resolution if own and proof is not None and proof.resolution > 0.0
         else task.resolution, certified, linking, found, time.perf_counter() - began,
         phase, note, height)
+
+
+def _gravity(problem: Problem, gravity: str | FloatArray | None, mass: float | None
+             ) -> tuple[FloatArray | None, float | None]:
+    """The checked gravity (3,) [m/s²] and mass [kg] of an escape height, or Nones."""
+    down = None if gravity is None else gravity_vector(gravity)
+    mass = check_mass(mass)
+    if mass is not None and down is None:
+        raise ProblemError("mass", "needs gravity (the energy is m |g| h)")
+    if down is not None and kind(problem) == "ring":
+        raise UnsupportedProblemError("the escape height is bracketed for spheres, disks "
+                                      "and tori only")
+    return down, mass
 
 
 def _height(task: Task, outcome: Outcome, gravity: FloatArray, mass: float | None,
