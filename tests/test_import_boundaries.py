@@ -25,7 +25,7 @@ OWNERS: dict[str, tuple[str, ...]] = {
     "fcl": ("collision",),
     "casadi": ("nlp",),
     "matplotlib": ("viz",),
-    "mujoco": ("sim",),
+    "mujoco": ("sim", "mjcf"),
     "coacd": ("sim",),
     "dask": ("sweep",),
     "distributed": ("sweep",),
@@ -227,6 +227,32 @@ LAYERS = {
                        "cageopt.progress", "cageopt.geometry", "cageopt.hand",
                        "cageopt.objects", "cageopt.problem"},
 }
+
+
+#: What the model of a hand may import of cageopt (its numpy kinematics; the
+#: finger tables and the problem files build on it, never the other way).
+MODEL = {
+    "cageopt.hand_model": {"cageopt.errors", "cageopt._validate"},
+    "cageopt.hand": {"cageopt.errors", "cageopt._validate", "cageopt.hand_model"},
+    "cageopt.finger_tables": {"cageopt.errors", "cageopt._validate", "cageopt.hand",
+                              "cageopt.hand_model"},
+    "cageopt.trajectory": {"cageopt.errors", "cageopt._validate", "cageopt.hand"},
+    # The MJCF reader: below the problem files that call it, beside sim/ (which
+    # owns simulating); it reads with mujoco and builds the model's hand.
+    "cageopt.mjcf": {"cageopt.errors", "cageopt.finger_tables", "cageopt.hand_model"},
+}
+
+
+@pytest.mark.parametrize("module", sorted(MODEL))
+def test_the_hand_model_imports_only_the_foundation(module: str) -> None:
+    assert unit_graph(PACKAGE).get(module, set()) <= MODEL[module]
+    name = module.split(".")[1]
+    path = PACKAGE / f"{name}.py"
+    if not path.is_file():
+        path = PACKAGE / name / "__init__.py"
+    allowed = {"cageopt", "numpy"} | ({"mujoco"} if name == "mjcf" else set())
+    outside = imported_roots(path.read_text(encoding="utf-8")) - allowed
+    assert outside - set(sys.stdlib_module_names) == set()
 
 
 @pytest.mark.parametrize("layer", sorted(LAYERS))

@@ -15,6 +15,7 @@ from cageopt.cli.check import certificate_body, hint_lines
 from cageopt.cli.verify import height_line
 from cageopt.errors import ProblemError
 from cageopt.exit_codes import ExitCode
+from cageopt.hand_model import HandModel
 from cageopt.objects import Torus
 from cageopt.problem import Problem
 from cageopt.proofs.height_result import check_mass, gravity_vector
@@ -84,6 +85,11 @@ def run(args: argparse.Namespace) -> int:
     else:
         options.update(strategy="exhaustive" if args.exhaustive else "fast",
                        disk_proof_attempts=attempts)
+    if isinstance(problem.hand, HandModel):
+        if gravity is not None:
+            raise ProblemError("--gravity", "applies to the paper's hand, not to hands "
+                               "written finger by finger")
+        return _run_search(args, problem, out)
     with _common.reporting(args):
         result = api.synthesize(problem, **options)
     if isinstance(result, SynthesisResult):
@@ -101,12 +107,7 @@ def run(args: argparse.Namespace) -> int:
         if held.held:
             payload["status"] = Status.HELD.value
         text += "\n" + _held_text(held)
-    if out is not None:
-        _common.write_result("--out", out, payload, problem)
-    if args.json:
-        _common.print_json(payload)
-    else:
-        print(text)
+    _report(args, problem, out, payload, text)
     if result.interrupted or (held is not None and held.interrupted):
         print("cageopt: interrupted; the result is from the work that finished",
               file=sys.stderr)
@@ -114,6 +115,17 @@ def run(args: argparse.Namespace) -> int:
     if held is not None and held.held:
         return Status.HELD.exit_code
     return result.status.exit_code
+
+
+def _report(args: argparse.Namespace, problem: Problem, out: Any, payload: dict[str, Any],
+            text: str) -> None:
+    """The result: to ``--out`` (with the problem), and as JSON or text on stdout."""
+    if out is not None:
+        _common.write_result("--out", out, payload, problem)
+    if args.json:
+        _common.print_json(payload)
+    else:
+        print(text)
 
 
 def _held(problem: Problem, result: SynthesisResult, gravity: Any, mass: float | None,
@@ -136,6 +148,41 @@ def _held_text(held: HeldPosture) -> str:
     status = "HELD" if held.held else "not held"
     return (f"under gravity: {status} at theta = [{theta}] ({held.evaluations} postures)\n"
             + height_line(held.height))
+
+
+def _run_search(args: argparse.Namespace, problem: Problem, out: Any) -> int:
+    """A hand written finger by finger: the posture search, the prover as judge."""
+    from cageopt.posture_search import search_cage
+
+    with _common.reporting(args):
+        result = search_cage(problem, seed=args.seed)
+    _report(args, problem, out, result.to_json(), render_search(problem, result))
+    if result.interrupted:
+        print("cageopt: interrupted; the result is the best candidate so far", file=sys.stderr)
+    return result.status.exit_code
+
+
+def render_search(problem: Problem, result: Any) -> str:
+    """A readable report of a posture search (:mod:`cageopt.posture_search`)."""
+    words = {"caged": "CAGED", "not-proven": "NOT PROVEN", "interrupted": "INTERRUPTED"}
+    by = {"optimiser": "the optimiser", "search": "the derivative-free search",
+          None: "the posture search"}[result.found_by]
+    lines = [f"{problem.name}: {words[result.status.value]}  (found by {by}, "
+             f"{result.evaluations} gap scores, {result.proven} candidates proven, "
+             f"{result.time_s:.1f} s)"]
+    c = result.candidate
+    if c is not None:
+        lines += [f"  theta [rad]        {', '.join(f'{t:.4f}' for t in c.theta)}",
+                  "  object             sphere at ("
+                  + ", ".join(f"{x:.4f}" for x in c.pose.position) + ")",
+                  f"  gap score [m]      {_common.fmt(c.score)}",
+                  f"  clearance [m]      {_common.fmt(c.clearance)}"]
+    if result.report is not None:
+        lines.append(f"  proof              {result.report.verdict.value} "
+                     f"({result.report.to_json()['method']})")
+    elif c is not None:
+        lines.append("  proof              none of the candidates was proven caged")
+    return "\n".join(lines)
 
 
 def render_result(problem: Problem, result: SynthesisResult) -> str:
