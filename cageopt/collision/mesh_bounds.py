@@ -48,8 +48,9 @@ import numpy as np
 import numpy.typing as npt
 
 from cageopt._validate import FloatArray
-from cageopt.collision.bodies import THIN, bvh_model, hand_bodies
+from cageopt.collision.bodies import THIN, bvh_model
 from cageopt.enclosure import winding_numbers
+from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.so3_cells import quaternion_matrices
 from cageopt.hand import Hand
 
@@ -172,6 +173,20 @@ class MeshClearance:
     def __init__(self, hand: Hand, theta: FloatArray, vertices: FloatArray,
                  faces: npt.ArrayLike, reference: FloatArray) -> None:
         theta = hand.check_theta(theta)
+        self._setup(HandShape.of(hand, theta), vertices, faces, reference)
+
+    @classmethod
+    def of_shape(cls, shape: HandShape, vertices: FloatArray, faces: npt.ArrayLike,
+                 reference: FloatArray) -> MeshClearance:
+        """The same bounds for the hand given as plain geometry (the prover's
+        :class:`~cageopt.geometry.hand_shape.HandShape`: the same link segments,
+        finger radius and palm as :func:`cageopt.collision.hand_bodies`)."""
+        out = cls.__new__(cls)
+        out._setup(shape, vertices, faces, reference)
+        return out
+
+    def _setup(self, shape: HandShape, vertices: FloatArray, faces: npt.ArrayLike,
+               reference: FloatArray) -> None:
         self._vertices = np.asarray(vertices, dtype=float)
         self._faces = np.asarray(faces, dtype=np.int32)
         self._triangles = self._vertices[self._faces]
@@ -182,28 +197,28 @@ class MeshClearance:
         self._box_centre = 0.5 * (self._low + self._high)
         self._box_radius = float(np.linalg.norm(self._vertices - self._box_centre, axis=1).max())
         self._mesh = _triangles_object(self._vertices, self._faces)
-        self.finger_radius = float(hand.finger_radius)
-        joints = hand.joint_positions(theta)
-        bodies = hand_bodies(hand, joints)
-        links = [body.swept for body in bodies if body.finger >= 0 and body.swept is not None]
-        palm = bodies[0].swept  # the palm comes first: a segment for N = 2, else a polygon
-        palm_vertices = np.asarray(hand.palm_vertices, dtype=float)
-        # Links first: the palm's shortcut compares with their bound.
+        self.finger_radius = float(shape.finger_radius)
+        palm_vertices = np.asarray(shape.palm, dtype=float)
+        # Links first: the palm's shortcut compares with their bound. The palm is a
+        # segment of radius THIN for N = 2, else the polygon (thickened by THIN).
         self._layers = (
-            _Layer(_segments_model(np.array([w.start for w in links]),
-                                   np.array([w.end for w in links])),
+            _Layer(_segments_model(np.asarray(shape.starts), np.asarray(shape.ends)),
                    self.finger_radius, palm=False),
-            _Layer(_polygon_model(palm_vertices), THIN, palm=True) if palm is None else
-            _Layer(_segments_model(palm.start[None], palm.end[None]), palm.radius, palm=True))
+            _Layer(_polygon_model(palm_vertices), THIN, palm=True) if len(palm_vertices) > 2
+            else _Layer(_segments_model(palm_vertices[:1], palm_vertices[1:]), THIN, palm=True))
         # Every vertex of the skeleton, for the inside/outside decision.
-        self._skeleton = np.concatenate([joints.reshape(-1, 3), palm_vertices])
+        self._skeleton = shape.vertices
 
     def lower(self, positions: FloatArray, quaternions: FloatArray) -> FloatArray:
         """(M,) lower bounds [m] on the distance between the hand's bodies and the
         solid placed with ``reference`` at each of (M, 3) ``positions`` [m], turned
         by (M, 4) ``quaternions`` [w, x, y, z]; ≤ 0: they may touch."""
+        return self.lower_at(positions, quaternion_matrices(quaternions))
+
+    def lower_at(self, positions: FloatArray, rotations: FloatArray) -> FloatArray:
+        """:meth:`lower` for (M, 3, 3) rotation matrices in place of quaternions."""
         positions = np.atleast_2d(np.asarray(positions, dtype=float))
-        rotations = quaternion_matrices(quaternions)
+        rotations = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
         shifts = positions - np.einsum("mij,j->mi", rotations, self.reference)
         # Lowest point of the solid per pose (its vertices' lowest z).
         lowest = (np.einsum("mj,vj->mv", rotations[:, 2, :], self._vertices).min(axis=1)

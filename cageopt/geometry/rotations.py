@@ -112,6 +112,30 @@ def rotation_angle(q: FloatArray, qs: FloatArray) -> FloatArray:
     return 2.0 * np.arccos(np.clip(np.abs(qs @ q), 0.0, 1.0))
 
 
+def matrix_quaternions(rotations: FloatArray) -> FloatArray:
+    """(M, 4) unit quaternions [w, x, y, z] of (M, 3, 3) rotation matrices
+    (Shepperd's method: the largest of the four squared components is taken
+    from the trace, the others from off-diagonal sums, so no division is small)."""
+    r = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
+    trace = r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2]
+    squares = np.stack([1.0 + trace, 1.0 + 2.0 * r[:, 0, 0] - trace,
+                        1.0 + 2.0 * r[:, 1, 1] - trace, 1.0 + 2.0 * r[:, 2, 2] - trace], axis=1)
+    pick = np.argmax(squares, axis=1)
+    big = 0.5 * np.sqrt(np.maximum(squares[np.arange(len(r)), pick], 0.0))
+    four = 4.0 * big
+    sums = {(0, 1): r[:, 2, 1] - r[:, 1, 2], (0, 2): r[:, 0, 2] - r[:, 2, 0],
+            (0, 3): r[:, 1, 0] - r[:, 0, 1], (1, 2): r[:, 0, 1] + r[:, 1, 0],
+            (1, 3): r[:, 0, 2] + r[:, 2, 0], (2, 3): r[:, 1, 2] + r[:, 2, 1]}
+    out = np.empty((len(r), 4))
+    for k in range(4):
+        rows = pick == k
+        out[rows, k] = big[rows]
+        for j in range(4):
+            if j != k:
+                out[rows, j] = sums[(min(j, k), max(j, k))][rows] / four[rows]
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
 def random_quaternions(rng: np.random.Generator, count: int) -> FloatArray:
     """(count, 4) uniformly distributed unit quaternions (Shoemake 1992)."""
     u1, u2, u3 = rng.random((3, count))
@@ -120,5 +144,5 @@ def random_quaternions(rng: np.random.Generator, count: int) -> FloatArray:
                      a * np.cos(2 * np.pi * u2), b * np.sin(2 * np.pi * u3)], axis=1)
 
 
-__all__ = ["about", "frames", "multiply", "perpendicular_basis", "quaternion_matrix",
+__all__ = ["about", "frames", "matrix_quaternions", "multiply", "perpendicular_basis", "quaternion_matrix",
            "random_quaternions", "rotation_angle", "rotation_between", "slerp"]

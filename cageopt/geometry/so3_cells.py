@@ -54,12 +54,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 import numpy.typing as npt
 
 from cageopt._validate import FloatArray, frozen_array
+from cageopt.geometry.rotations import matrix_quaternions
 
 IntArray = npt.NDArray[np.int64]
 
@@ -325,5 +326,83 @@ def level_for(angle: float) -> int:
     return level
 
 
-__all__ = ["MAX_LEVEL", "RADIUS_HAIR", "So3Cells", "level_for", "point_motion",
-           "quaternion_matrices", "rotation_angles", "so3_cells"]
+@dataclass(frozen=True)
+class So3Orientations:
+    """The cells of one level as the cell engine's orientation cells
+    (:class:`cageopt.geometry.orientations.OrientationCells`): an object
+    without symmetry, whose orientation is a whole rotation.
+
+    A cell's radius bounds the rotation angle from its centre to any rotation
+    in it, so an object point at distance ρ from the reference moves by at
+    most 2 ρ sin(radius/2) ≤ ρ · radius (the engine's Δ uses the arc). The
+    neighbours are the six face neighbours (the antipodal wrap included); a
+    generic path of rotations passes only between them. Refinement halves
+    every cube axis (children 8k … 8k + 7); at :data:`MAX_LEVEL` the cells stop
+    refining and :meth:`finer` returns the same level.
+    """
+
+    cells: So3Cells
+
+    @property
+    def level(self) -> int:
+        return self.cells.level
+
+    @property
+    def count(self) -> int:
+        return self.cells.count
+
+    @property
+    def oriented(self) -> bool:
+        return True
+
+    @property
+    def radius(self) -> FloatArray:
+        return self.cells.radius
+
+    @cached_property
+    def rotations(self) -> FloatArray:
+        """(n, 3, 3) the centres' rotation matrices."""
+        out = quaternion_matrices(self.cells.centres)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def neighbours(self) -> IntArray:
+        """(n, 6) the cell across each face (level 0: each pair twice)."""
+        out = _face_neighbours(self.level)
+        out.setflags(write=False)
+        return out
+
+    def locate(self, rotation: FloatArray) -> int:
+        return self.cells.locate(matrix_quaternions(rotation)[0])
+
+    def coarsen(self, cells: np.ndarray, level: int) -> np.ndarray:
+        return cells >> (3 * (self.level - level))
+
+    def finer(self) -> So3Orientations:
+        return self if self.level >= MAX_LEVEL else so3_orientations(self.level + 1)
+
+    def angle_to(self, rotation: FloatArray) -> FloatArray:
+        """(n,) rotation angles [rad] from each centre to ``rotation`` (3, 3)."""
+        return self.cells.angle_to(matrix_quaternions(rotation)[0])
+
+    def measure(self) -> FloatArray:
+        """(n,) each cell's share of SO(3)."""
+        return self.cells.measure()
+
+
+@lru_cache(maxsize=MAX_LEVEL + 1)
+def so3_orientations(level: int) -> So3Orientations:
+    """The engine's orientation cells of SO(3) at ``level``."""
+    return So3Orientations(so3_cells(level))
+
+
+def orientations_for(angle: float) -> So3Orientations:
+    """The coarsest level whose angular radii are all at most ``angle`` [rad]
+    (the finest level when none is), as the engine's orientation cells."""
+    return so3_orientations(level_for(angle))
+
+
+__all__ = ["MAX_LEVEL", "RADIUS_HAIR", "So3Cells", "So3Orientations", "level_for",
+           "orientations_for", "point_motion", "quaternion_matrices", "rotation_angles",
+           "so3_cells", "so3_orientations"]

@@ -21,6 +21,12 @@ those not yet covered becomes a ball, and covers every candidate within
 covered, or ``count`` balls are chosen. So every inside grid point is within
 ``spacing`` of a ball, and every point of the solid that is within √3/2 ·
 spacing of an inside grid point is within (1 + √3/2) · spacing of one.
+Then each ball's centre is polished (a pattern search towards a larger
+distance to the surface, :func:`_polished`, proven inside again): a grid
+misses a solid's deepest points by up to √3/2 · spacing, and a ball's depth
+is what blocks cells. The cover's claim is about the grid's balls; after the
+polish it holds up to how far the centres moved (a heuristic: no proof
+rests on the cover).
 
 ``reference`` is the centre of the largest ball (a point deep inside) and
 ``reach`` ρ the largest distance from it to a vertex: the solid lies in the
@@ -138,6 +144,34 @@ def _greedy_cover(points: FloatArray, radii: FloatArray, spacing: float,
     return np.array(chosen, dtype=int)
 
 
+def _polished(mesh: trimesh.Trimesh, centres: FloatArray, radii: FloatArray, spacing: float
+              ) -> tuple[FloatArray, FloatArray]:
+    """The balls moved, by a pattern search of steps from ``spacing`` / 2 down to
+    ``spacing`` / 32 along ±x, ±y, ±z (three rounds per step), to where their distance to the surface is
+    larger (a grid misses a solid's deepest points by up to √3/2 · spacing).
+    Each moved centre is proven inside again; a ball whose new centre is not
+    keeps its old one."""
+    best, depth = centres.copy(), radii + INNER_TOL
+    moves = np.concatenate([np.eye(3), -np.eye(3)])
+    step = 0.5 * spacing
+    while step > spacing / 32.0:
+        # Every ball tries all six moves at once; each takes its best (a few rounds).
+        for _ in range(3):
+            trials = (best[:, None, :] + step * moves[None]).reshape(-1, 3)
+            far = surface_distances(mesh, trials).reshape(len(best), 6)
+            pick = np.argmax(far, axis=1)
+            gain = far[np.arange(len(best)), pick]
+            better = gain > depth
+            if not better.any():
+                break
+            best[better] = trials.reshape(len(best), 6, 3)[better, pick[better]]
+            depth[better] = gain[better]
+        step *= 0.5
+    radius = depth - INNER_TOL
+    inside = solid_side(best, np.asarray(mesh.triangles), radius).inside & (radius > 0.0)
+    return np.where(inside[:, None], best, centres), np.where(inside, radius, radii)
+
+
 def inner_spheres(mesh: trimesh.Trimesh, *, spacing: float | None = None,
                   count: int | None = None) -> InnerSpheres:
     """Balls proven inside the solid of the watertight ``mesh`` (module docstring):
@@ -166,7 +200,9 @@ def inner_spheres(mesh: trimesh.Trimesh, *, spacing: float | None = None,
         raise ProblemError("spacing", f"no grid point {step:g} m apart is provably inside "
                            "the mesh (too thin for inner spheres)")
     chosen = _greedy_cover(points, radii, step, count)
-    centres, radii = points[chosen], radii[chosen]
+    centres, radii = _polished(mesh, points[chosen], radii[chosen], step)
+    order = np.argsort(-radii, kind="stable")
+    centres, radii = centres[order], radii[order]
     reference = centres[0]
     reach = float(np.linalg.norm(np.asarray(mesh.vertices) - reference, axis=1).max())
     return InnerSpheres(centres, radii, reference, reach, step)

@@ -85,7 +85,7 @@ from cageopt.geometry.orientations import (
     single_orientation,
 )
 from cageopt.geometry.tolerances import DEGENERATE, FINEST, PARALLEL, SAFETY
-from cageopt.objects import CageObject, Disk, Sphere, Torus
+from cageopt.objects import CageObject, Disk, Pose, Sphere, Torus
 from cageopt.proofs.disk_depth import DiskBodies, palm_depth, pierce_depth
 
 
@@ -107,6 +107,12 @@ class ObjectBounds(Protocol):
     #: (3,) corners of a box containing every hand body [m].
     box_lo: FloatArray
     box_hi: FloatArray
+    #: Whether an orientation is a whole rotation (cells of SO(3): escape paths
+    #: turn, and measure, whole rotations), not an axis line.
+    full_rotation: bool
+    #: The dense re-check's clearance bound (pose, tolerance [m]) → [m] for an
+    #: object :func:`.paths.clearance_bound` does not know; None: that one.
+    path_clearance: Callable[[Pose, float], float] | None
 
     def classify(self, positions: FloatArray, rotations: FloatArray, delta: FloatArray,
                  tolerance: float | None = None) -> tuple[FloatArray, np.ndarray]:
@@ -133,6 +139,8 @@ class _HandBodies:
 
     kind = ""
     reach = 0.0
+    full_rotation = False
+    path_clearance: Callable[[Pose, float], float] | None = None
 
     def __init__(self, shape: HandShape) -> None:
         self.shape = shape
@@ -395,7 +403,7 @@ def bounds_for(shape: HandShape, obj: CageObject) -> ObjectBounds:
     make = _BOUNDS.get(type(obj))
     if make is None:
         raise UnsupportedProblemError(
-            f"the cell engine bounds spheres, disks and tori, not {obj.shape!r}")
+            f"the cell engine bounds spheres, disks, tori and meshes, not {obj.shape!r}")
     return make(shape, obj)
 
 

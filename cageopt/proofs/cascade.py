@@ -187,13 +187,13 @@ def _last_cells(attempts: Sequence[Proof]) -> Proof | None:
     return next((p for p in reversed(attempts) if p.method is Method.CSPACE_CELLS), None)
 
 
-def _cells_undecided(task: Task, attempts: Sequence[Proof]) -> bool:
+def cells_undecided(task: Task, attempts: Sequence[Proof]) -> bool:
     """The cells ran out of budget or resolution (not a colliding start)."""
     cells = _last_cells(attempts)
     return cells is not None and cells.reason in (Reason.BUDGET, Reason.RESOLUTION)
 
 
-def _unknown(task: Task, attempts: Sequence[Proof]) -> bool:
+def unknown(task: Task, attempts: Sequence[Proof]) -> bool:
     return bool(attempts) and attempts[-1].verdict is Verdict.UNKNOWN
 
 
@@ -216,15 +216,21 @@ class Step:
 
 #: The cascade of each object kind (module docstring).
 CASCADES: dict[str, tuple[Step, ...]] = {
-    "sphere": (Step(CellProver(), principal=True), Step(VoxelProver(), _unknown)),
+    "sphere": (Step(CellProver(), principal=True), Step(VoxelProver(), unknown)),
     "disk": (Step(CellProver(FIRST_DISK_CELLS), principal=True),
-             Step(PlannerProver(try_=True), _cells_undecided),
-             Step(CentreFloodProver(), _cells_undecided),
+             Step(PlannerProver(try_=True), cells_undecided),
+             Step(CentreFloodProver(), cells_undecided),
              Step(CellProver(), _first_cells_ran_out, principal=True)),
     "torus": (Step(LinkingProver()), Step(CellProver(), principal=True),
-              Step(PlannerProver(try_=True), _cells_undecided)),
+              Step(PlannerProver(try_=True), cells_undecided)),
     "ring": (Step(PlannerProver(), principal=True),),
 }
+
+
+def register(kind_name: str, steps: tuple[Step, ...]) -> None:
+    """The cascade of an object kind whose provers need more than the model and
+    numpy (a mesh's, registered by :mod:`cageopt.verify`)."""
+    CASCADES[kind_name] = steps
 
 
 def kind(problem: Problem) -> str:
@@ -305,5 +311,5 @@ def resized(task: Task, problem: Problem) -> Task:
 
 
 __all__ = ["CASCADES", "FIRST_DISK_CELLS", "CellProver", "CentreFloodProver", "LinkingProver",
-           "Outcome", "PlannerProver", "Prover", "Step", "Task", "VoxelProver", "decide",
-           "handled", "kind", "planner_resolution", "resized"]
+           "Outcome", "PlannerProver", "Prover", "Step", "Task", "VoxelProver", "cells_undecided",
+           "decide", "handled", "kind", "planner_resolution", "register", "resized", "unknown"]

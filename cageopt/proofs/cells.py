@@ -413,7 +413,7 @@ def chain_escape(problem: Problem, bounds: ObjectBounds, exits: Exits, grid: Gri
     if keys.size == 0:
         return None
     positions, rotations = grid.centres(grid.cells(keys))
-    poses = poses_along(pose, positions, rotations)
+    poses = poses_along(pose, positions, rotations, whole=bounds.full_rotation)
     path = shortcut(bounds, poses + exits.tail(poses[-1]), start_c)
     return prove_path(problem.object, bounds, path, start_c)
 

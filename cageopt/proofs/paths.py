@@ -31,7 +31,15 @@ from cageopt._validate import FloatArray
 from cageopt.geometry.distances import circle_samples, samples_for
 from cageopt.geometry.grids import NEIGHBOURS
 from cageopt.geometry.hand_shape import HandShape
-from cageopt.geometry.rotations import frames, multiply, rotation_angle, rotation_between, slerp
+from cageopt.geometry.rotations import (
+    frames,
+    matrix_quaternions,
+    multiply,
+    quaternion_matrix,
+    rotation_angle,
+    rotation_between,
+    slerp,
+)
 from cageopt.geometry.tolerances import CONTACT_ACCURACY, FINEST, PATH_ACCURACY, SAFETY
 from cageopt.objects import CageObject, Disk, Pose, Sphere, SweptCircleRing, Torus
 from cageopt.proofs.bounds import ObjectBounds
@@ -213,7 +221,10 @@ def screen(bounds: ObjectBounds, poses: Sequence[Pose], tolerance: float,
     """Vectorised pre-check of a path of an object symmetric about its axis,
     with the cell engine's bounds (the proof is :func:`recheck` after it):
     consecutive poses whose clearance lower bounds sum to more than the largest
-    point motion between them; failing pieces are bisected."""
+    point motion between them; failing pieces are bisected. An object whose
+    orientation is a whole rotation goes to :func:`screen_rotations`."""
+    if bounds.full_rotation:
+        return screen_rotations(bounds, poses, tolerance, max_points)
     positions = np.array([p.position for p in poses], dtype=float)
     rotations = _rotations(poses)
     axes = np.ascontiguousarray(rotations[:, :, 2])
@@ -242,6 +253,39 @@ def screen(bounds: ObjectBounds, poses: Sequence[Pose], tolerance: float,
     return False
 
 
+def screen_rotations(bounds: ObjectBounds, poses: Sequence[Pose], tolerance: float,
+                     max_points: int = 200_000) -> bool:
+    """:func:`screen` for an object without symmetry: orientations are whole
+    rotations, slerped between poses, and a turn by φ moves a point by ρ φ."""
+    states = [State(np.asarray(p.position, dtype=float), np.asarray(p.quaternion, dtype=float))
+              for p in poses]
+    lower = list(bounds.lower(np.array([s.p for s in states]),
+                              np.array([p.rotation for p in poses]), tolerance))
+    pieces = [(states[k], states[k + 1], lower[k], lower[k + 1]) for k in range(len(states) - 1)]
+    if min(lower) <= 0.0:
+        return False
+    evaluated = len(states)
+    while pieces:
+        if evaluated > max_points:
+            return False
+        moved = np.array([motion(a, b, bounds.reach) for a, b, _, _ in pieces])
+        ends = np.array([ca + cb for _, _, ca, cb in pieces])
+        bad = [piece for piece, m, e in zip(pieces, moved, ends, strict=True) if e <= m]
+        if not bad:
+            return True
+        if min(motion(a, b, bounds.reach) for a, b, _, _ in bad) < SAFETY:
+            return False
+        mids = [interpolate(a, b, 0.5) for a, b, _, _ in bad]
+        mid_lower = bounds.lower(np.array([m.p for m in mids]),
+                                 np.array([quaternion_matrix(*m.q) for m in mids]), tolerance)
+        evaluated += len(mids)
+        if np.any(mid_lower <= 0.0):
+            return False
+        pieces = [piece for (a, b, ca, cb), m, cm in zip(bad, mids, mid_lower, strict=True)
+                  for piece in ((a, m, ca, float(cm)), (m, b, float(cm), cb))]
+    return True
+
+
 #: A proven escape: the poses and the smallest clearance bound the re-check saw [m].
 Escape = tuple[tuple[Pose, ...], float]
 
@@ -253,7 +297,8 @@ def prove_path(obj: CageObject, bounds: ObjectBounds, poses: Sequence[Pose],
     if not screen(bounds, poses, tolerance):
         return None
     clearance, _ = recheck_poses(bounds.shape, obj, np.array([p.position for p in poses]),
-                                 np.array([p.quaternion for p in poses]), tolerance)
+                                 np.array([p.quaternion for p in poses]), tolerance,
+                                 bounds.path_clearance)
     if not clearance > 0.0:
         return None
     return tuple(poses), clearance
@@ -272,12 +317,21 @@ def shortcut(bounds: ObjectBounds, poses: list[Pose], start_clearance: float) ->
     return [poses[k] for k in kept]
 
 
-def poses_along(start: Pose, positions: FloatArray, rotations: FloatArray) -> list[Pose]:
+def poses_along(start: Pose, positions: FloatArray, rotations: FloatArray,
+                whole: bool = False) -> list[Pose]:
     """Poses through (P, 3) positions whose axes follow the third columns of (P,
     3, 3) rotations as lines, each turned from the previous by the smallest
     rotation (the sign of each line chosen nearest the previous axis): the path
-    of an object symmetric about its axis through a chain of cells."""
+    of an object symmetric about its axis through a chain of cells. ``whole``:
+    the orientations are the rotations themselves (an object without symmetry),
+    each quaternion's sign chosen nearest the previous one."""
     out = [start]
+    if whole:
+        previous = np.array(start.quaternion, dtype=float)
+        for p, q in zip(positions, matrix_quaternions(rotations), strict=True):
+            previous = q if float(q @ previous) >= 0.0 else -q
+            out.append(Pose(p, previous))
+        return out
     q = np.array(start.quaternion, dtype=float)
     current = start.rotation[:, 2].copy()
     for p, n in zip(positions, rotations[:, :, 2], strict=True):
@@ -373,5 +427,5 @@ def retreat(clearance: Callable[[FloatArray, float], FloatArray],
 
 __all__ = ["RECHECK_DEPTH", "ClearanceBound", "Escape", "Exits", "State", "clearance_bound",
            "interpolate", "motion", "path_tolerance", "poses_along", "prove_path", "recheck",
-           "recheck_poses", "retreat", "screen", "shortcut", "slide_directions",
-           "straight_slide"]
+           "recheck_poses", "retreat", "screen", "screen_rotations", "shortcut",
+           "slide_directions", "straight_slide"]

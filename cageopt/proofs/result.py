@@ -62,6 +62,7 @@ class Method(StrEnum):
     SE3_RRT_CONNECT = "se3-rrt-connect"  #: the SE(3) escape planner (its path re-checked)
     CENTRE_FLOOD = "centre_flood"  #: the disk's flood of centre cubes blocked at every axis
     LINKING = "linking"  #: the torus' linking number with the hand loop, and the tip gap
+    CONTAINED_PRIMITIVE = "contained-primitive"  #: a mesh holding a caged primitive
 
 
 @dataclass(frozen=True)

@@ -47,7 +47,15 @@ from cageopt.geometry.rotations import random_quaternions, rotation_angle
 from cageopt.geometry.tolerances import CONTACT_ACCURACY, DEGENERATE
 from cageopt.hand import Hand
 from cageopt.objects import CageObject, Pose
-from cageopt.proofs.paths import State, clearance_bound, interpolate, motion, recheck, retreat
+from cageopt.proofs.paths import (
+    ClearanceBound,
+    State,
+    clearance_bound,
+    interpolate,
+    motion,
+    recheck,
+    retreat,
+)
 from cageopt.proofs.result import Method, Proof, Reason, Verdict
 from cageopt.proofs.rrt_connect import rrt_connect, shortcut
 
@@ -145,29 +153,30 @@ class _Poses:
         return float(np.linalg.norm(state[:3] - self.hub)) > self.escape_radius
 
 
-def _start_clearance(shape: HandShape, obj: CageObject, start: Pose, resolution: float
-                     ) -> float:
+def _start_clearance(bound: ClearanceBound, start: Pose, resolution: float) -> float:
     """The start's clearance bound [m], tighter near contact."""
     start_c = -math.inf
     for tolerance in (resolution / 8.0, resolution / 800.0, CONTACT_ACCURACY):
-        start_c = clearance_bound(shape, obj, start, tolerance)
+        start_c = bound(start, tolerance)
         if start_c > 0.0:
             break
     return start_c
 
 
 def _backed_off(shape: HandShape, obj: CageObject, start: Pose, start_c: float,
-                resolution: float) -> tuple[list[State], float]:
+                resolution: float, given: ClearanceBound | None) -> tuple[list[State], float]:
     """Proven-free translations up the clearance's gradient from the start until
     the clearance reaches half the resolution (:func:`.paths.retreat`): the
     states from the start, and the clearance bound of the last."""
     q = np.array(start.quaternion, dtype=float)
+    bound = _bound(shape, obj, given)
 
     def clearance(points: FloatArray, tolerance: float) -> FloatArray:
-        return np.array([clearance_bound(shape, obj, Pose(p, q), tolerance) for p in points])
+        return np.array([bound(Pose(p, q), tolerance) for p in points])
 
     def proven(p: FloatArray, there: FloatArray, tolerance: float) -> bool:
-        value, _ = recheck(shape, obj, [State(p, q), State(there, q)], obj.reach, tolerance)
+        value, _ = recheck(shape, obj, [State(p, q), State(there, q)], obj.reach, tolerance,
+                           given)
         return value > 0.0
 
     def accuracy(c: float) -> float:
@@ -178,9 +187,17 @@ def _backed_off(shape: HandShape, obj: CageObject, start: Pose, start_c: float,
     return [State(p, q.copy()) for p in points], root_c
 
 
+def _bound(shape: HandShape, obj: CageObject, given: ClearanceBound | None) -> ClearanceBound:
+    """The clearance bound given, else :func:`.paths.clearance_bound` of the object."""
+    if given is not None:
+        return given
+    return lambda pose, tolerance: clearance_bound(shape, obj, pose, tolerance)
+
+
 def plan_escape(hand: Hand, theta: FloatArray, obj: CageObject, start: Pose, *,
                 resolution: float, budget: int, collision: CollisionTest, seed: int = 0,
-                progress: Callable[[str], None] | None = None) -> Proof:
+                progress: Callable[[str], None] | None = None,
+                clearance: ClearanceBound | None = None) -> Proof:
     """Look for an escape of ``obj`` from ``start`` with the hand at θ̄ (L,) [rad]:
     ``escapes`` with a re-checked path, or ``unknown`` (finding none proves nothing).
 
@@ -191,6 +208,8 @@ def plan_escape(hand: Hand, theta: FloatArray, obj: CageObject, start: Pose, *,
         collision: the collision test (:data:`CollisionTest`).
         seed: of the random sampler.
         progress: called with a line of text every few seconds.
+        clearance: the re-check's clearance bound, for an object that
+            :func:`.paths.clearance_bound` does not know (a mesh).
     """
     began = time.perf_counter()
     theta = np.asarray(theta, dtype=float)
@@ -204,11 +223,12 @@ def plan_escape(hand: Hand, theta: FloatArray, obj: CageObject, start: Pose, *,
                      time_s=time.perf_counter() - began)
 
     try:
-        details["start_clearance"] = start_c = _start_clearance(shape, obj, start, resolution)
+        details["start_clearance"] = start_c = _start_clearance(_bound(shape, obj, clearance),
+                                                                start, resolution)
         if start_c <= 0.0:  # touching or penetrating: nothing to plan from
             return proof(Verdict.UNKNOWN, Reason.START_COLLIDES, resolution)
         # Near contact the planner's grown model would collide at once: back off first.
-        prefix, root_c = _backed_off(shape, obj, start, start_c, resolution)
+        prefix, root_c = _backed_off(shape, obj, start, start_c, resolution, clearance)
         # Steps no finer than a quarter of the resolution (else a wedged start costs a
         # fortune); near the root the planner's checks are then no guarantee, but
         # the re-check below is.
@@ -231,14 +251,15 @@ def plan_escape(hand: Hand, theta: FloatArray, obj: CageObject, start: Pose, *,
             return proof(Verdict.INTERRUPTED, None, eps)
         if search.path is None:
             return proof(Verdict.UNKNOWN, Reason.NOT_FOUND, eps)
-        return _finish(shape, obj, space, search.path, prefix, start_c, rng, details, proof)
+        return _finish(shape, obj, space, search.path, prefix, start_c, rng, details, proof,
+                       clearance)
     except KeyboardInterrupt:
         return proof(Verdict.INTERRUPTED, None, resolution)
 
 
 def _finish(shape: HandShape, obj: CageObject, space: _Poses, found: list[FloatArray],
             prefix: list[State], start_c: float, rng: np.random.Generator,
-            details: dict[str, Any], proof: Any) -> Proof:
+            details: dict[str, Any], proof: Any, given: ClearanceBound | None) -> Proof:
     """Leave radially, shortcut, and re-check the planner's path."""
     last = found[-1]
     away = last[:3] - space.hub
@@ -250,7 +271,7 @@ def _finish(shape: HandShape, obj: CageObject, space: _Poses, found: list[FloatA
     path = [space.pose(s) for s in found]
     details["collision_checks"] = space.checks
     # The retreat was proven with tighter bounds; the rest is re-checked here.
-    clearance, evaluations = recheck(shape, obj, path, space.rho, space.eps / 8.0)
+    clearance, evaluations = recheck(shape, obj, path, space.rho, space.eps / 8.0, given)
     details.update(recheck_evaluations=evaluations, recheck_failed=not clearance > 0.0)
     if not clearance > 0.0:
         return proof(Verdict.UNKNOWN, Reason.NOT_FOUND, space.eps)

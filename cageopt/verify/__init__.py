@@ -76,6 +76,39 @@ def _phase(outcome: Outcome) -> str:
     return "verification" if method is None else PHASES[method]
 
 
+def _verify_mesh(problem: Problem, theta: FloatArray, object_pose: Pose | None,
+                 resolution: float | None, budget: Budget, seed: int, threshold: bool,
+                 progress: Callable[[str], None] | None, began: float) -> VerifyReport:
+    """:func:`verify` of a mesh object (:mod:`cageopt.verify.mesh`)."""
+    from cageopt.verify.mesh import in_user_frame, mesh_task
+
+    pose = object_pose or problem.fixed_pose or _composite_pose(problem, theta)
+    prepared = mesh_task(problem, theta, pose, resolution, budget, seed, progress)
+    task = prepared.task
+    outcome = in_user_frame(decide(task), prepared.obj)
+    found, note, phase = None, None, None
+    if outcome.interrupted:
+        phase = _phase(outcome)
+    elif threshold:
+        from cageopt.verify.mesh import scale_bracket
+
+        found = scale_bracket(prepared, outcome.verdict, progress)
+        phase = "threshold" if found.interrupted else None
+    proof = outcome.proof
+    return VerifyReport(
+        Verdict.INTERRUPTED if phase else outcome.verdict, pose, outcome,
+        proof.resolution if proof is not None and proof.resolution > 0.0 else task.resolution,
+        None, None, found, time.perf_counter() - began, phase, note)
+
+
+def _composite_pose(problem: Problem, theta: FloatArray) -> Pose:
+    """Where ``solve`` puts a mesh whose problem leaves its position free: the
+    pose the primitive's certificate places it at."""
+    from cageopt.mesh.composite import certify_composite
+
+    return certify_composite(problem, theta, prove=False).object_pose
+
+
 def verify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
            resolution: float | None = None, budget: int | Budget | None = None, seed: int = 0,
            threshold: bool = False, progress: Callable[[str], None] | None = None
@@ -103,9 +136,12 @@ def verify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
     if resolution is not None and not (np.isfinite(resolution) and resolution > 0.0):
         raise ProblemError("resolution", f"must be positive, got {resolution!r}")
     obj = problem.object
+    if obj.shape == "mesh":
+        return _verify_mesh(problem, theta, object_pose, resolution, _budget(problem, budget),
+                            seed, threshold, progress, began)
     if not isinstance(obj, Sphere | SweptCircleRing) and obj.shape != "disk":
         raise UnsupportedProblemError(
-            f"verify handles spheres, disks and swept-circle rings, not {obj.shape!r}")
+            f"verify handles spheres, disks, swept-circle rings and meshes, not {obj.shape!r}")
     task = Task(problem, theta, object_pose or problem.fixed_pose
                 or place_object(problem, hand.joint_positions(theta)),
                 default_resolution(problem) if resolution is None else float(resolution),

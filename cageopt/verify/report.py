@@ -15,11 +15,12 @@ from cageopt.proofs.threshold import Bracket
 
 #: What each method's numbers are called in the report's ``stats``.
 _STATS_KEYS = {Method.CENTRE_FLOOD: "centre_flood", Method.LINKING: "linking",
-               Method.SE3_RRT_CONNECT: "se3", Method.SPHERE_VOXELS: "voxels"}
+               Method.SE3_RRT_CONNECT: "se3", Method.SPHERE_VOXELS: "voxels",
+               Method.CONTAINED_PRIMITIVE: "primitive"}
 #: The phase each method is, in the report of an interruption.
 PHASES = {Method.CSPACE_CELLS: "cells", Method.SPHERE_VOXELS: "voxels",
           Method.SE3_RRT_CONNECT: "planner", Method.CENTRE_FLOOD: "centre flood",
-          Method.LINKING: "linking"}
+          Method.LINKING: "linking", Method.CONTAINED_PRIMITIVE: "primitive"}
 
 
 @dataclass(frozen=True)

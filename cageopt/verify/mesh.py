@@ -1,0 +1,282 @@
+"""``verify`` of a mesh object: the contained primitive's proof, else SO(3)
+cells over the mesh itself, and escapes re-checked with exact mesh distances.
+
+The cascade of a mesh (registered with :func:`cageopt.proofs.cascade.register`):
+
+1. **The contained primitive** (:class:`PrimitiveProver`, caged only). The
+   primitive that ``solve`` cages the mesh through (:mod:`cageopt.mesh.fitting`),
+   with its containment re-verified, is decided by its own cascade at the pose
+   the mesh puts it in. *A solid that contains a caged solid and starts
+   collision-free is caged*: a collision-free motion of the mesh to far away
+   would carry the primitive along the same way without touching the hand,
+   which the primitive's proof excludes. Its capture region is the
+   primitive's: any collision-free mesh pose that puts the primitive inside
+   the primitive's proven component is caged. A turn of the mesh by φ about
+   the primitive's centre tilts the primitive's axis by at most φ, so the
+   primitive's ``rotation`` holds for the mesh (π for a ball: it is the same
+   at every rotation about its centre).
+2. **SO(3) cells over the mesh** (:class:`cageopt.proofs.cascade.CellProver`
+   on :class:`cageopt.mesh.cell_bounds.MeshBounds`): caged, or escapes by the
+   straight slides and the flood's chain, each re-checked with exact mesh
+   distances.
+3. **The SE(3) escape planner** when the cells leave it undecided: its
+   collision test is the exact mesh clearance above the planner's growth, and
+   its path is re-checked with the same exact bounds.
+
+Poses: the prover works in the frame of :func:`cageopt.mesh.cell_bounds.prover_mesh`
+(origin inside the solid); the report gives poses and paths in the mesh's
+own frame.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from cageopt import progress as reporting
+from cageopt._validate import FloatArray
+from cageopt.collision import MeshClearance
+from cageopt.errors import CageoptError
+from cageopt.geometry.hand_shape import HandShape
+from cageopt.hand import Hand
+from cageopt.mesh.cell_bounds import CellMesh, MeshBounds, prover_mesh
+from cageopt.mesh.fitting import fit_primitive, primitive_pose_of
+from cageopt.mesh.primitives import containment_slack
+from cageopt.mesh_objects.load import MeshObject
+from cageopt.objects import CageObject, Pose
+from cageopt.problem import Problem
+from cageopt.proofs import budget as budgets
+from cageopt.proofs.cascade import (
+    CellProver,
+    Outcome,
+    Step,
+    Task,
+    cells_undecided,
+    decide,
+    planner_resolution,
+    register,
+    resized,
+)
+from cageopt.proofs.cells import default_resolution
+from cageopt.proofs.result import Method, Proof, Reason, Verdict
+from cageopt.proofs.se3_escape import plan_escape
+from cageopt.proofs.threshold import Bracket, bracket
+
+
+@dataclass(frozen=True)
+class PrimitiveDetails:
+    """The contained primitive's proof.
+
+    Attributes:
+        primitive: its shape (``sphere``, ``disk``, ``ring``), or None when none fits.
+        size: its defining size [m] (radius; a ring's tube radius).
+        containment_slack: re-verified distance from the primitive to the mesh
+            surface [m] (≥ 0: contained).
+        start_clearance: exact clearance bound of the mesh at the start [m].
+        primitive_verdict: the primitive's own verdict, and ``primitive_method``
+            the method of its proof.
+        why: why the argument does not apply, or None.
+    """
+
+    primitive: str | None
+    size: float | None
+    containment_slack: float | None
+    start_clearance: float
+    primitive_verdict: Verdict | None = None
+    primitive_method: Method | None = None
+    why: str | None = None
+
+    def summary(self, proof: Proof) -> str:
+        if self.why is not None:
+            return f"no proof through a primitive ({self.why})"
+        method = "—" if self.primitive_method is None else self.primitive_method.value
+        verdict = "—" if self.primitive_verdict is None else self.primitive_verdict.value
+        return (f"the contained {self.primitive} (size {self.size:.4f} m, slack "
+                f"{self.containment_slack:.2e} m) is {verdict} ({method})")
+
+    def to_json(self, proof: Proof) -> dict[str, Any]:
+        return {"primitive": self.primitive, "size": self.size,
+                "containment_slack": self.containment_slack,
+                "start_clearance": self.start_clearance,
+                "primitive_verdict": None if self.primitive_verdict is None
+                else self.primitive_verdict.value,
+                "primitive_method": None if self.primitive_method is None
+                else self.primitive_method.value, "why": self.why}
+
+
+def _bounds(task: Task) -> MeshBounds:
+    obj = task.problem.object
+    assert isinstance(obj, CellMesh)
+    return MeshBounds(HandShape.of(task.problem.hand, task.theta), obj)
+
+
+class PrimitiveProver:
+    """The contained primitive's proof (module docstring, step 1)."""
+
+    method = Method.CONTAINED_PRIMITIVE
+    needs_collision = False
+
+    def handles(self, problem: Problem) -> bool:
+        return isinstance(problem.object, CellMesh)
+
+    def decide(self, task: Task) -> Proof:
+        began = time.perf_counter()
+        obj = task.problem.object
+        assert isinstance(obj, CellMesh)
+        start_c = _bounds(task).path_clearance(task.pose, 0.0)
+
+        def proof(verdict: Verdict, reason: Reason | None, details: PrimitiveDetails,
+                  outcome: Outcome | None = None) -> Proof:
+            inner = None if outcome is None else outcome.proof
+            capture = inner.capture if inner is not None and verdict is Verdict.CAGED else None
+            if capture is not None and capture.rotation is None:
+                # A ball is the same at every rotation about its centre.
+                capture = dataclasses.replace(capture, rotation=math.pi)
+            resolution = task.resolution if inner is None else inner.resolution
+            return Proof(verdict, self.method, resolution, details, capture=capture,
+                         reason=reason, time_s=time.perf_counter() - began)
+
+        if not start_c > 0.0:
+            return proof(Verdict.UNKNOWN, Reason.START_COLLIDES,
+                         PrimitiveDetails(None, None, None, start_c, why="the start collides"))
+        try:
+            fitted = fit_primitive(task.problem)
+        except CageoptError as error:
+            return proof(Verdict.UNKNOWN, Reason.HYPOTHESIS,
+                         PrimitiveDetails(None, None, None, start_c, why=str(error)))
+        primitive = fitted.primitive
+        slack = containment_slack(obj.mesh, fitted)
+        details = PrimitiveDetails(primitive.shape, primitive.size, slack, start_c)
+        if not slack >= 0.0:
+            return proof(Verdict.UNKNOWN, Reason.HYPOTHESIS,
+                         dataclasses.replace(details, why="containment is not proven"))
+        from cageopt.verify import fcl_collision
+
+        sub = Problem(hand=task.problem.hand, object=primitive,
+                      start_theta=task.problem.start_theta,
+                      clearance_min=task.problem.clearance_min,
+                      name=f"{task.problem.name}:{primitive.shape}")
+        outcome = decide(dataclasses.replace(
+            task, problem=sub, pose=primitive_pose_of(task.pose, fitted),
+            resolution=default_resolution(sub), want_path=False, collision=fcl_collision))
+        details = dataclasses.replace(details, primitive_verdict=outcome.verdict,
+                                      primitive_method=None if outcome.proof is None
+                                      else outcome.proof.method)
+        if outcome.interrupted:
+            return proof(Verdict.INTERRUPTED, None, details, outcome)
+        if outcome.verdict is Verdict.CAGED:
+            return proof(Verdict.CAGED, None, details, outcome)
+        return proof(Verdict.UNKNOWN, Reason.NOT_FOUND, details, outcome)
+
+
+@dataclass(frozen=True)
+class MeshPlannerProver:
+    """The SE(3) escape planner for a mesh (module docstring, step 3)."""
+
+    method = Method.SE3_RRT_CONNECT
+    needs_collision = True
+
+    def handles(self, problem: Problem) -> bool:
+        return isinstance(problem.object, CellMesh)
+
+    def decide(self, task: Task) -> Proof:
+        assert task.collision is not None
+        problem = task.problem
+        return plan_escape(problem.hand, problem.hand.check_theta(task.theta), problem.object,
+                           task.pose, resolution=planner_resolution(problem),
+                           budget=task.budget.planner_or(), collision=task.collision,
+                           seed=task.seed, progress=task.progress,
+                           clearance=_bounds(task).path_clearance)
+
+
+def mesh_collision(hand: Hand, theta: FloatArray, obj: CageObject,
+                   grow: float) -> Callable[[Pose], bool]:
+    """The escape planner's collision test for a mesh: its exact clearance bound
+    (:class:`cageopt.collision.MeshClearance`) at most ``grow`` [m]."""
+    assert isinstance(obj, MeshObject)
+    clearance = MeshClearance(hand, theta, np.asarray(obj.mesh.vertices),
+                              np.asarray(obj.mesh.faces), np.zeros(3))
+    return lambda pose: bool(clearance.lower(np.asarray(pose.position)[None],
+                                             np.asarray(pose.quaternion)[None])[0] <= grow)
+
+
+#: The cells' budget for a mesh before the escape planner (the whole budget after it).
+FIRST_MESH_CELLS = 200_000
+
+register("mesh", (Step(PrimitiveProver()),
+                  Step(CellProver(FIRST_MESH_CELLS), principal=True),
+                  Step(MeshPlannerProver(), cells_undecided)))
+
+
+@dataclass(frozen=True)
+class MeshTask:
+    """A mesh verification's task in the prover's frame, and the object in it."""
+
+    task: Task
+    obj: CellMesh
+
+
+def mesh_task(problem: Problem, theta: FloatArray, pose: Pose, resolution: float | None,
+              budget: budgets.Budget, seed: int,
+              progress: Callable[[str], None] | None) -> MeshTask:
+    """The task of verifying the mesh of ``problem`` at ``pose`` (its own frame)."""
+    assert isinstance(problem.object, MeshObject)
+    obj = prover_mesh(problem.object)
+    inner = dataclasses.replace(problem, object=obj)
+    task = Task(inner, theta, obj.from_user(pose),
+                default_resolution(inner) if resolution is None else float(resolution),
+                budget, seed, True, progress, mesh_collision)
+    return MeshTask(task, obj)
+
+
+def scaled(obj: CellMesh, scale: float) -> CellMesh:
+    """The mesh scaled by ``scale`` about the prover's origin, with its balls."""
+    assert obj.spheres is not None
+    mesh = obj.mesh.copy()
+    mesh.apply_scale(scale)
+    s = obj.spheres
+    spheres = dataclasses.replace(s, centres=s.centres * scale, radii=s.radii * scale,
+                                  reach=s.reach * scale, spacing=s.spacing * scale)
+    return CellMesh(mesh, obj.path, obj.primitive, spheres=spheres, offset=obj.offset * scale)
+
+
+def scale_bracket(prepared: MeshTask, verdict: Verdict,
+                  progress: Callable[[str], None] | None = None) -> Bracket:
+    """``--threshold`` for a mesh: the scale factor about the prover's origin (an
+    inner ball's centre) at which the mesh stops being caged, bracketed by the
+    same cascade (:func:`cageopt.proofs.threshold.bracket`; ``lo`` the largest
+    scale proven to escape, ``hi`` the smallest proven caged). Scales above
+    1 + c/ρ (c the start's clearance, ρ the reach) may collide at the start,
+    so the search stays below. Each end is a proof; that the scales between
+    them are undecided, rather than alternating, needs a mesh star-shaped
+    about the origin (then a larger scale contains a smaller one)."""
+    task, obj = prepared.task, prepared.obj
+    rho = float(np.linalg.norm(np.asarray(obj.mesh.vertices), axis=1).max())
+    start_c = _bounds(task).path_clearance(task.pose, 0.0)
+    top = 1.0 + max(start_c, 0.0) / rho
+
+    def test(scale: float) -> Verdict:
+        trial = dataclasses.replace(task.problem, object=scaled(obj, scale))
+        return decide(resized(task, trial)).verdict
+
+    with reporting.step("threshold"):
+        return bracket(test, 1.0, verdict, top, tolerance=task.resolution / rho,
+                       progress=progress)
+
+
+def in_user_frame(outcome: Outcome, obj: CellMesh) -> Outcome:
+    """The outcome with every path in the mesh's own frame."""
+    attempts = tuple(dataclasses.replace(p, path=tuple(obj.to_user(x) for x in p.path))
+                     if p.path else p for p in outcome.attempts)
+    return dataclasses.replace(outcome, attempts=attempts)
+
+
+__all__ = ["FIRST_MESH_CELLS", "MeshPlannerProver", "MeshTask", "PrimitiveDetails",
+           "PrimitiveProver", "in_user_frame", "mesh_collision", "mesh_task", "scale_bracket",
+           "scaled"]
