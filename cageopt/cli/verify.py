@@ -29,12 +29,14 @@ def add_parser(commands: Any) -> None:
         description="Verify a configuration without the paper's conditions: a sound "
         "cell decomposition of position x orientation for sphere, disk and torus ring "
         "(caged and escapes are proofs; a cage comes with its capture region), an "
-        "RRT-Connect escape planner in SE(3) for other rings (none found is 'unknown').",
+        "RRT-Connect escape planner in SE(3) for other rings (none found is 'unknown'); "
+        "a mesh through the primitive it contains, else cells of position x SO(3), its "
+        "escapes re-checked with exact mesh distances.",
         epilog=exit_codes.command_help("verify"))
     _config.add_configuration_arguments(parser)
     parser.add_argument("--threshold", action="store_true",
                         help="bracket the true escape size by bisection (sphere and disk "
-                        "radius, ring tube radius)")
+                        "radius, ring tube radius, a mesh's scale factor)")
     parser.add_argument("--resolution", help="finest cell edge [m] (sphere, disk, torus), or "
                         "largest point motion between collision checks (other rings)")
     parser.add_argument("--budget", help="cells visited by the prover (also voxels per grid "
@@ -116,7 +118,10 @@ def render_report(problem: Problem, report: VerifyReport) -> str:
     if report.certified_radius is not None:
         label = "certified r* [m]" if problem.object.shape != "ring" else "certified d/2 [m]"
         lines.append(f"  {label:<18} {f(report.certified_radius)}")
-    if report.bracket is not None:
+    if report.bracket is not None and problem.object.shape == "mesh":
+        lines.append(f"  escape scale       [{_size(report.bracket.lo)}, "
+                     f"{_size(report.bracket.hi)}]  (escapes ≤ lo, caged ≥ hi)")
+    elif report.bracket is not None:
         lines.append(f"  escape radius [m]  [{_size(report.bracket.lo)}, "
                      f"{_size(report.bracket.hi)}]  (escapes ≤ lo, caged ≥ hi)")
     if report.linking_number is not None:
@@ -137,6 +142,9 @@ def _attempt_lines(report: VerifyReport) -> list[str]:
     linked = report.attempt(Method.LINKING)
     if linked is not None:
         lines.append(f"  linking argument   {linked.summary}")
+    contained = report.attempt(Method.CONTAINED_PRIMITIVE)
+    if contained is not None:
+        lines.append(f"  primitive          {contained.summary}")
     capture = report.capture
     if capture is not None:
         lines.append(f"  capture            {f(capture.translation or 0.0)} m"

@@ -62,11 +62,14 @@ def spheres_blocked(clearance: PointClearance, positions: FloatArray, quaternion
     """(M,) True where every pose within ``delta`` (M,) [m] of the centre pose
     (``positions`` (M, 3) [m], ``quaternions`` (M, 4)) puts one of the balls
     (``centres`` (K, 3), ``radii`` (K,) [m], object frame, ``reference`` (3,))
-    into a hand body (module docstring)."""
+    into a hand body (module docstring). ``delta`` may also be (M, K): a bound
+    on each ball centre's own motion over the cell."""
     placed = sphere_centres(positions, quaternions, centres, reference)
     count, balls = placed.shape[:2]
     gaps = clearance(placed.reshape(-1, 3)).reshape(count, balls) - np.asarray(radii)[None]
-    return np.any(gaps < -(np.asarray(delta, dtype=float)[:, None] + BLOCK_MARGIN), axis=1)
+    motion = np.asarray(delta, dtype=float)
+    motion = motion[:, None] if motion.ndim == 1 else motion
+    return np.any(gaps < -(motion + BLOCK_MARGIN), axis=1)
 
 
 __all__ = ["BLOCK_MARGIN", "PointClearance", "sphere_centres", "spheres_blocked"]

@@ -10,8 +10,12 @@ and is registered with :func:`cageopt.proofs.bounds.register`, so that the
 engine (which imports neither fcl nor trimesh) bounds it.
 
 **Blocked** (every pose of a cell collides): one of the inner balls meets a
-hand body at every pose within Δ of point motion of the cell's centre pose
-(:func:`cageopt.geometry.sphere_set_bounds.spheres_blocked`).
+hand body at every pose of the cell
+(:func:`cageopt.geometry.sphere_set_bounds.spheres_blocked`). The engine's
+Δ = t + ρ α (t half the cube's diagonal, α the orientation cell's radius)
+bounds every point's motion; a ball centre at distance d ≤ ρ from the origin
+moves by at most t + d α = Δ − (ρ − d) α (a turn by at most α moves it by
+2 d sin(α/2) ≤ d α), which is what its test uses when the engine passes α.
 
 **Lower clearance.** In the cells, a cheap bound: every solid point lies
 within ρ of the origin and the point clearance g (distance to a body's core
@@ -37,6 +41,7 @@ its half extent along each axis at a rotation R is at most the largest
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -78,14 +83,19 @@ class CellMesh(MeshObject):
         return Pose(pose.apply(np.asarray(self.offset)[None])[0], pose.quaternion)
 
 
-def prover_mesh(obj: MeshObject) -> CellMesh:
-    """``obj`` in a frame whose origin is an inner ball's centre (module docstring)."""
+def prover_mesh(obj: MeshObject, engaged: Callable[[FloatArray, FloatArray], FloatArray]
+                | None = None) -> CellMesh:
+    """``obj`` in a frame whose origin is an inner ball's centre (module docstring):
+    the ball with the least ``engaged(centres (K, 3), radii (K,))`` score, e.g.
+    its clearance to the hand at the start less its radius (the ball that holds
+    the object: its centre's motion is then the cube's alone); without a score,
+    the ball whose farthest vertex is nearest."""
     if isinstance(obj, CellMesh):
         return obj
     balls = inner_spheres(obj.mesh)
     vertices = np.asarray(obj.mesh.vertices)
     reaches = np.array([np.linalg.norm(vertices - c, axis=1).max() for c in balls.centres])
-    best = int(np.argmin(reaches))
+    best = int(np.argmin(reaches if engaged is None else engaged(balls.centres, balls.radii)))
     offset = np.array(balls.centres[best], dtype=float)
     moved = obj.mesh.copy()
     moved.apply_translation(-offset)
@@ -114,6 +124,7 @@ class MeshBounds:
         # The origin lies in an inner ball, hence in the solid.
         self.contains_centre = bool(np.any(np.linalg.norm(self.spheres.centres, axis=1)
                                            < self.spheres.radii))
+        self.ball_distance = np.linalg.norm(self.spheres.centres, axis=1)
         # The first level's Δ: a finger's radius (as a disk's).
         self.wall = float(shape.finger_radius)
         self.box_lo, self.box_hi = shape.box()
@@ -123,17 +134,24 @@ class MeshBounds:
         return self.shape.sphere_clearance(points, 0.0)
 
     def classify(self, positions: FloatArray, rotations: FloatArray, delta: FloatArray,
-                 tolerance: float | None = None) -> tuple[FloatArray, np.ndarray]:
+                 tolerance: float | None = None, turn: FloatArray | None = None
+                 ) -> tuple[FloatArray, np.ndarray]:
         delta = np.asarray(delta, dtype=float)
         lower = self.point_clearance(positions) - self.reach - THIN
         near = np.flatnonzero(lower <= delta)
         blocked = np.zeros(len(positions), dtype=bool)
         s = self.spheres
-        # A ball of radius s blocks only when g < s − Δ somewhere, and g ≥ −r_f.
-        useful = s.radii > float(delta.min()) - float(self.shape.finger_radius)
+        # Each ball centre's own motion: the translation part of Δ, plus its own
+        # distance from the origin times the turn (module docstring).
+        motion = np.broadcast_to(delta[:, None], (len(delta), s.count))
+        if turn is not None:
+            motion = delta[:, None] - np.outer(turn, self.reach - self.ball_distance)
+        # A ball of radius s blocks only when g < s − motion somewhere, and g ≥ −r_f.
+        useful = s.radii > motion.min(axis=0) - float(self.shape.finger_radius)
         if near.size and useful.any():
             blocked[near] = spheres_blocked(self.point_clearance, positions[near],
-                                            matrix_quaternions(rotations[near]), delta[near],
+                                            matrix_quaternions(rotations[near]),
+                                            motion[np.ix_(near, np.flatnonzero(useful))],
                                             s.centres[useful], s.radii[useful], s.reference)
         return lower, blocked
 

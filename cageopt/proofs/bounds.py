@@ -115,10 +115,14 @@ class ObjectBounds(Protocol):
     path_clearance: Callable[[Pose, float], float] | None
 
     def classify(self, positions: FloatArray, rotations: FloatArray, delta: FloatArray,
-                 tolerance: float | None = None) -> tuple[FloatArray, np.ndarray]:
+                 tolerance: float | None = None, turn: FloatArray | None = None
+                 ) -> tuple[FloatArray, np.ndarray]:
         """(lower (M,) [m], blocked (M,) bool) for poses (M, 3) and (M, 3, 3) whose
         points all move by at most ``delta`` (M,) [m] within their cells; ``lower``
-        within ``tolerance`` [m] (default Δ / 10) of the truth where below Δ."""
+        within ``tolerance`` [m] (default Δ / 10) of the truth where below Δ.
+        ``turn`` (M,) [rad]: the cells' orientation radii, when known (then a
+        point at distance d from the centre moves by at most
+        ``delta − (ρ − d) · turn``; bounds may ignore it)."""
 
     def lower(self, positions: FloatArray, rotations: FloatArray,
               tolerance: float) -> FloatArray:
@@ -162,7 +166,8 @@ class _HandBodies:
         self.box_lo, self.box_hi = shape.box()
 
     def classify(self, positions: FloatArray, rotations: FloatArray, delta: FloatArray,
-                 tolerance: float | None = None) -> tuple[FloatArray, np.ndarray]:
+                 tolerance: float | None = None, turn: FloatArray | None = None
+                 ) -> tuple[FloatArray, np.ndarray]:
         if tolerance is None:
             tolerance = max(0.1 * float(np.min(delta)), FINEST)
         axes = np.ascontiguousarray(rotations[:, :, 2])

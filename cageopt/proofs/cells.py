@@ -268,7 +268,8 @@ class LevelSpace:
             part = todo[begin:begin + CHUNK]
             positions, rotations = grid.centres(cells[part])
             delta = grid.delta[cells[part, 3]]
-            lower, blocked = grid.bounds.classify(positions, rotations, delta)
+            lower, blocked = grid.bounds.classify(positions, rotations, delta,
+                                                  turn=grid.axes.radius[cells[part, 3]])
             out[part] = np.where(blocked, BLOCKED, np.where(lower > delta + SAFETY, FREE, MIXED))
         return out
 

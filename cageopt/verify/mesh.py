@@ -19,9 +19,13 @@ The cascade of a mesh (registered with :func:`cageopt.proofs.cascade.register`):
    on :class:`cageopt.mesh.cell_bounds.MeshBounds`): caged, or escapes by the
    straight slides and the flood's chain, each re-checked with exact mesh
    distances.
+   They run first with at most :data:`FIRST_MESH_CELLS` (the slides and a
+   small component decide in seconds).
 3. **The SE(3) escape planner** when the cells leave it undecided: its
    collision test is the exact mesh clearance above the planner's growth, and
-   its path is re-checked with the same exact bounds.
+   its path is re-checked with the same exact bounds (an L-shaped block that
+   must turn to leave: proven in under a second, where 200 k cells did not).
+4. **The cells again**, with the whole budget, when the first ran out of theirs.
 
 Poses: the prover works in the frame of :func:`cageopt.mesh.cell_bounds.prover_mesh`
 (origin inside the solid); the report gives poses and paths in the mesh's
@@ -33,7 +37,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -207,11 +211,20 @@ def mesh_collision(hand: Hand, theta: FloatArray, obj: CageObject,
 
 
 #: The cells' budget for a mesh before the escape planner (the whole budget after it).
-FIRST_MESH_CELLS = 200_000
+FIRST_MESH_CELLS = 20_000
+
+
+def _first_cells_ran_out(task: Task, attempts: Sequence[Proof]) -> bool:
+    """The mesh's first cells ran out of their budget, and the whole one is larger."""
+    cells = next((p for p in reversed(attempts) if p.method is Method.CSPACE_CELLS), None)
+    return (cells is not None and cells.reason is Reason.BUDGET
+            and FIRST_MESH_CELLS < task.budget.cells_or(budgets.CELLS))
+
 
 register("mesh", (Step(PrimitiveProver()),
                   Step(CellProver(FIRST_MESH_CELLS), principal=True),
-                  Step(MeshPlannerProver(), cells_undecided)))
+                  Step(MeshPlannerProver(), cells_undecided),
+                  Step(CellProver(), _first_cells_ran_out, principal=True)))
 
 
 @dataclass(frozen=True)
@@ -227,7 +240,12 @@ def mesh_task(problem: Problem, theta: FloatArray, pose: Pose, resolution: float
               progress: Callable[[str], None] | None) -> MeshTask:
     """The task of verifying the mesh of ``problem`` at ``pose`` (its own frame)."""
     assert isinstance(problem.object, MeshObject)
-    obj = prover_mesh(problem.object)
+    shape = HandShape.of(problem.hand, theta)
+
+    def engaged(centres: FloatArray, radii: FloatArray) -> FloatArray:
+        return shape.sphere_clearance(pose.apply(centres), 0.0) - radii
+
+    obj = prover_mesh(problem.object, engaged)
     inner = dataclasses.replace(problem, object=obj)
     task = Task(inner, theta, obj.from_user(pose),
                 default_resolution(inner) if resolution is None else float(resolution),
