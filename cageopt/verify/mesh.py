@@ -273,15 +273,20 @@ def scale_bracket(prepared: MeshTask, verdict: Verdict,
     1 + c/ρ (c the start's clearance, ρ the reach) may collide at the start,
     so the search stays below. Each end is a proof; that the scales between
     them are undecided, rather than alternating, needs a mesh star-shaped
-    about the origin (then a larger scale contains a smaller one)."""
+    about the origin (then a larger scale contains a smaller one). Each test
+    has at most :data:`FIRST_MESH_CELLS` cells."""
     task, obj = prepared.task, prepared.obj
     rho = float(np.linalg.norm(np.asarray(obj.mesh.vertices), axis=1).max())
     start_c = _bounds(task).path_clearance(task.pose, 0.0)
     top = 1.0 + max(start_c, 0.0) / rho
 
+    # Each test: the first cells and the planner, not the whole budget again.
+    cells = min(task.budget.cells_or(budgets.CELLS), FIRST_MESH_CELLS)
+    quick = dataclasses.replace(task, budget=dataclasses.replace(task.budget, cells=cells))
+
     def test(scale: float) -> Verdict:
         trial = dataclasses.replace(task.problem, object=scaled(obj, scale))
-        return decide(resized(task, trial)).verdict
+        return decide(resized(quick, trial)).verdict
 
     with reporting.step("threshold"):
         return bracket(test, 1.0, verdict, top, tolerance=task.resolution / rho,

@@ -1,0 +1,64 @@
+"""Whether a mesh's escape path is collision-free, checked with trimesh's own
+signed distances (not the prover's fcl bounds): dense poses along the path
+(positions linear, orientations slerped, at most ``step`` of point motion
+apart), and at each, points along every link's core ``step`` apart, which must
+lie outside the solid by more than the finger radius, and points on the palm
+polygon, which must lie outside it. A sampled check: a contact narrower than
+``step`` could slip between the samples, so ``step`` is kept to a few
+millimetres, well below the clearances of the cases."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import trimesh
+from scipy.spatial.transform import Rotation, Slerp
+
+from cageopt.hand import Hand
+
+
+def hand_points(hand: Hand, theta: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """(P, 3) points on the link cores and (Q, 3) points on the palm polygon [m]."""
+    joints = hand.joint_positions(theta)
+    starts, ends = joints[:, :-1].reshape(-1, 3), joints[:, 1:].reshape(-1, 3)
+    cores = []
+    for a, b in zip(starts, ends, strict=True):
+        count = max(2, math.ceil(float(np.linalg.norm(b - a)) / step) + 1)
+        cores.append(a + np.linspace(0.0, 1.0, count)[:, None] * (b - a))
+    palm = np.asarray(hand.palm_vertices, dtype=float)
+    centre = palm.mean(axis=0)
+    rings = [centre + s * (palm - centre) for s in np.linspace(0.0, 1.0, 6)]
+    return np.concatenate(cores), np.concatenate(rings)
+
+
+def path_is_free(mesh: trimesh.Trimesh, hand: Hand, theta: np.ndarray, positions: np.ndarray,
+                 quaternions: np.ndarray, step: float = 0.003) -> bool:
+    """The check of the module docstring for the mesh frame's poses (K, 3), (K, 4)."""
+    query = trimesh.proximity.ProximityQuery(mesh)
+    cores, palm = hand_points(hand, theta, step)
+    reach = float(np.linalg.norm(mesh.vertices, axis=1).max())
+    radius = float(hand.finger_radius)
+    everything = np.concatenate([cores, palm])
+    centre = 0.5 * (everything.min(axis=0) + everything.max(axis=0))
+    far = float(np.linalg.norm(everything - centre, axis=1).max()) + radius + reach
+    for k in range(len(positions) - 1):
+        p0, p1 = positions[k], positions[k + 1]
+        turns = Rotation.from_quat(quaternions[k:k + 2], scalar_first=True)
+        angle = (turns[0].inv() * turns[1]).magnitude()
+        motion = float(np.linalg.norm(p1 - p0)) + reach * angle
+        s = np.linspace(0.0, 1.0, max(2, math.ceil(motion / step) + 1))
+        rotations = Slerp([0.0, 1.0], turns)(s).as_matrix()
+        for t, rotation in zip(s, rotations, strict=True):
+            p = p0 + t * (p1 - p0)
+            if np.linalg.norm(p - centre) > far:
+                continue  # the mesh lies wholly outside the hand's ball
+            near = np.linalg.norm(everything - p, axis=1) <= reach + radius
+            if not near.any():
+                continue
+            local = (everything[near] - p) @ rotation
+            depth = query.signed_distance(local)  # > 0 inside the solid
+            limit = np.where(np.flatnonzero(near) < len(cores), -radius, 0.0)
+            if np.any(depth >= limit):
+                return False
+    return True

@@ -1,0 +1,148 @@
+"""``verify`` of mesh objects: the cases with known answers (tests/mesh_cases.py),
+random poses and hands against our own escape search and trimesh's own
+distances, and the shipped mesh problems."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from escape_checks import rrt_escape
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
+from mesh_cases import Answer, MeshCase, cube_in_a_box, dumbbell_through_the_roof
+from mesh_cases import l_block_that_must_turn
+from mesh_paths import path_is_free
+from scipy.spatial.transform import Rotation
+
+from cageopt.collision import MeshClearance
+from cageopt.geometry.hand_shape import HandShape
+from cageopt.objects import Pose
+from cageopt.proofs import Budget, Method, Verdict
+from cageopt.verify import VerifyReport, verify
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("verify_mesh")
+
+
+def escape_is_free(case: MeshCase, report: VerifyReport, theta: np.ndarray) -> bool:
+    path = report.escape_path
+    positions = np.array([p.position for p in path])
+    quaternions = np.array([p.quaternion for p in path])
+    return path_is_free(case.mesh, case.problem.hand, theta, positions, quaternions)
+
+
+def largest_turn(path: tuple[Pose, ...]) -> float:
+    """The largest rotation angle [deg] of a path's poses from its first."""
+    turns = Rotation.from_quat([p.quaternion for p in path], scalar_first=True)
+    return float(np.degrees((turns[0].inv() * turns).magnitude()).max())
+
+
+def test_the_cube_in_a_box_is_caged_through_the_ball_it_contains(folder: Path) -> None:
+    case = cube_in_a_box(folder)
+    assert case.answer is Answer.CAGED
+    report = verify(case.problem, case.theta, case.pose)
+    assert report.verdict is Verdict.CAGED and report.method is Method.CONTAINED_PRIMITIVE
+    # The capture: the ball's own, within the cube's 4.3 mm start clearance plus
+    # the room the ball has (its cage's margin is 0.015 m); any turn of a ball.
+    assert report.capture is not None
+    assert 0.0 < report.capture.translation < 0.02
+    assert report.capture.rotation == pytest.approx(math.pi)
+    assert report.to_json()["stats"]["primitive"]["primitive"] == "sphere"
+
+
+def test_the_cube_escapes_from_the_opened_box_along_a_free_path(folder: Path) -> None:
+    case = cube_in_a_box(folder)
+    theta = np.array([math.pi / 2.0, 0.0])  # top links straight up: the roof is open
+    report = verify(case.problem, theta, case.pose)
+    assert report.verdict is Verdict.ESCAPES
+    assert escape_is_free(case, report, theta)
+
+
+def test_the_l_block_escapes_and_its_proven_path_turns(folder: Path) -> None:
+    case = l_block_that_must_turn(folder)
+    assert case.answer is Answer.ESCAPES
+    report = verify(case.problem, case.theta, case.pose, budget=Budget(cells=20_000))
+    assert report.verdict is Verdict.ESCAPES
+    # No straight translation gets it out (tests/test_mesh_cases.py proves it): the
+    # proven path must turn it.
+    assert largest_turn(report.escape_path) > 20.0
+    assert escape_is_free(case, report, case.theta)
+    # It ends beyond the hand's reach.
+    centre, radius = HandShape.of(case.problem.hand, case.theta).bounding_sphere()
+    reach = float(np.linalg.norm(case.mesh.vertices, axis=1).max())
+    assert np.linalg.norm(report.escape_path[-1].position - centre) > radius + reach
+
+
+def test_the_dumbbell_is_not_caged_through_its_largest_ball_and_never_escapes(
+        folder: Path) -> None:
+    case = dumbbell_through_the_roof(folder)
+    report = verify(case.problem, case.theta, case.pose, budget=Budget(cells=20_000))
+    primitive = report.attempt(Method.CONTAINED_PRIMITIVE)
+    assert primitive is not None and primitive.verdict is Verdict.UNKNOWN
+    assert report.to_json()["stats"]["primitive"]["primitive_verdict"] == "escapes"
+    # Caged by the hand argument: the SO(3) cells may run out, never prove an escape.
+    assert report.verdict in (Verdict.CAGED, Verdict.UNKNOWN)
+    cells = report.cells
+    assert cells is not None and cells.details.visited > 10_000
+
+
+def test_the_mesh_threshold_brackets_a_scale(folder: Path) -> None:
+    case = cube_in_a_box(folder)
+    report = verify(case.problem, case.theta, case.pose, threshold=True,
+                    budget=Budget(cells=2000, planner=200))
+    assert report.verdict is Verdict.CAGED and report.bracket is not None
+    lo, hi = report.bracket.lo, report.bracket.hi
+    # The true escape scale: a cube passes a side window (0.06 m between the posts'
+    # surfaces) face on, and no opening is wider, so it is 0.06 / 0.11 = 0.545.
+    assert hi is not None and 0.545 < hi <= 1.0
+    assert lo is not None and 0.3 < lo < 0.546
+    # No scale above the start's room (1 + c/ρ, c = 4.3 mm, ρ ≥ 0.055 m) is tried.
+    assert max(scale for scale, _ in report.bracket.tests) <= 1.0 + 0.0043 / 0.055
+
+
+# --- random poses and hands -------------------------------------------------------------
+
+COUNTS = {"caged": 0, "escapes": 0, "unknown": 0}
+
+
+@pytest.fixture(scope="module")
+def cube(folder: Path) -> MeshCase:
+    return cube_in_a_box(folder)
+
+
+@settings(max_examples=8, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(top=st.one_of(st.floats(0.0, 0.2), st.floats(0.9, math.pi / 2.0)), shift=st.tuples(*[st.floats(-0.002, 0.002)] * 3),
+       turn=st.floats(-4.0, 4.0))
+def test_random_cube_poses_agree_with_our_search_and_trimesh(
+        cube: MeshCase, top: float, shift: tuple[float, float, float], turn: float) -> None:
+    theta = np.array([math.pi / 2.0, top])
+    q = Rotation.from_euler("z", turn, degrees=True).as_quat(scalar_first=True)
+    pose = Pose(cube.pose.position + np.array(shift), q)
+    clearance = MeshClearance(cube.problem.hand, theta, np.asarray(cube.mesh.vertices),
+                              np.asarray(cube.mesh.faces), np.zeros(3))
+    if not clearance.lower(pose.position[None], q[None])[0] > 0.0:
+        event("start collides")
+        return
+    report = verify(cube.problem, theta, pose, budget=Budget(cells=2000, planner=200))
+    COUNTS[report.verdict.value] += 1
+    event(report.verdict.value)
+    if report.verdict is Verdict.CAGED:
+        centre, radius = HandShape.of(cube.problem.hand, theta).bounding_sphere()
+        found = rrt_escape(clearance, pose.position, q, centre, radius, iterations=200,
+                           step=0.003)
+        assert not found.escaped
+    elif report.verdict is Verdict.ESCAPES:
+        assert escape_is_free(cube, report, theta)
+
+
+def test_both_branches_of_the_random_test_were_reached() -> None:
+    total = sum(COUNTS.values())
+    if total == 0:
+        pytest.skip("the random test did not run")
+    assert COUNTS["caged"] >= total / 4 and COUNTS["escapes"] >= total / 4, COUNTS
