@@ -146,3 +146,63 @@ def test_both_branches_of_the_random_test_were_reached() -> None:
     if total == 0:
         pytest.skip("the random test did not run")
     assert COUNTS["caged"] >= total / 4 and COUNTS["escapes"] >= total / 4, COUNTS
+
+
+# --- the shipped mesh problems ------------------------------------------------------------
+
+ROOT = Path(__file__).resolve().parents[1]
+#: θ̄ and the mesh's pose of each shipped problem's synthesised cage (``cageopt solve
+#: problems/NAME.toml --out``; re-solving takes 10–30 s each).
+SHIPPED = {
+    "cuboid": ([1.42971495, 0.14108137, 0.56077820], [0.0, 0.0, 0.16098002],
+               [1.0, 0.0, 0.0, 0.0]),
+    "ellipsoid": ([0.98905957, 1.16153880, 1.03643559], [0.0, 0.0, 0.06685466],
+                  [0.70710678, 0.0, 0.0, 0.70710678]),
+    "mug": ([1.07409927, 0.99339297, 1.07409878], [0.0, 0.0, 0.24583248],
+            [0.5, -0.5, 0.5, 0.5]),
+}
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_the_shipped_mesh_cages_are_proven_and_their_opened_hands_escape(name: str) -> None:
+    from cageopt import load_problem
+
+    problem = load_problem(ROOT / "problems" / f"{name}.toml")
+    theta, position, quaternion = (np.array(v) for v in SHIPPED[name])
+    pose = Pose(position, quaternion)
+    caged = verify(problem, theta, pose)
+    assert caged.verdict is Verdict.CAGED and caged.method is Method.CONTAINED_PRIMITIVE
+    assert caged.capture is not None and caged.capture.translation > 0.0
+    opened = verify(problem, 0.5 * theta, pose)
+    assert opened.verdict is Verdict.ESCAPES
+    mesh = problem.object.mesh  # type: ignore[attr-defined]
+    path = opened.escape_path
+    assert path_is_free(mesh, problem.hand, 0.5 * theta, np.array([p.position for p in path]),
+                        np.array([p.quaternion for p in path]), step=0.005)
+
+
+def test_a_solved_mesh_result_goes_through_check_verify_render_and_simulate(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from cageopt.cli import main
+
+    out = tmp_path / "cuboid.json"
+    assert main(["solve", str(ROOT / "problems" / "cuboid.toml"), "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["verify", str(out), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["verdict"] == "caged" and report["method"] == "contained-primitive"
+    assert report["stats"]["primitive"]["primitive"] == "sphere"
+    assert main(["check", str(out)]) == 0
+    assert main(["render", str(out), "--out", str(tmp_path / "cuboid.png")]) == 0
+    assert (tmp_path / "cuboid.png").stat().st_size > 0
+    capsys.readouterr()
+    # An opened hand from the same result: escapes, exit 1, with its path.
+    theta = ",".join(f"{0.5 * v:.6f}" for v in json.loads(out.read_text())["theta"])
+    assert main(["verify", str(out), "--theta", theta, "--json"]) == 1
+    opened = json.loads(capsys.readouterr().out)
+    assert opened["verdict"] == "escapes" and len(opened["escape_path"]) >= 2
+    pytest.importorskip("mujoco")
+    pytest.importorskip("coacd")
+    assert main(["simulate", str(out)]) == 0
