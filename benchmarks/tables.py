@@ -480,6 +480,23 @@ def mesh_pieces_so3(data: Data) -> str:
     return _finish(grid(header, rows), data, "python benchmarks/mesh_pieces.py")
 
 
+def _attempt(row: dict[str, Any]) -> str:
+    words = {"contained-primitive": "primitive", "cspace-cells": "cells",
+             "se3-rrt-connect": "planner"}
+    text = f"{words.get(row['method'], row['method'])} {row['verdict']} {row['time_s']:.1f} s"
+    if row.get("cells"):
+        text += f" ({count(row['cells'])} cells, {count(row['cells_per_s'])}/s)"
+    return text
+
+
+def mesh_verify(data: Data) -> str:
+    rows = [(r["case"], r["hand"], r["verdict"], r["method"] or "—", num(r["time_s"], 1),
+             "; ".join(_attempt(a) for a in r["attempts"]))
+            for r in data["rows"]]
+    header = ("mesh", "hand", "verdict", "method", "verify [s]", "attempts (time, cells visited)")
+    return _finish(grid(header, rows), data, "python benchmarks/mesh_verify.py")
+
+
 # ------------------------------------------------------------------ the prover's cost
 
 def refactor_cost(data: Data) -> str:
@@ -518,6 +535,7 @@ def mutation(data: Data) -> str:
 
 #: Every docs table: NAME → the function that renders it from its results file.
 TABLES: dict[str, Callable[[Data], str]] = {
+    "mesh_verify": mesh_verify,
     "synthesis": synthesis,
     "solver_comparison": solver_comparison,
     "fallback_study": fallback_study,

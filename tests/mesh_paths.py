@@ -27,9 +27,20 @@ def hand_points(hand: Hand, theta: np.ndarray, step: float) -> tuple[np.ndarray,
         count = max(2, math.ceil(float(np.linalg.norm(b - a)) / step) + 1)
         cores.append(a + np.linspace(0.0, 1.0, count)[:, None] * (b - a))
     palm = np.asarray(hand.palm_vertices, dtype=float)
-    centre = palm.mean(axis=0)
-    rings = [centre + s * (palm - centre) for s in np.linspace(0.0, 1.0, 6)]
-    return np.concatenate(cores), np.concatenate(rings)
+    if len(palm) == 2:  # a palm segment
+        count = max(2, math.ceil(float(np.linalg.norm(palm[1] - palm[0])) / step) + 1)
+        along = np.linspace(0.0, 1.0, count)[:, None]
+        return np.concatenate(cores), palm[0] + along * (palm[1] - palm[0])
+    assert np.allclose(palm[:, 2], 0.0)  # the palm polygon lies in z = 0
+    low, high = palm[:, :2].min(axis=0), palm[:, :2].max(axis=0)
+    xs, ys = (np.arange(lo, hi + step, step) for lo, hi in zip(low, high, strict=True))
+    grid = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
+    edges = np.roll(palm[:, :2], -1, axis=0) - palm[:, :2]
+    cross = (edges[None, :, 0] * (grid[:, None, 1] - palm[None, :, 1])
+             - edges[None, :, 1] * (grid[:, None, 0] - palm[None, :, 0]))
+    inside = np.all(cross >= 0.0, axis=1) | np.all(cross <= 0.0, axis=1)
+    flat = np.concatenate([grid[inside], np.zeros((int(inside.sum()), 1))], axis=1)
+    return np.concatenate(cores), np.concatenate([flat, palm])
 
 
 def path_is_free(mesh: trimesh.Trimesh, hand: Hand, theta: np.ndarray, positions: np.ndarray,
