@@ -85,3 +85,31 @@ def test_blocked_mesh_cells_collide_at_poses_across_the_whole_cell(tmp_path: Pat
                             rotations[m] @ extra)
             checked += 1
     assert checked >= 200
+
+
+def test_the_exact_mesh_bound_keeps_its_margin_below_a_known_distance(tmp_path: Path) -> None:
+    import trimesh
+
+    from cageopt.collision import MESH_DISTANCE_TOL, MeshClearance
+    from mesh_cases import BOX_THETA, box_hand
+    from cageopt.problem import problem_from_dict
+
+    hand = problem_from_dict({"hand": box_hand(0.08, 0.14, 0.08),
+                              "object": {"shape": "sphere", "radius": 0.01},
+                              "start": {"theta": [0.0, 0.0]}}).hand
+    shape = HandShape.of(hand, BOX_THETA)
+    base, top = shape.starts[0], shape.ends[0]
+    assert np.allclose(base[:2], top[:2])  # the first post is vertical
+    # A cube whose face is 0.02 m from the post's axis, facing it: the clearance is
+    # exactly 0.02 − r_f (every other body is farther: the roof 0.045 m above it,
+    # the palm 0.045 m below it).
+    side, gap = 0.05, 0.02
+    radial = base[:2] / np.linalg.norm(base[:2])
+    centre = np.array([*(base[:2] - (gap + 0.5 * side) * radial), 0.07])
+    angle = math.atan2(radial[1], radial[0])
+    q = np.array([math.cos(angle / 2.0), 0.0, 0.0, math.sin(angle / 2.0)])
+    cube = trimesh.creation.box(extents=[side, side, side])
+    bound = MeshClearance(hand, BOX_THETA, np.asarray(cube.vertices), np.asarray(cube.faces),
+                          np.zeros(3)).lower(centre[None], q[None])[0]
+    exact = gap - hand.finger_radius
+    assert exact - 1e-9 - 1e-12 <= bound <= exact - 0.5e-9
