@@ -89,9 +89,9 @@ def test_blocked_mesh_cells_collide_at_poses_across_the_whole_cell(tmp_path: Pat
 
 def test_the_exact_mesh_bound_keeps_its_margin_below_a_known_distance(tmp_path: Path) -> None:
     import trimesh
-
-    from cageopt.collision import MESH_DISTANCE_TOL, MeshClearance
     from mesh_cases import BOX_THETA, box_hand
+
+    from cageopt.collision import MeshClearance
     from cageopt.problem import problem_from_dict
 
     hand = problem_from_dict({"hand": box_hand(0.08, 0.14, 0.08),

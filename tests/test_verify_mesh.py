@@ -12,8 +12,13 @@ import pytest
 from escape_checks import rrt_escape
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
-from mesh_cases import Answer, MeshCase, cube_in_a_box, dumbbell_through_the_roof
-from mesh_cases import l_block_that_must_turn
+from mesh_cases import (
+    Answer,
+    MeshCase,
+    cube_in_a_box,
+    dumbbell_through_the_roof,
+    l_block_that_must_turn,
+)
 from mesh_paths import path_is_free
 from scipy.spatial.transform import Rotation
 
@@ -117,8 +122,8 @@ def cube(folder: Path) -> MeshCase:
 
 @settings(max_examples=8, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(top=st.one_of(st.floats(0.0, 0.2), st.floats(0.9, math.pi / 2.0)), shift=st.tuples(*[st.floats(-0.002, 0.002)] * 3),
-       turn=st.floats(-4.0, 4.0))
+@given(top=st.one_of(st.floats(0.0, 0.2), st.floats(0.9, math.pi / 2.0)),
+       shift=st.tuples(*[st.floats(-0.002, 0.002)] * 3), turn=st.floats(-4.0, 4.0))
 def test_random_cube_poses_agree_with_our_search_and_trimesh(
         cube: MeshCase, top: float, shift: tuple[float, float, float], turn: float) -> None:
     theta = np.array([math.pi / 2.0, top])

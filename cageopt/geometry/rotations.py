@@ -144,5 +144,6 @@ def random_quaternions(rng: np.random.Generator, count: int) -> FloatArray:
                      a * np.cos(2 * np.pi * u2), b * np.sin(2 * np.pi * u3)], axis=1)
 
 
-__all__ = ["about", "frames", "matrix_quaternions", "multiply", "perpendicular_basis", "quaternion_matrix",
-           "random_quaternions", "rotation_angle", "rotation_between", "slerp"]
+__all__ = ["about", "frames", "matrix_quaternions", "multiply", "perpendicular_basis",
+           "quaternion_matrix", "random_quaternions", "rotation_angle", "rotation_between",
+           "slerp"]

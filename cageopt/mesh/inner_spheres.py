@@ -147,8 +147,9 @@ def _greedy_cover(points: FloatArray, radii: FloatArray, spacing: float,
 def _polished(mesh: trimesh.Trimesh, centres: FloatArray, radii: FloatArray, spacing: float
               ) -> tuple[FloatArray, FloatArray]:
     """The balls moved, by a pattern search of steps from ``spacing`` / 2 down to
-    ``spacing`` / 32 along ±x, ±y, ±z (three rounds per step), to where their distance to the surface is
-    larger (a grid misses a solid's deepest points by up to √3/2 · spacing).
+    ``spacing`` / 32 along ±x, ±y, ±z (three rounds per step), to where their
+    distance to the surface is larger (a grid misses a solid's deepest points by
+    up to √3/2 · spacing).
     Each moved centre is proven inside again; a ball whose new centre is not
     keeps its old one."""
     best, depth = centres.copy(), radii + INNER_TOL

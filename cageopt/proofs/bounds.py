@@ -110,9 +110,11 @@ class ObjectBounds(Protocol):
     #: Whether an orientation is a whole rotation (cells of SO(3): escape paths
     #: turn, and measure, whole rotations), not an axis line.
     full_rotation: bool
-    #: The dense re-check's clearance bound (pose, tolerance [m]) → [m] for an
-    #: object :func:`.paths.clearance_bound` does not know; None: that one.
-    path_clearance: Callable[[Pose, float], float] | None
+
+    @property
+    def path_clearance(self) -> Callable[[Pose, float], float] | None:
+        """The dense re-check's clearance bound (pose, tolerance [m]) → [m] for an
+        object :func:`.paths.clearance_bound` does not know; None: that one."""
 
     def classify(self, positions: FloatArray, rotations: FloatArray, delta: FloatArray,
                  tolerance: float | None = None, turn: FloatArray | None = None
