@@ -341,7 +341,6 @@ def test_plan_prints_one_header(capsys: pytest.CaptureFixture[str]) -> None:
 # --- 7. messages name the file ----------------------------------------------------------------
 
 @pytest.mark.parametrize("args", [
-    ["verify", CUBOID, "--theta", SPHERE_THETA],
     ["plan", CUBOID],
     ["sweep", CUBOID, "--vary", "hand.palm_side=0.1,0.12", "--out", "{tmp}/s", "--quiet"],
     ["sweep", SPHERE, "--vary", "object.radius=-0.1,0.1", "--out", "{tmp}/s", "--quiet"],

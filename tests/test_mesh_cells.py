@@ -14,6 +14,7 @@ from mesh_cases import l_block_that_must_turn
 from mesh_paths import hand_points
 from scipy.spatial.transform import Rotation
 
+import cageopt.mesh.verification  # noqa: F401  (registers the mesh's verify)
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.so3_cells import so3_cells, so3_orientations
 from cageopt.mesh.cell_bounds import MeshBounds, prover_mesh

@@ -22,6 +22,7 @@ from mesh_cases import (
 from mesh_paths import path_is_free
 from scipy.spatial.transform import Rotation
 
+import cageopt.mesh.verification  # noqa: F401  (registers the mesh's verify)
 from cageopt.collision import MeshClearance
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.objects import Pose

@@ -62,6 +62,8 @@ def run(args: argparse.Namespace) -> int:
     assert theta is not None  # configuration_from_args needs one
     resolution = _positive_float(args.resolution, "--resolution")
     budget = None if args.budget is None else _common.integer(args.budget, "--budget", 1)
+    if problem.object.shape == "mesh":
+        import cageopt.mesh.verification  # noqa: F401  (registers the mesh's verify)
     try:
         with _common.reporting(args), progress.step("verifying"):
             report = verify(problem, theta, pose, resolution=resolution, budget=budget,

@@ -37,7 +37,8 @@ from cageopt.proofs.linking import ring_linking_number
 from cageopt.proofs.threshold import bracketable, escape_size_bracket
 from cageopt.verify.report import PHASES, VerifyReport
 
-__all__ = ["Method", "Verdict", "VerifyReport", "default_resolution", "verify"]
+__all__ = ["Method", "Verdict", "VerifyReport", "default_resolution", "interrupted_phase",
+           "register_mesh_verifier", "verify"]
 
 
 def default_resolution(problem: Problem) -> float:
@@ -70,43 +71,21 @@ def _budget(problem: Problem, budget: int | Budget | None) -> Budget:
     return Budget(planner=budget) if kind(problem) == "ring" else Budget(cells=budget)
 
 
-def _phase(outcome: Outcome) -> str:
+def interrupted_phase(outcome: Outcome) -> str:
     """The phase an interrupted cascade stopped in."""
     method = outcome.interrupted_method
     return "verification" if method is None else PHASES[method]
 
 
-def _verify_mesh(problem: Problem, theta: FloatArray, object_pose: Pose | None,
-                 resolution: float | None, budget: Budget, seed: int, threshold: bool,
-                 progress: Callable[[str], None] | None, began: float) -> VerifyReport:
-    """:func:`verify` of a mesh object (:mod:`cageopt.verify.mesh`)."""
-    from cageopt.verify.mesh import in_user_frame, mesh_task
-
-    pose = object_pose or problem.fixed_pose or _composite_pose(problem, theta)
-    prepared = mesh_task(problem, theta, pose, resolution, budget, seed, progress)
-    task = prepared.task
-    outcome = in_user_frame(decide(task), prepared.obj)
-    found, note, phase = None, None, None
-    if outcome.interrupted:
-        phase = _phase(outcome)
-    elif threshold:
-        from cageopt.verify.mesh import scale_bracket
-
-        found = scale_bracket(prepared, outcome.verdict, progress)
-        phase = "threshold" if found.interrupted else None
-    proof = outcome.proof
-    return VerifyReport(
-        Verdict.INTERRUPTED if phase else outcome.verdict, pose, outcome,
-        proof.resolution if proof is not None and proof.resolution > 0.0 else task.resolution,
-        None, None, found, time.perf_counter() - began, phase, note)
+#: ``verify`` of a mesh object: registered by :mod:`cageopt.mesh.verification` (the
+#: mesh package builds on ``certify``, which ``verify`` must not reach).
+MeshVerifier = Callable[..., VerifyReport]
+_MESH_VERIFIER: list[MeshVerifier] = []
 
 
-def _composite_pose(problem: Problem, theta: FloatArray) -> Pose:
-    """Where ``solve`` puts a mesh whose problem leaves its position free: the
-    pose the primitive's certificate places it at."""
-    from cageopt.mesh.composite import certify_composite
-
-    return certify_composite(problem, theta, prove=False).object_pose
+def register_mesh_verifier(verifier: MeshVerifier) -> None:
+    """The function that verifies mesh objects (:mod:`cageopt.mesh.verification`)."""
+    _MESH_VERIFIER[:] = [verifier]
 
 
 def verify(problem: Problem, theta: Any, object_pose: Any = None, *,
@@ -140,8 +119,11 @@ def verify(problem: Problem, theta: Any, object_pose: Any = None, *,
         raise ProblemError("resolution", f"must be positive, got {resolution!r}")
     obj = problem.object
     if obj.shape == "mesh":
-        return _verify_mesh(problem, theta, object_pose, resolution, _budget(problem, budget),
-                            seed, threshold, progress, began)
+        if not _MESH_VERIFIER:
+            raise UnsupportedProblemError(
+                "a mesh is verified once cageopt.mesh.verification is imported (the CLI does)")
+        return _MESH_VERIFIER[0](problem, theta, object_pose, resolution,
+                                 _budget(problem, budget), seed, threshold, progress, began)
     if not isinstance(obj, Sphere | SweptCircleRing) and obj.shape != "disk":
         raise UnsupportedProblemError(
             f"verify handles spheres, disks, swept-circle rings and meshes, not {obj.shape!r}")
@@ -157,7 +139,7 @@ def verify(problem: Problem, theta: Any, object_pose: Any = None, *,
     outcome = decide(task)
     found, note, phase = None, None, None
     if outcome.interrupted:
-        phase = _phase(outcome)
+        phase = interrupted_phase(outcome)
     elif threshold and not bracketable(obj):
         note = "the escape size is bracketed for spheres, disks and tori only"
     elif threshold:

@@ -1,4 +1,5 @@
-"""``verify`` of a mesh object: the contained primitive's proof, else SO(3)
+"""``verify`` of a mesh object (:func:`verify_mesh`, registered with
+:func:`cageopt.verify.register_mesh_verifier`): the contained primitive's proof, else SO(3)
 cells over the mesh itself, and escapes re-checked with exact mesh distances.
 
 The cascade of a mesh (registered with :func:`cageopt.proofs.cascade.register`):
@@ -55,6 +56,7 @@ from cageopt.mesh.primitives import containment_slack
 from cageopt.mesh_objects.load import MeshObject
 from cageopt.objects import CageObject, Pose
 from cageopt.problem import Problem
+from cageopt.proofs import Budget
 from cageopt.proofs import budget as budgets
 from cageopt.proofs.cascade import (
     CellProver,
@@ -71,6 +73,8 @@ from cageopt.proofs.cells import default_resolution
 from cageopt.proofs.result import Method, Proof, Reason, Verdict
 from cageopt.proofs.se3_escape import plan_escape
 from cageopt.proofs.threshold import Bracket, bracket
+from cageopt.verify import fcl_collision, interrupted_phase, register_mesh_verifier
+from cageopt.verify.report import VerifyReport
 
 
 @dataclass(frozen=True)
@@ -160,8 +164,6 @@ class PrimitiveProver:
         if not slack >= 0.0:
             return proof(Verdict.UNKNOWN, Reason.HYPOTHESIS,
                          dataclasses.replace(details, why="containment is not proven"))
-        from cageopt.verify import fcl_collision
-
         sub = Problem(hand=task.problem.hand, object=primitive,
                       start_theta=task.problem.start_theta,
                       clearance_min=task.problem.clearance_min,
@@ -300,6 +302,38 @@ def in_user_frame(outcome: Outcome, obj: CellMesh) -> Outcome:
     return dataclasses.replace(outcome, attempts=attempts)
 
 
+def verify_mesh(problem: Problem, theta: FloatArray, object_pose: Pose | None,
+                 resolution: float | None, budget: Budget, seed: int, threshold: bool,
+                 progress: Callable[[str], None] | None, began: float) -> VerifyReport:
+    """:func:`cageopt.verify.verify` of a mesh object (module docstring)."""
+    pose = object_pose or problem.fixed_pose or _composite_pose(problem, theta)
+    prepared = mesh_task(problem, theta, pose, resolution, budget, seed, progress)
+    task = prepared.task
+    outcome = in_user_frame(decide(task), prepared.obj)
+    found, note, phase = None, None, None
+    if outcome.interrupted:
+        phase = interrupted_phase(outcome)
+    elif threshold:
+        found = scale_bracket(prepared, outcome.verdict, progress)
+        phase = "threshold" if found.interrupted else None
+    proof = outcome.proof
+    return VerifyReport(
+        Verdict.INTERRUPTED if phase else outcome.verdict, pose, outcome,
+        proof.resolution if proof is not None and proof.resolution > 0.0 else task.resolution,
+        None, None, found, time.perf_counter() - began, phase, note)
+
+
+def _composite_pose(problem: Problem, theta: FloatArray) -> Pose:
+    """Where ``solve`` puts a mesh whose problem leaves its position free: the
+    pose the primitive's certificate places it at."""
+    from cageopt.mesh.composite import certify_composite
+
+    return certify_composite(problem, theta, prove=False).object_pose
+
+
+register_mesh_verifier(verify_mesh)
+
+
 __all__ = ["FIRST_MESH_CELLS", "MeshPlannerProver", "MeshTask", "PrimitiveDetails",
            "PrimitiveProver", "in_user_frame", "mesh_collision", "mesh_task", "scale_bracket",
-           "scaled"]
+           "scaled", "verify_mesh"]
