@@ -64,11 +64,12 @@ class _CallableVerify(types.ModuleType):
     ``cageopt.verify`` names both the package of the second opinion and its
     function; Python binds the attribute to the package as soon as anything
     imports it, so ``from cageopt import verify`` returns the package, made
-    callable here.
+    callable here: the call goes to :func:`cageopt.api.verify`, which takes
+    every object kind (meshes too).
     """
 
     def __call__(self, *args: Any, **kwargs: Any) -> Any:
-        return self.verify(*args, **kwargs)
+        return importlib.import_module("cageopt.api").verify(*args, **kwargs)
 
 
 class _Package(types.ModuleType):

@@ -1,4 +1,4 @@
-"""``certify`` and ``synthesize`` for every kind of object (``from cageopt import …``).
+"""``certify``, ``synthesize`` and ``verify`` for every kind of object (``from cageopt import …``).
 
 Spheres, disks and rings are certified by :func:`cageopt.certificate.certify`
 and synthesised by :func:`cageopt.synthesis.synthesize`; a mesh problem
@@ -22,6 +22,7 @@ from cageopt.proofs import Budget
 if TYPE_CHECKING:
     from cageopt.mesh.composite import CompositeCertificate, CompositeResult
     from cageopt.synthesis import SynthesisResult
+    from cageopt.verify.report import VerifyReport
 
 #: ``synthesize`` options a mesh problem takes (the rest apply to the primitive alone).
 MESH_OPTIONS = ("starts", "seed", "polish", "solver", "progress", "solves")
@@ -71,3 +72,18 @@ def synthesize(problem: Problem, **options: Any) -> SynthesisResult | CompositeR
     from cageopt.mesh.composite import synthesize_composite
 
     return synthesize_composite(problem, **options)
+
+
+def verify(problem: Problem, theta: Any, object_pose: Any = None, **options: Any) -> VerifyReport:
+    """:func:`cageopt.verify.verify` for every kind of object, meshes included.
+
+    A mesh's verification (:mod:`cageopt.mesh.verification`) builds on the
+    certificate, which the ``verify`` package must not import: it is loaded here,
+    above both, before the call.
+    """
+    from cageopt.verify import verify as verify_any
+
+    instance("problem", problem, Problem, "a Problem (cageopt.load_problem)")
+    if problem.object.shape == "mesh":
+        import cageopt.mesh.verification  # noqa: F401  (registers the mesh's verify)
+    return verify_any(problem, theta, object_pose, **options)

@@ -85,7 +85,7 @@ from cageopt.geometry.orientations import (
     single_orientation,
 )
 from cageopt.geometry.tolerances import DEGENERATE, FINEST, PARALLEL, SAFETY
-from cageopt.objects import CageObject, Disk, Sphere, Torus
+from cageopt.objects import CageObject, Disk, Pose, Sphere, Torus
 from cageopt.proofs.disk_depth import DiskBodies, disk_depth
 
 
@@ -107,12 +107,24 @@ class ObjectBounds(Protocol):
     #: (3,) corners of a box containing every hand body [m].
     box_lo: FloatArray
     box_hi: FloatArray
+    #: Whether an orientation is a whole rotation (cells of SO(3): escape paths
+    #: turn, and measure, whole rotations), not an axis line.
+    full_rotation: bool
+
+    @property
+    def path_clearance(self) -> Callable[[Pose, float], float] | None:
+        """The dense re-check's clearance bound (pose, tolerance [m]) → [m] for an
+        object :func:`.paths.clearance_bound` does not know; None: that one."""
 
     def classify(self, positions: FloatArray, rotations: FloatArray, delta: FloatArray,
-                 tolerance: float | None = None) -> tuple[FloatArray, np.ndarray]:
+                 tolerance: float | None = None, turn: FloatArray | None = None
+                 ) -> tuple[FloatArray, np.ndarray]:
         """(lower (M,) [m], blocked (M,) bool) for poses (M, 3) and (M, 3, 3) whose
         points all move by at most ``delta`` (M,) [m] within their cells; ``lower``
-        within ``tolerance`` [m] (default Δ / 10) of the truth where below Δ."""
+        within ``tolerance`` [m] (default Δ / 10) of the truth where below Δ.
+        ``turn`` (M,) [rad]: the cells' orientation radii, when known (then a
+        point at distance d from the centre moves by at most
+        ``delta − (ρ − d) · turn``; bounds may ignore it)."""
 
     def lower(self, positions: FloatArray, rotations: FloatArray,
               tolerance: float) -> FloatArray:
@@ -133,6 +145,8 @@ class _HandBodies:
 
     kind = ""
     reach = 0.0
+    full_rotation = False
+    path_clearance: Callable[[Pose, float], float] | None = None
 
     def __init__(self, shape: HandShape) -> None:
         self.shape = shape
@@ -154,7 +168,8 @@ class _HandBodies:
         self.box_lo, self.box_hi = shape.box()
 
     def classify(self, positions: FloatArray, rotations: FloatArray, delta: FloatArray,
-                 tolerance: float | None = None) -> tuple[FloatArray, np.ndarray]:
+                 tolerance: float | None = None, turn: FloatArray | None = None
+                 ) -> tuple[FloatArray, np.ndarray]:
         if tolerance is None:
             tolerance = max(0.1 * float(np.min(delta)), FINEST)
         axes = np.ascontiguousarray(rotations[:, :, 2])
@@ -393,7 +408,7 @@ def bounds_for(shape: HandShape, obj: CageObject) -> ObjectBounds:
     make = _BOUNDS.get(type(obj))
     if make is None:
         raise UnsupportedProblemError(
-            f"the cell engine bounds spheres, disks and tori, not {obj.shape!r}")
+            f"the cell engine bounds spheres, disks, tori and meshes, not {obj.shape!r}")
     return make(shape, obj)
 
 

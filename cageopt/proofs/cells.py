@@ -273,7 +273,8 @@ class LevelSpace:
             part = todo[begin:begin + CHUNK]
             positions, rotations = grid.centres(cells[part])
             delta = grid.delta[cells[part, 3]]
-            lower, blocked = grid.bounds.classify(positions, rotations, delta)
+            lower, blocked = grid.bounds.classify(positions, rotations, delta,
+                                                  turn=grid.axes.radius[cells[part, 3]])
             out[part] = np.where(blocked, BLOCKED, np.where(lower > delta + SAFETY, FREE, MIXED))
         return out
 
@@ -433,7 +434,7 @@ def chain_escape(problem: Problem, bounds: ObjectBounds, exits: Exits,
     if keys.size == 0:
         return None
     positions, rotations = centres(keys)
-    poses = poses_along(pose, positions, rotations)
+    poses = poses_along(pose, positions, rotations, whole=bounds.full_rotation)
     path = shortcut(bounds, poses + exits.tail(poses[-1]), start_c)
     return prove_path(problem.object, bounds, path, start_c)
 

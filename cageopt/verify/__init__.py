@@ -50,7 +50,8 @@ from cageopt.proofs.linking import ring_linking_number
 from cageopt.proofs.threshold import bracketable, escape_size_bracket
 from cageopt.verify.report import PHASES, VerifyReport
 
-__all__ = ["Method", "Verdict", "VerifyReport", "default_resolution", "verify"]
+__all__ = ["Method", "Verdict", "VerifyReport", "default_resolution", "interrupted_phase",
+           "register_mesh_verifier", "verify"]
 
 
 def default_resolution(problem: Problem) -> float:
@@ -83,10 +84,21 @@ def _budget(problem: Problem, budget: int | Budget | None) -> Budget:
     return Budget(planner=budget) if kind(problem) == "ring" else Budget(cells=budget)
 
 
-def _phase(outcome: Outcome) -> str:
+def interrupted_phase(outcome: Outcome) -> str:
     """The phase an interrupted cascade stopped in."""
     method = outcome.interrupted_method
     return "verification" if method is None else PHASES[method]
+
+
+#: ``verify`` of a mesh object: registered by :mod:`cageopt.mesh.verification` (the
+#: mesh package builds on ``certify``, which ``verify`` must not reach).
+MeshVerifier = Callable[..., VerifyReport]
+_MESH_VERIFIER: list[MeshVerifier] = []
+
+
+def register_mesh_verifier(verifier: MeshVerifier) -> None:
+    """The function that verifies mesh objects (:mod:`cageopt.mesh.verification`)."""
+    _MESH_VERIFIER[:] = [verifier]
 
 
 def verify(problem: Problem, theta: Any, object_pose: Any = None, *,
@@ -126,10 +138,20 @@ def verify(problem: Problem, theta: Any, object_pose: Any = None, *,
     if resolution is not None and not (np.isfinite(resolution) and resolution > 0.0):
         raise ProblemError("resolution", f"must be positive, got {resolution!r}")
     obj = problem.object
+    if obj.shape == "mesh":
+        if gravity is not None or mass is not None:
+            raise UnsupportedProblemError("the escape height is bracketed for spheres, disks "
+                                          "and tori only")
+        if not _MESH_VERIFIER:
+            raise UnsupportedProblemError(
+                "a mesh is verified by cageopt.verify (cageopt.api.verify), which loads its prover")
+        return _MESH_VERIFIER[0](problem, theta, object_pose, resolution,
+                                 _budget(problem, budget).within(time_limit), seed, threshold,
+                                 progress, began)
     down, mass = _gravity(problem, gravity, mass)
     if not isinstance(obj, Sphere | SweptCircleRing) and obj.shape != "disk":
         raise UnsupportedProblemError(
-            f"verify handles spheres, disks and swept-circle rings, not {obj.shape!r}")
+            f"verify handles spheres, disks, swept-circle rings and meshes, not {obj.shape!r}")
     task = Task(problem, theta, object_pose or problem.fixed_pose
                 or place_object(problem, hand.joint_positions(theta)),
                 default_resolution(problem) if resolution is None else float(resolution),
@@ -144,7 +166,7 @@ def verify(problem: Problem, theta: Any, object_pose: Any = None, *,
     outcome = decide(task)
     found, note, phase = None, None, None
     if outcome.interrupted:
-        phase = _phase(outcome)
+        phase = interrupted_phase(outcome)
     elif threshold and not bracketable(obj):
         note = "the escape size is bracketed for spheres, disks and tori only"
     elif threshold:
