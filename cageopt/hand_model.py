@@ -135,6 +135,15 @@ class Finger:
                 for r, h in zip(rho, z, strict=True)]
 
 
+def coupled_joints(coupling: FloatArray | None, theta: Any, counts: list[int]
+                   ) -> list[FloatArray]:
+    """Each finger's joint angles (counts[i],) [rad]: q = coupling @ θ̄ (θ̄ itself
+    without a coupling), split finger by finger."""
+    theta = np.asarray(theta, dtype=float)
+    q = theta if coupling is None else coupling @ theta
+    return np.split(q, np.cumsum(counts)[:-1])
+
+
 @dataclass(frozen=True)
 class HandModel:
     """Fingers on a palm, driven by coordinates θ̄ through a linear coupling.
@@ -247,10 +256,7 @@ class HandModel:
 
     def joint_angles(self, theta: Any) -> list[FloatArray]:
         """Each finger's joint angles (J_i,) [rad] at coordinates θ̄ (C,)."""
-        theta = np.asarray(theta, dtype=float)
-        q = theta if self.coupling is None else self.coupling @ theta
-        ends = np.cumsum([f.joints for f in self.digits])
-        return np.split(q, ends[:-1])
+        return coupled_joints(self.coupling, theta, [f.joints for f in self.digits])
 
     def chains(self, theta: Any) -> list[FloatArray]:
         """Each finger's joints (L_i + 1, 3) in the palm frame [m] at θ̄."""
@@ -286,4 +292,4 @@ class HandModel:
                 np.concatenate([c[1:] for c in chains]), radii)
 
 
-__all__ = ["Finger", "HandModel"]
+__all__ = ["Finger", "HandModel", "coupled_joints"]

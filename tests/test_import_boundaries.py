@@ -239,7 +239,9 @@ MODEL = {
     "cageopt.trajectory": {"cageopt.errors", "cageopt._validate", "cageopt.hand"},
     # The MJCF reader: below the problem files that call it, beside sim/ (which
     # owns simulating); it reads with mujoco and builds the model's hand.
-    "cageopt.mjcf": {"cageopt.errors", "cageopt.finger_tables", "cageopt.hand_model"},
+    "cageopt.serial_hand": {"cageopt.errors", "cageopt._validate", "cageopt.hand_model"},
+    "cageopt.mjcf": {"cageopt.errors", "cageopt.finger_tables", "cageopt.hand_model",
+                     "cageopt.serial_hand"},
 }
 
 

@@ -182,6 +182,7 @@ def _couplings(mujoco: Any, model: Any, joints: list[str]
                                "of two finger joints (polycoef 0 c 0 0 0, references 0) "
                                "are read")
         follows[index[a]] = (index[b], float(coef[1]))
+    follows.update(_tendon_couplings(mujoco, model, index))
     if not follows:
         return None, None
     free = [k for k in range(len(joints)) if k not in follows]
@@ -194,6 +195,43 @@ def _couplings(mujoco: Any, model: Any, joints: list[str]
         coupling[k, free.index(leader)] = factor
     limits = np.array([model.jnt_range[model.joint(joints[k]).id] for k in free])
     return coupling, limits
+
+
+def _tendon_couplings(mujoco: Any, model: Any, index: dict[str, int]
+                      ) -> dict[int, tuple[int, float]]:
+    """Joints tied by the file's fixed tendons. A tendon's length is linear in its
+    joints, Σ c_k q_k, limited to a range: a tendon that cannot leave its range
+    within the joints' limits constrains nothing; one of two joints whose range is
+    about 0 and that the limits could leave is a tie, held at 0 (the middle of its
+    slack): q_1 = −(c_2 / c_1) q_2. Any other tendon that a joint's limits could
+    take out of its range is refused. Tendons of joints outside ``index`` (the
+    wrist, fixed joints) move nothing of the hand."""
+    follows: dict[int, tuple[int, float]] = {}
+    for t in range(model.ntendon):
+        wraps = range(model.tendon_adr[t], model.tendon_adr[t] + model.tendon_num[t])
+        if any(model.wrap_type[w] != mujoco.mjtWrap.mjWRAP_JOINT for w in wraps):
+            continue  # a spatial tendon: no kinematic tie of the joints
+        joints = [int(model.wrap_objid[w]) for w in wraps]
+        names = [model.joint(j).name for j in joints]
+        inside = [name in index for name in names]
+        if not any(inside) or not model.tendon_limited[t]:
+            continue
+        coefs = np.array([float(model.wrap_prm[w]) for w in wraps])
+        lo, hi = model.tendon_range[t]
+        box = np.array([model.jnt_range[j] if model.jnt_limited[j] else [-math.pi, math.pi]
+                        for j in joints])
+        reach = (np.minimum(coefs * box[:, 0], coefs * box[:, 1]).sum(),
+                 np.maximum(coefs * box[:, 0], coefs * box[:, 1]).sum())
+        if all(inside) and lo <= reach[0] and reach[1] <= hi:
+            continue
+        if (all(inside) and len(joints) == 2 and math.isclose(lo, -hi)
+                and coefs[0] != 0.0):
+            follows[index[names[0]]] = (index[names[1]], float(-coefs[1] / coefs[0]))
+            continue
+        raise ProblemError("hand.mjcf", f"tendon {model.tendon(t).name!r}: only tendons "
+                           "that the joints' limits keep in range, or ties of two of the "
+                           "hand's joints about 0, are read")
+    return follows
 
 
 __all__ = ["mjcf_hand"]
