@@ -150,7 +150,8 @@ def _file(tmp_path: Path, geom: str = 'type="capsule" fromto="0 0 0 0 0 0.03" si
 
 @pytest.mark.parametrize(("change", "field", "words"), [
     ({"geom": 'type="ellipsoid" size="0.01 0.01 0.02"'}, "hand.mjcf", "body 'a2'"),
-    ({"branch": f'<body name="c">{_MASS}</body><body name="d">{_MASS}</body>'}, "hand.mjcf", "'a2' branches"),
+    ({"branch": f'<body name="c">{_MASS}</body><body name="d">{_MASS}</body>'}, "hand.mjcf",
+     "'a2' branches"),
     ({"tendon": '<fixed name="t" limited="true" range="0.1 0.2"><joint joint="aj1" '
                 'coef="1"/><joint joint="bj1" coef="1"/></fixed>'}, "hand.mjcf", "tendon 't'"),
 ])

@@ -57,26 +57,15 @@ def _load(path: Path, field: str) -> Any:
 def mjcf_hand(path: str | Path, palm: str, field: str = "hand.mjcf") -> HandModel:
     """The hand of the MJCF file ``path`` below the body ``palm`` (module docstring)."""
     mujoco, model, data = _load(Path(path), field)
-    try:
-        root = model.body(palm).id
-    except KeyError:
-        raise ProblemError("hand.palm", f"no body {palm!r} in {path}") from None
+    root, chains = _chains(model, path, palm, field)
     frame_r, frame_p = data.xmat[root].reshape(3, 3), data.xpos[root]
 
     def local(point: np.ndarray) -> np.ndarray:
         return frame_r.T @ (point - frame_p)
 
-    children = {b: [c for c in range(model.nbody) if model.body_parentid[c] == b and c != b]
-                for b in range(model.nbody)}
     fingers: list[Finger] = []
     joints: list[str] = []
-    for first in children[root]:
-        chain = [first]
-        while children[chain[-1]]:
-            if len(children[chain[-1]]) > 1:
-                raise ProblemError(field, f"body {model.body(chain[-1]).name!r} branches: a "
-                                   "finger is a chain of bodies")
-            chain.append(children[chain[-1]][0])
+    for chain in chains:
         finger, names = _finger(mujoco, model, data, chain, local, frame_r, len(fingers))
         fingers.append(finger)
         joints += names
@@ -85,6 +74,27 @@ def mjcf_hand(path: str | Path, palm: str, field: str = "hand.mjcf") -> HandMode
     coupling, limits = _couplings(mujoco, model, joints)
     palm_vertices = palm_polygon([f.base.tolist() for f in fingers], "hand.mjcf")
     return HandModel(tuple(fingers), palm_vertices, coupling, limits, tuple(joints))
+
+
+def _chains(model: Any, path: str | Path, palm: str, field: str) -> tuple[int, list[list[int]]]:
+    """The palm body's id and the chains of bodies below it (a finger each), base
+    to tip; a body with two children is refused, naming it."""
+    try:
+        root = model.body(palm).id
+    except KeyError:
+        raise ProblemError("hand.palm", f"no body {palm!r} in {path}") from None
+    children = {b: [c for c in range(model.nbody) if model.body_parentid[c] == b and c != b]
+                for b in range(model.nbody)}
+    chains = []
+    for first in children[root]:
+        chain = [first]
+        while children[chain[-1]]:
+            if len(children[chain[-1]]) > 1:
+                raise ProblemError(field, f"body {model.body(chain[-1]).name!r} branches: a "
+                                   "finger is a chain of bodies")
+            chain.append(children[chain[-1]][0])
+        chains.append(chain)
+    return root, chains
 
 
 def _finger(mujoco: Any, model: Any, data: Any, chain: list[int], local: Any,

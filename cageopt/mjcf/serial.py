@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from cageopt.errors import ProblemError
-from cageopt.mjcf import _collision_geoms, _couplings, _load
+from cageopt.mjcf import _chains, _collision_geoms, _couplings, _load
 from cageopt.serial_hand import Link, SerialFinger, SerialHand, axis_rotation
 
 
@@ -40,33 +40,22 @@ def serial_hand(path: str | Path, palm: str, fixed: Mapping[str, float] | None =
     """The hand of the MJCF file ``path`` below the body ``palm``, with the joints
     of ``fixed`` (name → angle [rad]) held (module docstring)."""
     mujoco, model, data = _load(Path(path), field)
-    try:
-        root = model.body(palm).id
-    except KeyError:
-        raise ProblemError("hand.palm", f"no body {palm!r} in {path}") from None
+    root, chains = _chains(model, path, palm, field)
     held = dict(fixed or {})
     for name, value in held.items():
         _check_fixed(model, name, value)
-    children = {b: [c for c in range(model.nbody) if model.body_parentid[c] == b and c != b]
-                for b in range(model.nbody)}
     fingers, names = [], []
-    for first in children[root]:
-        chain = [first]
-        while children[chain[-1]]:
-            if len(children[chain[-1]]) > 1:
-                raise ProblemError(field, f"body {model.body(chain[-1]).name!r} branches: a "
-                                   "finger is a chain of bodies")
-            chain.append(children[chain[-1]][0])
-        links, limits = [], []
+    for chain in chains:
+        links, ranges = [], []
         for body in chain:
             link, joint = _link(mujoco, model, data, body, held)
             links.append(link)
             if joint is not None:
                 names.append(model.joint(joint).name)
-                limits.append(model.jnt_range[joint] if model.jnt_limited[joint]
+                ranges.append(model.jnt_range[joint] if model.jnt_limited[joint]
                               else [-math.pi, math.pi])
-        fingers.append(SerialFinger(tuple(links), np.reshape(limits, (-1, 2)),
-                                    name=model.body(first).name))
+        fingers.append(SerialFinger(tuple(links), np.reshape(ranges, (-1, 2)),
+                                    name=model.body(chain[0]).name))
     unused = set(held) - {model.joint(j).name for j in range(model.njnt)
                           if _below(model, model.jnt_bodyid[j], root)}
     if unused:
