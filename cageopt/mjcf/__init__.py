@@ -57,26 +57,15 @@ def _load(path: Path, field: str) -> Any:
 def mjcf_hand(path: str | Path, palm: str, field: str = "hand.mjcf") -> HandModel:
     """The hand of the MJCF file ``path`` below the body ``palm`` (module docstring)."""
     mujoco, model, data = _load(Path(path), field)
-    try:
-        root = model.body(palm).id
-    except KeyError:
-        raise ProblemError("hand.palm", f"no body {palm!r} in {path}") from None
+    root, chains = _chains(model, path, palm, field)
     frame_r, frame_p = data.xmat[root].reshape(3, 3), data.xpos[root]
 
     def local(point: np.ndarray) -> np.ndarray:
         return frame_r.T @ (point - frame_p)
 
-    children = {b: [c for c in range(model.nbody) if model.body_parentid[c] == b and c != b]
-                for b in range(model.nbody)}
     fingers: list[Finger] = []
     joints: list[str] = []
-    for first in children[root]:
-        chain = [first]
-        while children[chain[-1]]:
-            if len(children[chain[-1]]) > 1:
-                raise ProblemError(field, f"body {model.body(chain[-1]).name!r} branches: a "
-                                   "finger is a chain of bodies")
-            chain.append(children[chain[-1]][0])
+    for chain in chains:
         finger, names = _finger(mujoco, model, data, chain, local, frame_r, len(fingers))
         fingers.append(finger)
         joints += names
@@ -85,6 +74,27 @@ def mjcf_hand(path: str | Path, palm: str, field: str = "hand.mjcf") -> HandMode
     coupling, limits = _couplings(mujoco, model, joints)
     palm_vertices = palm_polygon([f.base.tolist() for f in fingers], "hand.mjcf")
     return HandModel(tuple(fingers), palm_vertices, coupling, limits, tuple(joints))
+
+
+def _chains(model: Any, path: str | Path, palm: str, field: str) -> tuple[int, list[list[int]]]:
+    """The palm body's id and the chains of bodies below it (a finger each), base
+    to tip; a body with two children is refused, naming it."""
+    try:
+        root = model.body(palm).id
+    except KeyError:
+        raise ProblemError("hand.palm", f"no body {palm!r} in {path}") from None
+    children = {b: [c for c in range(model.nbody) if model.body_parentid[c] == b and c != b]
+                for b in range(model.nbody)}
+    chains = []
+    for first in children[root]:
+        chain = [first]
+        while children[chain[-1]]:
+            if len(children[chain[-1]]) > 1:
+                raise ProblemError(field, f"body {model.body(chain[-1]).name!r} branches: a "
+                                   "finger is a chain of bodies")
+            chain.append(children[chain[-1]][0])
+        chains.append(chain)
+    return root, chains
 
 
 def _finger(mujoco: Any, model: Any, data: Any, chain: list[int], local: Any,
@@ -182,6 +192,7 @@ def _couplings(mujoco: Any, model: Any, joints: list[str]
                                "of two finger joints (polycoef 0 c 0 0 0, references 0) "
                                "are read")
         follows[index[a]] = (index[b], float(coef[1]))
+    follows.update(_tendon_couplings(mujoco, model, index))
     if not follows:
         return None, None
     free = [k for k in range(len(joints)) if k not in follows]
@@ -194,6 +205,43 @@ def _couplings(mujoco: Any, model: Any, joints: list[str]
         coupling[k, free.index(leader)] = factor
     limits = np.array([model.jnt_range[model.joint(joints[k]).id] for k in free])
     return coupling, limits
+
+
+def _tendon_couplings(mujoco: Any, model: Any, index: dict[str, int]
+                      ) -> dict[int, tuple[int, float]]:
+    """Joints tied by the file's fixed tendons. A tendon's length is linear in its
+    joints, Σ c_k q_k, limited to a range: a tendon that cannot leave its range
+    within the joints' limits constrains nothing; one of two joints whose range is
+    about 0 and that the limits could leave is a tie, held at 0 (the middle of its
+    slack): q_1 = −(c_2 / c_1) q_2. Any other tendon that a joint's limits could
+    take out of its range is refused. Tendons of joints outside ``index`` (the
+    wrist, fixed joints) move nothing of the hand."""
+    follows: dict[int, tuple[int, float]] = {}
+    for t in range(model.ntendon):
+        wraps = range(model.tendon_adr[t], model.tendon_adr[t] + model.tendon_num[t])
+        if any(model.wrap_type[w] != mujoco.mjtWrap.mjWRAP_JOINT for w in wraps):
+            continue  # a spatial tendon: no kinematic tie of the joints
+        joints = [int(model.wrap_objid[w]) for w in wraps]
+        names = [model.joint(j).name for j in joints]
+        inside = [name in index for name in names]
+        if not any(inside) or not model.tendon_limited[t]:
+            continue
+        coefs = np.array([float(model.wrap_prm[w]) for w in wraps])
+        lo, hi = model.tendon_range[t]
+        box = np.array([model.jnt_range[j] if model.jnt_limited[j] else [-math.pi, math.pi]
+                        for j in joints])
+        reach = (np.minimum(coefs * box[:, 0], coefs * box[:, 1]).sum(),
+                 np.maximum(coefs * box[:, 0], coefs * box[:, 1]).sum())
+        if all(inside) and lo <= reach[0] and reach[1] <= hi:
+            continue
+        if (all(inside) and len(joints) == 2 and math.isclose(lo, -hi)
+                and coefs[0] != 0.0):
+            follows[index[names[0]]] = (index[names[1]], float(-coefs[1] / coefs[0]))
+            continue
+        raise ProblemError("hand.mjcf", f"tendon {model.tendon(t).name!r}: only tendons "
+                           "that the joints' limits keep in range, or ties of two of the "
+                           "hand's joints about 0, are read")
+    return follows
 
 
 __all__ = ["mjcf_hand"]
