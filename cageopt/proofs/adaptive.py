@@ -47,14 +47,11 @@ from typing import Any
 import numpy as np
 
 from cageopt._validate import FloatArray
-from cageopt.geometry.hand_shape import HandShape
-from cageopt.geometry.tolerances import START_ACCURACY
 from cageopt.objects import Pose
 from cageopt.problem import Problem
-from cageopt.proofs.bounds import bounds_for
-from cageopt.proofs.cells import BATCH, Grid, LevelSpace, _Run, chain_escape, levels
+from cageopt.proofs.cells import BATCH, Grid, LevelSpace, chain_escape, levels, open_run
 from cageopt.proofs.flood import MIXED, Region, SortedRegion, flood
-from cageopt.proofs.paths import Exits, slide_directions, straight_slide
+from cageopt.proofs.paths import Exits
 from cageopt.proofs.result import Capture, Proof, Reason, Verdict
 
 #: Bits of a key that hold the level's own cell key (the level sits above them).
@@ -266,23 +263,14 @@ def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, res
     docstring), visiting at most ``budget`` cells over all floods, down to
     cubes of ``resolution`` [m], until the ``deadline`` (:func:`time.monotonic`
     [s]); ``order``: one of :data:`ORDERS`."""
-    import time
 
-    began = time.perf_counter()
-    theta = problem.hand.check_theta(theta)
-    bounds = bounds_for(HandShape.of(problem.hand, theta), problem.object)
+    run, exits, decided = open_run(problem, theta, pose, resolution)
+    if decided is not None:
+        return decided
+    bounds, start_c = run.bounds, run.start_clearance
     position, rotation = np.asarray(pose.position, dtype=float), pose.rotation
-    start_c = float(bounds.lower(position[None], rotation[None], START_ACCURACY)[0])
-    run = _Run(began, bounds, resolution, start_c)
-    if not start_c > 0.0:
-        return run.proof(Verdict.UNKNOWN, Reason.START_COLLIDES)
-    exits = Exits(bounds)
     tree = Tree(list(levels(bounds, resolution)), exits)
     try:
-        slide = straight_slide(problem.object, bounds, exits, pose, start_c,
-                               slide_directions(pose, bounds, problem.hand.base_angles))
-        if slide is not None:
-            return run.proof(Verdict.ESCAPES, escape=slide[1])
         while True:
             done = flood(tree, tree.leaf_at(position, rotation), exit_gap=tree.exit_gap,
                          batch=BATCH, budget=budget - run.visited, deadline=deadline)

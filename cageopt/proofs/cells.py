@@ -380,6 +380,28 @@ class _Run:
                      path, clearance, capture, reason, time.perf_counter() - self.began)
 
 
+def open_run(problem: Problem, theta: Any, pose: Pose, resolution: float
+             ) -> tuple[_Run, Exits, Proof | None]:
+    """The start of a proof by cells at θ̄ (L,) [rad] and ``pose``: the object's
+    bounds, the start's clearance, the exit region and the straight slides; the
+    proof already, when these decide (the start collides, a slide escapes,
+    Ctrl-C), else None."""
+    began = time.perf_counter()
+    hand = problem.hand
+    bounds = bounds_for(HandShape.of(hand, hand.check_theta(theta)), problem.object)
+    position, rotation = np.asarray(pose.position, dtype=float), pose.rotation
+    start_c = float(bounds.lower(position[None], rotation[None], START_ACCURACY)[0])
+    run, exits = _Run(began, bounds, resolution, start_c), Exits(bounds)
+    if not start_c > 0.0:
+        return run, exits, run.proof(Verdict.UNKNOWN, Reason.START_COLLIDES)
+    try:
+        slide = straight_slide(problem.object, bounds, exits, pose, start_c,
+                               slide_directions(pose, bounds, hand.base_angles))
+    except KeyboardInterrupt:
+        return run, exits, run.proof(Verdict.INTERRUPTED)
+    return run, exits, None if slide is None else run.proof(Verdict.ESCAPES, escape=slide[1])
+
+
 def prove_cells(problem: Problem, theta: Any, pose: Pose, *, budget: int, resolution: float,
                 progress: Callable[[str], None] | None = None,
                 deadline: float | None = None) -> Proof:
@@ -388,21 +410,12 @@ def prove_cells(problem: Problem, theta: Any, pose: Pose, *, budget: int, resolu
     all levels and refining down to cubes of ``resolution`` [m], until the
     ``deadline`` (a :func:`time.monotonic` reading [s]; then ``unknown``,
     reason ``time``)."""
-    began = time.perf_counter()
-    hand = problem.hand
-    theta = hand.check_theta(theta)
-    bounds = bounds_for(HandShape.of(hand, theta), problem.object)
+    run, exits, decided = open_run(problem, theta, pose, resolution)
+    if decided is not None:
+        return decided
+    bounds, start_c = run.bounds, run.start_clearance
     position, rotation = np.asarray(pose.position, dtype=float), pose.rotation
-    start_c = float(bounds.lower(position[None], rotation[None], START_ACCURACY)[0])
-    run = _Run(began, bounds, resolution, start_c)
-    if not start_c > 0.0:
-        return run.proof(Verdict.UNKNOWN, Reason.START_COLLIDES)
-    exits = Exits(bounds)
     try:
-        slide = straight_slide(problem.object, bounds, exits, pose, start_c,
-                               slide_directions(pose, bounds, hand.base_angles))
-        if slide is not None:
-            return run.proof(Verdict.ESCAPES, escape=slide[1])
         for grid in levels(bounds, resolution):
             space = LevelSpace(grid, exits, None if run.last is None
                                else (run.last[0], run.last[1].region))
