@@ -25,17 +25,17 @@ from cageopt.proofs import budget as budgets
 from cageopt.proofs.bounds import ObjectBounds, bounds_for
 from cageopt.proofs.cells import default_resolution, levels, prove_cells
 from cageopt.proofs.centre_flood import flood_capture, prove_disk_cage
-from cageopt.proofs.disk_cubes import palm_wall, probe_axes, symmetry
+from cageopt.proofs.disk_cubes import CellBudget, blocked_cubes, palm_wall, probe_axes, symmetry
 from cageopt.proofs.disk_depth import DiskBodies, palm_depth, pierce_depth
 from cageopt.proofs.linking import hand_loop_2d, prove_linking, ring_linking_number, winding_2d
 from cageopt.proofs.paths import recheck_poses
 from cageopt.proofs.threshold import resized_object
 
-__all__ = ["DiskBodies", "HandShape", "bounds_of", "disk_flood", "flood_capture", "hand_loop_2d",
-           "levels", "palm_depth", "palm_wall", "pierce_depth", "probe_axes", "prove",
-           "prove_disk_cage", "prove_linking", "recheck_poses", "resized_object",
-           "ring_linking_number", "rotations_of", "slerp", "split_axes", "symmetry",
-           "upper_hemisphere", "winding_2d"]
+__all__ = ["CellBudget", "DiskBodies", "HandShape", "blocked_cubes", "bounds_of", "disk_flood",
+           "flood_capture", "hand_loop_2d", "levels", "palm_depth", "palm_wall", "pierce_depth",
+           "probe_axes", "prove", "prove_disk_cage", "prove_linking", "recheck_poses",
+           "resized_object", "ring_linking_number", "rotations_of", "slerp", "split_axes",
+           "symmetry", "upper_hemisphere", "winding_2d"]
 
 
 def prove(problem: Problem, theta: Any, pose: Pose, *, budget: int | None = None,
