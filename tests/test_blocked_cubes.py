@@ -133,3 +133,14 @@ def test_cubes_beside_and_inside_the_fingers_are_judged_by_their_cells(
     and a cube inside a capsule is."""
     found, truth = judged(finger_radius, side, radius, cubes, 1e-3, 40000)
     assert found.tolist() == truth
+
+
+def test_five_cubes_beside_a_finger_fill_more_than_one_batch() -> None:
+    """Five like cubes beside the first finger (r_f 1.8 cm, 1.7 cm cubes, disk
+    radius 4.4 cm), each reaching 2.6 cm from its axis: their cells at one
+    level outnumber a numpy batch, so the search takes them in parts, and
+    every cube still holds a free pose the cells find."""
+    cubes = [(0, (0.002, 0.015, 0.08 + 0.01125 * k)) for k in range(5)]
+    found, truth = judged(0.018, 0.017, 0.044, cubes, 1e-3, 40000)
+    assert truth == [False] * 5
+    assert found.tolist() == truth
