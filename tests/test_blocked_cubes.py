@@ -144,3 +144,15 @@ def test_five_cubes_beside_a_finger_fill_more_than_one_batch() -> None:
     found, truth = judged(0.018, 0.017, 0.044, cubes, 1e-3, 40000)
     assert truth == [False] * 5
     assert found.tolist() == truth
+
+
+def test_a_cube_left_waiting_below_cubes_already_passable_is_still_searched() -> None:
+    """Twelve like cubes beside the first finger (r_f 2.9 cm, 2.1 cm cubes,
+    disk radius 6 cm), each reaching 3.1 cm from its axis: the cells of the
+    last wait in a batch of their own while the others' are taken first, and
+    once those cubes are passable their remaining cells are skipped, not the
+    search: the last cube too holds a free pose and is called passable."""
+    cubes = [(0, (-0.006, -0.016, 0.08 + 0.045 * k / 11)) for k in range(12)]
+    found, truth = judged(0.029, 0.021, 0.06, cubes, 1e-3, 60000)
+    assert truth == [False] * 12
+    assert found.tolist() == truth
