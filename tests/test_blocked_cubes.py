@@ -4,7 +4,7 @@ cells alone.
 
 The hand: three fingers of one 0.2 m link standing straight up (θ = π/2) on
 the palm's corners at 0.1 m, vertical capsules of radius r_f. Cubes sit
-halfway up a finger, far from the palm and from the other fingers. What each
+8–13 cm up a finger, clear of the palm and of the other fingers. What each
 cube holds comes from the tests' own geometry (tests/own_geometry.py):
 
 * A cube reaching more than r_f from the finger's axis holds a free pose: a
@@ -14,7 +14,7 @@ cube holds comes from the tests' own geometry (tests/own_geometry.py):
 * A cube whose corners all lie inside one capsule is blocked: every disk
   centred in it has its centre inside the (convex) capsule.
 * Each cube's probe disks (centre and octant centres, axes within 30° of the
-  start axis) collide: the tests' own upper clearance bound is < 0.
+  start axis) collide: a sampled point of each lies inside the finger's capsule.
 """
 
 from __future__ import annotations
@@ -116,7 +116,7 @@ def test_a_cube_around_a_finger_holds_a_free_pose_the_probe_misses(finest: float
 
 
 @pytest.mark.parametrize(("finger_radius", "side", "radius", "cubes"), [
-    # Two cubes beside the second finger: a disk standing 1–2 cm off its axis is free.
+    # Two cubes beside the second finger, each holding a disk standing clear of it.
     (0.017, 0.02, 0.052, [(1, (-0.011, 0.003, 0.087)), (1, (0.003, 0.005, 0.118))]),
     (0.007, 0.016, 0.041, [(1, (-0.001, -0.003, 0.088)), (1, (0.006, 0.003, 0.106))]),
     # Inside the capsules (2.5 cm) of the first and third fingers: blocked; beside the
