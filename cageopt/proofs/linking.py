@@ -244,10 +244,12 @@ def prove_linking(problem: Problem, theta: Any, pose: Pose) -> Proof:
     if not _palm_closes_the_loop(problem, theta):
         return done("the palm is not the segment between the finger bases")
     shape = HandShape.of(hand, theta)
-    # Coarse first: the bound only has to be positive.
+    # Coarse first: the bound only has to be positive. It is at most about
+    # ``tolerance`` below the true clearance, so a bound below −2·tolerance is a
+    # start in collision that no finer (and far costlier) bound can free.
     for tolerance in (PATH_ACCURACY, CONTACT_ACCURACY, FINEST):
         start = clearance_bound(shape, ring, pose, tolerance)
-        if start > 0.0:
+        if start > 0.0 or start < -2.0 * tolerance:
             break
     found["start_clearance"] = start
     if not start > 0.0:
