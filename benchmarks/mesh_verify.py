@@ -23,10 +23,8 @@ from typing import Any
 import numpy as np
 from _common import ROOT, run, stop_if_interrupted
 
-import cageopt.mesh.verification  # noqa: F401  (registers the mesh's verify)
-from cageopt import load_problem, synthesize
+from cageopt import load_problem, synthesize, verify
 from cageopt.proofs import Budget
-from cageopt.verify import verify
 
 sys.path.insert(0, str(ROOT / "tests"))
 

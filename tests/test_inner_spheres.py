@@ -154,15 +154,21 @@ def test_a_thin_plate_gets_a_finer_grid() -> None:
     assert inner_spheres(plate, spacing=0.008, count=5).spacing == pytest.approx(0.004)
 
 
+@pytest.mark.parametrize("distances", ["inner_spheres", "composite"])
 def test_surface_distances_are_exact_near_the_mug(
-        mug_and_spheres: tuple[trimesh.Trimesh, InnerSpheres]) -> None:
+        mug_and_spheres: tuple[trimesh.Trimesh, InnerSpheres], distances: str) -> None:
+    """Both the inner balls' distances and the composite containment's are the
+    exact distances to the nearest triangle, near the surface too, where
+    candidate faces are close in distance."""
+    from cageopt.mesh.primitives import surface_distance
+
+    measure = surface_distances if distances == "inner_spheres" else surface_distance
     mesh, _ = mug_and_spheres
     rng = np.random.default_rng(7)
-    # Points near the surface, where candidate faces are close in distance.
     surface, _ = trimesh.sample.sample_surface(mesh, 400, seed=7)
     points = surface[:150] + rng.normal(scale=0.004, size=(150, 3))
     exact = point_triangle_distances(points, np.asarray(mesh.triangles)).min(axis=1)
-    assert np.allclose(surface_distances(mesh, points), exact, rtol=0.0, atol=1e-15)
+    assert np.allclose(measure(mesh, points), exact, rtol=0.0, atol=1e-15)
 
 
 def test_a_centre_not_proven_inside_is_never_used(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -179,15 +185,3 @@ def test_a_centre_not_proven_inside_is_never_used(monkeypatch: pytest.MonkeyPatc
     monkeypatch.setattr(module, "solid_side", undecided)
     with pytest.raises(ProblemError, match="provably inside"):
         inner_spheres(trimesh.creation.box(extents=[0.1, 0.1, 0.1]), spacing=0.025)
-
-
-def test_the_composite_containment_uses_the_exact_surface_distance(
-        mug_and_spheres: tuple[trimesh.Trimesh, InnerSpheres]) -> None:
-    from cageopt.mesh.primitives import surface_distance
-
-    mesh, _ = mug_and_spheres
-    rng = np.random.default_rng(11)
-    surface, _ = trimesh.sample.sample_surface(mesh, 300, seed=11)
-    points = surface[:120] + rng.normal(scale=0.004, size=(120, 3))
-    exact = point_triangle_distances(points, np.asarray(mesh.triangles)).min(axis=1)
-    assert np.allclose(surface_distance(mesh, points), exact, rtol=0.0, atol=1e-15)

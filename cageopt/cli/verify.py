@@ -14,6 +14,7 @@ import sys
 from typing import Any
 
 from cageopt import progress
+from cageopt.api import verify
 from cageopt.cli import _common, _config, exit_codes
 from cageopt.errors import ProblemError
 from cageopt.exit_codes import ExitCode
@@ -21,7 +22,7 @@ from cageopt.problem import Problem
 from cageopt.proofs import Method, Verdict
 from cageopt.proofs.centre_flood import FloodDetails
 from cageopt.proofs.height_result import EscapeHeight, gravity_vector
-from cageopt.verify import VerifyReport, verify
+from cageopt.verify import VerifyReport
 
 
 def add_parser(commands: Any) -> None:
@@ -76,8 +77,6 @@ def run(args: argparse.Namespace) -> int:
     mass = _positive_float(args.mass, "--mass")
     if mass is not None and gravity is None:
         raise ProblemError("--mass", "needs --gravity (the energy is m |g| h)")
-    if problem.object.shape == "mesh":
-        import cageopt.mesh.verification  # noqa: F401  (registers the mesh's verify)
     try:
         with _common.reporting(args), progress.step("verifying"):
             report = verify(problem, theta, pose, resolution=resolution, budget=budget,
