@@ -45,7 +45,7 @@ PROOF_SECONDS = 10.0
 SAME_CONFIGURATION = 1e-6
 
 
-def _point(outcome: SolveOutcome) -> FloatArray:
+def point_of(outcome: SolveOutcome) -> FloatArray:
     """(L + P,) θ̄ [rad] and placement [m] of a solve."""
     return np.concatenate([outcome.theta, outcome.placement])
 
@@ -65,7 +65,7 @@ class CandidateCertifier:
 
     def repeats(self, point: FloatArray) -> bool:
         """Whether a disk proof already failed within :data:`SAME_CONFIGURATION`
-        of ``point`` (:func:`_point`)."""
+        of ``point`` (:func:`point_of`)."""
         return any(float(np.max(np.abs(point - failed))) <= SAME_CONFIGURATION
                    for failed in self._failed)
 
@@ -77,7 +77,7 @@ class CandidateCertifier:
         are not tried (they could not be caged). A candidate with a proof that
         ran out of cells spends one attempt."""
         ran_out = False
-        repeat = bool(self._failed) and self.repeats(_point(points[0]))
+        repeat = bool(self._failed) and self.repeats(point_of(points[0]))
         for point in points[:1] if repeat else points:
             certificate = self.certify(point)
             proof = certificate.disk_proof
@@ -92,7 +92,7 @@ class CandidateCertifier:
         """The certificate of ``outcome``'s θ̄ and pose; the disk proof only
         while attempts are left and the point is not a repeat. (Spheres and
         rings never fill the failed points: they pay no distance test.)"""
-        point = _point(outcome) if self._failed else None
+        point = point_of(outcome) if self._failed else None
         prove = ((self.attempts_left is None or self.attempts_left > 0)
                  and (point is None or not self.repeats(point)))
         certificate = certify(self.problem, outcome.theta,
@@ -102,5 +102,5 @@ class CandidateCertifier:
         if certificate.status is CertificateStatus.UNPROVEN:
             self.proofs_skipped += 1
         elif proof is not None and not proof.proven:
-            self._failed.append(_point(outcome) if point is None else point)
+            self._failed.append(point_of(outcome) if point is None else point)
         return certificate

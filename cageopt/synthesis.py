@@ -34,8 +34,26 @@ from typing import Any
 import numpy as np
 
 from cageopt import progress as report
-from cageopt._validate import FloatArray, boolean, choice, instance, integer, optional_callable
-from cageopt.candidates import DISK_PROOF_ATTEMPTS, CandidateCertifier
+from cageopt._validate import (
+    FloatArray,
+    boolean,
+    choice,
+    instance,
+    integer,
+    nonnegative_float,
+    optional_callable,
+)
+from cageopt.candidates import DISK_PROOF_ATTEMPTS, CandidateCertifier, point_of
+from cageopt.capture import (
+    CAPTURE_CANDIDATES,
+    DISTINCT,
+    MARGIN_TOLERANCE,
+    CandidateCapture,
+    CaptureChoice,
+    ProvenCapture,
+    choose,
+    proven_capture,
+)
 from cageopt.certificate import Certificate, certify
 from cageopt.errors import ProblemError
 from cageopt.formulation import Formulation, formulate
@@ -45,6 +63,7 @@ from cageopt.nlp import CageProgram, SolveOutcome, SolverStatus, cage_program
 from cageopt.nlp.outcome import METHODS, RELAXABLE
 from cageopt.objects import Pose, as_pose
 from cageopt.problem import Problem
+from cageopt.proofs import Verdict
 from cageopt.synthesis_result import StartRecord, Status, SynthesisResult
 
 #: ``synthesize``'s ``solver`` choices: "auto" (SQP, then IPOPT) or one method.
@@ -81,6 +100,7 @@ def synthesize(
     fallback: str = "promising",
     strategy: str = "fast",
     disk_proof_attempts: int | None = DISK_PROOF_ATTEMPTS,
+    margin_tolerance: float | None = MARGIN_TOLERANCE,
 ) -> SynthesisResult:
     """The certified max-margin cage of ``problem``.
 
@@ -106,14 +126,23 @@ def synthesize(
             proof that ran out of cells, the later ones are not proven (and so
             not caged; see :data:`cageopt.candidates.DISK_PROOF_ATTEMPTS`).
             None: no limit (a point whose proof failed is still not proven again).
+        margin_tolerance: the second objective (:mod:`cageopt.capture`): among
+            the certified cages whose margin is at least (1 − this) × the best,
+            the one with the largest proven capture region (translation, then
+            rotation); every start is then solved (each takes milliseconds), so
+            that the optima the starts reach are compared. None: the max-margin
+            cage alone, and ``strategy`` decides when the starts stop.
 
     An argument of the wrong type or value is a ProblemError naming it.
     """
     warm_start = _check_arguments(problem, starts, seed, polish, warm_start, progress, solver,
                                   fallback, strategy, disk_proof_attempts)
+    if margin_tolerance is not None and not 0.0 <= nonnegative_float(
+            "margin_tolerance", margin_tolerance) < 1.0:
+        raise ProblemError("margin_tolerance", f"must be in [0, 1), got {margin_tolerance!r}")
     result = _search(problem, starts=starts, seed=seed, polish=polish, warm_start=warm_start,
                      progress=progress, solver=solver, fallback=fallback, strategy=strategy,
-                     disk_proof_attempts=disk_proof_attempts)
+                     disk_proof_attempts=disk_proof_attempts, tolerance=margin_tolerance)
     if result.caged:
         return result
     return replace(result, hints=unit_hints(problem, pose=problem.fixed_pose))
@@ -122,7 +151,8 @@ def synthesize(
 def _search(problem: Problem, *, starts: int, seed: int, polish: bool,
             warm_start: tuple[FloatArray, Pose] | None,
             progress: Callable[[int, int], None] | None, solver: str, fallback: str,
-            strategy: str, disk_proof_attempts: int | None) -> SynthesisResult:
+            strategy: str, disk_proof_attempts: int | None,
+            tolerance: float | None) -> SynthesisResult:
     """:func:`synthesize`, its arguments checked."""
     methods = METHODS if solver == "auto" else (solver,)
     started = time.perf_counter()
@@ -134,7 +164,8 @@ def _search(problem: Problem, *, starts: int, seed: int, polish: bool,
     verdicts = CandidateCertifier(problem, formulation, disk_proof_attempts)
     # Starts until the best margin cannot be beaten (it is the object's size, an
     # upper bound of every condition's residual) or, "fast", two starts agree on it.
-    settled = _settled_at(problem.object.size, agree=strategy == "fast")
+    settled = (None if tolerance is not None
+               else _settled_at(problem.object.size, agree=strategy == "fast"))
     polishing = None if not polish else "polish" if strategy == "fast" else "margin"
     first, interrupted = _solve_starts(program, formulation, guesses, methods[0], progress,
                                        settled)
@@ -164,9 +195,13 @@ def _search(problem: Problem, *, starts: int, seed: int, polish: bool,
     records = tuple(_record(i, o, None if (o.solver, i) not in certified
                             else certified[o.solver, i].caged) for i, o in outcomes)
     if best is not None:
-        certificate = best[1]
-        return _result(Status.CAGED, certificate, formulation, records, polish_record, run,
-                       blocking=None)
+        certificate, choice = best[1], None
+        if tolerance is not None and not interrupted:
+            certificate, choice = _choose_by_capture(program, formulation, outcomes, best,
+                                                     (methods, polishing), verdicts, tolerance)
+            run = (started, choice.interrupted, verdicts.proofs_skipped)
+        return replace(_result(Status.CAGED, certificate, formulation, records, polish_record,
+                               run, blocking=None), capture_choice=choice)
 
     ranked = sorted(((i, o) for i, o in outcomes if o.status.converged),
                     key=lambda item: -item[1].margin)
@@ -305,6 +340,59 @@ def _first_cage(formulation: Formulation, program: CageProgram,
         if certificate.caged:
             return (tried, certificate), polish_record
     return None, polish_record
+
+
+def _choose_by_capture(program: CageProgram, formulation: Formulation,
+                       outcomes: list[tuple[int, SolveOutcome]],
+                       best: tuple[SolveOutcome, Certificate],
+                       polishing: tuple[tuple[str, ...], str | None],
+                       verdicts: CandidateCertifier, tolerance: float
+                       ) -> tuple[Certificate, CaptureChoice]:
+    """The second objective (:mod:`cageopt.capture`): the max-margin cage
+    ``best`` and the other converged ``outcomes`` whose margin is within
+    ``tolerance`` of it, each polished (``polishing``: the methods and the
+    polish mode), certified and, when caged, its capture proven; at most
+    :data:`~cageopt.capture.CAPTURE_CANDIDATES` distinct cages. Returns the
+    chosen cage's certificate and the choice."""
+    began = time.perf_counter()
+    methods, polish = polishing
+    floor = best[1].margin * (1.0 - tolerance) - AGREE  # ties within AGREE count
+    certificates, candidates = [best[1]], []
+    seen = [point_of(best[0])]
+    try:
+        candidates.append(_candidate(best[1], verdicts.problem))
+        for _, outcome in sorted(((i, o) for i, o in outcomes if o.status.converged),
+                                 key=lambda item: -item[1].margin):
+            if len(candidates) >= CAPTURE_CANDIDATES or outcome.margin < floor:
+                break
+            point = outcome
+            if polish is not None:
+                polished = _polish(program, formulation, outcome, methods, polish == "margin")
+                point = polished if polished.status.converged else outcome
+            if any(float(np.max(np.abs(point_of(point) - p))) <= DISTINCT for p in seen):
+                continue
+            seen.append(point_of(point))
+            with report.step(f"capture of cage {len(candidates) + 1}"):
+                certificate = verdicts.certify(point)
+                if not certificate.caged or certificate.margin < floor:
+                    continue
+                candidates.append(_candidate(certificate, verdicts.problem))
+            certificates.append(certificate)
+    except KeyboardInterrupt:
+        if not candidates:  # the max-margin cage, its capture not proven
+            candidates.append(CandidateCapture(best[1].theta, best[1].object_pose,
+                                               best[1].margin, ProvenCapture(
+                                                   Verdict.INTERRUPTED, None, 0.0)))
+        chosen = choose(candidates[:len(certificates)], tolerance, began, interrupted=True)
+        return certificates[chosen.chosen], chosen
+    chosen = choose(candidates, tolerance, began)
+    return certificates[chosen.chosen], chosen
+
+
+def _candidate(certificate: Certificate, problem: Problem) -> CandidateCapture:
+    """A certified cage with its proven capture."""
+    return CandidateCapture(certificate.theta, certificate.object_pose, certificate.margin,
+                            proven_capture(problem, certificate.theta, certificate.object_pose))
 
 
 def _polish(program: CageProgram, formulation: Formulation, outcome: SolveOutcome,

@@ -8,6 +8,7 @@ from enum import StrEnum
 from typing import Any
 
 from cageopt._validate import FloatArray
+from cageopt.capture import CaptureChoice
 from cageopt.certificate import Certificate
 from cageopt.exit_codes import ExitCode
 from cageopt.nlp import SolverStatus
@@ -89,6 +90,9 @@ class SynthesisResult:
             candidates whose proof ran out of cells.
         hints: without a cage, sentences on what looks like a slip of units
             in the problem (:mod:`cageopt.hints`).
+        capture_choice: a cage's second objective: the cages within the margin
+            tolerance, their proven capture regions, which was chosen and why
+            (:mod:`cageopt.capture`); None when it is off or there is no cage.
     """
 
     status: Status
@@ -105,6 +109,7 @@ class SynthesisResult:
     interrupted: bool = False
     proofs_skipped: int = 0
     hints: tuple[str, ...] = ()
+    capture_choice: CaptureChoice | None = None
 
     @property
     def caged(self) -> bool:
@@ -126,5 +131,7 @@ class SynthesisResult:
             "interrupted": self.interrupted,
             "proofs_skipped": self.proofs_skipped,
             "hints": list(self.hints),
+            "capture_choice": (None if self.capture_choice is None
+                               else self.capture_choice.to_json()),
         })
         return payload

@@ -3,6 +3,8 @@
 Pinned by counts (the result's ``starts`` and ``polish`` records), never by
 time; the reference margin is computed independently: every one of the 8
 starts solved explicitly with the program, the best converged margin taken.
+The early stop is the max-margin synthesis' (``margin_tolerance=None``): the
+second objective solves every start (tests/test_capture_choice.py).
 """
 
 from __future__ import annotations
@@ -26,6 +28,9 @@ def paper(shape: str):
     return load_problem(PROBLEMS / f"paper_{shape}.toml")
 
 
+MAX_MARGIN = {"margin_tolerance": None}
+
+
 def best_of_all_starts(problem, starts: int = 8) -> float:
     """The best converged margin over every start, each solved here with SQP [m]."""
     formulation = formulate(problem)
@@ -46,7 +51,7 @@ def solves(result) -> int:
 @pytest.mark.parametrize("shape", ["sphere", "ring"])
 def test_paper_problem_in_few_solves_with_the_margin_of_every_start(shape):
     problem = paper(shape)
-    result = synthesize(problem)
+    result = synthesize(problem, **MAX_MARGIN)
     assert result.status is Status.CAGED
     assert solves(result) <= 3  # 2 agreeing starts (ring: 1 at the bound) and the polish
     # The polish holds the margin within 1e-7 m of the optimum.
@@ -55,25 +60,25 @@ def test_paper_problem_in_few_solves_with_the_margin_of_every_start(shape):
 
 
 def test_paper_disk_in_three_solves():
-    result = synthesize(paper("disk"))
+    result = synthesize(paper("disk"), **MAX_MARGIN)
     assert result.status is Status.CAGED
     assert solves(result) <= 3
     assert abs(result.margin - best_of_all_starts(paper("disk"))) <= 1e-6
 
 
 def test_fast_and_exhaustive_agree_on_the_paper_sphere():
-    fast = synthesize(paper("sphere"))
-    exhaustive = synthesize(paper("sphere"), strategy="exhaustive")
+    fast = synthesize(paper("sphere"), **MAX_MARGIN)
+    exhaustive = synthesize(paper("sphere"), strategy="exhaustive", **MAX_MARGIN)
     assert len(exhaustive.starts) == 8 and len(fast.starts) < 8
     assert abs(fast.margin - exhaustive.margin) <= 1e-6
     assert fast.status is exhaustive.status
 
 
 def test_ring_polish_needs_few_iterations():
-    result = synthesize(paper("ring"))
+    result = synthesize(paper("ring"), **MAX_MARGIN)
     assert result.polish is not None and result.polish.status.converged
     assert result.polish.iterations <= 30  # 53 with the margin solves' SQP
-    exhaustive = synthesize(paper("ring"), strategy="exhaustive")
+    exhaustive = synthesize(paper("ring"), strategy="exhaustive", **MAX_MARGIN)
     assert abs(result.clearance - exhaustive.clearance) <= 1e-6  # the same polished cage
 
 

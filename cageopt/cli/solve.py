@@ -10,6 +10,7 @@ import numpy as np
 
 from cageopt import api, progress
 from cageopt.candidates import DISK_PROOF_ATTEMPTS
+from cageopt.capture import MARGIN_TOLERANCE, CaptureChoice, ChosenBy
 from cageopt.cli import _common, exit_codes
 from cageopt.cli.check import certificate_body, hint_lines
 from cageopt.cli.verify import height_line
@@ -46,6 +47,10 @@ def add_parser(commands: Any) -> None:
                         help="disks: stop proving candidates after N candidates whose disk "
                         f"proof ran out of cells (default {DISK_PROOF_ATTEMPTS}; 'all': no "
                         "limit)")
+    parser.add_argument("--margin-tolerance", metavar="FRACTION|off",
+                        help="among cages whose margin is within this fraction of the best, "
+                        "keep the one with the largest proven capture region (default "
+                        f"{MARGIN_TOLERANCE:g}; 0: exact ties; off: the max-margin cage alone)")
     parser.add_argument("--gravity", metavar="GX,GY,GZ",
                         help="when no cage is found, search the posture of largest proven "
                         "escape height under this gravity [m/s^2] in the palm frame, or "
@@ -79,12 +84,13 @@ def run(args: argparse.Namespace) -> int:
                                "polish": not args.no_polish, "solver": args.solver}
     if problem.object.shape == "mesh":  # through a primitive it contains (cageopt.mesh.composite)
         for flag, given in (("--proof-attempts", args.proof_attempts is not None),
-                            ("--exhaustive", args.exhaustive)):
+                            ("--exhaustive", args.exhaustive),
+                            ("--margin-tolerance", args.margin_tolerance is not None)):
             if given:
                 raise ProblemError(flag, "applies to spheres, disks and rings, not to meshes")
     else:
         options.update(strategy="exhaustive" if args.exhaustive else "fast",
-                       disk_proof_attempts=attempts)
+                       disk_proof_attempts=attempts, margin_tolerance=_tolerance(args))
     if isinstance(problem.hand, HandModel):
         if gravity is not None:
             raise ProblemError("--gravity", "applies to the paper's hand, not to hands "
@@ -115,6 +121,18 @@ def run(args: argparse.Namespace) -> int:
     if held is not None and held.held:
         return Status.HELD.exit_code
     return result.status.exit_code
+
+
+def _tolerance(args: argparse.Namespace) -> float | None:
+    """``--margin-tolerance``: a fraction in [0, 1), or None for ``off``."""
+    if args.margin_tolerance is None:
+        return MARGIN_TOLERANCE
+    if args.margin_tolerance == "off":
+        return None
+    value = _common.number(args.margin_tolerance, "--margin-tolerance")
+    if not 0.0 <= value < 1.0:
+        raise ProblemError("--margin-tolerance", f"must be in [0, 1) or off, got {value:g}")
+    return value
 
 
 def _report(args: argparse.Namespace, problem: Problem, out: Any, payload: dict[str, Any],
@@ -185,6 +203,18 @@ def render_search(problem: Problem, result: Any) -> str:
     return "\n".join(lines)
 
 
+def capture_line(choice: CaptureChoice) -> str:
+    """One line: the chosen cage's proven capture region and why it was chosen."""
+    capture = choice.capture
+    region = ("not proven" if capture is None else f"translation {capture.translation * 1e3:.1f} mm"
+              + ("" if capture.rotation is None
+                 else f", rotation {np.degrees(capture.rotation):.1f} deg"))
+    why = (f"the largest of {len(choice.candidates)} cages within "
+           f"{choice.tolerance:.3g} of the best margin"
+           if choice.chosen_by is ChosenBy.CAPTURE else "the only cage within the tolerance")
+    return f"  capture region: {region} ({why})"
+
+
 def render_result(problem: Problem, result: SynthesisResult) -> str:
     """A readable report of a synthesis: one header (the status), then the certificate."""
     converged = sum(s.status.converged for s in result.starts)
@@ -195,6 +225,8 @@ def render_result(problem: Problem, result: SynthesisResult) -> str:
     head += hint_lines(result.hints, result.certificate.hints if result.certificate else ())
     if result.binding:
         head.append(f"  binding: {', '.join(result.binding)}")
+    if result.capture_choice is not None:
+        head.append(capture_line(result.capture_choice))
     if result.proofs_skipped:
         head.append(f"  disk proof: {result.proofs_skipped} candidate points not proven (each "
                     "repeats a point whose proof failed, or came after --proof-attempts "

@@ -338,7 +338,8 @@ def _solve_design(data: Mapping[str, Any], name: str, warm: tuple[Any, Any] | No
                   ) -> tuple[Row, SynthesisResult | None]:
     started = time.perf_counter()
     common = {"seed": settings["seed"], "polish": settings["polish"],
-              "solver": settings["solver"], "strategy": settings.get("strategy", "fast")}
+              "solver": settings["solver"], "strategy": settings.get("strategy", "fast"),
+              "margin_tolerance": None}  # a design map records margins: no capture proofs
     last_error = ""
     for attempt in range(1, retries + 2):
         try:
