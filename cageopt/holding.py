@@ -6,11 +6,10 @@ at each state).
 **Best held posture**: the joint angles θ̄ whose proven escape height (the
 lower end of the bracket) is largest.
 
-A derivative-free compass search over θ̄ (at most a handful of joints):
-from the best of the seeds (the optimiser's best candidate, the midpoint of
-the joint limits, the problem's open hand), each joint is moved by ± a step
-within its limits; a move that raises the proven height (ties: lowers the
-upper end) is kept, and the step is halved when none does. Every posture is
+The compass search of :mod:`cageopt.compass` over θ̄, from the best of the
+seeds (the optimiser's best candidate, the midpoint of the joint limits, the
+problem's open hand): a move that raises the proven height (ties: lowers the
+upper end) is kept. Every posture is
 scored with coarse cells; the winner's bracket is then computed at the
 requested resolution. The object is placed as ``certify`` places it
 (:func:`cageopt.placement.place_object`).
@@ -27,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from cageopt._validate import FloatArray
+from cageopt.compass import compass_search
 from cageopt.objects import Pose
 from cageopt.placement import place_object
 from cageopt.problem import Problem
@@ -91,43 +91,23 @@ def held_posture(problem: Problem, gravity: FloatArray, seeds: Sequence[Any], *,
 
     def score(theta: FloatArray) -> tuple[EscapeHeight, Pose]:
         pose = place_object(problem, hand.joint_positions(theta))
-        return coarse_height(problem, theta, pose, gravity, mass), pose
+        height = coarse_height(problem, theta, pose, gravity, mass)
+        if height.hold is Hold.INTERRUPTED:
+            raise KeyboardInterrupt
+        return height, pose
 
-    count, interrupted = 0, False
-    best: tuple[FloatArray, EscapeHeight, Pose] | None = None
-    try:
-        for seed in seeds:
-            theta = np.clip(np.asarray(seed, dtype=float), limits[:, 0], limits[:, 1])
-            height, pose = score(theta)
-            count += 1
-            if best is None or _score(height) > _score(best[1]):
-                best = (theta, height, pose)
-        assert best is not None, "at least one seed"
-        step = FIRST_STEP
-        while step >= LAST_STEP and count < evaluations and math.isfinite(best[1].lower):
-            moved = False
-            for joint in range(len(best[0])):
-                for sign in (1.0, -1.0):
-                    theta = best[0].copy()
-                    theta[joint] = np.clip(theta[joint] + sign * step, *limits[joint])
-                    if count >= evaluations or np.array_equal(theta, best[0]):
-                        continue
-                    height, pose = score(theta)
-                    count += 1
-                    if height.hold is Hold.INTERRUPTED:
-                        raise KeyboardInterrupt
-                    if _score(height) > _score(best[1]):
-                        best, moved = (theta, height, pose), True
-            if progress is not None:
-                progress(f"held posture: {count} postures, proven height "
-                         f"{best[1].lower * 1e3:.1f} mm")
-            if not moved:
-                step *= 0.5
-    except KeyboardInterrupt:
-        interrupted = True
-    if best is None:
-        raise KeyboardInterrupt
-    theta, height, pose = best
+    def report(count: int, best: tuple[EscapeHeight, Pose]) -> None:
+        if progress is not None:
+            progress(f"held posture: {count} postures, proven height "
+                     f"{best[0].lower * 1e3:.1f} mm")
+
+    found = compass_search(score, lambda a, b: _score(a[0]) > _score(b[0]), seeds, limits,
+                           first_step=FIRST_STEP, last_step=LAST_STEP,
+                           evaluations=evaluations,
+                           settled=lambda best: not math.isfinite(best[0].lower),
+                           report=report)
+    theta, (height, pose), count, interrupted = (found.theta, found.score, found.evaluations,
+                                                 found.interrupted)
     if not interrupted and resolution != coarse:
         final = escape_height(problem, theta, pose, gravity, mass=mass, resolution=resolution)
         interrupted = final.hold is Hold.INTERRUPTED

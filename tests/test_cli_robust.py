@@ -58,6 +58,7 @@ COMMA_OPTIONS = {
     "verify": {"--theta", "--position", "--quaternion", "--gravity"},
     "render": {"--theta", "--position", "--quaternion"},
     "plan": {"--position", "--quaternion", "--gravity"},
+    "pareto": {"--levels"},
     "simulate": {"--theta", "--position", "--quaternion"},
 }
 

@@ -21,7 +21,8 @@ from cageopt.errors import CageoptError, ProblemError, one_line
 EXIT_BAD_INPUT = exit_codes.EXIT_BAD_INPUT
 
 #: Subcommand modules of ``cageopt.cli``, in the order ``--help`` lists them.
-COMMANDS = ("check", "solve", "plan", "verify", "sweep", "plot", "render", "simulate")
+COMMANDS = ("check", "solve", "plan", "verify", "pareto", "sweep", "plot", "render",
+            "simulate")
 
 DESCRIPTION = ("Synthesise, certify, verify and plan caging configurations of a "
                "multifingered hand (Makita & Maeda). Run 'cageopt COMMAND --help' for the "

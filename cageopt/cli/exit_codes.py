@@ -29,6 +29,8 @@ MEANINGS: dict[str, tuple[str, str]] = {
              "no cage, or no proven path to it (the status says which)"),
     "verify": ("the cage is proven (verdict caged)",
                "an escape was found (escapes) or nothing was proven (unknown)"),
+    "pareto": ("the front has at least one proven cage",
+               "no cage was proven (the synthesis found none)"),
     "simulate": ("the object stayed in the hand (or, with --no-shake, the scene was exported)",
                  "it escaped"),
     "sweep": ("every design was solved (caged or not)",
