@@ -595,6 +595,42 @@ def escape_height(data: Data) -> str:
     return _finish(lines, data, "python benchmarks/escape_height.py")
 
 
+def pareto_front(data: Data) -> str:
+    rows = []
+    for front in data["fronts"]:
+        for k, p in enumerate(front["points"]):
+            rotation = "—" if p["rotation"] is None else num(math.degrees(p["rotation"]), 1)
+            rows.append((front["problem"] if k == 0 else "", num(p["margin"], 3, 1e3),
+                         num(p["translation"], 1, 1e3), rotation, num(p["proof_s"], 3),
+                         ", ".join(f"{v:.3f}" for v in p["theta"])))
+    lines = grid(("problem", "margin [mm]", "capture translation [mm]",
+                  "capture rotation [deg]", "proof [s]", "θ̄ [rad]"), rows)
+    lines += [""] + [f"{f['problem']}: {len(f['points'])} points of {f['proven']} proven cages "
+                     f"among {f['postures']} postures ({f['evaluations_per_level']} per "
+                     f"level), {num(f['time_s'], 1)} s." for f in data["fronts"]]
+    lines += ["", "Levels: " + ", ".join(f"{v:g}" for v in data["levels"])
+              + " of the best margin."]
+    return _finish(lines, data, "python benchmarks/pareto_front.py")
+
+
+def capture_shake(data: Data) -> str:
+    scales = list(data["rows"][0]["shake"]) if data["rows"] else []
+    rows = []
+    for r in sorted(data["rows"], key=lambda r: r["theta"][2]):
+        held = [s for s in scales if r["shake"][s] == "stayed"]
+        down_to = next((scales[k - 1] for k, s in enumerate(scales)
+                        if r["shake"][s] != "stayed"), scales[-1]) if held else "—"
+        rows.append((f"{r['theta'][2]:.3f}", f"{r['position'][2]:.4f}",
+                     num(r["margin"], 4, 1e3), num(r["translation"], 1, 1e3),
+                     "**chosen**" if r["chosen"] else "", down_to))
+    lines = grid(("θ₃ [rad]", "sphere height [m]", "margin [mm]",
+                  "capture translation [mm]", "second objective",
+                  "shake stays down to s ="), rows)
+    lines += ["", "θ₁, θ₂ = 1.469, 0.102 rad for every cage; shaken at s = "
+              + ", ".join(scales) + " of θ̄, seed 0."]
+    return _finish(lines, data, "python benchmarks/capture_shake.py")
+
+
 #: Every docs table: NAME → the function that renders it from its results file.
 # -------------------------------------------------------------- hands finger by finger
 
@@ -656,6 +692,8 @@ TABLES: dict[str, Callable[[Data], str]] = {
     "refactor_cost": refactor_cost,
     "mutation": mutation,
     "escape_height": escape_height,
+    "pareto_front": pareto_front,
+    "capture_shake": capture_shake,
     "finger_hands": finger_hands,
     "finger_hands.sweep": finger_hands_sweep,
 }
