@@ -259,11 +259,12 @@ def _refine(problem: Problem, bounds: ObjectBounds, exits: Exits, pose: Pose, st
 
 
 def _run(search: _Search, space: CeilingSpace, starts: np.ndarray, budget: int,
-         exit_gap: ExitGap, batch: int | None = None, region: Region | None = None) -> Flood:
+         exit_gap: ExitGap, batch: int | None = None, region: Region | None = None,
+         priority: ExitGap | None = None) -> Flood:
     """One flood (Ctrl-C in it is passed on)."""
     search.floods += 1
     visited = flood(space, starts, exit_gap=exit_gap, batch=batch, budget=max(budget, 1),
-                    region=region)
+                    region=region, priority=priority)
     if visited.end is End.INTERRUPTED:
         raise KeyboardInterrupt
     return visited
@@ -271,22 +272,12 @@ def _run(search: _Search, space: CeilingSpace, starts: np.ndarray, budget: int,
 
 def _lowest_first(search: _Search, space: CeilingSpace, start: np.ndarray, budget: int,
                   centre_in_e: bool = False) -> Flood:
-    """The flood of ``space`` from ``start``, lowest cells first, until a cell that
-    may hold an exit pose (``centre_in_e``: whose centre pose is in E).
-
-    The flood's best-first order is its exit gap; here the gap of a cell that
-    is no exit is replaced by a number above :data:`SAFETY` increasing with
-    the cell's lowest height, so the order is by height and the exits stop it
-    as before."""
+    """The flood of ``space`` from ``start``, lowest cells first (each cell's
+    lowest height, :meth:`CeilingSpace.low`), until a cell that may hold an
+    exit pose (``centre_in_e``: whose centre pose is in E)."""
     gap = space.centre_exit_gap if centre_in_e else space.level.exit_gap
-    grid = space.level.grid
-    floor = search.z0 - float(np.linalg.norm(grid.counts * grid.edge)) - 1.0
-
-    def order(keys: np.ndarray) -> FloatArray:
-        exit_gap = gap(keys)
-        return np.where(exit_gap < SAFETY, exit_gap, 2.0 * SAFETY + space.low(keys) - floor)
-
-    return _run(search, space, start, budget, order, batch=LOWEST_FIRST_BATCH)
+    return _run(search, space, start, budget, gap, batch=LOWEST_FIRST_BATCH,
+                priority=space.low)
 
 
 def _bisect(search: _Search, level: LevelSpace, known: KnownClasses, start: np.ndarray,

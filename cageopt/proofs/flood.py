@@ -226,30 +226,35 @@ ExitGap = Callable[[np.ndarray], FloatArray]
 
 def flood(space: Space, starts: np.ndarray, *, exit_gap: ExitGap | None = None,
           batch: int | None = None, budget: int | None = None,
-          region: Region | None = None, deadline: float | None = None) -> Flood:
+          region: Region | None = None, deadline: float | None = None,
+          priority: ExitGap | None = None) -> Flood:
     """Flood the component of ``starts`` ((S,) sorted keys of open cells) in
     ``space`` (module docstring): breadth first, or best first by ``exit_gap``
     ``batch`` cells at a time; a cell with ``exit_gap`` below the safety margin
     ends it (``EXIT``). ``region``: where the visited cells go, holding the
     starts (default a :class:`SortedRegion`); ``deadline``: a
-    :func:`time.monotonic` reading [s] (``TIME`` once it has passed)."""
+    :func:`time.monotonic` reading [s] (``TIME`` once it has passed);
+    ``priority``: the best-first order instead of ``exit_gap`` (smallest
+    first; the exit test stays ``exit_gap``'s)."""
     starts = np.asarray(starts, dtype=np.int64)
     region = SortedRegion(starts) if region is None else region
     try:
         return _expand(space, region, exit_gap, batch, budget,
-                       math.inf if deadline is None else deadline)
+                       math.inf if deadline is None else deadline, priority)
     except KeyboardInterrupt:
         return Flood(region, End.INTERRUPTED)
 
 
 def _expand(space: Space, region: Region, exit_gap: ExitGap | None, batch: int | None,
-            budget: int | None, deadline: float) -> Flood:
+            budget: int | None, deadline: float, order: ExitGap | None = None) -> Flood:
     starts = region.keys
     pending = starts
     priority = exit_gap(starts) if exit_gap is not None else np.full(len(starts), np.inf)
     leaving = np.flatnonzero(priority < SAFETY)
     if len(leaving):  # a start's own cell may hold an exit pose
         return Flood(region, End.EXIT, int(starts[leaving[0]]))
+    if order is not None:
+        priority = order(starts)
     while True:
         if pending.size == 0:
             return Flood(region, End.COMPLETE)
@@ -283,7 +288,7 @@ def _expand(space: Space, region: Region, exit_gap: ExitGap | None, batch: int |
             if len(out):
                 return Flood(region, End.EXIT, int(opened[out[0]]))
             pending = np.concatenate([pending, opened])
-            priority = np.concatenate([priority, gap])
+            priority = np.concatenate([priority, gap if order is None else order(opened)])
         if budget is not None and region.size > budget:
             return Flood(region, End.BUDGET)
 
