@@ -17,7 +17,7 @@ from typing import Any
 from _common import RESULTS, ROOT, run, stop_if_interrupted
 
 from cageopt import load_problem
-from cageopt.pareto import LEVELS, pareto
+from cageopt.front import LEVELS, pareto
 
 
 def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:

@@ -5,10 +5,10 @@ Planning": the symmetric hand, the sufficient conditions for caging a sphere,
 a disk and a ring-like object, plus the enclosure requirement the paper
 leaves out, all re-checked by :func:`certify`::
 
-    from cageopt import certify, load_problem, plan, synthesize, verify
+    from cageopt import certify, load_problem, pareto, plan, synthesize, verify
 
 ``import cageopt`` loads the problem model only; :func:`certify`,
-:func:`synthesize`, :func:`verify` and :func:`plan` (and their result types)
+:func:`synthesize`, :func:`verify`, :func:`plan` and :func:`pareto` (and their result types)
 load on first use, with what they need (fcl, CasADi, the prover, the planners).
 """
 
@@ -36,6 +36,9 @@ _LAZY = {
     "plan": "cageopt.planners",
     "PlanResult": "cageopt.planners",
     "PlanStatus": "cageopt.planners",
+    "pareto": "cageopt.front",
+    "ParetoFront": "cageopt.front",
+    "FrontPoint": "cageopt.front",
 }
 
 __all__ = [

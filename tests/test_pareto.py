@@ -21,11 +21,10 @@ from cli_checks import main_exit_2, main_output
 from own_geometry import Body, OwnHand, random_walks
 from test_certify_paper import profile, sphere_thresholds
 
-import cageopt.pareto as pareto_module
-from cageopt import load_problem, problem_from_dict
+import cageopt.front as front_module
+from cageopt import load_problem, pareto, problem_from_dict
 from cageopt.cli import main
 from cageopt.errors import ProblemError, UnsupportedProblemError
-from cageopt.pareto import pareto
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 SPHERE = PROBLEMS / "paper_sphere.toml"
@@ -173,7 +172,7 @@ def test_ctrl_c_keeps_the_points_so_far(capsys: Any, monkeypatch: Any) -> None:
         raise KeyboardInterrupt
 
     # The synthesis' own cages are proven first; the levels' search is stopped.
-    monkeypatch.setattr(pareto_module, "proven_capture", interrupted)
+    monkeypatch.setattr(front_module, "proven_capture", interrupted)
     code, out, err = main_output(capsys, "pareto", str(SPHERE), "--json")
     assert code == 130
     assert out["interrupted"] and out["points"]

@@ -13,7 +13,7 @@ from cageopt.errors import ProblemError
 
 
 def add_parser(commands: Any) -> None:
-    from cageopt.pareto import EVALUATIONS, LEVELS
+    from cageopt.front import EVALUATIONS, LEVELS
 
     parser = commands.add_parser(
         "pareto", help="trace the front of margin against proven capture region",
@@ -38,7 +38,7 @@ def add_parser(commands: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cageopt.pareto import EVALUATIONS, LEVELS, check_levels, pareto
+    from cageopt.front import EVALUATIONS, LEVELS, check_levels, pareto
 
     problem = _common.problem_from_args(args)
     levels = LEVELS if args.levels is None else check_levels(

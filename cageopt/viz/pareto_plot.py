@@ -11,7 +11,7 @@ import math
 
 from matplotlib.figure import Figure
 
-from cageopt.pareto import ParetoFront
+from cageopt.front import ParetoFront
 
 
 def plot_front(front: ParetoFront, title: str | None = None) -> Figure:

@@ -63,8 +63,8 @@ class FrontPoint:
         verdict: the prover's verdict (always caged on the front).
         capture: the proven capture region.
         proof_s: the capture proof's wall time [s].
-        level: the margin floor [m] of the search that found it (the best
-            margin for the synthesis' own cages).
+        level: the margin floor [m] of the search that found it (for the
+            synthesis' own cages, its tolerance's floor).
     """
 
     theta: FloatArray
@@ -236,12 +236,14 @@ def pareto(problem: Problem, *, levels: Sequence[float] = LEVELS,
         result = synthesize(problem, starts=starts, seed=seed)
         interrupted = result.interrupted
         if result.caged and result.capture_choice is not None:
-            best_margin = max(c.margin for c in result.capture_choice.candidates)
-            for c in result.capture_choice.candidates:
+            choice = result.capture_choice
+            best_margin = max(c.margin for c in choice.candidates)
+            floor = best_margin * (1.0 - choice.tolerance)  # the synthesis' own
+            for c in choice.candidates:
                 if c.proven.capture is not None:
                     scorer.proven.append(FrontPoint(c.theta, c.object_pose, c.margin,
                                                     c.proven.verdict, c.proven.capture,
-                                                    c.proven.time_s, best_margin))
+                                                    c.proven.time_s, min(floor, c.margin)))
         for fraction in fractions if not interrupted and scorer.proven else ():
             floors.append(fraction * best_margin)
             interrupted = _trace_level(problem, scorer, floors[-1], evaluations, progress)
