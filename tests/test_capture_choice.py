@@ -18,7 +18,7 @@ from cli_checks import main_exit_2, main_output
 from test_certify_paper import profile, sphere_thresholds
 
 import cageopt.synthesis as synthesis_module
-from cageopt import load_problem, verify
+from cageopt import load_problem, problem_from_dict, verify
 from cageopt.capture import MARGIN_TOLERANCE, ChosenBy
 from cageopt.errors import ProblemError
 from cageopt.synthesis import synthesize
@@ -145,3 +145,23 @@ def test_the_chosen_and_the_curled_cage_in_mujoco(sphere_result) -> None:
                      ShakeSettings(seed=0)).verdict.value == "stayed"
     opened = shake(problem, 0.85 * curled.theta, curled.object_pose, ShakeSettings(seed=0))
     assert opened.verdict.value == "stayed"
+
+
+def test_the_tolerance_decides_which_cages_are_compared() -> None:
+    """A three-fingered hand whose starts reach two cages 2.7 % apart in
+    margin, the lower one with the larger capture: within 1 % only the best
+    margin is a candidate; within 5 % the other is compared and chosen."""
+    data = load_problem(SPHERE).to_dict()
+    data["hand"].update(fingers=3, link_lengths=[0.0936, 0.1044],
+                        joint_limits=[[0.0, 1.5708]] * 2)
+    data["start"]["theta"] = [0.0, 0.0]
+    data["object"]["radius"] = 0.0929
+    problem = problem_from_dict(data, name="three fingers")
+    narrow = synthesize(problem).capture_choice
+    best = narrow.candidates[0].margin
+    assert narrow.chosen_by is ChosenBy.MARGIN and len(narrow.candidates) == 1
+    wide = synthesize(problem, margin_tolerance=0.05).capture_choice
+    assert wide.chosen_by is ChosenBy.CAPTURE and len(wide.candidates) == 2
+    lower = wide.candidates[wide.chosen]
+    assert 0.95 * best <= lower.margin < 0.99 * best
+    assert lower.proven.capture.translation > wide.candidates[0].proven.capture.translation
