@@ -20,6 +20,7 @@ SPHERE = str(ROOT / "problems" / "paper_sphere.toml")
 #: Arguments with which each command's parser accepts its input (no work is done).
 BASE = {
     "check": [SPHERE], "solve": [SPHERE], "plan": [SPHERE], "verify": [SPHERE],
+    "pareto": [SPHERE],
     "sweep": [SPHERE, "--vary", "object.radius=0.1:0.2:2", "--out", "s"],
     "plot": ["s", "--x", "object.radius", "-o", "p.png"], "render": [SPHERE],
     "simulate": [SPHERE],
