@@ -2,7 +2,7 @@
 for the paper's three problems: each point's margin, capture translation and
 rotation, and the time of its capture proof; one picture per problem.
 
-Usage: ``python benchmarks/pareto_front.py [--evaluations 24] [--disk-evaluations 6]``.
+Usage: ``python benchmarks/pareto_front.py [--evaluations 24] [--disk-evaluations 12]``.
 Writes ``benchmarks/results/pareto_front.json`` and
 ``benchmarks/results/pareto_front_{sphere,disk,ring}.png``. The disk's
 capture proofs take seconds each (the cells, then the centre flood), so it
@@ -47,6 +47,6 @@ if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--evaluations", type=int, default=24,
                         help="postures scored per level (sphere, ring)")
-    parser.add_argument("--disk-evaluations", type=int, default=6,
+    parser.add_argument("--disk-evaluations", type=int, default=12,
                         help="postures scored per level (disk)")
     run("pareto_front", measure, parser)
