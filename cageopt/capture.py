@@ -52,8 +52,8 @@ DISTINCT = 1e-4
 class ChosenBy(StrEnum):
     """Why a synthesis reports its cage."""
 
-    #: the largest margin: the second objective is off, or one cage was within
-    #: the tolerance
+    #: the largest margin: one cage was within the tolerance, or no capture
+    #: was proven
     MARGIN = "margin"
     #: the largest proven capture among several cages within the tolerance
     CAPTURE = "capture"
@@ -154,11 +154,13 @@ class CaptureChoice:
 def choose(candidates: list[CandidateCapture], tolerance: float, began: float,
            interrupted: bool = False) -> CaptureChoice:
     """The candidate with the largest :func:`capture_key` (the first, of the
-    best margin, on a tie)."""
+    best margin, on a tie); chosen by capture when several were compared and
+    one capture at least is proven."""
     assert candidates, "at least the max-margin cage"
     keys = [capture_key(c.proven.capture) for c in candidates]
     chosen = max(range(len(candidates)), key=lambda i: (keys[i], -i))
-    return CaptureChoice(ChosenBy.CAPTURE if len(candidates) > 1 else ChosenBy.MARGIN,
+    compared = len(candidates) > 1 and any(c.proven.capture is not None for c in candidates)
+    return CaptureChoice(ChosenBy.CAPTURE if compared else ChosenBy.MARGIN,
                          tolerance, candidates[chosen].proven.capture, chosen,
                          tuple(candidates), time.perf_counter() - began, interrupted)
 

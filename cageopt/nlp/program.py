@@ -402,6 +402,10 @@ class CageProgram:
             x = np.asarray(solution["x"]).ravel()
         except RuntimeError as error:  # CasADi raises on evaluation or QP failures
             word, iterations, x = f"exception: {error}".splitlines()[0], 0, x0
+        except SystemError as error:  # Ctrl-C inside CasADi's conversion to numpy
+            if isinstance(error.__cause__ or error.__context__, KeyboardInterrupt):
+                raise KeyboardInterrupt from None
+            raise
         elapsed = time.perf_counter() - started
         start = links + 2
         status = STATUS_MAPS[method].get(word, SolverStatus.ERROR)
