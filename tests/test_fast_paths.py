@@ -174,7 +174,7 @@ def test_paper_margins_are_those_before_the_speed_work(shape):
 
 def test_ring_stops_at_the_margins_upper_bound():
     problem = load_problem(PROBLEMS / "paper_ring.toml")
-    result = synthesize(problem)
+    result = synthesize(problem, margin_tolerance=None)  # the max-margin synthesis' stop
     # eq. (18): the margin is d_ring/2 - d_tip/2 <= d_ring/2 = 0.05 m; start 0 reaches it.
     assert len(result.starts) == 1
     assert result.margin == pytest.approx(0.05, abs=1e-6)
@@ -195,6 +195,6 @@ def test_no_ipopt_when_every_sqp_optimum_has_no_margin():
 
 def test_progress_says_done_when_the_starts_stop_early():
     calls = []
-    synthesize(load_problem(PROBLEMS / "paper_ring.toml"),
+    synthesize(load_problem(PROBLEMS / "paper_ring.toml"), margin_tolerance=None,
                progress=lambda done, total: calls.append((done, total)))
     assert calls[-1][0] == calls[-1][1] == 1  # one start ran, and the last call says so
