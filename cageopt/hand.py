@@ -19,6 +19,7 @@ import numpy as np
 from cageopt._validate import FloatArray, frozen_array, integer, positive_float
 from cageopt.errors import ProblemError
 from cageopt.hand_model import Finger, HandModel
+from cageopt.serial_hand import SerialHand
 
 
 class HandGeometry(Protocol):
@@ -226,8 +227,8 @@ class Hand:
 
 
 #: Any hand the prover, the collision checks and the simulator take: the paper's,
-#: or one written finger by finger.
-AnyHand = Hand | HandModel
+#: one written finger by finger, or a chain-of-bodies hand (an MJCF file's).
+AnyHand = Hand | HandModel | SerialHand
 
 
 def _base_angles(fingers: int) -> FloatArray:

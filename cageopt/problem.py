@@ -12,7 +12,7 @@ import difflib
 import math
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -25,11 +25,12 @@ from cageopt._validate import (
     nonnegative_float,
     positive_float,
 )
-from cageopt.errors import MissingFileError, ProblemError, UnsupportedProblemError
+from cageopt.errors import MissingFileError, ProblemError, UnsupportedProblemError, install_hint
 from cageopt.finger_tables import finger_hand, finger_tables
-from cageopt.hand import Hand
+from cageopt.hand import AnyHand, Hand
 from cageopt.hand_model import HandModel
 from cageopt.objects import IDENTITY_QUATERNION, CageObject, Disk, Pose, Sphere, Torus
+from cageopt.serial_hand import SerialHand
 
 _HAND_KEYS = {"fingers", "link_lengths", "palm_side", "palm_circumradius", "palm_length",
               "finger_radius", "joint_limits"}
@@ -64,7 +65,7 @@ class Problem:
             found later (a sweep's designs) name it.
     """
 
-    hand: Hand | HandModel
+    hand: AnyHand
     object: CageObject
     start_theta: FloatArray
     position: FloatArray | None = None
@@ -77,7 +78,7 @@ class Problem:
         shape = self.object.shape
         if shape in ("sphere", "disk") and self.hand.fingers < 3:
             raise ProblemError("hand.fingers", f"caging a {shape} needs N >= 3 fingers")
-        if shape == "ring" and self.hand.fingers != 2:
+        if shape == "ring" and isinstance(self.hand, Hand) and self.hand.fingers != 2:
             raise ProblemError("hand.fingers", "caging a ring needs N = 2 fingers")
         start = self.hand.check_theta(self.start_theta, "start.theta")
         if not self.hand.within_limits(start):
@@ -130,10 +131,14 @@ class Problem:
         }
 
 
-def _hand_table(hand: Hand | HandModel) -> dict[str, Any]:
+def _hand_table(hand: AnyHand) -> dict[str, Any]:
     """The ``[hand]`` table of ``hand``."""
     if isinstance(hand, HandModel):
         return finger_tables(hand)
+    if isinstance(hand, SerialHand):
+        if hand.table is None:
+            raise UnsupportedProblemError("hand: a serial hand built in code has no [hand] table")
+        return dict(hand.table)
     if hand.fingers == 2:
         palm = {"palm_length": 2.0 * hand.palm_radius}
     else:
@@ -231,19 +236,53 @@ def _check_keys(prefix: str, table: Mapping[str, Any], allowed: set[str], requir
             raise ProblemError(dotted(key), "missing")
 
 
-def _mjcf_hand(table: Mapping[str, Any], base: str | Path | None) -> HandModel:
-    """A hand read from an MJCF file (relative to the problem file's folder)."""
+def _mjcf_hand(table: Mapping[str, Any], base: str | Path | None) -> HandModel | SerialHand:
+    """A hand read from an MJCF file (relative to the problem file's folder, or
+    to an installed package's folder, ``package``): flat capsule fingers, or with
+    ``palm_face`` any chain-of-bodies hand (:mod:`cageopt.mjcf.serial`)."""
     from cageopt.mjcf import mjcf_hand  # lazy: mujoco only for such hands
 
-    _check_keys("hand", table, {"mjcf", "palm"}, required={"mjcf", "palm"})
+    _check_keys("hand", table, {"mjcf", "palm", "package", "palm_face", "palm_normal", "fixed"},
+                required={"mjcf", "palm"})
     path, palm = table["mjcf"], table["palm"]
     for key, value in (("hand.mjcf", path), ("hand.palm", palm)):
         if not isinstance(value, str) or not value:
             raise ProblemError(key, f"expected a name, got {value!r}")
-    return mjcf_hand(Path(base or ".") / path, palm)
+    folder = Path(base or ".") if "package" not in table else package_folder(table["package"])
+    if "palm_face" not in table:
+        for key in ("palm_normal", "fixed"):
+            if key in table:
+                raise ProblemError(f"hand.{key}", "needs hand.palm_face (a serial hand)")
+        return mjcf_hand(folder / path, palm)
+    from cageopt.mjcf.serial import PalmFace, serial_hand
+
+    face, normal = table["palm_face"], table.get("palm_normal", [0.0, 0.0, 1.0])
+    if not isinstance(face, str) or not face:
+        raise ProblemError("hand.palm_face", f"expected a geom's name, got {face!r}")
+    normal = frozen_array("hand.palm_normal", normal, (3,))
+    fixed = table.get("fixed", {})
+    if not isinstance(fixed, Mapping):
+        raise ProblemError("hand.fixed", "expected a table of joint names and angles [rad]")
+    hand = serial_hand(folder / path, palm, dict(fixed),
+                       face=PalmFace(face, (float(normal[0]), float(normal[1]), float(normal[2]))))
+    return replace(hand, table=dict(table))
 
 
-def _hand(table: Mapping[str, Any], base: str | Path | None = None) -> Hand | HandModel:
+def package_folder(name: Any) -> Path:
+    """The folder of the installed Python package ``name``, found without
+    importing it; a ProblemError naming ``hand.package`` when it is absent."""
+    import importlib.util
+
+    if not isinstance(name, str) or not name.isidentifier():
+        raise ProblemError("hand.package", f"expected a package's name, got {name!r}")
+    spec = importlib.util.find_spec(name)
+    if spec is None or not spec.submodule_search_locations:
+        raise ProblemError("hand.package", f"{name!r} is not installed (it comes with the test "
+                           f"extra: {install_hint('test')})")
+    return Path(next(iter(spec.submodule_search_locations)))
+
+
+def _hand(table: Mapping[str, Any], base: str | Path | None = None) -> AnyHand:
     if "finger" in table:
         return finger_hand(table, _check_keys)
     if "mjcf" in table:

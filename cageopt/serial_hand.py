@@ -17,16 +17,30 @@ A(φ) the rotation by φ about ``axis`` (Rodrigues' formula), as MuJoCo turns a
 body about its hinge. A capsule is two points fixed in its link's frame and
 a radius. A hand's coordinates θ̄ drive its joints linearly, as a
 :class:`cageopt.hand_model.HandModel`'s (``coupling``).
+
+**The palm frame.** A real hand's palm body need not have its palm face at
+z = 0 (the Shadow hand's faces −y). The hand says where its palm is: a frame
+(``palm_rotation`` R_f, ``palm_origin`` o_f: the frame's axes and origin in
+the palm body's frame) whose z = 0 plane holds the palm face, its +z pointing
+out of the palm (where the fingers curl to), and the face's convex polygon
+(``face``, in that frame). Every point the hand gives the prover, the
+placement, the collision tests and the search is in the palm frame,
+x_f = R_fᵀ (x_body − o_f), so they see a palm at z = 0 as for every other
+hand and need no special case.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
 
 import numpy as np
 
 from cageopt._validate import FloatArray, frozen_array
-from cageopt.errors import ProblemError
+from cageopt.errors import ProblemError, UnsupportedProblemError
 from cageopt.hand_model import coupled_joints
 
 #: How far from unit length a joint axis may be.
@@ -130,15 +144,31 @@ class SerialFinger:
 
 
 @dataclass(frozen=True)
+class MjcfSource:
+    """The MJCF file a serial hand was read from: its ``path``, the ``palm``
+    body's name and the ``fixed`` joints' held angles (name, [rad])."""
+
+    path: str
+    palm: str
+    fixed: tuple[tuple[str, float], ...] = ()
+
+
+@dataclass(frozen=True)
 class SerialHand:
     """Fingers of linked bodies on a palm, driven by coordinates θ̄.
 
     Attributes:
-        palm: the palm's own body (rigid; its frame is the hand's).
+        palm: the palm's own body (rigid; its frame is the palm body's).
         digits: the fingers.
         coupling: (J_total, C) joints = coupling @ θ̄, finger by finger, or None.
         limits: (C, 2) the coordinates' limits [rad] (with a coupling), or None.
         names: (J_total,) the joints' names.
+        face: (P, 3) the palm face's convex polygon in the palm frame (z = 0,
+            counter-clockwise seen from +z) [m], or None: no palm face given.
+        palm_rotation: (3, 3) the palm frame's axes in the palm body's frame.
+        palm_origin: (3,) the palm frame's origin in the palm body's frame [m].
+        table: the problem file's ``[hand]`` table it was read from, or None.
+        source: the MJCF file it was read from, or None.
     """
 
     palm: Link
@@ -146,6 +176,11 @@ class SerialHand:
     coupling: FloatArray | None
     limits: FloatArray | None
     names: tuple[str, ...]
+    face: FloatArray | None = None
+    palm_rotation: FloatArray = field(default_factory=lambda: np.eye(3))
+    palm_origin: FloatArray = field(default_factory=lambda: np.zeros(3))
+    table: Mapping[str, Any] | None = field(default=None, compare=False)
+    source: MjcfSource | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "digits", tuple(self.digits))
@@ -155,6 +190,20 @@ class SerialHand:
         if self.coupling is not None:
             object.__setattr__(self, "coupling",
                                frozen_array("hand.coupling", self.coupling, (joints, None)))
+        if self.limits is not None:
+            object.__setattr__(self, "limits", frozen_array("hand.joint_limits", self.limits,
+                                                            (self.coordinates, 2)))
+        rotation = frozen_array("hand.palm_rotation", self.palm_rotation, (3, 3))
+        if not np.allclose(rotation.T @ rotation, np.eye(3), atol=_AXIS_TOLERANCE):
+            raise ProblemError("hand.palm_rotation", "must be a rotation")
+        object.__setattr__(self, "palm_rotation", rotation)
+        object.__setattr__(self, "palm_origin",
+                           frozen_array("hand.palm_origin", self.palm_origin, (3,)))
+        if self.face is not None:
+            face = frozen_array("hand.palm_face", self.face, (None, 3))
+            if len(face) < 3 or np.any(np.abs(face[:, 2]) > _AXIS_TOLERANCE):
+                raise ProblemError("hand.palm_face", "needs three or more vertices in z = 0")
+            object.__setattr__(self, "face", face)
 
     @property
     def coordinates(self) -> int:
@@ -170,13 +219,110 @@ class SerialHand:
             return self.limits
         return np.concatenate([f.limits for f in self.digits])
 
+    @property
+    def joint_limits(self) -> FloatArray:
+        """(C, 2) the coordinates' limits [rad]."""
+        return self.coordinate_limits
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Every joint's name (the MJCF file's), finger by finger."""
+        return self.names
+
+    @property
+    def fingers(self) -> int:
+        """N, the number of fingers."""
+        return len(self.digits)
+
+    @cached_property
+    def finger_radius(self) -> float:
+        """The thinnest fingertip's radius [m] (each finger's last link with a
+        capsule, its thickest): the scale of resolutions and tolerances."""
+        tips = [next(link for link in reversed(f.links) if len(link.radii)) for f in self.digits]
+        return float(min(link.radii.max() for link in tips))
+
+    @property
+    def palm_vertices(self) -> FloatArray:
+        """(P, 3) the palm face's polygon in the palm frame [m] (``face``)."""
+        if self.face is None:
+            raise UnsupportedProblemError("hand.palm_face: this serial hand was read without "
+                                          "its palm face")
+        return self.face
+
+    @cached_property
+    def reach(self) -> float:
+        """An upper bound [m] on how far any capsule point gets from the palm
+        frame's origin at any posture: each link's origin moves at most
+        |position| + 2 |anchor| from its parent's, its capsules reach their
+        farthest end point beyond it."""
+        farthest = 0.0
+        for finger in self.digits:
+            chain = float(np.linalg.norm(self.to_palm_frame(np.zeros((1, 3)))[0]))
+            for link in finger.links:
+                chain += float(np.linalg.norm(link.position) + 2.0 * np.linalg.norm(link.anchor))
+                ends = np.concatenate([link.starts, link.ends])
+                tip = float(np.linalg.norm(ends, axis=1).max()) if len(ends) else 0.0
+                farthest = max(farthest, chain + tip + float(link.radii.max(initial=0.0)))
+        return farthest
+
+    @cached_property
+    def base_angles(self) -> FloatArray:
+        """(N,) azimuths [rad] in the palm frame of each finger's first link origin."""
+        bases = [self.to_palm_frame(f.links[0].position[None])[0] for f in self.digits]
+        return np.array([math.atan2(b[1], b[0]) for b in bases])
+
+    def check_theta(self, theta: Any, field: str = "theta") -> FloatArray:
+        """θ̄ as a read-only (C,) array, or a ProblemError naming ``field``."""
+        return frozen_array(field, theta, (self.coordinates,))
+
+    def within_limits(self, theta: FloatArray, tol: float = 1e-9) -> bool:
+        """Whether θ̄ respects every coordinate's limits (with a tolerance [rad])
+        and, through a coupling, every joint's."""
+        lo, hi = self.coordinate_limits[:, 0], self.coordinate_limits[:, 1]
+        if not (np.all(theta >= lo - tol) and np.all(theta <= hi + tol)):
+            return False
+        return all(bool(np.all(q >= f.limits[:, 0] - tol) and np.all(q <= f.limits[:, 1] + tol))
+                   for f, q in zip(self.digits, self.joint_angles(theta), strict=True))
+
     def joint_angles(self, theta: FloatArray) -> list[FloatArray]:
         """Each finger's joint angles (J_i,) [rad] at coordinates θ̄ (C,)."""
         return coupled_joints(self.coupling, theta, [f.joints for f in self.digits])
 
-    def segments(self, theta: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Every capsule at θ̄ in the palm's frame: starts (K, 3), ends (K, 3) [m] and
-        radii (K,) [m]; the palm's first, then finger by finger, link by link."""
+    def joint_positions(self, theta: Any) -> FloatArray:
+        """Refused: a chain-of-bodies hand has no fingers joined joint to joint
+        (what takes only those says so in one line)."""
+        raise _no_chains()
+
+    @property
+    def links(self) -> int:
+        """Refused, as :meth:`joint_positions`."""
+        raise _no_chains()
+
+    @property
+    def link_radii(self) -> FloatArray:
+        """Refused, as :meth:`joint_positions` (:meth:`segments` gives each capsule's)."""
+        raise _no_chains()
+
+    def to_palm_frame(self, points: FloatArray) -> FloatArray:
+        """(M, 3) points of the palm body's frame in the palm frame [m]."""
+        return (np.asarray(points, dtype=float) - self.palm_origin) @ self.palm_rotation
+
+    def to_body_frame(self, points: FloatArray) -> FloatArray:
+        """(M, 3) points of the palm frame in the palm body's frame [m]."""
+        return np.asarray(points, dtype=float) @ self.palm_rotation.T + self.palm_origin
+
+    @cached_property
+    def layout(self) -> tuple[tuple[int, int], ...]:
+        """(finger, link) of every capsule in the order of :meth:`segments`, 0-based;
+        the palm's capsules are (−1, −1)."""
+        rows = [(-1, -1)] * len(self.palm.radii)
+        for i, finger in enumerate(self.digits):
+            rows += [(i, k) for k, link in enumerate(finger.links) for _ in link.radii]
+        return tuple(rows)
+
+    def body_segments(self, theta: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Every capsule at θ̄ in the palm body's frame: starts (K, 3), ends (K, 3) [m]
+        and radii (K,) [m]; the palm's first, then finger by finger, link by link."""
         identity = (np.eye(3), np.zeros(3))
         bodies = [(self.palm, identity)]
         for finger, q in zip(self.digits, self.joint_angles(theta), strict=True):
@@ -186,5 +332,17 @@ class SerialHand:
         return (np.concatenate(starts), np.concatenate(ends),
                 np.concatenate([link.radii for link, _ in bodies]))
 
+    def segments(self, theta: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The capsules of :meth:`body_segments` in the palm frame (module docstring)."""
+        starts, ends, radii = self.body_segments(theta)
+        return self.to_palm_frame(starts), self.to_palm_frame(ends), radii
 
-__all__ = ["Link", "SerialFinger", "SerialHand", "axis_rotation"]
+
+def _no_chains() -> UnsupportedProblemError:
+    return UnsupportedProblemError(
+        "hand.palm_face: a hand read from MJCF as chains of bodies has no fingers joined joint "
+        "to joint: it is solved by the posture search, proven by verify and shaken by "
+        "simulate, with the object where object.position puts it")
+
+
+__all__ = ["Link", "MjcfSource", "SerialFinger", "SerialHand", "axis_rotation"]

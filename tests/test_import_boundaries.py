@@ -236,7 +236,9 @@ THIRD_PARTY = {"cageopt.kernels": {"numpy", "numba"}}
 #: finger tables and the problem files build on it, never the other way).
 MODEL = {
     "cageopt.hand_model": {"cageopt.errors", "cageopt._validate"},
-    "cageopt.hand": {"cageopt.errors", "cageopt._validate", "cageopt.hand_model"},
+    # AnyHand names every kind of hand: the paper's, finger tables, chains of bodies.
+    "cageopt.hand": {"cageopt.errors", "cageopt._validate", "cageopt.hand_model",
+                     "cageopt.serial_hand"},
     "cageopt.finger_tables": {"cageopt.errors", "cageopt._validate", "cageopt.hand",
                               "cageopt.hand_model"},
     "cageopt.trajectory": {"cageopt.errors", "cageopt._validate", "cageopt.hand"},

@@ -19,6 +19,7 @@ from cageopt.hand_model import HandModel
 from cageopt.objects import Torus
 from cageopt.problem import Problem
 from cageopt.proofs.height_result import check_mass, gravity_vector
+from cageopt.serial_hand import SerialHand
 from cageopt.synthesis import SynthesisResult
 from cageopt.synthesis_result import Status
 from cageopt.text import verdict_words
@@ -85,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         options.update(strategy="exhaustive" if args.exhaustive else "fast",
                        disk_proof_attempts=attempts)
-    if isinstance(problem.hand, HandModel):
+    if isinstance(problem.hand, HandModel | SerialHand):
         if gravity is not None:
             raise ProblemError("--gravity", "applies to the paper's hand, not to hands "
                                "written finger by finger")

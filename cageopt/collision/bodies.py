@@ -36,6 +36,7 @@ from cageopt._validate import FloatArray
 from cageopt.geometry.rotations import perpendicular_basis
 from cageopt.hand import AnyHand
 from cageopt.objects import CageObject, Disk, Pose, Sphere, SweptCircleRing
+from cageopt.serial_hand import SerialHand
 
 #: Thickness given to the zero-thickness palm and disk [m].
 THIN = 1e-7
@@ -202,14 +203,34 @@ def hand_bodies(hand: AnyHand, joints: FloatArray) -> Bodies:
     """Every hand body at the given (N, L+1, 3) joint positions [m]: the palm,
     then finger 1's links base to tip, finger 2's, …"""
     starts, ends = joints[:, :-1].reshape(-1, 3), joints[:, 1:].reshape(-1, 3)
-    radii = hand.link_radii
+    links = joints.shape[1] - 1
+    layout = [(k // links, k % links) for k in range(len(starts))]
+    return _bodies(hand, starts, ends, hand.link_radii, layout)
+
+
+def bodies_at(hand: AnyHand, theta: FloatArray) -> Bodies:
+    """Every hand body at coordinates θ̄ [rad]: the palm, then each finger's
+    capsules, as the hand gives them (:func:`hand_bodies` of its joints for a
+    hand of joint-to-joint chains; every capsule of every link with its own
+    end points, and the palm face's polygon, for a chain-of-bodies hand)."""
+    if isinstance(hand, SerialHand):
+        starts, ends, radii = hand.segments(theta)
+        return _bodies(hand, starts, ends, radii, list(hand.layout))
+    return hand_bodies(hand, hand.joint_positions(theta))
+
+
+def _bodies(hand: AnyHand, starts: FloatArray, ends: FloatArray, radii: FloatArray,
+            layout: list[tuple[int, int]]) -> Bodies:
+    """The palm (its polygon, or segment), then a capsule around each segment
+    ``starts[k]``–``ends[k]`` [m] of radius ``radii[k]`` [m], labelled
+    ``layout[k]`` (finger, link)."""
     # The two-fingered palm is a segment: a swept sphere (exact distances) too.
     vertices = hand.palm_vertices
     palm = SweptSphere(vertices[0], vertices[1], THIN) if len(vertices) == 2 else None
     links = _Deferred(lambda: capsules(starts, ends, radii))  # all at once, on first use
     bodies = Bodies([Body(-1, -1, lambda: palm_body(hand), palm)])
-    for k in range(len(starts)):
-        bodies.append(Body(k // hand.links, k % hand.links, partial(links.item, k),
+    for k, (finger, link) in enumerate(layout):
+        bodies.append(Body(finger, link, partial(links.item, k),
                            SweptSphere(starts[k], ends[k], float(radii[k]))))
     return bodies
 

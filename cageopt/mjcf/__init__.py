@@ -199,12 +199,28 @@ def _couplings(mujoco: Any, model: Any, joints: list[str]
     coupling = np.zeros((len(joints), len(free)))
     for column, k in enumerate(free):
         coupling[k, column] = 1.0
+    ranges = np.array([model.jnt_range[model.joint(name).id] for name in joints])
+    limits = ranges[free].copy()
     for k, (leader, factor) in follows.items():
         if leader in follows:
             raise ProblemError("hand.mjcf", f"{joints[k]} follows a joint that follows another")
-        coupling[k, free.index(leader)] = factor
-    limits = np.array([model.jnt_range[model.joint(joints[k]).id] for k in free])
+        column = free.index(leader)
+        coupling[k, column] = factor
+        limits[column] = _within(limits[column], ranges[k] / factor if factor else None,
+                                 joints[k])
     return coupling, limits
+
+
+def _within(leader: np.ndarray, follower: np.ndarray | None, name: str) -> np.ndarray:
+    """The leader's range (2,) [rad] cut to where its follower stays in its own
+    range (``follower``: that range over the factor, None for a factor of 0)."""
+    if follower is None:
+        return leader
+    low, high = max(leader[0], follower.min()), min(leader[1], follower.max())
+    if low > high:
+        raise ProblemError("hand.mjcf", f"{name}: its coupling leaves its range at every "
+                           "angle of the joint it follows")
+    return np.array([low, high])
 
 
 def _tendon_couplings(mujoco: Any, model: Any, index: dict[str, int]

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -32,13 +33,14 @@ import numpy as np
 
 from cageopt.errors import ProblemError
 from cageopt.mjcf import _chains, _collision_geoms, _couplings, _load
-from cageopt.serial_hand import Link, SerialFinger, SerialHand, axis_rotation
+from cageopt.serial_hand import Link, MjcfSource, SerialFinger, SerialHand, axis_rotation
 
 
 def serial_hand(path: str | Path, palm: str, fixed: Mapping[str, float] | None = None,
-                field: str = "hand.mjcf") -> SerialHand:
+                field: str = "hand.mjcf", face: PalmFace | None = None) -> SerialHand:
     """The hand of the MJCF file ``path`` below the body ``palm``, with the joints
-    of ``fixed`` (name → angle [rad]) held (module docstring)."""
+    of ``fixed`` (name → angle [rad]) held, and its palm frame on ``face``
+    (module docstring; without it the palm body's own frame, no polygon)."""
     mujoco, model, data = _load(Path(path), field)
     root, chains = _chains(model, path, palm, field)
     held = dict(fixed or {})
@@ -63,7 +65,50 @@ def serial_hand(path: str | Path, palm: str, fixed: Mapping[str, float] | None =
     coupling, limits = _couplings(mujoco, model, names)
     palm_link = Link(np.zeros(3), np.eye(3), None, np.zeros(3), 0.0,
                      *_capsules(mujoco, model, root), name=palm)
-    return SerialHand(palm_link, tuple(fingers), coupling, limits, tuple(names))
+    frame = {} if face is None else _palm_frame(mujoco, model, root, face)
+    source = MjcfSource(str(path), palm, tuple((k, float(v)) for k, v in held.items()))
+    return SerialHand(palm_link, tuple(fingers), coupling, limits, tuple(names), **frame,
+                      source=source)
+
+
+@dataclass(frozen=True)
+class PalmFace:
+    """Where a serial hand's palm is: the face of the box geom ``geom`` (of the
+    palm body) whose outward normal is nearest ``normal`` (3,), in the palm
+    body's frame."""
+
+    geom: str
+    normal: tuple[float, float, float]
+
+
+def _palm_frame(mujoco: Any, model: Any, root: int, face: PalmFace) -> dict[str, Any]:
+    """The palm frame and polygon of :class:`SerialHand` on the box face
+    ``face``: the origin at the face's centre, +z its outward normal, +x the
+    face's first box axis; the polygon the face's rectangle, counter-clockwise
+    seen from +z. The face is part of the box, so it is an inner body too."""
+    where = f"hand.palm_face.{face.geom}"
+    try:
+        geom = model.geom(face.geom).id
+    except KeyError:
+        raise ProblemError("hand.palm_face", f"no geom {face.geom!r}") from None
+    if model.geom_bodyid[geom] != root or model.geom_type[geom] != mujoco.mjtGeom.mjGEOM_BOX:
+        raise ProblemError(where, "must be a box geom of the palm body")
+    normal = np.asarray(face.normal, dtype=float)
+    if normal.shape != (3,) or not np.isfinite(normal).all() or not np.linalg.norm(normal) > 0:
+        raise ProblemError("hand.palm_normal", "expected a nonzero [x, y, z]")
+    frame = np.zeros(9)
+    mujoco.mju_quat2Mat(frame, model.geom_quat[geom])
+    axes, half = frame.reshape(3, 3), model.geom_size[geom][:3]
+    scores = axes.T @ normal
+    k = int(np.argmax(np.abs(scores)))
+    z_axis = np.sign(scores[k]) * axes[:, k]
+    i, j = (m for m in range(3) if m != k)
+    x_axis = axes[:, i]
+    rotation = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
+    a, b = float(half[i]), float(half[j])
+    polygon = np.array([[-a, -b, 0.0], [a, -b, 0.0], [a, b, 0.0], [-a, b, 0.0]])
+    return {"face": polygon, "palm_rotation": rotation,
+            "palm_origin": model.geom_pos[geom] + half[k] * z_axis}
 
 
 def _check_fixed(model: Any, name: str, value: float) -> None:
@@ -140,4 +185,4 @@ def _capsules(mujoco: Any, model: Any, body: int) -> tuple[np.ndarray, np.ndarra
     return (np.reshape(starts, (-1, 3)), np.reshape(ends, (-1, 3)), np.asarray(radii, float))
 
 
-__all__ = ["serial_hand"]
+__all__ = ["PalmFace", "serial_hand"]

@@ -26,6 +26,12 @@ radius r at joint angles θ̄ is
 
 Starts: every finger at the same angles on a grid (when the fingers have the
 same joints), the problem's start and seeded random postures.
+
+A chain-of-bodies hand (an MJCF file's, :class:`cageopt.serial_hand.SerialHand`)
+has no finger chains for the gap program: the search alone proposes, scored
+by a coarse escape threshold about the problem's position
+(:mod:`cageopt.posture_search.serial`); its starts add every coordinate at
+one fraction of its range (GRID fractions from open to closed).
 """
 
 from __future__ import annotations
@@ -47,6 +53,7 @@ from cageopt.hand_model import HandModel
 from cageopt.objects import IDENTITY_QUATERNION, Pose, Sphere
 from cageopt.problem import Problem
 from cageopt.proofs import Verdict
+from cageopt.serial_hand import SerialHand
 from cageopt.verify import VerifyReport, verify
 
 #: Heights scanned for the sphere's placement.
@@ -60,6 +67,8 @@ RANDOM_STARTS = 64
 OPTIMISED, REFINED, PROVEN = 4, 4, 8
 #: The clearance [m] a placement outside the cage surface counts as at most.
 _OUTSIDE = -1.0
+#: The deadline of each candidate's proof for a serial hand [s].
+PROOF_TIME = 20.0
 #: First and last step of the compass search [rad].
 FIRST_STEP, LAST_STEP = 0.1, 5e-3
 
@@ -184,15 +193,43 @@ class _Scorer:
         return Candidate(theta, pose, score, clearance)
 
 
+class _SerialCandidates:
+    """Candidates of a serial hand, scored by :class:`SerialScorer`."""
+
+    def __init__(self, problem: Problem) -> None:
+        from cageopt.posture_search.serial import SerialScorer
+
+        self.scorer = SerialScorer(problem)
+
+    @property
+    def evaluations(self) -> int:
+        return self.scorer.evaluations
+
+    def candidate(self, theta: FloatArray) -> Candidate:
+        pose, score, clearance = self.scorer.score(theta)
+        return Candidate(theta, pose, score, clearance)
+
+    def centred(self, candidate: Candidate) -> Candidate:
+        """The candidate with its sphere moved to the most clearance nearby."""
+        pose, clearance = self.scorer.centred(candidate.theta, candidate.pose.position)
+        return Candidate(candidate.theta, pose, candidate.score, clearance)
+
+
+Scorer = _Scorer | _SerialCandidates
+
+
 def _starts(problem: Problem, seed: int) -> list[FloatArray]:
     """Shared-angle grid postures, the problem's start and random postures (C,) [rad]."""
     hand = problem.hand
-    assert isinstance(hand, HandModel)
+    assert isinstance(hand, HandModel | SerialHand)
     limits = hand.coordinate_limits
     rng = np.random.default_rng(seed)
     starts = [np.asarray(problem.start_theta, dtype=float)]
+    if isinstance(hand, SerialHand):  # one closing fraction for every coordinate
+        starts += [limits[:, 0] + t * (limits[:, 1] - limits[:, 0])
+                   for t in np.linspace(0.0, 1.0, GRID)]
     joints = {f.joints for f in hand.digits}
-    if hand.coupling is None and len(joints) == 1:
+    if isinstance(hand, HandModel) and hand.coupling is None and len(joints) == 1:
         per_finger = np.split(limits, hand.fingers)
         lower = np.max([part[:, 0] for part in per_finger], axis=0)
         upper = np.min([part[:, 1] for part in per_finger], axis=0)
@@ -204,7 +241,7 @@ def _starts(problem: Problem, seed: int) -> list[FloatArray]:
     return starts
 
 
-def _refine(scorer: _Scorer, start: Candidate, limits: FloatArray) -> Candidate:
+def _refine(scorer: Scorer, start: Candidate, limits: FloatArray) -> Candidate:
     """A compass search from ``start``: the best gap score within the limits."""
     best, step = start, FIRST_STEP
     while step >= LAST_STEP:
@@ -223,10 +260,15 @@ def _refine(scorer: _Scorer, start: Candidate, limits: FloatArray) -> Candidate:
 
 def searchable(problem: Problem) -> None:
     """UnsupportedProblemError unless the search can take ``problem``."""
-    if not isinstance(problem.hand, HandModel) or not isinstance(problem.object, Sphere):
+    if (not isinstance(problem.hand, HandModel | SerialHand)
+            or not isinstance(problem.object, Sphere)):
         raise UnsupportedProblemError("object.shape: the posture search cages spheres with "
-                                      "hands written finger by finger")
-    if problem.position is not None:
+                                      "hands written finger by finger or read from MJCF")
+    if isinstance(problem.hand, SerialHand):
+        if problem.position is None:
+            raise UnsupportedProblemError("object.position: the posture search of a serial "
+                                          "hand cages the sphere where the problem puts it")
+    elif problem.position is not None:
         raise UnsupportedProblemError("object.position: the posture search places the sphere "
                                       "itself, on the vertical through the palm's centroid")
 
@@ -234,11 +276,13 @@ def searchable(problem: Problem) -> None:
 class _Run:
     """What a search has done so far: candidates ranked, proofs run."""
 
-    def __init__(self, problem: Problem, scorer: _Scorer) -> None:
+    def __init__(self, problem: Problem, scorer: Scorer) -> None:
         self.problem, self.scorer = problem, scorer
         self.began = time.perf_counter()
         self.best: Candidate | None = None
         self.proven = 0
+        # A real hand's unknowns can take long: each proof gets a deadline.
+        self.time_limit = PROOF_TIME if isinstance(problem.hand, SerialHand) else None
 
     def result(self, status: SearchStatus, candidate: Candidate | None = None,
                report: VerifyReport | None = None, found_by: str | None = None
@@ -255,7 +299,9 @@ class _Run:
             if candidate.clearance <= 0.0:
                 continue
             self.proven += 1
-            report = verify(self.problem, candidate.theta, candidate.pose)
+            progress.note(f"proving a candidate of gap score {candidate.score * 1e3:.2f} mm")
+            report = verify(self.problem, candidate.theta, candidate.pose,
+                            time_limit=self.time_limit)
             if report.verdict is Verdict.CAGED:
                 return self.result(SearchStatus.CAGED, candidate, report, found_by)
             if report.verdict is Verdict.INTERRUPTED:
@@ -263,14 +309,14 @@ class _Run:
         return None
 
 
-def _optimised(problem: Problem, scorer: _Scorer, starts: list[Candidate]) -> list[Candidate]:
+def _optimised(problem: Problem, scorer: Scorer, starts: list[Candidate]) -> list[Candidate]:
     """The max-margin program (:mod:`cageopt.nlp.fingers`) from each start: its
     converged solutions with a positive margin, as candidates."""
     from cageopt.nlp.fingers import GapProgram  # CasADi: only to solve
     from cageopt.nlp.outcome import STRICT
 
     hand = problem.hand
-    assert isinstance(hand, HandModel)
+    assert isinstance(hand, HandModel) and isinstance(scorer, _Scorer)
     program = GapProgram(hand, scorer.radius, problem.clearance_min + STRICT)
     found = []
     for k, start in enumerate(starts):
@@ -289,10 +335,12 @@ def search_cage(problem: Problem, *, seed: int = 0, optimiser: bool = True) -> S
     docstring), or the best candidate and why it is not one; ``optimiser=False``
     leaves the derivative-free search alone."""
     searchable(problem)
-    assert isinstance(problem.hand, HandModel)
-    scorer = _Scorer(problem)
+    assert isinstance(problem.hand, HandModel | SerialHand)
+    serial = isinstance(problem.hand, SerialHand)
+    scorer: Scorer = _SerialCandidates(problem) if serial else _Scorer(problem)
     run = _Run(problem, scorer)
     limits = problem.hand.coordinate_limits
+    optimiser = optimiser and not serial  # the gap program needs finger chains
     try:
         with progress.step("scoring starts"):
             scored = sorted((scorer.candidate(t) for t in _starts(problem, seed)),
@@ -309,6 +357,8 @@ def search_cage(problem: Problem, *, seed: int = 0, optimiser: bool = True) -> S
             for k, start in enumerate(scored[:REFINED]):
                 progress.count(k, REFINED, "starts")
                 refined.append(_refine(scorer, start, limits))
+        if isinstance(scorer, _SerialCandidates):
+            refined = [scorer.centred(c) for c in refined]
         with progress.step("proving the search's candidates"):
             done = run.prove(refined, "search")
         if done is not None:

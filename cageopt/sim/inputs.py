@@ -17,6 +17,7 @@ from cageopt.certificate import certify
 from cageopt.hand_model import HandModel
 from cageopt.objects import Pose
 from cageopt.problem import Problem
+from cageopt.serial_hand import SerialHand
 
 
 @dataclass(frozen=True)
@@ -57,7 +58,7 @@ def simulated_case(problem: Problem, theta: Any, pose: Pose | None = None) -> Si
         pieces = convex_pieces(problem.object.mesh)  # type: ignore[attr-defined]
         return SimulatedCase(problem, theta, composite.object_pose, composite.caged,
                              f"mesh: {len(pieces)} convex piece{'s' * (len(pieces) > 1)}")
-    if isinstance(problem.hand, HandModel):  # no paper's conditions: the prover decides
+    if isinstance(problem.hand, HandModel | SerialHand):  # no paper conditions: verify decides
         from cageopt.proofs import Verdict
         from cageopt.verify import verify
 

@@ -40,11 +40,12 @@ from typing import Any
 import numpy as np
 
 from cageopt._validate import FloatArray
-from cageopt.errors import ProblemError
+from cageopt.errors import ProblemError, UnsupportedProblemError
 from cageopt.geometry.rotations import about, matrix_quaternion, multiply
 from cageopt.hand import AnyHand, Hand
 from cageopt.hand_model import Finger, HandModel
 from cageopt.objects import CageObject, Disk, Pose, Sphere, SweptCircleRing, Torus
+from cageopt.serial_hand import SerialHand
 
 #: Thickness of the simulated disk [m] (the model's disk has zero thickness).
 DISK_THICKNESS = 1e-3
@@ -356,7 +357,15 @@ def scene_xml(hand: AnyHand, obj: CageObject, theta: FloatArray, pose: Pose,
     world = ET.SubElement(root, "worldbody")
     ET.SubElement(world, "light", name="top", pos="0 0 1.5", dir="0 0 -1", directional="true")
     palm = ET.SubElement(world, "body", name="palm")
-    _palm(asset, palm, hand)
+    if isinstance(hand, SerialHand):  # its own file's geoms, posed and baked
+        if joints:
+            raise UnsupportedProblemError("hand: a hand read from an MJCF file is exported "
+                                          "as its own file; the shake scene bakes it")
+        from cageopt.sim.mjcf_hand import add_serial_hand
+
+        add_serial_hand(palm, hand, theta, _text, _HAND_BITS)
+    else:
+        _palm(asset, palm, hand)
     gains = actuator_gains(hand, obj, contact) if joints else None
     if isinstance(hand, HandModel):
         first = 0
@@ -365,7 +374,7 @@ def scene_xml(hand: AnyHand, obj: CageObject, theta: FloatArray, pose: Pose,
             _model_finger(palm, digit, q, index,
                           hand.joint_names[first:first + digit.joints], gains)
             first += digit.joints
-    else:
+    elif isinstance(hand, Hand):
         for index in range(hand.fingers):
             _finger(palm, hand, theta, index, gains)
     body = ET.SubElement(world, "body", name="object", pos=_text(pose.position),

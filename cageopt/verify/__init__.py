@@ -68,9 +68,9 @@ def fcl_collision(hand: AnyHand, theta: FloatArray, obj: CageObject,
                   grow: float) -> Callable[[Pose], bool]:
     """The escape planner's collision test: ``obj`` grown by ``grow`` [m] against
     the hand's bodies at θ̄, by python-fcl."""
-    from cageopt.collision import collides, grown_object_body, hand_bodies
+    from cageopt.collision import bodies_at, collides, grown_object_body
 
-    bodies = hand_bodies(hand, hand.joint_positions(theta))
+    bodies = bodies_at(hand, theta)
     model = grown_object_body(obj, grow)
     return lambda pose: collides(bodies, model, pose)
 
