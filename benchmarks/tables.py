@@ -625,6 +625,25 @@ def finger_hands_sweep(data: Data) -> str:
     return _finish(lines, data, "python benchmarks/finger_hands.py")
 
 
+def shadow_hand(data: Data) -> str:
+    r = data["solve"]
+    shaken = (f"{r['shake_tests'] - r['shake_escaped']} of {r['shake_tests']} stayed"
+              if "shake_tests" in r else "—")
+    lines = grid(("run", "status", "found by", "time [s]", "gap scores", "candidates proven",
+                  "clearance [m]", "`verify`", "verify [s]", "capture [m]", "MuJoCo shake"),
+                 [("`solve`", r["status"], r.get("found_by") or "—", num(r["time_s"], 1),
+                   count(r["evaluations"]), count(r["proven"]), metres(r.get("clearance")),
+                   r.get("verify", "—"), num(r.get("verify_s"), 2), metres(r.get("capture_m")),
+                   shaken)])
+    if "opened" in data:
+        opened = data["opened"]
+        lines += ["", f"The opened hand (θ̄ = 0), the sphere where the cage held it: `verify` "
+                  f"proves it **{opened['verdict']}** in {num(opened['time_s'], 2)} s."]
+    lines += ["", f"The machine's load average: {data['load_1min_start']} at the start, "
+              f"{data['load_1min_end']} at the end (2 CPUs shared)."]
+    return _finish(lines, data, "python benchmarks/shadow_hand.py")
+
+
 TABLES: dict[str, Callable[[Data], str]] = {
     "prover_speed": prover_speed,
     "mesh_verify": mesh_verify,
@@ -658,4 +677,5 @@ TABLES: dict[str, Callable[[Data], str]] = {
     "escape_height": escape_height,
     "finger_hands": finger_hands,
     "finger_hands.sweep": finger_hands_sweep,
+    "shadow_hand": shadow_hand,
 }

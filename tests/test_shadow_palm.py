@@ -12,6 +12,8 @@ point–segment and point–rectangle distances.
 from __future__ import annotations
 
 import importlib.util
+import itertools
+import json
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -247,3 +249,107 @@ def test_the_problem_round_trips() -> None:
     again = problem_from_dict(problem.to_dict())
     np.testing.assert_array_equal(again.hand.segments(_theta(3))[0],
                                   problem.hand.segments(_theta(3))[0])
+
+
+def _own_widest(distance: np.ndarray) -> np.ndarray:
+    """The widest way out by union-find: cells join in order of falling distance;
+    a component's cells get the distance at which it first meets the boundary."""
+    shape, flat = distance.shape, distance.reshape(-1)
+    parent = list(range(flat.size))
+    best = np.full(flat.size, -np.inf)
+    members: dict[int, list[int]] = {k: [k] for k in range(flat.size)}
+    free: dict[int, bool] = {}
+
+    def root(k: int) -> int:
+        while parent[k] != k:
+            parent[k] = parent[parent[k]]
+            k = parent[k]
+        return k
+
+    def out(root_k: int, level: float) -> None:
+        for m in members[root_k]:
+            if best[m] == -np.inf:
+                best[m] = level
+        members[root_k] = []
+
+    for k in np.argsort(-flat, kind="stable"):
+        index = np.unravel_index(k, shape)
+        edge = any(i in (0, n - 1) for i, n in zip(index, shape, strict=True))
+        free[k] = edge
+        for axis in range(3):
+            for step in (-1, 1):
+                other = list(index)
+                other[axis] += step
+                if not 0 <= other[axis] < shape[axis]:
+                    continue
+                j = int(np.ravel_multi_index(other, shape))
+                if j not in free:
+                    continue
+                a, b = root(k), root(j)
+                if a != b:
+                    parent[b] = a
+                    members[a] += members.pop(b)
+                    free[a] = free.get(a, False) or free.get(b, False) or edge
+        r = root(k)
+        if free.get(r) or edge:
+            free[r] = True
+            out(r, float(flat[k]))
+    return best.reshape(shape)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(3, 7))
+def test_the_widest_way_out_is_the_bottleneck(seed: int, size: int) -> None:
+    """The search's escape threshold on a grid is the union-find bottleneck."""
+    from cageopt.posture_search.serial import widest_way_out
+
+    rng = np.random.default_rng(seed)
+    distance = rng.uniform(-1.0, 1.0, (size, size + 1, size - 1))
+    if size > 4:  # a walled pocket: a low shell round a high centre
+        distance[1:-1, 1:-1, 1:-1] = -0.9
+        distance[2:-2, 2:-2, 2:-2] = rng.uniform(0.5, 1.0, (size - 4, size - 3, size - 5))
+        event("pocket")
+    np.testing.assert_array_equal(widest_way_out(distance), _own_widest(distance))
+
+
+def _cage() -> tuple[np.ndarray, Pose]:
+    """The cage ``solve problems/shadow_sphere.toml`` found (the search), kept as data."""
+    data = json.loads((Path(__file__).parent / "data" / "shadow_cage.json").read_text())
+    return np.array(data["theta"]), Pose(np.array(data["position"]))
+
+
+def test_the_solved_cage_is_proven_and_stays_in_mujoco() -> None:
+    from cageopt.proofs import Verdict
+    from cageopt.sim.shake import shake
+    from cageopt.verify import verify
+
+    problem, (theta, pose) = _problem(), _cage()
+    assert problem.hand.within_limits(theta)
+    own = _own_clearance(_posed(theta, (0.0, 0.0)), pose.position, 0.013)
+    assert own > 0.0  # the start is free in the file's own bodies
+    report = verify(problem, theta, pose)
+    assert report.verdict is Verdict.CAGED and report.capture is not None
+    assert report.capture.translation > 0.0
+    outcome = shake(problem, theta, pose)
+    assert outcome.tests >= 26 and not outcome.escaped_tests
+
+
+def test_the_opened_hand_is_a_proven_escape_along_a_free_path() -> None:
+    """Every pose of the escape, densely between the path's poses, is free in the
+    tests' own geometry of the file's bodies, and the last is out of reach."""
+    from cageopt.proofs import Verdict
+    from cageopt.verify import verify
+
+    problem, (_, pose) = _problem(), _cage()
+    theta = np.zeros(problem.hand.coordinates)
+    report = verify(problem, theta, pose)
+    assert report.verdict is Verdict.ESCAPES
+    proof = report.proof
+    assert proof is not None and len(proof.path) >= 2
+    data = _posed(theta, (0.0, 0.0))
+    positions = np.array([p.position for p in proof.path])
+    for a, b in itertools.pairwise(positions):
+        steps = max(2, int(np.linalg.norm(b - a) / 2e-4) + 1)
+        for t in np.linspace(0.0, 1.0, steps):
+            assert _own_clearance(data, a + t * (b - a), 0.013) > 0.0
+    assert _own_clearance(data, positions[-1], 0.013) > 0.05

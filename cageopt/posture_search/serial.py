@@ -58,13 +58,11 @@ def widest_way_out(distance: FloatArray) -> FloatArray:
     best[edge] = distance[edge]
     while True:
         around = np.full(distance.shape, -np.inf)
+        # np.roll wraps round the grid, joining boundary cells only to boundary
+        # cells, whose B is already their own distance: no harm.
         for axis in range(3):
             for shift in (1, -1):
-                rolled = np.roll(best, shift, axis=axis)
-                cut = [slice(None)] * 3
-                cut[axis] = slice(0, 1) if shift == 1 else slice(-1, None)
-                rolled[tuple(cut)] = -np.inf  # no wrapping round the grid
-                np.maximum(around, rolled, out=around)
+                np.maximum(around, np.roll(best, shift, axis=axis), out=around)
         grown = np.maximum(best, np.minimum(distance, around))
         if np.array_equal(grown, best):
             return best
