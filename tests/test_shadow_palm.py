@@ -353,3 +353,29 @@ def test_the_opened_hand_is_a_proven_escape_along_a_free_path() -> None:
         for t in np.linspace(0.0, 1.0, steps):
             assert _own_clearance(data, a + t * (b - a), 0.013) > 0.0
     assert _own_clearance(data, positions[-1], 0.013) > 0.05
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_a_tied_joint_stays_in_its_own_range(seed: int) -> None:
+    """Anywhere within the coordinates' limits, every joint (a tendon's follower
+    too) is within the range the file gives it."""
+    hand, model = _hand(), _model()
+    rng = np.random.default_rng(seed)
+    lo, hi = hand.coordinate_limits.T
+    theta = np.where(rng.random(len(lo)) < 0.3, hi, rng.uniform(lo, hi))  # often at the top
+    for name, value in zip(hand.names, np.concatenate(hand.joint_angles(theta)), strict=True):
+        low, high = model.jnt_range[model.joint(name).id]
+        assert low - 1e-12 <= value <= high + 1e-12, name
+    assert hand.within_limits(theta)
+
+
+def test_the_search_scores_the_cage_above_the_opened_hand() -> None:
+    """The search's score sees the solved cage's pocket and none in the opened hand."""
+    from cageopt.posture_search.serial import SerialScorer
+
+    problem, (theta, pose) = _problem(), _cage()
+    scorer = SerialScorer(problem)
+    _, caged, _ = scorer.score(theta)
+    _, opened, _ = scorer.score(np.zeros(problem.hand.coordinates))
+    assert caged > 0.0 > opened
