@@ -144,8 +144,44 @@ def coupled_joints(coupling: FloatArray | None, theta: Any, counts: list[int]
     return np.split(q, np.cumsum(counts)[:-1])
 
 
+class CoupledCoordinates:
+    """What a hand of fingers driven through a coupling does with θ̄: its
+    ``digits`` (each with ``joints`` and ``limits``), ``coupling``,
+    ``coordinates`` and ``coordinate_limits`` are the hand's own."""
+
+    digits: tuple[Any, ...]
+    coupling: FloatArray | None
+
+    @property
+    def coordinates(self) -> int:
+        """C, the number of coordinates θ̄."""
+        raise NotImplementedError
+
+    @property
+    def coordinate_limits(self) -> FloatArray:
+        """(C, 2) lower and upper limits of θ̄ [rad]."""
+        raise NotImplementedError
+
+    def check_theta(self, theta: Any, field: str = "theta") -> FloatArray:
+        """θ̄ as a read-only (C,) array, or a ProblemError naming ``field``."""
+        return frozen_array(field, theta, (self.coordinates,))
+
+    def joint_angles(self, theta: Any) -> list[FloatArray]:
+        """Each finger's joint angles (J_i,) [rad] at coordinates θ̄ (C,)."""
+        return coupled_joints(self.coupling, theta, [f.joints for f in self.digits])
+
+    def within_limits(self, theta: FloatArray, tol: float = 1e-9) -> bool:
+        """Whether θ̄ respects every coordinate's limits (with a tolerance [rad])
+        and, through a coupling, every joint's."""
+        lo, hi = self.coordinate_limits[:, 0], self.coordinate_limits[:, 1]
+        if not (np.all(theta >= lo - tol) and np.all(theta <= hi + tol)):
+            return False
+        return all(bool(np.all(q >= f.limits[:, 0] - tol) and np.all(q <= f.limits[:, 1] + tol))
+                   for f, q in zip(self.digits, self.joint_angles(theta), strict=True))
+
+
 @dataclass(frozen=True)
-class HandModel:
+class HandModel(CoupledCoordinates):
     """Fingers on a palm, driven by coordinates θ̄ through a linear coupling.
 
     Attributes:
@@ -216,18 +252,6 @@ class HandModel:
         """(N,) azimuths of the fingers' directions in the palm plane [rad]."""
         return np.array([math.atan2(f.direction[1], f.direction[0]) for f in self.digits])
 
-    def check_theta(self, theta: Any, field: str = "theta") -> FloatArray:
-        """θ̄ as a read-only (C,) array, or a ProblemError naming ``field``."""
-        return frozen_array(field, theta, (self.coordinates,))
-
-    def within_limits(self, theta: FloatArray, tol: float = 1e-9) -> bool:
-        """Whether θ̄ respects every coordinate's limits (with a tolerance [rad])
-        and, through a coupling, every joint's."""
-        lo, hi = self.coordinate_limits[:, 0], self.coordinate_limits[:, 1]
-        if not (np.all(theta >= lo - tol) and np.all(theta <= hi + tol)):
-            return False
-        return all(bool(np.all(q >= f.limits[:, 0] - tol) and np.all(q <= f.limits[:, 1] + tol))
-                   for f, q in zip(self.digits, self.joint_angles(theta), strict=True))
 
     @property
     def coordinates(self) -> int:
@@ -254,9 +278,6 @@ class HandModel:
         limits.setflags(write=False)
         return limits
 
-    def joint_angles(self, theta: Any) -> list[FloatArray]:
-        """Each finger's joint angles (J_i,) [rad] at coordinates θ̄ (C,)."""
-        return coupled_joints(self.coupling, theta, [f.joints for f in self.digits])
 
     def chains(self, theta: Any) -> list[FloatArray]:
         """Each finger's joints (L_i + 1, 3) in the palm frame [m] at θ̄."""
@@ -292,4 +313,4 @@ class HandModel:
                 np.concatenate([c[1:] for c in chains]), radii)
 
 
-__all__ = ["Finger", "HandModel", "coupled_joints"]
+__all__ = ["CoupledCoordinates", "Finger", "HandModel", "coupled_joints"]

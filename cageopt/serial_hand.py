@@ -41,7 +41,7 @@ import numpy as np
 
 from cageopt._validate import FloatArray, frozen_array
 from cageopt.errors import ProblemError, UnsupportedProblemError
-from cageopt.hand_model import coupled_joints
+from cageopt.hand_model import CoupledCoordinates
 
 #: How far from unit length a joint axis may be.
 _AXIS_TOLERANCE = 1e-6
@@ -154,7 +154,7 @@ class MjcfSource:
 
 
 @dataclass(frozen=True)
-class SerialHand:
+class SerialHand(CoupledCoordinates):
     """Fingers of linked bodies on a palm, driven by coordinates θ̄.
 
     Attributes:
@@ -271,22 +271,7 @@ class SerialHand:
         bases = [self.to_palm_frame(f.links[0].position[None])[0] for f in self.digits]
         return np.array([math.atan2(b[1], b[0]) for b in bases])
 
-    def check_theta(self, theta: Any, field: str = "theta") -> FloatArray:
-        """θ̄ as a read-only (C,) array, or a ProblemError naming ``field``."""
-        return frozen_array(field, theta, (self.coordinates,))
 
-    def within_limits(self, theta: FloatArray, tol: float = 1e-9) -> bool:
-        """Whether θ̄ respects every coordinate's limits (with a tolerance [rad])
-        and, through a coupling, every joint's."""
-        lo, hi = self.coordinate_limits[:, 0], self.coordinate_limits[:, 1]
-        if not (np.all(theta >= lo - tol) and np.all(theta <= hi + tol)):
-            return False
-        return all(bool(np.all(q >= f.limits[:, 0] - tol) and np.all(q <= f.limits[:, 1] + tol))
-                   for f, q in zip(self.digits, self.joint_angles(theta), strict=True))
-
-    def joint_angles(self, theta: FloatArray) -> list[FloatArray]:
-        """Each finger's joint angles (J_i,) [rad] at coordinates θ̄ (C,)."""
-        return coupled_joints(self.coupling, theta, [f.joints for f in self.digits])
 
     def joint_positions(self, theta: Any) -> FloatArray:
         """Refused: a chain-of-bodies hand has no fingers joined joint to joint

@@ -374,7 +374,7 @@ def test_the_search_scores_the_cage_above_the_opened_hand() -> None:
     """The search's score sees the solved cage's pocket and none in the opened hand."""
     from cageopt.posture_search.serial import SerialScorer
 
-    problem, (theta, pose) = _problem(), _cage()
+    problem, (theta, _) = _problem(), _cage()
     scorer = SerialScorer(problem)
     _, caged, _ = scorer.score(theta)
     _, opened, _ = scorer.score(np.zeros(problem.hand.coordinates))
