@@ -51,7 +51,7 @@ _PACKAGE = Path(__file__).resolve().parent.parent
 #: list against the imports).
 PROGRAM_SOURCES = (
     "nlp/program.py", "nlp/outcome.py", "nlp/cache.py", "hand.py", "hand_model.py",
-    "_validate.py", "errors.py",
+    "serial_hand.py", "_validate.py", "errors.py",
     "conditions/__init__.py", "conditions/sphere.py", "conditions/disk.py", "conditions/ring.py",
 )
 
