@@ -616,19 +616,38 @@ def pareto_front(data: Data) -> str:
 def capture_shake(data: Data) -> str:
     scales = list(data["rows"][0]["shake"]) if data["rows"] else []
     rows = []
-    for r in sorted(data["rows"], key=lambda r: r["theta"][2]):
+    for r in sorted(data["rows"], key=lambda r: (r["theta"][2], r["position"][2])):
         held = [s for s in scales if r["shake"][s] == "stayed"]
         down_to = next((scales[k - 1] for k, s in enumerate(scales)
                         if r["shake"][s] != "stayed"), scales[-1]) if held else "—"
+        chosen = ", ".join(name for name, key in (("`opening` (default)", "chosen"),
+                                                  ("`capture`", "chosen_by_capture"))
+                           if r.get(key))
         rows.append((f"{r['theta'][2]:.3f}", f"{r['position'][2]:.4f}",
                      num(r["margin"], 4, 1e3), num(r["translation"], 1, 1e3),
-                     "**chosen**" if r["chosen"] else "", down_to))
+                     f"[{num(r.get('opening_lo'), 3)}, {num(r.get('opening_hi'), 3)}]",
+                     chosen, down_to))
     lines = grid(("θ₃ [rad]", "sphere height [m]", "margin [mm]",
-                  "capture translation [mm]", "second objective",
-                  "shake stays down to s ="), rows)
+                  "capture translation [mm]", "opening threshold s (escapes, caged)",
+                  "chosen by", "shake stays down to s ="), rows)
     lines += ["", "θ₁, θ₂ = 1.469, 0.102 rad for every cage; shaken at s = "
-              + ", ".join(scales) + " of θ̄, seed 0."]
+              + ", ".join(scales) + " of θ̄, seed 0; the opening bracket's ends are "
+              "proofs at s·θ̄ (escapes, caged)."]
     return _finish(lines, data, "python benchmarks/capture_shake.py")
+
+
+def prefer_cost(data: Data) -> str:
+    rows = []
+    for r in data["rows"]:
+        capture, opening = r["capture"], r["opening"]
+        rows.append((r["problem"], str(opening["candidates"]), num(capture["time_s"], 2),
+                     num(opening["time_s"], 2),
+                     ", ".join(f"{v:.3f}" for v in capture["theta"]),
+                     ", ".join(f"{v:.3f}" for v in opening["theta"]), opening["chosen_by"]))
+    lines = grid(("problem", "cages compared", "`--prefer capture` [s]",
+                  "`--prefer opening` [s]", "θ̄ by capture [rad]", "θ̄ by opening [rad]",
+                  "default chosen by"), rows)
+    return _finish(lines, data, "python benchmarks/prefer_cost.py")
 
 
 #: Every docs table: NAME → the function that renders it from its results file.
@@ -713,6 +732,7 @@ TABLES: dict[str, Callable[[Data], str]] = {
     "escape_height": escape_height,
     "pareto_front": pareto_front,
     "capture_shake": capture_shake,
+    "prefer_cost": prefer_cost,
     "finger_hands": finger_hands,
     "finger_hands.sweep": finger_hands_sweep,
     "shadow_hand": shadow_hand,

@@ -11,28 +11,41 @@ still caged).
 
 **The second objective.** The max-margin cage is often not unique (the paper's
 sphere: θ₃ is free, and eight starts reach one margin at θ₃ from 0.33 to
-0.93 rad) and its capture region varies several-fold among the optima. Among
-the certified cages whose margin is within :data:`MARGIN_TOLERANCE` of the
-best (a fraction of it), a synthesis keeps the one whose proven capture is
-largest: translation first, then rotation (:func:`capture_key`). A cage
-whose capture is not proven within :data:`CAPTURE_SECONDS` ranks below every
-proven one.
+0.93 rad). Among the certified cages whose margin is within
+:data:`MARGIN_TOLERANCE` of the best (a fraction of it), a synthesis keeps
+one by a :class:`Prefer`:
+
+* ``opening`` (the default): the smallest proven opening threshold, the
+  smallest scale s for which the hand at s·θ̄ is still proven caged
+  (:func:`cageopt.proofs.threshold.opening_bracket`, each proof within
+  :data:`OPENING_SECONDS`); thresholds within the bracket's width tie, and
+  the ties go to the largest capture. It ranks the paper sphere's cages as
+  MuJoCo's shake does (docs/results.md), where the capture does not: for a
+  clamp (start clearance 1e-5 m) the capture region's cells are mostly
+  colliding poses, not a pose error the cage forgives.
+  The bisection runs for spheres only, whose cells decide each scale in
+  milliseconds (:func:`opening_applies`); a disk's or a torus's opened hand
+  takes seconds a proof, so those are compared by their capture.
+* ``capture``: the largest proven capture region, translation first, then
+  rotation (:func:`capture_key`). A cage whose capture is not proven within
+  :data:`CAPTURE_SECONDS` ranks below every proven one.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import StrEnum
 from typing import Any
 
 from cageopt._validate import FloatArray
-from cageopt.objects import Pose
+from cageopt.objects import Pose, Sphere
 from cageopt.problem import Problem
 from cageopt.proofs import Budget, Verdict
 from cageopt.proofs.cascade import Task, decide, kind
 from cageopt.proofs.cells import default_resolution
 from cageopt.proofs.result import Capture
+from cageopt.proofs.threshold import OPENING_WIDTH, Bracket, opening_bracket
 
 #: Cages whose margin is at least (1 − this) × the best margin are compared by
 #: their proven capture region (a fraction; 0: exact ties only).
@@ -41,12 +54,25 @@ MARGIN_TOLERANCE = 0.01
 #: The deadline of one cage's capture proof [s].
 CAPTURE_SECONDS = 10.0
 
+#: The deadline of each proof of an opening threshold's bisection [s].
+OPENING_SECONDS = 2.0
+
 #: Distinct cages compared at most (the best margin's first).
 CAPTURE_CANDIDATES = 8
 
 #: Two cages closer than this in every joint [rad] and placement coordinate
 #: [m] are one (starts that reach one optimum polish to within about 1e-5).
 DISTINCT = 1e-4
+
+
+class Prefer(StrEnum):
+    """Which second objective ranks the cages near the best margin (module
+    docstring)."""
+
+    #: the smallest proven opening threshold, ties by the capture
+    OPENING = "opening"
+    #: the largest proven capture region
+    CAPTURE = "capture"
 
 
 class ChosenBy(StrEnum):
@@ -57,6 +83,8 @@ class ChosenBy(StrEnum):
     MARGIN = "margin"
     #: the largest proven capture among several cages within the tolerance
     CAPTURE = "capture"
+    #: the smallest proven opening threshold among several cages within the tolerance
+    OPENING = "opening"
 
 
 @dataclass(frozen=True)
@@ -109,17 +137,51 @@ def capture_key(capture: Capture | None) -> tuple[float, float, float]:
 @dataclass(frozen=True)
 class CandidateCapture:
     """One certified cage compared by the second objective: θ̄ (L,) [rad], the
-    object's pose, its certified margin [m] and its proven capture."""
+    object's pose, its certified margin [m], its proven capture and, when the
+    preference is ``opening`` and several cages are compared, its opening
+    bracket (scales of θ̄: ``hi`` the smallest proven caged)."""
 
     theta: FloatArray
     object_pose: Pose
     margin: float
     proven: ProvenCapture
+    opening: Bracket | None = None
 
     def to_json(self) -> dict[str, Any]:
+        opening = None if self.opening is None else {
+            "lo": self.opening.lo, "hi": self.opening.hi,
+            "tests": [[s, v.value] for s, v in self.opening.tests]}
         return {"theta": [float(v) for v in self.theta],
                 "object_pose": self.object_pose.to_json(), "margin": self.margin,
-                **self.proven.to_json()}
+                **self.proven.to_json(), "opening": opening}
+
+
+def with_opening(problem: Problem, candidate: CandidateCapture,
+                 least: float | None = None) -> CandidateCapture:
+    """The candidate with its opening bracket, each test within
+    :data:`OPENING_SECONDS`; ``least``: the smallest threshold of the cages
+    compared before it (its bisection then stops once it cannot win or tie).
+    Ctrl-C inside it is a KeyboardInterrupt."""
+    task = Task(problem, candidate.theta, candidate.object_pose, default_resolution(problem),
+                Budget().within(OPENING_SECONDS), want_path=False)
+    found = opening_bracket(task, least=least)
+    if found.interrupted:
+        raise KeyboardInterrupt
+    return replace(candidate, opening=found)
+
+
+def opening_applies(problem: Problem) -> bool:
+    """Whether ``prefer="opening"`` bisects the problem's cages (spheres: module
+    docstring)."""
+    return isinstance(problem.object, Sphere)
+
+
+def opening_key(candidate: CandidateCapture) -> float:
+    """The smallest scale of θ̄ proven caged (1: the cage itself, when no
+    bracket was computed)."""
+    if candidate.opening is None or candidate.opening.hi is None:
+        return 1.0
+    return candidate.opening.hi
 
 
 @dataclass(frozen=True)
@@ -134,6 +196,7 @@ class CaptureChoice:
         candidates: every cage compared, best margin first.
         time_s: the wall time of the comparison [s].
         interrupted: Ctrl-C ended the comparison (the cages compared so far count).
+        prefer: the preference asked for (:class:`Prefer`).
     """
 
     chosen_by: ChosenBy
@@ -143,28 +206,40 @@ class CaptureChoice:
     candidates: tuple[CandidateCapture, ...]
     time_s: float
     interrupted: bool = False
+    prefer: Prefer = Prefer.OPENING
 
     def to_json(self) -> dict[str, Any]:
-        return {"chosen_by": self.chosen_by.value, "tolerance": self.tolerance,
+        return {"chosen_by": self.chosen_by.value, "prefer": self.prefer.value,
+                "tolerance": self.tolerance,
                 "capture": None if self.capture is None else self.capture.to_json(),
                 "chosen": self.chosen, "candidates": [c.to_json() for c in self.candidates],
                 "time_s": self.time_s, "interrupted": self.interrupted}
 
 
 def choose(candidates: list[CandidateCapture], tolerance: float, began: float,
-           interrupted: bool = False) -> CaptureChoice:
-    """The candidate with the largest :func:`capture_key` (the first, of the
-    best margin, on a tie); chosen by capture when several were compared and
-    one capture at least is proven."""
+           interrupted: bool = False, prefer: Prefer = Prefer.OPENING) -> CaptureChoice:
+    """The cage ``prefer`` ranks first (module docstring; the first, of the
+    best margin, on a tie); chosen by that preference when several were
+    compared and one capture or opening bracket at least is proven."""
     assert candidates, "at least the max-margin cage"
     keys = [capture_key(c.proven.capture) for c in candidates]
-    chosen = max(range(len(candidates)), key=lambda i: (keys[i], -i))
-    compared = len(candidates) > 1 and any(c.proven.capture is not None for c in candidates)
-    return CaptureChoice(ChosenBy.CAPTURE if compared else ChosenBy.MARGIN,
-                         tolerance, candidates[chosen].proven.capture, chosen,
-                         tuple(candidates), time.perf_counter() - began, interrupted)
+    by_capture = max(range(len(candidates)), key=lambda i: (keys[i], -i))
+    several = len(candidates) > 1
+    if prefer is Prefer.OPENING and several and any(c.opening is not None for c in candidates):
+        least = min(opening_key(c) for c in candidates)
+        tied = [i for i, c in enumerate(candidates)
+                if opening_key(c) <= least + OPENING_WIDTH * (1.0 + 1e-9)]
+        chosen = max(tied, key=lambda i: (keys[i], -i))
+        chosen_by = ChosenBy.OPENING
+    else:
+        chosen = by_capture
+        compared = several and any(c.proven.capture is not None for c in candidates)
+        chosen_by = ChosenBy.CAPTURE if compared else ChosenBy.MARGIN
+    return CaptureChoice(chosen_by, tolerance, candidates[chosen].proven.capture, chosen,
+                         tuple(candidates), time.perf_counter() - began, interrupted, prefer)
 
 
 __all__ = ["CAPTURE_CANDIDATES", "CAPTURE_SECONDS", "DISTINCT", "MARGIN_TOLERANCE",
-           "CandidateCapture", "CaptureChoice", "ChosenBy", "ProvenCapture", "capture_key",
-           "choose", "proven_capture"]
+           "OPENING_SECONDS", "CandidateCapture", "CaptureChoice", "ChosenBy", "Prefer",
+           "ProvenCapture", "capture_key", "choose", "opening_applies", "opening_key",
+           "proven_capture", "with_opening"]

@@ -50,9 +50,13 @@ from cageopt.capture import (
     MARGIN_TOLERANCE,
     CandidateCapture,
     CaptureChoice,
+    Prefer,
     ProvenCapture,
     choose,
+    opening_applies,
+    opening_key,
     proven_capture,
+    with_opening,
 )
 from cageopt.certificate import Certificate, certify
 from cageopt.errors import ProblemError
@@ -101,6 +105,7 @@ def synthesize(
     strategy: str = "fast",
     disk_proof_attempts: int | None = DISK_PROOF_ATTEMPTS,
     margin_tolerance: float | None = MARGIN_TOLERANCE,
+    prefer: str = Prefer.OPENING,
 ) -> SynthesisResult:
     """The certified max-margin cage of ``problem``.
 
@@ -132,6 +137,9 @@ def synthesize(
             rotation); every start is then solved (each takes milliseconds), so
             that the optima the starts reach are compared. None: the max-margin
             cage alone, and ``strategy`` decides when the starts stop.
+        prefer: which cage within the tolerance (:class:`~cageopt.capture.Prefer`):
+            ``"opening"`` (default: the smallest proven opening threshold, ties
+            by the capture) or ``"capture"`` (the largest proven capture).
 
     An argument of the wrong type or value is a ProblemError naming it.
     """
@@ -140,9 +148,11 @@ def synthesize(
     if margin_tolerance is not None and not 0.0 <= nonnegative_float(
             "margin_tolerance", margin_tolerance) < 1.0:
         raise ProblemError("margin_tolerance", f"must be in [0, 1), got {margin_tolerance!r}")
+    preference = Prefer(choice("prefer", prefer, tuple(Prefer)))
     result = _search(problem, starts=starts, seed=seed, polish=polish, warm_start=warm_start,
                      progress=progress, solver=solver, fallback=fallback, strategy=strategy,
-                     disk_proof_attempts=disk_proof_attempts, tolerance=margin_tolerance)
+                     disk_proof_attempts=disk_proof_attempts,
+                     objective=None if margin_tolerance is None else (margin_tolerance, preference))
     if result.caged:
         return result
     return replace(result, hints=unit_hints(problem, pose=problem.fixed_pose))
@@ -152,7 +162,7 @@ def _search(problem: Problem, *, starts: int, seed: int, polish: bool,
             warm_start: tuple[FloatArray, Pose] | None,
             progress: Callable[[int, int], None] | None, solver: str, fallback: str,
             strategy: str, disk_proof_attempts: int | None,
-            tolerance: float | None) -> SynthesisResult:
+            objective: tuple[float, Prefer] | None) -> SynthesisResult:
     """:func:`synthesize`, its arguments checked."""
     methods = METHODS if solver == "auto" else (solver,)
     started = time.perf_counter()
@@ -164,7 +174,7 @@ def _search(problem: Problem, *, starts: int, seed: int, polish: bool,
     verdicts = CandidateCertifier(problem, formulation, disk_proof_attempts)
     # Starts until the best margin cannot be beaten (it is the object's size, an
     # upper bound of every condition's residual) or, "fast", two starts agree on it.
-    settled = (None if tolerance is not None
+    settled = (None if objective is not None
                else _settled_at(problem.object.size, agree=strategy == "fast"))
     polishing = None if not polish else "polish" if strategy == "fast" else "margin"
     first, interrupted = _solve_starts(program, formulation, guesses, methods[0], progress,
@@ -195,13 +205,13 @@ def _search(problem: Problem, *, starts: int, seed: int, polish: bool,
     records = tuple(_record(i, o, None if (o.solver, i) not in certified
                             else certified[o.solver, i].caged) for i, o in outcomes)
     if best is not None:
-        certificate, choice = best[1], None
-        if tolerance is not None and not interrupted:
-            certificate, choice = _choose_by_capture(program, formulation, outcomes, best,
-                                                     (methods, polishing), verdicts, tolerance)
-            run = (started, choice.interrupted, verdicts.proofs_skipped)
+        certificate, chosen = best[1], None
+        if objective is not None and not interrupted:
+            certificate, chosen = _choose_by_capture(program, formulation, outcomes, best,
+                                                     (methods, polishing), verdicts, objective)
+            run = (started, chosen.interrupted, verdicts.proofs_skipped)
         return replace(_result(Status.CAGED, certificate, formulation, records, polish_record,
-                               run, blocking=None), capture_choice=choice)
+                               run, blocking=None), capture_choice=chosen)
 
     ranked = sorted(((i, o) for i, o in outcomes if o.status.converged),
                     key=lambda item: -item[1].margin)
@@ -346,15 +356,18 @@ def _choose_by_capture(program: CageProgram, formulation: Formulation,
                        outcomes: list[tuple[int, SolveOutcome]],
                        best: tuple[SolveOutcome, Certificate],
                        polishing: tuple[tuple[str, ...], str | None],
-                       verdicts: CandidateCertifier, tolerance: float
+                       verdicts: CandidateCertifier, objective: tuple[float, Prefer]
                        ) -> tuple[Certificate, CaptureChoice]:
     """The second objective (:mod:`cageopt.capture`): the max-margin cage
-    ``best`` and the other converged ``outcomes`` whose margin is within
-    ``tolerance`` of it, each polished (``polishing``: the methods and the
-    polish mode), certified and, when caged, its capture proven; at most
-    :data:`~cageopt.capture.CAPTURE_CANDIDATES` distinct cages. Returns the
-    chosen cage's certificate and the choice."""
+    ``best`` and the other converged ``outcomes`` whose margin is within the
+    tolerance of it (``objective``: the tolerance and the preference), each
+    polished (``polishing``: the methods and the polish mode), certified and,
+    when caged, its capture proven; at most
+    :data:`~cageopt.capture.CAPTURE_CANDIDATES` distinct cages; then, to
+    prefer the opening, each one's opening bracket. Returns the chosen cage's
+    certificate and the choice."""
     began = time.perf_counter()
+    tolerance, prefer = objective
     methods, polish = polishing
     floor = best[1].margin * (1.0 - tolerance) - AGREE  # ties within AGREE count
     certificates, candidates = [best[1]], []
@@ -378,14 +391,23 @@ def _choose_by_capture(program: CageProgram, formulation: Formulation,
                     continue
                 candidates.append(_candidate(certificate, verdicts.problem))
             certificates.append(certificate)
+        if (prefer is Prefer.OPENING and len(candidates) > 1
+                and opening_applies(verdicts.problem)):
+            least: float | None = None
+            for k, candidate in enumerate(candidates):
+                with report.step(f"opening of cage {k + 1}"):
+                    candidates[k] = with_opening(verdicts.problem, candidate, least)
+                least = opening_key(candidates[k]) if least is None else min(
+                    least, opening_key(candidates[k]))
     except KeyboardInterrupt:
         if not candidates:  # the max-margin cage, its capture not proven
             candidates.append(CandidateCapture(best[1].theta, best[1].object_pose,
                                                best[1].margin, ProvenCapture(
                                                    Verdict.INTERRUPTED, None, 0.0)))
-        chosen = choose(candidates[:len(certificates)], tolerance, began, interrupted=True)
+        chosen = choose(candidates[:len(certificates)], tolerance, began, interrupted=True,
+                        prefer=prefer)
         return certificates[chosen.chosen], chosen
-    chosen = choose(candidates, tolerance, began)
+    chosen = choose(candidates, tolerance, began, prefer=prefer)
     return certificates[chosen.chosen], chosen
 
 

@@ -1,5 +1,6 @@
-"""The second objective of a synthesis: among cages within the margin
-tolerance, the largest proven capture region (cageopt.capture).
+"""The second objective of a synthesis preferring the capture (``prefer="capture"``):
+among cages within the margin tolerance, the largest proven capture region
+(cageopt.capture; the default preference, the opening, is tests/test_prefer_opening.py).
 
 Expected margins are computed here from the paper's formulas in a finger's
 plane (tests/test_certify_paper.py's hand computations); the captures are
@@ -35,7 +36,7 @@ def hand_margin(theta: Any) -> float:
 
 @pytest.fixture(scope="module")
 def sphere_result() -> Any:
-    return synthesize(load_problem(SPHERE))
+    return synthesize(load_problem(SPHERE), prefer="capture")
 
 
 def test_the_paper_sphere_is_chosen_by_its_capture_among_equal_margins(sphere_result) -> None:
@@ -65,7 +66,7 @@ def test_the_paper_sphere_is_chosen_by_its_capture_among_equal_margins(sphere_re
 
 
 def test_the_ring_takes_the_cage_of_larger_capture() -> None:
-    result = synthesize(load_problem(PROBLEMS / "paper_ring.toml"))
+    result = synthesize(load_problem(PROBLEMS / "paper_ring.toml"), prefer="capture")
     choice = result.capture_choice
     assert choice is not None and choice.chosen_by is ChosenBy.CAPTURE
     translations = [c.proven.capture.translation for c in choice.candidates]
@@ -90,10 +91,10 @@ def test_a_bad_tolerance_is_refused(bad: Any) -> None:
 
 
 def test_the_cli_reports_the_choice(capsys: Any) -> None:
-    code, out, _ = main_output(capsys, "solve", str(SPHERE), "--json")
+    code, out, _ = main_output(capsys, "solve", str(SPHERE), "--json", "--prefer", "capture")
     assert code == 0
     choice = out["capture_choice"]
-    assert choice["chosen_by"] == "capture"
+    assert choice["chosen_by"] == "capture" and choice["prefer"] == "capture"
     assert out["theta"] == choice["candidates"][choice["chosen"]]["theta"]
     assert choice["capture"]["translation"] == max(
         c["capture"]["translation"] for c in choice["candidates"])
@@ -121,7 +122,7 @@ def test_ctrl_c_in_the_comparison_keeps_the_cages_compared(monkeypatch: Any) -> 
         return real(*args, **kwargs)
 
     monkeypatch.setattr(synthesis_module, "proven_capture", interrupting)
-    result = synthesize(load_problem(SPHERE))
+    result = synthesize(load_problem(SPHERE), prefer="capture")
     assert result.interrupted and result.caged
     choice = result.capture_choice
     assert choice.interrupted and len(choice.candidates) == 2
@@ -160,7 +161,7 @@ def test_the_tolerance_decides_which_cages_are_compared() -> None:
     narrow = synthesize(problem).capture_choice
     best = narrow.candidates[0].margin
     assert narrow.chosen_by is ChosenBy.MARGIN and len(narrow.candidates) == 1
-    wide = synthesize(problem, margin_tolerance=0.05).capture_choice
+    wide = synthesize(problem, margin_tolerance=0.05, prefer="capture").capture_choice
     assert wide.chosen_by is ChosenBy.CAPTURE and len(wide.candidates) == 2
     lower = wide.candidates[wide.chosen]
     assert 0.95 * best <= lower.margin < 0.99 * best

@@ -10,7 +10,7 @@ import numpy as np
 
 from cageopt import api, progress
 from cageopt.candidates import DISK_PROOF_ATTEMPTS
-from cageopt.capture import MARGIN_TOLERANCE, CaptureChoice, ChosenBy
+from cageopt.capture import MARGIN_TOLERANCE, CaptureChoice, ChosenBy, Prefer
 from cageopt.cli import _common, exit_codes
 from cageopt.cli.check import certificate_body, hint_lines
 from cageopt.cli.verify import height_line
@@ -52,6 +52,10 @@ def add_parser(commands: Any) -> None:
                         help="among cages whose margin is within this fraction of the best, "
                         "keep the one with the largest proven capture region (default "
                         f"{MARGIN_TOLERANCE:g}; 0: exact ties; off: the max-margin cage alone)")
+    parser.add_argument("--prefer", choices=tuple(Prefer), default=None,
+                        help="which cage within the margin tolerance: opening (default: the "
+                        "smallest proven opening threshold s of s*theta) or capture (the "
+                        "largest proven capture region)")
     parser.add_argument("--gravity", metavar="GX,GY,GZ",
                         help="when no cage is found, search the posture of largest proven "
                         "escape height under this gravity [m/s^2] in the palm frame, or "
@@ -86,12 +90,14 @@ def run(args: argparse.Namespace) -> int:
     if problem.object.shape == "mesh":  # through a primitive it contains (cageopt.mesh.composite)
         for flag, given in (("--proof-attempts", args.proof_attempts is not None),
                             ("--exhaustive", args.exhaustive),
-                            ("--margin-tolerance", args.margin_tolerance is not None)):
+                            ("--margin-tolerance", args.margin_tolerance is not None),
+                            ("--prefer", args.prefer is not None)):
             if given:
                 raise ProblemError(flag, "applies to spheres, disks and rings, not to meshes")
     else:
         options.update(strategy="exhaustive" if args.exhaustive else "fast",
-                       disk_proof_attempts=attempts, margin_tolerance=_tolerance(args))
+                       disk_proof_attempts=attempts, margin_tolerance=_tolerance(args),
+                       prefer=args.prefer or Prefer.OPENING)
     if isinstance(problem.hand, HandModel | SerialHand):
         if gravity is not None:
             raise ProblemError("--gravity", "applies to the paper's hand, not to hands "
@@ -205,15 +211,23 @@ def render_search(problem: Problem, result: Any) -> str:
 
 
 def capture_line(choice: CaptureChoice) -> str:
-    """One line: the chosen cage's proven capture region and why it was chosen."""
+    """One or two lines: the chosen cage's proven capture region (and opening
+    threshold) and why it was chosen."""
     capture = choice.capture
     region = ("not proven" if capture is None else f"translation {capture.translation * 1e3:.1f} mm"
               + ("" if capture.rotation is None
                  else f", rotation {np.degrees(capture.rotation):.1f} deg"))
-    why = (f"the largest of {len(choice.candidates)} cages within "
-           f"{choice.tolerance:.3g} of the best margin"
-           if choice.chosen_by is ChosenBy.CAPTURE else "the only cage within the tolerance")
-    return f"  capture region: {region} ({why})"
+    among = (f"of {len(choice.candidates)} cages within {choice.tolerance:.3g} of the best "
+             "margin")
+    why = {ChosenBy.CAPTURE: f"the largest {among}",
+           ChosenBy.OPENING: f"chosen by the opening threshold, {among}"}.get(
+               choice.chosen_by, "the only cage within the tolerance")
+    lines = [f"  capture region: {region} ({why})"]
+    opening = choice.candidates[choice.chosen].opening
+    if opening is not None and opening.hi is not None:
+        escapes = "" if opening.lo is None else f"; escapes at {opening.lo:.3f}"
+        lines.append(f"  opening threshold: caged down to {opening.hi:.3f} x theta{escapes}")
+    return "\n".join(lines)
 
 
 def render_result(problem: Problem, result: SynthesisResult) -> str:

@@ -10,6 +10,12 @@ escape, ``hi`` the smallest proven caged, and r_e ∈ [lo, hi]. Sizes the test
 leaves unknown (near r_e, at the finest resolution) narrow nothing; the search
 then bisects the gaps on either side of them. Set beside r* = r − margin of
 the paper's conditions, the bracket shows how conservative those are.
+
+The same bisection brackets a cage's **opening threshold** (:func:`opening_bracket`):
+the hand at s·θ̄, s ∈ [0, 1], the object's size and pose fixed; ``hi`` is the
+smallest scale proven caged, ``lo`` the largest proven to escape. Each end is
+a proof about its own scale; that the scales in between change verdict once
+is what the bisection assumes (opening a curled hand widens its gaps).
 """
 
 from __future__ import annotations
@@ -125,4 +131,40 @@ def escape_size_bracket(task: Task, verdict: Verdict,
                        progress=progress)
 
 
-__all__ = ["Bracket", "bracket", "bracketable", "escape_size_bracket", "resized_object"]
+#: The opening bracket's width [a fraction of θ̄]: 1/64, six tests from [0, 1].
+OPENING_WIDTH = 1.0 / 64.0
+
+
+def opening_bracket(task: Task, width: float = OPENING_WIDTH,
+                    least: float | None = None) -> Bracket:
+    """The bracket of the scale s at which the task's cage, caged at s = 1,
+    opens (module docstring): every test is the cascade at s·θ̄ with the task's
+    budget. A scale at which the start pose touches the hand proves nothing
+    (unknown).
+
+    ``least``: the smallest threshold of the cages compared so far. The cage
+    is first tested at ``least + width``; not proven caged there, it can
+    neither beat nor tie them, and its bracket stops (``hi`` = 1)."""
+    problem, theta, pose = task.problem, task.theta, task.pose
+
+    def test(scale: float) -> Verdict:
+        opened = scale * theta
+        if clearance_bound(HandShape.of(problem.hand, opened), problem.object, pose,
+                           START_ACCURACY) <= 0.0:
+            return Verdict.UNKNOWN
+        return decide(dataclasses.replace(task, theta=opened, want_path=False,
+                                          progress=None)).verdict
+
+    top = 1.0
+    if least is not None and least + width < 1.0:
+        top = least + width
+        found = test(top)
+        if found is not Verdict.CAGED:
+            return Bracket(top if found is Verdict.ESCAPES else None, 1.0,
+                           ((1.0, Verdict.CAGED), (top, found)),
+                           interrupted=found is Verdict.INTERRUPTED)
+    return bracket(test, top, Verdict.CAGED, top, tolerance=width)
+
+
+__all__ = ["OPENING_WIDTH", "Bracket", "bracket", "bracketable", "escape_size_bracket",
+           "opening_bracket", "resized_object"]
