@@ -233,7 +233,8 @@ def pareto(problem: Problem, *, levels: Sequence[float] = LEVELS,
     floors: list[float] = []
     best_margin, interrupted = float("nan"), False
     try:
-        result = synthesize(problem, starts=starts, seed=seed)
+        # The front is of the capture: the synthesis compares the cages by it.
+        result = synthesize(problem, starts=starts, seed=seed, prefer="capture")
         interrupted = result.interrupted
         if result.caged and result.capture_choice is not None:
             choice = result.capture_choice

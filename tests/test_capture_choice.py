@@ -111,17 +111,22 @@ def test_the_cli_refuses_a_bad_tolerance(capsys: Any, bad: str) -> None:
     assert "--margin-tolerance" in line
 
 
-def test_ctrl_c_in_the_comparison_keeps_the_cages_compared(monkeypatch: Any) -> None:
+def interrupt_call(monkeypatch: Any, name: str, call: int) -> None:
+    """Ctrl-C at the ``call``-th call of ``cageopt.synthesis``'s ``name``."""
     calls = {"n": 0}
-    real = synthesis_module.proven_capture
+    real = getattr(synthesis_module, name)
 
     def interrupting(*args: Any, **kwargs: Any) -> Any:
         calls["n"] += 1
-        if calls["n"] == 3:
+        if calls["n"] == call:
             raise KeyboardInterrupt
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(synthesis_module, "proven_capture", interrupting)
+    monkeypatch.setattr(synthesis_module, name, interrupting)
+
+
+def test_ctrl_c_in_the_comparison_keeps_the_cages_compared(monkeypatch: Any) -> None:
+    interrupt_call(monkeypatch, "proven_capture", 3)
     result = synthesize(load_problem(SPHERE), prefer="capture")
     assert result.interrupted and result.caged
     choice = result.capture_choice

@@ -17,9 +17,8 @@ from typing import Any
 import numpy as np
 import pytest
 from cli_checks import main_exit_2, main_output
-from test_capture_choice import hand_margin
+from test_capture_choice import hand_margin, interrupt_call
 
-import cageopt.synthesis as synthesis_module
 from cageopt import load_problem, verify
 from cageopt.capture import (
     MARGIN_TOLERANCE,
@@ -133,16 +132,7 @@ def test_a_bad_preference_is_refused(capsys: Any) -> None:
 
 
 def test_ctrl_c_in_the_openings_keeps_the_cages_compared(monkeypatch: Any) -> None:
-    calls = {"n": 0}
-    real = synthesis_module.with_opening
-
-    def interrupting(*args: Any, **kwargs: Any) -> Any:
-        calls["n"] += 1
-        if calls["n"] == 2:
-            raise KeyboardInterrupt
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(synthesis_module, "with_opening", interrupting)
+    interrupt_call(monkeypatch, "with_opening", 2)
     result = synthesize(load_problem(SPHERE))
     assert result.interrupted and result.caged
     choice = result.capture_choice
