@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 import pytest
-from internals import DiskBodies, disk_flood
+from internals import CellBudget, DiskBodies, disk_flood
 
 from cageopt import kernels
 from cageopt.geometry import tolerances
@@ -129,3 +129,50 @@ def test_a_process_starts_on_numpy_and_switches_after_its_warm_cells(monkeypatch
     monkeypatch.setenv(kernels.SWITCH, "numba")
     monkeypatch.setitem(kernels._state, "numpy_cells", 0)
     assert kernels.compiled(1)
+
+
+def random_cubes(seed: int, fingers: int, count: int = 24):
+    """A hand, its bodies and ``count`` random cubes of the flood's size (half
+    the finger radius) around it: a quarter centred on the links' axes (most
+    blocked), a quarter astride the palm's plane, a quarter at the height
+    r sin 30° (the rim of a disk tilted 30° from the start axis grazing the
+    palm's plane), the rest near the links but two far above the hand."""
+    bodies, _, _, _, _ = random_cells(seed, fingers, 1)
+    rng = np.random.default_rng(100 + seed)
+    side = 0.5 * bodies.finger_radius
+    radius = float(rng.uniform(10.0, 20.0)) * side
+    link = rng.integers(len(bodies.starts), size=count)
+    along = rng.uniform(0.1, 0.9, count)[:, None]
+    centres = bodies.starts[link] + along * (bodies.ends[link] - bodies.starts[link])
+    quarter = count // 4
+    centres[quarter:] += rng.normal(0.0, 3.0 * side, (count - quarter, 3))
+    centres[quarter:2 * quarter, 2] = rng.uniform(-0.5, 0.5, quarter) * side
+    centres[2 * quarter:3 * quarter, 2] = radius * 0.5 + rng.uniform(-0.5, 0.5, quarter) * side
+    centres[-2:] = [0.0, 0.0, 0.4]  # far above the hand: free
+    return bodies, centres, side, radius
+
+
+@pytest.mark.parametrize(("seed", "fingers", "finest"),
+                         [(0, 3, 0.05), (1, 4, 2.0), (2, 5, 0.05), (3, 6, 2.0)])
+def test_the_cube_kernel_decides_every_cube_as_the_numpy_search(seed: int, fingers: int,
+                                                                finest: float) -> None:
+    """The same blocked cubes and the same cells per cube, on either path;
+    the smallest Δ ``finest`` (in cube sides) small enough that cubes are
+    decided by their cells' classes, or large enough that cells stay open at it."""
+    from cageopt.proofs import disk_cubes
+
+    bodies, centres, side, radius = random_cubes(seed, fingers)
+    start_axis, finest = np.array([0.0, 0.0, 1.0]), finest * side
+    reference, compiled = both(lambda: disk_cubes.blocked_cubes(
+        bodies, centres, side, radius, start_axis, finest, CellBudget(10 ** 8)))
+    assert np.array_equal(reference, compiled)
+    blocked, spent = disk_cubes.cube_search(bodies, centres, side, radius, start_axis, finest)
+    kernel_blocked, kernel_spent = disk_cubes._compiled(bodies, centres, side, radius,
+                                                        start_axis, finest)
+    assert np.array_equal(blocked, reference) and np.array_equal(kernel_blocked, reference)
+    assert np.array_equal(spent, kernel_spent)
+    # Every way a cube is decided is reached: blocked, passable by a probe,
+    # passable by its cells.
+    by_probe = spent == disk_cubes.PROBES
+    assert blocked.sum() >= 1 and (by_probe & ~blocked).sum() >= 1
+    assert (~by_probe & ~blocked).sum() >= 1

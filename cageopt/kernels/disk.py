@@ -24,6 +24,9 @@ _RATIO = 0.5 * (math.sqrt(5.0) - 1.0)
 #: numba freezes globals at compile time; tests/test_kernels.py checks them).
 DEGENERATE = 1e-12
 PARALLEL = 1e-9
+#: Far above the rounding of the palm's depth bound [m], far below any ``need``
+#: (which carries the 1e-9 m safety).
+PALM_SLACK = 1e-12
 
 
 @njit(cache=True, fastmath=False)
@@ -115,6 +118,44 @@ def _palm(edge_normals: np.ndarray, apothem: float, c: np.ndarray, n: np.ndarray
             x2 = new
             f2 = _margin(new, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
     return max(max(f1, f2), 0.0) * tilt
+
+
+@njit(cache=True, fastmath=False)
+def _palm_exceeds(edge_normals: np.ndarray, apothem: float, c: np.ndarray, n: np.ndarray,
+                  radius: float, steps: int, need: float) -> bool:
+    """Whether :func:`_palm` exceeds ``need`` [m], stopping at the first chord
+    point that shows it: the search keeps the larger of its two points at every
+    step, so its result is the largest value it evaluates."""
+    tilt = math.sqrt(n[0] * n[0] + n[1] * n[1])
+    if not tilt > PARALLEL:
+        return False
+    h2 = tilt * tilt
+    scale = n[2] * c[2] / h2
+    fx, fy = c[0] + scale * n[0], c[1] + scale * n[1]
+    dx, dy = -n[1] / tilt, n[0] / tilt
+    foot_gap2 = (fx - c[0]) ** 2 + (fy - c[1]) ** 2 + c[2] * c[2]
+    lo, hi = -radius, radius
+    x1, x2 = hi - _RATIO * (hi - lo), lo + _RATIO * (hi - lo)
+    f1 = _margin(x1, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
+    f2 = _margin(x2, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
+    if max(max(f1, f2), 0.0) * tilt > need:
+        return True
+    for _ in range(steps):
+        if f1 >= f2:
+            hi = x2
+            new = hi - _RATIO * (hi - lo)
+            x2, f2 = x1, f1
+            x1 = new
+            f1 = _margin(new, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
+        else:
+            lo = x1
+            new = lo + _RATIO * (hi - lo)
+            x1, f1 = x2, f2
+            x2 = new
+            f2 = _margin(new, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
+        if max(max(f1, f2), 0.0) * tilt > need:
+            return True
+    return False
 
 
 @njit(cache=True, fastmath=False)
@@ -244,7 +285,11 @@ def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
         maybe_free = maybe_free and lower - finger_radius > safety
     if maybe_free and _edge_gap(edge_starts, edge_ends, c, n, radius, steps, safety):
         return FREE
-    if edge_normals.shape[0] and _palm(edge_normals, apothem, c, n, radius, chord_steps) > need:
+    # The palm's depth is at most ρ_D |n × e_z| ≤ r |n × e_z| − |c_z| (the chord's
+    # foot is |c_z| / |n × e_z| from the centre): below ``need`` by more than
+    # rounding, it cannot exceed it.
+    if (edge_normals.shape[0] and radius * tilt - abs(c[2]) > need - PALM_SLACK
+            and _palm_exceeds(edge_normals, apothem, c, n, radius, chord_steps, need)):
         return BLOCKED
     return OPEN
 

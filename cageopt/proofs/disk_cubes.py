@@ -12,14 +12,25 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from cageopt import kernels
 from cageopt._validate import FloatArray
 from cageopt.geometry.grids import NEIGHBOURS, OCTANTS, PalmWall
-from cageopt.geometry.orientations import octahedron_faces, split_triangles, triangle_caps
+from cageopt.geometry.orientations import octahedron_faces, split_triangles
 from cageopt.geometry.palm import PalmPolygon
 from cageopt.geometry.rotations import perpendicular_basis
-from cageopt.geometry.tolerances import DEGENERATE
+from cageopt.geometry.tolerances import DEGENERATE, SAFETY
 from cageopt.hand import Hand
-from cageopt.proofs.disk_depth import FREE, OPEN, BoolArray, DiskBodies, any_free, classify_cells
+from cageopt.proofs.disk_depth import (
+    CHORD_STEPS,
+    FREE,
+    OPEN,
+    STEPS,
+    BoolArray,
+    DiskBodies,
+    any_free,
+    classify_cells,
+    kernel_bodies,
+)
 from cageopt.proofs.flood import OutOfCells, OutOfTime
 
 IntArray = NDArray[np.int64]
@@ -31,6 +42,8 @@ PER_CUBE = 2000
 _SQRT3 = math.sqrt(3.0)
 #: (9, 3) probe points of a cube, in units of a quarter side: centre and octant centres.
 _PROBE_POINTS = np.vstack([np.zeros((1, 3)), OCTANTS])
+#: Probe disks of a cube: its probe points times the 13 :func:`probe_axes`.
+PROBES = len(_PROBE_POINTS) * 13
 #: The root axis cells: the octahedron's upper faces, with each triangle's
 #: vertices listed from the equator (the order decides which sub-cells are
 #: tried first, hence the cells a proof spends).
@@ -73,44 +86,102 @@ def probe_axes(start_axis: FloatArray) -> FloatArray:
 
 def _axis_geometry(axes: FloatArray, radius: float) -> tuple[FloatArray, FloatArray]:
     """Centre axes (M, 3) of (M, 3, 3) axis triangles and the largest motion of
-    a disk point when its axis turns within them, 2 r sin(α/2) (M,) [m]."""
-    normals, cosines = triangle_caps(axes)
+    a disk point when its axis turns within them, 2 r sin(α/2) (M,) [m]
+    (each sum of three terms taken in order, as the kernel takes it)."""
+    total = axes[:, 0] + axes[:, 1] + axes[:, 2]
+    normals = total / np.sqrt(np.sum(total * total, axis=1))[:, None]
+    cosines = np.sum(axes * normals[:, None, :], axis=2).min(axis=1)
     cosines = np.clip(cosines, -1.0, 1.0)
     return normals, radius * np.sqrt(np.maximum(2.0 - 2.0 * cosines, 0.0))
 
 
 def _probed(bodies: DiskBodies, centres: FloatArray, side: float, radius: float,
-            start_axis: FloatArray, budget: CellBudget) -> BoolArray:
+            start_axis: FloatArray) -> BoolArray:
     """(C,) whether a probe pose of each cube is provably free: a cheap search
     for a free pose first, since most cubes the flood reaches hold one."""
     points = (centres[:, None] + (0.25 * side) * _PROBE_POINTS[None]).reshape(-1, 3)
     axes = probe_axes(start_axis)
     where = np.repeat(points, len(axes), axis=0)
     normals = np.tile(axes, (len(points), 1))
-    budget.spend(len(where), check=False)
     return any_free(bodies, where, normals, radius, len(_PROBE_POINTS) * len(axes))
 
 
-#: A batch of cells: cube ids, centres (M, 3), half diagonals (M,), axis triangles (M, 3, 3).
+#: A generation of cells: cube ids (ascending), centres (M, 3), half
+#: diagonals (M,), axis triangles (M, 3, 3).
 _Cells = tuple[np.ndarray, FloatArray, FloatArray, FloatArray]
 
 
-def _split(cells: _Cells, turn: FloatArray, split: np.ndarray) -> list[_Cells]:
-    """The children of the cells ``split``: the cube into 8 where its half
+def _take(cells: _Cells, keep: np.ndarray) -> _Cells:
+    ids, where, rho, axes = cells
+    return ids[keep], where[keep], rho[keep], axes[keep]
+
+
+def _children(cells: _Cells, turn: FloatArray, split: np.ndarray) -> _Cells:
+    """The children of the cells ``split`` (ascending indices), each cell's
+    together and in the parent's order: the cube into 8 where its half
     diagonal ρ dominates the axis turn, else the axis triangle into 4."""
     ids, where, rho, axes = cells
     by_cube = rho[split] >= turn[split]
-    cube, axis = split[by_cube], split[~by_cube]
-    out = []
-    if cube.size:
-        offsets = (rho[cube] / (2.0 * _SQRT3))[:, None, None] * OCTANTS[None]
-        children = (where[cube][:, None] + offsets).reshape(-1, 3)
-        out.append((np.repeat(ids[cube], 8), children, np.repeat(0.5 * rho[cube], 8),
-                    np.repeat(axes[cube], 8, axis=0)))
-    if axis.size:
-        out.append((np.repeat(ids[axis], 4), np.repeat(where[axis], 4, axis=0),
-                    np.repeat(rho[axis], 4), split_triangles(axes[axis])))
-    return out
+    sizes = np.where(by_cube, 8, 4)
+    parent = np.repeat(split, sizes)
+    child = np.arange(len(parent)) - np.repeat(np.cumsum(sizes) - sizes, sizes)
+    of_cube = np.repeat(by_cube, sizes)
+    new_where, new_rho, new_axes = where[parent], rho[parent], axes[parent]
+    moved = parent[of_cube]
+    new_where[of_cube] = where[moved] + (rho[moved] / (2.0 * _SQRT3))[:, None] * OCTANTS[
+        child[of_cube]]
+    new_rho[of_cube] = 0.5 * rho[moved]
+    new_axes[~of_cube] = split_triangles(axes[split[~by_cube]])
+    return ids[parent], new_where, new_rho, new_axes
+
+
+def cube_search(bodies: DiskBodies, centres: FloatArray, side: float, radius: float,
+                start_axis: FloatArray, finest: float) -> tuple[BoolArray, IntArray]:
+    """(C,) whether each cube (centres (C, 3), ``side`` [m]) is blocked, and
+    (C,) the cells it took; each cube on its own, so that the compiled
+    :func:`cageopt.kernels.cubes.blocked_cubes` (one cube at a time) gives the
+    same of both:
+
+    1. the :data:`PROBES` probe disks (:func:`probe_axes` at the cube's centre
+       and octant centres): one provably free makes the cube passable;
+    2. generations of cells, from the root axis triangles: the cells of a
+       generation are classified in order until one decides the cube
+       passable (its centre disk provably free, or open at Δ ≤ ``finest``
+       [m]); the open cells' children (:func:`_children`) make the next
+       generation. The cube is blocked when a generation is empty, passable
+       when a generation would take it past :data:`PER_CUBE` cells.
+    """
+    count = len(centres)
+    spent = np.full(count, PROBES, dtype=np.int64)
+    passable = _probed(bodies, centres, side, radius, start_axis)
+    blocked = np.zeros(count, dtype=bool)
+    ids = np.repeat(np.flatnonzero(~passable), len(_ROOTS))
+    cells: _Cells = (ids, centres[ids], np.full(len(ids), 0.5 * side * _SQRT3),
+                     np.tile(_ROOTS, (len(ids) // len(_ROOTS), 1, 1)))
+    while len(cells[0]):
+        size = np.bincount(cells[0], minlength=count)
+        passable |= spent - PROBES + size > PER_CUBE
+        cells = _take(cells, ~passable[cells[0]])
+        ids, where, rho, axes = cells
+        normals, turn = _axis_geometry(axes, radius)
+        delta = rho + turn
+        classes = classify_cells(bodies, where, normals, radius, delta)
+        deciding = (classes == FREE) | ((classes == OPEN) & (delta <= finest))
+        # A cube counts its cells up to its first deciding one.
+        taken = np.bincount(ids, minlength=count)
+        order = np.arange(len(ids)) - np.searchsorted(ids, ids)
+        np.minimum.at(taken, ids[deciding], order[deciding] + 1)
+        spent += taken
+        passable[ids[deciding]] = True
+        cells = _children(cells, turn, np.flatnonzero((classes == OPEN) & ~passable[ids]))
+        # A cube whose generation had cells and left no children: all blocked.
+        ended = np.bincount(cells[0], minlength=count) == 0
+        blocked |= ended & (taken > 0) & ~passable
+    return blocked, spent
+
+
+#: Cubes searched per call (the budget and the deadline are checked between calls).
+CHUNK = 16
 
 
 def blocked_cubes(bodies: DiskBodies, centres: FloatArray, side: float, radius: float,
@@ -119,38 +190,29 @@ def blocked_cubes(bodies: DiskBodies, centres: FloatArray, side: float, radius: 
     disk centred in it collides, whatever its axis (:mod:`.centre_flood`). A
     cube is passable as soon as a cell's centre disk is provably free, a cell
     stays open at Δ ≤ ``finest`` [m], or it needs more than :data:`PER_CUBE`
-    cells (calling a cube passable is always sound: the flood only grows)."""
-    count = len(centres)
-    passable = _probed(bodies, centres, side, radius, start_axis, budget)
-    spent = np.zeros(count, dtype=np.int64)
-    ids = np.repeat(np.arange(count), len(_ROOTS))
-    pending: list[_Cells] = [(ids, centres[ids], np.full(len(ids), 0.5 * side * _SQRT3),
-                              np.tile(_ROOTS, (count, 1, 1)))]
-    while pending:
-        ids, where, rho, axes = pending.pop()
-        keep = ~passable[ids]
-        ids, where, rho, axes = ids[keep], where[keep], rho[keep], axes[keep]
-        if len(ids) > _BATCH:
-            pending.append((ids[_BATCH:], where[_BATCH:], rho[_BATCH:], axes[_BATCH:]))
-            ids, where, rho, axes = ids[:_BATCH], where[:_BATCH], rho[:_BATCH], axes[:_BATCH]
-        if not len(ids):
-            continue
-        budget.spend(len(ids))
-        spent += np.bincount(ids, minlength=count)
-        passable |= spent > PER_CUBE  # its cells are better spent further out
-        keep = ~passable[ids]
-        ids, where, rho, axes = ids[keep], where[keep], rho[keep], axes[keep]
-        normals, turn = _axis_geometry(axes, radius)
-        delta = rho + turn
-        classes = classify_cells(bodies, where, normals, radius, delta)
-        free, open_ = classes == FREE, classes == OPEN
-        passable[ids[free]] = True
-        stuck = open_ & (delta <= finest)
-        passable[ids[stuck]] = True
-        split = np.flatnonzero(open_ & ~stuck & ~passable[ids])
-        if split.size:
-            pending += _split((ids, where, rho, axes), turn, split)
-    return ~passable
+    cells (calling a cube passable is always sound: the flood only grows).
+    The search is :func:`cube_search`, compiled when
+    :func:`cageopt.kernels.compiled` says so (both give the same cubes and cells)."""
+    out = np.zeros(len(centres), dtype=bool)
+    for first in range(0, len(centres), CHUNK):
+        chunk = np.ascontiguousarray(centres[first:first + CHUNK], dtype=np.float64)
+        if kernels.compiled(0):
+            found, spent = _compiled(bodies, chunk, side, radius, start_axis, finest)
+        else:
+            # (its classify_cells and any_free count their cells towards the kernels' switch)
+            found, spent = cube_search(bodies, chunk, side, radius, start_axis, finest)
+        budget.spend(int(spent.sum()))
+        out[first:first + CHUNK] = found
+    return out
+
+
+def _compiled(bodies: DiskBodies, centres: FloatArray, side: float, radius: float,
+              start_axis: FloatArray, finest: float) -> tuple[BoolArray, IntArray]:
+    from cageopt.kernels.cubes import blocked_cubes as kernel
+
+    return kernel(*kernel_bodies(bodies), centres, float(side), float(radius),
+                  (0.25 * side) * _PROBE_POINTS, probe_axes(start_axis), _ROOTS, OCTANTS,
+                  float(finest), PER_CUBE, STEPS, CHORD_STEPS, SAFETY)
 
 
 def symmetry(fingers: int, centre: FloatArray) -> Any:
@@ -199,4 +261,5 @@ def palm_wall(hand: Hand, origin: FloatArray, side: float, span: int) -> Any:
     return steps
 
 
-__all__ = ["PER_CUBE", "CellBudget", "blocked_cubes", "palm_wall", "probe_axes", "symmetry"]
+__all__ = ["CHUNK", "PER_CUBE", "PROBES", "CellBudget", "blocked_cubes", "cube_search",
+           "palm_wall", "probe_axes", "symmetry"]

@@ -25,9 +25,9 @@ from cageopt.hand import Hand
 
 BoolArray = NDArray[np.bool_]
 #: Golden-section steps for the disk–segment bounds (bracket 0.618^16 ≈ 5e-4 of a link).
-_STEPS = 16
+STEPS = 16
 #: Golden-section steps along the chord for the palm's depth bound.
-_CHORD_STEPS = 24
+CHORD_STEPS = 24
 
 
 @dataclass(frozen=True)
@@ -65,7 +65,7 @@ def pair_bounds(starts: FloatArray, ends: FloatArray, centres: FloatArray, norma
     near = np.nonzero(lower <= reach)
     if near[0].size:
         lo, hi = paired_segment_disk_bounds(starts[near[1]], ends[near[1]], centres[near[0]],
-                                            normals[near[0]], radius, _STEPS)
+                                            normals[near[0]], radius, STEPS)
         lower[near], upper[near] = lo, hi
     return lower, upper
 
@@ -116,7 +116,7 @@ def palm_depth(bodies: DiskBodies, centres: FloatArray, normals: FloatArray,
     # Golden-section search of the concave margin on [−r, r]: any chord point
     # gives a valid bound, the search only makes it tight.
     found = golden_section(margin, np.full(len(centres), -radius),
-                           np.full(len(centres), radius), _CHORD_STEPS, maximum=True)
+                           np.full(len(centres), radius), CHORD_STEPS, maximum=True)
     best = np.maximum(np.maximum(found.f1, found.f2), 0.0)
     return np.where(ok, best * tilt, 0.0)
 
@@ -133,7 +133,7 @@ def disk_depth(links: DiskBodies, palm: DiskBodies | None, centres: FloatArray,
         return depth(_rows3(links.starts), _rows3(links.ends),
                      links.finger_radius,
                      normals_e, apothem, _rows3(centres), _rows3(normals), float(radius),
-                     _CHORD_STEPS)
+                     CHORD_STEPS)
     out = pierce_depth(links, centres, normals, radius)
     if palm is not None:
         out = np.maximum(out, palm_depth(palm, centres, normals, radius))
@@ -178,7 +178,7 @@ def provably_free(centres: FloatArray, normals: FloatArray, radius: float, gap: 
 BLOCKED, OPEN, FREE = np.int8(0), np.int8(1), np.int8(2)
 
 
-def _kernel_bodies(bodies: DiskBodies) -> tuple[FloatArray, FloatArray, float, FloatArray,
+def kernel_bodies(bodies: DiskBodies) -> tuple[FloatArray, FloatArray, float, FloatArray,
                                                 float, FloatArray, FloatArray]:
     return (_rows3(bodies.starts), _rows3(bodies.ends), bodies.finger_radius,
             _rows3(bodies.edge_normals), bodies.apothem, _rows3(bodies.edge_starts),
@@ -193,11 +193,11 @@ def classify_cells(bodies: DiskBodies, centres: FloatArray, normals: FloatArray,
     if kernels.compiled(len(centres)):
         from cageopt.kernels.disk import classify
 
-        starts, ends, fr, normals_e, apothem, edge_starts, edge_ends = _kernel_bodies(bodies)
+        starts, ends, fr, normals_e, apothem, edge_starts, edge_ends = kernel_bodies(bodies)
         return classify(starts, ends, fr, normals_e, apothem,
                         edge_starts, edge_ends, _rows3(centres), _rows3(normals),
-                        float(radius), np.ascontiguousarray(delta, dtype=np.float64), _STEPS,
-                        _CHORD_STEPS, SAFETY)
+                        float(radius), np.ascontiguousarray(delta, dtype=np.float64), STEPS,
+                        CHORD_STEPS, SAFETY)
     depth, gap = penetration(bodies, centres, normals, radius)
     free = provably_free(centres, normals, radius, gap)
     return np.where(free, FREE, np.where(depth > delta + SAFETY, BLOCKED, OPEN)).astype(np.int8)
@@ -210,8 +210,8 @@ def any_free(bodies: DiskBodies, centres: FloatArray, normals: FloatArray, radiu
     if kernels.compiled(len(centres)):
         from cageopt.kernels.disk import any_free as kernel
 
-        starts, ends, fr, _, _, edge_starts, edge_ends = _kernel_bodies(bodies)
+        starts, ends, fr, _, _, edge_starts, edge_ends = kernel_bodies(bodies)
         return kernel(starts, ends, fr, edge_starts, edge_ends,
-                      _rows3(centres), _rows3(normals), group, float(radius), _STEPS, SAFETY)
+                      _rows3(centres), _rows3(normals), group, float(radius), STEPS, SAFETY)
     _, gap = penetration(bodies, centres, normals, radius)
     return np.asarray(provably_free(centres, normals, radius, gap).reshape(-1, group).any(axis=1))

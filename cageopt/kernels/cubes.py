@@ -1,0 +1,139 @@
+"""The centre flood's blocked cubes, one cube at a time in one compiled call
+(numba): the algorithm and its numpy reference are
+:func:`cageopt.proofs.disk_cubes.cube_search`; the arithmetic here follows it
+step by step (the cells' centres, half diagonals, axis triangles, their centre
+axes and Δ), so both paths give the same class and the same cell count for
+every cube (``tests/test_kernels.py``).
+
+Arrays: the hand's bodies as in :mod:`.disk`; cube ``centres`` (C, 3) [m];
+``probe_offsets`` (P, 3) [m] from a cube's centre and ``probe_axes`` (A, 3);
+``roots`` (R, 3, 3) the root axis triangles.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from cageopt.kernels.disk import FREE, OPEN, _classify_one, _free
+
+_SQRT3 = math.sqrt(3.0)
+
+
+@njit(cache=True, fastmath=False)
+def _unit(x: float, y: float, z: float) -> tuple[float, float, float]:
+    norm = math.sqrt(x * x + y * y + z * z)
+    return x / norm, y / norm, z / norm
+
+
+@njit(cache=True, fastmath=False)
+def _axis_cell(tri: np.ndarray, radius: float) -> tuple[float, float, float, float]:
+    """The centre axis of the triangle ``tri`` (3, 3) and the largest motion of
+    a disk point when its axis turns within it, 2 r sin(α/2) [m]."""
+    cx, cy, cz = _unit(tri[0, 0] + tri[1, 0] + tri[2, 0], tri[0, 1] + tri[1, 1] + tri[2, 1],
+                       tri[0, 2] + tri[1, 2] + tri[2, 2])
+    cosine = math.inf
+    for v in range(3):
+        cosine = min(cosine, tri[v, 0] * cx + tri[v, 1] * cy + tri[v, 2] * cz)
+    cosine = min(max(cosine, -1.0), 1.0)
+    return cx, cy, cz, radius * math.sqrt(max(2.0 - 2.0 * cosine, 0.0))
+
+
+@njit(cache=True, fastmath=False)
+def _split_axes(tri: np.ndarray, out: np.ndarray, at: int) -> None:
+    """The four children of the geodesic triangle ``tri`` into ``out[at:at + 4]``
+    (``split_triangles``' order)."""
+    abx, aby, abz = _unit(tri[0, 0] + tri[1, 0], tri[0, 1] + tri[1, 1], tri[0, 2] + tri[1, 2])
+    bcx, bcy, bcz = _unit(tri[1, 0] + tri[2, 0], tri[1, 1] + tri[2, 1], tri[1, 2] + tri[2, 2])
+    cax, cay, caz = _unit(tri[2, 0] + tri[0, 0], tri[2, 1] + tri[0, 1], tri[2, 2] + tri[0, 2])
+    ab, bc, ca = np.array([abx, aby, abz]), np.array([bcx, bcy, bcz]), np.array([cax, cay, caz])
+    out[at, 0], out[at, 1], out[at, 2] = tri[0], ab, ca
+    out[at + 1, 0], out[at + 1, 1], out[at + 1, 2] = ab, tri[1], bc
+    out[at + 2, 0], out[at + 2, 1], out[at + 2, 2] = ca, bc, tri[2]
+    out[at + 3, 0], out[at + 3, 1], out[at + 3, 2] = ab, bc, ca
+
+
+@njit(cache=True, fastmath=False)
+def _probe(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
+           edge_starts: np.ndarray, edge_ends: np.ndarray, centre: np.ndarray,
+           offsets: np.ndarray, axes: np.ndarray, radius: float, steps: int,
+           safety: float) -> bool:
+    """Whether a probe disk of the cube is provably free (points first, then axes)."""
+    point = np.empty(3)
+    for p in range(offsets.shape[0]):
+        for k in range(3):
+            point[k] = centre[k] + offsets[p, k]
+        for a in range(axes.shape[0]):
+            if _free(starts, ends, finger_radius, edge_starts, edge_ends, point, axes[a],
+                     radius, steps, safety):
+                return True
+    return False
+
+
+@njit(cache=True, fastmath=False)
+def blocked_cubes(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
+                  edge_normals: np.ndarray, apothem: float, edge_starts: np.ndarray,
+                  edge_ends: np.ndarray, centres: np.ndarray, side: float, radius: float,
+                  probe_offsets: np.ndarray, probe_axes: np.ndarray, roots: np.ndarray,
+                  octants: np.ndarray, finest: float, per_cube: int, steps: int,
+                  chord_steps: int, safety: float) -> tuple[np.ndarray, np.ndarray]:
+    """(C,) whether each cube is blocked and (C,) the cells it took
+    (``cube_search``)."""
+    count = centres.shape[0]
+    blocked = np.zeros(count, dtype=np.bool_)
+    spent = np.zeros(count, dtype=np.int64)
+    capacity = 8 * per_cube + 8
+    where = np.empty((2, capacity, 3))
+    rho = np.empty((2, capacity))
+    tris = np.empty((2, capacity, 3, 3))
+    normal = np.empty(3)
+    probes = probe_offsets.shape[0] * probe_axes.shape[0]
+    for c in range(count):
+        spent[c] = probes
+        if _probe(starts, ends, finger_radius, edge_starts, edge_ends, centres[c],
+                  probe_offsets, probe_axes, radius, steps, safety):
+            continue
+        now, size = 0, roots.shape[0]
+        for i in range(size):
+            where[now, i] = centres[c]
+            rho[now, i] = 0.5 * side * _SQRT3
+            tris[now, i] = roots[i]
+        while True:
+            if size == 0:
+                blocked[c] = True
+                break
+            if spent[c] - probes + size > per_cube:
+                break
+            nxt, made, decided = 1 - now, 0, False
+            for i in range(size):
+                normal[0], normal[1], normal[2], turn = _axis_cell(tris[now, i], radius)
+                delta = rho[now, i] + turn
+                spent[c] += 1
+                kind = _classify_one(starts, ends, finger_radius, edge_normals, apothem,
+                                     edge_starts, edge_ends, where[now, i], normal, radius,
+                                     delta + safety, steps, chord_steps, safety)
+                if kind == FREE or (kind == OPEN and delta <= finest):
+                    decided = True
+                    break
+                if kind != OPEN:
+                    continue
+                if rho[now, i] >= turn:  # the cube into 8
+                    offset = rho[now, i] / (2.0 * _SQRT3)
+                    for j in range(8):
+                        for k in range(3):
+                            where[nxt, made + j, k] = where[now, i, k] + offset * octants[j, k]
+                        rho[nxt, made + j] = 0.5 * rho[now, i]
+                        tris[nxt, made + j] = tris[now, i]
+                    made += 8
+                else:  # the axis triangle into 4
+                    _split_axes(tris[now, i], tris[nxt], made)
+                    for j in range(4):
+                        where[nxt, made + j] = where[now, i]
+                        rho[nxt, made + j] = rho[now, i]
+                    made += 4
+            if decided:
+                break
+            now, size = nxt, made
+    return blocked, spent
