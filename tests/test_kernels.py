@@ -176,3 +176,57 @@ def test_the_cube_kernel_decides_every_cube_as_the_numpy_search(seed: int, finge
     by_probe = spent == disk_cubes.PROBES
     assert blocked.sum() >= 1 and (by_probe & ~blocked).sum() >= 1
     assert (~by_probe & ~blocked).sum() >= 1
+
+
+def test_the_slides_the_kernels_reject_are_slides_the_straight_slide_rejects() -> None:
+    """A slide with a sample the kernels call blocked (Δ = 0) has a sample
+    whose clearance bound (the straight slide's own, DiskBounds) is not
+    positive: dropping it first changes no slide's fate. Poses around the
+    paper disk's hand at random; both kinds of slide occur."""
+    from cageopt import load_problem
+    from cageopt.geometry.rotations import rotation_between
+    from cageopt.objects import Pose
+    from cageopt.proofs import centre_flood, paths
+    from cageopt.proofs.bounds import DiskBounds
+
+    problem = load_problem("problems/paper_disk.toml")
+    hand, radius = problem.hand, problem.object.reach
+    rng = np.random.default_rng(7)
+    directions = np.array([d / np.linalg.norm(d) for d in
+                           [(1, 0, 0), (0, 1, 0), (0, 0, 1), (-1, -1, 0), (1, 1, 1), (0, -1, -1)]])
+    dropped = kept = 0
+    for _ in range(8):
+        theta = rng.uniform(0.3, 1.4, len(hand.link_lengths))
+        bodies = DiskBodies.of(hand, hand.joint_positions(theta))
+        bounds = DiskBounds(centre_flood.HandShape.of(hand, theta), radius)
+        far = paths.Exits(bounds).far
+        axis = rng.normal(size=3)
+        pose = Pose(rng.uniform(-0.05, 0.05, 3) + np.array([0.0, 0.0, 0.08]),
+                    rotation_between(np.array([0.0, 0.0, 1.0]), axis / np.linalg.norm(axis)))
+        collide = centre_flood._slides_collide(bodies, far, pose, directions, radius)
+        samples = (pose.position + paths.SLIDE_SAMPLES[None, :, None] * far
+                   * directions[:, None, :]).reshape(-1, 3)
+        lower = bounds.lower(samples, np.broadcast_to(pose.rotation, (len(samples), 3, 3)),
+                             1e-4).reshape(len(directions), -1)
+        rejected = ~np.all(lower > 0.0, axis=1)
+        assert np.all(rejected[collide])
+        dropped, kept = dropped + int(collide.sum()), kept + int((~collide).sum())
+    assert dropped >= 5 and kept >= 5
+
+
+def test_the_counterexample_slides_out_on_both_paths() -> None:
+    """The disk of problems/disk_counterexample.toml slides out along
+    (cos 45°, sin 45°, 0) (docs/reference.md), found with the kernels'
+    rejection of slides first and without it."""
+    from cageopt import load_problem
+    from cageopt.objects import Pose
+    from cageopt.proofs import prove_disk_cage
+
+    problem = load_problem("problems/disk_counterexample.toml")
+    pose = Pose(np.array([0.060811183182043094, 0.06081118318204309, 0.095]),
+                np.array([0.7071067811865476, -0.5, -0.5, 0.0]))
+    theta = [1.0764007221582028, 1.7004945138587988]
+    reference, compiled = both(lambda: prove_disk_cage(problem, theta, pose))
+    for proof in (reference, compiled):
+        assert proof.verdict is Verdict.ESCAPES
+        assert np.allclose(proof.details.point, [math.sqrt(0.5), math.sqrt(0.5), 0.0])

@@ -97,6 +97,7 @@ from typing import Any
 
 import numpy as np
 
+from cageopt import kernels
 from cageopt._validate import FloatArray, frozen_array
 from cageopt.geometry.grids import NEIGHBOURS
 from cageopt.geometry.hand_shape import HandShape
@@ -108,9 +109,10 @@ from cageopt.proofs import budget as budgets
 from cageopt.proofs.bounds import DiskBounds
 from cageopt.proofs.cells import cube_gap, missing_cubes
 from cageopt.proofs.disk_cubes import CellBudget, IntArray, blocked_cubes, palm_wall, symmetry
-from cageopt.proofs.disk_depth import DiskBodies
+from cageopt.proofs.disk_depth import BLOCKED as BLOCKED_CELL
+from cageopt.proofs.disk_depth import BoolArray, DiskBodies, classify_cells
 from cageopt.proofs.flood import BLOCKED, MIXED, DenseRegion, End, flood
-from cageopt.proofs.paths import Escape, Exits, straight_slide
+from cageopt.proofs.paths import SLIDE_SAMPLES, Escape, Exits, straight_slide
 from cageopt.proofs.result import Capture, Method, Proof, Reason, Verdict
 
 #: The cells a proof may classify when no budget is given.
@@ -253,18 +255,37 @@ def _grid(centre: FloatArray, side: float, ball: tuple[FloatArray, float]
     return span, lift, centre + np.array([0.0, 0.0, lift])
 
 
-def _slide(problem: Problem, shape: HandShape, pose: Pose
+def _slide(problem: Problem, shape: HandShape, pose: Pose, bodies: DiskBodies
            ) -> tuple[FloatArray, Escape] | None:
     """A direction (3,) of the 26 grid directions along which the disk slides out
     of the hand keeping its axis, and the escape (:func:`.paths.straight_slide`),
     or None."""
     bounds = DiskBounds(shape, problem.object.reach)
+    directions = NEIGHBOURS / np.linalg.norm(NEIGHBOURS, axis=1, keepdims=True)
+    if kernels.compiled(0):
+        directions = directions[~_slides_collide(bodies, Exits(bounds).far, pose, directions,
+                                                 problem.object.reach)]
+        if not len(directions):
+            return None
     start = float(bounds.lower(np.asarray(pose.position)[None], pose.rotation[None],
                                START_ACCURACY)[0])
     if not start > 0.0:
         return None
-    directions = NEIGHBOURS / np.linalg.norm(NEIGHBOURS, axis=1, keepdims=True)
     return straight_slide(problem.object, bounds, Exits(bounds), pose, start, directions)
+
+
+def _slides_collide(bodies: DiskBodies, far: float, pose: Pose, directions: FloatArray,
+                    radius: float) -> BoolArray:
+    """(D,) whether a sample of each slide of :func:`.paths.straight_slide`
+    (``far`` [m] along each of ``directions`` (D, 3)) surely collides (a cell of
+    Δ = 0 blocked): no clearance bound there is positive, so the slide is one
+    the straight slide rejects; the compiled kernels tell it in a few
+    microseconds a sample, where the slide's own bound takes milliseconds a call."""
+    along = SLIDE_SAMPLES[None, :, None] * far * directions[:, None, :]
+    samples = (np.asarray(pose.position, dtype=float) + along).reshape(-1, 3)
+    normals = np.broadcast_to(pose.rotation[:, 2], samples.shape)
+    classes = classify_cells(bodies, samples, normals, radius, np.zeros(len(samples)))
+    return np.asarray((classes == BLOCKED_CELL).reshape(len(directions), -1).any(axis=1))
 
 
 def prove_disk_cage(problem: Problem, theta: Any, pose: Pose, *,
@@ -297,7 +318,7 @@ def prove_disk_cage(problem: Problem, theta: Any, pose: Pose, *,
                      escape[1], capture, reason, time.perf_counter() - started)
 
     try:
-        slide = _slide(problem, shape, pose)
+        slide = _slide(problem, shape, pose, DiskBodies.of(hand, hand.joint_positions(theta)))
         if slide is not None:
             details["point"] = slide[0]
             return proof(Verdict.ESCAPES, escape=slide[1])

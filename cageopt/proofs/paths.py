@@ -363,6 +363,10 @@ def slide_directions(pose: Pose, bounds: ObjectBounds, base_angles: FloatArray |
     return np.array([d / np.linalg.norm(d) for d in directions])
 
 
+#: The fractions of its length at which a straight slide is sampled.
+SLIDE_SAMPLES = np.linspace(0.0, 1.0, 65)[1:]
+
+
 def straight_slide(obj: CageObject, bounds: ObjectBounds, exits: Exits, pose: Pose,
                    start_clearance: float, directions: FloatArray
                    ) -> tuple[FloatArray, Escape] | None:
@@ -375,7 +379,7 @@ def straight_slide(obj: CageObject, bounds: ObjectBounds, exits: Exits, pose: Po
     # block at a time, so a slide into a finger costs its first block only.
     alive = np.ones(len(directions), dtype=bool)
     tolerance = path_tolerance(start_clearance)
-    for block in np.split(np.linspace(0.0, 1.0, 65)[1:], 8):
+    for block in np.split(SLIDE_SAMPLES, 8):
         todo = np.flatnonzero(alive)
         if todo.size == 0:
             return None
@@ -432,7 +436,7 @@ def retreat(clearance: Callable[[FloatArray, float], FloatArray],
     return np.array(points), c
 
 
-__all__ = ["RECHECK_DEPTH", "ClearanceBound", "Escape", "Exits", "State", "clearance_bound",
-           "interpolate", "motion", "path_tolerance", "poses_along", "prove_path", "recheck",
-           "recheck_poses", "retreat", "screen", "screen_rotations", "shortcut",
-           "slide_directions", "straight_slide"]
+__all__ = ["RECHECK_DEPTH", "SLIDE_SAMPLES", "ClearanceBound", "Escape", "Exits", "State",
+           "clearance_bound", "interpolate", "motion", "path_tolerance", "poses_along",
+           "prove_path", "recheck", "recheck_poses", "retreat", "screen", "screen_rotations",
+           "shortcut", "slide_directions", "straight_slide"]
