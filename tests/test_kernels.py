@@ -230,3 +230,28 @@ def test_the_counterexample_slides_out_on_both_paths() -> None:
     for proof in (reference, compiled):
         assert proof.verdict is Verdict.ESCAPES
         assert np.allclose(proof.details.point, [math.sqrt(0.5), math.sqrt(0.5), 0.0])
+
+
+def test_a_sweep_worker_of_disks_uses_the_kernels_from_its_first_cell(monkeypatch) -> None:
+    """solve_chunk preloads the kernels for a chunk of disk designs (the
+    worker then proves every disk compiled), not for a chunk of spheres; and
+    CAGEOPT_KERNELS=numpy still wins."""
+    from cageopt import load_problem
+    from cageopt.sweep.run import solve_chunk
+
+    monkeypatch.delitem(sys.modules, "numba", raising=False)
+    monkeypatch.delenv(kernels.SWITCH, raising=False)
+    monkeypatch.setattr(kernels, "_state", {**kernels._state, "numpy_cells": 0})
+    monkeypatch.setattr("cageopt.sweep.run._solve_design",
+                        lambda *args: ({"status": "caged"}, None))
+
+    def task(shape: str) -> dict:
+        data = load_problem(f"problems/paper_{shape}.toml").to_dict()
+        return {"settings": {}, "designs": [{"key": "k", "problem": data, "name": "d"}]}
+
+    solve_chunk(task("sphere"))
+    assert not kernels.compiled(0)
+    solve_chunk(task("disk"))
+    assert kernels.compiled(0)
+    monkeypatch.setenv(kernels.SWITCH, "numpy")
+    assert not kernels.compiled(0)

@@ -11,12 +11,15 @@ machine code in ``__pycache__`` so that a process pays the compilation once
 per machine, not once per start.
 
 **When.** Loading numba and the cached machine code costs a process about
-1–2 s, more than a small proof (the optimiser's paper-disk cage: about 0.1 s
-of numpy). A process therefore classifies its first :data:`WARM_CELLS` cells
-in numpy and switches to the kernels after them (or at once when numba is
-already loaded); both give the same classes, so the switch changes no
-verdict. ``CAGEOPT_KERNELS=numba`` (or :func:`use_compiled`) uses the kernels
-from the first cell, ``CAGEOPT_KERNELS=numpy`` never.
+1 s of CPU, about what the numpy path takes for 50 k cells (the optimiser's
+paper-disk cage takes 25 k). A process therefore classifies its first
+:data:`WARM_CELLS` cells in numpy and switches to the kernels after them (or
+at once when numba is already loaded): a short-lived process never pays more
+than about twice the better choice. Both give the same classes, so the switch
+changes no verdict. A process that will prove many disks (a sweep's worker)
+calls :func:`preload` to use the kernels from the first cell.
+``CAGEOPT_KERNELS=numba`` (or :func:`use_compiled`) uses the kernels from the
+first cell, ``CAGEOPT_KERNELS=numpy`` never.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from typing import Any
 #: The environment variable that chooses the path: "numba", "numpy" or unset.
 SWITCH = "CAGEOPT_KERNELS"
 #: Cells a process classifies in numpy before it loads the kernels.
-WARM_CELLS = 150_000
+WARM_CELLS = 50_000
 _state: dict[str, Any] = {"forced": None, "numpy_cells": 0, "available": None}
 
 
@@ -63,4 +66,10 @@ def compiled(cells: int = 0) -> bool:
     return False
 
 
-__all__ = ["SWITCH", "WARM_CELLS", "available", "compiled", "use_compiled"]
+def preload() -> None:
+    """Use the kernels from the next cell on (module docstring), unless
+    ``CAGEOPT_KERNELS`` or :func:`use_compiled` says otherwise."""
+    _state["numpy_cells"] = max(_state["numpy_cells"], WARM_CELLS)
+
+
+__all__ = ["SWITCH", "WARM_CELLS", "available", "compiled", "preload", "use_compiled"]

@@ -43,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from cageopt import kernels
 from cageopt._validate import integer
 from cageopt.errors import CageoptError, ProblemError, SweepInterrupted, one_line
 from cageopt.formulation import formulate
@@ -324,6 +325,8 @@ def solve_chunk(task: Task) -> list[Row]:
     settings = task["settings"]
     warm: tuple[Any, Any] | None = None
     rows = []
+    if any(item["problem"].get("object", {}).get("shape") == "disk" for item in task["designs"]):
+        kernels.preload()  # a worker proves many disks: the kernels' load pays at once
     for item in task["designs"]:
         row, result = _solve_design(item["problem"], item["name"], warm, settings,
                                     task.get("retries", 0))
