@@ -24,9 +24,10 @@ _RATIO = 0.5 * (math.sqrt(5.0) - 1.0)
 #: numba freezes globals at compile time; tests/test_kernels.py checks them).
 DEGENERATE = 1e-12
 PARALLEL = 1e-9
-#: Far above the rounding of the palm's depth bound [m], far below any ``need``
-#: (which carries the 1e-9 m safety).
-PALM_SLACK = 1e-12
+#: Far above the rounding of a bound [m], far below any ``need`` (which
+#: carries the 1e-9 m safety): a bound that misses a threshold by more than
+#: this cannot meet it once computed in full.
+SLACK = 1e-12
 
 
 @njit(cache=True, fastmath=False)
@@ -277,7 +278,10 @@ def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
     maybe_free = c[2] - radius * tilt > safety or c[2] + radius * tilt < -safety
     for k in range(starts.shape[0]):
         lower = _point_segment(c, starts[k], ends[k]) - radius
-        if lower <= finger_radius:
+        # The search's points are no nearer the disk than ``lower`` (the disk lies
+        # within r of its centre): once FREE is excluded, a link that far cannot
+        # show BLOCKED either, and its search is skipped.
+        if lower <= finger_radius and (maybe_free or lower < finger_radius - need + SLACK):
             lower, hit = _touches(starts[k], ends[k], c, n, radius, steps,
                                   finger_radius - need)
             if hit:
@@ -288,7 +292,7 @@ def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
     # The palm's depth is at most ρ_D |n × e_z| ≤ r |n × e_z| − |c_z| (the chord's
     # foot is |c_z| / |n × e_z| from the centre): below ``need`` by more than
     # rounding, it cannot exceed it.
-    if (edge_normals.shape[0] and radius * tilt - abs(c[2]) > need - PALM_SLACK
+    if (edge_normals.shape[0] and radius * tilt - abs(c[2]) > need - SLACK
             and _palm_exceeds(edge_normals, apothem, c, n, radius, chord_steps, need)):
         return BLOCKED
     return OPEN
