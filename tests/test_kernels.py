@@ -255,3 +255,33 @@ def test_a_sweep_worker_of_disks_uses_the_kernels_from_its_first_cell(monkeypatc
     assert kernels.compiled(0)
     monkeypatch.setenv(kernels.SWITCH, "numpy")
     assert not kernels.compiled(0)
+
+
+@pytest.mark.parametrize(("seed", "fingers"), [(0, 3), (1, 4), (2, 5)])
+def test_the_kernel_classes_equal_the_numpy_classes_beside_the_links(seed: int,
+                                                                     fingers: int) -> None:
+    """Cells whose centre disks pass the links closely: disks free by less
+    than 3 mm, and disks a link blocks by less than 2 mm beyond Δ, are where
+    the kernel's searches stop early; every such cell's class is numpy's."""
+    bodies, _, _, radius, _ = random_cells(seed, fingers, 1)
+    rng = np.random.default_rng(200 + seed)
+    count = 3000
+    link = rng.integers(len(bodies.starts), size=count)
+    along = rng.uniform(0.0, 1.0, count)[:, None]
+    direction = rng.normal(size=(count, 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    centres = (bodies.starts[link] + along * (bodies.ends[link] - bodies.starts[link])
+               + rng.uniform(0.0, radius + 2.0 * bodies.finger_radius, (count, 1)) * direction)
+    centres[:, 2] = np.abs(centres[:, 2]) + radius  # clear of the palm: only the links count
+    normals = rng.normal(size=(count, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    delta = rng.uniform(0.0, bodies.finger_radius, count)
+    numpy_classes, kernel_classes = both(
+        lambda: disk_depth.classify_cells(bodies, centres, normals, radius, delta))
+    assert np.array_equal(numpy_classes, kernel_classes)
+    lower, upper = disk_depth.pair_bounds(bodies.starts, bodies.ends, centres, normals, radius,
+                                          bodies.finger_radius)
+    clear = lower.min(axis=1) - bodies.finger_radius
+    beyond = bodies.finger_radius - upper.min(axis=1) - delta
+    assert np.sum((numpy_classes == FREE) & (clear < 0.003)) >= 20
+    assert np.sum((numpy_classes == BLOCKED) & (beyond > 0.0) & (beyond < 0.002)) >= 20

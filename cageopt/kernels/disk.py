@@ -262,6 +262,59 @@ def _touches(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray, radius:
 
 
 @njit(cache=True, fastmath=False)
+def _link_class(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray, radius: float,
+                steps: int, below: float, free_above: float) -> tuple[float, bool]:
+    """:func:`_touches` for a cell's class: whether an evaluated distance is
+    below ``below`` [m] (then BLOCKED), and the lower bound, or −inf as soon as
+    an evaluated distance is at most ``free_above`` [m] − :data:`SLACK` (the
+    lower bound is at most every evaluated distance: FREE is excluded). With
+    FREE excluded, the search stops once no point left in its bracket can be
+    below ``below``: the distance moves at most the segment's length per unit
+    of its parameter, so it stays above the best point's minus length × width."""
+    ax, ay, az = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    rx, ry, rz = a[0] - c[0], a[1] - c[1], a[2] - c[2]
+    ee = rx * rx + ry * ry + rz * rz
+    ea = rx * ax + ry * ay + rz * az
+    aa = ax * ax + ay * ay + az * az
+    en = rx * n[0] + ry * n[1] + rz * n[2]
+    an = ax * n[0] + ay * n[1] + az * n[2]
+    length = math.sqrt(aa)
+    ends_best = min(_g(0.0, en, an, ee, ea, aa, radius), _g(1.0, en, an, ee, ea, aa, radius))
+    if ends_best < below:
+        return 0.0, True
+    lo, hi = 0.0, 1.0
+    x1, x2 = hi - _RATIO * (hi - lo), lo + _RATIO * (hi - lo)
+    f1, f2 = _g(x1, en, an, ee, ea, aa, radius), _g(x2, en, an, ee, ea, aa, radius)
+    if min(f1, f2) < below:
+        return 0.0, True
+    free = min(ends_best, min(f1, f2)) > free_above - SLACK
+    for _ in range(steps):
+        if not free and min(f1, f2) - length * (hi - lo) >= below + SLACK:
+            return -math.inf, False
+        if f1 <= f2:
+            hi = x2
+            new = hi - _RATIO * (hi - lo)
+            x2, f2 = x1, f1
+            x1, f1 = new, _g(new, en, an, ee, ea, aa, radius)
+            if f1 < below:
+                return 0.0, True
+        else:
+            lo = x1
+            new = lo + _RATIO * (hi - lo)
+            x1, f1 = x2, f2
+            x2, f2 = new, _g(new, en, an, ee, ea, aa, radius)
+            if f2 < below:
+                return 0.0, True
+        free = free and min(f1, f2) > free_above - SLACK
+    middle = _g(0.5 * (lo + hi), en, an, ee, ea, aa, radius)
+    if middle < below:
+        return 0.0, True
+    if not free:
+        return -math.inf, False
+    return max(min(middle - length * (hi - lo), ends_best), 0.0), False
+
+
+@njit(cache=True, fastmath=False)
 def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
                   edge_normals: np.ndarray, apothem: float, edge_starts: np.ndarray,
                   edge_ends: np.ndarray, c: np.ndarray, n: np.ndarray, radius: float,
@@ -282,8 +335,9 @@ def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
         # within r of its centre): once FREE is excluded, a link that far cannot
         # show BLOCKED either, and its search is skipped.
         if lower <= finger_radius and (maybe_free or lower < finger_radius - need + SLACK):
-            lower, hit = _touches(starts[k], ends[k], c, n, radius, steps,
-                                  finger_radius - need)
+            lower, hit = _link_class(starts[k], ends[k], c, n, radius, steps,
+                                     finger_radius - need,
+                                     finger_radius + safety if maybe_free else math.inf)
             if hit:
                 return BLOCKED
         maybe_free = maybe_free and lower - finger_radius > safety
