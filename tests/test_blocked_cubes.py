@@ -137,9 +137,9 @@ def test_cubes_beside_and_inside_the_fingers_are_judged_by_their_cells(
 
 def test_five_cubes_beside_a_finger_fill_more_than_one_batch() -> None:
     """Five like cubes beside the first finger (r_f 1.8 cm, 1.7 cm cubes, disk
-    radius 4.4 cm), each reaching 2.6 cm from its axis: their cells at one
-    level outnumber a numpy batch, so the search takes them in parts, and
-    every cube still holds a free pose the cells find."""
+    radius 4.4 cm), each reaching 2.6 cm from its axis, searched together
+    (the numpy search's generations hold the cells of all five): every cube
+    still holds a free pose the cells find."""
     cubes = [(0, (0.002, 0.015, 0.08 + 0.01125 * k)) for k in range(5)]
     found, truth = judged(0.018, 0.017, 0.044, cubes, 1e-3, 40000)
     assert truth == [False] * 5
@@ -148,10 +148,9 @@ def test_five_cubes_beside_a_finger_fill_more_than_one_batch() -> None:
 
 def test_a_cube_left_waiting_below_cubes_already_passable_is_still_searched() -> None:
     """Twelve like cubes beside the first finger (r_f 2.9 cm, 2.1 cm cubes,
-    disk radius 6 cm), each reaching 3.1 cm from its axis: the cells of the
-    last wait in a batch of their own while the others' are taken first, and
-    once those cubes are passable their remaining cells are skipped, not the
-    search: the last cube too holds a free pose and is called passable."""
+    disk radius 6 cm), each reaching 3.1 cm from its axis: once some cubes
+    are passable their remaining cells are skipped, not the others' search:
+    the last cube too holds a free pose and is called passable."""
     cubes = [(0, (-0.006, -0.016, 0.08 + 0.045 * k / 11)) for k in range(12)]
     found, truth = judged(0.029, 0.021, 0.06, cubes, 1e-3, 60000)
     assert truth == [False] * 12

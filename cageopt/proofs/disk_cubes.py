@@ -35,8 +35,6 @@ from cageopt.proofs.flood import OutOfCells, OutOfTime
 
 IntArray = NDArray[np.int64]
 
-#: Cells classified per numpy batch.
-_BATCH = 8192
 #: Most cells one cube may take before it is called passable.
 PER_CUBE = 2000
 _SQRT3 = math.sqrt(3.0)
