@@ -12,7 +12,8 @@ only then the proof (a disk's centre flood).
 **Which candidates are proven.** The first nodes that satisfy the conditions
 are mostly loose cages, and a loose cage's proof is costly: on the paper's
 disk most of them need more than 2 M cells, while the ones proven need
-0.1–0.25 M, and those have the larger margins. A proof is therefore run
+0.13–0.33 M (most of them under 0.25 M), and those have the larger margins.
+A proof is therefore given :data:`GOAL_PROOF_CELLS` and run
 only for a candidate whose margin exceeds that of every candidate whose
 proof failed (a record); the others are counted as skipped, and every
 :data:`RETRY_EVERY`-th of them is proven anyway, so that a failed record
@@ -34,9 +35,11 @@ from cageopt.placement import encloses, enclosure_number
 from cageopt.problem import Problem
 from cageopt.proofs import Budget
 
-#: The disk proof's cell budget at a goal candidate (module docstring: the
-#: proven candidates of the paper's disk need 0.1–0.25 M cells).
-GOAL_PROOF_CELLS = 400_000
+#: The disk proof's cell budget at a goal candidate (module docstring): with
+#: 0.25 M cells every search of 20 seeds of the paper's disk ends caged, in a
+#: mean time a quarter below that with 0.4 M (a failed proof costs the whole
+#: budget, so the smaller budget pays for the extra proofs it causes).
+GOAL_PROOF_CELLS = 250_000
 #: Of the candidates skipped for their margin, every this many is proven.
 RETRY_EVERY = 8
 
