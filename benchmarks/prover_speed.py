@@ -16,6 +16,11 @@ the ratios the prover is held to.
 * the paper's RRT (``cageopt plan --method rrt``) on the paper's disk and
   sphere problems over 20 seeds: proven cages and the median time.
 
+Times of one process's work (the certify calls, the proofs, the RRT runs)
+are its CPU time (``time.process_time``): on a machine shared with other
+work they measure the work, where wall time measures the other work too.
+The sweeps, which run in parallel, are timed by the wall clock.
+
 Usage: ``python benchmarks/prover_speed.py --base REV [--repeats 2] [--seeds 20]``.
 Writes ``benchmarks/results/prover_speed.json``. Not a test: the numbers
 depend on the machine and its load.
@@ -49,13 +54,13 @@ cage = synthesize(problem, starts=8, seed=0)  # the optimiser's cage
 def median(call, count):
     times = []
     for _ in range(count):
-        t = time.perf_counter()
+        t = time.process_time()
         result = call()
-        times.append(time.perf_counter() - t)
+        times.append(time.process_time() - t)
     return sorted(times)[len(times) // 2], result.status.value
-cold = time.perf_counter()
+cold = time.process_time()
 certify(problem, paper)  # the first proof of the process (loads what it needs)
-cold = time.perf_counter() - cold
+cold = time.process_time() - cold
 out = {"cold_s": [cold, ""], "synthesis_process_s": [time.perf_counter() - began, ""]}
 out["certify optimiser prove=False"] = median(
     lambda: certify(problem, cage.theta, cage.object_pose, prove=False), 50)
@@ -124,9 +129,9 @@ def proofs() -> list[dict[str, Any]]:
                                   ("paper", paper,
                                    certify(problem, paper, prove=False).object_pose)):
             prove_disk_cage(problem, theta, pose)  # warm
-            began = time.perf_counter()
+            began = time.process_time()
             proof = prove_disk_cage(problem, theta, pose)
-            seconds = time.perf_counter() - began
+            seconds = time.process_time() - began
             tracemalloc.start()
             prove_disk_cage(problem, theta, pose)
             _, peak = tracemalloc.get_traced_memory()
@@ -188,10 +193,11 @@ def rrts(seeds: int) -> dict[str, Any]:
         problem = load_problem(ROOT / "problems" / f"paper_{shape}.toml")
         rows = []
         for seed in range(seeds):
-            began = time.perf_counter()
+            began, cpu = time.perf_counter(), time.process_time()
             result = rrt(problem, seed=seed, options=RRTOptions(time_limit=60.0))
             rows.append({"seed": seed, "status": result.status.value,
-                         "time_s": time.perf_counter() - began,
+                         "time_s": time.process_time() - cpu,
+                         "wall_s": time.perf_counter() - began,
                          "certify_calls": result.stats.certify_calls,
                          "proofs": result.stats.proofs,
                          "proofs_skipped": result.stats.proofs_skipped})
@@ -200,7 +206,8 @@ def rrts(seeds: int) -> dict[str, Any]:
                   f"{rows[-1]['time_s']:.2f} s", file=sys.stderr, flush=True)
         out[shape] = {"runs": rows,
                       "caged": sum(r["status"] == PlanStatus.CAGED.value for r in rows),
-                      "median_s": statistics.median(r["time_s"] for r in rows)}
+                      "median_s": statistics.median(r["time_s"] for r in rows),
+                      "median_wall_s": statistics.median(r["wall_s"] for r in rows)}
     out["disk_over_sphere_median"] = out["disk"]["median_s"] / out["sphere"]["median_s"]
     return out
 

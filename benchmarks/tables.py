@@ -521,14 +521,14 @@ def prover_speed(data: Data) -> str:
              ("certify optimiser prove=True", "certify, optimiser's disk cage, with the proof"),
              ("certify paper prove=True", "certify, paper's disk θ̄, with the proof"),
              ("cold_s", "first proof of a process (paper's θ̄)")]
-    lines = grid(("call", "reference tree [s]", "this tree [s]", "this / reference"),
+    lines = grid(("call", "reference tree [CPU s]", "this tree [CPU s]", "this / reference"),
                  [(label, num(base[k], 4), num(new[k], 4), num(new[k] / base[k], 3))
                   for k, label in cases])
     ratio = t["optimiser_ratio"]
     lines += ["", f"With the proof ÷ without, optimiser's cage: reference "
               f"{ratio['base']:.0f}×, this tree {ratio['new']:.0f}× (target ≤ 25×). The "
               f"paper's θ̄: {t['paper_speedup']:.1f}× faster (target ≥ 5×).", ""]
-    lines += grid(("proof", "path", "verdict", "cells", "cubes", "time [s]", "cells/s",
+    lines += grid(("proof", "path", "verdict", "cells", "cubes", "CPU [s]", "cells/s",
                    "peak allocations [MB]"),
                   [(r["cage"], r.get("path", "—"), r["verdict"], count(r["cells"]),
                     count(r["cubes"]),
@@ -543,7 +543,7 @@ def prover_speed(data: Data) -> str:
                          for shape in ("disk", "sphere")])]
     lines += ["", f"Disk ÷ sphere designs/s: {sw['disk_over_sphere']:.3f} end to end, "
               f"{sw['disk_over_sphere_steady']:.3f} steady (target ≥ 0.1).", ""]
-    lines += grid(("paper's RRT", "seeds caged", "median [s]", "proofs run (total)",
+    lines += grid(("paper's RRT", "seeds caged", "median CPU [s]", "proofs run (total)",
                    "proofs skipped (total)"),
                   [(shape, f"{rr[shape]['caged']}/{len(rr[shape]['runs'])}",
                     num(rr[shape]["median_s"], 3),

@@ -91,8 +91,11 @@ def _margin(s: float, fx: float, fy: float, dx: float, dy: float, foot_gap2: flo
 
 @njit(cache=True, fastmath=False)
 def _palm(edge_normals: np.ndarray, apothem: float, c: np.ndarray, n: np.ndarray,
-          radius: float, steps: int) -> float:
-    """``palm_depth`` of one disk (palm in z = 0, so the edge normals' z is 0)."""
+          radius: float, steps: int, need: float = math.inf) -> float:
+    """``palm_depth`` of one disk (palm in z = 0, so the edge normals' z is 0),
+    or, as soon as a chord point shows more than ``need`` [m], that point's
+    value: the search keeps the larger of its two points at every step, so
+    its result is the largest value it evaluates."""
     tilt = math.sqrt(n[0] * n[0] + n[1] * n[1])
     if not tilt > PARALLEL:
         return 0.0
@@ -106,6 +109,8 @@ def _palm(edge_normals: np.ndarray, apothem: float, c: np.ndarray, n: np.ndarray
     f1 = _margin(x1, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
     f2 = _margin(x2, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
     for _ in range(steps):
+        if max(max(f1, f2), 0.0) * tilt > need:
+            break
         if f1 >= f2:  # the maximum lies in [lo, x2]
             hi = x2
             new = hi - _RATIO * (hi - lo)
@@ -119,44 +124,6 @@ def _palm(edge_normals: np.ndarray, apothem: float, c: np.ndarray, n: np.ndarray
             x2 = new
             f2 = _margin(new, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
     return max(max(f1, f2), 0.0) * tilt
-
-
-@njit(cache=True, fastmath=False)
-def _palm_exceeds(edge_normals: np.ndarray, apothem: float, c: np.ndarray, n: np.ndarray,
-                  radius: float, steps: int, need: float) -> bool:
-    """Whether :func:`_palm` exceeds ``need`` [m], stopping at the first chord
-    point that shows it: the search keeps the larger of its two points at every
-    step, so its result is the largest value it evaluates."""
-    tilt = math.sqrt(n[0] * n[0] + n[1] * n[1])
-    if not tilt > PARALLEL:
-        return False
-    h2 = tilt * tilt
-    scale = n[2] * c[2] / h2
-    fx, fy = c[0] + scale * n[0], c[1] + scale * n[1]
-    dx, dy = -n[1] / tilt, n[0] / tilt
-    foot_gap2 = (fx - c[0]) ** 2 + (fy - c[1]) ** 2 + c[2] * c[2]
-    lo, hi = -radius, radius
-    x1, x2 = hi - _RATIO * (hi - lo), lo + _RATIO * (hi - lo)
-    f1 = _margin(x1, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
-    f2 = _margin(x2, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
-    if max(max(f1, f2), 0.0) * tilt > need:
-        return True
-    for _ in range(steps):
-        if f1 >= f2:
-            hi = x2
-            new = hi - _RATIO * (hi - lo)
-            x2, f2 = x1, f1
-            x1 = new
-            f1 = _margin(new, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
-        else:
-            lo = x1
-            new = lo + _RATIO * (hi - lo)
-            x1, f1 = x2, f2
-            x2 = new
-            f2 = _margin(new, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
-        if max(max(f1, f2), 0.0) * tilt > need:
-            return True
-    return False
 
 
 @njit(cache=True, fastmath=False)
@@ -223,42 +190,9 @@ def _touches(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray, radius:
              steps: int, below: float) -> tuple[float, bool]:
     """:func:`segment_disk`'s lower bound, or True as soon as a distance it
     evaluates (a point of its upper bound) is below ``below`` [m]: then its
-    upper bound is too, whatever the evaluations left."""
-    ax, ay, az = b[0] - a[0], b[1] - a[1], b[2] - a[2]
-    rx, ry, rz = a[0] - c[0], a[1] - c[1], a[2] - c[2]
-    ee = rx * rx + ry * ry + rz * rz
-    ea = rx * ax + ry * ay + rz * az
-    aa = ax * ax + ay * ay + az * az
-    en = rx * n[0] + ry * n[1] + rz * n[2]
-    an = ax * n[0] + ay * n[1] + az * n[2]
-    length = math.sqrt(aa)
-    ends_best = min(_g(0.0, en, an, ee, ea, aa, radius), _g(1.0, en, an, ee, ea, aa, radius))
-    if ends_best < below:
-        return 0.0, True
-    lo, hi = 0.0, 1.0
-    x1, x2 = hi - _RATIO * (hi - lo), lo + _RATIO * (hi - lo)
-    f1, f2 = _g(x1, en, an, ee, ea, aa, radius), _g(x2, en, an, ee, ea, aa, radius)
-    if min(f1, f2) < below:
-        return 0.0, True
-    for _ in range(steps):
-        if f1 <= f2:
-            hi = x2
-            new = hi - _RATIO * (hi - lo)
-            x2, f2 = x1, f1
-            x1, f1 = new, _g(new, en, an, ee, ea, aa, radius)
-            if f1 < below:
-                return 0.0, True
-        else:
-            lo = x1
-            new = lo + _RATIO * (hi - lo)
-            x1, f1 = x2, f2
-            x2, f2 = new, _g(new, en, an, ee, ea, aa, radius)
-            if f2 < below:
-                return 0.0, True
-    middle = _g(0.5 * (lo + hi), en, an, ee, ea, aa, radius)
-    if middle < below:
-        return 0.0, True
-    return max(min(middle - length * (hi - lo), ends_best), 0.0), False
+    upper bound is too, whatever the evaluations left (:func:`_link_class`
+    with FREE never excluded: the search runs in full)."""
+    return _link_class(a, b, c, n, radius, steps, below, -math.inf)
 
 
 @njit(cache=True, fastmath=False)
@@ -347,7 +281,7 @@ def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
     # foot is |c_z| / |n × e_z| from the centre): below ``need`` by more than
     # rounding, it cannot exceed it.
     if (edge_normals.shape[0] and radius * tilt - abs(c[2]) > need - SLACK
-            and _palm_exceeds(edge_normals, apothem, c, n, radius, chord_steps, need)):
+            and _palm(edge_normals, apothem, c, n, radius, chord_steps, need) > need):
         return BLOCKED
     return OPEN
 
