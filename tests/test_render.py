@@ -226,9 +226,13 @@ def test_render_shows_progress_on_a_terminal(tmp_path: Path, monkeypatch: pytest
         def isatty(self) -> bool:
             return True
 
+    from cageopt import progress
+
     stderr = Terminal()
     monkeypatch.setattr(sys, "stderr", stderr)
-    # The paper's own θ̄: a loose cage, whose disk proof takes seconds.
+    # The paper's own θ̄: a loose cage, whose disk proof takes tenths of a second
+    # with the kernels: the line is redrawn every 2 ms here, so that it shows.
+    monkeypatch.setattr(progress, "TERMINAL_INTERVAL", 0.002)
     code = main(["render", str(PROBLEMS / "paper_disk.toml"), "--theta", "0.991,1.240,1.276",
                  "-o", str(tmp_path / "d.png"), "--dpi", "30"])
     assert code == 0
