@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 import pytest
-from internals import DiskBodies, disk_flood
+from internals import CellBudget, DiskBodies, disk_flood
 
 from cageopt import kernels
 from cageopt.geometry import tolerances
@@ -129,3 +129,159 @@ def test_a_process_starts_on_numpy_and_switches_after_its_warm_cells(monkeypatch
     monkeypatch.setenv(kernels.SWITCH, "numba")
     monkeypatch.setitem(kernels._state, "numpy_cells", 0)
     assert kernels.compiled(1)
+
+
+def random_cubes(seed: int, fingers: int, count: int = 24):
+    """A hand, its bodies and ``count`` random cubes of the flood's size (half
+    the finger radius) around it: a quarter centred on the links' axes (most
+    blocked), a quarter astride the palm's plane, a quarter at the height
+    r sin 30° (the rim of a disk tilted 30° from the start axis grazing the
+    palm's plane), the rest near the links but two far above the hand."""
+    bodies, _, _, _, _ = random_cells(seed, fingers, 1)
+    rng = np.random.default_rng(100 + seed)
+    side = 0.5 * bodies.finger_radius
+    radius = float(rng.uniform(10.0, 20.0)) * side
+    link = rng.integers(len(bodies.starts), size=count)
+    along = rng.uniform(0.1, 0.9, count)[:, None]
+    centres = bodies.starts[link] + along * (bodies.ends[link] - bodies.starts[link])
+    quarter = count // 4
+    centres[quarter:] += rng.normal(0.0, 3.0 * side, (count - quarter, 3))
+    centres[quarter:2 * quarter, 2] = rng.uniform(-0.5, 0.5, quarter) * side
+    centres[2 * quarter:3 * quarter, 2] = radius * 0.5 + rng.uniform(-0.5, 0.5, quarter) * side
+    centres[-2:] = [0.0, 0.0, 0.4]  # far above the hand: free
+    return bodies, centres, side, radius
+
+
+@pytest.mark.parametrize(("seed", "fingers", "finest"),
+                         [(0, 3, 0.05), (1, 4, 2.0), (2, 5, 0.05), (3, 6, 2.0)])
+def test_the_cube_kernel_decides_every_cube_as_the_numpy_search(seed: int, fingers: int,
+                                                                finest: float) -> None:
+    """The same blocked cubes and the same cells per cube, on either path;
+    the smallest Δ ``finest`` (in cube sides) small enough that cubes are
+    decided by their cells' classes, or large enough that cells stay open at it."""
+    from cageopt.proofs import disk_cubes
+
+    bodies, centres, side, radius = random_cubes(seed, fingers)
+    start_axis, finest = np.array([0.0, 0.0, 1.0]), finest * side
+    reference, compiled = both(lambda: disk_cubes.blocked_cubes(
+        bodies, centres, side, radius, start_axis, finest, CellBudget(10 ** 8)))
+    assert np.array_equal(reference, compiled)
+    blocked, spent = disk_cubes.cube_search(bodies, centres, side, radius, start_axis, finest)
+    kernel_blocked, kernel_spent = disk_cubes._compiled(bodies, centres, side, radius,
+                                                        start_axis, finest)
+    assert np.array_equal(blocked, reference) and np.array_equal(kernel_blocked, reference)
+    assert np.array_equal(spent, kernel_spent)
+    # Every way a cube is decided is reached: blocked, passable by a probe,
+    # passable by its cells.
+    by_probe = spent == disk_cubes.PROBES
+    assert blocked.sum() >= 1 and (by_probe & ~blocked).sum() >= 1
+    assert (~by_probe & ~blocked).sum() >= 1
+
+
+def test_the_slides_the_kernels_reject_are_slides_the_straight_slide_rejects() -> None:
+    """A slide with a sample the kernels call blocked (Δ = 0) has a sample
+    whose clearance bound (the straight slide's own, DiskBounds) is not
+    positive: dropping it first changes no slide's fate. Poses around the
+    paper disk's hand at random; both kinds of slide occur."""
+    from cageopt import load_problem
+    from cageopt.geometry.rotations import rotation_between
+    from cageopt.objects import Pose
+    from cageopt.proofs import centre_flood, paths
+    from cageopt.proofs.bounds import DiskBounds
+
+    problem = load_problem("problems/paper_disk.toml")
+    hand, radius = problem.hand, problem.object.reach
+    rng = np.random.default_rng(7)
+    directions = np.array([d / np.linalg.norm(d) for d in
+                           [(1, 0, 0), (0, 1, 0), (0, 0, 1), (-1, -1, 0), (1, 1, 1), (0, -1, -1)]])
+    dropped = kept = 0
+    for _ in range(8):
+        theta = rng.uniform(0.3, 1.4, len(hand.link_lengths))
+        bodies = DiskBodies.of(hand, hand.joint_positions(theta))
+        bounds = DiskBounds(centre_flood.HandShape.of(hand, theta), radius)
+        far = paths.Exits(bounds).far
+        axis = rng.normal(size=3)
+        pose = Pose(rng.uniform(-0.05, 0.05, 3) + np.array([0.0, 0.0, 0.08]),
+                    rotation_between(np.array([0.0, 0.0, 1.0]), axis / np.linalg.norm(axis)))
+        collide = centre_flood._slides_collide(bodies, far, pose, directions, radius)
+        samples = (pose.position + paths.SLIDE_SAMPLES[None, :, None] * far
+                   * directions[:, None, :]).reshape(-1, 3)
+        lower = bounds.lower(samples, np.broadcast_to(pose.rotation, (len(samples), 3, 3)),
+                             1e-4).reshape(len(directions), -1)
+        rejected = ~np.all(lower > 0.0, axis=1)
+        assert np.all(rejected[collide])
+        dropped, kept = dropped + int(collide.sum()), kept + int((~collide).sum())
+    assert dropped >= 5 and kept >= 5
+
+
+def test_the_counterexample_slides_out_on_both_paths() -> None:
+    """The disk of problems/disk_counterexample.toml slides out along
+    (cos 45°, sin 45°, 0) (docs/reference.md), found with the kernels'
+    rejection of slides first and without it."""
+    from cageopt import load_problem
+    from cageopt.objects import Pose
+    from cageopt.proofs import prove_disk_cage
+
+    problem = load_problem("problems/disk_counterexample.toml")
+    pose = Pose(np.array([0.060811183182043094, 0.06081118318204309, 0.095]),
+                np.array([0.7071067811865476, -0.5, -0.5, 0.0]))
+    theta = [1.0764007221582028, 1.7004945138587988]
+    reference, compiled = both(lambda: prove_disk_cage(problem, theta, pose))
+    for proof in (reference, compiled):
+        assert proof.verdict is Verdict.ESCAPES
+        assert np.allclose(proof.details.point, [math.sqrt(0.5), math.sqrt(0.5), 0.0])
+
+
+def test_a_sweep_worker_of_disks_uses_the_kernels_from_its_first_cell(monkeypatch) -> None:
+    """solve_chunk preloads the kernels for a chunk of disk designs (the
+    worker then proves every disk compiled), not for a chunk of spheres; and
+    CAGEOPT_KERNELS=numpy still wins."""
+    from cageopt import load_problem
+    from cageopt.sweep.run import solve_chunk
+
+    monkeypatch.delitem(sys.modules, "numba", raising=False)
+    monkeypatch.delenv(kernels.SWITCH, raising=False)
+    monkeypatch.setattr(kernels, "_state", {**kernels._state, "numpy_cells": 0})
+    monkeypatch.setattr("cageopt.sweep.run._solve_design",
+                        lambda *args: ({"status": "caged"}, None))
+
+    def task(shape: str) -> dict:
+        data = load_problem(f"problems/paper_{shape}.toml").to_dict()
+        return {"settings": {}, "designs": [{"key": "k", "problem": data, "name": "d"}]}
+
+    solve_chunk(task("sphere"))
+    assert not kernels.compiled(0)
+    solve_chunk(task("disk"))
+    assert kernels.compiled(0)
+    monkeypatch.setenv(kernels.SWITCH, "numpy")
+    assert not kernels.compiled(0)
+
+
+@pytest.mark.parametrize(("seed", "fingers"), [(0, 3), (1, 4), (2, 5)])
+def test_the_kernel_classes_equal_the_numpy_classes_beside_the_links(seed: int,
+                                                                     fingers: int) -> None:
+    """Cells whose centre disks pass the links closely: disks free by less
+    than 3 mm, and disks a link blocks by less than 2 mm beyond Δ, are where
+    the kernel's searches stop early; every such cell's class is numpy's."""
+    bodies, _, _, radius, _ = random_cells(seed, fingers, 1)
+    rng = np.random.default_rng(200 + seed)
+    count = 3000
+    link = rng.integers(len(bodies.starts), size=count)
+    along = rng.uniform(0.0, 1.0, count)[:, None]
+    direction = rng.normal(size=(count, 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    centres = (bodies.starts[link] + along * (bodies.ends[link] - bodies.starts[link])
+               + rng.uniform(0.0, radius + 2.0 * bodies.finger_radius, (count, 1)) * direction)
+    centres[:, 2] = np.abs(centres[:, 2]) + radius  # clear of the palm: only the links count
+    normals = rng.normal(size=(count, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    delta = rng.uniform(0.0, bodies.finger_radius, count)
+    numpy_classes, kernel_classes = both(
+        lambda: disk_depth.classify_cells(bodies, centres, normals, radius, delta))
+    assert np.array_equal(numpy_classes, kernel_classes)
+    lower, upper = disk_depth.pair_bounds(bodies.starts, bodies.ends, centres, normals, radius,
+                                          bodies.finger_radius)
+    clear = lower.min(axis=1) - bodies.finger_radius
+    beyond = bodies.finger_radius - upper.min(axis=1) - delta
+    assert np.sum((numpy_classes == FREE) & (clear < 0.003)) >= 20
+    assert np.sum((numpy_classes == BLOCKED) & (beyond > 0.0) & (beyond < 0.002)) >= 20
