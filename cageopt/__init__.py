@@ -33,7 +33,7 @@ _LAZY = {
     "Verdict": "cageopt.proofs",
     "SynthesisResult": "cageopt.synthesis",
     "Status": "cageopt.synthesis",
-    "plan": "cageopt.planners",
+    "plan": "cageopt.api",
     "PlanResult": "cageopt.planners",
     "PlanStatus": "cageopt.planners",
 }

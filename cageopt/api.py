@@ -1,4 +1,5 @@
-"""``certify``, ``synthesize`` and ``verify`` for every kind of object (``from cageopt import …``).
+"""``certify``, ``synthesize``, ``verify`` and ``plan`` for every kind of object
+(``from cageopt import …``).
 
 Spheres, disks and rings are certified by :func:`cageopt.certificate.certify`
 and synthesised by :func:`cageopt.synthesis.synthesize`; a mesh problem
@@ -21,6 +22,7 @@ from cageopt.proofs import Budget
 
 if TYPE_CHECKING:
     from cageopt.mesh.composite import CompositeCertificate, CompositeResult
+    from cageopt.planners import PlanResult
     from cageopt.synthesis import SynthesisResult
     from cageopt.verify.report import VerifyReport
 
@@ -87,3 +89,22 @@ def verify(problem: Problem, theta: Any, object_pose: Any = None, **options: Any
     if problem.object.shape == "mesh":
         import cageopt.mesh.verification  # noqa: F401  (registers the mesh's verify)
     return verify_any(problem, theta, object_pose, **options)
+
+
+def plan(problem: Problem, method: str = "optimise", seed: int = 0, **options: Any
+         ) -> PlanResult:
+    """:func:`cageopt.planners.plan` for every kind of object, meshes included.
+
+    A mesh is planned with its own model (:class:`cageopt.mesh.planning.MeshPlanning`:
+    exact mesh collisions, the goal proven by the mesh's verify cascade), which
+    builds on the planners: it is chosen here, above both. ``options`` are
+    :func:`cageopt.planners.plan`'s.
+    """
+    from cageopt.planners import plan as plan_any
+
+    instance("problem", problem, Problem, "a Problem (cageopt.load_problem)")
+    if problem.object.shape == "mesh":
+        from cageopt.mesh.planning import MeshPlanning
+
+        options["model"] = MeshPlanning.of
+    return plan_any(problem, method, seed, **options)

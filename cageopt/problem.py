@@ -39,7 +39,7 @@ _OBJECT_KEYS = {
     "ring": {"shape", "outer_diameter", "inner_diameter", "position", "quaternion"},
     # A mesh file (relative to the problem file), caged through a primitive it
     # contains (cageopt.mesh_objects.load, cageopt.mesh.composite).
-    "mesh": {"shape", "path", "primitive", "position", "quaternion"},
+    "mesh": {"shape", "path", "primitive", "scale", "position", "quaternion"},
 }
 _TABLES = {"hand", "object", "start", "options"}
 _OPTION_KEYS = {"clearance_min"}
@@ -279,7 +279,8 @@ def _object(shape: str, table: Mapping[str, Any], base: str | Path | None = None
         from cageopt.mesh_objects.load import mesh_object  # lazy: trimesh only for mesh problems
 
         _check_keys("object", table, allowed, required={"path"})
-        return mesh_object(table["path"], table.get("primitive", "auto"), base)
+        return mesh_object(table["path"], table.get("primitive", "auto"), base,
+                           table.get("scale", 1.0))
     if shape == "ring":
         _check_keys("object", table, allowed, required={"outer_diameter", "inner_diameter"})
         return Torus(table["outer_diameter"], table["inner_diameter"])

@@ -9,6 +9,7 @@ millimetres, well below the clearances of the cases."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -73,3 +74,62 @@ def path_is_free(mesh: trimesh.Trimesh, hand: Hand, theta: np.ndarray, positions
             if np.any(depth >= limit):
                 return False
     return True
+
+
+def hand_path_is_free(mesh: trimesh.Trimesh, hand: Hand, pose_position: np.ndarray,
+                      pose_quaternion: np.ndarray, path: np.ndarray, step: float = 0.003
+                      ) -> bool:
+    """Whether the hand moving along a (K, L) joint-space path (straight between its
+    states) stays clear of the mesh at a fixed pose, by trimesh's own signed
+    distances: hand states along each edge at most ``step`` of finger motion apart
+    (our own bound on it: a joint turning by Δ moves the points beyond it by at
+    most Δ times their distance from it, at most the rest of the finger's length),
+    and at each the points of :func:`hand_points`."""
+    query = trimesh.proximity.ProximityQuery(mesh)
+    rotation = Rotation.from_quat(pose_quaternion, scalar_first=True).as_matrix()
+    radius = float(hand.finger_radius)
+    lever = np.cumsum(np.asarray(hand.link_lengths)[::-1])[::-1]
+    path = np.asarray(path, dtype=float)
+    states = [path[0]]
+    for a, b in itertools.pairwise(path):
+        motion = float(np.abs(b - a) @ lever)
+        count = max(1, math.ceil(motion / step))
+        states += [a + (k / count) * (b - a) for k in range(1, count + 1)]
+    for theta in states:
+        cores, palm = hand_points(hand, theta, step)
+        depth_cores = query.signed_distance((cores - pose_position) @ rotation)
+        depth_palm = query.signed_distance((palm - pose_position) @ rotation)
+        if np.any(depth_cores >= -radius) or np.any(depth_palm >= 0.0):
+            return False
+    return True
+
+
+def trimesh_clearance(mesh: trimesh.Trimesh, hand: Hand, theta: np.ndarray,
+                      pose_position: np.ndarray, pose_quaternion: np.ndarray,
+                      step: float = 0.002, palm_step: float = 0.006
+                      ) -> tuple[float, int, float]:
+    """trimesh's own estimate of the distance [m] between the hand's bodies and the
+    solid, the finger nearest it (−1: the palm), and how far below the estimate the
+    true distance may lie [m]. Points on each link's core ``step`` apart (within
+    ``step``/2 of every core point) and on the palm polygon ``palm_step`` apart
+    (within ``palm_step``/√2 of every palm point): the true distance is never
+    above the estimate (a point inside the solid gives a negative estimate)."""
+    query = trimesh.proximity.ProximityQuery(mesh)
+    rotation = Rotation.from_quat(pose_quaternion, scalar_first=True).as_matrix()
+    radius = float(hand.finger_radius)
+    joints = hand.joint_positions(theta)
+    best, finger, slack = math.inf, -1, 0.0
+    for k in range(len(joints)):
+        cores = []
+        for a, b in zip(joints[k, :-1], joints[k, 1:], strict=True):
+            count = max(2, math.ceil(float(np.linalg.norm(b - a)) / step) + 1)
+            cores.append(a + np.linspace(0.0, 1.0, count)[:, None] * (b - a))
+        gap = -float(query.signed_distance((np.concatenate(cores) - pose_position)
+                                           @ rotation).max()) - radius
+        if gap < best:
+            best, finger, slack = gap, k, 0.5 * step
+    _, palm = hand_points(hand, theta, palm_step)
+    gap = -float(query.signed_distance((palm - pose_position) @ rotation).max())
+    if gap < best:
+        best, finger, slack = gap, -1, palm_step / math.sqrt(2.0)
+    return best, finger, slack

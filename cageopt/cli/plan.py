@@ -8,13 +8,14 @@ import json
 import math
 from typing import TYPE_CHECKING, Any
 
-from cageopt import progress
+from cageopt import api, progress
+from cageopt.certificate import Certificate
 from cageopt.cli import _common, _config, exit_codes
 from cageopt.cli.check import certificate_body, hint_lines
 from cageopt.errors import CageoptError, ProblemError, UnsupportedProblemError
 from cageopt.exit_codes import ExitCode
 from cageopt.objects import Torus
-from cageopt.planners import GEOMETRIES, METHOD_ALIASES, METHODS, PlanResult, PlanStatus, plan
+from cageopt.planners import GEOMETRIES, METHOD_ALIASES, METHODS, PlanResult, PlanStatus
 from cageopt.problem import Problem
 from cageopt.proofs.height_result import gravity_vector
 from cageopt.text import verdict_words
@@ -70,10 +71,6 @@ def run(args: argparse.Namespace) -> int:
     _check_budgets(args)
     config = _config.configuration_from_args(args, need_theta=False)
     problem, pose = config.problem, config.pose
-    if problem.object.shape == "mesh":
-        raise UnsupportedProblemError("object.shape: plan handles spheres, disks and rings, "
-                                      "not 'mesh' (solve and check cage a mesh through a "
-                                      "primitive)")
     out = _common.output_path("--out", args.out) if args.out else None
     gravity = None if args.gravity is None else gravity_vector(args.gravity, "--gravity")
     min_height = _common.number(args.min_height, "--min-height")
@@ -81,8 +78,8 @@ def run(args: argparse.Namespace) -> int:
         raise ProblemError("--min-height", f"must be >= 0, got {args.min_height!r}")
     if gravity is None and args.min_height != "0":
         raise ProblemError("--min-height", "needs --gravity")
-    if gravity is not None and problem.object.shape == "ring" \
-            and not isinstance(problem.object, Torus):
+    if gravity is not None and (problem.object.shape == "mesh" or (
+            problem.object.shape == "ring" and not isinstance(problem.object, Torus))):
         raise ProblemError("--gravity", "applies to spheres, disks and tori")
     timed = (_common.output_path("--trajectory", args.trajectory, FORMATS)
              if args.trajectory else None)
@@ -95,10 +92,10 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         with _common.reporting(args):
-            result = plan(problem, args.method, args.seed, max_iterations=args.max_iterations,
-                          time_limit=args.time_limit, step_size=args.step_size,
-                          geometry=args.geometry, object_pose=pose,
-                          progress=tree)
+            result = api.plan(problem, args.method, args.seed,
+                              max_iterations=args.max_iterations, time_limit=args.time_limit,
+                              step_size=args.step_size, geometry=args.geometry,
+                              object_pose=pose, progress=tree)
     except (ProblemError, UnsupportedProblemError) as error:
         raise _pose_error(error, args, config) from None
     payload = result.to_json()
@@ -164,6 +161,24 @@ def _check_budgets(args: argparse.Namespace) -> None:
             raise ProblemError(flag, f"must be a positive number, got {value:g}")
 
 
+def _goal_lines(problem: Problem, result: PlanResult) -> list[str]:
+    """The final configuration's certificate (a mesh's: the composite certificate's
+    argument and the verify cascade's verdict)."""
+    goal = result.certificate
+    if goal is None or isinstance(goal, Certificate):
+        return certificate_body(problem, goal)
+    from cageopt.mesh.design import MeshGoal
+    from cageopt.mesh.report import certificate_lines
+
+    assert isinstance(goal, MeshGoal)
+    proof = goal.proof
+    if proof is None:
+        return certificate_lines(goal.certificate)
+    method = "" if proof.method is None else f" ({proof.method.value})"
+    return [*certificate_lines(goal.certificate),
+            f"  verify             {proof.verdict.value}{method}, {proof.time_s:.2f} s"]
+
+
 def render_plan(problem: Problem, result: PlanResult) -> str:
     """A readable report of a planning run."""
     stats = result.stats
@@ -171,7 +186,7 @@ def render_plan(problem: Problem, result: PlanResult) -> str:
              f"(method {result.method}, {stats.time_s:.3f} s)"]
     if result.certificate is not None:
         lines += hint_lines(result.certificate.hints)
-    lines += certificate_body(problem, result.certificate)
+    lines += _goal_lines(problem, result)
     if result.status is PlanStatus.PATH_NOT_CERTIFIED:
         lines.append("  the final configuration is a certified cage, but the path to it is not "
                      "proven collision-free with the exact bodies")

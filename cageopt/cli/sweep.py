@@ -9,6 +9,7 @@ designs still missing. Exit codes: 0 every design solved (caged or not),
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from typing import TYPE_CHECKING, Any
@@ -63,6 +64,9 @@ def add_parser(commands: Any) -> None:
                         help="record each design's escape height under this gravity "
                         "[m/s^2] in the palm frame, or palm-up / palm-down (columns hold, "
                         "escape_lower, escape_upper)")
+    parser.add_argument("--verify-time-limit", type=float, metavar="S",
+                        help="a mesh problem: the verify cascade's time to prove each "
+                        "design's cage [s] (default 60)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     _common.add_json_argument(parser)
     parser.set_defaults(run=run)
@@ -109,6 +113,9 @@ def run(args: argparse.Namespace) -> int:
     for flag, value in (("--samples", args.samples), ("--workers", args.workers)):
         if value is not None and value < 1:
             raise ProblemError(flag, f"must be >= 1, got {value}")
+    limit = args.verify_time_limit
+    if limit is not None and not (math.isfinite(limit) and limit > 0.0):
+        raise ProblemError("--verify-time-limit", f"must be a positive number, got {limit:g}")
     executor: str = f"dask://{args.scheduler}" if args.scheduler else args.executor
     gravity = None if args.gravity is None else gravity_vector(args.gravity, "--gravity")
     started = time.perf_counter()
@@ -119,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
                       solver=args.solver, chunk_size=args.chunk_size,
                       strategy="exhaustive" if args.exhaustive else "fast",
                       progress=False if args.quiet else "auto", force=args.force,
-                      gravity=gravity)
+                      gravity=gravity, verify_time_limit=args.verify_time_limit)
     except SweepInterrupted as interrupt:
         print(f"cageopt: {_kept(interrupt.kept, args.out)}", file=sys.stderr)
         raise

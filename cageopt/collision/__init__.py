@@ -29,7 +29,7 @@ from cageopt.collision.bodies import (
     self_clearance,
 )
 from cageopt.collision.escape import collides, grown_object_body
-from cageopt.collision.mesh import MeshSurface
+from cageopt.collision.mesh import MeshHandCollider, MeshSurface
 from cageopt.collision.mesh_bounds import MESH_DISTANCE_TOL, MeshClearance, SolidSide, solid_side
 from cageopt.collision.planning import (
     HandObjectCollider,
@@ -47,6 +47,7 @@ __all__ = [
     "Body",
     "HandObjectCollider",
     "MeshClearance",
+    "MeshHandCollider",
     "MeshSurface",
     "ObjectPiece",
     "SelfClearance",

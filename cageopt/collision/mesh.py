@@ -1,4 +1,5 @@
-"""Meshes: a triangle surface against points and the hand (:mod:`cageopt.mesh.composite`)."""
+"""Meshes: a triangle surface against points and the hand (:mod:`cageopt.mesh.composite`),
+and a mesh solid against the moving hand (the planners)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,8 @@ import numpy as np
 
 from cageopt._validate import FloatArray
 from cageopt.collision.bodies import THIN, bvh_model, hand_bodies
+from cageopt.collision.mesh_bounds import MeshClearance
+from cageopt.geometry.hand_shape import HandShape
 from cageopt.hand import Hand
 from cageopt.objects import Pose
 
@@ -52,3 +55,55 @@ class MeshSurface:
             if gap < best:
                 best, name = gap, body.name
         return float(best), name
+
+
+class MeshHandCollider:
+    """The planners' state-validity test for a mesh object at a fixed pose: the hand
+    at many configurations against one mesh solid (its BVH built once).
+
+    ``clearance`` is :class:`~cageopt.collision.mesh_bounds.MeshClearance`'s sound
+    lower bound on the distance between the solid and every hand body (capsules
+    and palm), exact up to :data:`~cageopt.collision.mesh_bounds.MESH_DISTANCE_TOL`;
+    ≤ 0 when they may touch. ``inflate`` [m] thickens every finger for the RRT's
+    edge checks (:mod:`cageopt.planners.motion`). The counters are the planners'
+    (``states`` configurations checked, ``pair_queries`` mesh–hand distance queries).
+
+    Args:
+        hand: the paper's hand (its palm and finger radius).
+        vertices: (V, 3) the mesh's vertices in its own frame [m]; ``faces`` (T, 3).
+        pose: the mesh's pose in the palm frame.
+        inflate: added to the finger radius in :meth:`collides` [m].
+    """
+
+    def __init__(self, hand: Hand, vertices: FloatArray, faces: FloatArray, pose: Pose,
+                 inflate: float = 0.0) -> None:
+        self._hand = hand
+        self._bounds = MeshClearance(hand, np.zeros(hand.coordinates), vertices, faces,
+                                     np.zeros(3))
+        self._position = np.asarray(pose.position, dtype=float)[None]
+        self._rotation = np.asarray(pose.rotation, dtype=float)[None]
+        self.inflate = float(inflate)
+        self.states = 0
+        self.pair_queries = 0
+
+    def clearance(self, joints: FloatArray) -> float:
+        """Lower bound [m] on the distance between the solid and the hand at
+        (N, L+1, 3) joint positions (every finger's links and the palm)."""
+        joints = np.asarray(joints, dtype=float)
+        shape = HandShape(joints[:, :-1].reshape(-1, 3), joints[:, 1:].reshape(-1, 3),
+                          float(self._hand.finger_radius),
+                          np.asarray(self._hand.palm_vertices, dtype=float))
+        self.states += 1
+        self.pair_queries += 1
+        return float(self._bounds.for_hand(shape).lower_at(self._position, self._rotation)[0])
+
+    def collides(self, joints: FloatArray) -> bool:
+        """Whether the hand at (N, L+1, 3) joints, fingers inflated, may touch the solid."""
+        return self.clearance(joints) <= self.inflate
+
+    def first_collision(self, joints: FloatArray) -> int:
+        """Index of the first of (M, N, L+1, 3) configurations that may collide, or −1."""
+        for k, state in enumerate(np.asarray(joints, dtype=float)):
+            if self.collides(state):
+                return k
+        return -1

@@ -39,6 +39,7 @@ when that is below the links' bound.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 from typing import cast
@@ -185,6 +186,13 @@ class MeshClearance:
         out._setup(shape, vertices, faces, reference)
         return out
 
+    def for_hand(self, shape: HandShape) -> MeshClearance:
+        """The same mesh (its BVH built once) against the hand at another
+        configuration: the planners move the hand around a fixed mesh."""
+        out = copy.copy(self)
+        out._set_hand(shape)
+        return out
+
     def _setup(self, shape: HandShape, vertices: FloatArray, faces: npt.ArrayLike,
                reference: FloatArray) -> None:
         self._vertices = np.asarray(vertices, dtype=float)
@@ -197,6 +205,9 @@ class MeshClearance:
         self._box_centre = 0.5 * (self._low + self._high)
         self._box_radius = float(np.linalg.norm(self._vertices - self._box_centre, axis=1).max())
         self._mesh = _triangles_object(self._vertices, self._faces)
+        self._set_hand(shape)
+
+    def _set_hand(self, shape: HandShape) -> None:
         self.finger_radius = float(shape.finger_radius)
         palm_vertices = np.asarray(shape.palm, dtype=float)
         # Links first: the palm's shortcut compares with their bound. The palm is a

@@ -31,7 +31,7 @@ def render_composite(problem: Problem, result: CompositeResult) -> str:
     lines += [f"    {attempt.clearance_min:.4f} m         {attempt_line(attempt)}"
               for attempt in result.attempts]
     if certificate is not None:
-        lines += _certificate_lines(certificate)
+        lines += certificate_lines(certificate)
     return "\n".join(lines)
 
 
@@ -66,10 +66,10 @@ def render_composite_certificate(cert: CompositeCertificate, name: str = "") -> 
     if cert.failures:
         verdict += " (fails: " + ", ".join(cert.failures) + ")"
     return "\n".join([f"{name}: {verdict}" if name else verdict,
-                      *(f"  hint: {hint}" for hint in cert.hints), *_certificate_lines(cert)])
+                      *(f"  hint: {hint}" for hint in cert.hints), *certificate_lines(cert)])
 
 
-def _certificate_lines(cert: CompositeCertificate) -> list[str]:
+def certificate_lines(cert: CompositeCertificate) -> list[str]:
     """The configuration and the three steps of the argument."""
     position = ", ".join(f"{v:.4f}" for v in cert.object_pose.position)
     return [f"  theta [rad]        {', '.join(f'{v:.4f}' for v in cert.theta)}",

@@ -17,6 +17,7 @@ said otherwise): :func:`cuboid`, :func:`ellipsoid`, :func:`cylinder` and
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -42,11 +43,14 @@ class MeshObject(CageObject):
         mesh: the validated mesh (vertices in the object frame [m]); treat as read-only.
         path: where it was read from ("" for a generated mesh).
         primitive: "sphere" | "disk" | "ring" | "auto".
+        scale: the factor the file's vertices were scaled by about its origin
+            (``mesh`` is the scaled mesh).
     """
 
     mesh: trimesh.Trimesh
     path: str = ""
     primitive: str = "auto"
+    scale: float = 1.0
     shape: ClassVar[str] = "mesh"
 
     def __post_init__(self) -> None:
@@ -69,22 +73,33 @@ class MeshObject(CageObject):
         return float(np.linalg.norm(np.asarray(self.mesh.vertices), axis=1).max())
 
     def to_json(self) -> dict[str, object]:
-        return {"shape": self.shape, "path": self.path, "primitive": self.primitive}
+        table: dict[str, object] = {"shape": self.shape, "path": self.path,
+                                    "primitive": self.primitive}
+        if self.scale != 1.0:
+            table["scale"] = self.scale
+        return table
 
 
-def mesh_object(path: str | Path, primitive: str = "auto", base: str | Path | None = None
-                ) -> MeshObject:
+def mesh_object(path: str | Path, primitive: str = "auto", base: str | Path | None = None,
+                scale: Any = 1.0) -> MeshObject:
     """Load the mesh file ``path`` (relative to ``base`` when given and the
-    path is relative) as a :class:`MeshObject`."""
+    path is relative) as a :class:`MeshObject`, its vertices scaled by ``scale``
+    (a positive factor, about the file's origin)."""
     if not isinstance(path, str | Path) or not str(path):
         raise ProblemError("object.path", "expected a file name")
     if not isinstance(primitive, str):
         raise ProblemError("object.primitive", f"expected a string, got {primitive!r}")
+    if isinstance(scale, bool) or not isinstance(scale, int | float) \
+            or not (math.isfinite(scale) and scale > 0.0):
+        raise ProblemError("object.scale", f"must be a positive number, got {scale!r}")
     full = Path(path)
     if base is not None and not full.is_absolute():
         full = Path(base) / full
     full = full.resolve()
-    return MeshObject(load_mesh(full), str(full), primitive)
+    mesh = load_mesh(full)
+    if scale != 1.0:
+        mesh.apply_scale(float(scale))
+    return MeshObject(mesh, str(full), primitive, float(scale))
 
 
 def load_mesh(path: str | Path) -> trimesh.Trimesh:

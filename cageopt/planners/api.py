@@ -17,6 +17,7 @@ fingers' self-collision is checked at the final configuration (by certify).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -26,12 +27,11 @@ from cageopt._validate import instance, integer, optional_callable
 from cageopt.errors import ProblemError
 from cageopt.objects import Pose, as_pose
 from cageopt.planners.connect import rrt_connect
+from cageopt.planners.model import Optimum, PlanningModel, ShapePlanning
 from cageopt.planners.motion import (
     EXACT,
     certified_path,
     certified_segment,
-    collider_for,
-    default_pose,
     joints_batch,
     motion_weights,
     path_length,
@@ -48,7 +48,8 @@ METHOD_ALIASES = {"optimize": "optimise"}
 def plan(problem: Problem, method: str = "optimise", seed: int = 0, *,
          max_iterations: int = 20000, time_limit: float = 60.0, step_size: float = 0.1,
          geometry: str = EXACT, object_pose: Pose | None = None, starts: int = 8,
-         progress: Progress | None = None) -> PlanResult:
+         progress: Progress | None = None,
+         model: Callable[[Problem], PlanningModel] = ShapePlanning) -> PlanResult:
     """A certified cage of ``problem`` and a path to it from ``start.theta``.
 
     Args:
@@ -68,6 +69,9 @@ def plan(problem: Problem, method: str = "optimise", seed: int = 0, *,
         starts: optimiser multi-starts.
         progress: RRT progress callback ``(iterations, nodes, elapsed)``, by
             time (:data:`cageopt.planners.rrt.PROGRESS_INTERVAL`).
+        model: the problem ↦ its object's planning model
+            (:class:`~cageopt.planners.model.PlanningModel`: collisions, goal,
+            optimiser); a mesh's is :class:`cageopt.mesh.planning.MeshPlanning`.
 
     An argument of the wrong type or value is a ProblemError naming it.
     """
@@ -82,53 +86,61 @@ def plan(problem: Problem, method: str = "optimise", seed: int = 0, *,
                              step_size=step_size, geometry=geometry)
         with report.step("the paper's RRT"):
             return rrt(problem, seed=seed, options=options, object_pose=object_pose,
-                       progress=progress)
+                       progress=progress, model=model(problem))
     if method != "optimise":
         raise ProblemError("method", f"expected one of {', '.join(METHODS)}, got {method!r}")
-    RRTOptions(max_iterations=max_iterations, time_limit=time_limit, step_size=step_size)
+    options = RRTOptions(max_iterations=max_iterations, time_limit=time_limit,
+                         step_size=step_size)
     if object_pose is not None:  # synthesize optimises the placement unless the problem fixes it
         problem = replace(problem, position=object_pose.position,
                           quaternion=object_pose.quaternion)
-    return _optimise(problem, seed, max_iterations, time_limit, step_size, starts)
+    return _optimise(problem, seed, options, starts, model(problem))
 
 
-def _optimise(problem: Problem, seed: int, max_iterations: int, time_limit: float,
-              step_size: float, starts: int) -> PlanResult:
-    from cageopt.synthesis import synthesize  # casadi loads only when it is needed
-
+def _optimise(problem: Problem, seed: int, options: RRTOptions, starts: int,
+              model: PlanningModel) -> PlanResult:
     started = time.perf_counter()
     with report.step("optimising the cage"):
-        synthesis = synthesize(problem, starts=starts, seed=seed)
-    synthesis_time = time.perf_counter() - started
-    start = np.asarray(problem.start_theta, dtype=float)
-    extra: dict[str, object] = {"synthesis_status": synthesis.status.value,
-                                "synthesis_time_s": synthesis_time, "seed": seed}
-    if not synthesis.caged or synthesis.theta is None or synthesis.object_pose is None:
-        stats = PlanStats(time_s=time.perf_counter() - started, extra=extra)
-        pose = synthesis.object_pose or default_pose(problem)
-        return PlanResult(PlanStatus.NO_CAGE, "optimise", start[None], synthesis.certificate,
-                          pose, stats, EXACT, synthesis)
-    goal, pose = np.asarray(synthesis.theta, dtype=float), synthesis.object_pose
+        optimum = model.optimise(starts, seed)
+    if optimum.theta is None or optimum.status is not PlanStatus.CAGED:
+        stats = PlanStats(time_s=time.perf_counter() - started, extra=optimum.extra)
+        start = np.asarray(problem.start_theta, dtype=float)
+        return PlanResult(optimum.status, "optimise", start[None], optimum.certificate,
+                          optimum.pose, stats, EXACT, optimum.synthesis)
+    return approach(model, problem, optimum, started, options, seed)
+
+
+def approach(model: PlanningModel, problem: Problem, optimum: Optimum, started: float,
+             options: RRTOptions, seed: int) -> PlanResult:
+    """The optimiser's plan once its cage is proven: an approach path from
+    ``start.theta`` whose every edge is proven free against ``model``'s exact
+    collider (the straight segment, else RRT-Connect), and the whole path proven
+    once more. ``started``: the run's start on :func:`time.perf_counter`."""
+    entered = time.perf_counter()
+    assert optimum.theta is not None
+    start, goal = (np.asarray(problem.start_theta, dtype=float),
+                   np.asarray(optimum.theta, dtype=float))
+    pose, certificate, extra = optimum.pose, optimum.certificate, optimum.extra
     hand = problem.paper_hand("plan")
-    collider = collider_for(problem, pose, EXACT)
+    collider = model.collider(pose)
     weights = motion_weights(hand)
 
     def edge_free(a: np.ndarray, b: np.ndarray) -> bool:
         return certified_segment(collider, hand, weights, a, b).free
 
     def result(status: PlanStatus, path: np.ndarray, **more: object) -> PlanResult:
-        elapsed = time.perf_counter() - started
+        now = time.perf_counter()
         stats = PlanStats(collision_checks=collider.states, pair_queries=collider.pair_queries,
-                          time_s=elapsed, path_length=path_length(path),
-                          extra={**extra, "approach_time_s": elapsed - synthesis_time, **more})
+                          time_s=now - started, path_length=path_length(path),
+                          extra={**extra, "approach_time_s": now - entered, **more})
         if status is PlanStatus.CAGED:  # every edge was proven free; report the proof's numbers
             verified = time.perf_counter()
-            check = certified_path(collider_for(problem, pose, EXACT), hand, path)
+            check = certified_path(model.collider(pose), hand, path)
             stats = replace(stats, path_certified=check.free,
                             path_min_clearance=check.min_clearance,
                             verify_time_s=time.perf_counter() - verified)
-        return PlanResult(status, "optimise", path, synthesis.certificate, pose, stats, EXACT,
-                          synthesis)
+        return PlanResult(status, "optimise", path, certificate, pose, stats, EXACT,
+                          optimum.synthesis)
 
     if collider.clearance(joints_batch(hand, start[None])[0]) <= 0.0:
         return result(PlanStatus.START_IN_COLLISION, start[None])
@@ -137,8 +149,9 @@ def _optimise(problem: Problem, seed: int, max_iterations: int, time_limit: floa
     lower, upper = hand.joint_limits[:, 0], hand.joint_limits[:, 1]
     with report.step("approach path (RRT-Connect)"):
         found = rrt_connect(start, goal, edge_free, lower, upper,
-                            rng=np.random.default_rng(seed), step_size=step_size,
-                            max_iterations=max_iterations, time_limit=time_limit)
+                            rng=np.random.default_rng(seed), step_size=options.step_size,
+                            max_iterations=options.max_iterations,
+                            time_limit=options.time_limit)
     more = {"approach": "rrt_connect", "connect_iterations": found.iterations,
             "connect_nodes": found.nodes, "connect_edge_checks": found.edge_checks}
     if found.path is None:

@@ -35,6 +35,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -149,6 +150,33 @@ def collider_for(problem: Problem, pose: Pose, geometry: str = EXACT, inflate: f
     raise ValueError(f"geometry must be one of {', '.join(GEOMETRIES)}; got {geometry!r}")
 
 
+class Collider(Protocol):
+    """The state-validity test of the hand against a fixed object
+    (:class:`~cageopt.collision.HandObjectCollider`, or a mesh's
+    :class:`~cageopt.collision.MeshHandCollider`).
+
+    Attributes:
+        states: configurations checked so far; pair_queries: distance queries.
+    """
+
+    states: int
+    pair_queries: int
+
+    def clearance(self, joints: FloatArray) -> float:
+        """A lower bound on the distance [m] between the hand at (N, L+1, 3)
+        joints and the object (exact bodies, uninflated); ≤ 0 when they may touch."""
+
+    def collides(self, joints: FloatArray) -> bool:
+        """Whether the hand at (N, L+1, 3) joints, fingers inflated, may touch."""
+
+    def first_collision(self, joints: FloatArray) -> int:
+        """The first of (M, N, L+1, 3) configurations that collides, or −1."""
+
+
+#: Queries of :func:`certified_segment`'s walk after which it looks ahead for a collision.
+SCAN_AFTER = 32
+
+
 @dataclass(frozen=True)
 class SegmentCheck:
     """Result of :func:`certified_segment`.
@@ -164,7 +192,7 @@ class SegmentCheck:
     queries: int
 
 
-def certified_segment(collider: HandObjectCollider, hand: Hand, weights: FloatArray,
+def certified_segment(collider: Collider, hand: Hand, weights: FloatArray,
                       start: FloatArray, end: FloatArray, *, max_queries: int = 5000,
                       end_clearance: float | None = None) -> SegmentCheck:
     """Prove the straight segment start→end collision-free, or fail.
@@ -175,6 +203,11 @@ def certified_segment(collider: HandObjectCollider, hand: Hand, weights: FloatAr
     configuration with d ≤ 0 or after ``max_queries`` clearance queries (a
     segment that grazes the object that closely is treated as blocked).
     ``collider`` must be uninflated, with the exact bodies.
+
+    A walk towards a collision creeps up to it in ever shorter steps (each is
+    the clearance left) and would spend its whole budget there: after
+    :data:`SCAN_AFTER` queries the rest of the segment is looked at once, at
+    cuts a finger radius of motion apart, and a cut of clearance ≤ 0 ends it.
     """
     start, end = np.asarray(start, float), np.asarray(end, float)
     total = motion_bound(weights, end - start)
@@ -189,6 +222,12 @@ def certified_segment(collider: HandObjectCollider, hand: Hand, weights: FloatAr
         gap = collider.clearance(joints_batch(hand, here[None])[0])
         queries += 1
         lowest = min(lowest, gap)
+        if queries == SCAN_AFTER and gap > 0.0:
+            for cut in edge_states(here, end, weights, hand.finger_radius)[:-1]:
+                queries += 1
+                ahead = collider.clearance(joints_batch(hand, cut[None])[0])
+                if ahead <= 0.0:
+                    return SegmentCheck(False, min(lowest, ahead), queries)
         if gap <= 0.0:
             return SegmentCheck(False, lowest, queries)
         if (1.0 - fraction) * total < 0.99 * (gap + end_clearance):
@@ -197,7 +236,7 @@ def certified_segment(collider: HandObjectCollider, hand: Hand, weights: FloatAr
     return SegmentCheck(False, lowest, queries)
 
 
-def certified_path(collider: HandObjectCollider, hand: Hand, path: FloatArray,
+def certified_path(collider: Collider, hand: Hand, path: FloatArray,
                    max_queries: int = 5000) -> SegmentCheck:
     """:func:`certified_segment` over every edge of a (K, L) path."""
     path = np.asarray(path, dtype=float)

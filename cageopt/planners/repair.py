@@ -23,13 +23,8 @@ import numpy as np
 from cageopt._validate import FloatArray
 from cageopt.objects import Pose
 from cageopt.planners.connect import rrt_connect
-from cageopt.planners.motion import (
-    EXACT,
-    certified_segment,
-    collider_for,
-    joints_batch,
-    motion_weights,
-)
+from cageopt.planners.model import PlanningModel, ShapePlanning
+from cageopt.planners.motion import certified_segment, joints_batch, motion_weights
 from cageopt.problem import Problem
 
 
@@ -56,16 +51,17 @@ class RepairResult:
 
 def repair_path(problem: Problem, pose: Pose, path: FloatArray, *, rng: np.random.Generator,
                 step_size: float = 0.1, max_iterations: int = 20000,
-                time_limit: float = 60.0) -> RepairResult:
+                time_limit: float = 60.0, model: PlanningModel | None = None) -> RepairResult:
     """Make the (K, L) path [rad] provably collision-free with the exact bodies.
 
     The first and last states are kept (they must be free with the exact
     bodies, else there is nothing to repair towards: None). ``max_iterations``
-    and ``time_limit`` [s] bound all re-planning together.
+    and ``time_limit`` [s] bound all re-planning together. ``model``: the
+    object's exact collision model (default: the problem's sphere, disk or ring).
     """
     started = time.perf_counter()
     hand = problem.paper_hand("plan")
-    collider = collider_for(problem, pose, EXACT)
+    collider = (model or ShapePlanning(problem)).collider(pose)
     weights = motion_weights(hand)
     path = np.asarray(path, dtype=float)
     gaps = [collider.clearance(joints_batch(hand, state[None])[0]) for state in path]

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from cageopt._validate import FloatArray
-from cageopt.certificate import Certificate
 from cageopt.exit_codes import ExitCode
 from cageopt.objects import Pose
 
@@ -22,6 +21,9 @@ class PlanStatus(StrEnum):
     START_IN_COLLISION = "start_in_collision"  #: start.theta touches the object
     NO_CAGE = "no_cage"  #: the optimiser found no certified cage (see ``synthesis``)
     NO_PATH_WITHIN_BUDGET = "no_path_within_budget"  #: a cage, but no approach path found
+    #: the optimiser's cage holds by its certificate, but the verify cascade did not
+    #: prove it (a mesh's goal is proven by the cascade, :mod:`cageopt.mesh.planning`)
+    GOAL_NOT_PROVEN = "goal_not_proven"
     #: the final configuration is a certified cage, but the path to it is not
     #: proven collision-free with the exact bodies (and could not be repaired)
     PATH_NOT_CERTIFIED = "path_not_certified"
@@ -33,6 +35,19 @@ class PlanStatus(StrEnum):
         if self is PlanStatus.INTERRUPTED:
             return ExitCode.INTERRUPTED
         return ExitCode.answer(self is PlanStatus.CAGED)
+
+
+class GoalCertificate(Protocol):
+    """The certificate of a plan's final configuration (:class:`cageopt.certificate.
+    Certificate`; for a mesh, :class:`cageopt.mesh.planning.MeshGoal`)."""
+
+    @property
+    def caged(self) -> bool: ...
+
+    @property
+    def hints(self) -> tuple[str, ...]: ...
+
+    def to_json(self) -> dict[str, Any]: ...
 
 
 @dataclass(frozen=True)
@@ -112,7 +127,7 @@ class PlanResult:
     status: PlanStatus
     method: str
     path: FloatArray
-    certificate: Certificate | None
+    certificate: GoalCertificate | None
     object_pose: Pose
     stats: PlanStats
     geometry: str = "exact"

@@ -42,14 +42,13 @@ import numpy as np
 from cageopt._validate import FloatArray
 from cageopt.errors import ProblemError
 from cageopt.objects import Pose
-from cageopt.planners.goal import GoalCounters, caging_goal
+from cageopt.planners.goal import GoalCounters
+from cageopt.planners.model import PlanningModel, ShapePlanning
 from cageopt.planners.motion import (
     EXACT,
     GEOMETRIES,
     PAPER,
     certified_path,
-    collider_for,
-    default_pose,
     edge_states,
     joints_batch,
     motion_weights,
@@ -136,7 +135,8 @@ class RRTOptions:
 
 
 def rrt(problem: Problem, *, seed: int = 0, options: RRTOptions | None = None,
-        object_pose: Pose | None = None, progress: Progress | None = None) -> PlanResult:
+        object_pose: Pose | None = None, progress: Progress | None = None,
+        model: PlanningModel | None = None) -> PlanResult:
     """Grow the paper's RRT from ``start.theta`` until a certified cage.
 
     Args:
@@ -145,6 +145,8 @@ def rrt(problem: Problem, *, seed: int = 0, options: RRTOptions | None = None,
         seed: seed of the sampler (same seed, same tree).
         options: budgets and resolution (:class:`RRTOptions`).
         progress: called every :data:`PROGRESS_INTERVAL` seconds of the search.
+        model: the object's collision model and goal test (default: the
+            problem's sphere, disk or ring, :class:`~cageopt.planners.model.ShapePlanning`).
 
     Returns:
         A :class:`PlanResult` with status CAGED (certified cage, path proven
@@ -152,17 +154,20 @@ def rrt(problem: Problem, *, seed: int = 0, options: RRTOptions | None = None,
         START_IN_COLLISION or INTERRUPTED.
     """
     options = options or RRTOptions()
+    model = model or ShapePlanning(problem)
+    if options.geometry not in model.geometries:
+        raise ProblemError("geometry", f"{problem.object.shape} objects are planned with "
+                           f"{', '.join(model.geometries)} only")
     started = clock()
     hand = problem.paper_hand("plan")
-    pose = object_pose or default_pose(problem)
+    pose = object_pose or model.default_pose()
     resolution = options.edge_resolution(hand.finger_radius)
-    collider = collider_for(problem, pose, options.geometry,
-                            options.edge_inflation(hand.finger_radius))
+    collider = model.collider(pose, options.geometry, options.edge_inflation(hand.finger_radius))
     weights = motion_weights(hand)
     lower, upper = hand.joint_limits[:, 0], hand.joint_limits[:, 1]
     rng = np.random.default_rng(seed)
     counters = GoalCounters()
-    goal = caging_goal(problem, pose, counters, options.min_margin)
+    goal = model.goal(pose, counters, options.min_margin)
 
     capacity = min(options.max_iterations, 1 << 16) + 1
     nodes = np.empty((capacity, hand.links))
@@ -181,7 +186,7 @@ def rrt(problem: Problem, *, seed: int = 0, options: RRTOptions | None = None,
                                  "inflate": options.edge_inflation(hand.finger_radius),
                                  "seed": seed})
         if status is PlanStatus.CAGED and (options.verify_path or options.geometry != EXACT):
-            status, path, stats = _prove_path(problem, pose, path, stats, options, rng)
+            status, path, stats = _prove_path(problem, model, pose, path, stats, options, rng)
             if options.geometry != EXACT:  # the proof is part of finding a cage here
                 stats = replace(stats, time_s=clock() - started)
         return PlanResult(status, "rrt", path, certificate, pose, stats,  # type: ignore[arg-type]
@@ -234,14 +239,14 @@ def _branch(nodes: FloatArray, parents: np.ndarray, last: int) -> FloatArray:
     return np.array(branch[::-1])
 
 
-def _prove_path(problem: Problem, pose: Pose, path: FloatArray, stats: PlanStats,
-                options: RRTOptions, rng: np.random.Generator
+def _prove_path(problem: Problem, model: PlanningModel, pose: Pose, path: FloatArray,
+                stats: PlanStats, options: RRTOptions, rng: np.random.Generator
                 ) -> tuple[PlanStatus, FloatArray, PlanStats]:
     """Prove ``path`` free with the exact bodies, else repair it, else give
     up: (CAGED or PATH_NOT_CERTIFIED, the path, ``stats`` with the proof's
     numbers)."""
     started = time.perf_counter()
-    check = certified_path(collider_for(problem, pose, EXACT), problem.paper_hand("plan"), path)
+    check = certified_path(model.collider(pose), problem.paper_hand("plan"), path)
     extra = dict(stats.extra)
     status, final = PlanStatus.CAGED, path
     if not check.free:
@@ -250,13 +255,13 @@ def _prove_path(problem: Problem, pose: Pose, path: FloatArray, stats: PlanStats
         if options.repair:
             fixed = repair_path(problem, pose, path, rng=rng, step_size=options.step_size,
                                 max_iterations=options.max_iterations,
-                                time_limit=options.time_limit)
+                                time_limit=options.time_limit, model=model)
             extra.update(repair_dropped_states=fixed.dropped_states,
                          repair_replanned_edges=fixed.replanned_edges,
                          repair_iterations=fixed.iterations, repair_time_s=fixed.time_s)
             if fixed.path is not None:
-                recheck = certified_path(collider_for(problem, pose, EXACT),
-                                         problem.paper_hand("plan"), fixed.path)
+                recheck = certified_path(model.collider(pose), problem.paper_hand("plan"),
+                                         fixed.path)
                 if recheck.free:  # proven edge by edge already; checked once more as a whole
                     status, final, check = PlanStatus.CAGED, fixed.path, recheck
                     extra["path_repaired"] = True

@@ -204,6 +204,8 @@ def _numeric_fields(base: Mapping[str, Any]) -> set[str]:
     shape = base.get("object", {}).get("shape")
     if shape in ("sphere", "disk", "ring"):
         names.update({"object.position", "object.quaternion"})
+    if shape == "mesh":  # the file's scale, 1 unless it says
+        names.add("object.scale")
     return names
 
 

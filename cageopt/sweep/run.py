@@ -54,6 +54,7 @@ from cageopt.proofs.height_result import Hold, gravity_vector
 from cageopt.sweep.executors import ERROR, Row, Task, error_row, make_runner
 from cageopt.sweep.executors import WorkerPool as WorkerPool  # part of the sweep API
 from cageopt.sweep.grid import MAX_DESIGNS, Design, Span, design_count, expand, neighbour_order
+from cageopt.sweep.mesh_designs import VERIFY_TIME_LIMIT, mesh_row
 from cageopt.sweep.store import (
     SweepStore,
     check_same_problem,
@@ -89,6 +90,7 @@ def sweep(
     progress: bool | str | Progress | None = "auto",
     force: bool = False,
     gravity: Any = None,
+    verify_time_limit: float | None = None,
 ) -> Any:
     """Synthesise every design of ``grid``; one row per design (pandas DataFrame).
 
@@ -120,6 +122,9 @@ def sweep(
         gravity: (3,) [m/s²] in the palm frame or a preset (``"palm-up"``): each
             design's escape height under it, at the cage (∞) or at the best
             candidate, with coarse cells (:func:`cageopt.holding.coarse_height`).
+        verify_time_limit: [s] the verify cascade's time per design of a mesh
+            problem (default :data:`~cageopt.sweep.mesh_designs.VERIFY_TIME_LIMIT`),
+            which proves its cage (:mod:`cageopt.sweep.mesh_designs`).
 
     Returns:
         DataFrame with the varied fields, ``status`` (a :class:`Status` value or
@@ -145,6 +150,11 @@ def sweep(
         check_same_problem(out, problem)
     if workers is not None:
         integer("workers", workers, 1)
+    if verify_time_limit is not None and (
+            isinstance(verify_time_limit, bool) or not isinstance(verify_time_limit, int | float)
+            or not (math.isfinite(verify_time_limit) and verify_time_limit > 0.0)):
+        raise ProblemError("verify_time_limit", f"must be a positive number of seconds, "
+                           f"got {verify_time_limit!r}")
     if solver not in SOLVERS:
         raise ProblemError("solver", f"must be one of {', '.join(SOLVERS)}, got {solver!r}")
     if strategy not in STRATEGIES:
@@ -156,6 +166,11 @@ def sweep(
         settings["strategy"] = strategy
     if gravity is not None:  # (likewise)
         settings["gravity"] = [float(v) for v in gravity_vector(gravity)]
+    if problem.object.shape == "mesh":  # (likewise)
+        if gravity is not None:
+            raise ProblemError("gravity", "applies to spheres, disks and tori")
+        settings["verify_time_limit"] = VERIFY_TIME_LIMIT if verify_time_limit is None \
+            else verify_time_limit
     runner = make_runner(executor, workers, retries, solve_chunk,  # checks the executor
                          at_most=count)
     runner.start()  # a local pool's workers boot while the designs are prepared
@@ -233,9 +248,12 @@ def _newest_status(frames: Sequence[Any]) -> dict[str, str]:
 
 def _solvable(problem: Problem) -> None:
     """UnsupportedProblemError unless :func:`synthesize` (or, for a hand written
-    finger by finger, the posture search) can solve ``problem``."""
+    finger by finger, the posture search; for a mesh, the synthesis through its
+    primitive with the paper's hand) can solve ``problem``."""
     if isinstance(problem.hand, HandModel):
         searchable(problem)
+    elif problem.object.shape == "mesh":
+        problem.paper_hand("a sweep of a mesh")
     else:
         formulate(problem)
 
@@ -343,6 +361,8 @@ def _solve_design(data: Mapping[str, Any], name: str, warm: tuple[Any, Any] | No
     for attempt in range(1, retries + 2):
         try:
             problem = problem_from_dict(data, name=name)
+            if problem.object.shape == "mesh":
+                return mesh_row(problem, settings, attempt, time.perf_counter() - started), None
             if isinstance(problem.hand, HandModel):
                 found = search_cage(problem, seed=settings["seed"])
                 return _search_row(found, attempt, time.perf_counter() - started), None

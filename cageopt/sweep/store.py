@@ -28,7 +28,7 @@ _PART_PREFIX = "part-"
 RESULT_COLUMNS = ("key", "design", "shape", "fingers", "links", "status", "caged", "margin",
                   "clearance", "theta", "object_position", "object_quaternion", "binding",
                   "reason", "error", "warm", "solves", "attempts", "time_s", "hold",
-                  "escape_lower", "escape_upper")
+                  "escape_lower", "escape_upper", "verdict", "verify_time_s")
 
 
 def _schema_fields() -> list[Any]:
@@ -42,7 +42,8 @@ def _schema_fields() -> list[Any]:
              "binding": pa.string(), "reason": pa.string(), "error": pa.string(),
              "warm": pa.bool_(), "solves": pa.int64(), "attempts": pa.int64(),
              "time_s": pa.float64(), "hold": pa.string(), "escape_lower": pa.float64(),
-             "escape_upper": pa.float64()}
+             "escape_upper": pa.float64(), "verdict": pa.string(),
+             "verify_time_s": pa.float64()}
     return [pa.field(name, types[name]) for name in RESULT_COLUMNS]
 
 
