@@ -497,6 +497,33 @@ def mesh_verify(data: Data) -> str:
     return _finish(grid(header, rows), data, "python benchmarks/mesh_verify.py")
 
 
+def mesh_plan(data: Data) -> str:
+    rows = []
+    for r in data["plans"]:
+        goal = "—" if r["goal_verdict"] is None else f"{r['goal_verdict']} ({r['goal_method']})"
+        approach = r["approach"] or f"{r['iterations']} RRT iterations"
+        rows.append((r["problem"], r["method"], r["status"], goal,
+                     f"{r['states']} ({approach})", metres(r["path_min_clearance"]),
+                     count(r["collision_checks"]), num(r["synthesis_time_s"], 1),
+                     num(r["goal_time_s"], 1), num(r["approach_time_s"], 1),
+                     num(r["time_s"], 1)))
+    header = ("mesh", "method", "status", "goal proven by the cascade", "path states",
+              "path clearance [m]", "collision checks", "synthesis [s]", "goal proof [s]",
+              "approach [s]", "plan [s]")
+    return _finish(grid(header, rows), data, "python benchmarks/mesh_plan.py")
+
+
+def mesh_plan_sweep(data: Data) -> str:
+    s = data["sweep"]
+    rows = [(num(d["scale"], 2), d["status"], d["verdict"] or "—", num(d["margin"], 4),
+             num(d["verify_time_s"], 1), num(d["time_s"], 1)) for d in s["designs"]]
+    lines = grid(("scale", "status", "cascade's verdict", "margin [m]", "proof [s]",
+                  "design [s]"), rows)
+    lines += ["", f"The {s['problem']}, `--vary {s['field']}=…`, one process: "
+              f"{num(s['time_s'], 1)} s."]
+    return _finish(lines, data, "python benchmarks/mesh_plan.py")
+
+
 # ------------------------------------------------------------------ the prover's cost
 
 def refactor_cost(data: Data) -> str:
@@ -628,6 +655,8 @@ def finger_hands_sweep(data: Data) -> str:
 TABLES: dict[str, Callable[[Data], str]] = {
     "prover_speed": prover_speed,
     "mesh_verify": mesh_verify,
+    "mesh_plan": mesh_plan,
+    "mesh_plan.sweep": mesh_plan_sweep,
     "synthesis": synthesis,
     "solver_comparison": solver_comparison,
     "fallback_study": fallback_study,

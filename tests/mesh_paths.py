@@ -77,29 +77,37 @@ def path_is_free(mesh: trimesh.Trimesh, hand: Hand, theta: np.ndarray, positions
 
 
 def hand_path_is_free(mesh: trimesh.Trimesh, hand: Hand, pose_position: np.ndarray,
-                      pose_quaternion: np.ndarray, path: np.ndarray, step: float = 0.003
+                      pose_quaternion: np.ndarray, path: np.ndarray, step: float = 0.004
                       ) -> bool:
     """Whether the hand moving along a (K, L) joint-space path (straight between its
     states) stays clear of the mesh at a fixed pose, by trimesh's own signed
     distances: hand states along each edge at most ``step`` of finger motion apart
     (our own bound on it: a joint turning by Δ moves the points beyond it by at
     most Δ times their distance from it, at most the rest of the finger's length),
-    and at each the points of :func:`hand_points`."""
+    and at each the link-core points of :func:`hand_points` (those within the
+    finger radius of the mesh's bounding ball), and the palm's points once (the
+    palm does not move)."""
     query = trimesh.proximity.ProximityQuery(mesh)
     rotation = Rotation.from_quat(pose_quaternion, scalar_first=True).as_matrix()
     radius = float(hand.finger_radius)
+    centre = pose_position + rotation @ np.asarray(mesh.bounding_sphere.center)
+    ball = float(np.linalg.norm(np.asarray(mesh.vertices) - mesh.bounding_sphere.center,
+                                axis=1).max())
     lever = np.cumsum(np.asarray(hand.link_lengths)[::-1])[::-1]
     path = np.asarray(path, dtype=float)
+    _, palm = hand_points(hand, path[0], step)
+    if np.any(query.signed_distance((palm - pose_position) @ rotation) >= 0.0):
+        return False
     states = [path[0]]
     for a, b in itertools.pairwise(path):
         motion = float(np.abs(b - a) @ lever)
         count = max(1, math.ceil(motion / step))
         states += [a + (k / count) * (b - a) for k in range(1, count + 1)]
     for theta in states:
-        cores, palm = hand_points(hand, theta, step)
-        depth_cores = query.signed_distance((cores - pose_position) @ rotation)
-        depth_palm = query.signed_distance((palm - pose_position) @ rotation)
-        if np.any(depth_cores >= -radius) or np.any(depth_palm >= 0.0):
+        cores, _ = hand_points(hand, theta, step)
+        near = cores[np.linalg.norm(cores - centre, axis=1) <= ball + radius]
+        if len(near) and np.any(query.signed_distance((near - pose_position) @ rotation)
+                                >= -radius):
             return False
     return True
 

@@ -163,6 +163,7 @@ def test_a_mesh_plan_result_goes_through_check_verify_render_and_simulate(
     assert saved["status"] == "caged" and saved["goal_proof"]["verdict"] == "caged"
     assert timed.read_text().count("\n") >= 2
     assert main(["check", str(out)]) == 0
+    assert capsys.readouterr().out.startswith("cuboid: CAGED")
     assert main(["verify", str(out), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["verdict"] == "caged" and report["method"] == "contained-primitive"

@@ -26,6 +26,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -54,14 +55,18 @@ class MeshPlanning:
     """The planning model of a mesh object (module docstring)."""
 
     problem: Problem
-    fitted: FittedPrimitive
     geometries: tuple[str, ...] = (EXACT,)
 
     @classmethod
     def of(cls, problem: Problem) -> MeshPlanning:
-        """The model of ``problem``'s mesh, its primitive fitted as ``solve`` fits it."""
+        """The model of ``problem``'s mesh (a ProblemError unless it is one)."""
         mesh_object_of(problem)
-        return cls(problem, fit_primitive(problem))
+        return cls(problem)
+
+    @cached_property
+    def fitted(self) -> FittedPrimitive:
+        """The primitive, fitted as ``solve`` fits it (the optimiser fits its own)."""
+        return fit_primitive(self.problem)
 
     def collider(self, pose: Pose, geometry: str = EXACT, inflate: float = 0.0
                  ) -> MeshHandCollider:
