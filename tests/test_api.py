@@ -53,7 +53,7 @@ def test_the_five_entry_points_import_from_cageopt(first: str) -> None:
     report = json.loads(done.stdout)
     assert report["light"] == []  # `import cageopt` loads the model only
     assert report["verdict"] == "caged" and report["caged"] is True
-    assert report["plan"] == "cageopt.planners.api" and report["synthesize"] == "cageopt.api"
+    assert report["plan"] == "cageopt.api" and report["synthesize"] == "cageopt.api"
 
 
 def test_the_verify_package_is_still_a_package() -> None:

@@ -344,8 +344,7 @@ def test_plan_prints_one_header(capsys: pytest.CaptureFixture[str]) -> None:
 # --- 7. messages name the file ----------------------------------------------------------------
 
 @pytest.mark.parametrize("args", [
-    ["plan", CUBOID],
-    ["sweep", CUBOID, "--vary", "hand.palm_side=0.1,0.12", "--out", "{tmp}/s", "--quiet"],
+    ["sweep", CUBOID, "--vary", "object.scale=-1,1", "--out", "{tmp}/s", "--quiet"],
     ["sweep", SPHERE, "--vary", "object.radius=-0.1,0.1", "--out", "{tmp}/s", "--quiet"],
 ])
 def test_errors_about_a_problem_name_its_file(args: list[str], tmp_path: Path,

@@ -174,9 +174,9 @@ def test_bad_scheduler_and_unsupported_shape_are_one_line_exit_2(
                                         str(tmp_path / "a"), "--quiet"]))
     assert "scheduler" in line
     line = main_exit_2(capsys, main(["sweep", str(PROBLEMS / "mug.toml"), "--vary",
-                                        "hand.palm_length=0.2,0.22", "--out",
+                                        "object.scale=1,-1", "--out",
                                         str(tmp_path / "b"), "--quiet"]))
-    assert "object.shape" in line
+    assert "object.scale" in line and not (tmp_path / "b").exists()
     line = main_exit_2(capsys, main(["sweep", SPHERE, "--vary", "hand.palm_side=0.12,0.14",
                                         "--vary", "hand.palm_circumradius=0.09,0.1", "--out",
                                         str(tmp_path / "c"), "--quiet"]))

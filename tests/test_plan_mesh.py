@@ -151,24 +151,72 @@ def test_a_mesh_plan_refuses_the_paper_polyhedra_and_gravity(
         assert field in main_exit_2(capsys, main(["plan", cuboid, *extra]))
 
 
-def test_a_mesh_plan_result_goes_through_check_verify_render_and_simulate(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+@pytest.fixture(scope="module")
+def plan_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``cageopt plan problems/cuboid.toml --out … --trajectory …``'s result file."""
     from cageopt.cli import main
 
-    out, timed = tmp_path / "cuboid-plan.json", tmp_path / "cuboid.csv"
+    folder = tmp_path_factory.mktemp("mesh-plan")
+    out, timed = folder / "cuboid-plan.json", folder / "cuboid.csv"
     assert main(["plan", str(ROOT / "problems" / "cuboid.toml"), "--out", str(out),
                  "--trajectory", str(timed)]) == 0
-    capsys.readouterr()
     saved = json.loads(out.read_text())
     assert saved["status"] == "caged" and saved["goal_proof"]["verdict"] == "caged"
-    assert timed.read_text().count("\n") >= 2
-    assert main(["check", str(out)]) == 0
+    assert len(saved["path"]) >= 2 and timed.read_text().count("\n") >= 3
+    return out
+
+
+def test_check_reads_a_mesh_plan_result(plan_file: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    from cageopt.cli import main
+
+    assert main(["check", str(plan_file)]) == 0
     assert capsys.readouterr().out.startswith("cuboid: CAGED")
-    assert main(["verify", str(out), "--json"]) == 0
+
+
+def test_verify_reads_a_mesh_plan_result(plan_file: Path,
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    from cageopt.cli import main
+
+    capsys.readouterr()
+    assert main(["verify", str(plan_file), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["verdict"] == "caged" and report["method"] == "contained-primitive"
-    assert main(["render", str(out), "--out", str(tmp_path / "cuboid.png")]) == 0
+    saved = json.loads(plan_file.read_text())
+    assert report["theta"] == saved["path"][-1]
+
+
+def test_render_draws_a_mesh_plan_result(plan_file: Path, tmp_path: Path) -> None:
+    from cageopt.cli import main
+
+    assert main(["render", str(plan_file), "--out", str(tmp_path / "cuboid.png")]) == 0
     assert (tmp_path / "cuboid.png").stat().st_size > 0
+
+
+def test_simulate_shakes_a_mesh_plan_result(plan_file: Path) -> None:
     pytest.importorskip("mujoco")
     pytest.importorskip("coacd")
-    assert main(["simulate", str(out)]) == 0
+    from cageopt.cli import main
+
+    assert main(["simulate", str(plan_file)]) == 0
+
+
+def test_the_optimisers_cage_is_the_goal_only_when_the_cascade_proves_it(
+        problems: dict[str, Problem], plans: dict[str, PlanResult],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """With the cascade's report of an opened hand (a proven escape) in place of its
+    own, the certificate still holds but the plan stops at the start: goal_not_proven."""
+    import cageopt.mesh.design as design
+    from cageopt import verify
+
+    problem, cage = problems["cuboid"], plans["cuboid"]
+    goal = cage.certificate
+    opened = verify(problem, 0.5 * cage.theta, cage.object_pose)
+    assert opened.verdict is Verdict.ESCAPES
+    assert not design.MeshGoal(goal.certificate, opened).caged  # type: ignore[union-attr]
+    monkeypatch.setattr(design, "verify_mesh", lambda *args: opened)
+    result = plan(problem)
+    assert result.status is PlanStatus.GOAL_NOT_PROVEN and not result.caged
+    assert result.status.exit_code == 1 and len(result.path) == 1
+    assert result.certificate is not None and result.certificate.certificate.caged  # type: ignore[attr-defined]
+    assert result.to_json()["goal_proof"]["verdict"] == "escapes"

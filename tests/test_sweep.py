@@ -387,10 +387,6 @@ def test_designs_the_optimiser_cannot_solve_are_refused_up_front(
         raise AssertionError("nothing should be solved")
 
     monkeypatch.setattr(sweep_module, "synthesize", never)
-    with pytest.raises(ProblemError) as raised:  # a mesh goes through its primitive
-        sweep(PROBLEMS / "mug.toml", {"hand.palm_length": [0.2, 0.22]}, executor="serial",
-              progress=False)
-    assert raised.value.field == "object.shape" and "cageopt.synthesize" in str(raised.value)
     # One tilted disk among upright ones: refused, naming its design.
     tilt = [math.cos(0.3), math.sin(0.3), 0.0, 0.0]  # 0.6 rad about x
     with pytest.raises(ProblemError) as raised:

@@ -54,9 +54,9 @@ def test_design_errors_name_the_problem_file(tmp_path: Path,
     with pytest.raises(ProblemError) as error:
         sweep(SPHERE, {"object.radius": [0.1, -0.1]}, executor="serial", progress=False)
     assert error.value.source == SPHERE and "design object.radius=-0.1" in str(error.value)
-    line = main_exit_2(capsys, main(["sweep", MUG, "--vary", "hand.finger_radius=0.01,0.011",
+    line = main_exit_2(capsys, main(["sweep", MUG, "--vary", "object.scale=1,-1",
                                      "--out", str(tmp_path / "s"), "--executor", "serial"]))
-    assert line.startswith(f"cageopt: error: {MUG}: ")
+    assert line.startswith(f"cageopt: error: {MUG}: object.scale")
 
 
 def test_out_of_another_problem_is_refused_naming_both(tmp_path: Path,

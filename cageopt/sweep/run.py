@@ -250,10 +250,10 @@ def _solvable(problem: Problem) -> None:
     """UnsupportedProblemError unless :func:`synthesize` (or, for a hand written
     finger by finger, the posture search; for a mesh, the synthesis through its
     primitive with the paper's hand) can solve ``problem``."""
-    if isinstance(problem.hand, HandModel):
-        searchable(problem)
-    elif problem.object.shape == "mesh":
+    if problem.object.shape == "mesh":
         problem.paper_hand("a sweep of a mesh")
+    elif isinstance(problem.hand, HandModel):
+        searchable(problem)
     else:
         formulate(problem)
 
