@@ -1,6 +1,6 @@
 """``plan`` and ``sweep`` of mesh objects, side by side in one run: the optimiser's
-plan of each shipped mesh problem (cuboid, ellipsoid, mug), the paper's RRT on the
-cuboid, and a small sweep of the cuboid's scale.
+plan and the paper's RRT (``--rrt-time`` seconds) of each shipped mesh problem
+(cuboid, ellipsoid, mug), and a small sweep of the cuboid's scale.
 
 For each plan: its status, the goal's proof (the mesh's verify cascade: verdict,
 method, time), the path (states, proven minimum clearance) and the times of the
@@ -53,12 +53,14 @@ def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
         result = plan(problem)
         rows.append(plan_row(name, "optimise", result, time.perf_counter() - began))
         stop_if_interrupted()
+    for name in PROBLEMS:
+        problem = load_problem(ROOT / "problems" / f"{name}.toml")
+        print(f"  plan {name} (rrt)", file=sys.stderr, flush=True)
+        began = time.perf_counter()
+        result = plan(problem, "rrt", time_limit=args.rrt_time)
+        rows.append(plan_row(name, "rrt", result, time.perf_counter() - began))
+        stop_if_interrupted()
     cuboid = load_problem(ROOT / "problems" / "cuboid.toml")
-    print("  plan cuboid (rrt)", file=sys.stderr, flush=True)
-    began = time.perf_counter()
-    result = plan(cuboid, "rrt", time_limit=args.rrt_time)
-    rows.append(plan_row("cuboid", "rrt", result, time.perf_counter() - began))
-    stop_if_interrupted()
     scales = [float(v) for v in args.scales.split(",")]
     print(f"  sweep cuboid object.scale={args.scales}", file=sys.stderr, flush=True)
     began = time.perf_counter()

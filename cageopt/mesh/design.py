@@ -70,11 +70,14 @@ class MeshGoal:
 
 def prove_cage(problem: Problem, theta: FloatArray, pose: Pose,
                fitted: FittedPrimitive | None = None, *, seed: int = 0,
-               budget: Budget | None = None) -> MeshGoal:
-    """The composite certificate of the mesh at θ̄ (L,) [rad] and ``pose``, and
-    when it holds the verify cascade there (``budget``: its cells, planner
-    iterations and deadline; ``seed``: its escape planner's)."""
-    certificate = certify_composite(problem, theta, pose, fitted)
+               budget: Budget | None = None,
+               certificate: CompositeCertificate | None = None) -> MeshGoal:
+    """The composite certificate of the mesh at θ̄ (L,) [rad] and ``pose`` (or
+    ``certificate``, already made there), and when it holds the verify cascade
+    there (``budget``: its cells, planner iterations and deadline; ``seed``: its
+    escape planner's)."""
+    if certificate is None:
+        certificate = certify_composite(problem, theta, pose, fitted)
     if not certificate.caged:
         return MeshGoal(certificate, None)
     proof = verify_mesh(problem, certificate.theta, pose, None, budget or Budget(), seed,
@@ -115,7 +118,8 @@ def optimise_cage(problem: Problem, *, budget: Budget | None = None, time_limit:
         return ProvenCage(result, None, proving - started, 0.0)
     goal = prove_cage(problem, result.theta, result.object_pose, result.fitted,
                       seed=int(options.get("seed", 0)),
-                      budget=(budget or Budget()).within(time_limit))
+                      budget=(budget or Budget()).within(time_limit),
+                      certificate=result.certificate)
     return ProvenCage(result, goal, proving - started, time.perf_counter() - proving)
 
 

@@ -109,8 +109,8 @@ class MeshPlanning:
         if goal is None or result.theta is None or result.object_pose is None:
             return Optimum(PlanStatus.NO_CAGE, None, result.object_pose or self.default_pose(),
                            None, result, extra)
-        assert goal.verdict is not None
-        extra.update(goal_verdict=goal.verdict.value, goal_time_s=found.proof_time_s)
+        extra.update(goal_verdict=None if goal.verdict is None else goal.verdict.value,
+                     goal_time_s=found.proof_time_s)
         status = PlanStatus.CAGED if goal.caged else PlanStatus.GOAL_NOT_PROVEN
         return Optimum(status, result.theta if goal.caged else None, result.object_pose,
                        goal, result, extra)

@@ -8,6 +8,7 @@ statistics).
 
 from cageopt.planners.api import METHOD_ALIASES, METHODS, plan
 from cageopt.planners.connect import ConnectResult, rrt_connect
+from cageopt.planners.model import Optimum, PlanningModel, ShapePlanning
 from cageopt.planners.motion import GEOMETRIES, default_pose
 from cageopt.planners.result import PlanResult, PlanStats, PlanStatus
 from cageopt.planners.rrt import RRTOptions, rrt
@@ -17,10 +18,13 @@ __all__ = [
     "METHODS",
     "METHOD_ALIASES",
     "ConnectResult",
+    "Optimum",
     "PlanResult",
     "PlanStats",
     "PlanStatus",
+    "PlanningModel",
     "RRTOptions",
+    "ShapePlanning",
     "default_pose",
     "plan",
     "rrt",

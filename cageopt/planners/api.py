@@ -12,6 +12,9 @@ joint-space path to it from ``start.theta``.
 
 As in the paper (Sec. V) a path is checked between hand and object only; the
 fingers' self-collision is checked at the final configuration (by certify).
+What the object is to the planners (its collision test, goal test, optimiser)
+is its :class:`~cageopt.planners.model.PlanningModel`; a mesh's comes from
+:mod:`cageopt.mesh.planning` (:func:`cageopt.api.plan` chooses it).
 """
 
 from __future__ import annotations
