@@ -20,20 +20,32 @@ changes no verdict. A process that will prove many disks (a sweep's worker)
 calls :func:`preload` to use the kernels from the first cell.
 ``CAGEOPT_KERNELS=numba`` (or :func:`use_compiled`) uses the kernels from the
 first cell, ``CAGEOPT_KERNELS=numpy`` never.
+
+**Deadlines.** A prover gets a kernel through :func:`kernel`, which times
+loading numba and the kernel's module and the kernel's first call (when numba
+compiles it, or reads it from the cache): :func:`paused_seconds`. The provers'
+clock (:func:`cageopt.proofs.budget.clock`) does not count that time, so a
+proof deadline bounds the proof's own work and a machine compiling the kernels
+for the first time reaches the same verdicts as one that has them cached.
 """
 
 from __future__ import annotations
 
+import importlib
 import importlib.util
 import os
 import sys
+import time
+from collections.abc import Callable
 from typing import Any
 
 #: The environment variable that chooses the path: "numba", "numpy" or unset.
 SWITCH = "CAGEOPT_KERNELS"
 #: Cells a process classifies in numpy before it loads the kernels.
 WARM_CELLS = 50_000
-_state: dict[str, Any] = {"forced": None, "numpy_cells": 0, "available": None}
+_state: dict[str, Any] = {"forced": None, "numpy_cells": 0, "available": None,
+                          "paused": 0.0}
+_loaded: dict[tuple[str, str], Callable[..., Any]] = {}
 
 
 def use_compiled(compiled: bool | None) -> None:
@@ -72,4 +84,43 @@ def preload() -> None:
     _state["numpy_cells"] = max(_state["numpy_cells"], WARM_CELLS)
 
 
-__all__ = ["SWITCH", "WARM_CELLS", "available", "compiled", "preload", "use_compiled"]
+def paused_seconds() -> float:
+    """The seconds [s] this process has spent loading and compiling kernels
+    (module docstring, "Deadlines")."""
+    return float(_state["paused"])
+
+
+class _TimedFirstCall:
+    """A kernel whose first call, the one that compiles or loads its machine
+    code, adds its duration to :func:`paused_seconds` (that call's own work, one
+    batch of cells, is counted with it)."""
+
+    def __init__(self, function: Callable[..., Any]) -> None:
+        self.function = function
+        self.called = False
+
+    def __call__(self, *args: Any) -> Any:
+        if self.called:
+            return self.function(*args)
+        started = time.monotonic()
+        try:
+            return self.function(*args)
+        finally:
+            self.called = True
+            _state["paused"] += time.monotonic() - started
+
+
+def kernel(module: str, name: str) -> Callable[..., Any]:
+    """The compiled function ``name`` of ``cageopt.kernels.<module>``, its
+    loading timed (module docstring, "Deadlines")."""
+    key = (module, name)
+    if key not in _loaded:
+        started = time.monotonic()
+        function = getattr(importlib.import_module(f"cageopt.kernels.{module}"), name)
+        _state["paused"] += time.monotonic() - started
+        _loaded[key] = _TimedFirstCall(function)
+    return _loaded[key]
+
+
+__all__ = ["SWITCH", "WARM_CELLS", "available", "compiled", "kernel", "paused_seconds",
+           "preload", "use_compiled"]

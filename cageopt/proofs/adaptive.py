@@ -261,7 +261,7 @@ def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, res
                    order: str = "coarse") -> Proof:
     """Prove the object caged, or escaping, by leak-directed refinement (module
     docstring), visiting at most ``budget`` cells over all floods, down to
-    cubes of ``resolution`` [m], until the ``deadline`` (:func:`time.monotonic`
+    cubes of ``resolution`` [m], until the ``deadline`` (:func:`~.budget.clock`
     [s]); ``order``: one of :data:`ORDERS`."""
 
     run, exits, decided = open_run(problem, theta, pose, resolution)

@@ -6,7 +6,9 @@ the sphere's voxel grids. ``planner`` bounds the escape planner's
 RRT-Connect iterations. ``deadline`` bounds the time: a reading of
 :func:`time.monotonic` [s] after which every prover stops where it is (its
 verdict ``unknown``, reason ``time``); :meth:`Budget.within` sets it from a
-number of seconds. A field left None is the prover's own default (no
+number of seconds. Deadlines are readings of :func:`clock`, which does not count
+the time spent loading and compiling the numba kernels
+(:func:`cageopt.kernels.paused_seconds`). A field left None is the prover's own default (no
 deadline).
 """
 
@@ -16,6 +18,7 @@ import math
 import time
 from dataclasses import dataclass, replace
 
+from cageopt import kernels
 from cageopt.errors import ProblemError
 
 #: The cells of the cell decomposition, over all its levels.
@@ -26,6 +29,12 @@ CENTRE_FLOOD_CELLS = 600_000
 VOXELS = 1 << 24
 #: RRT-Connect iterations of the SE(3) escape planner.
 PLANNER = 2000
+
+
+def clock() -> float:
+    """The provers' clock [s]: :func:`time.monotonic` less the time spent
+    loading and compiling kernels (module docstring)."""
+    return time.monotonic() - kernels.paused_seconds()
 
 
 @dataclass(frozen=True)
@@ -46,7 +55,7 @@ class Budget:
                                           or not isinstance(self.deadline, int | float)
                                           or math.isnan(self.deadline)):
             raise ProblemError("budget.deadline",
-                               f"must be a time.monotonic() reading, got {self.deadline!r}")
+                               f"must be a clock() reading, got {self.deadline!r}")
 
     def within(self, seconds: float | None) -> Budget:
         """This budget with a deadline ``seconds`` [s] from now (the earlier of
@@ -56,14 +65,14 @@ class Budget:
         if isinstance(seconds, bool) or not isinstance(seconds, int | float) or not seconds > 0:
             raise ProblemError("time_limit", f"must be a positive number of seconds, "
                                              f"got {seconds!r}")
-        deadline = time.monotonic() + float(seconds)
+        deadline = clock() + float(seconds)
         if self.deadline is not None:
             deadline = min(deadline, self.deadline)
         return replace(self, deadline=deadline)
 
     def expired(self) -> bool:
         """Whether the deadline has passed."""
-        return self.deadline is not None and time.monotonic() > self.deadline
+        return self.deadline is not None and clock() > self.deadline
 
     def cells_or(self, default: int) -> int:
         return default if self.cells is None else self.cells
@@ -72,4 +81,4 @@ class Budget:
         return default if self.planner is None else self.planner
 
 
-__all__ = ["CELLS", "CENTRE_FLOOD_CELLS", "PLANNER", "VOXELS", "Budget"]
+__all__ = ["CELLS", "CENTRE_FLOOD_CELLS", "PLANNER", "VOXELS", "Budget", "clock"]

@@ -408,7 +408,7 @@ def prove_cells(problem: Problem, theta: Any, pose: Pose, *, budget: int, resolu
     """Prove the object caged, or escaping, at joint angles θ̄ (L,) [rad] and
     ``pose`` by cells (module docstring), visiting at most ``budget`` cells over
     all levels and refining down to cubes of ``resolution`` [m], until the
-    ``deadline`` (a :func:`time.monotonic` reading [s]; then ``unknown``,
+    ``deadline`` (a :func:`~.budget.clock` reading [s]; then ``unknown``,
     reason ``time``)."""
     run, exits, decided = open_run(problem, theta, pose, resolution)
     if decided is not None:

@@ -6,7 +6,6 @@ whose centre disk penetrates a body deeper than the cell's Δ."""
 from __future__ import annotations
 
 import math
-import time
 from typing import Any
 
 import numpy as np
@@ -20,6 +19,7 @@ from cageopt.geometry.palm import PalmPolygon
 from cageopt.geometry.rotations import perpendicular_basis
 from cageopt.geometry.tolerances import DEGENERATE, SAFETY
 from cageopt.hand import Hand
+from cageopt.proofs.budget import clock
 from cageopt.proofs.disk_depth import (
     CHORD_STEPS,
     FREE,
@@ -50,7 +50,7 @@ _ROOTS = np.roll(octahedron_faces(), -1, axis=1)
 
 class CellBudget:
     """The cells a flood may still classify, and its deadline (a
-    :func:`time.monotonic` reading [s], or None); :meth:`spend` raises
+    :func:`~.budget.clock` reading [s], or None); :meth:`spend` raises
     :class:`~.flood.OutOfCells` once the cells are exhausted,
     :class:`~.flood.OutOfTime` once the deadline has passed."""
 
@@ -62,7 +62,7 @@ class CellBudget:
         self.left -= cells
         if check and self.left < 0:
             raise OutOfCells
-        if check and time.monotonic() > self.deadline:
+        if check and clock() > self.deadline:
             raise OutOfTime
 
     @property
@@ -206,8 +206,7 @@ def blocked_cubes(bodies: DiskBodies, centres: FloatArray, side: float, radius: 
 
 def _compiled(bodies: DiskBodies, centres: FloatArray, side: float, radius: float,
               start_axis: FloatArray, finest: float) -> tuple[BoolArray, IntArray]:
-    from cageopt.kernels.cubes import blocked_cubes as kernel
-
+    kernel = kernels.kernel("cubes", "blocked_cubes")
     return kernel(*kernel_bodies(bodies), centres, float(side), float(radius),
                   (0.25 * side) * _PROBE_POINTS, probe_axes(start_axis), _ROOTS, OCTANTS,
                   float(finest), PER_CUBE, STEPS, CHORD_STEPS, SAFETY)

@@ -126,8 +126,7 @@ def disk_depth(links: DiskBodies, palm: DiskBodies | None, centres: FloatArray,
     """(M,) the larger of :func:`pierce_depth` into ``links`` and
     :func:`palm_depth` into ``palm`` (None: no palm) [m]."""
     if kernels.compiled(len(centres)):
-        from cageopt.kernels.disk import depth
-
+        depth = kernels.kernel("disk", "depth")
         normals_e = np.zeros((0, 3)) if palm is None else _rows3(palm.edge_normals)
         apothem = 0.0 if palm is None else palm.apothem
         return depth(_rows3(links.starts), _rows3(links.ends),
@@ -191,8 +190,7 @@ def classify_cells(bodies: DiskBodies, centres: FloatArray, normals: FloatArray,
     (M, 3), Δ (M,) [m]): FREE where :func:`provably_free`, else BLOCKED where
     the :func:`penetration` depth exceeds Δ + 10⁻⁹ m, else OPEN."""
     if kernels.compiled(len(centres)):
-        from cageopt.kernels.disk import classify
-
+        classify = kernels.kernel("disk", "classify")
         starts, ends, fr, normals_e, apothem, edge_starts, edge_ends = kernel_bodies(bodies)
         return classify(starts, ends, fr, normals_e, apothem,
                         edge_starts, edge_ends, _rows3(centres), _rows3(normals),
@@ -208,8 +206,7 @@ def any_free(bodies: DiskBodies, centres: FloatArray, normals: FloatArray, radiu
     """(M // group,) whether any of each ``group`` consecutive disks (centres,
     normals (M, 3)) is :func:`provably_free`."""
     if kernels.compiled(len(centres)):
-        from cageopt.kernels.disk import any_free as kernel
-
+        kernel = kernels.kernel("disk", "any_free")
         starts, ends, fr, _, _, edge_starts, edge_ends = kernel_bodies(bodies)
         return kernel(starts, ends, fr, edge_starts, edge_ends,
                       _rows3(centres), _rows3(normals), group, float(radius), STEPS, SAFETY)

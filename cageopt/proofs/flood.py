@@ -12,7 +12,7 @@ reaches and expands the cells that are not blocked, through the steps a
 * at the first not-blocked cell that may hold an exit pose (``exit`` given);
 * when the cells visited exceed the ``budget``, or the space's classification
   runs out of its own budget (:class:`OutOfCells`);
-* when the ``deadline`` (a :func:`time.monotonic` reading [s]) has passed,
+* when the ``deadline`` (a :func:`~.budget.clock` reading [s]) has passed,
   checked between expansions, or the classification runs out of time
   (:class:`OutOfTime`);
 * on Ctrl-C, with the cells visited so far.
@@ -27,7 +27,6 @@ order), so a chain of cells leads back from any cell to a start.
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import Enum
@@ -37,6 +36,7 @@ import numpy as np
 
 from cageopt._validate import FloatArray
 from cageopt.geometry.tolerances import SAFETY
+from cageopt.proofs.budget import clock
 
 #: Cell classes: every pose collides, some may, none does.
 BLOCKED, MIXED, FREE = np.int8(0), np.int8(1), np.int8(2)
@@ -233,7 +233,7 @@ def flood(space: Space, starts: np.ndarray, *, exit_gap: ExitGap | None = None,
     ``batch`` cells at a time; a cell with ``exit_gap`` below the safety margin
     ends it (``EXIT``). ``region``: where the visited cells go, holding the
     starts (default a :class:`SortedRegion`); ``deadline``: a
-    :func:`time.monotonic` reading [s] (``TIME`` once it has passed);
+    :func:`~.budget.clock` reading [s] (``TIME`` once it has passed);
     ``priority``: the best-first order instead of ``exit_gap`` (smallest
     first; the exit test stays ``exit_gap``'s)."""
     starts = np.asarray(starts, dtype=np.int64)
@@ -258,7 +258,7 @@ def _expand(space: Space, region: Region, exit_gap: ExitGap | None, batch: int |
     while True:
         if pending.size == 0:
             return Flood(region, End.COMPLETE)
-        if time.monotonic() > deadline:
+        if clock() > deadline:
             return Flood(region, End.TIME, unclassified=pending)
         if batch is not None and len(pending) > batch:
             pick = np.argpartition(priority, batch)[:batch]

@@ -47,6 +47,7 @@ from cageopt.geometry.rotations import random_quaternions, rotation_angle
 from cageopt.geometry.tolerances import CONTACT_ACCURACY, DEGENERATE
 from cageopt.hand import AnyHand
 from cageopt.objects import CageObject, Pose
+from cageopt.proofs.budget import clock
 from cageopt.proofs.paths import (
     ClearanceBound,
     State,
@@ -209,7 +210,7 @@ def plan_escape(hand: AnyHand, theta: FloatArray, obj: CageObject, start: Pose, 
         collision: the collision test (:data:`CollisionTest`).
         seed: of the random sampler.
         progress: called with a line of text every few seconds.
-        deadline: a :func:`time.monotonic` reading [s] that ends the search
+        deadline: a :func:`~.budget.clock` reading [s] that ends the search
             (``unknown``, reason ``time``).
         clearance: the re-check's clearance bound, for an object that
             :func:`.paths.clearance_bound` does not know (a mesh).
@@ -246,7 +247,7 @@ def plan_escape(hand: AnyHand, theta: FloatArray, obj: CageObject, start: Pose, 
                          f"{starts}+{ends} nodes")
 
         rng = np.random.default_rng(seed)
-        time_limit = math.inf if deadline is None else deadline - time.monotonic()
+        time_limit = math.inf if deadline is None else deadline - clock()
         search = rrt_connect(space, [space.state(prefix[-1])], goals, rng=rng,
                              max_iterations=budget, time_limit=time_limit,
                              reached=space.escaped, progress=shown)
