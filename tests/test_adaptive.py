@@ -10,13 +10,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import reach
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from cageopt import certify, load_problem
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.proofs import Verdict
-from cageopt.proofs.adaptive import Tree, level_of, prove_adaptive, untagged
+from cageopt.proofs.adaptive import Tree, level_of, orphans, prove_adaptive, reopen, untagged
 from cageopt.proofs.bounds import bounds_for
-from cageopt.proofs.cells import default_resolution, levels, prove_cells
+from cageopt.proofs.cells import BATCH, default_resolution, levels, prove_cells
+from cageopt.proofs.flood import End, SortedRegion, flood
 from cageopt.proofs.paths import Exits
 
 SPHERE_THETA = np.array([1.063, 0.994, 0.402])
@@ -100,3 +104,136 @@ def test_the_verdict_does_not_depend_on_the_refinement_order(scale: float) -> No
     assert coarse.verdict in (Verdict.CAGED, Verdict.ESCAPES)
     if scale == 0.9:  # this one leaks at the first level: refinement decided it
         assert len(coarse.details.levels) > 1 and len(fine.details.levels) > 1
+
+
+def resume_after(tree: Tree, region: SortedRegion, picks: np.ndarray, pending: np.ndarray,
+                 pose_at: tuple[np.ndarray, np.ndarray]) -> tuple[SortedRegion, np.ndarray,
+                                                                    np.ndarray]:
+    """Refine ``picks`` and reopen the region as the proof does: the region, the
+    frontier, and the start's leaf now."""
+    assert tree.refine(picks) > 0
+    start = tree.leaf_at(*pose_at)
+    region, frontier = reopen(tree, region, picks, pending, start)
+    return region, frontier, start
+
+
+def assert_same_flood(tree: Tree, region: SortedRegion, frontier: np.ndarray,
+                      start: np.ndarray) -> None:
+    """The resumed flood, expanding every open cell but the exit cells, visits
+    exactly the cells, with the same classes, as a flood from the start alone
+    over the same leaves."""
+    everything = 10 ** 9  # exit cells to find: the whole component is flooded
+    resumed = flood(tree, start, exit_gap=tree.exit_gap, batch=BATCH, region=region,
+                    frontier=frontier, leaks=everything)
+    fresh = flood(tree, start, exit_gap=tree.exit_gap, batch=BATCH,
+                  region=tree.region_of(start), leaks=everything)
+    assert resumed.end is fresh.end
+    np.testing.assert_array_equal(resumed.region.keys, fresh.region.keys)
+    np.testing.assert_array_equal(resumed.region.classes, fresh.region.classes)
+    np.testing.assert_array_equal(np.sort(resumed.exits), np.sort(fresh.exits))
+
+
+def test_a_resumed_flood_after_leaks_visits_what_a_fresh_flood_visits() -> None:
+    """Leaks of the paper's sphere hand opened to 0.85, refined round after round
+    (coarse first, 4 leaks a round), the flood resumed each time."""
+    problem = load_problem("problems/paper_sphere.toml")
+    theta = SPHERE_THETA * 0.85
+    pose = certify(problem, theta, prove=False).object_pose
+    bounds = bounds_for(HandShape.of(problem.hand, theta), problem.object)
+    tree = Tree(list(levels(bounds, default_resolution(problem))), Exits(bounds))
+    at = (np.asarray(pose.position, dtype=float), pose.rotation)
+    start = tree.start_leaf(*at)
+    region, frontier = tree.region_of(start), start
+    cut = 0
+    for _ in range(10):
+        done = flood(tree, start, exit_gap=tree.exit_gap, batch=BATCH, region=region,
+                     frontier=frontier, leaks=4)
+        assert done.end is End.EXIT
+        chains = np.unique(np.concatenate([region.chain(int(k)) for k in done.exits]))
+        picks = tree.leaking(region, chains, "coarse")
+        cut += len(orphans(region, picks)) - len(picks)
+        region, frontier, start = resume_after(tree, region, picks, done.pending, at)
+    assert cut > 100  # cells reached through refined ones left the region and came back
+    assert len(np.unique(level_of(region.keys))) >= 2
+    assert_same_flood(tree, region, frontier, start)
+
+
+def test_a_resumed_flood_after_any_refinement_visits_what_a_fresh_flood_visits() -> None:
+    """Orientation cells too: the optimiser's disk cage, random mixed leaves of
+    its component refined in three rounds (the start's leaf among them once)."""
+    problem = load_problem("problems/paper_disk.toml")
+    theta = np.array([1.1472309979764184, 1.2507664012671083, 1.3893644513988623])
+    pose = certify(problem, theta, prove=False).object_pose
+    bounds = bounds_for(HandShape.of(problem.hand, theta), problem.object)
+    tree = Tree(list(levels(bounds, default_resolution(problem)))[:3], Exits(bounds))
+    at = (np.asarray(pose.position, dtype=float), pose.rotation)
+    start = tree.leaf_at(*at)
+    region, frontier = tree.region_of(start), start
+    rng = np.random.default_rng(5)
+    for round_ in range(3):
+        done = flood(tree, start, exit_gap=tree.exit_gap, batch=BATCH, region=region,
+                     frontier=frontier)
+        assert done.complete
+        mixed = region.keys[(region.classes == 1) & (level_of(region.keys) < 2)]
+        picks = np.unique(rng.choice(mixed, size=min(25, len(mixed)), replace=False))
+        if round_ == 1:
+            picks = np.union1d(picks, start)
+        region, frontier, start = resume_after(tree, region, picks, np.zeros(0, np.int64), at)
+    assert_same_flood(tree, region, frontier, start)
+
+
+def test_the_verdict_does_not_depend_on_which_leaking_leaves_are_refined() -> None:
+    """Any non-empty part of the candidates refined per leak (drawn at random)
+    gives the verdict of the uniform levels: the paper's sphere hand opened to
+    0.9 is caged, and its first level leaks."""
+    problem = load_problem("problems/paper_sphere.toml")
+    theta = SPHERE_THETA * 0.9
+    pose = certify(problem, theta, prove=False).object_pose
+    resolution = default_resolution(problem)
+    reference = prove_cells(problem, theta, pose, budget=100_000, resolution=resolution)
+    assert reference.verdict is Verdict.CAGED
+    reached = reach.counter("test_adaptive: refined in another order")
+
+    @settings(max_examples=4, deadline=None)
+    @given(st.integers(0, 2 ** 32 - 1), st.sampled_from([1, 4, 32]))
+    def check(seed: int, leaks: int) -> None:
+        rng = np.random.default_rng(seed)
+        chosen = [0]
+
+        def some(candidates: np.ndarray) -> np.ndarray:
+            part = candidates[rng.random(len(candidates)) < 0.75]
+            chosen[0] += 1
+            return part if part.size else candidates[:1]
+
+        proof = prove_adaptive(problem, theta, pose, budget=100_000, resolution=resolution,
+                               order=some, leaks=leaks)
+        reached["cases"] += 1
+        reached["refined"] += chosen[0] > 1
+        assert proof.verdict is reference.verdict
+
+    check()
+    reach.require(reached, "refined", share=0.9)
+
+
+def test_adjacent_holds_every_leaf_that_has_a_leaf_among_its_neighbours() -> None:
+    """``adjacent`` (what a resumed flood expands again) is the reverse of
+    ``neighbours`` too: for leaves of three levels side by side, every leaf A
+    with B among its neighbours is among B's adjacent leaves."""
+    tree = sphere_tree()
+    rng = np.random.default_rng(8)
+    grid0 = tree.grids[0]
+    corner = grid0.counts // 2 - 2
+    block = np.array([[*(corner + np.array([i, j, k])), 0] for i in range(4) for j in range(4)
+                      for k in range(4)])
+    chosen = block[rng.random(len(block)) < 0.5]
+    tree.refine((np.int64(0) << 56) | grid0.key(chosen))
+    kids, _ = tree.split(0, chosen)
+    tree.refine((np.int64(1) << 56) | tree.grids[1].key(kids[rng.random(len(kids)) < 0.33]))
+    leaves = np.unique(tree.resolve(0, block)[0])
+    found, source = tree.neighbours(leaves)
+    coarser = level_of(leaves[source]) < level_of(found)
+    assert coarser.sum() > 100  # pairs whose first leaf is the coarser
+    pairs = np.concatenate([rng.choice(np.flatnonzero(coarser), 150, replace=False),
+                            rng.choice(np.flatnonzero(~coarser), 50, replace=False)])
+    for a, b in zip(leaves[source[pairs]], found[pairs], strict=True):
+        assert a in tree.adjacent(np.array([b]))

@@ -142,6 +142,20 @@ def test_open_hand_escape_from_contact() -> None:
     assert_escape_path_free(Bodies([0.3, 0.3, 0.3]), list(report.escape_path), start, RADIUS)
 
 
+def test_nearly_open_hand_escape_is_proven_where_the_leak_is_refined() -> None:
+    """The paper's sphere hand opened to 0.85 θ̄: the uniform levels leak down
+    to their finest cells without a way out; refined only where the component
+    leaks, the cells prove the escape. The path is free by this file's geometry."""
+    theta = [0.85 * t for t in SPHERE_THETA]
+    start = np.array([0.0, 0.0, 0.10731446710696461])
+    report = verify(paper_sphere(), theta, Pose(start))
+    assert report.verdict is Verdict.ESCAPES
+    assert report.method is Method.CSPACE_CELLS
+    uniform, refined = report.outcome.attempts[:2]
+    assert uniform.verdict is Verdict.UNKNOWN and refined.verdict is Verdict.ESCAPES
+    assert_escape_path_free(Bodies(theta), list(report.escape_path), start, RADIUS)
+
+
 def test_paper_sphere_cage_is_proven() -> None:
     problem = paper_sphere()
     report = verify(problem, SPHERE_THETA)  # placed like certify places it

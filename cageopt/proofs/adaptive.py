@@ -25,22 +25,29 @@ either. Taking more pairs adjacent than touch only enlarges the component:
 a cage proven with them is a cage; taking fewer could lose a path out, which
 is why the rule errs on the side of more.
 
-**Refinement.** When the flood reaches the exit region (and no escape along
-its chain of cells is proven), the mixed leaves on the chain and their mixed
-neighbours in the component are refined, coarse leaves first (only those of
-the coarsest level on the chain and its ring), and the flood runs again
-from the start. Every leaf keeps its class across floods (classified once,
-memoised per level), so a re-flood classifies only the new children. The
-verdict is that of the final tree: ``caged`` when the component of leaves is
-complete with no exit cell (the argument of :mod:`.cells`, with the
-adjacency above); ``escapes`` by a proven path; ``unknown`` when the leaking
-leaves are all of the finest level (reason ``resolution``), or the cells
-(visited over all floods) or the time ran out.
+**Refinement.** The flood runs until it has found :data:`LEAKS` exit
+cells (exit cells are not expanded) or the component is complete. When no
+escape along a chain is proven, the mixed leaves on the chains to those exit
+cells and their mixed neighbours in the component are refined (coarse
+leaves first: only those of the coarsest level among them), and the flood is
+*resumed* (:func:`reopen`): the refined cells and every cell whose chain of
+parents passes through one leave the region; the open cells left that touch
+a removed cell or a child of one (:meth:`Tree.adjacent`), with those not
+expanded yet, are expanded again. Every leaf keeps its class (classified
+once, memoised per level). The resumed flood ends with exactly the cells a
+flood from the start over the same leaves visits (docs/prover.md, "The
+resumed flood"). The verdict is that of the final tree: ``caged`` when the
+component of leaves is complete with no exit cell (the argument of
+:mod:`.cells`, with the adjacency above); ``escapes`` by a proven path;
+``unknown`` when the leaking leaves are all of the finest level (reason
+``resolution``), or the cells (visited over all floods) or the time ran out.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from functools import partial
 from typing import Any
 
@@ -50,7 +57,7 @@ from cageopt._validate import FloatArray
 from cageopt.objects import Pose
 from cageopt.problem import Problem
 from cageopt.proofs.cells import BATCH, Grid, LevelSpace, chain_escape, levels, open_run
-from cageopt.proofs.flood import MIXED, Region, SortedRegion, flood
+from cageopt.proofs.flood import BLOCKED, MIXED, Region, SortedRegion, flood
 from cageopt.proofs.paths import Exits
 from cageopt.proofs.result import Capture, Proof, Reason, Verdict
 
@@ -59,6 +66,12 @@ _SHIFT = 56
 #: Which leaves a leak refines: ``"coarse"`` the coarsest first (the default);
 #: ``"fine"`` the finest first (another order, for tests: same verdicts).
 ORDERS = ("coarse", "fine")
+#: Which of the candidate leaves (sorted tagged keys) to refine: a non-empty part.
+Order = str | Callable[[np.ndarray], np.ndarray]
+#: Exit cells a flood finds before the leaves on their chains are refined.
+LEAKS = 32
+#: The eight octants of a cube split in two along each axis.
+_OCTANTS = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
 
 
 def level_of(keys: np.ndarray) -> np.ndarray:
@@ -145,15 +158,33 @@ class Tree:
     def split(self, a: int, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(K, 4) the level-(a + 1) children of (M, 4) level-a cells, and (K,)
         the index of each child's parent."""
-        octants = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
-        rows, of = [], []
-        for m, cell in enumerate(cells):
-            inner = self.children[a][int(cell[3])]
-            cubes = 2 * cell[:3] + octants
-            rows.append(np.concatenate([np.repeat(cubes, len(inner), axis=0),
-                                        np.tile(inner, len(cubes))[:, None]], axis=1))
-            of.append(np.full(len(cubes) * len(inner), m))
-        return np.concatenate(rows).astype(np.int64), np.concatenate(of)
+        inner = self.children[a]
+        counts = np.array([len(inner[int(o)]) for o in range(len(inner))])[cells[:, 3]]
+        flat = np.concatenate([inner[int(o)] for o in cells[:, 3]])  # orientation children
+        of_o = np.repeat(np.arange(len(cells)), counts)
+        # Every (octant, orientation child) pair of each cell: octants outermost.
+        octant = np.repeat(_OCTANTS, len(flat), axis=0)
+        cubes = 2 * cells[np.tile(of_o, 8), :3] + octant
+        rows = np.concatenate([cubes, np.tile(flat, 8)[:, None]], axis=1).astype(np.int64)
+        of = np.tile(of_o, 8)
+        order = np.argsort(of, kind="stable")
+        return rows[order], of[order]
+
+    def start_leaf(self, position: FloatArray, rotation: FloatArray) -> np.ndarray:
+        """(1,) the tagged key of the leaf holding a pose, refined first until it
+        is decided or of the finest level (refining it later would cut every
+        chain of the flood)."""
+        while True:
+            leaf = self.leaf_at(position, rotation)
+            if self.classify(leaf)[0] != MIXED or self.refine(leaf) == 0:
+                return leaf
+
+    def region_of(self, start: np.ndarray) -> SortedRegion:
+        """A flood's region holding the (1,) tagged start leaf with its class
+        (not taken as mixed: a free start is never refined)."""
+        region = SortedRegion(start[:0])
+        region.add(start, self.classify(start), start)
+        return region
 
     def leaf_at(self, position: FloatArray, rotation: FloatArray) -> np.ndarray:
         """(1,) the tagged key of the leaf holding a pose."""
@@ -187,6 +218,38 @@ class Tree:
             source.append(at[of[index]])
         return np.concatenate(out), np.concatenate(source)
 
+    def is_leaf(self, level: int, keys: np.ndarray) -> np.ndarray:
+        """(M,) whether each level-``level`` cell key is a leaf (not refined, its
+        parent refined)."""
+        leaf = ~self.is_refined(level, keys)
+        if level > 0 and leaf.any():
+            up = self.ancestor(level, self.grids[level].cells(keys[leaf]), level - 1)
+            leaf[leaf] = self.is_refined(level - 1, self.grids[level - 1].key(up))
+        return leaf
+
+    def adjacent(self, keys: np.ndarray) -> np.ndarray:
+        """Sorted tagged leaves adjacent to the tagged leaves ``keys`` either way:
+        their own :meth:`neighbours`, and the coarser leaves A with one of them
+        among A's (B is when B's ancestor at A's level a is a level-a neighbour
+        of A; one level's neighbours are symmetric, palm wall included, so A is
+        a level-a neighbour of B's ancestor)."""
+        out = [self.neighbours(keys)[0]] if keys.size else []
+        for a, at in self._by_level(keys):
+            cells = self.grids[a].cells(untagged(keys[at]))
+            for j in range(a):
+                grid = self.grids[j]
+                targets, _ = grid.steps(self.ancestor(a, cells, j))
+                found = np.unique(grid.key(targets))
+                out.append(tagged(j, found[self.is_leaf(j, found)]))
+        return np.unique(np.concatenate(out)) if out else keys[:0]
+
+    def leaves_of(self, keys: np.ndarray) -> np.ndarray:
+        """The tagged leaves inside refined tagged cells ``keys``."""
+        out = [keys[:0]]
+        for a, at in self._by_level(keys):
+            out.append(self.descend(a, self.grids[a].cells(untagged(keys[at])))[0])
+        return np.concatenate(out)
+
     def classify(self, keys: np.ndarray) -> np.ndarray:
         out = np.empty(len(keys), dtype=np.int8)
         for a, at in self._by_level(keys):
@@ -216,16 +279,19 @@ class Tree:
             positions[at], rotations[at] = grid.centres(grid.cells(untagged(keys[at])))
         return positions, rotations
 
-    def leaking(self, region: Region, chain: np.ndarray, order: str) -> np.ndarray:
-        """The mixed leaves to refine after a leak along ``chain``: its mixed
-        leaves and their mixed neighbours in the component, of the coarsest
-        (``order`` "fine": the finest) level among them below the finest."""
+    def leaking(self, region: Region, chain: np.ndarray, order: Order) -> np.ndarray:
+        """The sorted mixed leaves to refine after leaks along ``chain`` (the
+        sorted leaves of their chains): of its mixed leaves and their mixed
+        neighbours in the component, below the finest level, those ``order``
+        chooses (one of :data:`ORDERS`, or a function of those candidates)."""
         ring, _ = self.neighbours(chain)
         near = np.unique(np.concatenate([chain, ring]))
         near = near[region.classes_of(near) == MIXED]
         near = near[level_of(near) < len(self.grids) - 1]
         if near.size == 0:
             return near
+        if callable(order):
+            return np.unique(order(near))
         pick = level_of(near).min() if order == "coarse" else level_of(near).max()
         return near[level_of(near) == pick]
 
@@ -256,13 +322,63 @@ def _capture(tree: Tree, region: Region, position: FloatArray, rotation: FloatAr
     return Capture(max(translation, 0.0), 0.0, volume, solid)
 
 
+def orphans(region: SortedRegion, gone: np.ndarray) -> np.ndarray:
+    """Sorted keys of the region's cells whose chain of parents to a start
+    passes through a cell of sorted ``gone`` (those included): pointer jumping,
+    each round doubling the stretch of ancestors looked at."""
+    keys = region.keys
+    up = np.searchsorted(keys, region.parents)  # a parent is always in the region
+    marked = np.isin(keys, gone, assume_unique=True)
+    while True:
+        marked |= marked[up]
+        higher = up[up]
+        if np.array_equal(higher, up):
+            return keys[marked]
+        up = higher
+
+
+def reopen(tree: Tree, region: SortedRegion, refined: np.ndarray, pending: np.ndarray,
+           start: np.ndarray) -> tuple[SortedRegion, np.ndarray]:
+    """The region and frontier to resume a flood from after ``refined`` (sorted
+    tagged leaves of the region) were refined in ``tree``: the refined cells
+    and every cell reached through one of them leave the region; the open
+    cells left that touch a removed cell or a child of one are expanded again,
+    with the ``pending`` ones (``start``: (1,) the start's leaf now)."""
+    gone = orphans(region, refined)
+    if np.isin(start, gone).any() or region.classes_of(start)[0] < 0:
+        return tree.region_of(start), start
+    region.remove(gone)
+    kept = gone[~np.isin(gone, refined, assume_unique=True)]
+    touched = tree.adjacent(np.concatenate([tree.leaves_of(refined), kept]))
+    candidates = np.union1d(touched, pending)
+    classes = region.classes_of(candidates)
+    return region, candidates[(classes >= 0) & (classes != BLOCKED)]
+
+
+@dataclass
+class _Spent:
+    """Where a proof's time went [s]: floods, escape attempts along chains; its rounds."""
+
+    flooding: float = 0.0
+    escaping: float = 0.0
+    rounds: int = 0
+
+
+def _merged(run: Any) -> None:
+    """One entry per finest level in the run's levels (the rounds at a level merged)."""
+    if len(run.levels) > 1 and run.levels[-2].cell_size == run.levels[-1].cell_size:
+        last = run.levels.pop()
+        run.levels[-1] = last
+
+
 def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, resolution: float,
                    progress: Callable[[str], None] | None = None, deadline: float | None = None,
-                   order: str = "coarse") -> Proof:
+                   order: Order = "coarse", leaks: int = LEAKS) -> Proof:
     """Prove the object caged, or escaping, by leak-directed refinement (module
     docstring), visiting at most ``budget`` cells over all floods, down to
     cubes of ``resolution`` [m], until the ``deadline`` (:func:`time.monotonic`
-    [s]); ``order``: one of :data:`ORDERS`."""
+    [s]); ``order``: which leaves a leak refines (:meth:`Tree.leaking`); ``leaks``: the exit cells a
+    flood finds before their chains are refined."""
 
     run, exits, decided = open_run(problem, theta, pose, resolution)
     if decided is not None:
@@ -270,26 +386,40 @@ def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, res
     bounds, start_c = run.bounds, run.start_clearance
     position, rotation = np.asarray(pose.position, dtype=float), pose.rotation
     tree = Tree(list(levels(bounds, resolution)), exits)
+    start = tree.start_leaf(position, rotation)
+    region, frontier = tree.region_of(start), start
+    spent = _Spent()
     try:
         while True:
-            done = flood(tree, tree.leaf_at(position, rotation), exit_gap=tree.exit_gap,
-                         batch=BATCH, budget=budget - run.visited, deadline=deadline)
+            before, began = region.size, time.perf_counter()
+            done = flood(tree, start, exit_gap=tree.exit_gap, batch=BATCH,
+                         budget=before + budget - run.visited, deadline=deadline,
+                         region=region, frontier=frontier, leaks=leaks)
+            spent.flooding += time.perf_counter() - began
             done.region.evaluated = tree.evaluated
             finest = max((a for a in range(len(tree.grids)) if tree.refined[a].size),
                          default=-1) + 1
-            run.record(tree.grids[finest], done, progress)
+            run.record(tree.grids[finest], done, progress if spent.rounds % 64 == 0 else None,
+                       added=region.size - before)
+            _merged(run)
+            spent.rounds += 1
             ended = run.settled(done, partial(_capture, tree, done.region, position, rotation))
             if ended is not None:
                 return ended
-            escape = chain_escape(problem, bounds, exits, tree.centres, done, pose, start_c)
-            if escape is not None:
-                return run.proof(Verdict.ESCAPES, escape=escape)
-            assert done.exit_key is not None
-            chain = np.array(done.region.chain(done.exit_key), dtype=np.int64)
-            if tree.refine(tree.leaking(done.region, chain, order)) == 0:
+            chains = np.concatenate([done.region.chain(int(key)) for key in done.exits])
+            picks = tree.leaking(done.region, np.unique(chains), order)
+            if picks.size == 0 or spent.escaping <= spent.flooding:
+                began = time.perf_counter()
+                escape = chain_escape(problem, bounds, exits, tree.centres, done, pose, start_c)
+                spent.escaping += time.perf_counter() - began
+                if escape is not None:
+                    return run.proof(Verdict.ESCAPES, escape=escape)
+            if tree.refine(picks) == 0:
                 return run.proof(Verdict.UNKNOWN, Reason.RESOLUTION)
+            start = tree.leaf_at(position, rotation)
+            region, frontier = reopen(tree, region, picks, done.pending, start)
     except KeyboardInterrupt:
         return run.proof(Verdict.INTERRUPTED)
 
 
-__all__ = ["ORDERS", "Tree", "prove_adaptive"]
+__all__ = ["LEAKS", "ORDERS", "Order", "Tree", "orphans", "prove_adaptive", "reopen"]

@@ -10,8 +10,11 @@ Ctrl-C ends the cascade at once: the verdict is then ``interrupted``.
 
 The order is chosen by cost, measured on the paper's cages:
 
-* **sphere**: the cells; when unknown, the voxel test (finer cells of the
-  centre alone).
+* **sphere**: the uniform levels of cells; when they run out of budget or
+  resolution, the cells refined only where the component leaks (the leaks
+  of a hand opened until the sphere nearly escapes: the uniform levels end
+  at the finest cells, the refinement proves the way out); when still
+  unknown, the voxel test (finer cells of the centre alone).
 * **disk**: the cells with at most :data:`FIRST_DISK_CELLS` (they decide
   jammed cages and escapes in about a second); when undecided, the escape
   planner (1–1.5 s; on hands opened from the paper's disk it proves escapes
@@ -34,6 +37,7 @@ from cageopt._validate import FloatArray
 from cageopt.objects import Disk, Pose, Sphere, SweptCircleRing, Torus
 from cageopt.problem import Problem
 from cageopt.proofs import budget as budgets
+from cageopt.proofs.adaptive import prove_adaptive
 from cageopt.proofs.bounds import bounded
 from cageopt.proofs.cells import prove_cells
 from cageopt.proofs.centre_flood import prove_disk_cage
@@ -122,6 +126,23 @@ class CellProver(_Handles):
                            budget=cells if self.limit is None else min(cells, self.limit),
                            resolution=task.resolution, progress=task.progress,
                            deadline=task.budget.deadline)
+
+
+@dataclass(frozen=True)
+class AdaptiveProver(_Handles):
+    """The cells refined where the component leaks (:mod:`.adaptive`), with the
+    whole cell budget."""
+
+    method = Method.CSPACE_CELLS
+
+    def handles(self, problem: Problem) -> bool:
+        return bounded(problem.object)
+
+    def decide(self, task: Task) -> Proof:
+        return prove_adaptive(task.problem, task.theta, task.pose,
+                              budget=task.budget.cells_or(budgets.CELLS),
+                              resolution=task.resolution, progress=task.progress,
+                              deadline=task.budget.deadline)
 
 
 class VoxelProver(_Handles):
@@ -219,7 +240,9 @@ class Step:
 
 #: The cascade of each object kind (module docstring).
 CASCADES: dict[str, tuple[Step, ...]] = {
-    "sphere": (Step(CellProver(), principal=True), Step(VoxelProver(), unknown)),
+    "sphere": (Step(CellProver(), principal=True),
+               Step(AdaptiveProver(), cells_undecided, principal=True),
+               Step(VoxelProver(), unknown)),
     "disk": (Step(CellProver(FIRST_DISK_CELLS), principal=True),
              Step(PlannerProver(try_=True), cells_undecided),
              Step(CentreFloodProver(), cells_undecided),
@@ -313,6 +336,7 @@ def resized(task: Task, problem: Problem) -> Task:
     return replace(task, problem=problem, want_path=False, progress=None)
 
 
-__all__ = ["CASCADES", "FIRST_DISK_CELLS", "CellProver", "CentreFloodProver", "LinkingProver",
-           "Outcome", "PlannerProver", "Prover", "Step", "Task", "VoxelProver", "cells_undecided",
-           "decide", "handled", "kind", "planner_resolution", "register", "resized", "unknown"]
+__all__ = ["CASCADES", "FIRST_DISK_CELLS", "AdaptiveProver", "CellProver", "CentreFloodProver",
+           "LinkingProver", "Outcome", "PlannerProver", "Prover", "Step", "Task", "VoxelProver",
+           "cells_undecided", "decide", "handled", "kind", "planner_resolution", "register",
+           "resized", "unknown"]

@@ -336,10 +336,12 @@ class _Run:
     levels: list[CellLevel] = field(default_factory=list)
     last: tuple[Grid, Flood] | None = None
 
-    def record(self, grid: Grid, visited: Flood,
-               progress: Callable[[str], None] | None) -> None:
+    def record(self, grid: Grid, visited: Flood, progress: Callable[[str], None] | None,
+               added: int | None = None) -> None:
+        """Count a flood's cells (``added``: those it visited, default its
+        region's size; a resumed flood's region holds cells counted before)."""
         region = visited.region
-        self.visited += region.size
+        self.visited += region.size if added is None else added
         counts = region.counts()
         angle = float(grid.axes.radius.max())
         self.levels.append(CellLevel(grid.edge, angle, region.size, region.evaluated,

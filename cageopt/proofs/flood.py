@@ -9,7 +9,8 @@ reaches and expands the cells that are not blocked, through the steps a
 * when no cell is left to expand: the component is **complete** (every cell
   reachable from the start through not-blocked cells is in it, whatever the
   order of expansion);
-* at the first not-blocked cell that may hold an exit pose (``exit`` given);
+* at the first not-blocked cell that may hold an exit pose (``exit_gap``
+  given; or at the ``leaks``-th such cell: exit cells are not expanded);
 * when the cells visited exceed the ``budget``, or the space's classification
   runs out of its own budget (:class:`OutOfCells`);
 * when the ``deadline`` (a :func:`time.monotonic` reading [s]) has passed,
@@ -152,7 +153,22 @@ class SortedRegion(Region):
         self.size = len(self._keys)
 
     def parent(self, key: int) -> int:
-        return int(self._parents[int(self._lookup(np.array([key]))[0])])
+        at = int(self._lookup(np.array([key]))[0])
+        if at < 0:
+            raise KeyError(f"cell {key} is not visited")
+        return int(self._parents[at])
+
+    @property
+    def parents(self) -> np.ndarray:
+        """The cell each of :attr:`keys` was reached from (itself for a start)."""
+        return self._parents
+
+    def remove(self, keys: np.ndarray) -> None:
+        """Forget the visited cells of sorted ``keys`` (the others stay as they were)."""
+        keep = ~np.isin(self._keys, keys, assume_unique=True)
+        self._keys, self._classes, self._parents = (self._keys[keep], self._classes[keep],
+                                                    self._parents[keep])
+        self.size = len(self._keys)
 
     @property
     def keys(self) -> np.ndarray:
@@ -198,12 +214,17 @@ class DenseRegion(Region):
 @dataclass
 class Flood:
     """The outcome of :func:`flood`: the region, why it stopped, the exit cell
-    reached (``EXIT``), and the keys whose classification ran out of cells."""
+    reached (``EXIT``), the keys whose classification ran out of cells, and
+    the open cells of the region not expanded yet (``pending``: a flood over
+    the same region resumed from them, with ``frontier``, goes on where this
+    one stopped), and every exit cell found (``exits``, ``exit_key`` the first)."""
 
     region: Region
     end: End
     exit_key: int | None = None
     unclassified: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    pending: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    exits: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def complete(self) -> bool:
@@ -226,31 +247,44 @@ ExitGap = Callable[[np.ndarray], FloatArray]
 
 def flood(space: Space, starts: np.ndarray, *, exit_gap: ExitGap | None = None,
           batch: int | None = None, budget: int | None = None,
-          region: Region | None = None, deadline: float | None = None) -> Flood:
+          region: Region | None = None, deadline: float | None = None,
+          frontier: np.ndarray | None = None, leaks: int = 1) -> Flood:
     """Flood the component of ``starts`` ((S,) sorted keys of open cells) in
     ``space`` (module docstring): breadth first, or best first by ``exit_gap``
     ``batch`` cells at a time; a cell with ``exit_gap`` below the safety margin
     ends it (``EXIT``). ``region``: where the visited cells go, holding the
-    starts (default a :class:`SortedRegion`); ``deadline``: a
-    :func:`time.monotonic` reading [s] (``TIME`` once it has passed)."""
+    starts (default a :class:`SortedRegion`); ``frontier``: the region's cells
+    to expand first (default every cell of the region: its starts); ``leaks``:
+    the exit cells to find before it ends ``EXIT`` (it ends so, too, when
+    every other open cell is expanded); ``deadline``: a :func:`time.monotonic`
+    reading [s] (``TIME`` once it has passed)."""
     starts = np.asarray(starts, dtype=np.int64)
     region = SortedRegion(starts) if region is None else region
+    pending = region.keys if frontier is None else np.asarray(frontier, dtype=np.int64)
     try:
-        return _expand(space, region, exit_gap, batch, budget,
-                       math.inf if deadline is None else deadline)
+        return _expand(space, region, pending, exit_gap, batch, budget,
+                       math.inf if deadline is None else deadline, leaks)
     except KeyboardInterrupt:
         return Flood(region, End.INTERRUPTED)
 
 
-def _expand(space: Space, region: Region, exit_gap: ExitGap | None, batch: int | None,
-            budget: int | None, deadline: float) -> Flood:
-    starts = region.keys
-    pending = starts
-    priority = exit_gap(starts) if exit_gap is not None else np.full(len(starts), np.inf)
-    leaving = np.flatnonzero(priority < SAFETY)
-    if len(leaving):  # a start's own cell may hold an exit pose
-        return Flood(region, End.EXIT, int(starts[leaving[0]]))
+def _expand(space: Space, region: Region, pending: np.ndarray, exit_gap: ExitGap | None,
+            batch: int | None, budget: int | None, deadline: float, leaks: int) -> Flood:
+    def gap_of(keys: np.ndarray) -> FloatArray:
+        return exit_gap(keys) if exit_gap is not None else np.full(len(keys), np.inf)
+
+    priority = gap_of(pending)
+    out = priority < SAFETY  # a start's own cell may hold an exit pose
+    found, pending, priority = [pending[out]], pending[~out], priority[~out]
+    expanded = False
     while True:
+        exits = np.concatenate(found)
+        if len(exits) >= leaks or (exits.size and pending.size == 0):
+            # Exit cells are never expanded; a resumed flood sees them first.
+            return Flood(region, End.EXIT, int(exits[0]), exits=exits,
+                         pending=np.concatenate([pending, exits]))
+        if expanded and budget is not None and region.size > budget:
+            return Flood(region, End.BUDGET, pending=pending)
         if pending.size == 0:
             return Flood(region, End.COMPLETE)
         if time.monotonic() > deadline:
@@ -277,15 +311,12 @@ def _expand(space: Space, region: Region, exit_gap: ExitGap | None, batch: int |
         region.evaluated += int(new_keys.size)
         region.add(new_keys, classes, origins)
         opened = new_keys[classes != BLOCKED]
-        if opened.size:
-            gap = exit_gap(opened) if exit_gap is not None else np.full(len(opened), np.inf)
-            out = np.flatnonzero(gap < SAFETY)
-            if len(out):
-                return Flood(region, End.EXIT, int(opened[out[0]]))
-            pending = np.concatenate([pending, opened])
-            priority = np.concatenate([priority, gap])
-        if budget is not None and region.size > budget:
-            return Flood(region, End.BUDGET)
+        gap = gap_of(opened)
+        out = gap < SAFETY
+        found.append(opened[out])
+        pending = np.concatenate([pending, opened[~out]])
+        priority = np.concatenate([priority, gap[~out]])
+        expanded = True
 
 
 __all__ = ["BLOCKED", "FREE", "MIXED", "DenseRegion", "End", "ExitGap", "Flood", "OutOfCells",
