@@ -595,6 +595,20 @@ def escape_height(data: Data) -> str:
     return _finish(lines, data, "python benchmarks/escape_height.py")
 
 
+def adaptive_refinement(data: Data) -> str:
+    """Leak-directed refinement beside the uniform levels (benchmarks/adaptive_refinement.py)."""
+    rows = [(r["case"], r["variant"], r["verdict"] + (f" ({r['reason']})" if r["reason"] else ""),
+             count(r["cells"]), num(r["finest_mm"] or None, 2), num(r["time_s"], 2),
+             count(r["cells_per_s"]), num(r["peak_mb"], 1)) for r in data["rows"]]
+    lines = grid(("case", "cells", "verdict", "cells visited", "finest cell [mm]", "time [s]",
+                  "cells/s", "peak memory [MB]"), rows)
+    lines += ["", f"Each proof once, in a process of its own (peak memory: the growth of its "
+              f"peak resident set), with a deadline of {num(data['seconds'], 0)} s and 2 M "
+              "cells."]
+    return _finish(lines, data, "python benchmarks/adaptive_refinement.py "
+                   f"--seconds {num(data['seconds'], 0)}")
+
+
 #: Every docs table: NAME → the function that renders it from its results file.
 # -------------------------------------------------------------- hands finger by finger
 
@@ -627,6 +641,7 @@ def finger_hands_sweep(data: Data) -> str:
 
 TABLES: dict[str, Callable[[Data], str]] = {
     "prover_speed": prover_speed,
+    "adaptive_refinement": adaptive_refinement,
     "mesh_verify": mesh_verify,
     "synthesis": synthesis,
     "solver_comparison": solver_comparison,

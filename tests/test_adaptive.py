@@ -53,11 +53,12 @@ def share_a_face(corners: np.ndarray, tol: float = 1e-12) -> np.ndarray:
     return (touch.sum(axis=2) == 1) & (overlap.sum(axis=2) == 2)
 
 
-def test_every_pair_of_leaves_that_share_a_face_is_adjacent() -> None:
+def three_levels(seed: int) -> tuple[Tree, np.ndarray]:
+    """A tree and its leaves in a block of 4³ level-0 cells: a random half of
+    them refined, then a random third of their children (three levels side by
+    side)."""
     tree = sphere_tree()
-    rng = np.random.default_rng(3)
-    # Refine a random half of a block of level-0 cells, then a random third of
-    # the children of those: leaves of three levels side by side.
+    rng = np.random.default_rng(seed)
     grid0 = tree.grids[0]
     corner = grid0.counts // 2 - 2
     block = np.array([[*(corner + np.array([i, j, k])), 0] for i in range(4) for j in range(4)
@@ -67,9 +68,13 @@ def test_every_pair_of_leaves_that_share_a_face_is_adjacent() -> None:
     kids, _ = tree.split(0, chosen)
     picked = kids[rng.random(len(kids)) < 0.33]
     tree.refine((np.int64(1) << 56) | tree.grids[1].key(picked))
-    leaves, _ = tree.resolve(0, block)
-    leaves = np.unique(leaves)
+    leaves = np.unique(tree.resolve(0, block)[0])
     assert len(np.unique(level_of(leaves))) == 3  # three levels of leaves
+    return tree, leaves
+
+
+def test_every_pair_of_leaves_that_share_a_face_is_adjacent() -> None:
+    tree, leaves = three_levels(3)
     corners = boxes(tree, leaves)
     found, source = tree.neighbours(leaves)
     adjacent = {(int(leaves[s]), int(k)) for s, k in zip(source, found, strict=True)}
@@ -219,17 +224,8 @@ def test_adjacent_holds_every_leaf_that_has_a_leaf_among_its_neighbours() -> Non
     """``adjacent`` (what a resumed flood expands again) is the reverse of
     ``neighbours`` too: for leaves of three levels side by side, every leaf A
     with B among its neighbours is among B's adjacent leaves."""
-    tree = sphere_tree()
+    tree, leaves = three_levels(8)
     rng = np.random.default_rng(8)
-    grid0 = tree.grids[0]
-    corner = grid0.counts // 2 - 2
-    block = np.array([[*(corner + np.array([i, j, k])), 0] for i in range(4) for j in range(4)
-                      for k in range(4)])
-    chosen = block[rng.random(len(block)) < 0.5]
-    tree.refine((np.int64(0) << 56) | grid0.key(chosen))
-    kids, _ = tree.split(0, chosen)
-    tree.refine((np.int64(1) << 56) | tree.grids[1].key(kids[rng.random(len(kids)) < 0.33]))
-    leaves = np.unique(tree.resolve(0, block)[0])
     found, source = tree.neighbours(leaves)
     coarser = level_of(leaves[source]) < level_of(found)
     assert coarser.sum() > 100  # pairs whose first leaf is the coarser

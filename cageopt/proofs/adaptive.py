@@ -373,12 +373,14 @@ def _merged(run: Any) -> None:
 
 def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, resolution: float,
                    progress: Callable[[str], None] | None = None, deadline: float | None = None,
-                   order: Order = "coarse", leaks: int = LEAKS) -> Proof:
+                   order: Order = "coarse", leaks: int = LEAKS, resume: bool = True) -> Proof:
     """Prove the object caged, or escaping, by leak-directed refinement (module
     docstring), visiting at most ``budget`` cells over all floods, down to
     cubes of ``resolution`` [m], until the ``deadline`` (:func:`time.monotonic`
-    [s]); ``order``: which leaves a leak refines (:meth:`Tree.leaking`); ``leaks``: the exit cells a
-    flood finds before their chains are refined."""
+    [s]); ``order``: which leaves a leak refines (:meth:`Tree.leaking`);
+    ``leaks``: the exit cells a flood finds before their chains are refined;
+    ``resume``: resume the flood after a refinement (False: flood again from
+    the start, to compare)."""
 
     run, exits, decided = open_run(problem, theta, pose, resolution)
     if decided is not None:
@@ -417,7 +419,8 @@ def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, res
             if tree.refine(picks) == 0:
                 return run.proof(Verdict.UNKNOWN, Reason.RESOLUTION)
             start = tree.leaf_at(position, rotation)
-            region, frontier = reopen(tree, region, picks, done.pending, start)
+            region, frontier = (reopen(tree, region, picks, done.pending, start) if resume
+                                else (tree.region_of(start), start))
     except KeyboardInterrupt:
         return run.proof(Verdict.INTERRUPTED)
 

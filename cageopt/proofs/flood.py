@@ -255,7 +255,7 @@ def flood(space: Space, starts: np.ndarray, *, exit_gap: ExitGap | None = None,
     ends it (``EXIT``). ``region``: where the visited cells go, holding the
     starts (default a :class:`SortedRegion`); ``frontier``: the region's cells
     to expand first (default every cell of the region: its starts); ``leaks``:
-    the exit cells to find before it ends ``EXIT`` (it ends so, too, when
+    the exit cells to find (at least) before it ends ``EXIT`` (it ends so, too, when
     every other open cell is expanded); ``deadline``: a :func:`time.monotonic`
     reading [s] (``TIME`` once it has passed)."""
     starts = np.asarray(starts, dtype=np.int64)
