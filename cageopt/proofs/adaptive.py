@@ -69,7 +69,7 @@ ORDERS = ("coarse", "fine")
 #: Which of the candidate leaves (sorted tagged keys) to refine: a non-empty part.
 Order = str | Callable[[np.ndarray], np.ndarray]
 #: Exit cells a flood finds before the leaves on their chains are refined.
-LEAKS = 32
+LEAKS = 8
 #: The eight octants of a cube split in two along each axis.
 _OCTANTS = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
 
