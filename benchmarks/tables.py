@@ -600,11 +600,12 @@ def adaptive_refinement(data: Data) -> str:
     rows = [(r["case"], r["variant"], r["verdict"] + (f" ({r['reason']})" if r["reason"] else ""),
              count(r["cells"]), num(r["finest_mm"] or None, 2), num(r["time_s"], 2),
              count(r["cells_per_s"]), num(r["peak_mb"], 1)) for r in data["rows"]]
-    lines = grid(("case", "cells", "verdict", "cells visited", "finest cell [mm]", "time [s]",
+    lines = grid(("case", "variant", "verdict", "cells visited", "finest cell [mm]", "time [s]",
                   "cells/s", "peak memory [MB]"), rows)
     lines += ["", f"Each proof once, in a process of its own (peak memory: the growth of its "
               f"peak resident set), with a deadline of {num(data['seconds'], 0)} s and 2 M "
-              "cells."]
+              f"cells; the machine's load was {num(data.get('load_1min_start'), 1)} at the "
+              "start."]
     return _finish(lines, data, "python benchmarks/adaptive_refinement.py "
                    f"--seconds {num(data['seconds'], 0)}")
 

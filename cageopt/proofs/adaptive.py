@@ -410,6 +410,8 @@ def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, res
                 return ended
             chains = np.concatenate([done.region.chain(int(key)) for key in done.exits])
             picks = tree.leaking(done.region, np.unique(chains), order)
+            if deadline is not None and time.monotonic() > deadline:
+                return run.proof(Verdict.UNKNOWN, Reason.TIME)
             if picks.size == 0 or spent.escaping <= spent.flooding:
                 began = time.perf_counter()
                 escape = chain_escape(problem, bounds, exits, tree.centres, done, pose, start_c)
