@@ -248,34 +248,39 @@ ExitGap = Callable[[np.ndarray], FloatArray]
 def flood(space: Space, starts: np.ndarray, *, exit_gap: ExitGap | None = None,
           batch: int | None = None, budget: int | None = None,
           region: Region | None = None, deadline: float | None = None,
-          frontier: np.ndarray | None = None, leaks: int = 1) -> Flood:
+          priority: ExitGap | None = None, frontier: np.ndarray | None = None,
+          leaks: int = 1) -> Flood:
     """Flood the component of ``starts`` ((S,) sorted keys of open cells) in
     ``space`` (module docstring): breadth first, or best first by ``exit_gap``
     ``batch`` cells at a time; a cell with ``exit_gap`` below the safety margin
     ends it (``EXIT``). ``region``: where the visited cells go, holding the
-    starts (default a :class:`SortedRegion`); ``frontier``: the region's cells
-    to expand first (default every cell of the region: its starts); ``leaks``:
-    the exit cells to find (at least) before it ends ``EXIT`` (it ends so, too, when
-    every other open cell is expanded); ``deadline``: a :func:`time.monotonic`
-    reading [s] (``TIME`` once it has passed)."""
+    starts (default a :class:`SortedRegion`); ``deadline``: a
+    :func:`time.monotonic` reading [s] (``TIME`` once it has passed);
+    ``priority``: the best-first order instead of ``exit_gap`` (smallest
+    first; the exit test stays ``exit_gap``'s); ``frontier``: the region's
+    cells to expand first (default every cell of the region: its starts);
+    ``leaks``: the exit cells to find (at least) before it ends ``EXIT`` (it
+    ends so, too, when every other open cell is expanded)."""
     starts = np.asarray(starts, dtype=np.int64)
     region = SortedRegion(starts) if region is None else region
     pending = region.keys if frontier is None else np.asarray(frontier, dtype=np.int64)
     try:
         return _expand(space, region, pending, exit_gap, batch, budget,
-                       math.inf if deadline is None else deadline, leaks)
+                       math.inf if deadline is None else deadline, leaks, priority)
     except KeyboardInterrupt:
         return Flood(region, End.INTERRUPTED)
 
 
 def _expand(space: Space, region: Region, pending: np.ndarray, exit_gap: ExitGap | None,
-            batch: int | None, budget: int | None, deadline: float, leaks: int) -> Flood:
+            batch: int | None, budget: int | None, deadline: float, leaks: int,
+            order: ExitGap | None = None) -> Flood:
     def gap_of(keys: np.ndarray) -> FloatArray:
         return exit_gap(keys) if exit_gap is not None else np.full(len(keys), np.inf)
 
-    priority = gap_of(pending)
-    out = priority < SAFETY  # a start's own cell may hold an exit pose
-    found, pending, priority = [pending[out]], pending[~out], priority[~out]
+    gap = gap_of(pending)
+    out = gap < SAFETY  # a start's own cell may hold an exit pose
+    found, pending = [pending[out]], pending[~out]
+    priority = gap[~out] if order is None else order(pending)
     expanded = False
     while True:
         exits = np.concatenate(found)
@@ -315,7 +320,8 @@ def _expand(space: Space, region: Region, pending: np.ndarray, exit_gap: ExitGap
         out = gap < SAFETY
         found.append(opened[out])
         pending = np.concatenate([pending, opened[~out]])
-        priority = np.concatenate([priority, gap[~out]])
+        priority = np.concatenate([priority, gap[~out] if order is None
+                                   else order(opened[~out])])
         expanded = True
 
 
