@@ -24,6 +24,10 @@ _RATIO = 0.5 * (math.sqrt(5.0) - 1.0)
 #: numba freezes globals at compile time; tests/test_kernels.py checks them).
 DEGENERATE = 1e-12
 PARALLEL = 1e-9
+#: Far above the rounding of a bound [m], far below any ``need`` (which
+#: carries the 1e-9 m safety): a bound that misses a threshold by more than
+#: this cannot meet it once computed in full.
+SLACK = 1e-12
 
 
 @njit(cache=True, fastmath=False)
@@ -87,8 +91,11 @@ def _margin(s: float, fx: float, fy: float, dx: float, dy: float, foot_gap2: flo
 
 @njit(cache=True, fastmath=False)
 def _palm(edge_normals: np.ndarray, apothem: float, c: np.ndarray, n: np.ndarray,
-          radius: float, steps: int) -> float:
-    """``palm_depth`` of one disk (palm in z = 0, so the edge normals' z is 0)."""
+          radius: float, steps: int, need: float = math.inf) -> float:
+    """``palm_depth`` of one disk (palm in z = 0, so the edge normals' z is 0),
+    or, as soon as a chord point shows more than ``need`` [m], that point's
+    value: the search keeps the larger of its two points at every step, so
+    its result is the largest value it evaluates."""
     tilt = math.sqrt(n[0] * n[0] + n[1] * n[1])
     if not tilt > PARALLEL:
         return 0.0
@@ -102,6 +109,8 @@ def _palm(edge_normals: np.ndarray, apothem: float, c: np.ndarray, n: np.ndarray
     f1 = _margin(x1, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
     f2 = _margin(x2, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
     for _ in range(steps):
+        if max(max(f1, f2), 0.0) * tilt > need:
+            break
         if f1 >= f2:  # the maximum lies in [lo, x2]
             hi = x2
             new = hi - _RATIO * (hi - lo)
@@ -181,7 +190,21 @@ def _touches(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray, radius:
              steps: int, below: float) -> tuple[float, bool]:
     """:func:`segment_disk`'s lower bound, or True as soon as a distance it
     evaluates (a point of its upper bound) is below ``below`` [m]: then its
-    upper bound is too, whatever the evaluations left."""
+    upper bound is too, whatever the evaluations left (:func:`_link_class`
+    with FREE never excluded: the search runs in full)."""
+    return _link_class(a, b, c, n, radius, steps, below, -math.inf)
+
+
+@njit(cache=True, fastmath=False)
+def _link_class(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray, radius: float,
+                steps: int, below: float, free_above: float) -> tuple[float, bool]:
+    """:func:`_touches` for a cell's class: whether an evaluated distance is
+    below ``below`` [m] (then BLOCKED), and the lower bound, or −inf as soon as
+    an evaluated distance is at most ``free_above`` [m] − :data:`SLACK` (the
+    lower bound is at most every evaluated distance: FREE is excluded). With
+    FREE excluded, the search stops once no point left in its bracket can be
+    below ``below``: the distance moves at most the segment's length per unit
+    of its parameter, so it stays above the best point's minus length × width."""
     ax, ay, az = b[0] - a[0], b[1] - a[1], b[2] - a[2]
     rx, ry, rz = a[0] - c[0], a[1] - c[1], a[2] - c[2]
     ee = rx * rx + ry * ry + rz * rz
@@ -198,7 +221,10 @@ def _touches(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray, radius:
     f1, f2 = _g(x1, en, an, ee, ea, aa, radius), _g(x2, en, an, ee, ea, aa, radius)
     if min(f1, f2) < below:
         return 0.0, True
+    free = min(ends_best, min(f1, f2)) > free_above - SLACK
     for _ in range(steps):
+        if not free and min(f1, f2) - length * (hi - lo) >= below + SLACK:
+            return -math.inf, False
         if f1 <= f2:
             hi = x2
             new = hi - _RATIO * (hi - lo)
@@ -213,9 +239,12 @@ def _touches(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray, radius:
             x2, f2 = new, _g(new, en, an, ee, ea, aa, radius)
             if f2 < below:
                 return 0.0, True
+        free = free and min(f1, f2) > free_above - SLACK
     middle = _g(0.5 * (lo + hi), en, an, ee, ea, aa, radius)
     if middle < below:
         return 0.0, True
+    if not free:
+        return -math.inf, False
     return max(min(middle - length * (hi - lo), ends_best), 0.0), False
 
 
@@ -236,15 +265,23 @@ def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
     maybe_free = c[2] - radius * tilt > safety or c[2] + radius * tilt < -safety
     for k in range(starts.shape[0]):
         lower = _point_segment(c, starts[k], ends[k]) - radius
-        if lower <= finger_radius:
-            lower, hit = _touches(starts[k], ends[k], c, n, radius, steps,
-                                  finger_radius - need)
+        # The search's points are no nearer the disk than ``lower`` (the disk lies
+        # within r of its centre): once FREE is excluded, a link that far cannot
+        # show BLOCKED either, and its search is skipped.
+        if lower <= finger_radius and (maybe_free or lower < finger_radius - need + SLACK):
+            lower, hit = _link_class(starts[k], ends[k], c, n, radius, steps,
+                                     finger_radius - need,
+                                     finger_radius + safety if maybe_free else math.inf)
             if hit:
                 return BLOCKED
         maybe_free = maybe_free and lower - finger_radius > safety
     if maybe_free and _edge_gap(edge_starts, edge_ends, c, n, radius, steps, safety):
         return FREE
-    if edge_normals.shape[0] and _palm(edge_normals, apothem, c, n, radius, chord_steps) > need:
+    # The palm's depth is at most ρ_D |n × e_z| ≤ r |n × e_z| − |c_z| (the chord's
+    # foot is |c_z| / |n × e_z| from the centre): below ``need`` by more than
+    # rounding, it cannot exceed it.
+    if (edge_normals.shape[0] and radius * tilt - abs(c[2]) > need - SLACK
+            and _palm(edge_normals, apothem, c, n, radius, chord_steps, need) > need):
         return BLOCKED
     return OPEN
 

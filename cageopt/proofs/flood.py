@@ -9,10 +9,11 @@ reaches and expands the cells that are not blocked, through the steps a
 * when no cell is left to expand: the component is **complete** (every cell
   reachable from the start through not-blocked cells is in it, whatever the
   order of expansion);
-* at the first not-blocked cell that may hold an exit pose (``exit`` given);
+* at the first not-blocked cell that may hold an exit pose (``exit_gap``
+  given; or at the ``leaks``-th such cell: exit cells are not expanded);
 * when the cells visited exceed the ``budget``, or the space's classification
   runs out of its own budget (:class:`OutOfCells`);
-* when the ``deadline`` (a :func:`time.monotonic` reading [s]) has passed,
+* when the ``deadline`` (a :func:`~.budget.clock` reading [s]) has passed,
   checked between expansions, or the classification runs out of time
   (:class:`OutOfTime`);
 * on Ctrl-C, with the cells visited so far.
@@ -27,7 +28,6 @@ order), so a chain of cells leads back from any cell to a start.
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import Enum
@@ -37,6 +37,7 @@ import numpy as np
 
 from cageopt._validate import FloatArray
 from cageopt.geometry.tolerances import SAFETY
+from cageopt.proofs.budget import clock
 
 #: Cell classes: every pose collides, some may, none does.
 BLOCKED, MIXED, FREE = np.int8(0), np.int8(1), np.int8(2)
@@ -152,7 +153,22 @@ class SortedRegion(Region):
         self.size = len(self._keys)
 
     def parent(self, key: int) -> int:
-        return int(self._parents[int(self._lookup(np.array([key]))[0])])
+        at = int(self._lookup(np.array([key]))[0])
+        if at < 0:
+            raise KeyError(f"cell {key} is not visited")
+        return int(self._parents[at])
+
+    @property
+    def parents(self) -> np.ndarray:
+        """The cell each of :attr:`keys` was reached from (itself for a start)."""
+        return self._parents
+
+    def remove(self, keys: np.ndarray) -> None:
+        """Forget the visited cells of sorted ``keys`` (the others stay as they were)."""
+        keep = ~np.isin(self._keys, keys, assume_unique=True)
+        self._keys, self._classes, self._parents = (self._keys[keep], self._classes[keep],
+                                                    self._parents[keep])
+        self.size = len(self._keys)
 
     @property
     def keys(self) -> np.ndarray:
@@ -198,12 +214,17 @@ class DenseRegion(Region):
 @dataclass
 class Flood:
     """The outcome of :func:`flood`: the region, why it stopped, the exit cell
-    reached (``EXIT``), and the keys whose classification ran out of cells."""
+    reached (``EXIT``), the keys whose classification ran out of cells, and
+    the open cells of the region not expanded yet (``pending``: a flood over
+    the same region resumed from them, with ``frontier``, goes on where this
+    one stopped), and every exit cell found (``exits``, ``exit_key`` the first)."""
 
     region: Region
     end: End
     exit_key: int | None = None
     unclassified: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    pending: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    exits: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def complete(self) -> bool:
@@ -227,38 +248,51 @@ ExitGap = Callable[[np.ndarray], FloatArray]
 def flood(space: Space, starts: np.ndarray, *, exit_gap: ExitGap | None = None,
           batch: int | None = None, budget: int | None = None,
           region: Region | None = None, deadline: float | None = None,
-          priority: ExitGap | None = None) -> Flood:
+          priority: ExitGap | None = None, frontier: np.ndarray | None = None,
+          leaks: int = 1) -> Flood:
     """Flood the component of ``starts`` ((S,) sorted keys of open cells) in
     ``space`` (module docstring): breadth first, or best first by ``exit_gap``
     ``batch`` cells at a time; a cell with ``exit_gap`` below the safety margin
     ends it (``EXIT``). ``region``: where the visited cells go, holding the
     starts (default a :class:`SortedRegion`); ``deadline``: a
-    :func:`time.monotonic` reading [s] (``TIME`` once it has passed);
+    :func:`~.budget.clock` reading [s] (``TIME`` once it has passed);
     ``priority``: the best-first order instead of ``exit_gap`` (smallest
-    first; the exit test stays ``exit_gap``'s)."""
+    first; the exit test stays ``exit_gap``'s); ``frontier``: the region's
+    cells to expand first (default every cell of the region: its starts);
+    ``leaks``: the exit cells to find (at least) before it ends ``EXIT`` (it
+    ends so, too, when every other open cell is expanded)."""
     starts = np.asarray(starts, dtype=np.int64)
     region = SortedRegion(starts) if region is None else region
+    pending = region.keys if frontier is None else np.asarray(frontier, dtype=np.int64)
     try:
-        return _expand(space, region, exit_gap, batch, budget,
-                       math.inf if deadline is None else deadline, priority)
+        return _expand(space, region, pending, exit_gap, batch, budget,
+                       math.inf if deadline is None else deadline, leaks, priority)
     except KeyboardInterrupt:
         return Flood(region, End.INTERRUPTED)
 
 
-def _expand(space: Space, region: Region, exit_gap: ExitGap | None, batch: int | None,
-            budget: int | None, deadline: float, order: ExitGap | None = None) -> Flood:
-    starts = region.keys
-    pending = starts
-    priority = exit_gap(starts) if exit_gap is not None else np.full(len(starts), np.inf)
-    leaving = np.flatnonzero(priority < SAFETY)
-    if len(leaving):  # a start's own cell may hold an exit pose
-        return Flood(region, End.EXIT, int(starts[leaving[0]]))
-    if order is not None:
-        priority = order(starts)
+def _expand(space: Space, region: Region, pending: np.ndarray, exit_gap: ExitGap | None,
+            batch: int | None, budget: int | None, deadline: float, leaks: int,
+            order: ExitGap | None = None) -> Flood:
+    def gap_of(keys: np.ndarray) -> FloatArray:
+        return exit_gap(keys) if exit_gap is not None else np.full(len(keys), np.inf)
+
+    gap = gap_of(pending)
+    out = gap < SAFETY  # a start's own cell may hold an exit pose
+    found, pending = [pending[out]], pending[~out]
+    priority = gap[~out] if order is None else order(pending)
+    expanded = False
     while True:
+        exits = np.concatenate(found)
+        if len(exits) >= leaks or (exits.size and pending.size == 0):
+            # Exit cells are never expanded; a resumed flood sees them first.
+            return Flood(region, End.EXIT, int(exits[0]), exits=exits,
+                         pending=np.concatenate([pending, exits]))
+        if expanded and budget is not None and region.size > budget:
+            return Flood(region, End.BUDGET, pending=pending)
         if pending.size == 0:
             return Flood(region, End.COMPLETE)
-        if time.monotonic() > deadline:
+        if clock() > deadline:
             return Flood(region, End.TIME, unclassified=pending)
         if batch is not None and len(pending) > batch:
             pick = np.argpartition(priority, batch)[:batch]
@@ -282,15 +316,13 @@ def _expand(space: Space, region: Region, exit_gap: ExitGap | None, batch: int |
         region.evaluated += int(new_keys.size)
         region.add(new_keys, classes, origins)
         opened = new_keys[classes != BLOCKED]
-        if opened.size:
-            gap = exit_gap(opened) if exit_gap is not None else np.full(len(opened), np.inf)
-            out = np.flatnonzero(gap < SAFETY)
-            if len(out):
-                return Flood(region, End.EXIT, int(opened[out[0]]))
-            pending = np.concatenate([pending, opened])
-            priority = np.concatenate([priority, gap if order is None else order(opened)])
-        if budget is not None and region.size > budget:
-            return Flood(region, End.BUDGET)
+        gap = gap_of(opened)
+        out = gap < SAFETY
+        found.append(opened[out])
+        pending = np.concatenate([pending, opened[~out]])
+        priority = np.concatenate([priority, gap[~out] if order is None
+                                   else order(opened[~out])])
+        expanded = True
 
 
 __all__ = ["BLOCKED", "FREE", "MIXED", "DenseRegion", "End", "ExitGap", "Flood", "OutOfCells",
