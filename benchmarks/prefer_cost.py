@@ -4,8 +4,9 @@ side by side in one run, and the cage each keeps.
 
 The opening threshold costs a bisection of proofs per compared cage (six
 proofs from [0, 1] at a width of 1/64, each within 2 s); a problem with one
-cage within the margin tolerance (the disk) runs none. Each time is the
-fastest of ``--repeats`` calls.
+cage within the margin tolerance (the disk) runs none, nor does a torus (the
+ring: compared by the capture either way). Each time is the fastest of
+``--repeats`` calls, the two preferences alternating.
 
 Usage: ``python benchmarks/prefer_cost.py [--repeats 2]``. Writes
 ``benchmarks/results/prefer_cost.json``.
@@ -30,20 +31,23 @@ def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
     rows: list[dict[str, Any]] = results.setdefault("rows", [])
     for name in PROBLEMS:
         problem = load_problem(ROOT / "problems" / f"{name}.toml")
-        row: dict[str, Any] = {"problem": name}
-        for prefer in PREFERENCES:
-            times = []
-            for _ in range(args.repeats):
+        times: dict[str, list[float]] = {prefer: [] for prefer in PREFERENCES}
+        found: dict[str, Any] = {}
+        for _ in range(args.repeats):  # the preferences alternate: no order effect
+            for prefer in PREFERENCES:
                 began = time.perf_counter()
-                result = synthesize(problem, prefer=prefer)
-                times.append(time.perf_counter() - began)
+                found[prefer] = synthesize(problem, prefer=prefer)
+                times[prefer].append(time.perf_counter() - began)
                 stop_if_interrupted()
+        row: dict[str, Any] = {"problem": name}
+        for prefer, result in found.items():
             choice = result.capture_choice
             assert result.theta is not None and choice is not None
-            row[prefer] = {"time_s": min(times), "theta": [float(v) for v in result.theta],
+            row[prefer] = {"time_s": min(times[prefer]),
+                           "theta": [float(v) for v in result.theta],
                            "chosen_by": choice.chosen_by.value,
                            "candidates": len(choice.candidates)}
-            print(f"{name} {prefer}: {min(times):.2f} s, theta {row[prefer]['theta']}",
+            print(f"{name} {prefer}: {min(times[prefer]):.2f} s, theta {row[prefer]['theta']}",
                   flush=True)
         rows.append(row)
 
