@@ -66,8 +66,10 @@ _FLOOD_TESTS = ("tests/test_flood_fast.py", "tests/test_blocked_cubes.py",
 _CELL_TESTS = ("tests/test_capture_by_hand.py", "tests/test_verify_cspace.py", "-k",
                "not ring and not jammed and not lid_box and not thick_box and not bounds_against")
 #: The clearance bounds' tests (distances, the hand's shape).
-_BOUND_TESTS = ("tests/test_path_recheck.py", "tests/test_verify_se3.py", "-k",
-                "bound or refused or accepted", "tests/test_disk_proof.py::test_segment_disk"
+_BOUND_TESTS = ("tests/test_distances.py", "tests/test_path_recheck.py",
+                "tests/test_verify_se3.py", "-k",
+                "bound or refused or accepted or test_distances",
+                "tests/test_disk_proof.py::test_segment_disk"
                 "_bounds_bracket_the_sampled_distance")
 _SECOND = "tests/test_verify_second.py::test_"
 

@@ -57,6 +57,33 @@ def point_segment_distance(points: FloatArray, a: FloatArray, b: FloatArray) -> 
     return np.sqrt(ex * ex + ey * ey + ez * ez)
 
 
+#: Points per block of :func:`nearest_segment_distance`: its (K, block) arrays
+#: stay in the cache.
+BLOCK = 4096
+
+
+def nearest_segment_distance(points: FloatArray, a: FloatArray, b: FloatArray,
+                             thickness: FloatArray | float = 0.0) -> FloatArray:
+    """min over K segments a_k–b_k ((K, 3) each) of (distance [m] from each of
+    (M, 3) points to segment k − ``thickness`` k ((K,) or a scalar [m])) → (M,);
+    a segment of length 0 is its point."""
+    d = b - a
+    length2 = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2]
+    dx, dy, dz = (d[:, j, None] for j in range(3))
+    scale = (1.0 / np.where(length2 > 0.0, length2, 1.0))[:, None]
+    less = np.broadcast_to(np.asarray(thickness, dtype=float), (len(a),))[:, None]
+    out = np.empty(len(points))
+    for lo in range(0, len(points), BLOCK):
+        block = points[lo:lo + BLOCK].T
+        px, py, pz = (block[j][None] - a[:, j, None] for j in range(3))  # (K, block) each
+        t = np.clip((px * dx + py * dy + pz * dz) * scale, 0.0, 1.0)
+        px -= t * dx
+        py -= t * dy
+        pz -= t * dz
+        out[lo:lo + BLOCK] = (np.sqrt(px * px + py * py + pz * pz) - less).min(axis=0)
+    return out
+
+
 def polygon_normal(vertices: FloatArray) -> FloatArray:
     """(3,) unit normal of a planar convex polygon, counter-clockwise about it."""
     centre = vertices.mean(axis=0)
@@ -70,20 +97,20 @@ def point_polygon_distance(points: FloatArray, vertices: FloatArray) -> FloatArr
     by its (n, 3) vertices in order (n >= 3; n = 2 is a segment) → (M,).
 
     Inside the polygon's prism the distance is the height above its plane;
-    outside it is the distance to the nearest edge.
+    outside it is the distance to the nearest edge. All edges at once: (M, n)
+    arrays, no loop over the edges.
     """
     if len(vertices) == 2:
         return point_segment_distance(points, vertices[0], vertices[1])
     normal = polygon_normal(vertices)
+    ends = np.roll(vertices, -1, axis=0)
     height = dot(points, normal) - float(vertices[0] @ normal)
     projected = points - height[:, None] * normal
-    inside = np.ones(len(points), dtype=bool)
-    edges = np.full(len(points), np.inf)
-    for i in range(len(vertices)):
-        a, b = vertices[i], vertices[(i + 1) % len(vertices)]
-        inward = np.cross(normal, b - a)
-        inside &= dot(projected, inward) >= float(a @ inward)
-        edges = np.minimum(edges, point_segment_distance(points, a, b))
+    inward = np.cross(normal, ends - vertices)  # (n, 3), not normalised: only signs matter
+    side = (projected[:, 0, None] * inward[None, :, 0] + projected[:, 1, None] * inward[None, :, 1]
+            + projected[:, 2, None] * inward[None, :, 2])
+    inside = np.all(side >= rows(vertices, inward)[None], axis=1)
+    edges = nearest_segment_distance(points, vertices, ends)
     return np.where(inside, np.abs(height), edges)
 
 
@@ -260,7 +287,8 @@ def circle_polygon_bounds(polygon: FloatArray, centres: FloatArray, normals: Flo
     return upper - radius * math.pi / samples, upper
 
 
-__all__ = ["GOLDEN_STEPS", "circle_polygon_bounds", "circle_samples", "dot",
+__all__ = ["BLOCK", "GOLDEN_STEPS", "circle_polygon_bounds", "circle_samples", "dot",
+           "nearest_segment_distance",
            "paired_segment_disk_bounds", "point_polygon_distance", "point_segment_distance",
-           "polygon_normal", "rows", "samples_for", "segment_circle_bounds",
-           "segment_disk_bounds", "segments_disk_distance"]
+           "polygon_normal", "rows", "samples_for",
+           "segment_circle_bounds", "segment_disk_bounds", "segments_disk_distance"]

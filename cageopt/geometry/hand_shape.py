@@ -13,8 +13,8 @@ import numpy as np
 from cageopt._validate import FloatArray
 from cageopt.geometry.distances import (
     circle_samples,
+    nearest_segment_distance,
     point_polygon_distance,
-    point_segment_distance,
     polygon_normal,
     samples_for,
     segments_disk_distance,
@@ -100,11 +100,9 @@ class HandShape:
         """Signed clearance [m] of spheres of ``radius`` at (M, 3) ``centres``:
         min over bodies of (distance to the body's core − radius − body thickness).
         > 0 free, ≤ 0 touching or penetrating; 1-Lipschitz in the centre."""
-        out = point_polygon_distance(centres, self.palm) - radius
-        for a, b, thickness in zip(self.starts, self.ends, self.link_radii, strict=True):
-            np.minimum(out, point_segment_distance(centres, a, b) - (radius + thickness),
-                       out=out)
-        return out
+        links = nearest_segment_distance(centres, self.starts, self.ends,
+                                         radius + self.link_radii)
+        return np.minimum(point_polygon_distance(centres, self.palm) - radius, links)
 
     def curve_clearance(self, samples: FloatArray, cover: float, thickness: float) -> float:
         """Lower bound [m] on the clearance of a tube of radius ``thickness`` around

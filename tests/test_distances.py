@@ -1,0 +1,137 @@
+"""The exact point distances of ``cageopt.geometry.distances`` (point–segments,
+point–convex polygon) and the sphere clearance built on them, against the
+tests' own computation: each polygon is drawn in its own plane's frame, where
+the distance is √(h² + d²), h the height above the plane and d the in-plane
+distance to the polygon (0 inside, by the sign of every edge's cross product;
+else the nearest edge's), written out here with no cageopt code.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import reach
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from own_geometry import OwnHand, point_segment
+from scipy.spatial.transform import Rotation
+
+from cageopt.geometry.distances import (
+    BLOCK,
+    nearest_segment_distance,
+    point_polygon_distance,
+)
+from cageopt.geometry.hand_shape import HandShape
+from cageopt.hand import Hand
+
+#: Agreement of two exact computations of one distance [m] (rounding only).
+EXACT = 1e-12
+
+
+def in_plane_distance(xy: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """(P,) in-plane distances from (P, 2) points to the counter-clockwise convex
+    polygon with (n, 2) ``corners``: 0 inside."""
+    inside = np.ones(len(xy), dtype=bool)
+    edges = []
+    for i in range(len(corners)):
+        a, b = corners[i], corners[(i + 1) % len(corners)]
+        inside &= (b[0] - a[0]) * (xy[:, 1] - a[1]) - (b[1] - a[1]) * (xy[:, 0] - a[0]) >= 0.0
+        t = np.clip((xy - a) @ (b - a) / float((b - a) @ (b - a)), 0.0, 1.0)
+        edges.append(np.hypot(*(xy - a - t[:, None] * (b - a)).T))
+    return np.where(inside, 0.0, np.min(edges, axis=0))
+
+
+@st.composite
+def polygons_and_points(draw: st.DrawFn) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A convex polygon on a circle (3–8 corners at sorted angles) in a random
+    plane, and points about it: its (n, 2) corners in its own frame, the (n, 3)
+    vertices in space, and (P, 3) points given in the polygon's frame."""
+    count = draw(st.integers(3, 8))
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    angles = np.sort(rng.uniform(0.0, 2.0 * math.pi, count))
+    radius = rng.uniform(0.02, 0.2)
+    corners = radius * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    # Half the points above the polygon's inside, half beside it or beyond its corners.
+    points = np.concatenate([rng.uniform(-0.4, 0.4, (8, 2)) * radius,
+                             rng.uniform(-1.5, 1.5, (8, 2)) * radius])
+    heights = rng.choice([0.0, 1.0], 16) * rng.uniform(-0.1, 0.1, 16)
+    return corners, rng.uniform(-1.0, 1.0, 3), np.column_stack([points, heights])
+
+
+def test_point_polygon_distance_is_the_distance_in_the_polygons_own_frame() -> None:
+    """Random convex polygons in random planes, either vertex order; a quarter of
+    the points at least fall over the polygon and a quarter beside it."""
+    reached = reach.counter("test_distances: point-polygon")
+
+    @settings(max_examples=60, deadline=None)
+    @given(polygons_and_points(), st.booleans())
+    def check(case: tuple[np.ndarray, np.ndarray, np.ndarray], clockwise: bool) -> None:
+        corners, rotvec, local = case
+        turn = Rotation.from_rotvec(rotvec)
+        shift = np.array([0.3, -0.1, 0.2])
+        vertices = turn.apply(np.column_stack([corners, np.zeros(len(corners))])) + shift
+        points = turn.apply(local) + shift
+        flat = in_plane_distance(local[:, :2], corners)
+        found = point_polygon_distance(points, vertices[::-1] if clockwise else vertices)
+        np.testing.assert_allclose(found, np.hypot(local[:, 2], flat), rtol=0.0, atol=EXACT)
+        reached["cases"] += len(points)
+        reached["over the polygon"] += int(np.sum(flat == 0.0))
+        reached["beside it"] += int(np.sum(flat > 0.0))
+
+    check()
+    reach.require(reached, "over the polygon", "beside it")
+
+
+def test_a_two_vertex_polygon_is_its_segment() -> None:
+    """n = 2: the distance to the segment (a point beyond an end: to that end)."""
+    a, b = np.array([0.0, 0.0, 0.0]), np.array([0.1, 0.0, 0.0])
+    points = np.array([[0.05, 0.03, 0.04], [0.13, 0.0, 0.04], [-0.03, 0.04, 0.0]])
+    np.testing.assert_allclose(point_polygon_distance(points, np.stack([a, b])),
+                               [0.05, 0.05, 0.05], rtol=0.0, atol=EXACT)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 7), st.booleans())
+def test_nearest_segment_distance_is_the_least_of_each_segments_distance_less_its_thickness(
+        seed: int, segments: int, point_segment_too: bool) -> None:
+    """Against the tests' own point–segment distance, segment by segment, over
+    more points than one block (BLOCK + 5: the last block is short) and with a
+    segment of length 0 among them when drawn."""
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(-0.1, 0.1, (segments, 3))
+    b = a + rng.uniform(-0.1, 0.1, (segments, 3))
+    if point_segment_too:
+        b[0] = a[0]
+    thickness = rng.uniform(0.0, 0.02, segments)
+    points = rng.uniform(-0.2, 0.2, (BLOCK + 5, 3))
+    each = np.stack([np.linalg.norm(points - a[k], axis=1) if point_segment_too and k == 0
+                     else point_segment(points, a[k], b[k]) for k in range(segments)])
+    expected = (each - thickness[:, None]).min(axis=0)
+    found = nearest_segment_distance(points, a, b, thickness)
+    np.testing.assert_allclose(found, expected, rtol=0.0, atol=EXACT)
+    np.testing.assert_allclose(nearest_segment_distance(points, a, b), each.min(axis=0),
+                               rtol=0.0, atol=EXACT)
+
+
+def test_a_point_beyond_either_end_is_nearest_that_end() -> None:
+    """t is clipped to [0, 1]: beyond b the nearest point is b, before a it is a."""
+    a, b = np.array([[0.0, 0.0, 0.0]]), np.array([[0.1, 0.0, 0.0]])
+    points = np.array([[0.14, 0.03, 0.0], [-0.03, 0.0, 0.04], [0.05, 0.0, 0.02]])
+    np.testing.assert_allclose(nearest_segment_distance(points, a, b), [0.05, 0.05, 0.02],
+                               rtol=0.0, atol=EXACT)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.lists(st.floats(0.0, 1.4), min_size=3, max_size=3), st.integers(0, 2**32 - 1))
+def test_sphere_clearance_is_the_own_hands_exact_clearance(theta: list[float], seed: int
+                                                           ) -> None:
+    """The paper's hand (4 fingers, three 0.1 m links, r_f = 1 cm) at θ̄: every
+    centre's clearance as the tests' own hand computes it."""
+    hand = Hand(4, np.array([0.1, 0.1, 0.1]), 0.1, 0.01, np.array([[0.0, 1.6]] * 3))
+    shape = HandShape.of(hand, np.array(theta))
+    own = OwnHand(4, 0.1, [0.1] * 3, 0.01, theta)
+    centres = np.random.default_rng(seed).uniform(-0.3, 0.3, (BLOCK + 7, 3)) * [1, 1, 0.5]
+    np.testing.assert_allclose(shape.sphere_clearance(centres, 0.03),
+                               own.sphere_clearance(centres, 0.03), rtol=0.0, atol=EXACT)
