@@ -65,9 +65,10 @@ _FLOOD_TESTS = ("tests/test_flood_fast.py", "tests/test_blocked_cubes.py",
 #: The cell prover's tests that run in seconds.
 _CELL_TESTS = ("tests/test_capture_by_hand.py", "tests/test_verify_cspace.py", "-k",
                "not ring and not jammed and not lid_box and not thick_box and not bounds_against")
-#: The clearance bounds' tests (distances, the hand's shape).
-_BOUND_TESTS = ("tests/test_distances.py", "tests/test_path_recheck.py",
-                "tests/test_verify_se3.py", "-k",
+#: The clearance bounds' tests (distances, the hand's shape, the object bounds).
+_BOUND_TESTS = ("tests/test_distances.py", "tests/test_object_bounds.py",
+                "tests/test_path_recheck.py", "tests/test_verify_se3.py",
+                "tests/test_verify_cspace.py", "-k",
                 "bound or refused or accepted or test_distances",
                 "tests/test_disk_proof.py::test_segment_disk"
                 "_bounds_bracket_the_sampled_distance")
@@ -92,7 +93,8 @@ TARGETS: tuple[Target, ...] = (
     Target("cageopt/proofs/flood.py", (*_FLOOD_TESTS, "tests/test_capture_by_hand.py")),
     Target("cageopt/proofs/cells.py", _CELL_TESTS),
     Target("cageopt/proofs/bounds.py",
-           ("tests/test_verify_cspace.py", "-k", "bounds or cells or box_sphere or closed_box")),
+           ("tests/test_object_bounds.py", "tests/test_verify_cspace.py", "-k",
+            "test_object_bounds or blocked_and_free or depth_bound")),
     Target("cageopt/geometry/distances.py", _BOUND_TESTS),
     Target("cageopt/geometry/hand_shape.py", _BOUND_TESTS),
     Target("cageopt/proofs/linking.py",
@@ -250,24 +252,32 @@ def main() -> None:
         else {}
     path = RESULTS / "mutation.json"
     previous = json.loads(path.read_text()) if path.exists() else {"targets": []}
-    kept = {(t["module"], tuple(t["functions"])): t for t in previous["targets"]}
     if args.reclassify:
+        kept = _stored(previous)
         for result in kept.values():
             _reclassify(result, equivalent)
         _write(kept, previous.get("workers", args.workers), previous.get("run_time_s", 0.0),
                previous.get("command"))
         return
     started, started_at = time.perf_counter(), time.time()
+    ran: dict[tuple[str, tuple[str, ...]], Any] = {}
     for target in TARGETS:
         if args.only not in target.module:
             continue
         result = run_target(target, args.workers, equivalent, started_at + 60.0 * args.minutes)
-        kept[(target.module, target.functions)] = result
+        ran[(target.module, target.functions)] = result
+        # Read the file again: a run of other targets may have written it meanwhile.
+        kept = {**_stored(json.loads(path.read_text()) if path.exists() else {}), **ran}
         print(f"{target.module} {','.join(target.functions)}: "
               f"{result['killed']}/{result['mutants']} killed, {result['survived']} survived, "
               f"{result['equivalent']} equivalent, {result['time_s']:.0f} s",
               file=sys.stderr, flush=True)
         _write(kept, args.workers, time.perf_counter() - started)
+
+
+def _stored(results: dict[str, Any]) -> dict[tuple[str, tuple[str, ...]], Any]:
+    """The measured targets of a results file, by (module, functions)."""
+    return {(t["module"], tuple(t["functions"])): t for t in results.get("targets", [])}
 
 
 def _reclassify(result: dict[str, Any], equivalent: dict[str, str]) -> None:
