@@ -121,6 +121,8 @@ def test_a_point_beyond_either_end_is_nearest_that_end() -> None:
     points = np.array([[0.14, 0.03, 0.0], [-0.03, 0.0, 0.04], [0.05, 0.0, 0.02]])
     np.testing.assert_allclose(nearest_segment_distance(points, a, b), [0.05, 0.05, 0.02],
                                rtol=0.0, atol=EXACT)
+    for k, expected in enumerate([0.05, 0.05, 0.02]):  # one point: one short block
+        assert abs(nearest_segment_distance(points[k:k + 1], a, b)[0] - expected) < EXACT
 
 
 @settings(max_examples=20, deadline=None)

@@ -287,15 +287,19 @@ def test_the_disk_palm_bound_on_closed_cases(centre: list[float], axis: list[flo
 
 
 def test_the_depth_bound_ignores_a_palm_outside_z_zero() -> None:
-    """A palm lifted to z = 2 cm: a flat disk in z = 0 under it, tilted by 0.3 rad,
-    stays 2 cm − r sin 0.3 ≈ 1.1 cm away: never blocked, whatever the palm's
-    polygon would say in z = 0 (a disk there cuts it). The same disk cuts the
-    palm in z = 0: blocked."""
-    tilt = np.array([[0.0, -math.sin(0.3), math.cos(0.3)]])
+    """A palm lifted to z = 2 cm and a disk (r = 3 cm) at the origin tilted by
+    0.6 rad: its highest point stays 2 − 3 sin 0.6 ≈ 0.31 cm below the palm, so
+    a cell of Δ = 1 cm about it is not blocked (some of its poses are free), though
+    a depth bound that took the palm to lie in z = 0 would find the disk cutting
+    it 3 sin 0.6 ≈ 1.7 cm > Δ deep. With the palm in z = 0 the same cell is blocked."""
+    tilt = np.array([[0.0, -math.sin(0.6), math.cos(0.6)]])
     for lift, expected in ((0.02, False), (0.0, True)):
         bounds = DiskBounds(square_palm(lift), 0.03)
-        assert bounds.classify(np.zeros((1, 3)), frames(tilt), np.array([0.003]))[1][0] \
-            == expected
+        lower, blocked = bounds.classify(np.zeros((1, 3)), frames(tilt), np.array([0.01]))
+        assert blocked[0] == expected
+    assert lower[0] <= 0.0  # (the palm in z = 0) and the lifted one's bound is below Δ:
+    assert DiskBounds(square_palm(0.02), 0.03).lower(np.zeros((1, 3)), frames(tilt),
+                                                     TOLERANCE)[0] < 0.01
 
 
 def test_circle_half_extents_are_the_sampled_extents() -> None:
