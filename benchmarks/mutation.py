@@ -106,6 +106,14 @@ TARGETS: tuple[Target, ...] = (
                 "linking_capture_of_a_ring_around_one_finger",
                 "linking_capture_of_rings_around_the_tip_gap_and_the_palm",
                 "linking_names_why_it_does_not_prove_and_reports_its_numbers")))),
+    # The sphere's voxel proof: its caged verdicts, and the bracket's escapes
+    # (free voxel chains taken without a re-check).
+    Target("cageopt/proofs/voxels.py", ("tests/test_verify_sphere.py",)),
+    # The escape-size bracket: which sizes it reports caged and escaping.
+    Target("cageopt/proofs/threshold.py",
+           ("tests/test_verify_sphere.py::test_escape_radius_bracket",
+            "tests/test_verify_cspace.py::test_sphere_in_a_closed_box_and_its_escape_radius",
+            "tests/test_verify_cspace.py::test_resized_objects_keep_their_centre")),
     Target("cageopt/proofs/paths.py", ("tests/test_path_recheck.py",),
            ("x_recheck*", "x_motion*", "x_interpolate*")),
     Target("cageopt/geometry/rotations.py", ("tests/test_path_recheck.py",),
