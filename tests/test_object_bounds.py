@@ -119,6 +119,12 @@ def test_sphere_bounds_are_its_exact_clearance_and_block_only_deeper_than_delta(
     reach.require(counts, "blocked", "free")
     np.testing.assert_allclose(bounds.lower(centres, frames(units(rng, len(centres))), 1e-3),
                                exact, rtol=0.0, atol=1e-12)
+    # Δ within SAFETY of the depth: blocked only beyond Δ + SAFETY.
+    deep = exact < 0.0
+    for margin, expected in ((0.5 * SAFETY, False), (2.0 * SAFETY, True)):
+        near, sure = bounds.classify(centres[deep], frames(units(rng, int(deep.sum()))),
+                                     -exact[deep] - margin)
+        assert np.all(sure == expected)
 
 
 def test_sphere_bounds_describe_the_sphere() -> None:
@@ -316,6 +322,11 @@ def test_circle_half_extents_are_the_sampled_extents() -> None:
         sampled = np.abs(circle).max(axis=1) + tube
         found = bounds.half_extent(frames(axes))
         assert np.all(found >= sampled - 1e-12) and np.all(found <= sampled + 1e-7)
+        # An axis a rounding error longer than 1 (a product of rotations): R · 0 along it.
+        long = np.eye(3)[None].copy()
+        long[0, 2, 2] = np.nextafter(1.0, 2.0)
+        np.testing.assert_allclose(bounds.half_extent(long)[0], [0.03 + tube, 0.03 + tube, tube],
+                                   rtol=0.0, atol=1e-12)
 
 
 def test_circle_orientation_cells_are_no_wider_than_asked() -> None:
@@ -351,9 +362,15 @@ def test_torus_bounds_are_sound_tight_and_block_only_colliding_cells() -> None:
     axes = units(rng, len(centres))
     lower = bounds.lower(centres, frames(axes), TOLERANCE)
     assert np.all(lower <= clearance_upper(own, body, centres, axes) + 1e-12)
-    assert np.all(lower >= own.torus_clearance(centres, axes, core, tube) - TOLERANCE - 1e-12)
+    own_lower = own.torus_clearance(centres, axes, core, tube)
+    assert np.all(lower >= own_lower - TOLERANCE - 1e-12)
     delta = 0.003
-    _, blocked = bounds.classify(centres, frames(axes), np.full(len(centres), delta))
+    coarse, blocked = bounds.classify(centres, frames(axes), np.full(len(centres), delta),
+                                      TOLERANCE)
+    # Tight where it decides: below Δ and not blocked.
+    near = (own_lower < delta) & ~blocked
+    assert near.sum() > 10
+    assert np.all(coarse[near] >= own_lower[near] - TOLERANCE - 1e-12)
     counts = reach.counter("test_object_bounds: torus cells")
     counts.update(cases=len(centres), blocked=int(blocked.sum()))
     reach.require(counts, "blocked")
