@@ -19,6 +19,7 @@ import reach
 from own_geometry import Body, OwnHand, clearance_upper, plane_basis
 
 from cageopt.errors import UnsupportedProblemError
+from cageopt.geometry.distances import circle_polygon_bounds
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.orientations import axis_cells, level_for
 from cageopt.geometry.rotations import frames
@@ -207,12 +208,13 @@ def one_link(start: list[float], end: list[float], radius: float = 0.0) -> HandS
 ])
 def test_a_link_crossing_the_disk_blocks_exactly_below_its_threshold(
         start: list[float], end: list[float], centre: list[float], threshold: float) -> None:
-    """The crossing test: blocked for Δ just below min(|h_a|, |h_b|, m sin β), not
-    just above (each threshold computed here from the placement)."""
+    """The crossing test: blocked when Δ + SAFETY < min(|h_a|, |h_b|, m sin β), pinned
+    to ±SAFETY/2 (each threshold computed here from the placement)."""
     bounds = DiskBounds(one_link(start, end), 0.03)
     c, n = np.array([centre]), np.array([[0.0, 0.0, 1.0]])
-    for scale, expected in ((1.0 - 1e-6, True), (1.0 + 1e-6, False)):
-        assert bounds._segments_cross_disk(c, n, np.array([threshold * scale]))[0] == expected
+    for margin, expected in ((-1.5 * SAFETY, True), (-0.5 * SAFETY, False)):
+        found = bounds._segments_cross_disk(c, n, np.array([threshold + margin]))[0]
+        assert found == expected, (threshold, margin)
     # Through classify: the crossing blocks the cell (zero-thickness link).
     assert bounds.classify(c, frames(n), np.array([0.5 * threshold]))[1][0]
 
@@ -236,27 +238,29 @@ def square_palm(lift: float = 0.0) -> HandShape:
                      SQUARE + np.array([0.0, 0.0, lift]))
 
 
-@pytest.mark.parametrize(("height", "beta", "shift"), [
-    (0.005, math.pi / 6, 0.01),    # h₊ = 2 cm, h₋ = −1 cm: h₋ decides
-    (-0.004, math.pi / 4, 0.03),   # near the palm's edge: the in-palm depth decides
-    (0.012, math.pi / 3, -0.02),
+@pytest.mark.parametrize(("height", "beta", "shift", "lift"), [
+    (0.005, math.pi / 6, 0.01, 0.0),     # h₊ = 2 cm, h₋ = −1 cm: h₋ decides
+    (-0.004, math.pi / 4, 0.03, 0.01),   # q near the edge y = 5 cm: its depth decides
+    (0.012, math.pi / 3, -0.03, -0.02),  # q near the edge y = −5 cm: its depth decides
 ])
 def test_a_disk_crossing_the_palm_blocks_exactly_below_its_threshold(
-        height: float, beta: float, shift: float) -> None:
-    """The disk (r = 3 cm) tilted by β about x, centre at (shift, 0, height): its
-    steepest diameter meets z = 0 at q = c − (h / sin β) ŵ; with h± = h ± r sin β
-    and d the depth of q in the square, blocked just below min(h₊, −h₋, d sin β)."""
-    bounds = DiskBounds(square_palm(), 0.03)
+        height: float, beta: float, shift: float, lift: float) -> None:
+    """The disk (r = 3 cm) tilted by β about x, centre at (0, shift, lift + height)
+    over the square palm in z = lift: its steepest diameter meets the palm's plane
+    at q = c − (h / sin β) ŵ; with h± = h ± r sin β and d the depth of q in the
+    square, blocked when Δ + SAFETY < min(h₊, −h₋, d sin β), pinned to ±SAFETY/2."""
+    bounds = DiskBounds(square_palm(lift), 0.03)
     n = np.array([[0.0, -math.sin(beta), math.cos(beta)]])
-    c = np.array([[shift, 0.0, height]])
+    c = np.array([[0.0, shift, lift + height]])
     w = np.array([0.0, math.cos(beta), math.sin(beta)])  # steepest direction, rising
     q = c[0] - height / math.sin(beta) * w
-    assert abs(q[2]) < 1e-15
+    assert abs(q[2] - lift) < 1e-15
     depth = 0.05 - max(abs(q[0]), abs(q[1]))
     r_sin = 0.03 * math.sin(beta)
     threshold = min(height + r_sin, r_sin - height, depth * math.sin(beta))
-    for scale, expected in ((1.0 - 1e-6, True), (1.0 + 1e-6, False)):
-        assert bounds._disk_crosses_palm(c, n, np.array([threshold * scale]))[0] == expected
+    for margin, expected in ((-1.5 * SAFETY, True), (-0.5 * SAFETY, False)):
+        found = bounds._disk_crosses_palm(c, n, np.array([threshold + margin]))[0]
+        assert found == expected, (threshold, margin)
     assert bounds.classify(c, frames(n), np.array([0.5 * threshold]))[1][0]
 
 
@@ -378,6 +382,34 @@ def test_torus_bounds_are_sound_tight_and_block_only_colliding_cells() -> None:
         poses = [moved(rng, centres[i], axes[i], delta, core + tube) for _ in range(3)]
         c, n = np.array([p for p, _ in poses]), np.array([q for _, q in poses])
         assert np.all(clearance_upper(own, body, c, n) < 0.0), (centres[i], axes[i])
+
+
+def test_a_torus_is_blocked_by_a_link_exactly_deeper_than_delta() -> None:
+    """A zero-thickness link running radially away from the core circle (R = 3 cm,
+    in z = 0), its start D = 2 mm outside it: the nearest core point is at D, the
+    link's start (a sampled end). With the tube t = 4 mm, blocked when
+    D < t − Δ − SAFETY, pinned to ±SAFETY/2; and the lower bound is D − t."""
+    bounds = TorusBounds(one_link([0.032, 0.0, 0.0], [0.1, 0.0, 0.0]), 0.03, 0.004)
+    c, turn = np.zeros((1, 3)), frames(np.array([[0.0, 0.0, 1.0]]))
+    for margin, expected in ((-1.5 * SAFETY, True), (-0.5 * SAFETY, False)):
+        assert bounds.classify(c, turn, np.array([0.002 + margin]))[1][0] == expected
+    assert bounds.lower(c, turn, TOLERANCE)[0] == pytest.approx(0.002 - 0.004, abs=1e-12)
+
+
+def test_circle_palm_bounds_stay_below_a_crossing() -> None:
+    """Circles (R = 3 cm) crossing the square palm's plane over its inside, at
+    random phases: the true distance is 0, so the lower bound of 16 samples must
+    be ≤ 0 though the samples miss the crossing by up to R π / 16."""
+    rng = np.random.default_rng(8)
+    count = 200
+    axes = units(rng, count) * [1.0, 1.0, 0.2]
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    centres = np.column_stack([rng.uniform(-0.01, 0.01, (count, 2)),
+                               rng.uniform(-0.02, 0.02, count)])
+    lower, upper = circle_polygon_bounds(SQUARE, centres, axes, 0.03, 16)
+    assert np.all(lower <= 1e-12)
+    # A quarter at least miss it by more than R / (16 π): a slack that small would fail.
+    assert np.mean(upper > 0.03 / (16 * math.pi)) > 0.25
 
 
 def test_a_torus_through_the_palm_is_blocked_and_one_above_it_is_not() -> None:
