@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 import reach
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -19,8 +20,10 @@ from scipy.spatial.transform import Rotation
 
 from cageopt.geometry.distances import (
     BLOCK,
+    circle_samples,
     nearest_segment_distance,
     point_polygon_distance,
+    point_segment_distance,
 )
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.hand import Hand
@@ -137,3 +140,36 @@ def test_sphere_clearance_is_the_own_hands_exact_clearance(theta: list[float], s
     centres = np.random.default_rng(seed).uniform(-0.3, 0.3, (BLOCK + 7, 3)) * [1, 1, 0.5]
     np.testing.assert_allclose(shape.sphere_clearance(centres, 0.03),
                                own.sphere_clearance(centres, 0.03), rtol=0.0, atol=EXACT)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans())
+def test_point_segment_distance_is_the_own_distance(seed: int, degenerate: bool) -> None:
+    """Random segments anywhere (every coordinate of both ends matters), and a
+    segment of length 0 (its point) when drawn."""
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(-0.1, 0.1, 3)
+    b = a.copy() if degenerate else a + rng.uniform(-0.1, 0.1, 3)
+    points = rng.uniform(-0.2, 0.2, (40, 3))
+    expected = (np.linalg.norm(points - a, axis=1) if degenerate
+                else point_segment(points, a, b))
+    np.testing.assert_allclose(point_segment_distance(points, a, b), expected, rtol=0.0,
+                               atol=EXACT)
+
+
+@pytest.mark.parametrize("count", [7, 16])
+def test_circle_samples_are_equally_spaced_and_their_cover_is_tight(count: int) -> None:
+    """Sample k at angle 2π k / K from the first axis towards the second; every
+    point of the circle within the cover 2 R sin(π / 2K) of a sample, and the
+    point halfway between two samples at exactly that distance."""
+    centre, x, y = np.array([0.1, -0.2, 0.3]), np.array([0.0, 0.6, 0.8]), np.array(
+        [1.0, 0.0, 0.0])
+    points, cover = circle_samples(centre, x, y, 0.05, count)
+    angles = 2.0 * math.pi * np.arange(count) / count
+    expected = centre + 0.05 * (np.cos(angles)[:, None] * x + np.sin(angles)[:, None] * y)
+    np.testing.assert_allclose(points, expected, rtol=0.0, atol=EXACT)
+    dense = 2.0 * math.pi * np.arange(20 * count) / (20 * count)
+    circle = centre + 0.05 * (np.cos(dense)[:, None] * x + np.sin(dense)[:, None] * y)
+    nearest = np.linalg.norm(circle[:, None] - points[None], axis=2).min(axis=1)
+    assert nearest.max() <= cover + EXACT
+    assert nearest.max() == pytest.approx(cover, abs=EXACT)  # the halfway point

@@ -123,7 +123,7 @@ def test_sphere_bounds_are_its_exact_clearance_and_block_only_deeper_than_delta(
     # Δ within SAFETY of the depth: blocked only beyond Δ + SAFETY.
     deep = exact < 0.0
     for margin, expected in ((0.5 * SAFETY, False), (2.0 * SAFETY, True)):
-        near, sure = bounds.classify(centres[deep], frames(units(rng, int(deep.sum()))),
+        _, sure = bounds.classify(centres[deep], frames(units(rng, int(deep.sum()))),
                                      -exact[deep] - margin)
         assert np.all(sure == expected)
 
