@@ -396,6 +396,16 @@ def test_a_torus_is_blocked_by_a_link_exactly_deeper_than_delta() -> None:
     assert bounds.lower(c, turn, TOLERANCE)[0] == pytest.approx(0.002 - 0.004, abs=1e-12)
 
 
+def test_a_flat_torus_over_the_palm_is_blocked_exactly_deeper_than_delta() -> None:
+    """A flat torus (core 3 cm, tube 4 mm) whose core lies H = 1 mm above the square
+    palm's inside: every core point is at H, so blocked when H < t − Δ − SAFETY,
+    pinned to ±SAFETY/2."""
+    bounds = TorusBounds(square_palm(), 0.03, 0.004)
+    c, turn = np.array([[0.0, 0.0, 0.001]]), frames(np.array([[0.0, 0.0, 1.0]]))
+    for margin, expected in ((-1.5 * SAFETY, True), (-0.5 * SAFETY, False)):
+        assert bounds.classify(c, turn, np.array([0.003 + margin]))[1][0] == expected
+
+
 def test_circle_palm_bounds_stay_below_a_crossing() -> None:
     """Circles (R = 3 cm) crossing the square palm's plane over its inside, at
     random phases: the true distance is 0, so the lower bound of 16 samples must
