@@ -194,9 +194,9 @@ def one_link(start: list[float], end: list[float], radius: float = 0.0) -> HandS
 
 
 @pytest.mark.parametrize(("start", "end", "centre", "threshold"), [
-    # A vertical link through the plane z = 0 at the origin, the disk (r = 3 cm)
+    # A vertical link through the plane z = 0 at (1, 0, 0) cm, the disk (r = 3 cm)
     # centred 1.5 cm beside it: m = 1.5 cm from the crossing to the rim, sin β = 1.
-    ([0.0, 0.0, -0.02], [0.0, 0.0, 0.05], [0.015, 0.0, 0.0], 0.015),
+    ([0.01, 0.0, -0.02], [0.01, 0.0, 0.05], [0.025, 0.0, 0.0], 0.015),
     # The link's start 1 cm below the plane: |h_a| = 1 cm decides.
     ([0.0, 0.0, -0.01], [0.0, 0.0, 0.05], [0.005, 0.0, 0.0], 0.01),
     # Its end 8 mm below (the link runs downwards): |h_b| decides.
@@ -217,6 +217,29 @@ def test_a_link_crossing_the_disk_blocks_exactly_below_its_threshold(
         assert found == expected, (threshold, margin)
     # Through classify: the crossing blocks the cell (zero-thickness link).
     assert bounds.classify(c, frames(n), np.array([0.5 * threshold]))[1][0]
+
+
+def test_a_link_end_nearer_than_its_radius_less_delta_blocks() -> None:
+    """A link (capsule r_f = 8 mm) rising from D = 5 mm above the centre of a flat
+    disk: its nearest point is its start, at D; blocked by the distance test when
+    D − r_f < −Δ − SAFETY, pinned to ±SAFETY/2."""
+    bounds = DiskBounds(one_link([0.0, 0.0, 0.005], [0.0, 0.0, 0.1], FINGER), 0.03)
+    c, turn = np.zeros((1, 3)), frames(np.array([[0.0, 0.0, 1.0]]))
+    for margin, expected in ((-1.5 * SAFETY, True), (-0.5 * SAFETY, False)):
+        assert bounds.classify(c, turn, np.array([0.003 + margin]))[1][0] == expected
+
+
+def test_a_pierced_capsule_blocks_by_its_depth() -> None:
+    """A vertical link (r_f = 5 mm) from z = −2 cm to 5 cm through a flat disk
+    (r = 3 cm) 1.5 cm from the disk's centre: the capsule is pierced r_f +
+    min(1.5 cm to the rim, 2 cm to the nearer end) = 2 cm deep. The crossing test
+    (min(2, 5, 1.5) cm) and the distance test (r_f) block less: between 1.5 and
+    2 cm the depth alone blocks, pinned to ±SAFETY/2."""
+    bounds = DiskBounds(one_link([0.0, 0.0, -0.02], [0.0, 0.0, 0.05], 0.005), 0.03)
+    c, turn = np.array([[0.015, 0.0, 0.0]]), frames(np.array([[0.0, 0.0, 1.0]]))
+    assert not bounds._segments_cross_disk(c, turn[:, :, 2], np.array([0.016]))[0]
+    for margin, expected in ((-1.5 * SAFETY, True), (-0.5 * SAFETY, False)):
+        assert bounds.classify(c, turn, np.array([0.02 + margin]))[1][0] == expected
 
 
 def test_a_link_that_does_not_cross_the_disk_is_not_a_crossing() -> None:
@@ -289,11 +312,13 @@ def test_a_flat_disk_and_a_disk_beside_the_palm_do_not_cross_it() -> None:
 def test_the_disk_palm_bound_on_closed_cases(centre: list[float], axis: list[float],
                                              expected: float) -> None:
     """The palm's lower bound against distances computed by hand: at most the
-    true distance, within the tolerance of it."""
-    bounds = DiskBounds(square_palm(), 0.03)
-    c, n = np.array([centre]), np.array([axis])
-    found = bounds._disk_palm_lower(c, n, TOLERANCE, np.array([[1.0]]))[0]
-    assert expected - TOLERANCE - 1e-9 <= found <= expected + 1e-12
+    true distance, within the tolerance of it; the same with palm and disk lifted
+    by 1 cm."""
+    for lift in (0.0, 0.01):
+        bounds = DiskBounds(square_palm(lift), 0.03)
+        c, n = np.array([centre]) + [0.0, 0.0, lift], np.array([axis])
+        found = bounds._disk_palm_lower(c, n, TOLERANCE, np.array([[1.0]]))[0]
+        assert expected - TOLERANCE - 1e-9 <= found <= expected + 1e-12, lift
 
 
 def test_the_depth_bound_ignores_a_palm_outside_z_zero() -> None:
