@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from internals import hand_loop_2d, prove_linking, ring_linking_number, winding_2d
 
+from cageopt.errors import UnsupportedProblemError
 from cageopt.hand import Hand
 from cageopt.objects import Pose, SweptCircleRing, Torus
 from cageopt.problem import Problem
@@ -252,3 +253,23 @@ def test_a_linking_proof_reports_its_method_and_numbers() -> None:
     unlinked = prove_linking(problem, THETA, Pose(np.array([0.1, 0.0, 0.5])))
     assert unlinked.verdict is Verdict.UNKNOWN and unlinked.method is Method.LINKING
     assert unlinked.details.summary(unlinked) == "the core is not linked with the hand loop"
+
+
+def test_a_start_a_few_micrometres_from_the_palm_is_refined_until_free() -> None:
+    """The ring around finger 1 lowered until its tube is 5 µm above the palm
+    segment (core at z = 0.05 m + 5 µm, tube 0.05 m; every other body 0.04 m
+    away): the coarse bound (1e-4 m) is below 0 but above −2e-4 m, so a finer one
+    decides, and it is positive: caged, with a start clearance in (0, 5 µm]."""
+    problem = Problem(HAND, Torus(0.3, 0.1), THETA)
+    proven = prove_linking(problem, THETA, Pose(np.array([0.1, 0.0, 0.05 + 5e-6])))
+    assert proven.verdict is Verdict.CAGED, proven.details.summary(proven)
+    assert 0.0 < proven.details.start_clearance <= 5e-6 + 1e-12
+
+
+def test_a_hand_written_finger_by_finger_is_refused_by_name() -> None:
+    """The argument takes the paper's symmetric hand; the same hand as a
+    HandModel is refused, the error naming the argument."""
+    problem = Problem(HAND.model, Torus(0.3, 0.1), THETA)
+    with pytest.raises(UnsupportedProblemError, match=r"^hand\.finger: the ring's linking "
+                       r"argument takes"):
+        prove_linking(problem, THETA, Pose(np.array([0.1, 0.0, 0.1])))

@@ -316,7 +316,7 @@ def test_the_disk_palm_bound_on_closed_cases(centre: list[float], axis: list[flo
     by 1 cm."""
     for lift in (0.0, 0.01):
         bounds = DiskBounds(square_palm(lift), 0.03)
-        c, n = np.array([centre]) + [0.0, 0.0, lift], np.array([axis])
+        c, n = np.array([centre]) + np.array([0.0, 0.0, lift]), np.array([axis])
         found = bounds._disk_palm_lower(c, n, TOLERANCE, np.array([[1.0]]))[0]
         assert expected - TOLERANCE - 1e-9 <= found <= expected + 1e-12, lift
 
