@@ -24,6 +24,7 @@ from cageopt.geometry.distances import (
     nearest_segment_distance,
     point_polygon_distance,
     point_segment_distance,
+    segment_circle_bounds,
 )
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.hand import Hand
@@ -173,3 +174,28 @@ def test_circle_samples_are_equally_spaced_and_their_cover_is_tight(count: int) 
     nearest = np.linalg.norm(circle[:, None] - points[None], axis=2).min(axis=1)
     assert nearest.max() <= cover + EXACT
     assert nearest.max() == pytest.approx(cover, abs=EXACT)  # the halfway point
+
+
+def test_segment_circle_bounds_are_within_the_tolerance_of_the_sampled_distance() -> None:
+    """Lower bounds of segments to circles (R = 0.1 m) at most ``tolerance`` = 1e-4 m
+    below the distance of 20001 samples along each segment less their Lipschitz
+    slack (≤ 5e-6 m here), and never above it; the same for a single pair (the
+    refinement runs while any pair is left)."""
+    rng = np.random.default_rng(9)
+    c = rng.uniform(-0.1, 0.1, (20, 3))
+    n = rng.normal(size=(20, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    a = rng.uniform(-0.2, 0.2, (10, 3))
+    b = a + rng.normal(scale=0.08, size=(10, 3))
+    t = np.linspace(0.0, 1.0, 20001)
+    for count in (10, 1):
+        lower, _ = segment_circle_bounds(a[:count], b[:count], c[:count], n[:count], 0.1, 1e-4)
+        for k in range(count):
+            points = a[k] + t[:, None] * (b[k] - a[k])
+            rel = points[None] - c[:count, None]
+            h = np.einsum("mpk,mk->mp", rel, n[:count])
+            radial = np.sqrt(np.maximum(np.einsum("mpk,mpk->mp", rel, rel) - h * h, 0.0))
+            sampled = np.hypot(h, radial - 0.1).min(axis=1)
+            slack = float(np.linalg.norm(b[k] - a[k])) / (2 * (len(t) - 1))
+            assert np.all(lower[:, k] <= sampled + 1e-12)
+            assert np.all(lower[:, k] >= sampled - slack - 1e-4 - 1e-12)
