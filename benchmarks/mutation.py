@@ -111,7 +111,8 @@ TARGETS: tuple[Target, ...] = (
     Target("cageopt/proofs/voxels.py", ("tests/test_verify_sphere.py",)),
     # The escape-size bracket: which sizes it reports caged and escaping.
     Target("cageopt/proofs/threshold.py",
-           ("tests/test_verify_sphere.py::test_escape_radius_bracket",
+           ("tests/test_threshold_bracket.py",
+            "tests/test_verify_sphere.py::test_escape_radius_bracket",
             "tests/test_verify_cspace.py::test_sphere_in_a_closed_box_and_its_escape_radius",
             "tests/test_verify_cspace.py::test_resized_objects_keep_their_centre")),
     Target("cageopt/proofs/paths.py", ("tests/test_path_recheck.py",),
