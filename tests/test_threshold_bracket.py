@@ -3,15 +3,24 @@ against an oracle whose answer is known: sizes below r_e − band escape, above
 r_e + band are caged, in between unknown. What the bracket must show: lo the
 largest size it saw escape, hi the smallest it saw caged (so r_e ∈ [lo, hi]),
 unknown sizes narrowing nothing, both gaps beside them bisected, the budget
-of tests, and an interruption keeping what was found.
+of tests, and an interruption keeping what was found. Then the bracket's
+largest size on the paper's sphere and ring far from their hands: the size
+whose start still fits (by the tests' own hand), and a tube below the core.
 """
 
 from __future__ import annotations
 
-import pytest
+from pathlib import Path
 
+import numpy as np
+import pytest
+from own_geometry import OwnHand
+
+from cageopt import Pose, Problem, load_problem
+from cageopt.geometry.tolerances import RELATIVE
 from cageopt.proofs import Verdict
 from cageopt.proofs.threshold import bracket
+from cageopt.verify import verify
 
 
 class Oracle:
@@ -112,3 +121,40 @@ def test_an_interruption_keeps_what_was_found(ctrl_c: bool) -> None:
     found = bracket(oracle, 0.05, Verdict.CAGED, 0.1, tolerance=1e-4)
     assert found.interrupted and len(found.tests) == 3
     assert (found.lo, found.hi) == ends(found.tests)
+
+
+def paper_problem(name: str) -> Problem:
+    return load_problem(Path(__file__).resolve().parent.parent / "problems" / f"paper_{name}.toml")
+
+
+def test_far_from_the_hand_every_size_escapes_up_to_the_largest_free_one() -> None:
+    """The paper's sphere 0.2 m above its hand: every size that still fits at the
+    start escapes, so hi is None and lo is within two resolutions of the largest
+    size whose start is free: the centre's distance to the hand (the tests' own)."""
+    problem = paper_problem("sphere")
+    theta, pose = [1.063, 0.994, 0.402], Pose(np.array([0.0, 0.0, 0.45]))
+    report = verify(problem, theta, pose, threshold=True, resolution=0.005)
+    assert report.escape_radius is not None
+    lo, hi = report.escape_radius
+    hand = problem.hand
+    own = OwnHand(hand.fingers, hand.palm_radius, list(hand.link_lengths), hand.finger_radius,
+                  theta)
+    top = float(own.sphere_clearance(pose.position[None], 0.0)[0])
+    assert hi is None and lo is not None
+    assert top - 2 * 0.005 <= lo <= top
+
+
+def test_a_ring_far_away_brackets_its_tube_below_its_core() -> None:
+    """The paper's ring far above its hand: the tube could grow by far more than
+    the core radius R before the start collides, but a torus' tube stays below R:
+    every size escapes, lo within two resolutions of R (1 − RELATIVE), never
+    at or above R."""
+    problem = paper_problem("ring")
+    core = problem.object.core_radius
+    theta = [1.2533237814256855, 0.6349440413218076, 1.253325631246345]
+    report = verify(problem, theta, Pose(np.array([0.0, 0.0, 1.0])), threshold=True,
+                    resolution=0.005)
+    assert report.escape_radius is not None
+    lo, hi = report.escape_radius
+    assert hi is None and lo is not None
+    assert core * (1.0 - RELATIVE) - 2 * 0.005 <= lo <= core * (1.0 - RELATIVE)
