@@ -8,6 +8,7 @@ else the nearest edge's), written out here with no cageopt code.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -199,3 +200,24 @@ def test_segment_circle_bounds_are_within_the_tolerance_of_the_sampled_distance(
             slack = float(np.linalg.norm(b[k] - a[k])) / (2 * (len(t) - 1))
             assert np.all(lower[:, k] <= sampled + 1e-12)
             assert np.all(lower[:, k] >= sampled - slack - 1e-4 - 1e-12)
+
+
+def test_a_hand_with_a_thinner_finger_keeps_each_links_radius() -> None:
+    """The paper's hand written finger by finger, its second finger 4 mm thick
+    instead of 1 cm: a sphere at each link's midpoint of finger 2 and of finger 1,
+    offset 3 cm from the axis sideways, has clearance 3 cm − r − that finger's
+    own radius (the nearest body being that link, by the tests' own hand)."""
+    hand = Hand(4, np.array([0.1, 0.1, 0.1]), 0.1, 0.01, np.array([[0.0, 1.6]] * 3))
+    model = hand.model
+    thin = dataclasses.replace(model.digits[1], radius=0.004)
+    model = dataclasses.replace(model, digits=(model.digits[0], thin, *model.digits[2:]))
+    theta = np.array([0.3, 0.2, 0.1])
+    shape = HandShape.of(model, theta)
+    np.testing.assert_array_equal(shape.link_radii, [0.01] * 3 + [0.004] * 3 + [0.01] * 6)
+    own = OwnHand(4, 0.1, [0.1] * 3, 0.01, list(theta))
+    for finger, radius in ((1, 0.004), (0, 0.01)):
+        a, b = own.segments[3 * finger + 1]
+        side = np.cross(b - a, [0.0, 0.0, 1.0])
+        centre = 0.5 * (a + b) + 0.03 * side / np.linalg.norm(side)
+        assert shape.sphere_clearance(centre[None], 0.005)[0] == pytest.approx(
+            0.03 - 0.005 - radius, abs=1e-12)
