@@ -17,6 +17,7 @@ from cageopt.cli import main
 from cageopt.errors import ProblemError
 from cageopt.hand import Hand
 from cageopt.proofs import Budget, Reason, Verdict
+from cageopt.proofs.budget import clock
 from cageopt.verify import verify
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
@@ -31,7 +32,7 @@ def lid_box() -> tuple[Hand, list[float]]:
 
 
 def test_a_budget_within_seconds_has_a_deadline_that_passes() -> None:
-    before = time.monotonic()
+    before = clock()
     budget = Budget(cells=10).within(0.05)
     assert budget.cells == 10
     assert budget.deadline is not None and before + 0.05 <= budget.deadline
@@ -57,7 +58,7 @@ def test_a_deadline_that_is_not_a_number_is_refused() -> None:
 def test_the_centre_flood_past_its_deadline_says_time_not_cells() -> None:
     hand, theta = lid_box()
     proof = disk_flood(hand, theta, 0.062, np.array([0.0, 0.0, 0.01]), np.array([0, 0, 1.0]),
-                       deadline=time.monotonic() - 1.0)
+                       deadline=clock() - 1.0)
     assert proof.verdict is Verdict.UNKNOWN
     assert proof.reason is Reason.TIME
     assert proof.ran_out
@@ -65,7 +66,7 @@ def test_the_centre_flood_past_its_deadline_says_time_not_cells() -> None:
     assert "deadline" in proof.details.summary(proof)
     # With time to spare the same flood proves the cage (the deadline decided above).
     caged = disk_flood(hand, theta, 0.062, np.array([0.0, 0.0, 0.01]), np.array([0, 0, 1.0]),
-                       deadline=time.monotonic() + 600.0)
+                       deadline=clock() + 600.0)
     assert caged.verdict is Verdict.CAGED
 
 
