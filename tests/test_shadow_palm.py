@@ -379,3 +379,32 @@ def test_the_search_scores_the_cage_above_the_opened_hand() -> None:
     _, caged, _ = scorer.score(theta)
     _, opened, _ = scorer.score(np.zeros(problem.hand.coordinates))
     assert caged > 0.0 > opened
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_the_search_distance_follows_each_compass_step(seed: int) -> None:
+    """The score's distances, kept from call to call and updated where a capsule
+    moved, are MuJoCo's bodies' distances after every one-coordinate step of a walk."""
+    from cageopt.posture_search.serial import SerialScorer
+
+    scorer, hand = SerialScorer(_problem()), _hand()
+    rng = np.random.default_rng(seed)
+    lo, hi = hand.coordinate_limits.T
+    theta = _theta(seed)
+    picked = rng.choice(len(scorer.points), 12, replace=False)
+    capsules = len(hand.segments(theta)[0])
+    before = hand.segments(theta)[1]
+    for _ in range(4):
+        ends = hand.segments(theta)[1]
+        moved = int(np.any(ends != before, axis=1).sum())
+        event("some capsules moved, some kept" if 0 < moved < capsules else "other step")
+        before = ends
+        distance = scorer.distance(theta)
+        data = _posed(theta, (0.0, 0.0))
+        for k in picked:
+            own = _own_clearance(data, scorer.points[k], 0.0)
+            assert distance[k] == pytest.approx(own, abs=1e-9)
+        k = int(rng.integers(len(theta)))
+        theta = theta.copy()
+        theta[k] = rng.uniform(lo[k], hi[k])

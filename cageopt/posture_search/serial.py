@@ -36,6 +36,7 @@ import numpy as np
 
 from cageopt._validate import FloatArray
 from cageopt.geometry import HandShape
+from cageopt.geometry.distances import point_polygon_distance, point_segment_distance
 from cageopt.objects import Pose, Sphere
 from cageopt.problem import Problem
 from cageopt.serial_hand import SerialHand
@@ -51,22 +52,27 @@ ROOM = 0.25
 def widest_way_out(distance: FloatArray) -> FloatArray:
     """B (same shape as the 3-D grid ``distance`` [m]): for each cell, the largest
     over 6-neighbour paths to the grid's boundary of the smallest ``distance``
-    on the path (the boundary cells' own distance)."""
+    on the path (the boundary cells' own distance).
+
+    The fixed point of B = max(B, min(d, B of a neighbour)), reached by sweeps
+    along each axis forwards and backwards (a sweep carries a way out along a
+    whole line at once, so a few rounds reach what one-step updates need a grid
+    width of rounds for); B only grows, from −∞ inside, so the first round
+    that changes nothing has reached it."""
     best = np.full(distance.shape, -np.inf)
     edge = np.zeros(distance.shape, dtype=bool)
     edge[[0, -1]] = edge[:, [0, -1]] = edge[:, :, [0, -1]] = True
     best[edge] = distance[edge]
     while True:
-        around = np.full(distance.shape, -np.inf)
-        # np.roll wraps round the grid, joining boundary cells only to boundary
-        # cells, whose B is already their own distance: no harm.
+        before = best.copy()
         for axis in range(3):
-            for shift in (1, -1):
-                np.maximum(around, np.roll(best, shift, axis=axis), out=around)
-        grown = np.maximum(best, np.minimum(distance, around))
-        if np.array_equal(grown, best):
+            lines, walls = np.moveaxis(best, axis, 0), np.moveaxis(distance, axis, 0)
+            n = len(lines)
+            for i, previous in [(i, i - 1) for i in range(1, n)] + [
+                    (i, i + 1) for i in range(n - 2, -1, -1)]:
+                np.maximum(lines[i], np.minimum(walls[i], lines[previous]), out=lines[i])
+        if np.array_equal(before, best):
             return best
-        best = grown
 
 
 class SerialScorer:
@@ -84,13 +90,30 @@ class SerialScorer:
         self.spacing = SPACING * self.radius
         self.points = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
         self.evaluations = 0
+        self._palm = point_polygon_distance(self.points, np.asarray(hand.palm_vertices))
+        self._starts = self._ends = np.empty((0, 3))
+        self._rows = np.empty((0, len(self.points)))
+
+    def distance(self, theta: FloatArray) -> FloatArray:
+        """d at the grid's points (P,) [m] at θ̄: :meth:`HandShape.sphere_clearance`
+        of radius 0, term by term. A compass step moves one finger, so each capsule's
+        term is kept from the last call and recomputed only where the capsule moved."""
+        starts, ends, radii = self.hand.segments(theta)
+        if len(starts) != len(self._starts):
+            self._rows = np.empty((len(starts), len(self.points)))
+            moved = np.ones(len(starts), dtype=bool)
+        else:
+            moved = np.any((starts != self._starts) | (ends != self._ends), axis=1)
+        for k in np.flatnonzero(moved):
+            self._rows[k] = point_segment_distance(self.points, starts[k], ends[k]) - radii[k]
+        self._starts, self._ends = starts, ends
+        return np.minimum(self._palm, self._rows.min(axis=0))
 
     def score(self, theta: FloatArray) -> tuple[Pose, float, float]:
         """The best centre's pose, the gap score [m] and the sphere's clearance
         there [m] at θ̄ (module docstring)."""
         self.evaluations += 1
-        shape = HandShape.of(self.hand, theta)
-        distance = shape.sphere_clearance(self.points, 0.0)
+        distance = self.distance(theta)
         way_out = widest_way_out(distance.reshape(self.shape)).reshape(-1)
         room = distance - self.radius - self.clearance_min
         roomy = room > ROOM * self.spacing
