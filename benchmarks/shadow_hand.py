@@ -1,7 +1,10 @@
 """The Shadow hand (gymnasium-robotics' MJCF, problems/shadow_sphere.toml).
 
 Measured in one run: ``solve`` (the derivative-free search, every candidate
-judged by ``verify``), then ``verify`` of its answer with its capture region,
+judged by ``verify``), beside the same search scored from scratch (every
+capsule and the palm measured at every score, the widest way out by one-step
+updates: the reference the score's kept distances and line sweeps must match
+bit for bit, same cage), then ``verify`` of its answer with its capture region,
 the MuJoCo shake in the hand's own geoms, and
 the opened hand (every coordinate 0) verified as an escape.
 
@@ -14,15 +17,57 @@ from __future__ import annotations
 import argparse
 import time
 from typing import Any
+from unittest import mock
 
 import numpy as np
 from _common import ROOT, run, stop_if_interrupted
 
-from cageopt.posture_search import search_cage
+from cageopt._validate import FloatArray
+from cageopt.geometry import HandShape
+from cageopt.posture_search import search_cage, serial
 from cageopt.problem import load_problem
 from cageopt.verify import verify
 
 PROBLEM = ROOT / "problems" / "shadow_sphere.toml"
+
+
+class _FromScratch(serial.SerialScorer):
+    """The score with every capsule and the palm measured at every call."""
+
+    def distance(self, theta: FloatArray) -> FloatArray:
+        return HandShape.of(self.hand, theta).sphere_clearance(self.points, 0.0)
+
+
+def _one_step_way_out(distance: FloatArray) -> FloatArray:
+    """The widest way out's fixed point by one-step updates from every neighbour."""
+    best = np.full(distance.shape, -np.inf)  # the boundary's own distance, −∞ inside
+    edge = (slice(None), slice(None))
+    for axis in range(3):
+        for end in (0, -1):
+            index = (*edge[:axis], end)
+            best[index] = distance[index]
+    padded = np.full(np.add(distance.shape, 2), -np.inf)
+    while True:
+        padded[1:-1, 1:-1, 1:-1] = best
+        around = np.max([np.roll(padded, shift, axis)[1:-1, 1:-1, 1:-1]
+                         for axis in range(3) for shift in (1, -1)], axis=0)
+        grown = np.maximum(best, np.minimum(distance, around))
+        if np.array_equal(grown, best):
+            return best
+        best = grown
+
+
+def _reference_solve(problem: Any, solve: dict[str, Any]) -> None:
+    """The search scored from scratch, timed beside the kept score's."""
+    began = time.perf_counter()
+    with mock.patch.object(serial, "SerialScorer", _FromScratch), \
+            mock.patch.object(serial, "widest_way_out", _one_step_way_out):
+        reference = search_cage(problem)
+    solve["from_scratch"] = {
+        "status": reference.status.value, "time_s": time.perf_counter() - began,
+        "evaluations": reference.evaluations,
+        "same_theta": reference.theta is not None and solve.get("theta") is not None
+        and bool(np.array_equal(reference.theta, solve["theta"]))}
 
 
 def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
@@ -57,6 +102,8 @@ def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
         opened = verify(problem, np.zeros(problem.hand.coordinates), candidate.pose)
         results["opened"] = {"verdict": opened.verdict.value,
                              "time_s": time.perf_counter() - began}
+        stop_if_interrupted()
+    _reference_solve(problem, solve)
 
 
 if __name__ == "__main__":

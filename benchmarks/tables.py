@@ -661,6 +661,15 @@ def finger_hands_sweep(data: Data) -> str:
     return _finish(lines, data, "python benchmarks/finger_hands.py")
 
 
+def _from_scratch_rows(solve: Data) -> list[tuple[str, ...]]:
+    """The Shadow search scored from scratch, as a row beside ``solve``'s."""
+    if "from_scratch" not in solve:
+        return []
+    ref = solve["from_scratch"]
+    return [("`solve`, scored from scratch", ref["status"], "search", num(ref["time_s"], 1),
+             count(ref["evaluations"]), "—", "—", "—", "—", "—", "—")]
+
+
 def shadow_hand(data: Data) -> str:
     r = data["solve"]
     shaken = (f"{r['shake_tests'] - r['shake_escaped']} of {r['shake_tests']} stayed"
@@ -670,7 +679,11 @@ def shadow_hand(data: Data) -> str:
                  [("`solve`", r["status"], r.get("found_by") or "—", num(r["time_s"], 1),
                    count(r["evaluations"]), count(r["proven"]), metres(r.get("clearance")),
                    r.get("verify", "—"), num(r.get("verify_s"), 2), metres(r.get("capture_m")),
-                   shaken)])
+                   shaken), *_from_scratch_rows(r)])
+    if "from_scratch" in r:
+        same = "the same" if r["from_scratch"]["same_theta"] else "**another**"
+        lines += ["", f"Scored from scratch (every capsule and the palm measured at every "
+                  f"score, the way out by one-step updates), the search finds {same} θ̄."]
     if "opened" in data:
         opened = data["opened"]
         lines += ["", f"The opened hand (θ̄ = 0), the sphere where the cage held it: `verify` "
