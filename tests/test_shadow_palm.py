@@ -408,3 +408,51 @@ def test_the_search_distance_follows_each_compass_step(seed: int) -> None:
         k = int(rng.integers(len(theta)))
         theta = theta.copy()
         theta[k] = rng.uniform(lo[k], hi[k])
+
+
+def _own_clearances(data: Any, centres: np.ndarray, radius: float) -> np.ndarray:
+    """:func:`_own_clearance` of (M, 3) palm-frame centres at once [m]."""
+    face_centre, half, frame = _face_frame(data)
+    world = face_centre + centres @ frame.T
+    best = np.min([(np.linalg.norm(world - a, axis=1) if np.array_equal(a, b)  # 1 mm boxes
+                    else point_segment(world, a, b)) - r for a, b, r in _world_capsules(data)],
+                  axis=0)
+    local = centres  # the palm frame is the face's frame
+    outside = np.linalg.norm(np.maximum(np.abs(local[:, :2]) - half, 0.0), axis=1)
+    return np.minimum(best, np.hypot(outside, local[:, 2])) - radius
+
+
+def test_a_torus_by_the_opened_hand_escapes_by_the_cells_along_a_free_path() -> None:
+    """A torus takes the cells for a serial hand (the linking argument's loop is the
+    paper hand's), and its escape translates it clear of MuJoCo's posed bodies."""
+    from cageopt.objects import Torus
+    from cageopt.proofs import Method, Verdict
+    from cageopt.verify import verify
+
+    data = _problem().to_dict()
+    data["object"] = {"shape": "ring", "outer_diameter": 0.024, "inner_diameter": 0.012,
+                      "position": data["object"]["position"]}
+    problem = problem_from_dict(data)
+    torus, theta = problem.object, np.zeros(problem.hand.coordinates)
+    assert isinstance(torus, Torus)
+    report = verify(problem, theta)
+    proof = report.proof
+    assert report.verdict is Verdict.ESCAPES and proof is not None
+    assert proof.method is Method.CSPACE_CELLS and report.linking_number is None
+    posed = _posed(theta, (0.0, 0.0))
+    angles = np.linspace(0.0, 2.0 * np.pi, 720, endpoint=False)
+    core = torus.core_radius * np.stack([np.cos(angles), np.sin(angles), 0 * angles], 1)
+    cover = 2.0 * torus.core_radius * np.sin(np.pi / 720)  # the nearest sample's distance
+    tube = 0.5 * torus.tube_diameter
+    for a, b in itertools.pairwise(proof.path):
+        # A translation: each core point moves along a segment, 1-Lipschitz in it.
+        assert np.array_equal(a.quaternion, b.quaternion)
+        rotation = Pose(np.zeros(3), a.quaternion).rotation
+        step = 1e-3
+        for t in np.linspace(0.0, 1.0, max(2, int(np.linalg.norm(b.position - a.position)
+                                                    / step) + 1)):
+            centre = a.position + t * (b.position - a.position)
+            own = _own_clearances(posed, centre + core @ rotation.T, tube).min()
+            assert own - cover - step > 0.0
+    last = proof.path[-1]
+    assert _own_clearance(posed, last.position, torus.reach) > 0.05

@@ -31,6 +31,7 @@ from typing import Protocol
 
 from cageopt import progress
 from cageopt._validate import FloatArray
+from cageopt.hand import Hand
 from cageopt.objects import Disk, Pose, Sphere, SweptCircleRing, Torus
 from cageopt.problem import Problem
 from cageopt.proofs import budget as budgets
@@ -153,6 +154,11 @@ class LinkingProver(_Handles):
     """The torus' linking argument (:mod:`.linking`)."""
 
     method, kinds = Method.LINKING, (Torus,)
+
+    def handles(self, problem: Problem) -> bool:
+        # The loop it links the ring with runs through the paper's hand's fingers
+        # and palm; another hand's torus goes to the cells.
+        return super().handles(problem) and isinstance(problem.hand, Hand)
 
     def decide(self, task: Task) -> Proof:
         return prove_linking(task.problem, task.theta, task.pose)

@@ -161,8 +161,9 @@ def verify(problem: Problem, theta: Any, object_pose: Any = None, *,
     if isinstance(hand, Hand):  # r* of the paper's conditions: size − margin (docs/reference.md)
         conditions = paper_conditions(obj.shape, Profile.of(hand, theta), hand, obj.size)
         certified = obj.size - min(c.residual() for c in conditions if c.in_margin)
-    linking = (ring_linking_number(problem.paper_hand("the ring's linking number"), theta, obj,
-                                   task.pose) if isinstance(obj, SweptCircleRing) else None)
+    # The linking number is of the ring with the loop through the paper's hand.
+    linking = (ring_linking_number(hand, theta, obj, task.pose)
+               if isinstance(obj, SweptCircleRing) and isinstance(hand, Hand) else None)
     outcome = decide(task)
     found, note, phase = None, None, None
     if outcome.interrupted:
