@@ -30,6 +30,7 @@ from _common import PAPER_THETA, ROOT, run, stop_if_interrupted
 
 from cageopt import Pose, certify, load_problem
 from cageopt.proofs.adaptive import prove_adaptive
+from cageopt.proofs.budget import clock
 from cageopt.proofs.cells import default_resolution, prove_cells
 
 SPHERE_THETA = np.array(PAPER_THETA["sphere"])
@@ -56,7 +57,7 @@ def _one(case: tuple[str, str, np.ndarray, Any], variant: tuple[str, int | None,
     resolution = default_resolution(problem)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # [kB]
     began = time.perf_counter()
-    deadline = time.monotonic() + seconds
+    deadline = clock() + seconds
     if variant[1] is None:
         proof = prove_cells(problem, theta, pose, budget=BUDGET, resolution=resolution,
                             deadline=deadline)
