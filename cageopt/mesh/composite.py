@@ -369,8 +369,10 @@ def synthesize_composite(problem: Problem, *, starts: int = 8, seed: int = 0,
     for solve in range(1, solves + 1):
         prim_problem = primitive_problem(problem, fitted, orientation, required)
         with report.step(f"solve {solve} (primitive clearance {required:.4f} m)"):
+            # max margin alone: the mesh, not the primitive, is what the cage must hold
             result = synthesize(prim_problem, starts=starts, seed=seed, polish=polish,
-                                warm_start=warm, progress=progress, solver=solver)
+                                warm_start=warm, progress=progress, solver=solver,
+                                margin_tolerance=None)
         if (result.status is not Status.CAGED or result.theta is None
                 or result.object_pose is None):
             attempts.append(attempt_of(required, result, None))
