@@ -39,6 +39,7 @@ from enum import StrEnum
 from typing import Any
 
 from cageopt._validate import FloatArray
+from cageopt.geometry.tolerances import RELATIVE
 from cageopt.objects import Pose, Sphere
 from cageopt.problem import Problem
 from cageopt.proofs import Budget, Verdict
@@ -228,7 +229,7 @@ def choose(candidates: list[CandidateCapture], tolerance: float, began: float,
     if prefer is Prefer.OPENING and several and any(c.opening is not None for c in candidates):
         least = min(opening_key(c) for c in candidates)
         tied = [i for i, c in enumerate(candidates)
-                if opening_key(c) <= least + OPENING_WIDTH * (1.0 + 1e-9)]
+                if opening_key(c) <= least + OPENING_WIDTH * (1.0 + RELATIVE)]
         chosen = max(tied, key=lambda i: (keys[i], -i))
         chosen_by = ChosenBy.OPENING
     else:

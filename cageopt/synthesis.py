@@ -397,8 +397,8 @@ def _choose_by_capture(program: CageProgram, formulation: Formulation,
             for k, candidate in enumerate(candidates):
                 with report.step(f"opening of cage {k + 1}"):
                     candidates[k] = with_opening(verdicts.problem, candidate, least)
-                least = opening_key(candidates[k]) if least is None else min(
-                    least, opening_key(candidates[k]))
+                key = opening_key(candidates[k])
+                least = key if least is None else min(least, key)
     except KeyboardInterrupt:
         if not candidates:  # the max-margin cage, its capture not proven
             candidates.append(CandidateCapture(best[1].theta, best[1].object_pose,

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import time
 
+import pytest
+
 from cageopt import kernels
 from cageopt.kernels import _TimedFirstCall
 from cageopt.proofs.budget import Budget, clock
@@ -54,8 +56,9 @@ def test_the_clock_runs_with_monotonic_time_otherwise() -> None:
 
 def test_a_kernel_is_loaded_once_and_timed() -> None:
     if not kernels.available():
-        return
-    before = kernels.paused_seconds()
+        pytest.skip("numba is not installed")
+    from cageopt.kernels import disk
+
     first = kernels.kernel("disk", "depth")
     assert kernels.kernel("disk", "depth") is first
-    assert kernels.paused_seconds() >= before
+    assert isinstance(first, _TimedFirstCall) and first.function is disk.depth
