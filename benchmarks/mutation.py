@@ -90,7 +90,11 @@ TARGETS: tuple[Target, ...] = (
             "tests/test_disk_proof.py::test_depth_bounds_survive_every_motion_below_them",
             "tests/test_verify_cspace.py::test_cells_blocked_only_by_the_depth_bound_collide"
             "_everywhere")),
-    Target("cageopt/proofs/flood.py", (*_FLOOD_TESTS, "tests/test_capture_by_hand.py")),
+    Target("cageopt/proofs/flood.py", (*_FLOOD_TESTS, "tests/test_capture_by_hand.py",
+                                        "tests/test_flood_priority.py",
+                                        "tests/test_flood_resume.py",
+                                        "tests/test_time_budget.py", "tests/test_adaptive.py",
+                                        "tests/test_flood_engine.py")),
     Target("cageopt/proofs/cells.py", _CELL_TESTS),
     Target("cageopt/proofs/bounds.py",
            ("tests/test_object_bounds.py", "tests/test_verify_cspace.py", "-k",
