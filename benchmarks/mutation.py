@@ -85,8 +85,12 @@ TARGETS: tuple[Target, ...] = (
            (*_FLOOD_TESTS, f"{_SECOND}flood_capture_of_cube_sets",
             f"{_SECOND}disk_counterexample_is_not_proven_by_the_centre_flood")),
     Target("cageopt/proofs/disk_cubes.py", _FLOOD_TESTS),
+    # The numpy bounds are the reference the compiled kernels follow: a change
+    # to either shows in the tests that compare them, besides the sampled checks.
     Target("cageopt/proofs/disk_depth.py",
-           ("tests/test_flood_fast.py",
+           ("tests/test_kernels.py", "tests/test_object_bounds.py", "-k",
+            "equal_the_numpy or disk or depth or tolerances", "tests/test_flood_fast.py",
+            "tests/test_disk_bodies.py",
             "tests/test_disk_proof.py::test_depth_bounds_survive_every_motion_below_them",
             "tests/test_verify_cspace.py::test_cells_blocked_only_by_the_depth_bound_collide"
             "_everywhere")),
