@@ -67,6 +67,10 @@ class Link:
         starts: (K, 3) its capsules' first points in the link's frame [m].
         ends: (K, 3) their second points [m].
         radii: (K,) their radii [m].
+        excess: (K,) how much each capsule must grow to contain the body it
+            stands for [m] (0 for a capsule or a sphere; a box's or a
+            cylinder's inner capsule is smaller, see :mod:`cageopt.mjcf.serial`);
+            None: zeros.
         name: the link's label (a body's name), for messages.
     """
 
@@ -78,6 +82,7 @@ class Link:
     starts: FloatArray
     ends: FloatArray
     radii: FloatArray
+    excess: FloatArray | None = None
     name: str = "link"
 
     def __post_init__(self) -> None:
@@ -87,6 +92,11 @@ class Link:
                                                        getattr(self, key), shape))
         if not len(self.starts) == len(self.ends) == len(self.radii):
             raise ProblemError(f"{self.name}.radii", "one radius per capsule")
+        excess = np.zeros(len(self.radii)) if self.excess is None else self.excess
+        excess = frozen_array(f"{self.name}.excess", excess, (len(self.radii),))
+        if np.any(excess < 0.0):
+            raise ProblemError(f"{self.name}.excess", "must be >= 0")
+        object.__setattr__(self, "excess", excess)
         if self.axis is not None:
             axis = frozen_array(f"{self.name}.axis", self.axis, (3,))
             if abs(float(np.linalg.norm(axis)) - 1.0) > _AXIS_TOLERANCE:
@@ -316,6 +326,12 @@ class SerialHand(CoupledCoordinates):
         ends = [link.ends @ r.T + p for link, (r, p) in bodies]
         return (np.concatenate(starts), np.concatenate(ends),
                 np.concatenate([link.radii for link, _ in bodies]))
+
+    @cached_property
+    def excess(self) -> FloatArray:
+        """(K,) each capsule's :attr:`Link.excess` [m], in the order of :meth:`segments`."""
+        links = [self.palm, *(link for f in self.digits for link in f.links)]
+        return np.concatenate([link.excess for link in links if link.excess is not None])
 
     def segments(self, theta: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """The capsules of :meth:`body_segments` in the palm frame (module docstring)."""

@@ -8,15 +8,20 @@ from typing import Any
 from cageopt import api
 from cageopt.certificate import Certificate
 from cageopt.cli import _common, _config, exit_codes
+from cageopt.hand_model import HandModel
 from cageopt.problem import Problem
+from cageopt.serial_hand import SerialHand
 
 
 def add_parser(commands: Any) -> None:
     parser = commands.add_parser(
         "check", help="certify a configuration", description="Certify one configuration: "
-        "the paper's conditions, collision, enclosure, self-collision, joint limits.",
+        "the paper's conditions, collision, enclosure, self-collision, joint limits (a hand "
+        "written finger by finger or read from MJCF: its joint limits, its real bodies' "
+        "clearance and the prover's verdict).",
         epilog=exit_codes.command_help("check"))
     _config.add_configuration_arguments(parser)
+    _common.add_progress_argument(parser)
     _common.add_json_argument(parser)
     parser.set_defaults(run=run)
 
@@ -24,6 +29,8 @@ def add_parser(commands: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     config = _config.configuration_from_args(args)
     assert config.theta is not None  # configuration_from_args needs one
+    if isinstance(config.problem.hand, HandModel | SerialHand):
+        return _run_hand(args, config)
     certificate = api.certify(config.problem, config.theta, config.pose)
     if args.json:
         _common.print_json(certificate.to_json())
@@ -34,6 +41,30 @@ def run(args: argparse.Namespace) -> int:
 
         print(render_composite_certificate(certificate, config.problem.name))
     return exit_codes.EXIT_OK if certificate.caged else exit_codes.EXIT_NO
+
+
+def _run_hand(args: argparse.Namespace, config: _config.Configuration) -> int:
+    """A hand written finger by finger or read from MJCF: its fields checked
+    and the prover's verdict (:mod:`cageopt.posture_search.check`)."""
+    from cageopt.posture_search import PROOF_TIME
+    from cageopt.posture_search.check import check_hand
+
+    problem = config.problem
+    with _common.reporting(args):
+        checked = check_hand(problem, config.theta, config.pose, time_limit=PROOF_TIME
+                             if isinstance(problem.hand, SerialHand) else None)
+    if args.json:
+        _common.print_json(checked.to_json())
+    else:
+        verdict = ("CAGED" if checked.caged
+                   else "NOT CAGED (fails: " + ", ".join(checked.failures) + ")")
+        position = ", ".join(f"{v:.4f}" for v in checked.object_pose.position)
+        lines = [f"{problem.name}: {verdict}",
+                 f"  object             {problem.object.shape} at ({position})"]
+        lines += [f"  {f.name:<18} {'ok' if f.holds else 'FAILS'}  {f.detail}"
+                  for f in checked.fields]
+        print("\n".join(lines))
+    return exit_codes.EXIT_OK if checked.caged else exit_codes.EXIT_NO
 
 
 def render_certificate(problem: Problem, cert: Certificate) -> str:

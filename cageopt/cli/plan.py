@@ -167,6 +167,14 @@ def _goal_lines(problem: Problem, result: PlanResult) -> list[str]:
     goal = result.certificate
     if goal is None or isinstance(goal, Certificate):
         return certificate_body(problem, goal)
+    from cageopt.planners.hands import ProvenGoal
+
+    if isinstance(goal, ProvenGoal):
+        report, by = goal.report, goal.found_by or "the posture search"
+        method = "" if report.method is None else f" ({report.method.value})"
+        position = ", ".join(f"{v:.4f}" for v in report.object_pose.position)
+        return [f"  goal               proposed by the {by}, proven {report.verdict.value}"
+                f"{method}", f"  object             {problem.object.shape} at ({position})"]
     from cageopt.mesh.design import MeshGoal
     from cageopt.mesh.report import certificate_lines
 

@@ -27,6 +27,7 @@ from cageopt.collision.bodies import (
     object_bodies,
     pair_distances,
     palm_body,
+    real_growth,
     segment_distances,
     self_clearance,
 )
@@ -69,6 +70,7 @@ __all__ = [
     "object_bodies",
     "pair_distances",
     "palm_body",
+    "real_growth",
     "segment_distances",
     "segment_point_distances",
     "self_clearance",

@@ -208,15 +208,31 @@ def hand_bodies(hand: AnyHand, joints: FloatArray) -> Bodies:
     return _bodies(hand, starts, ends, hand.link_radii, layout)
 
 
-def bodies_at(hand: AnyHand, theta: FloatArray) -> Bodies:
+def bodies_at(hand: AnyHand, theta: FloatArray, grow: FloatArray | float = 0.0) -> Bodies:
     """Every hand body at coordinates θ̄ [rad]: the palm, then each finger's
     capsules, as the hand gives them (:func:`hand_bodies` of its joints for a
     hand of joint-to-joint chains; every capsule of every link with its own
-    end points, and the palm face's polygon, for a chain-of-bodies hand)."""
+    end points, and the palm face's polygon, for a chain-of-bodies hand);
+    a chain-of-bodies hand's capsules grown by ``grow`` [m] (a number, or one
+    per capsule: :attr:`SerialHand.excess` makes each contain its file's geom)."""
     if isinstance(hand, SerialHand):
         starts, ends, radii = hand.segments(theta)
-        return _bodies(hand, starts, ends, radii, list(hand.layout))
+        return _bodies(hand, starts, ends, radii + grow, list(hand.layout))
+    if np.any(np.asarray(grow) != 0.0):
+        raise ValueError("only a chain-of-bodies hand's capsules stand for larger bodies")
     return hand_bodies(hand, hand.joint_positions(theta))
+
+
+def real_growth(hand: AnyHand) -> FloatArray | float:
+    """What :func:`bodies_at`'s ``grow`` must be for the hand's moving capsules
+    to contain the bodies they stand for [m]: a chain-of-bodies hand's
+    :attr:`~cageopt.serial_hand.SerialHand.excess` on its fingers' capsules (the
+    palm's are left as they are: they do not move relative to the object);
+    0 for a hand whose capsules are its bodies."""
+    if not isinstance(hand, SerialHand):
+        return 0.0
+    moving = np.array([finger >= 0 for finger, _ in hand.layout])
+    return np.where(moving, hand.excess, 0.0)
 
 
 def _bodies(hand: AnyHand, starts: FloatArray, ends: FloatArray, radii: FloatArray,

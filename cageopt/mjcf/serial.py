@@ -155,9 +155,13 @@ def _link(mujoco: Any, model: Any, data: Any, body: int, held: Mapping[str, floa
     return Link(position, rotation, axis, anchor, ref, *capsules, name=name), j
 
 
-def _capsules(mujoco: Any, model: Any, body: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The body's collision geoms as capsules in its frame: starts, ends (K, 3) [m], radii (K,)."""
-    starts, ends, radii = [], [], []
+def _capsules(mujoco: Any, model: Any, body: int
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The body's collision geoms as capsules in its frame: starts, ends (K, 3) [m],
+    radii (K,) [m] and each capsule's excess (K,) [m]: how far the geom reaches
+    beyond its inner capsule (a box's corner, a cylinder's rim, farthest from
+    the segment's end; 0 for a capsule or a sphere)."""
+    starts, ends, radii, excess = [], [], [], []
     for g in _collision_geoms(model, body):
         kind, size = model.geom_type[g], model.geom_size[g]
         frame = np.zeros(9)
@@ -165,15 +169,20 @@ def _capsules(mujoco: Any, model: Any, body: int) -> tuple[np.ndarray, np.ndarra
         axes = frame.reshape(3, 3)
         if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
             radius, half, along = float(size[0]), float(size[1]), 2
+            corner = radius
         elif kind == mujoco.mjtGeom.mjGEOM_SPHERE:
             radius, half, along = float(size[0]), 0.0, 2
+            corner = radius
         elif kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
             radius = float(min(size[0], size[1]))
             half, along = float(size[1]) - radius, 2
+            corner = math.hypot(float(size[1]) - half, float(size[0]))
         elif kind == mujoco.mjtGeom.mjGEOM_BOX:
             along = int(np.argmax(size[:3]))
             radius = float(min(size[k] for k in range(3) if k != along))
             half = float(size[along]) - radius
+            corner = math.hypot(float(size[along]) - half,
+                                *(float(size[k]) for k in range(3) if k != along))
         else:
             raise ProblemError("hand.mjcf", f"body {model.body(body).name!r}: geom "
                                f"{model.geom(g).name or g!r} is not a capsule, sphere, box "
@@ -182,7 +191,9 @@ def _capsules(mujoco: Any, model: Any, body: int) -> tuple[np.ndarray, np.ndarra
         starts.append(centre - half * axes[:, along])
         ends.append(centre + half * axes[:, along])
         radii.append(radius)
-    return (np.reshape(starts, (-1, 3)), np.reshape(ends, (-1, 3)), np.asarray(radii, float))
+        excess.append(corner - radius)
+    return (np.reshape(starts, (-1, 3)), np.reshape(ends, (-1, 3)), np.asarray(radii, float),
+            np.asarray(excess, float))
 
 
 __all__ = ["PalmFace", "serial_hand"]

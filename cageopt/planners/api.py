@@ -10,6 +10,10 @@ joint-space path to it from ``start.theta``.
   (:func:`cageopt.planners.motion.certified_segment`), down to the optimum's
   own small clearance.
 
+A hand written finger by finger or read from an MJCF file is planned by
+:mod:`cageopt.planners.hands` (the posture search's proven cage, the hand's own
+bodies, its own motion bound).
+
 As in the paper (Sec. V) a path is checked between hand and object only; the
 fingers' self-collision is checked at the final configuration (by certify).
 What the object is to the planners (its collision test, goal test, optimiser)
@@ -28,6 +32,7 @@ import numpy as np
 from cageopt import progress as report
 from cageopt._validate import instance, integer, optional_callable
 from cageopt.errors import ProblemError
+from cageopt.hand_model import HandModel
 from cageopt.objects import Pose, as_pose
 from cageopt.planners.connect import rrt_connect
 from cageopt.planners.model import Optimum, PlanningModel, ShapePlanning
@@ -42,6 +47,7 @@ from cageopt.planners.motion import (
 from cageopt.planners.result import PlanResult, PlanStats, PlanStatus
 from cageopt.planners.rrt import Progress, RRTOptions, rrt
 from cageopt.problem import Problem
+from cageopt.serial_hand import SerialHand
 
 METHODS = ("optimise", "rrt")
 #: Other spellings of :data:`METHODS`.
@@ -84,6 +90,14 @@ def plan(problem: Problem, method: str = "optimise", seed: int = 0, *,
     integer("starts", starts, minimum=1)
     optional_callable("progress", progress)
     object_pose = as_pose(object_pose)
+    if method in METHODS and isinstance(problem.hand, HandModel | SerialHand):
+        from cageopt.planners.hands import plan_hand  # the posture search's imports
+
+        if geometry != EXACT:
+            raise ProblemError("geometry", "the paper's polyhedra are for the paper's hand")
+        return plan_hand(problem, method, seed, RRTOptions(
+            max_iterations=max_iterations, time_limit=time_limit, step_size=step_size),
+            object_pose)
     if method == "rrt":
         options = RRTOptions(max_iterations=max_iterations, time_limit=time_limit,
                              step_size=step_size, geometry=geometry)

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -195,37 +196,55 @@ class SegmentCheck:
 def certified_segment(collider: Collider, hand: Hand, weights: FloatArray,
                       start: FloatArray, end: FloatArray, *, max_queries: int = 5000,
                       end_clearance: float | None = None) -> SegmentCheck:
-    """Prove the straight segment start→end collision-free, or fail.
+    """Prove the straight segment start→end collision-free, or fail
+    (:func:`certified_walk` with the paper hand's motion bound;
+    ``collider`` must be uninflated, with the exact bodies)."""
+    return certified_walk(lambda theta: collider.clearance(joints_batch(hand, theta[None])[0]),
+                          lambda delta: motion_bound(weights, delta), hand.finger_radius,
+                          start, end, max_queries=max_queries, end_clearance=end_clearance)
+
+
+#: A configuration θ̄ [rad] ↦ a lower bound on its clearance [m] (≤ 0: may touch).
+Clearance = Callable[[FloatArray], float]
+#: A joint-space step Δ [rad] ↦ the most any body point moves along it [m].
+MotionBound = Callable[[FloatArray], float]
+
+
+def certified_walk(clearance: Clearance, bound: MotionBound, scan_step: float,
+                   start: FloatArray, end: FloatArray, *, max_queries: int = 5000,
+                   end_clearance: float | None = None) -> SegmentCheck:
+    """Prove the straight segment start→end collision-free, or fail, for any
+    hand whose bodies move at most ``bound(Δ)`` [m] along a step Δ.
 
     From a configuration of clearance d the next one is taken at motion bound
     0.99·d (see the module docstring); the walk ends when the rest of the
     segment lies within the end's own certified neighbourhood. Fails on a
     configuration with d ≤ 0 or after ``max_queries`` clearance queries (a
     segment that grazes the object that closely is treated as blocked).
-    ``collider`` must be uninflated, with the exact bodies.
 
     A walk towards a collision creeps up to it in ever shorter steps (each is
     the clearance left) and would spend its whole budget there: after
     :data:`SCAN_AFTER` queries the rest of the segment is looked at once, at
-    cuts a finger radius of motion apart, and a cut of clearance ≤ 0 ends it.
+    cuts ``scan_step`` [m] of motion apart, and a cut of clearance ≤ 0 ends it.
     """
     start, end = np.asarray(start, float), np.asarray(end, float)
-    total = motion_bound(weights, end - start)
+    total = bound(end - start)
     if end_clearance is None:
-        end_clearance = collider.clearance(joints_batch(hand, end[None])[0])
+        end_clearance = clearance(end)
     queries = 1
     if end_clearance <= 0.0:
         return SegmentCheck(False, end_clearance, queries)
     lowest, fraction = end_clearance, 0.0
     while queries < max_queries:
         here = start + fraction * (end - start)
-        gap = collider.clearance(joints_batch(hand, here[None])[0])
+        gap = clearance(here)
         queries += 1
         lowest = min(lowest, gap)
         if queries == SCAN_AFTER and gap > 0.0:
-            for cut in edge_states(here, end, weights, hand.finger_radius)[:-1]:
+            pieces = max(1, math.ceil(bound(end - here) / scan_step))
+            for cut in here + (np.arange(1, pieces)[:, None] / pieces) * (end - here):
                 queries += 1
-                ahead = collider.clearance(joints_batch(hand, cut[None])[0])
+                ahead = clearance(cut)
                 if ahead <= 0.0:
                     return SegmentCheck(False, min(lowest, ahead), queries)
         if gap <= 0.0:
@@ -239,14 +258,22 @@ def certified_segment(collider: Collider, hand: Hand, weights: FloatArray,
 def certified_path(collider: Collider, hand: Hand, path: FloatArray,
                    max_queries: int = 5000) -> SegmentCheck:
     """:func:`certified_segment` over every edge of a (K, L) path."""
-    path = np.asarray(path, dtype=float)
     weights = motion_weights(hand)
-    lowest = collider.clearance(joints_batch(hand, path[:1])[0])
+    return certified_walk_path(
+        lambda theta: collider.clearance(joints_batch(hand, theta[None])[0]),
+        lambda delta: motion_bound(weights, delta), hand.finger_radius, path, max_queries)
+
+
+def certified_walk_path(clearance: Clearance, bound: MotionBound, scan_step: float,
+                        path: FloatArray, max_queries: int = 5000) -> SegmentCheck:
+    """:func:`certified_walk` over every edge of a (K, C) path [rad]."""
+    path = np.asarray(path, dtype=float)
+    lowest = clearance(path[0])
     queries = 1
     if lowest <= 0.0:
         return SegmentCheck(False, lowest, queries)
     for a, b in itertools.pairwise(path):
-        check = certified_segment(collider, hand, weights, a, b, max_queries=max_queries)
+        check = certified_walk(clearance, bound, scan_step, a, b, max_queries=max_queries)
         queries += check.queries
         lowest = min(lowest, check.min_clearance)
         if not check.free:

@@ -21,11 +21,13 @@ import trimesh
 
 from cageopt._validate import FloatArray
 from cageopt.enclosure import cage_surface, hand_loop
+from cageopt.errors import ProblemError
 from cageopt.hand import AnyHand
 from cageopt.hand_model import HandModel
 from cageopt.mesh_objects.load import MeshObject
 from cageopt.objects import CageObject, Disk, Pose, Sphere, SweptCircleRing, Torus
 from cageopt.results import payload_configuration
+from cageopt.serial_hand import SerialHand
 
 #: RGBA colours of the scene's parts.
 COLOURS = {
@@ -137,9 +139,15 @@ def hand_parts(hand: AnyHand, theta: FloatArray) -> list[Part]:
     else:
         palm = _palm_prism(hand)
     parts = [Part("palm", palm, COLOURS["palm"])]
-    for k, (a, b, radius) in enumerate(zip(starts, ends, radii, strict=True)):
-        parts.append(Part(f"finger{k // hand.links + 1}_link{k % hand.links + 1}",
-                          capsule_mesh(a, b, float(radius)), COLOURS["finger"]))
+    if isinstance(hand, SerialHand):  # every capsule of every body, the palm's too
+        labels = [("palm" if finger < 0 else f"finger{finger + 1}_link{link + 1}")
+                  for finger, link in hand.layout]
+    else:
+        labels = [f"finger{k // hand.links + 1}_link{k % hand.links + 1}"
+                  for k in range(len(radii))]
+    for label, a, b, radius in zip(labels, starts, ends, radii, strict=True):
+        parts.append(Part(label, capsule_mesh(a, b, float(radius)),
+                          COLOURS["palm" if label == "palm" else "finger"]))
     return parts
 
 
@@ -181,6 +189,12 @@ def scene_parts(scene: Scene, theta: FloatArray | None = None, cobstacles: bool 
     if scene.primitive is not None:
         prim, prim_pose = scene.primitive
         parts.append(Part("primitive", object_mesh(prim, prim_pose), COLOURS["primitive"]))
+    if (cobstacles or surface) and isinstance(scene.hand, SerialHand):
+        raise ProblemError("--cobstacles" if cobstacles else "--surface",
+                           "draws a hand of joint-to-joint chains, not one read as chains "
+                           "of bodies")
+    if not (cobstacles or surface):
+        return parts
     joints = scene.hand.joint_positions(theta)
     if cobstacles:
         caged = scene.primitive[0] if scene.primitive is not None else scene.obj
@@ -219,14 +233,12 @@ def scene_from_problem(problem: Any, theta: FloatArray | None = None,
         return _scene(problem, theta, cert.object_pose,
                       (cert.fitted.primitive, cert.primitive_pose), cert.caged, cert.margin,
                       cert.mesh_clearance)
-    if isinstance(problem.hand, HandModel):  # no paper's conditions: the prover's verdict
-        from cageopt.proofs import Verdict
-        from cageopt.verify import verify
+    if isinstance(problem.hand, HandModel | SerialHand):  # no paper's conditions: the prover's
+        from cageopt.posture_search.check import check_hand
 
-        report = verify(problem, theta, object_pose)
-        start = report.to_json()["stats"].get("start_clearance")
-        return _scene(problem, theta, report.object_pose, None,
-                      report.verdict is Verdict.CAGED, None, start, "proven")
+        checked = check_hand(problem, theta, object_pose)
+        return _scene(problem, theta, checked.object_pose, None, checked.caged, None,
+                      checked.clearance, "proven")
     from cageopt.certificate import certify
 
     plain = certify(problem, theta, object_pose)
