@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.util
+import itertools
+import json
 import tomllib
 from functools import lru_cache
 from pathlib import Path
@@ -19,11 +21,14 @@ from typing import Any
 
 import numpy as np
 import pytest
+from cli_checks import main_exit_2, main_output
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
 from own_geometry import point_segment
 
 import cageopt
+from cageopt.cli import main
+from cageopt.objects import Pose
 from cageopt.planners.hands import HandClearance, HandMotion
 from cageopt.planners.motion import certified_walk
 from cageopt.problem import Problem, load_problem
@@ -58,7 +63,8 @@ def _own_chains(theta: np.ndarray) -> list[np.ndarray]:
     """The thumb hand's joints (4, 3) per finger, from the file's numbers."""
     chains = []
     for k, finger in enumerate(_fingers()):
-        d, n = np.array(finger["direction"]), np.array(finger["normal"])
+        d, n = (np.array(finger[key]) / np.linalg.norm(finger[key])
+                for key in ("direction", "normal"))
         points, psi = [np.array(finger["base"], float)], 0.0
         for angle, length in zip(theta[3 * k:3 * k + 3], finger["link_lengths"], strict=True):
             psi += angle
@@ -79,8 +85,8 @@ def _own_clearance(theta: np.ndarray, centre: np.ndarray, radius: float) -> floa
 def _dense(path: np.ndarray) -> np.ndarray:
     """The path's states and DENSE states on every edge between them."""
     steps = np.linspace(0.0, 1.0, DENSE + 1)[:, None]
-    return np.concatenate([a + steps * (b - a) for a, b in zip(path[:-1], path[1:],
-                                                              strict=True)] + [path[-1:]])
+    return np.concatenate([a + steps * (b - a) for a, b in itertools.pairwise(path)]
+                          + [path[-1:]])
 
 
 @settings(max_examples=60, deadline=None)
@@ -145,24 +151,42 @@ def _point_box(point: np.ndarray, centre: np.ndarray, axes: np.ndarray, half: np
     return float(np.linalg.norm(np.maximum(q, 0.0)) + min(q.max(), 0.0))
 
 
-def _mujoco_clearance(mujoco: Any, model: Any, problem: Problem, theta: np.ndarray,
-                      centre: np.ndarray) -> float:
-    """The sphere's clearance from every collision geom of the palm and below,
-    posed by MuJoCo at θ̄ (the file's held joints at their values)."""
+def _mujoco_geoms(mujoco: Any, model: Any, problem: Problem, theta: np.ndarray
+                  ) -> tuple[Any, list[int], int]:
+    """MuJoCo's data at θ̄ (the file's held joints at their values), the
+    collision geoms of the palm body and below, and the palm body's id."""
     hand = problem.hand
     data = mujoco.MjData(model)
     for name, value in zip(hand.names, np.concatenate(hand.joint_angles(theta)), strict=True):
         data.qpos[model.joint(name).qposadr[0]] = value
     mujoco.mj_kinematics(model, data)
     palm = model.body("robot0:palm").id
-    rotation, origin = data.xmat[palm].reshape(3, 3), data.xpos[palm]
-    world = origin + rotation @ (hand.palm_origin + hand.palm_rotation @ centre)
-    gaps = []
+    geoms = []
     for g in range(model.ngeom):
         body = model.geom_bodyid[g]
         while body not in (palm, 0):
             body = model.body_parentid[body]
-        if body != palm or not (model.geom_contype[g] or model.geom_conaffinity[g]):
+        if body == palm and (model.geom_contype[g] or model.geom_conaffinity[g]):
+            geoms.append(g)
+    return data, geoms, palm
+
+
+def _world(data: Any, palm: int, problem: Problem, point: np.ndarray) -> np.ndarray:
+    """A palm-frame point [m] in MuJoCo's world."""
+    hand = problem.hand
+    rotation, origin = data.xmat[palm].reshape(3, 3), data.xpos[palm]
+    return origin + rotation @ (hand.palm_origin + hand.palm_rotation @ point)
+
+
+def _mujoco_clearance(mujoco: Any, model: Any, problem: Problem, theta: np.ndarray,
+                      centre: np.ndarray, fingers_only: bool = False) -> float:
+    """The sphere's clearance from every collision geom of the palm and below
+    (or of the fingers only), posed by MuJoCo at θ̄."""
+    data, geoms, palm = _mujoco_geoms(mujoco, model, problem, theta)
+    world = _world(data, palm, problem, centre)
+    gaps = []
+    for g in geoms:
+        if fingers_only and model.geom_bodyid[g] == palm:
             continue
         x, axes, size = data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3), model.geom_size[g]
         kind = model.geom_type[g]
@@ -177,14 +201,70 @@ def _mujoco_clearance(mujoco: Any, model: Any, problem: Problem, theta: np.ndarr
     return min(gaps) - problem.object.size
 
 
+@lru_cache(maxsize=1)
+def _shadow_model() -> tuple[Any, Any, Problem]:
+    mujoco, problem = _shadow()
+    assert problem.hand.source is not None
+    return mujoco, mujoco.MjModel.from_xml_path(problem.hand.source.path), problem
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_the_shadow_hands_bodies_move_within_the_bound(seed: int) -> None:
+    """Every collision geom's corner points (MuJoCo's posed geoms) move less than
+    D(Δθ̄) along a random joint-space step, and the real bodies' clearance is
+    never above MuJoCo's: each grown capsule contains its geom (the little
+    finger's metacarpal box, probed at its corners)."""
+    mujoco, model, problem = _shadow_model()
+    hand = problem.hand
+    rng = np.random.default_rng(seed)
+    lo, hi = hand.coordinate_limits.T
+    theta = rng.uniform(lo, hi)
+    step = rng.normal(0.0, 0.05, len(theta))
+    if seed % 2:  # one coordinate alone: the bound of its joint is nearly met
+        step *= np.arange(len(theta)) == seed % len(theta)
+        event("one coordinate")
+    step = np.clip(theta + step, lo, hi) - theta
+
+    def ends(at: np.ndarray) -> np.ndarray:
+        """Every geom's segment ends in the world: a capsule's own, a box's inner
+        capsule's along its longest side."""
+        data, geoms, _ = _mujoco_geoms(mujoco, model, problem, at)
+        points = []
+        for g in geoms:
+            size, axes = model.geom_size[g], data.geom_xmat[g].reshape(3, 3)
+            if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
+                k = int(np.argmax(size))
+                half = size[k] - min(size[j] for j in range(3) if j != k)
+            else:
+                k, half = 2, size[1]
+            points += [data.geom_xpos[g] - half * axes[:, k], data.geom_xpos[g] + half * axes[:, k]]
+        return np.array(points)
+
+    moved = float(np.linalg.norm(ends(theta + step) - ends(theta), axis=1).max())
+    assert moved <= HandMotion.of(hand).bound(step) * (1 + 1e-9)
+    data, _, palm = _mujoco_geoms(mujoco, model, problem, theta)
+    box = model.geom("robot0:C_lfmetacarpal").id
+    signs = np.array(list(itertools.product((-1, 1), repeat=3)))
+    world = data.geom_xpos[box] + (signs * model.geom_size[box]) @ data.geom_xmat[box].reshape(
+        3, 3).T
+    rotation, origin = data.xmat[palm].reshape(3, 3), data.xpos[palm]
+    outward = world - data.geom_xpos[box]
+    probes = world + 0.002 * outward / np.linalg.norm(outward, axis=1)[:, None]
+    for probe in probes:  # into the palm frame, where the hand measures
+        local = hand.palm_rotation.T @ (rotation.T @ (probe - origin) - hand.palm_origin)
+        ours = HandClearance(problem, Pose(local))(theta)
+        theirs = _mujoco_clearance(mujoco, model, problem, theta, local, fingers_only=True)
+        assert ours <= theirs + 1e-12
+        event("the grown capsule nearer by > 1 mm" if theirs - ours > 1e-3 else "within 1 mm")
+
+
 def test_the_shadow_hand_plans_a_path_clear_in_mujoco(tmp_path: Path) -> None:
     """RRT-Connect in the Shadow hand's 17 coordinates: every dense state clear
     of the sphere in MuJoCo's own geoms (boxes as boxes), the goal proven by the
     public verify, and the trajectory's joint names the file's own."""
-    mujoco, problem = _shadow()
+    mujoco, model, problem = _shadow_model()
     hand = problem.hand
-    assert hand.source is not None
-    model = mujoco.MjModel.from_xml_path(hand.source.path)
     plan = cageopt.plan(problem, "rrt", 0)
     assert plan.caged and plan.stats.path_certified
     centre = np.asarray(plan.object_pose.position)
@@ -197,3 +277,35 @@ def test_the_shadow_hand_plans_a_path_clear_in_mujoco(tmp_path: Path) -> None:
         lo, hi = model.jnt_range[joint.id]
         assert lo - 1e-9 <= column.min() and column.max() <= hi + 1e-9
     assert len(motion.names) == model.njnt - 3  # the two wrist joints and the held LFJ4
+
+
+# --- The command line ---------------------------------------------------------------------------
+
+def test_plan_check_and_render_take_the_thumb_hand(tmp_path: Path, capsys: Any) -> None:
+    """``plan --trajectory`` writes the plan's path as the hand's joints over time,
+    ``check`` of the plan's result agrees field by field with the tests' own
+    geometry, a coordinate past its limit fails that field, and ``render`` draws it."""
+    out, motion = tmp_path / "plan.json", tmp_path / "motion.csv"
+    code, text, _ = main_output(capsys, "plan", str(THUMB), "--out", str(out),
+                                "--trajectory", str(motion))
+    assert code == 0 and "CAGED" in text
+    plan = json.loads(out.read_text())
+    rows = np.loadtxt(motion, delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(rows[[0, -1], 1:], np.array(plan["path"])[[0, -1]])
+    code, checked, _ = main_output(capsys, "check", str(out), "--json")
+    assert code == 0 and checked["caged"]
+    centre = np.array(checked["object_pose"]["position"])
+    own = _own_clearance(np.array(checked["theta"]), centre, _thumb().object.size)
+    assert checked["clearance"] == pytest.approx(own, abs=1e-12)
+    past = list(checked["theta"])
+    past[4] = 1.6  # finger 2's second joint, past π/2
+    code, text, _ = main_output(capsys, "check", str(THUMB), "--theta",
+                                ",".join(map(str, past)), "--position",
+                                ",".join(map(str, centre)))
+    assert code == 1 and "theta              FAILS  coordinate 5 = 1.6000" in text
+    code, text, _ = main_output(capsys, "render", str(out), "-o", str(tmp_path / "cage.png"))
+    assert code == 0 and "CAGED" in text and (tmp_path / "cage.png").stat().st_size > 0
+
+
+def test_check_names_the_theta_of_the_wrong_length(capsys: Any) -> None:
+    assert "--theta" in main_exit_2(capsys, main(["check", str(THUMB), "--theta", "0,0"]))

@@ -205,19 +205,6 @@ def test_prover_sees_each_links_radius() -> None:
     assert near.sum() > 50
 
 
-@pytest.mark.parametrize("argv", [
-    ["check", str(THUMB), "--theta", ",".join(["0"] * 9)],
-    ["plan", str(THUMB)],
-])
-def test_the_paper_only_commands_say_so(capsys: Any, argv: list[str]) -> None:
-    from cli_checks import main_exit_2
-
-    from cageopt.cli import main
-
-    message = main_exit_2(capsys, main(argv))
-    assert "hand.finger" in message and "paper's symmetric hand" in message
-
-
 def test_render_draws_each_finger(tmp_path: Path, found: Any) -> None:
     pytest.importorskip("matplotlib")
     from cageopt.viz.scene import hand_parts, scene_from_problem
