@@ -5,8 +5,11 @@ judged by ``verify``), beside the same search scored from scratch (every
 capsule and the palm measured at every score, the widest way out by one-step
 updates: the reference the score's kept distances and line sweeps must match
 bit for bit, same cage), then ``verify`` of its answer with its capture region,
-the MuJoCo shake in the hand's own geoms, and
-the opened hand (every coordinate 0) verified as an escape.
+the MuJoCo shake in the hand's own geoms,
+the opened hand (every coordinate 0) verified as an escape, and ``plan`` by
+both methods (the search's cage approached from the open hand: the straight
+segment or RRT-Connect, every edge proven against the real bodies), wall and
+CPU time each.
 
 Usage: ``python benchmarks/shadow_hand.py``. Writes
 ``benchmarks/results/shadow_hand.json``.
@@ -103,7 +106,26 @@ def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
         results["opened"] = {"verdict": opened.verdict.value,
                              "time_s": time.perf_counter() - began}
         stop_if_interrupted()
+    _plans(problem, results)
     _reference_solve(problem, solve)
+
+
+def _plans(problem: Any, results: dict[str, Any]) -> None:
+    """``plan`` by both methods: status, approach, path, checks, wall and CPU time."""
+    from cageopt import plan
+
+    results["plan"] = {}
+    for method in ("optimise", "rrt"):
+        began, cpu = time.perf_counter(), time.process_time()
+        found = plan(problem, method, 0)
+        stats = found.stats
+        results["plan"][method] = {
+            "status": found.status.value, "time_s": time.perf_counter() - began,
+            "cpu_s": time.process_time() - cpu, "states": len(found.path),
+            "approach": stats.extra.get("approach"), "approach_s": stats.extra.get(
+                "approach_time_s"), "collision_checks": stats.collision_checks,
+            "path_certified": stats.path_certified, "min_clearance": stats.path_min_clearance}
+        stop_if_interrupted()
 
 
 if __name__ == "__main__":

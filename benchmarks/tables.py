@@ -744,6 +744,16 @@ def shadow_hand(data: Data) -> str:
         same = "the same" if r["from_scratch"]["same_theta"] else "**another**"
         lines += ["", f"Scored from scratch (every capsule and the palm measured at every "
                   f"score, the way out by one-step updates), the search finds {same} θ̄."]
+    if "plan" in data:
+        lines += ["", *grid(("`plan --method`", "status", "approach", "states",
+                             "collision checks", "path proven", "min clearance [m]",
+                             "approach [s]", "time [s]", "CPU [s]"),
+                            [(method, p["status"], p["approach"] or "—", count(p["states"]),
+                              count(p["collision_checks"]),
+                              "yes" if p["path_certified"] else "no",
+                              metres(p["min_clearance"]), num(p["approach_s"], 2),
+                              num(p["time_s"], 1), num(p["cpu_s"], 1))
+                             for method, p in data["plan"].items()])]
     if "opened" in data:
         opened = data["opened"]
         lines += ["", f"The opened hand (θ̄ = 0), the sphere where the cage held it: `verify` "

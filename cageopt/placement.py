@@ -21,10 +21,10 @@ from cageopt.collision.bodies import clearance_function
 from cageopt.enclosure import (
     cage_surface,
     hand_loop,
-    linking_number,
     polygon_linking_numbers,
     winding_numbers,
 )
+from cageopt.geometry.linking import linking_number
 from cageopt.objects import Pose, SweptCircleRing, Torus
 from cageopt.problem import Problem
 

@@ -20,7 +20,8 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from cageopt import Hand, Pose, Problem, certify, load_problem
-from cageopt.enclosure import cage_surface, linking_number, winding_number
+from cageopt.enclosure import cage_surface, winding_number
+from cageopt.geometry.linking import linking_number
 from cageopt.objects import Sphere
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"

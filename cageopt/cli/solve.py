@@ -198,7 +198,7 @@ def render_search(problem: Problem, result: Any) -> str:
     c = result.candidate
     if c is not None:
         lines += [f"  theta [rad]        {', '.join(f'{t:.4f}' for t in c.theta)}",
-                  "  object             sphere at ("
+                  f"  object             {problem.object.shape} at ("
                   + ", ".join(f"{x:.4f}" for x in c.pose.position) + ")",
                   f"  gap score [m]      {_common.fmt(c.score)}",
                   f"  clearance [m]      {_common.fmt(c.clearance)}"]

@@ -31,7 +31,9 @@ A chain-of-bodies hand (an MJCF file's, :class:`cageopt.serial_hand.SerialHand`)
 has no finger chains for the gap program: the search alone proposes, scored
 by a coarse escape threshold about the problem's position
 (:mod:`cageopt.posture_search.serial`); its starts add every coordinate at
-one fraction of its range (GRID fractions from open to closed).
+one fraction of its range (GRID fractions from open to closed). Its torus
+has a search of its own (:mod:`cageopt.posture_search.ring`: a pinch, the
+ring threaded on it).
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ from cageopt.errors import UnsupportedProblemError
 from cageopt.exit_codes import ExitCode
 from cageopt.geometry import HandShape
 from cageopt.hand_model import HandModel
-from cageopt.objects import IDENTITY_QUATERNION, Pose, Sphere
+from cageopt.objects import IDENTITY_QUATERNION, Pose, Sphere, Torus
 from cageopt.problem import Problem
 from cageopt.proofs import Verdict
 from cageopt.serial_hand import SerialHand
@@ -260,6 +262,8 @@ def _refine(scorer: Scorer, start: Candidate, limits: FloatArray) -> Candidate:
 
 def searchable(problem: Problem) -> None:
     """UnsupportedProblemError unless the search can take ``problem``."""
+    if isinstance(problem.hand, SerialHand) and isinstance(problem.object, Torus):
+        return  # the ring's own search (:mod:`.ring`) places it
     if (not isinstance(problem.hand, HandModel | SerialHand)
             or not isinstance(problem.object, Sphere)):
         raise UnsupportedProblemError("object.shape: the posture search cages spheres with "
@@ -337,6 +341,10 @@ def search_cage(problem: Problem, *, seed: int = 0, optimiser: bool = True) -> S
     searchable(problem)
     assert isinstance(problem.hand, HandModel | SerialHand)
     serial = isinstance(problem.hand, SerialHand)
+    if serial and isinstance(problem.object, Torus):
+        from cageopt.posture_search.ring import search_ring
+
+        return search_ring(problem, seed=seed)
     scorer: Scorer = _SerialCandidates(problem) if serial else _Scorer(problem)
     run = _Run(problem, scorer)
     limits = problem.hand.coordinate_limits

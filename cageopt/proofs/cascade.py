@@ -45,6 +45,7 @@ from cageopt.proofs.centre_flood import prove_disk_cage
 from cageopt.proofs.linking import prove_linking
 from cageopt.proofs.result import Method, Proof, Reason, Verdict
 from cageopt.proofs.se3_escape import CollisionTest, plan_escape
+from cageopt.proofs.serial_linking import prove_serial_linking
 from cageopt.proofs.voxels import prove_voxels
 
 #: The cells' first budget for a disk, before the escape planner and the centre flood.
@@ -172,17 +173,17 @@ class CentreFloodProver(_Handles):
 
 
 class LinkingProver(_Handles):
-    """The torus' linking argument (:mod:`.linking`)."""
+    """The torus' linking argument (:mod:`.linking`; another hand's:
+    :mod:`.serial_linking`)."""
 
     method, kinds = Method.LINKING, (Torus,)
 
-    def handles(self, problem: Problem) -> bool:
-        # The loop it links the ring with runs through the paper's hand's fingers
-        # and palm; another hand's torus goes to the cells.
-        return super().handles(problem) and isinstance(problem.hand, Hand)
-
     def decide(self, task: Task) -> Proof:
-        return prove_linking(task.problem, task.theta, task.pose)
+        # The paper's two-fingered hand has its own loop (palm segment, virtual tip
+        # segment); any other hand's loop runs through two fingers and the palm face.
+        if isinstance(task.problem.hand, Hand):
+            return prove_linking(task.problem, task.theta, task.pose)
+        return prove_serial_linking(task.problem, task.theta, task.pose)
 
 
 @dataclass(frozen=True)
