@@ -9,7 +9,8 @@ the MuJoCo shake in the hand's own geoms,
 the opened hand (every coordinate 0) verified as an escape, and ``plan`` by
 both methods (the search's cage approached from the open hand: the straight
 segment or RRT-Connect, every edge proven against the real bodies), wall and
-CPU time each.
+CPU time each; then the ring (problems/shadow_ring.toml): ``solve`` by the
+ring search, ``verify`` of its answer and the MuJoCo shake.
 
 Usage: ``python benchmarks/shadow_hand.py``. Writes
 ``benchmarks/results/shadow_hand.json``.
@@ -32,6 +33,7 @@ from cageopt.problem import load_problem
 from cageopt.verify import verify
 
 PROBLEM = ROOT / "problems" / "shadow_sphere.toml"
+RING = ROOT / "problems" / "shadow_ring.toml"
 
 
 class _FromScratch(serial.SerialScorer):
@@ -107,7 +109,34 @@ def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
                              "time_s": time.perf_counter() - began}
         stop_if_interrupted()
     _plans(problem, results)
+    _ring(results)
     _reference_solve(problem, solve)
+
+
+def _ring(results: dict[str, Any]) -> None:
+    """The ring: solve (the ring search), verify, shake; wall and CPU time."""
+    from cageopt.sim.shake import shake
+
+    problem = load_problem(RING)
+    began, cpu = time.perf_counter(), time.process_time()
+    found = search_cage(problem)
+    ring: dict[str, Any] = {"status": found.status.value, "time_s": time.perf_counter() - began,
+                            "cpu_s": time.process_time() - cpu, "evaluations": found.evaluations,
+                            "proven": found.proven}
+    results["ring"] = ring
+    candidate = found.candidate
+    if found.caged and candidate is not None:
+        began = time.perf_counter()
+        report = verify(problem, candidate.theta, candidate.pose)
+        method = report.method
+        ring.update(clearance=candidate.clearance, verify=report.verdict.value,
+                    method=None if method is None else method.value,
+                    verify_s=time.perf_counter() - began)
+        began = time.perf_counter()
+        outcome = shake(problem, candidate.theta, candidate.pose)
+        ring.update(shake_tests=outcome.tests, shake_escaped=len(outcome.escaped_tests),
+                    shake_s=time.perf_counter() - began)
+    stop_if_interrupted()
 
 
 def _plans(problem: Any, results: dict[str, Any]) -> None:

@@ -754,6 +754,19 @@ def shadow_hand(data: Data) -> str:
                               metres(p["min_clearance"]), num(p["approach_s"], 2),
                               num(p["time_s"], 1), num(p["cpu_s"], 1))
                              for method, p in data["plan"].items()])]
+    if "ring" in data:
+        g = data["ring"]
+        shaken = (f"{g['shake_tests'] - g['shake_escaped']} of {g['shake_tests']} stayed"
+                  if "shake_tests" in g else "—")
+        lines += ["", "The ring (problems/shadow_ring.toml), by the ring search:", "",
+                  *grid(("run", "status", "time [s]", "CPU [s]", "gaps measured",
+                         "candidates proven", "clearance [m]", "`verify`", "verify [s]",
+                         "MuJoCo shake"),
+                        [("`solve`", g["status"], num(g["time_s"], 1), num(g["cpu_s"], 1),
+                          count(g["evaluations"]), count(g["proven"]),
+                          metres(g.get("clearance")),
+                          f"{g.get('verify', '—')} ({g.get('method') or '—'})",
+                          num(g.get("verify_s"), 2), shaken)])]
     if "opened" in data:
         opened = data["opened"]
         lines += ["", f"The opened hand (θ̄ = 0), the sphere where the cage held it: `verify` "

@@ -149,3 +149,24 @@ def test_a_ring_beside_the_loop_is_not_linked() -> None:
     assert abs(gauss_linking(_core(pose, rotation, origin),
                              _own_loop(data, rotation, origin))) < 0.05
     assert prove_serial_linking(_problem(), c.theta, pose).verdict is Verdict.UNKNOWN
+
+
+def test_the_capture_keeps_the_ring_linked() -> None:
+    """Moved by 0.95 of the proven capture translation (six directions) or
+    tilted by 0.95 of its rotation, the ring is still linked with the tests'
+    own loop."""
+    from cageopt.geometry.rotations import about, multiply
+
+    c = _found().candidate
+    capture = _found().report.capture
+    assert capture is not None and capture.translation > 0.0 and capture.rotation is not None
+    data, rotation, origin = _palm_frame(c.theta)
+    loop = _own_loop(data, rotation, origin)
+    moved = [Pose(c.pose.position + 0.95 * capture.translation * d, c.pose.quaternion)
+             for d in np.vstack([np.eye(3), -np.eye(3)])]
+    moved += [Pose(c.pose.position, multiply(about(axis, 0.95 * capture.rotation),
+                                             c.pose.quaternion))
+              for axis in (np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))]
+    for pose in moved:
+        assert abs(gauss_linking(_core(pose, rotation, origin), loop)) == pytest.approx(
+            1.0, abs=0.05)

@@ -24,6 +24,13 @@ disjoint closed curves is constant under such a motion, and 0 once they lie
 in disjoint balls: the ring cannot get away. It is caged, for the hand's
 bodies as given (a chain-of-bodies hand's inner capsules: its real bodies,
 which contain them, cage it too once they start clear).
+
+*Capture.* With D a lower bound on the distance between P and L (the circle's
+bound less δ and 10⁻⁹ m), a rigid motion moving every point of P by less than
+D keeps P off L along the straight-line homotopy, so the linking number holds
+and any collision-free pose so reached is caged: ``translation`` = D,
+``rotation`` = 2 asin(D / 2R) (at most π/2), as for the paper's hand
+(:mod:`.linking`).
 """
 
 from __future__ import annotations
@@ -37,14 +44,18 @@ from typing import Any
 import numpy as np
 
 from cageopt._validate import FloatArray
-from cageopt.geometry.distances import circle_samples, point_polygon_distance
+from cageopt.geometry.distances import (
+    circle_samples,
+    point_polygon_distance,
+    segment_circle_bounds,
+)
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.linking import linking_number
 from cageopt.geometry.tolerances import CONTACT_ACCURACY, PATH_ACCURACY, SAFETY
 from cageopt.objects import Pose, Torus
 from cageopt.problem import Problem
 from cageopt.proofs.paths import clearance_bound
-from cageopt.proofs.result import Method, Proof, Reason, Verdict
+from cageopt.proofs.result import Capture, Method, Proof, Reason, Verdict
 
 #: Vertices of the core circle's inscribed polygon.
 CORE_VERTICES = 256
@@ -145,9 +156,9 @@ def prove_serial_linking(problem: Problem, theta: Any, pose: Pose) -> Proof:
         raise TypeError(f"the linking argument is for tori, not {type(ring).__name__}")
     found: dict[str, Any] = {}
 
-    def done(failure: str | None) -> Proof:
+    def done(failure: str | None, capture: Capture | None = None) -> Proof:
         return Proof(Verdict.CAGED if failure is None else Verdict.UNKNOWN, Method.LINKING,
-                     0.0, LoopDetails(failure, **found),
+                     0.0, LoopDetails(failure, **found), capture=capture,
                      reason=None if failure is None else Reason.HYPOTHESIS,
                      time_s=time.perf_counter() - began)
 
@@ -180,7 +191,16 @@ def prove_serial_linking(problem: Problem, theta: Any, pose: Pose) -> Proof:
         return done("no loop of two fingers and the palm face links the core with every "
                     "gap narrower than the tube")
     found.update(widest_gap=best[0], linking_number=best[1], fingers=best[2])
-    return done(None)
+    points = finger_loop(shape, fingers, *best[2])[0]
+    lower, _ = segment_circle_bounds(points, np.roll(points, -1, axis=0),
+                                     np.asarray(pose.position, dtype=float)[None],
+                                     rotation[:, 2][None], core, CONTACT_ACCURACY)
+    # P is within δ of the circle: a motion moving P's points by less than D keeps it off L.
+    distance = float(lower.min()) - core * (1.0 - math.cos(math.pi / CORE_VERTICES)) - SAFETY
+    if not distance > 0.0:
+        return done(None)
+    rotation_bound = min(2.0 * math.asin(min(distance / (2.0 * core), 1.0)), 0.5 * math.pi)
+    return done(None, Capture(distance, rotation_bound, None, None))
 
 
 __all__ = ["CORE_VERTICES", "LoopDetails", "capsule_fingers", "finger_loop", "prove_serial_linking",
