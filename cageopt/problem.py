@@ -107,7 +107,8 @@ class Problem:
             return self.hand
         raise UnsupportedProblemError(
             f"hand.finger: {what} takes the paper's symmetric hand; a hand written finger by "
-            "finger is solved by the posture search (solve) and proven by verify")
+            "finger is solved by the posture search (solve), proven by verify and checked by "
+            "check")
 
     @property
     def fixed_pose(self) -> Pose | None:
