@@ -309,3 +309,9 @@ def test_plan_check_and_render_take_the_thumb_hand(tmp_path: Path, capsys: Any) 
 
 def test_check_names_the_theta_of_the_wrong_length(capsys: Any) -> None:
     assert "--theta" in main_exit_2(capsys, main(["check", str(THUMB), "--theta", "0,0"]))
+
+
+def test_plan_refuses_gravity_for_these_hands(capsys: Any) -> None:
+    """The escape height is the paper hand's: said in one line, before any work."""
+    message = main_exit_2(capsys, main(["plan", str(THUMB), "--gravity", "palm-up"]))
+    assert "--gravity" in message

@@ -14,10 +14,12 @@ from cageopt.cli import _common, _config, exit_codes
 from cageopt.cli.check import certificate_body, hint_lines
 from cageopt.errors import CageoptError, ProblemError, UnsupportedProblemError
 from cageopt.exit_codes import ExitCode
+from cageopt.hand_model import HandModel
 from cageopt.objects import Torus
 from cageopt.planners import GEOMETRIES, METHOD_ALIASES, METHODS, PlanResult, PlanStatus
 from cageopt.problem import Problem
 from cageopt.proofs.height_result import gravity_vector
+from cageopt.serial_hand import SerialHand
 from cageopt.text import verdict_words
 from cageopt.trajectory import FORMATS, VELOCITY_LIMIT, trajectory
 
@@ -78,6 +80,9 @@ def run(args: argparse.Namespace) -> int:
         raise ProblemError("--min-height", f"must be >= 0, got {args.min_height!r}")
     if gravity is None and args.min_height != "0":
         raise ProblemError("--min-height", "needs --gravity")
+    if gravity is not None and isinstance(problem.hand, HandModel | SerialHand):
+        raise ProblemError("--gravity", "applies to the paper's hand, not to hands written "
+                           "finger by finger")
     if gravity is not None and (problem.object.shape == "mesh" or (
             problem.object.shape == "ring" and not isinstance(problem.object, Torus))):
         raise ProblemError("--gravity", "applies to spheres, disks and tori")
