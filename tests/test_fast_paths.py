@@ -1,7 +1,7 @@
 """The fast paths of ``certify`` and ``synthesize`` against slow references.
 
 * the ring's linking number by crossings of the core polygon against the
-  Gauss integral (:func:`cageopt.enclosure.linking_number`) on random loops;
+  Gauss integral (:func:`cageopt.geometry.linking.linking_number`) on random loops;
 * object clearance and hand self-clearance (one array operation, fcl only
   where a bound says it can matter) against every pair measured one by one
   (:func:`cageopt.collision.pair_distances`, pairs listed here from
@@ -28,8 +28,9 @@ from hypothesis import strategies as st
 from cageopt import load_problem, problem_from_dict
 from cageopt.collision import hand_bodies, object_bodies, pair_distances
 from cageopt.collision.bodies import clearance, clearance_function, self_clearance
-from cageopt.enclosure import cage_surface, hand_loop, linking_number, polygon_linking_numbers
+from cageopt.enclosure import cage_surface, hand_loop, polygon_linking_numbers
 from cageopt.errors import ProblemError
+from cageopt.geometry.linking import linking_number
 from cageopt.objects import Pose
 from cageopt.synthesis import Status, synthesize
 
