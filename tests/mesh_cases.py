@@ -2,11 +2,12 @@
 
 Each builder writes its mesh (made by trimesh here) into a folder and returns a
 :class:`MeshCase`: the problem (as a problem file would give it, the mesh at
-its start pose), θ̄, the answer and what the answer rests on. All three use the
-paper's symmetric hand (docs/reference.md) bent into a hexagonal "box": N = 6
-fingers, θ̄ = [π/2, π/2], so that each first link is a vertical post at a palm
-vertex and each second link runs horizontally from the post's top towards the
-palm axis. The mesh frame's origin is each object's ``reference`` point.
+its start pose), θ̄, the answer and what the answer rests on. All use the
+paper's symmetric hand (docs/reference.md) bent into a "box": N = 6 fingers
+on a hexagon (four on a square for the plus), θ̄ = [π/2, π/2], so that each
+first link is a vertical post at a palm vertex and each second link runs
+horizontally from the post's top towards the palm axis. The mesh frame's
+origin is each object's ``reference`` point.
 
 * :func:`cube_in_a_box` — **caged**. Posts 0.14 m tall on a hexagon of side
   0.08 m (circumradius 0.08 m), top links 0.08 m long, so the six fingertips
@@ -43,6 +44,26 @@ palm axis. The mesh frame's origin is each object's ``reference`` point.
   it — what :mod:`cageopt.mesh.composite` fits, the upper one — sits above the
   hand and leaves it straight upwards: the composite certificate says "not
   caged".
+* :func:`plus_through_the_windows` — **caged, though no ball inside it is**.
+  A four-fingered box: posts 0.10 m tall on a square of side 0.12 m (the
+  side windows are 0.12 − 0.02 = 0.10 m wide between the posts' surfaces),
+  top links of 0.12/√2 m meeting on the axis (an X roof at z = 0.1 m; the
+  side windows are open above the posts). A flat plus: two bars of width
+  0.096 m and height 0.086 m crossing at its centre, arms reaching 0.085 m
+  from it, centred at z = 0.045 m and turned by 45° so that each arm passes
+  through a side window (window planes 0.06 m from the axis) with 2 mm of
+  play to the posts, the palm and the roof. *No ball inside it is caged*:
+  the plus lies in a slab of height 0.086 m, so every ball inside has
+  radius at most 0.043 m < 0.05 m, half the window; a ball inside the plus
+  rolls inside it to the plus's centre (the plus shrunk by the radius is
+  connected and holds the centre) and then straight out along an arm
+  through its window (the tests check that line's clearances). *The plus
+  is caged*: straight out of a window, the arms crossing it (0.17 m across)
+  meet the window's posts; straight up, its crossing meets the X roof;
+  and a turn about the axis, or a tilt, swings an arm into a post, the
+  palm or the roof after a few degrees (the arms are 2 mm from each). The
+  tests prove that no straight translation gets it out and find no escape
+  with their own sampled search, which gets it out once the roof opens.
 """
 
 from __future__ import annotations
@@ -113,9 +134,9 @@ class MeshCase:
     escape: EscapePath | None = None
 
 
-def box_hand(side: float, post: float, top: float) -> dict[str, object]:
-    """The ``[hand]`` table of a six-fingered box hand (module docstring)."""
-    return {"fingers": 6, "link_lengths": [post, top], "palm_side": side,
+def box_hand(side: float, post: float, top: float, fingers: int = 6) -> dict[str, object]:
+    """The ``[hand]`` table of a box hand (module docstring), six-fingered by default."""
+    return {"fingers": fingers, "link_lengths": [post, top], "palm_side": side,
             "finger_radius": FINGER_RADIUS, "joint_limits": [[0.0, 1.5708], [0.0, 1.5708]]}
 
 
@@ -205,6 +226,36 @@ def dumbbell_through_the_roof(folder: Path) -> MeshCase:
                     caged_ball=Ball(np.zeros(3), LOWER_BALL))
 
 
+#: The plus: its arms' half span, width and height [m].
+PLUS_REACH, PLUS_WIDTH, PLUS_HEIGHT = 0.085, 0.096, 0.086
+#: The plus's square hand: palm side, post height [m]; the top links meet on the axis.
+PLUS_SIDE, PLUS_POST = 0.12, 0.10
+
+
+def plus_block() -> trimesh.Trimesh:
+    """Two bars along local x and y, crossing at the origin (a flat plus)."""
+    span = 2.0 * PLUS_REACH
+    a = trimesh.creation.box(extents=[span, PLUS_WIDTH, PLUS_HEIGHT])
+    b = trimesh.creation.box(extents=[PLUS_WIDTH, span, PLUS_HEIGHT])
+    united = trimesh.boolean.union([a, b], engine="manifold")
+    assert isinstance(united, trimesh.Trimesh)
+    return united
+
+
+def plus_through_the_windows(folder: Path) -> MeshCase:
+    """The plus with an arm through each side window (module docstring): caged."""
+    hand = box_hand(PLUS_SIDE, PLUS_POST, PLUS_SIDE / math.sqrt(2.0), fingers=4)
+    # Halfway between the palm and the top links' undersides; arms at 45°, 135°, …
+    height = 0.5 * (PLUS_POST - FINGER_RADIUS)
+    turn = Rotation.from_rotvec([0.0, 0.0, 0.25 * math.pi]).as_quat(scalar_first=True)
+    pose = Pose(np.array([0.0, 0.0, height]), turn)
+    problem = _problem("plus_through_the_windows", folder, plus_block(), hand, pose,
+                       primitive="sphere")
+    return MeshCase("plus_through_the_windows", problem, BOX_THETA, pose, plus_block(),
+                    Answer.CAGED)
+
+
 #: Every builder, by name.
 CASES = {"cube_in_a_box": cube_in_a_box, "l_block_that_must_turn": l_block_that_must_turn,
-         "dumbbell_through_the_roof": dumbbell_through_the_roof}
+         "dumbbell_through_the_roof": dumbbell_through_the_roof,
+         "plus_through_the_windows": plus_through_the_windows}

@@ -13,13 +13,19 @@ import numpy as np
 import pytest
 from escape_checks import check_path, rrt_escape, translations_blocked
 from mesh_cases import (
+    FINGER_RADIUS,
+    PLUS_HEIGHT,
+    PLUS_SIDE,
     UPPER_BALL,
     Answer,
     MeshCase,
     cube_in_a_box,
     dumbbell_through_the_roof,
     l_block_that_must_turn,
+    plus_through_the_windows,
 )
+from own_geometry import OwnHand
+from scipy.spatial.transform import Rotation
 
 from cageopt.certificate import certify
 from cageopt.collision import MeshClearance, MeshSurface
@@ -71,13 +77,14 @@ def certify_the_ball(case: MeshCase) -> float:
     return radius
 
 
-def search(case: MeshCase, theta: np.ndarray | None = None, iterations: int = 400):
-    """Our RRT from the case's start (3 mm of point motion per extension: the
-    cages here leave millimetres)."""
+def search(case: MeshCase, theta: np.ndarray | None = None, iterations: int = 400,
+           step: float = 0.003):
+    """Our RRT from the case's start (``step`` [m] of point motion per extension,
+    3 mm by default: the cages here leave millimetres)."""
     shape = HandShape.of(case.problem.hand, case.theta if theta is None else theta)
     centre, radius = shape.bounding_sphere()
     return rrt_escape(clearance_of(case, theta), case.pose.position, case.pose.quaternion,
-                      centre, radius, iterations=iterations, step=0.003)
+                      centre, radius, iterations=iterations, step=step)
 
 
 def test_the_cube_in_a_box_is_caged_by_the_ball_it_contains(folder: Path) -> None:
@@ -177,3 +184,75 @@ def test_the_dumbbell_stays_in_a_shake_and_our_search_finds_no_way_out(folder: P
     assert shake(case.problem, case.theta, case.pose).verdict is ShakeVerdict.STAYED
     found = search(case)
     assert not found.escaped and found.nodes > 50
+
+
+def own_hand(case: MeshCase, theta: np.ndarray | None = None) -> OwnHand:
+    """The case's hand in the tests' own geometry (tests/own_geometry.py)."""
+    hand = case.problem.hand
+    return OwnHand(hand.fingers, float(hand.palm_radius), [float(v) for v in hand.link_lengths],
+                   float(hand.finger_radius),
+                   [float(v) for v in (case.theta if theta is None else theta)])
+
+
+def test_no_ball_inside_the_plus_is_caged(folder: Path) -> None:
+    case = plus_through_the_windows(folder)
+    # Every ball inside lies in the plus's slab: radius at most half its height,
+    # which is less than half the window between two posts' surfaces.
+    vertices = np.asarray(case.mesh.vertices)
+    height = float(np.ptp(vertices[:, 2]))
+    assert height == pytest.approx(PLUS_HEIGHT)
+    window = PLUS_SIDE - 2.0 * FINGER_RADIUS
+    assert 0.5 * height < 0.5 * window - 0.005
+    # The largest one sits at the crossing, with exactly that radius.
+    assert float(surface_distances(case.mesh, np.zeros((1, 3)))[0]) == pytest.approx(
+        0.5 * height, abs=1e-9)
+    assert inner_spheres(case.mesh).radii.max() <= 0.5 * height
+    # From the crossing, a ball of that radius slides straight out along an arm
+    # through its window (our own distances, 1 mm steps: consecutive clearances
+    # add up to more than the step) to beyond the hand's reach.
+    hand = own_hand(case)
+    arm = case.pose.rotation @ np.array([1.0, 0.0, 0.0])
+    steps = np.arange(0.0, 0.4, 0.001)
+    centres = case.pose.position + steps[:, None] * arm
+    gaps = hand.sphere_clearance(centres, 0.5 * height)
+    assert gaps.min() > 0.0 and np.all(gaps[1:] + gaps[:-1] > 0.001)
+    assert np.linalg.norm(centres[-1]) > hand.reach + 0.5 * height
+    # A ball a little wider than the window does not pass (the slide's test can fail).
+    assert own_hand(case).sphere_clearance(centres, 0.5 * window + 0.001).min() < 0.0
+
+
+def test_the_plus_neither_slides_nor_turns_and_our_search_finds_no_way_out(
+        folder: Path) -> None:
+    case = plus_through_the_windows(folder)
+    assert case.answer is Answer.CAGED
+    # 2 mm of play (less the mesh bound's margin) to the posts, the palm and the roof.
+    assert 0.0015 < start_clearance(case) <= 0.002
+    spheres = inner_spheres(case.mesh, count=16)
+    reference = case.pose.apply(np.array(spheres.reference)[None])[0]
+    hand = own_hand(case)
+    length = float(np.linalg.norm(reference)) + hand.reach + 0.1
+    proof = translations_blocked(spheres, hand.solid_distance, reference,
+                                 case.pose.quaternion, length, step=0.004)
+    assert proof.proven, proof.unproven
+    # Every turn by 12° about its centre, about any of 300 axes, puts one of its
+    # inner balls into a hand body (our own distances): it cannot spin.
+    axes = np.random.default_rng(3).normal(size=(300, 3))
+    turns = Rotation.from_rotvec(math.radians(12.0) * axes / np.linalg.norm(axes, axis=1)[:, None])
+    start = Rotation.from_quat(case.pose.quaternion, scalar_first=True)
+    centres = np.stack([(turn * start).apply(np.array(spheres.centres)) for turn in turns])
+    depth = (hand.solid_distance((centres + case.pose.position).reshape(-1, 3))
+             .reshape(len(axes), -1) - spheres.radii)
+    assert np.all(depth.min(axis=1) < 0.0)
+    # Our sampled search (half-millimetre extensions: 2 mm of play) finds no way out.
+    found = search(case, iterations=1500, step=0.0005)
+    assert not found.escaped and found.nodes > 30
+    # With the top links straight up the roof is open: the plus lifts straight out,
+    # free all the way, and the translation proof sees that way.
+    opened = np.array([math.pi / 2.0, 0.0])
+    up = own_hand(case, opened)
+    lifted = translations_blocked(spheres, up.solid_distance, reference,
+                                  case.pose.quaternion, length, level=2, finest=2, step=0.004)
+    assert not lifted.proven and np.max(lifted.unproven[:, 2]) > 0.9
+    lift = case.pose.position + np.array([[0.0, 0.0, 0.0], [0.0, 0.0, length]])
+    assert check_path(clearance_of(case, opened), lift,
+                      np.repeat(case.pose.quaternion[None], 2, axis=0)).free

@@ -18,6 +18,7 @@ from mesh_cases import (
     cube_in_a_box,
     dumbbell_through_the_roof,
     l_block_that_must_turn,
+    plus_through_the_windows,
 )
 from mesh_paths import path_is_free
 from scipy.spatial.transform import Rotation
@@ -95,6 +96,32 @@ def test_the_dumbbell_is_not_caged_through_its_largest_ball_and_never_escapes(
     assert report.verdict in (Verdict.CAGED, Verdict.UNKNOWN)
     cells = report.cells
     assert cells is not None and cells.details.visited > 10_000
+
+
+def test_the_plus_is_caged_by_the_so3_cells_though_no_ball_inside_it_is(
+        folder: Path) -> None:
+    case = plus_through_the_windows(folder)
+    assert case.answer is Answer.CAGED  # tests/test_mesh_cases.py: no inner ball is caged
+    report = verify(case.problem, case.theta, case.pose, budget=Budget(cells=60_000))
+    assert report.verdict is Verdict.CAGED and report.method is Method.CSPACE_CELLS
+    primitive = report.attempt(Method.CONTAINED_PRIMITIVE)
+    assert primitive is not None and primitive.verdict is Verdict.UNKNOWN
+    assert report.to_json()["stats"]["primitive"]["primitive"] == "sphere"
+    # The component is small: the plus cannot spin (12° turns all collide).
+    cells = report.cells
+    assert cells is not None and cells.details.visited < 60_000
+    capture = report.capture
+    assert capture is not None and capture.rotation is not None
+    assert 0.0 <= capture.rotation < math.radians(12.0)
+    assert 0.0 <= capture.translation < 0.02
+
+
+def test_the_plus_escapes_once_the_roof_opens(folder: Path) -> None:
+    case = plus_through_the_windows(folder)
+    theta = np.array([math.pi / 2.0, 0.0])  # top links straight up
+    report = verify(case.problem, theta, case.pose, budget=Budget(cells=20_000))
+    assert report.verdict is Verdict.ESCAPES
+    assert escape_is_free(case, report, theta)
 
 
 def test_the_mesh_threshold_brackets_a_scale(folder: Path) -> None:
