@@ -1,11 +1,13 @@
 """``verify`` of mesh objects, side by side in one run: the shipped mesh
 problems' synthesised cages (cuboid, ellipsoid, mug) and the same hands opened
 to ``--open`` × θ̄, then the hand-built cases of tests/mesh_cases.py (the cube
-in a box, the L block that must turn, the dumbbell through the roof).
+in a box, the L block that must turn, the dumbbell through the roof, the plus
+through the windows).
 
-For each: the verdict, the deciding method, the time of every attempt of the
-cascade (the contained primitive, the SO(3) cells, the escape planner), the
-cells visited and cells per second. ``--cells`` is the cells' budget.
+For each: the verdict, the deciding method, the wall and CPU time, the time of
+every attempt of the cascade (the contained primitive with the inner balls it
+tried, the SO(3) cells, the escape planner), the cells visited and cells per
+second. ``--cells`` is the cells' budget.
 
 Usage: ``python benchmarks/mesh_verify.py [--open 0.5] [--cells 1000000]``.
 Writes ``benchmarks/results/mesh_verify.json``.
@@ -37,23 +39,26 @@ def attempts(report: Any) -> list[dict[str, Any]]:
     rows = []
     for proof in report.outcome.attempts:
         visited = getattr(proof.details, "visited", None)
+        balls = [{"radius": ball.radius, "verdict": ball.verdict.value}
+                 for ball in getattr(proof.details, "balls", ())]
         rows.append({"method": proof.method.value, "verdict": proof.verdict.value,
                      "reason": None if proof.reason is None else proof.reason.value,
                      "time_s": proof.time_s, "cells": visited,
-                     "cells_per_s": None if not visited else visited / max(proof.time_s, 1e-9)})
+                     "cells_per_s": None if not visited else visited / max(proof.time_s, 1e-9),
+                     "balls": balls})
     return rows
 
 
 def measured(name: str, hand: str, problem: Any, theta: Any, pose: Any,
              budget: Budget) -> dict[str, Any]:
     print(f"  {name} ({hand})", file=sys.stderr, flush=True)
-    began = time.perf_counter()
+    began, cpu = time.perf_counter(), time.process_time()
     report = verify(problem, theta, pose, budget=budget)
-    wall = time.perf_counter() - began
+    wall, cpu = time.perf_counter() - began, time.process_time() - cpu
     stop_if_interrupted()
     return {"case": name, "hand": hand, "verdict": report.verdict.value,
             "method": None if report.method is None else report.method.value,
-            "time_s": wall, "path_poses": len(report.escape_path),
+            "time_s": wall, "cpu_s": cpu, "path_poses": len(report.escape_path),
             "attempts": attempts(report)}
 
 

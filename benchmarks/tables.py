@@ -486,14 +486,22 @@ def _attempt(row: dict[str, Any]) -> str:
     text = f"{words.get(row['method'], row['method'])} {row['verdict']} {row['time_s']:.1f} s"
     if row.get("cells"):
         text += f" ({count(row['cells'])} cells, {count(row['cells_per_s'])}/s)"
+    balls = row.get("balls") or []
+    caged = [ball for ball in balls if ball["verdict"] == "caged"]
+    if caged:
+        text += f" (its inner ball r = {caged[0]['radius']:.4f} m)"
+    elif balls:
+        text += f" (and {len(balls)} inner balls)"
     return text
 
 
 def mesh_verify(data: Data) -> str:
     rows = [(r["case"], r["hand"], r["verdict"], r["method"] or "—", num(r["time_s"], 1),
+             "—" if r.get("cpu_s") is None else num(r["cpu_s"], 1),
              "; ".join(_attempt(a) for a in r["attempts"]))
             for r in data["rows"]]
-    header = ("mesh", "hand", "verdict", "method", "verify [s]", "attempts (time, cells visited)")
+    header = ("mesh", "hand", "verdict", "method", "verify [s]", "CPU [s]",
+              "attempts (time, cells visited)")
     return _finish(grid(header, rows), data, "python benchmarks/mesh_verify.py")
 
 

@@ -13,6 +13,10 @@ from escape_checks import rrt_escape
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from mesh_cases import (
+    LOWER_BALL,
+    PLUS_HEIGHT,
+    SPAN,
+    UPPER_BALL,
     Answer,
     MeshCase,
     cube_in_a_box,
@@ -26,6 +30,8 @@ from scipy.spatial.transform import Rotation
 import cageopt.mesh.verification  # noqa: F401  (registers the mesh's verify)
 from cageopt.collision import MeshClearance
 from cageopt.geometry.hand_shape import HandShape
+from cageopt.mesh.cell_bounds import prover_mesh
+from cageopt.mesh.verification import INNER_BALLS, ball_candidates
 from cageopt.objects import Pose
 from cageopt.proofs import Budget, Method, Verdict
 from cageopt.verify import VerifyReport, verify
@@ -85,17 +91,43 @@ def test_the_l_block_escapes_and_its_proven_path_turns(folder: Path) -> None:
     assert np.linalg.norm(report.escape_path[-1].position - centre) > radius + reach
 
 
-def test_the_dumbbell_is_not_caged_through_its_largest_ball_and_never_escapes(
-        folder: Path) -> None:
+def test_the_dumbbell_is_caged_through_its_small_ball_not_its_largest(folder: Path) -> None:
     case = dumbbell_through_the_roof(folder)
     report = verify(case.problem, case.theta, case.pose, budget=Budget(cells=20_000))
-    primitive = report.attempt(Method.CONTAINED_PRIMITIVE)
-    assert primitive is not None and primitive.verdict is Verdict.UNKNOWN
-    assert report.to_json()["stats"]["primitive"]["primitive_verdict"] == "escapes"
-    # Caged by the hand argument: the SO(3) cells may run out, never prove an escape.
-    assert report.verdict in (Verdict.CAGED, Verdict.UNKNOWN)
-    cells = report.cells
-    assert cells is not None and cells.details.visited > 10_000
+    assert report.verdict is Verdict.CAGED and report.method is Method.CONTAINED_PRIMITIVE
+    primitive = report.to_json()["stats"]["primitive"]
+    # The largest ball (the upper one, above the hand) leaves straight up.
+    assert primitive["primitive_verdict"] == "escapes"
+    assert primitive["size"] == pytest.approx(UPPER_BALL, rel=0.01)
+    # The ball that holds it: the lower one, centred at the mesh's origin (the
+    # icosphere's facets lie up to 0.6 % inside its radius).
+    caged = [ball for ball in primitive["balls"] if ball["verdict"] == "caged"]
+    assert len(caged) == 1 and primitive["balls"][-1] is caged[0]
+    assert np.linalg.norm(caged[0]["centre"]) < 0.005
+    assert 0.99 * LOWER_BALL < caged[0]["radius"] <= LOWER_BALL
+    # The cells never ran: the ball decided it.
+    assert report.cells is None
+
+
+def test_the_balls_tried_are_bounded_largest_first_none_inside_another(folder: Path) -> None:
+    case = dumbbell_through_the_roof(folder)
+    obj = prover_mesh(case.problem.object)
+    assert obj.spheres is not None
+    centres, radii = obj.spheres.centres, obj.spheres.radii
+    top = np.array([0.0, 0.0, SPAN]) - obj.offset  # the upper ball's centre, prover frame
+    picked = ball_candidates(obj, top, UPPER_BALL)
+    assert 1 <= len(picked) <= INNER_BALLS < len(radii)
+    # Largest first, and none centred in the upper ball or in one picked before.
+    assert list(radii[picked]) == sorted(radii[picked], reverse=True)
+    taken = [(top, UPPER_BALL)]
+    for k in picked:
+        assert all(np.linalg.norm(centres[k] - c) >= r for c, r in taken)
+        taken.append((centres[k], radii[k]))
+    # The first is the lower ball (centred at the mesh's origin).
+    assert np.linalg.norm(centres[picked[0]] + obj.offset) < 0.005
+    # Every larger ball not picked is centred in one that was (or in the upper ball).
+    for k in np.flatnonzero(radii >= radii[picked].min()):
+        assert k in picked or any(np.linalg.norm(centres[k] - c) < r for c, r in taken)
 
 
 def test_the_plus_is_caged_by_the_so3_cells_though_no_ball_inside_it_is(
@@ -114,6 +146,10 @@ def test_the_plus_is_caged_by_the_so3_cells_though_no_ball_inside_it_is(
     assert capture is not None and capture.rotation is not None
     assert 0.0 <= capture.rotation < math.radians(12.0)
     assert 0.0 <= capture.translation < 0.02
+    # The inner balls tried after the primitive lie in the plus's slab: none caged.
+    balls = report.to_json()["stats"]["primitive"]["balls"]
+    assert balls and all(ball["verdict"] != "caged" for ball in balls)
+    assert max(ball["radius"] for ball in balls) <= 0.5 * PLUS_HEIGHT
 
 
 def test_the_plus_escapes_once_the_roof_opens(folder: Path) -> None:

@@ -15,7 +15,13 @@ The cascade of a mesh (registered with :func:`cageopt.proofs.cascade.register`):
    the primitive's proven component is caged. A turn of the mesh by φ about
    the primitive's centre tilts the primitive's axis by at most φ, so the
    primitive's ``rotation`` holds for the mesh (π for a ball: it is the same
-   at every rotation about its centre).
+   at every rotation about its centre). The argument holds for any solid the
+   mesh contains, so when the primitive is not proven caged the mesh's other
+   inner balls (:mod:`cageopt.mesh.inner_spheres`, proven inside) are tried
+   too: largest first, skipping a ball whose centre lies in the primitive or
+   in a ball already tried, at most :data:`INNER_BALLS` of them, each with at
+   most :data:`INNER_BALL_CELLS` cells and under the task's deadline (a dumbbell
+   whose small ball sits in a closed box is caged by that ball in seconds).
 2. **SO(3) cells over the mesh** (:class:`cageopt.proofs.cascade.CellProver`
    on :class:`cageopt.mesh.cell_bounds.MeshBounds`): caged, or escapes by the
    straight slides and the flood's chain, each re-checked with exact mesh
@@ -54,7 +60,7 @@ from cageopt.mesh.cell_bounds import CellMesh, MeshBounds, prover_mesh
 from cageopt.mesh.fitting import fit_primitive, primitive_pose_of
 from cageopt.mesh.primitives import containment_slack
 from cageopt.mesh_objects.load import MeshObject
-from cageopt.objects import CageObject, Pose
+from cageopt.objects import CageObject, Pose, Sphere
 from cageopt.problem import Problem
 from cageopt.proofs import Budget
 from cageopt.proofs import budget as budgets
@@ -99,14 +105,21 @@ class PrimitiveDetails:
     primitive_verdict: Verdict | None = None
     primitive_method: Method | None = None
     why: str | None = None
+    balls: tuple[BallAttempt, ...] = ()
 
     def summary(self, proof: Proof) -> str:
         if self.why is not None:
             return f"no proof through a primitive ({self.why})"
         method = "—" if self.primitive_method is None else self.primitive_method.value
         verdict = "—" if self.primitive_verdict is None else self.primitive_verdict.value
-        return (f"the contained {self.primitive} (size {self.size:.4f} m, slack "
+        text = (f"the contained {self.primitive} (size {self.size:.4f} m, slack "
                 f"{self.containment_slack:.2e} m) is {verdict} ({method})")
+        caged = next((b for b in self.balls if b.verdict is Verdict.CAGED), None)
+        if caged is not None:
+            text += f"; its inner ball of radius {caged.radius:.4f} m is caged ({caged.method})"
+        elif self.balls:
+            text += f"; no inner ball of {len(self.balls)} tried is caged"
+        return text
 
     def to_json(self, proof: Proof) -> dict[str, Any]:
         return {"primitive": self.primitive, "size": self.size,
@@ -115,7 +128,29 @@ class PrimitiveDetails:
                 "primitive_verdict": None if self.primitive_verdict is None
                 else self.primitive_verdict.value,
                 "primitive_method": None if self.primitive_method is None
-                else self.primitive_method.value, "why": self.why}
+                else self.primitive_method.value, "why": self.why,
+                "balls": [ball.to_json() for ball in self.balls]}
+
+
+@dataclass(frozen=True)
+class BallAttempt:
+    """One inner ball tried as the contained solid (module docstring, step 1).
+
+    Attributes:
+        centre: (3,) its centre in the mesh's own frame [m].
+        radius: its radius [m] (proven inside the mesh).
+        verdict: the ball's own verdict, and ``method`` the method of its proof
+            (None when no prover ran).
+    """
+
+    centre: tuple[float, float, float]
+    radius: float
+    verdict: Verdict
+    method: str | None
+
+    def to_json(self) -> dict[str, Any]:
+        return {"centre": list(self.centre), "radius": self.radius,
+                "verdict": self.verdict.value, "method": self.method}
 
 
 def _bounds(task: Task) -> MeshBounds:
@@ -174,11 +209,67 @@ class PrimitiveProver:
         details = dataclasses.replace(details, primitive_verdict=outcome.verdict,
                                       primitive_method=None if outcome.proof is None
                                       else outcome.proof.method)
+        if outcome.verdict is Verdict.UNKNOWN or outcome.verdict is Verdict.ESCAPES:
+            tried, outcome = inner_balls(task, obj, fitted.pose.position, primitive.size,
+                                         outcome)
+            details = dataclasses.replace(details, balls=tried)
         if outcome.interrupted:
             return proof(Verdict.INTERRUPTED, None, details, outcome)
         if outcome.verdict is Verdict.CAGED:
             return proof(Verdict.CAGED, None, details, outcome)
         return proof(Verdict.UNKNOWN, Reason.NOT_FOUND, details, outcome)
+
+
+#: Inner balls tried after the primitive, and the cells each may visit.
+INNER_BALLS = 3
+INNER_BALL_CELLS = 20_000
+
+
+def ball_candidates(obj: CellMesh, centre: FloatArray, radius: float) -> list[int]:
+    """Indices of the mesh's inner balls to try (module docstring, step 1): largest
+    first, none centred within ``radius`` [m] (the primitive's size) of the
+    primitive's ``centre`` (3,) [m] (prover frame) or in a ball picked before, at
+    most :data:`INNER_BALLS`."""
+    assert obj.spheres is not None
+    centres, radii = obj.spheres.centres, obj.spheres.radii
+    picked: list[int] = []
+    taken = [(np.asarray(centre, dtype=float), float(radius))]
+    for k in np.argsort(-radii, kind="stable"):
+        if len(picked) == INNER_BALLS:
+            break
+        if all(np.linalg.norm(centres[k] - c) >= r for c, r in taken):
+            picked.append(int(k))
+            taken.append((centres[k], float(radii[k])))
+    return picked
+
+
+def inner_balls(task: Task, obj: CellMesh, centre: FloatArray, radius: float,
+                outcome: Outcome) -> tuple[tuple[BallAttempt, ...], Outcome]:
+    """Try the mesh's inner balls (:func:`ball_candidates`) by the sphere's
+    cascade at the pose the mesh puts them in, until one is caged, Ctrl-C or the
+    deadline; the attempts, and the deciding outcome (``outcome`` when none)."""
+    assert obj.spheres is not None
+    cells = min(task.budget.cells_or(budgets.CELLS), INNER_BALL_CELLS)
+    budget = dataclasses.replace(task.budget, cells=cells)
+    tried: list[BallAttempt] = []
+    for k in ball_candidates(obj, centre, radius):
+        if task.budget.deadline is not None and budgets.clock() >= task.budget.deadline:
+            break
+        ball = Sphere(float(obj.spheres.radii[k]))
+        sub = Problem(hand=task.problem.hand, object=ball, start_theta=task.problem.start_theta,
+                      clearance_min=task.problem.clearance_min,
+                      name=f"{task.problem.name}:ball{k}")
+        position = task.pose.apply(obj.spheres.centres[k][None])[0]
+        found = decide(dataclasses.replace(
+            task, problem=sub, pose=Pose(position), resolution=default_resolution(sub),
+            budget=budget, want_path=False, collision=fcl_collision))
+        mesh_centre = obj.spheres.centres[k] + obj.offset
+        tried.append(BallAttempt((float(mesh_centre[0]), float(mesh_centre[1]),
+                                  float(mesh_centre[2])), ball.radius, found.verdict,
+                                 None if found.proof is None else found.proof.method.value))
+        if found.interrupted or found.verdict is Verdict.CAGED:
+            return tuple(tried), found
+    return tuple(tried), outcome
 
 
 @dataclass(frozen=True)
@@ -336,6 +427,7 @@ def _composite_pose(problem: Problem, theta: FloatArray) -> Pose:
 register_mesh_verifier(verify_mesh)
 
 
-__all__ = ["FIRST_MESH_CELLS", "MeshPlannerProver", "MeshTask", "PrimitiveDetails",
-           "PrimitiveProver", "in_user_frame", "mesh_collision", "mesh_task", "scale_bracket",
-           "scaled", "verify_mesh"]
+__all__ = ["FIRST_MESH_CELLS", "INNER_BALLS", "INNER_BALL_CELLS", "BallAttempt",
+           "MeshPlannerProver", "MeshTask", "PrimitiveDetails", "PrimitiveProver",
+           "ball_candidates", "in_user_frame", "inner_balls", "mesh_collision", "mesh_task",
+           "scale_bracket", "scaled", "verify_mesh"]
