@@ -18,10 +18,11 @@ The cascade of a mesh (registered with :func:`cageopt.proofs.cascade.register`):
    at every rotation about its centre). The argument holds for any solid the
    mesh contains, so when the primitive is not proven caged the mesh's other
    inner balls (:mod:`cageopt.mesh.inner_spheres`, proven inside) are tried
-   too: largest first, skipping a ball whose centre lies in the primitive or
-   in a ball already tried, at most :data:`INNER_BALLS` of them, each with at
-   most :data:`INNER_BALL_CELLS` cells and under the task's deadline (a dumbbell
-   whose small ball sits in a closed box is caged by that ball in seconds).
+   too: largest first, skipping a ball centred within the primitive's size of
+   its centre or in a ball already tried, at most :data:`INNER_BALLS` of them,
+   each with at most :data:`INNER_BALL_CELLS` cells and under the task's
+   deadline (a dumbbell whose small ball sits in a closed box is caged by that
+   ball in seconds); a hand of two fingers cages no sphere, so none is tried.
 2. **SO(3) cells over the mesh** (:class:`cageopt.proofs.cascade.CellProver`
    on :class:`cageopt.mesh.cell_bounds.MeshBounds`): caged, or escapes by the
    straight slides and the flood's chain, each re-checked with exact mesh
@@ -247,7 +248,8 @@ def inner_balls(task: Task, obj: CellMesh, centre: FloatArray, radius: float,
                 outcome: Outcome) -> tuple[tuple[BallAttempt, ...], Outcome]:
     """Try the mesh's inner balls (:func:`ball_candidates`) by the sphere's
     cascade at the pose the mesh puts them in, until one is caged, Ctrl-C or the
-    deadline; the attempts, and the deciding outcome (``outcome`` when none)."""
+    deadline (none with a hand that cannot cage a sphere); the attempts, and the
+    deciding outcome (``outcome`` when none)."""
     assert obj.spheres is not None
     cells = min(task.budget.cells_or(budgets.CELLS), INNER_BALL_CELLS)
     budget = dataclasses.replace(task.budget, cells=cells)
@@ -256,9 +258,13 @@ def inner_balls(task: Task, obj: CellMesh, centre: FloatArray, radius: float,
         if task.budget.deadline is not None and budgets.clock() >= task.budget.deadline:
             break
         ball = Sphere(float(obj.spheres.radii[k]))
-        sub = Problem(hand=task.problem.hand, object=ball, start_theta=task.problem.start_theta,
-                      clearance_min=task.problem.clearance_min,
-                      name=f"{task.problem.name}:ball{k}")
+        try:
+            sub = Problem(hand=task.problem.hand, object=ball,
+                          start_theta=task.problem.start_theta,
+                          clearance_min=task.problem.clearance_min,
+                          name=f"{task.problem.name}:ball{k}")
+        except CageoptError:  # the hand cannot cage a sphere (two fingers)
+            break
         position = task.pose.apply(obj.spheres.centres[k][None])[0]
         found = decide(dataclasses.replace(
             task, problem=sub, pose=Pose(position), resolution=default_resolution(sub),
