@@ -62,8 +62,11 @@ origin is each object's ``reference`` point.
   meet the window's posts; straight up, its crossing meets the X roof;
   and a turn about the axis, or a tilt, swings an arm into a post, the
   palm or the roof after a few degrees (the arms are 2 mm from each). The
-  tests prove that no straight translation gets it out and find no escape
-  with their own sampled search, which gets it out once the roof opens.
+  tests prove that no straight translation gets it out, check that every
+  12° turn collides and find no escape with their own sampled search; with
+  the top links straight up it lifts out. The problem names the sphere
+  primitive: the disk at the crossing (radius 0.096/√2 = 0.068 m, wider than
+  a window) is not claimed either way.
 """
 
 from __future__ import annotations
