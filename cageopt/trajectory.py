@@ -5,7 +5,9 @@ The path's states are joined by straight lines in joint space (the segments
 the planners prove collision-free); each segment takes the time its largest
 joint change needs at the limit, so no joint moves faster than it. The names
 are the joints of the hand's MJCF scene (:mod:`cageopt.sim.scene`):
-``finger{i}_joint{j}``, fingers and joints counted from 1.
+``finger{i}_joint{j}``, fingers and joints counted from 1; a hand read from
+an MJCF file keeps the file's own joint names (its held joints are not among
+them).
 """
 
 from __future__ import annotations
