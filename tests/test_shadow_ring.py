@@ -170,3 +170,13 @@ def test_the_capture_keeps_the_ring_linked() -> None:
     for pose in moved:
         assert abs(gauss_linking(_core(pose, rotation, origin), loop)) == pytest.approx(
             1.0, abs=0.05)
+
+
+def test_a_given_ring_position_is_refused() -> None:
+    import dataclasses
+
+    from cageopt.errors import UnsupportedProblemError
+
+    placed = dataclasses.replace(_problem(), position=np.array([0.0, 0.0, 0.05]))
+    with pytest.raises(UnsupportedProblemError, match="ring search"):
+        search_cage(placed)

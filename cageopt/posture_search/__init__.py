@@ -263,7 +263,10 @@ def _refine(scorer: Scorer, start: Candidate, limits: FloatArray) -> Candidate:
 def searchable(problem: Problem) -> None:
     """UnsupportedProblemError unless the search can take ``problem``."""
     if isinstance(problem.hand, SerialHand) and isinstance(problem.object, Torus):
-        return  # the ring's own search (:mod:`.ring`) places it
+        if problem.position is not None:  # the ring's own search (:mod:`.ring`) places it
+            raise UnsupportedProblemError("object.position: the ring search of a serial hand "
+                                          "places the ring itself, on a pinch")
+        return
     if (not isinstance(problem.hand, HandModel | SerialHand)
             or not isinstance(problem.object, Sphere)):
         raise UnsupportedProblemError("object.shape: the posture search cages spheres with "
