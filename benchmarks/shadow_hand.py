@@ -5,8 +5,12 @@ judged by ``verify``), beside the same search scored from scratch (every
 capsule and the palm measured at every score, the widest way out by one-step
 updates: the reference the score's kept distances and line sweeps must match
 bit for bit, same cage), then ``verify`` of its answer with its capture region,
-the MuJoCo shake in the hand's own geoms, and
-the opened hand (every coordinate 0) verified as an escape.
+the MuJoCo shake in the hand's own geoms,
+the opened hand (every coordinate 0) verified as an escape, and ``plan`` by
+both methods (the search's cage approached from the open hand: the straight
+segment or RRT-Connect, every edge proven against the real bodies), wall and
+CPU time each; then the ring (problems/shadow_ring.toml): ``solve`` by the
+ring search, ``verify`` of its answer and the MuJoCo shake.
 
 Usage: ``python benchmarks/shadow_hand.py``. Writes
 ``benchmarks/results/shadow_hand.json``.
@@ -29,6 +33,7 @@ from cageopt.problem import load_problem
 from cageopt.verify import verify
 
 PROBLEM = ROOT / "problems" / "shadow_sphere.toml"
+RING = ROOT / "problems" / "shadow_ring.toml"
 
 
 class _FromScratch(serial.SerialScorer):
@@ -103,7 +108,53 @@ def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
         results["opened"] = {"verdict": opened.verdict.value,
                              "time_s": time.perf_counter() - began}
         stop_if_interrupted()
+    _plans(problem, results)
+    _ring(results)
     _reference_solve(problem, solve)
+
+
+def _ring(results: dict[str, Any]) -> None:
+    """The ring: solve (the ring search), verify, shake; wall and CPU time."""
+    from cageopt.sim.shake import shake
+
+    problem = load_problem(RING)
+    began, cpu = time.perf_counter(), time.process_time()
+    found = search_cage(problem)
+    ring: dict[str, Any] = {"status": found.status.value, "time_s": time.perf_counter() - began,
+                            "cpu_s": time.process_time() - cpu, "evaluations": found.evaluations,
+                            "proven": found.proven}
+    results["ring"] = ring
+    candidate = found.candidate
+    if found.caged and candidate is not None:
+        began = time.perf_counter()
+        report = verify(problem, candidate.theta, candidate.pose)
+        method = report.method
+        ring.update(clearance=candidate.clearance, verify=report.verdict.value,
+                    method=None if method is None else method.value,
+                    verify_s=time.perf_counter() - began)
+        began = time.perf_counter()
+        outcome = shake(problem, candidate.theta, candidate.pose)
+        ring.update(shake_tests=outcome.tests, shake_escaped=len(outcome.escaped_tests),
+                    shake_s=time.perf_counter() - began)
+    stop_if_interrupted()
+
+
+def _plans(problem: Any, results: dict[str, Any]) -> None:
+    """``plan`` by both methods: status, approach, path, checks, wall and CPU time."""
+    from cageopt import plan
+
+    results["plan"] = {}
+    for method in ("optimise", "rrt"):
+        began, cpu = time.perf_counter(), time.process_time()
+        found = plan(problem, method, 0)
+        stats = found.stats
+        results["plan"][method] = {
+            "status": found.status.value, "time_s": time.perf_counter() - began,
+            "cpu_s": time.process_time() - cpu, "states": len(found.path),
+            "approach": stats.extra.get("approach"), "approach_s": stats.extra.get(
+                "approach_time_s"), "collision_checks": stats.collision_checks,
+            "path_certified": stats.path_certified, "min_clearance": stats.path_min_clearance}
+        stop_if_interrupted()
 
 
 if __name__ == "__main__":
