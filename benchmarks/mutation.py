@@ -114,6 +114,10 @@ TARGETS: tuple[Target, ...] = (
                 "linking_capture_of_a_ring_around_one_finger",
                 "linking_capture_of_rings_around_the_tip_gap_and_the_palm",
                 "linking_names_why_it_does_not_prove_and_reports_its_numbers")))),
+    # The torus' loop argument for any hand of capsules on a palm face (the
+    # Shadow hand's tests: they need the test extra's MJCF file).
+    Target("cageopt/proofs/serial_linking.py",
+           ("tests/test_serial_linking.py", "tests/test_shadow_ring.py")),
     # The sphere's voxel proof: its caged verdicts, and the bracket's escapes
     # (free voxel chains taken without a re-check).
     Target("cageopt/proofs/voxels.py", ("tests/test_verify_sphere.py",)),
