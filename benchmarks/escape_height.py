@@ -8,7 +8,8 @@ whose pass over two adjacent fingertips is known from the geometry, printed
 beside the bracket), and the open flat hand with the palm up. Each is timed
 as the fastest of ``--repeats`` calls of each kind, alternating which runs
 first; the ratio is the bracket's time over the plain verify's (the bracket
-includes that verify).
+includes that verify), in wall time and in CPU time (``time.process_time``:
+the machine is shared).
 
 Usage: ``python benchmarks/escape_height.py [--repeats 3]``. Writes
 ``benchmarks/results/escape_height.json``. Not a test: the times depend on
@@ -52,24 +53,27 @@ def tip_pass(problem: Problem, theta: list[float], start_height: float) -> float
     return float(tips[0, 2]) + math.sqrt(grown ** 2 - half ** 2) - start_height
 
 
-def _timed(call: Any) -> tuple[float, Any]:
-    began = time.perf_counter()
+def _timed(call: Any) -> tuple[float, float, Any]:
+    """Wall time [s], CPU time of this process [s] (the honest measure under
+    load), and the call's result."""
+    began, cpu = time.perf_counter(), time.process_time()
     result = call()
-    return time.perf_counter() - began, result
+    return time.perf_counter() - began, time.process_time() - cpu, result
 
 
 def _row(problem: Problem, name: str, theta: list[float], start: list[float], gravity: str,
          repeats: int) -> dict[str, Any]:
     pose = Pose(np.array(start))
-    plain_times, height_times = [], []
+    plain_times, height_times, plain_cpu, height_cpu = [], [], [], []
     report = None
     for k in range(repeats):
         calls = [("plain", lambda: verify(problem, theta, pose)),
                  ("height", lambda: verify(problem, theta, pose, gravity=gravity))]
         for which, call in calls if k % 2 == 0 else calls[::-1]:
-            seconds, result = _timed(call)
+            seconds, cpu, result = _timed(call)
             stop_if_interrupted()
             (plain_times if which == "plain" else height_times).append(seconds)
+            (plain_cpu if which == "plain" else height_cpu).append(cpu)
             if which == "height":
                 report = result
     assert report is not None and report.escape_height is not None
@@ -83,8 +87,9 @@ def _row(problem: Problem, name: str, theta: list[float], start: list[float], gr
                            else None),
             "cells": height["cells"], "cell_size": height["cell_size"],
             "path_poses": len(height["path"]), "verify_s": plain, "height_s": bracketed,
-            "ratio": bracketed / plain, "verify_times_s": plain_times,
-            "height_times_s": height_times}
+            "ratio": bracketed / plain, "verify_cpu_s": min(plain_cpu),
+            "height_cpu_s": min(height_cpu), "cpu_ratio": min(height_cpu) / min(plain_cpu),
+            "verify_times_s": plain_times, "height_times_s": height_times}
 
 
 def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:

@@ -613,12 +613,15 @@ def escape_height(data: Data) -> str:
         rows.append((r["case"], r["gravity"], r["verdict"], r["hold"], bracket,
                      num(r.get("known_rise"), 1, 1e3), count(r["cells"]),
                      num(r["cell_size"] or None, 2, 1e3), num(r["verify_s"], 3),
-                     num(r["height_s"], 3), num(r["ratio"], 1)))
+                     num(r["height_s"], 3), num(r["ratio"], 1), num(r.get("verify_cpu_s"), 3),
+                     num(r.get("height_cpu_s"), 3), num(r.get("cpu_ratio"), 1)))
     lines = grid(("case", "gravity", "verify", "under gravity", "h: [lower, upper] [mm]",
                   "pass over the tips [mm]", "cells", "finest cell [mm]", "verify [s]",
-                  "verify --gravity [s]", "ratio"), rows)
+                  "verify --gravity [s]", "ratio", "verify CPU [s]", "--gravity CPU [s]",
+                  "CPU ratio"), rows)
     lines += ["", f"The fastest of {data.get('repeats', '?')} calls of each, alternating "
-              "which runs first; the bracket's time includes the plain verify."]
+              "which runs first; the bracket's time includes the plain verify. The "
+              f"machine's load was {num(data.get('load_1min_start'), 1)} at the start."]
     return _finish(lines, data, "python benchmarks/escape_height.py")
 
 

@@ -213,29 +213,33 @@ def test_cli_gravity_json_and_bad_input(capsys: pytest.CaptureFixture[str]) -> N
 
 
 def test_a_cells_lowest_height_is_its_lowest_centre() -> None:
-    """Every centre in a cell is at least ``low`` high, and a corner is exactly that
-    (the lower bound's argument): random points of random cells, tilted gravity."""
+    """Every centre in a leaf is at least ``low`` high, and a corner is exactly that
+    (the lower bound's argument): random points of random leaves of two levels of
+    the tree, tilted gravity."""
     from cageopt.geometry.hand_shape import HandShape
+    from cageopt.proofs.adaptive import Tree, tagged
     from cageopt.proofs.bounds import bounds_for
-    from cageopt.proofs.cells import LevelSpace, levels
-    from cageopt.proofs.escape_height import CeilingSpace, KnownClasses
+    from cageopt.proofs.cells import levels
+    from cageopt.proofs.height_tree import TreeCeiling
     from cageopt.proofs.paths import Exits
 
     problem = paper_sphere()
     bounds = bounds_for(HandShape.of(problem.hand, np.array(CUP_THETA)), problem.object)
-    grid = next(levels(bounds, 0.01))
+    tree = Tree(list(levels(bounds, 0.01)), Exits(bounds))
     rng = np.random.default_rng(3)
     up = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
-    space = CeilingSpace(LevelSpace(grid, Exits(bounds), None), KnownClasses(), up, math.inf)
-    cells = np.stack([rng.integers(0, int(n), 200) for n in grid.counts]
-                     + [np.zeros(200, dtype=np.int64)], axis=1)
-    low = space.low(grid.key(cells))
-    corners = grid.origin + grid.edge * cells[:, :3]
-    inside = corners[:, None, :] + grid.edge * rng.random((200, 50, 3))
-    assert np.all(inside @ up >= low[:, None] - 1e-12)
-    offsets = grid.edge * np.array(np.meshgrid([0, 1], [0, 1], [0, 1])).reshape(3, -1).T
-    lowest = ((corners[:, None, :] + offsets[None]) @ up).min(axis=1)
-    assert np.allclose(lowest, low, atol=1e-12)
+    space = TreeCeiling(tree, up)
+    for level in (0, len(tree.grids) - 1):
+        grid = tree.grids[level]
+        cells = np.stack([rng.integers(0, int(n), 200) for n in grid.counts]
+                         + [np.zeros(200, dtype=np.int64)], axis=1)
+        low = space.low(tagged(level, grid.key(cells)))
+        corners = grid.origin + grid.edge * cells[:, :3]
+        inside = corners[:, None, :] + grid.edge * rng.random((200, 50, 3))
+        assert np.all(inside @ up >= low[:, None] - 1e-12)
+        offsets = grid.edge * np.array(np.meshgrid([0, 1], [0, 1], [0, 1])).reshape(3, -1).T
+        lowest = ((corners[:, None, :] + offsets[None]) @ up).min(axis=1)
+        assert np.allclose(lowest, low, atol=1e-12)
 
 
 def test_ctrl_c_in_the_escape_height_keeps_the_bracket_so_far() -> None:

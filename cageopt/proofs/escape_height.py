@@ -46,10 +46,12 @@ from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.tolerances import SAFETY, START_ACCURACY
 from cageopt.objects import CageObject, Pose
 from cageopt.problem import Problem
+from cageopt.proofs.adaptive import Tree
 from cageopt.proofs.bounds import ObjectBounds, bounds_for
-from cageopt.proofs.cells import Grid, LevelSpace, default_resolution, levels
-from cageopt.proofs.flood import BLOCKED, FREE, End, ExitGap, Flood, Region, SortedRegion, flood
+from cageopt.proofs.cells import default_resolution, levels
+from cageopt.proofs.flood import End
 from cageopt.proofs.height_result import EscapeHeight, HeightLevel, Hold
+from cageopt.proofs.height_tree import TreeCeiling, lowest_first, refine_until_settled
 from cageopt.proofs.paths import (
     Exits,
     poses_along,
@@ -58,64 +60,20 @@ from cageopt.proofs.paths import (
     straight_slide,
 )
 
-#: Cells the lowest-first flood expands at a time (fewer: closer to the exact order).
-LOWEST_FIRST_BATCH = 256
+#: Levels of cells below the cell decomposition's resolution that the tree refines
+#: to by default, where the floods leak only (a wall the object's centre meets
+#: is seen only by cells smaller than its depth).
+FINER_LEVELS = 3
 #: Ceilings over the lowest leaking one, in cube edges, under which the free
-#: cells are flooded for a path (a flood stops at the first exit cell it
+#: cells of one level are flooded for a path (a flood stops at the first exit leaf it
 #: classifies, however high: the ceiling keeps the high ones out).
 FREE_STEPS = (1.0, 2.0, 4.0, 8.0, math.inf)
+#: Cells each flood of the bisection may classify while refining its leaks: one
+#: that has not settled by then counts as leaking (the bound stays proven, only
+#: less tight; a ceiling above a pass would refine the leaves along all of it).
+BISECT_CELLS = 50_000
 #: Tries of :func:`lower_path` (each proves two segments).
 LOWERING_TRIES = 60
-
-
-class KnownClasses(SortedRegion):
-    """The true classes of the cells of one level seen by any flood (sorted
-    keys): each flood under a ceiling classifies only cells not seen before,
-    and the next level inherits from them. Starts empty."""
-
-    def __init__(self) -> None:
-        super().__init__(np.zeros(0, dtype=np.int64))
-
-    def classes_of(self, keys: np.ndarray) -> np.ndarray:
-        if not self.size:
-            return np.full(len(keys), -1, dtype=np.int8)
-        return super().classes_of(keys)
-
-
-class CeilingSpace:
-    """One level's cells as a :class:`~.flood.Space` under a ceiling [m]: a cell
-    whose lowest centre height is above it, or (``free_only``) a cell that is
-    not free, counts as blocked."""
-
-    def __init__(self, level: LevelSpace, known: KnownClasses, up: FloatArray,
-                 ceiling: float, free_only: bool = False) -> None:
-        self.level, self.known, self.up = level, known, up
-        self.ceiling, self.free_only = ceiling, free_only
-
-    def neighbours(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return self.level.neighbours(keys)
-
-    def classify(self, keys: np.ndarray) -> np.ndarray:
-        classes = self.known.classes_of(keys)
-        new = classes < 0
-        if new.any():
-            found = self.level.classify(keys[new])
-            self.known.add(keys[new], found, keys[new])
-            classes[new] = found
-        open_ = classes == FREE if self.free_only else classes != BLOCKED
-        return np.where(open_ & (self.low(keys) <= self.ceiling), classes, BLOCKED)
-
-    def low(self, keys: np.ndarray) -> FloatArray:
-        """(M,) the lowest height [m] of a centre in each cell."""
-        grid = self.level.grid
-        positions, _ = grid.centres(grid.cells(keys))
-        return positions @ self.up - 0.5 * grid.edge * float(np.abs(self.up).sum())
-
-    def centre_exit_gap(self, keys: np.ndarray) -> FloatArray:
-        """(M,) below :data:`SAFETY` exactly when the cell's centre pose lies in E."""
-        grid = self.level.grid
-        positions, rotations = grid.centres(grid.cells(keys))
-        return self.level.exits.gap(positions, rotations) + 2.0 * SAFETY
 
 
 @dataclass
@@ -159,9 +117,10 @@ def escape_height(problem: Problem, theta: Any, pose: Pose, gravity: FloatArray,
     """The escape height bracket (module docstring) of the object at ``pose``
     with the hand at θ̄ (L,) [rad] under ``gravity`` (3,) [m/s²] (palm frame).
 
-    Refines the cells until ``upper − lower ≤ tolerance`` [m] (default: the
-    finest cube edge), down to cubes of ``resolution`` [m] (default that of
-    the cell decomposition) and at most ``budget`` cells classified."""
+    Refines the cells where the floods leak, down to cubes of ``resolution``
+    [m] (default that of the cell decomposition over 2^:data:`FINER_LEVELS`),
+    classifying at most ``budget`` cells; the lower bound is bisected to a
+    quarter of ``tolerance`` [m] (default: the finest cube edge)."""
     began = time.perf_counter()
     gravity = np.asarray(gravity, dtype=float)
     up = -gravity / float(np.linalg.norm(gravity))
@@ -172,7 +131,8 @@ def escape_height(problem: Problem, theta: Any, pose: Pose, gravity: FloatArray,
     start_c = float(bounds.lower(position[None], rotation[None], START_ACCURACY)[0])
     if not start_c > 0.0:
         return search.result(gravity, mass, Hold.UNDECIDED, "the start pose collides")
-    resolution = default_resolution(problem) if resolution is None else resolution
+    resolution = (default_resolution(problem) / 2 ** FINER_LEVELS if resolution is None
+                  else resolution)
     exits = Exits(bounds)
     try:
         slide = straight_slide(problem.object, bounds, exits, pose, start_c,
@@ -182,12 +142,6 @@ def escape_height(problem: Problem, theta: Any, pose: Pose, gravity: FloatArray,
             return search.result(gravity, mass)
         note = _refine(problem, bounds, exits, pose, start_c, search, budget, resolution,
                        tolerance, progress)
-        if search.path and 0.0 < search.upper < math.inf:
-            lowered = prove_path(problem.object, bounds,
-                                 lower_path(problem.object, bounds, list(search.path),
-                                            search.up, start_c, search.cell_size), start_c)
-            if lowered is not None:
-                search.offer(*lowered)
     except KeyboardInterrupt:
         return search.result(gravity, mass, Hold.INTERRUPTED)
     return search.result(gravity, mass, note=note)
@@ -210,137 +164,141 @@ def _level_directions(pose: Pose, bounds: ObjectBounds, problem: Problem,
 def _refine(problem: Problem, bounds: ObjectBounds, exits: Exits, pose: Pose, start_c: float,
             search: _Search, budget: int, resolution: float, tolerance: float | None,
             progress: Callable[[str], None] | None) -> str | None:
-    """Level after level: the lowest-first flood (the cage proof when it is
-    complete), the proven ceiling just below its route, the paths. Returns why
-    it stopped early (None: the tolerance, the resolution or a cage)."""
-    position, rotation = np.asarray(pose.position, dtype=float), pose.rotation
-    parent: tuple[Grid, Region] | None = None
-    grids = list(levels(bounds, resolution))
-    for grid in grids:
-        known = KnownClasses()
-        level = LevelSpace(grid, exits, parent)
-        start = grid.key(grid.locate(position, rotation)[None])
-        search.cell_size = grid.edge
-        space = CeilingSpace(level, known, search.up, math.inf)
-        leak = _lowest_first(search, space, start, budget - search.cells)
-        if leak.end is End.COMPLETE:
-            search.lower = search.upper = math.inf
-            search.path, search.clearance = (), None
-            return None
-        if leak.end is End.BUDGET:
-            search.cells += known.size
-            return "the cells ran out"
-        assert leak.exit_key is not None
-        route = np.array(leak.region.chain(leak.exit_key), dtype=np.int64)
-        if math.isinf(search.upper):  # its re-check is slow where it grazes the hand
-            _offer_chain(problem, bounds, search, grid, route, pose, start_c,
+    """The lowest-first flood over the tree refined where it leaks (the cage
+    proof when it is complete), the proven ceiling just below its route, the
+    paths. Returns why it stopped early (None: the tolerance, the resolution or
+    a cage)."""
+    start_pose = (np.asarray(pose.position, dtype=float), pose.rotation)
+    tree = Tree(list(levels(bounds, resolution)), exits)
+    width = tree.grids[-1].edge if tolerance is None else tolerance
+    start = tree.start_leaf(*start_pose)
+    space = TreeCeiling(tree, search.up)
+    search.floods += 1
+    leak = refine_until_settled(space, start, start_pose, budget=budget)
+    _record(search, tree, progress)
+    if leak.end is End.COMPLETE:
+        search.lower = search.upper = math.inf
+        search.path, search.clearance = (), None
+        return None
+    if leak.chain.size == 0:
+        return "the cells ran out"
+    _offer_chain(problem, bounds, search, tree.centres, leak.chain, pose, start_c,
+                 centre_in_e=False)
+    # A ceiling over the path kept leaks.
+    top = min(leak.top, search.z0 + search.upper)
+
+    def offer(route: np.ndarray) -> None:
+        if search.upper - search.lower > width:
+            _offer_chain(problem, bounds, search, tree.centres, route, pose, start_c,
                          centre_in_e=False)
-        top = float(space.low(route).max())
-        leaking = _bisect(search, level, known, start, top, grid.edge, budget)
-        width = grid.edge if tolerance is None else tolerance
-        # Free paths are looked for at the finest level, or while none is known:
-        # a coarser level's flood of them costs as much and seldom rises less.
-        if search.upper - search.lower > width and (grid is grids[-1]
-                                                    or math.isinf(search.upper)):
-            _free_path(problem, bounds, search, level, known, start, pose, start_c, leaking,
-                       budget)
-        search.cells += known.size
-        search.levels.append(HeightLevel(grid.edge, search.lower, search.upper, known.size,
-                                         search.floods, time.perf_counter() - search.began))
-        if progress is not None:
-            progress(f"escape height: cells {grid.edge * 1e3:.2f} mm: "
-                     f"[{search.lower * 1e3:.1f}, {search.upper * 1e3:.1f}] mm")
-        if search.upper - search.lower <= width:
-            return None
-        if search.cells >= budget:
-            return "the cells ran out"
-        parent = (grid, known)
+
+    leaking = _bisect(search, space, start, start_pose, top, width, budget, offer)
+    # The free leaves of the tree (fine where it leaked), then those of one uniform
+    # level of the cell decomposition's resolution (the tree's are coarse elsewhere).
+    coarse = [g for g in tree.grids if g.edge >= default_resolution(problem) * 0.999]
+    for cells, edge in ((tree, width), (Tree([(coarse or tree.grids)[-1]], exits), 0.0)):
+        if search.upper - search.lower > width:
+            _free_path(problem, bounds, search, cells, edge or cells.grids[0].edge, pose,
+                       start_c, leaking, budget)
+    _lower(problem, bounds, search, start_c)
+    _record(search, tree, progress)
+    if leak.end is End.BUDGET or tree.evaluated >= budget:
+        return "the cells ran out"
     return None
 
 
-def _run(search: _Search, space: CeilingSpace, starts: np.ndarray, budget: int,
-         exit_gap: ExitGap, batch: int | None = None, region: Region | None = None,
-         priority: ExitGap | None = None) -> Flood:
-    """One flood (Ctrl-C in it is passed on)."""
-    search.floods += 1
-    visited = flood(space, starts, exit_gap=exit_gap, batch=batch, budget=max(budget, 1),
-                    region=region, priority=priority)
-    if visited.end is End.INTERRUPTED:
-        raise KeyboardInterrupt
-    return visited
+def _lower(problem: Problem, bounds: ObjectBounds, search: _Search, start_c: float) -> None:
+    """Offer the kept path with its highest poses pushed down (:func:`lower_path`)."""
+    if search.path and 0.0 < search.upper < math.inf:
+        lowered = prove_path(problem.object, bounds,
+                             lower_path(problem.object, bounds, list(search.path), search.up,
+                                        start_c, search.cell_size), start_c)
+        if lowered is not None:
+            search.offer(*lowered)
 
 
-def _lowest_first(search: _Search, space: CeilingSpace, start: np.ndarray, budget: int,
-                  centre_in_e: bool = False) -> Flood:
-    """The flood of ``space`` from ``start``, lowest cells first (each cell's
-    lowest height, :meth:`CeilingSpace.low`), until a cell that may hold an
-    exit pose (``centre_in_e``: whose centre pose is in E)."""
-    gap = space.centre_exit_gap if centre_in_e else space.level.exit_gap
-    return _run(search, space, start, budget, gap, batch=LOWEST_FIRST_BATCH,
-                priority=space.low)
+def _record(search: _Search, tree: Tree, progress: Callable[[str], None] | None) -> None:
+    """The bracket after a stage, with the finest leaves the tree has reached."""
+    finest = max((a for a in range(len(tree.grids)) if tree.refined[a].size), default=-1) + 1
+    search.cells, search.cell_size = tree.evaluated, tree.grids[finest].edge
+    search.levels.append(HeightLevel(search.cell_size, search.lower, search.upper,
+                                     search.cells, search.floods,
+                                     time.perf_counter() - search.began))
+    if progress is not None:
+        progress(f"escape height: cells down to {search.cell_size * 1e3:.2f} mm: "
+                 f"[{search.lower * 1e3:.1f}, {search.upper * 1e3:.1f}] mm")
 
 
-def _bisect(search: _Search, level: LevelSpace, known: KnownClasses, start: np.ndarray,
-            top: float, edge: float, budget: int) -> float:
+def _bisect(search: _Search, space: TreeCeiling, start: np.ndarray,
+            start_pose: tuple[FloatArray, FloatArray], top: float, width: float,
+            budget: int, offer: Callable[[np.ndarray], None]) -> float:
     """Raise the search's lower bound: the highest ceiling under which the
-    start's component is complete, between the one proven and ``top`` [m] (a
-    ceiling whose component leaks), to within a quarter of the cube ``edge``
-    [m]. The first ceiling tried is just below ``top``. Returns the lowest
-    ceiling found to leak [m]."""
+    start's component is complete (refining the tree where it leaks), between
+    the one proven and ``top`` [m] (a ceiling whose component leaks), to within
+    a quarter of ``width`` [m]: a ceiling just below ``top`` would refine the
+    leaves along every pass under it. The chain of each settled leak goes to
+    ``offer``. Returns the lowest ceiling found to leak [m]."""
     proven = search.z0 + search.lower
-    inside = start
-    ceiling = max(top - 0.25 * edge, 0.5 * (proven + top))
-    while top - proven > 0.25 * edge:
-        space = CeilingSpace(level, known, search.up, ceiling)
-        visited = _run(search, space, inside, budget - search.cells - known.size,
-                       space.level.exit_gap, region=SortedRegion(inside))
-        if visited.end is End.COMPLETE:
-            proven, inside = ceiling, visited.region.open_keys()
+    inside = None
+    ceiling = 0.5 * (proven + top)
+    while top - proven > 0.25 * width:
+        search.floods += 1
+        allowance = min(budget, space.tree.evaluated + BISECT_CELLS)
+        leak = refine_until_settled(space.under(ceiling), start, start_pose, budget=allowance,
+                                    inside=inside)
+        if leak.end is End.COMPLETE:
+            proven, inside = ceiling, leak.region.open_keys()
             search.lower = max(search.lower, ceiling - search.z0)
-        elif visited.end is End.EXIT:
+        elif leak.end is End.EXIT or (leak.end is End.BUDGET and allowance < budget):
             top = ceiling
+            if leak.end is End.EXIT:
+                offer(leak.chain)
         else:
             break
         ceiling = 0.5 * (proven + top)
     return top
 
 
-def _free_path(problem: Problem, bounds: ObjectBounds, search: _Search, level: LevelSpace,
-               known: KnownClasses, start: np.ndarray, pose: Pose, start_c: float,
-               leaking: float, budget: int) -> None:
-    """Offer the search the route of the lowest-first flood of the free cells
-    into cells whose centre pose lies in E, as a path, under the first ceiling
-    of :data:`FREE_STEPS` over ``leaking`` [m] that has one."""
-    grid = level.grid
+def _free_path(problem: Problem, bounds: ObjectBounds, search: _Search, tree: Tree,
+               edge: float, pose: Pose, start_c: float, leaking: float, budget: int) -> None:
+    """Offer the search the route of the lowest-first flood of the free leaves
+    of ``tree`` into leaves whose centre pose lies in E, as a path, under the
+    first ceiling of :data:`FREE_STEPS` times ``edge`` [m] over ``leaking`` [m]
+    that has one."""
+    space = TreeCeiling(tree, search.up)
+    start = tree.leaf_at(np.asarray(pose.position, dtype=float), pose.rotation)
     for step in FREE_STEPS:
-        ceiling = leaking + step * grid.edge
-        if search.z0 + search.upper <= ceiling - grid.edge:
+        ceiling = leaking + step * edge
+        if search.z0 + search.upper <= ceiling - edge:
             return  # a path under this ceiling cannot rise less than the one kept
-        space = CeilingSpace(level, known, search.up, ceiling, free_only=True)
-        visited = _lowest_first(search, space, start, budget - search.cells - known.size,
-                                centre_in_e=True)
+        search.floods += 1
+        visited = lowest_first(space.under(ceiling, free_only=True), start,
+                               budget=budget,
+                               centre_in_e=True)
         if visited.end is End.EXIT:
             assert visited.exit_key is not None
             route = np.array(visited.region.chain(visited.exit_key), dtype=np.int64)
-            if _offer_chain(problem, bounds, search, grid, route, pose, start_c,
+            if _offer_chain(problem, bounds, search, tree.centres, route, pose, start_c,
                             centre_in_e=True):
                 return
 
 
-def _offer_chain(problem: Problem, bounds: ObjectBounds, search: _Search, grid: Grid,
+def _offer_chain(problem: Problem, bounds: ObjectBounds, search: _Search,
+                 centres: Callable[[np.ndarray], tuple[FloatArray, FloatArray]],
                  route: np.ndarray, pose: Pose, start_c: float, centre_in_e: bool) -> bool:
-    """A chain of cells from the start's (``route``, keys) as a path through
-    their centres and a tail that does not rise from E (the last centre is in E
+    """A chain of leaves from the start's (``route``, tagged keys; ``centres``
+    their (K, 3) positions and (K, 3, 3) rotations) as a path through their
+    centres and a tail that does not rise from E (the last centre is in E
     when ``centre_in_e``, else :func:`_into_exits` takes it there), offered
-    when the re-check proves it. No shortcut: its greedy
-    screens cost more than the floods on long chains."""
+    when the re-check proves it. No shortcut: its greedy screens cost more
+    than the floods on long chains."""
     keys = route[1:]
     if keys.size == 0:
         return False
-    positions, rotations = grid.centres(grid.cells(keys))
+    positions, rotations = centres(keys)
     poses = poses_along(pose, positions, rotations)
     exits = Exits(bounds)
-    if not centre_in_e:  # the last cell may exit: a short move takes its centre into E
+    if not centre_in_e:  # the last leaf may exit: a short move takes its centre into E
         poses.append(_into_exits(exits, poses[-1]))
     poses.append(_level_tail(exits, poses[-1], search.up))
     proven = prove_path(problem.object, bounds, poses, start_c)
@@ -398,5 +356,5 @@ def _level_tail(exits: Exits, pose: Pose, up: FloatArray) -> Pose:
     return Pose(np.asarray(pose.position) + exits.far * along, pose.quaternion)
 
 
-__all__ = ["FREE_STEPS", "LOWERING_TRIES", "LOWEST_FIRST_BATCH", "CeilingSpace", "KnownClasses",
-           "escape_height", "lower_path"]
+__all__ = ["BISECT_CELLS", "FINER_LEVELS", "FREE_STEPS", "LOWERING_TRIES", "escape_height",
+           "lower_path"]
