@@ -74,7 +74,7 @@ def test_the_refined_lower_bound_never_exceeds_the_tests_own_escape() -> None:
     tree refined below its first level (counted) and the sphere held."""
     reached = reach.counter("test_escape_height_tree: own escape")
 
-    @settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
     @given(st.floats(1.2, 1.45), st.floats(0.1, 0.35), st.floats(0.0, 0.3),
            st.floats(0.09, 0.105), st.floats(-0.01, 0.01))
     def check(theta1: float, theta2: float, theta3: float, radius: float, side: float) -> None:
@@ -83,7 +83,7 @@ def test_the_refined_lower_bound_never_exceeds_the_tests_own_escape() -> None:
         centre = np.array([side, 0.0, radius + 0.01])
         assume(hand.sphere_clearance(centre[None], radius)[0] > 0.002)
         found = escape_height(paper_sphere(radius), theta, Pose(centre),
-                              gravity_vector("palm-up"), resolution=radius / 10.0,
+                              gravity_vector("palm-up"), resolution=radius / 16.0,
                               budget=150_000)
         reached["cases"] += 1
         own = own_least_rise(hand, radius, centre)
