@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -370,13 +370,13 @@ def _choose_by_capture(program: CageProgram, formulation: Formulation,
     tolerance, prefer = objective
     methods, polish = polishing
     floor = best[1].margin * (1.0 - tolerance) - AGREE  # ties within AGREE count
-    certificates, candidates = [best[1]], []
+    compared: list[_Compared] = []
     seen = [point_of(best[0])]
     try:
-        candidates.append(_candidate(best[1], verdicts.problem))
+        compared.append(_Compared(best[1], _candidate(best[1], verdicts.problem)))
         for _, outcome in sorted(((i, o) for i, o in outcomes if o.status.converged),
                                  key=lambda item: -item[1].margin):
-            if len(candidates) >= CAPTURE_CANDIDATES or outcome.margin < floor:
+            if len(compared) >= CAPTURE_CANDIDATES or outcome.margin < floor:
                 break
             point = outcome
             if polish is not None:
@@ -385,30 +385,39 @@ def _choose_by_capture(program: CageProgram, formulation: Formulation,
             if any(float(np.max(np.abs(point_of(point) - p))) <= DISTINCT for p in seen):
                 continue
             seen.append(point_of(point))
-            with report.step(f"capture of cage {len(candidates) + 1}"):
+            with report.step(f"capture of cage {len(compared) + 1}"):
                 certificate = verdicts.certify(point)
                 if not certificate.caged or certificate.margin < floor:
                     continue
-                candidates.append(_candidate(certificate, verdicts.problem))
-            certificates.append(certificate)
-        if (prefer is Prefer.OPENING and len(candidates) > 1
+                compared.append(_Compared(certificate, _candidate(certificate,
+                                                                  verdicts.problem)))
+        if (prefer is Prefer.OPENING and len(compared) > 1
                 and opening_applies(verdicts.problem)):
             least: float | None = None
-            for k, candidate in enumerate(candidates):
+            for k, pair in enumerate(compared):
                 with report.step(f"opening of cage {k + 1}"):
-                    candidates[k] = with_opening(verdicts.problem, candidate, least)
-                key = opening_key(candidates[k])
+                    compared[k] = replace(pair, candidate=with_opening(
+                        verdicts.problem, pair.candidate, least))
+                key = opening_key(compared[k].candidate)
                 least = key if least is None else min(least, key)
     except KeyboardInterrupt:
-        if not candidates:  # the max-margin cage, its capture not proven
-            candidates.append(CandidateCapture(best[1].theta, best[1].object_pose,
-                                               best[1].margin, ProvenCapture(
-                                                   Verdict.INTERRUPTED, None, 0.0)))
-        chosen = choose(candidates[:len(certificates)], tolerance, began, interrupted=True,
-                        prefer=prefer)
-        return certificates[chosen.chosen], chosen
-    chosen = choose(candidates, tolerance, began, prefer=prefer)
-    return certificates[chosen.chosen], chosen
+        if not compared:  # the max-margin cage, its capture not proven
+            compared.append(_Compared(best[1], CandidateCapture(
+                best[1].theta, best[1].object_pose, best[1].margin,
+                ProvenCapture(Verdict.INTERRUPTED, None, 0.0))))
+        chosen = choose([pair.candidate for pair in compared], tolerance, began,
+                        interrupted=True, prefer=prefer)
+        return compared[chosen.chosen].certificate, chosen
+    chosen = choose([pair.candidate for pair in compared], tolerance, began, prefer=prefer)
+    return compared[chosen.chosen].certificate, chosen
+
+
+@dataclass(frozen=True)
+class _Compared:
+    """One cage compared by the second objective: its certificate and its candidate."""
+
+    certificate: Certificate
+    candidate: CandidateCapture
 
 
 def _candidate(certificate: Certificate, problem: Problem) -> CandidateCapture:
