@@ -1,5 +1,5 @@
 """The escape height under gravity, bracketed by two proofs on the cells of
-:mod:`.cells`.
+:mod:`.cells`, refined where the floods leak (:mod:`.height_tree`).
 
 Let u = −g/|g| (up) and z(p) = u·p the height of the object's centre. The
 escape height h is the least, over collision-free paths from the start pose
@@ -10,25 +10,30 @@ this is the energy barrier ``m |g| h`` of energy-bounded caging.
 **Lower bound.** Give each cell the lowest height its centre can have,
 ``low = u·c − (e/2) Σ|u_k|`` (c the cube's centre, e its edge). A free path
 visits only cells that are not blocked, through the adjacencies of the cage
-proof (:mod:`.cells`), and at each cell it visits its height is at least the
-cell's ``low``. Flood the start's component with the cells of ``low > H``
-treated as walls (a *ceiling* H): when the component is complete and holds no
-cell that may exit, every escape path visits a cell above the ceiling, so
-``h > H − z₀``. The largest such ceiling is found by bisection; each flood
-rises from the component of the last complete one. With no ceiling at all a
-complete component is the cage proof: h = ∞.
+proof's tree of leaves (:mod:`.adaptive`), and at each leaf it visits its
+height is at least the leaf's ``low``. Flood the start's component with the
+leaves of ``low > H`` treated as walls (a *ceiling* H): when the component is
+complete and holds no leaf that may exit, every escape path visits a leaf
+above the ceiling, so ``h > H − z₀``. A first flood, lowest leaves first and
+with no ceiling, refines the mixed leaves where it leaks (with no ceiling a
+complete component is the cage proof: h = ∞); the largest complete ceiling
+below its leak is then found by bisection, each flood refining where it
+leaks within :data:`BISECT_CELLS` and rising from the component of the last
+complete one.
 
 **Upper bound.** A path proven collision-free: first straight slides that
-never rise (h = 0: the object falls out); else the flood of the *free* cells
-under a ceiling, from the start into cells whose centre pose lies in E,
-whose chain of cell centres is shortcut and re-checked with exact distances
-(:func:`.paths.prove_path`). Positions are linear between poses, so the
+never rise (h = 0: the object falls out); else the chains of leaves of the
+leaks, and the floods of the *free* leaves (of the tree, then of one uniform
+level) under a ceiling, from the start into cells whose centre pose lies in
+E, through the cell centres, re-checked with exact distances
+(:func:`.paths.prove_path`); the kept path's highest poses are then pushed
+down (:func:`lower_path`). Positions are linear between poses, so the
 path's highest point is one of its poses. The tail from E moves along the
 exit side's outward axis with its upward part removed: it stays beyond that
 side of the hand's box, so it never touches the hand, and never rises.
 
-Levels are refined as in :mod:`.cells` until the bracket is narrower than
-the tolerance, the resolution is reached or the cells run out.
+The tree refines down to the resolution (by default the cell
+decomposition's over 2^:data:`FINER_LEVELS`) or until the cells run out.
 """
 
 from __future__ import annotations
