@@ -243,13 +243,15 @@ def test_a_cells_lowest_height_is_its_lowest_centre() -> None:
 
 
 def test_ctrl_c_in_the_escape_height_keeps_the_bracket_so_far() -> None:
-    """A real SIGINT during the second level's bisection: exit 130, one JSON
-    object, the escape proven before it and the first level's bracket kept."""
+    """A real SIGINT during the bisection's second flood: exit 130, one JSON
+    object, the escape proven before it, the first flood's level and the lower
+    bound of the first ceiling proven kept."""
     from tests.test_verify_interrupt import interrupted_run
 
     argv = [str(PROBLEMS / "paper_sphere.toml"), "--theta", ",".join(map(str, CUP_THETA)),
             "--position", "0,0,0.1203", "--gravity", "palm-up", "--json"]
-    code, out, err = interrupted_run(argv, "cageopt.proofs.escape_height", "_bisect", calls=1)
+    code, out, err = interrupted_run(argv, "cageopt.proofs.escape_height", "refine_until_settled",
+                                     calls=2)
     assert code == 130
     payload = json.loads(out)
     assert payload["verdict"] == "interrupted" and payload["interrupted_in"] == "escape height"
