@@ -23,7 +23,8 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from cageopt import Pose, Problem, load_problem
 from cageopt.geometry.hand_shape import HandShape
-from cageopt.proofs import clearance_bound
+from cageopt.placement import place_object
+from cageopt.proofs import Budget, clearance_bound
 from cageopt.verify import Method, Verdict, verify
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
@@ -161,6 +162,12 @@ def test_optimiser_ring_cage_is_linked_and_proven_by_linking() -> None:
     assert report.verdict is Verdict.CAGED and report.method is Method.LINKING
 
 
+def cage_placement(paper: Problem) -> Pose:
+    """Where ``verify`` puts the disk for the paper's θ̄: the pose of largest
+    clearance on the palm axis."""
+    return place_object(paper, paper.hand.joint_positions(DISK_THETA))
+
+
 def test_disk_far_from_the_hand_escapes() -> None:
     pose = Pose(np.array([0.0, 0.0, 0.5]))
     report = verify(problem("disk"), DISK_THETA, pose, budget=100)
@@ -179,13 +186,65 @@ def test_an_opened_disk_hand_escape_the_cells_miss_is_found_by_the_planner() -> 
     file's own geometry proves the path free."""
     paper = problem("disk")
     theta = [0.7 * t for t in DISK_THETA]
-    start = verify(paper, DISK_THETA, budget=150).object_pose  # the cage's placement
+    start = cage_placement(paper)
     report = verify(paper, theta, start, seed=0)
     assert report.verdict is Verdict.ESCAPES
     assert report.method is Method.SE3_RRT_CONNECT
     np.testing.assert_allclose(report.escape_path[0].position, start.position)
     assert_path_free(list(report.escape_path), disk_lower_bound, DISK_RADIUS,
                      disk_joints(theta))
+
+
+def test_an_opened_disk_hand_escape_the_first_try_misses_is_found_by_the_longer_search(
+        ) -> None:
+    """The paper's disk hand opened to 0.75 θ̄, the disk where the cage placed it:
+    MuJoCo's shake lets it out (benchmarks/shake_table.py); the planner's first
+    try (2,000 iterations) finds no way out, nor do the cells and the centre
+    flood within their budgets. The disk's longer escape search after the
+    centre flood finds one, and this file's own geometry proves the path free."""
+    paper = problem("disk")
+    theta = [0.75 * t for t in DISK_THETA]
+    start = cage_placement(paper)
+    report = verify(paper, theta, start, seed=0, budget=20_000)
+    assert report.verdict is Verdict.ESCAPES
+    methods = [p.method for p in report.outcome.attempts]
+    assert methods == [Method.CSPACE_CELLS, Method.SE3_RRT_CONNECT, Method.CENTRE_FLOOD,
+                       Method.SE3_RRT_CONNECT]
+    assert report.outcome.attempts[1].verdict is Verdict.UNKNOWN  # the first try missed it
+    np.testing.assert_allclose(report.escape_path[0].position, start.position)
+    assert_path_free(list(report.escape_path), disk_lower_bound, DISK_RADIUS,
+                     disk_joints(theta))
+
+
+@pytest.mark.parametrize(("given", "last"), [(None, 2_700_000), (Budget(cells=60_000), 60_000)])
+def test_the_disks_last_cells_have_the_millions_an_opened_hand_needs(
+        monkeypatch: pytest.MonkeyPatch, given: Budget | None, last: int) -> None:
+    """The paper's disk hand opened to 0.95 θ̄ is caged (MuJoCo's shake keeps the
+    disk), and the cells prove it at their second level after 2.6 M cells
+    (benchmarks/shake_table.py): the disk's last cells get at least that many
+    when the caller gives no budget, and the caller's cells when it does. The
+    cells are recorded here and cut short (the proof itself takes a minute)."""
+    import cageopt.proofs.cascade as cascade
+
+    budgets: list[int] = []
+    real = cascade.prove_cells
+
+    def recorded(*args: object, budget: int, **kwargs: object) -> object:
+        budgets.append(budget)
+        return real(*args, budget=min(budget, 20_000), **kwargs)  # type: ignore[arg-type]
+
+    plan = cascade.plan_escape
+
+    def short(*args: object, budget: int, **kwargs: object) -> object:
+        return plan(*args, budget=10, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(cascade, "prove_cells", recorded)
+    monkeypatch.setattr(cascade, "plan_escape", short)
+    paper = problem("disk")
+    report = verify(paper, [0.95 * t for t in DISK_THETA], cage_placement(paper), budget=given)
+    assert report.verdict is Verdict.UNKNOWN
+    assert budgets[0] <= 20_000 and budgets[-1] >= last
+    assert given is None or budgets[-1] == last
 
 
 def test_ctrl_c_in_the_planners_try_is_interrupted_and_skips_the_bracket(
@@ -200,7 +259,7 @@ def test_ctrl_c_in_the_planners_try_is_interrupted_and_skips_the_bracket(
 
     monkeypatch.setattr(cascade, "plan_escape", interrupted)
     paper = problem("disk")
-    start = verify(paper, DISK_THETA, budget=150).object_pose
+    start = cage_placement(paper)
     report = verify(paper, [0.7 * t for t in DISK_THETA], start, threshold=True)
     assert report.verdict is Verdict.INTERRUPTED and report.interrupted_in == "planner"
     stats = report.to_json()["stats"]
@@ -210,7 +269,7 @@ def test_ctrl_c_in_the_planners_try_is_interrupted_and_skips_the_bracket(
 
 
 def test_paper_disk_without_escape_is_unknown_not_caged() -> None:
-    report = verify(problem("disk"), DISK_THETA, budget=150)
+    report = verify(problem("disk"), DISK_THETA, budget=Budget(cells=150, planner=2000))
     assert report.verdict is Verdict.UNKNOWN
     assert not report.caged
 

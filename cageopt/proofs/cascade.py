@@ -19,8 +19,11 @@ The order is chosen by cost, measured on the paper's cages:
   jammed cages and escapes in about a second); when undecided, the escape
   planner (1–1.5 s; on hands opened from the paper's disk it proves escapes
   the cells leave unknown within their budget); when it finds none, the
-  centre flood; when that fails too and the first cells ran out of their
-  budget, the cells again with the whole budget.
+  centre flood; when that fails too, the planner again with
+  :data:`DISK_PLANNER` iterations (3–6 s where the disk falls out between
+  two fingers, about 20 s when it finds nothing); and when the first cells ran
+  out of their budget, the cells again with :data:`DISK_CELLS` (a disk's
+  component at the second level holds millions of cells).
 * **torus**: the linking argument (milliseconds); when it does not hold, the
   cells with the whole budget; when undecided, the escape planner.
 * **ring** (not a torus): the escape planner, whose ``unknown`` proves nothing.
@@ -49,6 +52,13 @@ from cageopt.proofs.voxels import prove_voxels
 
 #: The cells' first budget for a disk, before the escape planner and the centre flood.
 FIRST_DISK_CELLS = 20_000
+#: The disk's last cells, unless the task's budget says otherwise: the paper's
+#: disk hand opened to 0.95 θ̄ is proven caged at the second level (2.9 mm ×
+#: 1.3°) with 2.6 M cells.
+DISK_CELLS = 8_000_000
+#: RRT-Connect iterations of the disk's second escape search, unless the task's
+#: budget says otherwise.
+DISK_PLANNER = 30_000
 
 
 @dataclass(frozen=True)
@@ -113,16 +123,18 @@ class _Handles:
 
 @dataclass(frozen=True)
 class CellProver(_Handles):
-    """The cell decomposition (:mod:`.cells`), with at most ``limit`` cells."""
+    """The cell decomposition (:mod:`.cells`), with at most ``limit`` cells, and
+    ``cells`` when the task's budget leaves them to the prover."""
 
     limit: int | None = None
+    cells: int = budgets.CELLS
     method = Method.CSPACE_CELLS
 
     def handles(self, problem: Problem) -> bool:
         return bounded(problem.object)
 
     def decide(self, task: Task) -> Proof:
-        cells = task.budget.cells_or(budgets.CELLS)
+        cells = task.budget.cells_or(self.cells)
         return prove_cells(task.problem, task.theta, task.pose,
                            budget=cells if self.limit is None else min(cells, self.limit),
                            resolution=task.resolution, progress=task.progress,
@@ -189,16 +201,20 @@ class LinkingProver(_Handles):
 class PlannerProver(_Handles):
     """The SE(3) escape planner (:mod:`.se3_escape`): as a ``try`` for an escape
     its own resolution (:func:`planner_resolution`) and default iterations,
-    else the task's."""
+    as a ``search`` that resolution and the task's iterations or ``search``,
+    else the task's resolution and iterations."""
 
     try_: bool = False
+    search: int | None = None
     method, kinds, needs_collision = Method.SE3_RRT_CONNECT, (Disk, SweptCircleRing), True
 
     def decide(self, task: Task) -> Proof:
         assert task.collision is not None
         problem = task.problem
-        resolution = planner_resolution(problem) if self.try_ else task.resolution
-        iterations = budgets.PLANNER if self.try_ else task.budget.planner_or()
+        own = self.try_ or self.search is not None
+        resolution = planner_resolution(problem) if own else task.resolution
+        iterations = (budgets.PLANNER if self.try_
+                      else task.budget.planner_or(self.search or budgets.PLANNER))
         return plan_escape(problem.hand, problem.hand.check_theta(task.theta), problem.object,
                            task.pose, resolution=resolution, budget=iterations,
                            collision=task.collision, seed=task.seed, progress=task.progress,
@@ -227,11 +243,16 @@ def unknown(task: Task, attempts: Sequence[Proof]) -> bool:
     return bool(attempts) and attempts[-1].verdict is Verdict.UNKNOWN
 
 
+def _second_proof_failed(task: Task, attempts: Sequence[Proof]) -> bool:
+    """The cells ran out of budget or resolution, and what ran after them is unknown."""
+    return cells_undecided(task, attempts) and unknown(task, attempts)
+
+
 def _first_cells_ran_out(task: Task, attempts: Sequence[Proof]) -> bool:
     """The disk's first cells ran out of their budget, and the whole one is larger."""
     cells = _last_cells(attempts)
     return (cells is not None and cells.reason is Reason.BUDGET
-            and FIRST_DISK_CELLS < task.budget.cells_or(budgets.CELLS))
+            and FIRST_DISK_CELLS < task.budget.cells_or(DISK_CELLS))
 
 
 @dataclass(frozen=True)
@@ -252,7 +273,8 @@ CASCADES: dict[str, tuple[Step, ...]] = {
     "disk": (Step(CellProver(FIRST_DISK_CELLS), principal=True),
              Step(PlannerProver(try_=True), cells_undecided),
              Step(CentreFloodProver(), cells_undecided),
-             Step(CellProver(), _first_cells_ran_out, principal=True)),
+             Step(PlannerProver(search=DISK_PLANNER), _second_proof_failed),
+             Step(CellProver(cells=DISK_CELLS), _first_cells_ran_out, principal=True)),
     "torus": (Step(LinkingProver()), Step(CellProver(), principal=True),
               Step(PlannerProver(try_=True), cells_undecided)),
     "ring": (Step(PlannerProver(), principal=True),),
@@ -342,7 +364,8 @@ def resized(task: Task, problem: Problem) -> Task:
     return replace(task, problem=problem, want_path=False, progress=None)
 
 
-__all__ = ["CASCADES", "FIRST_DISK_CELLS", "AdaptiveProver", "CellProver", "CentreFloodProver",
-           "LinkingProver", "Outcome", "PlannerProver", "Prover", "Step", "Task", "VoxelProver",
+__all__ = ["CASCADES", "DISK_CELLS", "DISK_PLANNER", "FIRST_DISK_CELLS", "AdaptiveProver",
+           "CellProver", "CentreFloodProver", "LinkingProver", "Outcome", "PlannerProver",
+           "Prover", "Step", "Task", "VoxelProver",
            "cells_undecided", "decide", "handled", "kind", "planner_resolution", "register",
            "resized", "unknown"]
