@@ -285,3 +285,37 @@ def test_the_kernel_classes_equal_the_numpy_classes_beside_the_links(seed: int,
     beyond = bodies.finger_radius - upper.min(axis=1) - delta
     assert np.sum((numpy_classes == FREE) & (clear < 0.003)) >= 20
     assert np.sum((numpy_classes == BLOCKED) & (beyond > 0.0) & (beyond < 0.002)) >= 20
+
+
+@pytest.mark.parametrize(("seed", "fingers"), [(0, 3), (1, 4), (2, 5)])
+def test_the_cells_bounds_of_a_disk_are_the_same_on_both_paths(seed: int, fingers: int) -> None:
+    """The cell engine's disk bounds with the compiled depth test run first: the
+    same blocked cells as the numpy bounds, and the same clearance bounds
+    wherever a cell is not blocked (a blocked cell's bound is −∞ there, which
+    bounds any clearance from below)."""
+    from scipy.spatial.transform import Rotation
+
+    from cageopt.geometry.hand_shape import HandShape
+    from cageopt.proofs.bounds import DiskBounds
+
+    rng = np.random.default_rng(300 + seed)
+    hand = Hand(fingers, np.array([0.06, 0.05, 0.04]), 0.06, 0.008,
+                np.array([[-0.3, 1.8]] * 3))
+    theta = rng.uniform(0.4, 1.5, 3)
+    radius = float(rng.uniform(0.04, 0.09))
+    bounds = DiskBounds(HandShape.of(hand, theta), radius)
+    count = 1500
+    positions = rng.uniform(-0.1, 0.1, (count, 3))
+    positions[:, 2] = np.where(rng.random(count) < 0.33, rng.uniform(-0.01, 0.01, count),
+                               rng.uniform(-0.05, 0.15, count))
+    rotations = Rotation.random(count, random_state=seed).as_matrix()
+    delta = rng.uniform(0.0, 0.02, count)
+    (lower_n, blocked_n), (lower_k, blocked_k) = both(
+        lambda: bounds.classify(positions, rotations, delta, 1e-4))
+    assert np.array_equal(blocked_n, blocked_k)
+    np.testing.assert_array_equal(lower_k[~blocked_k], lower_n[~blocked_n])
+    assert np.all((lower_k == lower_n) | (blocked_k & (lower_k == -np.inf)))
+    # Both classes are common, and so are blocked cells whose bound the numpy path
+    # leaves above −∞ (the ones the compiled depth test takes from it).
+    assert min(int(blocked_n.sum()), int((~blocked_n).sum())) > 100
+    assert int(np.sum(blocked_n & np.isfinite(lower_n))) > 100

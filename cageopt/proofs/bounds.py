@@ -69,6 +69,7 @@ from typing import Protocol
 
 import numpy as np
 
+from cageopt import kernels
 from cageopt._validate import FloatArray
 from cageopt.errors import UnsupportedProblemError
 from cageopt.geometry.distances import (
@@ -242,6 +243,26 @@ class DiskBounds(_CircleBounds):
 
     def _classify(self, c: FloatArray, n: FloatArray, delta: FloatArray, tolerance: float
                   ) -> tuple[FloatArray, np.ndarray]:
+        if not kernels.compiled(0):
+            return self._bounds(c, n, delta, tolerance)
+        # The depth test first, compiled: a cell it blocks needs no distance search.
+        # It is the last test of :meth:`_bounds`, which applies it where the
+        # clearance bound is at most Δ; a cell deeper than Δ has every pose
+        # colliding, so no sound clearance bound of it exceeds Δ: the classes
+        # are those of :meth:`_bounds` alone.
+        blocked = self._disk_depth(c, n) > delta + SAFETY
+        lower = np.full(len(c), -np.inf)  # a cell that collides everywhere: no clearance
+        rest = np.flatnonzero(~blocked)
+        if rest.size:
+            lower[rest], blocked[rest] = self._bounds(c[rest], n[rest], delta[rest], tolerance,
+                                                      deep=False)
+        return lower, blocked
+
+    def _bounds(self, c: FloatArray, n: FloatArray, delta: FloatArray, tolerance: float,
+                deep: bool = True) -> tuple[FloatArray, np.ndarray]:
+        """The clearance lower bounds (M,) [m] and the blocked cells (M,) of the
+        disks (c, n) (M, 3) with motions Δ (M,) [m]; ``deep``: with the depth test
+        (False: the caller has applied it)."""
         r = self.radius
         # Pairs farther than Δ + the body's radius decide nothing: a cheap bound suffices.
         relevant = delta[:, None] + self.radii[None] + SAFETY
@@ -255,7 +276,7 @@ class DiskBounds(_CircleBounds):
                                                             delta[:, None] + SAFETY))
             blocked |= self._disk_crosses_palm(c, n, delta)
         todo = np.flatnonzero(~blocked & (lower <= delta + SAFETY))
-        if todo.size:
+        if deep and todo.size:
             blocked[todo] = self._disk_depth(c[todo], n[todo]) > delta[todo] + SAFETY
         return lower, blocked
 

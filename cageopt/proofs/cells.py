@@ -106,6 +106,9 @@ COARSEST = 1.0
 CHUNK = 4096
 #: Cells a best-first flood expands at a time.
 BATCH = 2048
+#: The same for a disk: its bounds cost milliseconds a call whatever its size,
+#: and 2,048 expanded cells bring only about 200 new ones.
+DISK_BATCH = 8192
 
 
 @dataclass(frozen=True)
@@ -422,7 +425,8 @@ def prove_cells(problem: Problem, theta: Any, pose: Pose, *, budget: int, resolu
             space = LevelSpace(grid, exits, None if run.last is None
                                else (run.last[0], run.last[1].region))
             start = grid.key(grid.locate(position, rotation)[None])
-            visited = flood(space, start, exit_gap=space.exit_gap, batch=BATCH,
+            visited = flood(space, start, exit_gap=space.exit_gap,
+                            batch=DISK_BATCH if bounds.kind == "disk" else BATCH,
                             budget=budget - run.visited, deadline=deadline)
             run.record(grid, visited, progress)
             ended = run.settled(visited, partial(capture_of, grid, visited.region, position,
