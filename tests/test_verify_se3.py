@@ -205,7 +205,7 @@ def test_an_opened_disk_hand_escape_the_first_try_misses_is_found_by_the_longer_
     paper = problem("disk")
     theta = [0.75 * t for t in DISK_THETA]
     start = cage_placement(paper)
-    report = verify(paper, theta, start, seed=0, budget=20_000)
+    report = verify(paper, theta, start, seed=0)
     assert report.verdict is Verdict.ESCAPES
     methods = [p.method for p in report.outcome.attempts]
     assert methods == [Method.CSPACE_CELLS, Method.SE3_RRT_CONNECT, Method.CENTRE_FLOOD,
@@ -222,8 +222,10 @@ def test_the_disks_last_cells_have_the_millions_an_opened_hand_needs(
     """The paper's disk hand opened to 0.95 θ̄ is caged (MuJoCo's shake keeps the
     disk), and the cells prove it at their second level after 2.6 M cells
     (benchmarks/shake_table.py): the disk's last cells get at least that many
-    when the caller gives no budget, and the caller's cells when it does. The
-    cells are recorded here and cut short (the proof itself takes a minute)."""
+    when the caller gives no budget, and the caller's cells when it does (and
+    the escape search after the centre flood no more iterations than the
+    planner's first try). The cells are recorded here and cut short, and so
+    is the escape planner (the proof itself takes a minute)."""
     import cageopt.proofs.cascade as cascade
 
     budgets: list[int] = []
@@ -234,8 +236,10 @@ def test_the_disks_last_cells_have_the_millions_an_opened_hand_needs(
         return real(*args, budget=min(budget, 20_000), **kwargs)  # type: ignore[arg-type]
 
     plan = cascade.plan_escape
+    iterations: list[int] = []
 
     def short(*args: object, budget: int, **kwargs: object) -> object:
+        iterations.append(budget)
         return plan(*args, budget=10, **kwargs)  # type: ignore[arg-type]
 
     monkeypatch.setattr(cascade, "prove_cells", recorded)
@@ -245,6 +249,10 @@ def test_the_disks_last_cells_have_the_millions_an_opened_hand_needs(
     assert report.verdict is Verdict.UNKNOWN
     assert budgets[0] <= 20_000 and budgets[-1] >= last
     assert given is None or budgets[-1] == last
+    # The planner's try, then its search after the centre flood: longer unless the
+    # caller bounds the cells (a small budget ends soon).
+    assert len(iterations) == 2
+    assert iterations[1] > 10 * iterations[0] if given is None else iterations[1] == iterations[0]
 
 
 def test_ctrl_c_in_the_planners_try_is_interrupted_and_skips_the_bracket(
@@ -269,7 +277,7 @@ def test_ctrl_c_in_the_planners_try_is_interrupted_and_skips_the_bracket(
 
 
 def test_paper_disk_without_escape_is_unknown_not_caged() -> None:
-    report = verify(problem("disk"), DISK_THETA, budget=Budget(cells=150, planner=2000))
+    report = verify(problem("disk"), DISK_THETA, budget=150)
     assert report.verdict is Verdict.UNKNOWN
     assert not report.caged
 

@@ -57,7 +57,7 @@ FIRST_DISK_CELLS = 20_000
 #: 1.3°) with 2.6 M cells.
 DISK_CELLS = 8_000_000
 #: RRT-Connect iterations of the disk's second escape search, unless the task's
-#: budget says otherwise.
+#: budget gives iterations or cells.
 DISK_PLANNER = 30_000
 
 
@@ -200,9 +200,11 @@ class LinkingProver(_Handles):
 @dataclass(frozen=True)
 class PlannerProver(_Handles):
     """The SE(3) escape planner (:mod:`.se3_escape`): as a ``try`` for an escape
-    its own resolution (:func:`planner_resolution`) and default iterations,
-    as a ``search`` that resolution and the task's iterations or ``search``,
-    else the task's resolution and iterations."""
+    its own resolution (:func:`planner_resolution`) and default iterations;
+    as a ``search`` that resolution and the task's iterations, else ``search``
+    of them when the task leaves the cells to the provers too (a caller who
+    bounds the cells gets the try's iterations); else the task's resolution
+    and iterations."""
 
     try_: bool = False
     search: int | None = None
@@ -213,8 +215,9 @@ class PlannerProver(_Handles):
         problem = task.problem
         own = self.try_ or self.search is not None
         resolution = planner_resolution(problem) if own else task.resolution
+        searched = self.search if self.search and task.budget.cells is None else None
         iterations = (budgets.PLANNER if self.try_
-                      else task.budget.planner_or(self.search or budgets.PLANNER))
+                      else task.budget.planner_or(searched or budgets.PLANNER))
         return plan_escape(problem.hand, problem.hand.check_theta(task.theta), problem.object,
                            task.pose, resolution=resolution, budget=iterations,
                            collision=task.collision, seed=task.seed, progress=task.progress,
