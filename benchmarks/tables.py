@@ -486,14 +486,22 @@ def _attempt(row: dict[str, Any]) -> str:
     text = f"{words.get(row['method'], row['method'])} {row['verdict']} {row['time_s']:.1f} s"
     if row.get("cells"):
         text += f" ({count(row['cells'])} cells, {count(row['cells_per_s'])}/s)"
+    balls = row.get("balls") or []
+    caged = [ball for ball in balls if ball["verdict"] == "caged"]
+    if caged:
+        text += f" (its inner ball r = {caged[0]['radius']:.4f} m)"
+    elif balls:
+        text += f" (and {len(balls)} inner balls)"
     return text
 
 
 def mesh_verify(data: Data) -> str:
     rows = [(r["case"], r["hand"], r["verdict"], r["method"] or "—", num(r["time_s"], 1),
+             "—" if r.get("cpu_s") is None else num(r["cpu_s"], 1),
              "; ".join(_attempt(a) for a in r["attempts"]))
             for r in data["rows"]]
-    header = ("mesh", "hand", "verdict", "method", "verify [s]", "attempts (time, cells visited)")
+    header = ("mesh", "hand", "verdict", "method", "verify [s]", "CPU [s]",
+              "attempts (time, cells visited)")
     return _finish(grid(header, rows), data, "python benchmarks/mesh_verify.py")
 
 
@@ -744,6 +752,29 @@ def shadow_hand(data: Data) -> str:
         same = "the same" if r["from_scratch"]["same_theta"] else "**another**"
         lines += ["", f"Scored from scratch (every capsule and the palm measured at every "
                   f"score, the way out by one-step updates), the search finds {same} θ̄."]
+    if "plan" in data:
+        lines += ["", *grid(("`plan --method`", "status", "approach", "states",
+                             "collision checks", "path proven", "min clearance [m]",
+                             "approach [s]", "time [s]", "CPU [s]"),
+                            [(method, p["status"], p["approach"] or "—", count(p["states"]),
+                              count(p["collision_checks"]),
+                              "yes" if p["path_certified"] else "no",
+                              metres(p["min_clearance"]), num(p["approach_s"], 2),
+                              num(p["time_s"], 1), num(p["cpu_s"], 1))
+                             for method, p in data["plan"].items()])]
+    if "ring" in data:
+        g = data["ring"]
+        shaken = (f"{g['shake_tests'] - g['shake_escaped']} of {g['shake_tests']} stayed"
+                  if "shake_tests" in g else "—")
+        lines += ["", "The ring (problems/shadow_ring.toml), by the ring search:", "",
+                  *grid(("run", "status", "time [s]", "CPU [s]", "gaps measured",
+                         "candidates proven", "clearance [m]", "`verify`", "verify [s]",
+                         "MuJoCo shake"),
+                        [("`solve`", g["status"], num(g["time_s"], 1), num(g["cpu_s"], 1),
+                          count(g["evaluations"]), count(g["proven"]),
+                          metres(g.get("clearance")),
+                          f"{g.get('verify', '—')} ({g.get('method') or '—'})",
+                          num(g.get("verify_s"), 2), shaken)])]
     if "opened" in data:
         opened = data["opened"]
         lines += ["", f"The opened hand (θ̄ = 0), the sphere where the cage held it: `verify` "
