@@ -272,7 +272,7 @@ def test_solve_with_gravity_returns_a_held_posture_when_no_cage_exists(
     problem_file = tmp_path / "limited.toml"
     problem_file.write_text(text)
     code, payload, _ = main_output(capsys, "solve", str(problem_file), "--gravity", "palm-up",
-                                   "--json")
+                                   "--height-resolution", "0.009", "--json")
     assert code == 0 and payload["caged"] is False and payload["status"] == "held"
     held = payload["held"]
     theta = held["theta"]
@@ -285,6 +285,15 @@ def test_solve_with_gravity_returns_a_held_posture_when_no_cage_exists(
     path = tuple(Pose(np.array(p["position"]), np.array(p["quaternion"]))
                  for p in block["path"])
     assert path and path_is_free(own_hand(theta), RADIUS, path)
+
+
+@pytest.mark.parametrize(("extra", "field"), [
+    (("--gravity", "palm-up", "--height-resolution", "-0.01"), "--height-resolution"),
+    (("--height-resolution", "0.01"), "--height-resolution")])
+def test_solve_refuses_a_bad_height_resolution(extra: tuple[str, ...], field: str,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    line = main_exit_2(capsys, main(["solve", str(PROBLEMS / "paper_sphere.toml"), *extra]))
+    assert field in line
 
 
 def test_an_approach_path_is_held_before_it_is_caged() -> None:

@@ -224,6 +224,16 @@ def integer(text: str, field: str, minimum: int) -> int:
     return value
 
 
+def positive_number(text: str | None, field: str) -> float | None:
+    """An optional positive number given on the command line (None when absent)."""
+    if text is None:
+        return None
+    value = number(text, field)
+    if value <= 0.0:
+        raise ProblemError(field, f"must be a positive number, got {text!r}")
+    return value
+
+
 def number(text: str, field: str) -> float:
     """One finite number given on the command line (ProblemError naming ``field``)."""
     try:

@@ -62,6 +62,10 @@ def add_parser(commands: Any) -> None:
                         "palm-up / palm-down (status held; spheres, disks, tori)")
     parser.add_argument("--mass", metavar="KG", help="the object's mass [kg]: the escape "
                         "energy m |g| h [J] (needs --gravity)")
+    parser.add_argument("--height-resolution", metavar="M",
+                        help="finest cell edge [m] of the held posture's escape-height "
+                        "bracket (needs --gravity; default the prover's, which is tight "
+                        "and slower)")
     _common.add_json_argument(parser)
     _common.add_progress_argument(parser)
     parser.add_argument("--out", metavar="FILE", help="also write the JSON result, with the "
@@ -83,6 +87,10 @@ def run(args: argparse.Namespace) -> int:
                                                      "--mass")
     if mass is not None and gravity is None:
         raise ProblemError("--mass", "needs --gravity (the energy is m |g| h)")
+    height_resolution = _common.positive_number(args.height_resolution,
+                                                "--height-resolution")
+    if height_resolution is not None and gravity is None:
+        raise ProblemError("--height-resolution", "needs --gravity")
     if gravity is not None and problem.object.shape not in ("sphere", "disk", "ring"):
         raise ProblemError("--gravity", "applies to spheres, disks and tori")
     options: dict[str, Any] = {"starts": args.starts, "seed": args.seed,
@@ -115,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
     held = None
     if gravity is not None and isinstance(result, SynthesisResult) and not result.caged \
             and not result.interrupted:
-        held = _held(problem, result, gravity, mass, args)
+        held = _held(problem, result, (gravity, mass, height_resolution), args)
         payload["held"] = held.to_json()
         if held.held:
             payload["status"] = Status.HELD.value
@@ -153,10 +161,13 @@ def _report(args: argparse.Namespace, problem: Problem, out: Any, payload: dict[
         print(text)
 
 
-def _held(problem: Problem, result: SynthesisResult, gravity: Any, mass: float | None,
-          args: argparse.Namespace) -> HeldPosture:
+def _held(problem: Problem, result: SynthesisResult,
+          under: tuple[Any, float | None, float | None], args: argparse.Namespace
+          ) -> HeldPosture:
     """The best held posture, seeded by the optimiser's best candidate, the
-    midpoint of the joint limits and the open hand."""
+    midpoint of the joint limits and the open hand; ``under``: the gravity (3,)
+    [m/s²], the mass [kg] and the bracket's finest cell edge [m] (None: defaults)."""
+    gravity, mass, resolution = under
     from cageopt.holding import held_posture
 
     limits = np.asarray(problem.hand.joint_limits, dtype=float)
@@ -165,7 +176,8 @@ def _held(problem: Problem, result: SynthesisResult, gravity: Any, mass: float |
     if problem.object.shape == "ring" and not isinstance(problem.object, Torus):
         raise ProblemError("--gravity", "applies to spheres, disks and tori")
     with _common.reporting(args), progress.step("held posture"):
-        return held_posture(problem, gravity, seeds, mass=mass, progress=progress.note)
+        return held_posture(problem, gravity, seeds, mass=mass, progress=progress.note,
+                            resolution=resolution)
 
 
 def _held_text(held: HeldPosture) -> str:

@@ -57,24 +57,15 @@ def add_parser(commands: Any) -> None:
     parser.set_defaults(run=run)
 
 
-def _positive_float(text: str | None, field: str) -> float | None:
-    if text is None:
-        return None
-    value = _common.number(text, field)
-    if value <= 0.0:
-        raise ProblemError(field, f"must be a positive number, got {text!r}")
-    return value
-
-
 def run(args: argparse.Namespace) -> int:
     config = _config.configuration_from_args(args)
     problem, theta, pose = config.problem, config.theta, config.pose
     assert theta is not None  # configuration_from_args needs one
-    resolution = _positive_float(args.resolution, "--resolution")
+    resolution = _common.positive_number(args.resolution, "--resolution")
     budget = None if args.budget is None else _common.integer(args.budget, "--budget", 1)
-    time_limit = _positive_float(args.time_limit, "--time-limit")
+    time_limit = _common.positive_number(args.time_limit, "--time-limit")
     gravity = None if args.gravity is None else gravity_vector(args.gravity, "--gravity")
-    mass = _positive_float(args.mass, "--mass")
+    mass = _common.positive_number(args.mass, "--mass")
     if mass is not None and gravity is None:
         raise ProblemError("--mass", "needs --gravity (the energy is m |g| h)")
     try:
