@@ -223,6 +223,19 @@ def _palm_closes_the_loop(problem: Problem, theta: FloatArray) -> bool:
                                               atol=DEGENERATE))
 
 
+def start_clearance(shape: HandShape, ring: Torus, pose: Pose) -> float:
+    """A lower bound [m] on the ring's clearance at its start, positive whenever
+    the start is clear by more than the finest accuracy."""
+    # Coarse first: the bound only has to be positive. It is at most about
+    # ``tolerance`` below the true clearance, so a bound below −2·tolerance is a
+    # start in collision that no finer (and far costlier) bound can free.
+    for tolerance in (PATH_ACCURACY, CONTACT_ACCURACY, FINEST):
+        start = clearance_bound(shape, ring, pose, tolerance)
+        if start > 0.0 or start < -2.0 * tolerance:
+            break
+    return start
+
+
 def prove_linking(problem: Problem, theta: Any, pose: Pose) -> Proof:
     """The linking argument (module docstring) for a torus at θ̄ (L,) [rad] and
     ``pose``: caged, or unknown with the hypothesis that fails."""
@@ -244,14 +257,7 @@ def prove_linking(problem: Problem, theta: Any, pose: Pose) -> Proof:
     if not _palm_closes_the_loop(problem, theta):
         return done("the palm is not the segment between the finger bases")
     shape = HandShape.of(hand, theta)
-    # Coarse first: the bound only has to be positive. It is at most about
-    # ``tolerance`` below the true clearance, so a bound below −2·tolerance is a
-    # start in collision that no finer (and far costlier) bound can free.
-    for tolerance in (PATH_ACCURACY, CONTACT_ACCURACY, FINEST):
-        start = clearance_bound(shape, ring, pose, tolerance)
-        if start > 0.0 or start < -2.0 * tolerance:
-            break
-    found["start_clearance"] = start
+    found["start_clearance"] = start = start_clearance(shape, ring, pose)
     if not start > 0.0:
         return done("the start pose is not collision-free")
     found["linking_number"] = number = ring_linking_number(hand, theta, ring, pose)
@@ -272,4 +278,5 @@ def prove_linking(problem: Problem, theta: Any, pose: Pose) -> Proof:
 
 
 __all__ = ["LinkingDetails", "hand_loop_2d", "hand_loop_segments",
-           "loop_distance", "prove_linking", "ring_linking_number", "winding_2d"]
+           "loop_distance", "prove_linking", "ring_linking_number", "start_clearance",
+           "winding_2d"]

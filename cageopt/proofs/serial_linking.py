@@ -51,10 +51,10 @@ from cageopt.geometry.distances import (
 )
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.linking import linking_number
-from cageopt.geometry.tolerances import CONTACT_ACCURACY, PATH_ACCURACY, SAFETY
+from cageopt.geometry.tolerances import CONTACT_ACCURACY, SAFETY
 from cageopt.objects import Pose, Torus
 from cageopt.problem import Problem
-from cageopt.proofs.paths import clearance_bound
+from cageopt.proofs.linking import start_clearance
 from cageopt.proofs.result import Capture, Method, Proof, Reason, Verdict
 
 #: Vertices of the core circle's inscribed polygon.
@@ -165,10 +165,7 @@ def prove_serial_linking(problem: Problem, theta: Any, pose: Pose) -> Proof:
     shape = HandShape.of(hand, np.asarray(theta, dtype=float))
     if len(shape.palm) < 3:
         return done("the loop needs a palm face")
-    start = clearance_bound(shape, ring, pose, PATH_ACCURACY)
-    if 0.0 < start < PATH_ACCURACY:
-        start = clearance_bound(shape, ring, pose, CONTACT_ACCURACY)
-    found["start_clearance"] = start
+    found["start_clearance"] = start = start_clearance(shape, ring, pose)
     if not start > 0.0:
         return done("the start pose is not collision-free")
     tube, core = 0.5 * ring.tube_diameter, ring.core_radius
