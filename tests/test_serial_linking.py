@@ -25,7 +25,7 @@ from cageopt.geometry.tolerances import SAFETY
 from cageopt.objects import Pose
 from cageopt.problem import Problem, problem_from_dict
 from cageopt.proofs import Method, Verdict
-from cageopt.proofs.serial_linking import CORE_VERTICES, prove_serial_linking
+from cageopt.proofs.serial_linking import CORE_VERTICES, LoopDetails, prove_serial_linking
 from cageopt.verify import verify
 
 #: Half the posts' spacing, post height, finger radius [m].
@@ -43,13 +43,15 @@ def top_link(gap: float) -> float:
     return D - 0.5 * (gap + 2.0 * RADIUS)
 
 
-def pinch(gap: float) -> Problem:
+SQUARE = [[-0.07, -0.03, 0.0], [0.07, -0.03, 0.0], [0.07, 0.03, 0.0], [-0.07, 0.03, 0.0]]
+
+
+def pinch(gap: float, palm: list[list[float]] = SQUARE) -> Problem:
     finger = {"normal": [0.0, 0.0, 1.0], "finger_radius": RADIUS, "joint_limits": LIMITS,
               "link_lengths": [H, top_link(gap)]}
     return problem_from_dict({
         "hand": {"coupling": "independent",
-                 "palm": [[-0.07, -0.03, 0.0], [0.07, -0.03, 0.0], [0.07, 0.03, 0.0],
-                          [-0.07, 0.03, 0.0]],
+                 "palm": palm,
                  "finger": [{**finger, "base": [-D, 0.0, 0.0], "direction": [-1.0, 0.0, 0.0]},
                             {**finger, "base": [D, 0.0, 0.0], "direction": [1.0, 0.0, 0.0]}]},
         "object": {"shape": "ring", "outer_diameter": 2.0 * (CORE + TUBE),
@@ -123,3 +125,35 @@ def test_a_ring_touching_the_post_is_not_a_start() -> None:
 def test_verify_takes_the_loop_for_a_hand_written_finger_by_finger() -> None:
     report = verify(pinch(LIMIT - 1e-4), THETA, RING)
     assert report.verdict is Verdict.CAGED and report.proof.method is Method.LINKING
+
+
+def test_a_start_within_the_paths_accuracy_of_contact_is_measured_finely() -> None:
+    """50 µm from the post (below the 0.1 mm of the first bound): the start's
+    clearance is bounded again to 1 µm, and the ring is caged."""
+    near = Pose(np.array([-D + CORE - TUBE - RADIUS - 5e-5, 0.0, HEIGHT]))
+    proof = prove_serial_linking(pinch(LIMIT - 1e-4), THETA, near)
+    assert proof.verdict is Verdict.CAGED
+    clearance = proof.details.to_json(proof)["start_clearance"]
+    assert 5e-5 - 1e-6 <= clearance <= 5e-5
+
+
+def test_a_finger_beside_a_small_palm_needs_its_bridge_to_the_face() -> None:
+    """A 2 cm palm: the posts stand 4 cm from its corners, a bridge far wider
+    than the tube, so the loop does not hold (the face point is a corner)."""
+    small = [[-0.01, -0.01, 0.0], [0.01, -0.01, 0.0], [0.01, 0.01, 0.0], [-0.01, 0.01, 0.0]]
+    corner = math.hypot(D - 0.01, 0.01) - RADIUS
+    assert corner > LIMIT
+    proof = prove_serial_linking(pinch(LIMIT - 1e-4, small), THETA, RING)
+    assert proof.verdict is Verdict.UNKNOWN
+
+
+def test_a_triangular_palm_face_carries_the_loop() -> None:
+    triangle = [[-0.1, -0.04, 0.0], [0.1, -0.04, 0.0], [0.0, 0.1, 0.0]]
+    proof = prove_serial_linking(pinch(LIMIT - 1e-4, triangle), THETA, RING)
+    assert proof.verdict is Verdict.CAGED
+
+
+def test_the_summary_names_the_failed_hypothesis_or_the_loop() -> None:
+    failed = prove_serial_linking(pinch(LIMIT + 1e-5), THETA, RING)
+    assert failed.details.summary(failed) == failed.details.to_json(failed)["reason"]
+    assert LoopDetails().summary(failed) == "not reached"
