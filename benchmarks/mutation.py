@@ -85,12 +85,20 @@ TARGETS: tuple[Target, ...] = (
            (*_FLOOD_TESTS, f"{_SECOND}flood_capture_of_cube_sets",
             f"{_SECOND}disk_counterexample_is_not_proven_by_the_centre_flood")),
     Target("cageopt/proofs/disk_cubes.py", _FLOOD_TESTS),
+    # The numpy bounds are the reference the compiled kernels follow: a change
+    # to either shows in the tests that compare them, besides the sampled checks.
     Target("cageopt/proofs/disk_depth.py",
-           ("tests/test_flood_fast.py",
+           ("tests/test_kernels.py", "tests/test_object_bounds.py", "-k",
+            "equal_the_numpy or disk or depth or tolerances", "tests/test_flood_fast.py",
+            "tests/test_disk_bodies.py",
             "tests/test_disk_proof.py::test_depth_bounds_survive_every_motion_below_them",
             "tests/test_verify_cspace.py::test_cells_blocked_only_by_the_depth_bound_collide"
             "_everywhere")),
-    Target("cageopt/proofs/flood.py", (*_FLOOD_TESTS, "tests/test_capture_by_hand.py")),
+    Target("cageopt/proofs/flood.py", (*_FLOOD_TESTS, "tests/test_capture_by_hand.py",
+                                        "tests/test_flood_priority.py",
+                                        "tests/test_flood_resume.py",
+                                        "tests/test_time_budget.py", "tests/test_adaptive.py",
+                                        "tests/test_flood_engine.py")),
     Target("cageopt/proofs/cells.py", _CELL_TESTS),
     Target("cageopt/proofs/bounds.py",
            ("tests/test_object_bounds.py", "tests/test_verify_cspace.py", "-k",
@@ -106,6 +114,10 @@ TARGETS: tuple[Target, ...] = (
                 "linking_capture_of_a_ring_around_one_finger",
                 "linking_capture_of_rings_around_the_tip_gap_and_the_palm",
                 "linking_names_why_it_does_not_prove_and_reports_its_numbers")))),
+    # The torus' loop argument for any hand of capsules on a palm face (the
+    # Shadow hand's tests: they need the test extra's MJCF file).
+    Target("cageopt/proofs/serial_linking.py",
+           ("tests/test_serial_linking.py", "tests/test_shadow_ring.py")),
     # The sphere's voxel proof: its caged verdicts, and the bracket's escapes
     # (free voxel chains taken without a re-check).
     Target("cageopt/proofs/voxels.py", ("tests/test_verify_sphere.py",)),
