@@ -54,7 +54,8 @@ def test_a_disk_parallel_to_the_palm_has_no_palm_depth_and_int8_classes(
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     # A link far away: the depth is the palm's alone.
     far = DiskBodies(np.array([[1.0, 1.0, 1.0]]), np.array([[1.0, 1.0, 1.1]]),
-                     bodies.finger_radius, bodies.edge_normals, bodies.apothem, bodies.edge_starts, bodies.edge_ends)
+                     bodies.finger_radius, bodies.edge_normals, bodies.apothem,
+                     bodies.edge_starts, bodies.edge_ends)
     assert disk_depth(far, bodies, centres, normals, 0.02).tolist() == [0.0, 0.0, 0.0]
     assert palm_depth(bodies, centres, normals, 0.02).tolist() == [0.0, 0.0, 0.0]
     classes = classify_cells(bodies, centres, normals, 0.02, np.full(3, 1e-3))

@@ -11,16 +11,27 @@ chain a cell back to its start, and the classes a region reports.
 
 from __future__ import annotations
 
-from collections import deque
+import itertools
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from reach import counter, require
+from square_grid import SIDE, Squares
 
-from cageopt.proofs.flood import (BLOCKED, FREE, MIXED, DenseRegion, End, OutOfCells,
-                                  OutOfTime, SortedRegion, flood, unique_first)
+from cageopt.proofs.flood import (
+    BLOCKED,
+    FREE,
+    MIXED,
+    DenseRegion,
+    End,
+    OutOfCells,
+    OutOfTime,
+    SortedRegion,
+    flood,
+    unique_first,
+)
 
 LENGTH = 10
 
@@ -48,44 +59,6 @@ class Failing(Chain):
         raise self.error
 
 
-SIDE = 16
-
-
-class Grid:
-    """SIDE × SIDE squares keyed y · SIDE + x, 4-neighbours, a random share blocked."""
-
-    def __init__(self, seed: int, share: float = 0.3) -> None:
-        self.blocked = np.random.default_rng(seed).random(SIDE * SIDE) < share
-        self.blocked[self.start] = False
-
-    start = (SIDE // 2) * SIDE + SIDE // 2
-
-    @staticmethod
-    def steps(key: int) -> list[int]:
-        y, x = divmod(key, SIDE)
-        return [(y + dy) * SIDE + x + dx for dy, dx in ((1, 0), (-1, 0), (0, 1), (0, -1))
-                if 0 <= y + dy < SIDE and 0 <= x + dx < SIDE]
-
-    def neighbours(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        pairs = [(n, i) for i, k in enumerate(keys.tolist()) for n in self.steps(k)]
-        return (np.array([p[0] for p in pairs], dtype=np.int64),
-                np.array([p[1] for p in pairs], dtype=np.int64))
-
-    def classify(self, keys: np.ndarray) -> np.ndarray:
-        return np.where(self.blocked[keys], BLOCKED, FREE).astype(np.int8)
-
-    def visited_by_search(self) -> set[int]:
-        """Every square reached from the start, blocked ones included."""
-        seen, queue = {self.start}, deque([self.start])
-        while queue:
-            for n in self.steps(queue.popleft()):
-                if n not in seen:
-                    seen.add(n)
-                    if not self.blocked[n]:
-                        queue.append(n)
-        return seen
-
-
 def test_the_budget_stops_a_flood_once_the_region_exceeds_it() -> None:
     # One cell more per round from the chain's end: the region holds 1, 2, 3, …
     done = flood(Chain(), np.array([0]), budget=5)
@@ -109,13 +82,13 @@ def test_a_resumed_region_larger_than_the_budget_is_expanded_once() -> None:
 
 def test_a_flood_stopped_by_the_budget_resumes_to_the_full_component() -> None:
     for seed in range(4):
-        space = Grid(seed)
+        space = Squares(seed)
         stopped = flood(space, np.array([space.start]), batch=3, budget=20)
         assert stopped.end is End.BUDGET and len(stopped.pending) > 0
         resumed = flood(space, np.array([space.start]), batch=3, region=stopped.region,
                         frontier=stopped.pending)
         assert resumed.end is End.COMPLETE
-        assert set(resumed.region.keys.tolist()) == space.visited_by_search()
+        assert set(resumed.region.keys.tolist()) == space.visited_by_search(exits_stop=False)
 
 
 def test_the_priority_orders_the_first_cells_too() -> None:
@@ -150,17 +123,17 @@ def test_a_passed_deadline_ends_the_flood_with_its_open_cells() -> None:
 
 @pytest.mark.parametrize("dense", [False, True])
 def test_chains_lead_from_the_start_through_neighbours(dense: bool) -> None:
-    space = Grid(7)
+    space = Squares(7)
     start = np.array([space.start])
     region = DenseRegion(start, SIDE * SIDE, parents=True) if dense else None
     done = flood(space, start, region=region)
     assert done.end is End.COMPLETE
     keys = done.region.keys.tolist()
-    assert set(keys) == space.visited_by_search()
+    assert set(keys) == space.visited_by_search(exits_stop=False)
     far = max(keys, key=lambda k: abs(k % SIDE - SIDE // 2) + abs(k // SIDE - SIDE // 2))
     chain = done.region.chain(far)
     assert chain[0] == space.start and chain[-1] == far and len(chain) > 3
-    assert all(b in Grid.steps(a) for a, b in zip(chain, chain[1:], strict=False))
+    assert all(b in space.steps(a) for a, b in itertools.pairwise(chain))
     assert done.region.parent(space.start) == space.start
 
 
