@@ -342,8 +342,8 @@ def test_winding_number_paper_sphere_hand() -> None:
 
 
 def test_placing_the_ring_prints_no_numerical_warnings() -> None:
-    # Heights where the ring is not enclosed used to score -inf, which scipy's
-    # bounded search turned into "invalid value" warnings on the user's stderr.
+    # Heights where the ring is not enclosed must score a finite sentinel: -inf
+    # makes scipy's bounded search print "invalid value" warnings on stderr.
     import warnings
 
     problem = load_problem(PROBLEMS / "paper_ring.toml")
