@@ -100,9 +100,13 @@ TARGETS: tuple[Target, ...] = (
                                         "tests/test_time_budget.py", "tests/test_adaptive.py",
                                         "tests/test_flood_engine.py")),
     Target("cageopt/proofs/cells.py", _CELL_TESTS),
+    # The disk's cells run the compiled depth test first: the test that compares
+    # them with the numpy bounds guards that path.
     Target("cageopt/proofs/bounds.py",
            ("tests/test_object_bounds.py", "tests/test_verify_cspace.py", "-k",
-            "test_object_bounds or blocked_and_free or depth_bound")),
+            "test_object_bounds or blocked_and_free or depth_bound or same_on_both_paths",
+            "tests/test_kernels.py::test_the_cells_bounds_of_a_disk_are_the_same_on_both"
+            "_paths")),
     Target("cageopt/geometry/distances.py", _BOUND_TESTS),
     Target("cageopt/geometry/hand_shape.py", _BOUND_TESTS),
     Target("cageopt/proofs/linking.py",
