@@ -224,7 +224,6 @@ def choose(candidates: list[CandidateCapture], tolerance: float, began: float,
     compared and one capture or opening bracket at least is proven."""
     assert candidates, "at least the max-margin cage"
     keys = [capture_key(c.proven.capture) for c in candidates]
-    by_capture = max(range(len(candidates)), key=lambda i: (keys[i], -i))
     several = len(candidates) > 1
     if prefer is Prefer.OPENING and several and any(c.opening is not None for c in candidates):
         least = min(opening_key(c) for c in candidates)
@@ -233,7 +232,7 @@ def choose(candidates: list[CandidateCapture], tolerance: float, began: float,
         chosen = max(tied, key=lambda i: (keys[i], -i))
         chosen_by = ChosenBy.OPENING
     else:
-        chosen = by_capture
+        chosen = max(range(len(candidates)), key=lambda i: (keys[i], -i))
         compared = several and any(c.proven.capture is not None for c in candidates)
         chosen_by = ChosenBy.CAPTURE if compared else ChosenBy.MARGIN
     return CaptureChoice(chosen_by, tolerance, candidates[chosen].proven.capture, chosen,

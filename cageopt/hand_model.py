@@ -179,6 +179,29 @@ class CoupledCoordinates:
         return all(bool(np.all(q >= f.limits[:, 0] - tol) and np.all(q <= f.limits[:, 1] + tol))
                    for f, q in zip(self.digits, self.joint_angles(theta), strict=True))
 
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Every joint's name, finger by finger."""
+        raise NotImplementedError
+
+    def limit_violation(self, theta: FloatArray, tol: float = 1e-9) -> str | None:
+        """Where θ̄ first leaves the limits of :meth:`within_limits` (a
+        coordinate's, or through the coupling a joint's, by name), or None."""
+        if self.within_limits(theta, tol):
+            return None
+        limits = self.coordinate_limits
+        for k, value in enumerate(theta):
+            if not limits[k, 0] - tol <= value <= limits[k, 1] + tol:
+                return (f"coordinate {k + 1} = {value:.4f} outside "
+                        f"[{limits[k, 0]:.4f}, {limits[k, 1]:.4f}]")
+        names = iter(self.joint_names)
+        for finger, q in zip(self.digits, self.joint_angles(theta), strict=True):
+            for angle, (lo, hi) in zip(q, finger.limits, strict=True):
+                name = next(names)
+                if not lo - tol <= angle <= hi + tol:
+                    return f"joint {name} = {angle:.4f} outside [{lo:.4f}, {hi:.4f}]"
+        return None
+
 
 @dataclass(frozen=True)
 class HandModel(CoupledCoordinates):

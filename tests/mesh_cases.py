@@ -252,10 +252,10 @@ def plus_through_the_windows(folder: Path) -> MeshCase:
     height = 0.5 * (PLUS_POST - FINGER_RADIUS)
     turn = Rotation.from_rotvec([0.0, 0.0, 0.25 * math.pi]).as_quat(scalar_first=True)
     pose = Pose(np.array([0.0, 0.0, height]), turn)
-    problem = _problem("plus_through_the_windows", folder, plus_block(), hand, pose,
+    mesh = plus_block()
+    problem = _problem("plus_through_the_windows", folder, mesh, hand, pose,
                        primitive="sphere")
-    return MeshCase("plus_through_the_windows", problem, BOX_THETA, pose, plus_block(),
-                    Answer.CAGED)
+    return MeshCase("plus_through_the_windows", problem, BOX_THETA, pose, mesh, Answer.CAGED)
 
 
 #: Every builder, by name.

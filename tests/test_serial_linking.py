@@ -155,5 +155,6 @@ def test_a_triangular_palm_face_carries_the_loop() -> None:
 
 def test_the_summary_names_the_failed_hypothesis_or_the_loop() -> None:
     failed = prove_serial_linking(pinch(LIMIT + 1e-5), THETA, RING)
-    assert failed.details.summary(failed) == failed.details.to_json(failed)["reason"]
+    assert failed.details.summary(failed) == ("no loop of two fingers and the palm face links "
+                                              "the core with every gap narrower than the tube")
     assert LoopDetails().summary(failed) == "not reached"

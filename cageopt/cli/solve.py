@@ -104,8 +104,9 @@ def run(args: argparse.Namespace) -> int:
                 raise ProblemError(flag, "applies to spheres, disks and rings, not to meshes")
     else:
         options.update(strategy="exhaustive" if args.exhaustive else "fast",
-                       disk_proof_attempts=attempts, margin_tolerance=_tolerance(args),
-                       prefer=args.prefer or Prefer.OPENING)
+                       disk_proof_attempts=attempts, margin_tolerance=_tolerance(args))
+        if args.prefer is not None:
+            options["prefer"] = args.prefer
     if isinstance(problem.hand, HandModel | SerialHand):
         if gravity is not None:
             raise ProblemError("--gravity", "applies to the paper's hand, not to hands "
@@ -123,7 +124,8 @@ def run(args: argparse.Namespace) -> int:
     held = None
     if gravity is not None and isinstance(result, SynthesisResult) and not result.caged \
             and not result.interrupted:
-        held = _held(problem, result, (gravity, mass, height_resolution), args)
+        held = _held(problem, result, args, gravity=gravity, mass=mass,
+                     resolution=height_resolution)
         payload["held"] = held.to_json()
         if held.held:
             payload["status"] = Status.HELD.value
@@ -161,13 +163,12 @@ def _report(args: argparse.Namespace, problem: Problem, out: Any, payload: dict[
         print(text)
 
 
-def _held(problem: Problem, result: SynthesisResult,
-          under: tuple[Any, float | None, float | None], args: argparse.Namespace
-          ) -> HeldPosture:
-    """The best held posture, seeded by the optimiser's best candidate, the
-    midpoint of the joint limits and the open hand; ``under``: the gravity (3,)
-    [m/s²], the mass [kg] and the bracket's finest cell edge [m] (None: defaults)."""
-    gravity, mass, resolution = under
+def _held(problem: Problem, result: SynthesisResult, args: argparse.Namespace, *,
+          gravity: Any, mass: float | None, resolution: float | None) -> HeldPosture:
+    """The best held posture under ``gravity`` (3,) [m/s²], seeded by the
+    optimiser's best candidate, the midpoint of the joint limits and the open
+    hand; ``mass`` [kg] and the bracket's finest cell edge ``resolution`` [m]
+    (None: the defaults)."""
     from cageopt.holding import held_posture
 
     limits = np.asarray(problem.hand.joint_limits, dtype=float)

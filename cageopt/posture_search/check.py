@@ -84,7 +84,7 @@ def check_hand(problem: Problem, theta: Any, object_pose: Any = None, *,
     pose = report.object_pose
     gap, body = clearance(hand, np.zeros((0, 1, 3)), problem.object, pose,
                           bodies_at(hand, theta, real_growth(hand)))
-    method, outside = report.method, _outside_limits(hand, theta)
+    method, outside = report.method, hand.limit_violation(theta)
     fields = (
         FieldCheck("theta", outside is None,
                    outside or f"{len(theta)} coordinates within their limits"),
@@ -95,28 +95,6 @@ def check_hand(problem: Problem, theta: Any, object_pose: Any = None, *,
                    + ("" if method is None else f" ({method.value})")
                    + f", {report.time_s:.2f} s"))
     return HandCheck(theta, pose, fields, float(gap), report)
-
-
-#: How far past a limit a value still counts as within it [rad] (as ``within_limits``).
-LIMIT_SLACK = 1e-9
-
-
-def _outside_limits(hand: HandModel | SerialHand, theta: FloatArray) -> str | None:
-    """Where θ̄ first leaves its limits (a coordinate's, or through the coupling
-    a joint's), or None."""
-    limits = hand.coordinate_limits
-    for k, value in enumerate(theta):
-        if not limits[k, 0] - LIMIT_SLACK <= value <= limits[k, 1] + LIMIT_SLACK:
-            return (f"coordinate {k + 1} = {value:.4f} outside "
-                    f"[{limits[k, 0]:.4f}, {limits[k, 1]:.4f}]")
-    names, digits = iter(hand.joint_names), hand.digits
-    finger: Any
-    for finger, q in zip(digits, hand.joint_angles(theta), strict=True):
-        for angle, (lo, hi) in zip(q, finger.limits, strict=True):
-            name = next(names)
-            if not lo - LIMIT_SLACK <= angle <= hi + LIMIT_SLACK:
-                return f"joint {name} = {angle:.4f} outside [{lo:.4f}, {hi:.4f}]"
-    return None
 
 
 __all__ = ["FieldCheck", "HandCheck", "check_hand"]

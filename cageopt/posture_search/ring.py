@@ -136,9 +136,10 @@ def search_ring(problem: Problem, *, seed: int = 0, proofs: int = 8) -> SearchRe
         best = ranked[0] if ranked else None
         # The linking screen: the argument itself, cheap; the cells would spend
         # their deadline on a placement it does not hold for.
-        ranked = [c for c in ranked if prove_serial_linking(problem, c.theta, c.pose).verdict
-                  is Verdict.CAGED]
-        for candidate in ranked[:proofs]:
+        # Lazily: only the first ``proofs`` placements it holds for are used.
+        screened = (c for c in ranked if prove_serial_linking(problem, c.theta, c.pose).verdict
+                    is Verdict.CAGED)
+        for candidate in itertools.islice(screened, proofs):
             proven += 1
             report = verify(problem, candidate.theta, candidate.pose, time_limit=PROOF_TIME)
             if report.verdict is Verdict.CAGED:

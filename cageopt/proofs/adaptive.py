@@ -194,6 +194,13 @@ class Tree:
         keys, _ = self.resolve(finest, cell)
         return keys[:1]
 
+    def finest_grid(self) -> Grid:
+        """The grid of the finest leaves the tree has reached (its first grid
+        before any refinement)."""
+        finest = max((a for a in range(len(self.grids)) if self.refined[a].size),
+                     default=-1) + 1
+        return self.grids[finest]
+
     def refine(self, keys: np.ndarray) -> int:
         """Refine the tagged leaves ``keys`` (of levels below the finest); how many."""
         done = 0
@@ -400,9 +407,7 @@ def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, res
                          region=region, frontier=frontier, leaks=leaks)
             spent.flooding += time.perf_counter() - began
             done.region.evaluated = tree.evaluated
-            finest = max((a for a in range(len(tree.grids)) if tree.refined[a].size),
-                         default=-1) + 1
-            run.record(tree.grids[finest], done, progress if spent.rounds % 64 == 0 else None,
+            run.record(tree.finest_grid(), done, progress if spent.rounds % 64 == 0 else None,
                        added=region.size - before)
             _merged(run)
             spent.rounds += 1

@@ -224,8 +224,7 @@ def _lower(problem: Problem, bounds: ObjectBounds, search: _Search, start_c: flo
 
 def _record(search: _Search, tree: Tree, progress: Callable[[str], None] | None) -> None:
     """The bracket after a stage, with the finest leaves the tree has reached."""
-    finest = max((a for a in range(len(tree.grids)) if tree.refined[a].size), default=-1) + 1
-    search.cells, search.cell_size = tree.evaluated, tree.grids[finest].edge
+    search.cells, search.cell_size = tree.evaluated, tree.finest_grid().edge
     search.levels.append(HeightLevel(search.cell_size, search.lower, search.upper,
                                      search.cells, search.floods,
                                      time.perf_counter() - search.began))

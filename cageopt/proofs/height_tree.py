@@ -120,7 +120,7 @@ def refine_until_settled(space: TreeCeiling, start: np.ndarray, start_pose: tupl
         if done.end is not End.EXIT:
             return Leak(done.end, done.region, start[:0], math.inf)
         chains = [np.array(done.region.chain(int(key)), dtype=np.int64) for key in done.exits]
-        picks = tree.leaking(done.region, np.unique(np.concatenate(chains)), ORDER)
+        picks = tree.leaking(done.region, np.unique(np.concatenate(chains)), _every_level)
         if picks.size == 0 or tree.evaluated >= budget or tree.refine(picks) == 0:
             tops = [float(space.low(chain).max()) for chain in chains]
             best = int(np.argmin(tops))
@@ -147,9 +147,6 @@ def current_leaves(tree: Tree, keys: np.ndarray) -> np.ndarray:
 def _every_level(candidates: np.ndarray) -> np.ndarray:
     """Refine every candidate leaf at once, whatever its level."""
     return candidates
-
-
-ORDER = _every_level
 
 
 __all__ = ["LEAKS", "LOWEST_FIRST_BATCH", "Leak", "TreeCeiling", "current_leaves", "lowest_first",

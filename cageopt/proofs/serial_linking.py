@@ -174,7 +174,7 @@ def prove_serial_linking(problem: Problem, theta: Any, pose: Pose) -> Proof:
     polygon, _ = circle_samples(pose.position, rotation[:, 0], rotation[:, 1], core,
                                 CORE_VERTICES)
     fingers = capsule_fingers(hand)
-    best: tuple[float, int, tuple[int, int]] | None = None
+    best: tuple[float, int, tuple[int, int], FloatArray] | None = None
     for a, b in itertools.combinations(sorted(set(fingers) - {-1}), 2):
         loop = finger_loop(shape, fingers, a, b)
         gap, total = widest_bridge(*loop), linking_number(polygon, loop[0])
@@ -182,13 +182,13 @@ def prove_serial_linking(problem: Problem, theta: Any, pose: Pose) -> Proof:
         # Two disjoint closed polylines link by an integer; far from one, they touch.
         if number and abs(total - number) < 0.25 and gap <= limit and (
                 best is None or gap < best[0]):
-            best = (gap, number, (a, b))
+            best = (gap, number, (a, b), loop[0])
     found["gap_limit"] = limit
     if best is None:
         return done("no loop of two fingers and the palm face links the core with every "
                     "gap narrower than the tube")
     found.update(widest_gap=best[0], linking_number=best[1], fingers=best[2])
-    points = finger_loop(shape, fingers, *best[2])[0]
+    points = best[3]
     lower, _ = segment_circle_bounds(points, np.roll(points, -1, axis=0),
                                      np.asarray(pose.position, dtype=float)[None],
                                      rotation[:, 2][None], core, CONTACT_ACCURACY)

@@ -11,6 +11,7 @@ undecided is ``not_certified``, with the verdict in ``reason``.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping
 from typing import Any
 
@@ -26,8 +27,6 @@ def mesh_row(problem: Problem, settings: Mapping[str, Any], attempts: int, elaps
              ) -> dict[str, Any]:
     """The row of one mesh design (module docstring); ``elapsed`` [s] is added to
     its own time (the design's time before the synthesis)."""
-    import time
-
     from cageopt.mesh.design import optimise_cage
 
     started = time.perf_counter()

@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 
 from cageopt import kernels
-from cageopt._validate import integer
+from cageopt._validate import integer, positive_float
 from cageopt.errors import CageoptError, ProblemError, SweepInterrupted, one_line
 from cageopt.formulation import formulate
 from cageopt.hand_model import HandModel
@@ -151,11 +151,8 @@ def sweep(
         check_same_problem(out, problem)
     if workers is not None:
         integer("workers", workers, 1)
-    if verify_time_limit is not None and (
-            isinstance(verify_time_limit, bool) or not isinstance(verify_time_limit, int | float)
-            or not (math.isfinite(verify_time_limit) and verify_time_limit > 0.0)):
-        raise ProblemError("verify_time_limit", f"must be a positive number of seconds, "
-                           f"got {verify_time_limit!r}")
+    if verify_time_limit is not None:
+        positive_float("verify_time_limit", verify_time_limit)
     if solver not in SOLVERS:
         raise ProblemError("solver", f"must be one of {', '.join(SOLVERS)}, got {solver!r}")
     if strategy not in STRATEGIES:
