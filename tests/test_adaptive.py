@@ -21,6 +21,7 @@ from cageopt.proofs.adaptive import Tree, level_of, orphans, prove_adaptive, reo
 from cageopt.proofs.bounds import bounds_for
 from cageopt.proofs.cells import BATCH, default_resolution, levels, prove_cells
 from cageopt.proofs.flood import End, SortedRegion, flood
+from cageopt.proofs.height_tree import Complete, TreeCeiling, raised
 from cageopt.proofs.paths import Exits
 
 SPHERE_THETA = np.array([1.063, 0.994, 0.402])
@@ -233,3 +234,41 @@ def test_adjacent_holds_every_leaf_that_has_a_leaf_among_its_neighbours() -> Non
                             rng.choice(np.flatnonzero(~coarser), 50, replace=False)])
     for a, b in zip(leaves[source[pairs]], found[pairs], strict=True):
         assert a in tree.adjacent(np.array([b]))
+
+
+def test_a_flood_raised_to_a_higher_ceiling_visits_what_a_fresh_flood_visits() -> None:
+    """The escape height's floods (cageopt.proofs.height_tree): the complete
+    component of the paper's sphere hand opened to 0.85 under a low ceiling,
+    random mixed leaves of it refined, then raised to a higher ceiling. Leaves
+    the low ceiling walled off come back (counted), as do leaves reached
+    through refined ones."""
+    problem = load_problem("problems/paper_sphere.toml")
+    theta = SPHERE_THETA * 0.85
+    pose = certify(problem, theta, prove=False).object_pose
+    bounds = bounds_for(HandShape.of(problem.hand, theta), problem.object)
+    tree = Tree(list(levels(bounds, default_resolution(problem)))[:4], Exits(bounds))
+    at = (np.asarray(pose.position, dtype=float), pose.rotation)
+    start = tree.start_leaf(*at)
+    z0 = float(at[0][2])
+    low = TreeCeiling(tree, np.array([0.0, 0.0, 1.0]), z0 + 0.02)
+    done = flood(low, start, batch=BATCH, region=tree.region_of(start))  # no exit test
+    assert done.complete
+    below = Complete(done.region, low.ceiling, tree.mark)
+    walled = done.region.keys[(done.region.classes == 0)
+                              & (tree.classify(done.region.keys) != 0)]
+    rng = np.random.default_rng(3)
+    region = done.region
+    mixed = region.keys[(region.classes == 1) & (level_of(region.keys) < 3)]
+    picks = np.unique(rng.choice(mixed, size=min(40, len(mixed)), replace=False))
+    assert tree.refine(picks) > 0
+    assert len(orphans(region, picks)) > len(picks)  # some leaves were reached through them
+    high = low.under(z0 + 0.05)
+    assert (high.classify(walled) != 0).sum() > 0  # the low ceiling walled these off alone
+    start = tree.leaf_at(*at)
+    region, frontier = raised(high, below, start)
+    resumed = flood(high, start, batch=BATCH, region=region, frontier=frontier)
+    fresh = flood(high, start, batch=BATCH, region=tree.region_of(start))
+    assert resumed.complete and fresh.complete
+    assert fresh.region.size > below.region.size
+    np.testing.assert_array_equal(resumed.region.keys, fresh.region.keys)
+    np.testing.assert_array_equal(resumed.region.classes, fresh.region.classes)

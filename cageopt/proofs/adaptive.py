@@ -58,7 +58,7 @@ from cageopt.objects import Pose
 from cageopt.problem import Problem
 from cageopt.proofs.budget import clock
 from cageopt.proofs.cells import BATCH, Grid, LevelSpace, chain_escape, levels, open_run
-from cageopt.proofs.flood import BLOCKED, MIXED, Region, SortedRegion, flood
+from cageopt.proofs.flood import BLOCKED, MIXED, Flood, Region, SortedRegion, flood
 from cageopt.proofs.paths import Exits
 from cageopt.proofs.result import Capture, Proof, Reason, Verdict
 
@@ -99,6 +99,17 @@ class Tree:
         # children[a][o]: the orientation cells of level a + 1 inside cell o of level a.
         self.children = [self._orientation_children(a) for a in range(len(grids) - 1)]
         self.evaluated = 0
+        self._refinements: list[np.ndarray] = []  # the tagged leaves of each refine
+
+    @property
+    def mark(self) -> int:
+        """The refinements so far, for :meth:`refined_since`."""
+        return len(self._refinements)
+
+    def refined_since(self, mark: int) -> np.ndarray:
+        """Sorted tagged keys of the leaves refined since :attr:`mark` was ``mark``."""
+        return np.unique(np.concatenate([np.zeros(0, dtype=np.int64),
+                                         *self._refinements[mark:]]))
 
     def is_refined(self, level: int, keys: np.ndarray) -> np.ndarray:
         """(M,) whether each level-``level`` cell key is refined."""
@@ -203,12 +214,13 @@ class Tree:
 
     def refine(self, keys: np.ndarray) -> int:
         """Refine the tagged leaves ``keys`` (of levels below the finest); how many."""
-        done = 0
+        done = []
         for level, at in self._by_level(keys):
             if level < len(self.grids) - 1:
                 self.refined[level] = np.union1d(self.refined[level], untagged(keys[at]))
-                done += len(at)
-        return done
+                done.append(keys[at])
+        self._refinements.extend(done)
+        return sum(len(part) for part in done)
 
     # --- the flood's space ----------------------------------------------------------------
 
@@ -363,6 +375,46 @@ def reopen(tree: Tree, region: SortedRegion, refined: np.ndarray, pending: np.nd
     return region, candidates[(classes >= 0) & (classes != BLOCKED)]
 
 
+@dataclass(frozen=True)
+class Settled:
+    """How :func:`settle` ended: its last flood, the chains of tagged leaves from
+    the start to that flood's exit cells, and whether the leaves picked last
+    were refined (False: none of them could be, they are of the finest level)."""
+
+    flood: Flood
+    chains: tuple[np.ndarray, ...]
+    refined: bool
+
+
+#: A flood of a tree's leaves from (1,) the start's leaf, a region and its frontier.
+FloodFrom = Callable[[np.ndarray, SortedRegion, np.ndarray], Flood]
+#: The leaves to refine after a flood, given its chains to exits (None: stop).
+Pick = Callable[[Flood, tuple[np.ndarray, ...]], "np.ndarray | None"]
+
+
+def settle(tree: Tree, start_pose: tuple[FloatArray, FloatArray], flood_from: FloodFrom,
+           pick: Pick, region: SortedRegion, frontier: np.ndarray,
+           resume: bool = True) -> Settled:
+    """Leak-directed refinement (module docstring): flood with ``flood_from``
+    and, while ``pick`` names leaves to refine (sorted tagged leaves of the
+    flood's region), refine them and resume the flood (:func:`reopen`;
+    ``resume`` False: flood again from the start, to compare). ``start_pose``:
+    the start's position (3,) [m] and rotation (3, 3)."""
+    start = tree.leaf_at(*start_pose)
+    while True:
+        done = flood_from(start, region, frontier)
+        chains = tuple(np.array(done.region.chain(int(key)), dtype=np.int64)
+                       for key in done.exits)
+        picks = pick(done, chains)
+        if picks is None:
+            return Settled(done, chains, True)
+        if tree.refine(picks) == 0:
+            return Settled(done, chains, False)
+        start = tree.leaf_at(*start_pose)
+        region, frontier = (reopen(tree, region, picks, done.pending, start) if resume
+                            else (tree.region_of(start), start))
+
+
 @dataclass
 class _Spent:
     """Where a proof's time went [s]: floods, escape attempts along chains; its rounds."""
@@ -397,40 +449,46 @@ def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, res
     position, rotation = np.asarray(pose.position, dtype=float), pose.rotation
     tree = Tree(list(levels(bounds, resolution)), exits)
     start = tree.start_leaf(position, rotation)
-    region, frontier = tree.region_of(start), start
-    spent = _Spent()
+    spent, ended = _Spent(), []
+
+    def flood_from(start: np.ndarray, region: SortedRegion, frontier: np.ndarray) -> Flood:
+        before, began = region.size, time.perf_counter()
+        done = flood(tree, start, exit_gap=tree.exit_gap, batch=BATCH,
+                     budget=before + budget - run.visited, deadline=deadline,
+                     region=region, frontier=frontier, leaks=leaks)
+        spent.flooding += time.perf_counter() - began
+        done.region.evaluated = tree.evaluated
+        run.record(tree.finest_grid(), done, progress if spent.rounds % 64 == 0 else None,
+                   added=region.size - before)
+        _merged(run)
+        spent.rounds += 1
+        return done
+
+    def pick(done: Flood, chains: tuple[np.ndarray, ...]) -> np.ndarray | None:
+        ended.append(run.settled(done, partial(_capture, tree, done.region, position, rotation)))
+        if ended[-1] is not None:
+            return None
+        picks = tree.leaking(done.region, np.unique(np.concatenate(chains)), order)
+        if deadline is not None and clock() > deadline:
+            ended[-1] = run.proof(Verdict.UNKNOWN, Reason.TIME)
+            return None
+        if picks.size == 0 or spent.escaping <= spent.flooding:
+            began = time.perf_counter()
+            escape = chain_escape(problem, bounds, exits, tree.centres, done, pose, start_c)
+            spent.escaping += time.perf_counter() - began
+            if escape is not None:
+                ended[-1] = run.proof(Verdict.ESCAPES, escape=escape)
+                return None
+        return picks
+
     try:
-        while True:
-            before, began = region.size, time.perf_counter()
-            done = flood(tree, start, exit_gap=tree.exit_gap, batch=BATCH,
-                         budget=before + budget - run.visited, deadline=deadline,
-                         region=region, frontier=frontier, leaks=leaks)
-            spent.flooding += time.perf_counter() - began
-            done.region.evaluated = tree.evaluated
-            run.record(tree.finest_grid(), done, progress if spent.rounds % 64 == 0 else None,
-                       added=region.size - before)
-            _merged(run)
-            spent.rounds += 1
-            ended = run.settled(done, partial(_capture, tree, done.region, position, rotation))
-            if ended is not None:
-                return ended
-            chains = np.concatenate([done.region.chain(int(key)) for key in done.exits])
-            picks = tree.leaking(done.region, np.unique(chains), order)
-            if deadline is not None and clock() > deadline:
-                return run.proof(Verdict.UNKNOWN, Reason.TIME)
-            if picks.size == 0 or spent.escaping <= spent.flooding:
-                began = time.perf_counter()
-                escape = chain_escape(problem, bounds, exits, tree.centres, done, pose, start_c)
-                spent.escaping += time.perf_counter() - began
-                if escape is not None:
-                    return run.proof(Verdict.ESCAPES, escape=escape)
-            if tree.refine(picks) == 0:
-                return run.proof(Verdict.UNKNOWN, Reason.RESOLUTION)
-            start = tree.leaf_at(position, rotation)
-            region, frontier = (reopen(tree, region, picks, done.pending, start) if resume
-                                else (tree.region_of(start), start))
+        settle(tree, (position, rotation), flood_from, pick, tree.region_of(start), start,
+               resume)
     except KeyboardInterrupt:
         return run.proof(Verdict.INTERRUPTED)
+    proof = ended[-1] if ended else None
+    return proof if proof is not None else run.proof(Verdict.UNKNOWN, Reason.RESOLUTION)
 
 
-__all__ = ["LEAKS", "ORDERS", "Order", "Tree", "orphans", "prove_adaptive", "reopen"]
+__all__ = ["LEAKS", "ORDERS", "FloodFrom", "Order", "Pick", "Settled", "Tree", "orphans",
+           "prove_adaptive", "reopen", "settle"]

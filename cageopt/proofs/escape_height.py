@@ -54,9 +54,9 @@ from cageopt.problem import Problem
 from cageopt.proofs.adaptive import Tree
 from cageopt.proofs.bounds import ObjectBounds, bounds_for
 from cageopt.proofs.cells import default_resolution, levels
-from cageopt.proofs.flood import End
+from cageopt.proofs.flood import End, SortedRegion
 from cageopt.proofs.height_result import EscapeHeight, HeightLevel, Hold
-from cageopt.proofs.height_tree import TreeCeiling, lowest_first, refine_until_settled
+from cageopt.proofs.height_tree import Complete, TreeCeiling, lowest_first, refine_until_settled
 from cageopt.proofs.paths import (
     Exits,
     poses_along,
@@ -176,10 +176,10 @@ def _refine(problem: Problem, bounds: ObjectBounds, exits: Exits, pose: Pose, st
     start_pose = (np.asarray(pose.position, dtype=float), pose.rotation)
     tree = Tree(list(levels(bounds, resolution)), exits)
     width = tree.grids[-1].edge if tolerance is None else tolerance
-    start = tree.start_leaf(*start_pose)
+    tree.start_leaf(*start_pose)  # its leaf refined until decided, before any flood
     space = TreeCeiling(tree, search.up)
     search.floods += 1
-    leak = refine_until_settled(space, start, start_pose, budget=budget)
+    leak = refine_until_settled(space, start_pose, budget=budget)
     _record(search, tree, progress)
     if leak.end is End.COMPLETE:
         search.lower = search.upper = math.inf
@@ -197,7 +197,8 @@ def _refine(problem: Problem, bounds: ObjectBounds, exits: Exits, pose: Pose, st
             _offer_chain(problem, bounds, search, tree.centres, route, pose, start_c,
                          centre_in_e=False)
 
-    leaking = _bisect(search, space, start, start_pose, top, width, budget, offer)
+    bisected = _bisect(search, space, start_pose, top, width, budget, offer)
+    leaking = bisected.leaking
     # The free leaves of the tree (fine where it leaked), then those of one uniform
     # level of the cell decomposition's resolution (the tree's are coarse elsewhere).
     coarse = [g for g in tree.grids if g.edge >= default_resolution(problem) * 0.999]
@@ -233,25 +234,35 @@ def _record(search: _Search, tree: Tree, progress: Callable[[str], None] | None)
                  f"[{search.lower * 1e3:.1f}, {search.upper * 1e3:.1f}] mm")
 
 
-def _bisect(search: _Search, space: TreeCeiling, start: np.ndarray,
+@dataclass(frozen=True)
+class _Bisected:
+    """Where :func:`_bisect` ended: the lowest ceiling found to leak [m], and the
+    complete component under the highest ceiling proven (None: none proven)."""
+
+    leaking: float
+    below: Complete | None
+
+
+def _bisect(search: _Search, space: TreeCeiling,
             start_pose: tuple[FloatArray, FloatArray], top: float, width: float,
-            budget: int, offer: Callable[[np.ndarray], None]) -> float:
+            budget: int, offer: Callable[[np.ndarray], None]) -> _Bisected:
     """Raise the search's lower bound: the highest ceiling under which the
     start's component is complete (refining the tree where it leaks), between
     the one proven and ``top`` [m] (a ceiling whose component leaks), to within
     a quarter of ``width`` [m]: a ceiling just below ``top`` would refine the
     leaves along every pass under it. The chain of each settled leak goes to
-    ``offer``. Returns the lowest ceiling found to leak [m]."""
+    ``offer``."""
     proven = search.z0 + search.lower
-    inside = None
+    below: Complete | None = None
     ceiling = 0.5 * (proven + top)
     while top - proven > 0.25 * width:
         search.floods += 1
         allowance = min(budget, space.tree.evaluated + BISECT_CELLS)
-        leak = refine_until_settled(space.under(ceiling), start, start_pose, budget=allowance,
-                                    inside=inside)
+        leak = refine_until_settled(space.under(ceiling), start_pose, budget=allowance,
+                                    below=below)
         if leak.end is End.COMPLETE:
-            proven, inside = ceiling, leak.region.open_keys()
+            assert isinstance(leak.region, SortedRegion)
+            proven, below = ceiling, Complete(leak.region, ceiling, space.tree.mark)
             search.lower = max(search.lower, ceiling - search.z0)
         elif leak.end is End.EXIT or (leak.end is End.BUDGET and allowance < budget):
             top = ceiling
@@ -260,7 +271,7 @@ def _bisect(search: _Search, space: TreeCeiling, start: np.ndarray,
         else:
             break
         ceiling = 0.5 * (proven + top)
-    return top
+    return _Bisected(top, below)
 
 
 def _free_path(problem: Problem, bounds: ObjectBounds, search: _Search, tree: Tree,

@@ -163,6 +163,13 @@ class SortedRegion(Region):
         """The cell each of :attr:`keys` was reached from (itself for a start)."""
         return self._parents
 
+    def copy(self) -> SortedRegion:
+        """Another region with the same visited cells (its changes leave this one as it is)."""
+        twin = SortedRegion(self._keys[:0])
+        twin._keys, twin._classes, twin._parents = self._keys, self._classes, self._parents
+        twin.size, twin.evaluated = self.size, self.evaluated
+        return twin
+
     def remove(self, keys: np.ndarray) -> None:
         """Forget the visited cells of sorted ``keys`` (the others stay as they were)."""
         keep = ~np.isin(self._keys, keys, assume_unique=True)

@@ -26,7 +26,7 @@ import numpy as np
 
 from cageopt._validate import FloatArray
 from cageopt.geometry.tolerances import SAFETY
-from cageopt.proofs.adaptive import Tree, level_of, reopen, untagged
+from cageopt.proofs.adaptive import Tree, level_of, reopen, settle
 from cageopt.proofs.flood import BLOCKED, FREE, End, Flood, Region, SortedRegion, flood
 
 #: Cells a lowest-first flood expands at a time (fewer: closer to the exact order).
@@ -97,51 +97,74 @@ def lowest_first(space: TreeCeiling, start: np.ndarray, *, budget: int,
     return visited
 
 
-def refine_until_settled(space: TreeCeiling, start: np.ndarray, start_pose: tuple[
-        FloatArray, FloatArray], *, budget: int, inside: np.ndarray | None = None) -> Leak:
+@dataclass(frozen=True)
+class Complete:
+    """The start's complete component under a ``ceiling`` [m] (a flood's
+    region), and the tree's :attr:`~.adaptive.Tree.mark` when it was: a flood
+    under a higher ceiling rises from it (:func:`raised`)."""
+
+    region: SortedRegion
+    ceiling: float
+    mark: int
+
+
+def refine_until_settled(space: TreeCeiling, start_pose: tuple[FloatArray, FloatArray], *,
+                         budget: int, below: Complete | None = None) -> Leak:
     """Flood the start's component under ``space``'s ceiling, refining the
-    mixed leaves on the leak chains and resuming (module docstring), until it
-    is complete, leaks with nothing left to refine on its chains, or the tree
-    has classified ``budget`` leaves. ``inside``: sorted open leaves known to
-    be in the component (from a complete flood under a lower ceiling on the
-    same tree, or one refined since: a larger region only errs towards a
-    leak); ``start_pose``: the start's position (3,) [m] and rotation (3, 3)."""
+    mixed leaves on the leak chains and resuming (module docstring,
+    :func:`.adaptive.settle`), until it is complete, leaks with nothing left to
+    refine on its chains, or the tree has classified ``budget`` leaves.
+    ``below``: the complete component under a lower ceiling to rise from;
+    ``start_pose``: the start's position (3,) [m] and rotation (3, 3)."""
     tree = space.tree
-    seeds = start if inside is None else np.union1d(current_leaves(tree, inside), start)
-    classes = space.classify(seeds)
-    seeds = seeds[(classes != BLOCKED) | np.isin(seeds, start)]
-    region = SortedRegion(seeds[:0])
-    region.add(seeds, tree.classify(seeds), seeds)
-    frontier = seeds
-    while True:
-        # The region's new cells: those classified before (revisited) and new ones.
-        done = lowest_first(space, start, budget=region.size + budget, region=region,
+    start = tree.leaf_at(*start_pose)
+    region, frontier = ((tree.region_of(start), start) if below is None
+                        else raised(space, below, start))
+
+    def flood_from(start: np.ndarray, region: SortedRegion, frontier: np.ndarray) -> Flood:
+        return lowest_first(space, start, budget=region.size + budget, region=region,
                             frontier=frontier, leaks=LEAKS)
-        if done.end is not End.EXIT:
-            return Leak(done.end, done.region, start[:0], math.inf)
-        chains = [np.array(done.region.chain(int(key)), dtype=np.int64) for key in done.exits]
-        picks = tree.leaking(done.region, np.unique(np.concatenate(chains)), _every_level)
-        if picks.size == 0 or tree.evaluated >= budget or tree.refine(picks) == 0:
-            tops = [float(space.low(chain).max()) for chain in chains]
-            best = int(np.argmin(tops))
-            return Leak(End.EXIT if tree.evaluated < budget else End.BUDGET, done.region,
-                        chains[best], tops[best])
-        start = tree.leaf_at(*start_pose)
-        region, frontier = reopen(tree, region, picks, done.pending, start)
-        assert isinstance(region, SortedRegion)
+
+    def pick(done: Flood, chains: tuple[np.ndarray, ...]) -> np.ndarray | None:
+        if done.end is not End.EXIT or tree.evaluated >= budget:
+            return None
+        return tree.leaking(done.region, np.unique(np.concatenate(chains)), _every_level)
+
+    settled = settle(tree, start_pose, flood_from, pick, region, frontier)
+    done = settled.flood
+    if done.end is not End.EXIT:
+        return Leak(done.end, done.region, start[:0], math.inf)
+    tops = [float(space.low(chain).max()) for chain in settled.chains]
+    best = int(np.argmin(tops))
+    return Leak(End.EXIT if tree.evaluated < budget else End.BUDGET, done.region,
+                settled.chains[best], tops[best])
 
 
-def current_leaves(tree: Tree, keys: np.ndarray) -> np.ndarray:
-    """Sorted tagged leaves now in or equal to the tagged ``keys`` (each a leaf
-    once: refined since, it stands for the leaves inside it)."""
-    out = [keys[:0]]
-    for level in np.unique(level_of(keys)):
-        at = keys[level_of(keys) == level]
-        refined = tree.is_refined(int(level), untagged(at))
-        out.append(at[~refined])
-        if refined.any():
-            out.append(tree.leaves_of(at[refined]))
-    return np.unique(np.concatenate(out))
+def raised(space: TreeCeiling, below: Complete, start: np.ndarray) -> tuple[SortedRegion,
+                                                                             np.ndarray]:
+    """The region and frontier of a flood under ``space``'s ceiling resumed from
+    the complete component ``below`` (under a ceiling no higher), ``start``
+    (1,) the start's leaf now: the leaves of it refined since are taken out as
+    a refinement takes them out (:func:`.adaptive.reopen`); the leaves walled
+    off by the lower ceiling alone (open leaves whose low is above it) are
+    taken out too, and the leaves they were reached from expanded again. Every
+    other leaf keeps its class (a ceiling walls off a leaf by its low only), so
+    the flood resumed ends with the cells a flood from the start visits."""
+    assert space.ceiling >= below.ceiling, "a flood rises from a lower ceiling"
+    tree = space.tree
+    region = below.region.copy()
+    refined = tree.refined_since(below.mark)
+    refined = refined[region.classes_of(refined) >= 0]
+    resumed, frontier = reopen(tree, region, refined, start[:0], start)
+    assert isinstance(resumed, SortedRegion)
+    walled = resumed.keys[resumed.classes == BLOCKED]
+    lifted = walled[space.classify(walled) != BLOCKED]
+    if lifted.size == 0:
+        return resumed, frontier
+    from_ = resumed.parents[np.isin(resumed.keys, lifted, assume_unique=True)]
+    resumed.remove(lifted)
+    from_ = np.unique(from_)
+    return resumed, np.union1d(frontier, from_[resumed.classes_of(from_) >= 0])
 
 
 def _every_level(candidates: np.ndarray) -> np.ndarray:
@@ -149,5 +172,5 @@ def _every_level(candidates: np.ndarray) -> np.ndarray:
     return candidates
 
 
-__all__ = ["LEAKS", "LOWEST_FIRST_BATCH", "Leak", "TreeCeiling", "current_leaves", "lowest_first",
-           "refine_until_settled"]
+__all__ = ["LEAKS", "LOWEST_FIRST_BATCH", "Complete", "Leak", "TreeCeiling", "lowest_first",
+           "raised", "refine_until_settled"]
