@@ -51,17 +51,18 @@ class PalmWall:
         """Whether the steps between cubes ``here`` and ``there`` ((…, 3) integer
         indices each, broadcast together) cross the wall."""
         here, there = np.broadcast_arrays(here, there)
-        below = self.plane - 0.5
-        crosses = (here[..., 2] - below) * (there[..., 2] - below) < 0.0
+        crosses = (here[..., 2] < self.plane) != (there[..., 2] < self.plane)
+        out = np.zeros(crosses.shape, dtype=bool)
+        if not crosses.any():  # most steps: the corners need not be looked up
+            return out
+        here, there = here[crosses], there[crosses]
         # The common set's corners: from the larger index to the smaller one + 1.
-        lo = np.maximum(here[..., :2], there[..., :2])
-        hi = np.minimum(here[..., :2], there[..., :2]) + 1
-        shape = self.inside.shape
-        lo = np.clip(lo, 0, np.array(shape) - 1)
-        hi = np.clip(hi, 0, np.array(shape) - 1)
-        inside = (self.inside[lo[..., 0], lo[..., 1]] & self.inside[hi[..., 0], lo[..., 1]]
-                  & self.inside[lo[..., 0], hi[..., 1]] & self.inside[hi[..., 0], hi[..., 1]])
-        return crosses & inside
+        top = np.array(self.inside.shape) - 1
+        lo = np.clip(np.maximum(here[:, :2], there[:, :2]), 0, top)
+        hi = np.clip(np.minimum(here[:, :2], there[:, :2]) + 1, 0, top)
+        out[crosses] = (self.inside[lo[:, 0], lo[:, 1]] & self.inside[hi[:, 0], lo[:, 1]]
+                        & self.inside[lo[:, 0], hi[:, 1]] & self.inside[hi[:, 0], hi[:, 1]])
+        return out
 
 
 __all__ = ["FACES", "NEIGHBOURS", "OCTANTS", "PalmWall"]

@@ -98,6 +98,7 @@ class Tree:
         self.known = [SortedRegion(np.zeros(0, dtype=np.int64)) for _ in grids]
         # children[a][o]: the orientation cells of level a + 1 inside cell o of level a.
         self.children = [self._orientation_children(a) for a in range(len(grids) - 1)]
+        self._child_table = [_padded(inner) for inner in self.children]
         self.evaluated = 0
         self._refinements: list[np.ndarray] = []  # the tagged leaves of each refine
 
@@ -136,21 +137,27 @@ class Tree:
     def resolve(self, a: int, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The tagged keys of the leaves in or around (M, 4) level-a cells: the
         leaf that contains a cell, else every leaf inside it; and (K,) the index
-        of the cell each leaf is for."""
-        keys, source = [], []
-        left = np.arange(len(cells))
-        for j in range(a + 1):
+        of the cell each leaf is for. Looked up from level a down: most cells
+        the flood steps to are leaves of their own level or of the next coarser."""
+        own = self.grids[a].key(cells)
+        refined = self.is_refined(a, own)
+        keys, source = [own[:0]], [np.flatnonzero(refined)]
+        if refined.any():  # refined at level a: every leaf inside
+            kids, of = self.descend(a, cells[refined])
+            keys[0], source[0] = kids, source[0][of]
+        left = np.flatnonzero(~refined)
+        here, here_keys = cells[left], own[left]
+        for j in range(a, 0, -1):
             if left.size == 0:
                 break
-            up = self.grids[j].key(self.ancestor(a, cells[left], j))
-            leaf = ~self.is_refined(j, up)
-            keys.append(tagged(j, up[leaf]))
+            up = self.ancestor(j, here, j - 1)
+            up_keys = self.grids[j - 1].key(up)
+            leaf = self.is_refined(j - 1, up_keys)  # the parent refined: a leaf at level j
+            keys.append(tagged(j, here_keys[leaf]))
             source.append(left[leaf])
-            left = left[~leaf]
-        if left.size:  # refined at level a too: every leaf inside
-            kids, of = self.descend(a, cells[left])
-            keys.append(kids)
-            source.append(left[of])
+            left, here, here_keys = left[~leaf], up[~leaf], up_keys[~leaf]
+        keys.append(tagged(0, here_keys))
+        source.append(left)
         return np.concatenate(keys), np.concatenate(source)
 
     def descend(self, a: int, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -170,10 +177,10 @@ class Tree:
     def split(self, a: int, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(K, 4) the level-(a + 1) children of (M, 4) level-a cells, and (K,)
         the index of each child's parent."""
-        inner = self.children[a]
-        counts = np.array([len(inner[int(o)]) for o in range(len(inner))])[cells[:, 3]]
-        flat = np.concatenate([inner[int(o)] for o in cells[:, 3]])  # orientation children
-        of_o = np.repeat(np.arange(len(cells)), counts)
+        table = self._child_table[a][cells[:, 3]]  # (M, widest) orientation children, −1 pads
+        real = table >= 0
+        flat = table[real]
+        of_o = np.repeat(np.arange(len(cells)), real.sum(axis=1))
         # Every (octant, orientation child) pair of each cell: octants outermost.
         octant = np.repeat(_OCTANTS, len(flat), axis=0)
         cubes = 2 * cells[np.tile(of_o, 8), :3] + octant
@@ -226,6 +233,8 @@ class Tree:
 
     def _by_level(self, keys: np.ndarray) -> list[tuple[int, np.ndarray]]:
         levels_ = level_of(keys)
+        if levels_.size and levels_.min() == levels_.max():  # the common case: one level
+            return [(int(levels_[0]), np.arange(len(keys)))]
         return [(int(a), np.flatnonzero(levels_ == a)) for a in np.unique(levels_)]
 
     def neighbours(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -258,7 +267,8 @@ class Tree:
             cells = self.grids[a].cells(untagged(keys[at]))
             for j in range(a):
                 grid = self.grids[j]
-                targets, _ = grid.steps(self.ancestor(a, cells, j))
+                ancestors = np.unique(grid.key(self.ancestor(a, cells, j)))  # many share one
+                targets, _ = grid.steps(grid.cells(ancestors))
                 found = np.unique(grid.key(targets))
                 out.append(tagged(j, found[self.is_leaf(j, found)]))
         return np.unique(np.concatenate(out)) if out else keys[:0]
@@ -314,6 +324,14 @@ class Tree:
             return np.unique(order(near))
         pick = level_of(near).min() if order == "coarse" else level_of(near).max()
         return near[level_of(near) == pick]
+
+
+def _padded(rows: list[np.ndarray]) -> np.ndarray:
+    """(R, widest) the rows of int arrays, padded with −1."""
+    table = np.full((len(rows), max(len(row) for row in rows)), -1, dtype=np.int64)
+    for r, row in enumerate(rows):
+        table[r, :len(row)] = row
+    return table
 
 
 def _capture(tree: Tree, region: Region, position: FloatArray, rotation: FloatArray) -> Capture:

@@ -98,6 +98,8 @@ from cageopt.proofs.paths import (
 )
 from cageopt.proofs.result import Capture, Method, Proof, Reason, Verdict
 
+#: The axis each step of :data:`~cageopt.geometry.grids.FACES` moves along.
+_FACE_AXES = np.flatnonzero(FACES) % 3
 #: Bytes a visited cell costs (key, parent, class, and the flood's temporaries).
 BYTES_PER_CELL = 64
 #: The first level's Δ as a multiple of the thinnest wall the object meets.
@@ -223,21 +225,23 @@ class Grid:
         """(K, 4) the face neighbours in position and the neighbours in orientation
         of (M, 4) cells that lie in the grid and not across the palm wall, and (K,)
         the index of the cell each is a neighbour of."""
-        moved = (cells[:, None, :3] + FACES[None]).reshape(-1, 3)
-        o = np.repeat(cells[:, 3], 6)
-        out = [np.concatenate([moved, o[:, None]], axis=1)]
-        index = [np.repeat(np.arange(len(cells)), 6)]
-        width = self.axes.neighbours.shape[1]
-        if width:
-            turned = self.axes.neighbours[cells[:, 3]].reshape(-1)
-            out.append(np.concatenate([np.repeat(cells[:, :3], width, axis=0),
-                                       turned[:, None]], axis=1))
-            index.append(np.repeat(np.arange(len(cells)), width))
-        targets, source = np.concatenate(out), np.concatenate(index)
-        keep = np.all((targets[:, :3] >= 0) & (targets[:, :3] < self.counts), axis=1)
+        m = len(cells)
+        moved = np.repeat(cells.astype(np.int64), 6, axis=0)
+        moved[:, :3] += np.tile(FACES, (m, 1))
+        source = np.repeat(np.arange(m), 6)
+        # A face step moves the index along its axis only: read that one.
+        along = moved.reshape(m, 6, 4)[:, np.arange(6), _FACE_AXES]
+        keep = ((along >= 0) & (along < self.counts[_FACE_AXES])).reshape(-1)
         if self.wall is not None:
-            keep &= ~self.wall.barred(cells[source, :3], targets[:, :3])
-        return targets[keep], source[keep]
+            keep &= ~self.wall.barred(cells[source, :3], moved[:, :3])
+        targets, source = moved[keep], source[keep]
+        width = self.axes.neighbours.shape[1]
+        if width:  # orientation steps stay in the cube: in the grid, never across the wall
+            turned = np.repeat(cells.astype(np.int64), width, axis=0)
+            turned[:, 3] = self.axes.neighbours[cells[:, 3]].reshape(-1)
+            targets = np.concatenate([targets, turned])
+            source = np.concatenate([source, np.repeat(np.arange(m), width)])
+        return targets, source
 
 
 class LevelSpace:
