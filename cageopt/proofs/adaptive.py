@@ -309,6 +309,14 @@ class Tree:
             positions[at], rotations[at] = grid.centres(grid.cells(untagged(keys[at])))
         return positions, rotations
 
+    def positions(self, keys: np.ndarray) -> FloatArray:
+        """(M, 3) the centres [m] of the tagged leaves' cubes."""
+        out = np.empty((len(keys), 3))
+        for a, at in self._by_level(keys):
+            grid = self.grids[a]
+            out[at] = grid.positions(grid.cells(untagged(keys[at])))
+        return out
+
     def leaking(self, region: Region, chain: np.ndarray, order: Order) -> np.ndarray:
         """The sorted mixed leaves to refine after leaks along ``chain`` (the
         sorted leaves of their chains): of its mixed leaves and their mixed

@@ -208,8 +208,11 @@ class Grid:
 
     def centres(self, cells: np.ndarray) -> tuple[FloatArray, FloatArray]:
         """(M, 3) positions [m] and (M, 3, 3) rotations of the cells' centres."""
-        return (self.origin + self.edge * (cells[:, :3] + 0.5),
-                self.axes.rotations[cells[:, 3]])
+        return self.positions(cells), self.axes.rotations[cells[:, 3]]
+
+    def positions(self, cells: np.ndarray) -> FloatArray:
+        """(M, 3) the centres [m] of (M, 4) cells' cubes."""
+        return self.origin + self.edge * (cells[:, :3] + 0.5)
 
     def key_centres(self, keys: np.ndarray) -> tuple[FloatArray, FloatArray]:
         """:meth:`centres` of the cells of (M,) int64 keys."""

@@ -56,7 +56,13 @@ from cageopt.proofs.bounds import ObjectBounds, bounds_for
 from cageopt.proofs.cells import default_resolution, levels
 from cageopt.proofs.flood import End, SortedRegion
 from cageopt.proofs.height_result import EscapeHeight, HeightLevel, Hold
-from cageopt.proofs.height_tree import Complete, TreeCeiling, lowest_first, refine_until_settled
+from cageopt.proofs.height_tree import (
+    Complete,
+    TreeCeiling,
+    lowest_first,
+    raised,
+    refine_until_settled,
+)
 from cageopt.proofs.paths import (
     Exits,
     poses_along,
@@ -77,8 +83,10 @@ FREE_STEPS = (1.0, 2.0, 4.0, 8.0, math.inf)
 #: that has not settled by then counts as leaking (the bound stays proven, only
 #: less tight; a ceiling above a pass would refine the leaves along all of it).
 BISECT_CELLS = 50_000
+#: Times the bisection tries again a ceiling that ran out of cells.
+RETRIES = 1
 #: Tries of :func:`lower_path` (each proves two segments).
-LOWERING_TRIES = 60
+LOWERING_TRIES = 240
 
 
 @dataclass
@@ -251,11 +259,15 @@ def _bisect(search: _Search, space: TreeCeiling,
     the one proven and ``top`` [m] (a ceiling whose component leaks), to within
     a quarter of ``width`` [m]: a ceiling just below ``top`` would refine the
     leaves along every pass under it. The chain of each settled leak goes to
-    ``offer``."""
-    proven = search.z0 + search.lower
+    ``offer``. A ceiling that ran out of cells is tried again, up to
+    :data:`RETRIES` times, once the bisection has closed on it (the leaves
+    refined since may settle it)."""
+    proven, leaks = search.z0 + search.lower, top  # leaks: the lowest settled leak
     below: Complete | None = None
-    ceiling = 0.5 * (proven + top)
-    while top - proven > 0.25 * width:
+    ceiling, retries = 0.5 * (proven + top), RETRIES
+    while top - proven > 0.25 * width or (top < leaks and retries > 0):
+        if top - proven <= 0.25 * width:
+            ceiling, retries = top, retries - 1
         search.floods += 1
         allowance = min(budget, space.tree.evaluated + BISECT_CELLS)
         leak = refine_until_settled(space.under(ceiling), start_pose, budget=allowance,
@@ -264,10 +276,12 @@ def _bisect(search: _Search, space: TreeCeiling,
             assert isinstance(leak.region, SortedRegion)
             proven, below = ceiling, Complete(leak.region, ceiling, space.tree.mark)
             search.lower = max(search.lower, ceiling - search.z0)
-        elif leak.end is End.EXIT or (leak.end is End.BUDGET and allowance < budget):
+            top = max(top, leaks) if ceiling >= top else top
+        elif leak.end is End.EXIT:
+            top = leaks = ceiling
+            offer(leak.chain)
+        elif leak.end is End.BUDGET and allowance < budget:
             top = ceiling
-            if leak.end is End.EXIT:
-                offer(leak.chain)
         else:
             break
         ceiling = 0.5 * (proven + top)
@@ -279,17 +293,22 @@ def _free_path(problem: Problem, bounds: ObjectBounds, search: _Search, tree: Tr
     """Offer the search the route of the lowest-first flood of the free leaves
     of ``tree`` into leaves whose centre pose lies in E, as a path, under the
     first ceiling of :data:`FREE_STEPS` times ``edge`` [m] over ``leaking`` [m]
-    that has one."""
+    that has one (each flood rising from the complete one before it)."""
     space = TreeCeiling(tree, search.up)
     start = tree.leaf_at(np.asarray(pose.position, dtype=float), pose.rotation)
+    below: Complete | None = None
     for step in FREE_STEPS:
         ceiling = leaking + step * edge
         if search.z0 + search.upper <= ceiling - edge:
             return  # a path under this ceiling cannot rise less than the one kept
         search.floods += 1
-        visited = lowest_first(space.under(ceiling, free_only=True), start,
-                               budget=budget,
+        under = space.under(ceiling, free_only=True)
+        region, frontier = (None, None) if below is None else raised(under, below, start)
+        visited = lowest_first(under, start, budget=budget, region=region, frontier=frontier,
                                centre_in_e=True)
+        if visited.end is End.COMPLETE:
+            assert isinstance(visited.region, SortedRegion)
+            below = Complete(visited.region, ceiling, tree.mark)
         if visited.end is End.EXIT:
             assert visited.exit_key is not None
             route = np.array(visited.region.chain(visited.exit_key), dtype=np.int64)
