@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 from cageopt import certify, load_problem
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.proofs import Verdict
-from cageopt.proofs.adaptive import Tree, level_of, orphans, prove_adaptive, reopen, untagged
+from cageopt.proofs.adaptive import Tree, level_of, prove_adaptive, reopen, untagged
 from cageopt.proofs.bounds import bounds_for
 from cageopt.proofs.cells import BATCH, default_resolution, levels, prove_cells
 from cageopt.proofs.flood import End, SortedRegion, flood
@@ -157,7 +157,7 @@ def test_a_resumed_flood_after_leaks_visits_what_a_fresh_flood_visits() -> None:
         assert done.end is End.EXIT
         chains = np.unique(np.concatenate([region.chain(int(k)) for k in done.exits]))
         picks = tree.leaking(region, chains, "coarse")
-        cut += len(orphans(region, picks)) - len(picks)
+        cut += len(region.reached_through(picks)) - len(picks)
         region, frontier, start = resume_after(tree, region, picks, done.pending, at)
     assert cut > 100  # cells reached through refined ones left the region and came back
     assert len(np.unique(level_of(region.keys))) >= 2
@@ -261,7 +261,7 @@ def test_a_flood_raised_to_a_higher_ceiling_visits_what_a_fresh_flood_visits() -
     mixed = region.keys[(region.classes == 1) & (level_of(region.keys) < 3)]
     picks = np.unique(rng.choice(mixed, size=min(40, len(mixed)), replace=False))
     assert tree.refine(picks) > 0
-    assert len(orphans(region, picks)) > len(picks)  # some leaves were reached through them
+    assert len(region.reached_through(picks)) > len(picks)  # some leaves were reached through them
     high = low.under(z0 + 0.05)
     assert (high.classify(walled) != 0).sum() > 0  # the low ceiling walled these off alone
     start = tree.leaf_at(*at)

@@ -28,9 +28,11 @@ NEIGHBOURS = np.array([[i, j, k] for i in (-1, 0, 1) for j in (-1, 0, 1) for k i
 #: (6, 3) integer offsets of a cube's face neighbours.
 FACES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]],
                  dtype=np.int64)
+#: (6,) the axis each of :data:`FACES` moves along.
+FACE_AXES = np.flatnonzero(FACES) % 3
 #: (8, 3) the corners of the cube [−1, 1]³: the offsets of its octants' centres.
 OCTANTS = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
-for _table in (NEIGHBOURS, FACES, OCTANTS):
+for _table in (NEIGHBOURS, FACES, FACE_AXES, OCTANTS):
     _table.setflags(write=False)
 
 
@@ -65,4 +67,4 @@ class PalmWall:
         return out
 
 
-__all__ = ["FACES", "NEIGHBOURS", "OCTANTS", "PalmWall"]
+__all__ = ["FACES", "FACE_AXES", "NEIGHBOURS", "OCTANTS", "PalmWall"]

@@ -96,9 +96,7 @@ class Tree:
         self.spaces = [LevelSpace(grid, exits, None) for grid in grids]
         self.refined = [np.zeros(0, dtype=np.int64) for _ in grids]  # sorted keys
         self.known = [SortedRegion(np.zeros(0, dtype=np.int64)) for _ in grids]
-        # children[a][o]: the orientation cells of level a + 1 inside cell o of level a.
-        self.children = [self._orientation_children(a) for a in range(len(grids) - 1)]
-        self._child_table = [_padded(inner) for inner in self.children]
+        self._child_table = [self._orientation_children(a) for a in range(len(grids) - 1)]
         self.evaluated = 0
         self._refinements: list[np.ndarray] = []  # the tagged leaves of each refine
 
@@ -120,10 +118,16 @@ class Tree:
         at = np.minimum(np.searchsorted(done, keys), len(done) - 1)
         return done[at] == keys
 
-    def _orientation_children(self, a: int) -> list[np.ndarray]:
+    def _orientation_children(self, a: int) -> np.ndarray:
+        """(n_o, widest) row o: the orientation cells of level a + 1 inside cell o
+        of level a, padded with −1."""
         coarse, fine = self.grids[a].axes, self.grids[a + 1].axes
         parent = fine.coarsen(np.arange(fine.count), coarse.level)
-        return [np.flatnonzero(parent == o) for o in range(coarse.count)]
+        rows = [np.flatnonzero(parent == o) for o in range(coarse.count)]
+        table = np.full((len(rows), max(len(row) for row in rows)), -1, dtype=np.int64)
+        for o, row in enumerate(rows):
+            table[o, :len(row)] = row
+        return table
 
     # --- the tree ----------------------------------------------------------------------
 
@@ -309,14 +313,6 @@ class Tree:
             positions[at], rotations[at] = grid.centres(grid.cells(untagged(keys[at])))
         return positions, rotations
 
-    def positions(self, keys: np.ndarray) -> FloatArray:
-        """(M, 3) the centres [m] of the tagged leaves' cubes."""
-        out = np.empty((len(keys), 3))
-        for a, at in self._by_level(keys):
-            grid = self.grids[a]
-            out[at] = grid.positions(grid.cells(untagged(keys[at])))
-        return out
-
     def leaking(self, region: Region, chain: np.ndarray, order: Order) -> np.ndarray:
         """The sorted mixed leaves to refine after leaks along ``chain`` (the
         sorted leaves of their chains): of its mixed leaves and their mixed
@@ -332,14 +328,6 @@ class Tree:
             return np.unique(order(near))
         pick = level_of(near).min() if order == "coarse" else level_of(near).max()
         return near[level_of(near) == pick]
-
-
-def _padded(rows: list[np.ndarray]) -> np.ndarray:
-    """(R, widest) the rows of int arrays, padded with −1."""
-    table = np.full((len(rows), max(len(row) for row in rows)), -1, dtype=np.int64)
-    for r, row in enumerate(rows):
-        table[r, :len(row)] = row
-    return table
 
 
 def _capture(tree: Tree, region: Region, position: FloatArray, rotation: FloatArray) -> Capture:
@@ -368,21 +356,6 @@ def _capture(tree: Tree, region: Region, position: FloatArray, rotation: FloatAr
     return Capture(max(translation, 0.0), 0.0, volume, solid)
 
 
-def orphans(region: SortedRegion, gone: np.ndarray) -> np.ndarray:
-    """Sorted keys of the region's cells whose chain of parents to a start
-    passes through a cell of sorted ``gone`` (those included): pointer jumping,
-    each round doubling the stretch of ancestors looked at."""
-    keys = region.keys
-    up = np.searchsorted(keys, region.parents)  # a parent is always in the region
-    marked = np.isin(keys, gone, assume_unique=True)
-    while True:
-        marked |= marked[up]
-        higher = up[up]
-        if np.array_equal(higher, up):
-            return keys[marked]
-        up = higher
-
-
 def reopen(tree: Tree, region: SortedRegion, refined: np.ndarray, pending: np.ndarray,
            start: np.ndarray) -> tuple[SortedRegion, np.ndarray]:
     """The region and frontier to resume a flood from after ``refined`` (sorted
@@ -390,7 +363,7 @@ def reopen(tree: Tree, region: SortedRegion, refined: np.ndarray, pending: np.nd
     and every cell reached through one of them leave the region; the open
     cells left that touch a removed cell or a child of one are expanded again,
     with the ``pending`` ones (``start``: (1,) the start's leaf now)."""
-    gone = orphans(region, refined)
+    gone = region.reached_through(refined)
     if np.isin(start, gone).any() or region.classes_of(start)[0] < 0:
         return tree.region_of(start), start
     region.remove(gone)
@@ -412,9 +385,9 @@ class Settled:
     refined: bool
 
 
-#: A flood of a tree's leaves from (1,) the start's leaf, a region and its frontier.
+#: A flood of a tree's leaves from (1,) the start's leaf, a region and its frontier;
+#: the leaves to refine after a flood, given its chains to exits (None: stop).
 FloodFrom = Callable[[np.ndarray, SortedRegion, np.ndarray], Flood]
-#: The leaves to refine after a flood, given its chains to exits (None: stop).
 Pick = Callable[[Flood, tuple[np.ndarray, ...]], "np.ndarray | None"]
 
 
@@ -516,5 +489,5 @@ def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, res
     return proof if proof is not None else run.proof(Verdict.UNKNOWN, Reason.RESOLUTION)
 
 
-__all__ = ["LEAKS", "ORDERS", "FloodFrom", "Order", "Pick", "Settled", "Tree", "orphans",
+__all__ = ["LEAKS", "ORDERS", "FloodFrom", "Order", "Pick", "Settled", "Tree",
            "prove_adaptive", "reopen", "settle"]

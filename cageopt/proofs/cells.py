@@ -79,7 +79,7 @@ from typing import Any
 import numpy as np
 
 from cageopt._validate import FloatArray
-from cageopt.geometry.grids import FACES, PalmWall
+from cageopt.geometry.grids import FACE_AXES, FACES, PalmWall
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.orientations import OrientationCells, cap_motion
 from cageopt.geometry.tolerances import RELATIVE, SAFETY, START_ACCURACY
@@ -98,8 +98,6 @@ from cageopt.proofs.paths import (
 )
 from cageopt.proofs.result import Capture, Method, Proof, Reason, Verdict
 
-#: The axis each step of :data:`~cageopt.geometry.grids.FACES` moves along.
-_FACE_AXES = np.flatnonzero(FACES) % 3
 #: Bytes a visited cell costs (key, parent, class, and the flood's temporaries).
 BYTES_PER_CELL = 64
 #: The first level's Δ as a multiple of the thinnest wall the object meets.
@@ -208,11 +206,8 @@ class Grid:
 
     def centres(self, cells: np.ndarray) -> tuple[FloatArray, FloatArray]:
         """(M, 3) positions [m] and (M, 3, 3) rotations of the cells' centres."""
-        return self.positions(cells), self.axes.rotations[cells[:, 3]]
-
-    def positions(self, cells: np.ndarray) -> FloatArray:
-        """(M, 3) the centres [m] of (M, 4) cells' cubes."""
-        return self.origin + self.edge * (cells[:, :3] + 0.5)
+        return (self.origin + self.edge * (cells[:, :3] + 0.5),
+                self.axes.rotations[cells[:, 3]])
 
     def key_centres(self, keys: np.ndarray) -> tuple[FloatArray, FloatArray]:
         """:meth:`centres` of the cells of (M,) int64 keys."""
@@ -232,9 +227,8 @@ class Grid:
         moved = np.repeat(cells.astype(np.int64), 6, axis=0)
         moved[:, :3] += np.tile(FACES, (m, 1))
         source = np.repeat(np.arange(m), 6)
-        # A face step moves the index along its axis only: read that one.
-        along = moved.reshape(m, 6, 4)[:, np.arange(6), _FACE_AXES]
-        keep = ((along >= 0) & (along < self.counts[_FACE_AXES])).reshape(-1)
+        along = moved.reshape(m, 6, 4)[:, np.arange(6), FACE_AXES]  # the index a step moves
+        keep = ((along >= 0) & (along < self.counts[FACE_AXES])).reshape(-1)
         if self.wall is not None:
             keep &= ~self.wall.barred(cells[source, :3], moved[:, :3])
         targets, source = moved[keep], source[keep]

@@ -163,6 +163,19 @@ class SortedRegion(Region):
         """The cell each of :attr:`keys` was reached from (itself for a start)."""
         return self._parents
 
+    def reached_through(self, gone: np.ndarray) -> np.ndarray:
+        """Sorted keys of the cells whose chain of parents to a start passes
+        through a cell of sorted ``gone`` (those included): pointer jumping,
+        each round doubling the stretch of ancestors looked at."""
+        up = np.searchsorted(self._keys, self._parents)  # a parent is always in the region
+        marked = np.isin(self._keys, gone, assume_unique=True)
+        while True:
+            marked |= marked[up]
+            higher = up[up]
+            if np.array_equal(higher, up):
+                return self._keys[marked]
+            up = higher
+
     def copy(self) -> SortedRegion:
         """Another region with the same visited cells (its changes leave this one as it is)."""
         twin = SortedRegion(self._keys[:0])

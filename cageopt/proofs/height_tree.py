@@ -60,7 +60,7 @@ class TreeCeiling:
 
     def low(self, keys: np.ndarray) -> FloatArray:
         """(M,) the lowest height [m] of a centre in each tagged leaf."""
-        positions = self.tree.positions(keys)
+        positions, _ = self.tree.centres(keys)
         edges = self.edges[level_of(keys)]
         return positions @ self.up - 0.5 * edges * float(np.abs(self.up).sum())
 
