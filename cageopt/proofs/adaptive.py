@@ -58,7 +58,7 @@ from cageopt.objects import Pose
 from cageopt.problem import Problem
 from cageopt.proofs.budget import clock
 from cageopt.proofs.cells import BATCH, Grid, LevelSpace, chain_escape, levels, open_run
-from cageopt.proofs.flood import BLOCKED, MIXED, Region, SortedRegion, flood
+from cageopt.proofs.flood import BLOCKED, MIXED, Flood, Region, SortedRegion, flood
 from cageopt.proofs.paths import Exits
 from cageopt.proofs.result import Capture, Proof, Reason, Verdict
 
@@ -96,9 +96,19 @@ class Tree:
         self.spaces = [LevelSpace(grid, exits, None) for grid in grids]
         self.refined = [np.zeros(0, dtype=np.int64) for _ in grids]  # sorted keys
         self.known = [SortedRegion(np.zeros(0, dtype=np.int64)) for _ in grids]
-        # children[a][o]: the orientation cells of level a + 1 inside cell o of level a.
-        self.children = [self._orientation_children(a) for a in range(len(grids) - 1)]
+        self._child_table = [self._orientation_children(a) for a in range(len(grids) - 1)]
         self.evaluated = 0
+        self._refinements: list[np.ndarray] = []  # the tagged leaves of each refine
+
+    @property
+    def mark(self) -> int:
+        """The refinements so far, for :meth:`refined_since`."""
+        return len(self._refinements)
+
+    def refined_since(self, mark: int) -> np.ndarray:
+        """Sorted tagged keys of the leaves refined since :attr:`mark` was ``mark``."""
+        return np.unique(np.concatenate([np.zeros(0, dtype=np.int64),
+                                         *self._refinements[mark:]]))
 
     def is_refined(self, level: int, keys: np.ndarray) -> np.ndarray:
         """(M,) whether each level-``level`` cell key is refined."""
@@ -108,10 +118,16 @@ class Tree:
         at = np.minimum(np.searchsorted(done, keys), len(done) - 1)
         return done[at] == keys
 
-    def _orientation_children(self, a: int) -> list[np.ndarray]:
+    def _orientation_children(self, a: int) -> np.ndarray:
+        """(n_o, widest) row o: the orientation cells of level a + 1 inside cell o
+        of level a, padded with −1."""
         coarse, fine = self.grids[a].axes, self.grids[a + 1].axes
         parent = fine.coarsen(np.arange(fine.count), coarse.level)
-        return [np.flatnonzero(parent == o) for o in range(coarse.count)]
+        rows = [np.flatnonzero(parent == o) for o in range(coarse.count)]
+        table = np.full((len(rows), max(len(row) for row in rows)), -1, dtype=np.int64)
+        for o, row in enumerate(rows):
+            table[o, :len(row)] = row
+        return table
 
     # --- the tree ----------------------------------------------------------------------
 
@@ -125,21 +141,27 @@ class Tree:
     def resolve(self, a: int, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The tagged keys of the leaves in or around (M, 4) level-a cells: the
         leaf that contains a cell, else every leaf inside it; and (K,) the index
-        of the cell each leaf is for."""
-        keys, source = [], []
-        left = np.arange(len(cells))
-        for j in range(a + 1):
+        of the cell each leaf is for. Looked up from level a down: most cells
+        the flood steps to are leaves of their own level or of the next coarser."""
+        own = self.grids[a].key(cells)
+        refined = self.is_refined(a, own)
+        keys, source = [own[:0]], [np.flatnonzero(refined)]
+        if refined.any():  # refined at level a: every leaf inside
+            kids, of = self.descend(a, cells[refined])
+            keys[0], source[0] = kids, source[0][of]
+        left = np.flatnonzero(~refined)
+        here, here_keys = cells[left], own[left]
+        for j in range(a, 0, -1):
             if left.size == 0:
                 break
-            up = self.grids[j].key(self.ancestor(a, cells[left], j))
-            leaf = ~self.is_refined(j, up)
-            keys.append(tagged(j, up[leaf]))
+            up = self.ancestor(j, here, j - 1)
+            up_keys = self.grids[j - 1].key(up)
+            leaf = self.is_refined(j - 1, up_keys)  # the parent refined: a leaf at level j
+            keys.append(tagged(j, here_keys[leaf]))
             source.append(left[leaf])
-            left = left[~leaf]
-        if left.size:  # refined at level a too: every leaf inside
-            kids, of = self.descend(a, cells[left])
-            keys.append(kids)
-            source.append(left[of])
+            left, here, here_keys = left[~leaf], up[~leaf], up_keys[~leaf]
+        keys.append(tagged(0, here_keys))
+        source.append(left)
         return np.concatenate(keys), np.concatenate(source)
 
     def descend(self, a: int, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -159,10 +181,10 @@ class Tree:
     def split(self, a: int, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(K, 4) the level-(a + 1) children of (M, 4) level-a cells, and (K,)
         the index of each child's parent."""
-        inner = self.children[a]
-        counts = np.array([len(inner[int(o)]) for o in range(len(inner))])[cells[:, 3]]
-        flat = np.concatenate([inner[int(o)] for o in cells[:, 3]])  # orientation children
-        of_o = np.repeat(np.arange(len(cells)), counts)
+        table = self._child_table[a][cells[:, 3]]  # (M, widest) orientation children, −1 pads
+        real = table >= 0
+        flat = table[real]
+        of_o = np.repeat(np.arange(len(cells)), real.sum(axis=1))
         # Every (octant, orientation child) pair of each cell: octants outermost.
         octant = np.repeat(_OCTANTS, len(flat), axis=0)
         cubes = 2 * cells[np.tile(of_o, 8), :3] + octant
@@ -203,17 +225,20 @@ class Tree:
 
     def refine(self, keys: np.ndarray) -> int:
         """Refine the tagged leaves ``keys`` (of levels below the finest); how many."""
-        done = 0
+        done = []
         for level, at in self._by_level(keys):
             if level < len(self.grids) - 1:
                 self.refined[level] = np.union1d(self.refined[level], untagged(keys[at]))
-                done += len(at)
-        return done
+                done.append(keys[at])
+        self._refinements.extend(done)
+        return sum(len(part) for part in done)
 
     # --- the flood's space ----------------------------------------------------------------
 
     def _by_level(self, keys: np.ndarray) -> list[tuple[int, np.ndarray]]:
         levels_ = level_of(keys)
+        if levels_.size and levels_.min() == levels_.max():  # the common case: one level
+            return [(int(levels_[0]), np.arange(len(keys)))]
         return [(int(a), np.flatnonzero(levels_ == a)) for a in np.unique(levels_)]
 
     def neighbours(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -246,7 +271,8 @@ class Tree:
             cells = self.grids[a].cells(untagged(keys[at]))
             for j in range(a):
                 grid = self.grids[j]
-                targets, _ = grid.steps(self.ancestor(a, cells, j))
+                ancestors = np.unique(grid.key(self.ancestor(a, cells, j)))  # many share one
+                targets, _ = grid.steps(grid.cells(ancestors))
                 found = np.unique(grid.key(targets))
                 out.append(tagged(j, found[self.is_leaf(j, found)]))
         return np.unique(np.concatenate(out)) if out else keys[:0]
@@ -330,21 +356,6 @@ def _capture(tree: Tree, region: Region, position: FloatArray, rotation: FloatAr
     return Capture(max(translation, 0.0), 0.0, volume, solid)
 
 
-def orphans(region: SortedRegion, gone: np.ndarray) -> np.ndarray:
-    """Sorted keys of the region's cells whose chain of parents to a start
-    passes through a cell of sorted ``gone`` (those included): pointer jumping,
-    each round doubling the stretch of ancestors looked at."""
-    keys = region.keys
-    up = np.searchsorted(keys, region.parents)  # a parent is always in the region
-    marked = np.isin(keys, gone, assume_unique=True)
-    while True:
-        marked |= marked[up]
-        higher = up[up]
-        if np.array_equal(higher, up):
-            return keys[marked]
-        up = higher
-
-
 def reopen(tree: Tree, region: SortedRegion, refined: np.ndarray, pending: np.ndarray,
            start: np.ndarray) -> tuple[SortedRegion, np.ndarray]:
     """The region and frontier to resume a flood from after ``refined`` (sorted
@@ -352,7 +363,7 @@ def reopen(tree: Tree, region: SortedRegion, refined: np.ndarray, pending: np.nd
     and every cell reached through one of them leave the region; the open
     cells left that touch a removed cell or a child of one are expanded again,
     with the ``pending`` ones (``start``: (1,) the start's leaf now)."""
-    gone = orphans(region, refined)
+    gone = region.reached_through(refined)
     if np.isin(start, gone).any() or region.classes_of(start)[0] < 0:
         return tree.region_of(start), start
     region.remove(gone)
@@ -361,6 +372,46 @@ def reopen(tree: Tree, region: SortedRegion, refined: np.ndarray, pending: np.nd
     candidates = np.union1d(touched, pending)
     classes = region.classes_of(candidates)
     return region, candidates[(classes >= 0) & (classes != BLOCKED)]
+
+
+@dataclass(frozen=True)
+class Settled:
+    """How :func:`settle` ended: its last flood, the chains of tagged leaves from
+    the start to that flood's exit cells, and whether the leaves picked last
+    were refined (False: none of them could be, they are of the finest level)."""
+
+    flood: Flood
+    chains: tuple[np.ndarray, ...]
+    refined: bool
+
+
+#: A flood of a tree's leaves from (1,) the start's leaf, a region and its frontier;
+#: the leaves to refine after a flood, given its chains to exits (None: stop).
+FloodFrom = Callable[[np.ndarray, SortedRegion, np.ndarray], Flood]
+Pick = Callable[[Flood, tuple[np.ndarray, ...]], "np.ndarray | None"]
+
+
+def settle(tree: Tree, start_pose: tuple[FloatArray, FloatArray], flood_from: FloodFrom,
+           pick: Pick, region: SortedRegion, frontier: np.ndarray,
+           resume: bool = True) -> Settled:
+    """Leak-directed refinement (module docstring): flood with ``flood_from``
+    and, while ``pick`` names leaves to refine (sorted tagged leaves of the
+    flood's region), refine them and resume the flood (:func:`reopen`;
+    ``resume`` False: flood again from the start, to compare). ``start_pose``:
+    the start's position (3,) [m] and rotation (3, 3)."""
+    start = tree.leaf_at(*start_pose)
+    while True:
+        done = flood_from(start, region, frontier)
+        chains = tuple(np.array(done.region.chain(int(key)), dtype=np.int64)
+                       for key in done.exits)
+        picks = pick(done, chains)
+        if picks is None:
+            return Settled(done, chains, True)
+        if tree.refine(picks) == 0:
+            return Settled(done, chains, False)
+        start = tree.leaf_at(*start_pose)
+        region, frontier = (reopen(tree, region, picks, done.pending, start) if resume
+                            else (tree.region_of(start), start))
 
 
 @dataclass
@@ -397,40 +448,46 @@ def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, res
     position, rotation = np.asarray(pose.position, dtype=float), pose.rotation
     tree = Tree(list(levels(bounds, resolution)), exits)
     start = tree.start_leaf(position, rotation)
-    region, frontier = tree.region_of(start), start
-    spent = _Spent()
+    spent, ended = _Spent(), []
+
+    def flood_from(start: np.ndarray, region: SortedRegion, frontier: np.ndarray) -> Flood:
+        before, began = region.size, time.perf_counter()
+        done = flood(tree, start, exit_gap=tree.exit_gap, batch=BATCH,
+                     budget=before + budget - run.visited, deadline=deadline,
+                     region=region, frontier=frontier, leaks=leaks)
+        spent.flooding += time.perf_counter() - began
+        done.region.evaluated = tree.evaluated
+        run.record(tree.finest_grid(), done, progress if spent.rounds % 64 == 0 else None,
+                   added=region.size - before)
+        _merged(run)
+        spent.rounds += 1
+        return done
+
+    def pick(done: Flood, chains: tuple[np.ndarray, ...]) -> np.ndarray | None:
+        ended.append(run.settled(done, partial(_capture, tree, done.region, position, rotation)))
+        if ended[-1] is not None:
+            return None
+        picks = tree.leaking(done.region, np.unique(np.concatenate(chains)), order)
+        if deadline is not None and clock() > deadline:
+            ended[-1] = run.proof(Verdict.UNKNOWN, Reason.TIME)
+            return None
+        if picks.size == 0 or spent.escaping <= spent.flooding:
+            began = time.perf_counter()
+            escape = chain_escape(problem, bounds, exits, tree.centres, done, pose, start_c)
+            spent.escaping += time.perf_counter() - began
+            if escape is not None:
+                ended[-1] = run.proof(Verdict.ESCAPES, escape=escape)
+                return None
+        return picks
+
     try:
-        while True:
-            before, began = region.size, time.perf_counter()
-            done = flood(tree, start, exit_gap=tree.exit_gap, batch=BATCH,
-                         budget=before + budget - run.visited, deadline=deadline,
-                         region=region, frontier=frontier, leaks=leaks)
-            spent.flooding += time.perf_counter() - began
-            done.region.evaluated = tree.evaluated
-            run.record(tree.finest_grid(), done, progress if spent.rounds % 64 == 0 else None,
-                       added=region.size - before)
-            _merged(run)
-            spent.rounds += 1
-            ended = run.settled(done, partial(_capture, tree, done.region, position, rotation))
-            if ended is not None:
-                return ended
-            chains = np.concatenate([done.region.chain(int(key)) for key in done.exits])
-            picks = tree.leaking(done.region, np.unique(chains), order)
-            if deadline is not None and clock() > deadline:
-                return run.proof(Verdict.UNKNOWN, Reason.TIME)
-            if picks.size == 0 or spent.escaping <= spent.flooding:
-                began = time.perf_counter()
-                escape = chain_escape(problem, bounds, exits, tree.centres, done, pose, start_c)
-                spent.escaping += time.perf_counter() - began
-                if escape is not None:
-                    return run.proof(Verdict.ESCAPES, escape=escape)
-            if tree.refine(picks) == 0:
-                return run.proof(Verdict.UNKNOWN, Reason.RESOLUTION)
-            start = tree.leaf_at(position, rotation)
-            region, frontier = (reopen(tree, region, picks, done.pending, start) if resume
-                                else (tree.region_of(start), start))
+        settle(tree, (position, rotation), flood_from, pick, tree.region_of(start), start,
+               resume)
     except KeyboardInterrupt:
         return run.proof(Verdict.INTERRUPTED)
+    proof = ended[-1] if ended else None
+    return proof if proof is not None else run.proof(Verdict.UNKNOWN, Reason.RESOLUTION)
 
 
-__all__ = ["LEAKS", "ORDERS", "Order", "Tree", "orphans", "prove_adaptive", "reopen"]
+__all__ = ["LEAKS", "ORDERS", "FloodFrom", "Order", "Pick", "Settled", "Tree",
+           "prove_adaptive", "reopen", "settle"]

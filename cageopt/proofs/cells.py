@@ -79,7 +79,7 @@ from typing import Any
 import numpy as np
 
 from cageopt._validate import FloatArray
-from cageopt.geometry.grids import FACES, PalmWall
+from cageopt.geometry.grids import FACE_AXES, FACES, PalmWall
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.orientations import OrientationCells, cap_motion
 from cageopt.geometry.tolerances import RELATIVE, SAFETY, START_ACCURACY
@@ -223,21 +223,22 @@ class Grid:
         """(K, 4) the face neighbours in position and the neighbours in orientation
         of (M, 4) cells that lie in the grid and not across the palm wall, and (K,)
         the index of the cell each is a neighbour of."""
-        moved = (cells[:, None, :3] + FACES[None]).reshape(-1, 3)
-        o = np.repeat(cells[:, 3], 6)
-        out = [np.concatenate([moved, o[:, None]], axis=1)]
-        index = [np.repeat(np.arange(len(cells)), 6)]
-        width = self.axes.neighbours.shape[1]
-        if width:
-            turned = self.axes.neighbours[cells[:, 3]].reshape(-1)
-            out.append(np.concatenate([np.repeat(cells[:, :3], width, axis=0),
-                                       turned[:, None]], axis=1))
-            index.append(np.repeat(np.arange(len(cells)), width))
-        targets, source = np.concatenate(out), np.concatenate(index)
-        keep = np.all((targets[:, :3] >= 0) & (targets[:, :3] < self.counts), axis=1)
+        m = len(cells)
+        moved = np.repeat(cells.astype(np.int64), 6, axis=0)
+        moved[:, :3] += np.tile(FACES, (m, 1))
+        source = np.repeat(np.arange(m), 6)
+        along = moved.reshape(m, 6, 4)[:, np.arange(6), FACE_AXES]  # the index a step moves
+        keep = ((along >= 0) & (along < self.counts[FACE_AXES])).reshape(-1)
         if self.wall is not None:
-            keep &= ~self.wall.barred(cells[source, :3], targets[:, :3])
-        return targets[keep], source[keep]
+            keep &= ~self.wall.barred(cells[source, :3], moved[:, :3])
+        targets, source = moved[keep], source[keep]
+        width = self.axes.neighbours.shape[1]
+        if width:  # orientation steps stay in the cube: in the grid, never across the wall
+            turned = np.repeat(cells.astype(np.int64), width, axis=0)
+            turned[:, 3] = self.axes.neighbours[cells[:, 3]].reshape(-1)
+            targets = np.concatenate([targets, turned])
+            source = np.concatenate([source, np.repeat(np.arange(m), width)])
+        return targets, source
 
 
 class LevelSpace:

@@ -54,9 +54,15 @@ from cageopt.problem import Problem
 from cageopt.proofs.adaptive import Tree
 from cageopt.proofs.bounds import ObjectBounds, bounds_for
 from cageopt.proofs.cells import default_resolution, levels
-from cageopt.proofs.flood import End
+from cageopt.proofs.flood import End, SortedRegion
 from cageopt.proofs.height_result import EscapeHeight, HeightLevel, Hold
-from cageopt.proofs.height_tree import TreeCeiling, lowest_first, refine_until_settled
+from cageopt.proofs.height_tree import (
+    Complete,
+    TreeCeiling,
+    lowest_first,
+    raised,
+    refine_until_settled,
+)
 from cageopt.proofs.paths import (
     Exits,
     poses_along,
@@ -77,8 +83,10 @@ FREE_STEPS = (1.0, 2.0, 4.0, 8.0, math.inf)
 #: that has not settled by then counts as leaking (the bound stays proven, only
 #: less tight; a ceiling above a pass would refine the leaves along all of it).
 BISECT_CELLS = 50_000
+#: Times the bisection tries again a ceiling that ran out of cells.
+RETRIES = 1
 #: Tries of :func:`lower_path` (each proves two segments).
-LOWERING_TRIES = 60
+LOWERING_TRIES = 240
 
 
 @dataclass
@@ -176,10 +184,10 @@ def _refine(problem: Problem, bounds: ObjectBounds, exits: Exits, pose: Pose, st
     start_pose = (np.asarray(pose.position, dtype=float), pose.rotation)
     tree = Tree(list(levels(bounds, resolution)), exits)
     width = tree.grids[-1].edge if tolerance is None else tolerance
-    start = tree.start_leaf(*start_pose)
+    tree.start_leaf(*start_pose)  # its leaf refined until decided, before any flood
     space = TreeCeiling(tree, search.up)
     search.floods += 1
-    leak = refine_until_settled(space, start, start_pose, budget=budget)
+    leak = refine_until_settled(space, start_pose, budget=budget)
     _record(search, tree, progress)
     if leak.end is End.COMPLETE:
         search.lower = search.upper = math.inf
@@ -197,7 +205,8 @@ def _refine(problem: Problem, bounds: ObjectBounds, exits: Exits, pose: Pose, st
             _offer_chain(problem, bounds, search, tree.centres, route, pose, start_c,
                          centre_in_e=False)
 
-    leaking = _bisect(search, space, start, start_pose, top, width, budget, offer)
+    bisected = _bisect(search, space, start_pose, top, width, budget, offer)
+    leaking = bisected.leaking
     # The free leaves of the tree (fine where it leaked), then those of one uniform
     # level of the cell decomposition's resolution (the tree's are coarse elsewhere).
     coarse = [g for g in tree.grids if g.edge >= default_resolution(problem) * 0.999]
@@ -233,34 +242,50 @@ def _record(search: _Search, tree: Tree, progress: Callable[[str], None] | None)
                  f"[{search.lower * 1e3:.1f}, {search.upper * 1e3:.1f}] mm")
 
 
-def _bisect(search: _Search, space: TreeCeiling, start: np.ndarray,
+@dataclass(frozen=True)
+class _Bisected:
+    """Where :func:`_bisect` ended: the lowest ceiling found to leak [m], and the
+    complete component under the highest ceiling proven (None: none proven)."""
+
+    leaking: float
+    below: Complete | None
+
+
+def _bisect(search: _Search, space: TreeCeiling,
             start_pose: tuple[FloatArray, FloatArray], top: float, width: float,
-            budget: int, offer: Callable[[np.ndarray], None]) -> float:
+            budget: int, offer: Callable[[np.ndarray], None]) -> _Bisected:
     """Raise the search's lower bound: the highest ceiling under which the
     start's component is complete (refining the tree where it leaks), between
     the one proven and ``top`` [m] (a ceiling whose component leaks), to within
     a quarter of ``width`` [m]: a ceiling just below ``top`` would refine the
     leaves along every pass under it. The chain of each settled leak goes to
-    ``offer``. Returns the lowest ceiling found to leak [m]."""
-    proven = search.z0 + search.lower
-    inside = None
-    ceiling = 0.5 * (proven + top)
-    while top - proven > 0.25 * width:
+    ``offer``. A ceiling that ran out of cells is tried again, up to
+    :data:`RETRIES` times, once the bisection has closed on it (the leaves
+    refined since may settle it)."""
+    proven, leaks = search.z0 + search.lower, top  # leaks: the lowest settled leak
+    below: Complete | None = None
+    ceiling, retries = 0.5 * (proven + top), RETRIES
+    while top - proven > 0.25 * width or (top < leaks and retries > 0):
+        if top - proven <= 0.25 * width:
+            ceiling, retries = top, retries - 1
         search.floods += 1
         allowance = min(budget, space.tree.evaluated + BISECT_CELLS)
-        leak = refine_until_settled(space.under(ceiling), start, start_pose, budget=allowance,
-                                    inside=inside)
+        leak = refine_until_settled(space.under(ceiling), start_pose, budget=allowance,
+                                    below=below)
         if leak.end is End.COMPLETE:
-            proven, inside = ceiling, leak.region.open_keys()
+            assert isinstance(leak.region, SortedRegion)
+            proven, below = ceiling, Complete(leak.region, ceiling, space.tree.mark)
             search.lower = max(search.lower, ceiling - search.z0)
-        elif leak.end is End.EXIT or (leak.end is End.BUDGET and allowance < budget):
+            top = max(top, leaks) if ceiling >= top else top
+        elif leak.end is End.EXIT:
+            top = leaks = ceiling
+            offer(leak.chain)
+        elif leak.end is End.BUDGET and allowance < budget:
             top = ceiling
-            if leak.end is End.EXIT:
-                offer(leak.chain)
         else:
             break
         ceiling = 0.5 * (proven + top)
-    return top
+    return _Bisected(top, below)
 
 
 def _free_path(problem: Problem, bounds: ObjectBounds, search: _Search, tree: Tree,
@@ -268,17 +293,22 @@ def _free_path(problem: Problem, bounds: ObjectBounds, search: _Search, tree: Tr
     """Offer the search the route of the lowest-first flood of the free leaves
     of ``tree`` into leaves whose centre pose lies in E, as a path, under the
     first ceiling of :data:`FREE_STEPS` times ``edge`` [m] over ``leaking`` [m]
-    that has one."""
+    that has one (each flood rising from the complete one before it)."""
     space = TreeCeiling(tree, search.up)
     start = tree.leaf_at(np.asarray(pose.position, dtype=float), pose.rotation)
+    below: Complete | None = None
     for step in FREE_STEPS:
         ceiling = leaking + step * edge
         if search.z0 + search.upper <= ceiling - edge:
             return  # a path under this ceiling cannot rise less than the one kept
         search.floods += 1
-        visited = lowest_first(space.under(ceiling, free_only=True), start,
-                               budget=budget,
+        under = space.under(ceiling, free_only=True)
+        region, frontier = (None, None) if below is None else raised(under, below, start)
+        visited = lowest_first(under, start, budget=budget, region=region, frontier=frontier,
                                centre_in_e=True)
+        if visited.end is End.COMPLETE:
+            assert isinstance(visited.region, SortedRegion)
+            below = Complete(visited.region, ceiling, tree.mark)
         if visited.end is End.EXIT:
             assert visited.exit_key is not None
             route = np.array(visited.region.chain(visited.exit_key), dtype=np.int64)
