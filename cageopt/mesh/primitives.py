@@ -45,9 +45,10 @@ from scipy.optimize import minimize
 from scipy.spatial.transform import Rotation
 
 from cageopt._validate import FloatArray
-from cageopt.collision import MeshSurface, segment_point_distances
+from cageopt.collision import MeshSurface
 from cageopt.enclosure import winding_numbers
 from cageopt.errors import ProblemError
+from cageopt.geometry.distances import nearest_segment_distance
 from cageopt.geometry.rotations import perpendicular_basis
 from cageopt.mesh.inner_spheres import surface_distances
 from cageopt.objects import CageObject, Disk, Pose, Sphere, Torus
@@ -144,21 +145,12 @@ def section_segments(mesh: trimesh.Trimesh, origin: FloatArray, normal: FloatArr
 
 
 def point_segment_distance(points: FloatArray, segments: FloatArray) -> FloatArray:
-    """(P,) smallest distance [m] from each of (P, 3) points to (k, 2, 3) segments."""
+    """(P,) smallest distance [m] from each of (P, 3) points to (k, 2, 3) segments
+    (a segment of length 0, a section through a vertex, is its point)."""
     points = np.atleast_2d(np.asarray(points, dtype=float))
-    best = np.full(len(points), np.inf)
     if len(segments) == 0:
-        return best
-    a, b = segments[:, 0], segments[:, 1]
-    # The shared helper divides by the squared length: zero-length pieces (a
-    # section through a vertex) are points, measured directly.
-    proper = np.einsum("kd,kd->k", b - a, b - a) > 0.0
-    if proper.any():
-        best = segment_point_distances(a[None, proper], b[None, proper], points)[0].min(axis=0)
-    if not proper.all():
-        gaps = np.linalg.norm(points[:, None, :] - a[None, ~proper], axis=2).min(axis=1)
-        best = np.minimum(best, gaps)
-    return best
+        return np.full(len(points), np.inf)
+    return nearest_segment_distance(points, segments[:, 0], segments[:, 1])
 
 
 def _frame(normal: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:

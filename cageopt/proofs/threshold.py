@@ -152,8 +152,7 @@ def opening_bracket(task: Task, width: float = OPENING_WIDTH,
         if clearance_bound(HandShape.of(problem.hand, opened), problem.object, pose,
                            START_ACCURACY) <= 0.0:
             return Verdict.UNKNOWN
-        return decide(dataclasses.replace(task, theta=opened, want_path=False,
-                                          progress=None)).verdict
+        return decide(dataclasses.replace(resized(task, problem), theta=opened)).verdict
 
     top = 1.0
     if least is not None and least + width < 1.0:
