@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import tempfile
 
 import reach
@@ -18,6 +19,13 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 # (and the subprocesses they start, which inherit this) use a folder of their
 # own, never the user's cache.
 os.environ["CAGEOPT_CACHE_DIR"] = tempfile.mkdtemp(prefix="cageopt-test-cache-")
+
+# A suite started in the background of a non-interactive shell inherits Ctrl-C
+# ignored, and so would every process it starts: the tests that send SIGINT to
+# a cageopt process test what a terminal's Ctrl-C does, so the session takes
+# the terminal's handler back (a handled signal is default again after exec).
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def pytest_terminal_summary(terminalreporter) -> None:  # type: ignore[no-untyped-def]
