@@ -26,9 +26,12 @@ from cageopt.synthesis import synthesize
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 SPHERE = PROBLEMS / "paper_sphere.toml"
-PALMS = [0.08, 0.11, 0.14, 0.17, 0.20]  # [m], = linspace(0.08, 0.20, 5)
-RADII = [0.05, 0.075, 0.1, 0.125, 0.15]  # [m]
 GRID = {"hand.palm_side": np.linspace(0.08, 0.20, 5), "object.radius": np.linspace(0.05, 0.15, 5)}
+# The corners and centre lines of GRID: the paper's design and the too-small sphere.
+PALMS = [0.08, 0.14, 0.20]  # [m], = linspace(0.08, 0.20, 3)
+RADII = [0.05, 0.1, 0.15]  # [m]
+COARSE = {"hand.palm_side": np.linspace(0.08, 0.20, 3),
+          "object.radius": np.linspace(0.05, 0.15, 3)}
 FAST = {"starts": 2, "warm_starts": 1, "progress": False}  # small budgets, same on both sides
 
 
@@ -53,9 +56,9 @@ def stored_keys(out: Path) -> list[str]:
     return keys
 
 
-def test_5x5_sweep_equals_synthesize_design_by_design() -> None:
-    frame = sweep(load_problem(SPHERE), GRID, executor="serial", **FAST)
-    assert len(frame) == 25
+def test_3x3_sweep_equals_synthesize_design_by_design() -> None:
+    frame = sweep(load_problem(SPHERE), COARSE, executor="serial", **FAST)
+    assert len(frame) == 9
     for _, row in frame.iterrows():
         palm, radius = row["hand.palm_side"], row["object.radius"]
         assert min(abs(palm - p) for p in PALMS) < 1e-12

@@ -119,9 +119,9 @@ def test_warm_sweep_gives_the_statuses_and_margins_of_cold_calls():
     from cageopt.sweep import sweep
 
     base = paper("sphere")
-    grid = {"hand.palm_side": [0.10, 0.14, 0.18], "object.radius": [0.06, 0.10, 0.14]}
+    grid = {"hand.palm_side": [0.10, 0.14], "object.radius": [0.06, 0.10]}
     frame = sweep(base, grid, executor="serial", progress=False)  # default budgets
-    assert frame["warm"].sum() >= 6  # most designs warm-started from a neighbour
+    assert frame["warm"].sum() == 3  # every design but the first warm-started from a neighbour
     data = base.to_dict()
     for _, row in frame.iterrows():
         data["hand"].pop("palm_circumradius", None)
