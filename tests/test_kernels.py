@@ -97,6 +97,37 @@ def test_the_kernel_depths_equal_the_numpy_depths(seed: int, fingers: int) -> No
         assert np.count_nonzero(reference > 0.0) > 100
 
 
+@pytest.mark.parametrize(("seed", "fingers"), [(0, 3), (2, 5)])
+def test_links_far_above_or_below_the_disk_leave_the_kernel_classes_numpy_s(seed: int,
+                                                                          fingers: int) -> None:
+    """Cells whose disk cuts the palm's plane (never free) and has a link on
+    one side of its plane, at least the blocking threshold r_f − Δ away from
+    it though nearer its centre than r + r_f − Δ: the kernel skips that link's
+    search by its height; the classes stay numpy's, also where the height is
+    within 0.1 mm of the threshold."""
+    bodies, centres, normals, radius, delta = random_cells(seed, fingers)
+    threshold = bodies.finger_radius - delta - tolerances.SAFETY  # (M,) r_f − Δ [m]
+    # Heights (M, K) of each link's ends over each disk's plane, and the
+    # distance of each link from each disk's centre, computed here.
+    heights = [np.einsum("mkj,mj->mk", ends[None] - centres[:, None], normals)
+               for ends in (bodies.starts, bodies.ends)]
+    one_side = heights[0] * heights[1] > 0.0
+    height = np.where(one_side, np.minimum(np.abs(heights[0]), np.abs(heights[1])), 0.0)
+    along = bodies.ends - bodies.starts
+    t = np.clip(np.einsum("mkj,kj->mk", centres[:, None] - bodies.starts[None], along)
+                / np.sum(along * along, axis=1), 0.0, 1.0)
+    feet = bodies.starts[None] + t[..., None] * along[None]
+    near = np.linalg.norm(centres[:, None] - feet, axis=2) - radius < threshold[:, None]
+    tilt = np.linalg.norm(normals[:, :2], axis=1)
+    cuts_palm = np.abs(centres[:, 2]) < radius * tilt
+    skipped = cuts_palm[:, None] & near & (height >= threshold[:, None])
+    close = skipped & (height < threshold[:, None] + 1e-4)
+    assert skipped.any(axis=1).sum() > 500 and close.any(axis=1).sum() >= 3
+    numpy_classes, kernel_classes = both(
+        lambda: disk_depth.classify_cells(bodies, centres, normals, radius, delta))
+    assert np.array_equal(numpy_classes, kernel_classes)
+
+
 def test_the_kernels_carry_the_tolerances_of_the_geometry() -> None:
     from cageopt.kernels import disk
 

@@ -45,14 +45,17 @@ def _axis_cell(tri: np.ndarray, radius: float) -> tuple[float, float, float, flo
 def _split_axes(tri: np.ndarray, out: np.ndarray, at: int) -> None:
     """The four children of the geodesic triangle ``tri`` into ``out[at:at + 4]``
     (``split_triangles``' order)."""
-    abx, aby, abz = _unit(tri[0, 0] + tri[1, 0], tri[0, 1] + tri[1, 1], tri[0, 2] + tri[1, 2])
-    bcx, bcy, bcz = _unit(tri[1, 0] + tri[2, 0], tri[1, 1] + tri[2, 1], tri[1, 2] + tri[2, 2])
-    cax, cay, caz = _unit(tri[2, 0] + tri[0, 0], tri[2, 1] + tri[0, 1], tri[2, 2] + tri[0, 2])
-    ab, bc, ca = np.array([abx, aby, abz]), np.array([bcx, bcy, bcz]), np.array([cax, cay, caz])
-    out[at, 0], out[at, 1], out[at, 2] = tri[0], ab, ca
-    out[at + 1, 0], out[at + 1, 1], out[at + 1, 2] = ab, tri[1], bc
-    out[at + 2, 0], out[at + 2, 1], out[at + 2, 2] = ca, bc, tri[2]
-    out[at + 3, 0], out[at + 3, 1], out[at + 3, 2] = ab, bc, ca
+    # Element by element: no temporary arrays (one allocation per split cost a
+    # tenth of the kernel's time).
+    ab = _unit(tri[0, 0] + tri[1, 0], tri[0, 1] + tri[1, 1], tri[0, 2] + tri[1, 2])
+    bc = _unit(tri[1, 0] + tri[2, 0], tri[1, 1] + tri[2, 1], tri[1, 2] + tri[2, 2])
+    ca = _unit(tri[2, 0] + tri[0, 0], tri[2, 1] + tri[0, 1], tri[2, 2] + tri[0, 2])
+    for k in range(3):
+        a, b, c = tri[0, k], tri[1, k], tri[2, k]
+        out[at, 0, k], out[at, 1, k], out[at, 2, k] = a, ab[k], ca[k]
+        out[at + 1, 0, k], out[at + 1, 1, k], out[at + 1, 2, k] = ab[k], b, bc[k]
+        out[at + 2, 0, k], out[at + 2, 1, k], out[at + 2, 2, k] = ca[k], bc[k], c
+        out[at + 3, 0, k], out[at + 3, 1, k], out[at + 3, 2, k] = ab[k], bc[k], ca[k]
 
 
 @njit(cache=True, fastmath=False)
@@ -80,7 +83,8 @@ def blocked_cubes(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
                   octants: np.ndarray, finest: float, per_cube: int, steps: int,
                   chord_steps: int, safety: float) -> tuple[np.ndarray, np.ndarray]:
     """(C,) whether each cube is blocked and (C,) the cells it took
-    (``cube_search``)."""
+    (``cube_search``). Cells are copied element by element: numba's slice
+    assignments and views cost a quarter of the kernel's time."""
     count = centres.shape[0]
     blocked = np.zeros(count, dtype=np.bool_)
     spent = np.zeros(count, dtype=np.int64)
@@ -97,9 +101,11 @@ def blocked_cubes(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
             continue
         now, size = 0, roots.shape[0]
         for i in range(size):
-            where[now, i] = centres[c]
+            for k in range(3):
+                where[now, i, k] = centres[c, k]
+                for v in range(3):
+                    tris[now, i, v, k] = roots[i, v, k]
             rho[now, i] = 0.5 * side * _SQRT3
-            tris[now, i] = roots[i]
         while True:
             if size == 0:
                 blocked[c] = True
@@ -125,12 +131,15 @@ def blocked_cubes(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
                         for k in range(3):
                             where[nxt, made + j, k] = where[now, i, k] + offset * octants[j, k]
                         rho[nxt, made + j] = 0.5 * rho[now, i]
-                        tris[nxt, made + j] = tris[now, i]
+                        for v in range(3):
+                            for k in range(3):
+                                tris[nxt, made + j, v, k] = tris[now, i, v, k]
                     made += 8
                 else:  # the axis triangle into 4
                     _split_axes(tris[now, i], tris[nxt], made)
                     for j in range(4):
-                        where[nxt, made + j] = where[now, i]
+                        for k in range(3):
+                            where[nxt, made + j, k] = where[now, i, k]
                         rho[nxt, made + j] = rho[now, i]
                     made += 4
             if decided:

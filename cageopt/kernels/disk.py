@@ -61,7 +61,6 @@ def _pierce(starts: np.ndarray, ends: np.ndarray, finger_radius: float, c: np.nd
     for k in range(starts.shape[0]):
         a, b = starts[k], ends[k]
         ax, ay, az = b[0] - a[0], b[1] - a[1], b[2] - a[2]
-        length = math.sqrt(ax * ax + ay * ay + az * az)
         rise = n[0] * ax + n[1] * ay + n[2] * az
         if not abs(rise) > DEGENERATE:
             continue
@@ -72,6 +71,7 @@ def _pierce(starts: np.ndarray, ends: np.ndarray, finger_radius: float, c: np.nd
         in_disk = radius - math.sqrt(qx * qx + qy * qy + qz * qz)
         if not in_disk > 0.0:
             continue
+        length = math.sqrt(ax * ax + ay * ay + az * az)  # only for a link that pierces
         along = min(t, 1.0 - t) * length
         best = max(best, finger_radius + min(in_disk, along) * abs(rise) / length)
     return best
@@ -249,6 +249,22 @@ def _link_class(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray, radi
 
 
 @njit(cache=True, fastmath=False)
+def _height_gap(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray) -> float:
+    """A lower bound [m] on the distance between the segment a–b and the disk
+    of centre ``c`` and unit normal ``n`` (any radius): the segment's least
+    height over the disk's plane when it lies on one side, else 0. Every disk
+    point x has n · (x − c) = 0, so |y − x| ≥ |n · (y − c)| for every
+    segment point y, and the height is linear along the segment."""
+    height_a = (a[0] - c[0]) * n[0] + (a[1] - c[1]) * n[1] + (a[2] - c[2]) * n[2]
+    height_b = (b[0] - c[0]) * n[0] + (b[1] - c[1]) * n[1] + (b[2] - c[2]) * n[2]
+    if height_a > 0.0 and height_b > 0.0:
+        return min(height_a, height_b)
+    if height_a < 0.0 and height_b < 0.0:
+        return min(-height_a, -height_b)
+    return 0.0
+
+
+@njit(cache=True, fastmath=False)
 def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
                   edge_normals: np.ndarray, apothem: float, edge_starts: np.ndarray,
                   edge_ends: np.ndarray, c: np.ndarray, n: np.ndarray, radius: float,
@@ -263,14 +279,18 @@ def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
         return BLOCKED
     tilt = math.sqrt(n[0] * n[0] + n[1] * n[1])
     maybe_free = c[2] - radius * tilt > safety or c[2] + radius * tilt < -safety
+    below = finger_radius - need
     for k in range(starts.shape[0]):
+        # Once FREE is excluded, a link no nearer the disk than ``below`` + SLACK
+        # cannot show BLOCKED either (every point its search evaluates is at
+        # least that far), and its search is skipped: by the link's height
+        # over the disk's plane (:func:`_height_gap`, the cheaper bound), or
+        # by its centre's distance (the disk lies within r of its centre).
+        if not maybe_free and _height_gap(starts[k], ends[k], c, n) >= below + SLACK:
+            continue
         lower = _point_segment(c, starts[k], ends[k]) - radius
-        # The search's points are no nearer the disk than ``lower`` (the disk lies
-        # within r of its centre): once FREE is excluded, a link that far cannot
-        # show BLOCKED either, and its search is skipped.
-        if lower <= finger_radius and (maybe_free or lower < finger_radius - need + SLACK):
-            lower, hit = _link_class(starts[k], ends[k], c, n, radius, steps,
-                                     finger_radius - need,
+        if lower <= finger_radius and (maybe_free or lower < below + SLACK):
+            lower, hit = _link_class(starts[k], ends[k], c, n, radius, steps, below,
                                      finger_radius + safety if maybe_free else math.inf)
             if hit:
                 return BLOCKED
