@@ -128,6 +128,38 @@ def test_links_far_above_or_below_the_disk_leave_the_kernel_classes_numpy_s(seed
     assert np.array_equal(numpy_classes, kernel_classes)
 
 
+def test_a_link_parallel_to_the_disk_blocks_it_on_both_paths_just_below_the_threshold() -> None:
+    """Disks cutting the palm's plane, each with one link parallel to it, over
+    its inside, at a height within 50 µm of the blocking threshold r_f − Δ:
+    the link's distance is that height, so it blocks exactly below the
+    threshold; the kernel, which skips links by their height, gives numpy's
+    classes on both sides of it."""
+    bodies, _, _, _, _ = random_cells(1, 4, 1)
+    rng = np.random.default_rng(7)
+    count, radius = 6000, 0.06
+    link = rng.integers(len(bodies.starts), size=count)
+    along = bodies.ends[link] - bodies.starts[link]
+    normals = np.cross(along, rng.normal(size=(count, 3)))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    normals[normals[:, 2] < 0.0] *= -1.0
+    delta = rng.uniform(0.0, 0.5 * bodies.finger_radius, count)
+    offset = rng.uniform(-5e-5, 5e-5, count)
+    height = bodies.finger_radius - delta - tolerances.SAFETY + offset
+    side = rng.choice([-1.0, 1.0], count)[:, None]
+    centres = 0.5 * (bodies.starts[link] + bodies.ends[link]) - side * height[:, None] * normals
+    inside = 0.5 * np.linalg.norm(along, axis=1) < radius  # the link's ends over the disk
+    cuts_palm = np.abs(centres[:, 2]) < radius * np.linalg.norm(normals[:, :2], axis=1)
+    keep = inside & cuts_palm
+    assert keep.sum() > 1500
+    centres, normals, delta, offset = centres[keep], normals[keep], delta[keep], offset[keep]
+    numpy_classes, kernel_classes = both(
+        lambda: disk_depth.classify_cells(bodies, centres, normals, radius, delta))
+    assert np.array_equal(numpy_classes, kernel_classes)
+    # The threshold decides: blocked cells just below it, open ones just above.
+    assert np.sum((offset < -1e-6) & (kernel_classes == BLOCKED)) > 500
+    assert np.sum((offset > 1e-6) & (kernel_classes == MIXED)) > 150
+
+
 def test_the_kernels_carry_the_tolerances_of_the_geometry() -> None:
     from cageopt.kernels import disk
 
