@@ -406,57 +406,29 @@ def test_rrt_progress_comes_by_time_not_by_iterations(monkeypatch: pytest.Monkey
     assert abs(counts[0] - PROGRESS_INTERVAL / step) <= 2
 
 
-#: Two goal candidates of the paper's disk RRT (seed 0), the disk at the RRT's
-#: default pose: the first a loose cage whose proof runs out of its 0.25 M
-#: cells, the last a tighter one proven with 0.18 M.
-LOOSE_DISK = [1.0043645097595135, 0.9630565100853559, 1.155319608263671]
-TIGHT_DISK = [1.0543304735158925, 1.1063883988898457, 1.2692624087258295]
-
-
-def test_the_goal_proves_only_candidates_tighter_than_a_failed_one() -> None:
+def test_the_goal_proves_only_margin_records_and_retries_the_skipped(monkeypatch) -> None:
+    # The paper's own disk θ̄ needs about 0.4 M cells: with 1,000 its proof fails.
     from cageopt.planners import goal as goals
 
     problem = paper("disk")
-    pose = Pose(np.array([0.0, 0.0, 0.064]))
+    theta = np.array([0.991, 1.240, 1.276])
+    pose = certify(problem, theta).object_pose
+    monkeypatch.setattr(goals, "GOAL_PROOF_CELLS", 1000)
     counters = goals.GoalCounters()
     test = goals.caging_goal(problem, pose, counters)
-    loose, tight = np.array(LOOSE_DISK), np.array(TIGHT_DISK)
-    assert test(loose) is None
+    assert test(theta) is None
     assert counters.proofs == 1 and counters.skipped == 0
-    # The same candidate again is no tighter: no proof runs ...
+    margin = certify(problem, theta, pose, prove=False).margin
+    assert counters.failed_margin == pytest.approx(margin)
+    # The same candidate again: its margin is no record, so no proof runs ...
     for _ in range(goals.RETRY_EVERY - 1):
-        assert test(loose) is None
+        assert test(theta) is None
     assert counters.proofs == 1 and counters.skipped == goals.RETRY_EVERY - 1
     # ... but every RETRY_EVERY-th skipped one is proven anyway.
-    assert test(loose) is None
+    assert test(theta) is None
     assert counters.proofs == 2
-    # A tighter candidate is proven, and caged.
-    found = test(tight)
-    assert found is not None and found.caged and counters.proofs == 3
-    assert certify(problem, tight, pose).caged
-
-
-def test_the_disk_s_slide_ends_where_the_disk_collides() -> None:
-    """Along each grid direction the slide's distance ends at a sample where
-    the tests' own geometry shows the disk colliding (its clearance lower
-    bound ≤ 0), or past the last sample."""
-    from own_geometry import OwnHand
-
-    from cageopt.geometry.grids import NEIGHBOURS
-    from cageopt.planners import goal as goals
-
-    problem = paper("disk")
-    hand = problem.paper_hand("test")
-    pose = Pose(np.array([0.0, 0.0, 0.064]))
-    own = OwnHand(hand.fingers, float(hand.palm_radius), [float(v) for v in hand.link_lengths],
-                  float(hand.finger_radius), LOOSE_DISK)
-    distances = goals.slide_distances(problem, np.array(LOOSE_DISK), pose)
-    assert goals.slide_room(problem, np.array(LOOSE_DISK), pose) == pytest.approx(
-        distances.sum())
-    step = goals.ROOM_STEP * 0.5 * float(hand.finger_radius)  # the flood's cube: r_f / 2
-    ended = distances <= step * goals.ROOM_SAMPLES + 1e-12
-    assert ended.sum() >= 20  # the hand closes around the disk in most directions
-    directions = NEIGHBOURS / np.linalg.norm(NEIGHBOURS, axis=1, keepdims=True)
-    ends = pose.position + distances[ended, None] * directions[ended]
-    axes = np.tile([0.0, 0.0, 1.0], (len(ends), 1))
-    assert np.all(own.disk_clearance(ends, axes, problem.object.reach) <= 1e-9)
+    # With cells enough, a record candidate is proven caged.
+    monkeypatch.setattr(goals, "GOAL_PROOF_CELLS", 600_000)
+    fresh = goals.GoalCounters()
+    found = goals.caging_goal(problem, pose, fresh)(theta)
+    assert found is not None and found.caged and fresh.proofs == 1

@@ -63,7 +63,7 @@ class PlanStats:
         goal_checks: new nodes tested against the sufficient conditions;
             certify_calls: of those, the ones that reached :func:`certify`;
             proofs: of those, the ones whose proof ran (a disk's centre
-            flood); proofs_skipped: the ones not proven for their slide room
+            flood); proofs_skipped: the ones not proven for their margin
             (:mod:`cageopt.planners.goal`).
         time_s: wall time to the final certificate [s] (for ``optimise``,
             synthesis plus approach path; for the RRT with the paper's
