@@ -97,6 +97,69 @@ def test_the_kernel_depths_equal_the_numpy_depths(seed: int, fingers: int) -> No
         assert np.count_nonzero(reference > 0.0) > 100
 
 
+@pytest.mark.parametrize(("seed", "fingers"), [(0, 3), (2, 5)])
+def test_links_far_above_or_below_the_disk_leave_the_kernel_classes_numpy_s(seed: int,
+                                                                          fingers: int) -> None:
+    """Cells whose disk cuts the palm's plane (never free) and has a link on
+    one side of its plane, at least the blocking threshold r_f − Δ away from
+    it though nearer its centre than r + r_f − Δ: the kernel skips that link's
+    search by its height; the classes stay numpy's, also where the height is
+    within 0.1 mm of the threshold."""
+    bodies, centres, normals, radius, delta = random_cells(seed, fingers)
+    threshold = bodies.finger_radius - delta - tolerances.SAFETY  # (M,) r_f − Δ [m]
+    # Heights (M, K) of each link's ends over each disk's plane, and the
+    # distance of each link from each disk's centre, computed here.
+    heights = [np.einsum("mkj,mj->mk", ends[None] - centres[:, None], normals)
+               for ends in (bodies.starts, bodies.ends)]
+    one_side = heights[0] * heights[1] > 0.0
+    height = np.where(one_side, np.minimum(np.abs(heights[0]), np.abs(heights[1])), 0.0)
+    along = bodies.ends - bodies.starts
+    t = np.clip(np.einsum("mkj,kj->mk", centres[:, None] - bodies.starts[None], along)
+                / np.sum(along * along, axis=1), 0.0, 1.0)
+    feet = bodies.starts[None] + t[..., None] * along[None]
+    near = np.linalg.norm(centres[:, None] - feet, axis=2) - radius < threshold[:, None]
+    tilt = np.linalg.norm(normals[:, :2], axis=1)
+    cuts_palm = np.abs(centres[:, 2]) < radius * tilt
+    skipped = cuts_palm[:, None] & near & (height >= threshold[:, None])
+    close = skipped & (height < threshold[:, None] + 1e-4)
+    assert skipped.any(axis=1).sum() > 500 and close.any(axis=1).sum() >= 3
+    numpy_classes, kernel_classes = both(
+        lambda: disk_depth.classify_cells(bodies, centres, normals, radius, delta))
+    assert np.array_equal(numpy_classes, kernel_classes)
+
+
+def test_a_link_parallel_to_the_disk_blocks_it_on_both_paths_just_below_the_threshold() -> None:
+    """Disks cutting the palm's plane, each with one link parallel to it, over
+    its inside, at a height within 50 µm of the blocking threshold r_f − Δ:
+    the link's distance is that height, so it blocks exactly below the
+    threshold; the kernel, which skips links by their height, gives numpy's
+    classes on both sides of it."""
+    bodies, _, _, _, _ = random_cells(1, 4, 1)
+    rng = np.random.default_rng(7)
+    count, radius = 6000, 0.06
+    link = rng.integers(len(bodies.starts), size=count)
+    along = bodies.ends[link] - bodies.starts[link]
+    normals = np.cross(along, rng.normal(size=(count, 3)))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    normals[normals[:, 2] < 0.0] *= -1.0
+    delta = rng.uniform(0.0, 0.5 * bodies.finger_radius, count)
+    offset = rng.uniform(-5e-5, 5e-5, count)
+    height = bodies.finger_radius - delta - tolerances.SAFETY + offset
+    side = rng.choice([-1.0, 1.0], count)[:, None]
+    centres = 0.5 * (bodies.starts[link] + bodies.ends[link]) - side * height[:, None] * normals
+    inside = 0.5 * np.linalg.norm(along, axis=1) < radius  # the link's ends over the disk
+    cuts_palm = np.abs(centres[:, 2]) < radius * np.linalg.norm(normals[:, :2], axis=1)
+    keep = inside & cuts_palm
+    assert keep.sum() > 1500
+    centres, normals, delta, offset = centres[keep], normals[keep], delta[keep], offset[keep]
+    numpy_classes, kernel_classes = both(
+        lambda: disk_depth.classify_cells(bodies, centres, normals, radius, delta))
+    assert np.array_equal(numpy_classes, kernel_classes)
+    # The threshold decides: blocked cells just below it, open ones just above.
+    assert np.sum((offset < -1e-6) & (kernel_classes == BLOCKED)) > 500
+    assert np.sum((offset > 1e-6) & (kernel_classes == MIXED)) > 150
+
+
 def test_the_kernels_carry_the_tolerances_of_the_geometry() -> None:
     from cageopt.kernels import disk
 
