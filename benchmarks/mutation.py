@@ -62,9 +62,12 @@ class Target:
 #: The tests of the disk's centre flood (the proof, its blocked cubes, its walls).
 _FLOOD_TESTS = ("tests/test_flood_fast.py", "tests/test_blocked_cubes.py",
                 "tests/test_disk_proof.py::test_the_flood_does_not_step_through_the_palm")
-#: The cell prover's tests that run in seconds.
-_CELL_TESTS = ("tests/test_capture_by_hand.py", "tests/test_verify_cspace.py", "-k",
-               "not ring and not jammed and not lid_box and not thick_box and not bounds_against")
+#: The cell prover's tests that run in seconds (the escape radius of the closed
+#: box, ten seconds, guards the bracket: it runs with threshold.py's).
+_CELL_TESTS = ("tests/test_cells_outcomes.py", "tests/test_capture_by_hand.py",
+               "tests/test_verify_cspace.py", "-k",
+               "not ring and not jammed and not lid_box and not thick_box and not bounds_against"
+               " and not escape_radius")
 #: The clearance bounds' tests (distances, the hand's shape, the object bounds).
 _BOUND_TESTS = ("tests/test_distances.py", "tests/test_object_bounds.py",
                 "tests/test_path_recheck.py", "tests/test_verify_se3.py",
@@ -82,9 +85,14 @@ TARGETS: tuple[Target, ...] = (
             "tests/test_disk_proof.py::test_counterexample_is_not_caged_by_the_api_and_the"
             "_residuals_still_hold")),
     Target("cageopt/proofs/centre_flood.py",
-           (*_FLOOD_TESTS, f"{_SECOND}flood_capture_of_cube_sets",
+           (*_FLOOD_TESTS, "tests/test_centre_flood_outcomes.py",
+            f"{_SECOND}flood_capture_of_cube_sets",
             f"{_SECOND}disk_counterexample_is_not_proven_by_the_centre_flood")),
-    Target("cageopt/proofs/disk_cubes.py", _FLOOD_TESTS),
+    # The cubes are searched compiled once numba is loaded: the test that compares
+    # that search with numpy's, cube by cube, guards the numpy path.
+    Target("cageopt/proofs/disk_cubes.py",
+           (*_FLOOD_TESTS, "tests/test_kernels.py::test_the_cube_kernel_decides_every_cube_as"
+            "_the_numpy_search")),
     # The numpy bounds are the reference the compiled kernels follow: a change
     # to either shows in the tests that compare them, besides the sampled checks.
     Target("cageopt/proofs/disk_depth.py",
@@ -124,7 +132,7 @@ TARGETS: tuple[Target, ...] = (
            ("tests/test_serial_linking.py", "tests/test_shadow_ring.py")),
     # The sphere's voxel proof: its caged verdicts, and the bracket's escapes
     # (free voxel chains taken without a re-check).
-    Target("cageopt/proofs/voxels.py", ("tests/test_verify_sphere.py",)),
+    Target("cageopt/proofs/voxels.py", ("tests/test_voxels.py", "tests/test_verify_sphere.py")),
     # The escape-size bracket: which sizes it reports caged and escaping.
     Target("cageopt/proofs/threshold.py",
            ("tests/test_threshold_bracket.py",

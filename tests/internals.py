@@ -30,12 +30,19 @@ from cageopt.proofs.disk_depth import DiskBodies, palm_depth, pierce_depth
 from cageopt.proofs.linking import hand_loop_2d, prove_linking, ring_linking_number, winding_2d
 from cageopt.proofs.paths import recheck_poses
 from cageopt.proofs.threshold import resized_object
+from cageopt.proofs.voxels import _Grid as VoxelGrid
+from cageopt.proofs.voxels import _reaches_boundary as voxels_reach_boundary
+from cageopt.proofs.voxels import _seeds as voxel_seeds
+from cageopt.proofs.voxels import _segment as voxel_segment
+from cageopt.proofs.voxels import _shortcut as voxel_shortcut
+from cageopt.proofs.voxels import clearances, prove_voxels
 
-__all__ = ["CellBudget", "DiskBodies", "HandShape", "blocked_cubes", "bounds_of", "disk_flood",
-           "flood_capture", "hand_loop_2d", "levels", "palm_depth", "palm_wall", "pierce_depth",
-           "probe_axes", "prove", "prove_disk_cage", "prove_linking", "recheck_poses",
-           "resized_object", "ring_linking_number", "rotations_of", "slerp", "split_axes",
-           "symmetry", "upper_hemisphere", "winding_2d"]
+__all__ = ["CellBudget", "DiskBodies", "HandShape", "VoxelGrid", "blocked_cubes", "bounds_of",
+           "clearances", "disk_flood", "flood_capture", "hand_loop_2d", "levels", "palm_depth",
+           "palm_wall", "pierce_depth", "probe_axes", "prove", "prove_disk_cage", "prove_linking",
+           "prove_voxels", "recheck_poses", "resized_object", "ring_linking_number",
+           "rotations_of", "slerp", "split_axes", "symmetry", "upper_hemisphere", "voxel_seeds",
+           "voxel_segment", "voxel_shortcut", "voxels_reach_boundary", "winding_2d"]
 
 
 def prove(problem: Problem, theta: Any, pose: Pose, *, budget: int | None = None,
