@@ -20,7 +20,11 @@ For each of the three paper problems and each seed, in one run and side by side:
   Python ``isSatisfied`` override). No goal bias for either (the paper has no
   goal configuration);
 * ``optimise`` — ``plan(method="optimise")``: max-margin synthesis plus the
-  approach path from the open hand.
+  approach path from the open hand;
+* ``optimise_max_margin`` — the same run less the time synthesis spent
+  choosing among the cages within 1 % of the best margin (the second
+  objective, ``capture_choice.time_s``): the max-margin cage alone, as the
+  RRT, which takes the first cage it proves, never chooses.
 
 Reported per problem and method: success rate, median and IQR of the wall time
 to a *certified* cage (certify accepted it), margin of the cage [m], joint-space
@@ -97,6 +101,7 @@ def run_optimise(problem: Problem, seed: int) -> dict[str, Any]:
     record = _plan_record(result)
     record["approach"] = result.stats.extra.get("approach")
     record["synthesis_time_s"] = result.stats.extra.get("synthesis_time_s")
+    record["capture_choice_time_s"] = result.stats.extra.get("capture_choice_time_s", 0.0)
     record["object_pose"] = result.object_pose.to_json()
     return record
 
@@ -269,6 +274,8 @@ def ratios(summary: dict[str, dict[str, Any]]) -> dict[str, float | None]:
     return {
         "rrt_time_over_optimise_time": ratio(summary["rrt"]["time_median_s"],
                                              opt["time_median_s"]),
+        "rrt_time_over_max_margin_time": ratio(summary["rrt"]["time_median_s"],
+                                               summary["optimise_max_margin"]["time_median_s"]),
         "rrt80_time_over_optimise_time": ratio(summary["rrt_margin80"]["time_median_s"],
                                                opt["time_median_s"]),
         "ompl_time_over_our_rrt_time": ratio(summary["ompl_rrt"]["time_median_s"],
@@ -289,7 +296,7 @@ def plot(report: dict[str, Any], path: Path) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(14, 5.5))
     width = 0.8 / len(METHODS)
     colours = ("tab:blue", "tab:cyan", "tab:purple", "tab:pink", "tab:red", "tab:orange",
-               "tab:green")
+               "tab:green", "tab:olive")
     for p, (name, block) in enumerate(report["problems"].items()):
         for m, method in enumerate(METHODS):
             wins = [r for r in block["runs"][method] if succeeded(r)]
@@ -376,12 +383,17 @@ def run_seeds(problem: Problem, block: dict[str, Any], seeds: int,
         optimum.update(run_optimise(problem, seed))
         return optimum.copy()
 
+    def max_margin_alone(problem: Problem, seed: int) -> dict[str, Any]:
+        return {**optimum, "time_s": optimum["time_s"] - optimum["capture_choice_time_s"]}
+
     runners = {"rrt": lambda p, s: run_ours(p, s, "exact"),
                "rrt_paper_geom": lambda p, s: run_ours(p, s, "paper"),
                "ompl_rrt": run_ompl, "optimise": optimise,
+               "optimise_max_margin": max_margin_alone,
                "rrt_optimiser_pose": at_optimum,
                **{m: (lambda p, s, f=f: at_optimum(p, s, f)) for m, f in TARGETS.items()}}
-    order = ("optimise", "rrt", "rrt_paper_geom", "rrt_optimiser_pose", *TARGETS, "ompl_rrt")
+    order = ("optimise", "optimise_max_margin", "rrt", "rrt_paper_geom", "rrt_optimiser_pose",
+             *TARGETS, "ompl_rrt")
     for seed in range(seeds):
         for method in order:
             record = runners[method](problem, seed)

@@ -351,12 +351,13 @@ def dask_overhead(data: Data) -> str:
 # ------------------------------------------------------------------------ planners, provers
 
 RRT_METHODS = ("rrt", "rrt_paper_geom", "rrt_optimiser_pose", "rrt_margin50", "rrt_margin80",
-               "ompl_rrt", "optimise")
+               "ompl_rrt", "optimise", "optimise_max_margin")
 RRT_LABELS = {"rrt": "our RRT", "rrt_paper_geom": "our RRT, the paper's polyhedra",
               "rrt_optimiser_pose": "our RRT, object where the optimiser put it",
               "rrt_margin50": "our RRT, goal ≥ 50 % of the optimiser's margin",
               "rrt_margin80": "our RRT, goal ≥ 80 % of the optimiser's margin",
-              "ompl_rrt": "OMPL's RRT", "optimise": "optimiser + approach path"}
+              "ompl_rrt": "OMPL's RRT", "optimise": "optimiser + approach path",
+              "optimise_max_margin": "the same, less the choice among equal-margin cages"}
 
 
 def optimiser_vs_rrt(data: Data) -> str:
@@ -383,10 +384,12 @@ def optimiser_vs_rrt_ratios(data: Data) -> str:
     for name, block in data["problems"].items():
         r = block["ratios"]
         rows.append((name, num(r.get("rrt_time_over_optimise_time"), 2),
+                     num(r.get("rrt_time_over_max_margin_time"), 2),
                      num(r.get("rrt80_time_over_optimise_time"), 2),
                      num(r.get("ompl_time_over_our_rrt_time"), 2),
                      num(r.get("optimise_margin_over_rrt_margin"), 1)))
     lines = grid(("problem", "our RRT's time / the optimiser's",
+                  "the same / the optimiser's, less the choice",
                   "our RRT to 80 % of the margin: time / the optimiser's",
                   "OMPL's time / our RRT's", "the optimiser's margin / our RRT's"), rows)
     return _finish(lines, data, "python benchmarks/optimiser_vs_rrt.py")

@@ -40,7 +40,8 @@ class Optimum:
         pose: the object's pose (the optimiser's, else the default).
         certificate: the final configuration's certificate, or None.
         synthesis: what the optimiser returned (its JSON is the plan's ``synthesis``).
-        extra: its numbers for the plan's statistics (``synthesis_time_s`` [s], …).
+        extra: its numbers for the plan's statistics (``synthesis_time_s`` [s], of
+            which ``capture_choice_time_s`` [s] chose among equal-margin cages, …).
     """
 
     status: PlanStatus
@@ -92,8 +93,10 @@ class ShapePlanning:
 
         started = time.perf_counter()
         synthesis = synthesize(self.problem, starts=starts, seed=seed)
+        choice = synthesis.capture_choice
         extra: dict[str, object] = {"synthesis_status": synthesis.status.value,
                                     "synthesis_time_s": time.perf_counter() - started,
+                                    "capture_choice_time_s": choice.time_s if choice else 0.0,
                                     "seed": seed}
         if not synthesis.caged or synthesis.theta is None or synthesis.object_pose is None:
             return Optimum(PlanStatus.NO_CAGE, None, synthesis.object_pose or self.default_pose(),
