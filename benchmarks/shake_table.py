@@ -8,19 +8,24 @@ else it is placed again on the palm axis (``pose`` column). A problem's steps
 stop once all three say "not caged" (check not caged, shake escaped, verify not
 caged) twice in a row, or at s = 0.3.
 
-Usage: ``python benchmarks/shake_table.py [--seed 0] [--no-verify]``.
+Usage: ``python benchmarks/shake_table.py [--seed 0] [--no-verify] [--problem disk]``.
 Writes ``benchmarks/results/shake_table.json``; needs the ``sim`` extra (MuJoCo).
+``--problem`` measures one paper problem's two sequences and keeps the other
+problems' rows of the results file as they were (its ``meta.kept`` says
+from which run).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _common import PAPER_THETA, ROOT, run, stop_if_interrupted
+from _common import PAPER_THETA, RESULTS, ROOT, run, stop_if_interrupted
 
 from cageopt import certify, load_problem
 from cageopt.objects import Pose
@@ -106,14 +111,37 @@ def _summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+def kept_rows(path: Path, measured: str) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """The rows of the results file ``path`` of every problem but ``measured``
+    (none when it is missing), and which run they come from."""
+    if not path.exists():
+        return [], {}
+    previous = json.loads(path.read_text())
+    rows = [row for row in previous.get("rows", []) if row["problem"] != measured]
+    return rows, {"problems": sorted({row["problem"] for row in rows}),
+                  "date": previous.get("date"), "command": previous.get("command")}
+
+
+def merged(measured: list[dict[str, Any]], kept: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The rows of both, by problem in the order of the paper problems; each
+    problem's steps in their own order."""
+    order = list(PAPER_THETA)
+    return sorted(measured + kept, key=lambda row: order.index(row["problem"]))
+
+
 def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
     from cageopt.sim.shake import ShakeSettings
 
     results["meta"] = {"seed": args.seed, "tests": ShakeSettings().tests}
+    kept: list[dict[str, Any]] = []
+    if args.problem:
+        kept, results["meta"]["kept"] = kept_rows(RESULTS / "shake_table.json", args.problem)
     started = time.perf_counter()
     rows: list[dict[str, Any]] = results.setdefault("rows", [])
     try:
         for shape, paper_theta in PAPER_THETA.items():
+            if args.problem and shape != args.problem:
+                continue
             problem = load_problem(ROOT / "problems" / f"paper_{shape}.toml")
             _sequence(rows, problem, "paper", paper_theta, None, args.seed, not args.no_verify)
             result = synthesize(problem)
@@ -123,6 +151,7 @@ def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
                           args.seed, not args.no_verify)
     finally:
         results["meta"]["wall_s"] = time.perf_counter() - started
+        rows[:] = merged(rows, kept)
         results["summary"] = _summary(rows)
 
 
@@ -130,4 +159,6 @@ if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-verify", action="store_true", help="leave out verify's column")
+    parser.add_argument("--problem", choices=sorted(PAPER_THETA),
+                        help="measure this paper problem only, keep the others' rows")
     run("shake_table", measure, parser, needs=("mujoco",))

@@ -105,3 +105,26 @@ def test_a_missing_extra_is_one_line_naming_it(script: str, module: str, extra: 
     assert f"(the {extra} extra)" in run.stderr
     assert f"pip install -e '.[{extra}]' -c requirements/lock.txt" in run.stderr
     assert list(tmp_path.iterdir()) == []  # nothing written
+
+
+def test_one_problems_shake_rows_replace_only_its_own(tmp_path: Path) -> None:
+    """``shake_table.py --problem disk`` keeps the sphere's and the ring's rows of
+    the results file as they were and puts the disk's new steps between them,
+    in their order."""
+    sys.path.insert(0, str(BENCHMARKS))
+    import shake_table
+
+    def step(problem: str, s: float, verify: str) -> dict[str, object]:
+        return {"problem": problem, "source": "paper", "s": s, "verify": verify}
+
+    old = [step("sphere", 1.0, "caged"), step("disk", 1.0, "caged"),
+           step("disk", 0.95, "unknown"), step("ring", 1.0, "caged"), step("ring", 0.9, "escapes")]
+    path = tmp_path / "shake_table.json"
+    path.write_text(json.dumps({"date": "2026-12-01", "command": "python x", "rows": old}))
+    kept, origin = shake_table.kept_rows(path, "disk")
+    assert kept == [old[0], old[3], old[4]]
+    assert origin == {"problems": ["ring", "sphere"], "date": "2026-12-01",
+                      "command": "python x"}
+    new = [step("disk", 1.0, "caged"), step("disk", 0.95, "caged"), step("disk", 0.9, "escapes")]
+    assert shake_table.merged(new, kept) == [old[0], *new, old[3], old[4]]
+    assert shake_table.kept_rows(tmp_path / "missing.json", "disk") == ([], {})

@@ -394,6 +394,11 @@ def test_jammed_disk_in_the_lid_box_never_escapes() -> None:
                     budget=100_000)
     assert report.verdict is not Verdict.ESCAPES  # it is caged, by hand
     if report.verdict is not Verdict.CAGED:
+        # Out of reach of every prover: the cells' first level (1.15 mm × 0.32°, the
+        # Δ of 2 mm posts) holds more than 5 M cells of the component, which is still
+        # incomplete there; the centre flood's cubes pass between the posts (a cube is
+        # blocked only where the disk collides at every axis), and with 3 M cubes it ran
+        # out 0.11 m from the axis, outside the posts.
         pytest.xfail("known limit: neither the cells nor the centre flood decide a disk "
                      "jammed 4 mm from thin (2 mm) posts within their budgets")
 

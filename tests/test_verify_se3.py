@@ -216,12 +216,13 @@ def test_an_opened_disk_hand_escape_the_first_try_misses_is_found_by_the_longer_
                      disk_joints(theta))
 
 
-@pytest.mark.parametrize(("given", "last"), [(None, 2_700_000), (Budget(cells=60_000), 60_000)])
+@pytest.mark.parametrize(("given", "last"), [(None, 14_300_000), (Budget(cells=60_000), 60_000)])
 def test_the_disks_last_cells_have_the_millions_an_opened_hand_needs(
         monkeypatch: pytest.MonkeyPatch, given: Budget | None, last: int) -> None:
-    """The paper's disk hand opened to 0.95 θ̄ is caged (MuJoCo's shake keeps the
-    disk), and the cells prove it at their second level after 2.6 M cells
-    (benchmarks/shake_table.py): the disk's last cells get at least that many
+    """The paper's disk hand opened to 0.95 θ̄ and to 0.85 θ̄ is caged (MuJoCo's
+    shake keeps the disk), and the cells prove it at their second level after
+    2.6 M and 14.3 M cells (benchmarks/shake_table.py; 0.85: ten minutes on a
+    loaded machine): the disk's last cells get at least that many
     when the caller gives no budget, and the caller's cells when it does (and
     the escape search after the centre flood no more iterations than the
     planner's first try). The cells are recorded here and cut short, and so

@@ -23,7 +23,16 @@ The order is chosen by cost, measured on the paper's cages:
   :data:`DISK_PLANNER` iterations (3–6 s where the disk falls out between
   two fingers, about 20 s when it finds nothing); and when the first cells ran
   out of their budget, the cells again with :data:`DISK_CELLS` (a disk's
-  component at the second level holds millions of cells).
+  component at the second level holds millions of cells: 8.9 M for the
+  optimiser's disk hand opened to 0.8 θ̄, 90 s of CPU; 14.3 M for the
+  paper's opened to 0.85; the paper's at 0.8 and the optimiser's at 0.75
+  leak there after 17.7 M and 18.6 M, beyond the budget, and the third level
+  would hold about eight times as many). The leak-directed refinement is not a
+  disk step: on the optimiser's hand at 0.8 θ̄ it visited 10 M cells in 230 s
+  without a verdict (the first level's component, 300 k cells, is mostly
+  mixed and leaks below the palm edge; each refinement cuts off and floods
+  again the cells reached through the refined ones, about 100 k a round),
+  where the uniform second level proves the cage with 8.9 M.
 * **torus**: the linking argument (milliseconds); when it does not hold, the
   cells with the whole budget; when undecided, the escape planner.
 * **ring** (not a torus): the escape planner, whose ``unknown`` proves nothing.
@@ -54,9 +63,9 @@ from cageopt.proofs.voxels import prove_voxels
 #: The cells' first budget for a disk, before the escape planner and the centre flood.
 FIRST_DISK_CELLS = 20_000
 #: The disk's last cells, unless the task's budget says otherwise: the paper's
-#: disk hand opened to 0.95 θ̄ is proven caged at the second level (2.9 mm ×
-#: 1.3°) with 2.6 M cells.
-DISK_CELLS = 8_000_000
+#: disk hand opened to 0.85 θ̄ is proven caged at the second level (2.9 mm ×
+#: 1.3°) with 14.3 M cells over both levels (8.9 M cells: 0.94 GB resident).
+DISK_CELLS = 16_000_000
 #: RRT-Connect iterations of the disk's second escape search, unless the task's
 #: budget gives iterations or cells.
 DISK_PLANNER = 30_000
