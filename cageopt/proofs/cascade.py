@@ -64,7 +64,7 @@ from cageopt.proofs.voxels import prove_voxels
 FIRST_DISK_CELLS = 20_000
 #: The disk's last cells, unless the task's budget says otherwise: the paper's
 #: disk hand opened to 0.85 θ̄ is proven caged at the second level (2.9 mm ×
-#: 1.3°) with 14.3 M cells over both levels (8.9 M cells: 0.94 GB resident).
+#: 1.3°) with 14.3 M cells over both levels (1.4 GB resident).
 DISK_CELLS = 16_000_000
 #: RRT-Connect iterations of the disk's second escape search, unless the task's
 #: budget gives iterations or cells.
