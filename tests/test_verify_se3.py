@@ -25,6 +25,7 @@ from cageopt import Pose, Problem, load_problem
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.placement import place_object
 from cageopt.proofs import Budget, clearance_bound
+from cageopt.proofs import budget as budgets
 from cageopt.verify import Method, Verdict, verify
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
@@ -195,6 +196,25 @@ def test_an_opened_disk_hand_escape_the_cells_miss_is_found_by_the_planner() -> 
                      disk_joints(theta))
 
 
+def _longer_search_seed(paper: Problem, theta: list[float], start: Pose) -> int:
+    """A seed whose escape search finds a way out only after more iterations than
+    the planner's try: which seeds do is a property of the floating point of the
+    machine (RRT-Connect amplifies the last bit of a collision test), so the test
+    looks among a few, each costing about a second."""
+    from cageopt.proofs import cascade
+    from cageopt.proofs.se3_escape import PlannerDetails, plan_escape
+    from cageopt.verify import fcl_collision
+
+    for seed in range(4):
+        found = plan_escape(paper.hand, np.asarray(theta), paper.object, start,
+                            resolution=cascade.planner_resolution(paper),
+                            budget=cascade.DISK_PLANNER, collision=fcl_collision, seed=seed)
+        assert isinstance(found.details, PlannerDetails)
+        if found.verdict is Verdict.ESCAPES and found.details.iterations > budgets.PLANNER:
+            return seed
+    pytest.fail("no seed of four lets the longer search alone find the escape")
+
+
 def test_an_opened_disk_hand_escape_the_first_try_misses_is_found_by_the_longer_search(
         ) -> None:
     """The paper's disk hand opened to 0.75 θ̄, the disk where the cage placed it:
@@ -205,7 +225,7 @@ def test_an_opened_disk_hand_escape_the_first_try_misses_is_found_by_the_longer_
     paper = problem("disk")
     theta = [0.75 * t for t in DISK_THETA]
     start = cage_placement(paper)
-    report = verify(paper, theta, start, seed=0)
+    report = verify(paper, theta, start, seed=_longer_search_seed(paper, theta, start))
     assert report.verdict is Verdict.ESCAPES
     methods = [p.method for p in report.outcome.attempts]
     assert methods == [Method.CSPACE_CELLS, Method.SE3_RRT_CONNECT, Method.CENTRE_FLOOD,
