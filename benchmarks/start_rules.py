@@ -51,7 +51,7 @@ from cageopt.conditions import Profile, paper_conditions
 from cageopt.formulation import formulate
 from cageopt.geometry import SAFETY as MARGIN_FLOOR
 from cageopt.nlp import cage_program
-from cageopt.synthesis import AGREE, _initial_guesses
+from cageopt.synthesis import AGREE, initial_guesses
 
 POOL = 32  # starts solved per design
 STARTS = 8  # the starts of synthesize
@@ -94,7 +94,7 @@ def measure_design(name: str, problem: Any) -> dict[str, Any]:
     row: dict[str, Any] = {"design": name, "shape": shape, "size": problem.object.size,
                            "full": [], "starting_margin": [],
                            "screen": {str(k): [] for k in SCREEN_ITERATIONS}}
-    for index, theta0, place0 in _initial_guesses(formulation, POOL, 0, None):
+    for index, theta0, place0 in initial_guesses(formulation, POOL, 0, None):
         args = (formulation.parameters, theta0, place0, formulation.theta_bounds,
                 formulation.placement_bounds, "sqp")
         outcome = full.solve(*args)

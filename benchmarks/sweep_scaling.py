@@ -39,7 +39,7 @@ from sweep_throughput import PROBLEM, grid, timed_sweep
 from cageopt.problem import load_problem
 from cageopt.sweep.executors import WORKER_ENVIRONMENT
 from cageopt.sweep.grid import expand, neighbour_order
-from cageopt.sweep.run import _solvable, _tasks, sweep
+from cageopt.sweep.run import check_solvable, chunk_tasks, sweep
 
 #: ``sweep()``'s own defaults, which the ideal's chunks must share.
 _DEFAULTS = {name: p.default for name, p in inspect.signature(sweep).parameters.items()}
@@ -50,8 +50,8 @@ CHUNK_SIZE, RETRIES = _DEFAULTS["chunk_size"], _DEFAULTS["retries"]
 
 def sweep_tasks(size: int) -> list[dict[str, Any]]:
     """The chunks ``sweep(PROBLEM, grid(size))`` solves, cut as it cuts them."""
-    designs = expand(load_problem(PROBLEM), grid(size), SETTINGS, check=_solvable)
-    return _tasks(neighbour_order(designs), SETTINGS, CHUNK_SIZE, RETRIES)
+    designs = expand(load_problem(PROBLEM), grid(size), SETTINGS, check=check_solvable)
+    return chunk_tasks(neighbour_order(designs), SETTINGS, CHUNK_SIZE, RETRIES)
 
 
 def _ideal_worker(tasks: list[dict[str, Any]], queue: Any, barrier: Any, times: Any) -> None:

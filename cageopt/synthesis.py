@@ -28,7 +28,8 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -43,21 +44,9 @@ from cageopt._validate import (
     nonnegative_float,
     optional_callable,
 )
-from cageopt.candidates import DISK_PROOF_ATTEMPTS, CandidateCertifier, point_of
-from cageopt.capture import (
-    CAPTURE_CANDIDATES,
-    DISTINCT,
-    MARGIN_TOLERANCE,
-    CandidateCapture,
-    CaptureChoice,
-    Prefer,
-    ProvenCapture,
-    choose,
-    opening_applies,
-    opening_key,
-    proven_capture,
-    with_opening,
-)
+from cageopt.candidates import DISK_PROOF_ATTEMPTS, CandidateCertifier
+from cageopt.capture import MARGIN_TOLERANCE, Prefer
+from cageopt.capture_choice import choose_by_capture
 from cageopt.certificate import Certificate, certify
 from cageopt.errors import ProblemError
 from cageopt.formulation import Formulation, formulate
@@ -67,7 +56,6 @@ from cageopt.nlp import CageProgram, SolveOutcome, SolverStatus, cage_program
 from cageopt.nlp.outcome import METHODS, RELAXABLE
 from cageopt.objects import Pose, as_pose
 from cageopt.problem import Problem
-from cageopt.proofs import Verdict
 from cageopt.synthesis_result import StartRecord, Status, SynthesisResult
 
 #: ``synthesize``'s ``solver`` choices: "auto" (SQP, then IPOPT) or one method.
@@ -81,9 +69,8 @@ FALLBACKS = ("uncertified", "promising")
 #: ``synthesize``'s ``strategy`` choices. "fast": the starts stop once two
 #: converged starts agree on the best margin (> the safety margin, within
 #: :data:`AGREE`) or one reaches the margin's upper bound, and SQP polishes
-#: with :data:`cageopt.nlp.outcome.POLISH_OPTIONS`; "exhaustive" (the
-#: behaviour before): every start unless one reaches the upper bound, and the
-#: polish by the margin solves' SQP.
+#: with :data:`cageopt.nlp.outcome.POLISH_OPTIONS`; "exhaustive": every start
+#: unless one reaches the upper bound, and the polish by the margin solves' SQP.
 STRATEGIES = ("fast", "exhaustive")
 
 #: A margin within this of the object's size [m] reached the bound; two
@@ -168,7 +155,7 @@ def _search(problem: Problem, *, starts: int, seed: int, polish: bool,
     started = time.perf_counter()
     formulation = formulate(problem)
     program = cage_program(problem.object.shape, problem.hand.fingers, problem.hand.links)
-    guesses = _initial_guesses(formulation, starts, seed, warm_start)
+    guesses = initial_guesses(formulation, starts, seed, warm_start)
 
     certified: dict[tuple[str, int], Certificate] = {}  # (solver, start) → its verdict
     verdicts = CandidateCertifier(problem, formulation, disk_proof_attempts)
@@ -207,8 +194,9 @@ def _search(problem: Problem, *, starts: int, seed: int, polish: bool,
     if best is not None:
         certificate, chosen = best[1], None
         if objective is not None and not interrupted:
-            certificate, chosen = _choose_by_capture(program, formulation, outcomes, best,
-                                                     (methods, polishing), verdicts, objective)
+            certificate, chosen = choose_by_capture(
+                outcomes, best, partial(_polished, program, formulation, methods, polishing),
+                verdicts, objective, AGREE)
             run = (started, chosen.interrupted, verdicts.proofs_skipped)
         return replace(_result(Status.CAGED, certificate, formulation, records, polish_record,
                                run, blocking=None), capture_choice=chosen)
@@ -352,78 +340,14 @@ def _first_cage(formulation: Formulation, program: CageProgram,
     return None, polish_record
 
 
-def _choose_by_capture(program: CageProgram, formulation: Formulation,
-                       outcomes: list[tuple[int, SolveOutcome]],
-                       best: tuple[SolveOutcome, Certificate],
-                       polishing: tuple[tuple[str, ...], str | None],
-                       verdicts: CandidateCertifier, objective: tuple[float, Prefer]
-                       ) -> tuple[Certificate, CaptureChoice]:
-    """The second objective (:mod:`cageopt.capture`): the max-margin cage
-    ``best`` and the other converged ``outcomes`` whose margin is within the
-    tolerance of it (``objective``: the tolerance and the preference), each
-    polished (``polishing``: the methods and the polish mode), certified and,
-    when caged, its capture proven; at most
-    :data:`~cageopt.capture.CAPTURE_CANDIDATES` distinct cages; then, to
-    prefer the opening, each one's opening bracket. Returns the chosen cage's
-    certificate and the choice."""
-    began = time.perf_counter()
-    tolerance, prefer = objective
-    methods, polish = polishing
-    floor = best[1].margin * (1.0 - tolerance) - AGREE  # ties within AGREE count
-    compared: list[_Compared] = []
-    seen = [point_of(best[0])]
-    try:
-        compared.append(_Compared(best[1], _candidate(best[1], verdicts.problem)))
-        for _, outcome in sorted(((i, o) for i, o in outcomes if o.status.converged),
-                                 key=lambda item: -item[1].margin):
-            if len(compared) >= CAPTURE_CANDIDATES or outcome.margin < floor:
-                break
-            point = outcome
-            if polish is not None:
-                polished = _polish(program, formulation, outcome, methods, polish == "margin")
-                point = polished if polished.status.converged else outcome
-            if any(float(np.max(np.abs(point_of(point) - p))) <= DISTINCT for p in seen):
-                continue
-            seen.append(point_of(point))
-            with report.step(f"capture of cage {len(compared) + 1}"):
-                certificate = verdicts.certify(point)
-                if not certificate.caged or certificate.margin < floor:
-                    continue
-                compared.append(_Compared(certificate, _candidate(certificate,
-                                                                  verdicts.problem)))
-        if (prefer is Prefer.OPENING and len(compared) > 1
-                and opening_applies(verdicts.problem)):
-            least: float | None = None
-            for k, pair in enumerate(compared):
-                with report.step(f"opening of cage {k + 1}"):
-                    compared[k] = replace(pair, candidate=with_opening(
-                        verdicts.problem, pair.candidate, least))
-                key = opening_key(compared[k].candidate)
-                least = key if least is None else min(least, key)
-    except KeyboardInterrupt:
-        if not compared:  # the max-margin cage, its capture not proven
-            compared.append(_Compared(best[1], CandidateCapture(
-                best[1].theta, best[1].object_pose, best[1].margin,
-                ProvenCapture(Verdict.INTERRUPTED, None, 0.0))))
-        chosen = choose([pair.candidate for pair in compared], tolerance, began,
-                        interrupted=True, prefer=prefer)
-        return compared[chosen.chosen].certificate, chosen
-    chosen = choose([pair.candidate for pair in compared], tolerance, began, prefer=prefer)
-    return compared[chosen.chosen].certificate, chosen
-
-
-@dataclass(frozen=True)
-class _Compared:
-    """One cage compared by the second objective: its certificate and its candidate."""
-
-    certificate: Certificate
-    candidate: CandidateCapture
-
-
-def _candidate(certificate: Certificate, problem: Problem) -> CandidateCapture:
-    """A certified cage with its proven capture."""
-    return CandidateCapture(certificate.theta, certificate.object_pose, certificate.margin,
-                            proven_capture(problem, certificate.theta, certificate.object_pose))
+def _polished(program: CageProgram, formulation: Formulation, methods: tuple[str, ...],
+              polish: str | None, outcome: SolveOutcome) -> SolveOutcome:
+    """``outcome`` polished by the ``polish`` mode (None: as it is), or itself
+    when no method converges."""
+    if polish is None:
+        return outcome
+    polished = _polish(program, formulation, outcome, methods, polish == "margin")
+    return polished if polished.status.converged else outcome
 
 
 def _polish(program: CageProgram, formulation: Formulation, outcome: SolveOutcome,
@@ -439,9 +363,13 @@ def _polish(program: CageProgram, formulation: Formulation, outcome: SolveOutcom
     return polished
 
 
-def _initial_guesses(formulation: Formulation, starts: int, seed: int,
-                     warm_start: tuple[FloatArray, Pose] | None
-                     ) -> list[tuple[int, FloatArray, FloatArray]]:
+def initial_guesses(formulation: Formulation, starts: int, seed: int,
+                    warm_start: tuple[FloatArray, Pose] | None
+                    ) -> list[tuple[int, FloatArray, FloatArray]]:
+    """The ``starts`` starting points of the multi-start, in the order they are
+    solved: (start index, θ̄ (n,) [rad], placement variables): the warm start
+    (index −1, clipped into the bounds) when given, then the middle of the joint
+    box, then uniform samples of it (``seed``)."""
     lower, upper = formulation.theta_bounds
     guesses = [(0, 0.5 * (lower + upper), formulation.placement_guess)] if starts else []
     if starts > 1:  # (a generator costs as much as the rest: a warm design has none)

@@ -18,7 +18,7 @@ import pytest
 from cli_checks import main_exit_2, main_output
 from test_certify_paper import profile, sphere_thresholds
 
-import cageopt.synthesis as synthesis_module
+import cageopt.capture_choice as choice_module
 from cageopt import load_problem, problem_from_dict, verify
 from cageopt.capture import MARGIN_TOLERANCE, ChosenBy
 from cageopt.errors import ProblemError
@@ -112,9 +112,9 @@ def test_the_cli_refuses_a_bad_tolerance(capsys: Any, bad: str) -> None:
 
 
 def interrupt_call(monkeypatch: Any, name: str, call: int) -> None:
-    """Ctrl-C at the ``call``-th call of ``cageopt.synthesis``'s ``name``."""
+    """Ctrl-C at the ``call``-th call of ``cageopt.capture_choice``'s ``name``."""
     calls = {"n": 0}
-    real = getattr(synthesis_module, name)
+    real = getattr(choice_module, name)
 
     def interrupting(*args: Any, **kwargs: Any) -> Any:
         calls["n"] += 1
@@ -122,7 +122,7 @@ def interrupt_call(monkeypatch: Any, name: str, call: int) -> None:
             raise KeyboardInterrupt
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(synthesis_module, name, interrupting)
+    monkeypatch.setattr(choice_module, name, interrupting)
 
 
 def test_ctrl_c_in_the_comparison_keeps_the_cages_compared(monkeypatch: Any) -> None:

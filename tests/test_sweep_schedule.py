@@ -18,7 +18,7 @@ from cageopt.errors import ProblemError
 from cageopt.sweep.cluster import DaskRunner
 from cageopt.sweep.executors import PoolRunner
 from cageopt.sweep.grid import Design
-from cageopt.sweep.run import TAIL_CHUNK, _tasks
+from cageopt.sweep.run import TAIL_CHUNK, chunk_tasks
 
 SPHERE = Path(__file__).resolve().parent.parent / "problems" / "paper_sphere.toml"
 
@@ -31,7 +31,7 @@ def fake_designs(structures: list[int]) -> list[Design]:
 
 
 def chunk_sizes(designs: list[Design], chunk_size: int) -> list[int]:
-    return [len(task["designs"]) for task in _tasks(designs, {}, chunk_size, retries=0)]
+    return [len(task["designs"]) for task in chunk_tasks(designs, {}, chunk_size, retries=0)]
 
 
 def test_the_last_chunks_of_a_sweep_are_halved_down_to_four_designs() -> None:
@@ -54,7 +54,7 @@ def test_chunks_cut_the_order_into_runs_of_one_structure(
         runs: list[tuple[int, int]], chunk_size: int) -> None:
     structures = [fingers for fingers, count in runs for _ in range(count)]
     designs = fake_designs(structures)
-    tasks = _tasks(designs, {}, chunk_size, retries=0)
+    tasks = chunk_tasks(designs, {}, chunk_size, retries=0)
     flat = [item["key"] for task in tasks for item in task["designs"]]
     assert flat == [d.key for d in designs]  # every design once, in order
     by_key = {d.key: d for d in designs}

@@ -19,7 +19,7 @@ from cageopt.errors import ProblemError
 from cageopt.formulation import formulate
 from cageopt.nlp import cage_program
 from cageopt.nlp.outcome import SolveOutcome, SolverStatus
-from cageopt.synthesis import Status, _initial_guesses, _settled_at, synthesize
+from cageopt.synthesis import Status, _settled_at, initial_guesses, synthesize
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 
@@ -36,7 +36,7 @@ def best_of_all_starts(problem, starts: int = 8) -> float:
     formulation = formulate(problem)
     program = cage_program(problem.object.shape, problem.hand.fingers, problem.hand.links)
     margins = []
-    for _, theta0, place0 in _initial_guesses(formulation, starts, 0, None):
+    for _, theta0, place0 in initial_guesses(formulation, starts, 0, None):
         outcome = program.solve(formulation.parameters, theta0, place0,
                                 formulation.theta_bounds, formulation.placement_bounds)
         if outcome.status.converged:

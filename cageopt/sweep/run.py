@@ -180,7 +180,7 @@ def sweep(
         checking = _checking_bar(progress, count)
         try:
             designs = expand(problem, grid, settings, samples=samples, seed=seed,
-                             check=_solvable, checked=checking)
+                             check=check_solvable, checked=checking)
         except ProblemError as error:  # a design's error names the problem's file
             raise (error.in_file(problem.source) if problem.source and error.source is None
                    else error) from None
@@ -200,7 +200,7 @@ def sweep(
                                   "grid": {k: _plain(v) for k, v in grid.items()},
                                   "samples": samples, "settings": settings, "varied": varied,
                                   "designs": len(designs)})
-        tasks = _tasks(neighbour_order(missing), settings, chunk_size, retries)
+        tasks = chunk_tasks(neighbour_order(missing), settings, chunk_size, retries)
         by_key = {d.key: d for d in designs}
         rows: list[Row] = []
         bar = _progress(progress, len(designs), len(designs) - len(missing))
@@ -244,7 +244,7 @@ def _newest_status(frames: Sequence[Any]) -> dict[str, str]:
     return statuses
 
 
-def _solvable(problem: Problem) -> None:
+def check_solvable(problem: Problem) -> None:
     """UnsupportedProblemError unless :func:`synthesize` (or, for a hand written
     finger by finger, the posture search; for a mesh, the synthesis through its
     primitive with the paper's hand) can solve ``problem``."""
@@ -293,8 +293,8 @@ def _with_design(row: Row, design: Design) -> Row:
             "links": links, **design.values}
 
 
-def _tasks(ordered: Sequence[Design], settings: Mapping[str, Any], chunk_size: int,
-           retries: int) -> list[Task]:
+def chunk_tasks(ordered: Sequence[Design], settings: Mapping[str, Any], chunk_size: int,
+                retries: int) -> list[Task]:
     """Chunks of consecutive designs of one structure, as plain (picklable) data;
     the last ones smaller (:func:`chunk_limit`)."""
     chunks: list[list[Design]] = []
