@@ -64,7 +64,8 @@ _FLOOD_TESTS = ("tests/test_flood_fast.py", "tests/test_blocked_cubes.py",
                 "tests/test_disk_proof.py::test_the_flood_does_not_step_through_the_palm")
 #: The cell prover's tests that run in seconds (the escape radius of the closed
 #: box, ten seconds, guards the bracket: it runs with threshold.py's).
-_CELL_TESTS = ("tests/test_cells_outcomes.py", "tests/test_capture_by_hand.py",
+_CELL_TESTS = ("tests/test_cells_outcomes.py", "tests/test_cells_by_hand.py",
+               "tests/test_capture_by_hand.py",
                "tests/test_verify_cspace.py", "-k",
                "not ring and not jammed and not lid_box and not thick_box and not bounds_against"
                " and not escape_radius")

@@ -80,18 +80,37 @@ def test_a_level_as_json() -> None:
                                "leaks": True, "time_s": 1.5}
 
 
+def recording_flood(calls: list[dict]):
+    """The flood, noting the batch, the budget and the coarser level it was given."""
+    real = cells_module.flood
+
+    def flood(space, *args, **kwargs):
+        calls.append({"batch": kwargs["batch"], "budget": kwargs["budget"],
+                      "parent": space.parent})
+        return real(space, *args, **kwargs)
+    return flood
+
+
 @pytest.fixture(scope="module")
 def opened() -> tuple:
     lines: list[str] = []
-    proof = prove_cells(sphere(), OPENED, Pose(CAGE_START), budget=10 ** 6, resolution=0.0025,
-                        progress=lines.append)
-    return proof, lines
+    calls: list[dict] = []
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(cells_module, "flood", recording_flood(calls))
+        proof = prove_cells(sphere(), OPENED, Pose(CAGE_START), budget=10 ** 6,
+                            resolution=0.0025, progress=lines.append)
+    return proof, lines, calls
 
 
 def test_the_opened_hand_leaks_down_to_the_resolution(opened) -> None:
     """Each level halves the cubes, the last one is the first whose half would be
-    finer than the resolution; every level leaks; the counts add up."""
-    proof, lines = opened
+    finer than the resolution; every level leaks; the counts add up. The budget
+    counts the cells of every level: each level's flood may visit what the
+    levels before it left. A sphere's flood expands 2,048 cells at a time; each
+    level after the first takes the classes of the one before it. (Checked here,
+    in the test that first asks for the fixture, so a mutation run that picks the
+    tests calling the prover runs these checks.)"""
+    proof, lines, calls = opened
     assert proof.verdict is Verdict.UNKNOWN and proof.reason is Reason.RESOLUTION
     levels = proof.details.levels
     edges = [level.cell_size for level in levels]
@@ -102,6 +121,17 @@ def test_the_opened_hand_leaks_down_to_the_resolution(opened) -> None:
     assert proof.details.visited == sum(level.cells for level in levels)
     assert proof.resolution == edges[-1] == proof.details.cell_size
     assert proof.summary.endswith(", stopped by the resolution")
+    assert len(calls) == len(levels)
+    before = np.concatenate([[0], np.cumsum([level.cells for level in levels])[:-1]])
+    assert [call["budget"] for call in calls] == [10 ** 6 - int(b) for b in before]
+    assert all(call["batch"] == 2048 for call in calls)
+    parents = [call["parent"] for call in calls]
+    assert parents[0] is None and all(p is not None for p in parents[1:])
+    coarser = [2.0 * level.cell_size for level in levels[1:]]
+    assert [p[0].edge for p in parents[1:]] == pytest.approx(coarser, rel=1e-12)
+    assert [p[1].size for p in parents[1:]] == [level.cells for level in levels[:-1]]
+    assert proof.details.memory_bytes == 2 * 64 * max(level.cells for level in levels)
+    assert all(level.evaluated == level.cells - 1 for level in levels)  # all but the start
 
 
 @pytest.mark.parametrize(("budget", "deadline", "reason"), [
@@ -194,15 +224,28 @@ def expected_first_grid(bounds) -> tuple[np.ndarray, float, np.ndarray, int]:
     return origin, edge, np.ceil((hi + edge - origin) / edge).astype(int), below
 
 
+def strictly_inside(polygon: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+    """(len(xs), len(ys)) whether each grid corner (x, y) lies strictly inside the
+    convex (V, 2) polygon: strictly on the same side of every edge."""
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    sides = []
+    for a, b in zip(polygon, np.roll(polygon, -1, axis=0), strict=True):
+        sides.append((b[0] - a[0]) * (gy - a[1]) - (b[1] - a[1]) * (gx - a[0]))
+    stack = np.stack(sides)
+    return (stack > 1e-12).all(axis=0) | (stack < -1e-12).all(axis=0)
+
+
 @pytest.mark.parametrize(("name", "theta"), [("paper_sphere", CAGE_THETA),
-                                             ("paper_disk", [0.991, 1.240, 1.276])])
-def test_the_levels_by_hand(name: str, theta: list[float]) -> None:
+                                             ("paper_disk", [0.991, 1.240, 1.276]),
+                                             ("thumb_sphere", None)])
+def test_the_levels_by_hand(name: str, theta: list[float] | None) -> None:
     """Each level halves the edge and doubles the counts from the same origin,
     down to the first edge whose half is finer than the resolution; the palm's
     plane is a plane of cube faces, with the palm wall at every level; a disk's
-    orientation cells are finer at each level."""
+    orientation cells are finer at each level. The thumb hand's box is longer
+    along y than along x."""
     problem = load_problem(PROBLEMS / f"{name}.toml")
-    bounds = bounds_of(problem, theta)
+    bounds = bounds_of(problem, problem.start_theta if theta is None else theta)
     origin, edge, counts, below = expected_first_grid(bounds)
     assert below > 0
     grids = list(levels(bounds, 0.004))
@@ -212,7 +255,10 @@ def test_the_levels_by_hand(name: str, theta: list[float]) -> None:
         np.testing.assert_allclose(grid.origin, origin, atol=1e-15)
         assert grid.edge == pytest.approx(edge / 2 ** k, rel=1e-12)
         np.testing.assert_array_equal(grid.counts, counts * 2 ** k)
-        assert grid.wall is not None
+        assert grid.wall is not None and grid.wall.plane == below * 2 ** k
+        corners = [origin[a] + grid.edge * np.arange(counts[a] * 2 ** k + 1) for a in (0, 1)]
+        np.testing.assert_array_equal(grid.wall.inside, strictly_inside(
+            bounds.shape.polygon.vertices[:, :2], *corners))
         assert not (grid.origin.flags.writeable or grid.counts.flags.writeable
                     or grid.delta.flags.writeable)
         if bounds.oriented:
@@ -248,4 +294,68 @@ def test_the_steps_stay_in_the_grid_and_off_the_palm() -> None:
     targets, _ = grid.steps(over_palm)
     assert [*middle, below - 1, 0] not in targets.tolist() and len(targets) == 5
     beside = np.array([[1, 1, below, 0]])
-    assert [1, 1, below - 1, 0] in grid.steps(beside)[0].tolist()
+    expected = {(1 + dx, 1 + dy, below + dz, 0) for dx, dy, dz in
+                [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)]}
+    assert {tuple(int(v) for v in t) for t in grid.steps(beside)[0]} == expected
+
+
+def test_a_disk_floods_in_batches_of_8192_with_its_cells_angle(monkeypatch) -> None:
+    """The disk of the optimiser's cage, stopped by its deadline in the first
+    level: that level's flood ran 8,192 cells at a time, and the details give
+    its largest orientation cell radius [rad]."""
+    calls: list[dict] = []
+    monkeypatch.setattr(cells_module, "flood", recording_flood(calls))
+    disk = load_problem(PROBLEMS / "paper_disk.toml")
+    theta = [1.1472309979767017, 1.2507664012672766, 1.389364451399348]
+    proof = prove_cells(disk, theta, Pose(np.array([0.0, 0.0, 0.06893014319738175])),
+                        budget=10 ** 6, resolution=0.004, deadline=-math.inf)
+    assert proof.verdict is Verdict.UNKNOWN and proof.reason is Reason.TIME
+    assert calls == [{"batch": 8192, "budget": 10 ** 6, "parent": None}]
+    first = next(levels(bounds_of(disk, theta), 0.004))
+    assert proof.details.cell_angle == float(first.axes.radius.max()) > 0.0
+
+
+def test_an_escape_through_the_flood_s_chain_of_cells(monkeypatch) -> None:
+    """With the straight slides taken away, the sphere of a hand half open
+    (θ = 0.5 rad each) leaves through the first level's chain of cells: a path
+    from the start pose that ends beyond the hand's box (the object wholly past
+    one side of it), each segment re-checked here with the independent re-check."""
+    from internals import recheck_poses
+
+    monkeypatch.setattr(cells_module, "straight_slide", lambda *_, **__: None)
+    problem = sphere()
+    start = Pose(np.array([0.0, 0.0, 0.12]))
+    proof = prove_cells(problem, [0.5] * 3, start, budget=10 ** 6, resolution=0.0025)
+    assert proof.verdict is Verdict.ESCAPES and len(proof.details.levels) == 1
+    path = proof.path
+    np.testing.assert_array_equal(path[0].position, start.position)
+    bounds = bounds_of(problem, [0.5] * 3)
+    end = np.asarray(path[-1].position)
+    radius = problem.object.reach
+    assert ((end - radius > bounds.box_hi) | (end + radius < bounds.box_lo)).any()
+    clearance, _ = recheck_poses(bounds.shape, problem.object,
+                                 np.array([p.position for p in path]),
+                                 np.array([p.quaternion for p in path]), 1e-4)
+    assert clearance > 0.0 and proof.path_clearance > 0.0
+
+
+def test_a_torus_has_no_palm_wall() -> None:
+    """A ring does not contain its centre (a free path may take its centre
+    through the palm while the ring hangs around it): the Shadow hand's palm
+    lies in z = 0, yet no level of its ring has a wall."""
+    ring = load_problem(PROBLEMS / "shadow_ring.toml")
+    bounds = bounds_of(ring, ring.start_theta)
+    polygon = bounds.shape.polygon
+    assert polygon is not None and np.abs(polygon.vertices[:, 2]).max() < 1e-12
+    assert not bounds.contains_centre
+    assert all(grid.wall is None for grid in levels(bounds, 0.02))
+
+
+def test_a_resolution_of_exactly_a_level_s_edge_is_reached() -> None:
+    """Refined to a resolution of a quarter of the first edge, the levels are
+    that edge, its half and its quarter: the quarter is not finer than the
+    resolution (within RELATIVE), the next one is."""
+    bounds = bounds_of(sphere(), CAGE_THETA)
+    first = next(levels(bounds, 1.0)).edge
+    edges = [grid.edge for grid in levels(bounds, first / 4.0)]
+    assert edges == pytest.approx([first, first / 2.0, first / 4.0], rel=1e-12)
