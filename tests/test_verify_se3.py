@@ -197,8 +197,8 @@ def test_an_opened_disk_hand_escape_the_cells_miss_is_found_by_the_planner() -> 
 
 
 def _longer_search_seed(paper: Problem, theta: list[float], start: Pose) -> int:
-    """A seed whose escape search finds a way out only after more iterations than
-    the planner's try: which seeds do is a property of the floating point of the
+    """A seed whose first run of the escape search finds a way out only after more
+    iterations than the planner's try: which seeds do is a property of the floating point of the
     machine (RRT-Connect amplifies the last bit of a collision test), so the test
     looks among a few, each costing about a second."""
     from cageopt.proofs import cascade
@@ -208,7 +208,8 @@ def _longer_search_seed(paper: Problem, theta: list[float], start: Pose) -> int:
     for seed in range(4):
         found = plan_escape(paper.hand, np.asarray(theta), paper.object, start,
                             resolution=cascade.planner_resolution(paper),
-                            budget=cascade.DISK_PLANNER, collision=fcl_collision, seed=seed)
+                            budget=cascade.DISK_PLANNER // cascade.DISK_RESTARTS,
+                            collision=fcl_collision, seed=seed)
         assert isinstance(found.details, PlannerDetails)
         if found.verdict is Verdict.ESCAPES and found.details.iterations > budgets.PLANNER:
             return seed
@@ -259,9 +260,12 @@ def test_the_disks_last_cells_have_the_millions_an_opened_hand_needs(
     plan = cascade.plan_escape
     iterations: list[int] = []
 
-    def short(*args: object, budget: int, **kwargs: object) -> object:
+    seeds: list[int] = []
+
+    def short(*args: object, budget: int, seed: int, **kwargs: object) -> object:
         iterations.append(budget)
-        return plan(*args, budget=10, **kwargs)  # type: ignore[arg-type]
+        seeds.append(seed)
+        return plan(*args, budget=10, seed=seed, **kwargs)  # type: ignore[arg-type]
 
     monkeypatch.setattr(cascade, "prove_cells", recorded)
     monkeypatch.setattr(cascade, "plan_escape", short)
@@ -270,10 +274,14 @@ def test_the_disks_last_cells_have_the_millions_an_opened_hand_needs(
     assert report.verdict is Verdict.UNKNOWN
     assert budgets[0] <= 20_000 and budgets[-1] >= last
     assert given is None or budgets[-1] == last
-    # The planner's try, then its search after the centre flood: longer unless the
-    # caller bounds the cells (a small budget ends soon).
-    assert len(iterations) == 2
-    assert iterations[1] > 10 * iterations[0] if given is None else iterations[1] == iterations[0]
+    # The planner's try, then its search after the centre flood: longer, in three
+    # runs of the next seeds, unless the caller bounds the cells (a small budget
+    # ends soon: one run of the try's iterations).
+    if given is None:
+        assert seeds == [0, 0, 1, 2] and len(set(iterations[1:])) == 1
+        assert sum(iterations[1:]) > 10 * iterations[0]
+    else:
+        assert seeds == [0, 0] and iterations[1] == iterations[0]
 
 
 def test_ctrl_c_in_the_planners_try_is_interrupted_and_skips_the_bracket(

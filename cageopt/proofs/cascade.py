@@ -20,8 +20,9 @@ The order is chosen by cost, measured on the paper's cages:
   planner (1–1.5 s; on hands opened from the paper's disk it proves escapes
   the cells leave unknown within their budget); when it finds none, the
   centre flood; when that fails too, the planner again with
-  :data:`DISK_PLANNER` iterations (3–6 s where the disk falls out between
-  two fingers, about 20 s when it finds nothing); and when the first cells ran
+  :data:`DISK_PLANNER` iterations in :data:`DISK_RESTARTS` runs of the next
+  seeds (3–6 s where the disk falls out between two fingers, about 20 s when
+  it finds nothing); and when the first cells ran
   out of their budget, the cells again with :data:`DISK_CELLS` (a disk's
   component at the second level holds millions of cells: 8.9 M for the
   optimiser's disk hand opened to 0.8 θ̄, 90 s of CPU; 14.3 M for the
@@ -69,6 +70,11 @@ DISK_CELLS = 16_000_000
 #: RRT-Connect iterations of the disk's second escape search, unless the task's
 #: budget gives iterations or cells.
 DISK_PLANNER = 30_000
+#: Runs the disk's second escape search splits its iterations into, each with
+#: the next seed: the iterations RRT-Connect needs are heavy-tailed over seeds
+#: (on the paper's disk hand opened to 0.75 θ̄ seeds 1–3 escape within 3.4–4.8 k
+#: iterations, seed 0 not within 30 k), so restarts find what one long run misses.
+DISK_RESTARTS = 3
 
 
 @dataclass(frozen=True)
@@ -218,6 +224,7 @@ class PlannerProver(_Handles):
 
     try_: bool = False
     search: int | None = None
+    restarts: int = 1
     method, kinds, needs_collision = Method.SE3_RRT_CONNECT, (Disk, SweptCircleRing), True
 
     def decide(self, task: Task) -> Proof:
@@ -228,10 +235,20 @@ class PlannerProver(_Handles):
         searched = self.search if self.search and task.budget.cells is None else None
         iterations = (budgets.PLANNER if self.try_
                       else task.budget.planner_or(searched or budgets.PLANNER))
-        return plan_escape(problem.hand, problem.hand.check_theta(task.theta), problem.object,
-                           task.pose, resolution=resolution, budget=iterations,
-                           collision=task.collision, seed=task.seed, progress=task.progress,
-                           deadline=task.budget.deadline)
+        # The search's own iterations are split into restarts (DISK_RESTARTS);
+        # iterations the caller gives are one run.
+        runs = self.restarts if searched and task.budget.planner is None else 1
+        proof = None
+        for run in range(runs):
+            proof = plan_escape(problem.hand, problem.hand.check_theta(task.theta),
+                                problem.object, task.pose, resolution=resolution,
+                                budget=iterations // runs, collision=task.collision,
+                                seed=task.seed + run, progress=task.progress,
+                                deadline=task.budget.deadline)
+            if proof.verdict is not Verdict.UNKNOWN or proof.reason is Reason.TIME:
+                break
+        assert proof is not None
+        return proof
 
 
 #: A step's condition on the attempts so far.
@@ -286,7 +303,7 @@ CASCADES: dict[str, tuple[Step, ...]] = {
     "disk": (Step(CellProver(FIRST_DISK_CELLS), principal=True),
              Step(PlannerProver(try_=True), cells_undecided),
              Step(CentreFloodProver(), cells_undecided),
-             Step(PlannerProver(search=DISK_PLANNER), _second_proof_failed),
+             Step(PlannerProver(search=DISK_PLANNER, restarts=DISK_RESTARTS), _second_proof_failed),
              Step(CellProver(cells=DISK_CELLS), _first_cells_ran_out, principal=True)),
     "torus": (Step(LinkingProver()), Step(CellProver(), principal=True),
               Step(PlannerProver(try_=True), cells_undecided)),
@@ -377,8 +394,8 @@ def resized(task: Task, problem: Problem) -> Task:
     return replace(task, problem=problem, want_path=False, progress=None)
 
 
-__all__ = ["CASCADES", "DISK_CELLS", "DISK_PLANNER", "FIRST_DISK_CELLS", "AdaptiveProver",
-           "CellProver", "CentreFloodProver", "LinkingProver", "Outcome", "PlannerProver",
-           "Prover", "Step", "Task", "VoxelProver",
+__all__ = ["CASCADES", "DISK_CELLS", "DISK_PLANNER", "DISK_RESTARTS", "FIRST_DISK_CELLS",
+           "AdaptiveProver", "CellProver", "CentreFloodProver", "LinkingProver", "Outcome",
+           "PlannerProver", "Prover", "Step", "Task", "VoxelProver",
            "cells_undecided", "decide", "handled", "kind", "planner_resolution", "register",
            "resized", "unknown"]
