@@ -89,6 +89,22 @@ def _dense(path: np.ndarray) -> np.ndarray:
                           + [path[-1:]])
 
 
+def test_the_rrt_connect_approach_reports_progress(monkeypatch: Any) -> None:
+    """plan's progress callback hears the approach of a hand written finger by
+    finger: (iterations, nodes of both trees, elapsed [s]), iterations rising
+    and never past the search's own count."""
+    import cageopt.proofs.rrt_connect as search
+
+    monkeypatch.setattr(search, "PROGRESS_EVERY", 0.0)  # every iteration
+    calls: list[tuple[int, int, float]] = []
+    moved = dataclasses.replace(_thumb(), start_theta=np.array(SWINGING))
+    plan = cageopt.plan(moved, "optimise", 0, progress=lambda *args: calls.append(args))
+    assert plan.caged and plan.stats.extra["approach"] == "rrt_connect" and calls
+    iterations = [call[0] for call in calls]
+    assert iterations == sorted(iterations) and iterations[-1] <= plan.stats.iterations
+    assert all(nodes >= 2 and elapsed >= 0.0 for _, nodes, elapsed in calls)
+
+
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 8), st.floats(-0.05, 0.05).filter(lambda v: abs(v) > 1e-4),
        st.floats(0.0, 1.0))

@@ -77,7 +77,9 @@ def plan(problem: Problem, method: str = "optimise", seed: int = 0, *,
             the problem's fixed pose: the optimiser cages the object there.
         starts: optimiser multi-starts.
         progress: RRT progress callback ``(iterations, nodes, elapsed)``, by
-            time (:data:`cageopt.planners.rrt.PROGRESS_INTERVAL`).
+            time (:data:`cageopt.planners.rrt.PROGRESS_INTERVAL`; for a hand
+            written finger by finger or read from MJCF, its RRT-Connect
+            approach's, every :data:`cageopt.proofs.rrt_connect.PROGRESS_EVERY`).
         model: the problem ↦ its object's planning model
             (:class:`~cageopt.planners.model.PlanningModel`: collisions, goal,
             optimiser); a mesh's is :class:`cageopt.mesh.planning.MeshPlanning`.
@@ -97,7 +99,7 @@ def plan(problem: Problem, method: str = "optimise", seed: int = 0, *,
             raise ProblemError("geometry", "the paper's polyhedra are for the paper's hand")
         return plan_hand(problem, method, seed, RRTOptions(
             max_iterations=max_iterations, time_limit=time_limit, step_size=step_size),
-            object_pose)
+            object_pose, progress)
     if method == "rrt":
         options = RRTOptions(max_iterations=max_iterations, time_limit=time_limit,
                              step_size=step_size, geometry=geometry)

@@ -71,18 +71,26 @@ class _Joints:
 def rrt_connect(start: FloatArray, goal: FloatArray, edge_free: EdgeFree, lower: FloatArray,
                 upper: FloatArray, *, rng: np.random.Generator, step_size: float = 0.1,
                 max_iterations: int = 5000, time_limit: float = 30.0,
-                shortcuts: int = 100) -> ConnectResult:
+                shortcuts: int = 100,
+                progress: Callable[[int, int, float], None] | None = None) -> ConnectResult:
     """A collision-free joint-space path start → goal (both (L,) [rad]).
 
     Each iteration draws a sample within [lower, upper], extends one tree a
     step (≤ ``step_size`` rad) toward it and then greedily connects the other
     tree to the new node; the trees swap roles every iteration. Once they
     meet, ``shortcuts`` random pairs of path states are tried as direct edges.
+    ``progress(iterations, nodes of both trees, elapsed [s])``, as the paper's
+    RRT reports, is called every few seconds of the search.
     """
     began = time.perf_counter()
     space = _Joints(edge_free, np.asarray(lower, float), np.asarray(upper, float), step_size)
+
+    def shown(iterations: int, starts: int, goals: int) -> None:
+        if progress is not None:
+            progress(iterations, starts + goals, time.perf_counter() - began)
+
     found = search(space, [np.asarray(start, float)], [np.asarray(goal, float)], rng=rng,
-                   max_iterations=max_iterations, time_limit=time_limit)
+                   max_iterations=max_iterations, time_limit=time_limit, progress=shown)
     if found.interrupted:  # the caller's Ctrl-C
         raise KeyboardInterrupt
     path = None

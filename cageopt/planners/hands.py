@@ -63,7 +63,7 @@ from cageopt.objects import Pose
 from cageopt.planners.connect import rrt_connect
 from cageopt.planners.motion import certified_walk, certified_walk_path, path_length
 from cageopt.planners.result import PlanResult, PlanStats, PlanStatus
-from cageopt.planners.rrt import RRTOptions
+from cageopt.planners.rrt import Progress, RRTOptions
 from cageopt.problem import Problem
 from cageopt.serial_hand import SerialHand
 from cageopt.verify import VerifyReport
@@ -172,10 +172,11 @@ class ProvenGoal:
 
 
 def plan_hand(problem: Problem, method: str, seed: int, options: RRTOptions,
-              object_pose: Pose | None) -> PlanResult:
+              object_pose: Pose | None, progress: Progress | None = None) -> PlanResult:
     """A proven cage of ``problem``'s hand and a path to it from ``start.theta``
     whose every edge is proven free (module docstring); ``object_pose`` fixes
-    the object's pose (default the problem's)."""
+    the object's pose (default the problem's); ``progress`` as the paper's
+    RRT's, from the RRT-Connect approach."""
     from cageopt.posture_search import search_cage  # the gap program's CasADi only when needed
 
     started = time.perf_counter()
@@ -194,11 +195,12 @@ def plan_hand(problem: Problem, method: str, seed: int, options: RRTOptions,
         return PlanResult(status, method, start[None], None, pose,
                           PlanStats(time_s=time.perf_counter() - started, extra=extra))
     goal = ProvenGoal(candidate.theta, found.report, found.found_by)
-    return _approach(problem, method, seed, options, goal, started, extra)
+    return _approach(problem, method, seed, options, goal, started, extra, progress)
 
 
 def _approach(problem: Problem, method: str, seed: int, options: RRTOptions, goal: ProvenGoal,
-              started: float, extra: dict[str, object]) -> PlanResult:
+              started: float, extra: dict[str, object],
+              progress: Progress | None = None) -> PlanResult:
     """The path from ``start.theta`` to the proven ``goal``: the straight
     segment (``optimise``) or RRT-Connect, each edge proven free, and the whole
     path proven once more."""
@@ -238,7 +240,7 @@ def _approach(problem: Problem, method: str, seed: int, options: RRTOptions, goa
             found = rrt_connect(start, end, edge_free, limits[:, 0], limits[:, 1],
                                 rng=np.random.default_rng(seed), step_size=options.step_size,
                                 max_iterations=options.max_iterations,
-                                time_limit=options.time_limit)
+                                time_limit=options.time_limit, progress=progress)
     except KeyboardInterrupt:
         return result(PlanStatus.INTERRUPTED, start[None])
     more = {"approach": "rrt_connect", "connect_edge_checks": found.edge_checks}
