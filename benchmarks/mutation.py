@@ -87,12 +87,14 @@ TARGETS: tuple[Target, ...] = (
             "_residuals_still_hold")),
     Target("cageopt/proofs/centre_flood.py",
            (*_FLOOD_TESTS, "tests/test_centre_flood_outcomes.py",
+            "tests/test_centre_flood_by_hand.py",
             f"{_SECOND}flood_capture_of_cube_sets",
             f"{_SECOND}disk_counterexample_is_not_proven_by_the_centre_flood")),
     # The cubes are searched compiled once numba is loaded: the test that compares
     # that search with numpy's, cube by cube, guards the numpy path.
     Target("cageopt/proofs/disk_cubes.py",
-           (*_FLOOD_TESTS, "tests/test_kernels.py::test_the_cube_kernel_decides_every_cube_as"
+           (*_FLOOD_TESTS, "tests/test_disk_cubes_by_hand.py",
+            "tests/test_kernels.py::test_the_cube_kernel_decides_every_cube_as"
             "_the_numpy_search")),
     # The numpy bounds are the reference the compiled kernels follow: a change
     # to either shows in the tests that compare them, besides the sampled checks.
@@ -133,7 +135,8 @@ TARGETS: tuple[Target, ...] = (
            ("tests/test_serial_linking.py", "tests/test_shadow_ring.py")),
     # The sphere's voxel proof: its caged verdicts, and the bracket's escapes
     # (free voxel chains taken without a re-check).
-    Target("cageopt/proofs/voxels.py", ("tests/test_voxels.py", "tests/test_verify_sphere.py")),
+    Target("cageopt/proofs/voxels.py", ("tests/test_voxels.py", "tests/test_voxels_by_hand.py",
+                                        "tests/test_verify_sphere.py")),
     # The escape-size bracket: which sizes it reports caged and escaping.
     Target("cageopt/proofs/threshold.py",
            ("tests/test_threshold_bracket.py",
