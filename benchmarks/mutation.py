@@ -112,7 +112,8 @@ TARGETS: tuple[Target, ...] = (
     # The disk's cells run the compiled depth test first: the test that compares
     # them with the numpy bounds guards that path.
     Target("cageopt/proofs/bounds.py",
-           ("tests/test_object_bounds.py", "tests/test_verify_cspace.py", "-k",
+           ("tests/test_object_bounds.py", "tests/test_object_bounds_by_hand.py",
+            "tests/test_verify_cspace.py", "-k",
             "test_object_bounds or blocked_and_free or depth_bound or same_on_both_paths",
             "tests/test_kernels.py::test_the_cells_bounds_of_a_disk_are_the_same_on_both"
             "_paths")),
