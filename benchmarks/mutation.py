@@ -131,7 +131,8 @@ TARGETS: tuple[Target, ...] = (
     # The torus' loop argument for any hand of capsules on a palm face (the
     # Shadow hand's tests: they need the test extra's MJCF file).
     Target("cageopt/proofs/serial_linking.py",
-           ("tests/test_serial_linking.py", "tests/test_shadow_ring.py")),
+           ("tests/test_serial_linking.py", "tests/test_serial_linking_by_hand.py",
+            "tests/test_shadow_ring.py")),
     # The sphere's voxel proof: its caged verdicts, and the bracket's escapes
     # (free voxel chains taken without a re-check).
     Target("cageopt/proofs/voxels.py", ("tests/test_voxels.py", "tests/test_verify_sphere.py")),
