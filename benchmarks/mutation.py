@@ -81,7 +81,8 @@ _SECOND = "tests/test_verify_second.py::test_"
 #: The soundness-critical modules and the tests relevant to each.
 TARGETS: tuple[Target, ...] = (
     Target("cageopt/certificate.py",
-           ("tests/test_certify_paper.py", "-k", "not automatic_placement and not disk_caged",
+           ("tests/test_certify_paper.py", "tests/test_certificate_by_hand.py", "-k",
+            "not automatic_placement and not disk_caged",
             "tests/test_disk_proof.py::test_prove_false_is_unproven_never_caged",
             "tests/test_disk_proof.py::test_counterexample_is_not_caged_by_the_api_and_the"
             "_residuals_still_hold")),
