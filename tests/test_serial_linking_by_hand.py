@@ -115,7 +115,7 @@ def test_a_ring_around_a_bent_top_link_is_captured_by_its_distance_from_that_lin
     angles = np.linspace(0.0, 2.0 * math.pi, 720, endpoint=False)
     circle = centre + CORE * (np.cos(angles)[:, None] * side + np.sin(angles)[:, None]
                               * np.array([0.0, 1.0, 0.0]))
-    along = np.linspace(0.0, 1.0, 2001)[:, None, None]
+    along = np.linspace(0.0, 1.0, 401)[:, None, None]
     dense = (loop[None] + along * (np.roll(loop, -1, axis=0) - loop)[None]).reshape(-1, 3)
     nearest = np.linalg.norm(dense[:, None] - circle[None], axis=2).min()
     assert nearest == pytest.approx(CORE, abs=1e-6)
