@@ -221,3 +221,38 @@ def test_a_hand_with_a_thinner_finger_keeps_each_links_radius() -> None:
         centre = 0.5 * (a + b) + 0.03 * side / np.linalg.norm(side)
         assert shape.sphere_clearance(centre[None], 0.005)[0] == pytest.approx(
             0.03 - 0.005 - radius, abs=1e-12)
+
+
+def test_circle_polygon_bounds_sample_the_circle_from_its_first_basis_vector() -> None:
+    """Three samples (an odd count: the reflected set would be other points) on a
+    circle (r = 3 cm, normal e_z) at the origin; a triangle in its plane whose
+    vertex nearest to it lies 1 cm beyond the first sample c + r u (u the
+    circle's first basis vector): the upper bound is that 1 cm exactly, the
+    lower 1 cm − r π / 3."""
+    from cageopt.geometry.distances import circle_polygon_bounds
+    from cageopt.geometry.rotations import perpendicular_basis
+
+    normal = np.array([[0.0, 0.0, 1.0]])
+    u, v = (w[0] for w in perpendicular_basis(normal))
+    tip = 0.04 * u
+    triangle = np.array([tip, tip + 0.02 * u + 0.01 * v, tip + 0.02 * u - 0.01 * v])
+    lower, upper = circle_polygon_bounds(triangle, np.zeros((1, 3)), normal, 0.03, 3)
+    assert upper[0] == pytest.approx(0.01, abs=1e-15)
+    assert lower[0] == pytest.approx(0.01 - 0.03 * math.pi / 3, abs=1e-15)
+
+
+def test_segment_circle_lower_bound_is_within_the_tolerance_when_a_sample_is_nearest() -> None:
+    """A segment rising along e_z from 1 cm beyond a circle (r = 3 cm, in z = 0):
+    its distance √(d² + z²) is least, d = 1 cm, at its start, a sample; its
+    length 1.01 cm over twice the tolerance 10⁻⁴ m is 50.5: 52 samples, and the
+    lower bound d − L / (2 · 51) is within the tolerance of d (fewer samples
+    would leave it further below)."""
+    from cageopt.geometry.distances import segment_circle_bounds
+
+    length, tolerance = 0.0101, 1e-4
+    lower, upper = segment_circle_bounds(np.array([[0.04, 0.0, 0.0]]),
+                                         np.array([[0.04, 0.0, length]]), np.zeros((1, 3)),
+                                         np.array([[0.0, 0.0, 1.0]]), 0.03, tolerance)
+    assert upper[0, 0] == pytest.approx(0.01, abs=1e-15)
+    assert lower[0, 0] == pytest.approx(0.01 - length / 102, abs=1e-15)
+    assert 0.01 - tolerance <= lower[0, 0] <= 0.01
