@@ -273,3 +273,66 @@ def test_a_hand_written_finger_by_finger_is_refused_by_name() -> None:
     with pytest.raises(UnsupportedProblemError, match=r"^hand\.finger: the ring's linking "
                        r"argument takes"):
         prove_linking(problem, THETA, Pose(np.array([0.1, 0.0, 0.1])))
+
+
+def test_the_capture_is_the_loops_bound_less_safety_exactly() -> None:
+    """The ring around finger 1 (above): the capture translation is the bound
+    on the core's distance from the loop (both fingers' links, the tips'
+    segment, the palm segment, built here from the joints) less 10⁻⁹ m, to the
+    last bits; that bound is within the contact accuracy below the 0.1 m the
+    finger's axis keeps from the core."""
+    from cageopt.geometry.distances import segment_circle_bounds
+    from cageopt.geometry.tolerances import CONTACT_ACCURACY, SAFETY
+
+    problem = Problem(HAND, Torus(0.3, 0.1), THETA)
+    proven = prove_linking(problem, THETA, Pose(np.array([0.1, 0.0, 0.1])))
+    joints = HAND.joint_positions(THETA)
+    starts = np.concatenate([joints[0, :-1], joints[1, :-1], [joints[0, -1], joints[1, 0]]])
+    ends = np.concatenate([joints[0, 1:], joints[1, 1:], [joints[1, -1], joints[0, 0]]])
+    lower, _ = segment_circle_bounds(starts, ends, np.array([[0.1, 0.0, 0.1]]),
+                                     np.array([[0.0, 0.0, 1.0]]), 0.1, CONTACT_ACCURACY)
+    assert proven.capture is not None
+    assert proven.capture.translation == pytest.approx(float(lower.min()) - SAFETY, abs=1e-12)
+    assert 0.1 - CONTACT_ACCURACY - SAFETY <= proven.capture.translation <= 0.1 - SAFETY
+
+
+def test_a_start_bound_well_below_contact_is_not_refined(monkeypatch: pytest.MonkeyPatch
+                                                           ) -> None:
+    """The ring around finger 1 moved 4.015 cm along x: 0.15 mm into the
+    finger (R − t − r_f = 4 cm from its axis, less the shift). Its coarse start
+    bound (accuracy 0.1 mm) lies between three and two accuracies below 0: a
+    start in collision that no finer bound frees, bounded once."""
+    from cageopt.geometry.hand_shape import HandShape
+    from cageopt.geometry.tolerances import PATH_ACCURACY
+    from cageopt.proofs import linking
+    from cageopt.proofs.paths import clearance_bound
+
+    ring, shape = Torus(0.3, 0.1), HandShape.of(HAND, THETA)
+    pose = Pose(np.array([0.1 + 0.04015, 0.0, 0.1]))
+    coarse = clearance_bound(shape, ring, pose, PATH_ACCURACY)
+    assert -3.0 * PATH_ACCURACY <= coarse < -2.0 * PATH_ACCURACY
+    calls: list[float] = []
+
+    def counted(*args):  # type: ignore[no-untyped-def]
+        calls.append(args[-1])
+        return clearance_bound(*args)
+
+    monkeypatch.setattr(linking, "clearance_bound", counted)
+    assert linking.start_clearance(shape, ring, pose) == coarse
+    assert calls == [PATH_ACCURACY]
+
+
+@pytest.mark.parametrize("coarse", [0.0, -2.0e-4])
+def test_a_start_bound_of_zero_or_at_twice_its_accuracy_below_is_refined(
+        monkeypatch: pytest.MonkeyPatch, coarse: float) -> None:
+    """Bounds given here: the coarse one (accuracy 0.1 mm) exactly 0, or exactly
+    two accuracies below 0, neither positive nor below that: the next, finer
+    one (1 µm, positive) is taken."""
+    from cageopt.geometry.hand_shape import HandShape
+    from cageopt.geometry.tolerances import CONTACT_ACCURACY, PATH_ACCURACY
+    from cageopt.proofs import linking
+
+    given = {PATH_ACCURACY: coarse, CONTACT_ACCURACY: 5e-7}
+    monkeypatch.setattr(linking, "clearance_bound", lambda *args: given[args[-1]])
+    shape = HandShape.of(HAND, THETA)
+    assert linking.start_clearance(shape, Torus(0.3, 0.1), Pose(np.zeros(3))) == 5e-7
