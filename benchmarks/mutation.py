@@ -81,7 +81,8 @@ _SECOND = "tests/test_verify_second.py::test_"
 #: The soundness-critical modules and the tests relevant to each.
 TARGETS: tuple[Target, ...] = (
     Target("cageopt/certificate.py",
-           ("tests/test_certify_paper.py", "-k", "not automatic_placement and not disk_caged",
+           ("tests/test_certify_paper.py", "tests/test_certificate_by_hand.py", "-k",
+            "not automatic_placement and not disk_caged",
             "tests/test_disk_proof.py::test_prove_false_is_unproven_never_caged",
             "tests/test_disk_proof.py::test_counterexample_is_not_caged_by_the_api_and_the"
             "_residuals_still_hold")),
@@ -101,7 +102,7 @@ TARGETS: tuple[Target, ...] = (
     Target("cageopt/proofs/disk_depth.py",
            ("tests/test_kernels.py", "tests/test_object_bounds.py", "-k",
             "equal_the_numpy or disk or depth or tolerances", "tests/test_flood_fast.py",
-            "tests/test_disk_bodies.py",
+            "tests/test_disk_bodies.py", "tests/test_disk_depth_by_hand.py",
             "tests/test_disk_proof.py::test_depth_bounds_survive_every_motion_below_them",
             "tests/test_verify_cspace.py::test_cells_blocked_only_by_the_depth_bound_collide"
             "_everywhere")),
@@ -114,7 +115,8 @@ TARGETS: tuple[Target, ...] = (
     # The disk's cells run the compiled depth test first: the test that compares
     # them with the numpy bounds guards that path.
     Target("cageopt/proofs/bounds.py",
-           ("tests/test_object_bounds.py", "tests/test_verify_cspace.py", "-k",
+           ("tests/test_object_bounds.py", "tests/test_object_bounds_by_hand.py",
+            "tests/test_verify_cspace.py", "-k",
             "test_object_bounds or blocked_and_free or depth_bound or same_on_both_paths",
             "tests/test_kernels.py::test_the_cells_bounds_of_a_disk_are_the_same_on_both"
             "_paths")),
@@ -132,14 +134,15 @@ TARGETS: tuple[Target, ...] = (
     # The torus' loop argument for any hand of capsules on a palm face (the
     # Shadow hand's tests: they need the test extra's MJCF file).
     Target("cageopt/proofs/serial_linking.py",
-           ("tests/test_serial_linking.py", "tests/test_shadow_ring.py")),
+           ("tests/test_serial_linking.py", "tests/test_serial_linking_by_hand.py",
+            "tests/test_shadow_ring.py")),
     # The sphere's voxel proof: its caged verdicts, and the bracket's escapes
     # (free voxel chains taken without a re-check).
     Target("cageopt/proofs/voxels.py", ("tests/test_voxels.py", "tests/test_voxels_by_hand.py",
                                         "tests/test_verify_sphere.py")),
     # The escape-size bracket: which sizes it reports caged and escaping.
     Target("cageopt/proofs/threshold.py",
-           ("tests/test_threshold_bracket.py",
+           ("tests/test_threshold_bracket.py", "tests/test_threshold_by_hand.py",
             "tests/test_verify_sphere.py::test_escape_radius_bracket",
             "tests/test_verify_cspace.py::test_sphere_in_a_closed_box_and_its_escape_radius",
             "tests/test_verify_cspace.py::test_resized_objects_keep_their_centre")),
