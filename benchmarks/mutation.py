@@ -144,7 +144,7 @@ TARGETS: tuple[Target, ...] = (
     # they report caged and escaping.
     Target("cageopt/proofs/threshold.py",
            ("tests/test_threshold_bracket.py", "tests/test_threshold_by_hand.py",
-            "tests/test_prefer_opening.py",
+            "tests/test_prefer_opening.py", "tests/test_opening_bracket_by_hand.py",
             "tests/test_verify_sphere.py::test_escape_radius_bracket",
             "tests/test_verify_cspace.py::test_sphere_in_a_closed_box_and_its_escape_radius",
             "tests/test_verify_cspace.py::test_resized_objects_keep_their_centre")),
