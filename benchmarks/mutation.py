@@ -120,7 +120,7 @@ TARGETS: tuple[Target, ...] = (
             "test_object_bounds or blocked_and_free or depth_bound or same_on_both_paths",
             "tests/test_kernels.py::test_the_cells_bounds_of_a_disk_are_the_same_on_both"
             "_paths")),
-    Target("cageopt/geometry/distances.py", _BOUND_TESTS),
+    Target("cageopt/geometry/distances.py", (*_BOUND_TESTS, "tests/test_distances_by_hand.py")),
     Target("cageopt/geometry/hand_shape.py", _BOUND_TESTS),
     Target("cageopt/proofs/linking.py",
            ("tests/test_linking_by_hand.py",
