@@ -376,13 +376,11 @@ def reopen(tree: Tree, region: SortedRegion, refined: np.ndarray, pending: np.nd
 
 @dataclass(frozen=True)
 class Settled:
-    """How :func:`settle` ended: its last flood, the chains of tagged leaves from
-    the start to that flood's exit cells, and whether the leaves picked last
-    were refined (False: none of them could be, they are of the finest level)."""
+    """How :func:`settle` ended: its last flood, and the chains of tagged leaves
+    from the start to that flood's exit cells."""
 
     flood: Flood
     chains: tuple[np.ndarray, ...]
-    refined: bool
 
 
 #: A flood of a tree's leaves from (1,) the start's leaf, a region and its frontier;
@@ -405,10 +403,8 @@ def settle(tree: Tree, start_pose: tuple[FloatArray, FloatArray], flood_from: Fl
         chains = tuple(np.array(done.region.chain(int(key)), dtype=np.int64)
                        for key in done.exits)
         picks = pick(done, chains)
-        if picks is None:
-            return Settled(done, chains, True)
-        if tree.refine(picks) == 0:
-            return Settled(done, chains, False)
+        if picks is None or tree.refine(picks) == 0:  # stopped, or all of the finest level
+            return Settled(done, chains)
         start = tree.leaf_at(*start_pose)
         region, frontier = (reopen(tree, region, picks, done.pending, start) if resume
                             else (tree.region_of(start), start))
@@ -448,7 +444,8 @@ def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, res
     position, rotation = np.asarray(pose.position, dtype=float), pose.rotation
     tree = Tree(list(levels(bounds, resolution)), exits)
     start = tree.start_leaf(position, rotation)
-    spent, ended = _Spent(), []
+    spent = _Spent()
+    ended: list[Proof | None] = [None]  # the proof a round settled on
 
     def flood_from(start: np.ndarray, region: SortedRegion, frontier: np.ndarray) -> Flood:
         before, began = region.size, time.perf_counter()
@@ -464,19 +461,19 @@ def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, res
         return done
 
     def pick(done: Flood, chains: tuple[np.ndarray, ...]) -> np.ndarray | None:
-        ended.append(run.settled(done, partial(_capture, tree, done.region, position, rotation)))
-        if ended[-1] is not None:
+        ended[0] = run.settled(done, partial(_capture, tree, done.region, position, rotation))
+        if ended[0] is not None:
             return None
         picks = tree.leaking(done.region, np.unique(np.concatenate(chains)), order)
         if deadline is not None and clock() > deadline:
-            ended[-1] = run.proof(Verdict.UNKNOWN, Reason.TIME)
+            ended[0] = run.proof(Verdict.UNKNOWN, Reason.TIME)
             return None
         if picks.size == 0 or spent.escaping <= spent.flooding:
             began = time.perf_counter()
             escape = chain_escape(problem, bounds, exits, tree.centres, done, pose, start_c)
             spent.escaping += time.perf_counter() - began
             if escape is not None:
-                ended[-1] = run.proof(Verdict.ESCAPES, escape=escape)
+                ended[0] = run.proof(Verdict.ESCAPES, escape=escape)
                 return None
         return picks
 
@@ -485,8 +482,7 @@ def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, res
                resume)
     except KeyboardInterrupt:
         return run.proof(Verdict.INTERRUPTED)
-    proof = ended[-1] if ended else None
-    return proof if proof is not None else run.proof(Verdict.UNKNOWN, Reason.RESOLUTION)
+    return ended[0] if ended[0] is not None else run.proof(Verdict.UNKNOWN, Reason.RESOLUTION)
 
 
 __all__ = ["LEAKS", "ORDERS", "FloodFrom", "Order", "Pick", "Settled", "Tree",
