@@ -71,3 +71,8 @@ def disk_flood(hand: Hand, theta: Any, radius: float, centre: np.ndarray, axis: 
     turn = rotation_between(np.array([0.0, 0.0, 1.0]), np.asarray(axis, dtype=float))
     pose = Pose(np.asarray(centre, dtype=float), turn)
     return prove_disk_cage(problem, theta, pose, budget=Budget(cells=max_cells, deadline=deadline))
+
+
+def interrupt(*_: object, **__: object) -> None:
+    """Ctrl-C, where a proof calls this (a stand-in monkeypatched over one of its steps)."""
+    raise KeyboardInterrupt

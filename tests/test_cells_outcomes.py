@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from internals import bounds_of
+from internals import bounds_of, interrupt
 
 from cageopt import Pose, load_problem
 from cageopt.geometry.tolerances import RELATIVE
@@ -37,11 +37,6 @@ OPENED = [0.85 * t for t in CAGE_THETA]
 
 def sphere() -> object:
     return load_problem(PROBLEMS / "paper_sphere.toml")
-
-
-def interrupt(*_: object, **__: object) -> None:
-    """Ctrl-C, where the proof calls this."""
-    raise KeyboardInterrupt
 
 
 def test_the_paper_cage_on_one_level() -> None:

@@ -24,8 +24,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from internals import disk_flood, prove_disk_cage
+from internals import disk_flood, interrupt, prove_disk_cage
 from own_geometry import hand_joints
+from test_flood_fast import posts as lidded_posts
 
 from cageopt import Pose, Problem, load_problem
 from cageopt.errors import ProblemError, UnsupportedProblemError
@@ -44,8 +45,7 @@ PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 def posts(count: int, lid: bool = True) -> tuple[Hand, list[float]]:
     """``count`` posts of radius 3 cm, 5 cm tall on a circle of 0.1 m, under a lid
     of bars meeting on the axis (θ2 = π/2) or with their second links straight up."""
-    hand = Hand(count, np.array([POST, LID]), RING, FINGER, np.array([[0.0, math.pi]] * 2))
-    return hand, [0.5 * math.pi, 0.5 * math.pi if lid else 0.0]
+    return lidded_posts(lid, count)
 
 
 def disk_problem(hand: Hand, theta: list[float], radius: float) -> Problem:
@@ -213,11 +213,6 @@ def test_either_clock_alone_ends_the_flood_at_its_deadline(jammed, monkeypatch,
     monkeypatch.setattr(stopped_clock, lambda: -math.inf)
     proof = disk_flood(hand, theta, 0.062, START, UP, deadline=0.0)
     assert proof.reason is Reason.TIME and not proof.proven
-
-
-def interrupt(*_: object, **__: object) -> None:
-    """Ctrl-C, where the proof calls this."""
-    raise KeyboardInterrupt
 
 
 def test_ctrl_c_during_the_flood_is_interrupted(jammed, monkeypatch) -> None:

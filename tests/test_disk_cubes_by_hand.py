@@ -16,6 +16,7 @@ import sys
 import numpy as np
 import pytest
 from internals import CellBudget, DiskBodies, blocked_cubes, palm_wall
+from test_blocked_cubes import posts as upright_posts
 
 from cageopt import kernels
 from cageopt.hand import Hand
@@ -28,9 +29,8 @@ ROOT_CELLS = 4
 
 
 def posts(finger_radius: float) -> DiskBodies:
-    """The three upright fingers of radius ``finger_radius`` [m]."""
-    hand = Hand(3, np.array([0.2]), 0.1, finger_radius, np.array([[0.0, math.pi]]))
-    return DiskBodies.of(hand, hand.joint_positions([0.5 * math.pi]))
+    """The three upright fingers of radius ``finger_radius`` [m], as the proof sees them."""
+    return upright_posts(finger_radius)[0]
 
 
 def both_searches(bodies: DiskBodies, centres: np.ndarray, side: float, radius: float,

@@ -24,6 +24,7 @@ from internals import (
     HandShape,
     VoxelGrid,
     clearances,
+    interrupt,
     prove_voxels,
     voxel_seeds,
     voxel_segment,
@@ -382,9 +383,8 @@ def test_the_budget_bounds_the_next_grid(refine: bool, grids: int, reason: Reaso
                                          ) -> None:
     start, theta = CONTACT
     problem = sphere_problem()
-    first = prove_voxels(problem, theta, Pose(start), resolution=0.005, budget=10 ** 6)
-    second = first.details.levels[1]
-    budget = 8 * int(np.prod(second.shape)) - (0 if refine else 1)
+    second = 2 * first_grid(theta, start)[2]  # the second grid's counts: voxels halved
+    budget = 8 * int(np.prod(second)) - (0 if refine else 1)
     proof = prove_voxels(problem, theta, Pose(start), resolution=0.005, budget=budget)
     assert len(proof.details.levels) == grids and proof.reason is reason
     assert proof.verdict is (Verdict.ESCAPES if refine else Verdict.UNKNOWN)
@@ -394,9 +394,9 @@ def test_the_budget_bounds_the_next_grid(refine: bool, grids: int, reason: Reaso
     (1.0, Verdict.CAGED),  # the resolution is the second grid's voxel: it is reached
     (1.0 + 1e-6, Verdict.UNKNOWN),  # a hair coarser: the first grid is the last
 ])
-def test_the_resolution_bounds_the_finest_grid(cage, coarser: float, verdict: Verdict) -> None:
+def test_the_resolution_bounds_the_finest_grid(coarser: float, verdict: Verdict) -> None:
     """The paper's cage is proven on its second grid, not on its first."""
-    resolution = cage[0].details.levels[1].voxel * coarser
+    resolution = first_grid(CAGE_THETA, CAGE_START)[1] / 2.0 * coarser
     proof = prove_voxels(sphere_problem(), CAGE_THETA, Pose(CAGE_START), resolution=resolution,
                          budget=10 ** 6)
     assert proof.verdict is verdict
@@ -488,9 +488,6 @@ def test_an_off_axis_start_widens_the_first_grid() -> None:
 
 
 def test_ctrl_c_while_backing_off_is_interrupted(monkeypatch) -> None:
-    def interrupt(*_: object, **__: object) -> None:
-        raise KeyboardInterrupt
-
     monkeypatch.setattr(voxels_module, "retreat", interrupt)
     proof = prove_voxels(sphere_problem(), [0.0] * 3, Pose(np.array([0.0, 0.0, 0.15])),
                          resolution=0.005, budget=10 ** 6)
