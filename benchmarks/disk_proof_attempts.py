@@ -2,16 +2,23 @@
 
 ``synthesize`` certifies its candidates best first; for a disk each
 certificate runs the centre-flood proof (:mod:`cageopt.proofs.centre_flood`), which on
-some designs runs out of its 600 k cells after 5–15 s without a verdict. A
+some designs runs out of its 600 k cells after 1–6 s without a verdict, and
+then the escape search (:mod:`cageopt.certificate`). A
 point whose proof failed is not proven again (starts that reach one optimum
 mostly polish to one point; ``cageopt.candidates``). Here every disk
 design of the random comparison (``solver_comparison.py``) is synthesised
 with no limit on the proofs (``disk_proof_attempts=None``), in two
-processes, and each proof's outcome and time are recorded in order, grouped
-by candidate. Since the candidates are tried in the same order under any
-limit, the outcome under a limit of K candidates with a proof that ran out
-is read off that sequence: caged exactly when a proof succeeds before or in
-the K-th such candidate; the proof time spent is the sequence's up to there.
+processes, and each proof's outcome and time are recorded in order (and how
+many of them each candidate had): the flood's status, the proof's verdict (``caged``,
+``escape_proven`` by the flood's slide or the escape search, or
+``unresolved``), the escape search's time, θ̄ and the pose
+(``unresolved_disk_steps.py`` proves the unresolved ones again by ``verify``'s
+cascade). Since the candidates are tried
+in the same order under any limit, the outcome under a limit of K candidates
+with a proof that ran out is read off that sequence: caged exactly when a
+proof succeeds before or in the K-th such candidate; the proof time spent is
+the sequence's up to there. With no limit the sequence does not depend on the
+escape search, so its time is what the search adds to the syntheses.
 
 Usage: ``python benchmarks/disk_proof_attempts.py [--designs 90] [--seeds 1 2]``.
 Writes ``benchmarks/results/disk_proof_attempts.json``.
@@ -20,6 +27,7 @@ Writes ``benchmarks/results/disk_proof_attempts.json``.
 from __future__ import annotations
 
 import argparse
+import itertools
 import multiprocessing
 import sys
 import time
@@ -32,55 +40,97 @@ from _common import ignore_sigint, run
 from solver_comparison import random_problems
 
 BUDGETS = (1, 2, 3, 5)
+#: A proof's verdict: the cage proven, an escape proven, or neither.
+CAGED, ESCAPE_PROVEN, UNRESOLVED = "caged", "escape_proven", "unresolved"
+#: The flood's statuses of a proof that ran out (``Certificate.disk_ran_out``, when
+#: no escape is proven either).
+RAN_OUT = ("unresolved", "out_of_time")
 
 
 def run_design(seed: int, index: int, designs: int) -> dict[str, Any]:
     """One design's synthesis with every disk proof, and the proofs in order,
     grouped by candidate (its polished point, then its own)."""
-    import cageopt.certificate as certificate
+    import cageopt.candidates as certifier
     from cageopt import synthesis
     from cageopt.candidates import CandidateCertifier
 
     problem = next(p for i, _, p in random_problems(designs, seed) if i == index)
     candidates: list[list[dict[str, Any]]] = []
-    verdict, candidate = certificate._disk_verdict, CandidateCertifier.certify_candidate
+    certify, candidate = certifier.certify, CandidateCertifier.certify_candidate
 
-    def recorded(*args: Any) -> Any:
-        out = verdict(*args)
-        if out[1] is not None and candidates:
-            candidates[-1].append({"status": out[1].details_json()["status"],
-                                   "time_s": out[1].time_s})
+    def recorded(*args: Any, **kwargs: Any) -> Any:
+        out = certify(*args, **kwargs)
+        if out.disk_proof is not None and candidates:
+            candidates[-1].append(proof_row(out))
         return out
 
     def opened(self: Any, points: Any) -> Any:
         candidates.append([])
         return candidate(self, points)
 
-    certificate._disk_verdict = recorded  # type: ignore[assignment]
+    certifier.certify = recorded
     CandidateCertifier.certify_candidate = opened  # type: ignore[method-assign]
     try:
         started = time.perf_counter()
         result = synthesis.synthesize(problem, disk_proof_attempts=None)
         elapsed = time.perf_counter() - started
     finally:
-        certificate._disk_verdict = verdict
+        certifier.certify = certify
         CandidateCertifier.certify_candidate = candidate  # type: ignore[method-assign]
     return {"seed": seed, "design": index, "status": result.status.value,
             "margin": result.margin, "time_s": elapsed,
             "proofs": [p for group in candidates for p in group],
-            "candidates": [group for group in candidates if group]}
+            "candidates": [len(group) for group in candidates if group]}
+
+
+def groups(row: dict[str, Any]) -> list[list[dict[str, Any]]]:
+    """A row's proofs grouped by candidate (``row["candidates"]``: the proofs of each)."""
+    bounds = [0, *itertools.accumulate(row["candidates"])]
+    return [row["proofs"][a:b] for a, b in itertools.pairwise(bounds)]
+
+
+def proof_row(certificate: Any) -> dict[str, Any]:
+    """One disk proof of a certificate: the flood's status, the verdict, the
+    times [s], θ̄ [rad] and the pose."""
+    from cageopt.proofs import Verdict
+
+    flood, escape = certificate.disk_proof, certificate.disk_escape
+    verdict = certificate.disk_verdict
+    escape_s = 0.0 if escape is None else escape.time_s
+    return {"status": flood.details_json()["status"],
+            "verdict": (CAGED if verdict is Verdict.CAGED else ESCAPE_PROVEN
+                        if verdict is Verdict.ESCAPES else UNRESOLVED),
+            "time_s": flood.time_s + escape_s, "escape_s": escape_s,
+            "theta": [float(v) for v in certificate.theta],
+            "object_pose": certificate.object_pose.to_json()}
+
+
+def ran_out(proof: dict[str, Any]) -> bool:
+    """Whether a proof spends one of a synthesis' attempts (:data:`RAN_OUT`)."""
+    return proof["status"] in RAN_OUT and proof["verdict"] == UNRESOLVED
+
+
+def design_outcome(row: dict[str, Any]) -> str:
+    """``caged``; else ``unresolved`` when a proof is; else ``escape_proven``
+    when every proof is; ``no_proof`` when none ran."""
+    verdicts = {p["verdict"] for p in row["proofs"]}
+    if row["status"] == "caged":
+        return CAGED
+    if not verdicts:
+        return "no_proof"
+    return UNRESOLVED if UNRESOLVED in verdicts else ESCAPE_PROVEN
 
 
 def under_budget(row: dict[str, Any], budget: int) -> tuple[bool, float]:
     """(caged, proof seconds spent) had the synthesis stopped proving after
     ``budget`` candidates with a proof that ran out of cells."""
-    spent, ran_out = 0.0, 0
-    for group in row["candidates"]:
+    spent, spent_attempts = 0.0, 0
+    for group in groups(row):
         spent += sum(p["time_s"] for p in group)
-        if any(p["status"] == "proven" for p in group):
+        if any(p["verdict"] == CAGED for p in group):
             return True, spent
-        ran_out += any(p["status"] == "unresolved" for p in group)
-        if ran_out == budget:
+        spent_attempts += any(ran_out(p) for p in group)
+        if spent_attempts == budget:
             break
     return False, spent
 
@@ -95,7 +145,7 @@ def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
             rows.append(row)
             print(f"seed {row['seed']} design {row['design']:2d}: {row['status']:13s} "
                   f"{row['time_s']:6.1f} s, proofs "
-                  f"{' '.join(p['status'][:3] for p in row['proofs']) or '-'}",
+                  f"{' '.join(p['verdict'][:3] for p in row['proofs']) or '-'}",
                   file=sys.stderr, flush=True)
         pool.close()
     finally:
@@ -111,10 +161,17 @@ def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
                       "proof_s": sum(s for _, s in outcomes.values())})
     results["proven_after"] = [
         {"seed": r["seed"], "design": r["design"],
-         "ran_out_before": sum(any(p["status"] == "unresolved" for p in g)
-                               for g in r["candidates"][:k])}
-        for r in proving for k, group in enumerate(r["candidates"])
-        if any(p["status"] == "proven" for p in group)]
+         "ran_out_before": sum(any(ran_out(p) for p in g) for g in groups(r)[:k])}
+        for r in proving for k, group in enumerate(groups(r))
+        if any(p["verdict"] == CAGED for p in group)]
+    proofs = [p for r in rows for p in r["proofs"]]
+    results["verdicts"] = {v: sum(p["verdict"] == v for p in proofs)
+                           for v in (CAGED, ESCAPE_PROVEN, UNRESOLVED)}
+    results["designs_by_outcome"] = {
+        o: sum(design_outcome(r) == o for r in rows)
+        for o in (CAGED, ESCAPE_PROVEN, UNRESOLVED, "no_proof")}
+    results["escape_s"] = sum(p["escape_s"] for p in proofs)
+    results["synthesis_s"] = sum(r["time_s"] for r in rows)
 
 
 def run_job(job: tuple[int, int, int]) -> dict[str, Any]:

@@ -13,6 +13,8 @@ cageopt.
 from __future__ import annotations
 
 import math
+import statistics
+from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
@@ -192,7 +194,55 @@ def disk_proof_attempts(data: Data) -> str:
     lines = grid((f"candidates whose proof ran out of cells, of {len(rows)} disks "
                   f"({caged} caged)", "cages lost", "proof time, all designs [s]"), table)
     lines += ["", f"With no limit the slowest design's synthesis took {slowest:.0f} s."]
+    verdicts, designs = data["verdicts"], data["designs_by_outcome"]
+    lines += ["", *grid(("every proof (no limit)", "caged", "escape proven", "unresolved"),
+                        [(f"{sum(verdicts.values())} proofs", verdicts["caged"],
+                          verdicts["escape_proven"], verdicts["unresolved"]),
+                         (f"{len(rows)} designs ({designs['no_proof']} without a proof: "
+                          "no cage)", designs["caged"], designs["escape_proven"],
+                          designs["unresolved"])])]
+    lines += ["", f"The escape search after an undecided flood took {data['escape_s']:.0f} s "
+              f"of the {data['synthesis_s']:.0f} s of all syntheses."]
     return _finish(lines, data, "python benchmarks/disk_proof_attempts.py")
+
+
+#: The disk cascade's steps as unresolved_disk_steps.py names them, and in words.
+CASCADE_STEPS = {"cells": "first cells (20 k)", "try": "escape try (2,000 iterations)",
+                 "flood": "centre flood (1 M cells)",
+                 "search": "longer escape search (30 k iterations, 3 seeds)",
+                 "last_cells": "last cells (16 M)"}
+
+
+def unresolved_disk_steps(data: Data) -> str:
+    rows = data["rows"]
+    table = []
+    for step, words in CASCADE_STEPS.items():
+        runs = [r["steps"][step] for r in rows if step in r["steps"]]
+        if not runs:
+            continue
+        reasons = Counter(p["reason"] for p in runs if p["verdict"] == "unknown")
+        table.append((words, len(runs), sum(p["verdict"] == "caged" for p in runs),
+                      sum(p["verdict"] == "escapes" for p in runs),
+                      ", ".join(f"{n} {reason}" for reason, n in sorted(reasons.items())) or "0",
+                      num(statistics.median(p["time_s"] for p in runs), 1),
+                      num(max(p["time_s"] for p in runs), 1)))
+    lines = grid(("step, alone", "candidates", "caged", "escapes", "unknown (reason)",
+                  "median time [s]", "longest [s]"), table)
+    decided = Counter(r["decided_by"] for r in rows)
+    designs = len({(r["seed"], r["design"]) for r in rows})
+    outcome = [f"{n} decided by the {CASCADE_STEPS[k]}" for k, n in decided.items()
+               if k in CASCADE_STEPS]
+    outcome += [f"{decided[None]} undecided after every step"] if decided[None] else []
+    outcome += ([f"{decided['not run']} undecided before the last cells (not run on them)"]
+                if decided["not run"] else [])
+    lines += ["", f"`verify`'s cascade on these {len(rows)} candidates of {designs} designs: "
+              f"{'; '.join(outcome)}."]
+    checked = [r["verify"] for r in rows if "verify" in r]
+    if checked:
+        lines += ["", f"`verify` itself on {len(checked)} of them: "
+                  + ", ".join(f"{c['verdict']} ({c['method']}, {c['time_s']:.0f} s)"
+                              for c in checked) + "."]
+    return _finish(lines, data, "python benchmarks/unresolved_disk_steps.py")
 
 
 def disk_proof(data: Data) -> str:
@@ -802,6 +852,7 @@ TABLES: dict[str, Callable[[Data], str]] = {
     "synthesis_equivalence": synthesis_equivalence,
     "start_rules": start_rules,
     "disk_proof_attempts": disk_proof_attempts,
+    "unresolved_disk_steps": unresolved_disk_steps,
     "disk_proof": disk_proof,
     "speed": speed,
     "speed.sweep": speed_sweep,

@@ -31,7 +31,8 @@ MESH_OPTIONS = ("starts", "seed", "polish", "solver", "progress", "solves")
 
 
 def certify(problem: Problem, theta: Any, object_pose: Any = None, *, prove: bool = True,
-            budget: Budget | int | None = None) -> certificate.Certificate | CompositeCertificate:
+            budget: Budget | int | None = None, time_limit: float | None = None
+            ) -> certificate.Certificate | CompositeCertificate:
     """Check every caging requirement of ``problem`` at θ̄ (L,) [rad].
 
     ``object_pose`` is a :class:`~cageopt.objects.Pose`, a ``(position,
@@ -39,17 +40,18 @@ def certify(problem: Problem, theta: Any, object_pose: Any = None, *, prove: boo
     fixed pose, else the object placed on the palm axis). A mesh gets the
     composite certificate (:func:`cageopt.mesh.composite.certify_composite`),
     every other shape :func:`cageopt.certificate.certify`; ``prove`` and
-    ``budget`` (its cells: a :class:`~cageopt.proofs.Budget` or an integer) are
-    the disk proof's (of a disk primitive, for a mesh).
+    ``budget`` (its cells: a :class:`~cageopt.proofs.Budget` or an integer) and
+    ``time_limit`` (its deadline [s] from now) are the disk proof's (of a disk
+    primitive, for a mesh).
     """
     instance("problem", problem, Problem, "a Problem (cageopt.load_problem)")
     if problem.object.shape == "mesh":
         from cageopt.mesh.composite import certify_composite
 
         return certify_composite(problem, theta, object_pose, prove=prove,
-                                 budget=budget)
+                                 budget=budget, time_limit=time_limit)
     return certificate.certify(problem, theta, object_pose, prove=prove,
-                               budget=budget)
+                               budget=budget, time_limit=time_limit)
 
 
 def synthesize(problem: Problem, **options: Any) -> SynthesisResult | CompositeResult:
@@ -57,8 +59,8 @@ def synthesize(problem: Problem, **options: Any) -> SynthesisResult | CompositeR
 
     ``options`` are :func:`cageopt.synthesis.synthesize`'s (``starts``,
     ``seed``, ``polish``, ``solver``, ``progress``, ``strategy``,
-    ``fallback``, ``warm_start``, ``disk_proof_attempts``). A mesh problem is
-    solved through its primitive
+    ``fallback``, ``warm_start``, ``disk_proof_attempts``,
+    ``proof_time_limit``). A mesh problem is solved through its primitive
     (:func:`cageopt.mesh.composite.synthesize_composite`) and takes
     :data:`MESH_OPTIONS`; another option is a ProblemError naming it.
     """

@@ -10,10 +10,15 @@ every certificate whose other requirements hold runs the centre-flood proof
   :data:`SAME_CONFIGURATION` of one whose proof failed is not proven again,
   and neither is that candidate's own point;
 * after :data:`DISK_PROOF_ATTEMPTS` candidates with a proof that ran out of
-  cells or time, no later point is proven;
-* each proof has a deadline of :data:`PROOF_SECONDS` (then it ran out of
-  time: ``out_of_time``, never caged). Sweeps synthesise their designs, so
-  they inherit it.
+  cells or time (and proved no escape either), no later point is proven;
+* each proof has a deadline, :data:`PROOF_SECONDS` unless the synthesis
+  gives another (then it ran out of time: ``out_of_time``, never caged); the
+  escape search after an undecided flood (:mod:`cageopt.certificate`) runs
+  within what the flood left of it. Sweeps synthesise their designs, so they
+  inherit it;
+* the escape search runs until :data:`ESCAPE_SEARCHES` of them found no
+  escape; later undecided floods stay undecided at once (searches that find
+  an escape do not count).
 
 A point not proven is certified with ``prove=False`` (``unproven``, never
 caged), so these rules can only refuse cages, never accept one. Spheres and
@@ -29,7 +34,8 @@ from cageopt.certificate import Certificate, CertificateStatus, certify
 from cageopt.formulation import Formulation
 from cageopt.nlp import SolveOutcome
 from cageopt.problem import Problem
-from cageopt.proofs import Budget
+from cageopt.proofs import Budget, Verdict
+from cageopt.proofs.budget import PROOF_SECONDS
 
 #: A synthesis stops proving disk candidates once this many had a proof that
 #: ran out of cells. On the 60 random disks of
@@ -37,8 +43,11 @@ from cageopt.proofs import Budget
 #: candidate, none after two.
 DISK_PROOF_ATTEMPTS = 3
 
-#: The deadline of one candidate's disk proof [s].
-PROOF_SECONDS = 10.0
+#: A synthesis stops the escape search after an undecided flood once this many
+#: found no escape. On the 60 random disks of ``benchmarks/disk_proof_attempts.py``
+#: none of the 73 searches after an unresolved flood found one (1.7 s each,
+#: median, against 0.6 s for the flood): the candidates of one design are alike.
+ESCAPE_SEARCHES = 1
 
 #: Two configurations closer than this in every joint [rad] and placement
 #: coordinate [m] are one for the disk proof: a failed proof is not repeated.
@@ -53,13 +62,17 @@ def point_of(outcome: SolveOutcome) -> FloatArray:
 class CandidateCertifier:
     """The certificates of one synthesis' candidates: the points whose disk
     proof failed, and how many more candidates' proofs may run out of cells
-    (``attempts_left``, None: no limit). ``proofs_skipped`` counts the points
+    (``attempts_left``, None: no limit), each proof's deadline
+    (``proof_seconds`` [s] from its start), and how many more escape searches
+    may find nothing (``escapes_left``). ``proofs_skipped`` counts the points
     certified without the proof."""
 
     def __init__(self, problem: Problem, formulation: Formulation,
-                 disk_proof_attempts: int | None) -> None:
+                 disk_proof_attempts: int | None, proof_seconds: float = PROOF_SECONDS) -> None:
         self.problem, self.formulation = problem, formulation
         self.attempts_left = disk_proof_attempts
+        self.proof_seconds = proof_seconds
+        self.escapes_left = ESCAPE_SEARCHES
         self.proofs_skipped = 0
         self._failed: list[FloatArray] = []
 
@@ -75,13 +88,12 @@ class CandidateCertifier:
         is certified caged, else the last tried; with its certificate. When
         the first point repeats a failed proof, or is not proven, the others
         are not tried (they could not be caged). A candidate with a proof that
-        ran out of cells spends one attempt."""
+        ran out of cells or time without a proven escape spends one attempt."""
         ran_out = False
         repeat = bool(self._failed) and self.repeats(point_of(points[0]))
         for point in points[:1] if repeat else points:
             certificate = self.certify(point)
-            proof = certificate.disk_proof
-            ran_out = ran_out or (proof is not None and proof.ran_out)
+            ran_out = ran_out or certificate.disk_ran_out
             if certificate.caged or certificate.status is CertificateStatus.UNPROVEN:
                 break
         if ran_out and self.attempts_left is not None:
@@ -97,7 +109,11 @@ class CandidateCertifier:
                  and (point is None or not self.repeats(point)))
         certificate = certify(self.problem, outcome.theta,
                               self.formulation.pose(outcome.placement), prove=prove,
-                              budget=Budget().within(PROOF_SECONDS) if prove else None)
+                              budget=Budget().within(self.proof_seconds) if prove else None,
+                              escape_search=self.escapes_left > 0)
+        escape = certificate.disk_escape
+        if escape is not None and escape.verdict is not Verdict.ESCAPES:
+            self.escapes_left -= 1
         proof = certificate.disk_proof
         if certificate.status is CertificateStatus.UNPROVEN:
             self.proofs_skipped += 1

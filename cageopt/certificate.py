@@ -11,6 +11,14 @@ A configuration is *caged* only when all of these hold (docs/reference.md):
    paper's (15)–(17) with the centre's winding number are not sufficient for a
    disk (docs/reference.md), so a disk is caged only when that proof holds.
 
+When the centre flood ends undecided (its cells ran out, or it reached the
+outside of the hand's reach), the escape planner of ``verify``'s cascade
+(:class:`cageopt.proofs.cascade.PlannerProver`, at the resolution of the
+cascade's escape try) looks for a way out within the same budget and
+deadline: an escape it finds is re-checked and is a proof that the disk is
+not caged (``disk_escape``, with its path); finding none leaves the proof
+undecided. A proven cage never reaches it, so its cost is the flood's alone.
+
 Which argument makes the verdict a proof is named in ``proof``: "conditions"
 (sphere: the paper's (11), (12), (14) and the winding number), "linking"
 (ring: linking number ±1, the tip gap (18) and collision-freeness; see
@@ -34,14 +42,15 @@ import numpy as np
 from cageopt import progress
 from cageopt._validate import FloatArray, boolean, instance, integer
 from cageopt.collision import clearance as object_clearance
-from cageopt.collision import hand_bodies, self_clearance
+from cageopt.collision import fcl_collision, hand_bodies, self_clearance
 from cageopt.conditions import Profile, paper_conditions
 from cageopt.errors import ProblemError, UnsupportedProblemError
 from cageopt.hints import unit_hints
 from cageopt.objects import Pose, as_pose
 from cageopt.placement import encloses, enclosure_number, place_object
 from cageopt.problem import Problem
-from cageopt.proofs import Budget, Proof, centre_flood
+from cageopt.proofs import Budget, Proof, Reason, Verdict, centre_flood
+from cageopt.proofs.cascade import PlannerProver, Task, planner_resolution
 
 #: Names of the requirements that are not one of the paper's inequalities.
 ENCLOSURE, SELF_COLLISION, JOINT_LIMITS, COLLISION_FREE, DISK_PROOF = (
@@ -88,6 +97,10 @@ class Certificate:
         disk_proof: disks: the centre-flood proof (its details:
             :class:`~cageopt.proofs.centre_flood.FloodDetails`; None when skipped,
             when another requirement failed first, or for other shapes).
+        disk_escape: disks: the escape planner's proof after an undecided centre
+            flood (module docstring; its details:
+            :class:`~cageopt.proofs.se3_escape.PlannerDetails`, its path when it
+            escapes); None when the flood decided or did not run.
         hints: sentences on what looks like a slip of units behind a failure
             (:mod:`cageopt.hints`; empty when caged).
     """
@@ -109,6 +122,7 @@ class Certificate:
     proof: str = "conditions"
     disk_proof: Proof | None = None
     hints: tuple[str, ...] = ()
+    disk_escape: Proof | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.status, CertificateStatus):
@@ -120,6 +134,21 @@ class Certificate:
     def caged(self) -> bool:
         """True only when every requirement holds (the shape's proof included)."""
         return self.status is CertificateStatus.CAGED
+
+    @property
+    def disk_verdict(self) -> Verdict | None:
+        """Disks: what the disk proof established — caged (the flood), escapes
+        (the flood's straight slide or the escape planner's path, both
+        re-checked), unknown or interrupted; None when no disk proof ran."""
+        if self.disk_escape is not None and self.disk_escape.verdict is not Verdict.UNKNOWN:
+            return self.disk_escape.verdict
+        return None if self.disk_proof is None else self.disk_proof.verdict
+
+    @property
+    def disk_ran_out(self) -> bool:
+        """Disks: the flood ran out of cells or time and no escape is proven."""
+        return (self.disk_proof is not None and self.disk_proof.ran_out
+                and self.disk_verdict is Verdict.UNKNOWN)
 
     def to_json(self) -> dict[str, Any]:
         """The JSON object of docs/reference.md (plus a few explanatory fields)."""
@@ -140,9 +169,19 @@ class Certificate:
             "status": self.status.value,
             "proof": self.proof,
             "disk_proof": None if self.disk_proof is None else self.disk_proof.details_json(),
+            "disk_escape": None if self.disk_escape is None else _escape_json(self.disk_escape),
             "time_s": self.time_s,
             "hints": list(self.hints),
         }
+
+
+def _escape_json(escape: Proof) -> dict[str, Any]:
+    """The escape planner's proof as JSON: its verdict, why undecided, its
+    numbers and the escape path (poses, empty unless it escapes)."""
+    return {"verdict": escape.verdict.value,
+            "reason": None if escape.reason is None else escape.reason.value,
+            "summary": escape.summary, **escape.details_json(), "time_s": escape.time_s,
+            "path": [pose.to_json() for pose in escape.path]}
 
 
 def integral(value: float) -> int | float | None:
@@ -154,7 +193,8 @@ def integral(value: float) -> int | float | None:
 
 
 def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
-            prove: bool = True, budget: Budget | int | None = None) -> Certificate:
+            prove: bool = True, budget: Budget | int | None = None,
+            time_limit: float | None = None, escape_search: bool = True) -> Certificate:
     """Check every caging requirement at θ̄ (L,) [rad] and the object's pose.
 
     The pose is, in order: ``object_pose``; the problem's fixed pose; or, when
@@ -169,7 +209,15 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
             UNPROVEN at best, never CAGED.
         budget: the disk proof's cells (a :class:`~cageopt.proofs.Budget`, or an
             integer; default :data:`cageopt.proofs.centre_flood.DEFAULT_CELLS`);
-            running out fails the proof.
+            running out fails the proof. A Budget's ``planner`` bounds the escape
+            planner after an undecided flood (default
+            :data:`cageopt.proofs.budget.PLANNER` iterations), its ``deadline``
+            both.
+        time_limit: [s] the disk proof's deadline from now (the earlier of it
+            and the budget's): a proof still running then ends undecided
+            (``out_of_time``), never caged. None: the budget's deadline alone.
+        escape_search: disks: after an undecided flood, look for an escape
+            (module docstring); False leaves the proof undecided at once.
     """
     started = time.perf_counter()
     instance("problem", problem, Problem, "a Problem (cageopt.load_problem)")
@@ -177,7 +225,8 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
         raise UnsupportedProblemError(
             f"object.shape: this certificate checks spheres, disks and rings, not "
             f"{problem.object.shape!r} (cageopt.certify takes every shape)")
-    prove, budget = boolean("prove", prove), _budget(budget)
+    prove, budget = boolean("prove", prove), _budget(budget, time_limit)
+    escape_search = boolean("escape_search", escape_search)
     hand = problem.paper_hand("certify (the paper's conditions)")
     theta = hand.check_theta(theta)
     joints = hand.joint_positions(theta)
@@ -208,9 +257,10 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
     if not hand.within_limits(theta):
         failures.append(JOINT_LIMITS)
     status = CertificateStatus.NOT_CAGED if failures else CertificateStatus.CAGED
-    proof = None
+    proof = escape = None
     if problem.object.shape == "disk" and not failures:
         status, proof = _disk_verdict(problem, theta, pose, prove, budget)
+        escape = _escape_after(problem, theta, pose, proof, budget) if escape_search else None
         if status is CertificateStatus.NOT_CAGED:
             failures.append(DISK_PROOF)
 
@@ -221,17 +271,18 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
         conditions=residuals, enclosure=round(enclosure, 6) + 0.0, failures=tuple(failures),
         time_s=time.perf_counter() - started,
         status=status, proof=PROOFS[problem.object.shape], disk_proof=proof,
-        hints=unit_hints(problem, theta, pose) if failures else (),
+        hints=unit_hints(problem, theta, pose) if failures else (), disk_escape=escape,
     )
 
 
-def _budget(budget: Budget | int | None) -> Budget | None:
-    """The disk proof's budget: a Budget, an integer number of cells, or None."""
+def _budget(budget: Budget | int | None, time_limit: float | None) -> Budget:
+    """The disk proof's budget: a Budget, an integer number of cells, or None
+    (every default), with the deadline ``time_limit`` [s] from now."""
     if budget is None or isinstance(budget, Budget):
-        return budget
+        return (budget or Budget()).within(time_limit)
     if isinstance(budget, bool) or not isinstance(budget, int):
         raise ProblemError("budget", f"expected a Budget or a number of cells, got {budget!r}")
-    return Budget(cells=integer("budget", budget, minimum=1))
+    return Budget(cells=integer("budget", budget, minimum=1)).within(time_limit)
 
 
 def _disk_verdict(problem: Problem, theta: FloatArray, pose: Pose, prove: bool,
@@ -244,3 +295,18 @@ def _disk_verdict(problem: Problem, theta: FloatArray, pose: Pose, prove: bool,
     if proof.interrupted:  # Ctrl-C: no certificate either way
         raise KeyboardInterrupt
     return (CertificateStatus.CAGED if proof.proven else CertificateStatus.NOT_CAGED), proof
+
+
+def _escape_after(problem: Problem, theta: FloatArray, pose: Pose, flood: Proof | None,
+                  budget: Budget) -> Proof | None:
+    """The escape planner's proof after an undecided centre flood (module
+    docstring), within ``budget``; None when the flood decided, did not run, or
+    ran out of time (the planner would stop before its first iteration)."""
+    if flood is None or flood.verdict is not Verdict.UNKNOWN or flood.reason is Reason.TIME:
+        return None
+    with progress.step("disk escape"):
+        escape = PlannerProver().decide(Task(problem, theta, pose, planner_resolution(problem),
+                                             budget, collision=fcl_collision))
+    if escape.interrupted:  # Ctrl-C: no certificate either way
+        raise KeyboardInterrupt
+    return escape

@@ -43,6 +43,7 @@ from cageopt._validate import (
     integer,
     nonnegative_float,
     optional_callable,
+    positive_float,
 )
 from cageopt.candidates import DISK_PROOF_ATTEMPTS, CandidateCertifier
 from cageopt.capture import MARGIN_TOLERANCE, Prefer
@@ -56,6 +57,7 @@ from cageopt.nlp import CageProgram, SolveOutcome, SolverStatus, cage_program
 from cageopt.nlp.outcome import METHODS, RELAXABLE
 from cageopt.objects import Pose, as_pose
 from cageopt.problem import Problem
+from cageopt.proofs.budget import PROOF_SECONDS
 from cageopt.synthesis_result import StartRecord, Status, SynthesisResult
 
 #: ``synthesize``'s ``solver`` choices: "auto" (SQP, then IPOPT) or one method.
@@ -93,6 +95,7 @@ def synthesize(
     disk_proof_attempts: int | None = DISK_PROOF_ATTEMPTS,
     margin_tolerance: float | None = MARGIN_TOLERANCE,
     prefer: str = Prefer.OPENING,
+    proof_time_limit: float = PROOF_SECONDS,
 ) -> SynthesisResult:
     """The certified max-margin cage of ``problem``.
 
@@ -118,6 +121,10 @@ def synthesize(
             proof that ran out of cells, the later ones are not proven (and so
             not caged; see :data:`cageopt.candidates.DISK_PROOF_ATTEMPTS`).
             None: no limit (a point whose proof failed is still not proven again).
+        proof_time_limit: disks: the deadline of each candidate's disk proof [s]
+            (the centre flood, then the escape search after an undecided flood;
+            :mod:`cageopt.candidates`); a proof still running then is
+            ``out_of_time``, never caged.
         margin_tolerance: the second objective (:mod:`cageopt.capture`): among
             the certified cages whose margin is at least (1 − this) × the best,
             the one with the largest proven capture region (translation, then
@@ -132,13 +139,14 @@ def synthesize(
     """
     warm_start = _check_arguments(problem, starts, seed, polish, warm_start, progress, solver,
                                   fallback, strategy, disk_proof_attempts)
+    proof_time_limit = positive_float("proof_time_limit", proof_time_limit)
     if margin_tolerance is not None and not 0.0 <= nonnegative_float(
             "margin_tolerance", margin_tolerance) < 1.0:
         raise ProblemError("margin_tolerance", f"must be in [0, 1), got {margin_tolerance!r}")
     preference = Prefer(choice("prefer", prefer, tuple(Prefer)))
     result = _search(problem, starts=starts, seed=seed, polish=polish, warm_start=warm_start,
                      progress=progress, solver=solver, fallback=fallback, strategy=strategy,
-                     disk_proof_attempts=disk_proof_attempts,
+                     disk_proof_attempts=disk_proof_attempts, proof_time_limit=proof_time_limit,
                      objective=None if margin_tolerance is None else (margin_tolerance, preference))
     if result.caged:
         return result
@@ -148,7 +156,7 @@ def synthesize(
 def _search(problem: Problem, *, starts: int, seed: int, polish: bool,
             warm_start: tuple[FloatArray, Pose] | None,
             progress: Callable[[int, int], None] | None, solver: str, fallback: str,
-            strategy: str, disk_proof_attempts: int | None,
+            strategy: str, disk_proof_attempts: int | None, proof_time_limit: float,
             objective: tuple[float, Prefer] | None) -> SynthesisResult:
     """:func:`synthesize`, its arguments checked."""
     methods = METHODS if solver == "auto" else (solver,)
@@ -158,7 +166,7 @@ def _search(problem: Problem, *, starts: int, seed: int, polish: bool,
     guesses = initial_guesses(formulation, starts, seed, warm_start)
 
     certified: dict[tuple[str, int], Certificate] = {}  # (solver, start) → its verdict
-    verdicts = CandidateCertifier(problem, formulation, disk_proof_attempts)
+    verdicts = CandidateCertifier(problem, formulation, disk_proof_attempts, proof_time_limit)
     # Starts until the best margin cannot be beaten (it is the object's size, an
     # upper bound of every condition's residual) or, "fast", two starts agree on it.
     settled = (None if objective is not None

@@ -20,7 +20,7 @@ from cageopt.geometry.orientations import split_triangles as split_axes
 from cageopt.geometry.rotations import frames, rotation_between, slerp
 from cageopt.hand import Hand
 from cageopt.objects import Disk
-from cageopt.proofs import Budget, Proof
+from cageopt.proofs import Budget, Proof, centre_flood, se3_escape
 from cageopt.proofs import budget as budgets
 from cageopt.proofs.bounds import ObjectBounds, bounds_for
 from cageopt.proofs.cells import default_resolution, levels, prove_cells
@@ -38,11 +38,12 @@ from cageopt.proofs.voxels import _shortcut as voxel_shortcut
 from cageopt.proofs.voxels import clearances, prove_voxels
 
 __all__ = ["CellBudget", "DiskBodies", "HandShape", "VoxelGrid", "blocked_cubes", "bounds_of",
-           "clearances", "disk_flood", "flood_capture", "hand_loop_2d", "levels", "palm_depth",
-           "palm_wall", "pierce_depth", "probe_axes", "prove", "prove_disk_cage", "prove_linking",
-           "prove_voxels", "recheck_poses", "resized_object", "ring_linking_number",
-           "rotations_of", "slerp", "split_axes", "symmetry", "upper_hemisphere", "voxel_seeds",
-           "voxel_segment", "voxel_shortcut", "voxels_reach_boundary", "winding_2d"]
+           "centre_flood", "clearances", "disk_flood", "flood_capture", "hand_loop_2d", "levels",
+           "palm_depth", "palm_wall", "pierce_depth", "probe_axes", "prove", "prove_disk_cage",
+           "prove_linking", "prove_voxels", "recheck_poses", "resized_object",
+           "ring_linking_number", "rotations_of", "se3_escape", "slerp", "split_axes", "symmetry",
+           "upper_hemisphere", "voxel_seeds", "voxel_segment", "voxel_shortcut",
+           "voxels_reach_boundary", "winding_2d"]
 
 
 def prove(problem: Problem, theta: Any, pose: Pose, *, budget: int | None = None,

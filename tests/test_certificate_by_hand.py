@@ -15,7 +15,7 @@ import pytest
 from cageopt import Hand, Pose, Problem, certify, load_problem
 from cageopt.certificate import CertificateStatus
 from cageopt.objects import Torus
-from cageopt.proofs import centre_flood
+from cageopt.proofs import Verdict, centre_flood
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 
@@ -44,13 +44,15 @@ def test_a_centre_on_the_cage_surface_has_no_enclosure_number() -> None:
 def test_the_disk_verdict_is_its_proofs(monkeypatch: pytest.MonkeyPatch, proven: bool,
                                         status: CertificateStatus) -> None:
     """The paper's disk at its caged pose (tests/test_certify_paper.py), with
-    the centre flood replaced by a stand-in that reports ``proven``: the
-    certificate's status follows it, and carries that proof."""
-    stand_in = SimpleNamespace(proven=proven, interrupted=False)
+    the centre flood replaced by a stand-in that reports ``proven`` (else a
+    proven escape, which no escape search follows): the certificate's status
+    follows it, and carries that proof."""
+    stand_in = SimpleNamespace(proven=proven, interrupted=False,
+                               verdict=Verdict.CAGED if proven else Verdict.ESCAPES)
     monkeypatch.setattr(centre_flood, "prove_disk_cage", lambda *args, **kwargs: stand_in)
     cert = certify(load_problem(PROBLEMS / "paper_disk.toml"), [0.991, 1.240, 1.276],
                    Pose(np.array([0.0, 0.0, 0.066])))
-    assert cert.status is status and cert.disk_proof is stand_in
+    assert cert.status is status and cert.disk_proof is stand_in and cert.disk_escape is None
     assert ("disk_proof" in cert.failures) is not proven
 
 

@@ -358,7 +358,8 @@ def test_placing_the_ring_prints_no_numerical_warnings() -> None:
 #: The fields of a certificate's JSON object (docs/reference.md).
 JSON_FIELDS = {"caged", "theta", "margin", "binding", "clearance", "clearance_body",
                "self_clearance", "tip_contact", "object_pose", "pose_chosen", "conditions",
-               "enclosure", "failures", "status", "proof", "disk_proof", "time_s", "hints"}
+               "enclosure", "failures", "status", "proof", "disk_proof", "disk_escape", "time_s",
+               "hints"}
 
 
 def test_a_caged_certificate_records_its_numbers_and_gives_no_hint() -> None:

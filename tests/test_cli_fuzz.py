@@ -54,7 +54,8 @@ CHEAP = {
 #: Values of options that set a budget: small, or refused.
 BUDGET_VALUES = ["-3", "-1", "0", "1", "2", "x", "nan", "inf", "-1.5", "1.5", "", "1e3"]
 BUDGETS = {"--starts", "--warm-starts", "--max-iterations", "--time-limit", "--budget",
-           "--samples", "--chunk-size", "--dpi", "--step-size", "--resolution"}
+           "--samples", "--chunk-size", "--dpi", "--step-size", "--resolution",
+           "--proof-time-limit"}
 OUTPUTS = {"--out", "-o", "--output", "--glb", "--gif"}
 
 

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from cli_checks import main_exit_2, main_output
 
+import cageopt.proofs.budget as budgets
 import cageopt.proofs.centre_flood as disk_proof
 from cageopt import load_problem
 from cageopt.certificate import CertificateStatus
@@ -43,8 +44,10 @@ def proofs(monkeypatch):
 
 @pytest.fixture
 def starved(monkeypatch):
-    """Proofs of at most 40 cells: the paper disk's cage cannot be proven in them."""
+    """Proofs of at most 40 cells: the paper disk's cage cannot be proven in them
+    (nor an escape found by the escape search that follows, of 20 iterations)."""
     monkeypatch.setattr(disk_proof, "DEFAULT_CELLS", 40)
+    monkeypatch.setattr(budgets, "PLANNER", 20)
 
 
 def statuses(proofs) -> list[str]:

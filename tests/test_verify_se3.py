@@ -201,9 +201,9 @@ def _longer_search_seed(paper: Problem, theta: list[float], start: Pose) -> int:
     iterations than the planner's try: which seeds do is a property of the floating point of the
     machine (RRT-Connect amplifies the last bit of a collision test), so the test
     looks among a few, each costing about a second."""
+    from cageopt.collision import fcl_collision
     from cageopt.proofs import cascade
     from cageopt.proofs.se3_escape import PlannerDetails, plan_escape
-    from cageopt.verify import fcl_collision
 
     for seed in range(4):
         found = plan_escape(paper.hand, np.asarray(theta), paper.object, start,

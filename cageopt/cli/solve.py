@@ -19,6 +19,7 @@ from cageopt.exit_codes import ExitCode
 from cageopt.hand_model import HandModel
 from cageopt.objects import Torus
 from cageopt.problem import Problem
+from cageopt.proofs.budget import PROOF_SECONDS
 from cageopt.proofs.height_result import check_mass, gravity_vector
 from cageopt.serial_hand import SerialHand
 from cageopt.synthesis import SynthesisResult
@@ -48,6 +49,10 @@ def add_parser(commands: Any) -> None:
                         help="disks: stop proving candidates after N candidates whose disk "
                         f"proof ran out of cells (default {DISK_PROOF_ATTEMPTS}; 'all': no "
                         "limit)")
+    parser.add_argument("--proof-time-limit", metavar="SECONDS",
+                        help="disks: the deadline of each candidate's disk proof, the centre "
+                        "flood and then the escape search (default "
+                        f"{PROOF_SECONDS:g}; a proof still running then is out_of_time)")
     parser.add_argument("--margin-tolerance", metavar="FRACTION|off",
                         help="among cages whose margin is within this fraction of the best, "
                         "keep the one with the largest proven capture region (default "
@@ -81,6 +86,7 @@ def run(args: argparse.Namespace) -> int:
     attempts = (DISK_PROOF_ATTEMPTS if args.proof_attempts is None
                 else None if args.proof_attempts == "all"
                 else _common.integer(args.proof_attempts, "--proof-attempts", 0))
+    proof_time_limit = _common.positive_number(args.proof_time_limit, "--proof-time-limit")
     out = _common.output_path("--out", args.out) if args.out else None
     gravity = None if args.gravity is None else gravity_vector(args.gravity, "--gravity")
     mass = None if args.mass is None else check_mass(_common.number(args.mass, "--mass"),
@@ -97,6 +103,7 @@ def run(args: argparse.Namespace) -> int:
                                "polish": not args.no_polish, "solver": args.solver}
     if problem.object.shape == "mesh":  # through a primitive it contains (cageopt.mesh.composite)
         for flag, given in (("--proof-attempts", args.proof_attempts is not None),
+                            ("--proof-time-limit", proof_time_limit is not None),
                             ("--exhaustive", args.exhaustive),
                             ("--margin-tolerance", args.margin_tolerance is not None),
                             ("--prefer", args.prefer is not None)):
@@ -107,6 +114,8 @@ def run(args: argparse.Namespace) -> int:
                        disk_proof_attempts=attempts, margin_tolerance=_tolerance(args))
         if args.prefer is not None:
             options["prefer"] = args.prefer
+        if proof_time_limit is not None:
+            options["proof_time_limit"] = proof_time_limit
     if isinstance(problem.hand, HandModel | SerialHand):
         if gravity is not None:
             raise ProblemError("--gravity", "applies to the paper's hand, not to hands "

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 from cageopt.cli import _common, exit_codes
 from cageopt.errors import ProblemError, SweepInterrupted
+from cageopt.proofs.budget import PROOF_SECONDS
 from cageopt.proofs.height_result import gravity_vector
 
 if TYPE_CHECKING:
@@ -67,6 +68,9 @@ def add_parser(commands: Any) -> None:
     parser.add_argument("--verify-time-limit", type=float, metavar="S",
                         help="a mesh problem: the verify cascade's time to prove each "
                         "design's cage [s] (default 60)")
+    parser.add_argument("--proof-time-limit", metavar="S",
+                        help="disks: the deadline of each candidate's disk proof in a design's "
+                        f"synthesis [s] (default {PROOF_SECONDS:g})")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     _common.add_json_argument(parser)
     parser.set_defaults(run=run)
@@ -116,6 +120,7 @@ def run(args: argparse.Namespace) -> int:
     limit = args.verify_time_limit
     if limit is not None and not (math.isfinite(limit) and limit > 0.0):
         raise ProblemError("--verify-time-limit", f"must be a positive number, got {limit:g}")
+    proof_time_limit = _common.positive_number(args.proof_time_limit, "--proof-time-limit")
     executor: str = f"dask://{args.scheduler}" if args.scheduler else args.executor
     gravity = None if args.gravity is None else gravity_vector(args.gravity, "--gravity")
     started = time.perf_counter()
@@ -126,7 +131,8 @@ def run(args: argparse.Namespace) -> int:
                       solver=args.solver, chunk_size=args.chunk_size,
                       strategy="exhaustive" if args.exhaustive else "fast",
                       progress=False if args.quiet else "auto", force=args.force,
-                      gravity=gravity, verify_time_limit=args.verify_time_limit)
+                      gravity=gravity, verify_time_limit=args.verify_time_limit,
+                      proof_time_limit=proof_time_limit)
     except SweepInterrupted as interrupt:
         print(f"cageopt: {_kept(interrupt.kept, args.out)}", file=sys.stderr)
         raise

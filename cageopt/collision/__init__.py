@@ -4,7 +4,8 @@
   the certificate uses (exact for swept spheres, fcl otherwise);
 * :mod:`~cageopt.collision.planning` — many hand configurations against one
   fixed object (the planners);
-* :mod:`~cageopt.collision.escape` — boolean checks for the SE(3) escape planner;
+* :mod:`~cageopt.collision.escape` — boolean checks for the SE(3) escape planner
+  (its collision test, :func:`fcl_collision`);
 * :mod:`~cageopt.collision.mesh` — triangle meshes (complex objects);
 * :mod:`~cageopt.collision.mesh_bounds` — sound lower bounds on the distance
   between a mesh solid and the hand, for many poses at once.
@@ -31,7 +32,7 @@ from cageopt.collision.bodies import (
     segment_distances,
     self_clearance,
 )
-from cageopt.collision.escape import collides, grown_object_body
+from cageopt.collision.escape import collides, fcl_collision, grown_object_body
 from cageopt.collision.mesh import MeshHandCollider, MeshSurface
 from cageopt.collision.mesh_bounds import MESH_DISTANCE_TOL, MeshClearance, SolidSide, solid_side
 from cageopt.collision.planning import (
@@ -65,6 +66,7 @@ __all__ = [
     "convex_piece",
     "distance",
     "exact_object_pieces",
+    "fcl_collision",
     "grown_object_body",
     "hand_bodies",
     "object_bodies",

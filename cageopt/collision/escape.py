@@ -1,12 +1,16 @@
-"""Boolean collision checks for the SE(3) escape planner of :mod:`cageopt.verify`."""
+"""Boolean collision checks for the SE(3) escape planner (:mod:`cageopt.proofs.se3_escape`),
+which ``verify``'s cascade and ``certify``'s disk proof run."""
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import fcl
 import numpy as np
 
 from cageopt._validate import FloatArray
-from cageopt.collision.bodies import RING_SEGMENTS, THIN, Body, _frames_along, bvh_model
+from cageopt.collision.bodies import RING_SEGMENTS, THIN, Body, _frames_along, bodies_at, bvh_model
+from cageopt.hand import AnyHand
 from cageopt.objects import CageObject, Disk, Pose, Sphere, SweptCircleRing
 
 # --- For the escape planner of cageopt.verify -------------------------------------------
@@ -52,6 +56,15 @@ def collides(bodies: list[Body], body: fcl.CollisionObject, pose: Pose) -> bool:
     body.setTransform(fcl.Transform(pose.rotation, pose.position))
     return any(fcl.collide(hand.obj, body, _VERIFY_REQUEST, fcl.CollisionResult())
                for hand in bodies)
+
+
+def fcl_collision(hand: AnyHand, theta: FloatArray, obj: CageObject,
+                  grow: float) -> Callable[[Pose], bool]:
+    """The escape planner's collision test (:data:`cageopt.proofs.se3_escape.CollisionTest`):
+    ``obj`` grown by ``grow`` [m] against the hand's bodies at θ̄ (L,) [rad]."""
+    bodies = bodies_at(hand, theta)
+    model = grown_object_body(obj, grow)
+    return lambda pose: collides(bodies, model, pose)
 
 
 _VERIFY_REQUEST = fcl.CollisionRequest()

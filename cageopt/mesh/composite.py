@@ -162,12 +162,13 @@ class CompositeCertificate:
 
 def certify_composite(problem: Problem, theta: Any, object_pose: Any = None,
                       fitted: FittedPrimitive | None = None, *, prove: bool = True,
-                      budget: Budget | int | None = None) -> CompositeCertificate:
+                      budget: Budget | int | None = None,
+                      time_limit: float | None = None) -> CompositeCertificate:
     """Check the three steps at θ̄ (L,) [rad] for the mesh at ``object_pose``
     (a Pose or a ``(position, quaternion)`` pair; default: the problem's fixed
     pose, or the primitive placed on the palm axis by the primitive's
-    certificate). ``prove`` and ``budget``: the primitive's disk proof
-    (:func:`cageopt.certificate.certify`)."""
+    certificate). ``prove``, ``budget`` and ``time_limit`` [s]: the primitive's
+    disk proof (:func:`cageopt.certificate.certify`)."""
     started = time.perf_counter()
     obj = mesh_object_of(problem)
     object_pose = as_pose(object_pose)
@@ -181,7 +182,8 @@ def certify_composite(problem: Problem, theta: Any, object_pose: Any = None,
                    else np.asarray(object_pose.quaternion))
     prim_problem = primitive_problem(problem, fitted, orientation)
     prim_pose = None if object_pose is None else primitive_pose_of(object_pose, fitted)
-    prim_cert = certify(prim_problem, theta, prim_pose, prove=prove, budget=budget)
+    prim_cert = certify(prim_problem, theta, prim_pose, prove=prove, budget=budget,
+                        time_limit=time_limit)
     prim_pose = prim_cert.object_pose
     pose = mesh_pose(prim_pose, fitted, orientation)
 

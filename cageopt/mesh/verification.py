@@ -53,7 +53,7 @@ import numpy as np
 
 from cageopt import progress as reporting
 from cageopt._validate import FloatArray
-from cageopt.collision import MeshClearance
+from cageopt.collision import MeshClearance, fcl_collision
 from cageopt.errors import CageoptError, UnsupportedProblemError
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.hand import AnyHand, Hand
@@ -80,7 +80,7 @@ from cageopt.proofs.cells import default_resolution
 from cageopt.proofs.result import Method, Proof, Reason, Verdict
 from cageopt.proofs.se3_escape import plan_escape
 from cageopt.proofs.threshold import Bracket, bracket
-from cageopt.verify import fcl_collision, interrupted_phase, register_mesh_verifier
+from cageopt.verify import interrupted_phase, register_mesh_verifier
 from cageopt.verify.report import VerifyReport
 
 

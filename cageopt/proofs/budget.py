@@ -25,6 +25,9 @@ from cageopt.errors import ProblemError
 CELLS = 1_000_000
 #: The cells of the disk's centre flood when ``certify`` runs it.
 CENTRE_FLOOD_CELLS = 600_000
+#: The deadline [s] of one candidate's disk proof inside a synthesis
+#: (:mod:`cageopt.candidates`), unless the synthesis gives another.
+PROOF_SECONDS = 10.0
 #: The voxels of one grid of the sphere's voxel test.
 VOXELS = 1 << 24
 #: RRT-Connect iterations of the SE(3) escape planner.
@@ -81,4 +84,5 @@ class Budget:
         return default if self.planner is None else self.planner
 
 
-__all__ = ["CELLS", "CENTRE_FLOOD_CELLS", "PLANNER", "VOXELS", "Budget", "clock"]
+__all__ = ["CELLS", "CENTRE_FLOOD_CELLS", "PLANNER", "PROOF_SECONDS", "VOXELS", "Budget",
+           "clock"]

@@ -92,6 +92,7 @@ def sweep(
     force: bool = False,
     gravity: Any = None,
     verify_time_limit: float | None = None,
+    proof_time_limit: float | None = None,
 ) -> Any:
     """Synthesise every design of ``grid``; one row per design (pandas DataFrame).
 
@@ -126,6 +127,9 @@ def sweep(
         verify_time_limit: [s] the verify cascade's time per design of a mesh
             problem (default :data:`~cageopt.sweep.mesh_designs.VERIFY_TIME_LIMIT`),
             which proves its cage (:mod:`cageopt.sweep.mesh_designs`).
+        proof_time_limit: [s] the deadline of each disk candidate's proof in a
+            design's synthesis (:func:`synthesize`'s ``proof_time_limit``; default
+            :data:`cageopt.proofs.budget.PROOF_SECONDS`).
 
     Returns:
         DataFrame with the varied fields, ``status`` (a :class:`Status` value or
@@ -153,6 +157,8 @@ def sweep(
         integer("workers", workers, 1)
     if verify_time_limit is not None:
         positive_float("verify_time_limit", verify_time_limit)
+    if proof_time_limit is not None:
+        positive_float("proof_time_limit", proof_time_limit)
     if solver not in SOLVERS:
         raise ProblemError("solver", f"must be one of {', '.join(SOLVERS)}, got {solver!r}")
     if strategy not in STRATEGIES:
@@ -164,9 +170,14 @@ def sweep(
         settings["strategy"] = strategy
     if gravity is not None:  # (likewise)
         settings["gravity"] = [float(v) for v in gravity_vector(gravity)]
+    if proof_time_limit is not None:  # (likewise)
+        settings["proof_time_limit"] = float(proof_time_limit)
     if problem.object.shape == "mesh":  # (likewise)
         if gravity is not None:
             raise ProblemError("gravity", "applies to spheres, disks and tori")
+        if proof_time_limit is not None:
+            raise ProblemError("proof_time_limit", "applies to spheres, disks and rings "
+                               "(a mesh's cage is proven within verify_time_limit)")
         settings["verify_time_limit"] = VERIFY_TIME_LIMIT if verify_time_limit is None \
             else verify_time_limit
     runner = make_runner(executor, workers, retries, solve_chunk,  # checks the executor
@@ -358,6 +369,8 @@ def _solve_design(data: Mapping[str, Any], name: str, warm: tuple[Any, Any] | No
     common = {"seed": settings["seed"], "polish": settings["polish"],
               "solver": settings["solver"], "strategy": settings.get("strategy", "fast"),
               "margin_tolerance": None}  # a design map records margins: no capture proofs
+    if "proof_time_limit" in settings:
+        common["proof_time_limit"] = settings["proof_time_limit"]
     last_error = ""
     for attempt in range(1, retries + 2):
         try:

@@ -13,8 +13,8 @@ the object's kind, reported for the CLI and the API.
   rise against gravity to leave (:mod:`cageopt.proofs.escape_height`); a
   proven cage is ∞.
 
-The escape planner's collision checks use python-fcl (:mod:`cageopt.collision`,
-imported when the planner first runs); its paths are re-checked with our own
+The escape planner's collision checks use python-fcl
+(:func:`cageopt.collision.fcl_collision`); its paths are re-checked with our own
 distances.
 """
 
@@ -27,10 +27,11 @@ from typing import Any
 import numpy as np
 
 from cageopt._validate import FloatArray, instance
+from cageopt.collision import fcl_collision
 from cageopt.conditions import Profile, paper_conditions
 from cageopt.errors import ProblemError, UnsupportedProblemError
-from cageopt.hand import AnyHand, Hand
-from cageopt.objects import CageObject, Pose, Sphere, SweptCircleRing, as_pose
+from cageopt.hand import Hand
+from cageopt.objects import Sphere, SweptCircleRing, as_pose
 from cageopt.placement import place_object
 from cageopt.problem import Problem
 from cageopt.progress import step as progress_step
@@ -62,17 +63,6 @@ def default_resolution(problem: Problem) -> float:
     if kind(problem) == "ring":
         return planner_resolution(problem)
     return cells_resolution(problem)
-
-
-def fcl_collision(hand: AnyHand, theta: FloatArray, obj: CageObject,
-                  grow: float) -> Callable[[Pose], bool]:
-    """The escape planner's collision test: ``obj`` grown by ``grow`` [m] against
-    the hand's bodies at θ̄, by python-fcl."""
-    from cageopt.collision import bodies_at, collides, grown_object_body
-
-    bodies = bodies_at(hand, theta)
-    model = grown_object_body(obj, grow)
-    return lambda pose: collides(bodies, model, pose)
 
 
 def _budget(problem: Problem, budget: int | Budget | None) -> Budget:
