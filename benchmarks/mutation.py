@@ -272,7 +272,7 @@ def run_target(target: Target, workers: int, equivalent: dict[str, str], deadlin
     denominator = total - counts["equivalent"] - counts["not_run"]
     shutil.rmtree(where, ignore_errors=True)
     return {"module": target.module, "functions": list(target.functions),
-            "tests": list(target.tests),
+            "tests": list(target.tests), "workers": workers,
             "mutants": total, **counts,
             "score": counts["killed"] / denominator if denominator else None,
             "time_s": time.perf_counter() - started, "survivors": survivors,
@@ -298,8 +298,8 @@ def main() -> None:
         kept = _stored(previous)
         for result in kept.values():
             _reclassify(result, equivalent)
-        _write(kept, previous.get("workers", args.workers), previous.get("run_time_s", 0.0),
-               previous.get("command"))
+        _write(kept, previous.get("run_time_s", 0.0),
+               {key: previous[key] for key in RUN_KEYS if key in previous})
         return
     started, started_at = time.perf_counter(), time.time()
     ran: dict[tuple[str, tuple[str, ...]], Any] = {}
@@ -314,7 +314,7 @@ def main() -> None:
               f"{result['killed']}/{result['mutants']} killed, {result['survived']} survived, "
               f"{result['equivalent']} equivalent, {result['time_s']:.0f} s",
               file=sys.stderr, flush=True)
-        _write(kept, args.workers, time.perf_counter() - started)
+        _write(kept, time.perf_counter() - started)
 
 
 def _stored(results: dict[str, Any]) -> dict[tuple[str, tuple[str, ...]], Any]:
@@ -336,20 +336,24 @@ def _reclassify(result: dict[str, Any], equivalent: dict[str, str]) -> None:
     result["score"] = result["killed"] / denominator if denominator else None
 
 
-def _write(kept: dict[tuple[str, tuple[str, ...]], Any], workers: int, elapsed: float,
-           command: str | None = None) -> None:
+#: What describes the run itself, kept when a recount rewrites the file.
+RUN_KEYS = ("command", "date", "load_1min_start")
+
+
+def _write(kept: dict[tuple[str, tuple[str, ...]], Any], elapsed: float,
+           run: dict[str, Any] | None = None) -> None:
     """benchmarks/results/mutation.json, the targets in :data:`TARGETS`' order
-    (after each target: an interrupted run keeps what it measured); ``command``:
-    the run's, when this only recounts it."""
+    (after each target: an interrupted run keeps what it measured); ``run``: the
+    run's :data:`RUN_KEYS`, when this only recounts it."""
     order = [(t.module, t.functions) for t in TARGETS]
     measured = [kept[key] for key in order if key in kept]
     payload = {
-        **metadata(sys.argv[1:]), **({"command": command} if command else {}),
+        **metadata(sys.argv[1:]), **(run or {}),
         # Cut short: some mutant was not checked before the deadline.
         "complete": not any(result["not_run"] for result in measured),
         "not_measured": [module for module, functions in order
                          if (module, functions) not in kept],
-        "tool": "mutmut " + _mutmut_version(), "workers": workers,
+        "tool": "mutmut " + _mutmut_version(),
         "time_s": sum(kept[key]["time_s"] for key in order if key in kept),
         "run_time_s": elapsed,
         "targets": measured,

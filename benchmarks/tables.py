@@ -604,16 +604,17 @@ def mutation(data: Data) -> str:
     """The mutation score per soundness-critical module (benchmarks/mutation.py)."""
     rows = [(f"`{r['module']}`", ", ".join(f"`{f}`" for f in r["functions"]), r["mutants"],
              r["killed"], r["survived"], r["equivalent"], r["timeouts"], r["not_run"],
-             _percent(r["score"]), f"{r['time_s']:.0f} s")
+             _percent(r["score"]), f"{r['time_s']:.0f} s", r["workers"])
             for r in data["targets"]]
     header = ("module", "functions", "mutants", "killed", "survived", "equivalent",
-              "timeouts", "not run", "score", "time")
+              "timeouts", "not run", "score", "time", "workers")
     lines = [*grid(header, rows), "",
-             f"{data['tool']}, {data['workers']} worker(s), {_duration(data['time_s'])} in all."]
+             f"{data['tool']}, {_duration(data['time_s'])} in all (the rows' times added up; "
+             f"each row's run had the workers of its column)."]
     missing = data.get("not_measured", [])
     if missing:
         lines += ["", "Not measured yet: " + ", ".join(f"`{m}`" for m in missing) + "."]
-    return _finish(lines, data, f"python benchmarks/mutation.py --workers {data['workers']}")
+    return _finish(lines, data, "python benchmarks/mutation.py --workers 2")
 
 
 def escape_height(data: Data) -> str:
