@@ -1,9 +1,12 @@
 """The cell prover's pieces on levels built by hand (``cageopt.proofs.cells``):
 the capture region of an oriented object, the classes inherited from the
 coarser level or asked of the bounds, the exit gap, the orientation steps, the
-run's cell count and a chain escape of two cells; each expected value from the
-geometry of the octahedron's faces or from the test's own bounds. A guard of
-``proofs/cells.py`` in the mutation runs (benchmarks/mutation.py).
+run's cell count, a chain escape of two cells, the order of a cell's steps,
+and a mesh's escape through a chain of three cells turned about the vertical
+(it leaves from the last cell, at that cell's rotation); each expected value
+from the geometry of the octahedron's faces, the test's own bounds or its own
+cells. A guard of ``proofs/cells.py`` in the mutation runs
+(benchmarks/mutation.py).
 """
 
 from __future__ import annotations
@@ -40,6 +43,38 @@ def test_a_disk_cell_steps_to_its_faces_and_its_orientation_neighbours() -> None
         sharing = {(1, 1, 1, k) for k in range(grid.axes.count) if k != o
                    and len(mine & {tuple(v) for v in vertices[k]}) == 2}
         assert {tuple(int(v) for v in t) for t in targets} == faces | sharing
+
+
+def test_the_steps_come_cell_by_cell_faces_first_in_the_order_of_faces() -> None:
+    """Cells (1, 1, 1, 5) and (2, 1, 1, 9) of a 3-cube grid: first the first
+    cell's six face neighbours at +x, −x, +y, −y, +z, −z, then the second's
+    five (its +x lies outside the grid), then each cell's orientation
+    neighbours in its cube (their set: the faces sharing an edge with its own)."""
+    grid = face_grid(0.01, 3, level=1)
+    targets, source = grid.steps(np.array([[1, 1, 1, 5], [2, 1, 1, 9]]))
+    faces = [(2, 1, 1, 5), (0, 1, 1, 5), (1, 2, 1, 5), (1, 0, 1, 5), (1, 1, 2, 5),
+             (1, 1, 0, 5), (1, 1, 1, 9), (2, 2, 1, 9), (2, 0, 1, 9), (2, 1, 2, 9),
+             (2, 1, 0, 9)]
+    assert [tuple(int(v) for v in t) for t in targets[:11]] == faces
+    assert source[:11].tolist() == [0] * 6 + [1] * 5
+    turned = targets[11:]
+    width = len(turned) // 2
+    assert width >= 3 and source[11:].tolist() == [0] * width + [1] * width
+    for k, (cube, o) in enumerate([((1, 1, 1), 5), ((2, 1, 1), 9)]):
+        mine = turned[k * width:(k + 1) * width]
+        assert (mine[:, :3] == cube).all() and o not in mine[:, 3]
+        assert set(mine[:, 3].tolist()) == edge_sharing(grid.axes.vertices, o)
+
+
+def edge_sharing(vertices: np.ndarray, o: int) -> set[int]:
+    """The triangles of (T, 3, 3) axis-line vertices that share two vertex lines
+    with triangle ``o`` (each line's sign fixed by its first nonzero coordinate)."""
+    lines = np.round(vertices, 12) + 0.0
+    lead = np.take_along_axis(lines, np.argmax(np.abs(lines) > 1e-9, axis=2)[..., None], 2)
+    lines = np.where(lead < 0.0, -lines, lines) + 0.0
+    mine = {tuple(v) for v in lines[o]}
+    return {k for k in range(len(lines)) if k != o
+            and len(mine & {tuple(v) for v in lines[k]}) == 2}
 
 
 # --- the capture region and the classes on hand-built levels ---------------------------------
@@ -230,3 +265,57 @@ def test_a_chain_of_two_cells_escapes_through_the_second() -> None:
     path, path_clearance = escape
     np.testing.assert_array_equal(path[0].position, start.position)
     assert path_clearance > 0.0 and len(path) >= 2
+
+
+def rotation_z(angle: float) -> np.ndarray:
+    """The rotation by ``angle`` [rad] about z."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def test_a_mesh_leaves_a_chain_of_three_cells_from_the_last_at_its_rotation(
+        tmp_path: Path) -> None:
+    """The L-shaped mesh above the box hand of its case (posts 0.16 m, finger
+    radius 0.01 m: the hand ends at z = 0.17 m; the L reaches less than 0.08 m
+    from its origin), its start at z = 0.30 m and a chain of three cells: up
+    0.02 m turned by 40° about z, up again turned by 80°, then 0.02 m along x
+    turned by 120°, all clear of the hand. The escape's last pose (shortcut keeps
+    it) goes straight up from the last cell's centre (same x and y, beyond the
+    hand's top) at the last cell's rotation: a mesh has no axis of symmetry, so
+    its cells' rotations are whole, not only their third columns."""
+    import dataclasses
+
+    from mesh_cases import l_block_that_must_turn
+
+    from cageopt.geometry.hand_shape import HandShape
+    from cageopt.mesh.cell_bounds import MeshBounds, prover_mesh
+    from cageopt.proofs.cells import chain_escape
+    from cageopt.proofs.flood import End, Flood, SortedRegion
+    from cageopt.proofs.paths import Exits
+
+    case = l_block_that_must_turn(tmp_path)
+    obj = prover_mesh(case.problem.object)
+    problem = dataclasses.replace(case.problem, object=obj)
+    bounds = MeshBounds(HandShape.of(problem.hand, case.theta), obj)
+    assert bounds.reach < 0.08
+    start = Pose(np.array([0.0, 0.0, 0.30]))
+    positions = np.array([[0.0, 0.0, 0.32], [0.0, 0.0, 0.34], [0.02, 0.0, 0.34]])
+    rotations = np.array([rotation_z(math.radians(a)) for a in (40.0, 80.0, 120.0)])
+    region = SortedRegion(np.array([0]))
+    for key in (1, 2, 3):  # the chain 0 → 1 → 2 → 3, as a flood's parents
+        region.add(np.array([key]), np.array([1], dtype=np.int8), np.array([key - 1]))
+    visited = Flood(region, End.EXIT, exit_key=3)
+
+    def centres(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return positions[keys - 1], rotations[keys - 1]
+
+    escape = chain_escape(problem, bounds, Exits(bounds), centres, visited, start,
+                          bounds.path_clearance(start, 0.0))
+    assert escape is not None
+    path, clearance = escape
+    assert clearance > 0.0 and len(path) >= 2
+    np.testing.assert_array_equal(path[0].position, start.position)
+    tail = path[-1]
+    np.testing.assert_allclose(tail.position[:2], positions[-1, :2], atol=1e-12)
+    assert tail.position[2] - 0.08 > 0.17
+    np.testing.assert_allclose(tail.rotation, rotations[-1], atol=1e-9)

@@ -57,7 +57,7 @@ from cageopt.proofs.cells import prove_cells
 from cageopt.proofs.centre_flood import prove_disk_cage
 from cageopt.proofs.linking import prove_linking
 from cageopt.proofs.result import Method, Proof, Reason, Verdict
-from cageopt.proofs.se3_escape import CollisionTest, plan_escape
+from cageopt.proofs.se3_escape import CollisionTest, plan_escape, restarted
 from cageopt.proofs.serial_linking import prove_serial_linking
 from cageopt.proofs.voxels import prove_voxels
 
@@ -220,7 +220,8 @@ class PlannerProver(_Handles):
     as a ``search`` that resolution and the task's iterations, else ``search``
     of them when the task leaves the cells to the provers too (a caller who
     bounds the cells gets the try's iterations); else the task's resolution
-    and iterations."""
+    and iterations. The proof of ``restarts`` runs counts them all
+    (:func:`.se3_escape.restarted`)."""
 
     try_: bool = False
     search: int | None = None
@@ -238,17 +239,17 @@ class PlannerProver(_Handles):
         # The search's own iterations are split into restarts (DISK_RESTARTS);
         # iterations the caller gives are one run.
         runs = self.restarts if searched and task.budget.planner is None else 1
-        proof = None
+        proofs: list[Proof] = []
         for run in range(runs):
-            proof = plan_escape(problem.hand, problem.hand.check_theta(task.theta),
-                                problem.object, task.pose, resolution=resolution,
-                                budget=iterations // runs, collision=task.collision,
-                                seed=task.seed + run, progress=task.progress,
-                                deadline=task.budget.deadline)
-            if proof.verdict is not Verdict.UNKNOWN or proof.reason is Reason.TIME:
+            proofs.append(plan_escape(problem.hand, problem.hand.check_theta(task.theta),
+                                      problem.object, task.pose, resolution=resolution,
+                                      budget=iterations // runs, collision=task.collision,
+                                      seed=task.seed + run, progress=task.progress,
+                                      deadline=task.budget.deadline))
+            # Another seed helps only a search that ran through its iterations.
+            if proofs[-1].reason is not Reason.NOT_FOUND:
                 break
-        assert proof is not None
-        return proof
+        return restarted(proofs)
 
 
 #: A step's condition on the attempts so far.

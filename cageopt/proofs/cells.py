@@ -7,11 +7,10 @@ a disk or a torus, the single cell of a sphere).
 
 **Δ.** Moving from a cell's centre pose to any pose of the cell (translation
 by at most half the cube's diagonal, then the smallest rotation tilting the
-axis by at most α) moves no object point farther than
-``Δ = (√3 / 2) h + ρ α``, ρ the object's reach (a rotation by α moves a
-point at distance ρ by 2 ρ sin(α/2) ≤ ρ α).
-Distances between the object and a fixed body therefore change by at most Δ
-over the cell.
+axis by at most α) moves no object point farther than ``Δ = (√3 / 2) h + ρ α``,
+ρ the object's reach (a rotation by α moves a point at distance ρ by
+2 ρ sin(α/2) ≤ ρ α). Distances between the object and a fixed body therefore
+change by at most Δ over the cell.
 
 **Classes** (:mod:`.bounds`, sound bounds, 1e-9 m margins):
 *free* when a lower bound on the centre pose's clearance exceeds Δ (no pose
@@ -31,9 +30,9 @@ start can be perturbed, staying free, to cross cell boundaries only through
 their codimension-1 faces: a position face (same orientation cell) or an
 orientation cell's neighbour (same cube). Every cell it visits holds a free
 pose, hence is not blocked. So it stays within the start's component of
-not-blocked cells under those adjacencies. The flood (:func:`.flood.flood`) computes that component
-lazily from the cell holding the start; when it is complete and holds no cell
-that may exit, no free path reaches E: the object is caged.
+not-blocked cells under those adjacencies, which the flood (:func:`.flood.flood`)
+computes lazily from the cell holding the start; when it is complete and holds
+no cell that may exit, no free path reaches E: the object is caged.
 
 **Escapes — the proof.** A chain of cells from the start to an exit cell (or
 a straight slide) becomes a path of poses (positions linear, axes turned by
@@ -220,9 +219,10 @@ class Grid:
         return np.array([*index, self.axes.locate(rotation)], dtype=np.int64)
 
     def steps(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(K, 4) the face neighbours in position and the neighbours in orientation
-        of (M, 4) cells that lie in the grid and not across the palm wall, and (K,)
-        the index of the cell each is a neighbour of."""
+        """(K, 4) the face neighbours of (M, 4) cells in the grid and not across the
+        palm wall, cell by cell in the order of FACES (+x, −x, +y, −y, +z, −z), then
+        their orientation neighbours, cell by cell in the order of the table's row;
+        and (K,) the index of the cell each is a neighbour of."""
         m = len(cells)
         moved = np.repeat(cells.astype(np.int64), 6, axis=0)
         moved[:, :3] += np.tile(FACES, (m, 1))
@@ -434,8 +434,7 @@ def prove_cells(problem: Problem, theta: Any, pose: Pose, *, budget: int, resolu
                                                  rotation))
             if ended is not None:
                 return ended
-            escape = chain_escape(problem, bounds, exits, grid.key_centres, visited, pose,
-                                  start_c)
+            escape = chain_escape(problem, bounds, exits, grid.key_centres, visited, pose, start_c)
             if escape is not None:
                 return run.proof(Verdict.ESCAPES, escape=escape)
         return run.proof(Verdict.UNKNOWN, Reason.RESOLUTION)

@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -69,7 +69,8 @@ SHORTCUTS = 60
 
 @dataclass(frozen=True)
 class PlannerDetails:
-    """The escape planner's numbers.
+    """The escape planner's numbers (the counts of a restarted search summed
+    over its runs, :func:`restarted`).
 
     Attributes:
         start_clearance: clearance lower bound of the start pose [m].
@@ -77,8 +78,9 @@ class PlannerDetails:
         nodes: (start tree, goal tree) sizes.
         collision_checks: poses checked with the collision test.
         recheck_evaluations: clearance bounds computed by the dense re-check.
-        recheck_failed: a planner path the re-check refused.
-        seed: of the sampler.
+        recheck_failed: a planner path the re-check refused (in any run).
+        seed: of the sampler (of the last run).
+        runs: searches run, each with the next seed.
     """
 
     start_clearance: float
@@ -88,10 +90,12 @@ class PlannerDetails:
     recheck_evaluations: int = 0
     recheck_failed: bool = False
     seed: int = 0
+    runs: int = 1
 
     def summary(self, proof: Proof) -> str:
         found = "an escape, re-checked" if proof.verdict is Verdict.ESCAPES else "no escape"
-        return (f"{found} in {self.iterations} iterations (trees {self.nodes[0]}+"
+        runs = f" over {self.runs} runs" if self.runs > 1 else ""
+        return (f"{found} in {self.iterations} iterations{runs} (trees {self.nodes[0]}+"
                 f"{self.nodes[1]} nodes)")
 
     def to_json(self, proof: Proof) -> dict[str, Any]:
@@ -100,7 +104,7 @@ class PlannerDetails:
                 "collision_checks": self.collision_checks,
                 "recheck_evaluations": self.recheck_evaluations,
                 "recheck_failed": self.recheck_failed, "interrupted": proof.interrupted,
-                "seed": self.seed}
+                "seed": self.seed, "runs": self.runs}
 
 
 class _Poses:
@@ -285,4 +289,20 @@ def _finish(shape: HandShape, obj: CageObject, space: _Poses, found: list[FloatA
     return proof(Verdict.ESCAPES, None, space.eps, prefix[:-1] + path, min(clearance, start_c))
 
 
-__all__ = ["CollisionTest", "PlannerDetails", "plan_escape"]
+def restarted(runs: Sequence[Proof]) -> Proof:
+    """The last of a search's runs (:func:`plan_escape` from the same start,
+    each with the next seed) with its numbers summed over them all: iterations,
+    tree nodes, collision checks, re-check evaluations, runs and wall time [s];
+    a path the re-check refused in any run is reported."""
+    planned = [p.details for p in runs if isinstance(p.details, PlannerDetails)]
+    assert len(planned) == len(runs)
+    details = replace(planned[-1], iterations=sum(d.iterations for d in planned),
+                      nodes=(sum(d.nodes[0] for d in planned), sum(d.nodes[1] for d in planned)),
+                      collision_checks=sum(d.collision_checks for d in planned),
+                      recheck_evaluations=sum(d.recheck_evaluations for d in planned),
+                      recheck_failed=any(d.recheck_failed for d in planned),
+                      runs=sum(d.runs for d in planned))
+    return replace(runs[-1], details=details, time_s=sum(p.time_s for p in runs))
+
+
+__all__ = ["CollisionTest", "PlannerDetails", "plan_escape", "restarted"]
