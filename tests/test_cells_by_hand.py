@@ -24,24 +24,29 @@ from cageopt.proofs.cells import levels
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 
 
+def edge_sharing(vertices: np.ndarray, o: int) -> set[int]:
+    """The triangles of (T, 3, 3) axis-line vertices that share two vertex lines
+    with triangle ``o`` (each line's sign fixed by its first nonzero coordinate)."""
+    lines = np.round(vertices, 12) + 0.0
+    lead = np.take_along_axis(lines, np.argmax(np.abs(lines) > 1e-9, axis=2)[..., None], 2)
+    lines = np.where(lead < 0.0, -lines, lines) + 0.0
+    mine = {tuple(v) for v in lines[o]}
+    return {k for k in range(len(lines)) if k != o
+            and len(mine & {tuple(v) for v in lines[k]}) == 2}
+
+
 def test_a_disk_cell_steps_to_its_faces_and_its_orientation_neighbours() -> None:
     """At face cells of level 1, cell (1, 1, 1, o) steps to its six face
     neighbours at o and, in its cube, to the face cells sharing an edge with o
     (the triangles with two vertex lines in common: ±v is one axis line, so the
     triangles on the equator meet those across it), as integer cells."""
     grid = face_grid(0.01, 3, level=1)
-    vertices = np.round(grid.axes.vertices, 12) + 0.0
-    first = vertices[np.arange(len(vertices))[:, None], np.arange(3)[None],
-                     np.argmax(np.abs(vertices) > 1e-9, axis=2)]
-    vertices = np.where(first[..., None] < 0.0, -vertices, vertices) + 0.0
     for o in (0, 5, 15):
         targets, source = grid.steps(np.array([[1, 1, 1, o]]))
         assert targets.dtype == np.int64 and (source == 0).all()
         faces = {(1 + dx, 1 + dy, 1 + dz, o) for dx, dy, dz in
                  [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)]}
-        mine = {tuple(v) for v in vertices[o]}
-        sharing = {(1, 1, 1, k) for k in range(grid.axes.count) if k != o
-                   and len(mine & {tuple(v) for v in vertices[k]}) == 2}
+        sharing = {(1, 1, 1, k) for k in edge_sharing(grid.axes.vertices, o)}
         assert {tuple(int(v) for v in t) for t in targets} == faces | sharing
 
 
@@ -64,17 +69,6 @@ def test_the_steps_come_cell_by_cell_faces_first_in_the_order_of_faces() -> None
         mine = turned[k * width:(k + 1) * width]
         assert (mine[:, :3] == cube).all() and o not in mine[:, 3]
         assert set(mine[:, 3].tolist()) == edge_sharing(grid.axes.vertices, o)
-
-
-def edge_sharing(vertices: np.ndarray, o: int) -> set[int]:
-    """The triangles of (T, 3, 3) axis-line vertices that share two vertex lines
-    with triangle ``o`` (each line's sign fixed by its first nonzero coordinate)."""
-    lines = np.round(vertices, 12) + 0.0
-    lead = np.take_along_axis(lines, np.argmax(np.abs(lines) > 1e-9, axis=2)[..., None], 2)
-    lines = np.where(lead < 0.0, -lines, lines) + 0.0
-    mine = {tuple(v) for v in lines[o]}
-    return {k for k in range(len(lines)) if k != o
-            and len(mine & {tuple(v) for v in lines[k]}) == 2}
 
 
 # --- the capture region and the classes on hand-built levels ---------------------------------
