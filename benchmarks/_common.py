@@ -175,30 +175,41 @@ def _print_tables(name: str, results: dict[str, Any]) -> None:
 @contextlib.contextmanager
 def disk_proofs_memoised(memo: dict[tuple[Any, ...], Any]) -> Iterator[None]:
     """Inside: the disk proof's verdict of a (problem, θ̄, pose) in ``memo`` is
-    looked up, not proven again (a new one is proven and kept there).
+    looked up, not proven again (a new one is proven and kept there), and so
+    are the cells after an undecided flood.
 
     The proof costs up to minutes on some disks and depends on nothing else,
     so the verdicts are unchanged; only its time is saved. It patches the
-    private ``cageopt.certificate._disk_verdict`` (the one place the proof runs)
-    and puts it back on leaving."""
+    private ``cageopt.certificate._disk_verdict`` and ``_cells_after`` (the
+    places the proof runs) and puts them back on leaving."""
     import numpy as np  # (here: this module is imported by every script)
 
     import cageopt.certificate as certificate
 
-    verdict = certificate._disk_verdict
+    verdict, cells_after = certificate._disk_verdict, certificate._cells_after
+
+    def key_of(problem: Any, theta: Any, pose: Any, *rest: Any) -> tuple[Any, ...]:
+        return (problem.name, np.asarray(theta).tobytes(), pose.position.tobytes(),
+                pose.quaternion.tobytes(), *rest)
 
     def looked_up(problem: Any, theta: Any, pose: Any, prove: bool, cells: Any) -> Any:
-        key = (problem.name, np.asarray(theta).tobytes(), pose.position.tobytes(),
-               pose.quaternion.tobytes(), prove, cells)
+        key = key_of(problem, theta, pose, prove, cells)
         if key not in memo:
             memo[key] = verdict(problem, theta, pose, prove, cells)
         return memo[key]
 
-    certificate._disk_verdict = looked_up
+    def cells_looked_up(problem: Any, theta: Any, pose: Any, flood: Any, budget: Any) -> Any:
+        decided = None if flood is None else (flood.verdict, flood.reason)
+        key = key_of(problem, theta, pose, "cells", decided, budget)
+        if key not in memo:
+            memo[key] = cells_after(problem, theta, pose, flood, budget)
+        return memo[key]
+
+    certificate._disk_verdict, certificate._cells_after = looked_up, cells_looked_up
     try:
         yield
     finally:
-        certificate._disk_verdict = verdict
+        certificate._disk_verdict, certificate._cells_after = verdict, cells_after
 
 
 def ignore_sigint() -> None:

@@ -3,22 +3,24 @@
 ``synthesize`` certifies its candidates best first; for a disk each
 certificate runs the centre-flood proof (:mod:`cageopt.proofs.centre_flood`), which on
 some designs runs out of its 600 k cells after 1–6 s without a verdict, and
-then the escape search (:mod:`cageopt.certificate`). A
+then the cells of ``verify``'s disk cascade (:mod:`cageopt.certificate`). A
 point whose proof failed is not proven again (starts that reach one optimum
 mostly polish to one point; ``cageopt.candidates``). Here every disk
 design of the random comparison (``solver_comparison.py``) is synthesised
 with no limit on the proofs (``disk_proof_attempts=None``), in two
 processes, and each proof's outcome and time are recorded in order (and how
-many of them each candidate had): the flood's status, the proof's verdict (``caged``,
-``escape_proven`` by the flood's slide or the escape search, or
-``unresolved``), the escape search's time, θ̄ and the pose
+many of them each candidate had): the flood's status, the proof's verdict (``caged``
+by the flood or the cells, ``escape_proven`` by the flood's slide or the cells,
+or ``unresolved``), the argument that decided it (``proof``), the cells' time,
+θ̄ and the pose
 (``unresolved_disk_steps.py`` proves the unresolved ones again by ``verify``'s
 cascade). Since the candidates are tried
 in the same order under any limit, the outcome under a limit of K candidates
 with a proof that ran out is read off that sequence: caged exactly when a
 proof succeeds before or in the K-th such candidate; the proof time spent is
-the sequence's up to there. With no limit the sequence does not depend on the
-escape search, so its time is what the search adds to the syntheses.
+the sequence's up to there. The cells' time is what they add to the
+syntheses (their own cages end a synthesis sooner, so the sequences are
+those of this code).
 
 Usage: ``python benchmarks/disk_proof_attempts.py [--designs 90] [--seeds 1 2]``.
 Writes ``benchmarks/results/disk_proof_attempts.json``.
@@ -42,14 +44,13 @@ from solver_comparison import random_problems
 BUDGETS = (1, 2, 3, 5)
 #: A proof's verdict: the cage proven, an escape proven, or neither.
 CAGED, ESCAPE_PROVEN, UNRESOLVED = "caged", "escape_proven", "unresolved"
-#: The flood's statuses of a proof that ran out (``Certificate.disk_ran_out``, when
-#: no escape is proven either).
-RAN_OUT = ("unresolved", "out_of_time")
 
 
-def run_design(seed: int, index: int, designs: int) -> dict[str, Any]:
+def run_design(seed: int, index: int, designs: int, cells: bool = True) -> dict[str, Any]:
     """One design's synthesis with every disk proof, and the proofs in order,
-    grouped by candidate (its polished point, then its own)."""
+    grouped by candidate (its polished point, then its own); ``cells`` False:
+    the flood alone (no cells after an undecided one, as ``certify`` without
+    its escalation)."""
     import cageopt.candidates as certifier
     from cageopt import synthesis
     from cageopt.candidates import CandidateCertifier
@@ -68,8 +69,10 @@ def run_design(seed: int, index: int, designs: int) -> dict[str, Any]:
         candidates.append([])
         return candidate(self, points)
 
+    escalations = certifier.ESCALATIONS
     certifier.certify = recorded
     CandidateCertifier.certify_candidate = opened  # type: ignore[method-assign]
+    certifier.ESCALATIONS = escalations if cells else 0
     try:
         started = time.perf_counter()
         result = synthesis.synthesize(problem, disk_proof_attempts=None)
@@ -77,6 +80,7 @@ def run_design(seed: int, index: int, designs: int) -> dict[str, Any]:
     finally:
         certifier.certify = certify
         CandidateCertifier.certify_candidate = candidate  # type: ignore[method-assign]
+        certifier.ESCALATIONS = escalations
     return {"seed": seed, "design": index, "status": result.status.value,
             "margin": result.margin, "time_s": elapsed,
             "proofs": [p for group in candidates for p in group],
@@ -94,20 +98,22 @@ def proof_row(certificate: Any) -> dict[str, Any]:
     times [s], θ̄ [rad] and the pose."""
     from cageopt.proofs import Verdict
 
-    flood, escape = certificate.disk_proof, certificate.disk_escape
+    flood, cells = certificate.disk_proof, certificate.disk_cells
     verdict = certificate.disk_verdict
-    escape_s = 0.0 if escape is None else escape.time_s
+    cells_s = 0.0 if cells is None else cells.time_s
     return {"status": flood.details_json()["status"],
             "verdict": (CAGED if verdict is Verdict.CAGED else ESCAPE_PROVEN
                         if verdict is Verdict.ESCAPES else UNRESOLVED),
-            "time_s": flood.time_s + escape_s, "escape_s": escape_s,
+            "proof": certificate.proof, "ran_out": certificate.disk_ran_out,
+            "cells": None if cells is None else cells.verdict.value,
+            "time_s": flood.time_s + cells_s, "cells_s": cells_s,
             "theta": [float(v) for v in certificate.theta],
             "object_pose": certificate.object_pose.to_json()}
 
 
 def ran_out(proof: dict[str, Any]) -> bool:
-    """Whether a proof spends one of a synthesis' attempts (:data:`RAN_OUT`)."""
-    return proof["status"] in RAN_OUT and proof["verdict"] == UNRESOLVED
+    """Whether a proof spends one of a synthesis' attempts (``Certificate.disk_ran_out``)."""
+    return bool(proof["ran_out"])
 
 
 def design_outcome(row: dict[str, Any]) -> str:
@@ -136,12 +142,19 @@ def under_budget(row: dict[str, Any], budget: int) -> tuple[bool, float]:
 
 
 def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
-    jobs = [(seed, index, args.designs) for seed in args.seeds
-            for index, shape, _ in random_problems(args.designs, seed) if shape == "disk"]
+    # Each design twice, side by side: with the cells after an undecided flood,
+    # and the flood alone.
+    jobs = [(seed, index, args.designs, cells) for seed in args.seeds
+            for index, shape, _ in random_problems(args.designs, seed) if shape == "disk"
+            for cells in (True, False)]
+    alone: list[dict[str, Any]] = []
     rows: list[dict[str, Any]] = results.setdefault("rows", [])
     pool = multiprocessing.get_context("spawn").Pool(2, initializer=ignore_sigint)
     try:
-        for row in pool.imap(run_job, jobs):
+        for row, (*_, cells) in zip(pool.imap(run_job, jobs), jobs, strict=False):
+            if not cells:
+                alone.append(row)
+                continue
             rows.append(row)
             print(f"seed {row['seed']} design {row['design']:2d}: {row['status']:13s} "
                   f"{row['time_s']:6.1f} s, proofs "
@@ -170,11 +183,19 @@ def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
     results["designs_by_outcome"] = {
         o: sum(design_outcome(r) == o for r in rows)
         for o in (CAGED, ESCAPE_PROVEN, UNRESOLVED, "no_proof")}
-    results["escape_s"] = sum(p["escape_s"] for p in proofs)
+    results["cells_s"] = sum(p["cells_s"] for p in proofs)
+    results["cells_runs"] = sum(p["cells"] is not None for p in proofs)
+    results["caged_by_cells"] = sum(any(p["verdict"] == CAGED and p["proof"] == "cells"
+                                        for p in r["proofs"]) for r in rows
+                                    if r["status"] == "caged")
     results["synthesis_s"] = sum(r["time_s"] for r in rows)
+    results["flood_alone"] = {
+        "rows": alone, "synthesis_s": sum(r["time_s"] for r in alone),
+        "designs_by_outcome": {o: sum(design_outcome(r) == o for r in alone)
+                               for o in (CAGED, ESCAPE_PROVEN, UNRESOLVED, "no_proof")}}
 
 
-def run_job(job: tuple[int, int, int]) -> dict[str, Any]:
+def run_job(job: tuple[int, int, int, bool]) -> dict[str, Any]:
     return run_design(*job)
 
 

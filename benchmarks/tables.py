@@ -201,8 +201,15 @@ def disk_proof_attempts(data: Data) -> str:
                          (f"{len(rows)} designs ({designs['no_proof']} without a proof: "
                           "no cage)", designs["caged"], designs["escape_proven"],
                           designs["unresolved"])])]
-    lines += ["", f"The escape search after an undecided flood took {data['escape_s']:.0f} s "
-              f"of the {data['synthesis_s']:.0f} s of all syntheses."]
+    lines += ["", f"The cells after an undecided flood ran {data['cells_runs']} times and "
+              f"proved {data['caged_by_cells']} of the {caged} cages; they took "
+              f"{data['cells_s']:.0f} s of the {data['synthesis_s']:.0f} s of all syntheses."]
+    alone = data["flood_alone"]
+    lines += ["", f"The same syntheses side by side with the flood alone (no cells after it): "
+              f"{alone['designs_by_outcome']['caged']} caged, "
+              f"{alone['designs_by_outcome']['unresolved']} unresolved, in "
+              f"{alone['synthesis_s']:.0f} s (× {data['synthesis_s'] / alone['synthesis_s']:.2f} "
+              "with the cells)."]
     return _finish(lines, data, "python benchmarks/disk_proof_attempts.py")
 
 

@@ -1,8 +1,9 @@
 """Which step of ``verify``'s disk cascade decides the candidates ``certify`` leaves unresolved.
 
 ``benchmarks/disk_proof_attempts.py`` records every disk proof of the random
-disk designs' syntheses with its θ̄ and pose. Here each candidate whose
-centre flood ran out of cells there (status ``unresolved``), at most
+disk designs' syntheses with its θ̄ and pose, also of the syntheses with the
+flood alone (``flood_alone``). Here each candidate whose centre flood ran out
+of cells in those (status ``unresolved``), at most
 ``--candidates`` per design, is proven again by each step of the disk
 cascade alone (:data:`cageopt.proofs.cascade.CASCADES`, the same provers on
 the task ``verify`` builds: its resolution, default budget, seed 0, the fcl
@@ -42,11 +43,12 @@ LAST = "last_cells"
 
 
 def unresolved_candidates(per_design: int) -> list[dict[str, Any]]:
-    """The candidates whose flood ran out of cells in ``disk_proof_attempts.json``:
-    ``per_design`` at most of each design, in the synthesis' order."""
+    """The candidates whose flood ran out of cells in ``disk_proof_attempts.json``'s
+    syntheses with the flood alone: ``per_design`` at most of each design, in
+    the synthesis' order."""
     data = json.loads((RESULTS / "disk_proof_attempts.json").read_text())
     found = []
-    for row in data["rows"]:
+    for row in data["flood_alone"]["rows"]:
         mine = [p for p in row["proofs"] if p["status"] == "unresolved"][:per_design]
         found += [{"seed": row["seed"], "design": row["design"], "index": k,
                    "theta": p["theta"], "object_pose": p["object_pose"]}

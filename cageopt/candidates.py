@@ -13,12 +13,12 @@ every certificate whose other requirements hold runs the centre-flood proof
   cells or time (and proved no escape either), no later point is proven;
 * each proof has a deadline, :data:`PROOF_SECONDS` unless the synthesis
   gives another (then it ran out of time: ``out_of_time``, never caged); the
-  escape search after an undecided flood (:mod:`cageopt.certificate`) runs
-  within what the flood left of it. Sweeps synthesise their designs, so they
+  cells after an undecided flood (:mod:`cageopt.certificate`) run within
+  what the flood left of it. Sweeps synthesise their designs, so they
   inherit it;
-* the escape search runs until :data:`ESCAPE_SEARCHES` of them found no
-  escape; later undecided floods stay undecided at once (searches that find
-  an escape do not count).
+* the cells run after undecided floods until :data:`ESCALATIONS` of them
+  decided nothing; later undecided floods stay undecided at once (cells that
+  prove a cage or an escape do not count).
 
 A point not proven is certified with ``prove=False`` (``unproven``, never
 caged), so these rules can only refuse cages, never accept one. Spheres and
@@ -34,20 +34,22 @@ from cageopt.certificate import Certificate, CertificateStatus, certify
 from cageopt.formulation import Formulation
 from cageopt.nlp import SolveOutcome
 from cageopt.problem import Problem
-from cageopt.proofs import Budget, Verdict
+from cageopt.proofs import Budget
 from cageopt.proofs.budget import PROOF_SECONDS
 
 #: A synthesis stops proving disk candidates once this many had a proof that
 #: ran out of cells. On the 60 random disks of
-#: ``benchmarks/disk_proof_attempts.py`` one cage was proven after such a
-#: candidate, none after two.
+#: ``benchmarks/disk_proof_attempts.py`` the flood alone proved one cage after
+#: such a candidate, none after two; with the cells after it, none after one.
 DISK_PROOF_ATTEMPTS = 3
 
-#: A synthesis stops the escape search after an undecided flood once this many
-#: found no escape. On the 60 random disks of ``benchmarks/disk_proof_attempts.py``
-#: none of the 73 searches after an unresolved flood found one (1.7 s each,
-#: median, against 0.6 s for the flood): the candidates of one design are alike.
-ESCAPE_SEARCHES = 1
+#: A synthesis stops running the cells after an undecided flood once this many
+#: decided nothing. On the 8 random disk designs of
+#: ``benchmarks/disk_proof_attempts.py`` with an unresolved flood the cells prove
+#: the first such candidate of 6 caged (0.2–68 s) and leave the other two
+#: unknown after 16 M cells (160–190 s; ``benchmarks/unresolved_disk_steps.py``):
+#: a design's candidates are alike, and each undecided run costs the whole deadline.
+ESCALATIONS = 1
 
 #: Two configurations closer than this in every joint [rad] and placement
 #: coordinate [m] are one for the disk proof: a failed proof is not repeated.
@@ -63,16 +65,16 @@ class CandidateCertifier:
     """The certificates of one synthesis' candidates: the points whose disk
     proof failed, and how many more candidates' proofs may run out of cells
     (``attempts_left``, None: no limit), each proof's deadline
-    (``proof_seconds`` [s] from its start), and how many more escape searches
-    may find nothing (``escapes_left``). ``proofs_skipped`` counts the points
-    certified without the proof."""
+    (``proof_seconds`` [s] from its start), and how many more runs of the cells
+    after an undecided flood may decide nothing (``escalations_left``).
+    ``proofs_skipped`` counts the points certified without the proof."""
 
     def __init__(self, problem: Problem, formulation: Formulation,
                  disk_proof_attempts: int | None, proof_seconds: float = PROOF_SECONDS) -> None:
         self.problem, self.formulation = problem, formulation
         self.attempts_left = disk_proof_attempts
         self.proof_seconds = proof_seconds
-        self.escapes_left = ESCAPE_SEARCHES
+        self.escalations_left = ESCALATIONS
         self.proofs_skipped = 0
         self._failed: list[FloatArray] = []
 
@@ -110,13 +112,13 @@ class CandidateCertifier:
         certificate = certify(self.problem, outcome.theta,
                               self.formulation.pose(outcome.placement), prove=prove,
                               budget=Budget().within(self.proof_seconds) if prove else None,
-                              escape_search=self.escapes_left > 0)
-        escape = certificate.disk_escape
-        if escape is not None and escape.verdict is not Verdict.ESCAPES:
-            self.escapes_left -= 1
+                              escalate=self.escalations_left > 0)
+        cells = certificate.disk_cells
+        if cells is not None and not cells.verdict.decided:
+            self.escalations_left -= 1
         proof = certificate.disk_proof
         if certificate.status is CertificateStatus.UNPROVEN:
             self.proofs_skipped += 1
-        elif proof is not None and not proof.proven:
+        elif proof is not None and not certificate.caged:
             self._failed.append(point_of(outcome) if point is None else point)
         return certificate

@@ -12,17 +12,21 @@ A configuration is *caged* only when all of these hold (docs/reference.md):
    disk (docs/reference.md), so a disk is caged only when that proof holds.
 
 When the centre flood ends undecided (its cells ran out, or it reached the
-outside of the hand's reach), the escape planner of ``verify``'s cascade
-(:class:`cageopt.proofs.cascade.PlannerProver`, at the resolution of the
-cascade's escape try) looks for a way out within the same budget and
-deadline: an escape it finds is re-checked and is a proof that the disk is
-not caged (``disk_escape``, with its path); finding none leaves the proof
-undecided. A proven cage never reaches it, so its cost is the flood's alone.
+outside of the hand's reach), the disk proof escalates to the last cells of
+``verify``'s disk cascade (:data:`cageopt.proofs.cascade.LAST_DISK_CELLS`,
+the cell decomposition of :mod:`cageopt.proofs.cells` in position ×
+orientation, at its default resolution) within the same deadline and cells
+(default :data:`cageopt.proofs.cascade.DISK_CELLS`): a cage they prove is
+caged (``proof`` "cells"); an escape they prove (a chain of cells, its path
+re-checked) is a proof that the disk is not caged (``disk_cells``, with its
+path); else the proof stays undecided. A proven cage never reaches them, so
+its cost is the flood's alone.
 
 Which argument makes the verdict a proof is named in ``proof``: "conditions"
 (sphere: the paper's (11), (12), (14) and the winding number), "linking"
 (ring: linking number ±1, the tip gap (18) and collision-freeness; see
-docs/ring-certificate.md) or "centre_flood" (disk; docs/disk-certificate.md).
+docs/ring-certificate.md) or "centre_flood" (disk; "cells" when the cells
+after the flood decided it; docs/disk-certificate.md).
 
 ``certify(..., prove=False)`` is the fast path for sweeps: it skips the disk
 proof, and a disk for which everything else holds is then UNPROVEN, never
@@ -42,7 +46,7 @@ import numpy as np
 from cageopt import progress
 from cageopt._validate import FloatArray, boolean, instance, integer
 from cageopt.collision import clearance as object_clearance
-from cageopt.collision import fcl_collision, hand_bodies, self_clearance
+from cageopt.collision import hand_bodies, self_clearance
 from cageopt.conditions import Profile, paper_conditions
 from cageopt.errors import ProblemError, UnsupportedProblemError
 from cageopt.hints import unit_hints
@@ -50,7 +54,8 @@ from cageopt.objects import Pose, as_pose
 from cageopt.placement import encloses, enclosure_number, place_object
 from cageopt.problem import Problem
 from cageopt.proofs import Budget, Proof, Reason, Verdict, centre_flood
-from cageopt.proofs.cascade import PlannerProver, Task, planner_resolution
+from cageopt.proofs.cascade import LAST_DISK_CELLS, Task
+from cageopt.proofs.cells import default_resolution
 
 #: Names of the requirements that are not one of the paper's inequalities.
 ENCLOSURE, SELF_COLLISION, JOINT_LIMITS, COLLISION_FREE, DISK_PROOF = (
@@ -58,6 +63,8 @@ ENCLOSURE, SELF_COLLISION, JOINT_LIMITS, COLLISION_FREE, DISK_PROOF = (
 
 #: The argument that makes a CAGED verdict a proof, by shape.
 PROOFS = {"sphere": "conditions", "ring": "linking", "disk": "centre_flood"}
+#: A disk's argument when the cells after an undecided flood decided it.
+CELLS = "cells"
 
 
 class CertificateStatus(StrEnum):
@@ -97,10 +104,10 @@ class Certificate:
         disk_proof: disks: the centre-flood proof (its details:
             :class:`~cageopt.proofs.centre_flood.FloodDetails`; None when skipped,
             when another requirement failed first, or for other shapes).
-        disk_escape: disks: the escape planner's proof after an undecided centre
-            flood (module docstring; its details:
-            :class:`~cageopt.proofs.se3_escape.PlannerDetails`, its path when it
-            escapes); None when the flood decided or did not run.
+        disk_cells: disks: the cells' proof after an undecided centre flood
+            (module docstring; its details:
+            :class:`~cageopt.proofs.cells.CellDetails`, its path when it
+            escapes); None when the flood decided, ran out of time or did not run.
         hints: sentences on what looks like a slip of units behind a failure
             (:mod:`cageopt.hints`; empty when caged).
     """
@@ -122,13 +129,14 @@ class Certificate:
     proof: str = "conditions"
     disk_proof: Proof | None = None
     hints: tuple[str, ...] = ()
-    disk_escape: Proof | None = None
+    disk_cells: Proof | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.status, CertificateStatus):
             raise TypeError(f"status must be a CertificateStatus, got {self.status!r}")
-        if self.proof not in PROOFS.values():
-            raise ValueError(f"proof must be one of {sorted(PROOFS.values())}, got {self.proof!r}")
+        names = {*PROOFS.values(), CELLS}
+        if self.proof not in names:
+            raise ValueError(f"proof must be one of {sorted(names)}, got {self.proof!r}")
 
     @property
     def caged(self) -> bool:
@@ -137,18 +145,19 @@ class Certificate:
 
     @property
     def disk_verdict(self) -> Verdict | None:
-        """Disks: what the disk proof established — caged (the flood), escapes
-        (the flood's straight slide or the escape planner's path, both
+        """Disks: what the disk proof established — caged (by the flood or the
+        cells), escapes (the flood's straight slide or the cells' path, both
         re-checked), unknown or interrupted; None when no disk proof ran."""
-        if self.disk_escape is not None and self.disk_escape.verdict is not Verdict.UNKNOWN:
-            return self.disk_escape.verdict
+        if self.disk_cells is not None and self.disk_cells.verdict.decided:
+            return self.disk_cells.verdict
         return None if self.disk_proof is None else self.disk_proof.verdict
 
     @property
     def disk_ran_out(self) -> bool:
-        """Disks: the flood ran out of cells or time and no escape is proven."""
-        return (self.disk_proof is not None and self.disk_proof.ran_out
-                and self.disk_verdict is Verdict.UNKNOWN)
+        """Disks: the flood or the cells after it ran out of cells or time, and
+        neither a cage nor an escape is proven."""
+        ran_out = any(p is not None and p.ran_out for p in (self.disk_proof, self.disk_cells))
+        return ran_out and self.disk_verdict is Verdict.UNKNOWN
 
     def to_json(self) -> dict[str, Any]:
         """The JSON object of docs/reference.md (plus a few explanatory fields)."""
@@ -169,19 +178,19 @@ class Certificate:
             "status": self.status.value,
             "proof": self.proof,
             "disk_proof": None if self.disk_proof is None else self.disk_proof.details_json(),
-            "disk_escape": None if self.disk_escape is None else _escape_json(self.disk_escape),
+            "disk_cells": None if self.disk_cells is None else _cells_json(self.disk_cells),
             "time_s": self.time_s,
             "hints": list(self.hints),
         }
 
 
-def _escape_json(escape: Proof) -> dict[str, Any]:
-    """The escape planner's proof as JSON: its verdict, why undecided, its
-    numbers and the escape path (poses, empty unless it escapes)."""
-    return {"verdict": escape.verdict.value,
-            "reason": None if escape.reason is None else escape.reason.value,
-            "summary": escape.summary, **escape.details_json(), "time_s": escape.time_s,
-            "path": [pose.to_json() for pose in escape.path]}
+def _cells_json(cells: Proof) -> dict[str, Any]:
+    """The cells' proof as JSON: its verdict, why undecided, its numbers, the
+    resolution [m] and the escape path (poses, empty unless it escapes)."""
+    return {"verdict": cells.verdict.value,
+            "reason": None if cells.reason is None else cells.reason.value,
+            "summary": cells.summary, **cells.details_json(), "resolution": cells.resolution,
+            "time_s": cells.time_s, "path": [pose.to_json() for pose in cells.path]}
 
 
 def integral(value: float) -> int | float | None:
@@ -194,7 +203,7 @@ def integral(value: float) -> int | float | None:
 
 def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
             prove: bool = True, budget: Budget | int | None = None,
-            time_limit: float | None = None, escape_search: bool = True) -> Certificate:
+            time_limit: float | None = None, escalate: bool = True) -> Certificate:
     """Check every caging requirement at θ̄ (L,) [rad] and the object's pose.
 
     The pose is, in order: ``object_pose``; the problem's fixed pose; or, when
@@ -209,15 +218,14 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
             UNPROVEN at best, never CAGED.
         budget: the disk proof's cells (a :class:`~cageopt.proofs.Budget`, or an
             integer; default :data:`cageopt.proofs.centre_flood.DEFAULT_CELLS`);
-            running out fails the proof. A Budget's ``planner`` bounds the escape
-            planner after an undecided flood (default
-            :data:`cageopt.proofs.budget.PLANNER` iterations), its ``deadline``
-            both.
+            running out fails the proof. A Budget's ``cells`` bound the cells
+            after an undecided flood too (default
+            :data:`cageopt.proofs.cascade.DISK_CELLS`), its ``deadline`` both.
         time_limit: [s] the disk proof's deadline from now (the earlier of it
             and the budget's): a proof still running then ends undecided
             (``out_of_time``), never caged. None: the budget's deadline alone.
-        escape_search: disks: after an undecided flood, look for an escape
-            (module docstring); False leaves the proof undecided at once.
+        escalate: disks: after an undecided flood, run the cells (module
+            docstring); False leaves the proof undecided at once.
     """
     started = time.perf_counter()
     instance("problem", problem, Problem, "a Problem (cageopt.load_problem)")
@@ -226,7 +234,7 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
             f"object.shape: this certificate checks spheres, disks and rings, not "
             f"{problem.object.shape!r} (cageopt.certify takes every shape)")
     prove, budget = boolean("prove", prove), _budget(budget, time_limit)
-    escape_search = boolean("escape_search", escape_search)
+    escalate = boolean("escalate", escalate)
     hand = problem.paper_hand("certify (the paper's conditions)")
     theta = hand.check_theta(theta)
     joints = hand.joint_positions(theta)
@@ -257,10 +265,12 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
     if not hand.within_limits(theta):
         failures.append(JOINT_LIMITS)
     status = CertificateStatus.NOT_CAGED if failures else CertificateStatus.CAGED
-    proof = escape = None
+    proof = cells = None
     if problem.object.shape == "disk" and not failures:
         status, proof = _disk_verdict(problem, theta, pose, prove, budget)
-        escape = _escape_after(problem, theta, pose, proof, budget) if escape_search else None
+        cells = _cells_after(problem, theta, pose, proof, budget) if escalate else None
+        if cells is not None and cells.proven:
+            status = CertificateStatus.CAGED
         if status is CertificateStatus.NOT_CAGED:
             failures.append(DISK_PROOF)
 
@@ -270,8 +280,10 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
         self_clearance=selfc.distance, tip_contact=selfc.tip_contact,
         conditions=residuals, enclosure=round(enclosure, 6) + 0.0, failures=tuple(failures),
         time_s=time.perf_counter() - started,
-        status=status, proof=PROOFS[problem.object.shape], disk_proof=proof,
-        hints=unit_hints(problem, theta, pose) if failures else (), disk_escape=escape,
+        status=status, disk_proof=proof,
+        proof=CELLS if cells is not None and cells.verdict.decided
+        else PROOFS[problem.object.shape],
+        hints=unit_hints(problem, theta, pose) if failures else (), disk_cells=cells,
     )
 
 
@@ -297,16 +309,16 @@ def _disk_verdict(problem: Problem, theta: FloatArray, pose: Pose, prove: bool,
     return (CertificateStatus.CAGED if proof.proven else CertificateStatus.NOT_CAGED), proof
 
 
-def _escape_after(problem: Problem, theta: FloatArray, pose: Pose, flood: Proof | None,
-                  budget: Budget) -> Proof | None:
-    """The escape planner's proof after an undecided centre flood (module
-    docstring), within ``budget``; None when the flood decided, did not run, or
-    ran out of time (the planner would stop before its first iteration)."""
+def _cells_after(problem: Problem, theta: FloatArray, pose: Pose, flood: Proof | None,
+                 budget: Budget) -> Proof | None:
+    """The cells' proof after an undecided centre flood (module docstring),
+    within ``budget``; None when the flood decided, did not run, or ran out of
+    time (the cells would stop before their first one)."""
     if flood is None or flood.verdict is not Verdict.UNKNOWN or flood.reason is Reason.TIME:
         return None
-    with progress.step("disk escape"):
-        escape = PlannerProver().decide(Task(problem, theta, pose, planner_resolution(problem),
-                                             budget, collision=fcl_collision))
-    if escape.interrupted:  # Ctrl-C: no certificate either way
+    with progress.step("disk cells"):
+        cells = LAST_DISK_CELLS.decide(Task(problem, theta, pose, default_resolution(problem),
+                                            budget))
+    if cells.interrupted:  # Ctrl-C: no certificate either way
         raise KeyboardInterrupt
-    return escape
+    return cells

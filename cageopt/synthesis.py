@@ -122,7 +122,7 @@ def synthesize(
             not caged; see :data:`cageopt.candidates.DISK_PROOF_ATTEMPTS`).
             None: no limit (a point whose proof failed is still not proven again).
         proof_time_limit: disks: the deadline of each candidate's disk proof [s]
-            (the centre flood, then the escape search after an undecided flood;
+            (the centre flood, then the cells after an undecided flood;
             :mod:`cageopt.candidates`); a proof still running then is
             ``out_of_time``, never caged.
         margin_tolerance: the second objective (:mod:`cageopt.capture`): among

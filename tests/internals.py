@@ -22,6 +22,8 @@ from cageopt.hand import Hand
 from cageopt.objects import Disk
 from cageopt.proofs import Budget, Proof, centre_flood, se3_escape
 from cageopt.proofs import budget as budgets
+from cageopt.proofs import cells as cell_engine
+from cageopt.proofs import flood as flood_engine
 from cageopt.proofs.bounds import ObjectBounds, bounds_for
 from cageopt.proofs.cells import default_resolution, levels, prove_cells
 from cageopt.proofs.centre_flood import flood_capture, prove_disk_cage
@@ -38,8 +40,9 @@ from cageopt.proofs.voxels import _shortcut as voxel_shortcut
 from cageopt.proofs.voxels import clearances, prove_voxels
 
 __all__ = ["CellBudget", "DiskBodies", "HandShape", "VoxelGrid", "blocked_cubes", "bounds_of",
-           "centre_flood", "clearances", "disk_flood", "flood_capture", "hand_loop_2d", "levels",
-           "palm_depth", "palm_wall", "pierce_depth", "probe_axes", "prove", "prove_disk_cage",
+           "cell_engine", "centre_flood", "clearances", "disk_flood", "flood_capture",
+           "flood_engine", "hand_loop_2d", "levels", "palm_depth", "palm_wall", "pierce_depth",
+           "probe_axes", "prove", "prove_disk_cage",
            "prove_linking", "prove_voxels", "recheck_poses", "resized_object",
            "ring_linking_number", "rotations_of", "se3_escape", "slerp", "split_axes", "symmetry",
            "upper_hemisphere", "voxel_seeds", "voxel_segment", "voxel_shortcut",

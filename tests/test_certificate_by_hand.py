@@ -45,14 +45,14 @@ def test_the_disk_verdict_is_its_proofs(monkeypatch: pytest.MonkeyPatch, proven:
                                         status: CertificateStatus) -> None:
     """The paper's disk at its caged pose (tests/test_certify_paper.py), with
     the centre flood replaced by a stand-in that reports ``proven`` (else a
-    proven escape, which no escape search follows): the certificate's status
+    proven escape, which no cells follow): the certificate's status
     follows it, and carries that proof."""
     stand_in = SimpleNamespace(proven=proven, interrupted=False,
                                verdict=Verdict.CAGED if proven else Verdict.ESCAPES)
     monkeypatch.setattr(centre_flood, "prove_disk_cage", lambda *args, **kwargs: stand_in)
     cert = certify(load_problem(PROBLEMS / "paper_disk.toml"), [0.991, 1.240, 1.276],
                    Pose(np.array([0.0, 0.0, 0.066])))
-    assert cert.status is status and cert.disk_proof is stand_in and cert.disk_escape is None
+    assert cert.status is status and cert.disk_proof is stand_in and cert.disk_cells is None
     assert ("disk_proof" in cert.failures) is not proven
 
 

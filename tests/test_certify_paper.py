@@ -358,7 +358,7 @@ def test_placing_the_ring_prints_no_numerical_warnings() -> None:
 #: The fields of a certificate's JSON object (docs/reference.md).
 JSON_FIELDS = {"caged", "theta", "margin", "binding", "clearance", "clearance_body",
                "self_clearance", "tip_contact", "object_pose", "pose_chosen", "conditions",
-               "enclosure", "failures", "status", "proof", "disk_proof", "disk_escape", "time_s",
+               "enclosure", "failures", "status", "proof", "disk_proof", "disk_cells", "time_s",
                "hints"}
 
 

@@ -293,7 +293,7 @@ def test_whenever_certify_says_caged_no_escape_is_found() -> None:
         walks = random_walks(own_hand(problem, theta), Body("disk", problem.object.size),
                              pose.position, axis, walkers=12, steps=50)
         assert not walks.escaped
-        if cert.disk_proof is not None:
+        if cert.disk_proof is not None and cert.proof == "centre_flood":
             assert in_flood(cert.disk_proof, pose.position, walks.centres).all()
 
     check()

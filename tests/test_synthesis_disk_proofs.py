@@ -13,12 +13,13 @@ import numpy as np
 import pytest
 from cli_checks import main_exit_2, main_output
 
-import cageopt.proofs.budget as budgets
+import cageopt.certificate as certificate
 import cageopt.proofs.centre_flood as disk_proof
 from cageopt import load_problem
 from cageopt.certificate import CertificateStatus
 from cageopt.cli import main
 from cageopt.errors import ProblemError
+from cageopt.proofs.cascade import CellProver
 from cageopt.synthesis import DISK_PROOF_ATTEMPTS, Status, synthesize
 
 PAPER_DISK = Path(__file__).resolve().parents[1] / "problems" / "paper_disk.toml"
@@ -44,10 +45,10 @@ def proofs(monkeypatch):
 
 @pytest.fixture
 def starved(monkeypatch):
-    """Proofs of at most 40 cells: the paper disk's cage cannot be proven in them
-    (nor an escape found by the escape search that follows, of 20 iterations)."""
+    """Proofs of at most 40 cells: the paper disk's cage cannot be proven in them,
+    by the flood nor by the cells that follow it."""
     monkeypatch.setattr(disk_proof, "DEFAULT_CELLS", 40)
-    monkeypatch.setattr(budgets, "PLANNER", 20)
+    monkeypatch.setattr(certificate, "LAST_DISK_CELLS", CellProver(cells=40))
 
 
 def statuses(proofs) -> list[str]:

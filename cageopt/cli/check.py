@@ -95,8 +95,8 @@ def _numbers(problem: Problem, cert: Certificate) -> list[str]:
         f"  enclosure          {cert.enclosure:g} ({kind} number)",
         f"  proof              {cert.proof}"
         + (f": {cert.disk_proof.summary}" if cert.disk_proof is not None else ""),
-        *([f"  escape search      {cert.disk_escape.summary}"]
-          if cert.disk_escape is not None else []),
+        *([f"  cells after flood  {cert.disk_cells.verdict.value}: {cert.disk_cells.summary}"]
+          if cert.disk_cells is not None else []),
         "  condition        residual [m]",
     ]
     for name, value in cert.conditions.items():

@@ -51,7 +51,7 @@ def add_parser(commands: Any) -> None:
                         "limit)")
     parser.add_argument("--proof-time-limit", metavar="SECONDS",
                         help="disks: the deadline of each candidate's disk proof, the centre "
-                        "flood and then the escape search (default "
+                        "flood and then the cells after an undecided one (default "
                         f"{PROOF_SECONDS:g}; a proof still running then is out_of_time)")
     parser.add_argument("--margin-tolerance", metavar="FRACTION|off",
                         help="among cages whose margin is within this fraction of the best, "

@@ -7,7 +7,8 @@ object escapes (docs/reference.md, "Enclosure"), so the test here is, in order o
 cost: every condition's residual ≥ 0 (eqs. 11–18), then the winding or
 linking number, then the certificate without its proof (clearance, the
 self-collision of the hand, the joint limits, everything recomputed), and
-only then the proof (a disk's centre flood).
+only then the proof (a disk's centre flood, without the cells that
+``certify`` runs after an undecided one).
 
 **Which candidates are proven.** The first nodes that satisfy the conditions
 are mostly loose cages, and a loose cage's proof is costly: on the paper's
@@ -90,7 +91,12 @@ def caging_goal(problem: Problem, pose: Pose, counters: GoalCounters | None = No
             if counters.skipped % RETRY_EVERY:
                 return None
         counters.proofs += 1
-        certificate = certify(problem, theta, pose, budget=Budget(cells=GOAL_PROOF_CELLS))
+        # The flood alone (no cells after an undecided flood): the search goes on to
+        # candidates of larger margin, which the flood proves within the budget;
+        # on the paper's disk, seeds 0–4, the cells decided none of the failed
+        # proofs and doubled the search's time.
+        certificate = certify(problem, theta, pose, budget=Budget(cells=GOAL_PROOF_CELLS),
+                              escalate=False)
         if certificate.caged:
             return certificate
         counters.failed_margin = max(counters.failed_margin, unproven.margin)

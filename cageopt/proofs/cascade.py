@@ -252,6 +252,10 @@ class PlannerProver(_Handles):
         return restarted(proofs)
 
 
+#: The disk cascade's last cells (module docstring), which ``certify`` also
+#: runs after an undecided centre flood (:mod:`cageopt.certificate`).
+LAST_DISK_CELLS = CellProver(cells=DISK_CELLS)
+
 #: A step's condition on the attempts so far.
 Condition = Callable[[Task, Sequence[Proof]], bool]
 
@@ -305,7 +309,7 @@ CASCADES: dict[str, tuple[Step, ...]] = {
              Step(PlannerProver(try_=True), cells_undecided),
              Step(CentreFloodProver(), cells_undecided),
              Step(PlannerProver(search=DISK_PLANNER, restarts=DISK_RESTARTS), _second_proof_failed),
-             Step(CellProver(cells=DISK_CELLS), _first_cells_ran_out, principal=True)),
+             Step(LAST_DISK_CELLS, _first_cells_ran_out, principal=True)),
     "torus": (Step(LinkingProver()), Step(CellProver(), principal=True),
               Step(PlannerProver(try_=True), cells_undecided)),
     "ring": (Step(PlannerProver(), principal=True),),
@@ -396,6 +400,7 @@ def resized(task: Task, problem: Problem) -> Task:
 
 
 __all__ = ["CASCADES", "DISK_CELLS", "DISK_PLANNER", "DISK_RESTARTS", "FIRST_DISK_CELLS",
+           "LAST_DISK_CELLS",
            "AdaptiveProver", "CellProver", "CentreFloodProver", "LinkingProver", "Outcome",
            "PlannerProver", "Prover", "Step", "Task", "VoxelProver",
            "cells_undecided", "decide", "handled", "kind", "planner_resolution", "register",

@@ -1,12 +1,16 @@
-"""``certify``'s disk proof after an undecided centre flood: the escape search.
+"""``certify``'s disk proof after an undecided centre flood: the cells.
 
+A random disk design (``benchmarks/disk_proof_attempts.py``, seed 2, design 52)
+whose centre flood runs out of its cells is proven caged by the cells; an
+escape search of the tests' own (``test_disk_proof.escape_found``: slides on
+python-fcl clearances) finds no way out of it.
 The counterexample of docs/reference.md ("What the paper leaves out", item 4)
 satisfies every requirement but the disk proof, and its disk slides out. With
 the flood's straight slides turned off, the flood cannot decide it and runs
-out of its cells; the escape planner must then prove the escape. Its path is
-re-checked here with the tests' own geometry (``own_geometry``: the paper's
-kinematics and distances written out, no cageopt code). Deadlines are checked
-by the reason the proofs report, never by the wall clock.
+out of its cells; the cells must then prove the escape, whose path is
+re-checked with the tests' own geometry (``own_geometry``: the paper's
+kinematics and distances written out, no cageopt code). Deadlines are checked by the reason
+the proofs report, never by the wall clock.
 """
 
 from __future__ import annotations
@@ -23,13 +27,14 @@ import pytest
 from cli_checks import main_exit_2
 from own_geometry import Body, OwnHand
 from scipy.spatial.transform import Rotation, Slerp
+from test_disk_proof import escape_found
 
 import cageopt
-from cageopt import Pose, load_problem
+from cageopt import Pose, load_problem, problem_from_dict
 from cageopt.certificate import CertificateStatus, certify
 from cageopt.cli import main
 from cageopt.errors import ProblemError
-from cageopt.proofs import Budget, Reason, Verdict
+from cageopt.proofs import Reason, Verdict
 from cageopt.synthesis import Status, synthesize
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
@@ -43,6 +48,22 @@ CEX_HAND = OwnHand(4, 0.0707, [0.1192835277815005, 0.1362616967456372], 0.002, C
 DISK = Body("disk", 0.1)
 #: A flood budget far below what the counterexample's flood needs to decide.
 FEW_CELLS = 2000
+#: Seed 2's random design 52 (benchmarks/solver_comparison.py) and its first
+#: candidate whose flood ran out of its 600 k cells: the cells prove it caged
+#: with 29 k.
+DESIGN = {"hand": {"fingers": 3, "finger_radius": 0.005451721692249255,
+                   "palm_circumradius": 0.08684165981575288,
+                   "link_lengths": [0.07117257442038152, 0.1073091362426538,
+                                    0.09302138376375138, 0.0918304650020899],
+                   "joint_limits": [[0.0, 1.3159495986815275], [0.0, 1.8594264238671452],
+                                    [0.0, 1.5835595092434311], [0.0, 1.8925822137705002]]},
+          "object": {"shape": "disk", "radius": 0.14095760559899376},
+          "start": {"theta": [0.0, 0.0, 0.0, 0.0]}, "options": {"clearance_min": 0.0}}
+DESIGN_THETA = [0.5579172961948194, 1.2583004288064317, 1.1887982891840398,
+                1.3250514157212068]
+DESIGN_POSE = Pose(np.array([0.0, 0.0, 0.04020925848720973]), np.array([1.0, 0.0, 0.0, 0.0]))
+#: A flood budget the design's flood runs out of, and the cells do not.
+DESIGN_CELLS = 40_000
 
 
 @pytest.fixture
@@ -77,63 +98,94 @@ def assert_escape_path(path: tuple[Pose, ...], start: Pose, hand: OwnHand, body:
     assert np.linalg.norm(path[-1].position) > hand.reach + body.rho
 
 
+def design_certificate(**options: Any) -> Any:
+    """The certificate of the design's candidate with :data:`DESIGN_CELLS`."""
+    return certify(problem_from_dict(DESIGN, name="design52"), DESIGN_THETA, DESIGN_POSE,
+                   budget=DESIGN_CELLS, **options)
+
+
+def test_cells_after_an_unresolved_flood_prove_the_cage() -> None:
+    cert = design_certificate()
+    flood, cells = cert.disk_proof, cert.disk_cells
+    assert flood is not None and flood.details_json()["status"] == "unresolved"
+    assert cells is not None and cells.verdict is Verdict.CAGED
+    assert cert.caged and cert.failures == () and cert.proof == "cells"
+    assert cert.disk_verdict is Verdict.CAGED and not cert.disk_ran_out
+    payload = cert.to_json()
+    assert payload["proof"] == "cells" and payload["disk_cells"]["verdict"] == "caged"
+    assert payload["disk_cells"]["cells_visited"] <= DESIGN_CELLS
+    assert payload["disk_proof"]["status"] == "unresolved"
+    # An escape search other than the cells' (straight slides, the axis turning
+    # steadily, python-fcl clearances) finds no way out of the proven cage, and
+    # finds one from the hand opened to 0.6 θ̄ (it can fail).
+    problem = problem_from_dict(DESIGN, name="design52")
+    assert not escape_found(problem, np.array(DESIGN_THETA), DESIGN_POSE)
+    assert escape_found(problem, 0.6 * np.array(DESIGN_THETA), DESIGN_POSE)
+
+
 def test_an_unresolved_flood_is_followed_by_a_proven_escape(no_slides: None) -> None:
     problem = load_problem(COUNTEREXAMPLE)
     cert = certify(problem, CEX_THETA, CEX_POSE, budget=FEW_CELLS)
-    flood, escape = cert.disk_proof, cert.disk_escape
+    flood, cells = cert.disk_proof, cert.disk_cells
     assert flood is not None and flood.details_json()["status"] == "unresolved"
-    assert escape is not None and escape.verdict is Verdict.ESCAPES
+    assert cells is not None and cells.verdict is Verdict.ESCAPES
     # Not caged because the escape is proven: the one failure is the disk proof,
-    # and the certificate says it escapes.
+    # and the certificate says the cells proved it escapes.
     assert cert.status is CertificateStatus.NOT_CAGED and not cert.caged
-    assert cert.failures == ("disk_proof",)
+    assert cert.failures == ("disk_proof",) and cert.proof == "cells"
     assert cert.disk_verdict is Verdict.ESCAPES and not cert.disk_ran_out
-    assert_escape_path(escape.path, cert.object_pose, CEX_HAND, DISK)
+    assert_escape_path(cells.path, cert.object_pose, CEX_HAND, DISK)
     payload = cert.to_json()
-    assert payload["disk_escape"]["verdict"] == "escapes"
-    assert len(payload["disk_escape"]["path"]) == len(escape.path)
+    assert payload["disk_cells"]["verdict"] == "escapes"
+    assert len(payload["disk_cells"]["path"]) == len(cells.path)
     assert payload["disk_proof"]["status"] == "unresolved"
 
 
-def test_without_the_escape_search_the_flood_alone_answers(no_slides: None) -> None:
-    cert = certify(load_problem(COUNTEREXAMPLE), CEX_THETA, CEX_POSE, budget=FEW_CELLS,
-                   escape_search=False)
-    assert cert.disk_escape is None and cert.disk_verdict is Verdict.UNKNOWN
+def test_without_the_escalation_the_flood_alone_answers() -> None:
+    cert = design_certificate(escalate=False)
+    assert cert.disk_cells is None and cert.disk_verdict is Verdict.UNKNOWN
     assert cert.status is CertificateStatus.NOT_CAGED and cert.disk_ran_out
-    with pytest.raises(ProblemError, match="escape_search"):
-        certify(load_problem(COUNTEREXAMPLE), CEX_THETA, CEX_POSE,
-                escape_search="no")  # type: ignore[arg-type]
+    assert cert.proof == "centre_flood"
+    with pytest.raises(ProblemError, match="escalate"):
+        design_certificate(escalate="no")
 
 
-def test_without_an_escape_the_proof_stays_unresolved(no_slides: None,
-                                                      monkeypatch: pytest.MonkeyPatch) -> None:
-    # The escape planner's deadline has passed when it starts (its clock only:
-    # the flood still ends by its cells): it must stop at once, reason time.
-    monkeypatch.setattr(internals.se3_escape, "clock", lambda: math.inf)
-    problem = load_problem(COUNTEREXAMPLE)
-    budget = Budget(cells=FEW_CELLS).within(600.0)
-    cert = certify(problem, CEX_THETA, CEX_POSE, budget=budget)
+def test_the_cells_stop_at_the_proofs_deadline(monkeypatch: pytest.MonkeyPatch) -> None:
+    # The deadline passes once the flood is over (the flood's clock and the
+    # cells' are one): the cells, which prove this cage otherwise, must stop
+    # with reason time, and the certificate is not caged.
+    over = []
+    prove = internals.centre_flood.prove_disk_cage
+
+    def flood_then_late(*args: object, **kwargs: object) -> object:
+        proof = prove(*args, **kwargs)  # type: ignore[arg-type]
+        over.append(True)
+        return proof
+
+    clock = internals.flood_engine.clock
+    monkeypatch.setattr(internals.centre_flood, "prove_disk_cage", flood_then_late)
+    monkeypatch.setattr(internals.flood_engine, "clock", lambda: math.inf if over else clock())
+    cert = design_certificate(time_limit=600.0)
     assert cert.disk_proof is not None and cert.disk_proof.reason is Reason.BUDGET
-    escape = cert.disk_escape
-    assert escape is not None and escape.verdict is Verdict.UNKNOWN
-    assert escape.reason is Reason.TIME and escape.details.iterations == 0
+    cells = cert.disk_cells
+    assert cells is not None and cells.verdict is Verdict.UNKNOWN and cells.reason is Reason.TIME
     assert cert.status is CertificateStatus.NOT_CAGED and cert.disk_verdict is Verdict.UNKNOWN
-    assert cert.disk_ran_out
+    assert cert.disk_ran_out and cert.proof == "centre_flood"
 
 
-def test_a_proven_cage_runs_no_escape_search() -> None:
+def test_a_proven_cage_runs_no_cells() -> None:
     cert = certify(load_problem(PAPER_DISK), [0.991, 1.240, 1.276])
-    assert cert.caged and cert.disk_escape is None
-    assert cert.disk_verdict is Verdict.CAGED and cert.to_json()["disk_escape"] is None
+    assert cert.caged and cert.disk_cells is None and cert.proof == "centre_flood"
+    assert cert.disk_verdict is Verdict.CAGED and cert.to_json()["disk_cells"] is None
 
 
-def test_a_flood_out_of_time_leaves_no_time_to_the_escape_search() -> None:
+def test_a_flood_out_of_time_leaves_no_time_to_the_cells() -> None:
     # The paper's disk is caged, its flood takes far more than a microsecond.
     cert = certify(load_problem(PAPER_DISK), [0.991, 1.240, 1.276], time_limit=1e-6)
     assert not cert.caged and cert.failures == ("disk_proof",)
     assert cert.disk_proof is not None and cert.disk_proof.details_json()["status"] == \
         "out_of_time"
-    assert cert.disk_escape is None and cert.disk_ran_out
+    assert cert.disk_cells is None and cert.disk_ran_out
 
 
 def test_synthesis_gives_each_proof_its_deadline(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -196,12 +248,11 @@ def test_cli_refuses_the_deadline_for_a_mesh(capsys: pytest.CaptureFixture[str])
     assert "--proof-time-limit" in line and "mesh" in line
 
 
-def test_ctrl_c_during_the_escape_search_gives_no_certificate(
-        no_slides: None, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_ctrl_c_during_the_cells_gives_no_certificate(monkeypatch: pytest.MonkeyPatch) -> None:
     # As for Ctrl-C in the flood: neither caged nor not caged is known.
-    monkeypatch.setattr(internals.se3_escape, "rrt_connect", internals.interrupt)
+    monkeypatch.setattr(internals.cell_engine, "flood", internals.interrupt)
     with pytest.raises(KeyboardInterrupt):
-        certify(load_problem(COUNTEREXAMPLE), CEX_THETA, CEX_POSE, budget=FEW_CELLS)
+        design_certificate()
 
 
 @pytest.mark.parametrize(("escaped", "spent"), [(True, 0), (False, 1)])
@@ -220,27 +271,46 @@ def test_a_candidate_whose_escape_is_proven_spends_no_attempt(
     assert certifier.attempts_left == 3 - spent
 
 
-def test_a_synthesis_stops_the_escape_search_once_one_found_nothing(
+def test_a_synthesis_stops_the_cells_once_one_run_decided_nothing(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    # Stand-ins for certify: every flood runs out; the first escape search
-    # finds an escape, every later one nothing.
+    # Stand-ins for certify: every flood runs out; the first run of the cells
+    # proves an escape, every later one nothing.
     import cageopt.candidates as candidates
 
-    searched = []
+    escalated = []
 
-    def stand_in(*args: object, escape_search: bool, **kwargs: object) -> SimpleNamespace:
-        searched.append(escape_search)
-        found = Verdict.ESCAPES if len(searched) == 1 else Verdict.UNKNOWN
+    def stand_in(*args: object, escalate: bool, **kwargs: object) -> SimpleNamespace:
+        escalated.append(escalate)
+        found = Verdict.ESCAPES if len(escalated) == 1 else Verdict.UNKNOWN
         return SimpleNamespace(caged=False, status=CertificateStatus.NOT_CAGED,
                                disk_proof=SimpleNamespace(proven=False, ran_out=True),
-                               disk_escape=SimpleNamespace(verdict=found) if escape_search
-                               else None)
+                               disk_cells=SimpleNamespace(verdict=found) if escalate else None)
 
     monkeypatch.setattr(candidates, "certify", stand_in)
     formulation: Any = SimpleNamespace(pose=lambda placement: None)
     certifier = candidates.CandidateCertifier(load_problem(PAPER_DISK), formulation, None)
-    for k in range(candidates.ESCAPE_SEARCHES + 3):  # distinct points: none is a repeat
+    for k in range(candidates.ESCALATIONS + 3):  # distinct points: none is a repeat
         outcome: Any = SimpleNamespace(theta=np.zeros(3), placement=np.array([0.1 * k]))
         certifier.certify(outcome)
-    searches = 1 + candidates.ESCAPE_SEARCHES  # the one that escaped, then those finding none
-    assert searched == [True] * searches + [False] * (len(searched) - searches)
+    runs = 1 + candidates.ESCALATIONS  # the one that escaped, then those deciding nothing
+    assert escalated == [True] * runs + [False] * (len(escalated) - runs)
+
+
+def test_the_planners_goal_test_proves_by_the_flood_alone(monkeypatch: pytest.MonkeyPatch) -> None:
+    # The RRT's goal test gives its proofs a cell budget tuned for the flood; the
+    # cells after its failed proofs would only add their time (planners/goal.py).
+    import cageopt.planners.goal as goal
+
+    escalations = []
+
+    def spied(*args: Any, **kwargs: Any) -> Any:
+        if kwargs.get("prove", True):
+            escalations.append(kwargs.get("escalate", True))
+        return certify(*args, **kwargs)
+
+    monkeypatch.setattr(goal, "certify", spied)
+    problem = load_problem(PAPER_DISK)
+    pose = certify(problem, [0.991, 1.240, 1.276], prove=False).object_pose
+    # This cage's flood needs about 300 k cells, more than the goal test's budget.
+    assert goal.caging_goal(problem, pose)(np.array([0.991, 1.240, 1.276])) is None
+    assert escalations == [False]
