@@ -10,10 +10,15 @@ every certificate whose other requirements hold runs the centre-flood proof
   :data:`SAME_CONFIGURATION` of one whose proof failed is not proven again,
   and neither is that candidate's own point;
 * after :data:`DISK_PROOF_ATTEMPTS` candidates with a proof that ran out of
-  cells or time, no later point is proven;
-* each proof has a deadline of :data:`PROOF_SECONDS` (then it ran out of
-  time: ``out_of_time``, never caged). Sweeps synthesise their designs, so
-  they inherit it.
+  cells or time (and proved no escape either), no later point is proven;
+* each proof has a deadline, :data:`PROOF_SECONDS` unless the synthesis
+  gives another (then it ran out of time: ``out_of_time``, never caged); the
+  cells after an undecided flood (:mod:`cageopt.certificate`) run within
+  what the flood left of it. Sweeps synthesise their designs, so they
+  inherit it;
+* the cells run after undecided floods until :data:`ESCALATIONS` of them
+  decided nothing; later undecided floods stay undecided at once (cells that
+  prove a cage or an escape do not count).
 
 A point not proven is certified with ``prove=False`` (``unproven``, never
 caged), so these rules can only refuse cages, never accept one. Spheres and
@@ -30,15 +35,21 @@ from cageopt.formulation import Formulation
 from cageopt.nlp import SolveOutcome
 from cageopt.problem import Problem
 from cageopt.proofs import Budget
+from cageopt.proofs.budget import PROOF_SECONDS
 
 #: A synthesis stops proving disk candidates once this many had a proof that
 #: ran out of cells. On the 60 random disks of
-#: ``benchmarks/disk_proof_attempts.py`` one cage was proven after such a
-#: candidate, none after two.
+#: ``benchmarks/disk_proof_attempts.py`` the flood alone proved one cage after
+#: such a candidate, none after two; with the cells after it, none after one.
 DISK_PROOF_ATTEMPTS = 3
 
-#: The deadline of one candidate's disk proof [s].
-PROOF_SECONDS = 10.0
+#: A synthesis stops running the cells after an undecided flood once this many
+#: decided nothing. On the 8 random disk designs of
+#: ``benchmarks/disk_proof_attempts.py`` with an unresolved flood the cells prove
+#: the first such candidate of 6 caged (0.2–68 s) and leave the other two
+#: unknown after 16 M cells (160–190 s; ``benchmarks/unresolved_disk_steps.py``):
+#: a design's candidates are alike, and each undecided run costs the whole deadline.
+ESCALATIONS = 1
 
 #: Two configurations closer than this in every joint [rad] and placement
 #: coordinate [m] are one for the disk proof: a failed proof is not repeated.
@@ -53,13 +64,17 @@ def point_of(outcome: SolveOutcome) -> FloatArray:
 class CandidateCertifier:
     """The certificates of one synthesis' candidates: the points whose disk
     proof failed, and how many more candidates' proofs may run out of cells
-    (``attempts_left``, None: no limit). ``proofs_skipped`` counts the points
-    certified without the proof."""
+    (``attempts_left``, None: no limit), each proof's deadline
+    (``proof_seconds`` [s] from its start), and how many more runs of the cells
+    after an undecided flood may decide nothing (``escalations_left``).
+    ``proofs_skipped`` counts the points certified without the proof."""
 
     def __init__(self, problem: Problem, formulation: Formulation,
-                 disk_proof_attempts: int | None) -> None:
+                 disk_proof_attempts: int | None, proof_seconds: float = PROOF_SECONDS) -> None:
         self.problem, self.formulation = problem, formulation
         self.attempts_left = disk_proof_attempts
+        self.proof_seconds = proof_seconds
+        self.escalations_left = ESCALATIONS
         self.proofs_skipped = 0
         self._failed: list[FloatArray] = []
 
@@ -75,13 +90,12 @@ class CandidateCertifier:
         is certified caged, else the last tried; with its certificate. When
         the first point repeats a failed proof, or is not proven, the others
         are not tried (they could not be caged). A candidate with a proof that
-        ran out of cells spends one attempt."""
+        ran out of cells or time without a proven escape spends one attempt."""
         ran_out = False
         repeat = bool(self._failed) and self.repeats(point_of(points[0]))
         for point in points[:1] if repeat else points:
             certificate = self.certify(point)
-            proof = certificate.disk_proof
-            ran_out = ran_out or (proof is not None and proof.ran_out)
+            ran_out = ran_out or certificate.disk_ran_out
             if certificate.caged or certificate.status is CertificateStatus.UNPROVEN:
                 break
         if ran_out and self.attempts_left is not None:
@@ -97,10 +111,14 @@ class CandidateCertifier:
                  and (point is None or not self.repeats(point)))
         certificate = certify(self.problem, outcome.theta,
                               self.formulation.pose(outcome.placement), prove=prove,
-                              budget=Budget().within(PROOF_SECONDS) if prove else None)
+                              budget=Budget().within(self.proof_seconds) if prove else None,
+                              escalate=self.escalations_left > 0)
+        cells = certificate.disk_cells
+        if cells is not None and not cells.verdict.decided:
+            self.escalations_left -= 1
         proof = certificate.disk_proof
         if certificate.status is CertificateStatus.UNPROVEN:
             self.proofs_skipped += 1
-        elif proof is not None and not proof.proven:
+        elif proof is not None and not certificate.caged:
             self._failed.append(point_of(outcome) if point is None else point)
         return certificate

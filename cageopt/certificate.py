@@ -11,10 +11,24 @@ A configuration is *caged* only when all of these hold (docs/reference.md):
    paper's (15)–(17) with the centre's winding number are not sufficient for a
    disk (docs/reference.md), so a disk is caged only when that proof holds.
 
+When the centre flood ends undecided (its cells ran out, or it reached the
+outside of the hand's reach), the disk proof escalates to the last cells of
+``verify``'s disk cascade (:data:`cageopt.proofs.cascade.LAST_DISK_CELLS`,
+the cell decomposition of :mod:`cageopt.proofs.cells` in position ×
+orientation, at its default resolution) within the same deadline and cells
+(default :data:`cageopt.proofs.cascade.DISK_CELLS`; with no deadline given,
+:data:`cageopt.proofs.budget.PROOF_SECONDS` from their start, since an
+undecided disk's cells run minutes): a cage they prove is
+caged (``proof`` "cells"); an escape they prove (a chain of cells, its path
+re-checked) is a proof that the disk is not caged (``disk_cells``, with its
+path); else the proof stays undecided. A proven cage never reaches them, so
+its cost is the flood's alone.
+
 Which argument makes the verdict a proof is named in ``proof``: "conditions"
 (sphere: the paper's (11), (12), (14) and the winding number), "linking"
 (ring: linking number ±1, the tip gap (18) and collision-freeness; see
-docs/ring-certificate.md) or "centre_flood" (disk; docs/disk-certificate.md).
+docs/ring-certificate.md) or "centre_flood" (disk; "cells" when the cells
+after the flood decided it; docs/disk-certificate.md).
 
 ``certify(..., prove=False)`` is the fast path for sweeps: it skips the disk
 proof, and a disk for which everything else holds is then UNPROVEN, never
@@ -41,7 +55,10 @@ from cageopt.hints import unit_hints
 from cageopt.objects import Pose, as_pose
 from cageopt.placement import encloses, enclosure_number, place_object
 from cageopt.problem import Problem
-from cageopt.proofs import Budget, Proof, centre_flood
+from cageopt.proofs import Budget, Proof, Reason, Verdict, centre_flood
+from cageopt.proofs.budget import PROOF_SECONDS
+from cageopt.proofs.cascade import LAST_DISK_CELLS, Task
+from cageopt.proofs.cells import default_resolution
 
 #: Names of the requirements that are not one of the paper's inequalities.
 ENCLOSURE, SELF_COLLISION, JOINT_LIMITS, COLLISION_FREE, DISK_PROOF = (
@@ -49,6 +66,8 @@ ENCLOSURE, SELF_COLLISION, JOINT_LIMITS, COLLISION_FREE, DISK_PROOF = (
 
 #: The argument that makes a CAGED verdict a proof, by shape.
 PROOFS = {"sphere": "conditions", "ring": "linking", "disk": "centre_flood"}
+#: A disk's argument when the cells after an undecided flood decided it.
+CELLS = "cells"
 
 
 class CertificateStatus(StrEnum):
@@ -88,6 +107,10 @@ class Certificate:
         disk_proof: disks: the centre-flood proof (its details:
             :class:`~cageopt.proofs.centre_flood.FloodDetails`; None when skipped,
             when another requirement failed first, or for other shapes).
+        disk_cells: disks: the cells' proof after an undecided centre flood
+            (module docstring; its details:
+            :class:`~cageopt.proofs.cells.CellDetails`, its path when it
+            escapes); None when the flood decided, ran out of time or did not run.
         hints: sentences on what looks like a slip of units behind a failure
             (:mod:`cageopt.hints`; empty when caged).
     """
@@ -109,17 +132,35 @@ class Certificate:
     proof: str = "conditions"
     disk_proof: Proof | None = None
     hints: tuple[str, ...] = ()
+    disk_cells: Proof | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.status, CertificateStatus):
             raise TypeError(f"status must be a CertificateStatus, got {self.status!r}")
-        if self.proof not in PROOFS.values():
-            raise ValueError(f"proof must be one of {sorted(PROOFS.values())}, got {self.proof!r}")
+        names = {*PROOFS.values(), CELLS}
+        if self.proof not in names:
+            raise ValueError(f"proof must be one of {sorted(names)}, got {self.proof!r}")
 
     @property
     def caged(self) -> bool:
         """True only when every requirement holds (the shape's proof included)."""
         return self.status is CertificateStatus.CAGED
+
+    @property
+    def disk_verdict(self) -> Verdict | None:
+        """Disks: what the disk proof established — caged (by the flood or the
+        cells), escapes (the flood's straight slide or the cells' path, both
+        re-checked), unknown or interrupted; None when no disk proof ran."""
+        if self.disk_cells is not None and self.disk_cells.verdict.decided:
+            return self.disk_cells.verdict
+        return None if self.disk_proof is None else self.disk_proof.verdict
+
+    @property
+    def disk_ran_out(self) -> bool:
+        """Disks: the flood or the cells after it ran out of cells or time, and
+        neither a cage nor an escape is proven."""
+        ran_out = any(p is not None and p.ran_out for p in (self.disk_proof, self.disk_cells))
+        return ran_out and self.disk_verdict is Verdict.UNKNOWN
 
     def to_json(self) -> dict[str, Any]:
         """The JSON object of docs/reference.md (plus a few explanatory fields)."""
@@ -140,9 +181,19 @@ class Certificate:
             "status": self.status.value,
             "proof": self.proof,
             "disk_proof": None if self.disk_proof is None else self.disk_proof.details_json(),
+            "disk_cells": None if self.disk_cells is None else _cells_json(self.disk_cells),
             "time_s": self.time_s,
             "hints": list(self.hints),
         }
+
+
+def _cells_json(cells: Proof) -> dict[str, Any]:
+    """The cells' proof as JSON: its verdict, why undecided, its numbers, the
+    resolution [m] and the escape path (poses, empty unless it escapes)."""
+    return {"verdict": cells.verdict.value,
+            "reason": None if cells.reason is None else cells.reason.value,
+            "summary": cells.summary, **cells.details_json(), "resolution": cells.resolution,
+            "time_s": cells.time_s, "path": [pose.to_json() for pose in cells.path]}
 
 
 def integral(value: float) -> int | float | None:
@@ -154,7 +205,8 @@ def integral(value: float) -> int | float | None:
 
 
 def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
-            prove: bool = True, budget: Budget | int | None = None) -> Certificate:
+            prove: bool = True, budget: Budget | int | None = None,
+            time_limit: float | None = None, escalate: bool = True) -> Certificate:
     """Check every caging requirement at θ̄ (L,) [rad] and the object's pose.
 
     The pose is, in order: ``object_pose``; the problem's fixed pose; or, when
@@ -169,7 +221,16 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
             UNPROVEN at best, never CAGED.
         budget: the disk proof's cells (a :class:`~cageopt.proofs.Budget`, or an
             integer; default :data:`cageopt.proofs.centre_flood.DEFAULT_CELLS`);
-            running out fails the proof.
+            running out fails the proof. A Budget's ``cells`` bound the cells
+            after an undecided flood too (default
+            :data:`cageopt.proofs.cascade.DISK_CELLS`), its ``deadline`` both.
+        time_limit: [s] the disk proof's deadline from now (the earlier of it
+            and the budget's): a proof still running then ends undecided
+            (``out_of_time``), never caged. None: the budget's deadline alone,
+            and for the cells after an undecided flood at most
+            :data:`cageopt.proofs.budget.PROOF_SECONDS`.
+        escalate: disks: after an undecided flood, run the cells (module
+            docstring); False leaves the proof undecided at once.
     """
     started = time.perf_counter()
     instance("problem", problem, Problem, "a Problem (cageopt.load_problem)")
@@ -177,7 +238,8 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
         raise UnsupportedProblemError(
             f"object.shape: this certificate checks spheres, disks and rings, not "
             f"{problem.object.shape!r} (cageopt.certify takes every shape)")
-    prove, budget = boolean("prove", prove), _budget(budget)
+    prove, budget = boolean("prove", prove), _budget(budget, time_limit)
+    escalate = boolean("escalate", escalate)
     hand = problem.paper_hand("certify (the paper's conditions)")
     theta = hand.check_theta(theta)
     joints = hand.joint_positions(theta)
@@ -208,9 +270,12 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
     if not hand.within_limits(theta):
         failures.append(JOINT_LIMITS)
     status = CertificateStatus.NOT_CAGED if failures else CertificateStatus.CAGED
-    proof = None
+    proof = cells = None
     if problem.object.shape == "disk" and not failures:
         status, proof = _disk_verdict(problem, theta, pose, prove, budget)
+        cells = _cells_after(problem, theta, pose, proof, budget) if escalate else None
+        if cells is not None and cells.proven:
+            status = CertificateStatus.CAGED
         if status is CertificateStatus.NOT_CAGED:
             failures.append(DISK_PROOF)
 
@@ -220,18 +285,21 @@ def certify(problem: Problem, theta: Any, object_pose: Pose | None = None, *,
         self_clearance=selfc.distance, tip_contact=selfc.tip_contact,
         conditions=residuals, enclosure=round(enclosure, 6) + 0.0, failures=tuple(failures),
         time_s=time.perf_counter() - started,
-        status=status, proof=PROOFS[problem.object.shape], disk_proof=proof,
-        hints=unit_hints(problem, theta, pose) if failures else (),
+        status=status, disk_proof=proof,
+        proof=CELLS if cells is not None and cells.verdict.decided
+        else PROOFS[problem.object.shape],
+        hints=unit_hints(problem, theta, pose) if failures else (), disk_cells=cells,
     )
 
 
-def _budget(budget: Budget | int | None) -> Budget | None:
-    """The disk proof's budget: a Budget, an integer number of cells, or None."""
+def _budget(budget: Budget | int | None, time_limit: float | None) -> Budget:
+    """The disk proof's budget: a Budget, an integer number of cells, or None
+    (every default), with the deadline ``time_limit`` [s] from now."""
     if budget is None or isinstance(budget, Budget):
-        return budget
+        return (budget or Budget()).within(time_limit)
     if isinstance(budget, bool) or not isinstance(budget, int):
         raise ProblemError("budget", f"expected a Budget or a number of cells, got {budget!r}")
-    return Budget(cells=integer("budget", budget, minimum=1))
+    return Budget(cells=integer("budget", budget, minimum=1)).within(time_limit)
 
 
 def _disk_verdict(problem: Problem, theta: FloatArray, pose: Pose, prove: bool,
@@ -244,3 +312,20 @@ def _disk_verdict(problem: Problem, theta: FloatArray, pose: Pose, prove: bool,
     if proof.interrupted:  # Ctrl-C: no certificate either way
         raise KeyboardInterrupt
     return (CertificateStatus.CAGED if proof.proven else CertificateStatus.NOT_CAGED), proof
+
+
+def _cells_after(problem: Problem, theta: FloatArray, pose: Pose, flood: Proof | None,
+                 budget: Budget) -> Proof | None:
+    """The cells' proof after an undecided centre flood (module docstring),
+    within ``budget``; None when the flood decided, did not run, or ran out of
+    time (the cells would stop before their first one)."""
+    if flood is None or flood.verdict is not Verdict.UNKNOWN or flood.reason is Reason.TIME:
+        return None
+    if budget.deadline is None:  # unbounded, the cells of an undecided disk take minutes
+        budget = budget.within(PROOF_SECONDS)
+    with progress.step("disk cells"):
+        cells = LAST_DISK_CELLS.decide(Task(problem, theta, pose, default_resolution(problem),
+                                            budget))
+    if cells.interrupted:  # Ctrl-C: no certificate either way
+        raise KeyboardInterrupt
+    return cells
