@@ -363,22 +363,36 @@ def lid_box(radius: float) -> Problem:
         "start": {"theta": [math.pi / 2, math.pi / 2]}}, name="lid_box")
 
 
-# Why a disk of radius 0.094 cannot leave the lid box, by hand: its centre must
+# Why a disk of radius 0.095 cannot leave the lid box, by hand: its centre must
 # cross the box's surface (palm, eight side rectangles, eight lid triangles).
 # At that moment the disk meets the face's plane in a diameter through the
-# centre, whose two halves (0.094 m each) must both miss the hand. Not on the
-# palm (the centre is on it). On a side rectangle (0.0765 m between post axes,
-# 0.03 m tall) one half points down or sideways and meets the palm edge or a
-# post within the diagonal, 0.0822 m. On a lid triangle (two bars and the open
-# edge between post tops) one half meets a bar within 0.1·cos(22.5°) − 0.002 =
-# 0.0904 m. And it fits: flat at mid-height it clears the posts by 4 mm.
-LID_BOX_CAGED, LID_BOX_ESCAPES = 0.094, 0.03
+# centre, whose two halves (0.095 m each) must both miss the hand. Not on the
+# palm (the centre is on it). A line through a point of a convex face leaves
+# it at two points, one on each side, and only one of them on the face's open
+# edge (a side's top, a lid triangle's rim), unless the line is that edge,
+# 0.0765 m between post tops, shorter than the diameter. So one half ends on
+# a body or stays in the face. On a side rectangle (0.0765 m between post
+# axes, 0.03 m tall) it meets the palm edge or a post axis within the
+# diagonal, 0.0822 m. On a lid triangle (two bars from the axis to adjacent
+# post tops, the rim between) it keeps r_f from both bars' axes, so it lies in
+# the triangle less r_f about each: the triangle of the bars' offset lines and
+# the rim, of apex angle 45° and legs 0.1 − 2√2 r_f = 0.0943 m, no chord of
+# which is longer. And it fits: flat at mid-height it clears the posts by 3 mm.
+LID_BOX_CAGED, LID_BOX_ESCAPES = 0.095, 0.03
 
 
 def test_lid_box_by_hand() -> None:
     chord = 2 * 0.1 * math.sin(math.pi / 8)
     assert math.hypot(chord, 0.03) < LID_BOX_CAGED
-    assert 0.1 * math.cos(math.pi / 8) - 0.002 < LID_BOX_CAGED < 0.1 - 0.002
+    assert 0.1 - 2 * math.sqrt(2) * 0.002 < LID_BOX_CAGED < 0.1 - 0.002
+    # The lid triangle less r_f about its bars (x-axis and 45°): apex on the
+    # bisector, a leg along y = r_f to the rim through (0.1, 0) and its 45° twin.
+    eighth = math.pi / 8
+    apex = 0.002 / math.sin(eighth) * np.array([math.cos(eighth), math.sin(eighth)])
+    rim = 0.1 * math.cos(eighth) / np.array([math.cos(eighth), math.sin(eighth)])  # axis cuts
+    foot = np.array([rim[0] * (1 - 0.002 / rim[1]), 0.002])
+    assert np.linalg.norm(foot - apex) == pytest.approx(0.1 - 2 * math.sqrt(2) * 0.002)
+    assert np.linalg.norm(foot - apex) < LID_BOX_CAGED
     assert 2 * LID_BOX_ESCAPES < chord - 2 * 0.002  # the small one slides out flat
 
 
@@ -400,7 +414,7 @@ def test_jammed_disk_in_the_lid_box_never_escapes() -> None:
         # blocked only where the disk collides at every axis), and with 3 M cubes it ran
         # out 0.11 m from the axis, outside the posts.
         pytest.xfail("known limit: neither the cells nor the centre flood decide a disk "
-                     "jammed 4 mm from thin (2 mm) posts within their budgets")
+                     "jammed 3 mm from thin (2 mm) posts within their budgets")
 
 
 def thick_box(radius: float) -> Problem:
