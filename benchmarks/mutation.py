@@ -81,7 +81,8 @@ _SECOND = "tests/test_verify_second.py::test_"
 #: The soundness-critical modules and the tests relevant to each.
 TARGETS: tuple[Target, ...] = (
     Target("cageopt/certificate.py",
-           ("tests/test_certify_paper.py", "tests/test_certificate_by_hand.py", "-k",
+           ("tests/test_certify_paper.py", "tests/test_certificate_by_hand.py",
+            "tests/test_disk_cells_after_flood.py", "-k",
             "not automatic_placement and not disk_caged",
             "tests/test_disk_proof.py::test_prove_false_is_unproven_never_caged",
             "tests/test_disk_proof.py::test_counterexample_is_not_caged_by_the_api_and_the"
@@ -298,10 +299,11 @@ def main() -> None:
         kept = _stored(previous)
         for result in kept.values():
             _reclassify(result, equivalent)
-        _write(kept, previous.get("run_time_s", 0.0),
+        _write(kept, previous.get("run_time_s", 0.0), previous.get("full_run"),
                {key: previous[key] for key in RUN_KEYS if key in previous})
         return
     started, started_at = time.perf_counter(), time.time()
+    load = round(os.getloadavg()[0], 2)
     ran: dict[tuple[str, tuple[str, ...]], Any] = {}
     for target in TARGETS:
         if args.only not in target.module:
@@ -314,7 +316,12 @@ def main() -> None:
               f"{result['killed']}/{result['mutants']} killed, {result['survived']} survived, "
               f"{result['equivalent']} equivalent, {result['time_s']:.0f} s",
               file=sys.stderr, flush=True)
-        _write(kept, time.perf_counter() - started)
+        elapsed = time.perf_counter() - started
+        # The script's own time is that of a run of every target; a run of some keeps it.
+        full = previous.get("full_run") if args.only else {
+            "time_s": elapsed, "workers": args.workers, "date": time.strftime("%Y-%m-%d"),
+            "load_1min_start": load, "targets": len(ran), "of": len(TARGETS)}
+        _write(kept, elapsed, full)
 
 
 def _stored(results: dict[str, Any]) -> dict[tuple[str, tuple[str, ...]], Any]:
@@ -341,9 +348,10 @@ RUN_KEYS = ("command", "date", "load_1min_start")
 
 
 def _write(kept: dict[tuple[str, tuple[str, ...]], Any], elapsed: float,
-           run: dict[str, Any] | None = None) -> None:
+           full_run: dict[str, Any] | None, run: dict[str, Any] | None = None) -> None:
     """benchmarks/results/mutation.json, the targets in :data:`TARGETS`' order
-    (after each target: an interrupted run keeps what it measured); ``run``: the
+    (after each target: an interrupted run keeps what it measured); ``full_run``:
+    the last run of every target (its time, workers, day and load); ``run``: the
     run's :data:`RUN_KEYS`, when this only recounts it."""
     order = [(t.module, t.functions) for t in TARGETS]
     measured = [kept[key] for key in order if key in kept]
@@ -356,6 +364,7 @@ def _write(kept: dict[tuple[str, tuple[str, ...]], Any], elapsed: float,
         "tool": "mutmut " + _mutmut_version(),
         "time_s": sum(kept[key]["time_s"] for key in order if key in kept),
         "run_time_s": elapsed,
+        "full_run": full_run,
         "targets": measured,
     }
     write_json("mutation", payload)

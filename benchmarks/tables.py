@@ -668,6 +668,11 @@ def mutation(data: Data) -> str:
     lines = [*grid(header, rows), "",
              f"{data['tool']}, {_duration(data['time_s'])} in all (the rows' times added up; "
              f"each row's run had the workers of its column)."]
+    full = data.get("full_run")
+    if full:
+        lines += ["", f"The last run of every target ({full['targets']} of {full['of']}, "
+                      f"`--workers {full['workers']}`) took {_duration(full['time_s'])}, on "
+                      f"{full['date']} (load {full['load_1min_start']} at its start)."]
     missing = data.get("not_measured", [])
     if missing:
         lines += ["", "Not measured yet: " + ", ".join(f"`{m}`" for m in missing) + "."]

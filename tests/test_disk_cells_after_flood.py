@@ -182,6 +182,30 @@ def test_without_a_deadline_the_cells_get_the_proofs_default(
     cells = cert.disk_cells
     assert cells is not None and cells.verdict is Verdict.UNKNOWN and cells.reason is Reason.TIME
     assert cert.status is CertificateStatus.NOT_CAGED
+    assert cert.to_json()["disk_cells"]["reason"] == "time"
+
+
+def test_the_cells_json_carries_each_field_of_their_proof() -> None:
+    cert = design_certificate()
+    cells, payload = cert.disk_cells, cert.to_json()["disk_cells"]
+    assert cells is not None
+    assert payload["verdict"] == "caged" and payload["reason"] is None
+    assert payload["summary"] == cells.summary and payload["summary"]
+    assert payload["resolution"] == cells.resolution > 0.0
+    assert payload["time_s"] == cells.time_s > 0.0
+    assert payload["path"] == []  # a cage has no escape path
+
+
+def test_an_integer_budget_keeps_the_time_limit() -> None:
+    # The flood's deadline passes at once: it ends for time, and no cells follow.
+    cert = design_certificate(time_limit=1e-9)
+    assert cert.disk_proof is not None and cert.disk_proof.reason is Reason.TIME
+    assert cert.disk_cells is None and not cert.caged
+
+
+def test_a_bad_escalate_is_refused_naming_the_field() -> None:
+    with pytest.raises(ProblemError, match="^escalate"):
+        design_certificate(escalate="yes")
 
 
 def test_a_proven_cage_runs_no_cells() -> None:
