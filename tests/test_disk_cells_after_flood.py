@@ -204,7 +204,7 @@ def test_an_integer_budget_keeps_the_time_limit() -> None:
 
 
 def test_a_bad_escalate_is_refused_naming_the_field() -> None:
-    with pytest.raises(ProblemError, match="^escalate"):
+    with pytest.raises(ProblemError, match=r"^escalate"):
         design_certificate(escalate="yes")
 
 
