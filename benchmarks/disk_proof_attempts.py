@@ -111,11 +111,6 @@ def proof_row(certificate: Any) -> dict[str, Any]:
             "object_pose": certificate.object_pose.to_json()}
 
 
-def ran_out(proof: dict[str, Any]) -> bool:
-    """Whether a proof spends one of a synthesis' attempts (``Certificate.disk_ran_out``)."""
-    return bool(proof["ran_out"])
-
-
 def design_outcome(row: dict[str, Any]) -> str:
     """``caged``; else ``unresolved`` when a proof is; else ``escape_proven``
     when every proof is; ``no_proof`` when none ran."""
@@ -135,7 +130,7 @@ def under_budget(row: dict[str, Any], budget: int) -> tuple[bool, float]:
         spent += sum(p["time_s"] for p in group)
         if any(p["verdict"] == CAGED for p in group):
             return True, spent
-        spent_attempts += any(ran_out(p) for p in group)
+        spent_attempts += any(p["ran_out"] for p in group)
         if spent_attempts == budget:
             break
     return False, spent
@@ -174,15 +169,13 @@ def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
                       "proof_s": sum(s for _, s in outcomes.values())})
     results["proven_after"] = [
         {"seed": r["seed"], "design": r["design"],
-         "ran_out_before": sum(any(ran_out(p) for p in g) for g in groups(r)[:k])}
+         "ran_out_before": sum(any(p["ran_out"] for p in g) for g in groups(r)[:k])}
         for r in proving for k, group in enumerate(groups(r))
         if any(p["verdict"] == CAGED for p in group)]
     proofs = [p for r in rows for p in r["proofs"]]
     results["verdicts"] = {v: sum(p["verdict"] == v for p in proofs)
                            for v in (CAGED, ESCAPE_PROVEN, UNRESOLVED)}
-    results["designs_by_outcome"] = {
-        o: sum(design_outcome(r) == o for r in rows)
-        for o in (CAGED, ESCAPE_PROVEN, UNRESOLVED, "no_proof")}
+    results["designs_by_outcome"] = by_outcome(rows)
     results["cells_s"] = sum(p["cells_s"] for p in proofs)
     results["cells_runs"] = sum(p["cells"] is not None for p in proofs)
     results["caged_by_cells"] = sum(any(p["verdict"] == CAGED and p["proof"] == "cells"
@@ -191,8 +184,13 @@ def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
     results["synthesis_s"] = sum(r["time_s"] for r in rows)
     results["flood_alone"] = {
         "rows": alone, "synthesis_s": sum(r["time_s"] for r in alone),
-        "designs_by_outcome": {o: sum(design_outcome(r) == o for r in alone)
-                               for o in (CAGED, ESCAPE_PROVEN, UNRESOLVED, "no_proof")}}
+        "designs_by_outcome": by_outcome(alone)}
+
+
+def by_outcome(rows: list[dict[str, Any]]) -> dict[str, int]:
+    """How many designs of ``rows`` end in each outcome (:func:`design_outcome`)."""
+    return {o: sum(design_outcome(r) == o for r in rows)
+            for o in (CAGED, ESCAPE_PROVEN, UNRESOLVED, "no_proof")}
 
 
 def run_job(job: tuple[int, int, int, bool]) -> dict[str, Any]:

@@ -259,6 +259,9 @@ def test_a_chain_of_two_cells_escapes_through_the_second() -> None:
     path, path_clearance = escape
     np.testing.assert_array_equal(path[0].position, start.position)
     assert path_clearance > 0.0 and len(path) >= 2
+    # Out of the box straight up from the exit cell's centre.
+    np.testing.assert_allclose(path[-1].position[:2],
+                               grid.key_centres(grid.key(above[None]))[0][0, :2], atol=1e-12)
 
 
 def rotation_z(angle: float) -> np.ndarray:

@@ -104,8 +104,14 @@ def design_certificate(**options: Any) -> Any:
                    budget=DESIGN_CELLS, **options)
 
 
-def test_cells_after_an_unresolved_flood_prove_the_cage() -> None:
-    cert = design_certificate()
+@pytest.fixture(scope="module")
+def design_cert() -> Any:
+    """The design's certificate with no patch (the cells prove its cage)."""
+    return design_certificate()
+
+
+def test_cells_after_an_unresolved_flood_prove_the_cage(design_cert: Any) -> None:
+    cert = design_cert
     flood, cells = cert.disk_proof, cert.disk_cells
     assert flood is not None and flood.details_json()["status"] == "unresolved"
     assert cells is not None and cells.verdict is Verdict.CAGED
@@ -185,8 +191,8 @@ def test_without_a_deadline_the_cells_get_the_proofs_default(
     assert cert.to_json()["disk_cells"]["reason"] == "time"
 
 
-def test_the_cells_json_carries_each_field_of_their_proof() -> None:
-    cert = design_certificate()
+def test_the_cells_json_carries_each_field_of_their_proof(design_cert: Any) -> None:
+    cert = design_cert
     cells, payload = cert.disk_cells, cert.to_json()["disk_cells"]
     assert cells is not None
     assert payload["verdict"] == "caged" and payload["reason"] is None

@@ -250,11 +250,11 @@ def test_the_disks_last_cells_have_the_millions_an_opened_hand_needs(
     is the escape planner (the proof itself takes a minute)."""
     import cageopt.proofs.cascade as cascade
 
-    budgets: list[int] = []
+    asked: list[int] = []
     real = cascade.prove_cells
 
     def recorded(*args: object, budget: int, **kwargs: object) -> object:
-        budgets.append(budget)
+        asked.append(budget)
         return real(*args, budget=min(budget, 20_000), **kwargs)  # type: ignore[arg-type]
 
     plan = cascade.plan_escape
@@ -272,8 +272,8 @@ def test_the_disks_last_cells_have_the_millions_an_opened_hand_needs(
     paper = problem("disk")
     report = verify(paper, [0.95 * t for t in DISK_THETA], cage_placement(paper), budget=given)
     assert report.verdict is Verdict.UNKNOWN
-    assert budgets[0] <= 20_000 and budgets[-1] >= last
-    assert given is None or budgets[-1] == last
+    assert asked[0] <= 20_000 and asked[-1] >= last
+    assert given is None or asked[-1] == last
     # The planner's try, then its search after the centre flood: longer, in three
     # runs of the next seeds, unless the caller bounds the cells (a small budget
     # ends soon: one run of the try's iterations).

@@ -17,6 +17,7 @@ import itertools
 import math
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -354,12 +355,22 @@ def test_the_open_hand_escape(want_path: bool) -> None:
     assert (free > 0.5 * math.sqrt(3.0) * voxel).all()
 
 
-def test_the_escape_from_contact_backs_off_first() -> None:
+#: 1 µm above the palm of the slightly closed hand: (centre [m], θ̄ [rad]).
+CONTACT = (np.array([0.0, 0.0, 0.1 + 1e-6]), [0.3] * 3)
+
+
+@pytest.fixture(scope="module")
+def contact_escape() -> Any:
+    """The voxel proof's escape from :data:`CONTACT`, with its re-checked path."""
+    start, theta = CONTACT
+    return prove_voxels(sphere_problem(), theta, Pose(start), resolution=0.005, budget=10 ** 6)
+
+
+def test_the_escape_from_contact_backs_off_first(contact_escape: Any) -> None:
     """1 µm above the palm of the slightly closed hand: the path starts with
     moves away from the palm, and every piece is free by our own geometry."""
-    start = np.array([0.0, 0.0, 0.1 + 1e-6])
-    proof = prove_voxels(sphere_problem(), [0.3] * 3, Pose(start), resolution=0.005,
-                         budget=10 ** 6)
+    start = CONTACT[0]
+    proof = contact_escape
     assert proof.verdict is Verdict.ESCAPES
     assert proof.summary == f"3 grids, the last of {proof.details.levels[2].voxel:.5f} m voxels"
     escape_checks([0.3] * 3, start, proof)
@@ -372,7 +383,6 @@ def test_the_escape_from_contact_backs_off_first() -> None:
 
 #: The slightly closed hand from 1 µm above its palm: grids of 0.0375, 0.01875 and
 #: 0.009375 m voxels (the first 29 × 29 × 15), escaping on the third.
-CONTACT = (np.array([0.0, 0.0, 0.1 + 1e-6]), [0.3] * 3)
 
 
 @pytest.mark.parametrize(("refine", "grids", "reason"), [
@@ -449,7 +459,7 @@ def assert_chain_ends_at_the_first_voxel_out_of_reach(theta: list[float], start:
     return chain
 
 
-def test_the_voxel_chain_from_contact() -> None:
+def test_the_voxel_chain_from_contact(contact_escape: Any) -> None:
     start, theta = CONTACT
     proof = prove_voxels(sphere_problem(), theta, Pose(start), resolution=0.005,
                          budget=10 ** 6, want_path=False)
@@ -457,9 +467,7 @@ def test_the_voxel_chain_from_contact() -> None:
     chain = assert_chain_ends_at_the_first_voxel_out_of_reach(theta, start, proof, 2)
     centres = np.array([p.position for p in proof.path])
     # Before the chain: the moves away from contact, the same as the shortcut path's.
-    checked = prove_voxels(sphere_problem(), theta, Pose(start), resolution=0.005,
-                           budget=10 ** 6)
-    moves = np.array([p.position for p in checked.path])[:chain[0]]
+    moves = np.array([p.position for p in contact_escape.path])[:chain[0]]
     assert chain[0] > 1
     np.testing.assert_array_equal(centres[:chain[0]], moves)
     assert np.all(np.diff(own(theta).sphere_clearance(moves, 0.1)) > 0.0)  # away from contact

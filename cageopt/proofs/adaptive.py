@@ -445,7 +445,7 @@ def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, res
     tree = Tree(list(levels(bounds, resolution)), exits)
     start = tree.start_leaf(position, rotation)
     spent = _Spent()
-    ended: list[Proof | None] = [None]  # the proof a round settled on
+    ended: Proof | None = None  # the proof a round settled on
 
     def flood_from(start: np.ndarray, region: SortedRegion, frontier: np.ndarray) -> Flood:
         before, began = region.size, time.perf_counter()
@@ -461,19 +461,20 @@ def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, res
         return done
 
     def pick(done: Flood, chains: tuple[np.ndarray, ...]) -> np.ndarray | None:
-        ended[0] = run.settled(done, partial(_capture, tree, done.region, position, rotation))
-        if ended[0] is not None:
+        nonlocal ended
+        ended = run.settled(done, partial(_capture, tree, done.region, position, rotation))
+        if ended is not None:
             return None
         picks = tree.leaking(done.region, np.unique(np.concatenate(chains)), order)
         if deadline is not None and clock() > deadline:
-            ended[0] = run.proof(Verdict.UNKNOWN, Reason.TIME)
+            ended = run.proof(Verdict.UNKNOWN, Reason.TIME)
             return None
         if picks.size == 0 or spent.escaping <= spent.flooding:
             began = time.perf_counter()
             escape = chain_escape(problem, bounds, exits, tree.centres, done, pose, start_c)
             spent.escaping += time.perf_counter() - began
             if escape is not None:
-                ended[0] = run.proof(Verdict.ESCAPES, escape=escape)
+                ended = run.proof(Verdict.ESCAPES, escape=escape)
                 return None
         return picks
 
@@ -482,7 +483,7 @@ def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, res
                resume)
     except KeyboardInterrupt:
         return run.proof(Verdict.INTERRUPTED)
-    return ended[0] if ended[0] is not None else run.proof(Verdict.UNKNOWN, Reason.RESOLUTION)
+    return ended if ended is not None else run.proof(Verdict.UNKNOWN, Reason.RESOLUTION)
 
 
 __all__ = ["LEAKS", "ORDERS", "FloodFrom", "Order", "Pick", "Settled", "Tree",

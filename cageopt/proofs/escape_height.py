@@ -205,8 +205,7 @@ def _refine(problem: Problem, bounds: ObjectBounds, exits: Exits, pose: Pose, st
             _offer_chain(problem, bounds, search, tree.centres, route, pose, start_c,
                          centre_in_e=False)
 
-    bisected = _bisect(search, space, start_pose, top, width, budget, offer)
-    leaking = bisected.leaking
+    leaking = _bisect(search, space, start_pose, top, width, budget, offer)
     # The free leaves of the tree (fine where it leaked), then those of one uniform
     # level of the cell decomposition's resolution (the tree's are coarse elsewhere).
     coarse = [g for g in tree.grids if g.edge >= default_resolution(problem) * 0.999]
@@ -242,19 +241,11 @@ def _record(search: _Search, tree: Tree, progress: Callable[[str], None] | None)
                  f"[{search.lower * 1e3:.1f}, {search.upper * 1e3:.1f}] mm")
 
 
-@dataclass(frozen=True)
-class _Bisected:
-    """Where :func:`_bisect` ended: the lowest ceiling found to leak [m], and the
-    complete component under the highest ceiling proven (None: none proven)."""
-
-    leaking: float
-    below: Complete | None
-
-
 def _bisect(search: _Search, space: TreeCeiling,
             start_pose: tuple[FloatArray, FloatArray], top: float, width: float,
-            budget: int, offer: Callable[[np.ndarray], None]) -> _Bisected:
-    """Raise the search's lower bound: the highest ceiling under which the
+            budget: int, offer: Callable[[np.ndarray], None]) -> float:
+    """The lowest ceiling [m] found to leak, after raising the search's lower
+    bound: the highest ceiling under which the
     start's component is complete (refining the tree where it leaks), between
     the one proven and ``top`` [m] (a ceiling whose component leaks), to within
     a quarter of ``width`` [m]: a ceiling just below ``top`` would refine the
@@ -276,7 +267,8 @@ def _bisect(search: _Search, space: TreeCeiling,
             assert isinstance(leak.region, SortedRegion)
             proven, below = ceiling, Complete(leak.region, ceiling, space.tree.mark)
             search.lower = max(search.lower, ceiling - search.z0)
-            top = max(top, leaks) if ceiling >= top else top
+            if ceiling >= top:  # a retried ceiling settled: reopen up to the lowest leak
+                top = leaks
         elif leak.end is End.EXIT:
             top = leaks = ceiling
             offer(leak.chain)
@@ -285,7 +277,7 @@ def _bisect(search: _Search, space: TreeCeiling,
         else:
             break
         ceiling = 0.5 * (proven + top)
-    return _Bisected(top, below)
+    return top
 
 
 def _free_path(problem: Problem, bounds: ObjectBounds, search: _Search, tree: Tree,
