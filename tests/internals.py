@@ -41,8 +41,8 @@ from cageopt.proofs.voxels import clearances, prove_voxels
 
 __all__ = ["CellBudget", "DiskBodies", "HandShape", "VoxelGrid", "blocked_cubes", "bounds_of",
            "cell_engine", "centre_flood", "clearances", "disk_flood", "flood_capture",
-           "flood_engine", "hand_loop_2d", "interrupt", "levels", "palm_depth", "palm_wall", "pierce_depth",
-           "probe_axes", "prove", "prove_disk_cage",
+           "flood_engine", "hand_loop_2d", "interrupt", "levels", "palm_depth", "palm_wall",
+           "pierce_depth", "probe_axes", "prove", "prove_disk_cage",
            "prove_linking", "prove_voxels", "recheck_poses", "resized_object",
            "ring_linking_number", "rotations_of", "se3_escape", "slerp", "split_axes", "symmetry",
            "upper_hemisphere", "voxel_seeds", "voxel_segment", "voxel_shortcut",
