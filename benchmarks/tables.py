@@ -213,7 +213,8 @@ def disk_proof_attempts(data: Data) -> str:
     return _finish(lines, data, "python benchmarks/disk_proof_attempts.py")
 
 
-#: The disk cascade's steps as unresolved_disk_steps.py names them, and in words.
+#: The disk cascade's steps, in its order (their provers: ``CASCADES["disk"]``), by the
+#: names unresolved_disk_steps.py records them under, and in words.
 CASCADE_STEPS = {"cells": "first cells (20 k)", "try": "escape try (2,000 iterations)",
                  "flood": "centre flood (1 M cells)",
                  "search": "longer escape search (30 k iterations, 3 seeds)",

@@ -35,11 +35,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _common import RESULTS, ignore_sigint, run, stop_if_interrupted
 from solver_comparison import random_problems
+from tables import CASCADE_STEPS
 
 #: The disk cascade's steps, in its order (their provers: ``CASCADES["disk"]``).
-STEPS = ("cells", "try", "flood", "search", "last_cells")
+STEPS = tuple(CASCADE_STEPS)
 #: The last step, run only on the first ``--last-cells`` candidates of a design.
-LAST = "last_cells"
+LAST = STEPS[-1]
 
 
 def unresolved_candidates(per_design: int) -> list[dict[str, Any]]:
