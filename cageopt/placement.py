@@ -17,7 +17,7 @@ import numpy as np
 
 from cageopt._validate import FloatArray
 from cageopt.collision import Body, hand_bodies
-from cageopt.collision.bodies import clearance_function
+from cageopt.collision.clearances import clearance_function
 from cageopt.enclosure import (
     cage_surface,
     hand_loop,

@@ -62,7 +62,7 @@ def test_fingers_touching_each_other_are_a_self_collision(monkeypatch: pytest.Mo
     self-distance reported as exactly 0 (two links touching): a self-collision,
     as touching the object is a collision; 1e-12 m apart is none."""
     from cageopt import certificate
-    from cageopt.collision.bodies import SelfClearance
+    from cageopt.collision.clearances import SelfClearance
 
     sphere = load_problem(PROBLEMS / "paper_sphere.toml")
     for distance, fails in ((0.0, True), (1e-12, False)):

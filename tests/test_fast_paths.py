@@ -27,7 +27,7 @@ from hypothesis import strategies as st
 
 from cageopt import load_problem, problem_from_dict
 from cageopt.collision import hand_bodies, object_bodies, pair_distances
-from cageopt.collision.bodies import clearance, clearance_function, self_clearance
+from cageopt.collision.clearances import clearance, clearance_function, self_clearance
 from cageopt.enclosure import cage_surface, hand_loop, polygon_linking_numbers
 from cageopt.errors import ProblemError
 from cageopt.geometry.linking import linking_number

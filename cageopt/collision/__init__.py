@@ -1,7 +1,9 @@
 """Collision geometry with python-fcl: the only package that imports fcl.
 
-* :mod:`~cageopt.collision.bodies` — hand and object bodies and the distances
-  the certificate uses (exact for swept spheres, fcl otherwise);
+* :mod:`~cageopt.collision.bodies` — hand and object bodies and the distance
+  between two of them (exact for swept spheres, fcl otherwise);
+* :mod:`~cageopt.collision.clearances` — the smallest of those distances the
+  certificate uses: the hand against the object and against itself;
 * :mod:`~cageopt.collision.planning` — many hand configurations against one
   fixed object (the planners);
 * :mod:`~cageopt.collision.escape` — boolean checks for the SE(3) escape planner
@@ -17,19 +19,21 @@ from cageopt.collision.bodies import (
     THIN,
     Bodies,
     Body,
-    SelfClearance,
     SweptSphere,
     bodies_at,
     capsule,
     capsules,
-    clearance,
     distance,
     hand_bodies,
     object_bodies,
-    pair_distances,
     palm_body,
     real_growth,
     segment_distances,
+)
+from cageopt.collision.clearances import (
+    SelfClearance,
+    clearance,
+    pair_distances,
     self_clearance,
 )
 from cageopt.collision.escape import collides, fcl_collision, grown_object_body
