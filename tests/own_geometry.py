@@ -27,6 +27,17 @@ import numpy as np
 
 FloatArray = np.ndarray
 
+#: The disk counterexample of docs/reference.md ("What the paper leaves out",
+#: item 4; problems/disk_counterexample.toml): the posture θ̄ [rad], the disk's
+#: centre [m] and orientation (w, x, y, z) at which every paper condition holds
+#: yet the disk slides out, and its hand: links [m], palm circumradius [m],
+#: finger radius [m] (four fingers).
+CEX_THETA = [1.0764007221582028, 1.7004945138587988]
+CEX_POSITION = [0.060811183182043094, 0.06081118318204309, 0.095]
+CEX_QUATERNION = [0.7071067811865476, -0.5, -0.5, 0.0]
+CEX_LINKS = [0.1192835277815005, 0.1362616967456372]
+CEX_PALM_RADIUS, CEX_FINGER_RADIUS = 0.0707, 0.002
+
 
 def hand_joints(fingers: int, palm_radius: float, links: list[float], theta: list[float]
                 ) -> FloatArray:
@@ -244,6 +255,31 @@ def motion_free(hand: OwnHand, body: Body, start: tuple[FloatArray, FloatArray],
         return False
     return all(motion_free(hand, body, (positions[k], axes[k]), (positions[k + 1], axes[k + 1]),
                            depth - 1) for k in bad)
+
+
+#: The paper's sphere hand (problems/paper_sphere.toml): four fingers of three
+#: 10 cm links and radius 1 cm on a square palm of side 14.12 cm [m].
+PAPER_SPHERE_PALM_RADIUS = 0.1412 / math.sqrt(2.0)
+PAPER_SPHERE_LINKS, PAPER_SPHERE_FINGER_RADIUS = [0.1, 0.1, 0.1], 0.01
+
+
+def paper_sphere_hand(theta: list[float]) -> OwnHand:
+    """The paper's sphere hand at θ̄ (3,) [rad]."""
+    return OwnHand(4, PAPER_SPHERE_PALM_RADIUS, PAPER_SPHERE_LINKS, PAPER_SPHERE_FINGER_RADIUS,
+                   list(theta))
+
+
+def sphere_moves_free(hand: OwnHand, radius: float, a: FloatArray, b: FloatArray) -> bool:
+    """Whether a sphere of ``radius`` [m] moved straight from centre ``a`` to ``b``
+    (3,) [m] is proven collision-free (:func:`motion_free`; a sphere's axis is
+    never read)."""
+    up = np.array([0.0, 0.0, 1.0])
+    return motion_free(hand, Body("sphere", radius), (np.asarray(a, dtype=float), up),
+                       (np.asarray(b, dtype=float), up))
+
+
+#: The counterexample's hand at its posture (:data:`CEX_THETA`).
+CEX_HAND = OwnHand(4, CEX_PALM_RADIUS, CEX_LINKS, CEX_FINGER_RADIUS, CEX_THETA)
 
 
 def clearance_upper(hand: OwnHand, body: Body, centres: FloatArray, axes: FloatArray

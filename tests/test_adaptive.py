@@ -13,12 +13,11 @@ import pytest
 import reach
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from internals import bounds_of
 
 from cageopt import certify, load_problem
-from cageopt.geometry.hand_shape import HandShape
 from cageopt.proofs import Verdict
 from cageopt.proofs.adaptive import Tree, level_of, prove_adaptive, reopen, untagged
-from cageopt.proofs.bounds import bounds_for
 from cageopt.proofs.cells import BATCH, default_resolution, levels, prove_cells
 from cageopt.proofs.flood import End, SortedRegion, flood
 from cageopt.proofs.height_tree import Complete, TreeCeiling, raised
@@ -29,7 +28,7 @@ SPHERE_THETA = np.array([1.063, 0.994, 0.402])
 
 def sphere_tree() -> Tree:
     problem = load_problem("problems/paper_sphere.toml")
-    bounds = bounds_for(HandShape.of(problem.hand, SPHERE_THETA), problem.object)
+    bounds = bounds_of(problem, SPHERE_THETA)
     grids = list(levels(bounds, default_resolution(problem)))[:3]
     return Tree(grids, Exits(bounds))
 
@@ -145,7 +144,7 @@ def test_a_resumed_flood_after_leaks_visits_what_a_fresh_flood_visits() -> None:
     problem = load_problem("problems/paper_sphere.toml")
     theta = SPHERE_THETA * 0.85
     pose = certify(problem, theta, prove=False).object_pose
-    bounds = bounds_for(HandShape.of(problem.hand, theta), problem.object)
+    bounds = bounds_of(problem, theta)
     tree = Tree(list(levels(bounds, default_resolution(problem))), Exits(bounds))
     at = (np.asarray(pose.position, dtype=float), pose.rotation)
     start = tree.start_leaf(*at)
@@ -170,7 +169,7 @@ def test_a_resumed_flood_after_any_refinement_visits_what_a_fresh_flood_visits()
     problem = load_problem("problems/paper_disk.toml")
     theta = np.array([1.1472309979764184, 1.2507664012671083, 1.3893644513988623])
     pose = certify(problem, theta, prove=False).object_pose
-    bounds = bounds_for(HandShape.of(problem.hand, theta), problem.object)
+    bounds = bounds_of(problem, theta)
     tree = Tree(list(levels(bounds, default_resolution(problem)))[:3], Exits(bounds))
     at = (np.asarray(pose.position, dtype=float), pose.rotation)
     start = tree.leaf_at(*at)
@@ -245,7 +244,7 @@ def test_a_flood_raised_to_a_higher_ceiling_visits_what_a_fresh_flood_visits() -
     problem = load_problem("problems/paper_sphere.toml")
     theta = SPHERE_THETA * 0.85
     pose = certify(problem, theta, prove=False).object_pose
-    bounds = bounds_for(HandShape.of(problem.hand, theta), problem.object)
+    bounds = bounds_of(problem, theta)
     tree = Tree(list(levels(bounds, default_resolution(problem)))[:4], Exits(bounds))
     at = (np.asarray(pose.position, dtype=float), pose.rotation)
     start = tree.start_leaf(*at)

@@ -25,7 +25,7 @@ import internals
 import numpy as np
 import pytest
 from cli_checks import main_exit_2
-from own_geometry import Body, OwnHand
+from own_geometry import CEX_HAND, CEX_POSITION, CEX_QUATERNION, CEX_THETA, Body, OwnHand
 from scipy.spatial.transform import Rotation, Slerp
 from test_disk_proof import escape_found
 
@@ -41,10 +41,7 @@ PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 COUNTEREXAMPLE = PROBLEMS / "disk_counterexample.toml"
 PAPER_DISK = PROBLEMS / "paper_disk.toml"
 # The counterexample's configuration (problems/disk_counterexample.toml's hand).
-CEX_THETA = [1.0764007221582028, 1.7004945138587988]
-CEX_POSE = Pose(np.array([0.060811183182043094, 0.06081118318204309, 0.095]),
-                np.array([0.7071067811865476, -0.5, -0.5, 0.0]))
-CEX_HAND = OwnHand(4, 0.0707, [0.1192835277815005, 0.1362616967456372], 0.002, CEX_THETA)
+CEX_POSE = Pose(np.array(CEX_POSITION), np.array(CEX_QUATERNION))
 DISK = Body("disk", 0.1)
 #: A flood budget far below what the counterexample's flood needs to decide.
 FEW_CELLS = 2000

@@ -19,7 +19,17 @@ import reach
 from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 from internals import DiskBodies, palm_depth, pierce_depth
-from own_geometry import Body, OwnHand, random_walks
+from own_geometry import (
+    CEX_FINGER_RADIUS,
+    CEX_LINKS,
+    CEX_PALM_RADIUS,
+    CEX_POSITION,
+    CEX_QUATERNION,
+    CEX_THETA,
+    Body,
+    OwnHand,
+    random_walks,
+)
 from scipy.spatial.transform import Rotation
 
 from cageopt import Hand, Pose, Problem, certify, load_problem
@@ -33,13 +43,7 @@ from cageopt.proofs import Budget, Proof, Verdict
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 DISK_THETA = [0.991, 1.240, 1.276]
-
 # The counterexample of docs/reference.md ("What the paper leaves out", item 4).
-CEX_THETA = [1.0764007221582028, 1.7004945138587988]
-CEX_POSITION = [0.060811183182043094, 0.06081118318204309, 0.095]
-CEX_QUATERNION = [0.7071067811865476, -0.5, -0.5, 0.0]
-
-
 COUNTEREXAMPLE = PROBLEMS / "disk_counterexample.toml"
 
 
@@ -144,7 +148,7 @@ def test_composite_through_a_disk_primitive_inherits_the_proof() -> None:
     from cageopt.mesh.composite import certify_composite
     from cageopt.mesh_objects import load as meshes
 
-    hand = Hand(4, np.array([0.1192835277815005, 0.1362616967456372]), 0.0707, 0.002,
+    hand = Hand(4, np.array(CEX_LINKS), CEX_PALM_RADIUS, CEX_FINGER_RADIUS,
                 np.array([CEX_THETA, CEX_THETA]).T.copy())
     coin = meshes.MeshObject(meshes.cylinder(0.1, 0.0005), primitive="disk")
     problem = Problem(hand, coin, np.array(CEX_THETA))
@@ -224,7 +228,7 @@ def disk_cases(draw: st.DrawFn) -> tuple[Problem, np.ndarray, Pose]:
 
 
 def counterexample_case() -> tuple[Problem, np.ndarray, Pose]:
-    hand = Hand(4, np.array([0.1192835277815005, 0.1362616967456372]), 0.0707, 0.002,
+    hand = Hand(4, np.array(CEX_LINKS), CEX_PALM_RADIUS, CEX_FINGER_RADIUS,
                 np.array([[0.0, math.pi]] * 2))
     theta = np.array(CEX_THETA)
     return (Problem(hand, Disk(0.1), theta), theta,

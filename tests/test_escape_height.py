@@ -42,16 +42,15 @@ from cageopt.proofs.height_result import EscapeHeight, Hold, gravity_vector
 from cageopt.verify import verify
 from tests import reach
 from tests.cli_checks import main_exit_2, main_output
-from tests.own_geometry import Body, OwnHand, motion_free
+from tests.own_geometry import OwnHand, paper_sphere_hand, sphere_moves_free
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 #: The optimiser's sphere cage (`cageopt solve problems/paper_sphere.toml --json`).
 OPTIMISER_THETA = [1.4689537284339576, 0.10184259836093813, 0.9305030217812651]
 START = Pose(np.array([0.0, 0.0, 0.12026432579050171]))
 CUP_THETA = [1.35, 0.2, 0.0]
-#: The paper sphere hand as the tests' own geometry sees it.
-PALM_RADIUS = 0.1412 / math.sqrt(2.0)
-LINKS, FINGER_RADIUS, RADIUS = [0.1, 0.1, 0.1], 0.01, 0.1
+#: The paper sphere hand's finger radius and the sphere's radius [m].
+FINGER_RADIUS, RADIUS = 0.01, 0.1
 
 
 def paper_sphere(radius: float = RADIUS) -> Problem:
@@ -59,15 +58,10 @@ def paper_sphere(radius: float = RADIUS) -> Problem:
     return problem if radius == RADIUS else dataclasses.replace(problem, object=Sphere(radius))
 
 
-def own_hand(theta: list[float]) -> OwnHand:
-    return OwnHand(4, PALM_RADIUS, LINKS, FINGER_RADIUS, list(theta))
-
-
 def path_is_free(hand: OwnHand, radius: float, path: tuple[Pose, ...]) -> bool:
     """Every segment of the path proven collision-free by the tests' own distances."""
-    axis = np.array([0.0, 0.0, 1.0])
-    return all(motion_free(hand, Body("sphere", radius), (np.asarray(a.position), axis),
-                           (np.asarray(b.position), axis)) for a, b in itertools.pairwise(path))
+    return all(sphere_moves_free(hand, radius, a.position, b.position)
+               for a, b in itertools.pairwise(path))
 
 
 def rise_of(path: tuple[Pose, ...], gravity: np.ndarray) -> float:
@@ -84,7 +78,7 @@ def ends_away(hand: OwnHand, radius: float, path: tuple[Pose, ...]) -> bool:
 
 def tip_pass_rise(theta: list[float], start_height: float) -> float:
     """The rise [m] over the pass between two adjacent fingertips (module docstring)."""
-    tips = own_hand(theta).joints[:, -1, :]
+    tips = paper_sphere_hand(theta).joints[:, -1, :]
     gap = float(np.linalg.norm(tips[0] - tips[1]))
     grown = RADIUS + FINGER_RADIUS
     return float(tips[0, 2]) + math.sqrt(grown ** 2 - (gap / 2.0) ** 2) - start_height
@@ -102,7 +96,7 @@ def test_open_flat_hand_palm_up_rolls_off_level() -> None:
     assert found.hold is Hold.FALLS_OUT
     assert found.lower == found.upper == 0.0
     assert rise_of(found.path, found.gravity) <= 1e-12
-    hand = own_hand([0.0, 0.0, 0.0])
+    hand = paper_sphere_hand([0.0, 0.0, 0.0])
     assert path_is_free(hand, RADIUS, found.path) and ends_away(hand, RADIUS, found.path)
 
 
@@ -112,7 +106,7 @@ def test_opened_hand_palm_down_drops_out_through_the_tips() -> None:
     assert found.hold is Hold.FALLS_OUT and found.upper == 0.0
     # "Down" is +z, towards the fingertips: the path never comes nearer the palm.
     assert min(float(p.position[2]) for p in found.path) >= START.position[2] - 1e-12
-    assert path_is_free(own_hand(theta), RADIUS, found.path)
+    assert path_is_free(paper_sphere_hand(theta), RADIUS, found.path)
 
 
 def test_opened_hand_palm_up_is_held_below_the_rise_over_the_tips() -> None:
@@ -122,10 +116,10 @@ def test_opened_hand_palm_up_is_held_below_the_rise_over_the_tips() -> None:
     assert 0.0 < found.lower <= tip_pass_rise(theta, float(START.position[2]))
     assert found.lower <= found.upper
     # No worse than straight up the axis until wholly above the hand, then level.
-    over_the_top = (own_hand(theta).joints[..., 2].max() + FINGER_RADIUS + RADIUS
+    over_the_top = (paper_sphere_hand(theta).joints[..., 2].max() + FINGER_RADIUS + RADIUS
                     - float(START.position[2]))
     assert found.upper <= over_the_top + 2.0 * found.cell_size
-    assert path_is_free(own_hand(theta), RADIUS, found.path)
+    assert path_is_free(paper_sphere_hand(theta), RADIUS, found.path)
 
 
 def test_cup_palm_up_is_bracketed_around_the_rise_over_the_tips() -> None:
@@ -137,7 +131,7 @@ def test_cup_palm_up_is_bracketed_around_the_rise_over_the_tips() -> None:
     assert found.upper - rise <= 2.0 * found.cell_size
     assert found.highest is not None
     assert rise_of(found.path, found.gravity) == pytest.approx(found.upper, abs=1e-12)
-    hand = own_hand(CUP_THETA)
+    hand = paper_sphere_hand(CUP_THETA)
     assert path_is_free(hand, RADIUS, found.path) and ends_away(hand, RADIUS, found.path)
 
 
@@ -173,7 +167,7 @@ def test_random_hands_bracket_and_path() -> None:
     def check(theta1: float, theta2: float, theta3: float, radius: float, lift: float,
               side: float, facing: str) -> None:
         theta = [theta1, theta2, theta3]  # cups, open at the top: mostly held palm up
-        hand = own_hand(theta)
+        hand = paper_sphere_hand(theta)
         centre = np.array([side, 0.0, radius + 0.005 + lift])
         assume(hand.sphere_clearance(centre[None], radius)[0] > 0.002)
         gravity = {"up": np.array([0.0, 0.0, -9.8]), "down": np.array([0.0, 0.0, 9.8]),
@@ -216,15 +210,14 @@ def test_a_cells_lowest_height_is_its_lowest_centre() -> None:
     """Every centre in a leaf is at least ``low`` high, and a corner is exactly that
     (the lower bound's argument): random points of random leaves of two levels of
     the tree, tilted gravity."""
-    from cageopt.geometry.hand_shape import HandShape
     from cageopt.proofs.adaptive import Tree, tagged
-    from cageopt.proofs.bounds import bounds_for
     from cageopt.proofs.cells import levels
     from cageopt.proofs.height_tree import TreeCeiling
     from cageopt.proofs.paths import Exits
+    from tests.internals import bounds_of
 
     problem = paper_sphere()
-    bounds = bounds_for(HandShape.of(problem.hand, np.array(CUP_THETA)), problem.object)
+    bounds = bounds_of(problem, CUP_THETA)
     tree = Tree(list(levels(bounds, 0.01)), Exits(bounds))
     rng = np.random.default_rng(3)
     up = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
@@ -284,7 +277,7 @@ def test_solve_with_gravity_returns_a_held_posture_when_no_cage_exists(
     assert block["lower"] <= block["upper"]
     path = tuple(Pose(np.array(p["position"]), np.array(p["quaternion"]))
                  for p in block["path"])
-    assert path and path_is_free(own_hand(theta), RADIUS, path)
+    assert path and path_is_free(paper_sphere_hand(theta), RADIUS, path)
 
 
 @pytest.mark.parametrize(("extra", "field"), [

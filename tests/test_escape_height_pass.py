@@ -26,28 +26,25 @@ import math
 import numpy as np
 import pytest
 
-from cageopt.geometry.hand_shape import HandShape
 from cageopt.proofs import escape_height as escape_module
 from cageopt.proofs.adaptive import Tree
-from cageopt.proofs.bounds import bounds_for
 from cageopt.proofs.cells import levels
 from cageopt.proofs.flood import End, SortedRegion
 from cageopt.proofs.height_result import gravity_vector
 from cageopt.proofs.height_tree import Complete, Leak, TreeCeiling, refine_until_settled
 from cageopt.proofs.paths import Exits
-from tests.own_geometry import Body, motion_free
+from tests.internals import bounds_of
+from tests.own_geometry import paper_sphere_hand, sphere_moves_free
 from tests.test_escape_height import (
     CUP_THETA,
     RADIUS,
     START,
-    own_hand,
     paper_sphere,
     tip_pass_rise,
 )
 
 #: How far above the pass [m] the tight ceiling sits (the own path crosses at half).
 DELTA = 2e-4
-UP = np.array([0.0, 0.0, 1.0])
 #: Cells each flood may classify (the cup needs a few thousand at most).
 CELLS = 20_000
 
@@ -60,7 +57,7 @@ def pass_height() -> float:
 def own_path_over_the_pass(height: float) -> list[np.ndarray]:
     """Centre positions (3,) [m]: up the axis to ``height``, then level out
     over the middle of fingertips 0 and 1 until clear of the hand."""
-    hand = own_hand(CUP_THETA)
+    hand = paper_sphere_hand(CUP_THETA)
     tips = hand.joints[:, -1, :]
     middle = 0.5 * (tips[0] + tips[1])
     outward = np.array([middle[0], middle[1], 0.0]) / np.linalg.norm(middle[:2])
@@ -74,18 +71,18 @@ def test_the_tests_own_path_crosses_the_pass_free() -> None:
     """The witness every test below leans on: free by the tests' own distances,
     within δ/2 of the pass (the same path a little lower collides, so the pass
     height is the true one, not a loose one)."""
-    hand, sphere = own_hand(CUP_THETA), Body("sphere", RADIUS)
+    hand = paper_sphere_hand(CUP_THETA)
     path = own_path_over_the_pass(pass_height() + 0.5 * DELTA)
-    assert all(motion_free(hand, sphere, (a, UP), (b, UP)) for a, b in itertools.pairwise(path))
+    assert all(sphere_moves_free(hand, RADIUS, a, b) for a, b in itertools.pairwise(path))
     assert hand.sphere_clearance(path[-1][None], RADIUS)[0] > 0.05
     lower = own_path_over_the_pass(pass_height() - 0.5 * DELTA)
-    assert not motion_free(hand, sphere, (lower[1], UP), (lower[2], UP))
+    assert not sphere_moves_free(hand, RADIUS, lower[1], lower[2])
 
 
 def cup_tree(resolution: float) -> tuple[TreeCeiling, tuple[np.ndarray, np.ndarray]]:
     """The escape height's tree of leaves for the cup palm up, its start leaf decided."""
     problem = paper_sphere()
-    bounds = bounds_for(HandShape.of(problem.hand, np.array(CUP_THETA)), problem.object)
+    bounds = bounds_of(problem, CUP_THETA)
     tree = Tree(list(levels(bounds, resolution)), Exits(bounds))
     start_pose = (np.asarray(START.position, dtype=float), START.rotation)
     tree.start_leaf(*start_pose)

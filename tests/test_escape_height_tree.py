@@ -30,11 +30,10 @@ from cageopt import Pose
 from cageopt.proofs.escape_height import escape_height
 from cageopt.proofs.height_result import Hold, gravity_vector
 from tests import reach
-from tests.own_geometry import OwnHand
+from tests.own_geometry import OwnHand, paper_sphere_hand
 from tests.test_escape_height import (
     OPTIMISER_THETA,
     START,
-    own_hand,
     paper_sphere,
     path_is_free,
     rise_of,
@@ -79,7 +78,7 @@ def test_the_refined_lower_bound_never_exceeds_the_tests_own_escape() -> None:
            st.floats(0.09, 0.105), st.floats(-0.01, 0.01))
     def check(theta1: float, theta2: float, theta3: float, radius: float, side: float) -> None:
         theta = [theta1, theta2, theta3]
-        hand = own_hand(theta)
+        hand = paper_sphere_hand(theta)
         centre = np.array([side, 0.0, radius + 0.01])
         assume(hand.sphere_clearance(centre[None], radius)[0] > 0.002)
         found = escape_height(paper_sphere(radius), theta, Pose(centre),
@@ -106,4 +105,4 @@ def test_opened_hand_palm_up_is_bracketed_within_a_cell_around_the_pass() -> Non
     assert found.lower <= rise <= found.upper
     assert found.upper - found.lower <= cell
     assert rise_of(found.path, found.gravity) == pytest.approx(found.upper, abs=1e-12)
-    assert path_is_free(own_hand(theta), paper_sphere().object.reach, found.path)
+    assert path_is_free(paper_sphere_hand(theta), paper_sphere().object.reach, found.path)

@@ -14,31 +14,27 @@ import math
 
 import numpy as np
 import pytest
+import test_object_bounds as placed
+from test_object_bounds import FINGER
 
 from cageopt.geometry import distances
-from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.tolerances import SAFETY
 from cageopt.proofs.bounds import DiskBounds
 
 RADIUS = 0.03
-FINGER = 0.008
 TOLERANCE = 1e-5
 UP = np.array([[0.0, 0.0, 1.0]])
-SQUARE = np.array([[0.05, -0.05, 0.0], [0.05, 0.05, 0.0], [-0.05, 0.05, 0.0],
-                   [-0.05, -0.05, 0.0]])
 
 
 def one_link(start: list[float], end: list[float], radius: float) -> DiskBounds:
     """The disk's bounds for a hand of one link (capsule ``radius``) and a palm
     segment far away."""
-    palm = np.array([[5.0, 5.0, 5.0], [5.0, 5.1, 5.0]])
-    return DiskBounds(HandShape(np.array([start]), np.array([end]), radius, palm), RADIUS)
+    return DiskBounds(placed.one_link(start, end, radius), RADIUS)
 
 
 def square_palm() -> DiskBounds:
     """The square palm in z = 0 and one link 1 m above it."""
-    shape = HandShape(np.array([[0.0, 0.0, 1.0]]), np.array([[0.0, 0.0, 1.1]]), FINGER, SQUARE)
-    return DiskBounds(shape, RADIUS)
+    return DiskBounds(placed.square_palm(), RADIUS)
 
 
 def refined_pairs(monkeypatch: pytest.MonkeyPatch) -> list[int]:

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import pytest
 from cli_checks import main_exit_2, main_output
-from own_geometry import Body, OwnHand, random_walks
+from own_geometry import Body, OwnHand, paper_sphere_hand, random_walks
 from test_certify_paper import profile, sphere_thresholds
 
 import cageopt.front as front_module
@@ -96,7 +96,7 @@ def test_our_escape_search_finds_no_way_out_of_a_front_point(which: str, sphere_
     walked = 0
     for k, point in enumerate(front.points):
         if which == "sphere":
-            hand = OwnHand(4, 0.1412 / math.sqrt(2.0), [0.1] * 3, 0.01, list(point.theta))
+            hand = paper_sphere_hand(list(point.theta))
             body, axis = Body("sphere", 0.1), np.array([0.0, 0.0, 1.0])
         else:
             hand = OwnHand(2, 0.1, [0.1] * 3, 0.01, list(point.theta))

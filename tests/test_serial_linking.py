@@ -36,27 +36,30 @@ DELTA = CORE * (1.0 - math.cos(math.pi / CORE_VERTICES))
 LIMIT = 2.0 * (TUBE - DELTA) - 2.0 * SAFETY
 THETA = [math.pi / 2] * 4
 LIMITS = [[0.0, 1.5708], [0.0, 1.5708]]
-
-
-def top_link(gap: float) -> float:
-    """The top links' length [m] that leaves ``gap`` between the tips' surfaces."""
-    return D - 0.5 * (gap + 2.0 * RADIUS)
-
-
 SQUARE = [[-0.07, -0.03, 0.0], [0.07, -0.03, 0.0], [0.07, 0.03, 0.0], [-0.07, 0.03, 0.0]]
 
 
-def pinch(gap: float, palm: list[list[float]] = SQUARE) -> Problem:
-    finger = {"normal": [0.0, 0.0, 1.0], "finger_radius": RADIUS, "joint_limits": LIMITS,
-              "link_lengths": [H, top_link(gap)]}
+def top_length(gap: float, bend: float = 0.0) -> float:
+    """The top link's length [m] leaving ``gap`` between the tips' surfaces when
+    each top link rises by ``bend`` [rad] from the horizontal."""
+    return (D - 0.5 * (gap + 2.0 * RADIUS)) / math.cos(bend)
+
+
+def fingers_at(*placed: tuple[float, float], palm: list[list[float]] = SQUARE) -> Problem:
+    """Fingers (base x [m], top link length [m]), each turned towards x = 0, on ``palm``."""
+    fingers = [{"normal": [0.0, 0.0, 1.0], "finger_radius": RADIUS, "joint_limits": LIMITS,
+                "link_lengths": [H, length], "base": [x, 0.0, 0.0],
+                "direction": [math.copysign(1.0, x), 0.0, 0.0]} for x, length in placed]
     return problem_from_dict({
-        "hand": {"coupling": "independent",
-                 "palm": palm,
-                 "finger": [{**finger, "base": [-D, 0.0, 0.0], "direction": [-1.0, 0.0, 0.0]},
-                            {**finger, "base": [D, 0.0, 0.0], "direction": [1.0, 0.0, 0.0]}]},
+        "hand": {"coupling": "independent", "palm": palm, "finger": fingers},
         "object": {"shape": "ring", "outer_diameter": 2.0 * (CORE + TUBE),
                    "inner_diameter": 2.0 * (CORE - TUBE)},
-        "start": {"theta": [0.0] * 4}}, name="pinch")
+        "start": {"theta": [0.0] * 2 * len(placed)}}, name="pinch")
+
+
+def pinch(gap: float, palm: list[list[float]] = SQUARE) -> Problem:
+    """The two posts at x = ∓D, their tips' surfaces ``gap`` [m] apart."""
+    return fingers_at((-D, top_length(gap)), (D, top_length(gap)), palm=palm)
 
 
 RING = Pose(np.array([-D, 0.0, HEIGHT]))
@@ -64,7 +67,7 @@ RING = Pose(np.array([-D, 0.0, HEIGHT]))
 
 def own_loop(gap: float) -> np.ndarray:
     """The loop through the two fingers and the palm, from the hand's geometry."""
-    inner = -D + top_link(gap)
+    inner = -D + top_length(gap)
     return np.array([[-D, 0.0, 0.0], [-D, 0.0, H], [inner, 0.0, H], [-inner, 0.0, H],
                      [D, 0.0, H], [D, 0.0, 0.0]])
 

@@ -14,41 +14,28 @@ import math
 
 import numpy as np
 import pytest
+from test_serial_linking import (
+    CORE,
+    DELTA,
+    HEIGHT,
+    LIMIT,
+    RADIUS,
+    SQUARE,
+    D,
+    H,
+    fingers_at,
+    top_length,
+)
 
 from cageopt.geometry.distances import segment_circle_bounds
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.tolerances import CONTACT_ACCURACY, SAFETY
 from cageopt.objects import Pose
-from cageopt.problem import Problem, problem_from_dict
 from cageopt.proofs import Verdict
-from cageopt.proofs.serial_linking import CORE_VERTICES, finger_loop, prove_serial_linking
+from cageopt.proofs.serial_linking import finger_loop, prove_serial_linking
 
-D, H, RADIUS = 0.05, 0.06, 0.005
-CORE, TUBE, HEIGHT = 0.02, 0.008, 0.03
-DELTA = CORE * (1.0 - math.cos(math.pi / CORE_VERTICES))
-LIMIT = 2.0 * (TUBE - DELTA) - 2.0 * SAFETY
-SQUARE = [[-0.07, -0.03, 0.0], [0.07, -0.03, 0.0], [0.07, 0.03, 0.0], [-0.07, 0.03, 0.0]]
 #: A flip by π about x: the ring's orientation, hence its linking number's sign, reversed.
 FLIP = np.array([0.0, 1.0, 0.0, 0.0])
-
-
-def top_length(gap: float, bend: float = 0.0) -> float:
-    """The top link's length [m] leaving ``gap`` between the tips' surfaces when
-    each top link rises by ``bend`` [rad] from the horizontal."""
-    return (D - 0.5 * (gap + 2.0 * RADIUS)) / math.cos(bend)
-
-
-def fingers_at(*placed: tuple[float, float]) -> Problem:
-    """Fingers (base x [m], top link length [m]), each turned towards x = 0."""
-    limits = [[0.0, 1.5708], [0.0, 1.5708]]
-    fingers = [{"normal": [0.0, 0.0, 1.0], "finger_radius": RADIUS, "joint_limits": limits,
-                "link_lengths": [H, length], "base": [x, 0.0, 0.0],
-                "direction": [math.copysign(1.0, x), 0.0, 0.0]} for x, length in placed]
-    return problem_from_dict({
-        "hand": {"coupling": "independent", "palm": SQUARE, "finger": fingers},
-        "object": {"shape": "ring", "outer_diameter": 2.0 * (CORE + TUBE),
-                   "inner_diameter": 2.0 * (CORE - TUBE)},
-        "start": {"theta": [0.0] * 2 * len(placed)}}, name="pinch")
 
 
 def test_each_capsule_is_walked_from_its_end_nearer_the_point_before() -> None:

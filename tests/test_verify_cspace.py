@@ -26,7 +26,7 @@ import reach
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from internals import bounds_of, levels, prove, resized_object, rotations_of
-from own_geometry import hand_joints
+from own_geometry import CEX_LINKS, CEX_PALM_RADIUS, CEX_POSITION, CEX_QUATERNION, hand_joints
 
 from cageopt import Pose, Problem, certify, load_problem
 from cageopt.geometry.distances import segment_circle_bounds, segment_disk_bounds
@@ -473,14 +473,13 @@ COUNTEREXAMPLE = PROBLEMS / "disk_counterexample.toml"
 def test_disk_counterexample_escapes() -> None:
     problem = load_problem(COUNTEREXAMPLE)
     theta = problem.start_theta
-    pose = Pose(np.array([0.060811183182043094, 0.06081118318204309, 0.095]),
-                np.array([0.7071067811865476, -0.5, -0.5, 0.0]))
+    pose = Pose(np.array(CEX_POSITION), np.array(CEX_QUATERNION))
     report = verify(problem, theta, pose)
     assert report.verdict is Verdict.ESCAPES
     # Re-checked here: dense poses along the path keep the fingers' cores farther
     # than their radius from the disk, and the disk off the palm.
-    segments = [(p, q) for f in joints(4, 0.0707, [0.1192835277815005, 0.1362616967456372],
-                                       theta) for p, q in itertools.pairwise(f)]
+    segments = [(p, q) for f in joints(4, CEX_PALM_RADIUS, CEX_LINKS, theta)
+                for p, q in itertools.pairwise(f)]
     t = np.linspace(0.0, 1.0, 300)[:, None]
     for start, end in itertools.pairwise(report.escape_path):
         assert np.allclose(start.quaternion, end.quaternion)  # a straight slide

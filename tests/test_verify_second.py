@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from internals import flood_capture, prove, prove_disk_cage, prove_linking
+from own_geometry import CEX_POSITION, CEX_QUATERNION
 
 from cageopt import Pose, Problem, load_problem
 from cageopt.proofs import Budget, Reason
@@ -102,8 +103,7 @@ def test_paper_ring_is_caged_by_linking() -> None:
 def test_disk_counterexample_is_not_proven_by_the_centre_flood() -> None:
     problem = load_problem(COUNTEREXAMPLE)
     theta = problem.start_theta
-    pose = Pose(np.array([0.060811183182043094, 0.06081118318204309, 0.095]),
-                np.array([0.7071067811865476, -0.5, -0.5, 0.0]))
+    pose = Pose(np.array(CEX_POSITION), np.array(CEX_QUATERNION))
     flood = prove_disk_cage(problem, theta, pose, budget=Budget(cells=1_000_000))
     assert not flood.proven and flood.capture is None
     report = verify(problem, theta, pose)

@@ -19,7 +19,7 @@ import pytest
 import reach
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from own_geometry import Body, OwnHand, random_walks
+from own_geometry import Body, paper_sphere_hand, random_walks
 
 from cageopt import Pose, Problem, Sphere, certify, load_problem
 from cageopt.problem import problem_from_dict
@@ -211,8 +211,7 @@ def test_proven_cages_have_no_escape_of_ours() -> None:
     tests/own_geometry.py get out; wherever it proves an escape, its path is
     free by this file's geometry. A quarter of the starts at least are caged."""
     reached = reach.counter("test_verify_sphere: proven cages against our searches")
-    own = OwnHand(FINGERS, SIDE / (2.0 * math.sin(math.pi / FINGERS)), [LINK] * 3,
-                  FINGER_RADIUS, SPHERE_THETA)
+    own = paper_sphere_hand(SPHERE_THETA)
 
     @settings(max_examples=12, deadline=None, derandomize=True)
     @given(st.lists(st.floats(-0.01, 0.01), min_size=3, max_size=3),

@@ -32,7 +32,7 @@ from internals import (
     voxel_shortcut,
     voxels_reach_boundary,
 )
-from own_geometry import Body, OwnHand, motion_free
+from own_geometry import paper_sphere_hand, sphere_moves_free
 
 from cageopt import Pose, Problem, Sphere, load_problem
 from cageopt.proofs import Method, Proof, Reason, Verdict
@@ -41,8 +41,7 @@ from cageopt.proofs.flood import BLOCKED, FREE, MIXED
 from cageopt.proofs.voxels import VoxelDetails, VoxelLevel
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
-FINGERS, LINK, SIDE, FINGER_RADIUS = 4, 0.1, 0.1412, 0.01
-PALM_RADIUS = SIDE / (2.0 * math.sin(math.pi / FINGERS))
+FINGER_RADIUS = 0.01
 CAGE_THETA = [1.063, 0.994, 0.402]
 CAGE_START = np.array([0.0, 0.0, 0.10731447])
 UP = np.array([0.0, 0.0, 1.0])
@@ -53,10 +52,6 @@ def sphere_problem(radius: float = 0.1) -> Problem:
     return dataclasses.replace(problem, object=Sphere(radius))
 
 
-def own(theta: list[float]) -> OwnHand:
-    return OwnHand(FINGERS, PALM_RADIUS, [LINK] * 3, FINGER_RADIUS, theta)
-
-
 def shape_at(theta: list[float]) -> HandShape:
     problem = sphere_problem()
     return HandShape.of(problem.hand, np.asarray(theta, dtype=float))
@@ -64,7 +59,7 @@ def shape_at(theta: list[float]) -> HandShape:
 
 def free_by_own_geometry(theta: list[float], radius: float, a: np.ndarray, b: np.ndarray
                          ) -> bool:
-    return motion_free(own(theta), Body("sphere", radius), (a, UP), (b, UP))
+    return sphere_moves_free(paper_sphere_hand(theta), radius, a, b)
 
 
 # --- the clearances and the segments -------------------------------------------------------
@@ -75,7 +70,7 @@ def test_the_clearances_are_the_exact_ones_chunk_by_chunk(monkeypatch) -> None:
     centres = np.random.default_rng(5).uniform(-0.3, 0.3, size=(23, 3))
     monkeypatch.setattr(voxels_module, "_CHUNK", 7)
     np.testing.assert_allclose(clearances(shape_at(theta), 0.05, centres),
-                               own(theta).sphere_clearance(centres, 0.05), atol=1e-12)
+                               paper_sphere_hand(theta).sphere_clearance(centres, 0.05), atol=1e-12)
 
 
 #: Beside the open hand's finger 0 (the capsule about x ∈ [0.0998, 0.3998], y = z = 0,
@@ -86,7 +81,7 @@ OVER = (np.array([0.2, -0.1, 0.05]), np.array([0.2, 0.1, 0.05]))
 
 def test_a_segment_through_a_finger_is_refused_though_its_ends_are_free() -> None:
     shape, sphere = shape_at([0.0] * 3), Sphere(0.02)
-    assert (own([0.0] * 3).sphere_clearance(np.array(ACROSS), 0.02) > 0.05).all()
+    assert (paper_sphere_hand([0.0] * 3).sphere_clearance(np.array(ACROSS), 0.02) > 0.05).all()
     assert not free_by_own_geometry([0.0] * 3, 0.02, *ACROSS)
     assert voxel_segment(shape, sphere, *ACROSS) == -math.inf
 
@@ -253,7 +248,7 @@ def first_grid(theta: list[float], start: np.ndarray, radius: float = 0.1
     """The first grid's lower corner (3,) [m], voxel [m] and counts (3,): the box
     of the hand's joints and the start grown by r + r_f and two voxels, voxels of
     1/24 of its longest side before the two voxels."""
-    points = np.concatenate([own(theta).joints.reshape(-1, 3), start[None]])
+    points = np.concatenate([paper_sphere_hand(theta).joints.reshape(-1, 3), start[None]])
     grow = radius + FINGER_RADIUS
     voxel = (float((points.max(axis=0) - points.min(axis=0)).max()) + 2.0 * grow) / 24.0
     low = points.min(axis=0) - grow - 2.0 * voxel
@@ -267,7 +262,7 @@ def test_the_paper_cage_levels_by_hand(cage) -> None:
     ambiguous ones' children."""
     proof, lines, elapsed = cage
     assert proof.verdict is Verdict.CAGED and proof.path == () and proof.capture is None
-    hand = own(CAGE_THETA)
+    hand = paper_sphere_hand(CAGE_THETA)
     low, voxel, counts = first_grid(CAGE_THETA, CAGE_START)
     first, second = proof.details.levels
     assert first.voxel == pytest.approx(voxel, rel=1e-12)
@@ -299,7 +294,7 @@ def test_the_numbers_as_json(cage) -> None:
                     "free": lv.free, "ambiguous": lv.ambiguous, "evaluated": lv.evaluated,
                     "time_s": lv.time_s} for lv in (first, second)]}
     assert proof.details.start_clearance == pytest.approx(
-        float(own(CAGE_THETA).sphere_clearance(CAGE_START[None], 0.1)[0]), abs=1e-12)
+        float(paper_sphere_hand(CAGE_THETA).sphere_clearance(CAGE_START[None], 0.1)[0]), abs=1e-12)
     assert proof.details.summary(proof) == f"2 grids, the last of {second.voxel:.5f} m voxels"
 
 
@@ -319,7 +314,7 @@ def _unknown() -> Proof:
 def escape_checks(theta: list[float], start: np.ndarray, proof, radius: float = 0.1) -> None:
     """The path starts at the start, ends beyond the hand's reach grown by the
     radius, and every piece is free by our own geometry."""
-    hand = own(theta)
+    hand = paper_sphere_hand(theta)
     centres = np.array([p.position for p in proof.path])
     np.testing.assert_allclose(centres[0], start, atol=1e-12)
     assert np.linalg.norm(centres[-1]) > hand.reach + radius
@@ -351,7 +346,7 @@ def test_the_open_hand_escape(want_path: bool) -> None:
     steps = np.diff(chain, axis=0) / voxel
     np.testing.assert_allclose(steps, np.round(steps), atol=1e-9)
     assert np.abs(np.round(steps)).max() == 1 and (np.abs(steps).sum(axis=1) > 0.5).all()
-    free = own([0.0] * 3).sphere_clearance(chain, 0.1)
+    free = paper_sphere_hand([0.0] * 3).sphere_clearance(chain, 0.1)
     assert (free > 0.5 * math.sqrt(3.0) * voxel).all()
 
 
@@ -377,7 +372,7 @@ def test_the_escape_from_contact_backs_off_first(contact_escape: Any) -> None:
     # The back-off: straight up, until the clearance is twice the resolution.
     backed = proof.path[1].position
     np.testing.assert_allclose(backed, start + np.array([0.0, 0.0, 0.01]), atol=1e-9)
-    start_f = float(own([0.3] * 3).sphere_clearance(start[None], 0.1)[0])
+    start_f = float(paper_sphere_hand([0.3] * 3).sphere_clearance(start[None], 0.1)[0])
     assert proof.path_clearance is not None and 0.0 < proof.path_clearance <= start_f + 1e-15
 
 
@@ -439,7 +434,7 @@ def assert_chain_ends_at_the_first_voxel_out_of_reach(theta: list[float], start:
     centre, the farthest joint plus r_f; the grid: :func:`first_grid` halved
     ``halvings`` times); then one straight step away from B's centre, as long as
     the reach plus 2 r. Returns the indices of the chain in the path."""
-    joints = own(theta).joints.reshape(-1, 3)
+    joints = paper_sphere_hand(theta).joints.reshape(-1, 3)
     hub = 0.5 * (joints.min(axis=0) + joints.max(axis=0))
     reach = float(np.linalg.norm(joints - hub, axis=1).max()) + FINGER_RADIUS
     low, voxel, counts = first_grid(theta, start)
@@ -470,7 +465,8 @@ def test_the_voxel_chain_from_contact(contact_escape: Any) -> None:
     moves = np.array([p.position for p in contact_escape.path])[:chain[0]]
     assert chain[0] > 1
     np.testing.assert_array_equal(centres[:chain[0]], moves)
-    assert np.all(np.diff(own(theta).sphere_clearance(moves, 0.1)) > 0.0)  # away from contact
+    away = np.diff(paper_sphere_hand(theta).sphere_clearance(moves, 0.1))
+    assert np.all(away > 0.0)  # away from contact
 
 
 def test_the_shortcut_keeps_the_next_point_even_when_unproven() -> None:
