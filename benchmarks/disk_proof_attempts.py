@@ -101,7 +101,8 @@ def proof_row(certificate: Any) -> dict[str, Any]:
     flood, cells = certificate.disk_proof, certificate.disk_cells
     verdict = certificate.disk_verdict
     cells_s = 0.0 if cells is None else cells.time_s
-    return {"status": flood.details_json()["status"],
+    details = flood.details_json()
+    return {"status": details["status"], "per_cube": details.get("per_cube"),
             "verdict": (CAGED if verdict is Verdict.CAGED else ESCAPE_PROVEN
                         if verdict is Verdict.ESCAPES else UNRESOLVED),
             "proof": certificate.proof, "ran_out": certificate.disk_ran_out,

@@ -61,6 +61,7 @@ class Target:
 
 #: The tests of the disk's centre flood (the proof, its blocked cubes, its walls).
 _FLOOD_TESTS = ("tests/test_flood_fast.py", "tests/test_blocked_cubes.py",
+                "tests/test_centre_flood_rungs.py",
                 "tests/test_disk_proof.py::test_the_flood_does_not_step_through_the_palm")
 #: The cell prover's tests that run in seconds (the escape radius of the closed
 #: box, ten seconds, guards the bracket: it runs with threshold.py's).

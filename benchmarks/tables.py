@@ -201,6 +201,14 @@ def disk_proof_attempts(data: Data) -> str:
                          (f"{len(rows)} designs ({designs['no_proof']} without a proof: "
                           "no cage)", designs["caged"], designs["escape_proven"],
                           designs["unresolved"])])]
+    first_floods = (next((p.get("per_cube") for p in r["proofs"]
+                          if p["verdict"] == "caged" and p["proof"] == "centre_flood"), None)
+                    for r in rows if r["status"] == "caged")
+    rungs = Counter(per_cube for per_cube in first_floods if per_cube is not None)
+    if rungs:
+        lines += ["", "The rung of the centre flood that proved each design's first proven "
+                  "candidate: " + ", ".join(f"{count} at {per_cube:,} cells a cube"
+                                            for per_cube, count in sorted(rungs.items())) + "."]
     lines += ["", f"The cells after an undecided flood ran {data['cells_runs']} times and "
               f"proved {data['caged_by_cells']} of the {caged} cages; they took "
               f"{data['cells_s']:.0f} s of the {data['synthesis_s']:.0f} s of all syntheses."]
@@ -216,7 +224,7 @@ def disk_proof_attempts(data: Data) -> str:
 #: The disk cascade's steps, in its order (their provers: ``CASCADES["disk"]``), by the
 #: names unresolved_disk_steps.py records them under, and in words.
 CASCADE_STEPS = {"cells": "first cells (20 k)", "try": "escape try (2,000 iterations)",
-                 "flood": "centre flood (1 M cells)",
+                 "flood": "centre flood (12 M cells, three rungs)",
                  "search": "longer escape search (30 k iterations, 3 seeds)",
                  "last_cells": "last cells (16 M)"}
 

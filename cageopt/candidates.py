@@ -3,7 +3,7 @@
 :func:`cageopt.synthesis.synthesize` certifies its candidates best first, each
 at its polished point and, when that is refused, at its own point. For a disk
 every certificate whose other requirements hold runs the centre-flood proof
-(:mod:`cageopt.proofs.centre_flood`), 5–15 s when its cells run out without a verdict.
+(:mod:`cageopt.proofs.centre_flood`), 5–10 s when its cells run out without a verdict.
 :class:`CandidateCertifier` decides where that proof runs:
 
 * starts that reach one optimum mostly polish to one point, so a point within
@@ -39,16 +39,15 @@ from cageopt.proofs.budget import PROOF_SECONDS
 
 #: A synthesis stops proving disk candidates once this many had a proof that
 #: ran out of cells. On the 60 random disks of
-#: ``benchmarks/disk_proof_attempts.py`` the flood alone proved one cage after
-#: such a candidate, none after two; with the cells after it, none after one.
+#: ``benchmarks/disk_proof_attempts.py`` one cage is proven after such a
+#: candidate (seed 1's design 22, at its second), none after two.
 DISK_PROOF_ATTEMPTS = 3
 
 #: A synthesis stops running the cells after an undecided flood once this many
-#: decided nothing. On the 8 random disk designs of
-#: ``benchmarks/disk_proof_attempts.py`` with an unresolved flood the cells prove
-#: the first such candidate of 6 caged (0.2–68 s) and leave the other two
-#: unknown after 16 M cells (160–190 s; ``benchmarks/unresolved_disk_steps.py``):
-#: a design's candidates are alike, and each undecided run costs the whole deadline.
+#: decided nothing. On the 60 random disks of ``benchmarks/disk_proof_attempts.py``
+#: one flood stays undecided (its 10 s ran out) and the cells after it decide
+#: nothing: a design's candidates are alike, and each undecided run costs the
+#: whole deadline.
 ESCALATIONS = 1
 
 #: Two configurations closer than this in every joint [rad] and placement

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 import tempfile
 
+import pytest
 import reach
 from hypothesis import settings
 
@@ -35,3 +37,15 @@ def pytest_terminal_summary(terminalreporter) -> None:  # type: ignore[no-untype
         for name, counts in sorted(reach.COUNTS.items()):
             terminalreporter.write_line(f"{name}: " + ", ".join(
                 f"{key} {value}" for key, value in sorted(counts.items())))
+
+
+@pytest.fixture
+def fresh_kernels(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The kernels' switch as in a fresh process: numba not loaded, no cell
+    classified yet, no path forced (cageopt.kernels)."""
+    from cageopt import kernels
+
+    monkeypatch.delitem(sys.modules, "numba", raising=False)
+    monkeypatch.setitem(kernels._state, "numpy_cells", 0)
+    monkeypatch.setitem(kernels._state, "forced", None)
+    monkeypatch.delenv(kernels.SWITCH, raising=False)

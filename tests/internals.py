@@ -27,7 +27,7 @@ from cageopt.proofs import flood as flood_engine
 from cageopt.proofs.bounds import ObjectBounds, bounds_for
 from cageopt.proofs.cells import default_resolution, levels, prove_cells
 from cageopt.proofs.centre_flood import flood_capture, prove_disk_cage
-from cageopt.proofs.disk_cubes import CellBudget, blocked_cubes, palm_wall, probe_axes, symmetry
+from cageopt.proofs.disk_cubes import CellBudget, palm_wall, probe_axes, search_cubes, symmetry
 from cageopt.proofs.disk_depth import DiskBodies, palm_depth, pierce_depth
 from cageopt.proofs.linking import hand_loop_2d, prove_linking, ring_linking_number, winding_2d
 from cageopt.proofs.paths import recheck_poses
@@ -44,7 +44,8 @@ __all__ = ["CellBudget", "DiskBodies", "HandShape", "VoxelGrid", "blocked_cubes"
            "flood_engine", "hand_loop_2d", "interrupt", "levels", "palm_depth", "palm_wall",
            "pierce_depth", "probe_axes", "prove", "prove_disk_cage",
            "prove_linking", "prove_voxels", "recheck_poses", "resized_object",
-           "ring_linking_number", "rotations_of", "se3_escape", "slerp", "split_axes", "symmetry",
+           "ring_linking_number", "rotations_of", "se3_escape", "search_cubes", "slerp",
+           "split_axes", "symmetry",
            "upper_hemisphere", "voxel_seeds", "voxel_segment", "voxel_shortcut",
            "voxels_reach_boundary", "winding_2d"]
 
@@ -80,3 +81,7 @@ def disk_flood(hand: Hand, theta: Any, radius: float, centre: np.ndarray, axis: 
 def interrupt(*_: object, **__: object) -> None:
     """Ctrl-C, where a proof calls this (a stand-in monkeypatched over one of its steps)."""
     raise KeyboardInterrupt
+
+def blocked_cubes(*args: Any, **kwargs: Any) -> np.ndarray:
+    """(C,) whether each cube is blocked (:func:`search_cubes`' ``blocked``)."""
+    return np.asarray(search_cubes(*args, **kwargs).blocked)

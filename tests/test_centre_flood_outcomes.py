@@ -61,9 +61,12 @@ def reach_ball(count: int, theta: list[float], radius: float) -> tuple[np.ndarra
 
 @pytest.fixture(scope="module")
 def leaking() -> tuple:
+    """One rung (tests/test_centre_flood_rungs.py has the others), 400 k cells."""
     hand, theta = posts(6)
-    proof = prove_disk_cage(disk_problem(hand, theta, 0.03), theta, Pose(START),
-                            budget=Budget(cells=400_000), cube=0.02)
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        monkeypatch.setattr(centre_flood_module, "PER_CUBE_RUNGS", (2000,))
+        proof = prove_disk_cage(disk_problem(hand, theta, 0.03), theta, Pose(START),
+                                budget=Budget(cells=400_000), cube=0.02)
     return theta, proof
 
 
@@ -90,7 +93,8 @@ def test_the_flood_that_reaches_outside_names_a_cube_on_the_rim_of_the_reach(lea
     assert proof.details_json() == {
         "status": "reaches_outside", "proven": False, "reason": summary, "cube": 0.02,
         "cubes": flood.cubes, "walls": flood.walls, "cells": flood.cells,
-        "point": [float(v) for v in point], "time_s": proof.time_s}
+        "per_cube": flood.per_cube, "point": [float(v) for v in point], "time_s": proof.time_s}
+    assert flood.per_cube == 2000
 
 
 def test_the_slide_out_of_the_lidless_box_is_a_proven_path() -> None:
@@ -133,15 +137,9 @@ def test_the_slides_are_the_same_with_and_without_the_kernels(compiled: bool) ->
         kernels.use_compiled(None)
 
 
-def test_a_fresh_process_slides_out_in_numpy(monkeypatch) -> None:
+def test_a_fresh_process_slides_out_in_numpy(fresh_kernels) -> None:
     """A fresh process (numba not loaded, no cell classified yet) skips the
     compiled pre-screen of the slides and finds the same slide."""
-    from cageopt import kernels
-
-    monkeypatch.delitem(sys.modules, "numba", raising=False)
-    monkeypatch.setitem(kernels._state, "numpy_cells", 0)
-    monkeypatch.setitem(kernels._state, "forced", None)
-    monkeypatch.delenv(kernels.SWITCH, raising=False)
     hand, theta = posts(8, lid=False)
     proof = disk_flood(hand, theta, 0.062, START, UP)
     assert proof.verdict is Verdict.ESCAPES
@@ -176,7 +174,8 @@ def test_the_jammed_disk_walls_and_capture_counted_from_its_component(jammed) ->
     assert proof.capture.position_volume == pytest.approx(len(cubes) * flood.cube ** 3)
     assert proof.details_json() == {
         "status": "proven", "proven": True, "reason": proof.summary, "cube": flood.cube,
-        "cubes": flood.cubes, "walls": flood.walls, "cells": flood.cells, "point": None,
+        "cubes": flood.cubes, "walls": flood.walls, "cells": flood.cells,
+        "per_cube": centre_flood_module.PER_CUBE_RUNGS[0], "point": None,
         "time_s": proof.time_s}
 
 
@@ -217,7 +216,7 @@ def test_either_clock_alone_ends_the_flood_at_its_deadline(jammed, monkeypatch,
 
 def test_ctrl_c_during_the_flood_is_interrupted(jammed, monkeypatch) -> None:
     hand, theta, _ = jammed
-    monkeypatch.setattr(centre_flood_module, "blocked_cubes", interrupt)
+    monkeypatch.setattr(centre_flood_module, "search_cubes", interrupt)
     proof = disk_flood(hand, theta, 0.062, START, UP)
     assert proof.verdict is Verdict.INTERRUPTED and proof.details.cells == 0
     assert proof.summary == "interrupted (Ctrl-C)"

@@ -15,10 +15,9 @@ import sys
 
 import numpy as np
 import pytest
-from internals import CellBudget, DiskBodies, blocked_cubes, palm_wall
+from internals import CellBudget, DiskBodies, palm_wall, search_cubes
 from test_blocked_cubes import posts as upright_posts
 
-from cageopt import kernels
 from cageopt.hand import Hand
 from cageopt.proofs import disk_cubes
 from cageopt.proofs.flood import OutOfCells, OutOfTime
@@ -38,7 +37,7 @@ def both_searches(bodies: DiskBodies, centres: np.ndarray, side: float, radius: 
     """The numpy search and the compiled one, each as (blocked, cells) lists."""
     out = []
     for search in (disk_cubes.cube_search, disk_cubes._compiled):
-        found, spent = search(bodies, centres, side, radius, UP, finest)
+        found, spent, _ = search(bodies, centres, side, radius, UP, finest)
         out.append((found.tolist(), spent.tolist()))
     return out
 
@@ -134,17 +133,13 @@ def test_a_palm_segment_allows_every_step() -> None:
     assert steps.dtype == np.bool_ and steps.shape == (2, 26) and steps.all()
 
 
-def test_a_process_without_numba_searches_its_first_cubes_in_numpy(
-        monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_process_without_numba_searches_its_first_cubes_in_numpy(fresh_kernels) -> None:
     """Before numba is loaded and before the warm-up cells are spent, the
     blocked cubes are searched in numpy (the probe-decided cube of the first
     test: 117 probe disks), and numba stays unloaded."""
-    monkeypatch.delitem(sys.modules, "numba", raising=False)
-    monkeypatch.setitem(kernels._state, "numpy_cells", 0)
-    monkeypatch.setitem(kernels._state, "forced", None)
-    monkeypatch.delenv(kernels.SWITCH, raising=False)
     budget = CellBudget(10 ** 6)
-    found = blocked_cubes(posts(0.08), np.array([[0.0, 0.0, 0.1]]), 0.08, 0.018, UP, 1e-3,
-                          budget)
-    assert found.tolist() == [False] and budget.spent == PROBE_DISKS
+    found = search_cubes(posts(0.08), np.array([[0.0, 0.0, 0.1]]), 0.08, 0.018, UP, 1e-3,
+                         budget)
+    assert found.blocked.tolist() == [False] and found.capped.tolist() == [False]
+    assert found.blocked.dtype == found.capped.dtype == bool and budget.spent == PROBE_DISKS
     assert "numba" not in sys.modules

@@ -16,6 +16,7 @@ import sys
 import numpy as np
 import pytest
 from internals import CellBudget, DiskBodies, disk_flood
+from own_geometry import CEX_POSITION, CEX_QUATERNION, CEX_THETA
 
 from cageopt import kernels
 from cageopt.geometry import tolerances
@@ -226,19 +227,29 @@ def test_the_cube_kernel_decides_every_cube_as_the_numpy_search(seed: int, finge
 
     bodies, centres, side, radius = random_cubes(seed, fingers)
     start_axis, finest = np.array([0.0, 0.0, 1.0]), finest * side
-    reference, compiled = both(lambda: disk_cubes.blocked_cubes(
-        bodies, centres, side, radius, start_axis, finest, CellBudget(10 ** 8)))
+    reference, compiled = both(lambda: disk_cubes.search_cubes(
+        bodies, centres, side, radius, start_axis, finest, CellBudget(10 ** 8)).blocked)
     assert np.array_equal(reference, compiled)
-    blocked, spent = disk_cubes.cube_search(bodies, centres, side, radius, start_axis, finest)
-    kernel_blocked, kernel_spent = disk_cubes._compiled(bodies, centres, side, radius,
-                                                        start_axis, finest)
+    blocked, spent, capped = disk_cubes.cube_search(bodies, centres, side, radius, start_axis,
+                                                    finest)
+    kernel_blocked, kernel_spent, kernel_capped = disk_cubes._compiled(
+        bodies, centres, side, radius, start_axis, finest)
     assert np.array_equal(blocked, reference) and np.array_equal(kernel_blocked, reference)
-    assert np.array_equal(spent, kernel_spent)
+    assert np.array_equal(spent, kernel_spent) and np.array_equal(capped, kernel_capped)
+    assert not (capped & blocked).any()
     # Every way a cube is decided is reached: blocked, passable by a probe,
     # passable by its cells.
     by_probe = spent == disk_cubes.PROBES
     assert blocked.sum() >= 1 and (by_probe & ~blocked).sum() >= 1
     assert (~by_probe & ~blocked).sum() >= 1
+    # With fewer cells a cube, both paths run out of them on the same cubes.
+    few = int(np.median(spent[~by_probe])) - disk_cubes.PROBES
+    searches = [search(bodies, centres, side, radius, start_axis, finest, few)
+                for search in (disk_cubes.cube_search, disk_cubes._compiled)]
+    (numpy_blocked, numpy_spent, numpy_capped), (kernel_blocked, _, kernel_capped) = searches
+    assert numpy_capped.any() and np.array_equal(numpy_capped, kernel_capped)
+    assert np.array_equal(numpy_blocked, kernel_blocked)
+    assert (numpy_spent <= disk_cubes.PROBES + few).all()
 
 
 def test_the_slides_the_kernels_reject_are_slides_the_straight_slide_rejects() -> None:
@@ -286,10 +297,8 @@ def test_the_counterexample_slides_out_on_both_paths() -> None:
     from cageopt.proofs import prove_disk_cage
 
     problem = load_problem("problems/disk_counterexample.toml")
-    pose = Pose(np.array([0.060811183182043094, 0.06081118318204309, 0.095]),
-                np.array([0.7071067811865476, -0.5, -0.5, 0.0]))
-    theta = [1.0764007221582028, 1.7004945138587988]
-    reference, compiled = both(lambda: prove_disk_cage(problem, theta, pose))
+    pose = Pose(np.array(CEX_POSITION), np.array(CEX_QUATERNION))
+    reference, compiled = both(lambda: prove_disk_cage(problem, CEX_THETA, pose))
     for proof in (reference, compiled):
         assert proof.verdict is Verdict.ESCAPES
         assert np.allclose(proof.details.point, [math.sqrt(0.5), math.sqrt(0.5), 0.0])

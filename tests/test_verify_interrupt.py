@@ -79,7 +79,7 @@ CASES = [
     # (shape, args, module, owner, name, phase, what ran before it)
     ("disk", [], "cageopt.proofs.cells", "LevelSpace", "classify", "cells", []),
     ("disk", [], "cageopt.proofs.se3_escape", "_Poses", "sample", "planner", ["cells"]),
-    ("disk", [], "cageopt.proofs.centre_flood", "", "blocked_cubes", "centre flood",
+    ("disk", [], "cageopt.proofs.centre_flood", "", "search_cubes", "centre flood",
      ["cells", "se3"]),
     ("sphere", [], "cageopt.proofs.cells", "LevelSpace", "classify", "cells", []),
     ("sphere", ["--budget", "20"], "cageopt.proofs.voxels", "", "_reaches_boundary", "voxels",
@@ -112,7 +112,7 @@ def test_ctrl_c_in_a_phase_is_exit_130_and_one_json_object(
 
 def test_ctrl_c_without_json_prints_the_report_and_one_line() -> None:
     argv = [str(PROBLEMS / "paper_disk.toml"), "--theta", PAPER["disk"]]
-    code, out, err = interrupted_run(argv, "cageopt.proofs.centre_flood", "blocked_cubes")
+    code, out, err = interrupted_run(argv, "cageopt.proofs.centre_flood", "search_cubes")
     assert code == 130
     assert "INTERRUPTED" in out and "centre flood" in out
     assert len(err) == 1 and "interrupted (Ctrl-C) in the centre flood" in err[0]

@@ -81,12 +81,14 @@ def blocked_cubes(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
                   edge_ends: np.ndarray, centres: np.ndarray, side: float, radius: float,
                   probe_offsets: np.ndarray, probe_axes: np.ndarray, roots: np.ndarray,
                   octants: np.ndarray, finest: float, per_cube: int, steps: int,
-                  chord_steps: int, safety: float) -> tuple[np.ndarray, np.ndarray]:
-    """(C,) whether each cube is blocked and (C,) the cells it took
-    (``cube_search``). Cells are copied element by element: numba's slice
-    assignments and views cost a quarter of the kernel's time."""
+                  chord_steps: int, safety: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(C,) whether each cube is blocked, (C,) the cells it took and (C,)
+    whether it ran into ``per_cube`` (``cube_search``). Cells are copied
+    element by element: numba's slice assignments and views cost a quarter of
+    the kernel's time."""
     count = centres.shape[0]
     blocked = np.zeros(count, dtype=np.bool_)
+    capped = np.zeros(count, dtype=np.bool_)
     spent = np.zeros(count, dtype=np.int64)
     capacity = 8 * per_cube + 8
     where = np.empty((2, capacity, 3))
@@ -111,6 +113,7 @@ def blocked_cubes(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
                 blocked[c] = True
                 break
             if spent[c] - probes + size > per_cube:
+                capped[c] = True
                 break
             nxt, made, decided = 1 - now, 0, False
             for i in range(size):
@@ -145,4 +148,4 @@ def blocked_cubes(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
             if decided:
                 break
             now, size = nxt, made
-    return blocked, spent
+    return blocked, spent, capped

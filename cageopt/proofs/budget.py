@@ -23,8 +23,11 @@ from cageopt.errors import ProblemError
 
 #: The cells of the cell decomposition, over all its levels.
 CELLS = 1_000_000
-#: The cells of the disk's centre flood when ``certify`` runs it.
-CENTRE_FLOOD_CELLS = 600_000
+#: The cells of the disk's centre flood over all its rungs, unless its caller
+#: gives others: its compiled cube search classifies 1–2.3 M cells/s on a
+#: 2-core machine (docs/prover.md), so an undecided flood ends within 5–12 s
+#: (or at its deadline).
+CENTRE_FLOOD_CELLS = 12_000_000
 #: The deadline [s] of one candidate's disk proof inside a synthesis
 #: (:mod:`cageopt.candidates`), unless the synthesis gives another.
 PROOF_SECONDS = 10.0

@@ -186,14 +186,15 @@ class VoxelProver(_Handles):
 
 
 class CentreFloodProver(_Handles):
-    """The disk's centre flood (:mod:`.centre_flood`), with the whole cell budget."""
+    """The disk's centre flood (:mod:`.centre_flood`), with the task's cells,
+    else the flood's own (:data:`~.budget.CENTRE_FLOOD_CELLS`)."""
 
     method, kinds = Method.CENTRE_FLOOD, (Disk,)
 
     def decide(self, task: Task) -> Proof:
+        cells = task.budget.cells_or(budgets.CENTRE_FLOOD_CELLS)
         proof = prove_disk_cage(task.problem, task.theta, task.pose,
-                                budget=budgets.Budget(task.budget.cells_or(budgets.CELLS),
-                                                      deadline=task.budget.deadline))
+                                budget=budgets.Budget(cells, deadline=task.budget.deadline))
         if task.progress is not None:
             task.progress(f"centre flood: {proof.summary}")
         return proof

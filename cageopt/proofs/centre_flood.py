@@ -52,10 +52,10 @@ A cube is blocked when all its cells are, splitting cells that are not (the
 cube into 8 when ρ dominates Δ, else the axis triangle into 4) down to a
 smallest Δ. A cube is *not* blocked as soon as a cell's centre disk is
 provably collision-free, a cell stays unblocked at the smallest Δ, or the
-cube needs more than 2,000 cells (calling a cube passable is always sound: it
-only enlarges U). Every comparison carries 10⁻⁹ m. The hand's symmetries that
-fix the start centre and the grid map blocked cubes to blocked cubes, so one
-cube per orbit is classified (:mod:`.disk_cubes`). The bounds themselves are
+cube needs more cells than its rung allows (calling a cube passable is always
+sound: it only enlarges U). Every comparison carries 10⁻⁹ m. The hand's
+symmetries that fix the start centre and the grid map blocked cubes to
+blocked cubes, so one cube per orbit is classified (:mod:`.disk_cubes`). The bounds themselves are
 in :mod:`.disk_depth`.
 
 **The palm wall** (:class:`~cageopt.geometry.grids.PalmWall`). A disk contains
@@ -70,6 +70,22 @@ of U to a touching cube R outside U at a point common to both; if every such
 step into R is barred, that point lies inside the palm polygon — a collision.
 Without the wall, flat disks just above and just below the palm are both free
 and the flood leaks through the palm.
+
+**Rungs.** A cube called passable for want of cells may still be blocked,
+and a wall of such cubes can be what holds the disk: a flood through them
+leaks into space it then spends its cells on. So the flood runs on rungs of
+2,000, 8,000 and 32,000 cells a cube (:data:`PER_CUBE_RUNGS`; the first rung
+may classify up to :data:`FIRST_RUNG_CELLS`, each later one half of what is
+left, the last all of it). Each rung floods afresh; the searches of the rungs
+before are kept (one per orbit), and only those that ran out of their cells
+are made again with the rung's. A search that ends within fewer cells ends
+the same way within more (its generations are the same; the limit only cuts
+them off), so a rung's flood is exactly the one-rung flood with its cells: as
+sound, whichever rung ends the proof. The next rung runs only when it could
+decide otherwise: a rung that reaches the outside ends the proof when a flood
+with its undecided cubes as walls reaches the outside too (that path needs no
+more cells), and one that runs out of its cells ends it when no cube of its
+component ran out of its own.
 
 **Verdicts.** Before the flood, straight slides with the start's axis are
 tried (:func:`.paths.straight_slide`, the 26 grid directions); a slide proven
@@ -108,15 +124,29 @@ from cageopt.problem import Problem
 from cageopt.proofs import budget as budgets
 from cageopt.proofs.bounds import DiskBounds
 from cageopt.proofs.cells import cube_gap, missing_cubes
-from cageopt.proofs.disk_cubes import CellBudget, IntArray, blocked_cubes, palm_wall, symmetry
+from cageopt.proofs.disk_cubes import (
+    PER_CUBE,
+    CellBudget,
+    CubeClasses,
+    CubeSearches,
+    IntArray,
+    palm_wall,
+    search_cubes,
+    symmetry,
+)
 from cageopt.proofs.disk_depth import BLOCKED as BLOCKED_CELL
 from cageopt.proofs.disk_depth import BoolArray, DiskBodies, classify_cells
-from cageopt.proofs.flood import BLOCKED, MIXED, DenseRegion, End, flood
+from cageopt.proofs.flood import BLOCKED, MIXED, DenseRegion, End, Flood, flood
 from cageopt.proofs.paths import SLIDE_SAMPLES, Escape, Exits, straight_slide
 from cageopt.proofs.result import Capture, Method, Proof, Reason, Verdict
 
 #: The cells a proof may classify when no budget is given.
 DEFAULT_CELLS = budgets.CENTRE_FLOOD_CELLS
+#: The cells a cube's search may take, rung by rung (module docstring,
+#: "Rungs"): the first is :data:`~.disk_cubes.PER_CUBE`.
+PER_CUBE_RUNGS = (PER_CUBE, 4 * PER_CUBE, 16 * PER_CUBE)
+#: The most cells the first rung may classify (the later rungs share the rest).
+FIRST_RUNG_CELLS = 3_000_000
 #: Default smallest Δ [m] of a cell, as a fraction of the flood's cube side.
 FINEST_FRACTION = 0.05
 _SQRT3 = math.sqrt(3.0)
@@ -153,6 +183,8 @@ class FloodDetails:
             ``lift``) + ``cube`` · o.
         lift: the grid's shift along z [m] (|lift| ≤ cube/2) that puts the
             palm's plane on cube faces (the palm wall).
+        per_cube: the cells a cube's search could take in the flood that
+            ended the proof (its rung, module docstring "Rungs").
     """
 
     cube: float
@@ -163,6 +195,7 @@ class FloodDetails:
     budget: int
     component: IntArray | None = field(default=None, compare=False, repr=False)
     lift: float = 0.0
+    per_cube: int = PER_CUBE
 
     def __post_init__(self) -> None:
         if self.point is not None:
@@ -194,6 +227,7 @@ class FloodDetails:
             "cubes": self.cubes,
             "walls": self.walls,
             "cells": self.cells,
+            "per_cube": self.per_cube,
             "point": None if self.point is None else [float(v) for v in self.point],
             "time_s": proof.time_s,
         }
@@ -219,7 +253,8 @@ def flood_capture(component: np.ndarray, side: float, lift: float = 0.0) -> Capt
 
 class _CubeSpace:
     """The flood's cubes as a :class:`~.flood.Space`: cube (i, j, k) of a dense
-    grid of ``size``³ is keyed ``(i · size + j) · size + k``."""
+    grid of ``size``³ is keyed ``(i · size + j) · size + k``; ``blocked``
+    (C, 3) indices → (C,) bool."""
 
     def __init__(self, size: int, steps: Any, blocked: Any) -> None:
         self.size, self.steps, self.blocked = size, steps, blocked
@@ -240,6 +275,46 @@ class _CubeSpace:
 
     def classify(self, keys: np.ndarray) -> np.ndarray:
         return np.where(self.blocked(self.index(keys)), BLOCKED, MIXED).astype(np.int8)
+
+
+def _rung_cells(rung: int, left: int) -> int:
+    """The cells rung ``rung`` may classify when ``left`` are left: the first
+    at most :data:`FIRST_RUNG_CELLS`, the last all, the others half."""
+    if rung == 0:
+        return min(left, FIRST_RUNG_CELLS)
+    return left if rung == len(PER_CUBE_RUNGS) - 1 else max(1, left // 2)
+
+
+def _rungs(space: _CubeSpace, cubes: CubeSearches, start: np.ndarray, exit_gap: Any,
+           budget: CellBudget) -> Flood:
+    """The flood, rung by rung (module docstring, "Rungs"): each floods the
+    start's component afresh, with its cells (:func:`_rung_cells`), until one
+    completes, or the cells or the time run out, or it reaches the outside
+    through cubes none of which ran out of cells, or it runs out of its cells
+    with no such cube in its component."""
+    last = len(PER_CUBE_RUNGS) - 1
+    for rung in range(last + 1):
+        cubes.rung, cubes.per_cube = rung, PER_CUBE_RUNGS[rung]
+        cubes.budget = CellBudget(_rung_cells(rung, budget.left), budget.deadline)
+        done = _one_flood(space, start, exit_gap, budget.deadline)
+        final = done.end in (End.COMPLETE, End.TIME, End.INTERRUPTED) or rung == last
+        if done.end is End.EXIT and not final:
+            cubes.walls = True  # the exit again, through cubes that did not run out of cells
+            walled = _one_flood(space, start, exit_gap, budget.deadline)
+            cubes.walls = False
+            if walled.end in (End.EXIT, End.TIME, End.INTERRUPTED):
+                final, done = True, walled
+        elif done.end is End.BUDGET:
+            final = not cubes.ran_out(space.index(done.region.open_keys()), rung + 1)
+        budget.spend(cubes.budget.spent, check=False)
+        if final or budget.left <= 0:
+            return done
+    raise AssertionError("the last rung is final")
+
+
+def _one_flood(space: _CubeSpace, start: np.ndarray, exit_gap: Any, deadline: float) -> Flood:
+    return flood(space, start, exit_gap=exit_gap, region=DenseRegion(start, space.size ** 3),
+                 deadline=deadline)
 
 
 def _grid(centre: FloatArray, side: float, ball: tuple[FloatArray, float]
@@ -317,39 +392,42 @@ def prove_disk_cage(problem: Problem, theta: Any, pose: Pose, *,
         return Proof(verdict, Method.CENTRE_FLOOD, side, FloodDetails(**details), escape[0],
                      escape[1], capture, reason, time.perf_counter() - started)
 
+    bodies = DiskBodies.of(hand, hand.joint_positions(theta))
     try:
-        slide = _slide(problem, shape, pose, DiskBodies.of(hand, hand.joint_positions(theta)))
+        slide = _slide(problem, shape, pose, bodies)
         if slide is not None:
             details["point"] = slide[0]
             return proof(Verdict.ESCAPES, escape=slide[1])
-        return _flood(problem, theta, pose, side, spent, details, proof)
+        return _flood(problem, (shape, bodies), pose, side, spent, details, proof)
     except KeyboardInterrupt:
         details["cells"] = spent.spent
         return proof(Verdict.INTERRUPTED)
 
 
-def _flood(problem: Problem, theta: Any, pose: Pose, side: float, spent: CellBudget,
-           details: dict[str, Any], proof: Any) -> Proof:
-    """The flood of :func:`prove_disk_cage` after its slides failed."""
+def _flood(problem: Problem, hand_at: tuple[HandShape, DiskBodies], pose: Pose, side: float,
+           spent: CellBudget, details: dict[str, Any], proof: Any) -> Proof:
+    """The flood of :func:`prove_disk_cage` after its slides failed, for the
+    hand at θ̄ as its shape and as the proof's bodies."""
     hand, radius = problem.paper_hand("the disk's centre flood"), problem.object.reach
+    shape, bodies = hand_at
     centre = np.asarray(pose.position, dtype=float)
     start_axis = pose.rotation[:, 2] / float(np.linalg.norm(pose.rotation[:, 2]))
-    ball_centre, ball_radius = HandShape.of(hand, theta).bounding_sphere()
+    ball_centre, ball_radius = shape.bounding_sphere()
     ball_radius += radius
     span, lift, origin = _grid(centre, side, (ball_centre, ball_radius))
-    bodies = DiskBodies.of(hand, hand.joint_positions(theta))
     canonical, reach = symmetry(hand.fingers, centre), 0.5 * side * _SQRT3
 
     def centres_of(index: IntArray) -> FloatArray:
         return origin + side * (index - span)
 
-    def blocked(index: IntArray) -> np.ndarray:
-        # Classify one cube per orbit of the hand's symmetries that fix the start.
-        keys, inverse = np.unique(canonical(index - span), axis=0, return_inverse=True)
-        return blocked_cubes(bodies, centres_of(keys + span), side, radius, start_axis,
-                             FINEST_FRACTION * side, spent)[inverse.ravel()]
+    def search(orbits: np.ndarray, per_cube: int, budget: CellBudget) -> CubeClasses:
+        return search_cubes(bodies, centres_of(space.index(orbits)), side, radius, start_axis,
+                            FINEST_FRACTION * side, budget, per_cube)
 
-    space = _CubeSpace(2 * span + 1, palm_wall(hand, origin, side, span), blocked)
+    space = _CubeSpace(2 * span + 1, palm_wall(hand, origin, side, span), None)
+    # One search per orbit of the hand's symmetries that fix the start.
+    cubes = CubeSearches(search, lambda index: space.key(canonical(index - span) + span), spent)
+    space.blocked = cubes
 
     def exit_gap(keys: np.ndarray) -> FloatArray:
         away = np.linalg.norm(centres_of(space.index(keys)) - ball_centre, axis=1) + reach
@@ -357,11 +435,11 @@ def _flood(problem: Problem, theta: Any, pose: Pose, side: float, spent: CellBud
 
     # The start's cube holds the (collision-free) start pose: it is passable.
     start = space.key(np.array([[span, span, span]]))
-    done = flood(space, start, exit_gap=exit_gap, region=DenseRegion(start, space.size ** 3),
-                 deadline=spent.deadline)
+    done = _rungs(space, cubes, start, exit_gap, spent)
     region = done.region
     open_cubes = space.index(region.open_keys())
     details.update(cubes=len(open_cubes), walls=int(np.sum(region.classes == BLOCKED)),
+                   per_cube=PER_CUBE_RUNGS[cubes.rung],
                    cells=spent.spent, lift=lift)
     if done.end is End.EXIT:
         assert done.exit_key is not None

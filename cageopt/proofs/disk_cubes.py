@@ -6,6 +6,7 @@ whose centre disk penetrates a body deeper than the cell's Δ."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -134,11 +135,13 @@ def _children(cells: _Cells, turn: FloatArray, split: np.ndarray) -> _Cells:
 
 
 def cube_search(bodies: DiskBodies, centres: FloatArray, side: float, radius: float,
-                start_axis: FloatArray, finest: float) -> tuple[BoolArray, IntArray]:
-    """(C,) whether each cube (centres (C, 3), ``side`` [m]) is blocked, and
-    (C,) the cells it took; each cube on its own, so that the compiled
-    :func:`cageopt.kernels.cubes.blocked_cubes` (one cube at a time) gives the
-    same of both:
+                start_axis: FloatArray, finest: float, per_cube: int | None = None
+                ) -> tuple[BoolArray, IntArray, BoolArray]:
+    """(C,) whether each cube (centres (C, 3), ``side`` [m]) is blocked, (C,)
+    the cells it took, and (C,) whether it was called passable for want of
+    cells (``per_cube``, default :data:`PER_CUBE`); each cube on its own, so
+    that the compiled :func:`cageopt.kernels.cubes.blocked_cubes` (one cube at
+    a time) gives the same of all three:
 
     1. the :data:`PROBES` probe disks (:func:`probe_axes` at the cube's centre
        and octant centres): one provably free makes the cube passable;
@@ -147,18 +150,21 @@ def cube_search(bodies: DiskBodies, centres: FloatArray, side: float, radius: fl
        passable (its centre disk provably free, or open at Δ ≤ ``finest``
        [m]); the open cells' children (:func:`_children`) make the next
        generation. The cube is blocked when a generation is empty, passable
-       when a generation would take it past :data:`PER_CUBE` cells.
+       when a generation would take it past ``per_cube`` cells.
     """
+    limit = PER_CUBE if per_cube is None else per_cube
     count = len(centres)
     spent = np.full(count, PROBES, dtype=np.int64)
     passable = _probed(bodies, centres, side, radius, start_axis)
-    blocked = np.zeros(count, dtype=bool)
+    blocked, capped = np.zeros(count, dtype=bool), np.zeros(count, dtype=bool)
     ids = np.repeat(np.flatnonzero(~passable), len(_ROOTS))
     cells: _Cells = (ids, centres[ids], np.full(len(ids), 0.5 * side * _SQRT3),
                      np.tile(_ROOTS, (len(ids) // len(_ROOTS), 1, 1)))
     while len(cells[0]):
         size = np.bincount(cells[0], minlength=count)
-        passable |= spent - PROBES + size > PER_CUBE
+        over = ~passable & (spent - PROBES + size > limit)
+        capped |= over
+        passable |= over
         cells = _take(cells, ~passable[cells[0]])
         ids, where, rho, axes = cells
         normals, turn = _axis_geometry(axes, radius)
@@ -175,41 +181,94 @@ def cube_search(bodies: DiskBodies, centres: FloatArray, side: float, radius: fl
         # A cube whose generation had cells and left no children: all blocked.
         ended = np.bincount(cells[0], minlength=count) == 0
         blocked |= ended & (taken > 0) & ~passable
-    return blocked, spent
+    return blocked, spent, capped
 
 
 #: Cubes searched per call (the budget and the deadline are checked between calls).
 CHUNK = 16
 
 
-def blocked_cubes(bodies: DiskBodies, centres: FloatArray, side: float, radius: float,
-                  start_axis: FloatArray, finest: float, budget: CellBudget) -> BoolArray:
-    """(C,) whether each cube (centres (C, 3), ``side`` [m]) is blocked: every
-    disk centred in it collides, whatever its axis (:mod:`.centre_flood`). A
-    cube is passable as soon as a cell's centre disk is provably free, a cell
-    stays open at Δ ≤ ``finest`` [m], or it needs more than :data:`PER_CUBE`
-    cells (calling a cube passable is always sound: the flood only grows).
-    The search is :func:`cube_search`, compiled when
+@dataclass(frozen=True)
+class CubeClasses:
+    """:func:`search_cubes`' answer for C cubes: ``blocked`` (C,) every disk
+    centred in the cube collides; ``capped`` (C,) the cube was called passable
+    because its search needed more than its cells (a search with more cells
+    may still show it blocked); the others hold a free or a smallest-Δ open
+    cell: passable at any number of cells."""
+
+    blocked: BoolArray
+    capped: BoolArray
+
+
+def search_cubes(bodies: DiskBodies, centres: FloatArray, side: float, radius: float,
+                 start_axis: FloatArray, finest: float, budget: CellBudget,
+                 per_cube: int | None = None) -> CubeClasses:
+    """Whether each cube (centres (C, 3), ``side`` [m]) is blocked: every disk
+    centred in it collides, whatever its axis (:mod:`.centre_flood`). A cube is
+    passable as soon as a cell's centre disk is provably free, a cell stays
+    open at Δ ≤ ``finest`` [m], or it needs more than ``per_cube`` cells
+    (default :data:`PER_CUBE`; calling a cube passable is always sound: the
+    flood only grows). The search is :func:`cube_search`, compiled when
     :func:`cageopt.kernels.compiled` says so (both give the same cubes and cells)."""
-    out = np.zeros(len(centres), dtype=bool)
+    blocked, capped = np.zeros(len(centres), dtype=bool), np.zeros(len(centres), dtype=bool)
     for first in range(0, len(centres), CHUNK):
         chunk = np.ascontiguousarray(centres[first:first + CHUNK], dtype=np.float64)
-        if kernels.compiled(0):
-            found, spent = _compiled(bodies, chunk, side, radius, start_axis, finest)
-        else:
-            # (its classify_cells and any_free count their cells towards the kernels' switch)
-            found, spent = cube_search(bodies, chunk, side, radius, start_axis, finest)
+        search = _compiled if kernels.compiled(0) else cube_search
+        # (cube_search's classify_cells and any_free count their cells towards the kernels' switch)
+        found, spent, over = search(bodies, chunk, side, radius, start_axis, finest, per_cube)
         budget.spend(int(spent.sum()))
-        out[first:first + CHUNK] = found
-    return out
+        blocked[first:first + CHUNK], capped[first:first + CHUNK] = found, over
+    return CubeClasses(blocked, capped)
 
 
 def _compiled(bodies: DiskBodies, centres: FloatArray, side: float, radius: float,
-              start_axis: FloatArray, finest: float) -> tuple[BoolArray, IntArray]:
+              start_axis: FloatArray, finest: float, per_cube: int | None = None
+              ) -> tuple[BoolArray, IntArray, BoolArray]:
     kernel = kernels.kernel("cubes", "blocked_cubes")
     return kernel(*kernel_bodies(bodies), centres, float(side), float(radius),
                   (0.25 * side) * _PROBE_POINTS, probe_axes(start_axis), _ROOTS, OCTANTS,
-                  float(finest), PER_CUBE, STEPS, CHORD_STEPS, SAFETY)
+                  float(finest), PER_CUBE if per_cube is None else per_cube, STEPS,
+                  CHORD_STEPS, SAFETY)
+
+
+class CubeSearches:
+    """Which cubes are blocked, for a flood at rung :attr:`rung` of
+    :attr:`per_cube` cells a cube (:mod:`.centre_flood`, "Rungs"): one search
+    per orbit of the hand's symmetries, kept across rungs; a cube's search
+    that ran out of a lower rung's cells runs again with this rung's.
+    ``search(orbits, per_cube, budget)``: the :class:`CubeClasses` of
+    canonical cubes by their (C,) keys;
+    ``orbit``: grid indices (C, 3) → (C,) their canonical cubes' keys."""
+
+    def __init__(self, search: Any, orbit: Any, budget: CellBudget) -> None:
+        self.search, self.orbit, self.budget = search, orbit, budget
+        self.rung, self.per_cube = 0, PER_CUBE
+        #: Cubes that ran out of cells count as blocked (the rungs' exit test).
+        self.walls = False
+        self.blocked: dict[int, bool] = {}  # canonical key → blocked
+        self.capped: dict[int, int] = {}  # canonical key → rung whose cells ran out
+
+    def __call__(self, index: IntArray) -> BoolArray:
+        """(C,) whether each cube (grid indices (C, 3)) is blocked (or, with
+        :attr:`walls`, ran out of cells)."""
+        orbits = self.orbit(index)
+        stale = np.unique(orbits[[self.capped.get(o, self.rung) < self.rung
+                                  or o not in self.blocked for o in orbits.tolist()]])
+        if stale.size:
+            found = self.search(stale, self.per_cube, self.budget)
+            for orbit, blocked, capped in zip(stale.tolist(), found.blocked, found.capped,
+                                              strict=True):
+                self.blocked[orbit] = bool(blocked)
+                if capped:
+                    self.capped[orbit] = self.rung
+                else:
+                    self.capped.pop(orbit, None)
+        return np.array([self.blocked[o] or (self.walls and o in self.capped)
+                         for o in orbits.tolist()], dtype=bool)
+
+    def ran_out(self, index: IntArray, below: int) -> bool:
+        """Whether a cube of ``index`` (C, 3) ran out of the cells of a rung below ``below``."""
+        return any(self.capped.get(o, below) < below for o in self.orbit(index).tolist())
 
 
 def symmetry(fingers: int, centre: FloatArray) -> Any:
@@ -258,5 +317,5 @@ def palm_wall(hand: Hand, origin: FloatArray, side: float, span: int) -> Any:
     return steps
 
 
-__all__ = ["CHUNK", "PER_CUBE", "PROBES", "CellBudget", "blocked_cubes", "cube_search",
-           "palm_wall", "probe_axes", "symmetry"]
+__all__ = ["CHUNK", "PER_CUBE", "PROBES", "CellBudget", "CubeClasses", "CubeSearches",
+           "cube_search", "palm_wall", "probe_axes", "search_cubes", "symmetry"]
