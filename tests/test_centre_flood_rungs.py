@@ -174,6 +174,18 @@ def test_the_rungs_cells(monkeypatch) -> None:
     last = len(centre_flood_module.PER_CUBE_RUNGS) - 1
     assert cells(1, 1001) == 500 and cells(1, 1) == 1
     assert cells(last, 1001) == 1001
+    monkeypatch.setattr(centre_flood_module, "PER_CUBE_RUNGS", (2000,))  # first and last
+    assert cells(0, 4 * first) == 4 * first
+
+
+def test_a_single_rung_out_of_cells_ends_the_proof(monkeypatch) -> None:
+    """One rung, out of its cells with cubes that ran out of theirs: the proof
+    is out of cells, after all of them."""
+    monkeypatch.setattr(centre_flood_module, "FIRST_RUNG_CELLS", 1000)
+    hand, theta = posts(True, 6)
+    monkeypatch.setattr(centre_flood_module, "PER_CUBE_RUNGS", (20,))
+    proof = disk_flood(hand, theta, 0.03, np.array([0.0, 0.0, 0.05]), UP, max_cells=5000)
+    assert proof.reason is Reason.BUDGET and proof.details.cells == 5000
 
 
 def test_a_budget_within_the_first_rungs_cells_runs_the_first_rung_alone(monkeypatch) -> None:

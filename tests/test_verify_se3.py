@@ -247,11 +247,18 @@ def test_the_disks_last_cells_have_the_millions_an_opened_hand_needs(
     when the caller gives no budget, and the caller's cells when it does (and
     the escape search after the centre flood no more iterations than the
     planner's first try). The cells are recorded here and cut short, and so
-    is the escape planner (the proof itself takes a minute)."""
+    is the escape planner (the proof itself takes a minute), and the centre
+    flood before them (with its own 12 M cells it proves the cage at 0.95 θ̄)."""
     import cageopt.proofs.cascade as cascade
 
     asked: list[int] = []
     real = cascade.prove_cells
+    flood = cascade.prove_disk_cage
+
+    def short_flood(*args: object, budget: Budget, **kwargs: object) -> object:
+        return flood(*args, budget=Budget(cells=1000, deadline=budget.deadline), **kwargs)
+
+    monkeypatch.setattr(cascade, "prove_disk_cage", short_flood)
 
     def recorded(*args: object, budget: int, **kwargs: object) -> object:
         asked.append(budget)
@@ -282,6 +289,20 @@ def test_the_disks_last_cells_have_the_millions_an_opened_hand_needs(
         assert sum(iterations[1:]) > 10 * iterations[0]
     else:
         assert seeds == [0, 0] and iterations[1] == iterations[0]
+
+
+def test_the_centre_flood_proves_the_paper_disk_hand_opened_to_095() -> None:
+    """The paper's disk hand opened to 0.95 θ̄ (MuJoCo's shake keeps the disk):
+    the centre flood's second rung proves it caged (docs/disk-certificate.md,
+    "Rungs"), where a flood of one rung of 2,000 cells a cube reaches the
+    outside (after 11 M cells)."""
+    from cageopt.proofs import Method
+
+    paper = problem("disk")
+    report = verify(paper, [0.95 * t for t in DISK_THETA], cage_placement(paper))
+    proof = report.outcome.proof
+    assert report.verdict is Verdict.CAGED and proof is not None
+    assert proof.method is Method.CENTRE_FLOOD and proof.details.per_cube > 2000
 
 
 def test_ctrl_c_in_the_planners_try_is_interrupted_and_skips_the_bracket(

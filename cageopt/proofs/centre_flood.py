@@ -278,11 +278,12 @@ class _CubeSpace:
 
 
 def _rung_cells(rung: int, left: int) -> int:
-    """The cells rung ``rung`` may classify when ``left`` are left: the first
-    at most :data:`FIRST_RUNG_CELLS`, the last all, the others half."""
-    if rung == 0:
-        return min(left, FIRST_RUNG_CELLS)
-    return left if rung == len(PER_CUBE_RUNGS) - 1 else max(1, left // 2)
+    """The cells rung ``rung`` may classify when ``left`` are left: the last
+    all, the first (when it is not the last) at most :data:`FIRST_RUNG_CELLS`,
+    the others half."""
+    if rung == len(PER_CUBE_RUNGS) - 1:
+        return left
+    return min(left, FIRST_RUNG_CELLS) if rung == 0 else max(1, left // 2)
 
 
 def _rungs(space: _CubeSpace, cubes: CubeSearches, start: np.ndarray, exit_gap: Any,
@@ -304,7 +305,7 @@ def _rungs(space: _CubeSpace, cubes: CubeSearches, start: np.ndarray, exit_gap: 
             cubes.walls = False
             if walled.end in (End.EXIT, End.TIME, End.INTERRUPTED):
                 final, done = True, walled
-        elif done.end is End.BUDGET:
+        elif done.end is End.BUDGET and not final:
             final = not cubes.ran_out(space.index(done.region.open_keys()), rung + 1)
         budget.spend(cubes.budget.spent, check=False)
         if final or budget.left <= 0:
