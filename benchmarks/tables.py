@@ -231,6 +231,10 @@ CASCADE_STEPS = {"cells": "first cells (20 k)", "try": "escape try (2,000 iterat
 
 def unresolved_disk_steps(data: Data) -> str:
     rows = data["rows"]
+    if not rows:
+        return _finish(["No candidate's centre flood ran out of its cells or its time in "
+                        "the syntheses with the flood alone: nothing is left to prove again."],
+                       data, "python benchmarks/unresolved_disk_steps.py")
     table = []
     for step, words in CASCADE_STEPS.items():
         runs = [r["steps"][step] for r in rows if step in r["steps"]]

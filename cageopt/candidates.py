@@ -39,15 +39,14 @@ from cageopt.proofs.budget import PROOF_SECONDS
 
 #: A synthesis stops proving disk candidates once this many had a proof that
 #: ran out of cells. On the 60 random disks of
-#: ``benchmarks/disk_proof_attempts.py`` one cage is proven after such a
-#: candidate (seed 1's design 22, at its second), none after two.
+#: ``benchmarks/disk_proof_attempts.py`` no proof runs out (38 of 38 decided),
+#: so no limit loses a cage there; it bounds the designs beyond them.
 DISK_PROOF_ATTEMPTS = 3
 
 #: A synthesis stops running the cells after an undecided flood once this many
-#: decided nothing. On the 60 random disks of ``benchmarks/disk_proof_attempts.py``
-#: one flood stays undecided (its 10 s ran out) and the cells after it decide
-#: nothing: a design's candidates are alike, and each undecided run costs the
-#: whole deadline.
+#: decided nothing: a design's candidates are alike, and each undecided run
+#: costs the whole deadline (on the 60 random disks of
+#: ``benchmarks/disk_proof_attempts.py`` every flood decides: the cells run on none).
 ESCALATIONS = 1
 
 #: Two configurations closer than this in every joint [rad] and placement

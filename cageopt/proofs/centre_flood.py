@@ -145,8 +145,11 @@ DEFAULT_CELLS = budgets.CENTRE_FLOOD_CELLS
 #: The cells a cube's search may take, rung by rung (module docstring,
 #: "Rungs"): the first is :data:`~.disk_cubes.PER_CUBE`.
 PER_CUBE_RUNGS = (PER_CUBE, 4 * PER_CUBE, 16 * PER_CUBE)
-#: The most cells the first rung may classify (the later rungs share the rest).
-FIRST_RUNG_CELLS = 3_000_000
+#: The most cells the first rung may classify (the later rungs share the rest):
+#: on the 10 random disks of benchmarks/disk_proof_attempts.py whose first
+#: candidate's flood needs more than 0.6 M cells, 0.5, 1 and 2 M decide every
+#: one, 3 M leaves one undecided.
+FIRST_RUNG_CELLS = 1_000_000
 #: Default smallest Δ [m] of a cell, as a fraction of the flood's cube side.
 FINEST_FRACTION = 0.05
 _SQRT3 = math.sqrt(3.0)
