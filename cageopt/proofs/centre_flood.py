@@ -298,7 +298,7 @@ def _rungs(space: _CubeSpace, cubes: CubeSearches, start: np.ndarray, exit_gap: 
     with no such cube in its component."""
     last = len(PER_CUBE_RUNGS) - 1
     for rung in range(last + 1):
-        cubes.rung, cubes.per_cube = rung, PER_CUBE_RUNGS[rung]
+        cubes.per_cube = PER_CUBE_RUNGS[rung]
         cubes.budget = CellBudget(_rung_cells(rung, budget.left), budget.deadline)
         done = _one_flood(space, start, exit_gap, budget.deadline)
         final = done.end in (End.COMPLETE, End.TIME, End.INTERRUPTED) or rung == last
@@ -309,7 +309,7 @@ def _rungs(space: _CubeSpace, cubes: CubeSearches, start: np.ndarray, exit_gap: 
             if walled.end in (End.EXIT, End.TIME, End.INTERRUPTED):
                 final, done = True, walled
         elif done.end is End.BUDGET and not final:
-            final = not cubes.ran_out(space.index(done.region.open_keys()), rung + 1)
+            final = not cubes.ran_out(space.index(done.region.open_keys()))
         budget.spend(cubes.budget.spent, check=False)
         if final or budget.left <= 0:
             return done
@@ -443,7 +443,7 @@ def _flood(problem: Problem, hand_at: tuple[HandShape, DiskBodies], pose: Pose, 
     region = done.region
     open_cubes = space.index(region.open_keys())
     details.update(cubes=len(open_cubes), walls=int(np.sum(region.classes == BLOCKED)),
-                   per_cube=PER_CUBE_RUNGS[cubes.rung],
+                   per_cube=cubes.per_cube,
                    cells=spent.spent, lift=lift)
     if done.end is End.EXIT:
         assert done.exit_key is not None

@@ -232,27 +232,27 @@ def _compiled(bodies: DiskBodies, centres: FloatArray, side: float, radius: floa
 
 
 class CubeSearches:
-    """Which cubes are blocked, for a flood at rung :attr:`rung` of
-    :attr:`per_cube` cells a cube (:mod:`.centre_flood`, "Rungs"): one search
-    per orbit of the hand's symmetries, kept across rungs; a cube's search
-    that ran out of a lower rung's cells runs again with this rung's.
+    """Which cubes are blocked, for a flood of :attr:`per_cube` cells a cube
+    (:mod:`.centre_flood`, "Rungs"): one search per orbit of the hand's
+    symmetries, kept across rungs; a cube's search that ran out of fewer
+    cells runs again with these.
     ``search(orbits, per_cube, budget)``: the :class:`CubeClasses` of
     canonical cubes by their (C,) keys;
     ``orbit``: grid indices (C, 3) → (C,) their canonical cubes' keys."""
 
     def __init__(self, search: Any, orbit: Any, budget: CellBudget) -> None:
         self.search, self.orbit, self.budget = search, orbit, budget
-        self.rung, self.per_cube = 0, PER_CUBE
+        self.per_cube = PER_CUBE
         #: Cubes that ran out of cells count as blocked (the rungs' exit test).
         self.walls = False
         self.blocked: dict[int, bool] = {}  # canonical key → blocked
-        self.capped: dict[int, int] = {}  # canonical key → rung whose cells ran out
+        self.capped: dict[int, int] = {}  # canonical key → the cells it ran out of
 
     def __call__(self, index: IntArray) -> BoolArray:
         """(C,) whether each cube (grid indices (C, 3)) is blocked (or, with
         :attr:`walls`, ran out of cells)."""
         orbits = self.orbit(index)
-        stale = np.unique(orbits[[self.capped.get(o, self.rung) < self.rung
+        stale = np.unique(orbits[[self.capped.get(o, self.per_cube) < self.per_cube
                                   or o not in self.blocked for o in orbits.tolist()]])
         if stale.size:
             found = self.search(stale, self.per_cube, self.budget)
@@ -260,15 +260,16 @@ class CubeSearches:
                                               strict=True):
                 self.blocked[orbit] = bool(blocked)
                 if capped:
-                    self.capped[orbit] = self.rung
+                    self.capped[orbit] = self.per_cube
                 else:
                     self.capped.pop(orbit, None)
         return np.array([self.blocked[o] or (self.walls and o in self.capped)
                          for o in orbits.tolist()], dtype=bool)
 
-    def ran_out(self, index: IntArray, below: int) -> bool:
-        """Whether a cube of ``index`` (C, 3) ran out of the cells of a rung below ``below``."""
-        return any(self.capped.get(o, below) < below for o in self.orbit(index).tolist())
+    def ran_out(self, index: IntArray) -> bool:
+        """Whether a cube of ``index`` (C, 3) ran out of its cells (those of
+        this rung or, when it was not searched again, of an earlier one)."""
+        return any(o in self.capped for o in self.orbit(index).tolist())
 
 
 def symmetry(fingers: int, centre: FloatArray) -> Any:
