@@ -147,7 +147,7 @@ def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
     rows: list[dict[str, Any]] = results.setdefault("rows", [])
     pool = multiprocessing.get_context("spawn").Pool(2, initializer=ignore_sigint)
     try:
-        for row, (*_, cells) in zip(pool.imap(run_job, jobs), jobs, strict=False):
+        for row, (*_, cells) in zip(pool.imap(run_job, jobs), jobs, strict=True):
             if not cells:
                 alone.append(row)
                 continue

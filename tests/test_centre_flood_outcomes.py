@@ -93,8 +93,7 @@ def test_the_flood_that_reaches_outside_names_a_cube_on_the_rim_of_the_reach(lea
     assert proof.details_json() == {
         "status": "reaches_outside", "proven": False, "reason": summary, "cube": 0.02,
         "cubes": flood.cubes, "walls": flood.walls, "cells": flood.cells,
-        "per_cube": flood.per_cube, "point": [float(v) for v in point], "time_s": proof.time_s}
-    assert flood.per_cube == 2000
+        "per_cube": 2000, "point": [float(v) for v in point], "time_s": proof.time_s}
 
 
 def test_the_slide_out_of_the_lidless_box_is_a_proven_path() -> None:

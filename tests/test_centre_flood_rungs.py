@@ -53,10 +53,12 @@ class Searches:
 
 
 def flood_with(monkeypatch: pytest.MonkeyPatch, rungs: tuple[int, ...], count: int,
-               radius: float, height: float):
+               radius: float, height: float, **options):
+    """The flood of ``count`` posts' disk of ``radius`` [m] starting ``height``
+    [m] above the palm, on ``rungs`` (``options``: disk_flood's budget)."""
     monkeypatch.setattr(centre_flood_module, "PER_CUBE_RUNGS", rungs)
     hand, theta = posts(True, count)
-    return disk_flood(hand, theta, radius, np.array([0.0, 0.0, height]), UP)
+    return disk_flood(hand, theta, radius, np.array([0.0, 0.0, height]), UP, **options)
 
 
 def theta_of(count: int) -> list[float]:
@@ -145,10 +147,8 @@ def test_a_deadline_passed_in_the_exit_test_ends_the_proof_out_of_time(monkeypat
 
     monkeypatch.setattr(centre_flood_module, "_one_flood", flood_late_with_walls)
     monkeypatch.setattr(flood_module, "clock", lambda: math.inf if late else 0.0)
-    hand, theta = posts(True, 5)
-    monkeypatch.setattr(centre_flood_module, "PER_CUBE_RUNGS", (20, 80, 320))
     deadline = budget_module.clock() + 600.0  # the cube searches' own clock runs as it is
-    proof = disk_flood(hand, theta, 0.03, np.array([0.0, 0.0, 0.01]), UP, deadline=deadline)
+    proof = flood_with(monkeypatch, (20, 80, 320), 5, 0.03, 0.01, deadline=deadline)
     assert late and proof.reason is Reason.TIME and searches.limits == {20}
 
 
@@ -158,9 +158,7 @@ def test_a_budget_is_spent_to_its_last_cell(monkeypatch) -> None:
     2,001 spent."""
     monkeypatch.setattr(centre_flood_module, "FIRST_RUNG_CELLS", 2000)
     searches = Searches(monkeypatch)
-    monkeypatch.setattr(centre_flood_module, "PER_CUBE_RUNGS", (20, 80, 320))
-    hand, theta = posts(True, 6)
-    proof = disk_flood(hand, theta, 0.03, np.array([0.0, 0.0, 0.05]), UP, max_cells=2001)
+    proof = flood_with(monkeypatch, (20, 80, 320), *SIX_POSTS, max_cells=2001)
     assert proof.reason is Reason.BUDGET and proof.details.cells == 2001
     assert searches.limits == {20, 80}
 
@@ -182,18 +180,14 @@ def test_a_single_rung_out_of_cells_ends_the_proof(monkeypatch) -> None:
     """One rung, out of its cells with cubes that ran out of theirs: the proof
     is out of cells, after all of them."""
     monkeypatch.setattr(centre_flood_module, "FIRST_RUNG_CELLS", 1000)
-    hand, theta = posts(True, 6)
-    monkeypatch.setattr(centre_flood_module, "PER_CUBE_RUNGS", (20,))
-    proof = disk_flood(hand, theta, 0.03, np.array([0.0, 0.0, 0.05]), UP, max_cells=5000)
+    proof = flood_with(monkeypatch, (20,), *SIX_POSTS, max_cells=5000)
     assert proof.reason is Reason.BUDGET and proof.details.cells == 5000
 
 
 def test_a_budget_within_the_first_rungs_cells_runs_the_first_rung_alone(monkeypatch) -> None:
     """All its cells go to the first rung: nothing is left for another."""
     searches = Searches(monkeypatch)
-    monkeypatch.setattr(centre_flood_module, "PER_CUBE_RUNGS", (20, 80, 320))
-    hand, theta = posts(True, 6)
-    proof = disk_flood(hand, theta, 0.03, np.array([0.0, 0.0, 0.05]), UP, max_cells=30_000)
+    proof = flood_with(monkeypatch, (20, 80, 320), *SIX_POSTS, max_cells=30_000)
     assert proof.verdict is Verdict.UNKNOWN and searches.limits == {20}
 
 

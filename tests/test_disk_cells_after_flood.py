@@ -46,8 +46,8 @@ DISK = Body("disk", 0.1)
 #: A flood budget far below what the counterexample's flood needs to decide.
 FEW_CELLS = 2000
 #: Seed 2's random design 52 (benchmarks/solver_comparison.py) and its first
-#: candidate whose flood ran out of its 600 k cells: the cells prove it caged
-#: with 29 k.
+#: candidate, whose flood runs out of :data:`DESIGN_CELLS`: the cells prove it
+#: caged with 29 k.
 DESIGN = {"hand": {"fingers": 3, "finger_radius": 0.005451721692249255,
                    "palm_circumradius": 0.08684165981575288,
                    "link_lengths": [0.07117257442038152, 0.1073091362426538,

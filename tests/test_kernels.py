@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 import pytest
-from internals import CellBudget, DiskBodies, disk_flood
+from internals import CellBudget, DiskBodies, blocked_cubes, disk_flood
 from own_geometry import CEX_POSITION, CEX_QUATERNION, CEX_THETA
 
 from cageopt import kernels
@@ -181,10 +181,8 @@ def test_the_centre_flood_is_the_same_on_both_paths() -> None:
     assert reference.details.cubes == compiled.details.cubes
 
 
-def test_a_process_starts_on_numpy_and_switches_after_its_warm_cells(monkeypatch) -> None:
-    monkeypatch.delitem(sys.modules, "numba", raising=False)
-    monkeypatch.setitem(kernels._state, "numpy_cells", 0)
-    monkeypatch.delenv(kernels.SWITCH, raising=False)
+def test_a_process_starts_on_numpy_and_switches_after_its_warm_cells(monkeypatch,
+                                                                     fresh_kernels) -> None:
     assert not kernels.compiled(kernels.WARM_CELLS - 1)
     assert not kernels.compiled(1)
     assert kernels.compiled(1)
@@ -227,8 +225,8 @@ def test_the_cube_kernel_decides_every_cube_as_the_numpy_search(seed: int, finge
 
     bodies, centres, side, radius = random_cubes(seed, fingers)
     start_axis, finest = np.array([0.0, 0.0, 1.0]), finest * side
-    reference, compiled = both(lambda: disk_cubes.search_cubes(
-        bodies, centres, side, radius, start_axis, finest, CellBudget(10 ** 8)).blocked)
+    reference, compiled = both(lambda: blocked_cubes(
+        bodies, centres, side, radius, start_axis, finest, CellBudget(10 ** 8)))
     assert np.array_equal(reference, compiled)
     blocked, spent, capped = disk_cubes.cube_search(bodies, centres, side, radius, start_axis,
                                                     finest)

@@ -350,13 +350,15 @@ def test_the_open_hand_escape(want_path: bool) -> None:
     assert (free > 0.5 * math.sqrt(3.0) * voxel).all()
 
 
-#: 1 µm above the palm of the slightly closed hand: (centre [m], θ̄ [rad]).
+#: 1 µm above the palm of the slightly closed hand: (centre [m], θ̄ [rad]); its
+#: grids are of 0.0375, 0.01875 and 0.009375 m voxels (the first 29 × 29 × 15),
+#: escaping on the third.
 CONTACT = (np.array([0.0, 0.0, 0.1 + 1e-6]), [0.3] * 3)
 
 
 @pytest.fixture(scope="module")
 def contact_escape() -> Any:
-    """The voxel proof's escape from :data:`CONTACT`, with its re-checked path."""
+    """The voxel proof's escape from :data:`CONTACT`."""
     start, theta = CONTACT
     return prove_voxels(sphere_problem(), theta, Pose(start), resolution=0.005, budget=10 ** 6)
 
@@ -376,8 +378,6 @@ def test_the_escape_from_contact_backs_off_first(contact_escape: Any) -> None:
     assert proof.path_clearance is not None and 0.0 < proof.path_clearance <= start_f + 1e-15
 
 
-#: The slightly closed hand from 1 µm above its palm: grids of 0.0375, 0.01875 and
-#: 0.009375 m voxels (the first 29 × 29 × 15), escaping on the third.
 
 
 @pytest.mark.parametrize(("refine", "grids", "reason"), [
