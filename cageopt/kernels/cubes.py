@@ -80,10 +80,12 @@ def blocked_cubes(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
                   edge_normals: np.ndarray, apothem: float, edge_starts: np.ndarray,
                   edge_ends: np.ndarray, centres: np.ndarray, side: float, radius: float,
                   probe_offsets: np.ndarray, probe_axes: np.ndarray, roots: np.ndarray,
-                  octants: np.ndarray, finest: float, per_cube: int, steps: int,
-                  chord_steps: int, safety: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                  octants: np.ndarray, finest: float, per_cube: int, cube_split: float,
+                  steps: int, chord_steps: int, safety: float
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(C,) whether each cube is blocked, (C,) the cells it took and (C,)
-    whether it ran into ``per_cube`` (``cube_search``). Cells are copied
+    whether it ran into ``per_cube`` (``cube_search``; a cell splits its cube
+    when ρ ≥ ``cube_split`` × its axis turn). Cells are copied
     element by element: numba's slice assignments and views cost a quarter of
     the kernel's time."""
     count = centres.shape[0]
@@ -128,7 +130,7 @@ def blocked_cubes(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
                     break
                 if kind != OPEN:
                     continue
-                if rho[now, i] >= turn:  # the cube into 8
+                if rho[now, i] >= cube_split * turn:  # the cube into 8
                     offset = rho[now, i] / (2.0 * _SQRT3)
                     for j in range(8):
                         for k in range(3):

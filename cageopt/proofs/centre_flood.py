@@ -49,7 +49,8 @@ penetrates a body by more than Δ:
   |n₀ × e_z|, the triangle inequality of angles between lines).
 
 A cube is blocked when all its cells are, splitting cells that are not (the
-cube into 8 when ρ dominates Δ, else the axis triangle into 4) down to a
+cube into 8 when ρ is at least 1.5 times the axis turn, else the axis
+triangle into 4, :data:`~.disk_cubes.CUBE_SPLIT`) down to a
 smallest Δ. A cube is *not* blocked as soon as a cell's centre disk is
 provably collision-free, a cell stays unblocked at the smallest Δ, or the
 cube needs more cells than its rung allows (calling a cube passable is always

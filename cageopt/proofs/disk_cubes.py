@@ -38,6 +38,13 @@ IntArray = NDArray[np.int64]
 
 #: Most cells one cube may take before it is called passable.
 PER_CUBE = 2000
+#: A cell splits its cube (into 8, halving ρ) rather than its axis triangle
+#: (into 4, about halving the turn) when ρ ≥ CUBE_SPLIT × turn: the split that
+#: takes more off Δ = ρ + turn per doubling of the cells, ρ/2 over 3
+#: doublings against turn/2 over 2. Measured on 27 disk proofs: factors
+#: 1.25–2 are within 1 % of each other in cells, 6 % below a factor 1 in all
+#: and 22 % on the paper's θ̄.
+CUBE_SPLIT = 1.5
 _SQRT3 = math.sqrt(3.0)
 #: (9, 3) probe points of a cube, in units of a quarter side: centre and octant centres.
 _PROBE_POINTS = np.vstack([np.zeros((1, 3)), OCTANTS])
@@ -118,9 +125,10 @@ def _take(cells: _Cells, keep: np.ndarray) -> _Cells:
 def _children(cells: _Cells, turn: FloatArray, split: np.ndarray) -> _Cells:
     """The children of the cells ``split`` (ascending indices), each cell's
     together and in the parent's order: the cube into 8 where its half
-    diagonal ρ dominates the axis turn, else the axis triangle into 4."""
+    diagonal ρ is at least :data:`CUBE_SPLIT` times the axis turn, else the
+    axis triangle into 4."""
     ids, where, rho, axes = cells
-    by_cube = rho[split] >= turn[split]
+    by_cube = rho[split] >= CUBE_SPLIT * turn[split]
     sizes = np.where(by_cube, 8, 4)
     parent = np.repeat(split, sizes)
     child = np.arange(len(parent)) - np.repeat(np.cumsum(sizes) - sizes, sizes)
@@ -227,8 +235,8 @@ def _compiled(bodies: DiskBodies, centres: FloatArray, side: float, radius: floa
     kernel = kernels.kernel("cubes", "blocked_cubes")
     return kernel(*kernel_bodies(bodies), centres, float(side), float(radius),
                   (0.25 * side) * _PROBE_POINTS, probe_axes(start_axis), _ROOTS, OCTANTS,
-                  float(finest), PER_CUBE if per_cube is None else per_cube, STEPS,
-                  CHORD_STEPS, SAFETY)
+                  float(finest), PER_CUBE if per_cube is None else per_cube, CUBE_SPLIT,
+                  STEPS, CHORD_STEPS, SAFETY)
 
 
 class CubeSearches:
@@ -318,5 +326,5 @@ def palm_wall(hand: Hand, origin: FloatArray, side: float, span: int) -> Any:
     return steps
 
 
-__all__ = ["CHUNK", "PER_CUBE", "PROBES", "CellBudget", "CubeClasses", "CubeSearches",
+__all__ = ["CHUNK", "CUBE_SPLIT", "PER_CUBE", "PROBES", "CellBudget", "CubeClasses", "CubeSearches",
            "cube_search", "palm_wall", "probe_axes", "search_cubes", "symmetry"]
