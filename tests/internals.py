@@ -28,7 +28,6 @@ from cageopt.proofs.bounds import ObjectBounds, bounds_for
 from cageopt.proofs.cells import default_resolution, levels, prove_cells
 from cageopt.proofs.centre_flood import flood_capture, prove_disk_cage
 from cageopt.proofs.disk_cubes import CellBudget, palm_wall, probe_axes, search_cubes, symmetry
-from cageopt.proofs.disk_cubes import _children as cell_children
 from cageopt.proofs.disk_depth import DiskBodies, palm_depth, pierce_depth
 from cageopt.proofs.linking import hand_loop_2d, prove_linking, ring_linking_number, winding_2d
 from cageopt.proofs.paths import recheck_poses
@@ -41,8 +40,7 @@ from cageopt.proofs.voxels import _shortcut as voxel_shortcut
 from cageopt.proofs.voxels import clearances, prove_voxels
 
 __all__ = ["CellBudget", "DiskBodies", "HandShape", "VoxelGrid", "blocked_cubes", "bounds_of",
-           "cell_children", "cell_engine", "centre_flood", "clearances", "disk_flood",
-           "flood_capture",
+           "cell_engine", "centre_flood", "clearances", "disk_flood", "flood_capture",
            "flood_engine", "hand_loop_2d", "interrupt", "levels", "palm_depth", "palm_wall",
            "pierce_depth", "probe_axes", "prove", "prove_disk_cage",
            "prove_linking", "prove_voxels", "recheck_poses", "resized_object",

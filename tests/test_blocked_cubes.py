@@ -24,7 +24,7 @@ from itertools import product
 
 import numpy as np
 import pytest
-from internals import CellBudget, DiskBodies, blocked_cubes, cell_children
+from internals import CellBudget, DiskBodies, blocked_cubes
 from own_geometry import Body, OwnHand, plane_basis, point_segment
 
 from cageopt.hand import Hand
@@ -155,31 +155,3 @@ def test_a_cube_left_waiting_below_cubes_already_passable_is_still_searched() ->
     found, truth = judged(0.029, 0.021, 0.06, cubes, 1e-3, 60000)
     assert truth == [False] * 12
     assert found.tolist() == truth
-
-
-@pytest.mark.parametrize(("ratio", "children"), [(1.4, 4), (1.6, 8)])
-def test_a_cell_splits_its_cube_once_its_half_diagonal_is_one_and_a_half_turns(
-        ratio: float, children: int) -> None:
-    """Splitting the cube into 8 halves ρ (ρ/2 off Δ for 3 doublings of the
-    cells), the axis triangle into 4 about halves the turn (turn/2 for 2): the
-    cube goes first once ρ/6 ≥ turn/4, ρ ≥ 1.5 turns. The turn is the disk's
-    largest point motion over the octant's face x, y, z: the rim moves
-    2 r sin(α/2), α the angle from the face's centre axis to a vertex."""
-    radius = 0.05
-    alpha = math.acos(1.0 / math.sqrt(3.0))
-    turn = 2.0 * radius * math.sin(0.5 * alpha)
-    rho = ratio * turn
-    face = np.eye(3)[None]
-    cell = (np.zeros(1, dtype=np.int64), np.zeros((1, 3)), np.array([rho]), face)
-    ids, where, halves, axes = cell_children(cell, np.array([turn]), np.array([0]))
-    assert len(ids) == children
-    if children == 8:  # the octants of the cube of half diagonal ρ, each of half diagonal ρ/2
-        assert np.allclose(halves, 0.5 * rho) and np.allclose(axes, face)
-        assert np.allclose(np.abs(where), rho / (2.0 * math.sqrt(3.0)))
-    else:  # the same cube, the face's four geodesic sub-triangles (unit edge midpoints)
-        assert np.allclose(halves, rho) and np.allclose(where, 0.0)
-        m = 1.0 / math.sqrt(2.0)
-        corner, middle = (1.0 + 2.0 * m, m, m), (2.0 * m, 2.0 * m, 2.0 * m)
-        expected = {corner, corner[1:] + corner[:1], corner[2:] + corner[:2], middle}
-        assert {tuple(np.round(a.sum(axis=0), 9)) for a in axes} == {
-            tuple(np.round(v, 9)) for v in expected}

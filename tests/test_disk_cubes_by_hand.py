@@ -94,20 +94,25 @@ def root_cell(rho: float) -> tuple[np.ndarray, ...]:
     return (np.array([0]), np.zeros((1, 3)), np.array([rho]), np.eye(3)[None])
 
 
-def test_a_cell_whose_half_diagonal_equals_its_turn_splits_its_cube() -> None:
-    """Half diagonal ρ = √3 (a cube of side 2) and an axis turn of √3: the
-    cube splits into its 8 octant cubes of side 1, centred ±0.5 on each axis,
-    x slowest and −0.5 first (the order the compiled kernel takes them, so
-    both spend the same cells), each of half diagonal √3/2 on the same axes.
-    A turn above ρ splits the axis triangle into 4 and keeps the cube."""
+def test_a_cell_whose_half_diagonal_is_one_and_a_half_turns_splits_its_cube() -> None:
+    """Splitting the cube into 8 halves ρ (ρ/2 off Δ for 3 doublings of the
+    cells), the axis triangle into 4 about halves the turn (turn/2 for 2): the
+    cube goes first once ρ/6 ≥ turn/4, ρ ≥ 1.5 turns. Half diagonal ρ = √3 (a
+    cube of side 2) and a turn of ρ/1.5: the cube splits into its 8 octant
+    cubes of side 1, centred ±0.5 on each axis, x slowest and −0.5 first (the
+    order the compiled kernel takes them, so both spend the same cells), each
+    of half diagonal √3/2 on the same axes. A turn of ρ/1.4 splits the axis
+    triangle into 4 and keeps the cube."""
     rho = math.sqrt(3.0)
-    ids, where, half, axes = disk_cubes._children(root_cell(rho), np.array([rho]), np.array([0]))
+    ids, where, half, axes = disk_cubes._children(root_cell(rho), np.array([rho / 1.5]),
+                                                  np.array([0]))
     signs = [(x, y, z) for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]
     assert ids.tolist() == [0] * 8
     np.testing.assert_allclose(where, 0.5 * np.array(signs, dtype=float), atol=1e-15)
     np.testing.assert_allclose(half, [0.5 * rho] * 8)
     assert np.array_equal(axes, np.repeat(np.eye(3)[None], 8, axis=0))
-    ids, where, half, axes = disk_cubes._children(root_cell(rho), np.array([2.0]), np.array([0]))
+    ids, where, half, axes = disk_cubes._children(root_cell(rho), np.array([rho / 1.4]),
+                                                  np.array([0]))
     assert ids.tolist() == [0] * 4 and np.array_equal(where, np.zeros((4, 3)))
     assert half.tolist() == [rho] * 4 and axes.shape == (4, 3, 3)
 

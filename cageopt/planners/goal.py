@@ -13,7 +13,7 @@ only then the proof (a disk's centre flood, without the cells that
 **Which candidates are proven.** The first nodes that satisfy the conditions
 are mostly loose cages, and a loose cage's proof is costly: on the paper's
 disk most of them need more than 2 M cells, while the ones proven need
-0.13–0.33 M (most of them under 0.25 M), and those have the larger margins.
+0.1–0.3 M (most of them under 0.25 M), and those have the larger margins.
 A proof is therefore given :data:`GOAL_PROOF_CELLS` and run
 only for a candidate whose margin exceeds that of every candidate whose
 proof failed (a record); the others are counted as skipped, and every
