@@ -389,3 +389,62 @@ def test_the_cells_bounds_of_a_disk_are_the_same_on_both_paths(seed: int, finger
     # leaves above −∞ (the ones the compiled depth test takes from it).
     assert min(int(blocked_n.sum()), int((~blocked_n).sum())) > 100
     assert int(np.sum(blocked_n & np.isfinite(lower_n))) > 100
+
+
+@pytest.mark.parametrize(("seed", "fingers"), [(0, 3), (1, 4), (2, 5), (3, 6)])
+def test_the_class_of_a_cell_does_not_depend_on_the_order_its_links_are_tried(
+        seed: int, fingers: int) -> None:
+    """The cell kernel tries the links in the order it is given and reports
+    which one showed the cell blocked (the cube search tries that one first
+    on the next cell): every order gives the numpy class, and the reported
+    link alone shows the cell blocked, with the pierce depth and the palm
+    left out (a hand of that link only)."""
+    from cageopt.kernels import disk
+
+    bodies, centres, normals, radius, delta = random_cells(seed, fingers, 3000)
+    expected = disk_depth.classify_cells(bodies, centres, normals, radius, delta)
+    starts, ends, fr, edge_normals, apothem, edge_starts, edge_ends = disk_depth.kernel_bodies(
+        bodies)
+    rng = np.random.default_rng(seed)
+    hit = np.empty(1, dtype=np.int64)
+    reported = later = 0
+    for m in range(len(centres)):
+        order = rng.permutation(len(starts))
+        need = float(delta[m]) + tolerances.SAFETY
+        args = (fr, edge_normals, apothem, edge_starts, edge_ends, centres[m], normals[m],
+                radius, need, disk_depth.STEPS, disk_depth.CHORD_STEPS, tolerances.SAFETY)
+        kind = disk._classify_one(starts, ends, *args, order, hit)
+        assert kind == expected[m]
+        if hit[0] >= 0:
+            link = order[hit[0]]
+            alone = disk._classify_one(starts[link:link + 1], ends[link:link + 1], *args,
+                                       np.zeros(1, dtype=np.int64), hit)
+            later += link != order[0]
+            assert alone == BLOCKED and hit[0] == 0
+            reported += 1
+    assert reported > 5 and later > 3
+
+
+def test_the_kernels_cache_is_removed_once_a_kernel_source_changes(tmp_path) -> None:
+    """numba keys a cache on its function's own file only: after any kernel
+    source changes, the machine code of every kernel is compiled again."""
+    for name, text in (("disk.py", "a = 1\n"), ("cubes.py", "b = 2\n")):
+        (tmp_path / name).write_text(text)
+    cache = tmp_path / "__pycache__"
+    cache.mkdir()
+
+    def cached() -> set[str]:
+        for name in ("cubes.blocked_cubes-1.py311.nbi", "cubes.blocked_cubes-1.py311.1.nbc"):
+            (cache / name).touch(exist_ok=True)
+        return {p.name for p in cache.iterdir() if p.suffix in (".nbi", ".nbc")}
+
+    assert len(cached()) == 2
+    assert kernels._stale_cache_removed(tmp_path)  # no record of the sources yet
+    assert not any(p.suffix in (".nbi", ".nbc") for p in cache.iterdir())
+    assert len(cached()) == 2
+    assert not kernels._stale_cache_removed(tmp_path)  # the same sources: kept
+    assert len(cached()) == 2
+    (tmp_path / "disk.py").write_text("a = 3\n")  # only the callee's file changed
+    assert kernels._stale_cache_removed(tmp_path)
+    assert not any(p.suffix in (".nbi", ".nbc") for p in cache.iterdir())
+    assert not kernels._stale_cache_removed(tmp_path)

@@ -21,6 +21,14 @@ calls :func:`preload` to use the kernels from the first cell.
 ``CAGEOPT_KERNELS=numba`` (or :func:`use_compiled`) uses the kernels from the
 first cell, ``CAGEOPT_KERNELS=numpy`` never.
 
+**Cache.** numba keys a function's cached machine code on its own source
+file only (numba/numba#8396 would extend it, not merged): a kernel of one
+file that calls one of another (the cube search calls the cell class of
+:mod:`.disk`) would keep stale machine code after only the other file
+changed, which crashes the process when a signature changed. So the first
+kernel a process loads first compares a hash of every kernel source with the
+one the cache was built from, and removes the cache when they differ.
+
 **Deadlines.** A prover gets a kernel through :func:`kernel`, which times
 loading numba and the kernel's module and the kernel's first call (when numba
 compiles it, or reads it from the cache): :func:`paused_seconds`. The provers'
@@ -31,12 +39,14 @@ for the first time reaches the same verdicts as one that has them cached.
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import importlib.util
 import os
 import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 #: The environment variable that chooses the path: "numba", "numpy" or unset.
@@ -110,12 +120,37 @@ class _TimedFirstCall:
             _state["paused"] += time.monotonic() - started
 
 
+def _stale_cache_removed(folder: Path = Path(__file__).parent) -> bool:
+    """Removes numba's cached machine code of these kernels when any kernel
+    source differs from the one it was compiled from (module docstring,
+    "Cache"); whether it did. Another process racing here at worst compiles
+    again."""
+    digest = hashlib.sha256(b"".join(p.read_bytes() for p in sorted(folder.glob("*.py"))))
+    cache, stamp = folder / "__pycache__", digest.hexdigest()
+    mark = cache / "kernels.sources"
+    try:
+        if mark.read_text() == stamp:
+            return False
+    except OSError:
+        pass
+    try:
+        cache.mkdir(exist_ok=True)
+        for old in (*cache.glob("*.nbi"), *cache.glob("*.nbc")):
+            old.unlink(missing_ok=True)
+        mark.write_text(stamp)
+    except OSError:  # a read-only install: numba caches elsewhere (its own rules)
+        return False
+    return True
+
+
 def kernel(module: str, name: str) -> Callable[..., Any]:
     """The compiled function ``name`` of ``cageopt.kernels.<module>``, its
     loading timed (module docstring, "Deadlines")."""
     key = (module, name)
     if key not in _loaded:
         started = time.monotonic()
+        if not _loaded:
+            _stale_cache_removed()
         function = getattr(importlib.import_module(f"cageopt.kernels.{module}"), name)
         _state["paused"] += time.monotonic() - started
         _loaded[key] = _TimedFirstCall(function)

@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from cageopt.kernels.disk import FREE, OPEN, _classify_one, _free
+from cageopt.kernels.disk import FREE, OPEN, _classify_one, _free, _to_front
 
 _SQRT3 = math.sqrt(3.0)
 
@@ -97,6 +97,7 @@ def blocked_cubes(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
     rho = np.empty((2, capacity))
     tris = np.empty((2, capacity, 3, 3))
     normal = np.empty(3)
+    order, hit = np.arange(starts.shape[0]), np.empty(1, dtype=np.int64)
     probes = probe_offsets.shape[0] * probe_axes.shape[0]
     for c in range(count):
         spent[c] = probes
@@ -124,7 +125,9 @@ def blocked_cubes(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
                 spent[c] += 1
                 kind = _classify_one(starts, ends, finger_radius, edge_normals, apothem,
                                      edge_starts, edge_ends, where[now, i], normal, radius,
-                                     delta + safety, steps, chord_steps, safety)
+                                     delta + safety, steps, chord_steps, safety, order, hit)
+                if hit[0] > 0:  # the link that blocked this cell is tried first next
+                    _to_front(order, hit[0])
                 if kind == FREE or (kind == OPEN and delta <= finest):
                     decided = True
                     break

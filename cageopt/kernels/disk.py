@@ -265,22 +265,43 @@ def _height_gap(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray) -> f
 
 
 @njit(cache=True, fastmath=False)
+def _to_front(order: np.ndarray, at: int) -> None:
+    """Moves ``order[at]`` to the front, keeping the others' order."""
+    first = order[at]
+    for j in range(at, 0, -1):
+        order[j] = order[j - 1]
+    order[0] = first
+
+
+@njit(cache=True, fastmath=False)
 def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
                   edge_normals: np.ndarray, apothem: float, edge_starts: np.ndarray,
                   edge_ends: np.ndarray, c: np.ndarray, n: np.ndarray, radius: float,
-                  need: float, steps: int, chord_steps: int, safety: float) -> int:
+                  need: float, steps: int, chord_steps: int, safety: float,
+                  order: np.ndarray, hit: np.ndarray) -> int:
     """The class of one cell (:func:`classify`), its cheapest tests first.
     Each early BLOCKED also excludes FREE, so the order decides nothing: a
     segment piercing the disk (the pierce depth) is at distance 0 from it, a
     disk cutting the palm (the palm depth) has rim points on both sides of
     z = 0, and a link whose upper bound is below r_f − ``need`` has its lower
-    bound below r_f."""
+    bound below r_f.
+
+    The links are tried in ``order`` (K,), a permutation of their indices;
+    ``hit`` (1,) is set to the place in ``order`` of the link that showed
+    BLOCKED, else −1, so that callers can try it first on the next cell
+    (neighbouring cells are mostly blocked by the same link). The order
+    decides nothing either: whether a link's search shows BLOCKED does not
+    depend on whether FREE is still possible (with FREE excluded, the search
+    stops only where no point left in its bracket can be below r_f −
+    ``need``), and FREE needs every link's clearance."""
+    hit[0] = -1
     if _pierce(starts, ends, finger_radius, c, n, radius) > need:
         return BLOCKED
     tilt = math.sqrt(n[0] * n[0] + n[1] * n[1])
     maybe_free = c[2] - radius * tilt > safety or c[2] + radius * tilt < -safety
     below = finger_radius - need
-    for k in range(starts.shape[0]):
+    for at in range(order.shape[0]):
+        k = order[at]
         # Once FREE is excluded, a link no nearer the disk than ``below`` + SLACK
         # cannot show BLOCKED either (every point its search evaluates is at
         # least that far), and its search is skipped: by the link's height
@@ -290,9 +311,10 @@ def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
             continue
         lower = _point_segment(c, starts[k], ends[k]) - radius
         if lower <= finger_radius and (maybe_free or lower < below + SLACK):
-            lower, hit = _link_class(starts[k], ends[k], c, n, radius, steps, below,
-                                     finger_radius + safety if maybe_free else math.inf)
-            if hit:
+            lower, touching = _link_class(starts[k], ends[k], c, n, radius, steps, below,
+                                          finger_radius + safety if maybe_free else math.inf)
+            if touching:
+                hit[0] = at
                 return BLOCKED
         maybe_free = maybe_free and lower - finger_radius > safety
     if maybe_free and _edge_gap(edge_starts, edge_ends, c, n, radius, steps, safety):
@@ -317,10 +339,13 @@ def classify(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
     else OPEN — the numbers of ``penetration``, each computed only until it
     decides."""
     out = np.empty(centres.shape[0], dtype=np.int8)
+    order, hit = np.arange(starts.shape[0]), np.empty(1, dtype=np.int64)
     for m in range(centres.shape[0]):
         out[m] = _classify_one(starts, ends, finger_radius, edge_normals, apothem,
                                edge_starts, edge_ends, centres[m], normals[m], radius,
-                               delta[m] + safety, steps, chord_steps, safety)
+                               delta[m] + safety, steps, chord_steps, safety, order, hit)
+        if hit[0] > 0:
+            _to_front(order, hit[0])
     return out
 
 
