@@ -182,28 +182,41 @@ def disk_proofs_memoised(memo: dict[tuple[Any, ...], Any]) -> Iterator[None]:
     so the verdicts are unchanged; only its time is saved. It patches the
     private ``cageopt.certificate._disk_verdict`` and ``_cells_after`` (the
     places the proof runs) and puts them back on leaving."""
+    import dataclasses
+
     import numpy as np  # (here: this module is imported by every script)
 
     import cageopt.certificate as certificate
+    from cageopt.proofs.result import Reason
 
     verdict, cells_after = certificate._disk_verdict, certificate._cells_after
 
-    def key_of(problem: Any, theta: Any, pose: Any, *rest: Any) -> tuple[Any, ...]:
+    def key_of(problem: Any, theta: Any, pose: Any, budget: Any, *rest: Any) -> tuple[Any, ...]:
+        # The deadline is a clock reading, new at every call: the key leaves it
+        # out, and a proof that ended at its deadline is not kept.
+        timeless = None if budget is None else dataclasses.replace(budget, deadline=None)
         return (problem.name, np.asarray(theta).tobytes(), pose.position.tobytes(),
-                pose.quaternion.tobytes(), *rest)
+                pose.quaternion.tobytes(), timeless, *rest)
 
-    def looked_up(problem: Any, theta: Any, pose: Any, prove: bool, cells: Any) -> Any:
-        key = key_of(problem, theta, pose, prove, cells)
-        if key not in memo:
-            memo[key] = verdict(problem, theta, pose, prove, cells)
-        return memo[key]
+    def kept(key: tuple[Any, ...], proof: Any, answer: Any) -> Any:
+        if proof is None or proof.reason is not Reason.TIME:
+            memo[key] = answer
+        return answer
+
+    def looked_up(problem: Any, theta: Any, pose: Any, prove: bool, budget: Any) -> Any:
+        key = key_of(problem, theta, pose, budget, prove)
+        if key in memo:
+            return memo[key]
+        status, proof = verdict(problem, theta, pose, prove, budget)
+        return kept(key, proof, (status, proof))
 
     def cells_looked_up(problem: Any, theta: Any, pose: Any, flood: Any, budget: Any) -> Any:
         decided = None if flood is None else (flood.verdict, flood.reason)
-        key = key_of(problem, theta, pose, "cells", decided, budget)
-        if key not in memo:
-            memo[key] = cells_after(problem, theta, pose, flood, budget)
-        return memo[key]
+        key = key_of(problem, theta, pose, budget, "cells", decided)
+        if key in memo:
+            return memo[key]
+        cells = cells_after(problem, theta, pose, flood, budget)
+        return kept(key, cells, cells)
 
     certificate._disk_verdict, certificate._cells_after = looked_up, cells_looked_up
     try:
