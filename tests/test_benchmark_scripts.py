@@ -17,6 +17,7 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -128,3 +129,46 @@ def test_one_problems_shake_rows_replace_only_its_own(tmp_path: Path) -> None:
     new = [step("disk", 1.0, "caged"), step("disk", 0.95, "caged"), step("disk", 0.9, "escapes")]
     assert shake_table.merged(new, kept) == [old[0], *new, old[3], old[4]]
     assert shake_table.kept_rows(tmp_path / "missing.json", "disk") == ([], {})
+
+
+def test_the_proof_memo_hits_across_deadlines_and_keeps_no_timed_out_proof(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Inside a synthesis every proof's budget carries a new deadline (a clock
+    reading): the memo must still answer the same (problem, θ̄, pose, cells)
+    from its first proof, and must not keep a proof its deadline ended."""
+    sys.path.insert(0, str(BENCHMARKS))
+    from types import SimpleNamespace
+
+    from _common import disk_proofs_memoised
+
+    import cageopt.certificate as certificate
+    from cageopt.proofs import Budget
+    from cageopt.proofs.result import Reason
+
+    proofs: list[Budget] = []
+    reason = {"now": None}
+
+    def proven(problem, theta, pose, prove, budget):  # type: ignore[no-untyped-def]
+        proofs.append(budget)
+        return "caged", SimpleNamespace(reason=reason["now"])
+
+    monkeypatch.setattr(certificate, "_disk_verdict", proven)
+    problem = SimpleNamespace(name="p")
+    pose = SimpleNamespace(position=np.zeros(3), quaternion=np.array([1.0, 0, 0, 0]))
+    memo: dict[tuple[object, ...], object] = {}
+
+    def prove(theta: float, cells: int, deadline: float) -> None:
+        certificate._disk_verdict(problem, [theta], pose, True,
+                                  Budget(cells=cells, deadline=deadline))
+
+    with disk_proofs_memoised(memo):
+        prove(0.5, 9, 1.0)
+        prove(0.5, 9, 2.0)
+        assert len(proofs) == 1
+        prove(0.5, 10, 3.0)
+        assert len(proofs) == 2  # other cells: another proof
+        reason["now"] = Reason.TIME
+        prove(0.6, 9, 4.0)
+        prove(0.6, 9, 5.0)
+        assert len(proofs) == 4  # ended by its deadline: proven again
+    assert certificate._disk_verdict is proven
