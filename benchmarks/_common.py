@@ -178,8 +178,10 @@ def disk_proofs_memoised(memo: dict[tuple[Any, ...], Any]) -> Iterator[None]:
     looked up, not proven again (a new one is proven and kept there), and so
     are the cells after an undecided flood.
 
-    The proof costs up to minutes on some disks and depends on nothing else,
-    so the verdicts are unchanged; only its time is saved. It patches the
+    The proof costs up to minutes on some disks and depends on nothing else
+    but its cells and its deadline: a hit answers as a proof that took no
+    time (a repeat that a real proof would have run past its deadline gets
+    the kept verdict), and a proof its deadline ended is not kept. It patches the
     private ``cageopt.certificate._disk_verdict`` and ``_cells_after`` (the
     places the proof runs) and puts them back on leaving."""
     import dataclasses

@@ -172,3 +172,42 @@ def test_the_proof_memo_hits_across_deadlines_and_keeps_no_timed_out_proof(
         prove(0.6, 9, 5.0)
         assert len(proofs) == 4  # ended by its deadline: proven again
     assert certificate._disk_verdict is proven
+
+
+def test_the_cells_memo_hits_across_deadlines_and_keeps_no_timed_out_cells(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The same for the cells after an undecided flood."""
+    sys.path.insert(0, str(BENCHMARKS))
+    from types import SimpleNamespace
+
+    from _common import disk_proofs_memoised
+
+    import cageopt.certificate as certificate
+    from cageopt.proofs import Budget
+    from cageopt.proofs.result import Reason, Verdict
+
+    runs: list[Budget] = []
+    reason = {"now": None}
+
+    def cells(problem, theta, pose, flood, budget):  # type: ignore[no-untyped-def]
+        runs.append(budget)
+        return SimpleNamespace(reason=reason["now"])
+
+    monkeypatch.setattr(certificate, "_cells_after", cells)
+    problem = SimpleNamespace(name="p")
+    pose = SimpleNamespace(position=np.zeros(3), quaternion=np.array([1.0, 0, 0, 0]))
+    flood = SimpleNamespace(verdict=Verdict.UNKNOWN, reason=Reason.BUDGET)
+
+    def after(deadline: float) -> None:
+        certificate._cells_after(problem, [0.5], pose, flood, Budget(cells=9, deadline=deadline))
+
+    with disk_proofs_memoised({}):
+        after(1.0)
+        after(2.0)
+        assert len(runs) == 1
+        reason["now"] = Reason.TIME
+        flood = SimpleNamespace(verdict=Verdict.UNKNOWN, reason=Reason.TIME)
+        after(3.0)
+        after(4.0)
+        assert len(runs) == 3  # ended by its deadline: run again
+    assert certificate._cells_after is cells

@@ -397,12 +397,12 @@ def test_the_class_of_a_cell_does_not_depend_on_the_order_its_links_are_tried(
     """The cell kernel tries the links in the order it is given and reports
     which one showed the cell blocked (the cube search tries that one first
     on the next cell): every order gives the numpy class, and the reported
-    link alone shows the cell blocked, with the pierce depth and the palm
-    left out (a hand of that link only)."""
+    link alone (a hand of that link, the same palm) shows the cell blocked
+    by its own pierce depth or search (``hit`` 0)."""
     from cageopt.kernels import disk
 
     bodies, centres, normals, radius, delta = random_cells(seed, fingers, 3000)
-    expected = disk_depth.classify_cells(bodies, centres, normals, radius, delta)
+    expected, _ = both(lambda: disk_depth.classify_cells(bodies, centres, normals, radius, delta))
     starts, ends, fr, edge_normals, apothem, edge_starts, edge_ends = disk_depth.kernel_bodies(
         bodies)
     rng = np.random.default_rng(seed)
@@ -428,23 +428,43 @@ def test_the_class_of_a_cell_does_not_depend_on_the_order_its_links_are_tried(
 def test_the_kernels_cache_is_removed_once_a_kernel_source_changes(tmp_path) -> None:
     """numba keys a cache on its function's own file only: after any kernel
     source changes, the machine code of every kernel is compiled again."""
-    for name, text in (("disk.py", "a = 1\n"), ("cubes.py", "b = 2\n")):
-        (tmp_path / name).write_text(text)
-    cache = tmp_path / "__pycache__"
-    cache.mkdir()
+    sources, cache = tmp_path / "kernels", tmp_path / "cache"
+    sources.mkdir()
+    for name, text in (("disk.py", "a = 1\n"), ("cubes.py", "b = 2\n"), ("__init__.py", "")):
+        (sources / name).write_text(text)
 
-    def cached() -> set[str]:
+    def cached() -> int:
         for name in ("cubes.blocked_cubes-1.py311.nbi", "cubes.blocked_cubes-1.py311.1.nbc"):
             (cache / name).touch(exist_ok=True)
-        return {p.name for p in cache.iterdir() if p.suffix in (".nbi", ".nbc")}
+        return sum(p.suffix in (".nbi", ".nbc") for p in cache.iterdir())
 
-    assert len(cached()) == 2
-    assert kernels._stale_cache_removed(tmp_path)  # no record of the sources yet
+    assert kernels._stale_cache_removed(sources, cache)  # no record of the sources yet
+    assert cached() == 2
+    assert not kernels._stale_cache_removed(sources, cache)  # the same sources: kept
+    assert cached() == 2
+    (sources / "__init__.py").write_text("# no compiled code\n")
+    assert not kernels._stale_cache_removed(sources, cache)
+    (sources / "disk.py").write_text("a = 3\n")  # only the callee's file changed
+    assert kernels._stale_cache_removed(sources, cache)
     assert not any(p.suffix in (".nbi", ".nbc") for p in cache.iterdir())
-    assert len(cached()) == 2
-    assert not kernels._stale_cache_removed(tmp_path)  # the same sources: kept
-    assert len(cached()) == 2
-    (tmp_path / "disk.py").write_text("a = 3\n")  # only the callee's file changed
-    assert kernels._stale_cache_removed(tmp_path)
-    assert not any(p.suffix in (".nbi", ".nbc") for p in cache.iterdir())
-    assert not kernels._stale_cache_removed(tmp_path)
+    assert not kernels._stale_cache_removed(sources, cache)
+    # Bytes moved from the end of one file to the start of the next: other sources.
+    (sources / "cubes.py").write_text("b = 2\na")
+    (sources / "disk.py").write_text(" = 3\n")
+    assert kernels._stale_cache_removed(sources, cache)
+
+
+def test_the_first_kernel_a_process_loads_checks_numbas_own_cache_folder(monkeypatch) -> None:
+    from pathlib import Path
+
+    checked = []
+    monkeypatch.setattr(kernels, "_loaded", {})
+    monkeypatch.setattr(kernels, "_stale_cache_removed",
+                        lambda sources, cache: checked.append((sources, cache)))
+    kernels.kernel("disk", "depth")
+    kernels.kernel("disk", "depth")
+    kernels.kernel("disk", "classify")
+    from cageopt.kernels import disk
+
+    folder = Path(disk.depth._cache._cache_path)  # numba's choice of folder
+    assert checked == [(Path(kernels.__file__).parent, folder)]

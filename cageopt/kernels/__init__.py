@@ -24,10 +24,13 @@ first cell, ``CAGEOPT_KERNELS=numpy`` never.
 **Cache.** numba keys a function's cached machine code on its own source
 file only (numba/numba#8396 would extend it, not merged): a kernel of one
 file that calls one of another (the cube search calls the cell class of
-:mod:`.disk`) would keep stale machine code after only the other file
-changed, which crashes the process when a signature changed. So the first
-kernel a process loads first compares a hash of every kernel source with the
-one the cache was built from, and removes the cache when they differ.
+:mod:`.disk`) would keep the old callee's machine code after only the
+callee's file changed: a silent difference from the numpy bounds, or a crash
+when a signature changed. So the first kernel a process loads compares a
+hash of the kernel sources with the one the cache was built from, and
+removes the cache when they differ. A process that loaded the old sources
+and compiles after the change may still write old code under the new stamp:
+restart long runs after editing the kernels.
 
 **Deadlines.** A prover gets a kernel through :func:`kernel`, which times
 loading numba and the kernel's module and the kernel's first call (when numba
@@ -120,38 +123,52 @@ class _TimedFirstCall:
             _state["paused"] += time.monotonic() - started
 
 
-def _stale_cache_removed(folder: Path = Path(__file__).parent) -> bool:
-    """Removes numba's cached machine code of these kernels when any kernel
-    source differs from the one it was compiled from (module docstring,
-    "Cache"); whether it did. Another process racing here at worst compiles
-    again."""
-    digest = hashlib.sha256(b"".join(p.read_bytes() for p in sorted(folder.glob("*.py"))))
-    cache, stamp = folder / "__pycache__", digest.hexdigest()
-    mark = cache / "kernels.sources"
+def _stale_cache_removed(sources: Path, cache: Path) -> bool:
+    """Removes numba's cached machine code (``*.nbi``, ``*.nbc`` in ``cache``)
+    when any kernel source in ``sources`` differs from the ones it was
+    compiled from (module docstring, "Cache"); whether it did. Another
+    process racing here at worst compiles again."""
+    digest = hashlib.sha256()
+    for path in sorted(sources.glob("*.py")):
+        if path.name != "__init__.py":  # no compiled code here
+            data = path.read_bytes()
+            digest.update(b"%s\0%d\0" % (path.name.encode(), len(data)) + data)
+    stamp, mark = digest.hexdigest(), cache / "kernels.sources"
     try:
         if mark.read_text() == stamp:
             return False
     except OSError:
         pass
     try:
-        cache.mkdir(exist_ok=True)
+        cache.mkdir(parents=True, exist_ok=True)
         for old in (*cache.glob("*.nbi"), *cache.glob("*.nbc")):
             old.unlink(missing_ok=True)
         mark.write_text(stamp)
-    except OSError:  # a read-only install: numba caches elsewhere (its own rules)
+    except OSError:  # a cache numba cannot write either: it compiles afresh
         return False
     return True
 
 
+def _cache_folder(function: Any) -> Path:
+    """Where numba keeps ``function``'s machine code: its own choice (the
+    tree's ``__pycache__``, ``NUMBA_CACHE_DIR``, or a user-wide folder when
+    the tree is read-only; a private attribute, so the tree's folder when it
+    is missing)."""
+    path = getattr(getattr(function, "_cache", None), "_cache_path", None)
+    return Path(path) if path else Path(__file__).parent / "__pycache__"
+
+
 def kernel(module: str, name: str) -> Callable[..., Any]:
     """The compiled function ``name`` of ``cageopt.kernels.<module>``, its
-    loading timed (module docstring, "Deadlines")."""
+    loading timed (module docstring, "Deadlines"). numba reads a function's
+    cache at its first call, so the first kernel loaded checks the cache
+    (:func:`_stale_cache_removed`) before any kernel runs."""
     key = (module, name)
     if key not in _loaded:
         started = time.monotonic()
-        if not _loaded:
-            _stale_cache_removed()
         function = getattr(importlib.import_module(f"cageopt.kernels.{module}"), name)
+        if not _loaded:
+            _stale_cache_removed(Path(__file__).parent, _cache_folder(function))
         _state["paused"] += time.monotonic() - started
         _loaded[key] = _TimedFirstCall(function)
     return _loaded[key]

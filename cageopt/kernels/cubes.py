@@ -76,6 +76,32 @@ def _probe(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
 
 
 @njit(cache=True, fastmath=False)
+def _split_cell(where: np.ndarray, rho: np.ndarray, tris: np.ndarray, now: int, i: int,
+                made: int, turn: float, cube_split: float, octants: np.ndarray) -> int:
+    """The children of cell ``i`` of generation ``now`` written into the other
+    generation from ``made`` on (``cube_search``'s order): its cube into 8
+    when ρ ≥ ``cube_split`` × ``turn`` [m], else its axis triangle into 4;
+    the new count of the other generation's cells."""
+    nxt = 1 - now
+    if rho[now, i] >= cube_split * turn:  # the cube into 8
+        offset = rho[now, i] / (2.0 * _SQRT3)
+        for j in range(8):
+            for k in range(3):
+                where[nxt, made + j, k] = where[now, i, k] + offset * octants[j, k]
+            rho[nxt, made + j] = 0.5 * rho[now, i]
+            for v in range(3):
+                for k in range(3):
+                    tris[nxt, made + j, v, k] = tris[now, i, v, k]
+        return made + 8
+    _split_axes(tris[now, i], tris[nxt], made)  # the axis triangle into 4
+    for j in range(4):
+        for k in range(3):
+            where[nxt, made + j, k] = where[now, i, k]
+        rho[nxt, made + j] = rho[now, i]
+    return made + 4
+
+
+@njit(cache=True, fastmath=False)
 def blocked_cubes(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
                   edge_normals: np.ndarray, apothem: float, edge_starts: np.ndarray,
                   edge_ends: np.ndarray, centres: np.ndarray, side: float, radius: float,
@@ -133,23 +159,7 @@ def blocked_cubes(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
                     break
                 if kind != OPEN:
                     continue
-                if rho[now, i] >= cube_split * turn:  # the cube into 8
-                    offset = rho[now, i] / (2.0 * _SQRT3)
-                    for j in range(8):
-                        for k in range(3):
-                            where[nxt, made + j, k] = where[now, i, k] + offset * octants[j, k]
-                        rho[nxt, made + j] = 0.5 * rho[now, i]
-                        for v in range(3):
-                            for k in range(3):
-                                tris[nxt, made + j, v, k] = tris[now, i, v, k]
-                    made += 8
-                else:  # the axis triangle into 4
-                    _split_axes(tris[now, i], tris[nxt], made)
-                    for j in range(4):
-                        for k in range(3):
-                            where[nxt, made + j, k] = where[now, i, k]
-                        rho[nxt, made + j] = rho[now, i]
-                    made += 4
+                made = _split_cell(where, rho, tris, now, i, made, turn, cube_split, octants)
             if decided:
                 break
             now, size = nxt, made

@@ -42,8 +42,8 @@ PER_CUBE = 2000
 #: (into 4, about halving the turn) when ρ ≥ CUBE_SPLIT × turn: the split that
 #: takes more off Δ = ρ + turn per doubling of the cells, ρ/2 over 3
 #: doublings against turn/2 over 2. Measured on 27 disk proofs: factors
-#: 1.25–2 are within 1 % of each other in cells, 6 % below a factor 1 in all
-#: and 22 % on the paper's θ̄.
+#: 1.25–2 take within 1 % of each other's cells; a factor 1 takes 6 % more
+#: (29 % more on the paper's θ̄).
 CUBE_SPLIT = 1.5
 _SQRT3 = math.sqrt(3.0)
 #: (9, 3) probe points of a cube, in units of a quarter side: centre and octant centres.
