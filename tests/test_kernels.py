@@ -394,11 +394,11 @@ def test_the_cells_bounds_of_a_disk_are_the_same_on_both_paths(seed: int, finger
 @pytest.mark.parametrize(("seed", "fingers"), [(0, 3), (1, 4), (2, 5), (3, 6)])
 def test_the_class_of_a_cell_does_not_depend_on_the_order_its_links_are_tried(
         seed: int, fingers: int) -> None:
-    """The cell kernel tries the links in the order it is given and reports
-    which one showed the cell blocked (the cube search tries that one first
-    on the next cell): every order gives the numpy class, and the reported
-    link alone (a hand of that link, the same palm) shows the cell blocked
-    by its own pierce depth or search (``hit`` 0)."""
+    """The cell kernel tries the links in the order it is given and moves
+    the one whose search showed the cell blocked to the front (tried first on
+    the next cell): every order gives the numpy class, the order stays a
+    permutation, and the moved link alone (a hand of that link, the same
+    palm) shows the cell blocked by its own search (``hit`` 0)."""
     from cageopt.kernels import disk
 
     bodies, centres, normals, radius, delta = random_cells(seed, fingers, 3000)
@@ -413,15 +413,19 @@ def test_the_class_of_a_cell_does_not_depend_on_the_order_its_links_are_tried(
         need = float(delta[m]) + tolerances.SAFETY
         args = (fr, edge_normals, apothem, edge_starts, edge_ends, centres[m], normals[m],
                 radius, need, disk_depth.STEPS, disk_depth.CHORD_STEPS, tolerances.SAFETY)
+        tried = order.copy()
         kind = disk._classify_one(starts, ends, *args, order, hit)
         assert kind == expected[m]
-        if hit[0] >= 0:
-            link = order[hit[0]]
-            alone = disk._classify_one(starts[link:link + 1], ends[link:link + 1], *args,
-                                       np.zeros(1, dtype=np.int64), hit)
-            later += link != order[0]
-            assert alone == BLOCKED and hit[0] == 0
-            reported += 1
+        if hit[0] < 0:
+            assert np.array_equal(order, tried)
+            continue
+        link = tried[hit[0]]
+        assert order[0] == link and np.array_equal(order[1:], np.delete(tried, hit[0]))
+        later += hit[0] > 0
+        alone = disk._classify_one(starts[link:link + 1], ends[link:link + 1], *args,
+                                   np.zeros(1, dtype=np.int64), hit)
+        assert alone == BLOCKED and hit[0] == 0
+        reported += 1
     assert reported > 5 and later > 3
 
 

@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from cageopt.kernels.disk import FREE, OPEN, _classify_one, _free, _to_front
+from cageopt.kernels.disk import FREE, OPEN, _classify_one, _free
 
 _SQRT3 = math.sqrt(3.0)
 
@@ -152,8 +152,6 @@ def blocked_cubes(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
                 kind = _classify_one(starts, ends, finger_radius, edge_normals, apothem,
                                      edge_starts, edge_ends, where[now, i], normal, radius,
                                      delta + safety, steps, chord_steps, safety, order, hit)
-                if hit[0] > 0:  # the link that blocked this cell is tried first next
-                    _to_front(order, hit[0])
                 if kind == FREE or (kind == OPEN and delta <= finest):
                     decided = True
                     break

@@ -287,9 +287,9 @@ def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
     bound below r_f.
 
     The links are tried in ``order`` (K,), a permutation of their indices;
-    ``hit`` (1,) is set to the place in ``order`` of the link that showed
-    BLOCKED, else −1, so that callers can try it first on the next cell
-    (neighbouring cells are mostly blocked by the same link). The order
+    the link whose search showed BLOCKED moves to its front, to be tried
+    first on the next cell (neighbouring cells are mostly blocked by the same
+    link), and ``hit`` (1,) is set to the place it had, else −1. The order
     decides nothing either: whether a link's search shows BLOCKED does not
     depend on whether FREE is still possible (with FREE excluded, the search
     stops only where no point left in its bracket can be below r_f −
@@ -315,6 +315,7 @@ def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
                                           finger_radius + safety if maybe_free else math.inf)
             if touching:
                 hit[0] = at
+                _to_front(order, at)
                 return BLOCKED
         maybe_free = maybe_free and lower - finger_radius > safety
     if maybe_free and _edge_gap(edge_starts, edge_ends, c, n, radius, steps, safety):
@@ -344,8 +345,6 @@ def classify(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
         out[m] = _classify_one(starts, ends, finger_radius, edge_normals, apothem,
                                edge_starts, edge_ends, centres[m], normals[m], radius,
                                delta[m] + safety, steps, chord_steps, safety, order, hit)
-        if hit[0] > 0:
-            _to_front(order, hit[0])
     return out
 
 
