@@ -82,6 +82,7 @@ def interrupt(*_: object, **__: object) -> None:
     """Ctrl-C, where a proof calls this (a stand-in monkeypatched over one of its steps)."""
     raise KeyboardInterrupt
 
+
 def blocked_cubes(*args: Any, **kwargs: Any) -> np.ndarray:
     """(C,) whether each cube is blocked (:func:`search_cubes`' ``blocked``)."""
     return np.asarray(search_cubes(*args, **kwargs).blocked)

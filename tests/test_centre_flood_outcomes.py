@@ -174,7 +174,7 @@ def test_the_jammed_disk_walls_and_capture_counted_from_its_component(jammed) ->
     assert proof.details_json() == {
         "status": "proven", "proven": True, "reason": proof.summary, "cube": flood.cube,
         "cubes": flood.cubes, "walls": flood.walls, "cells": flood.cells,
-        "per_cube": centre_flood_module.PER_CUBE_RUNGS[0], "point": None,
+        "per_cube": 2000, "point": None,  # the first rung's cells a cube
         "time_s": proof.time_s}
 
 

@@ -33,11 +33,13 @@ def posts(finger_radius: float) -> DiskBodies:
 
 
 def both_searches(bodies: DiskBodies, centres: np.ndarray, side: float, radius: float,
-                  finest: float) -> list[tuple[list[bool], list[int]]]:
-    """The numpy search and the compiled one, each as (blocked, cells) lists."""
+                  finest: float, per_cube: int = disk_cubes.PER_CUBE
+                  ) -> list[tuple[list[bool], list[int]]]:
+    """The numpy search and the compiled one, each as (blocked, cells) lists,
+    with ``per_cube`` cells a cube."""
     out = []
     for search in (disk_cubes.cube_search, disk_cubes._compiled):
-        found, spent, _ = search(bodies, centres, side, radius, UP, finest)
+        found, spent, _ = search(bodies, centres, side, radius, UP, finest, per_cube)
         out.append((found.tolist(), spent.tolist()))
     return out
 
@@ -54,8 +56,7 @@ def test_a_cube_whose_centre_disk_alone_is_free_is_decided_by_its_probes() -> No
     assert both_searches(bodies, centre, 0.08, 0.018, 1e-3) == [([False], [PROBE_DISKS])] * 2
 
 
-def test_a_cube_inside_a_finger_is_blocked_by_its_root_cells_within_the_cell_limit(
-        monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_cube_inside_a_finger_is_blocked_by_its_root_cells_within_the_cell_limit() -> None:
     """A 1 cm cube on the axis of a 5 cm finger, disk radius 2 cm: every root
     cell's disk has its centre more than 5 − 0.87 (the half diagonal) cm deep
     in the finger, past its Δ = 0.87 + 2 · 2 sin(27.4°) cm, so the 4 root
@@ -63,11 +64,9 @@ def test_a_cube_inside_a_finger_is_blocked_by_its_root_cells_within_the_cell_lim
     passed only above it); a limit of 3 does not: passable by the limit."""
     bodies = posts(0.05)
     centre = np.array([[0.1, 0.0, 0.1]])
-    monkeypatch.setattr(disk_cubes, "PER_CUBE", 4)
-    assert both_searches(bodies, centre, 0.01, 0.02, 1e-3) == [
+    assert both_searches(bodies, centre, 0.01, 0.02, 1e-3, 4) == [
         ([True], [PROBE_DISKS + ROOT_CELLS])] * 2
-    monkeypatch.setattr(disk_cubes, "PER_CUBE", 3)
-    assert both_searches(bodies, centre, 0.01, 0.02, 1e-3) == [([False], [PROBE_DISKS])] * 2
+    assert both_searches(bodies, centre, 0.01, 0.02, 1e-3, 3) == [([False], [PROBE_DISKS])] * 2
 
 
 def test_a_cell_open_at_exactly_the_finest_delta_decides_its_cube() -> None:

@@ -378,8 +378,6 @@ def test_the_escape_from_contact_backs_off_first(contact_escape: Any) -> None:
     assert proof.path_clearance is not None and 0.0 < proof.path_clearance <= start_f + 1e-15
 
 
-
-
 @pytest.mark.parametrize(("refine", "grids", "reason"), [
     (True, 3, None),  # a budget of 8 times the second grid: it may halve again
     (False, 2, Reason.BUDGET),  # one voxel less

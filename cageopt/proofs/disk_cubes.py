@@ -143,7 +143,7 @@ def _children(cells: _Cells, turn: FloatArray, split: np.ndarray) -> _Cells:
 
 
 def cube_search(bodies: DiskBodies, centres: FloatArray, side: float, radius: float,
-                start_axis: FloatArray, finest: float, per_cube: int | None = None
+                start_axis: FloatArray, finest: float, per_cube: int = PER_CUBE
                 ) -> tuple[BoolArray, IntArray, BoolArray]:
     """(C,) whether each cube (centres (C, 3), ``side`` [m]) is blocked, (C,)
     the cells it took, and (C,) whether it was called passable for want of
@@ -160,7 +160,6 @@ def cube_search(bodies: DiskBodies, centres: FloatArray, side: float, radius: fl
        generation. The cube is blocked when a generation is empty, passable
        when a generation would take it past ``per_cube`` cells.
     """
-    limit = PER_CUBE if per_cube is None else per_cube
     count = len(centres)
     spent = np.full(count, PROBES, dtype=np.int64)
     passable = _probed(bodies, centres, side, radius, start_axis)
@@ -170,7 +169,7 @@ def cube_search(bodies: DiskBodies, centres: FloatArray, side: float, radius: fl
                      np.tile(_ROOTS, (len(ids) // len(_ROOTS), 1, 1)))
     while len(cells[0]):
         size = np.bincount(cells[0], minlength=count)
-        over = ~passable & (spent - PROBES + size > limit)
+        over = ~passable & (spent - PROBES + size > per_cube)
         capped |= over
         passable |= over
         cells = _take(cells, ~passable[cells[0]])
@@ -210,7 +209,7 @@ class CubeClasses:
 
 def search_cubes(bodies: DiskBodies, centres: FloatArray, side: float, radius: float,
                  start_axis: FloatArray, finest: float, budget: CellBudget,
-                 per_cube: int | None = None) -> CubeClasses:
+                 per_cube: int = PER_CUBE) -> CubeClasses:
     """Whether each cube (centres (C, 3), ``side`` [m]) is blocked: every disk
     centred in it collides, whatever its axis (:mod:`.centre_flood`). A cube is
     passable as soon as a cell's centre disk is provably free, a cell stays
@@ -230,13 +229,12 @@ def search_cubes(bodies: DiskBodies, centres: FloatArray, side: float, radius: f
 
 
 def _compiled(bodies: DiskBodies, centres: FloatArray, side: float, radius: float,
-              start_axis: FloatArray, finest: float, per_cube: int | None = None
+              start_axis: FloatArray, finest: float, per_cube: int = PER_CUBE
               ) -> tuple[BoolArray, IntArray, BoolArray]:
     kernel = kernels.kernel("cubes", "blocked_cubes")
     return kernel(*kernel_bodies(bodies), centres, float(side), float(radius),
                   (0.25 * side) * _PROBE_POINTS, probe_axes(start_axis), _ROOTS, OCTANTS,
-                  float(finest), PER_CUBE if per_cube is None else per_cube, CUBE_SPLIT,
-                  STEPS, CHORD_STEPS, SAFETY)
+                  float(finest), per_cube, CUBE_SPLIT, STEPS, CHORD_STEPS, SAFETY)
 
 
 class CubeSearches:
