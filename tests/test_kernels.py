@@ -40,8 +40,8 @@ def both(call):  # type: ignore[no-untyped-def]
 
 def random_cells(seed: int, fingers: int, count: int = 4000):
     """A hand, its bodies and ``count`` random cells: centres around the hand,
-    unit axes on the upper hemisphere and Δ from 0 to 2 cm, a third of the
-    centres near the palm's plane."""
+    unit axes on the upper hemisphere, Δ from 0 to 2 cm and its part from
+    the axis turning (0 to Δ), a third of the centres near the palm's plane."""
     rng = np.random.default_rng(seed)
     hand = Hand(fingers, np.array([0.06, 0.05, 0.04][: 2 + seed % 2]), 0.06, 0.004 + 0.003 * seed,
                 np.array([[-0.3, 1.8]] * (2 + seed % 2)))
@@ -60,16 +60,17 @@ def random_cells(seed: int, fingers: int, count: int = 4000):
     graze = rng.random(count) < 0.25
     tilt = np.linalg.norm(normals[:, :2], axis=1)
     centres[graze, 2] = radius * tilt[graze] + rng.uniform(1e-7, 3e-5, int(graze.sum()))
-    return bodies, centres, normals, radius, delta
+    turn = delta * rng.uniform(0.0, 1.0, count)
+    return bodies, centres, normals, radius, delta, turn
 
 
 @pytest.mark.parametrize(("seed", "fingers"), [(0, 3), (1, 4), (2, 5), (3, 6)])
 def test_the_kernel_classes_equal_the_numpy_classes(seed: int, fingers: int) -> None:
-    bodies, centres, normals, radius, delta = random_cells(seed, fingers)
+    bodies, centres, normals, radius, delta, turn = random_cells(seed, fingers)
     numpy_classes, kernel_classes = both(
-        lambda: disk_depth.classify_cells(bodies, centres, normals, radius, delta))
+        lambda: disk_depth.classify_cells(bodies, centres, normals, radius, delta, turn))
     # The numpy classes from the depth and gap directly (the kernel's reference).
-    depth, gap = disk_depth.penetration(bodies, centres, normals, radius)
+    depth, gap = disk_depth.penetration(bodies, centres, normals, radius, turn)
     free = disk_depth.provably_free(centres, normals, radius, gap)
     expected = np.where(free, FREE, np.where(depth > delta + tolerances.SAFETY, BLOCKED, MIXED))
     assert np.array_equal(numpy_classes, expected)
@@ -80,7 +81,7 @@ def test_the_kernel_classes_equal_the_numpy_classes(seed: int, fingers: int) -> 
 
 @pytest.mark.parametrize(("seed", "fingers"), [(0, 3), (1, 4)])
 def test_the_kernel_probes_equal_the_numpy_probes(seed: int, fingers: int) -> None:
-    bodies, centres, normals, radius, _ = random_cells(seed, fingers)
+    bodies, centres, normals, radius, _, _ = random_cells(seed, fingers)
     reference, compiled = both(lambda: disk_depth.any_free(bodies, centres, normals, radius, 8))
     assert np.array_equal(reference, compiled)
     assert 0 < compiled.sum() < len(compiled)
@@ -88,7 +89,7 @@ def test_the_kernel_probes_equal_the_numpy_probes(seed: int, fingers: int) -> No
 
 @pytest.mark.parametrize(("seed", "fingers"), [(0, 3), (1, 4)])
 def test_the_kernel_depths_equal_the_numpy_depths(seed: int, fingers: int) -> None:
-    bodies, centres, normals, radius, _ = random_cells(seed, fingers)
+    bodies, centres, normals, radius, _, _ = random_cells(seed, fingers)
     palm = DiskBodies(bodies.starts, bodies.ends, bodies.finger_radius, bodies.edge_normals,
                       bodies.apothem, bodies.edge_starts, bodies.edge_ends)
     for with_palm in (palm, None):
@@ -106,7 +107,7 @@ def test_links_far_above_or_below_the_disk_leave_the_kernel_classes_numpy_s(seed
     it though nearer its centre than r + r_f − Δ: the kernel skips that link's
     search by its height; the classes stay numpy's, also where the height is
     within 0.1 mm of the threshold."""
-    bodies, centres, normals, radius, delta = random_cells(seed, fingers)
+    bodies, centres, normals, radius, delta, turn = random_cells(seed, fingers)
     threshold = bodies.finger_radius - delta - tolerances.SAFETY  # (M,) r_f − Δ [m]
     # Heights (M, K) of each link's ends over each disk's plane, and the
     # distance of each link from each disk's centre, computed here.
@@ -125,7 +126,7 @@ def test_links_far_above_or_below_the_disk_leave_the_kernel_classes_numpy_s(seed
     close = skipped & (height < threshold[:, None] + 1e-4)
     assert skipped.any(axis=1).sum() > 500 and close.any(axis=1).sum() >= 3
     numpy_classes, kernel_classes = both(
-        lambda: disk_depth.classify_cells(bodies, centres, normals, radius, delta))
+        lambda: disk_depth.classify_cells(bodies, centres, normals, radius, delta, turn))
     assert np.array_equal(numpy_classes, kernel_classes)
 
 
@@ -135,7 +136,7 @@ def test_a_link_parallel_to_the_disk_blocks_it_on_both_paths_just_below_the_thre
     the link's distance is that height, so it blocks exactly below the
     threshold; the kernel, which skips links by their height, gives numpy's
     classes on both sides of it."""
-    bodies, _, _, _, _ = random_cells(1, 4, 1)
+    bodies, _, _, _, _, _ = random_cells(1, 4, 1)
     rng = np.random.default_rng(7)
     count, radius = 6000, 0.06
     link = rng.integers(len(bodies.starts), size=count)
@@ -199,7 +200,7 @@ def random_cubes(seed: int, fingers: int, count: int = 24):
     blocked), a quarter astride the palm's plane, a quarter at the height
     r sin 30° (the rim of a disk tilted 30° from the start axis grazing the
     palm's plane), the rest near the links but two far above the hand."""
-    bodies, _, _, _, _ = random_cells(seed, fingers, 1)
+    bodies, _, _, _, _, _ = random_cells(seed, fingers, 1)
     rng = np.random.default_rng(100 + seed)
     side = 0.5 * bodies.finger_radius
     radius = float(rng.uniform(10.0, 20.0)) * side
@@ -333,7 +334,7 @@ def test_the_kernel_classes_equal_the_numpy_classes_beside_the_links(seed: int,
     """Cells whose centre disks pass the links closely: disks free by less
     than 3 mm, and disks a link blocks by less than 2 mm beyond Δ, are where
     the kernel's searches stop early; every such cell's class is numpy's."""
-    bodies, _, _, radius, _ = random_cells(seed, fingers, 1)
+    bodies, _, _, radius, _, _ = random_cells(seed, fingers, 1)
     rng = np.random.default_rng(200 + seed)
     count = 3000
     link = rng.integers(len(bodies.starts), size=count)
@@ -346,8 +347,9 @@ def test_the_kernel_classes_equal_the_numpy_classes_beside_the_links(seed: int,
     normals = rng.normal(size=(count, 3))
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     delta = rng.uniform(0.0, bodies.finger_radius, count)
+    turn = delta * rng.uniform(0.0, 1.0, count)
     numpy_classes, kernel_classes = both(
-        lambda: disk_depth.classify_cells(bodies, centres, normals, radius, delta))
+        lambda: disk_depth.classify_cells(bodies, centres, normals, radius, delta, turn))
     assert np.array_equal(numpy_classes, kernel_classes)
     lower, upper = disk_depth.pair_bounds(bodies.starts, bodies.ends, centres, normals, radius,
                                           bodies.finger_radius)
@@ -401,8 +403,9 @@ def test_the_class_of_a_cell_does_not_depend_on_the_order_its_links_are_tried(
     palm) shows the cell blocked by its own search (``hit`` 0)."""
     from cageopt.kernels import disk
 
-    bodies, centres, normals, radius, delta = random_cells(seed, fingers, 3000)
-    expected, _ = both(lambda: disk_depth.classify_cells(bodies, centres, normals, radius, delta))
+    bodies, centres, normals, radius, delta, turn = random_cells(seed, fingers, 3000)
+    expected, _ = both(lambda: disk_depth.classify_cells(bodies, centres, normals, radius, delta,
+                                                         turn))
     starts, ends, fr, edge_normals, apothem, edge_starts, edge_ends = disk_depth.kernel_bodies(
         bodies)
     rng = np.random.default_rng(seed)
@@ -412,7 +415,8 @@ def test_the_class_of_a_cell_does_not_depend_on_the_order_its_links_are_tried(
         order = rng.permutation(len(starts))
         need = float(delta[m]) + tolerances.SAFETY
         args = (fr, edge_normals, apothem, edge_starts, edge_ends, centres[m], normals[m],
-                radius, need, disk_depth.STEPS, disk_depth.CHORD_STEPS, tolerances.SAFETY)
+                radius, need, float(turn[m]), disk_depth.STEPS, disk_depth.CHORD_STEPS,
+                tolerances.SAFETY)
         tried = order.copy()
         kind = disk._classify_one(starts, ends, *args, order, hit)
         assert kind == expected[m]

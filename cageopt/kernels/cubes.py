@@ -151,7 +151,8 @@ def blocked_cubes(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
                 spent[c] += 1
                 kind = _classify_one(starts, ends, finger_radius, edge_normals, apothem,
                                      edge_starts, edge_ends, where[now, i], normal, radius,
-                                     delta + safety, steps, chord_steps, safety, order, hit)
+                                     delta + safety, turn, steps, chord_steps, safety, order,
+                                     hit)
                 if kind == FREE or (kind == OPEN and delta <= finest):
                     decided = True
                     break

@@ -54,8 +54,8 @@ def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
 
 @njit(cache=True, fastmath=False)
 def _pierce(starts: np.ndarray, ends: np.ndarray, finger_radius: float, c: np.ndarray,
-            n: np.ndarray, radius: float) -> float:
-    """``pierce_depth`` of one disk."""
+            n: np.ndarray, radius: float, spared: float) -> float:
+    """``pierce_depth`` of one disk, ``spared`` = ``turn`` / r."""
     best = 0.0
     nc = n[0] * c[0] + n[1] * c[1] + n[2] * c[2]
     for k in range(starts.shape[0]):
@@ -73,27 +73,30 @@ def _pierce(starts: np.ndarray, ends: np.ndarray, finger_radius: float, c: np.nd
             continue
         length = math.sqrt(ax * ax + ay * ay + az * az)  # only for a link that pierces
         along = min(t, 1.0 - t) * length
-        best = max(best, finger_radius + min(in_disk, along) * abs(rise) / length)
+        best = max(best, finger_radius + in_disk * spared
+                   + min(in_disk, along) * max(abs(rise) / length - spared, 0.0))
     return best
 
 
 @njit(cache=True, fastmath=False)
 def _margin(s: float, fx: float, fy: float, dx: float, dy: float, foot_gap2: float,
-            radius: float, edge_normals: np.ndarray, apothem: float) -> float:
-    """min(ρ_D, ρ_P) at the chord point ``s`` [m] from the foot (``palm_depth``)."""
+            radius: float, edge_normals: np.ndarray, apothem: float, tilt: float,
+            spared: float) -> float:
+    """``palm_depth``'s bound at the chord point ``s`` [m] from the foot."""
     px, py = fx + s * dx, fy + s * dy
     in_disk = radius - math.sqrt(foot_gap2 + s * s)
     reach = -math.inf
     for e in range(edge_normals.shape[0]):
         reach = max(reach, px * edge_normals[e, 0] + py * edge_normals[e, 1])
-    return min(in_disk, apothem - reach)
+    both = min(in_disk, apothem - reach)
+    return both * tilt + ((in_disk - both) * spared if both > 0.0 else 0.0)
 
 
 @njit(cache=True, fastmath=False)
 def _palm(edge_normals: np.ndarray, apothem: float, c: np.ndarray, n: np.ndarray,
-          radius: float, steps: int, need: float = math.inf) -> float:
-    """``palm_depth`` of one disk (palm in z = 0, so the edge normals' z is 0),
-    or, as soon as a chord point shows more than ``need`` [m], that point's
+          radius: float, steps: int, spared: float, need: float = math.inf) -> float:
+    """``palm_depth`` of one disk (palm in z = 0, so the edge normals' z is 0;
+    ``spared`` = ``turn`` / r), or, as soon as a chord point shows more than ``need`` [m], that point's
     value: the search keeps the larger of its two points at every step, so
     its result is the largest value it evaluates."""
     tilt = math.sqrt(n[0] * n[0] + n[1] * n[1])
@@ -106,24 +109,28 @@ def _palm(edge_normals: np.ndarray, apothem: float, c: np.ndarray, n: np.ndarray
     foot_gap2 = (fx - c[0]) ** 2 + (fy - c[1]) ** 2 + c[2] * c[2]
     lo, hi = -radius, radius
     x1, x2 = hi - _RATIO * (hi - lo), lo + _RATIO * (hi - lo)
-    f1 = _margin(x1, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
-    f2 = _margin(x2, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
+    f1 = _margin(x1, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem, tilt,
+                 spared)
+    f2 = _margin(x2, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem, tilt,
+                 spared)
     for _ in range(steps):
-        if max(max(f1, f2), 0.0) * tilt > need:
+        if max(max(f1, f2), 0.0) > need:
             break
         if f1 >= f2:  # the maximum lies in [lo, x2]
             hi = x2
             new = hi - _RATIO * (hi - lo)
             x2, f2 = x1, f1
             x1 = new
-            f1 = _margin(new, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
+            f1 = _margin(new, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem,
+                         tilt, spared)
         else:
             lo = x1
             new = lo + _RATIO * (hi - lo)
             x1, f1 = x2, f2
             x2 = new
-            f2 = _margin(new, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
-    return max(max(f1, f2), 0.0) * tilt
+            f2 = _margin(new, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem,
+                         tilt, spared)
+    return max(max(f1, f2), 0.0)
 
 
 @njit(cache=True, fastmath=False)
@@ -134,10 +141,10 @@ def depth(starts: np.ndarray, ends: np.ndarray, finger_radius: float, edge_norma
     ``edge_normals`` is empty) [m]."""
     out = np.empty(centres.shape[0])
     for m in range(centres.shape[0]):
-        d = _pierce(starts, ends, finger_radius, centres[m], normals[m], radius)
+        d = _pierce(starts, ends, finger_radius, centres[m], normals[m], radius, 0.0)
         if edge_normals.shape[0]:
             d = max(d, _palm(edge_normals, apothem, centres[m], normals[m], radius,
-                             chord_steps))
+                             chord_steps, 0.0))
         out[m] = d
     return out
 
@@ -277,7 +284,7 @@ def _to_front(order: np.ndarray, at: int) -> None:
 def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
                   edge_normals: np.ndarray, apothem: float, edge_starts: np.ndarray,
                   edge_ends: np.ndarray, c: np.ndarray, n: np.ndarray, radius: float,
-                  need: float, steps: int, chord_steps: int, safety: float,
+                  need: float, turn: float, steps: int, chord_steps: int, safety: float,
                   order: np.ndarray, hit: np.ndarray) -> int:
     """The class of one cell (:func:`classify`), its cheapest tests first.
     Each early BLOCKED also excludes FREE, so the order decides nothing: a
@@ -295,7 +302,8 @@ def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
     stops only where no point left in its bracket can be below r_f −
     ``need``), and FREE needs every link's clearance."""
     hit[0] = -1
-    if _pierce(starts, ends, finger_radius, c, n, radius) > need:
+    spared = turn / radius
+    if _pierce(starts, ends, finger_radius, c, n, radius, spared) > need:
         return BLOCKED
     tilt = math.sqrt(n[0] * n[0] + n[1] * n[1])
     maybe_free = c[2] - radius * tilt > safety or c[2] + radius * tilt < -safety
@@ -320,11 +328,11 @@ def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
         maybe_free = maybe_free and lower - finger_radius > safety
     if maybe_free and _edge_gap(edge_starts, edge_ends, c, n, radius, steps, safety):
         return FREE
-    # The palm's depth is at most ρ_D |n × e_z| ≤ r |n × e_z| − |c_z| (the chord's
-    # foot is |c_z| / |n × e_z| from the centre): below ``need`` by more than
-    # rounding, it cannot exceed it.
-    if (edge_normals.shape[0] and radius * tilt - abs(c[2]) > need - SLACK
-            and _palm(edge_normals, apothem, c, n, radius, chord_steps, need) > need):
+    # The palm's depth is at most ρ_D max(|n × e_z|, w) ≤ r max(|n × e_z|, w)
+    # − |c_z| (the chord's foot is |c_z| / |n × e_z| ≥ |c_z| from the centre):
+    # below ``need`` by more than rounding, it cannot exceed it.
+    if (edge_normals.shape[0] and radius * max(tilt, spared) - abs(c[2]) > need - SLACK
+            and _palm(edge_normals, apothem, c, n, radius, chord_steps, spared, need) > need):
         return BLOCKED
     return OPEN
 
@@ -333,10 +341,11 @@ def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
 def classify(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
              edge_normals: np.ndarray, apothem: float, edge_starts: np.ndarray,
              edge_ends: np.ndarray, centres: np.ndarray, normals: np.ndarray, radius: float,
-             delta: np.ndarray, steps: int, chord_steps: int, safety: float) -> np.ndarray:
+             delta: np.ndarray, turn: np.ndarray, steps: int, chord_steps: int,
+             safety: float) -> np.ndarray:
     """(M,) the class of each cell of the centre flood (``disk_cubes``):
     FREE when ``provably_free`` holds at its centre disk, else BLOCKED when
-    ``penetration``'s depth there exceeds its Δ ``delta`` (M,) [m] + ``safety``,
+    ``penetration``'s depth there (with ``turn`` (M,) [m]) exceeds its Δ ``delta`` (M,) [m] + ``safety``,
     else OPEN — the numbers of ``penetration``, each computed only until it
     decides."""
     out = np.empty(centres.shape[0], dtype=np.int8)
@@ -344,7 +353,8 @@ def classify(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
     for m in range(centres.shape[0]):
         out[m] = _classify_one(starts, ends, finger_radius, edge_normals, apothem,
                                edge_starts, edge_ends, centres[m], normals[m], radius,
-                               delta[m] + safety, steps, chord_steps, safety, order, hit)
+                               delta[m] + safety, turn[m], steps, chord_steps, safety, order,
+                               hit)
     return out
 
 

@@ -176,7 +176,7 @@ def cube_search(bodies: DiskBodies, centres: FloatArray, side: float, radius: fl
         ids, where, rho, axes = cells
         normals, turn = _axis_geometry(axes, radius)
         delta = rho + turn
-        classes = classify_cells(bodies, where, normals, radius, delta)
+        classes = classify_cells(bodies, where, normals, radius, delta, turn)
         deciding = (classes == FREE) | ((classes == OPEN) & (delta <= finest))
         # A cube counts its cells up to its first deciding one.
         taken = np.bincount(ids, minlength=count)

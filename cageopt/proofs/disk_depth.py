@@ -71,10 +71,20 @@ def pair_bounds(starts: FloatArray, ends: FloatArray, centres: FloatArray, norma
 
 
 def pierce_depth(bodies: DiskBodies, centres: FloatArray, normals: FloatArray,
-                  radius: float) -> FloatArray:
+                 radius: float, turn: FloatArray | float = 0.0) -> FloatArray:
     """(M,) lower bound [m] on the depth by which the disk pierced by a link
     segment at an interior point penetrates that link's capsule (0 where no
-    segment pierces the disk): r_f + min(ρ_D, ρ_s) |ŝ · n| (module docstring)."""
+    segment pierces the disk): r_f + min(ρ_D, ρ_s) |ŝ · n| (module docstring).
+
+    With ``turn`` (M,) [m], the most a rim point of the cell's disks moves as
+    their axis turns (2 r sin(α/2)), it is the depth of the best sub-disk
+    about the crossing plus the motion its points are spared, to compare with
+    Δ = ρ + ``turn`` as the whole disk's depth is: a point at distance d from
+    the centre moves at most ρ + d w (w = ``turn`` / r), so the sub-disk of
+    radius t about the crossing x* (|x* − q₀| = r − ρ_D) penetrates every
+    disk of the cell's images when r_f + min(t, ρ_s) |ŝ · n| > ρ + (r − ρ_D
+    + t) w; linear in t, best at t = min(ρ_D, ρ_s) or at t = 0 (x* itself,
+    r_f deep): r_f + ρ_D w + min(ρ_D, ρ_s) max(|ŝ · n| − w, 0)."""
     axis = bodies.ends - bodies.starts  # (K, 3)
     length = np.linalg.norm(axis, axis=1)
     rise = normals @ axis.T  # (M, K): n · (b − a)
@@ -85,15 +95,19 @@ def pierce_depth(bodies: DiskBodies, centres: FloatArray, normals: FloatArray,
     crossing = bodies.starts[None] + np.clip(t, 0.0, 1.0)[..., None] * axis[None]
     in_disk = radius - np.linalg.norm(crossing - centres[:, None], axis=2)
     along = np.minimum(t, 1.0 - t) * length[None]
-    depth = bodies.finger_radius + np.minimum(in_disk, along) * np.abs(rise) / length[None]
+    spared = (np.broadcast_to(np.asarray(turn, dtype=float), (len(centres),)) / radius)[:, None]
+    depth = bodies.finger_radius + in_disk * spared + np.minimum(in_disk, along) * np.maximum(
+        np.abs(rise) / length[None] - spared, 0.0)
     return np.where(inside & (in_disk > 0.0), depth, 0.0).max(axis=1)
 
 
 def palm_depth(bodies: DiskBodies, centres: FloatArray, normals: FloatArray,
-                radius: float) -> FloatArray:
+               radius: float, turn: FloatArray | float = 0.0) -> FloatArray:
     """(M,) lower bound [m] on the depth by which each disk penetrates the
     (zero-thickness) palm: max over chord points x* of min(ρ_D, ρ_P)·|n × e_z|
-    (module docstring); 0 where the disk does not cut the palm."""
+    (module docstring); 0 where the disk does not cut the palm. With ``turn``
+    (M,) [m], as in :func:`pierce_depth`: the sub-disk of radius
+    t = min(ρ_D, ρ_P) > 0 about x* adds the motion it is spared, (ρ_D − t) w."""
     horizontal = normals[:, :2]
     tilt = np.linalg.norm(horizontal, axis=1)  # |n × e_z|
     ok = tilt > PARALLEL
@@ -106,19 +120,23 @@ def palm_depth(bodies: DiskBodies, centres: FloatArray, normals: FloatArray,
     direction[:, 0], direction[:, 1] = -horizontal[:, 1] / np.where(ok, tilt, 1.0), \
         horizontal[:, 0] / np.where(ok, tilt, 1.0)
     foot_gap2 = np.sum((foot - centres) ** 2, axis=1)
+    spared = np.broadcast_to(np.asarray(turn, dtype=float), (len(centres),)) / radius
 
     def margin(along: FloatArray) -> FloatArray:
-        """min(ρ_D, ρ_P) at the chord point ``along`` [m] from the foot; concave."""
+        """The bound at the chord point ``along`` [m] from the foot: t |n × e_z|
+        + (ρ_D − t) w with t = min(ρ_D, ρ_P) (no spared motion where t ≤ 0:
+        no sub-disk lies in both); concave without ``turn``."""
         point = foot + along[:, None] * direction
         in_disk = radius - np.sqrt(foot_gap2 + along * along)
-        return np.minimum(in_disk, bodies.apothem - (point @ bodies.edge_normals.T).max(axis=1))
+        both = np.minimum(in_disk, bodies.apothem - (point @ bodies.edge_normals.T).max(axis=1))
+        return both * tilt + np.where(both > 0.0, (in_disk - both) * spared, 0.0)
 
-    # Golden-section search of the concave margin on [−r, r]: any chord point
-    # gives a valid bound, the search only makes it tight.
+    # Golden-section search on [−r, r]: any chord point gives a valid bound,
+    # the search only makes it tight.
     found = golden_section(margin, np.full(len(centres), -radius),
                            np.full(len(centres), radius), CHORD_STEPS, maximum=True)
     best = np.maximum(np.maximum(found.f1, found.f2), 0.0)
-    return np.where(ok, best * tilt, 0.0)
+    return np.where(ok, best, 0.0)
 
 
 def disk_depth(links: DiskBodies, palm: DiskBodies | None, centres: FloatArray,
@@ -145,15 +163,17 @@ def _rows3(array: FloatArray) -> FloatArray:
 
 
 def penetration(bodies: DiskBodies, centres: FloatArray, normals: FloatArray,
-                      radius: float) -> tuple[FloatArray, FloatArray]:
+                radius: float, turn: FloatArray | float = 0.0
+                ) -> tuple[FloatArray, FloatArray]:
     """(M,) lower bound [m] on how deep the disk at each cell centre penetrates
-    a hand body (≤ 0: maybe not at all), and (M,) a lower bound on its
-    clearance from the links and the palm's edges [m] (> 0 there)."""
+    a hand body (≤ 0: maybe not at all; with ``turn`` (M,) [m], the pierce and
+    palm depths add the motion their sub-disks are spared), and (M,) a lower
+    bound on its clearance from the links and the palm's edges [m] (> 0 there)."""
     lower, upper = pair_bounds(bodies.starts, bodies.ends, centres, normals, radius,
                                 bodies.finger_radius)
     depth = np.maximum(bodies.finger_radius - upper.min(axis=1),
-                       pierce_depth(bodies, centres, normals, radius))
-    depth = np.maximum(depth, palm_depth(bodies, centres, normals, radius))
+                       pierce_depth(bodies, centres, normals, radius, turn))
+    depth = np.maximum(depth, palm_depth(bodies, centres, normals, radius, turn))
     edge_lower, _ = pair_bounds(bodies.edge_starts, bodies.edge_ends, centres, normals,
                                  radius, 0.0)
     gap = np.minimum(lower.min(axis=1) - bodies.finger_radius, edge_lower.min(axis=1))
@@ -185,18 +205,20 @@ def kernel_bodies(bodies: DiskBodies) -> tuple[FloatArray, FloatArray, float, Fl
 
 
 def classify_cells(bodies: DiskBodies, centres: FloatArray, normals: FloatArray, radius: float,
-                   delta: FloatArray) -> np.ndarray:
+                   delta: FloatArray, turn: FloatArray | None = None) -> np.ndarray:
     """(M,) int8 classes of the centre flood's cells (centre disks (M, 3) and
-    (M, 3), Δ (M,) [m]): FREE where :func:`provably_free`, else BLOCKED where
-    the :func:`penetration` depth exceeds Δ + 10⁻⁹ m, else OPEN."""
+    (M, 3), Δ (M,) [m], of which ``turn`` (M,) [m] is the axis turn's part,
+    default none): FREE where :func:`provably_free`, else BLOCKED where the
+    :func:`penetration` depth exceeds Δ + 10⁻⁹ m, else OPEN."""
+    turn = np.zeros(len(centres)) if turn is None else turn
     if kernels.compiled(len(centres)):
         classify = kernels.kernel("disk", "classify")
         starts, ends, fr, normals_e, apothem, edge_starts, edge_ends = kernel_bodies(bodies)
         return classify(starts, ends, fr, normals_e, apothem,
                         edge_starts, edge_ends, _rows3(centres), _rows3(normals),
-                        float(radius), np.ascontiguousarray(delta, dtype=np.float64), STEPS,
-                        CHORD_STEPS, SAFETY)
-    depth, gap = penetration(bodies, centres, normals, radius)
+                        float(radius), np.ascontiguousarray(delta, dtype=np.float64),
+                        np.ascontiguousarray(turn, dtype=np.float64), STEPS, CHORD_STEPS, SAFETY)
+    depth, gap = penetration(bodies, centres, normals, radius, turn)
     free = provably_free(centres, normals, radius, gap)
     return np.where(free, FREE, np.where(depth > delta + SAFETY, BLOCKED, OPEN)).astype(np.int8)
 
