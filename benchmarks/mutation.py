@@ -105,6 +105,7 @@ TARGETS: tuple[Target, ...] = (
            ("tests/test_kernels.py", "tests/test_object_bounds.py", "-k",
             "equal_the_numpy or disk or depth or tolerances", "tests/test_flood_fast.py",
             "tests/test_disk_bodies.py", "tests/test_disk_depth_by_hand.py",
+            "tests/test_sub_disk_depth.py",
             "tests/test_disk_proof.py::test_depth_bounds_survive_every_motion_below_them",
             "tests/test_verify_cspace.py::test_cells_blocked_only_by_the_depth_bound_collide"
             "_everywhere")),
