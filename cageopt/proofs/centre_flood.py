@@ -48,6 +48,14 @@ penetrates a body by more than Δ:
   least min(ρ_D, ρ_P) |n₀ × e_z| (for unit u: |u × n₀| + |u × e_z| ≥
   |n₀ × e_z|, the triangle inequality of angles between lines).
 
+**Sub-disks.** A point of D₀ at distance d from q₀ moves at most ρ + d w over
+the cell (w = 2 sin(α/2)), less than the rim's r w. So a sub-disk of radius t
+about x* (|x* − q₀| = r − ρ_D) that penetrates a body by more than
+ρ + (r − ρ_D + t) w blocks the cell too: the pierce bound is
+r_f + ρ_D w + min(ρ_D, ρ_s) max(|ŝ · n₀| − w, 0) against Δ (t = min(ρ_D, ρ_s),
+or t = 0, x* itself r_f deep in the capsule), the palm's
+min(ρ_D, ρ_P) |n₀ × e_z| + (ρ_D − min(ρ_D, ρ_P)) w (:func:`.disk_depth.pierce_depth`).
+
 A cube is blocked when all its cells are, splitting cells that are not (the
 cube into 8 when ρ is at least 1.5 times the axis turn, else the axis
 triangle into 4, :data:`~.disk_cubes.CUBE_SPLIT`) down to a
