@@ -75,6 +75,26 @@ def test_the_palm_depth_with_a_turn_by_hand() -> None:
     assert depth[0] == pytest.approx(inside + (RADIUS - inside) * 0.5, abs=1e-6)
 
 
+def test_a_disk_touching_the_palm_s_edge_spares_no_motion() -> None:
+    """Disks (r = 0.1 m) standing in the planes x = a and x = a − 2 mm over the
+    square palm |x|, |y| ≤ a = 1 cm, the rim moving w r = r/2 as the axis
+    turns. The first only touches the palm along its edge (ρ_P = 0 on the
+    chord |y| ≤ a): no sub-disk lies in the palm, depth 0. The second cuts it
+    2 mm deep along |y| ≤ a − 2 mm: at y = 0 the sub-disk of radius 2 mm
+    (tilt 1) adds (r − 2 mm) w."""
+    side = 0.01
+    normals = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    corners = np.array([[side, -side, 0.0], [side, side, 0.0], [-side, side, 0.0],
+                        [-side, -side, 0.0]])
+    empty = np.zeros((0, 3))
+    palm = DiskBodies(empty, empty, FINGER, normals, side, corners, np.roll(corners, -1, axis=0))
+    centres = np.array([[side, 0.0, 0.0], [side - 0.002, 0.0, 0.0]])
+    depth = palm_depth(palm, centres, np.array([[1.0, 0.0, 0.0]] * 2), RADIUS,
+                       np.full(2, 0.5 * RADIUS))
+    assert depth[0] == 0.0
+    assert depth[1] == pytest.approx(0.002 + (RADIUS - 0.002) * 0.5, abs=1e-6)
+
+
 def moved(centre: np.ndarray, normal: np.ndarray, shift: float, angle: float,
           rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """A disk of the cell: the centre moved by ``shift`` [m], the axis turned

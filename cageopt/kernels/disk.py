@@ -96,9 +96,9 @@ def _margin(s: float, fx: float, fy: float, dx: float, dy: float, foot_gap2: flo
 def _palm(edge_normals: np.ndarray, apothem: float, c: np.ndarray, n: np.ndarray,
           radius: float, steps: int, spared: float, need: float = math.inf) -> float:
     """``palm_depth`` of one disk (palm in z = 0, so the edge normals' z is 0;
-    ``spared`` = ``turn`` / r), or, as soon as a chord point shows more than ``need`` [m], that point's
-    value: the search keeps the larger of its two points at every step, so
-    its result is the largest value it evaluates."""
+    ``spared`` = ``turn`` / r), or, as soon as a chord point shows more than
+    ``need`` [m], that point's value: the search keeps the larger of its two
+    points at every step, so its result is the largest value it evaluates."""
     tilt = math.sqrt(n[0] * n[0] + n[1] * n[1])
     if not tilt > PARALLEL:
         return 0.0
@@ -345,9 +345,9 @@ def classify(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
              safety: float) -> np.ndarray:
     """(M,) the class of each cell of the centre flood (``disk_cubes``):
     FREE when ``provably_free`` holds at its centre disk, else BLOCKED when
-    ``penetration``'s depth there (with ``turn`` (M,) [m]) exceeds its Δ ``delta`` (M,) [m] + ``safety``,
-    else OPEN — the numbers of ``penetration``, each computed only until it
-    decides."""
+    ``penetration``'s depth there (with ``turn`` (M,) [m]) exceeds its Δ
+    ``delta`` (M,) [m] + ``safety``, else OPEN — the numbers of
+    ``penetration``, each computed only until it decides."""
     out = np.empty(centres.shape[0], dtype=np.int8)
     order, hit = np.arange(starts.shape[0]), np.empty(1, dtype=np.int64)
     for m in range(centres.shape[0]):
