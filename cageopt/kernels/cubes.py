@@ -29,33 +29,37 @@ def _unit(x: float, y: float, z: float) -> tuple[float, float, float]:
 
 
 @njit(cache=True, fastmath=False)
-def _axis_cell(tri: np.ndarray, radius: float) -> tuple[float, float, float, float]:
-    """The centre axis of the triangle ``tri`` (3, 3) and the largest motion of
-    a disk point when its axis turns within it, 2 r sin(α/2) [m]."""
-    cx, cy, cz = _unit(tri[0, 0] + tri[1, 0] + tri[2, 0], tri[0, 1] + tri[1, 1] + tri[2, 1],
-                       tri[0, 2] + tri[1, 2] + tri[2, 2])
+def _axis_cell(tris: np.ndarray, g: int, i: int, radius: float
+               ) -> tuple[float, float, float, float]:
+    """The centre axis of the triangle ``tris[g, i]`` (3, 3) and the largest
+    motion of a disk point when its axis turns within it, 2 r sin(α/2) [m]."""
+    cx, cy, cz = _unit(tris[g, i, 0, 0] + tris[g, i, 1, 0] + tris[g, i, 2, 0],
+                       tris[g, i, 0, 1] + tris[g, i, 1, 1] + tris[g, i, 2, 1],
+                       tris[g, i, 0, 2] + tris[g, i, 1, 2] + tris[g, i, 2, 2])
     cosine = math.inf
     for v in range(3):
-        cosine = min(cosine, tri[v, 0] * cx + tri[v, 1] * cy + tri[v, 2] * cz)
+        cosine = min(cosine, tris[g, i, v, 0] * cx + tris[g, i, v, 1] * cy
+                     + tris[g, i, v, 2] * cz)
     cosine = min(max(cosine, -1.0), 1.0)
     return cx, cy, cz, radius * math.sqrt(max(2.0 - 2.0 * cosine, 0.0))
 
 
 @njit(cache=True, fastmath=False)
-def _split_axes(tri: np.ndarray, out: np.ndarray, at: int) -> None:
-    """The four children of the geodesic triangle ``tri`` into ``out[at:at + 4]``
-    (``split_triangles``' order)."""
+def _split_axes(tris: np.ndarray, g: int, i: int, h: int, at: int) -> None:
+    """The four children of the geodesic triangle ``tris[g, i]`` into
+    ``tris[h, at:at + 4]`` (``split_triangles``' order)."""
     # Element by element: no temporary arrays (one allocation per split cost a
     # tenth of the kernel's time).
-    ab = _unit(tri[0, 0] + tri[1, 0], tri[0, 1] + tri[1, 1], tri[0, 2] + tri[1, 2])
-    bc = _unit(tri[1, 0] + tri[2, 0], tri[1, 1] + tri[2, 1], tri[1, 2] + tri[2, 2])
-    ca = _unit(tri[2, 0] + tri[0, 0], tri[2, 1] + tri[0, 1], tri[2, 2] + tri[0, 2])
+    t = tris[g, i]  # one view for the whole split, not one per element read
+    ab = _unit(t[0, 0] + t[1, 0], t[0, 1] + t[1, 1], t[0, 2] + t[1, 2])
+    bc = _unit(t[1, 0] + t[2, 0], t[1, 1] + t[2, 1], t[1, 2] + t[2, 2])
+    ca = _unit(t[2, 0] + t[0, 0], t[2, 1] + t[0, 1], t[2, 2] + t[0, 2])
     for k in range(3):
-        a, b, c = tri[0, k], tri[1, k], tri[2, k]
-        out[at, 0, k], out[at, 1, k], out[at, 2, k] = a, ab[k], ca[k]
-        out[at + 1, 0, k], out[at + 1, 1, k], out[at + 1, 2, k] = ab[k], b, bc[k]
-        out[at + 2, 0, k], out[at + 2, 1, k], out[at + 2, 2, k] = ca[k], bc[k], c
-        out[at + 3, 0, k], out[at + 3, 1, k], out[at + 3, 2, k] = ab[k], bc[k], ca[k]
+        a, b, c = t[0, k], t[1, k], t[2, k]
+        tris[h, at, 0, k], tris[h, at, 1, k], tris[h, at, 2, k] = a, ab[k], ca[k]
+        tris[h, at + 1, 0, k], tris[h, at + 1, 1, k], tris[h, at + 1, 2, k] = ab[k], b, bc[k]
+        tris[h, at + 2, 0, k], tris[h, at + 2, 1, k], tris[h, at + 2, 2, k] = ca[k], bc[k], c
+        tris[h, at + 3, 0, k], tris[h, at + 3, 1, k], tris[h, at + 3, 2, k] = ab[k], bc[k], ca[k]
 
 
 @njit(cache=True, fastmath=False)
@@ -93,7 +97,7 @@ def _split_cell(where: np.ndarray, rho: np.ndarray, tris: np.ndarray, now: int, 
                 for k in range(3):
                     tris[nxt, made + j, v, k] = tris[now, i, v, k]
         return made + 8
-    _split_axes(tris[now, i], tris[nxt], made)  # the axis triangle into 4
+    _split_axes(tris, now, i, nxt, made)  # the axis triangle into 4
     for j in range(4):
         for k in range(3):
             where[nxt, made + j, k] = where[now, i, k]
@@ -122,7 +126,7 @@ def blocked_cubes(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
     where = np.empty((2, capacity, 3))
     rho = np.empty((2, capacity))
     tris = np.empty((2, capacity, 3, 3))
-    normal = np.empty(3)
+    normal, centre = np.empty(3), np.empty(3)
     order, hit = np.arange(starts.shape[0]), np.empty(1, dtype=np.int64)
     probes = probe_offsets.shape[0] * probe_axes.shape[0]
     for c in range(count):
@@ -146,11 +150,13 @@ def blocked_cubes(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
                 break
             nxt, made, decided = 1 - now, 0, False
             for i in range(size):
-                normal[0], normal[1], normal[2], turn = _axis_cell(tris[now, i], radius)
+                normal[0], normal[1], normal[2], turn = _axis_cell(tris, now, i, radius)
+                for k in range(3):
+                    centre[k] = where[now, i, k]
                 delta = rho[now, i] + turn
                 spent[c] += 1
                 kind = _classify_one(starts, ends, finger_radius, edge_normals, apothem,
-                                     edge_starts, edge_ends, where[now, i], normal, radius,
+                                     edge_starts, edge_ends, centre, normal, radius,
                                      delta + safety, turn, steps, chord_steps, safety, order,
                                      hit)
                 if kind == FREE or (kind == OPEN and delta <= finest):

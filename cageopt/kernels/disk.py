@@ -41,9 +41,11 @@ def _g(t: float, en: float, an: float, ee: float, ea: float, aa: float,
 
 
 @njit(cache=True, fastmath=False)
-def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    px, py, pz = p[0] - a[0], p[1] - a[1], p[2] - a[2]
-    dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray, k: int) -> float:
+    """Distance [m] from ``p`` to segment ``a[k]``–``b[k]`` (rows read element by
+    element: a row view costs numba two atomic reference counts)."""
+    px, py, pz = p[0] - a[k, 0], p[1] - a[k, 1], p[2] - a[k, 2]
+    dx, dy, dz = b[k, 0] - a[k, 0], b[k, 1] - a[k, 1], b[k, 2] - a[k, 2]
     length2 = dx * dx + dy * dy + dz * dz
     if length2 == 0.0:
         return math.sqrt(px * px + py * py + pz * pz)
@@ -59,15 +61,15 @@ def _pierce(starts: np.ndarray, ends: np.ndarray, finger_radius: float, c: np.nd
     best = 0.0
     nc = n[0] * c[0] + n[1] * c[1] + n[2] * c[2]
     for k in range(starts.shape[0]):
-        a, b = starts[k], ends[k]
-        ax, ay, az = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+        a0, a1, a2 = starts[k, 0], starts[k, 1], starts[k, 2]
+        ax, ay, az = ends[k, 0] - a0, ends[k, 1] - a1, ends[k, 2] - a2
         rise = n[0] * ax + n[1] * ay + n[2] * az
         if not abs(rise) > DEGENERATE:
             continue
-        t = (nc - (n[0] * a[0] + n[1] * a[1] + n[2] * a[2])) / rise
+        t = (nc - (n[0] * a0 + n[1] * a1 + n[2] * a2)) / rise
         if t < 0.0 or t > 1.0:
             continue
-        qx, qy, qz = a[0] + t * ax - c[0], a[1] + t * ay - c[1], a[2] + t * az - c[2]
+        qx, qy, qz = a0 + t * ax - c[0], a1 + t * ay - c[1], a2 + t * az - c[2]
         in_disk = radius - math.sqrt(qx * qx + qy * qy + qz * qz)
         if not in_disk > 0.0:
             continue
@@ -159,9 +161,9 @@ def _link_gap(starts: np.ndarray, ends: np.ndarray, finger_radius: float, c: np.
     """Whether every link's clearance lower bound of ``penetration`` exceeds
     ``safety`` (stops at the first that does not)."""
     for k in range(starts.shape[0]):
-        lower = _point_segment(c, starts[k], ends[k]) - radius
+        lower = _point_segment(c, starts, ends, k) - radius
         if lower <= finger_radius:
-            lower, _ = _touches(starts[k], ends[k], c, n, radius, steps, -math.inf)
+            lower, _ = _touches(starts, ends, k, c, n, radius, steps, -math.inf)
         if not lower - finger_radius > safety:
             return False
     return True
@@ -171,9 +173,9 @@ def _link_gap(starts: np.ndarray, ends: np.ndarray, finger_radius: float, c: np.
 def _edge_gap(edge_starts: np.ndarray, edge_ends: np.ndarray, c: np.ndarray, n: np.ndarray,
               radius: float, steps: int, safety: float) -> bool:
     for e in range(edge_starts.shape[0]):
-        lower = _point_segment(c, edge_starts[e], edge_ends[e]) - radius
+        lower = _point_segment(c, edge_starts, edge_ends, e) - radius
         if lower <= 0.0:
-            lower, _ = _touches(edge_starts[e], edge_ends[e], c, n, radius, steps, -math.inf)
+            lower, _ = _touches(edge_starts, edge_ends, e, c, n, radius, steps, -math.inf)
         if not lower > safety:
             return False
     return True
@@ -193,18 +195,20 @@ def _free(starts: np.ndarray, ends: np.ndarray, finger_radius: float, edge_start
 
 
 @njit(cache=True, fastmath=False)
-def _touches(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray, radius: float,
-             steps: int, below: float) -> tuple[float, bool]:
-    """:func:`segment_disk`'s lower bound, or True as soon as a distance it
-    evaluates (a point of its upper bound) is below ``below`` [m]: then its
-    upper bound is too, whatever the evaluations left (:func:`_link_class`
-    with FREE never excluded: the search runs in full)."""
-    return _link_class(a, b, c, n, radius, steps, below, -math.inf)
+def _touches(a: np.ndarray, b: np.ndarray, k: int, c: np.ndarray, n: np.ndarray,
+             radius: float, steps: int, below: float) -> tuple[float, bool]:
+    """:func:`segment_disk`'s lower bound for segment ``a[k]``–``b[k]``, or
+    True as soon as a distance it evaluates (a point of its upper bound) is
+    below ``below`` [m]: then its upper bound is too, whatever the
+    evaluations left (:func:`_link_class` with FREE never excluded: the
+    search runs in full)."""
+    return _link_class(a, b, k, c, n, radius, steps, below, -math.inf)
 
 
 @njit(cache=True, fastmath=False)
-def _link_class(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray, radius: float,
-                steps: int, below: float, free_above: float) -> tuple[float, bool]:
+def _link_class(a: np.ndarray, b: np.ndarray, k: int, c: np.ndarray, n: np.ndarray,
+                radius: float, steps: int, below: float, free_above: float
+                ) -> tuple[float, bool]:
     """:func:`_touches` for a cell's class: whether an evaluated distance is
     below ``below`` [m] (then BLOCKED), and the lower bound, or −inf as soon as
     an evaluated distance is at most ``free_above`` [m] − :data:`SLACK` (the
@@ -212,8 +216,8 @@ def _link_class(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray, radi
     FREE excluded, the search stops once no point left in its bracket can be
     below ``below``: the distance moves at most the segment's length per unit
     of its parameter, so it stays above the best point's minus length × width."""
-    ax, ay, az = b[0] - a[0], b[1] - a[1], b[2] - a[2]
-    rx, ry, rz = a[0] - c[0], a[1] - c[1], a[2] - c[2]
+    ax, ay, az = b[k, 0] - a[k, 0], b[k, 1] - a[k, 1], b[k, 2] - a[k, 2]
+    rx, ry, rz = a[k, 0] - c[0], a[k, 1] - c[1], a[k, 2] - c[2]
     ee = rx * rx + ry * ry + rz * rz
     ea = rx * ax + ry * ay + rz * az
     aa = ax * ax + ay * ay + az * az
@@ -256,14 +260,14 @@ def _link_class(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray, radi
 
 
 @njit(cache=True, fastmath=False)
-def _height_gap(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray) -> float:
+def _height_gap(a: np.ndarray, b: np.ndarray, k: int, c: np.ndarray, n: np.ndarray) -> float:
     """A lower bound [m] on the distance between the segment a–b and the disk
     of centre ``c`` and unit normal ``n`` (any radius): the segment's least
     height over the disk's plane when it lies on one side, else 0. Every disk
     point x has n · (x − c) = 0, so |y − x| ≥ |n · (y − c)| for every
     segment point y, and the height is linear along the segment."""
-    height_a = (a[0] - c[0]) * n[0] + (a[1] - c[1]) * n[1] + (a[2] - c[2]) * n[2]
-    height_b = (b[0] - c[0]) * n[0] + (b[1] - c[1]) * n[1] + (b[2] - c[2]) * n[2]
+    height_a = (a[k, 0] - c[0]) * n[0] + (a[k, 1] - c[1]) * n[1] + (a[k, 2] - c[2]) * n[2]
+    height_b = (b[k, 0] - c[0]) * n[0] + (b[k, 1] - c[1]) * n[1] + (b[k, 2] - c[2]) * n[2]
     if height_a > 0.0 and height_b > 0.0:
         return min(height_a, height_b)
     if height_a < 0.0 and height_b < 0.0:
@@ -315,11 +319,11 @@ def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
         # least that far), and its search is skipped: by the link's height
         # over the disk's plane (:func:`_height_gap`, the cheaper bound), or
         # by its centre's distance (the disk lies within r of its centre).
-        if not maybe_free and _height_gap(starts[k], ends[k], c, n) >= below + SLACK:
+        if not maybe_free and _height_gap(starts, ends, k, c, n) >= below + SLACK:
             continue
-        lower = _point_segment(c, starts[k], ends[k]) - radius
+        lower = _point_segment(c, starts, ends, k) - radius
         if lower <= finger_radius and (maybe_free or lower < below + SLACK):
-            lower, touching = _link_class(starts[k], ends[k], c, n, radius, steps, below,
+            lower, touching = _link_class(starts, ends, k, c, n, radius, steps, below,
                                           finger_radius + safety if maybe_free else math.inf)
             if touching:
                 hit[0] = at
