@@ -41,9 +41,11 @@ def _g(t: float, en: float, an: float, ee: float, ea: float, aa: float,
 
 
 @njit(cache=True, fastmath=False)
-def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    px, py, pz = p[0] - a[0], p[1] - a[1], p[2] - a[2]
-    dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray, k: int) -> float:
+    """Distance [m] from ``p`` to segment ``a[k]``–``b[k]`` (rows read element by
+    element: a row view costs numba two atomic reference counts)."""
+    px, py, pz = p[0] - a[k, 0], p[1] - a[k, 1], p[2] - a[k, 2]
+    dx, dy, dz = b[k, 0] - a[k, 0], b[k, 1] - a[k, 1], b[k, 2] - a[k, 2]
     length2 = dx * dx + dy * dy + dz * dz
     if length2 == 0.0:
         return math.sqrt(px * px + py * py + pz * pz)
@@ -54,48 +56,51 @@ def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
 
 @njit(cache=True, fastmath=False)
 def _pierce(starts: np.ndarray, ends: np.ndarray, finger_radius: float, c: np.ndarray,
-            n: np.ndarray, radius: float) -> float:
-    """``pierce_depth`` of one disk."""
+            n: np.ndarray, radius: float, spared: float) -> float:
+    """``pierce_depth`` of one disk, ``spared`` = ``turn`` / r."""
     best = 0.0
     nc = n[0] * c[0] + n[1] * c[1] + n[2] * c[2]
     for k in range(starts.shape[0]):
-        a, b = starts[k], ends[k]
-        ax, ay, az = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+        a0, a1, a2 = starts[k, 0], starts[k, 1], starts[k, 2]
+        ax, ay, az = ends[k, 0] - a0, ends[k, 1] - a1, ends[k, 2] - a2
         rise = n[0] * ax + n[1] * ay + n[2] * az
         if not abs(rise) > DEGENERATE:
             continue
-        t = (nc - (n[0] * a[0] + n[1] * a[1] + n[2] * a[2])) / rise
+        t = (nc - (n[0] * a0 + n[1] * a1 + n[2] * a2)) / rise
         if t < 0.0 or t > 1.0:
             continue
-        qx, qy, qz = a[0] + t * ax - c[0], a[1] + t * ay - c[1], a[2] + t * az - c[2]
+        qx, qy, qz = a0 + t * ax - c[0], a1 + t * ay - c[1], a2 + t * az - c[2]
         in_disk = radius - math.sqrt(qx * qx + qy * qy + qz * qz)
         if not in_disk > 0.0:
             continue
         length = math.sqrt(ax * ax + ay * ay + az * az)  # only for a link that pierces
         along = min(t, 1.0 - t) * length
-        best = max(best, finger_radius + min(in_disk, along) * abs(rise) / length)
+        best = max(best, finger_radius + in_disk * spared
+                   + min(in_disk, along) * max(abs(rise) / length - spared, 0.0))
     return best
 
 
 @njit(cache=True, fastmath=False)
 def _margin(s: float, fx: float, fy: float, dx: float, dy: float, foot_gap2: float,
-            radius: float, edge_normals: np.ndarray, apothem: float) -> float:
-    """min(ρ_D, ρ_P) at the chord point ``s`` [m] from the foot (``palm_depth``)."""
+            radius: float, edge_normals: np.ndarray, apothem: float, tilt: float,
+            spared: float) -> float:
+    """``palm_depth``'s bound at the chord point ``s`` [m] from the foot."""
     px, py = fx + s * dx, fy + s * dy
     in_disk = radius - math.sqrt(foot_gap2 + s * s)
     reach = -math.inf
     for e in range(edge_normals.shape[0]):
         reach = max(reach, px * edge_normals[e, 0] + py * edge_normals[e, 1])
-    return min(in_disk, apothem - reach)
+    both = min(in_disk, apothem - reach)
+    return both * tilt + ((in_disk - both) * spared if both > 0.0 else 0.0)
 
 
 @njit(cache=True, fastmath=False)
 def _palm(edge_normals: np.ndarray, apothem: float, c: np.ndarray, n: np.ndarray,
-          radius: float, steps: int, need: float = math.inf) -> float:
-    """``palm_depth`` of one disk (palm in z = 0, so the edge normals' z is 0),
-    or, as soon as a chord point shows more than ``need`` [m], that point's
-    value: the search keeps the larger of its two points at every step, so
-    its result is the largest value it evaluates."""
+          radius: float, steps: int, spared: float, need: float = math.inf) -> float:
+    """``palm_depth`` of one disk (palm in z = 0, so the edge normals' z is 0;
+    ``spared`` = ``turn`` / r), or, as soon as a chord point shows more than
+    ``need`` [m], that point's value: the search keeps the larger of its two
+    points at every step, so its result is the largest value it evaluates."""
     tilt = math.sqrt(n[0] * n[0] + n[1] * n[1])
     if not tilt > PARALLEL:
         return 0.0
@@ -106,24 +111,28 @@ def _palm(edge_normals: np.ndarray, apothem: float, c: np.ndarray, n: np.ndarray
     foot_gap2 = (fx - c[0]) ** 2 + (fy - c[1]) ** 2 + c[2] * c[2]
     lo, hi = -radius, radius
     x1, x2 = hi - _RATIO * (hi - lo), lo + _RATIO * (hi - lo)
-    f1 = _margin(x1, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
-    f2 = _margin(x2, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
+    f1 = _margin(x1, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem, tilt,
+                 spared)
+    f2 = _margin(x2, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem, tilt,
+                 spared)
     for _ in range(steps):
-        if max(max(f1, f2), 0.0) * tilt > need:
+        if max(max(f1, f2), 0.0) > need:
             break
         if f1 >= f2:  # the maximum lies in [lo, x2]
             hi = x2
             new = hi - _RATIO * (hi - lo)
             x2, f2 = x1, f1
             x1 = new
-            f1 = _margin(new, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
+            f1 = _margin(new, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem,
+                         tilt, spared)
         else:
             lo = x1
             new = lo + _RATIO * (hi - lo)
             x1, f1 = x2, f2
             x2 = new
-            f2 = _margin(new, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem)
-    return max(max(f1, f2), 0.0) * tilt
+            f2 = _margin(new, fx, fy, dx, dy, foot_gap2, radius, edge_normals, apothem,
+                         tilt, spared)
+    return max(max(f1, f2), 0.0)
 
 
 @njit(cache=True, fastmath=False)
@@ -134,10 +143,10 @@ def depth(starts: np.ndarray, ends: np.ndarray, finger_radius: float, edge_norma
     ``edge_normals`` is empty) [m]."""
     out = np.empty(centres.shape[0])
     for m in range(centres.shape[0]):
-        d = _pierce(starts, ends, finger_radius, centres[m], normals[m], radius)
+        d = _pierce(starts, ends, finger_radius, centres[m], normals[m], radius, 0.0)
         if edge_normals.shape[0]:
             d = max(d, _palm(edge_normals, apothem, centres[m], normals[m], radius,
-                             chord_steps))
+                             chord_steps, 0.0))
         out[m] = d
     return out
 
@@ -152,9 +161,9 @@ def _link_gap(starts: np.ndarray, ends: np.ndarray, finger_radius: float, c: np.
     """Whether every link's clearance lower bound of ``penetration`` exceeds
     ``safety`` (stops at the first that does not)."""
     for k in range(starts.shape[0]):
-        lower = _point_segment(c, starts[k], ends[k]) - radius
+        lower = _point_segment(c, starts, ends, k) - radius
         if lower <= finger_radius:
-            lower, _ = _touches(starts[k], ends[k], c, n, radius, steps, -math.inf)
+            lower, _ = _touches(starts, ends, k, c, n, radius, steps, -math.inf)
         if not lower - finger_radius > safety:
             return False
     return True
@@ -164,9 +173,9 @@ def _link_gap(starts: np.ndarray, ends: np.ndarray, finger_radius: float, c: np.
 def _edge_gap(edge_starts: np.ndarray, edge_ends: np.ndarray, c: np.ndarray, n: np.ndarray,
               radius: float, steps: int, safety: float) -> bool:
     for e in range(edge_starts.shape[0]):
-        lower = _point_segment(c, edge_starts[e], edge_ends[e]) - radius
+        lower = _point_segment(c, edge_starts, edge_ends, e) - radius
         if lower <= 0.0:
-            lower, _ = _touches(edge_starts[e], edge_ends[e], c, n, radius, steps, -math.inf)
+            lower, _ = _touches(edge_starts, edge_ends, e, c, n, radius, steps, -math.inf)
         if not lower > safety:
             return False
     return True
@@ -186,18 +195,20 @@ def _free(starts: np.ndarray, ends: np.ndarray, finger_radius: float, edge_start
 
 
 @njit(cache=True, fastmath=False)
-def _touches(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray, radius: float,
-             steps: int, below: float) -> tuple[float, bool]:
-    """:func:`segment_disk`'s lower bound, or True as soon as a distance it
-    evaluates (a point of its upper bound) is below ``below`` [m]: then its
-    upper bound is too, whatever the evaluations left (:func:`_link_class`
-    with FREE never excluded: the search runs in full)."""
-    return _link_class(a, b, c, n, radius, steps, below, -math.inf)
+def _touches(a: np.ndarray, b: np.ndarray, k: int, c: np.ndarray, n: np.ndarray,
+             radius: float, steps: int, below: float) -> tuple[float, bool]:
+    """:func:`segment_disk`'s lower bound for segment ``a[k]``–``b[k]``, or
+    True as soon as a distance it evaluates (a point of its upper bound) is
+    below ``below`` [m]: then its upper bound is too, whatever the
+    evaluations left (:func:`_link_class` with FREE never excluded: the
+    search runs in full)."""
+    return _link_class(a, b, k, c, n, radius, steps, below, -math.inf)
 
 
 @njit(cache=True, fastmath=False)
-def _link_class(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray, radius: float,
-                steps: int, below: float, free_above: float) -> tuple[float, bool]:
+def _link_class(a: np.ndarray, b: np.ndarray, k: int, c: np.ndarray, n: np.ndarray,
+                radius: float, steps: int, below: float, free_above: float
+                ) -> tuple[float, bool]:
     """:func:`_touches` for a cell's class: whether an evaluated distance is
     below ``below`` [m] (then BLOCKED), and the lower bound, or −inf as soon as
     an evaluated distance is at most ``free_above`` [m] − :data:`SLACK` (the
@@ -205,8 +216,8 @@ def _link_class(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray, radi
     FREE excluded, the search stops once no point left in its bracket can be
     below ``below``: the distance moves at most the segment's length per unit
     of its parameter, so it stays above the best point's minus length × width."""
-    ax, ay, az = b[0] - a[0], b[1] - a[1], b[2] - a[2]
-    rx, ry, rz = a[0] - c[0], a[1] - c[1], a[2] - c[2]
+    ax, ay, az = b[k, 0] - a[k, 0], b[k, 1] - a[k, 1], b[k, 2] - a[k, 2]
+    rx, ry, rz = a[k, 0] - c[0], a[k, 1] - c[1], a[k, 2] - c[2]
     ee = rx * rx + ry * ry + rz * rz
     ea = rx * ax + ry * ay + rz * az
     aa = ax * ax + ay * ay + az * az
@@ -249,14 +260,14 @@ def _link_class(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray, radi
 
 
 @njit(cache=True, fastmath=False)
-def _height_gap(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: np.ndarray) -> float:
+def _height_gap(a: np.ndarray, b: np.ndarray, k: int, c: np.ndarray, n: np.ndarray) -> float:
     """A lower bound [m] on the distance between the segment a–b and the disk
     of centre ``c`` and unit normal ``n`` (any radius): the segment's least
     height over the disk's plane when it lies on one side, else 0. Every disk
     point x has n · (x − c) = 0, so |y − x| ≥ |n · (y − c)| for every
     segment point y, and the height is linear along the segment."""
-    height_a = (a[0] - c[0]) * n[0] + (a[1] - c[1]) * n[1] + (a[2] - c[2]) * n[2]
-    height_b = (b[0] - c[0]) * n[0] + (b[1] - c[1]) * n[1] + (b[2] - c[2]) * n[2]
+    height_a = (a[k, 0] - c[0]) * n[0] + (a[k, 1] - c[1]) * n[1] + (a[k, 2] - c[2]) * n[2]
+    height_b = (b[k, 0] - c[0]) * n[0] + (b[k, 1] - c[1]) * n[1] + (b[k, 2] - c[2]) * n[2]
     if height_a > 0.0 and height_b > 0.0:
         return min(height_a, height_b)
     if height_a < 0.0 and height_b < 0.0:
@@ -277,7 +288,7 @@ def _to_front(order: np.ndarray, at: int) -> None:
 def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
                   edge_normals: np.ndarray, apothem: float, edge_starts: np.ndarray,
                   edge_ends: np.ndarray, c: np.ndarray, n: np.ndarray, radius: float,
-                  need: float, steps: int, chord_steps: int, safety: float,
+                  need: float, turn: float, steps: int, chord_steps: int, safety: float,
                   order: np.ndarray, hit: np.ndarray) -> int:
     """The class of one cell (:func:`classify`), its cheapest tests first.
     Each early BLOCKED also excludes FREE, so the order decides nothing: a
@@ -295,7 +306,8 @@ def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
     stops only where no point left in its bracket can be below r_f −
     ``need``), and FREE needs every link's clearance."""
     hit[0] = -1
-    if _pierce(starts, ends, finger_radius, c, n, radius) > need:
+    spared = turn / radius
+    if _pierce(starts, ends, finger_radius, c, n, radius, spared) > need:
         return BLOCKED
     tilt = math.sqrt(n[0] * n[0] + n[1] * n[1])
     maybe_free = c[2] - radius * tilt > safety or c[2] + radius * tilt < -safety
@@ -307,11 +319,11 @@ def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
         # least that far), and its search is skipped: by the link's height
         # over the disk's plane (:func:`_height_gap`, the cheaper bound), or
         # by its centre's distance (the disk lies within r of its centre).
-        if not maybe_free and _height_gap(starts[k], ends[k], c, n) >= below + SLACK:
+        if not maybe_free and _height_gap(starts, ends, k, c, n) >= below + SLACK:
             continue
-        lower = _point_segment(c, starts[k], ends[k]) - radius
+        lower = _point_segment(c, starts, ends, k) - radius
         if lower <= finger_radius and (maybe_free or lower < below + SLACK):
-            lower, touching = _link_class(starts[k], ends[k], c, n, radius, steps, below,
+            lower, touching = _link_class(starts, ends, k, c, n, radius, steps, below,
                                           finger_radius + safety if maybe_free else math.inf)
             if touching:
                 hit[0] = at
@@ -320,11 +332,11 @@ def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
         maybe_free = maybe_free and lower - finger_radius > safety
     if maybe_free and _edge_gap(edge_starts, edge_ends, c, n, radius, steps, safety):
         return FREE
-    # The palm's depth is at most ρ_D |n × e_z| ≤ r |n × e_z| − |c_z| (the chord's
-    # foot is |c_z| / |n × e_z| from the centre): below ``need`` by more than
-    # rounding, it cannot exceed it.
-    if (edge_normals.shape[0] and radius * tilt - abs(c[2]) > need - SLACK
-            and _palm(edge_normals, apothem, c, n, radius, chord_steps, need) > need):
+    # The palm's depth is at most ρ_D max(|n × e_z|, w) ≤ r max(|n × e_z|, w)
+    # − |c_z| (the chord's foot is |c_z| / |n × e_z| ≥ |c_z| from the centre):
+    # below ``need`` by more than rounding, it cannot exceed it.
+    if (edge_normals.shape[0] and radius * max(tilt, spared) - abs(c[2]) > need - SLACK
+            and _palm(edge_normals, apothem, c, n, radius, chord_steps, spared, need) > need):
         return BLOCKED
     return OPEN
 
@@ -333,18 +345,20 @@ def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
 def classify(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
              edge_normals: np.ndarray, apothem: float, edge_starts: np.ndarray,
              edge_ends: np.ndarray, centres: np.ndarray, normals: np.ndarray, radius: float,
-             delta: np.ndarray, steps: int, chord_steps: int, safety: float) -> np.ndarray:
+             delta: np.ndarray, turn: np.ndarray, steps: int, chord_steps: int,
+             safety: float) -> np.ndarray:
     """(M,) the class of each cell of the centre flood (``disk_cubes``):
     FREE when ``provably_free`` holds at its centre disk, else BLOCKED when
-    ``penetration``'s depth there exceeds its Δ ``delta`` (M,) [m] + ``safety``,
-    else OPEN — the numbers of ``penetration``, each computed only until it
-    decides."""
+    ``penetration``'s depth there (with ``turn`` (M,) [m]) exceeds its Δ
+    ``delta`` (M,) [m] + ``safety``, else OPEN — the numbers of
+    ``penetration``, each computed only until it decides."""
     out = np.empty(centres.shape[0], dtype=np.int8)
     order, hit = np.arange(starts.shape[0]), np.empty(1, dtype=np.int64)
     for m in range(centres.shape[0]):
         out[m] = _classify_one(starts, ends, finger_radius, edge_normals, apothem,
                                edge_starts, edge_ends, centres[m], normals[m], radius,
-                               delta[m] + safety, steps, chord_steps, safety, order, hit)
+                               delta[m] + safety, turn[m], steps, chord_steps, safety, order,
+                               hit)
     return out
 
 
