@@ -347,8 +347,10 @@ def test_the_planners_goal_test_proves_by_the_flood_alone(monkeypatch: pytest.Mo
         return certify(*args, **kwargs)
 
     monkeypatch.setattr(goal, "certify", spied)
-    # This cage's flood needs about 230 k cells, more than the goal test's budget here.
+    # This cage's flood needs about 190 k cells, more than the goal test's budget
+    # here; its first candidate is proven (not taken as a record) here.
     monkeypatch.setattr(goal, "GOAL_PROOF_CELLS", 50_000)
+    monkeypatch.setattr(goal, "UNPROVEN_FIRST", 0)
     problem = load_problem(PAPER_DISK)
     pose = certify(problem, [0.991, 1.240, 1.276], prove=False).object_pose
     assert goal.caging_goal(problem, pose)(np.array([0.991, 1.240, 1.276])) is None

@@ -407,28 +407,34 @@ def test_rrt_progress_comes_by_time_not_by_iterations(monkeypatch: pytest.Monkey
 
 
 def test_the_goal_proves_only_margin_records_and_retries_the_skipped(monkeypatch) -> None:
-    # The paper's own disk θ̄ needs about 0.4 M cells: with 1,000 its proof fails.
+    # The paper's own disk θ̄ needs about 0.2 M cells: with 1,000 its proof fails.
     from cageopt.planners import goal as goals
 
     problem = paper("disk")
     theta = np.array([0.991, 1.240, 1.276])
     pose = certify(problem, theta).object_pose
+    margin = certify(problem, theta, pose, prove=False).margin
     monkeypatch.setattr(goals, "GOAL_PROOF_CELLS", 1000)
     counters = goals.GoalCounters()
     test = goals.caging_goal(problem, pose, counters)
+    # The first candidate is not proven: its margin is the first record.
     assert test(theta) is None
-    assert counters.proofs == 1 and counters.skipped == 0
-    margin = certify(problem, theta, pose, prove=False).margin
+    assert counters.candidates == 1 and counters.proofs == 0 and counters.skipped == 1
     assert counters.failed_margin == pytest.approx(margin)
     # The same candidate again: its margin is no record, so no proof runs ...
-    for _ in range(goals.RETRY_EVERY - 1):
+    for _ in range(goals.RETRY_EVERY - 2):
         assert test(theta) is None
-    assert counters.proofs == 1 and counters.skipped == goals.RETRY_EVERY - 1
-    # ... but every RETRY_EVERY-th skipped one is proven anyway.
+    assert counters.proofs == 0 and counters.skipped == goals.RETRY_EVERY - 1
+    # ... but every RETRY_EVERY-th skipped one is proven anyway (and fails here).
     assert test(theta) is None
-    assert counters.proofs == 2
-    # With cells enough, a record candidate is proven caged.
+    assert counters.proofs == 1 and counters.skipped == goals.RETRY_EVERY
+    # With cells enough: the hand opened to 0.95 θ̄ first (a smaller margin, not
+    # proven), then θ̄ (a record), proven caged at once.
     monkeypatch.setattr(goals, "GOAL_PROOF_CELLS", 600_000)
     fresh = goals.GoalCounters()
-    found = goals.caging_goal(problem, pose, fresh)(theta)
-    assert found is not None and found.caged and fresh.proofs == 1
+    found = goals.caging_goal(problem, pose, fresh)
+    opened = certify(problem, 0.95 * theta, pose, prove=False)
+    assert 0.0 < opened.margin < margin
+    assert found(0.95 * theta) is None and fresh.proofs == 0
+    cage = found(theta)
+    assert cage is not None and cage.caged and fresh.proofs == 1 and fresh.skipped == 1

@@ -18,8 +18,13 @@ A proof is therefore given :data:`GOAL_PROOF_CELLS` and run
 only for a candidate whose margin exceeds that of every candidate whose
 proof failed (a record); the others are counted as skipped, and every
 :data:`RETRY_EVERY`-th of them is proven anyway, so that a failed record
-cannot stop the search. This only chooses which candidates are proven:
-a cage is still accepted only with its proof.
+cannot stop the search. The first candidate is not proven at all: its margin
+is the first record (:data:`UNPROVEN_FIRST`). The first node where the
+conditions hold lies where they only just hold, the loosest cage the search
+meets: on the paper's disk, 6 of the first candidates of 20 seeds have a proof
+within the budget, against 81 of the 140 candidates after them. This only
+chooses which candidates are proven: a cage is still accepted only with its
+proof.
 """
 
 from __future__ import annotations
@@ -43,16 +48,22 @@ from cageopt.proofs import Budget
 GOAL_PROOF_CELLS = 250_000
 #: Of the candidates skipped for their margin, every this many is proven.
 RETRY_EVERY = 8
+#: The candidates taken as failed records without a proof (module docstring):
+#: on the paper's disk the search's median falls from 0.32 to 0.19 s over seeds
+#: 0–19 and from 0.25 to 0.18 s over seeds 20–39 (20/20 caged each).
+UNPROVEN_FIRST = 1
 
 
 @dataclass
 class GoalCounters:
     """How often the cheap test ran, how often it reached certify, how many
-    proofs ran, how many candidates were skipped for their margin, and the
-    largest margin [m] of a candidate whose proof failed."""
+    candidates passed it (needing a proof), how many proofs ran, how many
+    candidates were skipped for their margin (or for being first), and the
+    largest margin [m] of a candidate whose proof failed or was not run."""
 
     checks: int = 0
     certify_calls: int = 0
+    candidates: int = 0
     proofs: int = 0
     skipped: int = 0
     failed_margin: float = -math.inf
@@ -85,6 +96,11 @@ def caging_goal(problem: Problem, pose: Pose, counters: GoalCounters | None = No
         if unproven.caged:  # no proof needed (a sphere or a ring)
             return unproven if unproven.margin >= min_margin else None
         if unproven.status is not CertificateStatus.UNPROVEN or unproven.margin < min_margin:
+            return None
+        counters.candidates += 1
+        if counters.candidates <= UNPROVEN_FIRST:
+            counters.skipped += 1
+            counters.failed_margin = max(counters.failed_margin, unproven.margin)
             return None
         if unproven.margin <= counters.failed_margin:
             counters.skipped += 1
