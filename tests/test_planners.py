@@ -438,3 +438,7 @@ def test_the_goal_proves_only_margin_records_and_retries_the_skipped(monkeypatch
     assert found(0.95 * theta) is None and fresh.proofs == 0
     cage = found(theta)
     assert cage is not None and cage.caged and fresh.proofs == 1 and fresh.skipped == 1
+    # With a margin floor the first candidate is proven: such candidates are rare.
+    floored = goals.GoalCounters()
+    cage = goals.caging_goal(problem, pose, floored, min_margin=0.5 * margin)(theta)
+    assert cage is not None and cage.caged and floored.proofs == 1 and floored.skipped == 0

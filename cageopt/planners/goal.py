@@ -18,13 +18,16 @@ A proof is therefore given :data:`GOAL_PROOF_CELLS` and run
 only for a candidate whose margin exceeds that of every candidate whose
 proof failed (a record); the others are counted as skipped, and every
 :data:`RETRY_EVERY`-th of them is proven anyway, so that a failed record
-cannot stop the search. The first candidate is not proven at all: its margin
-is the first record (:data:`UNPROVEN_FIRST`). The first node where the
-conditions hold lies where they only just hold, the loosest cage the search
-meets: on the paper's disk, 6 of the first candidates of 20 seeds have a proof
-within the budget, against 81 of the 140 candidates after them. This only
-chooses which candidates are proven: a cage is still accepted only with its
-proof.
+cannot stop the search. Without a margin floor the first candidate is not
+proven at all: its margin is the first record (:data:`UNPROVEN_FIRST`). The
+first node where the conditions hold lies where they only just hold, the
+loosest cage the search meets: on the paper's disk, 6 of the first candidates
+of 20 seeds have a proof within the budget, against 81 of the 140 candidates
+after them, which follow every 2–3 ms of the search. With a margin floor the
+candidates are rare, and each is proven: on the paper's disk with 80 % of the
+optimiser's margin, skipping the first left 2 and 7 of 10 seeds without a cage
+in 20,000 iterations (two runs). This only chooses which candidates are proven: a cage is
+still accepted only with its proof.
 """
 
 from __future__ import annotations
@@ -48,9 +51,10 @@ from cageopt.proofs import Budget
 GOAL_PROOF_CELLS = 250_000
 #: Of the candidates skipped for their margin, every this many is proven.
 RETRY_EVERY = 8
-#: The candidates taken as failed records without a proof (module docstring):
-#: on the paper's disk the search's median falls from 0.32 to 0.19 s over seeds
-#: 0–19 and from 0.25 to 0.18 s over seeds 20–39 (20/20 caged each).
+#: The candidates taken as failed records without a proof when the goal has no
+#: margin floor (module docstring):
+#: on the paper's disk the search's median falls from 0.24 to 0.14 s over seeds
+#: 0–19 and from 0.31 to 0.22 s over seeds 20–39 (20/20 caged each).
 UNPROVEN_FIRST = 1
 
 
@@ -98,7 +102,7 @@ def caging_goal(problem: Problem, pose: Pose, counters: GoalCounters | None = No
         if unproven.status is not CertificateStatus.UNPROVEN or unproven.margin < min_margin:
             return None
         counters.candidates += 1
-        if counters.candidates <= UNPROVEN_FIRST:
+        if min_margin <= 0.0 and counters.candidates <= UNPROVEN_FIRST:
             counters.skipped += 1
             counters.failed_margin = max(counters.failed_margin, unproven.margin)
             return None
