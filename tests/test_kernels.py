@@ -75,8 +75,12 @@ def test_the_kernel_classes_equal_the_numpy_classes(seed: int, fingers: int) -> 
     expected = np.where(free, FREE, np.where(depth > delta + tolerances.SAFETY, BLOCKED, MIXED))
     assert np.array_equal(numpy_classes, expected)
     assert np.array_equal(kernel_classes, expected)
-    # Every class is reached, so a kernel that errs on one cannot pass by absence.
+    # Every class is reached, so a kernel that errs on one cannot pass by absence;
+    # and cells whose class the turn decides (blocked only with it).
     assert min(np.bincount(expected, minlength=3)) > 50
+    still, _ = disk_depth.penetration(bodies, centres, normals, radius)
+    assert np.sum((depth > delta + tolerances.SAFETY) & (still <= delta + tolerances.SAFETY)
+                  & (expected == BLOCKED)) > 20
 
 
 @pytest.mark.parametrize(("seed", "fingers"), [(0, 3), (1, 4)])

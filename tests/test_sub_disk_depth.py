@@ -51,6 +51,10 @@ def oblique_link(x: float, degrees: float, half: float) -> list[list[float]]:
     (0.05, 90.0, 0.01, 0.4, FINGER + 0.01 + 0.04 * 0.4),
     # The same with no turn: the whole disk's bound.
     (0.05, 90.0, 0.01, 0.0, FINGER + 0.01),
+    # At 30° 2 cm off centre, 1 cm to the ends, w = 0.9 > sin 30°: the crossing
+    # itself, r_f deep and 8 cm from the rim, r_f + 0.08 × 0.9 (the short link
+    # decides nothing); the whole disk gives r_f + 0.01 × 0.5.
+    (0.02, 30.0, 0.01, 0.9, FINGER + 0.08 * 0.9),
 ])
 def test_the_pierce_depth_with_a_turn_by_hand(x: float, degrees: float, half: float, w: float,
                                               expected: float) -> None:
@@ -105,6 +109,45 @@ def moved(centre: np.ndarray, normal: np.ndarray, shift: float, angle: float,
     return centre + shift * direction / np.linalg.norm(direction), turned
 
 
+def extreme_disks(centre: np.ndarray, normal: np.ndarray, shift: float, angle: float,
+                  point: np.ndarray, along: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Disks of the cell that move ``point`` of the centre disk the most: the
+    axis turned by ``angle`` [rad] about n × (point − centre), both ways, so
+    that the point leaves the disk's plane by the most; the centre moved by
+    ``shift`` [m] along ±n, ±``along`` and ±(point − centre)."""
+    arm = point - centre
+    if np.linalg.norm(arm) < 1e-9:
+        arm = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+    axis = np.cross(normal, arm) / np.linalg.norm(np.cross(normal, arm))
+    ways = [normal, along / np.linalg.norm(along), arm / np.linalg.norm(arm)]
+    return [(centre + sign * shift * way, Rotation.from_rotvec(turn * angle * axis).apply(normal))
+            for turn in (-1.0, 1.0) for way in ways for sign in (-1.0, 1.0)]
+
+
+def crossings(hand: OwnHand, centre: np.ndarray, normal: np.ndarray
+              ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(point, link direction) where a link's axis crosses the disk inside its
+    rim (this suite's geometry)."""
+    found = []
+    for a, b in hand.segments:
+        ha, hb = (a - centre) @ normal, (b - centre) @ normal
+        if ha * hb < 0.0:
+            point = a + ha / (ha - hb) * (b - a)
+            if np.linalg.norm(point - centre) < RADIUS:
+                found.append((point, b - a))
+    return found
+
+
+def chord_foot(centre: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The point of the disk's plane ∩ {z = 0} nearest the centre and the
+    chord's direction, or None when the planes are parallel."""
+    along = np.cross(normal, [0.0, 0.0, 1.0])
+    if np.linalg.norm(along) < 1e-9:
+        return None
+    down = np.cross(along, normal)  # in the disk's plane, square to the chord
+    return centre - centre[2] / down[2] * down, along
+
+
 def meets_a_link(hand: OwnHand, centre: np.ndarray, normal: np.ndarray) -> bool:
     """Whether a sampled point of a link's axis lies within r_f of the disk
     (an upper bound of their distance: a sure collision)."""
@@ -155,10 +198,16 @@ def test_a_cell_the_turned_depth_blocks_holds_only_colliding_disks(near_palm: bo
         reached["cases"] += 1
         reached["gained"] += bool(gained.any())
         for m in np.concatenate([np.flatnonzero(gained)[:8], np.flatnonzero(blocked)[:4]]):
-            for share in (1.0, rng.uniform()):
-                c, n = moved(centres[m], normals[m], share * shift[m], share * angle[m], rng)
+            disks = [moved(centres[m], normals[m], share * shift[m], share * angle[m], rng)
+                     for share in (1.0, rng.uniform())]
+            foot = chord_foot(centres[m], normals[m])
+            for point, along in (([foot] if near_palm and foot is not None else [])
+                                 + ([] if near_palm else crossings(own, centres[m], normals[m]))):
+                disks += extreme_disks(centres[m], normals[m], shift[m], angle[m], point, along)
+            reached["extremes"] += len(disks) > 2
+            for c, n in disks:
                 assert meets_a_link(own, c, n) or (
                     near_palm and bool(own.chord_in_palm(c[None], n[None], RADIUS)[0]))
 
     check()
-    reach.require(reached, "gained")
+    reach.require(reached, "gained", "extremes")

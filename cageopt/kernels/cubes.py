@@ -45,6 +45,17 @@ def _axis_cell(tris: np.ndarray, g: int, i: int, radius: float
 
 
 @njit(cache=True, fastmath=False)
+def _cell_at(where: np.ndarray, tris: np.ndarray, g: int, i: int, radius: float,
+             centre: np.ndarray, normal: np.ndarray) -> float:
+    """Cell ``i`` of generation ``g``: its centre into ``centre`` (3,), its
+    centre axis into ``normal`` (3,), and its axis turn 2 r sin(α/2) [m]."""
+    for k in range(3):
+        centre[k] = where[g, i, k]
+    normal[0], normal[1], normal[2], turn = _axis_cell(tris, g, i, radius)
+    return turn
+
+
+@njit(cache=True, fastmath=False)
 def _split_axes(tris: np.ndarray, g: int, i: int, h: int, at: int) -> None:
     """The four children of the geodesic triangle ``tris[g, i]`` into
     ``tris[h, at:at + 4]`` (``split_triangles``' order)."""
@@ -150,9 +161,7 @@ def blocked_cubes(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
                 break
             nxt, made, decided = 1 - now, 0, False
             for i in range(size):
-                normal[0], normal[1], normal[2], turn = _axis_cell(tris, now, i, radius)
-                for k in range(3):
-                    centre[k] = where[now, i, k]
+                turn = _cell_at(where, tris, now, i, radius, centre, normal)
                 delta = rho[now, i] + turn
                 spent[c] += 1
                 kind = _classify_one(starts, ends, finger_radius, edge_normals, apothem,

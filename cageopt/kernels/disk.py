@@ -332,9 +332,10 @@ def _classify_one(starts: np.ndarray, ends: np.ndarray, finger_radius: float,
         maybe_free = maybe_free and lower - finger_radius > safety
     if maybe_free and _edge_gap(edge_starts, edge_ends, c, n, radius, steps, safety):
         return FREE
-    # The palm's depth is at most ρ_D max(|n × e_z|, w) ≤ r max(|n × e_z|, w)
-    # − |c_z| (the chord's foot is |c_z| / |n × e_z| ≥ |c_z| from the centre):
-    # below ``need`` by more than rounding, it cannot exceed it.
+    # The palm's depth is at most ρ_D M, M = max(|n × e_z|, w), with
+    # ρ_D ≤ r − |c_z| / |n × e_z| (the chord's foot is that far from the centre),
+    # so at most r M − |c_z| M / |n × e_z| ≤ r M − |c_z|: below ``need`` by more
+    # than rounding, it cannot exceed it.
     if (edge_normals.shape[0] and radius * max(tilt, spared) - abs(c[2]) > need - SLACK
             and _palm(edge_normals, apothem, c, n, radius, chord_steps, spared, need) > need):
         return BLOCKED

@@ -19,7 +19,10 @@ only for a candidate whose margin exceeds that of every candidate whose
 proof failed (a record); the others are counted as skipped, and every
 :data:`RETRY_EVERY`-th of them is proven anyway, so that a failed record
 cannot stop the search. Without a margin floor the first candidate is not
-proven at all: its margin is the first record (:data:`UNPROVEN_FIRST`). The
+proven at all: its margin is the first record (:data:`UNPROVEN_FIRST`), and
+it counts as the first skipped one. The first candidate may be the search's
+start (then the search goes on past it), and a mesh's disk primitive follows
+the same rule, measured on the paper's disk alone. The
 first node where the conditions hold lies where they only just hold, the
 loosest cage the search meets: on the paper's disk, 6 of the first candidates
 of 20 seeds have a proof within the budget, against 81 of the 140 candidates

@@ -70,6 +70,11 @@ def pair_bounds(starts: FloatArray, ends: FloatArray, centres: FloatArray, norma
     return lower, upper
 
 
+def _spared(turn: FloatArray | float, count: int, radius: float) -> FloatArray:
+    """(count,) w = ``turn`` / r: the motion per metre from the centre."""
+    return np.broadcast_to(np.asarray(turn, dtype=float), (count,)) / radius
+
+
 def pierce_depth(bodies: DiskBodies, centres: FloatArray, normals: FloatArray,
                  radius: float, turn: FloatArray | float = 0.0) -> FloatArray:
     """(M,) lower bound [m] on the depth by which the disk pierced by a link
@@ -95,7 +100,7 @@ def pierce_depth(bodies: DiskBodies, centres: FloatArray, normals: FloatArray,
     crossing = bodies.starts[None] + np.clip(t, 0.0, 1.0)[..., None] * axis[None]
     in_disk = radius - np.linalg.norm(crossing - centres[:, None], axis=2)
     along = np.minimum(t, 1.0 - t) * length[None]
-    spared = (np.broadcast_to(np.asarray(turn, dtype=float), (len(centres),)) / radius)[:, None]
+    spared = _spared(turn, len(centres), radius)[:, None]
     depth = bodies.finger_radius + in_disk * spared + np.minimum(in_disk, along) * np.maximum(
         np.abs(rise) / length[None] - spared, 0.0)
     return np.where(inside & (in_disk > 0.0), depth, 0.0).max(axis=1)
@@ -120,12 +125,13 @@ def palm_depth(bodies: DiskBodies, centres: FloatArray, normals: FloatArray,
     direction[:, 0], direction[:, 1] = -horizontal[:, 1] / np.where(ok, tilt, 1.0), \
         horizontal[:, 0] / np.where(ok, tilt, 1.0)
     foot_gap2 = np.sum((foot - centres) ** 2, axis=1)
-    spared = np.broadcast_to(np.asarray(turn, dtype=float), (len(centres),)) / radius
+    spared = _spared(turn, len(centres), radius)
 
     def margin(along: FloatArray) -> FloatArray:
         """The bound at the chord point ``along`` [m] from the foot: t |n × e_z|
         + (ρ_D − t) w with t = min(ρ_D, ρ_P) (no spared motion where t ≤ 0:
-        no sub-disk lies in both); concave without ``turn``."""
+        no sub-disk lies in both); single-peaked where |n × e_z| ≥ w, and
+        where it is not, at most ρ_D w ≤ r w < Δ: the palm cannot block."""
         point = foot + along[:, None] * direction
         in_disk = radius - np.sqrt(foot_gap2 + along * along)
         both = np.minimum(in_disk, bodies.apothem - (point @ bodies.edge_normals.T).max(axis=1))
