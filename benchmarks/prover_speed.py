@@ -10,9 +10,10 @@ the ratios the prover is held to.
 * per proof (this tree): cells, cells per second, and the peak of Python's
   allocations during it (``tracemalloc``: numpy's arrays included), on the
   numpy path and on the compiled kernels;
-* a 2-worker process-pool sweep of disk designs (with their proofs) against
-  one of sphere designs: designs per second, end to end and in the steady
-  state (first chunk to last);
+* a 2-worker process-pool sweep of 100 disk designs (with their proofs)
+  against one of 100 sphere designs, in pairs that alternate which goes first:
+  designs per second, end to end and in the steady state (first chunk to
+  last), and their ratios' medians over the pairs;
 * the paper's RRT (``cageopt plan --method rrt``) on the paper's disk and
   sphere problems over 20 seeds: proven cages and the median time.
 
@@ -165,20 +166,30 @@ def timed_sweep(shape: str, grid: dict[str, Any]) -> dict[str, Any]:
             "statuses": frame["status"].value_counts().to_dict()}
 
 
-def sweeps(size_disk: int, size_sphere: int) -> dict[str, Any]:
-    """2-worker process-pool sweeps of disk and sphere designs."""
-    out: dict[str, Any] = {}
-    for shape, grid in (
-            ("disk", {"hand.palm_side": np.linspace(0.10, 0.13, size_disk),
-                      "object.radius": np.linspace(0.09, 0.11, size_disk)}),
-            ("sphere", {"hand.palm_side": np.linspace(0.10, 0.18, size_sphere),
-                        "object.radius": np.linspace(0.08, 0.14, size_sphere)})):
-        out[shape] = timed_sweep(shape, grid)
-        print(f"sweep {shape}: {out[shape]['designs_per_s']:.2f} designs/s", file=sys.stderr)
-        stop_if_interrupted()
-    out["disk_over_sphere"] = out["disk"]["designs_per_s"] / out["sphere"]["designs_per_s"]
-    out["disk_over_sphere_steady"] = (out["disk"]["steady_designs_per_s"]
-                                      / out["sphere"]["steady_designs_per_s"])
+def sweeps(size_disk: int, size_sphere: int, pairs: int) -> dict[str, Any]:
+    """2-worker process-pool sweeps of disk and sphere designs, ``pairs`` times,
+    the shape that goes first alternating (the first sweep of a process loads
+    what the second finds loaded); the ratios are the medians of the pairs'."""
+    grids = {"disk": {"hand.palm_side": np.linspace(0.10, 0.13, size_disk),
+                      "object.radius": np.linspace(0.09, 0.11, size_disk)},
+             "sphere": {"hand.palm_side": np.linspace(0.10, 0.18, size_sphere),
+                        "object.radius": np.linspace(0.08, 0.14, size_sphere)}}
+    runs: list[dict[str, Any]] = []
+    for pair in range(pairs):
+        order = ("disk", "sphere") if pair % 2 == 0 else ("sphere", "disk")
+        run_pair: dict[str, Any] = {"first": order[0]}
+        for shape in order:
+            run_pair[shape] = timed_sweep(shape, grids[shape])
+            print(f"sweep {shape} (pair {pair}): "
+                  f"{run_pair[shape]['designs_per_s']:.2f} designs/s", file=sys.stderr)
+            stop_if_interrupted()
+        for key, rate in (("disk_over_sphere", "designs_per_s"),
+                          ("disk_over_sphere_steady", "steady_designs_per_s")):
+            run_pair[key] = run_pair["disk"][rate] / run_pair["sphere"][rate]
+        runs.append(run_pair)
+    out: dict[str, Any] = {"pairs": runs, "disk": runs[0]["disk"], "sphere": runs[0]["sphere"]}
+    for key in ("disk_over_sphere", "disk_over_sphere_steady"):
+        out[key] = statistics.median(r[key] for r in runs)
     return out
 
 
@@ -217,7 +228,7 @@ def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
                                      capture_output=True, text=True).stdout.strip()
     results["trees"] = trees(results["base"], args.repeats)
     results["proofs"] = proofs()
-    results["sweeps"] = sweeps(args.disk_grid, args.sphere_grid)
+    results["sweeps"] = sweeps(args.disk_grid, args.sphere_grid, args.sweep_pairs)
     results["rrt"] = rrts(args.seeds)
 
 
@@ -226,6 +237,8 @@ if __name__ == "__main__":
     parser.add_argument("--base", required=True, help="the reference commit")
     parser.add_argument("--repeats", type=int, default=2, help="runs of each tree")
     parser.add_argument("--seeds", type=int, default=20, help="RRT seeds per problem")
-    parser.add_argument("--disk-grid", type=int, default=5, help="disk designs per axis")
+    parser.add_argument("--disk-grid", type=int, default=10, help="disk designs per axis")
     parser.add_argument("--sphere-grid", type=int, default=10, help="sphere designs per axis")
+    parser.add_argument("--sweep-pairs", type=int, default=4,
+                        help="disk and sphere sweeps, alternating which goes first")
     run("prover_speed", measure, parser)

@@ -643,13 +643,17 @@ def prover_speed(data: Data) -> str:
                     num(r["seconds"], 3), count(round(r["cells_per_s"])),
                     num(r["peak_bytes"], 1, 1e-6)) for r in data["proofs"]])
     sw, rr = data["sweeps"], data["rrt"]
-    lines += ["", *grid(("2-worker sweep", "designs", "caged", "designs/s",
-                         "steady designs/s"),
-                        [(shape, sw[shape]["designs"], sw[shape]["caged"],
-                          num(sw[shape]["designs_per_s"], 2),
-                          num(sw[shape]["steady_designs_per_s"], 2))
-                         for shape in ("disk", "sphere")])]
-    lines += ["", f"Disk ÷ sphere designs/s: {sw['disk_over_sphere']:.3f} end to end, "
+    lines += ["", *grid(("pair", "first", "disk designs (caged)", "sphere designs (caged)",
+                         "disk designs/s", "sphere designs/s", "disk ÷ sphere",
+                         "steady disk ÷ sphere"),
+                        [(i, p["first"], f"{p['disk']['designs']} ({p['disk']['caged']})",
+                          f"{p['sphere']['designs']} ({p['sphere']['caged']})",
+                          num(p["disk"]["designs_per_s"], 2),
+                          num(p["sphere"]["designs_per_s"], 2),
+                          num(p["disk_over_sphere"], 3), num(p["disk_over_sphere_steady"], 3))
+                         for i, p in enumerate(sw["pairs"])])]
+    lines += ["", f"2-worker process-pool sweeps; disk ÷ sphere designs/s, the pairs' "
+              f"median: {sw['disk_over_sphere']:.3f} end to end, "
               f"{sw['disk_over_sphere_steady']:.3f} steady (target ≥ 0.1).", ""]
     lines += grid(("paper's RRT", "seeds caged", "median CPU [s]", "proofs run (total)",
                    "proofs skipped (total)"),

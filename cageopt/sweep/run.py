@@ -59,6 +59,7 @@ from cageopt.sweep.mesh_designs import VERIFY_TIME_LIMIT, mesh_row
 from cageopt.sweep.store import (
     SweepStore,
     check_same_problem,
+    load_table_library,
     newest_rows,
     read_part,
     rows_table,
@@ -183,6 +184,7 @@ def sweep(
     runner = make_runner(executor, workers, retries, solve_chunk,  # checks the executor
                          at_most=count)
     runner.start()  # a local pool's workers boot while the designs are prepared
+    load_table_library()  # (and while the parent loads what it builds the table with)
     kept: int | None = None  # this sweep's finished designs in ``out``, once known
     try:
         # Every design must be one the optimiser handles (formulate raises

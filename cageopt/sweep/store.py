@@ -47,6 +47,13 @@ def _schema_fields() -> list[Any]:
     return [pa.field(name, types[name]) for name in RESULT_COLUMNS]
 
 
+def load_table_library() -> None:
+    """Import pyarrow and pandas now [about 0.8 s]: a sweep calls this while its
+    workers boot, so the table is not waited for after the last design."""
+    import pandas  # noqa: F401
+    import pyarrow  # noqa: F401
+
+
 def rows_table(rows: Sequence[Mapping[str, Any]], varied: Sequence[str]) -> Any:
     """A pyarrow Table of result rows: fixed columns typed, varied fields inferred,
     plus ``theta_1 … theta_L`` for plotting."""
