@@ -230,11 +230,13 @@ def test_ctrl_c_after_the_flood_keeps_its_cells(jammed, monkeypatch) -> None:
     assert proof.details.cells == done.details.cells > 0
 
 
-def test_the_default_cube_is_half_the_finger_radius_or_a_fortieth_of_the_disk() -> None:
-    thin = Hand(4, np.array([0.1]), 0.1, 0.001, np.array([[0.0, math.pi]]))
-    assert default_cube(thin, 0.1) == pytest.approx(0.0025)  # 0.1 / 40 > 0.0005
-    thick, _ = posts(4)
-    assert default_cube(thick, 0.1) == pytest.approx(0.015)  # 0.03 / 2 > 0.1 / 40
+def test_the_default_cube_is_half_the_finger_radius_within_400_cubes_a_side() -> None:
+    assert default_cube(0.03, 0.3) == pytest.approx(0.015)  # 0.015 > 2 · 0.3 / 393
+    thin = default_cube(0.001, 0.3)
+    assert thin > 0.0005
+    # The grid: ceil(reach / side) + 2 cubes on each side of the start's, 400 at most.
+    assert 2 * (math.ceil(0.3 / thin) + 2) + 1 <= 400
+    assert 2 * (math.ceil(0.3 / (0.999 * thin)) + 2) + 1 >= 399  # and no coarser than that
 
 
 def test_a_hand_written_finger_by_finger_is_refused_by_name() -> None:

@@ -402,19 +402,18 @@ def test_small_disk_slides_out_of_the_lid_box() -> None:
     assert report.verdict is Verdict.ESCAPES
 
 
-def test_jammed_disk_in_the_lid_box_never_escapes() -> None:
+def test_jammed_disk_in_the_lid_box_is_caged() -> None:
     theta = [math.pi / 2, math.pi / 2]
-    report = verify(lid_box(LID_BOX_CAGED), theta, Pose(np.array([0.0, 0.0, 0.015])),
-                    budget=100_000)
-    assert report.verdict is not Verdict.ESCAPES  # it is caged, by hand
-    if report.verdict is not Verdict.CAGED:
-        # Out of reach of every prover: the cells' first level (1.15 mm × 0.32°, the
-        # Δ of 2 mm posts) holds more than 5 M cells of the component, which is still
-        # incomplete there; the centre flood's cubes pass between the posts (a cube is
-        # blocked only where the disk collides at every axis), and with 3 M cubes it ran
-        # out 0.11 m from the axis, outside the posts.
-        pytest.xfail("known limit: neither the cells nor the centre flood decide a disk "
-                     "jammed 3 mm from thin (2 mm) posts within their budgets")
+    report = verify(lid_box(LID_BOX_CAGED), theta, Pose(np.array([0.0, 0.0, 0.015])))
+    # The cells' first level (1.15 mm × 0.32°, the Δ of 2 mm posts) holds more than
+    # 5 M cells of the component; the centre flood's cubes, under 2 mm, prove it.
+    assert report.verdict is Verdict.CAGED and report.method is Method.CENTRE_FLOOD
+    assert report.capture is not None
+    # Flat, the disk is free with its centre up to 3 mm sideways (its rim 0.1 −
+    # 0.002 − 0.095 from the posts' surfaces) and 13 mm up or down: those centres
+    # are caged with the start. Flat on the lid's bars (z > 0.03 + 0.002), 17 mm
+    # above the start, it is free and outside: no capture reaches that far.
+    assert 0.003 - 1e-9 <= report.capture.translation < 0.032 - 0.015
 
 
 def thick_box(radius: float) -> Problem:

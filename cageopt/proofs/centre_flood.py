@@ -127,7 +127,6 @@ from cageopt._validate import FloatArray, frozen_array
 from cageopt.geometry.grids import NEIGHBOURS
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.tolerances import START_ACCURACY
-from cageopt.hand import Hand
 from cageopt.objects import Pose
 from cageopt.problem import Problem
 from cageopt.proofs import budget as budgets
@@ -161,6 +160,11 @@ PER_CUBE_RUNGS = (PER_CUBE, 4 * PER_CUBE, 16 * PER_CUBE)
 FIRST_RUNG_CELLS = 1_000_000
 #: Default smallest Δ [m] of a cell, as a fraction of the flood's cube side.
 FINEST_FRACTION = 0.05
+#: The most cubes the flood's grid spans along an axis (its dense region is
+#: this³ bytes, 64 MB): on the lid box of tests/test_verify_cspace.py (2 mm
+#: posts, a disk of 0.095 m) cubes of 1.6 mm or less prove the cage and 2 mm
+#: or more run out of cells; its 0.198 m reach gives 1.0 mm.
+MAX_GRID_CUBES = 400
 _SQRT3 = math.sqrt(3.0)
 #: The proof's status in a certificate, by verdict (and reason when unknown).
 _STATUS = {Verdict.CAGED: "proven", Verdict.ESCAPES: "escapes",
@@ -245,11 +249,13 @@ class FloodDetails:
         }
 
 
-def default_cube(hand: Hand, radius: float) -> float:
-    """The flood's default cube side [m]: half the finger radius, but no less
-    than 1/40 of the disk's radius (a cube's half diagonal must stay below the
-    depth by which a blocked disk can penetrate a finger)."""
-    return max(0.5 * float(hand.finger_radius), radius / 40.0)
+def default_cube(finger_radius: float, reach: float) -> float:
+    """The flood's default cube side [m]: half the finger radius (a cube's half
+    diagonal, 0.87 of it, must stay below the depth by which a blocked disk can
+    penetrate a finger), but no less than what keeps the grid within
+    :data:`MAX_GRID_CUBES` a side, ``reach`` [m] being the distance from the
+    start centre to the farthest point of the ball the flood covers."""
+    return max(0.5 * float(finger_radius), 2.0 * reach / (MAX_GRID_CUBES - 7))
 
 
 def flood_capture(component: np.ndarray, side: float, lift: float = 0.0) -> Capture:
@@ -330,14 +336,20 @@ def _one_flood(space: _CubeSpace, start: np.ndarray, exit_gap: Any, deadline: fl
                  deadline=deadline)
 
 
-def _grid(centre: FloatArray, side: float, ball: tuple[FloatArray, float]
-          ) -> tuple[int, float, FloatArray]:
+def _reach(centre: FloatArray, shape: HandShape, radius: float) -> float:
+    """The distance [m] from ``centre`` (3,) to the farthest point of the ball
+    holding every hand body grown by the disk's ``radius`` [m]."""
+    ball_centre, ball_radius = shape.bounding_sphere()
+    return float(np.linalg.norm(centre - ball_centre)) + ball_radius + radius
+
+
+def _grid(centre: FloatArray, side: float, reach: float) -> tuple[int, float, FloatArray]:
     """The flood's grid: ``span`` (cube (i, j, k) is centred at ``origin + side
-    ((i, j, k) − span)``; the grid covers the ball with one layer to spare, so a
-    cube on its border meets the outside), the ``lift`` along z that makes the
+    ((i, j, k) − span)``; the grid covers the ball, which is within ``reach``
+    [m] of ``centre`` (3,) (:func:`_reach`), with one layer to spare, so a cube
+    on its border meets the outside), the ``lift`` along z that makes the
     palm's plane z = 0 a plane of cube faces, and the ``origin`` (3,) [m]."""
-    ball_centre, ball_radius = ball
-    span = math.ceil((float(np.linalg.norm(centre - ball_centre)) + ball_radius) / side) + 2
+    span = math.ceil(reach / side) + 2
     lift = (-float(centre[2]) - 0.5 * side) % side
     lift = lift - side if lift > 0.5 * side else lift
     return span, lift, centre + np.array([0.0, 0.0, lift])
@@ -394,8 +406,9 @@ def prove_disk_cage(problem: Problem, theta: Any, pose: Pose, *,
     theta = hand.check_theta(theta)
     budget = budget or budgets.Budget()
     cells = budget.cells_or(DEFAULT_CELLS)
-    side = float(cube) if cube is not None else default_cube(hand, radius)
     shape = HandShape.of(hand, theta)
+    side = float(cube) if cube is not None else default_cube(
+        hand.finger_radius, _reach(np.asarray(pose.position, dtype=float), shape, radius))
     spent = CellBudget(cells, budget.deadline)
     details: dict[str, Any] = {"cube": side, "cubes": 0, "walls": 0, "cells": 0, "point": None,
                                "budget": cells}
@@ -427,8 +440,8 @@ def _flood(problem: Problem, hand_at: tuple[HandShape, DiskBodies], pose: Pose, 
     start_axis = pose.rotation[:, 2] / float(np.linalg.norm(pose.rotation[:, 2]))
     ball_centre, ball_radius = shape.bounding_sphere()
     ball_radius += radius
-    span, lift, origin = _grid(centre, side, (ball_centre, ball_radius))
-    canonical, reach = symmetry(hand.fingers, centre), 0.5 * side * _SQRT3
+    span, lift, origin = _grid(centre, side, _reach(centre, shape, radius))
+    canonical, half_diagonal = symmetry(hand.fingers, centre), 0.5 * side * _SQRT3
 
     def centres_of(index: IntArray) -> FloatArray:
         return origin + side * (index - span)
@@ -443,7 +456,7 @@ def _flood(problem: Problem, hand_at: tuple[HandShape, DiskBodies], pose: Pose, 
     space.blocked = cubes
 
     def exit_gap(keys: np.ndarray) -> FloatArray:
-        away = np.linalg.norm(centres_of(space.index(keys)) - ball_centre, axis=1) + reach
+        away = np.linalg.norm(centres_of(space.index(keys)) - ball_centre, axis=1) + half_diagonal
         return np.where(away >= ball_radius, -np.inf, np.inf)
 
     # The start's cube holds the (collision-free) start pose: it is passable.
@@ -468,4 +481,5 @@ def _flood(problem: Problem, hand_at: tuple[HandShape, DiskBodies], pose: Pose, 
     return proof(Verdict.CAGED, capture=flood_capture(details["component"], side, lift))
 
 
-__all__ = ["DEFAULT_CELLS", "FloodDetails", "default_cube", "flood_capture", "prove_disk_cage"]
+__all__ = ["DEFAULT_CELLS", "MAX_GRID_CUBES", "FloodDetails", "default_cube", "flood_capture",
+           "prove_disk_cage"]
