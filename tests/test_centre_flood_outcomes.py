@@ -30,6 +30,7 @@ from test_flood_fast import posts as lidded_posts
 
 from cageopt import Pose, Problem, load_problem
 from cageopt.errors import ProblemError, UnsupportedProblemError
+from cageopt.geometry.hand_shape import HandShape
 from cageopt.hand import Hand
 from cageopt.objects import Disk
 from cageopt.proofs import Budget, Method, Reason, Verdict
@@ -231,12 +232,36 @@ def test_ctrl_c_after_the_flood_keeps_its_cells(jammed, monkeypatch) -> None:
 
 
 def test_the_default_cube_is_half_the_finger_radius_within_400_cubes_a_side() -> None:
+    # A grid of 2 ceil(reach / h) + 5 cubes a side (the start's, ceil(reach / h)
+    # reaching B and 2 to spare each way) has fewer than 2 reach / h + 7: at most
+    # 400 for h ≥ 2 reach / 393.
     assert default_cube(0.03, 0.3) == pytest.approx(0.015)  # 0.015 > 2 · 0.3 / 393
     thin = default_cube(0.001, 0.3)
-    assert thin > 0.0005
-    # The grid: ceil(reach / side) + 2 cubes on each side of the start's, 400 at most.
+    assert thin == pytest.approx(2 * 0.3 / 393)
     assert 2 * (math.ceil(0.3 / thin) + 2) + 1 <= 400
-    assert 2 * (math.ceil(0.3 / (0.999 * thin)) + 2) + 1 >= 399  # and no coarser than that
+
+
+def test_a_thin_hand_floods_the_cubes_its_reach_allows() -> None:
+    """Posts of 1 mm, second links straight up, a disk of 6.2 cm: it slides out,
+    and the proof's cube is set by B (from this file's joints) grown by r."""
+    theta = [0.5 * math.pi, 0.0]
+    hand = Hand(8, np.array([POST, LID]), RING, 0.001, np.array([[0.0, math.pi]] * 2))
+    proof = disk_flood(hand, theta, 0.062, START, UP)
+    assert proof.verdict is Verdict.ESCAPES
+    vertices = hand_joints(8, RING, [POST, LID], theta).reshape(-1, 3)
+    centre = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
+    reach = (float(np.linalg.norm(START - centre))
+             + float(np.linalg.norm(vertices - centre, axis=1).max()) + 0.001 + 0.062)
+    assert proof.details.cube == pytest.approx(2 * reach / 393)
+    # B is centred on the joints' bounding box; the grid covers it from any start.
+    shape = HandShape.of(hand, theta)
+    ball = float(np.linalg.norm(vertices - centre, axis=1).max()) + 0.001 + 0.062
+    assert centre_flood_module._reach(centre, shape, 0.062) == pytest.approx(ball)
+    for start in (START, START + np.array([0.3, -0.2, 0.1])):
+        farthest = float(np.linalg.norm(vertices - start, axis=1).max()) + 0.001 + 0.062
+        slack = 2.0 * float(np.linalg.norm(start - centre))
+        assert farthest - 1e-12 <= centre_flood_module._reach(start, shape, 0.062) \
+            <= farthest + slack + 1e-12
 
 
 def test_a_hand_written_finger_by_finger_is_refused_by_name() -> None:

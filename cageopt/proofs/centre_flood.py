@@ -408,7 +408,7 @@ def prove_disk_cage(problem: Problem, theta: Any, pose: Pose, *,
     cells = budget.cells_or(DEFAULT_CELLS)
     shape = HandShape.of(hand, theta)
     side = float(cube) if cube is not None else default_cube(
-        hand.finger_radius, _reach(np.asarray(pose.position, dtype=float), shape, radius))
+        hand.finger_radius, _reach(pose.position, shape, radius))
     spent = CellBudget(cells, budget.deadline)
     details: dict[str, Any] = {"cube": side, "cubes": 0, "walls": 0, "cells": 0, "point": None,
                                "budget": cells}
