@@ -241,27 +241,28 @@ def test_the_default_cube_is_half_the_finger_radius_within_400_cubes_a_side() ->
     assert 2 * (math.ceil(0.3 / thin) + 2) + 1 <= 400
 
 
-def test_a_thin_hand_floods_the_cubes_its_reach_allows() -> None:
-    """Posts of 1 mm, second links straight up, a disk of 6.2 cm: it slides out,
-    and the proof's cube is set by B (from this file's joints) grown by r."""
+def test_a_thin_hand_s_proof_takes_the_cube_its_reach_allows() -> None:
+    """Posts of 1 mm, second links straight up, a disk of 6.2 cm (it slides out):
+    the proof's cube is set by B (from this file's joints) grown by r, and that
+    cube's grid covers B within 400 cubes a side."""
     theta = [0.5 * math.pi, 0.0]
     hand = Hand(8, np.array([POST, LID]), RING, 0.001, np.array([[0.0, math.pi]] * 2))
     proof = disk_flood(hand, theta, 0.062, START, UP)
     assert proof.verdict is Verdict.ESCAPES
     vertices = hand_joints(8, RING, [POST, LID], theta).reshape(-1, 3)
-    centre = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
-    reach = (float(np.linalg.norm(START - centre))
-             + float(np.linalg.norm(vertices - centre, axis=1).max()) + 0.001 + 0.062)
-    assert proof.details.cube == pytest.approx(2 * reach / 393)
-    # B is centred on the joints' bounding box; the grid covers it from any start.
-    shape = HandShape.of(hand, theta)
+    centre = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))  # B's
     ball = float(np.linalg.norm(vertices - centre, axis=1).max()) + 0.001 + 0.062
-    assert centre_flood_module._reach(centre, shape, 0.062) == pytest.approx(ball)
-    for start in (START, START + np.array([0.3, -0.2, 0.1])):
-        farthest = float(np.linalg.norm(vertices - start, axis=1).max()) + 0.001 + 0.062
-        slack = 2.0 * float(np.linalg.norm(start - centre))
-        assert farthest - 1e-12 <= centre_flood_module._reach(start, shape, 0.062) \
-            <= farthest + slack + 1e-12
+    reach = float(np.linalg.norm(START - centre)) + ball
+    side = proof.details.cube
+    assert side == pytest.approx(2 * reach / 393)
+    span, _, _ = centre_flood_module._grid(START, side, reach)
+    assert span * side >= reach + side and 2 * span + 1 <= 400
+    shape = HandShape.of(hand, theta)
+    for start in (centre, START, START + np.array([0.3, -0.2, 0.1])):
+        got = centre_flood_module._reach(start, shape, 0.062)
+        assert got == pytest.approx(float(np.linalg.norm(start - centre)) + ball, abs=1e-12)
+        # The grid covers every body point grown by r, seen from the start.
+        assert got >= float(np.linalg.norm(vertices - start, axis=1).max()) + 0.063 - 1e-12
 
 
 def test_a_hand_written_finger_by_finger_is_refused_by_name() -> None:

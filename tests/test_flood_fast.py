@@ -76,7 +76,7 @@ def test_the_jammed_disk_is_proven_and_every_free_motion_stays_in_the_flood(cage
     flood = proof.details
     assert proof.verdict is Verdict.CAGED and proof.proven and not proof.ran_out
     assert flood.component is not None and len(flood.component) == flood.cubes
-    assert flood.cube == pytest.approx(0.5 * FINGER)  # half the finger radius (> r / 40)
+    assert flood.cube == pytest.approx(0.5 * FINGER)  # half the finger radius
     assert abs(flood.lift) <= 0.5 * flood.cube
     # The palm z = 0 is a plane of cube faces: (0.01 + lift) is a multiple of the side
     # plus half of one.

@@ -410,10 +410,11 @@ def test_jammed_disk_in_the_lid_box_is_caged() -> None:
     assert report.verdict is Verdict.CAGED and report.method is Method.CENTRE_FLOOD
     assert report.capture is not None
     # Flat, the disk is free with its centre up to 3 mm sideways (its rim 0.1 −
-    # 0.002 − 0.095 from the posts' surfaces) and 13 mm up or down: those centres
-    # are caged with the start. Flat on the lid's bars (z > 0.03 + 0.002), 17 mm
-    # above the start, it is free and outside: no capture reaches that far.
-    assert 0.003 - 1e-9 <= report.capture.translation < 0.032 - 0.015
+    # 0.002 − 0.095 from the posts' surfaces), 13 mm up and 15 mm down: every cube
+    # touching those centres is caged with the start. Flat on the lid's bars (z >
+    # 0.03 + 0.002), 17 mm above the start, it is free and outside: no capture
+    # reaches past that.
+    assert 0.003 - 1e-9 <= report.capture.translation <= 0.032 - 0.015
 
 
 def thick_box(radius: float) -> Problem:

@@ -160,10 +160,8 @@ PER_CUBE_RUNGS = (PER_CUBE, 4 * PER_CUBE, 16 * PER_CUBE)
 FIRST_RUNG_CELLS = 1_000_000
 #: Default smallest Δ [m] of a cell, as a fraction of the flood's cube side.
 FINEST_FRACTION = 0.05
-#: The most cubes the flood's grid spans along an axis (its dense region is
-#: this³ bytes, 64 MB): on the lid box of tests/test_verify_cspace.py (2 mm
-#: posts, a disk of 0.095 m) cubes of 1.6 mm or less prove the cage and 2 mm
-#: or more run out of cells; its 0.198 m reach gives 1.0 mm.
+#: The most cubes the flood's grid spans along an axis: its dense region is
+#: this³ bytes (64 MB).
 MAX_GRID_CUBES = 400
 _SQRT3 = math.sqrt(3.0)
 #: The proof's status in a certificate, by verdict (and reason when unknown).
@@ -250,11 +248,13 @@ class FloodDetails:
 
 
 def default_cube(finger_radius: float, reach: float) -> float:
-    """The flood's default cube side [m]: half the finger radius (a cube's half
-    diagonal, 0.87 of it, must stay below the depth by which a blocked disk can
-    penetrate a finger), but no less than what keeps the grid within
-    :data:`MAX_GRID_CUBES` a side, ``reach`` [m] being the distance from the
-    start centre to the farthest point of the ball the flood covers."""
+    """The flood's default cube side [m]: half the finger radius, so that a
+    cube's half diagonal, 0.87 of it, is below the depth by which a blocked disk
+    can penetrate a finger (every side is sound; this one lets thin fingers
+    block), but no less than what keeps the grid within :data:`MAX_GRID_CUBES`
+    a side, ``reach`` [m] being the distance from the start centre to the
+    farthest point of the ball the flood covers (:func:`_grid`: 2 ceil(reach /
+    side) + 5 cubes, fewer than 2 reach / side + 7)."""
     return max(0.5 * float(finger_radius), 2.0 * reach / (MAX_GRID_CUBES - 7))
 
 

@@ -184,9 +184,9 @@ def sweep(
     runner = make_runner(executor, workers, retries, solve_chunk,  # checks the executor
                          at_most=count)
     runner.start()  # a local pool's workers boot while the designs are prepared
-    load_table_library()  # (and while the parent loads what it builds the table with)
     kept: int | None = None  # this sweep's finished designs in ``out``, once known
     try:
+        load_table_library()  # (and while the parent loads what it builds the table with)
         # Every design must be one the optimiser handles (formulate raises
         # UnsupportedProblemError for meshes, tilted disks …): refused here, not
         # recorded as a column of error rows after solving nothing.
