@@ -31,6 +31,7 @@ from cageopt.proofs.flood import (
     SortedRegion,
     flood,
     unique_first,
+    unique_keys,
 )
 
 LENGTH = 10
@@ -191,3 +192,22 @@ def test_unique_first_keeps_each_keys_first_companion() -> None:
 
     check()
     require(reached, "long with repeats")
+
+
+def test_unique_keys_are_the_sorted_set_of_the_keys() -> None:
+    """Random int64 keys, some with repeats, some across 2⁴⁰ (the cells' tagged
+    keys are that wide), some empty: the sorted set, computed by Python."""
+    reached = counter("test_flood_engine: unique_keys")
+
+    @settings(max_examples=60, deadline=None)
+    @given(st.integers(0, 400), st.integers(0, 2 ** 32 - 1), st.sampled_from([41, 2 ** 40]))
+    def check(length: int, seed: int, span: int) -> None:
+        keys = np.random.default_rng(seed).integers(0, span, length)
+        got = unique_keys(keys)
+        assert got.tolist() == sorted(set(keys.tolist())) and got.dtype == np.int64
+        reached["cases"] += 1
+        reached["repeats"] += len(set(keys.tolist())) < length
+        reached["empty"] += length == 0
+
+    check()
+    require(reached, "repeats")

@@ -58,7 +58,7 @@ from cageopt.objects import Pose
 from cageopt.problem import Problem
 from cageopt.proofs.budget import clock
 from cageopt.proofs.cells import BATCH, Grid, LevelSpace, chain_escape, levels, open_run
-from cageopt.proofs.flood import BLOCKED, MIXED, Flood, Region, SortedRegion, flood
+from cageopt.proofs.flood import BLOCKED, MIXED, Flood, Region, SortedRegion, flood, unique_keys
 from cageopt.proofs.paths import Exits
 from cageopt.proofs.result import Capture, Proof, Reason, Verdict
 
@@ -107,8 +107,8 @@ class Tree:
 
     def refined_since(self, mark: int) -> np.ndarray:
         """Sorted tagged keys of the leaves refined since :attr:`mark` was ``mark``."""
-        return np.unique(np.concatenate([np.zeros(0, dtype=np.int64),
-                                         *self._refinements[mark:]]))
+        return unique_keys(np.concatenate([np.zeros(0, dtype=np.int64),
+                                           *self._refinements[mark:]]))
 
     def is_refined(self, level: int, keys: np.ndarray) -> np.ndarray:
         """(M,) whether each level-``level`` cell key is refined."""
@@ -228,7 +228,8 @@ class Tree:
         done = []
         for level, at in self._by_level(keys):
             if level < len(self.grids) - 1:
-                self.refined[level] = np.union1d(self.refined[level], untagged(keys[at]))
+                self.refined[level] = unique_keys(np.concatenate([self.refined[level],
+                                                                  untagged(keys[at])]))
                 done.append(keys[at])
         self._refinements.extend(done)
         return sum(len(part) for part in done)
@@ -271,11 +272,11 @@ class Tree:
             cells = self.grids[a].cells(untagged(keys[at]))
             for j in range(a):
                 grid = self.grids[j]
-                ancestors = np.unique(grid.key(self.ancestor(a, cells, j)))  # many share one
+                ancestors = unique_keys(grid.key(self.ancestor(a, cells, j)))  # many share one
                 targets, _ = grid.steps(grid.cells(ancestors))
-                found = np.unique(grid.key(targets))
+                found = unique_keys(grid.key(targets))
                 out.append(tagged(j, found[self.is_leaf(j, found)]))
-        return np.unique(np.concatenate(out)) if out else keys[:0]
+        return unique_keys(np.concatenate(out)) if out else keys[:0]
 
     def leaves_of(self, keys: np.ndarray) -> np.ndarray:
         """The tagged leaves inside refined tagged cells ``keys``."""
@@ -319,13 +320,13 @@ class Tree:
         neighbours in the component, below the finest level, those ``order``
         chooses (one of :data:`ORDERS`, or a function of those candidates)."""
         ring, _ = self.neighbours(chain)
-        near = np.unique(np.concatenate([chain, ring]))
+        near = unique_keys(np.concatenate([chain, ring]))
         near = near[region.classes_of(near) == MIXED]
         near = near[level_of(near) < len(self.grids) - 1]
         if near.size == 0:
             return near
         if callable(order):
-            return np.unique(order(near))
+            return unique_keys(order(near))
         pick = level_of(near).min() if order == "coarse" else level_of(near).max()
         return near[level_of(near) == pick]
 
@@ -369,7 +370,7 @@ def reopen(tree: Tree, region: SortedRegion, refined: np.ndarray, pending: np.nd
     region.remove(gone)
     kept = gone[~np.isin(gone, refined, assume_unique=True)]
     touched = tree.adjacent(np.concatenate([tree.leaves_of(refined), kept]))
-    candidates = np.union1d(touched, pending)
+    candidates = unique_keys(np.concatenate([touched, pending]))
     classes = region.classes_of(candidates)
     return region, candidates[(classes >= 0) & (classes != BLOCKED)]
 
@@ -465,7 +466,7 @@ def prove_adaptive(problem: Problem, theta: Any, pose: Pose, *, budget: int, res
         ended = run.settled(done, partial(_capture, tree, done.region, position, rotation))
         if ended is not None:
             return None
-        picks = tree.leaking(done.region, np.unique(np.concatenate(chains)), order)
+        picks = tree.leaking(done.region, unique_keys(np.concatenate(chains)), order)
         if deadline is not None and clock() > deadline:
             ended = run.proof(Verdict.UNKNOWN, Reason.TIME)
             return None

@@ -27,7 +27,16 @@ import numpy as np
 from cageopt._validate import FloatArray
 from cageopt.geometry.tolerances import SAFETY
 from cageopt.proofs.adaptive import Tree, level_of, reopen, settle
-from cageopt.proofs.flood import BLOCKED, FREE, End, Flood, Region, SortedRegion, flood
+from cageopt.proofs.flood import (
+    BLOCKED,
+    FREE,
+    End,
+    Flood,
+    Region,
+    SortedRegion,
+    flood,
+    unique_keys,
+)
 
 #: Cells a lowest-first flood expands at a time (fewer: closer to the exact order).
 LOWEST_FIRST_BATCH = 256
@@ -128,7 +137,7 @@ def refine_until_settled(space: TreeCeiling, start_pose: tuple[FloatArray, Float
     def pick(done: Flood, chains: tuple[np.ndarray, ...]) -> np.ndarray | None:
         if done.end is not End.EXIT or tree.evaluated >= budget:
             return None
-        return tree.leaking(done.region, np.unique(np.concatenate(chains)), _every_level)
+        return tree.leaking(done.region, unique_keys(np.concatenate(chains)), _every_level)
 
     settled = settle(tree, start_pose, flood_from, pick, region, frontier)
     done = settled.flood
@@ -163,8 +172,8 @@ def raised(space: TreeCeiling, below: Complete, start: np.ndarray) -> tuple[Sort
         return resumed, frontier
     from_ = resumed.parents[np.isin(resumed.keys, lifted, assume_unique=True)]
     resumed.remove(lifted)
-    from_ = np.unique(from_)
-    return resumed, np.union1d(frontier, from_[resumed.classes_of(from_) >= 0])
+    from_ = unique_keys(from_)
+    return resumed, unique_keys(np.concatenate([frontier, from_[resumed.classes_of(from_) >= 0]]))
 
 
 def _every_level(candidates: np.ndarray) -> np.ndarray:

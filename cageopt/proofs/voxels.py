@@ -49,7 +49,7 @@ from cageopt.geometry.grids import NEIGHBOURS
 from cageopt.geometry.hand_shape import HandShape
 from cageopt.geometry.tolerances import CONTACT_ACCURACY, RELATIVE
 from cageopt.objects import IDENTITY_QUATERNION, Pose, Sphere
-from cageopt.proofs.flood import BLOCKED, FREE, MIXED, DenseRegion, End, flood
+from cageopt.proofs.flood import BLOCKED, FREE, MIXED, DenseRegion, End, flood, unique_keys
 from cageopt.proofs.paths import State, recheck, retreat
 from cageopt.proofs.result import Method, Proof, Reason, Verdict
 
@@ -321,7 +321,7 @@ def _escape(shape: HandShape, sphere: Sphere, moves: FloatArray, grid: _Grid,
         gap = grid.to_boundary(keys)
         return np.where(beyond | (gap == 0), -np.inf, gap)
 
-    seeds = np.unique(grid.key(near))
+    seeds = unique_keys(grid.key(near))
     done = flood(_Voxels(grid, (FREE,)), seeds, exit_gap=target_gap, batch=_BATCH,
                  region=grid.region(seeds, parents=True))
     if done.end is End.INTERRUPTED:
