@@ -36,7 +36,8 @@ def test_the_grid_covers_the_ball_and_puts_the_palm_on_cube_faces(start_z: float
     """Cubes of 0.25 m, B of radius 0.5 m centred 1 m from the start along x:
     its farthest point is 1.5 m = 6 sides away, so 8 layers each side."""
     centre = np.array([0.0, 0.0, start_z])
-    span, got_lift, origin = centre_flood._grid(centre, 0.25, 1.0 + 0.5)
+    span, got_lift, origin = centre_flood._grid(centre, 0.25,
+                                                (centre + np.array([1.0, 0.0, 0.0]), 0.5))
     assert span == 8
     assert got_lift == pytest.approx(lift, abs=1e-12)
     np.testing.assert_allclose(origin, [0.0, 0.0, start_z + lift], atol=1e-12)

@@ -238,7 +238,8 @@ def test_the_default_cube_is_half_the_finger_radius_within_400_cubes_a_side() ->
     assert default_cube(0.03, 0.3) == pytest.approx(0.015)  # 0.015 > 2 · 0.3 / 393
     thin = default_cube(0.001, 0.3)
     assert thin == pytest.approx(2 * 0.3 / 393)
-    assert 2 * (math.ceil(0.3 / thin) + 2) + 1 <= 400
+    span, _, _ = centre_flood_module._grid(np.zeros(3), thin, (np.zeros(3), 0.3))
+    assert 2 * span + 1 <= 400
 
 
 def test_a_thin_hand_s_proof_takes_the_cube_its_reach_allows() -> None:
@@ -255,11 +256,13 @@ def test_a_thin_hand_s_proof_takes_the_cube_its_reach_allows() -> None:
     reach = float(np.linalg.norm(START - centre)) + ball
     side = proof.details.cube
     assert side == pytest.approx(2 * reach / 393)
-    span, _, _ = centre_flood_module._grid(START, side, reach)
+    span, _, _ = centre_flood_module._grid(START, side, (centre, ball))
     assert span * side >= reach + side and 2 * span + 1 <= 400
-    shape = HandShape.of(hand, theta)
+    grown = centre_flood_module._grown_ball(HandShape.of(hand, theta), 0.062)
+    np.testing.assert_allclose(grown[0], centre, atol=1e-12)
+    assert grown[1] == pytest.approx(ball, abs=1e-12)
     for start in (centre, START, START + np.array([0.3, -0.2, 0.1])):
-        got = centre_flood_module._reach(start, shape, 0.062)
+        got = centre_flood_module._reach(start, grown)
         assert got == pytest.approx(float(np.linalg.norm(start - centre)) + ball, abs=1e-12)
         # The grid covers every body point grown by r, seen from the start.
         assert got >= float(np.linalg.norm(vertices - start, axis=1).max()) + 0.063 - 1e-12

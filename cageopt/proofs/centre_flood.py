@@ -336,20 +336,26 @@ def _one_flood(space: _CubeSpace, start: np.ndarray, exit_gap: Any, deadline: fl
                  deadline=deadline)
 
 
-def _reach(centre: FloatArray, shape: HandShape, radius: float) -> float:
-    """The distance [m] from ``centre`` (3,) to the farthest point of the ball
-    holding every hand body grown by the disk's ``radius`` [m]."""
+def _grown_ball(shape: HandShape, radius: float) -> tuple[FloatArray, float]:
+    """B: centre (3,) and radius [m] of the ball holding every hand body grown
+    by the disk's ``radius`` [m]."""
     ball_centre, ball_radius = shape.bounding_sphere()
-    return float(np.linalg.norm(centre - ball_centre)) + ball_radius + radius
+    return ball_centre, ball_radius + radius
 
 
-def _grid(centre: FloatArray, side: float, reach: float) -> tuple[int, float, FloatArray]:
+def _reach(centre: FloatArray, ball: tuple[FloatArray, float]) -> float:
+    """The distance [m] from ``centre`` (3,) to the farthest point of ``ball``."""
+    return float(np.linalg.norm(centre - ball[0])) + ball[1]
+
+
+def _grid(centre: FloatArray, side: float, ball: tuple[FloatArray, float]
+          ) -> tuple[int, float, FloatArray]:
     """The flood's grid: ``span`` (cube (i, j, k) is centred at ``origin + side
-    ((i, j, k) − span)``; the grid covers the ball, which is within ``reach``
-    [m] of ``centre`` (3,) (:func:`_reach`), with one layer to spare, so a cube
-    on its border meets the outside), the ``lift`` along z that makes the
-    palm's plane z = 0 a plane of cube faces, and the ``origin`` (3,) [m]."""
-    span = math.ceil(reach / side) + 2
+    ((i, j, k) − span)``; the grid covers the ball, within :func:`_reach` of
+    ``centre`` (3,), with one layer to spare, so a cube on its border meets
+    the outside), the ``lift`` along z that makes the palm's plane z = 0 a
+    plane of cube faces, and the ``origin`` (3,) [m]."""
+    span = math.ceil(_reach(centre, ball) / side) + 2
     lift = (-float(centre[2]) - 0.5 * side) % side
     lift = lift - side if lift > 0.5 * side else lift
     return span, lift, centre + np.array([0.0, 0.0, lift])
@@ -408,7 +414,7 @@ def prove_disk_cage(problem: Problem, theta: Any, pose: Pose, *,
     cells = budget.cells_or(DEFAULT_CELLS)
     shape = HandShape.of(hand, theta)
     side = float(cube) if cube is not None else default_cube(
-        hand.finger_radius, _reach(pose.position, shape, radius))
+        hand.finger_radius, _reach(pose.position, _grown_ball(shape, radius)))
     spent = CellBudget(cells, budget.deadline)
     details: dict[str, Any] = {"cube": side, "cubes": 0, "walls": 0, "cells": 0, "point": None,
                                "budget": cells}
@@ -438,9 +444,8 @@ def _flood(problem: Problem, hand_at: tuple[HandShape, DiskBodies], pose: Pose, 
     shape, bodies = hand_at
     centre = np.asarray(pose.position, dtype=float)
     start_axis = pose.rotation[:, 2] / float(np.linalg.norm(pose.rotation[:, 2]))
-    ball_centre, ball_radius = shape.bounding_sphere()
-    ball_radius += radius
-    span, lift, origin = _grid(centre, side, _reach(centre, shape, radius))
+    ball_centre, ball_radius = ball = _grown_ball(shape, radius)
+    span, lift, origin = _grid(centre, side, ball)
     canonical, half_diagonal = symmetry(hand.fingers, centre), 0.5 * side * _SQRT3
 
     def centres_of(index: IntArray) -> FloatArray:

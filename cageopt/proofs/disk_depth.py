@@ -211,12 +211,12 @@ def kernel_bodies(bodies: DiskBodies) -> tuple[FloatArray, FloatArray, float, Fl
 
 
 def classify_cells(bodies: DiskBodies, centres: FloatArray, normals: FloatArray, radius: float,
-                   delta: FloatArray, turn: FloatArray | None = None) -> np.ndarray:
+                   delta: FloatArray, turn: FloatArray | float = 0.0) -> np.ndarray:
     """(M,) int8 classes of the centre flood's cells (centre disks (M, 3) and
     (M, 3), Δ (M,) [m], of which ``turn`` (M,) [m] is the axis turn's part,
-    default none): FREE where :func:`provably_free`, else BLOCKED where the
+    default 0): FREE where :func:`provably_free`, else BLOCKED where the
     :func:`penetration` depth exceeds Δ + 10⁻⁹ m, else OPEN."""
-    turn = np.zeros(len(centres)) if turn is None else turn
+    turn = np.broadcast_to(turn, (len(centres),))
     if kernels.compiled(len(centres)):
         classify = kernels.kernel("disk", "classify")
         starts, ends, fr, normals_e, apothem, edge_starts, edge_ends = kernel_bodies(bodies)

@@ -256,18 +256,22 @@ def unique_keys(keys: np.ndarray) -> np.ndarray:
     them, by a sort and a mask: numpy 2.4's ``unique`` hashes first, 20–60×
     slower on 10⁴–3·10⁶ int64 keys (measured on these machines)."""
     keys = np.sort(np.asarray(keys).ravel())
-    first = np.ones(len(keys), dtype=bool)
-    first[1:] = keys[1:] != keys[:-1]
-    return keys[first]
+    return keys[_run_starts(keys)]
 
 
 def unique_first(keys: np.ndarray, companions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Sorted unique ``keys`` with the companion of each key's first occurrence."""
     order = np.argsort(keys, kind="stable")
     keys, companions = keys[order], companions[order]
+    first = _run_starts(keys)
+    return keys[first], companions[first]
+
+
+def _run_starts(keys: np.ndarray) -> np.ndarray:
+    """(M,) whether each of the sorted ``keys`` is the first of its value."""
     first = np.ones(len(keys), dtype=bool)
     first[1:] = keys[1:] != keys[:-1]
-    return keys[first], companions[first]
+    return first
 
 
 #: How near the exit region a cell is (< SAFETY: it may hold an exit pose), for
