@@ -622,6 +622,25 @@ def refactor_cost(data: Data) -> str:
     return _finish(lines, data, "python benchmarks/refactor_cost.py --base REV")
 
 
+#: The proofs of cell_kernels.py, as the table names them.
+_KERNEL_PROOFS = {"cells": "uniform cells, 0.85 θ̄ (2 M cells)",
+                  "adaptive": "leak-directed refinement, 0.8 θ̄ (60 s)"}
+
+
+def cell_kernels(data: Data) -> str:
+    lines = grid(("proof", "tree, path", "verdict", "cells visited", "cells classified",
+                  "CPU [s]", "classified per CPU s"),
+                 [(_KERNEL_PROOFS[r["proof"]], r["case"], r["verdict"], count(r["cells"]),
+                   count(r["evaluated"]),
+                   num(r["cpu_s"], 3), count(round(r["evaluated_per_cpu_s"])))
+                  for r in data["rows"]])
+    lines += ["", f"The kernels, this tree ÷ the reference tree ({data['base']}): uniform "
+              f"cells {data['cells_over_reference']:.2f}×, leak-directed refinement "
+              f"{data['adaptive_over_reference']:.2f}×; ÷ this tree's numpy path: "
+              f"{data['cells_over_numpy']:.2f}× and {data['adaptive_over_numpy']:.2f}×."]
+    return _finish(lines, data, f"python benchmarks/cell_kernels.py --base {data['base']}")
+
+
 def prover_speed(data: Data) -> str:
     t = data["trees"]
     base, new = t["best"]["base"], t["best"]["new"]
@@ -897,6 +916,7 @@ TABLES: dict[str, Callable[[Data], str]] = {
     "optimiser_vs_rrt": optimiser_vs_rrt,
     "optimiser_vs_rrt.ratios": optimiser_vs_rrt_ratios,
     "prover_table": prover_table,
+    "cell_kernels": cell_kernels,
     "shake_table": shake_table,
     "shake_table.steps": shake_table_steps,
     "pictures.meshes": pictures_meshes,

@@ -363,12 +363,13 @@ def test_the_kernel_classes_equal_the_numpy_classes_beside_the_links(seed: int,
     assert np.sum((numpy_classes == BLOCKED) & (beyond > 0.0) & (beyond < 0.002)) >= 20
 
 
-@pytest.mark.parametrize(("seed", "fingers"), [(0, 3), (1, 4), (2, 5)])
+@pytest.mark.parametrize(("seed", "fingers"), [(0, 3), (1, 4), (2, 5), (3, 2)])
 def test_the_cells_bounds_of_a_disk_are_the_same_on_both_paths(seed: int, fingers: int) -> None:
-    """The cell engine's disk bounds with the compiled depth test run first: the
-    same blocked cells as the numpy bounds, and the same clearance bounds
+    """The cell engine's disk bounds compiled (the depth test first, then the
+    distances and crossings of cageopt.kernels.disk_cells): the same blocked
+    cells as the numpy bounds, and the same clearance bounds to rounding
     wherever a cell is not blocked (a blocked cell's bound is −∞ there, which
-    bounds any clearance from below)."""
+    bounds any clearance from below); so the same free cells at every Δ."""
     from scipy.spatial.transform import Rotation
 
     from cageopt.geometry.hand_shape import HandShape
@@ -389,8 +390,10 @@ def test_the_cells_bounds_of_a_disk_are_the_same_on_both_paths(seed: int, finger
     (lower_n, blocked_n), (lower_k, blocked_k) = both(
         lambda: bounds.classify(positions, rotations, delta, 1e-4))
     assert np.array_equal(blocked_n, blocked_k)
-    np.testing.assert_array_equal(lower_k[~blocked_k], lower_n[~blocked_n])
-    assert np.all((lower_k == lower_n) | (blocked_k & (lower_k == -np.inf)))
+    np.testing.assert_allclose(lower_k[~blocked_k], lower_n[~blocked_n], rtol=0.0, atol=1e-15)
+    assert np.all((np.abs(lower_k - lower_n) <= 1e-15) | (blocked_k & (lower_k == -np.inf)))
+    free = ~blocked_n & (lower_n > delta + tolerances.SAFETY)
+    assert np.array_equal(free, ~blocked_k & (lower_k > delta + tolerances.SAFETY))
     # Both classes are common, and so are blocked cells whose bound the numpy path
     # leaves above −∞ (the ones the compiled depth test takes from it).
     assert min(int(blocked_n.sum()), int((~blocked_n).sum())) > 100

@@ -188,6 +188,13 @@ def _disk_distance(px: FloatArray, py: FloatArray, pz: FloatArray, c: FloatArray
     return np.sqrt(h * h + out * out)
 
 
+def golden_steps(a: FloatArray, b: FloatArray, tolerance: float) -> int:
+    """The golden-section steps that shrink the brackets of segments a–b ((K, 3)
+    each) until the longest one's Lipschitz slack is below ``tolerance`` [m]."""
+    longest = float(np.linalg.norm(b - a, axis=1).max())
+    return max(1, math.ceil(math.log(max(longest, DEGENERATE) / tolerance) / -math.log(RATIO)))
+
+
 def segment_disk_bounds(a: FloatArray, b: FloatArray, centres: FloatArray, normals: FloatArray,
                         radius: float, tolerance: float, relevant: Any = math.inf,
                         blocking: Any = -math.inf, where: list[FloatArray] | None = None
@@ -213,8 +220,7 @@ def segment_disk_bounds(a: FloatArray, b: FloatArray, centres: FloatArray, norma
     blocking = np.broadcast_to(blocking, (m, k)).reshape(-1)
     near = np.nonzero((lower <= relevant) & (upper >= blocking))[0]
     if near.size:
-        steps = max(1, math.ceil(math.log(max(float(length.max()), DEGENERATE) / tolerance)
-                                 / -math.log(RATIO)))
+        steps = golden_steps(a, b, tolerance)
         mids: list[FloatArray] = []
         lower[near], upper[near] = paired_segment_disk_bounds(
             starts[near], ends[near], c[near], n[near], radius, steps, mids)
@@ -288,7 +294,7 @@ def circle_polygon_bounds(polygon: FloatArray, centres: FloatArray, normals: Flo
 
 
 __all__ = ["BLOCK", "GOLDEN_STEPS", "circle_polygon_bounds", "circle_samples", "dot",
-           "nearest_segment_distance",
+           "golden_steps", "nearest_segment_distance",
            "paired_segment_disk_bounds", "point_polygon_distance", "point_segment_distance",
            "polygon_normal", "rows", "samples_for",
            "segment_circle_bounds", "segment_disk_bounds", "segments_disk_distance"]

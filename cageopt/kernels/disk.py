@@ -41,6 +41,18 @@ def _g(t: float, en: float, an: float, ee: float, ea: float, aa: float,
 
 
 @njit(cache=True, fastmath=False)
+def pair_terms(a: np.ndarray, b: np.ndarray, k: int, c: np.ndarray, n: np.ndarray
+               ) -> tuple[float, float, float, float, float]:
+    """The five numbers of :func:`_g` for segment ``a[k]``–``b[k]`` and the disk
+    (c, n): e·e, e·s, s·s, e·n, s·n with e = a − c, s = b − a."""
+    ax, ay, az = b[k, 0] - a[k, 0], b[k, 1] - a[k, 1], b[k, 2] - a[k, 2]
+    rx, ry, rz = a[k, 0] - c[0], a[k, 1] - c[1], a[k, 2] - c[2]
+    return (rx * rx + ry * ry + rz * rz, rx * ax + ry * ay + rz * az,
+            ax * ax + ay * ay + az * az, rx * n[0] + ry * n[1] + rz * n[2],
+            ax * n[0] + ay * n[1] + az * n[2])
+
+
+@njit(cache=True, fastmath=False)
 def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray, k: int) -> float:
     """Distance [m] from ``p`` to segment ``a[k]``–``b[k]`` (rows read element by
     element: a row view costs numba two atomic reference counts)."""
@@ -216,13 +228,7 @@ def _link_class(a: np.ndarray, b: np.ndarray, k: int, c: np.ndarray, n: np.ndarr
     FREE excluded, the search stops once no point left in its bracket can be
     below ``below``: the distance moves at most the segment's length per unit
     of its parameter, so it stays above the best point's minus length × width."""
-    ax, ay, az = b[k, 0] - a[k, 0], b[k, 1] - a[k, 1], b[k, 2] - a[k, 2]
-    rx, ry, rz = a[k, 0] - c[0], a[k, 1] - c[1], a[k, 2] - c[2]
-    ee = rx * rx + ry * ry + rz * rz
-    ea = rx * ax + ry * ay + rz * az
-    aa = ax * ax + ay * ay + az * az
-    en = rx * n[0] + ry * n[1] + rz * n[2]
-    an = ax * n[0] + ay * n[1] + az * n[2]
+    ee, ea, aa, en, an = pair_terms(a, b, k, c, n)
     length = math.sqrt(aa)
     ends_best = min(_g(0.0, en, an, ee, ea, aa, radius), _g(1.0, en, an, ee, ea, aa, radius))
     if ends_best < below:

@@ -74,6 +74,7 @@ from cageopt._validate import FloatArray
 from cageopt.errors import UnsupportedProblemError
 from cageopt.geometry.distances import (
     circle_polygon_bounds,
+    golden_steps,
     rows,
     segment_circle_bounds,
     segment_disk_bounds,
@@ -254,15 +255,31 @@ class DiskBounds(_CircleBounds):
         lower = np.full(len(c), -np.inf)  # a cell that collides everywhere: no clearance
         rest = np.flatnonzero(~blocked)
         if rest.size:
-            lower[rest], blocked[rest] = self._bounds(c[rest], n[rest], delta[rest], tolerance,
-                                                      deep=False)
+            lower[rest], blocked[rest] = self._compiled_bounds(c[rest], n[rest], delta[rest],
+                                                               tolerance)
         return lower, blocked
 
-    def _bounds(self, c: FloatArray, n: FloatArray, delta: FloatArray, tolerance: float,
-                deep: bool = True) -> tuple[FloatArray, np.ndarray]:
+    def _compiled_bounds(self, c: FloatArray, n: FloatArray, delta: FloatArray,
+                         tolerance: float) -> tuple[FloatArray, np.ndarray]:
+        """:meth:`_bounds` without its depth test, compiled (:mod:`cageopt.kernels.disk_cells`)."""
+        if self.polygon is None:
+            empty = np.zeros((0, 3))
+            palm, normal, offset = (empty, empty, empty, empty, np.zeros(0)), np.zeros(3), 0.0
+            palm_steps = 1
+        else:
+            p = self.palm
+            palm = (p.vertices, p.starts, p.ends, p.inward, p.offsets)
+            normal, offset, palm_steps = p.normal, p.offset, golden_steps(p.starts, p.ends,
+                                                                          tolerance)
+        bounds = kernels.kernel("disk_cells", "cell_bounds")
+        return bounds(self.a, self.b, self.radii, palm, normal, offset, c, n, self.radius,
+                      np.ascontiguousarray(delta, dtype=float),
+                      golden_steps(self.a, self.b, tolerance), palm_steps, SAFETY)
+
+    def _bounds(self, c: FloatArray, n: FloatArray, delta: FloatArray, tolerance: float
+                ) -> tuple[FloatArray, np.ndarray]:
         """The clearance lower bounds (M,) [m] and the blocked cells (M,) of the
-        disks (c, n) (M, 3) with motions Δ (M,) [m]; ``deep``: with the depth test
-        (False: the caller has applied it)."""
+        disks (c, n) (M, 3) with motions Δ (M,) [m] (the numpy path)."""
         r = self.radius
         # Pairs farther than Δ + the body's radius decide nothing: a cheap bound suffices.
         relevant = delta[:, None] + self.radii[None] + SAFETY
@@ -276,7 +293,7 @@ class DiskBounds(_CircleBounds):
                                                             delta[:, None] + SAFETY))
             blocked |= self._disk_crosses_palm(c, n, delta)
         todo = np.flatnonzero(~blocked & (lower <= delta + SAFETY))
-        if deep and todo.size:
+        if todo.size:
             blocked[todo] = self._disk_depth(c[todo], n[todo]) > delta[todo] + SAFETY
         return lower, blocked
 
