@@ -97,14 +97,25 @@ def measure(args: argparse.Namespace, results: dict[str, Any]) -> None:
             subprocess.run(["git", "worktree", "remove", "--force", str(reference)], cwd=ROOT,
                            check=False, capture_output=True)
     results["runs"] = runs
+    summarise(results)
+
+
+def summarise(results: dict[str, Any]) -> None:
+    """Each proof's medians over its repeats, and the ratios of the rates; the
+    uniform cells must be the same cells on every tree and path."""
+    runs = results["runs"]
+    uniform = {r["cells"] for done in runs["cells"].values() for r in done}
+    if len(uniform) != 1:
+        raise SystemExit(f"the uniform cells differ between trees or paths: {sorted(uniform)}")
     results["rows"] = rows = []
     for kind, labels in runs.items():
         for label, done in labels.items():
-            rate = statistics.median(r["evaluated"] / r["cpu_s"] for r in done)
-            rows.append({"proof": kind, "case": label, "verdict": done[0]["verdict"],
-                         "cells": done[0]["cells"], "evaluated": done[0]["evaluated"],
-                         "cpu_s": statistics.median(r["cpu_s"] for r in done),
-                         "evaluated_per_cpu_s": rate})
+            rows.append({"proof": kind, "case": label,
+                         "verdicts": sorted({r["verdict"] for r in done}),
+                         **{key: statistics.median(r[key] for r in done)
+                            for key in ("cells", "evaluated", "cpu_s")},
+                         "evaluated_per_cpu_s": statistics.median(r["evaluated"] / r["cpu_s"]
+                                                                  for r in done)})
     for kind in runs:
         rate = {r["case"]: r["evaluated_per_cpu_s"] for r in rows if r["proof"] == kind}
         results[f"{kind}_over_reference"] = rate["this tree, kernels"] / rate["reference, kernels"]

@@ -622,18 +622,17 @@ def refactor_cost(data: Data) -> str:
     return _finish(lines, data, "python benchmarks/refactor_cost.py --base REV")
 
 
-#: The proofs of cell_kernels.py, as the table names them.
-_KERNEL_PROOFS = {"cells": "uniform cells, 0.85 θ̄ (2 M cells)",
-                  "adaptive": "leak-directed refinement, 0.8 θ̄ (60 s)"}
-
-
 def cell_kernels(data: Data) -> str:
+    proofs = {"cells": f"uniform cells, 0.85 θ̄ ({count(data['cells_budget'])} cells)",
+              "adaptive": f"leak-directed refinement, 0.8 θ̄ ({data['seconds']:.0f} s)"}
     lines = grid(("proof", "tree, path", "verdict", "cells visited", "cells classified",
                   "CPU [s]", "classified per CPU s"),
-                 [(_KERNEL_PROOFS[r["proof"]], r["case"], r["verdict"], count(r["cells"]),
-                   count(r["evaluated"]),
-                   num(r["cpu_s"], 3), count(round(r["evaluated_per_cpu_s"])))
+                 [(proofs[r["proof"]], r["case"], ", ".join(r["verdicts"]),
+                   count(round(r["cells"])), count(round(r["evaluated"])), num(r["cpu_s"], 3),
+                   count(round(r["evaluated_per_cpu_s"])))
                   for r in data["rows"]])
+    lines += ["", "Medians over the repeats (CPU time after a warm-up proof in the same "
+              "process)."]
     lines += ["", f"The kernels, this tree ÷ the reference tree ({data['base']}): uniform "
               f"cells {data['cells_over_reference']:.2f}×, leak-directed refinement "
               f"{data['adaptive_over_reference']:.2f}×; ÷ this tree's numpy path: "

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import reach
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from own_geometry import point_disk
@@ -78,37 +79,39 @@ def test_distances_disk_bounds_not_refined_below_blocking() -> None:
     assert np.allclose(lower, [[1.0]], atol=1e-5) and np.allclose(upper, [[1.0]], atol=1e-5)
 
 
-_SEEN = {"searched": 0}
 
-
-@settings(max_examples=60, deadline=None)
-@given(st.floats(0.01, 0.3), st.floats(-0.2, 0.2), st.floats(-0.2, 0.2), st.floats(0.02, 0.15),
-       st.integers(0, 2**31 - 1))
-def test_distances_disk_bounds_are_within_their_tolerance_of_the_sampled_distance(
-        half: float, rise: float, shift: float, radius: float, seed: int) -> None:
+def test_distances_disk_bounds_are_within_their_tolerance_of_the_sampled_distance() -> None:
     """The promise of ``segment_disk_bounds``: lower within ``tolerance`` of the
-    truth. Segments centred near the origin (a ≈ −b), where the steps must
-    come from the segment's own length |b − a|; the truth from the test's own
-    point–disk distance at 20,001 points (within |b − a| / 40,000 above it)."""
-    rng = np.random.default_rng(seed)
-    direction = rng.normal(size=3)
-    direction /= np.linalg.norm(direction)
-    centre = np.array([shift, 0.5 * shift, rise])
-    a, b = centre - half * direction, centre + half * direction
-    normal = rng.normal(size=3)
-    normal /= np.linalg.norm(normal)
-    tolerance = 1e-4
-    lower, upper = segment_disk_bounds(a[None], b[None], ORIGIN, normal[None], radius, tolerance)
-    points = a + np.linspace(0.0, 1.0, 20_001)[:, None] * (b - a)
-    sampled = float(point_disk(points, ORIGIN, normal[None], radius).min())
-    slack = 2.0 * half / 40_000 + 1e-12
-    assert lower[0, 0] <= sampled + 1e-12 and upper[0, 0] >= sampled - slack
-    assert sampled - lower[0, 0] <= tolerance + slack
-    _SEEN["searched"] += int(sampled > tolerance)
+    truth. Segments centred within 2 cm of the origin (a ≈ −b, so the steps
+    must come from the segments' own length |b − a|, not from |b + a|); the
+    truth from the test's own point–disk distance at 20,001 points (within
+    |b − a| / 40,000 above it). Most segments miss the disk, where the lower
+    bound comes from the search and not from the clamp at 0."""
+    reached = reach.counter("test_distances_by_hand: disk bound tolerance")
 
+    @settings(max_examples=60, deadline=None)
+    @given(st.floats(0.02, 0.3), st.floats(-0.02, 0.02), st.floats(-0.02, 0.02),
+           st.floats(0.02, 0.15), st.integers(0, 2**31 - 1))
+    def check(half: float, rise: float, shift: float, radius: float, seed: int) -> None:
+        rng = np.random.default_rng(seed)
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        normal = rng.normal(size=3)
+        normal /= np.linalg.norm(normal)
+        # The disk sits 3 cm beside the origin, so most segments through it miss it.
+        disk = np.array([[0.0, 0.03, 0.0]]) + 0.05 * rng.uniform(-1.0, 1.0, (1, 3))
+        centre = np.array([shift, 0.5 * shift, rise])
+        a, b = centre - half * direction, centre + half * direction
+        tolerance = 1e-4
+        lower, upper = segment_disk_bounds(a[None], b[None], disk, normal[None], radius,
+                                           tolerance)
+        points = a + np.linspace(0.0, 1.0, 20_001)[:, None] * (b - a)
+        sampled = float(point_disk(points, disk, normal[None], radius).min())
+        slack = 2.0 * half / 40_000 + 1e-12
+        assert lower[0, 0] <= sampled + 1e-12 and upper[0, 0] >= sampled - slack
+        assert sampled - lower[0, 0] <= tolerance + slack
+        reached["cases"] += 1
+        reached["off the disk"] += int(lower[0, 0] > 0.0)
 
-def test_distances_disk_bounds_tolerance_examples_reach_segments_off_the_disk() -> None:
-    """The property above met segments that do not touch the disk (where the
-    lower bound comes from the search, not the clamp at 0) many times."""
-    test_distances_disk_bounds_are_within_their_tolerance_of_the_sampled_distance()
-    assert _SEEN["searched"] >= 20
+    check()
+    reach.require(reached, "off the disk")

@@ -150,12 +150,16 @@ def paired_segment_disk_bounds(starts: FloatArray, ends: FloatArray, centres: Fl
     [m]) → two (P,) arrays, by ``steps`` of golden-section search (module
     docstring). ``where``, if given, receives the (P,) segment parameters t of
     the final bracket's midpoints."""
-    axis = ends - starts
-    rel = starts - centres
+    ax, ay, az = (ends - starts).T
+    rx, ry, rz = (starts - centres).T
+    nx, ny, nz = normals.T
     # g(t)² from five numbers per pair: |e + t a|² and its height (e + t a)·n,
     # e = start − centre, a = end − start (one pass over the arrays per step).
-    ee, ea, aa = (np.einsum("pk,pk->p", u, v) for u, v in ((rel, rel), (rel, axis), (axis, axis)))
-    en, an = np.einsum("pk,pk->p", rel, normals), np.einsum("pk,pk->p", axis, normals)
+    # Summed term by term, as the compiled kernels do: along a segment parallel
+    # to the disk g is flat, and the rounding of a·n picks the bracket.
+    ee, ea = rx * rx + ry * ry + rz * rz, rx * ax + ry * ay + rz * az
+    aa = ax * ax + ay * ay + az * az
+    en, an = rx * nx + ry * ny + rz * nz, ax * nx + ay * ny + az * nz
     length = np.sqrt(aa)
 
     def g(t: FloatArray) -> FloatArray:
@@ -203,7 +207,8 @@ def segment_disk_bounds(a: FloatArray, b: FloatArray, centres: FloatArray, norma
     and M disks (centres, normals (M, 3)); lower is within ``tolerance`` [m] of the
     truth unless it exceeds ``relevant`` or upper is below ``blocking`` ((M, K) or
     scalars [m]: beyond them more precision decides nothing). ``where``, if given,
-    receives the (M, K) segment parameters t of the upper bounds' points."""
+    receives (M, K) segment parameters t: the nearer end, or the search's final
+    bracket's midpoint."""
     m, k = len(centres), len(a)
     pair_m = np.repeat(np.arange(m), k)
     pair_k = np.tile(np.arange(k), m)

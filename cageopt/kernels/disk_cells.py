@@ -1,11 +1,14 @@
 """The cell engine's disk bounds, one cell at a time (numba): the clearance
 lower bound and the blocked test of :meth:`cageopt.proofs.bounds.DiskBounds._bounds`
 (without its depth test, which :mod:`.disk` computes first), step by step in
-the numpy code's order of operations, so the two agree to rounding (below
-1e-16 m, far inside the 1e-9 m margin every comparison carries). The
-arguments are in :mod:`cageopt.proofs.bounds` (segments against the disk by
-golden-section search, the crossing test, the palm's plane, edges and two
-separating directions).
+the numpy code's order of operations, so the two agree to rounding (1e-16
+to 1e-14 m, far inside the 1e-9 m margin every comparison carries). Where
+the distance along a body is flat (a body parallel to the disk), the
+rounding of a dot product decides which bracket the search keeps, and the
+two may keep different ones: bounds up to the search's tolerance apart, each
+of them sound. The arguments are in :mod:`cageopt.proofs.bounds` (segments
+against the disk by golden-section search, the crossing test, the palm's
+plane, edges and two separating directions).
 
 Arrays: the bodies ``a``, ``b`` (K, 3) with radii (K,) [m] (the link capsules,
 and a two-fingered hand's palm segment of radius 0); the palm polygon's
@@ -70,7 +73,8 @@ def _segment_disk(a: np.ndarray, b: np.ndarray, k: int, c: np.ndarray, n: np.nda
                   ) -> tuple[float, float, float]:
     """``segment_disk_bounds`` of segment k and the disk: the end points'
     bounds, searched only when the lower is at most ``relevant`` and the upper
-    at least ``blocking`` [m]; (lower, upper, t of the upper bound's point)."""
+    at least ``blocking`` [m]; (lower, upper [m], t: the nearer end point, or
+    the search's final bracket's midpoint)."""
     g0 = _point_disk(a[k, 0], a[k, 1], a[k, 2], c, n, radius)
     g1 = _point_disk(b[k, 0], b[k, 1], b[k, 2], c, n, radius)
     dx, dy, dz = b[k, 0] - a[k, 0], b[k, 1] - a[k, 1], b[k, 2] - a[k, 2]
@@ -86,7 +90,8 @@ def _segment_disk(a: np.ndarray, b: np.ndarray, k: int, c: np.ndarray, n: np.nda
 @njit(cache=True, fastmath=False)
 def _crosses(a: np.ndarray, b: np.ndarray, k: int, c: np.ndarray, n: np.ndarray,
              radius: float, need: float) -> bool:
-    """The crossing test of segment k through the disk (``_segments_cross_disk``)."""
+    """Whether segment k crosses the disk robustly, every height and the in-disk
+    margin × sin β above ``need`` [m] (``_segments_cross_disk``)."""
     ha = (a[k, 0] - c[0]) * n[0] + (a[k, 1] - c[1]) * n[1] + (a[k, 2] - c[2]) * n[2]
     hb = (b[k, 0] - c[0]) * n[0] + (b[k, 1] - c[1]) * n[1] + (b[k, 2] - c[2]) * n[2]
     if not ha * hb < 0.0 or not abs(ha) > need or not abs(hb) > need:
@@ -101,7 +106,8 @@ def _crosses(a: np.ndarray, b: np.ndarray, k: int, c: np.ndarray, n: np.ndarray,
 
 @njit(cache=True, fastmath=False)
 def _depth_in(x: float, y: float, z: float, inward: np.ndarray, offsets: np.ndarray) -> float:
-    """``PalmPolygon.depth`` of one point."""
+    """``PalmPolygon.depth`` of one point [m]: its in-plane distance to the
+    boundary, negative outside."""
     out = math.inf
     for e in range(inward.shape[0]):
         out = min(out, x * inward[e, 0] + y * inward[e, 1] + z * inward[e, 2] - offsets[e])
@@ -135,8 +141,8 @@ def _nearest_offset(p: np.ndarray, edge_starts: np.ndarray, edge_ends: np.ndarra
 @njit(cache=True, fastmath=False)
 def _separation(u: np.ndarray, c: np.ndarray, n: np.ndarray, radius: float,
                 vertices: np.ndarray) -> float:
-    """min over the disk of u · x − max over the palm of u · y, u normalised
-    first (−inf when u is degenerate)."""
+    """min over the disk of u · x − max over the palm of u · y [m], a lower
+    bound on their distance, u (3,) normalised first (−inf when u is degenerate)."""
     norm = math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
     if not norm > DEGENERATE:
         return -math.inf
@@ -159,7 +165,8 @@ def _palm_lower(palm: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.n
     """``_disk_palm_lower`` of one disk: the smaller of the edges' bound and
     the distance to the palm's plane, raised by two separating directions.
     ``palm``: vertices, edge starts, edge ends, inward normals, offsets;
-    ``work`` (3, 3) scratch."""
+    ``relevant`` [m]: the edges' searches as in :func:`_segment_disk`;
+    ``work`` (3, 3) scratch. Returns [m]."""
     vertices, edge_starts, edge_ends, inward, offsets = palm
     edges, best, best_t = math.inf, 0, 0.0
     for e in range(edge_starts.shape[0]):
@@ -195,7 +202,8 @@ def _palm_lower(palm: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.n
 @njit(cache=True, fastmath=False)
 def _crosses_palm(inward: np.ndarray, offsets: np.ndarray, normal: np.ndarray, offset: float,
                   c: np.ndarray, n: np.ndarray, radius: float, need: float) -> bool:
-    """The crossing test of the disk's steepest diameter through the palm
+    """Whether the disk's steepest diameter crosses the palm robustly, its ends'
+    heights and the in-palm margin × sin β beyond ``need`` [m]
     (``_disk_crosses_palm``)."""
     nn = n[0] * normal[0] + n[1] * normal[1] + n[2] * normal[2]
     wx, wy, wz = normal[0] - nn * n[0], normal[1] - nn * n[1], normal[2] - nn * n[2]
