@@ -79,7 +79,6 @@ def test_distances_disk_bounds_not_refined_below_blocking() -> None:
     assert np.allclose(lower, [[1.0]], atol=1e-5) and np.allclose(upper, [[1.0]], atol=1e-5)
 
 
-
 def test_distances_disk_bounds_are_within_their_tolerance_of_the_sampled_distance() -> None:
     """The promise of ``segment_disk_bounds``: lower within ``tolerance`` of the
     truth. Segments centred within 2 cm of the origin (a ≈ −b, so the steps

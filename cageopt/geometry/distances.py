@@ -192,10 +192,9 @@ def _disk_distance(px: FloatArray, py: FloatArray, pz: FloatArray, c: FloatArray
     return np.sqrt(h * h + out * out)
 
 
-def golden_steps(a: FloatArray, b: FloatArray, tolerance: float) -> int:
-    """The golden-section steps that shrink the brackets of segments a–b ((K, 3)
-    each) until the longest one's Lipschitz slack is below ``tolerance`` [m]."""
-    longest = float(np.linalg.norm(b - a, axis=1).max())
+def golden_steps(longest: float, tolerance: float) -> int:
+    """The golden-section steps that shrink the brackets of segments up to
+    ``longest`` [m] until their Lipschitz slack is below ``tolerance`` [m]."""
     return max(1, math.ceil(math.log(max(longest, DEGENERATE) / tolerance) / -math.log(RATIO)))
 
 
@@ -225,7 +224,7 @@ def segment_disk_bounds(a: FloatArray, b: FloatArray, centres: FloatArray, norma
     blocking = np.broadcast_to(blocking, (m, k)).reshape(-1)
     near = np.nonzero((lower <= relevant) & (upper >= blocking))[0]
     if near.size:
-        steps = golden_steps(a, b, tolerance)
+        steps = golden_steps(float(length.max()), tolerance)
         mids: list[FloatArray] = []
         lower[near], upper[near] = paired_segment_disk_bounds(
             starts[near], ends[near], c[near], n[near], radius, steps, mids)

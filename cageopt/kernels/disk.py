@@ -266,14 +266,22 @@ def _link_class(a: np.ndarray, b: np.ndarray, k: int, c: np.ndarray, n: np.ndarr
 
 
 @njit(cache=True, fastmath=False)
+def heights(a: np.ndarray, b: np.ndarray, k: int, c: np.ndarray, n: np.ndarray
+            ) -> tuple[float, float]:
+    """The heights [m] of segment ``a[k]``–``b[k]``'s ends over the plane of
+    the disk of centre ``c`` and unit normal ``n``."""
+    return ((a[k, 0] - c[0]) * n[0] + (a[k, 1] - c[1]) * n[1] + (a[k, 2] - c[2]) * n[2],
+            (b[k, 0] - c[0]) * n[0] + (b[k, 1] - c[1]) * n[1] + (b[k, 2] - c[2]) * n[2])
+
+
+@njit(cache=True, fastmath=False)
 def _height_gap(a: np.ndarray, b: np.ndarray, k: int, c: np.ndarray, n: np.ndarray) -> float:
     """A lower bound [m] on the distance between the segment a–b and the disk
     of centre ``c`` and unit normal ``n`` (any radius): the segment's least
     height over the disk's plane when it lies on one side, else 0. Every disk
     point x has n · (x − c) = 0, so |y − x| ≥ |n · (y − c)| for every
     segment point y, and the height is linear along the segment."""
-    height_a = (a[k, 0] - c[0]) * n[0] + (a[k, 1] - c[1]) * n[1] + (a[k, 2] - c[2]) * n[2]
-    height_b = (b[k, 0] - c[0]) * n[0] + (b[k, 1] - c[1]) * n[1] + (b[k, 2] - c[2]) * n[2]
+    height_a, height_b = heights(a, b, k, c, n)
     if height_a > 0.0 and height_b > 0.0:
         return min(height_a, height_b)
     if height_a < 0.0 and height_b < 0.0:

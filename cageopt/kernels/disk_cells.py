@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
-from cageopt.kernels.disk import _RATIO, DEGENERATE, PARALLEL, _g, pair_terms
+from cageopt.kernels.disk import _RATIO, DEGENERATE, PARALLEL, _g, heights, pair_terms
 
 
 @njit(cache=True, fastmath=False)
@@ -92,8 +92,7 @@ def _crosses(a: np.ndarray, b: np.ndarray, k: int, c: np.ndarray, n: np.ndarray,
              radius: float, need: float) -> bool:
     """Whether segment k crosses the disk robustly, every height and the in-disk
     margin × sin β above ``need`` [m] (``_segments_cross_disk``)."""
-    ha = (a[k, 0] - c[0]) * n[0] + (a[k, 1] - c[1]) * n[1] + (a[k, 2] - c[2]) * n[2]
-    hb = (b[k, 0] - c[0]) * n[0] + (b[k, 1] - c[1]) * n[1] + (b[k, 2] - c[2]) * n[2]
+    ha, hb = heights(a, b, k, c, n)
     if not ha * hb < 0.0 or not abs(ha) > need or not abs(hb) > need:
         return False
     s = ha / (ha - hb)
@@ -240,9 +239,8 @@ def cell_bounds(a: np.ndarray, b: np.ndarray, radii: np.ndarray,
             low, up, _ = _segment_disk(a, b, k, c, n, radius, steps, d + radii[k] + safety,
                                        radii[k] - d - safety)
             lower = min(lower, low - radii[k])
-            blocked = blocked or up - radii[k] < -d - safety
-        for k in range(a.shape[0]):
-            blocked = blocked or _crosses(a, b, k, c, n, radius, d + safety)
+            blocked = (blocked or up - radii[k] < -d - safety
+                       or _crosses(a, b, k, c, n, radius, d + safety))
         if palm[0].shape[0]:
             lower = min(lower, _palm_lower(palm, normal, offset, c, n, radius, palm_steps,
                                            d + safety, work))

@@ -259,22 +259,31 @@ class DiskBounds(_CircleBounds):
                                                                tolerance)
         return lower, blocked
 
+    @cached_property
+    def _kernel_palm(self) -> tuple[tuple[FloatArray, ...], FloatArray, float, float]:
+        """The palm as :func:`cageopt.kernels.disk_cells.cell_bounds` takes it
+        (vertices, edge starts, edge ends, inward normals, offsets; none without
+        a polygon), its plane (unit normal, offset [m]), its longest edge [m]."""
+        if self.polygon is None:
+            empty = np.zeros((0, 3))
+            return (empty, empty, empty, empty, np.zeros(0)), np.zeros(3), 0.0, 0.0
+        p = self.palm
+        return ((p.vertices, p.starts, p.ends, p.inward, p.offsets), p.normal, p.offset,
+                float(np.linalg.norm(p.ends - p.starts, axis=1).max()))
+
+    @cached_property
+    def _longest_body(self) -> float:
+        """The longest body segment [m] (the golden-section steps' length)."""
+        return float(np.linalg.norm(self.b - self.a, axis=1).max())
+
     def _compiled_bounds(self, c: FloatArray, n: FloatArray, delta: FloatArray,
                          tolerance: float) -> tuple[FloatArray, np.ndarray]:
         """:meth:`_bounds` without its depth test, compiled (:mod:`cageopt.kernels.disk_cells`)."""
-        if self.polygon is None:
-            empty = np.zeros((0, 3))
-            palm, normal, offset = (empty, empty, empty, empty, np.zeros(0)), np.zeros(3), 0.0
-            palm_steps = 1
-        else:
-            p = self.palm
-            palm = (p.vertices, p.starts, p.ends, p.inward, p.offsets)
-            normal, offset, palm_steps = p.normal, p.offset, golden_steps(p.starts, p.ends,
-                                                                          tolerance)
+        palm, normal, offset, longest_edge = self._kernel_palm
         bounds = kernels.kernel("disk_cells", "cell_bounds")
-        return bounds(self.a, self.b, self.radii, palm, normal, offset, c, n, self.radius,
-                      np.ascontiguousarray(delta, dtype=float),
-                      golden_steps(self.a, self.b, tolerance), palm_steps, SAFETY)
+        return bounds(self.a, self.b, self.radii, palm, normal, offset, c, n, self.radius, delta,
+                      golden_steps(self._longest_body, tolerance),
+                      golden_steps(longest_edge, tolerance), SAFETY)
 
     def _bounds(self, c: FloatArray, n: FloatArray, delta: FloatArray, tolerance: float
                 ) -> tuple[FloatArray, np.ndarray]:

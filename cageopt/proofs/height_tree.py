@@ -172,7 +172,6 @@ def raised(space: TreeCeiling, below: Complete, start: np.ndarray) -> tuple[Sort
         return resumed, frontier
     from_ = resumed.parents[np.isin(resumed.keys, lifted, assume_unique=True)]
     resumed.remove(lifted)
-    from_ = unique_keys(from_)
     return resumed, unique_keys(np.concatenate([frontier, from_[resumed.classes_of(from_) >= 0]]))
 
 
